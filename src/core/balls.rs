@@ -1,0 +1,194 @@
+//! Spheres as structure-of-arrays: dense indices for the hot loop, stable ids for users.
+
+use super::math::{Real, Vec3, PI};
+use serde::{Deserialize, Serialize};
+
+/// Per-component fixity bits: a fixed component keeps its velocity (or spin) as set.
+pub mod fix {
+    /// x velocity fixed.
+    pub const VX: u8 = 1;
+    /// y velocity fixed.
+    pub const VY: u8 = 2;
+    /// z velocity fixed.
+    pub const VZ: u8 = 4;
+    /// All velocity components.
+    pub const VEL: u8 = VX | VY | VZ;
+    /// x spin fixed.
+    pub const WX: u8 = 8;
+    /// y spin fixed.
+    pub const WY: u8 = 16;
+    /// z spin fixed.
+    pub const WZ: u8 = 32;
+    /// All spin components.
+    pub const SPIN: u8 = WX | WY | WZ;
+}
+
+/// Sentinel in the id → index table for a deleted ball.
+const NO_INDEX: u32 = u32::MAX;
+
+/// All balls of the model. Index `i` (dense, changes when balls are deleted) addresses every
+/// array; `id` is stable for the ball's life and is what users and scripts hold.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Balls {
+    /// Stable id of each ball.
+    pub id: Vec<u32>,
+    /// Centre position, m.
+    pub pos: Vec<Vec3>,
+    /// Translational velocity, m/s (at the half step of the leapfrog scheme).
+    pub vel: Vec<Vec3>,
+    /// Angular velocity, rad/s.
+    pub spin: Vec<Vec3>,
+    /// Resultant force from the last force pass (contacts, body forces, damping), N.
+    pub force: Vec<Vec3>,
+    /// Resultant moment from the last force pass, N·m.
+    pub torque: Vec<Vec3>,
+    /// Radius, m.
+    pub radius: Vec<Real>,
+    /// Mass, kg (density × volume; kept rather than density so the hot loop divides once).
+    pub mass: Vec<Real>,
+    /// Local non-viscous damping coefficient α, dimensionless in [0, 1).
+    pub damp: Vec<Real>,
+    /// Externally applied force (fluid drag, user loads), N.
+    pub force_applied: Vec<Vec3>,
+    /// Fixity bits, see [`fix`].
+    pub fixity: Vec<u8>,
+    /// Group index into the world's group names.
+    pub group: Vec<u16>,
+    /// id → index table (`u32::MAX` for deleted ids).
+    index_of_id: Vec<u32>,
+}
+
+/// What a new ball is made of.
+#[derive(Clone, Debug)]
+pub struct BallSpec {
+    /// Centre, m.
+    pub pos: Vec3,
+    /// Radius, m.
+    pub radius: Real,
+    /// Density, kg/m³.
+    pub density: Real,
+    /// Group index.
+    pub group: u16,
+    /// Local damping coefficient α.
+    pub damp: Real,
+}
+
+impl Balls {
+    /// Number of balls.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// True when there are no balls.
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Append a ball; returns its stable id.
+    pub fn push(&mut self, spec: &BallSpec) -> u32 {
+        let id = self.index_of_id.len() as u32;
+        self.index_of_id.push(self.id.len() as u32);
+        self.id.push(id);
+        self.pos.push(spec.pos);
+        self.vel.push(Vec3::zeros());
+        self.spin.push(Vec3::zeros());
+        self.force.push(Vec3::zeros());
+        self.torque.push(Vec3::zeros());
+        self.radius.push(spec.radius);
+        self.mass.push(spec.density * volume(spec.radius));
+        self.damp.push(spec.damp);
+        self.force_applied.push(Vec3::zeros());
+        self.fixity.push(0);
+        self.group.push(spec.group);
+        id
+    }
+
+    /// Dense index of a ball id, if it exists.
+    #[inline]
+    pub fn index(&self, id: u32) -> Option<usize> {
+        match self.index_of_id.get(id as usize) {
+            Some(&i) if i != NO_INDEX => Some(i as usize),
+            _ => None,
+        }
+    }
+
+    /// The next id `push` will hand out.
+    pub fn next_id(&self) -> u32 {
+        self.index_of_id.len() as u32
+    }
+
+    /// Moment of inertia of ball `i` about its centre, kg·m² (solid sphere, 2/5 m R²).
+    #[inline]
+    pub fn inertia(&self, i: usize) -> Real {
+        0.4 * self.mass[i] * self.radius[i] * self.radius[i]
+    }
+
+    /// Density of ball `i`, kg/m³.
+    pub fn density(&self, i: usize) -> Real {
+        self.mass[i] / volume(self.radius[i])
+    }
+
+    /// Delete the balls whose `keep[i]` is false, keeping the order of the others.
+    /// Returns the old-index → new-index map (`u32::MAX` for deleted).
+    pub fn retain(&mut self, keep: &[bool]) -> Vec<u32> {
+        let mut map = vec![NO_INDEX; self.len()];
+        let mut next = 0u32;
+        for (i, &k) in keep.iter().enumerate() {
+            if k {
+                map[i] = next;
+                next += 1;
+            }
+        }
+        fn compact<T: Copy>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut j = 0;
+            for i in 0..v.len() {
+                if keep[i] {
+                    v[j] = v[i];
+                    j += 1;
+                }
+            }
+            v.truncate(j);
+        }
+        for &id in self.id.iter() {
+            let old = self.index_of_id[id as usize] as usize;
+            self.index_of_id[id as usize] = map[old];
+        }
+        compact(&mut self.id, keep);
+        compact(&mut self.pos, keep);
+        compact(&mut self.vel, keep);
+        compact(&mut self.spin, keep);
+        compact(&mut self.force, keep);
+        compact(&mut self.torque, keep);
+        compact(&mut self.radius, keep);
+        compact(&mut self.mass, keep);
+        compact(&mut self.damp, keep);
+        compact(&mut self.force_applied, keep);
+        compact(&mut self.fixity, keep);
+        compact(&mut self.group, keep);
+        map
+    }
+
+    /// Bytes held by the ball arrays (capacity, not length).
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.id.capacity() * 4
+            + (self.pos.capacity()
+                + self.vel.capacity()
+                + self.spin.capacity()
+                + self.force.capacity()
+                + self.torque.capacity()
+                + self.force_applied.capacity())
+                * size_of::<Vec3>()
+            + (self.radius.capacity() + self.mass.capacity() + self.damp.capacity()) * 8
+            + self.fixity.capacity()
+            + self.group.capacity() * 2
+            + self.index_of_id.capacity() * 4
+    }
+}
+
+/// Volume of a sphere of radius `r`, m³.
+#[inline]
+pub fn volume(r: Real) -> Real {
+    4.0 / 3.0 * PI * r * r * r
+}

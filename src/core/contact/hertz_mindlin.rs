@@ -1,0 +1,31 @@
+//! Simplified Hertz-Mindlin (PHYSICS.md §3.3, eq. 3.14–3.17; Mindlin & Deresiewicz 1953).
+//!
+//! Normal: f_n = 4/3 E* √R* u_n^{3/2}, tangent stiffness k_n = 2 E* √(R* u_n), which for two
+//! equal spheres is eq. 3.16, k_n = [3 r G² f_n / (1−ν)²]^{1/3} with r = 2R*.
+//! Tangential: k_t = 8 G* √(R* u_n) (1 − |f_t| / (μ f_n))^{1/3}, which for equal materials is
+//! eq. 3.17, k_t = 2(1−ν)/(2−ν) (1 − f_t/(f_n tan φ))^{1/3} k_n. Slip at |f_t| = μ f_n.
+//! Verified against Chung & Ooi (2011), Granular Matter 13, tests 1–4.
+
+use super::{ContactLaw, PairParams};
+use crate::core::math::Real;
+
+/// Hertz normal, Mindlin–Deresiewicz tangential.
+pub struct HertzMindlin;
+
+impl ContactLaw for HertzMindlin {
+    #[inline(always)]
+    fn normal(p: &PairParams, un: Real, r_eff: Real) -> (Real, Real) {
+        let root = (r_eff * un).sqrt();
+        (4.0 / 3.0 * p.e_star * root * un, 2.0 * p.e_star * root)
+    }
+    #[inline(always)]
+    fn shear_stiffness(p: &PairParams, un: Real, r_eff: Real, fn_el: Real, ht: Real) -> Real {
+        let k0 = 8.0 * p.g_star * (r_eff * un).sqrt();
+        let limit = p.friction * fn_el;
+        if limit.is_finite() && limit > 0.0 {
+            k0 * (1.0 - ht / limit).max(0.0).cbrt()
+        } else {
+            k0
+        }
+    }
+}

@@ -1,0 +1,310 @@
+//! Contact laws: a trait as the contract, an enum as the dispatch (hoisted out of the
+//! per-contact loop), and one shared kernel for what all laws do alike (dashpots, tangential
+//! history, Coulomb limit).
+//!
+//! Conventions for every law: `n` is the unit normal from entity b to entity a, `un > 0` the
+//! overlap (m), `vrel` the velocity of a relative to b at the contact point (m/s). The
+//! tangential history `h` is the elastic tangential force on a (N), kept per contact,
+//! rotated with the contact plane each step and incremented by −k_t v_t Δt.
+//!
+//! Mixing rules (contact between materials A and B, or a ball and a wall with material B):
+//! - linear: k = 2 k_A k_B / (k_A + k_B) (two springs in series, scaled so equal materials
+//!   keep their value); a rigid wall (no material) gives the ball's k;
+//! - Hertz: 1/E* = (1−ν_A²)/E_A + (1−ν_B²)/E_B and 1/G* = (2−ν_A)/G_A + (2−ν_B)/G_B with
+//!   E = 2G(1+ν); a rigid wall drops its term (Chung & Ooi's rigid plane);
+//! - friction: the smaller coefficient (a coefficient of 0 means *no* Coulomb limit, i.e. pure
+//!   Hooke / pure Mindlin, as SPEC §2 defines it);
+//! - damping ratios: the mean of the two; a rigid wall takes the ball's.
+
+mod hertz_mindlin;
+mod linear;
+
+pub use hertz_mindlin::HertzMindlin;
+pub use linear::Linear;
+
+use super::error::{non_negative, positive, CoreError, CoreResult};
+use super::math::{Real, Vec3};
+use serde::{Deserialize, Serialize};
+
+/// Which law the model's contacts use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LawKind {
+    /// Linear spring with Coulomb slip (PFC "linear"), see [`Linear`].
+    Linear,
+    /// Simplified Hertz-Mindlin, see [`HertzMindlin`].
+    Hertz,
+}
+
+/// Contact properties of one ball group or one wall. Only the fields of the active law are used.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    /// Linear normal stiffness, N/m.
+    pub kn: Real,
+    /// Linear shear stiffness, N/m.
+    pub ks: Real,
+    /// Hertz: shear modulus G, Pa.
+    pub shear_modulus: Real,
+    /// Hertz: Poisson's ratio ν, dimensionless.
+    pub poisson: Real,
+    /// Coulomb friction coefficient μ = tan φ, dimensionless (0: no slip limit).
+    pub friction: Real,
+    /// Normal dashpot as a fraction of critical damping, dimensionless.
+    pub damp_normal: Real,
+    /// Shear dashpot as a fraction of critical damping, dimensionless.
+    pub damp_shear: Real,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material {
+            kn: 1e6,
+            ks: 1e6,
+            shear_modulus: 1e9,
+            poisson: 0.25,
+            friction: 0.5,
+            damp_normal: 0.0,
+            damp_shear: 0.0,
+        }
+    }
+}
+
+impl Material {
+    /// Check every field against its valid range.
+    pub fn validate(&self) -> CoreResult<()> {
+        positive("kn", self.kn)?;
+        non_negative("ks", self.ks)?;
+        positive("shear modulus", self.shear_modulus)?;
+        if !(self.poisson > -1.0 && self.poisson < 0.5) {
+            return Err(CoreError::invalid(
+                "poisson",
+                format!("expected -1 < nu < 0.5, got {}", self.poisson),
+            ));
+        }
+        non_negative("friction", self.friction)?;
+        for (name, b) in [("damp-normal", self.damp_normal), ("damp-shear", self.damp_shear)] {
+            if !(b.is_finite() && (0.0..1.0).contains(&b)) {
+                return Err(CoreError::invalid(name, format!("expected 0 <= ratio < 1, got {b}")));
+            }
+        }
+        Ok(())
+    }
+
+    /// Young's modulus E = 2G(1+ν), Pa.
+    pub fn young(&self) -> Real {
+        2.0 * self.shear_modulus * (1.0 + self.poisson)
+    }
+}
+
+/// Mixed properties of a contact between two entities, computed once per material pair.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairParams {
+    /// Linear normal stiffness, N/m.
+    pub kn: Real,
+    /// Linear shear stiffness, N/m.
+    pub ks: Real,
+    /// Hertz effective modulus E*, Pa.
+    pub e_star: Real,
+    /// Mindlin effective shear modulus G*, Pa.
+    pub g_star: Real,
+    /// Friction coefficient (`INFINITY` for no limit).
+    pub friction: Real,
+    /// Normal critical damping ratio.
+    pub beta_n: Real,
+    /// Shear critical damping ratio.
+    pub beta_s: Real,
+}
+
+impl PairParams {
+    /// Mix two materials (`b = None`: a rigid wall) by the rules in the module docs.
+    pub fn mix(a: &Material, b: Option<&Material>) -> PairParams {
+        let series = |x: Real, y: Real| if x + y > 0.0 { 2.0 * x * y / (x + y) } else { 0.0 };
+        let mu = |m: &Material| if m.friction > 0.0 { m.friction } else { Real::INFINITY };
+        let inv_e = |m: &Material| (1.0 - m.poisson * m.poisson) / m.young();
+        let inv_g = |m: &Material| (2.0 - m.poisson) / m.shear_modulus;
+        match b {
+            None => PairParams {
+                kn: a.kn,
+                ks: a.ks,
+                e_star: 1.0 / inv_e(a),
+                g_star: 1.0 / inv_g(a),
+                friction: mu(a),
+                beta_n: a.damp_normal,
+                beta_s: a.damp_shear,
+            },
+            Some(b) => PairParams {
+                kn: series(a.kn, b.kn),
+                ks: series(a.ks, b.ks),
+                e_star: 1.0 / (inv_e(a) + inv_e(b)),
+                g_star: 1.0 / (inv_g(a) + inv_g(b)),
+                friction: mu(a).min(mu(b)),
+                beta_n: 0.5 * (a.damp_normal + b.damp_normal),
+                beta_s: 0.5 * (a.damp_shear + b.damp_shear),
+            },
+        }
+    }
+}
+
+/// The part of a contact law that differs between laws: elastic normal force and stiffnesses.
+pub trait ContactLaw: Send + Sync {
+    /// Elastic normal force (N) and tangent normal stiffness (N/m) at overlap `un` (m) for
+    /// effective radius `r_eff` (m).
+    fn normal(p: &PairParams, un: Real, r_eff: Real) -> (Real, Real);
+    /// Tangential stiffness (N/m) given the overlap, the elastic normal force `fn_el` (N) and the
+    /// magnitude of the tangential history `ht` (N).
+    fn shear_stiffness(p: &PairParams, un: Real, r_eff: Real, fn_el: Real, ht: Real) -> Real;
+}
+
+/// What a contact evaluation produces.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactOut {
+    /// Total force on entity a, N.
+    pub force: Vec3,
+    /// Normal force magnitude (≥ 0), N.
+    pub normal_force: Real,
+    /// Tangent normal stiffness, N/m (for the critical timestep and servo gain).
+    pub kn: Real,
+    /// Tangential stiffness, N/m.
+    pub kt: Real,
+}
+
+/// The shared kernel: normal dashpot and no-tension cut, tangential history rotated into the
+/// current contact plane, incremented, damped and capped at μ f_n (the LAMMPS/PFC scheme:
+/// when sliding, the stored elastic force is reset to what the cap allows).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate<L: ContactLaw>(
+    p: &PairParams,
+    un: Real,
+    r_eff: Real,
+    m_eff: Real,
+    n: &Vec3,
+    vrel: &Vec3,
+    h: &mut Vec3,
+    dt: Real,
+) -> ContactOut {
+    // Keep the history tangential to the rotated contact plane, preserving its magnitude.
+    let h_mag2 = h.norm_squared();
+    if h_mag2 > 0.0 {
+        let ht = *h - n * n.dot(h);
+        let ht2 = ht.norm_squared();
+        *h = if ht2 > 0.0 { ht * (h_mag2 / ht2).sqrt() } else { Vec3::zeros() };
+    }
+    let vn = vrel.dot(n);
+    let vt = vrel - n * vn;
+    let (fn_el, kn) = L::normal(p, un, r_eff);
+    let damp_n = if p.beta_n > 0.0 { 2.0 * p.beta_n * (m_eff * kn).sqrt() } else { 0.0 };
+    let fn_total = (fn_el - damp_n * vn).max(0.0);
+    let kt = L::shear_stiffness(p, un, r_eff, fn_el, h.norm());
+    *h -= vt * (kt * dt);
+    let damp_t = if p.beta_s > 0.0 { 2.0 * p.beta_s * (m_eff * kt).sqrt() } else { 0.0 };
+    let mut ft = *h - vt * damp_t;
+    let limit = p.friction * fn_total;
+    let ft2 = ft.norm_squared();
+    if ft2 > limit * limit {
+        ft *= limit / ft2.sqrt();
+        *h = ft + vt * damp_t;
+    }
+    ContactOut { force: n * fn_total + ft, normal_force: fn_total, kn, kt }
+}
+
+/// Damping ratio β (fraction of critical) that gives restitution coefficient `e` for a normal
+/// impact under `law`, with the no-tension cut (the contact ends when the force reaches zero).
+///
+/// Linear: the overlap obeys x'' + 2βω x' + ω² x = 0, x(t) = v₀/ω_d e^(−βωt) sin(ω_d t);
+/// the force k x + c x' first vanishes at ω_d t* = π − atan2(2β√(1−β²), 1−2β²) and
+/// e = −x'(t*)/v₀. Hertz: c = 2β √(m* k_n(x)) with the tangent stiffness, which makes e
+/// independent of the impact velocity (Tsuji et al. 1992); e(β) is integrated numerically in
+/// dimensionless form. Both are inverted by bisection to 1e-12.
+pub fn damping_ratio_for_restitution(law: LawKind, e: Real) -> CoreResult<Real> {
+    if !(e.is_finite() && e > 0.0 && e <= 1.0) {
+        return Err(CoreError::invalid("restitution", format!("expected 0 < e <= 1, got {e}")));
+    }
+    if e == 1.0 {
+        return Ok(0.0);
+    }
+    let f = |beta: Real| match law {
+        LawKind::Linear => restitution_linear(beta),
+        LawKind::Hertz => restitution_hertz(beta),
+    };
+    // e(β) decreases monotonically from 1 at β = 0.
+    let (mut lo, mut hi) = (0.0, 0.999);
+    if f(hi) > e {
+        return Err(CoreError::invalid("restitution", format!("{e} is below what a dashpot gives")));
+    }
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) > e {
+            lo = mid
+        } else {
+            hi = mid
+        }
+        if hi - lo < 1e-12 {
+            break;
+        }
+    }
+    Ok(0.5 * (lo + hi))
+}
+
+/// Restitution of a linear spring-dashpot with damping ratio `beta` and no tension.
+pub fn restitution_linear(beta: Real) -> Real {
+    if beta <= 0.0 {
+        return 1.0;
+    }
+    let wd = (1.0 - beta * beta).sqrt(); // ω_d / ω
+    let s = std::f64::consts::PI - (2.0 * beta * wd).atan2(1.0 - 2.0 * beta * beta);
+    // x'(t)/v0 = e^{-βωt} (cos ω_d t − β/√(1−β²) sin ω_d t), ωt = s / wd.
+    let decay = (-beta * s / wd).exp();
+    -(decay * (s.cos() - beta / wd * s.sin()))
+}
+
+/// Restitution of a Hertz contact with damping c = 2β√(m* k_n(x)), no tension, integrated
+/// in dimensionless form x'' = −x^{3/2} − 2β √(3/2) x^{1/4} x' (RK4, 20,000 steps per
+/// contact duration).
+pub fn restitution_hertz(beta: Real) -> Real {
+    if beta <= 0.0 {
+        return 1.0;
+    }
+    // With F = K x^{3/2}, k = 3/2 K x^{1/2}, units where m* = K = v0 = 1.
+    let c = 2.0 * beta * 1.5f64.sqrt();
+    let acc = |x: Real, v: Real| {
+        let xp = x.max(0.0);
+        let f = xp.powf(1.5) + c * xp.powf(0.25) * v;
+        -f.max(0.0)
+    };
+    let (mut x, mut v) = (0.0f64, 1.0f64);
+    let h = 3.3 / 20000.0; // undamped duration is about 3.22 in these units
+    for _ in 0..200_000 {
+        let (k1x, k1v) = (v, acc(x, v));
+        let (k2x, k2v) = (v + 0.5 * h * k1v, acc(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
+        let (k3x, k3v) = (v + 0.5 * h * k2v, acc(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
+        let (k4x, k4v) = (v + h * k3v, acc(x + h * k3x, v + h * k3v));
+        x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        // Contact over once the ball moves apart with zero force (x<=0, or force cut).
+        if v < 0.0 && (x <= 0.0 || x.powf(1.5) + c * x.powf(0.25) * v <= 0.0) {
+            return -v;
+        }
+    }
+    -v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn restitution_maps_invert() {
+        for law in [LawKind::Linear, LawKind::Hertz] {
+            for e in [0.2, 0.5, 0.8, 0.98] {
+                let b = damping_ratio_for_restitution(law, e).unwrap();
+                let back = match law {
+                    LawKind::Linear => restitution_linear(b),
+                    LawKind::Hertz => restitution_hertz(b),
+                };
+                assert!((back - e).abs() < 1e-9, "{law:?} {e} -> {b} -> {back}");
+            }
+        }
+        // Small damping: linear e ≈ exp(−πβ) (the tension cut matters little).
+        let b = 0.01;
+        assert!((restitution_linear(b) - (-std::f64::consts::PI * b).exp()).abs() < 1e-3);
+    }
+}

@@ -1,0 +1,395 @@
+//! Contact detection: a cell grid plus a Verlet skin.
+//!
+//! Candidate pairs (centre distance < R_i + R_j + skin, minimum image on periodic axes) are
+//! stored once, by their *owner* — the ball of lower index — in chunks of [`CHUNK`] balls, so a
+//! rebuild can replace one chunk at a time (peak memory: one extra chunk) and the force pass
+//! can write each pair's new history from exactly one thread. The other ball of a pair finds it
+//! through the `foreign` adjacency. Ball–wall candidates are owned by the ball, with the wall
+//! index tagged by [`WALL_BIT`]. A pair's tangential history survives rebuilds by a merge of
+//! the old and new sorted lists of its owner.
+
+use super::domain::Domain;
+use super::error::{CoreError, CoreResult};
+use super::math::{Real, Vec3};
+use super::walls::Wall;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Balls per chunk. Fixed, so results never depend on the thread count.
+pub const CHUNK: usize = 1024;
+/// Tag of a wall index in a pair's `other` field.
+pub const WALL_BIT: u32 = 1 << 31;
+
+/// The pairs owned by one chunk of balls.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct PairChunk {
+    /// Local offsets: the pairs of the chunk's ball `l` are `off[l]..off[l+1]`.
+    pub off: Vec<u32>,
+    /// Other entity of each pair: a ball index (> owner) or `WALL_BIT | wall index`.
+    pub other: Vec<u32>,
+    /// Tangential history (elastic tangential force on the owner), N.
+    pub hist: Vec<Vec3>,
+}
+
+impl PairChunk {
+    /// The pair range of local ball `l`.
+    #[inline]
+    pub fn range(&self, l: usize) -> std::ops::Range<usize> {
+        self.off[l] as usize..self.off[l + 1] as usize
+    }
+}
+
+/// Candidate pairs and their history, plus the derived foreign adjacency.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Neighbors {
+    /// Owned pairs, chunked by owner.
+    pub chunks: Vec<PairChunk>,
+    /// Scratch: next history, same shape as `chunks[c].hist` (swapped after a good step).
+    #[serde(skip)]
+    pub hist_next: Vec<Vec<Vec3>>,
+    /// For each ball, the pairs it belongs to as the non-owner: `foreign[foreign_off[i]..]`,
+    /// each (owner index, index of the pair in the owner's chunk).
+    #[serde(skip)]
+    pub foreign_off: Vec<u32>,
+    /// See `foreign_off`.
+    #[serde(skip)]
+    pub foreign: Vec<(u32, u32)>,
+    /// Verlet skin used by the last rebuild, m.
+    pub skin: Real,
+    /// Upper bound of any ball's displacement since the last rebuild, m.
+    pub drift: Real,
+    /// The lists must be rebuilt before the next force pass.
+    #[serde(skip)]
+    pub dirty: bool,
+    /// Number of balls the lists were built for.
+    pub built_for: usize,
+    /// Number of rebuilds so far (diagnostics).
+    pub rebuilds: u64,
+}
+
+/// What a rebuild needs to know about the balls.
+pub struct BallView<'a> {
+    /// Centres, m.
+    pub pos: &'a [Vec3],
+    /// Radii, m.
+    pub radius: &'a [Real],
+}
+
+/// A uniform grid of cells over the balls (or the periodic domain).
+struct Grid {
+    lo: Vec3,
+    inv_cell: Vec3,
+    dims: [usize; 3],
+    periodic: [bool; 3],
+    start: Vec<u32>,
+    balls: Vec<u32>,
+}
+
+impl Grid {
+    fn build(b: &BallView, domain: &Domain, cell_min: Real) -> Grid {
+        let n = b.pos.len();
+        let mut lo = Vec3::repeat(Real::INFINITY);
+        let mut hi = Vec3::repeat(Real::NEG_INFINITY);
+        for p in b.pos {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        let mut periodic = [false; 3];
+        for k in 0..3 {
+            if domain.periodic(k) {
+                lo[k] = domain.lo[k];
+                hi[k] = domain.hi[k];
+                periodic[k] = true;
+            }
+        }
+        // Enough cells to be O(N), never so many that empty cells dominate.
+        let max_cells = (4 * n + 64) as Real;
+        let mut cell = cell_min;
+        let count = |c: Real| -> Real {
+            (0..3).map(|k| ((hi[k] - lo[k]) / c).floor().max(1.0)).product::<Real>()
+        };
+        while count(cell) > max_cells {
+            cell *= 1.26;
+        }
+        let mut dims = [1usize; 3];
+        let mut inv_cell = Vec3::zeros();
+        for k in 0..3 {
+            let len = (hi[k] - lo[k]).max(0.0);
+            let d = ((len / cell).floor() as usize).max(1);
+            dims[k] = d;
+            // Periodic axes: cells tile the period exactly. Others: cells of size `cell`.
+            inv_cell[k] = if periodic[k] { d as Real / len } else { 1.0 / cell };
+        }
+        let mut g = Grid { lo, inv_cell, dims, periodic, start: Vec::new(), balls: Vec::new() };
+        let ncell = dims[0] * dims[1] * dims[2];
+        let cells: Vec<u32> = b.pos.par_iter().map(|p| g.cell_of(p) as u32).collect();
+        let mut start = vec![0u32; ncell + 1];
+        for &c in &cells {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut balls = vec![0u32; n];
+        for (i, &c) in cells.iter().enumerate() {
+            balls[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        g.start = start;
+        g.balls = balls;
+        g
+    }
+
+    #[inline]
+    fn coord(&self, p: &Vec3, k: usize) -> usize {
+        let c = ((p[k] - self.lo[k]) * self.inv_cell[k]).floor();
+        (c.max(0.0) as usize).min(self.dims[k] - 1)
+    }
+
+    #[inline]
+    fn cell_of(&self, p: &Vec3) -> usize {
+        let (x, y, z) = (self.coord(p, 0), self.coord(p, 1), self.coord(p, 2));
+        (z * self.dims[1] + y) * self.dims[0] + x
+    }
+
+    /// The distinct cells around `p` (27 at most), wrapping periodic axes.
+    fn neighbourhood(&self, p: &Vec3, out: &mut Vec<usize>) {
+        out.clear();
+        let mut axis: [[Option<usize>; 3]; 3] = [[None; 3]; 3];
+        for k in 0..3 {
+            let c = self.coord(p, k) as isize;
+            let d = self.dims[k] as isize;
+            for (s, off) in [-1isize, 0, 1].iter().enumerate() {
+                let mut q = c + off;
+                if self.periodic[k] {
+                    q = q.rem_euclid(d);
+                } else if q < 0 || q >= d {
+                    continue;
+                }
+                let q = q as usize;
+                if !axis[k][..s].contains(&Some(q)) {
+                    axis[k][s] = Some(q);
+                }
+            }
+        }
+        for z in axis[2].iter().flatten() {
+            for y in axis[1].iter().flatten() {
+                for x in axis[0].iter().flatten() {
+                    out.push((z * self.dims[1] + y) * self.dims[0] + x);
+                }
+            }
+        }
+    }
+}
+
+impl Neighbors {
+    /// Number of owned pairs (candidates, touching or not).
+    pub fn pair_count(&self) -> usize {
+        self.chunks.iter().map(|c| c.other.len()).sum()
+    }
+
+    /// Bytes held (capacity), for the memory benchmark.
+    pub fn heap_bytes(&self) -> usize {
+        let mut b = 0;
+        for c in &self.chunks {
+            b += c.off.capacity() * 4 + c.other.capacity() * 4 + c.hist.capacity() * 24;
+        }
+        for h in &self.hist_next {
+            b += h.capacity() * 24;
+        }
+        b + self.foreign_off.capacity() * 4 + self.foreign.capacity() * 8
+    }
+
+    /// Rebuild the candidate lists for the current positions, carrying tangential history.
+    pub fn rebuild(
+        &mut self,
+        balls: &BallView,
+        walls: &[Wall],
+        domain: &Domain,
+        skin: Real,
+    ) -> CoreResult<()> {
+        let n = balls.pos.len();
+        let r_max = balls.radius.iter().cloned().fold(0.0, Real::max);
+        let cutoff = 2.0 * r_max + skin;
+        for k in 0..3 {
+            if domain.periodic(k) && domain.length(k) < 2.0 * cutoff {
+                return Err(CoreError::State(format!(
+                    "periodic axis {} is {:.4e} m long, shorter than twice the contact range \
+                     (2 x {:.4e} m = largest diameter + skin): make the domain wider",
+                    ["x", "y", "z"][k],
+                    domain.length(k),
+                    cutoff
+                )));
+            }
+        }
+        let periodic = domain.periodic_lengths();
+        let grid = if n > 0 { Some(Grid::build(balls, domain, cutoff)) } else { None };
+        let nchunks = n.div_ceil(CHUNK);
+        let same_layout = self.chunks.len() == nchunks && self.built_for == n;
+        let build_chunk = |c: usize, old: Option<&PairChunk>| -> PairChunk {
+            let lo = c * CHUNK;
+            let hi = (lo + CHUNK).min(n);
+            let mut out = PairChunk { off: Vec::with_capacity(hi - lo + 1), ..Default::default() };
+            out.off.push(0);
+            let mut cells = Vec::with_capacity(27);
+            let mut cand: Vec<u32> = Vec::with_capacity(64);
+            let grid = grid.as_ref().expect("balls exist");
+            for i in lo..hi {
+                cand.clear();
+                let xi = balls.pos[i];
+                let ri = balls.radius[i];
+                grid.neighbourhood(&xi, &mut cells);
+                for &cell in &cells {
+                    let s = grid.start[cell] as usize..grid.start[cell + 1] as usize;
+                    for &j in &grid.balls[s] {
+                        if (j as usize) <= i {
+                            continue;
+                        }
+                        let reach = ri + balls.radius[j as usize] + skin;
+                        let d = domain.separation(&xi, &balls.pos[j as usize], &periodic);
+                        if d.norm_squared() < reach * reach {
+                            cand.push(j);
+                        }
+                    }
+                }
+                cand.sort_unstable();
+                for (w, wall) in walls.iter().enumerate() {
+                    if wall.closest(&xi, ri + skin).is_some() {
+                        cand.push(WALL_BIT | w as u32);
+                    }
+                }
+                // Merge with the old sorted list of ball i to carry the history.
+                let (old_other, old_hist): (&[u32], &[Vec3]) = match old {
+                    Some(o) if i - lo + 1 < o.off.len() => {
+                        let r = o.range(i - lo);
+                        (&o.other[r.clone()], &o.hist[r])
+                    }
+                    _ => (&[], &[]),
+                };
+                let mut k = 0;
+                for &j in &cand {
+                    while k < old_other.len() && old_other[k] < j {
+                        k += 1;
+                    }
+                    let h = if k < old_other.len() && old_other[k] == j {
+                        old_hist[k]
+                    } else {
+                        Vec3::zeros()
+                    };
+                    out.other.push(j);
+                    out.hist.push(h);
+                }
+                out.off.push(out.other.len() as u32);
+            }
+            out.other.shrink_to_fit();
+            out.hist.shrink_to_fit();
+            out
+        };
+        if same_layout {
+            // Each chunk reads only its own old lists: replace in place, one chunk at a time.
+            self.chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
+                let fresh = build_chunk(c, Some(chunk));
+                *chunk = fresh;
+            });
+        } else {
+            let old = std::mem::take(&mut self.chunks);
+            let old_ref = &old;
+            let lookup = |c: usize| -> Option<&PairChunk> { old_ref.get(c) };
+            self.chunks = (0..nchunks).into_par_iter().map(|c| build_chunk(c, lookup(c))).collect();
+        }
+        self.hist_next = self.chunks.iter().map(|c| vec![Vec3::zeros(); c.hist.len()]).collect();
+        self.build_foreign(n);
+        self.skin = skin;
+        self.drift = 0.0;
+        self.dirty = false;
+        self.built_for = n;
+        self.rebuilds += 1;
+        Ok(())
+    }
+
+    /// Transpose the owned ball–ball pairs into each ball's list of foreign pairs.
+    fn build_foreign(&mut self, n: usize) {
+        self.foreign = Vec::new();
+        let mut off = vec![0u32; n + 1];
+        for chunk in &self.chunks {
+            for &o in &chunk.other {
+                if o & WALL_BIT == 0 {
+                    off[o as usize + 1] += 1;
+                }
+            }
+        }
+        for i in 0..n {
+            off[i + 1] += off[i];
+        }
+        let mut fill: Vec<u32> = off[..n].to_vec();
+        let mut foreign = vec![(0u32, 0u32); off[n] as usize];
+        for (c, chunk) in self.chunks.iter().enumerate() {
+            for l in 0..chunk.off.len() - 1 {
+                let owner = (c * CHUNK + l) as u32;
+                for k in chunk.range(l) {
+                    let o = chunk.other[k];
+                    if o & WALL_BIT == 0 {
+                        let slot = &mut fill[o as usize];
+                        foreign[*slot as usize] = (owner, k as u32);
+                        *slot += 1;
+                    }
+                }
+            }
+        }
+        self.foreign_off = off;
+        self.foreign = foreign;
+    }
+
+    /// Renumber after balls were deleted (`map`: old index → new, `u32::MAX` deleted) and/or
+    /// walls deleted (`wall_map`: old wall index → new, `u32::MAX` deleted). Keeps history.
+    pub fn remap(&mut self, map: Option<&[u32]>, wall_map: Option<&[u32]>) {
+        let old = std::mem::take(&mut self.chunks);
+        let n_old = map.map(|m| m.len()).unwrap_or(self.built_for);
+        let n_new = map.map(|m| m.iter().filter(|&&x| x != u32::MAX).count()).unwrap_or(n_old);
+        let mut chunks: Vec<PairChunk> = (0..n_new.div_ceil(CHUNK))
+            .map(|_| PairChunk { off: vec![0], ..Default::default() })
+            .collect();
+        for (c, chunk) in old.iter().enumerate() {
+            for l in 0..chunk.off.len().saturating_sub(1) {
+                let i_old = c * CHUNK + l;
+                let i_new = match map {
+                    Some(m) => m[i_old],
+                    None => i_old as u32,
+                };
+                if i_new == u32::MAX {
+                    continue;
+                }
+                let dst = &mut chunks[i_new as usize / CHUNK];
+                for k in chunk.range(l) {
+                    let o = chunk.other[k];
+                    let o_new = if o & WALL_BIT != 0 {
+                        match wall_map {
+                            Some(wm) => match wm[(o & !WALL_BIT) as usize] {
+                                u32::MAX => continue,
+                                w => WALL_BIT | w,
+                            },
+                            None => o,
+                        }
+                    } else {
+                        match map {
+                            Some(m) => m[o as usize],
+                            None => o,
+                        }
+                    };
+                    if o_new == u32::MAX {
+                        continue;
+                    }
+                    dst.other.push(o_new);
+                    dst.hist.push(chunk.hist[k]);
+                }
+                dst.off.push(dst.other.len() as u32);
+            }
+        }
+        self.chunks = chunks;
+        self.built_for = n_new;
+        self.hist_next = self.chunks.iter().map(|c| vec![Vec3::zeros(); c.hist.len()]).collect();
+        self.build_foreign(n_new);
+        self.dirty = true;
+    }
+}

@@ -1,0 +1,32 @@
+//! The one place that names the vector crate: the rest of ballast says `Real` and `Vec3`.
+
+/// Floating-point type of every physical quantity.
+pub type Real = f64;
+/// A 3-vector (position in m, velocity in m/s, force in N, ...).
+pub type Vec3 = nalgebra::Vector3<Real>;
+
+/// π.
+pub const PI: Real = std::f64::consts::PI;
+
+/// `Vec3::new` without naming nalgebra.
+#[inline]
+pub fn vec3(x: Real, y: Real, z: Real) -> Vec3 {
+    Vec3::new(x, y, z)
+}
+
+/// True when every component is finite.
+#[inline]
+pub fn finite(v: &Vec3) -> bool {
+    v.x.is_finite() && v.y.is_finite() && v.z.is_finite()
+}
+
+/// Rotate `v` by the rotation vector `theta` (axis times angle, rad), Rodrigues' formula.
+pub fn rotate(v: &Vec3, theta: &Vec3) -> Vec3 {
+    let angle = theta.norm();
+    if angle < 1e-300 {
+        return *v;
+    }
+    let k = theta / angle;
+    let (s, c) = angle.sin_cos();
+    v * c + k.cross(v) * s + k * (k.dot(v) * (1.0 - c))
+}

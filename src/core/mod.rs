@@ -1,0 +1,20 @@
+//! The DEM core: world, detection, contact laws, integration. Knows nothing of Rhai or the CLI.
+
+pub mod balls;
+pub mod contact;
+pub mod detect;
+pub mod domain;
+pub mod error;
+pub mod math;
+pub mod rng;
+pub mod step;
+pub mod walls;
+pub mod world;
+
+pub use balls::Balls;
+pub use contact::{LawKind, Material};
+pub use domain::Condition;
+pub use error::{CoreError, CoreResult};
+pub use math::{vec3, Real, Vec3};
+pub use walls::{Servo, ServoTarget, Wall, WallShape};
+pub use world::{Timestep, World};

@@ -1,0 +1,827 @@
+//! The model: balls, walls, domain, contact laws and time. Everything here is the state a save
+//! holds; scratch (the contact grid, parameter tables, the thread pool) lives beside it.
+
+use super::balls::{BallSpec, Balls};
+use super::contact::{HertzMindlin, LawKind, Linear, Material, PairParams};
+use super::detect::{BallView, Neighbors, WALL_BIT};
+use super::domain::{Condition, Domain};
+use super::error::{finite_value, non_negative, positive, CoreError, CoreResult};
+use super::math::{finite, Real, Vec3};
+use super::rng::Rng;
+use super::step::{force_pass, integrate, ForceCtx, PassSums};
+use super::walls::{ServoTarget, Wall, WallShape};
+use serde::{Deserialize, Serialize};
+
+/// How the timestep is chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Timestep {
+    /// Critical timestep (eq. 3.19) times `safety`, re-evaluated every step.
+    Auto {
+        /// Safety factor, dimensionless (default 0.8).
+        safety: Real,
+    },
+    /// A fixed timestep, s.
+    Fixed(Real),
+}
+
+/// Statistics of the last force pass.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct StepStats {
+    /// Number of touching contacts (ball–ball and ball–wall).
+    pub contacts: u64,
+    /// Mean contact force magnitude, N.
+    pub mean_contact_force: Real,
+    /// Largest contact force magnitude, N.
+    pub max_contact_force: Real,
+    /// Mean unbalanced force over free balls, N.
+    pub mean_unbalanced_force: Real,
+    /// Critical timestep of the last pass (without the safety factor), s.
+    pub dt_critical: Real,
+}
+
+/// Scratch that is never saved.
+#[derive(Default)]
+struct Runtime {
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+    tables_dirty: bool,
+    pair_table: Vec<PairParams>,
+    wall_table: Vec<PairParams>,
+    k_ref: Vec<Real>,
+}
+
+impl Clone for Runtime {
+    fn clone(&self) -> Self {
+        Runtime { tables_dirty: true, ..Default::default() }
+    }
+}
+
+impl std::fmt::Debug for Runtime {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Runtime(threads={})", self.threads)
+    }
+}
+
+/// Default density of new balls, kg/m³ (quartz sand).
+pub const DEFAULT_DENSITY: Real = 2650.0;
+/// Default local damping of new balls. PFC's default is 0.7 for quasi-static packing; ballast
+/// starts at 0 so dynamic tests (impacts, restitution) are undamped unless asked for; the
+/// packing workflows set 0.7 explicitly.
+pub const DEFAULT_LOCAL_DAMPING: Real = 0.0;
+
+/// The model.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct World {
+    /// All balls.
+    pub balls: Balls,
+    /// All walls, in creation order.
+    pub walls: Vec<Wall>,
+    /// The domain.
+    pub domain: Domain,
+    /// The contact law of every contact.
+    pub law: LawKind,
+    /// Group names; a ball's group is an index here. Group 0 is "default".
+    pub groups: Vec<String>,
+    /// Contact material of each group.
+    pub materials: Vec<Material>,
+    /// Gravity, m/s².
+    pub gravity: Vec3,
+    /// Timestep rule.
+    pub timestep: Timestep,
+    /// Timestep of the next step, s.
+    pub dt: Real,
+    /// Model time, s.
+    pub time: Real,
+    /// Steps taken.
+    pub step: u64,
+    /// Global viscous damping coefficient c (force −c m v), 1/s.
+    pub viscous_damping: Real,
+    /// Verlet skin as a fraction of the mean ball diameter, dimensionless.
+    pub skin_fraction: Real,
+    /// Random generator.
+    pub rng: Rng,
+    /// Seed the generator was last set from.
+    pub seed: u64,
+    /// Contact lists and their tangential history.
+    pub neighbors: Neighbors,
+    /// Statistics of the last force pass.
+    pub stats: StepStats,
+    #[serde(skip)]
+    runtime: Runtime,
+}
+
+impl Default for World {
+    fn default() -> Self {
+        World::new()
+    }
+}
+
+impl World {
+    /// An empty model: no gravity, linear law with default material, automatic timestep.
+    pub fn new() -> Self {
+        World {
+            balls: Balls::default(),
+            walls: Vec::new(),
+            domain: Domain::default(),
+            law: LawKind::Linear,
+            groups: vec!["default".to_string()],
+            materials: vec![Material::default()],
+            gravity: Vec3::zeros(),
+            timestep: Timestep::Auto { safety: 0.8 },
+            dt: 0.0,
+            time: 0.0,
+            step: 0,
+            viscous_damping: 0.0,
+            skin_fraction: 0.1,
+            rng: Rng::new(0),
+            seed: 0,
+            neighbors: Neighbors { dirty: true, ..Default::default() },
+            stats: StepStats::default(),
+            runtime: Runtime { tables_dirty: true, ..Default::default() },
+        }
+    }
+
+    // ----- configuration -------------------------------------------------------------------
+
+    /// Worker threads for the parallel passes (0: rayon's default). Results do not depend on it.
+    pub fn set_threads(&mut self, n: usize) -> CoreResult<()> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| CoreError::State(format!("cannot start {n} threads: {e}")))?;
+        self.runtime.pool = Some(pool);
+        self.runtime.threads = n;
+        Ok(())
+    }
+
+    /// Threads in use (0: rayon's default).
+    pub fn threads(&self) -> usize {
+        self.runtime.threads
+    }
+
+    /// Set the random seed.
+    pub fn set_seed(&mut self, seed: u64) {
+        self.seed = seed;
+        self.rng = Rng::new(seed);
+    }
+
+    /// Set gravity, m/s².
+    pub fn set_gravity(&mut self, g: Vec3) -> CoreResult<()> {
+        if !finite(&g) {
+            return Err(CoreError::invalid("gravity", "components must be finite"));
+        }
+        self.gravity = g;
+        Ok(())
+    }
+
+    /// Set the timestep rule.
+    pub fn set_timestep(&mut self, t: Timestep) -> CoreResult<()> {
+        match t {
+            Timestep::Auto { safety } => {
+                if !(safety > 0.0 && safety <= 1.0) {
+                    return Err(CoreError::invalid("safety", format!("expected 0 < s <= 1, got {safety}")));
+                }
+            }
+            Timestep::Fixed(dt) => {
+                positive("timestep", dt)?;
+            }
+        }
+        self.timestep = t;
+        if let Timestep::Fixed(dt) = t {
+            self.dt = dt;
+        }
+        Ok(())
+    }
+
+    /// Set the domain box and per-axis conditions.
+    pub fn set_domain(&mut self, lo: Vec3, hi: Vec3, condition: [Condition; 3]) -> CoreResult<()> {
+        for k in 0..3 {
+            finite_value("domain extent", lo[k])?;
+            finite_value("domain extent", hi[k])?;
+            if hi[k] <= lo[k] {
+                return Err(CoreError::invalid(
+                    "domain extent",
+                    format!("upper bound {} must exceed lower bound {} on axis {}", hi[k], lo[k], ["x", "y", "z"][k]),
+                ));
+            }
+        }
+        self.domain.lo = lo;
+        self.domain.hi = hi;
+        self.domain.condition = condition;
+        self.domain.bounded = true;
+        self.neighbors.dirty = true;
+        Ok(())
+    }
+
+    /// Set the global viscous damping coefficient, 1/s.
+    pub fn set_viscous_damping(&mut self, c: Real) -> CoreResult<()> {
+        self.viscous_damping = non_negative("viscous damping", c)?;
+        Ok(())
+    }
+
+    /// Index of a group, created if new.
+    pub fn group_id(&mut self, name: &str) -> CoreResult<u16> {
+        if let Some(i) = self.groups.iter().position(|g| g.eq_ignore_ascii_case(name)) {
+            return Ok(i as u16);
+        }
+        if self.groups.len() >= u16::MAX as usize {
+            return Err(CoreError::State("too many groups".into()));
+        }
+        self.groups.push(name.to_string());
+        let base = self.materials[0].clone();
+        self.materials.push(base);
+        self.runtime.tables_dirty = true;
+        Ok((self.groups.len() - 1) as u16)
+    }
+
+    /// Index of an existing group.
+    pub fn find_group(&self, name: &str) -> Option<u16> {
+        self.groups.iter().position(|g| g.eq_ignore_ascii_case(name)).map(|i| i as u16)
+    }
+
+    /// Install a contact law with the given material for one group (or all, `None`).
+    /// Changing the law kind applies to every group.
+    pub fn set_contact_model(&mut self, law: LawKind, material: Material, group: Option<u16>) -> CoreResult<()> {
+        material.validate()?;
+        if law != self.law && group.is_some() && self.groups.len() > 1 {
+            return Err(CoreError::State(format!(
+                "the model uses the {:?} law; a group cannot use another (install it without a range first)",
+                self.law
+            )));
+        }
+        self.law = law;
+        match group {
+            Some(g) => {
+                *self.materials.get_mut(g as usize).ok_or_else(|| CoreError::NotFound { kind: "group", name: g.to_string() })? =
+                    material
+            }
+            None => self.materials.iter_mut().for_each(|m| *m = material.clone()),
+        }
+        self.runtime.tables_dirty = true;
+        Ok(())
+    }
+
+    /// Change the friction of a group's (or every group's) material; live contacts follow.
+    pub fn set_friction(&mut self, mu: Real, group: Option<u16>) -> CoreResult<()> {
+        non_negative("friction", mu)?;
+        for (g, m) in self.materials.iter_mut().enumerate() {
+            if group.is_none_or(|x| x as usize == g) {
+                m.friction = mu;
+            }
+        }
+        self.runtime.tables_dirty = true;
+        Ok(())
+    }
+
+    /// Mark derived tables stale (after editing `materials` or wall materials directly).
+    pub fn invalidate_tables(&mut self) {
+        self.runtime.tables_dirty = true;
+    }
+
+    // ----- balls ---------------------------------------------------------------------------
+
+    /// Add a ball; returns its stable id.
+    pub fn add_ball(&mut self, pos: Vec3, radius: Real, density: Real, group: u16) -> CoreResult<u32> {
+        if !finite(&pos) {
+            return Err(CoreError::invalid("position", "components must be finite"));
+        }
+        positive("radius", radius)?;
+        positive("density", density)?;
+        if group as usize >= self.groups.len() {
+            return Err(CoreError::NotFound { kind: "group", name: group.to_string() });
+        }
+        self.neighbors.dirty = true;
+        Ok(self.balls.push(&BallSpec { pos, radius, density, group, damp: DEFAULT_LOCAL_DAMPING }))
+    }
+
+    /// Delete the balls with the given dense indices (between steps). History of the other
+    /// contacts is kept.
+    pub fn delete_balls(&mut self, indices: &[usize]) {
+        if indices.is_empty() {
+            return;
+        }
+        let mut keep = vec![true; self.balls.len()];
+        for &i in indices {
+            if i < keep.len() {
+                keep[i] = false;
+            }
+        }
+        let map = self.balls.retain(&keep);
+        self.neighbors.remap(Some(&map), None);
+    }
+
+    /// Set a ball's radius (index), m; keeps its density.
+    pub fn set_radius(&mut self, i: usize, r: Real) -> CoreResult<()> {
+        positive("radius", r)?;
+        let density = self.balls.density(i);
+        self.balls.radius[i] = r;
+        self.balls.mass[i] = density * super::balls::volume(r);
+        self.neighbors.dirty = true;
+        Ok(())
+    }
+
+    /// Set a ball's density (index), kg/m³.
+    pub fn set_density(&mut self, i: usize, rho: Real) -> CoreResult<()> {
+        positive("density", rho)?;
+        self.balls.mass[i] = rho * super::balls::volume(self.balls.radius[i]);
+        Ok(())
+    }
+
+    /// Set a ball's local damping coefficient α ∈ [0, 1).
+    pub fn set_local_damping(&mut self, i: usize, alpha: Real) -> CoreResult<()> {
+        if !(alpha.is_finite() && (0.0..1.0).contains(&alpha)) {
+            return Err(CoreError::invalid("damp", format!("expected 0 <= alpha < 1, got {alpha}")));
+        }
+        self.balls.damp[i] = alpha;
+        Ok(())
+    }
+
+    /// Move a ball (index) to `pos`, m.
+    pub fn set_position(&mut self, i: usize, pos: Vec3) -> CoreResult<()> {
+        if !finite(&pos) {
+            return Err(CoreError::invalid("position", "components must be finite"));
+        }
+        self.balls.pos[i] = pos;
+        self.neighbors.dirty = true;
+        Ok(())
+    }
+
+    /// Check a vector from user input.
+    pub fn check_vec(name: &str, v: Vec3) -> CoreResult<Vec3> {
+        if finite(&v) {
+            Ok(v)
+        } else {
+            Err(CoreError::invalid(name, "components must be finite"))
+        }
+    }
+
+    // ----- walls ---------------------------------------------------------------------------
+
+    /// Add a wall; names are unique (case-insensitive). Returns its index.
+    pub fn add_wall(&mut self, wall: Wall) -> CoreResult<usize> {
+        if wall.name.is_empty() {
+            return Err(CoreError::invalid("name", "a wall needs a name"));
+        }
+        if self.wall_index(&wall.name).is_some() {
+            return Err(CoreError::State(format!("a wall named '{}' exists already", wall.name)));
+        }
+        if !finite(&wall.point) || !finite(&wall.normal) || wall.normal.norm() < 0.999 {
+            return Err(CoreError::invalid("wall", "position and normal must be finite, normal non-zero"));
+        }
+        if let WallShape::Rect { half_u, half_v, .. } = wall.shape {
+            positive("extent", half_u)?;
+            positive("extent", half_v)?;
+        }
+        if let Some(m) = &wall.material {
+            m.validate()?;
+        }
+        if let Some(mu) = wall.friction {
+            non_negative("friction", mu)?;
+        }
+        self.walls.push(wall);
+        self.neighbors.dirty = true;
+        self.runtime.tables_dirty = true;
+        Ok(self.walls.len() - 1)
+    }
+
+    /// Index of the wall called `name` (case-insensitive).
+    pub fn wall_index(&self, name: &str) -> Option<usize> {
+        self.walls.iter().position(|w| w.name.eq_ignore_ascii_case(name))
+    }
+
+    /// Index of a wall or a NotFound error.
+    pub fn wall_required(&self, name: &str) -> CoreResult<usize> {
+        self.wall_index(name).ok_or_else(|| CoreError::NotFound { kind: "wall", name: name.to_string() })
+    }
+
+    /// Delete a wall by name.
+    pub fn delete_wall(&mut self, name: &str) -> CoreResult<()> {
+        let w = self.wall_required(name)?;
+        self.walls.remove(w);
+        let map: Vec<u32> = (0..=self.walls.len())
+            .map(|k| match k.cmp(&w) {
+                std::cmp::Ordering::Less => k as u32,
+                std::cmp::Ordering::Equal => u32::MAX,
+                std::cmp::Ordering::Greater => k as u32 - 1,
+            })
+            .collect();
+        self.neighbors.remap(None, Some(&map));
+        self.runtime.tables_dirty = true;
+        Ok(())
+    }
+
+    /// Loaded area of a wall for stress, m²: the given one, a rectangle's own, or for an
+    /// axis-aligned plane the domain's cross-section across its normal.
+    pub fn wall_area(&self, w: usize) -> Option<Real> {
+        let wall = &self.walls[w];
+        if let Some(a) = wall.area {
+            return Some(a);
+        }
+        match wall.shape {
+            WallShape::Rect { half_u, half_v, .. } => Some(4.0 * half_u * half_v),
+            WallShape::Plane => {
+                if !self.domain.bounded {
+                    return None;
+                }
+                let n = wall.normal;
+                let k = (0..3).find(|&k| n[k].abs() > 1.0 - 1e-9)?;
+                let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+                Some(self.domain.length(a) * self.domain.length(b))
+            }
+        }
+    }
+
+    /// Normal stress the balls exert on a wall (compression positive), Pa.
+    pub fn wall_stress(&self, w: usize) -> Option<Real> {
+        self.wall_area(w).map(|a| self.walls[w].normal_force() / a)
+    }
+
+    /// Start (or replace) a servo on a wall.
+    pub fn set_servo(&mut self, w: usize, target: ServoTarget, gain: Real, velocity_max: Real) -> CoreResult<()> {
+        if w >= self.walls.len() {
+            return Err(CoreError::NotFound { kind: "wall", name: w.to_string() });
+        }
+        match target {
+            ServoTarget::Stress(s) => {
+                non_negative("stress", s)?;
+                if self.wall_area(w).is_none() {
+                    return Err(CoreError::State(format!(
+                        "wall '{}' has no loaded area: give the domain extent or an area",
+                        self.walls[w].name
+                    )));
+                }
+            }
+            ServoTarget::Force(f) => {
+                non_negative("force", f)?;
+            }
+        }
+        positive("gain", gain)?;
+        positive("velocity-max", velocity_max)?;
+        self.walls[w].servo = Some(super::walls::Servo { target, gain, velocity_max });
+        Ok(())
+    }
+
+    // ----- stepping ------------------------------------------------------------------------
+
+    fn rebuild_tables(&mut self) {
+        let g = self.groups.len();
+        let nw = self.walls.len();
+        let mut pair = Vec::with_capacity(g * g);
+        for a in 0..g {
+            for b in 0..g {
+                pair.push(PairParams::mix(&self.materials[a], Some(&self.materials[b])));
+            }
+        }
+        let mut wall = Vec::with_capacity(g * nw);
+        for a in 0..g {
+            for w in &self.walls {
+                let mut p = PairParams::mix(&self.materials[a], w.material.as_ref());
+                if let Some(mu) = w.friction {
+                    let mu = if mu > 0.0 { mu } else { Real::INFINITY };
+                    p.friction = p.friction.min(mu);
+                }
+                wall.push(p);
+            }
+        }
+        // Stiffness of a ball with no contact, for the automatic timestep: linear kn; Hertz
+        // the tangent stiffness of a ball–ball contact at an overlap of 1 % of the radius of
+        // the group's smallest ball (taken from the balls present).
+        let mut k_ref = vec![0.0; g];
+        let mut r_min = vec![Real::INFINITY; g];
+        for (i, &gr) in self.balls.group.iter().enumerate() {
+            r_min[gr as usize] = r_min[gr as usize].min(self.balls.radius[i]);
+        }
+        for a in 0..g {
+            let p = &pair[a * g + a];
+            k_ref[a] = match self.law {
+                LawKind::Linear => p.kn,
+                LawKind::Hertz => {
+                    let r = if r_min[a].is_finite() { r_min[a] } else { 1e-3 };
+                    2.0 * p.e_star * (0.5 * r * 0.01 * r).sqrt()
+                }
+            };
+        }
+        self.runtime.pair_table = pair;
+        self.runtime.wall_table = wall;
+        self.runtime.k_ref = k_ref;
+        self.runtime.tables_dirty = false;
+    }
+
+    /// Rebuild contact lists now if they are stale.
+    pub fn ensure_neighbors(&mut self) -> CoreResult<()> {
+        if !self.neighbors.dirty
+            && self.neighbors.built_for == self.balls.len()
+            && self.neighbors.drift < 0.5 * self.neighbors.skin
+        {
+            return Ok(());
+        }
+        let n = self.balls.len();
+        let mean_r = if n > 0 { self.balls.radius.iter().sum::<Real>() / n as Real } else { 0.0 };
+        let skin = self.skin_fraction * 2.0 * mean_r;
+        let view = BallView { pos: &self.balls.pos, radius: &self.balls.radius };
+        let (nb, walls, domain) = (&mut self.neighbors, &self.walls, &self.domain);
+        match self.runtime.pool.as_ref() {
+            Some(pool) => pool.install(|| nb.rebuild(&view, walls, domain, skin)),
+            None => nb.rebuild(&view, walls, domain, skin),
+        }
+    }
+
+    /// Take one step. On error the model is as it was before the step (positions, velocities,
+    /// spins, contact history, walls, time); only the derived forces reflect the refused pass.
+    pub fn step(&mut self) -> CoreResult<()> {
+        if self.runtime.tables_dirty {
+            self.rebuild_tables();
+        }
+        self.ensure_neighbors()?;
+        if self.dt <= 0.0 {
+            self.dt = match self.timestep {
+                Timestep::Fixed(dt) => dt,
+                Timestep::Auto { safety } => safety * self.estimate_critical_dt(),
+            };
+        }
+        let want_dt = matches!(self.timestep, Timestep::Auto { .. });
+        let pool = self.runtime.pool.take();
+        let result = match pool.as_ref() {
+            Some(p) => p.install(|| self.step_inner(want_dt)),
+            None => self.step_inner(want_dt),
+        };
+        self.runtime.pool = pool;
+        result
+    }
+
+    fn step_inner(&mut self, want_dt: bool) -> CoreResult<()> {
+        let dt = self.dt;
+        let sums = {
+            let ctx = ForceCtx {
+                pos: &self.balls.pos,
+                vel: &self.balls.vel,
+                spin: &self.balls.spin,
+                radius: &self.balls.radius,
+                mass: &self.balls.mass,
+                damp: &self.balls.damp,
+                applied: &self.balls.force_applied,
+                fixity: &self.balls.fixity,
+                group: &self.balls.group,
+                walls: &self.walls,
+                pair_table: &self.runtime.pair_table,
+                wall_table: &self.runtime.wall_table,
+                groups: self.groups.len(),
+                periodic: self.domain.periodic_lengths(),
+                domain: &self.domain,
+                gravity: self.gravity,
+                viscous: self.viscous_damping,
+                dt,
+                k_ref: &self.runtime.k_ref,
+            };
+            let (f, t) = (&mut self.balls.force, &mut self.balls.torque);
+            match self.law {
+                LawKind::Linear => force_pass::<Linear>(&ctx, &mut self.neighbors, f, t, want_dt),
+                LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, &mut self.neighbors, f, t, want_dt),
+            }
+        };
+        if let Some((i, why)) = &sums.bad {
+            return Err(CoreError::Unstable {
+                step: self.step + 1,
+                ball_id: self.balls.id[*i],
+                message: format!(
+                    "{why}; the timestep {dt:.3e} s is likely too large for the contact stiffness \
+                     (critical {:.3e} s) or the overlap too big; the step was not taken",
+                    sums.dt_crit
+                ),
+            });
+        }
+        // Commit: the new history becomes current.
+        for (chunk, next) in self.neighbors.chunks.iter_mut().zip(self.neighbors.hist_next.iter_mut()) {
+            std::mem::swap(&mut chunk.hist, next);
+        }
+        self.record(&sums);
+        self.servo_control();
+        let out = integrate(
+            &mut self.balls.pos,
+            &mut self.balls.vel,
+            &mut self.balls.spin,
+            &self.balls.force,
+            &self.balls.torque,
+            &self.balls.mass,
+            &self.balls.radius,
+            &self.balls.fixity,
+            &self.domain,
+            dt,
+        );
+        let mut wall_speed: Real = 0.0;
+        for w in self.walls.iter_mut() {
+            w.advance(dt);
+            wall_speed = wall_speed.max(w.vel.norm() + w.spin.norm() * 1.0);
+        }
+        self.neighbors.drift += (out.max_speed + wall_speed) * dt;
+        self.time += dt;
+        self.step += 1;
+        if !out.destroyed.is_empty() {
+            let mut idx = Vec::with_capacity(out.destroyed.len());
+            for &(i, face) in &out.destroyed {
+                self.domain.produced[face] += 1;
+                idx.push(i);
+            }
+            self.delete_balls(&idx);
+        }
+        if let Timestep::Auto { safety } = self.timestep {
+            if sums.dt_crit.is_finite() {
+                self.dt = safety * sums.dt_crit;
+            }
+        }
+        Ok(())
+    }
+
+    fn record(&mut self, s: &PassSums) {
+        for (w, wall) in self.walls.iter_mut().enumerate() {
+            wall.force = s.wall_force[w];
+            wall.stiffness_sum = s.wall_k[w];
+            wall.contact_count = s.wall_count[w];
+        }
+        self.stats = StepStats {
+            contacts: s.contacts,
+            mean_contact_force: if s.contacts > 0 { s.contact_force_sum / s.contacts as Real } else { 0.0 },
+            max_contact_force: s.contact_force_max,
+            mean_unbalanced_force: if s.free_balls > 0 { s.unbalanced_sum / s.free_balls as Real } else { 0.0 },
+            dt_critical: s.dt_crit,
+        };
+    }
+
+    /// Servo (SPEC §4): v = G (σ_target − σ_measured) along the wall's normal (which points into
+    /// the pack), G = α A / (k_n,total Δt), |v| ≤ v_max; with no contacts, v = v_max: the wall
+    /// advances while the pack pushes back less than the target and retreats when it pushes more.
+    fn servo_control(&mut self) {
+        let dt = self.dt;
+        for w in 0..self.walls.len() {
+            let Some(servo) = self.walls[w].servo.clone() else { continue };
+            let wall = &self.walls[w];
+            let (measured, target, area) = match servo.target {
+                ServoTarget::Stress(s) => {
+                    let a = self.wall_area(w).unwrap_or(1.0);
+                    (wall.normal_force() / a, s, a)
+                }
+                ServoTarget::Force(f) => (wall.normal_force(), f, 1.0),
+            };
+            let speed = if wall.stiffness_sum > 0.0 {
+                let gain = servo.gain * area / (wall.stiffness_sum * dt);
+                (gain * (target - measured)).clamp(-servo.velocity_max, servo.velocity_max)
+            } else {
+                servo.velocity_max
+            };
+            let n = wall.normal;
+            self.walls[w].vel = n * speed;
+        }
+    }
+
+    /// Critical timestep estimate before any force pass (no contacts known): from the
+    /// reference stiffness of each ball's group, s.
+    pub fn estimate_critical_dt(&mut self) -> Real {
+        if self.runtime.tables_dirty {
+            self.rebuild_tables();
+        }
+        let mut dt = Real::INFINITY;
+        for i in 0..self.balls.len() {
+            let k = self.runtime.k_ref[self.balls.group[i] as usize];
+            // A ball in a dense pack has ~6–12 contacts: take 12 reference springs.
+            dt = dt.min((self.balls.mass[i] / (12.0 * k)).sqrt());
+        }
+        if dt.is_finite() {
+            dt
+        } else {
+            1e-6
+        }
+    }
+
+    /// Take `n` steps, stopping early (returning `Ok(false)`) when `interrupted` says so.
+    pub fn cycle(&mut self, n: u64, mut interrupted: impl FnMut(&World) -> bool) -> CoreResult<bool> {
+        for _ in 0..n {
+            if interrupted(self) {
+                return Ok(false);
+            }
+            self.step()?;
+        }
+        Ok(true)
+    }
+
+    // ----- measurements --------------------------------------------------------------------
+
+    /// Mean unbalanced force over mean contact force (PFC's mechanical ratio); infinite with
+    /// no contacts.
+    pub fn unbalanced_ratio(&self) -> Real {
+        if self.stats.mean_contact_force > 0.0 {
+            self.stats.mean_unbalanced_force / self.stats.mean_contact_force
+        } else {
+            Real::INFINITY
+        }
+    }
+
+    /// Kinetic energy (translation and rotation), J.
+    pub fn kinetic_energy(&self) -> Real {
+        let b = &self.balls;
+        (0..b.len())
+            .map(|i| 0.5 * b.mass[i] * b.vel[i].norm_squared() + 0.5 * b.inertia(i) * b.spin[i].norm_squared())
+            .sum()
+    }
+
+    /// Balls deleted at destroy faces.
+    pub fn produced(&self) -> u64 {
+        self.domain.produced_total()
+    }
+
+    /// Touching contacts, recomputed from the current geometry and stored history.
+    pub fn contacts(&self) -> Vec<ContactInfo> {
+        let mut out = Vec::new();
+        let periodic = self.domain.periodic_lengths();
+        let b = &self.balls;
+        for (c, chunk) in self.neighbors.chunks.iter().enumerate() {
+            for l in 0..chunk.off.len().saturating_sub(1) {
+                let a = c * super::detect::CHUNK + l;
+                if a >= b.len() {
+                    continue;
+                }
+                for k in chunk.range(l) {
+                    let o = chunk.other[k];
+                    let h = chunk.hist[k];
+                    if o & WALL_BIT != 0 {
+                        let w = (o & !WALL_BIT) as usize;
+                        let Some(wall) = self.walls.get(w) else { continue };
+                        if let Some((_, n, dist)) = wall.closest(&b.pos[a], b.radius[a]) {
+                            let un = b.radius[a] - dist;
+                            out.push(self.contact_info(a, Other::Wall(w), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
+                        }
+                    } else {
+                        let j = o as usize;
+                        if j >= b.len() {
+                            continue;
+                        }
+                        let d = self.domain.separation(&b.pos[a], &b.pos[j], &periodic);
+                        let dist = d.norm();
+                        let un = b.radius[a] + b.radius[j] - dist;
+                        if un > 0.0 && dist > 0.0 {
+                            let n = d / dist;
+                            out.push(self.contact_info(a, Other::Ball(j), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn contact_info(&self, a: usize, other: Other, n: Vec3, un: Real, point: Vec3, h: Vec3) -> ContactInfo {
+        let mat_a = &self.materials[self.balls.group[a] as usize];
+        let (p, r_eff) = match other {
+            Other::Ball(j) => {
+                let rj = self.balls.radius[j];
+                let ra = self.balls.radius[a];
+                (PairParams::mix(mat_a, Some(&self.materials[self.balls.group[j] as usize])), ra * rj / (ra + rj))
+            }
+            Other::Wall(w) => (PairParams::mix(mat_a, self.walls[w].material.as_ref()), self.balls.radius[a]),
+        };
+        let fn_el = match self.law {
+            LawKind::Linear => p.kn * un,
+            LawKind::Hertz => 4.0 / 3.0 * p.e_star * (r_eff * un).sqrt() * un,
+        };
+        ContactInfo { ball1: a, other, point, normal: n, overlap: un, force_normal: fn_el, force_shear: h }
+    }
+
+    /// Bytes held by the model's arrays (capacity), for the memory benchmark.
+    pub fn heap_bytes(&self) -> usize {
+        self.balls.heap_bytes() + self.neighbors.heap_bytes()
+    }
+}
+
+/// The other side of a contact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Other {
+    /// A ball (dense index).
+    Ball(usize),
+    /// A wall (index).
+    Wall(usize),
+}
+
+/// A touching contact, as users and scripts see it.
+#[derive(Clone, Debug)]
+pub struct ContactInfo {
+    /// Dense index of the first ball.
+    pub ball1: usize,
+    /// The other entity.
+    pub other: Other,
+    /// Contact point, m.
+    pub point: Vec3,
+    /// Unit normal, from the other entity towards ball1.
+    pub normal: Vec3,
+    /// Overlap, m.
+    pub overlap: Real,
+    /// Elastic normal force at the current overlap, N.
+    pub force_normal: Real,
+    /// Tangential force on ball1 (the stored history), N.
+    pub force_shear: Vec3,
+}
+
+impl ContactInfo {
+    /// Total force on ball1, N.
+    pub fn force(&self) -> Vec3 {
+        self.normal * self.force_normal + self.force_shear
+    }
+}
