@@ -5,4 +5,6 @@
 #![warn(missing_docs)]
 
 pub mod core;
+pub mod bench;
 pub mod lang;
+pub mod io;

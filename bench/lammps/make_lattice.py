@@ -61,7 +61,7 @@ def main(argv=None):
     ap.add_argument("--vmax", type=float, default=0.01,
                     help="max |velocity component|, m/s (default 0.01)")
     ap.add_argument("--zhi", type=float, default=None,
-                    help="box top, m (default: top lattice layer + 1 d)")
+                    help="box top, m (default: top layer centre + 1.1 d + 1 d)")
     a = ap.parse_args(argv)
 
     rng = random.Random(a.seed)

@@ -308,6 +308,13 @@ impl Neighbors {
         Ok(())
     }
 
+    /// Rebuild what serde skips (the foreign adjacency and the history scratch) from the
+    /// owned lists, after a restore: the lists are then exactly as before the save.
+    pub fn rebuild_derived(&mut self) {
+        self.hist_next = self.chunks.iter().map(|c| vec![Vec3::zeros(); c.hist.len()]).collect();
+        self.build_foreign(self.built_for);
+    }
+
     /// Transpose the owned ball–ball pairs into each ball's list of foreign pairs.
     fn build_foreign(&mut self, n: usize) {
         self.foreign = Vec::new();

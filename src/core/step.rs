@@ -326,40 +326,51 @@ pub fn integrate(
     dt: Real,
 ) -> IntegrateSums {
     use super::domain::Condition;
+    // Most models have no boundary condition on any axis: skip the per-axis checks then.
+    let bounded: Vec<usize> = (0..3).filter(|&k| domain.condition[k] != Condition::Open).collect();
     pos.par_chunks_mut(CHUNK)
         .zip(vel.par_chunks_mut(CHUNK))
         .zip(spin.par_chunks_mut(CHUNK))
         .enumerate()
         .map(|(c, ((pc, vc), wc))| {
             let mut out = IntegrateSums::default();
+            let mut max_speed2: Real = 0.0;
             for l in 0..pc.len() {
                 let i = c * CHUNK + l;
                 let fx = fixity[i];
-                let inv_m = 1.0 / mass[i];
-                let inv_i = 1.0 / (0.4 * mass[i] * radius[i] * radius[i]);
-                for k in 0..3 {
-                    if fx & (fix::VX << k) == 0 {
-                        vc[l][k] += force[i][k] * inv_m * dt;
-                    }
-                    if fx & (fix::WX << k) == 0 {
-                        wc[l][k] += torque[i][k] * inv_i * dt;
+                let m = mass[i];
+                let r = radius[i];
+                let dt_m = dt / m;
+                let dt_i = dt / (0.4 * m * r * r);
+                if fx == 0 {
+                    vc[l] += force[i] * dt_m;
+                    wc[l] += torque[i] * dt_i;
+                } else {
+                    for k in 0..3 {
+                        if fx & (fix::VX << k) == 0 {
+                            vc[l][k] += force[i][k] * dt_m;
+                        }
+                        if fx & (fix::WX << k) == 0 {
+                            wc[l][k] += torque[i][k] * dt_i;
+                        }
                     }
                 }
                 pc[l] += vc[l] * dt;
-                for k in 0..3 {
+                for &k in &bounded {
                     let (lo, hi) = (domain.lo[k], domain.hi[k]);
                     let x = pc[l][k];
+                    if x >= lo && x < hi {
+                        continue;
+                    }
                     match domain.condition[k] {
                         Condition::Open => {}
                         Condition::Periodic => {
-                            if x < lo || x >= hi {
-                                let len = hi - lo;
-                                let mut y = lo + (x - lo).rem_euclid(len);
-                                if y >= hi {
-                                    y = lo;
-                                }
-                                pc[l][k] = y;
+                            let len = hi - lo;
+                            let mut y = lo + (x - lo).rem_euclid(len);
+                            if y >= hi {
+                                y = lo;
                             }
+                            pc[l][k] = y;
                         }
                         Condition::Destroy => {
                             if x < lo {
@@ -369,15 +380,14 @@ pub fn integrate(
                             }
                         }
                         Condition::Stop => {
-                            if x < lo || x > hi {
-                                pc[l][k] = x.clamp(lo, hi);
-                                vc[l][k] = 0.0;
-                            }
+                            pc[l][k] = x.clamp(lo, hi);
+                            vc[l][k] = 0.0;
                         }
                     }
                 }
-                out.max_speed = out.max_speed.max(vc[l].norm());
+                max_speed2 = max_speed2.max(vc[l].norm_squared());
             }
+            out.max_speed = max_speed2.sqrt();
             out
         })
         .collect::<Vec<_>>()

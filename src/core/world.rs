@@ -48,6 +48,8 @@ struct Runtime {
     pair_table: Vec<PairParams>,
     wall_table: Vec<PairParams>,
     k_ref: Vec<Real>,
+    /// Seconds spent in neighbour rebuilds, force passes and integration.
+    stage_seconds: [f64; 3],
 }
 
 impl Clone for Runtime {
@@ -152,6 +154,11 @@ impl World {
         self.runtime.pool = Some(pool);
         self.runtime.threads = n;
         Ok(())
+    }
+
+    /// Cumulative seconds spent in neighbour rebuilds, force passes and integration.
+    pub fn stage_seconds(&self) -> [f64; 3] {
+        self.runtime.stage_seconds
     }
 
     /// Threads in use (0: rayon's default).
@@ -532,7 +539,9 @@ impl World {
         if self.runtime.tables_dirty {
             self.rebuild_tables();
         }
+        let t0 = std::time::Instant::now();
         self.ensure_neighbors()?;
+        self.runtime.stage_seconds[0] += t0.elapsed().as_secs_f64();
         if self.dt <= 0.0 {
             self.dt = match self.timestep {
                 Timestep::Fixed(dt) => dt,
@@ -551,6 +560,7 @@ impl World {
 
     fn step_inner(&mut self, want_dt: bool) -> CoreResult<()> {
         let dt = self.dt;
+        let t0 = std::time::Instant::now();
         let sums = {
             let ctx = ForceCtx {
                 pos: &self.balls.pos,
@@ -596,6 +606,8 @@ impl World {
         }
         self.record(&sums);
         self.servo_control();
+        let t1 = std::time::Instant::now();
+        self.runtime.stage_seconds[1] += (t1 - t0).as_secs_f64();
         let out = integrate(
             &mut self.balls.pos,
             &mut self.balls.vel,
@@ -608,6 +620,7 @@ impl World {
             &self.domain,
             dt,
         );
+        self.runtime.stage_seconds[2] += t1.elapsed().as_secs_f64();
         let mut wall_speed: Real = 0.0;
         for w in self.walls.iter_mut() {
             w.advance(dt);

@@ -149,8 +149,9 @@ pub trait ContactLaw: Send + Sync {
     /// Elastic normal force (N) and tangent normal stiffness (N/m) at overlap `un` (m) for
     /// effective radius `r_eff` (m).
     fn normal(p: &PairParams, un: Real, r_eff: Real) -> (Real, Real);
-    /// Tangential stiffness (N/m) given the overlap, the elastic normal force `fn_el` (N) and the
-    /// magnitude of the tangential history `ht` (N).
+    /// Tangential stiffness (N/m) given the overlap, the normal force `fn_el` (N) that sets the
+    /// Coulomb limit (elastic plus dashpot, after the no-tension cut) and the magnitude of the
+    /// tangential history `ht` (N).
     fn shear_stiffness(p: &PairParams, un: Real, r_eff: Real, fn_el: Real, ht: Real) -> Real;
 }
 
@@ -194,7 +195,7 @@ pub fn evaluate<L: ContactLaw>(
     let (fn_el, kn) = L::normal(p, un, r_eff);
     let damp_n = if p.beta_n > 0.0 { 2.0 * p.beta_n * (m_eff * kn).sqrt() } else { 0.0 };
     let fn_total = (fn_el - damp_n * vn).max(0.0);
-    let kt = L::shear_stiffness(p, un, r_eff, fn_el, h.norm());
+    let kt = L::shear_stiffness(p, un, r_eff, fn_total, h.norm());
     *h -= vt * (kt * dt);
     let damp_t = if p.beta_s > 0.0 { 2.0 * p.beta_s * (m_eff * kt).sqrt() } else { 0.0 };
     let mut ft = *h - vt * damp_t;

@@ -1,0 +1,304 @@
+//! Benchmark workloads behind `ballast bench` (speed and memory are measured here, never in
+//! tests). `settle`: the settle-N workload of the core issue, and a LAMMPS data-file writer so
+//! the same settled bed can be stepped by LAMMPS side by side.
+
+use crate::core::contact::damping_ratio_for_restitution;
+use crate::core::{vec3, LawKind, Material, Real, Timestep, Wall, WallShape, World};
+use std::io::Write;
+use std::time::Instant;
+
+/// Options of `ballast bench settle`.
+#[derive(Clone, Debug)]
+pub struct SettleOptions {
+    /// Number of spheres.
+    pub n: usize,
+    /// Settling steps before the timed phase.
+    pub settle_steps: u64,
+    /// Timed steps on the settled bed.
+    pub steps: u64,
+    /// Thread counts to time the settled bed with (the settling uses the first).
+    pub threads: Vec<usize>,
+    /// Seed of the lattice jitter and initial velocities.
+    pub seed: u64,
+    /// Write the settled bed as a LAMMPS data file here.
+    pub lammps_data: Option<String>,
+    /// Start from this LAMMPS data file (a settled bed) instead of settling.
+    pub bed: Option<String>,
+}
+
+impl Default for SettleOptions {
+    fn default() -> Self {
+        SettleOptions { n: 10_000, settle_steps: 100_000, steps: 2_000, threads: vec![1], seed: 1, lammps_data: None, bed: None }
+    }
+}
+
+/// Diameter of the settle workload's spheres, m.
+pub const D: Real = 1e-3;
+/// Density, kg/m³.
+pub const RHO: Real = 2650.0;
+/// Linear normal stiffness, N/m.
+pub const KN: Real = 1e4;
+/// Fixed timestep, s (0.1 √(m/kn)).
+pub const DT: Real = 1.178e-6;
+
+/// Side of the square box for `n` spheres, m: 20 d √(n / 10,000).
+pub fn box_side(n: usize) -> Real {
+    20.0 * D * (n as Real / 10_000.0).sqrt()
+}
+
+/// Build the settle-N model: lattice of spacing 1.1 d, jitter ±0.045 d, small velocities.
+pub fn settle_world(n: usize, seed: u64) -> World {
+    let mut w = World::new();
+    w.set_seed(seed);
+    let l = box_side(n);
+    let beta = damping_ratio_for_restitution(LawKind::Linear, 0.5).expect("valid e");
+    let mat = Material { kn: KN, ks: 2.0 / 7.0 * KN, friction: 0.5, damp_normal: beta, ..Material::default() };
+    w.set_contact_model(LawKind::Linear, mat, None).expect("valid material");
+    w.set_gravity(vec3(0.0, 0.0, -9.81)).expect("finite");
+    w.set_timestep(Timestep::Fixed(DT)).expect("positive");
+    for (name, p, nrm) in [
+        ("xmin", vec3(0.0, 0.0, 0.0), vec3(1.0, 0.0, 0.0)),
+        ("xmax", vec3(l, 0.0, 0.0), vec3(-1.0, 0.0, 0.0)),
+        ("ymin", vec3(0.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0)),
+        ("ymax", vec3(0.0, l, 0.0), vec3(0.0, -1.0, 0.0)),
+        ("floor", vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0)),
+    ] {
+        w.add_wall(Wall::new(name, WallShape::Plane, p, nrm)).expect("unique wall");
+    }
+    let a = 1.1 * D;
+    let per_row = ((l - D) / a).floor() as usize + 1;
+    let mut placed = 0;
+    'fill: for kz in 0.. {
+        for ky in 0..per_row {
+            for kx in 0..per_row {
+                if placed == n {
+                    break 'fill;
+                }
+                let j = |rng: &mut crate::core::rng::Rng| rng.range(-0.045, 0.045) * D;
+                let x = 0.5 * D + 0.05 * D + kx as Real * a + j(&mut w.rng);
+                let y = 0.5 * D + 0.05 * D + ky as Real * a + j(&mut w.rng);
+                let z = 0.5 * D + 0.05 * D + kz as Real * a + j(&mut w.rng);
+                let id = w.add_ball(vec3(x, y, z), 0.5 * D, RHO, 0).expect("valid ball");
+                let i = w.balls.index(id).expect("just added");
+                let v = vec3(w.rng.range(-1.0, 1.0), w.rng.range(-1.0, 1.0), w.rng.range(-1.0, 1.0)) * 0.01;
+                w.balls.vel[i] = v;
+                placed += 1;
+            }
+        }
+    }
+    w
+}
+
+/// Write the balls as a LAMMPS `atom_style sphere` data file (SI units).
+pub fn write_lammps_data(w: &World, path: &str) -> std::io::Result<()> {
+    let l = box_side(w.balls.len());
+    let zmax = w.balls.pos.iter().map(|p| p.z).fold(0.0, Real::max) + 10.0 * D;
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(f, "ballast settled bed, {} spheres\n", w.balls.len())?;
+    writeln!(f, "{} atoms\n1 atom types\n", w.balls.len())?;
+    writeln!(f, "0 {l:.17e} xlo xhi\n0 {l:.17e} ylo yhi\n0 {zmax:.17e} zlo zhi\n")?;
+    writeln!(f, "Atoms # sphere\n")?;
+    for i in 0..w.balls.len() {
+        let p = w.balls.pos[i];
+        let d = 2.0 * w.balls.radius[i];
+        writeln!(f, "{} 1 {d:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, w.balls.density(i), p.x, p.y, p.z)?;
+    }
+    writeln!(f, "\nVelocities\n")?;
+    for i in 0..w.balls.len() {
+        let (v, s) = (w.balls.vel[i], w.balls.spin[i]);
+        writeln!(f, "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, v.x, v.y, v.z, s.x, s.y, s.z)?;
+    }
+    Ok(())
+}
+
+/// Replace the balls of a settle world by those of a LAMMPS `atom_style sphere` data file
+/// (positions, diameters, densities, velocities, spins), as written by [`write_lammps_data`].
+pub fn read_lammps_data(path: &str) -> Result<World, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let mut atoms: Vec<(usize, [f64; 5])> = Vec::new();
+    let mut vels: std::collections::HashMap<usize, [f64; 6]> = Default::default();
+    let mut section = "";
+    for (ln, line) in text.lines().enumerate() {
+        let t = line.split('#').next().unwrap_or("").trim();
+        if t.is_empty() {
+            continue;
+        }
+        if t == "Atoms" || t == "Velocities" {
+            section = if t == "Atoms" { "atoms" } else { "vel" };
+            continue;
+        }
+        let nums: Result<Vec<f64>, _> = t.split_whitespace().map(str::parse::<f64>).collect();
+        let Ok(nums) = nums else {
+            if section.is_empty() {
+                continue;
+            }
+            return Err(format!("{path}:{}: expected numbers", ln + 1));
+        };
+        match section {
+            "atoms" if nums.len() >= 7 => atoms.push((nums[0] as usize, [nums[2], nums[3], nums[4], nums[5], nums[6]])),
+            "vel" if nums.len() >= 7 => {
+                vels.insert(nums[0] as usize, [nums[1], nums[2], nums[3], nums[4], nums[5], nums[6]]);
+            }
+            "" => {}
+            _ => return Err(format!("{path}:{}: short line", ln + 1)),
+        }
+    }
+    atoms.sort_by_key(|a| a.0);
+    let mut w = settle_world(0, 1);
+    for (id, [d, rho, x, y, z]) in &atoms {
+        let bid = w.add_ball(vec3(*x, *y, *z), 0.5 * d, *rho, 0).map_err(|e| e.to_string())?;
+        let i = w.balls.index(bid).expect("just added");
+        if let Some(v) = vels.get(id) {
+            w.balls.vel[i] = vec3(v[0], v[1], v[2]);
+            w.balls.spin[i] = vec3(v[3], v[4], v[5]);
+        }
+    }
+    // The walls of settle_world(0) sit at x, y = 0 and 0; move the far ones to the bed's side.
+    let l = box_side(atoms.len());
+    for name in ["xmax", "ymax"] {
+        let k = w.wall_index(name).expect("settle walls");
+        w.walls[k].point = if name == "xmax" { vec3(l, 0.0, 0.0) } else { vec3(0.0, l, 0.0) };
+    }
+    Ok(w)
+}
+
+/// Measured figures of one timed run.
+#[derive(Clone, Debug)]
+pub struct Timing {
+    /// Threads used.
+    pub threads: usize,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+    /// Particle-steps per second.
+    pub rate: f64,
+    /// Seconds in neighbour rebuilds, force pass, integration.
+    pub stages: [f64; 3],
+    /// Neighbour rebuilds during the run.
+    pub rebuilds: u64,
+}
+
+/// Step `w` for `steps` steps and time it.
+pub fn time_steps(w: &mut World, steps: u64) -> Result<Timing, crate::core::CoreError> {
+    let before = w.stage_seconds();
+    let rebuilds = w.neighbors.rebuilds;
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        w.step()?;
+    }
+    let seconds = t0.elapsed().as_secs_f64();
+    let after = w.stage_seconds();
+    Ok(Timing {
+        threads: w.threads(),
+        seconds,
+        rate: (w.balls.len() as f64 * steps as f64) / seconds,
+        stages: [after[0] - before[0], after[1] - before[1], after[2] - before[2]],
+        rebuilds: w.neighbors.rebuilds - rebuilds,
+    })
+}
+
+/// Run `ballast bench settle`; prints its report. `peak_bytes` reads the process's peak heap.
+pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Result<(), String> {
+    let mut w = match &opts.bed {
+        Some(path) => read_lammps_data(path)?,
+        None => settle_world(opts.n, opts.seed),
+    };
+    let n = w.balls.len();
+    println!("settle-{n}: box {:.4} m square, d = {D} m, kn = {KN} N/m, dt = {DT} s", box_side(n));
+    w.set_threads(opts.threads[0]).map_err(|e| e.to_string())?;
+    let settle_steps = if opts.bed.is_some() { 0 } else { opts.settle_steps };
+    let t = time_steps(&mut w, settle_steps.max(1)).map_err(|e| e.to_string())?;
+    let zmax = w.balls.pos.iter().map(|p| p.z + 0.5 * D).fold(0.0, Real::max);
+    println!(
+        "settling: {} steps in {:.2} s ({:.3e} particle-steps/s, {} threads, {} rebuilds); \
+         bed top {:.1} d, unbalanced ratio {:.2e}, contacts/ball {:.2}",
+        settle_steps.max(1),
+        t.seconds,
+        t.rate,
+        t.threads,
+        t.rebuilds,
+        zmax / D,
+        w.unbalanced_ratio(),
+        2.0 * w.stats.contacts as f64 / n as f64
+    );
+    if let Some(path) = &opts.lammps_data {
+        write_lammps_data(&w, path).map_err(|e| format!("{path}: {e}"))?;
+        println!("wrote {path}");
+    }
+    // The thread counts run one after another on the same bed (a clone would inflate the
+    // peak memory figure).
+    for &threads in &opts.threads {
+        w.set_threads(threads).map_err(|e| e.to_string())?;
+        let t = time_steps(&mut w, opts.steps).map_err(|e| e.to_string())?;
+        let total: f64 = t.stages.iter().sum();
+        println!(
+            "ballast particle_steps_per_s={:.4e} n={n} steps={} threads={threads} seconds={:.3} \
+             rebuild={:.0}% force={:.0}% integrate={:.0}% rebuilds={} us_per_particle_step={:.4}",
+            t.rate,
+            opts.steps,
+            t.seconds,
+            100.0 * t.stages[0] / total,
+            100.0 * t.stages[1] / total,
+            100.0 * t.stages[2] / total,
+            t.rebuilds,
+            1e6 / t.rate
+        );
+    }
+    let peak = peak_bytes();
+    println!(
+        "memory: model arrays {:.0} B/particle; peak heap {:.0} B/particle ({:.1} MB)",
+        w.heap_bytes() as f64 / n as f64,
+        peak as f64 / n as f64,
+        peak as f64 / 1e6
+    );
+    if let Some(hwm) = vm_hwm() {
+        println!("memory: peak resident set {:.0} B/particle ({:.1} MB, includes the binary)", hwm as f64 / n as f64, hwm as f64 / 1e6);
+    }
+    Ok(())
+}
+
+/// Peak resident set size of this process, bytes (Linux).
+pub fn vm_hwm() -> Option<usize> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: usize = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Parse `ballast bench settle` arguments.
+pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
+    let mut o = SettleOptions::default();
+    let mut settle_given = false;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        let mut val = |name: &str| it.next().cloned().ok_or_else(|| format!("{name} needs a value"));
+        match a.as_str() {
+            "--n" => o.n = val("--n")?.parse().map_err(|e| format!("--n: {e}"))?,
+            "--steps" => o.steps = val("--steps")?.parse().map_err(|e| format!("--steps: {e}"))?,
+            "--settle" => {
+                o.settle_steps = val("--settle")?.parse().map_err(|e| format!("--settle: {e}"))?;
+                settle_given = true;
+            }
+            "--seed" => o.seed = val("--seed")?.parse().map_err(|e| format!("--seed: {e}"))?,
+            "--threads" => {
+                o.threads = val("--threads")?
+                    .split(',')
+                    .map(|t| t.trim().parse::<usize>().map_err(|e| format!("--threads: {e}")))
+                    .collect::<Result<_, _>>()?;
+                if o.threads.is_empty() || o.threads.contains(&0) {
+                    return Err("--threads: give counts >= 1, e.g. 1,2".into());
+                }
+            }
+            "--lammps-data" => o.lammps_data = Some(val("--lammps-data")?),
+            "--bed" => o.bed = Some(val("--bed")?),
+            other => return Err(format!("unknown option '{other}' (expected --n, --steps, --settle, --threads, --seed, --lammps-data, --bed)")),
+        }
+    }
+    if o.n == 0 {
+        return Err("--n must be >= 1".into());
+    }
+    if !settle_given {
+        // About 1e5 steps settle the bed at any N (it is ~22 d deep); fewer for quick looks.
+        o.settle_steps = 100_000;
+    }
+    Ok(o)
+}

@@ -1,0 +1,199 @@
+//! `ball ...` commands.
+
+use super::{fmt_vec, select_balls, Cx, ExecResult};
+use crate::core::balls::fix;
+use crate::core::world::DEFAULT_DENSITY;
+use crate::core::{vec3, Vec3, World};
+use crate::lang::Command;
+
+fn v3(a: [f64; 3]) -> Vec3 {
+    vec3(a[0], a[1], a[2])
+}
+
+pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let p = cmd.get("position").expect("required");
+    let r = cmd.get("radius").expect("required");
+    let pos = v3(p.value.as_vec3().unwrap_or([0.0; 3]));
+    let radius = r.value.as_real().unwrap_or(0.0);
+    if !(radius.is_finite() && radius > 0.0) {
+        return Err(cx.err(r.value_span, format!("the radius must be > 0, got {radius}")));
+    }
+    if !(pos.x.is_finite() && pos.y.is_finite() && pos.z.is_finite()) {
+        return Err(cx.err(p.value_span, "the position must be finite"));
+    }
+    let mut m = cx.model.borrow_mut();
+    let w = &mut m.world;
+    let group = match cmd.get("group") {
+        Some(g) => {
+            let name = g.value.as_str().unwrap_or("default").to_string();
+            if w.find_group(&name).is_none() {
+                // Validate before creating the group, so a failure leaves no trace.
+                w.group_id(&name).map_err(|e| cx.core(g.value_span, e))?
+            } else {
+                w.find_group(&name).unwrap_or(0)
+            }
+        }
+        None => 0,
+    };
+    w.add_ball(pos, radius, DEFAULT_DENSITY, group).map_err(|e| cx.core(cmd.span, e))?;
+    Ok(())
+}
+
+pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    // Validate every value first.
+    let real = |name: &str| cmd.get(name).map(|a| (a.value.as_real().unwrap_or(f64::NAN), a.value_span));
+    let vec = |name: &str| cmd.get(name).map(|a| (a.value.as_vec3().map(v3).unwrap_or(vec3(f64::NAN, 0.0, 0.0)), a.value_span));
+    let density = real("density");
+    let damp = real("damp");
+    let velocity = vec("velocity");
+    let spin = vec("spin");
+    let force = vec("force-applied");
+    enum Radius {
+        Set(f64),
+        Multiply(f64),
+    }
+    let radius = match cmd.get("radius") {
+        None => None,
+        Some(a) => match (a.value.as_real(), a.get("multiply")) {
+            (Some(v), None) => Some((Radius::Set(v), a.value_span)),
+            (None, Some(m)) => Some((Radius::Multiply(m.value.as_real().unwrap_or(f64::NAN)), m.value_span)),
+            (Some(_), Some(m)) => return Err(cx.err(m.span, "give either `radius R` or `radius multiply M`, not both")),
+            (None, None) => return Err(cx.err(a.span, "`radius` needs a value R, or `multiply M`")),
+        },
+    };
+    if let Some((d, s)) = density {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(cx.err(s, format!("the density must be > 0, got {d}")));
+        }
+    }
+    if let Some((d, s)) = damp {
+        if !(d.is_finite() && (0.0..1.0).contains(&d)) {
+            return Err(cx.err(s, format!("local damping must satisfy 0 <= alpha < 1, got {d}")));
+        }
+    }
+    for (v, s) in [velocity, spin, force].into_iter().flatten() {
+        if !(v.x.is_finite() && v.y.is_finite() && v.z.is_finite()) {
+            return Err(cx.err(s, "the vector must be finite"));
+        }
+    }
+    match &radius {
+        Some((Radius::Set(v), s)) | Some((Radius::Multiply(v), s)) if !(v.is_finite() && *v > 0.0) => {
+            return Err(cx.err(*s, format!("the radius (or its multiplier) must be > 0, got {v}")));
+        }
+        _ => {}
+    }
+    let mut m = cx.model.borrow_mut();
+    let sel = select_balls(&m.world, cmd, cx)?;
+    let w: &mut World = &mut m.world;
+    for &i in &sel {
+        // Radius first: density is kept by set_radius, then reset by set_density.
+        if let Some((r, _)) = &radius {
+            let nr = match r {
+                Radius::Set(v) => *v,
+                Radius::Multiply(f) => w.balls.radius[i] * f,
+            };
+            if !(nr.is_finite() && nr > 0.0) {
+                continue;
+            }
+            let _ = w.set_radius(i, nr);
+        }
+        if let Some((d, _)) = density {
+            let _ = w.set_density(i, d);
+        }
+        if let Some((d, _)) = damp {
+            w.balls.damp[i] = d;
+        }
+        if let Some((v, _)) = velocity {
+            w.balls.vel[i] = v;
+        }
+        if let Some((v, _)) = spin {
+            w.balls.spin[i] = v;
+        }
+        if let Some((v, _)) = force {
+            w.balls.force_applied[i] = v;
+        }
+    }
+    Ok(())
+}
+
+fn fixity_bits(cmd: &Command) -> u8 {
+    let mut bits = 0;
+    for (name, b) in [
+        ("velocity", fix::VEL),
+        ("velocity-x", fix::VX),
+        ("velocity-y", fix::VY),
+        ("velocity-z", fix::VZ),
+        ("spin", fix::SPIN),
+    ] {
+        if cmd.has(name) {
+            bits |= b;
+        }
+    }
+    bits
+}
+
+pub(super) fn fix(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let bits = fixity_bits(cmd);
+    let mut m = cx.model.borrow_mut();
+    let sel = select_balls(&m.world, cmd, cx)?;
+    for i in sel {
+        m.world.balls.fixity[i] |= bits;
+    }
+    Ok(())
+}
+
+pub(super) fn free(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let bits = fixity_bits(cmd);
+    let mut m = cx.model.borrow_mut();
+    let sel = select_balls(&m.world, cmd, cx)?;
+    for i in sel {
+        m.world.balls.fixity[i] &= !bits;
+    }
+    Ok(())
+}
+
+pub(super) fn delete(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let n = {
+        let mut m = cx.model.borrow_mut();
+        let sel = select_balls(&m.world, cmd, cx)?;
+        m.world.delete_balls(&sel);
+        sel.len()
+    };
+    cx.print(format!("{n} ball(s) deleted"));
+    Ok(())
+}
+
+/// Most balls `ball list` prints.
+const LIST_MAX: usize = 1000;
+
+pub(super) fn list(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let text = {
+        let m = cx.model.borrow();
+        let w = &m.world;
+        let sel = select_balls(w, cmd, cx)?;
+        let b = &w.balls;
+        let mut s = format!("{} ball(s)", sel.len());
+        if !sel.is_empty() {
+            s.push_str(&format!(
+                "\n{:>8}  {:<44} {:>12} {:<44} {}",
+                "id", "position (m)", "radius (m)", "velocity (m/s)", "group"
+            ));
+        }
+        for &i in sel.iter().take(LIST_MAX) {
+            s.push_str(&format!(
+                "\n{:>8}  {:<44} {:>12.5e} {:<44} {}",
+                b.id[i],
+                fmt_vec(&b.pos[i]),
+                b.radius[i],
+                fmt_vec(&b.vel[i]),
+                w.groups.get(b.group[i] as usize).map(String::as_str).unwrap_or("?")
+            ));
+        }
+        if sel.len() > LIST_MAX {
+            s.push_str(&format!("\n... and {} more (narrow the range)", sel.len() - LIST_MAX));
+        }
+        s
+    };
+    cx.print(text);
+    Ok(())
+}

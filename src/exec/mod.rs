@@ -1,0 +1,320 @@
+//! The executor: parsed commands ([`crate::lang::Command`]) to [`World`] calls.
+//!
+//! One module per noun (`model`, `ball`, `wall`, `contact`, and `misc` for files, callbacks and
+//! help). Every handler has the signature [`Handler`] and is reached from [`execute`], a `match`
+//! on `(noun, verb)`; a command of the registry that no handler serves fails with
+//! "`NOUN VERB` is not available yet", never silently.
+//!
+//! # Adding a command (for the engineers of later issues)
+//! 1. Declare it in [`crate::lang::registry::COMMANDS`] (keywords with unit, default, doc):
+//!    the parser, `help` and tab completion follow from that alone.
+//! 2. Write `fn my_verb(cmd: &Command, cx: &mut Cx) -> ExecResult` in the noun's module here
+//!    (or a new module), reading values with `cmd.real("kw")`, `cmd.vec3("kw")`,
+//!    `cmd.real_or_default("kw")`, ranges with [`select_balls`]; report bad values with
+//!    [`Cx::err`] at `arg.value_span` so they print like parse errors.
+//! 3. Add its arm to [`execute`].
+//! 4. Per-step work that is not Rhai (histories, periodic exports, fluid updates) goes into
+//!    [`Model::after_step`]; state that is not part of [`World`] goes into [`Model`].
+//!
+//! # Nothing lost
+//! A handler validates every value before it changes anything. When a command makes several
+//! changes that can each fail, it works on a copy (a wall, the ball arrays) or restores what it
+//! changed; `cycle`/`solve` stop at a step boundary (Ctrl-C, a step refused by the core,
+//! a callback error) with the steps already taken kept and the model consistent.
+//!
+//! The executor knows nothing of Rhai: `define` blocks, `[expr]` substitution, `script call`
+//! and callbacks go through the [`Host`] trait, which the script layer implements.
+
+mod ball;
+mod contact;
+mod misc;
+mod model;
+mod wall;
+
+pub use model::{cycle_steps, solve, SolveSpec, SolveOutcome};
+
+use crate::core::{CoreError, World};
+use crate::lang::{
+    lex, parse_command, Command, DefineBlock, Item, LangError, RangeFilter, Script, Span,
+    Substitute,
+};
+use std::cell::RefCell;
+use std::fmt;
+
+/// The model as the executor sees it: the [`World`] plus what lives beside it and is not
+/// Rhai (later issues add histories, measurement regions, fluid settings here).
+#[derive(Clone, Debug, Default)]
+pub struct Model {
+    /// The physics state.
+    pub world: World,
+}
+
+impl Model {
+    /// An empty model.
+    pub fn new() -> Self {
+        Model { world: World::new() }
+    }
+
+    /// Called after every step taken by `model cycle`/`model solve` (and Rhai's `cycle`),
+    /// before the Rhai callbacks: per-step Rust work of other modules goes here.
+    pub fn after_step(&mut self) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// What kind of failure an [`ExecError`] is; it decides the exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// Lexing or parsing (exit code 2).
+    Parse,
+    /// A Rhai compile or runtime error (exit code 2).
+    Script,
+    /// A bad value, a missing object, a refused step: the model said no (exit code 1).
+    Model,
+    /// Stopped by Ctrl-C or a time limit (exit code 1).
+    Interrupted,
+}
+
+/// An error of a command or a script, positioned in its source.
+#[derive(Clone, Debug)]
+pub struct ExecError {
+    /// What failed.
+    pub kind: ErrorKind,
+    /// Message and position (rendered `FILE:LINE:COL: error: message`, line, caret).
+    pub error: LangError,
+    /// Extra lines printed after the caret (`note: ...`).
+    pub notes: Vec<String>,
+}
+
+impl ExecError {
+    /// An error of `kind`.
+    pub fn new(kind: ErrorKind, error: LangError) -> Self {
+        ExecError { kind, error, notes: Vec::new() }
+    }
+
+    /// Adds a note line.
+    pub fn note(mut self, note: impl Into<String>) -> Self {
+        self.notes.push(note.into());
+        self
+    }
+
+    /// The process exit code for this error (SPEC.md §1).
+    pub fn exit_code(&self) -> i32 {
+        match self.kind {
+            ErrorKind::Parse | ErrorKind::Script => 2,
+            ErrorKind::Model | ErrorKind::Interrupted => 1,
+        }
+    }
+}
+
+impl fmt::Display for ExecError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.error)?;
+        for n in &self.notes {
+            write!(f, "\nnote: {n}")?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ExecError {}
+
+/// Result of a handler.
+pub type ExecResult<T = ()> = Result<T, ExecError>;
+
+/// The scripting side, as the executor needs it (implemented by [`crate::script`]).
+/// Implementations are re-entrant: a callback may run a command that runs a callback.
+pub trait Host: Substitute {
+    /// Print a line of output (`model list`, reports).
+    fn print(&mut self, text: &str);
+    /// True once Ctrl-C was pressed (or a time limit passed): long commands stop at the next
+    /// step boundary.
+    fn interrupted(&self) -> bool;
+    /// Run a `define ... end` block of `script`.
+    fn define(&mut self, script: &Script, block: &DefineBlock) -> ExecResult;
+    /// Run a Rhai file (`script call`); `at` is where the command stands, for errors.
+    fn script_call(&mut self, path: &str, script: &Script, at: Span) -> ExecResult;
+    /// Register a Rhai function (of no argument) to call every `every` steps.
+    fn callback_add(&mut self, function: &str, every: u64) -> Result<(), String>;
+    /// Stop calling a Rhai function.
+    fn callback_remove(&mut self, function: &str) -> Result<(), String>;
+    /// Called after each step of `cycle`/`solve`, with the model not borrowed: runs the
+    /// callbacks that are due at step `step`.
+    fn between_steps(&mut self, model: &RefCell<Model>, step: u64) -> ExecResult;
+    /// Called by `model new`.
+    fn model_cleared(&mut self) {}
+}
+
+/// What a handler works with.
+pub struct Cx<'a> {
+    /// The model (borrow it briefly: never across a call into the host).
+    pub model: &'a RefCell<Model>,
+    /// The scripting side.
+    pub host: &'a mut dyn Host,
+    /// The source the command came from (for positioned errors).
+    pub script: &'a Script,
+}
+
+impl Cx<'_> {
+    /// A model error at `span` of the current source.
+    pub fn err(&self, span: Span, message: impl Into<String>) -> ExecError {
+        ExecError::new(ErrorKind::Model, self.script.error(span, message))
+    }
+
+    /// A core error at `span`.
+    pub fn core(&self, span: Span, e: CoreError) -> ExecError {
+        self.err(span, e.to_string())
+    }
+
+    /// Print a line.
+    pub fn print(&mut self, text: impl AsRef<str>) {
+        self.host.print(text.as_ref());
+    }
+}
+
+/// A command handler.
+pub type Handler = fn(&Command, &mut Cx) -> ExecResult;
+
+/// Runs one parsed command.
+pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let h: Option<Handler> = match (cmd.noun, cmd.verb) {
+        ("model", "new") => Some(model::new),
+        ("model", "domain") => Some(model::domain),
+        ("model", "seed") => Some(model::seed),
+        ("model", "gravity") => Some(model::gravity),
+        ("model", "timestep") => Some(model::timestep),
+        ("model", "damping") => Some(model::damping),
+        ("model", "cycle") => Some(model::cycle),
+        ("model", "solve") => Some(model::solve_cmd),
+        ("model", "threads") => Some(model::threads),
+        ("model", "list") => Some(model::list),
+        ("ball", "create") => Some(ball::create),
+        ("ball", "attribute") => Some(ball::attribute),
+        ("ball", "fix") => Some(ball::fix),
+        ("ball", "free") => Some(ball::free),
+        ("ball", "delete") => Some(ball::delete),
+        ("ball", "list") => Some(ball::list),
+        ("wall", "create") => Some(wall::create),
+        ("wall", "delete") => Some(wall::delete),
+        ("wall", "list") => Some(wall::list),
+        ("wall", "generate") => Some(wall::generate),
+        ("wall", "attribute") => Some(wall::attribute),
+        ("wall", "servo") => Some(wall::servo),
+        ("contact", "model") => Some(contact::model),
+        ("contact", "property") => Some(contact::property),
+        ("script", "call") => Some(misc::script_call),
+        ("program", "call") => Some(misc::program_call),
+        ("callback", "add") => Some(misc::callback_add),
+        ("callback", "remove") => Some(misc::callback_remove),
+        ("help", _) => Some(misc::help),
+        _ => None,
+    };
+    match h {
+        Some(h) => h(cmd, cx),
+        None => Err(not_available(cmd, cx)),
+    }
+}
+
+/// The error of a registered command that has no handler yet.
+pub fn not_available(cmd: &Command, cx: &Cx) -> ExecError {
+    cx.err(
+        cmd.span,
+        format!("`{}` is not available yet in this version of ballast", cmd.full_name()),
+    )
+}
+
+/// Runs every item of a lexed script in order: commands are parsed just before they run (so
+/// `@x` sees what the items before defined), `define` blocks go to the host. Stops at the
+/// first error; what ran before it stays done.
+pub fn run_script(script: &Script, model: &RefCell<Model>, host: &mut dyn Host) -> ExecResult {
+    for item in &script.items {
+        if host.interrupted() {
+            let span = match item {
+                Item::Command(t) => t[0].span,
+                Item::Define(d) => d.span,
+            };
+            return Err(ExecError::new(
+                ErrorKind::Interrupted,
+                script.error(span, "interrupted before this command"),
+            ));
+        }
+        match item {
+            Item::Define(block) => host.define(script, block)?,
+            Item::Command(tokens) => {
+                let cmd = parse_command(script, tokens, host)
+                    .map_err(|e| ExecError::new(ErrorKind::Parse, e))?;
+                let mut cx = Cx { model, host, script };
+                execute(&cmd, &mut cx)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Lexes `text` (named `file` in errors) and runs it with [`run_script`].
+pub fn run_source(file: &str, text: &str, model: &RefCell<Model>, host: &mut dyn Host) -> ExecResult {
+    let script = lex(file, text).map_err(|e| ExecError::new(ErrorKind::Parse, e))?;
+    run_script(&script, model, host)
+}
+
+/// The dense indices of the balls a range phrase selects (all balls without a range), in
+/// index order. Elements intersect. `name` does not apply to balls; an unknown group is an
+/// error.
+pub fn select_balls(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Vec<usize>> {
+    let b = &world.balls;
+    let mut keep = vec![true; b.len()];
+    for el in &cmd.range {
+        match &el.filter {
+            RangeFilter::Id { lo, hi } => {
+                for (i, k) in keep.iter_mut().enumerate() {
+                    let id = b.id[i] as i64;
+                    *k &= id >= *lo && id <= *hi;
+                }
+            }
+            RangeFilter::Group(g) => {
+                let Some(gid) = world.find_group(g) else {
+                    return Err(cx.err(el.span, format!("no ball group is named '{g}'")));
+                };
+                for (i, k) in keep.iter_mut().enumerate() {
+                    *k &= b.group[i] == gid;
+                }
+            }
+            RangeFilter::Name(_) => {
+                return Err(cx.err(el.span, "`range name` selects walls; balls are chosen by id, group or position"))
+            }
+            RangeFilter::Position { axis, lo, hi } => {
+                for (i, k) in keep.iter_mut().enumerate() {
+                    let x = b.pos[i][*axis];
+                    *k &= x >= *lo && x <= *hi;
+                }
+            }
+        }
+    }
+    Ok(keep.iter().enumerate().filter(|(_, &k)| k).map(|(i, _)| i).collect())
+}
+
+/// The group a `range` phrase names, for commands that act per group (`contact model`,
+/// `contact property`): `None` without a range; an error for any other element.
+pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u16>> {
+    let mut group = None;
+    for el in &cmd.range {
+        match &el.filter {
+            RangeFilter::Group(g) => match world.find_group(g) {
+                Some(gid) => group = Some(gid),
+                None => return Err(cx.err(el.span, format!("no ball group is named '{g}'"))),
+            },
+            _ => {
+                return Err(cx.err(
+                    el.span,
+                    format!("`{}` takes only `range group G` (contact properties are set per ball group)", cmd.full_name()),
+                ))
+            }
+        }
+    }
+    Ok(group)
+}
+
+/// Formats a vector for listings.
+pub fn fmt_vec(v: &crate::core::Vec3) -> String {
+    format!("({:.6e}, {:.6e}, {:.6e})", v.x, v.y, v.z)
+}

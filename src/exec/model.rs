@@ -1,0 +1,370 @@
+//! `model ...` commands, and the stepping loops shared with Rhai's `cycle` and `solve`.
+
+use super::{fmt_vec, Cx, ErrorKind, ExecError, ExecResult, Model};
+use crate::core::{vec3, Condition, CoreError, LawKind, Real, ServoTarget, Timestep, World};
+use crate::lang::{Command, Span};
+use std::cell::RefCell;
+
+pub(super) fn new(_cmd: &Command, cx: &mut Cx) -> ExecResult {
+    {
+        let mut m = cx.model.borrow_mut();
+        let (seed, rng, threads) = (m.world.seed, m.world.rng.clone(), m.world.threads());
+        let mut fresh = Model::new();
+        fresh.world.seed = seed;
+        fresh.world.rng = rng;
+        if threads > 0 {
+            // The pool is scratch: rebuild it with the same size (cannot fail: it worked before).
+            let _ = fresh.world.set_threads(threads);
+        }
+        *m = fresh;
+    }
+    cx.host.model_cleared();
+    Ok(())
+}
+
+pub(super) fn domain(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let ext = cmd.get("extent").expect("required");
+    let e = ext.value.as_reals().unwrap_or_default();
+    let conds: Vec<&str> = match cmd.get("condition").map(|a| &a.value) {
+        Some(crate::lang::ArgValue::Words(w)) => w.clone(),
+        _ => vec!["stop"],
+    };
+    let cond_span = cmd.get("condition").map(|a| a.value_span).unwrap_or(cmd.span);
+    let to_cond = |w: &str| match w {
+        "destroy" => Condition::Destroy,
+        "periodic" => Condition::Periodic,
+        _ => Condition::Stop,
+    };
+    let condition = match conds.len() {
+        1 => [to_cond(conds[0]); 3],
+        3 => [to_cond(conds[0]), to_cond(conds[1]), to_cond(conds[2])],
+        n => {
+            return Err(cx.err(
+                cond_span,
+                format!("`condition` takes one value (all axes) or three (x y z), got {n}"),
+            ))
+        }
+    };
+    let mut m = cx.model.borrow_mut();
+    m.world
+        .set_domain(vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5]), condition)
+        .map_err(|err| cx.core(ext.value_span, err))
+}
+
+pub(super) fn seed(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let a = cmd.get("seed").expect("required");
+    let n = a.value.as_int().unwrap_or(0);
+    if n < 0 {
+        return Err(cx.err(a.value_span, format!("the seed must be >= 0, got {n}")));
+    }
+    cx.model.borrow_mut().world.set_seed(n as u64);
+    Ok(())
+}
+
+pub(super) fn gravity(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let a = cmd.get("gravity").expect("required");
+    let g = a.value.as_vec3().unwrap_or([0.0; 3]);
+    let r = cx.model.borrow_mut().world.set_gravity(vec3(g[0], g[1], g[2]));
+    r.map_err(|e| cx.core(a.value_span, e))
+}
+
+pub(super) fn timestep(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (t, span) = if let Some(a) = cmd.get("fix") {
+        (Timestep::Fixed(a.value.as_real().unwrap_or(0.0)), a.value_span)
+    } else {
+        let a = cmd.get("auto").expect("exactly one");
+        let s = a.get("safety");
+        let safety = s.and_then(|s| s.value.as_real()).unwrap_or(0.8);
+        (Timestep::Auto { safety }, s.map(|s| s.value_span).unwrap_or(a.span))
+    };
+    let r = cx.model.borrow_mut().world.set_timestep(t);
+    r.map_err(|e| cx.core(span, e))
+}
+
+pub(super) fn damping(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let local = cmd.get("local");
+    let viscous = cmd.get("viscous");
+    if let Some(a) = local {
+        let v = a.value.as_real().unwrap_or(0.0);
+        if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+            return Err(cx.err(a.value_span, format!("local damping must satisfy 0 <= alpha < 1, got {v}")));
+        }
+    }
+    if let Some(a) = viscous {
+        let v = a.value.as_real().unwrap_or(0.0);
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(cx.err(a.value_span, format!("viscous damping must be >= 0, got {v}")));
+        }
+    }
+    let mut m = cx.model.borrow_mut();
+    if let Some(a) = local {
+        let v = a.value.as_real().unwrap_or(0.0);
+        for d in m.world.balls.damp.iter_mut() {
+            *d = v;
+        }
+    }
+    if let Some(a) = viscous {
+        let v = a.value.as_real().unwrap_or(0.0);
+        m.world.set_viscous_damping(v).map_err(|e| cx.core(a.value_span, e))?;
+    }
+    Ok(())
+}
+
+fn check_cycle_ready(world: &World, cx: &Cx, span: Span) -> ExecResult {
+    if let Some(i) = world.balls.mass.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
+        return Err(cx.err(span, format!("ball {} has no mass: give it a density > 0", world.balls.id[i])));
+    }
+    Ok(())
+}
+
+/// Takes up to `n` steps, calling the model's per-step hook and the host's callbacks after
+/// each, zeroing velocities every `calm` steps (0: never), and stopping early when
+/// `stop(world)` says so after a step. Returns the steps taken.
+///
+/// Stops at a step boundary with an error on Ctrl-C (kind [`ErrorKind::Interrupted`]), a step
+/// the core refuses (the model is as before that step), or a callback error; the steps taken
+/// before are kept. `span` positions those errors in `cx.script`.
+pub fn cycle_steps(
+    cx: &mut Cx,
+    n: u64,
+    calm: u64,
+    span: Span,
+    mut stop: impl FnMut(&World) -> bool,
+) -> ExecResult<u64> {
+    check_cycle_ready(&cx.model.borrow().world, cx, span)?;
+    let mut taken = 0;
+    while taken < n {
+        if cx.host.interrupted() {
+            let step = cx.model.borrow().world.step;
+            return Err(ExecError::new(
+                ErrorKind::Interrupted,
+                cx.script.error(span, format!("interrupted at step {step} after {taken} of {n} steps; the model is intact")),
+            ));
+        }
+        let step = {
+            let mut m = cx.model.borrow_mut();
+            if let Err(e) = m.world.step() {
+                drop(m);
+                return Err(step_error(cx, span, e, taken));
+            }
+            if calm > 0 && m.world.step % calm == 0 {
+                let b = &mut m.world.balls;
+                b.vel.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
+                b.spin.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
+            }
+            m.after_step().map_err(|e| cx.err(span, e))?;
+            m.world.step
+        };
+        taken += 1;
+        cx.host.between_steps(cx.model, step)?;
+        if stop(&cx.model.borrow().world) {
+            break;
+        }
+    }
+    Ok(taken)
+}
+
+fn step_error(cx: &Cx, span: Span, e: CoreError, taken: u64) -> ExecError {
+    cx.core(span, e).note(format!("{taken} steps were taken before; the refused step was not"))
+}
+
+pub(super) fn cycle(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let a = cmd.get("steps").expect("required");
+    let n = a.value.as_int().unwrap_or(0);
+    if n < 0 {
+        return Err(cx.err(a.value_span, format!("the number of steps must be >= 0, got {n}")));
+    }
+    let calm = match cmd.get("calm") {
+        Some(c) => {
+            let v = c.value.as_int().unwrap_or(0);
+            if v < 0 {
+                return Err(cx.err(c.value_span, format!("`calm` must be >= 0, got {v}")));
+            }
+            v as u64
+        }
+        None => 0,
+    };
+    cycle_steps(cx, n as u64, calm, cmd.span, |_| false)?;
+    Ok(())
+}
+
+/// What `model solve` (and Rhai's `solve`) aims for.
+#[derive(Clone, Debug)]
+pub struct SolveSpec {
+    /// Mean unbalanced-force ratio to reach.
+    pub ratio: Option<Real>,
+    /// Relative servo tolerance every active servo must reach.
+    pub servo: Option<Real>,
+    /// Most steps.
+    pub cycles: u64,
+    /// Most model time, s (from the start of the solve).
+    pub time: Option<Real>,
+}
+
+impl Default for SolveSpec {
+    fn default() -> Self {
+        SolveSpec { ratio: None, servo: None, cycles: 1_000_000, time: None }
+    }
+}
+
+/// How a solve ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolveOutcome {
+    /// Steps taken.
+    pub steps: u64,
+    /// True when the criteria were met (false: a limit stopped it).
+    pub converged: bool,
+    /// Unbalanced ratio at the end.
+    pub ratio: Real,
+    /// Largest relative servo error at the end (0 without servos).
+    pub servo_error: Real,
+}
+
+/// Largest relative error |measured - target| / target over the active servos (absolute
+/// error for a zero target).
+pub fn servo_error(w: &World) -> Real {
+    let mut worst: Real = 0.0;
+    for (i, wall) in w.walls.iter().enumerate() {
+        let Some(s) = &wall.servo else { continue };
+        let (measured, target) = match s.target {
+            ServoTarget::Stress(t) => (w.wall_stress(i).unwrap_or(0.0), t),
+            ServoTarget::Force(t) => (wall.normal_force(), t),
+        };
+        let e = if target != 0.0 { ((measured - target) / target).abs() } else { measured.abs() };
+        worst = worst.max(e);
+    }
+    worst
+}
+
+/// Cycles until the criteria of `spec` hold together or a limit is reached.
+pub fn solve(cx: &mut Cx, spec: &SolveSpec, span: Span) -> ExecResult<SolveOutcome> {
+    let ratio = match (spec.ratio, spec.servo) {
+        (None, None) => Some(1e-5),
+        (r, _) => r,
+    };
+    let t0 = cx.model.borrow().world.time;
+    let met = |w: &World| {
+        ratio.is_none_or(|r| w.unbalanced_ratio() < r) && spec.servo.is_none_or(|tol| servo_error(w) <= tol)
+    };
+    let mut converged = false;
+    let steps = {
+        let converged = &mut converged;
+        cycle_steps(cx, spec.cycles, 0, span, |w| {
+            if met(w) {
+                *converged = true;
+                return true;
+            }
+            spec.time.is_some_and(|t| w.time - t0 >= t)
+        })?
+    };
+    let w = &cx.model.borrow().world;
+    Ok(SolveOutcome { steps, converged, ratio: w.unbalanced_ratio(), servo_error: servo_error(w) })
+}
+
+pub(super) fn solve_cmd(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let mut spec = SolveSpec::default();
+    for (name, slot) in [("ratio", &mut spec.ratio), ("servo", &mut spec.servo), ("time", &mut spec.time)] {
+        if let Some(a) = cmd.get(name) {
+            let v = a.value.as_real().unwrap_or(0.0);
+            if !(v.is_finite() && v > 0.0) {
+                return Err(cx.err(a.value_span, format!("`{name}` must be > 0, got {v}")));
+            }
+            *slot = Some(v);
+        }
+    }
+    if let Some(a) = cmd.get("cycles") {
+        let v = a.value.as_int().unwrap_or(0);
+        if v <= 0 {
+            return Err(cx.err(a.value_span, format!("`cycles` must be > 0, got {v}")));
+        }
+        spec.cycles = v as u64;
+    }
+    if spec.servo.is_some() && !cx.model.borrow().world.walls.iter().any(|w| w.servo.is_some()) {
+        let a = cmd.get("servo").expect("given");
+        return Err(cx.err(a.span, "`servo` was given but no wall is servo-controlled (see `wall servo`)"));
+    }
+    let out = solve(cx, &spec, cmd.span)?;
+    let mut msg = if out.converged {
+        format!("solve: criteria met after {} steps", out.steps)
+    } else {
+        format!("solve: stopped at a limit after {} steps, criteria not met", out.steps)
+    };
+    msg.push_str(&format!(" (unbalanced ratio {:.3e}", out.ratio));
+    if spec.servo.is_some() {
+        msg.push_str(&format!(", servo error {:.3e}", out.servo_error));
+    }
+    msg.push(')');
+    cx.print(msg);
+    Ok(())
+}
+
+pub(super) fn threads(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let a = cmd.get("threads").expect("required");
+    let n = a.value.as_int().unwrap_or(0);
+    if !(0..=4096).contains(&n) {
+        return Err(cx.err(a.value_span, format!("threads must be between 0 (all cores) and 4096, got {n}")));
+    }
+    let r = cx.model.borrow_mut().world.set_threads(n as usize);
+    r.map_err(|e| cx.core(a.value_span, e))
+}
+
+/// The `model list` summary.
+pub fn summary(w: &World) -> String {
+    let law = match w.law {
+        LawKind::Linear => "linear",
+        LawKind::Hertz => "hertz",
+    };
+    let ts = match w.timestep {
+        Timestep::Auto { safety } => format!("auto (safety {safety})"),
+        Timestep::Fixed(dt) => format!("fixed {dt:.6e} s"),
+    };
+    let domain = if w.domain.bounded {
+        let c = |c: Condition| match c {
+            Condition::Open => "open",
+            Condition::Destroy => "destroy",
+            Condition::Periodic => "periodic",
+            Condition::Stop => "stop",
+        };
+        format!(
+            "[{}, {}] x [{}, {}] x [{}, {}] m, conditions {} {} {}",
+            w.domain.lo.x, w.domain.hi.x, w.domain.lo.y, w.domain.hi.y, w.domain.lo.z, w.domain.hi.z,
+            c(w.domain.condition[0]), c(w.domain.condition[1]), c(w.domain.condition[2])
+        )
+    } else {
+        "unbounded".to_string()
+    };
+    let threads = if w.threads() == 0 { "all cores".to_string() } else { w.threads().to_string() };
+    format!(
+        "balls      {}\nwalls      {}\ncontacts   {}\nproduced   {}\ntime       {:.6e} s\nstep       {}\n\
+         timestep   {:.6e} s, {}\nlaw        {}\ngravity    {} m/s^2\ndomain     {}\n\
+         kinetic    {:.6e} J\nunbalanced {:.6e}\nseed       {}\nthreads    {}",
+        w.balls.len(),
+        w.walls.len(),
+        w.stats.contacts,
+        w.produced(),
+        w.time,
+        w.step,
+        w.dt,
+        ts,
+        law,
+        fmt_vec(&w.gravity),
+        domain,
+        w.kinetic_energy(),
+        w.unbalanced_ratio(),
+        w.seed,
+        threads
+    )
+}
+
+pub(super) fn list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let s = summary(&cx.model.borrow().world);
+    cx.print(s);
+    Ok(())
+}
+
+/// Runs a solve from a plain `RefCell<Model>` for callers outside a command (Rhai's `solve`).
+pub fn solve_model(model: &RefCell<Model>, host: &mut dyn super::Host, spec: &SolveSpec) -> ExecResult<SolveOutcome> {
+    let script = crate::lang::lex("<solve>", "").expect("empty source lexes");
+    let mut cx = Cx { model, host, script: &script };
+    solve(&mut cx, spec, Span::new(1, 1, 1))
+}

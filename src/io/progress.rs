@@ -1,0 +1,190 @@
+//! Progress of long commands (`cycle`, `solve`, `generate`, `expand`): a bar with rate and
+//! ETA (indicatif) when standard error is a terminal, otherwise one plain line every few
+//! seconds. Nothing is shown for a command that ends within [`Progress::DELAY`].
+//!
+//! `BALLAST_PROGRESS=off|plain|bar` overrides the choice (`off` in scripts that parse stderr).
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::{IsTerminal, Write};
+use std::time::{Duration, Instant};
+
+/// How progress is shown.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Not at all.
+    Off,
+    /// A line on stderr every [`Progress::PLAIN_EVERY`].
+    Plain,
+    /// An indicatif bar on stderr.
+    Bar,
+}
+
+impl Mode {
+    /// From `BALLAST_PROGRESS`, else a bar on a terminal and plain lines otherwise.
+    pub fn detect() -> Mode {
+        match std::env::var("BALLAST_PROGRESS").ok().as_deref().map(str::to_ascii_lowercase).as_deref() {
+            Some("off" | "0" | "none") => Mode::Off,
+            Some("plain") => Mode::Plain,
+            Some("bar") => Mode::Bar,
+            _ => {
+                if std::io::stderr().is_terminal() {
+                    Mode::Bar
+                } else {
+                    Mode::Plain
+                }
+            }
+        }
+    }
+}
+
+/// Progress of one command. Call [`Progress::set`] as often as you like (it is cheap), then
+/// [`Progress::finish`].
+pub struct Progress {
+    mode: Mode,
+    label: String,
+    unit: &'static str,
+    total: Option<u64>,
+    start: Instant,
+    next_check: Instant,
+    last_plain: Instant,
+    done: u64,
+    message: String,
+    bar: Option<ProgressBar>,
+}
+
+impl Progress {
+    /// Nothing is shown before this much time has passed.
+    pub const DELAY: Duration = Duration::from_millis(1500);
+    /// Interval of plain lines.
+    pub const PLAIN_EVERY: Duration = Duration::from_secs(5);
+
+    /// Start tracking `label` (e.g. "cycle") of `total` units (`None`: open-ended, like a
+    /// `solve` to a ratio), in the mode [`Mode::detect`] picks.
+    pub fn new(label: &str, total: Option<u64>, unit: &'static str) -> Progress {
+        Progress::with_mode(label, total, unit, Mode::detect())
+    }
+
+    /// As [`Progress::new`] with a given mode.
+    pub fn with_mode(label: &str, total: Option<u64>, unit: &'static str, mode: Mode) -> Progress {
+        let now = Instant::now();
+        Progress {
+            mode,
+            label: label.to_string(),
+            unit,
+            total,
+            start: now,
+            next_check: now + Duration::from_millis(50),
+            last_plain: now,
+            done: 0,
+            message: String::new(),
+            bar: None,
+        }
+    }
+
+    /// Units done so far.
+    pub fn set(&mut self, done: u64) {
+        self.done = done;
+        if self.mode == Mode::Off {
+            return;
+        }
+        let now = Instant::now();
+        if now < self.next_check {
+            return;
+        }
+        self.next_check = now + Duration::from_millis(100);
+        if now - self.start < Self::DELAY {
+            return;
+        }
+        match self.mode {
+            Mode::Bar => {
+                let bar = self.bar.get_or_insert_with(|| make_bar(&self.label, self.total, self.unit));
+                bar.set_position(done);
+                if !self.message.is_empty() {
+                    bar.set_message(self.message.clone());
+                }
+            }
+            Mode::Plain => {
+                if now - self.last_plain >= Self::PLAIN_EVERY {
+                    self.last_plain = now;
+                    eprintln!("{}", self.line());
+                }
+            }
+            Mode::Off => {}
+        }
+    }
+
+    /// A short status shown beside the count (`ratio 3.2e-4`).
+    pub fn set_message(&mut self, message: impl Into<String>) {
+        self.message = message.into();
+    }
+
+    /// The plain progress line: `cycle: 12000/50000 steps (24%), 2400 steps/s, ETA 16 s`.
+    pub fn line(&self) -> String {
+        let secs = self.start.elapsed().as_secs_f64().max(1e-9);
+        let rate = self.done as f64 / secs;
+        let mut s = match self.total {
+            Some(t) if t > 0 => format!(
+                "{}: {}/{} {} ({:.0}%), {:.0} {}/s",
+                self.label,
+                self.done,
+                t,
+                self.unit,
+                100.0 * self.done as f64 / t as f64,
+                rate,
+                self.unit
+            ),
+            _ => format!("{}: {} {}, {:.0} {}/s", self.label, self.done, self.unit, rate, self.unit),
+        };
+        if let Some(t) = self.total {
+            if rate > 0.0 && self.done < t {
+                s.push_str(&format!(", ETA {}", human((t - self.done) as f64 / rate)));
+            }
+        }
+        if !self.message.is_empty() {
+            s.push_str(", ");
+            s.push_str(&self.message);
+        }
+        s
+    }
+
+    /// Close the bar (or print nothing more in plain mode).
+    pub fn finish(mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+        let _ = std::io::stderr().flush();
+    }
+}
+
+impl Drop for Progress {
+    fn drop(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+fn make_bar(label: &str, total: Option<u64>, unit: &str) -> ProgressBar {
+    let bar = match total {
+        Some(t) => ProgressBar::with_draw_target(Some(t), ProgressDrawTarget::stderr()),
+        None => ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr()),
+    };
+    let template = match total {
+        Some(_) => format!("{label} [{{bar:30.cyan/blue}}] {{pos}}/{{len}} {unit} {{per_sec}} ETA {{eta}} {{msg}}"),
+        None => format!("{label} {{spinner}} {{pos}} {unit} {{per_sec}} {{elapsed}} {{msg}}"),
+    };
+    if let Ok(style) = ProgressStyle::with_template(&template) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar
+}
+
+fn human(secs: f64) -> String {
+    if secs < 90.0 {
+        format!("{secs:.0} s")
+    } else if secs < 5400.0 {
+        format!("{:.0} min", secs / 60.0)
+    } else {
+        format!("{:.1} h", secs / 3600.0)
+    }
+}

@@ -1,0 +1,273 @@
+//! Save files: the whole model, restartable bit for bit.
+//!
+//! # Format (version 1)
+//! A 32-byte header, then the payload:
+//!
+//! | bytes  | content                                                         |
+//! |--------|-----------------------------------------------------------------|
+//! | 0..8   | magic `b"BALLAST\x1a"`                                          |
+//! | 8..12  | format version, u32 little-endian ([`FORMAT_VERSION`])          |
+//! | 12..16 | flags, u32 (0)                                                  |
+//! | 16..24 | payload length in bytes, u64 little-endian                      |
+//! | 24..28 | CRC-32 (IEEE) of the payload                                    |
+//! | 28..32 | CRC-32 of bytes 0..28                                           |
+//!
+//! The payload is a [`SaveFile`] encoded with `postcard` (serde; floats as their exact bits).
+//! A file of another version, a truncated file or one whose checksums do not match is refused
+//! with an error that says which, before anything is decoded, so the model in memory is never
+//! touched by a bad file.
+//!
+//! Writes are atomic ([`write_atomic`]): the bytes go to a temporary file in the same
+//! directory, which is flushed to disk and then renamed over the target, so a crash leaves
+//! either the old file or the new one, never half of one.
+//!
+//! Any change to a saved type (`World` and everything in it, [`SessionState`]) changes the
+//! encoding: bump [`FORMAT_VERSION`] with it.
+
+use super::history::Histories;
+use super::{IoError, IoResult};
+use crate::core::World;
+use serde::{Deserialize, Serialize};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Magic bytes at the start of every save file.
+pub const MAGIC: [u8; 8] = *b"BALLAST\x1a";
+/// The save format this build writes and reads.
+pub const FORMAT_VERSION: u32 = 1;
+/// Header length, bytes.
+pub const HEADER_LEN: usize = 32;
+
+/// A Rhai value as plain data (the script layer converts `Dynamic` to and from it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Value {
+    /// `()`.
+    Unit,
+    /// A boolean.
+    Bool(bool),
+    /// An integer.
+    Int(i64),
+    /// A float (exact bits).
+    Float(f64),
+    /// A character.
+    Char(char),
+    /// A string.
+    Str(String),
+    /// An array.
+    Array(Vec<Value>),
+    /// An object map, in key order.
+    Map(Vec<(String, Value)>),
+    /// A `vec3`.
+    Vec3([f64; 3]),
+    /// A blob.
+    Blob(Vec<u8>),
+    /// A typed handle the script layer knows how to rebuild (ball id, wall name, ...):
+    /// type name and key.
+    Handle(String, String),
+}
+
+/// A Rhai function called between steps.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CallbackSpec {
+    /// Function name.
+    pub function: String,
+    /// Steps between calls.
+    pub every: u64,
+}
+
+/// An `export vtk PREFIX every N` series in progress.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VtkSeriesState {
+    /// File prefix.
+    pub prefix: String,
+    /// Steps between files (0: none while cycling).
+    pub every: u64,
+    /// Files written so far: (model time, step).
+    pub written: Vec<(f64, u64)>,
+}
+
+/// What lives beside the [`World`] in a session and is saved with it: histories, callbacks,
+/// Rhai globals and function sources, periodic exports. Plain data: no Rhai types.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SessionState {
+    /// Recorded histories.
+    pub histories: Histories,
+    /// Callbacks, in call order.
+    pub callbacks: Vec<CallbackSpec>,
+    /// Rhai global variables, in definition order.
+    pub globals: Vec<(String, Value)>,
+    /// Rhai sources whose function definitions persist (`define` blocks, `script call` files),
+    /// in the order they were run. On restore only their functions are re-created.
+    pub function_sources: Vec<String>,
+    /// Periodic VTK series.
+    pub vtk: Vec<VtkSeriesState>,
+    /// Reference positions for `plot balls color-by displacement`: (ball id, position).
+    pub reference: Option<Vec<(u32, [f64; 3])>>,
+    /// Named pieces other layers add (key, bytes); unknown keys are kept as they are.
+    pub extra: Vec<(String, Vec<u8>)>,
+}
+
+/// The payload of a save file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SaveFile {
+    /// The ballast version that wrote it (for messages).
+    pub ballast_version: String,
+    /// The model.
+    pub world: World,
+    /// Whether the contact lists were stale when saved (a skipped field of `Neighbors`).
+    pub neighbors_dirty: bool,
+    /// Session state.
+    pub session: SessionState,
+}
+
+/// Encode a save file's bytes (header and payload).
+pub fn encode(world: &World, session: &SessionState) -> IoResult<Vec<u8>> {
+    #[derive(Serialize)]
+    struct SaveRef<'a> {
+        ballast_version: &'a str,
+        world: &'a World,
+        neighbors_dirty: bool,
+        session: &'a SessionState,
+    }
+    let payload = postcard::to_stdvec(&SaveRef {
+        ballast_version: env!("CARGO_PKG_VERSION"),
+        world,
+        neighbors_dirty: world.neighbors.dirty,
+        session,
+    })
+    .map_err(|e| IoError::Format { path: PathBuf::new(), message: format!("cannot encode the model: {e}") })?;
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&0u32.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    let head_crc = crc32fast::hash(&out[..28]);
+    out.extend_from_slice(&head_crc.to_le_bytes());
+    out.extend_from_slice(&payload);
+    Ok(out)
+}
+
+/// Check a save file's header and checksums and decode it. `path` is for messages.
+pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
+    let p = || path.to_path_buf();
+    if bytes.len() < 8 || bytes[..8] != MAGIC {
+        return Err(IoError::NotASave { path: p() });
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(IoError::Truncated { path: p(), expected: HEADER_LEN as u64, found: bytes.len() as u64 });
+    }
+    let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
+    if crc32fast::hash(&bytes[..28]) != u32_at(28) {
+        return Err(IoError::Checksum { path: p(), what: "header" });
+    }
+    let version = u32_at(8);
+    if version != FORMAT_VERSION {
+        return Err(IoError::Version {
+            path: p(),
+            found: version,
+            expected: FORMAT_VERSION,
+            ballast: env!("CARGO_PKG_VERSION"),
+        });
+    }
+    let len = u64::from_le_bytes(bytes[16..24].try_into().expect("8 bytes"));
+    let found = (bytes.len() - HEADER_LEN) as u64;
+    if found != len {
+        return Err(IoError::Truncated { path: p(), expected: len, found });
+    }
+    let payload = &bytes[HEADER_LEN..];
+    if crc32fast::hash(payload) != u32_at(24) {
+        return Err(IoError::Checksum { path: p(), what: "data" });
+    }
+    let mut file: SaveFile = postcard::from_bytes(payload)
+        .map_err(|e| IoError::Format { path: p(), message: format!("cannot decode the saved model: {e}") })?;
+    prepare_restored(&mut file.world, file.neighbors_dirty);
+    Ok(file)
+}
+
+/// Rebuild what serde skips so that stepping the restored world continues exactly as the
+/// saved one would have: derived contact-list arrays, parameter tables.
+pub fn prepare_restored(world: &mut World, neighbors_dirty: bool) {
+    world.neighbors.rebuild_derived();
+    world.neighbors.dirty = neighbors_dirty;
+    world.invalidate_tables();
+}
+
+/// Save the model and session to `path`, atomically.
+pub fn save(path: &Path, world: &World, session: &SessionState) -> IoResult<()> {
+    let bytes = encode(world, session).map_err(|e| match e {
+        IoError::Format { message, .. } => IoError::Format { path: path.to_path_buf(), message },
+        e => e,
+    })?;
+    write_atomic(path, &bytes)
+}
+
+/// Read and check a save file. Nothing in memory changes on error: the caller swaps the
+/// returned world in only on success.
+pub fn load(path: &Path) -> IoResult<SaveFile> {
+    let bytes = std::fs::read(path).map_err(|e| IoError::os(path, e))?;
+    decode(&bytes, path)
+}
+
+/// Where a simulated fault strikes during [`write_atomic_with_fault`] (tests only).
+#[doc(hidden)]
+#[derive(Clone, Copy, Debug)]
+pub enum Fault {
+    /// No fault.
+    None,
+    /// Return an I/O error after writing this many bytes (a full disk).
+    ErrorAfter(usize),
+    /// Abort the process after writing (and flushing) this many bytes (a crash or kill).
+    AbortAfter(usize),
+}
+
+/// Write `bytes` to `path` atomically: temporary file in the same directory, flush and fsync,
+/// rename over `path`, fsync the directory. On error the temporary file is removed and `path`
+/// is untouched.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> IoResult<()> {
+    write_atomic_with_fault(path, bytes, Fault::None)
+}
+
+/// [`write_atomic`] with a simulated fault, for the tests.
+#[doc(hidden)]
+pub fn write_atomic_with_fault(path: &Path, bytes: &[u8], fault: Fault) -> IoResult<()> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| IoError::Invalid(format!("{}: not a file name", path.display())))?
+        .to_string_lossy()
+        .into_owned();
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut f = std::fs::OpenOptions::new().write(true).create(true).truncate(true).open(&tmp)?;
+        match fault {
+            Fault::None => f.write_all(bytes)?,
+            Fault::ErrorAfter(n) => {
+                f.write_all(&bytes[..n.min(bytes.len())])?;
+                return Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "simulated: no space left on device"));
+            }
+            Fault::AbortAfter(n) => {
+                f.write_all(&bytes[..n.min(bytes.len())])?;
+                f.sync_all()?;
+                std::process::abort();
+            }
+        }
+        f.sync_all()?;
+        drop(f);
+        std::fs::rename(&tmp, path)?;
+        // Make the rename itself durable.
+        #[cfg(unix)]
+        if let Ok(d) = std::fs::File::open(&dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(IoError::os(path, e));
+    }
+    Ok(())
+}

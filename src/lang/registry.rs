@@ -1,0 +1,858 @@
+//! The one registry of commands and keywords. The parser, `help` and tab completion all read
+//! these tables, so they cannot drift apart; the executor reads defaults from here too
+//! ([`KeywordSpec::default_real`]).
+//!
+//! A command is `NOUN VERB` ([`CommandSpec`]), then positional values ([`CommandSpec::positional`],
+//! which may be given anywhere among the keywords, in their order), keywords
+//! ([`CommandSpec::keywords`]), and, where [`CommandSpec::range`] is set, a closing range phrase
+//! ([`RANGE_ELEMENTS`]). A keyword may open a scope of sub-keywords ([`KeywordSpec::sub`]):
+//! `gauss cutoff 0.75 1.25`, `contact model linear kn 1e8 ...`, `timestep auto safety 0.5`.
+//!
+//! Units are SI strings; `-` marks a dimensionless value or one without a unit (counts, names).
+
+/// The type of a keyword's (or positional's) value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    /// No value: the keyword's presence is the information.
+    Flag,
+    /// One real number.
+    Real,
+    /// One integer (a real literal with an integral value, like `2e5`, is accepted).
+    Int,
+    /// A vector, written `(x,y,z)` or as three numbers; a substitution may give the whole vector.
+    Vec3,
+    /// A string: quoted, or a bare word or number taken as text (names, file names).
+    Str,
+    /// One word out of a list (prefixes accepted).
+    Word(&'static [&'static str]),
+    /// `min` to `max` reals (`extent` takes 6).
+    Reals {
+        /// Fewest values.
+        min: usize,
+        /// Most values.
+        max: usize,
+    },
+    /// `min` to `max` integers.
+    Ints {
+        /// Fewest values.
+        min: usize,
+        /// Most values.
+        max: usize,
+    },
+    /// `min` to `max` words out of a list (`condition destroy periodic stop`).
+    Words {
+        /// The valid words.
+        choices: &'static [&'static str],
+        /// Fewest values.
+        min: usize,
+        /// Most values.
+        max: usize,
+    },
+    /// `min` to `max` strings; a bare word that abbreviates a keyword of the command ends the
+    /// list (quote such a name).
+    Strs {
+        /// Fewest values.
+        min: usize,
+        /// Most values.
+        max: usize,
+    },
+    /// A real, or one word out of a list (`porosity 0.4` or `porosity local`).
+    RealOrWord(&'static [&'static str]),
+    /// Several values of the given kinds, in order (`inlet x-low 1e5`).
+    Seq(&'static [Kind]),
+}
+
+impl Kind {
+    /// A phrase naming the kind, for help and errors: "a real", "a vector (x,y,z)", ...
+    pub fn describe(&self) -> String {
+        fn count(min: usize, max: usize, one: &str, many: &str) -> String {
+            if min == max {
+                if min == 1 {
+                    format!("1 {one}")
+                } else {
+                    format!("{min} {many}")
+                }
+            } else if max == usize::MAX {
+                format!("{min} or more {many}")
+            } else {
+                format!("{min} to {max} {many}")
+            }
+        }
+        match self {
+            Kind::Flag => "no value".into(),
+            Kind::Real => "a real".into(),
+            Kind::Int => "an integer".into(),
+            Kind::Vec3 => "a vector (x,y,z)".into(),
+            Kind::Str => "a string".into(),
+            Kind::Word(c) => format!("one of {}", c.join("|")),
+            Kind::Reals { min, max } => count(*min, *max, "real", "reals"),
+            Kind::Ints { min, max } => count(*min, *max, "integer", "integers"),
+            Kind::Words { choices, min, max } => {
+                format!("{} of {}", count(*min, *max, "", "").trim(), choices.join("|"))
+            }
+            Kind::Strs { min, max } => count(*min, *max, "string", "strings"),
+            Kind::RealOrWord(c) => format!("a real or one of {}", c.join("|")),
+            Kind::Seq(ks) => ks.iter().map(|k| k.describe()).collect::<Vec<_>>().join(", then "),
+        }
+    }
+
+    /// The choice words of this kind (for completion), empty when it has none.
+    pub fn choices(&self) -> &'static [&'static str] {
+        match self {
+            Kind::Word(c) | Kind::RealOrWord(c) => c,
+            Kind::Words { choices, .. } => choices,
+            _ => &[],
+        }
+    }
+}
+
+/// A rule between the keywords of one scope (a command, or a keyword's sub-keywords).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Constraint {
+    /// Exactly one of these must be given.
+    ExactlyOne(&'static [&'static str]),
+    /// At most one of these may be given.
+    AtMostOne(&'static [&'static str]),
+    /// At least one of these must be given.
+    AtLeastOne(&'static [&'static str]),
+    /// If the first is given, the second must be too.
+    Requires(&'static str, &'static str),
+    /// The two cannot both be given.
+    Excludes(&'static str, &'static str),
+}
+
+/// One keyword (or positional value) of a command.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KeywordSpec {
+    /// Canonical name, lower case (for a positional: the name the executor looks it up by).
+    pub name: &'static str,
+    /// Value type.
+    pub kind: Kind,
+    /// The placeholder(s) shown in syntax lines (`N`, `xl xu yl yu zl zu`); derived from the kind
+    /// when empty.
+    pub meta: &'static str,
+    /// SI unit of the value(s), `-` when dimensionless or not a quantity.
+    pub unit: &'static str,
+    /// Default, as text ("" when the keyword is required or has no default).
+    pub default: &'static str,
+    /// One-line description.
+    pub doc: &'static str,
+    /// Must be given (within its scope).
+    pub required: bool,
+    /// The value may be left out when sub-keywords follow instead (`radius multiply 1.1`);
+    /// then the argument's value is [`crate::lang::parse::ArgValue::Flag`].
+    pub optional_value: bool,
+    /// Sub-keywords accepted right after this one (and its value).
+    pub sub: &'static [KeywordSpec],
+    /// Rules among the sub-keywords.
+    pub rules: &'static [Constraint],
+}
+
+impl KeywordSpec {
+    /// The default read as a real, when it is a number ("0.8" -> 0.8; "model domain" -> None).
+    pub fn default_real(&self) -> Option<f64> {
+        crate::lang::lexer::parse_number(self.default.trim()).map(|(v, _)| v)
+    }
+
+    /// The placeholder(s) for syntax lines.
+    pub fn meta_text(&self) -> String {
+        if !self.meta.is_empty() {
+            return self.meta.to_string();
+        }
+        match self.kind {
+            Kind::Flag => String::new(),
+            Kind::Real | Kind::RealOrWord(_) => "X".into(),
+            Kind::Int => "N".into(),
+            Kind::Vec3 => "(x,y,z)".into(),
+            Kind::Str => "NAME".into(),
+            Kind::Word(c) => c.join("|"),
+            Kind::Words { choices, .. } => format!("{}...", choices.join("|")),
+            Kind::Reals { min, .. } => vec!["X"; min.max(1)].join(" "),
+            Kind::Ints { min, .. } => vec!["N"; min.max(1)].join(" "),
+            Kind::Strs { .. } => "NAME...".into(),
+            Kind::Seq(_) => "...".into(),
+        }
+    }
+
+    /// The sub-keyword `name` (exact canonical name).
+    pub fn find_sub(&self, name: &str) -> Option<&'static KeywordSpec> {
+        self.sub.iter().find(|k| k.name == name)
+    }
+}
+
+const fn kw(
+    name: &'static str,
+    kind: Kind,
+    unit: &'static str,
+    default: &'static str,
+    doc: &'static str,
+) -> KeywordSpec {
+    KeywordSpec {
+        name,
+        kind,
+        meta: "",
+        unit,
+        default,
+        doc,
+        required: false,
+        optional_value: false,
+        sub: &[],
+        rules: &[],
+    }
+}
+
+const fn flag(name: &'static str, doc: &'static str) -> KeywordSpec {
+    kw(name, Kind::Flag, "-", "off", doc)
+}
+
+impl KeywordSpec {
+    const fn req(mut self) -> Self {
+        self.required = true;
+        self
+    }
+    const fn meta(mut self, meta: &'static str) -> Self {
+        self.meta = meta;
+        self
+    }
+    const fn sub(mut self, sub: &'static [KeywordSpec]) -> Self {
+        self.sub = sub;
+        self
+    }
+    const fn rules(mut self, rules: &'static [Constraint]) -> Self {
+        self.rules = rules;
+        self
+    }
+    const fn optional_value(mut self) -> Self {
+        self.optional_value = true;
+        self
+    }
+}
+
+/// A command noun (`model`, `ball`, ...).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NounSpec {
+    /// Canonical name.
+    pub name: &'static str,
+    /// Other accepted names.
+    pub aliases: &'static [&'static str],
+    /// One-line description.
+    pub doc: &'static str,
+}
+
+/// One command: `NOUN VERB` and its grammar.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandSpec {
+    /// Canonical noun.
+    pub noun: &'static str,
+    /// Canonical verb ("" for a command that is a noun alone: `help`).
+    pub verb: &'static str,
+    /// Other accepted verbs (`step` for `cycle`).
+    pub aliases: &'static [&'static str],
+    /// One-line description.
+    pub doc: &'static str,
+    /// Longer description for `help` (may be empty; may hold several lines).
+    pub details: &'static str,
+    /// Positional values, in order.
+    pub positional: &'static [KeywordSpec],
+    /// Keywords.
+    pub keywords: &'static [KeywordSpec],
+    /// Rules among the keywords.
+    pub rules: &'static [Constraint],
+    /// Accepts a closing `range ...` phrase.
+    pub range: bool,
+}
+
+impl CommandSpec {
+    /// `noun verb` (or `noun` alone).
+    pub fn full_name(&self) -> String {
+        if self.verb.is_empty() {
+            self.noun.to_string()
+        } else {
+            format!("{} {}", self.noun, self.verb)
+        }
+    }
+
+    /// The keyword `name` (exact canonical name, top level).
+    pub fn find_keyword(&self, name: &str) -> Option<&'static KeywordSpec> {
+        self.keywords.iter().find(|k| k.name == name)
+    }
+
+    /// The keyword or positional `name` (exact canonical name, top level).
+    pub fn find_param(&self, name: &str) -> Option<&'static KeywordSpec> {
+        self.find_keyword(name).or_else(|| self.positional.iter().find(|k| k.name == name))
+    }
+}
+
+const fn cmd(noun: &'static str, verb: &'static str, doc: &'static str) -> CommandSpec {
+    CommandSpec {
+        noun,
+        verb,
+        aliases: &[],
+        doc,
+        details: "",
+        positional: &[],
+        keywords: &[],
+        rules: &[],
+        range: false,
+    }
+}
+
+impl CommandSpec {
+    const fn pos(mut self, p: &'static [KeywordSpec]) -> Self {
+        self.positional = p;
+        self
+    }
+    const fn kws(mut self, k: &'static [KeywordSpec]) -> Self {
+        self.keywords = k;
+        self
+    }
+    const fn rules(mut self, r: &'static [Constraint]) -> Self {
+        self.rules = r;
+        self
+    }
+    const fn range(mut self) -> Self {
+        self.range = true;
+        self
+    }
+    const fn aliases(mut self, a: &'static [&'static str]) -> Self {
+        self.aliases = a;
+        self
+    }
+    const fn details(mut self, d: &'static str) -> Self {
+        self.details = d;
+        self
+    }
+}
+
+use Constraint::*;
+
+/// The nouns, in help order.
+pub static NOUNS: &[NounSpec] = &[
+    NounSpec { name: "model", aliases: &[], doc: "the model as a whole: domain, time stepping, cycling, save/restore" },
+    NounSpec { name: "ball", aliases: &[], doc: "spherical particles: creation, generation, attributes, fixities" },
+    NounSpec { name: "wall", aliases: &[], doc: "planar walls: creation, kinematics, servo control" },
+    NounSpec { name: "contact", aliases: &[], doc: "contact laws, their properties, and bonds" },
+    NounSpec { name: "fluid", aliases: &[], doc: "fluid coupling: pressure-gradient drag or a coarse fluid grid" },
+    NounSpec { name: "measure", aliases: &[], doc: "measurement regions: porosity, coordination number, stress" },
+    NounSpec { name: "history", aliases: &[], doc: "time series recorded while cycling" },
+    NounSpec { name: "plot", aliases: &[], doc: "pictures (PNG or SVG by file extension)" },
+    NounSpec { name: "export", aliases: &[], doc: "files for other programs: VTK for ParaView, HDF5" },
+    NounSpec { name: "script", aliases: &[], doc: "Rhai script files" },
+    NounSpec { name: "program", aliases: &[], doc: "command files" },
+    NounSpec { name: "callback", aliases: &[], doc: "Rhai functions called between steps" },
+    NounSpec { name: "help", aliases: &[], doc: "this help" },
+];
+
+/// Wall faces of a box, for the fluid grid (`x-low` is the face at the lowest x).
+pub const FACES: &[&str] = &["x-low", "x-high", "y-low", "y-high", "z-low", "z-high"];
+
+/// Boundary conditions of a domain axis.
+pub const CONDITIONS: &[&str] = &["destroy", "periodic", "stop"];
+
+const BOX: KeywordSpec = kw("box", Kind::Reals { min: 6, max: 6 }, "m", "", "axis-aligned box")
+    .meta("xl xu yl yu zl zu");
+
+const GROUP: KeywordSpec = kw("group", Kind::Str, "-", "", "group name given to the new balls");
+
+const GAUSS: KeywordSpec = flag(
+    "gauss",
+    "radii from a normal law: mean (RLO+RHI)/2, standard deviation (RHI-RLO)/2",
+)
+.sub(&[kw(
+    "cutoff",
+    Kind::Reals { min: 2, max: 2 },
+    "-",
+    "",
+    "keep radii within [LO, HI] x mean (redrawn otherwise); without it, radii are only kept positive",
+)
+.meta("LO HI")]);
+
+const RADII: KeywordSpec = kw(
+    "radius",
+    Kind::Reals { min: 1, max: 2 },
+    "m",
+    "",
+    "radius range: uniform in [RLO, RHI] (RHI = RLO when left out), or see `gauss`",
+)
+.meta("RLO [RHI]")
+.req();
+
+const STIFFNESS_WALL: [KeywordSpec; 5] = [
+    kw("kn", Kind::Real, "N/m", "", "normal stiffness (linear law); without elastic properties the wall is rigid").meta("K"),
+    kw("ks", Kind::Real, "N/m", "kn", "shear stiffness (linear law)").meta("K"),
+    kw("shear", Kind::Real, "Pa", "", "shear modulus G (Hertz law)").meta("G"),
+    kw("poisson", Kind::Real, "-", "0.2", "Poisson's ratio (Hertz law)").meta("NU"),
+    kw("friction", Kind::Real, "-", "0", "friction coefficient mu = tan(phi)").meta("MU"),
+];
+
+const WALL_ELASTIC_RULES: &[Constraint] = &[
+    Excludes("kn", "shear"),
+    Excludes("kn", "poisson"),
+    Excludes("ks", "shear"),
+    Excludes("ks", "poisson"),
+];
+
+const DAMP_NORMAL: KeywordSpec = kw(
+    "damp-normal",
+    Kind::Real,
+    "-",
+    "0",
+    "normal dashpot, as a fraction of critical damping",
+).meta("B");
+const DAMP_SHEAR: KeywordSpec = kw(
+    "damp-shear",
+    Kind::Real,
+    "-",
+    "0",
+    "shear dashpot, as a fraction of critical damping",
+).meta("B");
+const RESTITUTION: KeywordSpec = kw(
+    "restitution",
+    Kind::Real,
+    "-",
+    "",
+    "coefficient of restitution e in (0,1]: sets the normal dashpot from e instead of `damp-normal`",
+).meta("E");
+
+const LINEAR_SUBS: &[KeywordSpec] = &[
+    kw("kn", Kind::Real, "N/m", "", "normal stiffness").meta("K").req(),
+    kw("ks", Kind::Real, "N/m", "kn", "shear stiffness (default: equal to kn)").meta("K"),
+    kw("friction", Kind::Real, "-", "0", "Coulomb friction coefficient mu = tan(phi); 0 = pure Hooke").meta("MU"),
+    DAMP_NORMAL,
+    DAMP_SHEAR,
+    RESTITUTION,
+];
+
+const HERTZ_SUBS: &[KeywordSpec] = &[
+    kw("shear", Kind::Real, "Pa", "", "shear modulus G of the grains").meta("G").req(),
+    kw("poisson", Kind::Real, "-", "0.2", "Poisson's ratio nu").meta("NU"),
+    kw("friction", Kind::Real, "-", "0", "friction coefficient mu = tan(phi)").meta("MU"),
+    DAMP_NORMAL,
+    DAMP_SHEAR,
+    RESTITUTION,
+];
+
+const BRITTLE_SUBS: &[KeywordSpec] = &[
+    kw("kn", Kind::Real, "N/m", "", "normal stiffness").meta("K").req(),
+    kw("ks", Kind::Real, "N/m", "kn", "shear stiffness (default: equal to kn)").meta("K"),
+    kw("friction", Kind::Real, "-", "0", "friction coefficient once the cohesion is broken").meta("MU"),
+    kw("tension", Kind::Real, "N", "", "tensile strength of the cohesion").meta("T").req(),
+    kw("cohesion", Kind::Real, "N", "0", "shear strength of the cohesion").meta("C"),
+    DAMP_NORMAL,
+    DAMP_SHEAR,
+];
+
+const NONLINEAR_SUBS: &[KeywordSpec] = &[
+    kw("p0", Kind::Real, "N", "", "peak normal force").meta("P").req(),
+    kw("d0", Kind::Real, "m", "", "gap at which the normal force is p0/2").meta("D").req(),
+    kw("dt", Kind::Real, "m", "", "gap beyond which the normal force is zero").meta("D").req(),
+    kw("ks", Kind::Real, "N/m", "0", "shear stiffness").meta("K"),
+    kw("friction", Kind::Real, "-", "0", "friction coefficient mu = tan(phi)").meta("MU"),
+];
+
+const HISTORY_QUANTITY_DETAILS: &str = "\
+Quantities: `time`, `step`, `unbalanced` (mean unbalanced-force ratio), `produced` (balls deleted
+at a destroy boundary), `ball-count`, `ball.pos.x|y|z`, `ball.vel.x|y|z` (with `id N`),
+`wall.position-x|y|z`, `wall.force-x|y|z`, `wall.stress` (with `name W`),
+`measure.porosity`, `measure.coordination`, `measure.stress-xx|yy|zz|xy|xz|yz` (with `name M`),
+or the name of a Rhai function of no argument that returns a number.";
+
+const SERVO_DETAILS: &str = "\
+Each step the wall moves along its normal n (which points into the model) with speed
+  v = G (sigma_target - sigma_measured),   G = alpha A / (kn_total dt),
+capped at velocity-max: v > 0 advances the wall into the pack (when the pack pushes back less
+than the target), v < 0 retreats. sigma_measured = normal contact force on the wall / A, with A
+the wall's loaded area (`area`, or its extent inside the domain) and kn_total the summed normal
+stiffness of the wall's contacts. Without contacts the wall approaches at velocity-max.
+`force F` servos on the normal force F (N) instead of a stress; `off` stops the servo (the wall
+keeps its last velocity set by `wall attribute`, zero by default).";
+
+/// Every command, in help order.
+pub static COMMANDS: &[CommandSpec] = &[
+    // ---------------------------------------------------------------- model
+    cmd("model", "new", "clear the model: balls, walls, contacts, histories, fluid (the random seed is kept)"),
+    cmd("model", "domain", "set the domain box and its per-axis boundary conditions")
+        .details("Balls leaving a `destroy` axis are deleted and counted as produced; `periodic` wraps them \
+                  to the other side; `stop` keeps them in the domain (they are still subject to walls).")
+        .kws(&[
+            kw("extent", Kind::Reals { min: 6, max: 6 }, "m", "", "domain bounds").meta("xl xu yl yu zl zu").req(),
+            kw(
+                "condition",
+                Kind::Words { choices: CONDITIONS, min: 1, max: 3 },
+                "-",
+                "stop",
+                "boundary condition per axis x y z; one value applies to all three",
+            )
+            .meta("x [y z]"),
+        ]),
+    cmd("model", "seed", "set the random seed: the same seed gives the same model, bit for bit")
+        .aliases(&["random"])
+        .pos(&[kw("seed", Kind::Int, "-", "", "the seed").meta("N").req()]),
+    cmd("model", "gravity", "set the gravitational acceleration")
+        .pos(&[kw("gravity", Kind::Vec3, "m/s^2", "(0,0,0)", "gravity vector").meta("gx gy gz").req()]),
+    cmd("model", "timestep", "choose the timestep: automatic (critical timestep times a safety factor) or fixed")
+        .kws(&[
+            flag("auto", "critical timestep (PHYSICS.md 3.19), recomputed as stiffnesses change, times `safety`")
+                .sub(&[kw("safety", Kind::Real, "-", "0.8", "safety factor on the critical timestep").meta("S")]),
+            kw("fix", Kind::Real, "s", "", "fixed timestep").meta("DT"),
+        ])
+        .rules(&[ExactlyOne(&["auto", "fix"])]),
+    cmd("model", "damping", "set the model-wide damping")
+        .kws(&[
+            kw("local", Kind::Real, "-", "0", "local non-viscous damping coefficient alpha (PFC default 0.7)").meta("A"),
+            kw("viscous", Kind::Real, "1/s", "0", "global viscous damping: a force -C m v on each ball").meta("C"),
+        ])
+        .rules(&[AtLeastOne(&["local", "viscous"])]),
+    cmd("model", "cycle", "advance the model N steps")
+        .aliases(&["step"])
+        .pos(&[kw("steps", Kind::Int, "-", "", "number of steps").meta("N").req()])
+        .kws(&[kw("calm", Kind::Int, "-", "0", "zero all velocities every I steps (0: never)").meta("I")]),
+    cmd("model", "solve", "cycle until the mean unbalanced-force ratio is below R, servos hold their target within TOL, or a limit")
+        .details("Criteria given together must all hold; `cycles` and `time` are limits that stop the solve in any case. \
+                  With no criterion, `ratio` takes its default.")
+        .kws(&[
+            kw("ratio", Kind::Real, "-", "1e-5", "mean unbalanced-force ratio to reach").meta("R"),
+            kw("cycles", Kind::Int, "-", "1000000", "most steps").meta("N"),
+            kw("time", Kind::Real, "s", "", "most model time").meta("T"),
+            kw("servo", Kind::Real, "-", "", "relative tolerance |sigma - target| / target that every active servo must reach").meta("TOL"),
+        ]),
+    cmd("model", "threads", "set the number of worker threads (results do not depend on it)")
+        .pos(&[kw("threads", Kind::Int, "-", "all cores", "number of threads").meta("N").req()]),
+    cmd("model", "save", "save the whole state; continuing from it is bit-identical")
+        .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE").req()]),
+    cmd("model", "restore", "restore a state saved by `model save`")
+        .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE").req()]),
+    cmd("model", "list", "print a summary: counts, time, step, timestep, energy, unbalanced ratio"),
+    // ---------------------------------------------------------------- ball
+    cmd("ball", "create", "create one ball")
+        .kws(&[
+            kw("position", Kind::Vec3, "m", "", "centre").req(),
+            kw("radius", Kind::Real, "m", "", "radius").meta("R").req(),
+            GROUP,
+        ]),
+    cmd("ball", "generate", "place N random non-overlapping balls in a box; reports how many were placed")
+        .details("Positions are uniform in the box, each ball fully inside it; a ball that overlaps one already \
+                  placed is drawn again, up to `tries` times in all. Fewer than N placed is reported, not an error.")
+        .kws(&[
+            kw("number", Kind::Int, "-", "", "number of balls").meta("N").req(),
+            RADII,
+            GAUSS,
+            BOX.doc_box("box to fill").dflt("model domain"),
+            kw("tries", Kind::Int, "-", "20000", "most placement attempts in all").meta("T"),
+            GROUP,
+        ]),
+    cmd("ball", "distribute", "place balls, overlaps allowed, up to a target porosity, then relax them")
+        .kws(&[
+            kw("porosity", Kind::Real, "-", "0.359", "target porosity in (0,1), counted without overlaps").meta("P").req(),
+            RADII,
+            GAUSS,
+            BOX.doc_box("box to fill").dflt("model domain"),
+            GROUP,
+        ]),
+    cmd("ball", "expand", "grow all radii to a target porosity, in steps with relaxation")
+        .details("The radius factor is m = ((1-P)/(1-n))^(1/3), n the current porosity in the box.")
+        .kws(&[
+            kw("porosity", Kind::Real, "-", "", "target porosity in (0,1)").meta("P").req(),
+            BOX.doc_box("box in which the porosity is measured").dflt("model domain"),
+        ]),
+    cmd("ball", "attribute", "set per-ball attributes")
+        .aliases(&["initialize"])
+        .kws(&[
+            kw("density", Kind::Real, "kg/m^3", "", "density (must be > 0 to cycle)").meta("D"),
+            kw("damp", Kind::Real, "-", "0", "local damping coefficient alpha of the ball").meta("A"),
+            kw("velocity", Kind::Vec3, "m/s", "(0,0,0)", "velocity"),
+            kw("spin", Kind::Vec3, "rad/s", "(0,0,0)", "angular velocity"),
+            kw("radius", Kind::Real, "m", "", "set the radius, or `radius multiply M`")
+                .meta("R")
+                .optional_value()
+                .sub(&[kw("multiply", Kind::Real, "-", "", "multiply the radius by M").meta("M")]),
+            kw("force-applied", Kind::Vec3, "N", "(0,0,0)", "applied force, added to the contact forces"),
+        ])
+        .rules(&[AtLeastOne(&["density", "damp", "velocity", "spin", "radius", "force-applied"])])
+        .range(),
+    cmd("ball", "fix", "fix velocity components or spin (they keep their current value)")
+        .kws(&FIXITIES)
+        .rules(&[AtLeastOne(&["velocity", "velocity-x", "velocity-y", "velocity-z", "spin"])])
+        .range(),
+    cmd("ball", "free", "free velocity components or spin")
+        .kws(&FIXITIES)
+        .rules(&[AtLeastOne(&["velocity", "velocity-x", "velocity-y", "velocity-z", "spin"])])
+        .range(),
+    cmd("ball", "delete", "delete balls (all of them without a range)").range(),
+    cmd("ball", "list", "print balls (all of them without a range)").range(),
+    // ---------------------------------------------------------------- wall
+    cmd("wall", "create", "create a planar wall: infinite, or the part of the plane inside `extent`")
+        .details("Contacts with a wall use the wall's elastic properties and friction with the ball's; \
+                  without `kn`/`shear` the wall is rigid and the ball's properties alone apply.")
+        .kws(&[
+            flag("plane", "planar wall (the default and, for now, only type)"),
+            kw("name", Kind::Str, "-", "", "unique wall name").req(),
+            kw("position", Kind::Vec3, "m", "", "a point of the plane").req(),
+            kw("normal", Kind::Vec3, "-", "", "normal, pointing into the model (normalised)").req(),
+            kw("extent", Kind::Reals { min: 6, max: 6 }, "m", "infinite", "the wall is the part of the plane inside this box")
+                .meta("xl xu yl yu zl zu"),
+            STIFFNESS_WALL[0],
+            STIFFNESS_WALL[1],
+            STIFFNESS_WALL[2],
+            STIFFNESS_WALL[3],
+            STIFFNESS_WALL[4],
+        ])
+        .rules(WALL_ELASTIC_RULES),
+    cmd("wall", "delete", "delete a wall")
+        .kws(&[kw("name", Kind::Str, "-", "", "wall name").req()]),
+    cmd("wall", "list", "print the walls: position, normal, velocity, force, stress, servo"),
+    cmd("wall", "generate", "create six walls on the faces of a box, normals inward")
+        .details("The walls are named PREFIX followed by x-low, x-high, y-low, y-high, z-low, z-high.")
+        .kws(&[
+            BOX.doc_box("the box").req(),
+            kw("name", Kind::Str, "-", "", "prefix of the six wall names").meta("PREFIX"),
+            STIFFNESS_WALL[0],
+            STIFFNESS_WALL[1],
+            STIFFNESS_WALL[2],
+            STIFFNESS_WALL[3],
+            STIFFNESS_WALL[4],
+        ])
+        .rules(WALL_ELASTIC_RULES),
+    cmd("wall", "attribute", "set wall kinematics")
+        .kws(&[
+            kw("velocity", Kind::Vec3, "m/s", "(0,0,0)", "translational velocity"),
+            kw("spin", Kind::Vec3, "rad/s", "(0,0,0)", "angular velocity about the wall's position"),
+            kw("name", Kind::Str, "-", "", "the wall (default: every wall)"),
+        ])
+        .rules(&[AtLeastOne(&["velocity", "spin"])]),
+    cmd("wall", "servo", "servo-control a wall to a target stress or force, or stop its servo")
+        .details(SERVO_DETAILS)
+        .kws(&[
+            kw("name", Kind::Str, "-", "", "the wall").req(),
+            kw("stress", Kind::Real, "Pa", "", "target normal stress (compression positive)").meta("S"),
+            kw("force", Kind::Real, "N", "", "target normal force (compression positive)").meta("F"),
+            flag("off", "stop servo control of the wall"),
+            kw("gain", Kind::Real, "-", "0.5", "gain factor alpha of G = alpha A / (kn_total dt)").meta("ALPHA"),
+            kw("velocity-max", Kind::Real, "m/s", "0.1", "cap on the wall speed").meta("V"),
+            kw("area", Kind::Real, "m^2", "", "loaded area A (default: the wall's extent inside the domain)").meta("A"),
+        ])
+        .rules(&[ExactlyOne(&["stress", "force", "off"])]),
+    // ---------------------------------------------------------------- contact
+    cmd("contact", "model", "choose the contact law for ball-ball and ball-wall contacts (those in the range)")
+        .details("linear: Hooke with Coulomb slip (PFC \"linear\"); hertz: simplified Hertz-Mindlin (3.14-3.17); \
+                  brittle: linear with breakable cohesion on every existing contact; nonlinear: the \
+                  Fuente-Felippa gap law. See PHYSICS.md section 3.")
+        .kws(&[
+            flag("linear", "linear spring-dashpot with Coulomb slip").sub(LINEAR_SUBS).rules(&[Excludes("restitution", "damp-normal")]),
+            flag("hertz", "simplified Hertz-Mindlin").sub(HERTZ_SUBS).rules(&[Excludes("restitution", "damp-normal")]),
+            flag("brittle", "linear elastic with breakable cohesion (Onate and Rojek 2004)").sub(BRITTLE_SUBS),
+            flag("nonlinear", "nonlinear elastic gap law (Fuente and Felippa 1991)").sub(NONLINEAR_SUBS),
+        ])
+        .rules(&[ExactlyOne(&["linear", "hertz", "brittle", "nonlinear"])])
+        .range(),
+    cmd("contact", "property", "change a property of existing contacts")
+        .kws(&[kw("friction", Kind::Real, "-", "", "friction coefficient mu").meta("MU").req()])
+        .range(),
+    cmd("contact", "bond", "install contact bonds (force only) on existing contacts")
+        .kws(&[
+            kw("normal-strength", Kind::Real, "N", "", "tensile strength").meta("S").req(),
+            kw("shear-strength", Kind::Real, "N", "", "shear strength").meta("S").req(),
+            kw("gap", Kind::Real, "m", "0", "also bond pairs closer than this gap").meta("G"),
+        ])
+        .range(),
+    cmd("contact", "parallel-bond", "install parallel bonds (a cement disc carrying force and moment) on existing contacts")
+        .kws(&[
+            kw("kn", Kind::Real, "Pa/m", "", "normal stiffness per unit area").meta("K").req(),
+            kw("ks", Kind::Real, "Pa/m", "kn", "shear stiffness per unit area").meta("K"),
+            kw("normal-strength", Kind::Real, "Pa", "", "tensile strength").meta("S").req(),
+            kw("shear-strength", Kind::Real, "Pa", "", "shear strength").meta("S").req(),
+            kw("radius-multiplier", Kind::Real, "-", "1", "bond radius as a multiple of the smaller ball radius").meta("M"),
+            kw("gap", Kind::Real, "m", "0", "also bond pairs closer than this gap").meta("G"),
+        ])
+        .range(),
+    // ---------------------------------------------------------------- fluid
+    cmd("fluid", "gradient", "apply a steady fluid pressure gradient as drag on every ball (PHYSICS.md 3.26)")
+        .details("Drag f = -grad p / (1 - n) * (pi/6) d^3 on each ball, n the porosity.")
+        .pos(&[kw("gradient", Kind::Vec3, "Pa/m", "", "pressure gradient grad p").meta("(gx,gy,gz)").req()])
+        .kws(&[kw(
+            "porosity",
+            Kind::RealOrWord(&["local"]),
+            "-",
+            "local",
+            "porosity n in the drag law: a number, or `local` (measured around each ball)",
+        )
+        .meta("N|local")]),
+    cmd("fluid", "grid", "solve the fluid on a coarse grid of cells over the domain (PHYSICS.md 3.20-3.32)")
+        .kws(&[
+            kw("cells", Kind::Ints { min: 3, max: 3 }, "-", "", "cells along x, y, z").meta("NX NY NZ").req(),
+            kw("viscosity", Kind::Real, "Pa s", "", "dynamic viscosity mu_f").meta("MU").req(),
+            kw("density", Kind::Real, "kg/m^3", "", "fluid density rho_f").meta("RHO").req(),
+            kw("inlet", Kind::Seq(&[Kind::Word(FACES), Kind::Real]), "Pa", "", "fixed pressure P on a domain face").meta("FACE P"),
+            kw("outlet", Kind::Seq(&[Kind::Word(FACES), Kind::Real]), "Pa", "", "fixed pressure P on a domain face").meta("FACE P"),
+            kw("interval", Kind::Int, "-", "1", "steps between fluid updates").meta("I"),
+        ]),
+    cmd("fluid", "off", "switch the fluid coupling off"),
+    cmd("fluid", "list", "print the fluid settings and, for a grid, pressure and porosity statistics"),
+    // ---------------------------------------------------------------- measure
+    cmd("measure", "create", "create a measurement region: a sphere (position, radius) or a box")
+        .kws(&[
+            kw("name", Kind::Str, "-", "", "unique name").req(),
+            kw("position", Kind::Vec3, "m", "", "centre of the sphere"),
+            kw("radius", Kind::Real, "m", "", "radius of the sphere").meta("R"),
+            BOX.doc_box("the box"),
+        ])
+        .rules(&[ExactlyOne(&["position", "box"]), Requires("position", "radius"), Requires("radius", "position")]),
+    cmd("measure", "list", "print every measurement region: porosity, coordination number, stress tensor"),
+    // ---------------------------------------------------------------- history
+    cmd("history", "add", "record a quantity every N steps")
+        .details(HISTORY_QUANTITY_DETAILS)
+        .kws(&[
+            kw("name", Kind::Str, "-", "", "name of the series").meta("H").req(),
+            kw("every", Kind::Int, "-", "10", "steps between samples").meta("N"),
+        ])
+        .pos(&[kw("quantity", Kind::Str, "-", "", "what to record (see below)")
+            .meta("QUANTITY")
+            .req()
+            .sub(&[
+                kw("id", Kind::Int, "-", "", "the ball of a ball quantity").meta("N"),
+                kw("name", Kind::Str, "-", "", "the wall or measurement region of the quantity"),
+            ])]),
+    cmd("history", "export", "write every history to a CSV file")
+        .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE").req()]),
+    cmd("history", "list", "print the histories: names, quantities, sample counts"),
+    // ---------------------------------------------------------------- plot
+    cmd("plot", "balls", "picture of the balls: coloured field, force chains, velocity arrows")
+        .kws(&[
+            kw(
+                "color-by",
+                Kind::Word(&["stress", "velocity", "radius", "displacement", "group"]),
+                "-",
+                "stress",
+                "field that colours the balls (stress: darker = more compressed)",
+            ),
+            flag("forces", "draw contact forces as lines of width proportional to the force"),
+            flag("velocity", "draw velocity arrows"),
+            kw("view", Kind::Word(&["xz", "xy", "yz"]), "-", "xz", "projection plane (horizontal axis first)"),
+            kw("slice", Kind::Reals { min: 2, max: 2 }, "m", "", "show only balls whose centre lies between LO and HI along the axis normal to the view")
+                .meta("LO HI"),
+            kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req(),
+        ]),
+    cmd("plot", "history", "line chart of one or more histories")
+        .pos(&[kw("histories", Kind::Strs { min: 1, max: usize::MAX }, "-", "", "history names").meta("H...").req()])
+        .kws(&[kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req()]),
+    cmd("plot", "fluid", "map of a fluid-grid field")
+        .pos(&[kw("field", Kind::Word(&["pressure", "porosity"]), "-", "pressure", "field to map")])
+        .kws(&[kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req()]),
+    // ---------------------------------------------------------------- export
+    cmd("export", "vtk", "write balls, contacts and walls as VTK files (.vtp, with a .pvd series) for ParaView")
+        .pos(&[kw("prefix", Kind::Str, "-", "", "file name prefix").meta("PREFIX").req()])
+        .kws(&[kw("every", Kind::Int, "-", "0", "also write a file every N steps while cycling (0: once, now)").meta("N")]),
+    cmd("export", "hdf5", "write an HDF5 snapshot (needs the `hdf5` feature)")
+        .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE").req()]),
+    // ---------------------------------------------------------------- files, callbacks, help
+    cmd("script", "call", "run a Rhai file in the model's global scope")
+        .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE.rhai").req()]),
+    cmd("program", "call", "run a command file")
+        .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE.dem").req()]),
+    cmd("callback", "add", "call a Rhai function (no argument) between steps")
+        .pos(&[kw("function", Kind::Str, "-", "", "function name").meta("FUNCTION").req()])
+        .kws(&[kw("every", Kind::Int, "-", "1", "steps between calls").meta("N")]),
+    cmd("callback", "remove", "stop calling a Rhai function")
+        .pos(&[kw("function", Kind::Str, "-", "", "function name").meta("FUNCTION").req()]),
+    cmd("help", "", "help on the commands: `help`, `help NOUN`, `help NOUN VERB`, `help range`, `help syntax`")
+        .pos(&[kw("topic", Kind::Strs { min: 0, max: 2 }, "-", "", "command or topic").meta("[TOPIC]")]),
+];
+
+const FIXITIES: [KeywordSpec; 5] = [
+    flag("velocity", "all three velocity components"),
+    flag("velocity-x", "the x velocity component"),
+    flag("velocity-y", "the y velocity component"),
+    flag("velocity-z", "the z velocity component"),
+    flag("spin", "the angular velocity"),
+];
+
+impl KeywordSpec {
+    const fn doc_box(mut self, doc: &'static str) -> Self {
+        self.doc = doc;
+        self
+    }
+    const fn dflt(mut self, default: &'static str) -> Self {
+        self.default = default;
+        self
+    }
+}
+
+/// The elements of a range phrase `range ELEMENT... ` (several elements intersect).
+pub static RANGE_ELEMENTS: &[KeywordSpec] = &[
+    kw("id", Kind::Ints { min: 1, max: 2 }, "-", "", "ids from A to B inclusive (A alone: one id)").meta("A [B]"),
+    kw("group", Kind::Str, "-", "", "balls of group G").meta("G"),
+    kw("name", Kind::Str, "-", "", "the wall or object named N").meta("N"),
+    kw("position-x", Kind::Reals { min: 2, max: 2 }, "m", "", "centre x in [A, B]").meta("A B"),
+    kw("position-y", Kind::Reals { min: 2, max: 2 }, "m", "", "centre y in [A, B]").meta("A B"),
+    kw("position-z", Kind::Reals { min: 2, max: 2 }, "m", "", "centre z in [A, B]").meta("A B"),
+];
+
+/// The noun `name` (canonical, exact).
+pub fn find_noun(name: &str) -> Option<&'static NounSpec> {
+    NOUNS.iter().find(|n| n.name == name)
+}
+
+/// The commands of noun `noun` (canonical), in registry order.
+pub fn commands_of(noun: &str) -> impl Iterator<Item = &'static CommandSpec> + '_ {
+    COMMANDS.iter().filter(move |c| c.noun == noun)
+}
+
+/// The command `noun verb` (canonical names, exact; verb "" for `help`).
+pub fn find_command(noun: &str, verb: &str) -> Option<&'static CommandSpec> {
+    COMMANDS.iter().find(|c| c.noun == noun && c.verb == verb)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::HashSet;
+
+    fn check_scope(ctx: &str, ks: &[KeywordSpec], rules: &[Constraint]) {
+        let mut seen = HashSet::new();
+        for k in ks {
+            assert!(seen.insert(k.name), "{ctx}: duplicate keyword {}", k.name);
+            assert_eq!(k.name, k.name.to_lowercase(), "{ctx}: {}", k.name);
+            assert!(!k.doc.is_empty() && !k.unit.is_empty(), "{ctx}: {} lacks doc or unit", k.name);
+            assert!(!(k.required && k.kind == Kind::Flag), "{ctx}: required flag {}", k.name);
+            check_scope(&format!("{ctx} {}", k.name), k.sub, k.rules);
+        }
+        for r in rules {
+            let names: Vec<&str> = match r {
+                ExactlyOne(n) | AtMostOne(n) | AtLeastOne(n) => n.to_vec(),
+                Requires(a, b) | Excludes(a, b) => vec![a, b],
+            };
+            for n in names {
+                assert!(seen.contains(n), "{ctx}: rule names unknown keyword {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn registry_is_consistent() {
+        let mut names = HashSet::new();
+        for c in COMMANDS {
+            assert!(find_noun(c.noun).is_some(), "noun of {}", c.full_name());
+            assert!(names.insert(c.full_name()), "duplicate command {}", c.full_name());
+            assert!(!c.doc.is_empty());
+            let mut all: Vec<KeywordSpec> = c.keywords.to_vec();
+            all.extend_from_slice(c.positional);
+            check_scope(&c.full_name(), &all, c.rules);
+            if c.range {
+                assert!(c.find_keyword("range").is_none());
+            }
+        }
+        for n in NOUNS {
+            assert!(commands_of(n.name).count() > 0, "noun {} has no command", n.name);
+        }
+        check_scope("range", RANGE_ELEMENTS, &[]);
+    }
+
+    #[test]
+    fn defaults_read_as_numbers() {
+        let ts = find_command("model", "timestep").unwrap();
+        assert_eq!(ts.find_keyword("auto").unwrap().find_sub("safety").unwrap().default_real(), Some(0.8));
+        let g = find_command("ball", "generate").unwrap();
+        assert_eq!(g.find_keyword("tries").unwrap().default_real(), Some(20000.0));
+        assert_eq!(g.find_keyword("box").unwrap().default_real(), None);
+    }
+}
