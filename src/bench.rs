@@ -24,11 +24,13 @@ pub struct SettleOptions {
     pub lammps_data: Option<String>,
     /// Start from this LAMMPS data file (a settled bed) instead of settling.
     pub bed: Option<String>,
+    /// Verlet skin as a fraction of the mean diameter (`None`: the model default).
+    pub skin: Option<Real>,
 }
 
 impl Default for SettleOptions {
     fn default() -> Self {
-        SettleOptions { n: 10_000, settle_steps: 100_000, steps: 2_000, threads: vec![1], seed: 1, lammps_data: None, bed: None }
+        SettleOptions { n: 10_000, settle_steps: 100_000, steps: 2_000, threads: vec![1], seed: 1, lammps_data: None, bed: None, skin: None }
     }
 }
 
@@ -202,6 +204,9 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
         Some(path) => read_lammps_data(path)?,
         None => settle_world(opts.n, opts.seed),
     };
+    if let Some(skin) = opts.skin {
+        w.skin_fraction = skin;
+    }
     let n = w.balls.len();
     println!("settle-{n}: box {:.4} m square, d = {D} m, kn = {KN} N/m, dt = {DT} s", box_side(n));
     w.set_threads(opts.threads[0]).map_err(|e| e.to_string())?;
@@ -290,7 +295,8 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
             }
             "--lammps-data" => o.lammps_data = Some(val("--lammps-data")?),
             "--bed" => o.bed = Some(val("--bed")?),
-            other => return Err(format!("unknown option '{other}' (expected --n, --steps, --settle, --threads, --seed, --lammps-data, --bed)")),
+            "--skin" => o.skin = Some(val("--skin")?.parse().map_err(|e| format!("--skin: {e}"))?),
+            other => return Err(format!("unknown option '{other}' (expected --n, --steps, --settle, --threads, --seed, --lammps-data, --bed, --skin)")),
         }
     }
     if o.n == 0 {

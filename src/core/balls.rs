@@ -48,7 +48,8 @@ pub struct Balls {
     pub mass: Vec<Real>,
     /// Local non-viscous damping coefficient α, dimensionless in [0, 1).
     pub damp: Vec<Real>,
-    /// Externally applied force (fluid drag, user loads), N.
+    /// Externally applied force (user loads), N. Empty until a ball gets one (memory:
+    /// most models never apply any); read it with [`Balls::applied`].
     pub force_applied: Vec<Vec3>,
     /// Fixity bits, see [`fix`].
     pub fixity: Vec<u8>,
@@ -98,7 +99,9 @@ impl Balls {
         self.radius.push(spec.radius);
         self.mass.push(spec.density * volume(spec.radius));
         self.damp.push(spec.damp);
-        self.force_applied.push(Vec3::zeros());
+        if !self.force_applied.is_empty() {
+            self.force_applied.push(Vec3::zeros());
+        }
         self.fixity.push(0);
         self.group.push(spec.group);
         id
@@ -116,6 +119,23 @@ impl Balls {
     /// The next id `push` will hand out.
     pub fn next_id(&self) -> u32 {
         self.index_of_id.len() as u32
+    }
+
+    /// Applied force on ball `i`, N.
+    #[inline]
+    pub fn applied(&self, i: usize) -> Vec3 {
+        self.force_applied.get(i).copied().unwrap_or_else(Vec3::zeros)
+    }
+
+    /// Set the applied force on ball `i`, N.
+    pub fn set_applied(&mut self, i: usize, f: Vec3) {
+        if self.force_applied.is_empty() {
+            if f == Vec3::zeros() {
+                return;
+            }
+            self.force_applied = vec![Vec3::zeros(); self.len()];
+        }
+        self.force_applied[i] = f;
     }
 
     /// Moment of inertia of ball `i` about its centre, kg·m² (solid sphere, 2/5 m R²).
@@ -163,7 +183,9 @@ impl Balls {
         compact(&mut self.radius, keep);
         compact(&mut self.mass, keep);
         compact(&mut self.damp, keep);
-        compact(&mut self.force_applied, keep);
+        if !self.force_applied.is_empty() {
+            compact(&mut self.force_applied, keep);
+        }
         compact(&mut self.fixity, keep);
         compact(&mut self.group, keep);
         map

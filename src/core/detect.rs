@@ -47,6 +47,11 @@ pub struct Neighbors {
     /// Scratch: next history, same shape as `chunks[c].hist` (swapped after a good step).
     #[serde(skip)]
     pub hist_next: Vec<Vec<Vec3>>,
+    /// Scratch: one bit per owned pair, set by the force pass when the pair touches, so the
+    /// other ball skips pairs that do not.
+    #[serde(skip)]
+    pub touching: Vec<Vec<u64>>,
+
     /// For each ball, the pairs it belongs to as the non-owner: `foreign[foreign_off[i]..]`,
     /// each (owner index, index of the pair in the owner's chunk).
     #[serde(skip)]
@@ -198,6 +203,7 @@ impl Neighbors {
         for h in &self.hist_next {
             b += h.capacity() * 24;
         }
+
         b + self.foreign_off.capacity() * 4 + self.foreign.capacity() * 8
     }
 
@@ -298,7 +304,7 @@ impl Neighbors {
             let lookup = |c: usize| -> Option<&PairChunk> { old_ref.get(c) };
             self.chunks = (0..nchunks).into_par_iter().map(|c| build_chunk(c, lookup(c))).collect();
         }
-        self.hist_next = self.chunks.iter().map(|c| vec![Vec3::zeros(); c.hist.len()]).collect();
+        self.alloc_scratch();
         self.build_foreign(n);
         self.skin = skin;
         self.drift = 0.0;
@@ -311,8 +317,14 @@ impl Neighbors {
     /// Rebuild what serde skips (the foreign adjacency and the history scratch) from the
     /// owned lists, after a restore: the lists are then exactly as before the save.
     pub fn rebuild_derived(&mut self) {
-        self.hist_next = self.chunks.iter().map(|c| vec![Vec3::zeros(); c.hist.len()]).collect();
+        self.alloc_scratch();
         self.build_foreign(self.built_for);
+    }
+
+    /// Size the per-pair scratch buffers to the owned lists.
+    fn alloc_scratch(&mut self) {
+        self.hist_next = self.chunks.iter().map(|c| vec![Vec3::zeros(); c.hist.len()]).collect();
+        self.touching = self.chunks.iter().map(|c| vec![0u64; c.hist.len().div_ceil(64)]).collect();
     }
 
     /// Transpose the owned ball–ball pairs into each ball's list of foreign pairs.
@@ -395,7 +407,7 @@ impl Neighbors {
         }
         self.chunks = chunks;
         self.built_for = n_new;
-        self.hist_next = self.chunks.iter().map(|c| vec![Vec3::zeros(); c.hist.len()]).collect();
+        self.alloc_scratch();
         self.build_foreign(n_new);
         self.dirty = true;
     }

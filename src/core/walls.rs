@@ -57,8 +57,14 @@ pub struct Wall {
     pub servo: Option<Servo>,
 }
 
-/// Servo control of a wall (SPEC §4): v_n = G (σ_measured − σ_target) along the inward normal,
-/// G = α A / (k_n,total Δt), |v_n| ≤ `velocity_max`.
+/// Servo control of a wall (SPEC §4). Each step, after the force pass, the wall's velocity
+/// component along its normal n (which points into the pack) is set to
+/// v_n = G (σ_target − σ_measured), G = α A / (k_n,total Δt), |v_n| ≤ `velocity_max`:
+/// v_n > 0 advances the wall into the pack while the pack pushes back less than the target,
+/// v_n < 0 retreats. σ_measured = (normal force of the balls on the wall) / A, compression
+/// positive; k_n,total the summed normal stiffness of the wall's contacts in that pass. With no
+/// contact the wall approaches at `velocity_max`. A force target works the same with A = 1.
+/// A tangential wall velocity set by the user is kept.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Servo {
     /// Target: stress (Pa) or force (N).

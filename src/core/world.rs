@@ -5,6 +5,7 @@ use super::balls::{BallSpec, Balls};
 use super::contact::{HertzMindlin, LawKind, Linear, Material, PairParams};
 use super::detect::{BallView, Neighbors, WALL_BIT};
 use super::domain::{Condition, Domain};
+use super::fluid::Fluid;
 use super::error::{finite_value, non_negative, positive, CoreError, CoreResult};
 use super::math::{finite, Real, Vec3};
 use super::rng::Rng;
@@ -108,6 +109,12 @@ pub struct World {
     pub neighbors: Neighbors,
     /// Statistics of the last force pass.
     pub stats: StepStats,
+    /// Fluid coupling, when on (see [`super::fluid`]).
+    #[serde(default)]
+    pub fluid: Option<Fluid>,
+    /// Named measurement regions (`measure create`).
+    #[serde(default)]
+    pub measures: Vec<super::measure::MeasureRegion>,
     #[serde(skip)]
     runtime: Runtime,
 }
@@ -139,6 +146,8 @@ impl World {
             seed: 0,
             neighbors: Neighbors { dirty: true, ..Default::default() },
             stats: StepStats::default(),
+            fluid: None,
+            measures: Vec::new(),
             runtime: Runtime { tables_dirty: true, ..Default::default() },
         }
     }
@@ -314,6 +323,9 @@ impl World {
             }
         }
         let map = self.balls.retain(&keep);
+        if let Some(f) = self.fluid.as_mut() {
+            f.retain(&keep);
+        }
         self.neighbors.remap(Some(&map), None);
     }
 
@@ -443,7 +455,17 @@ impl World {
         self.wall_area(w).map(|a| self.walls[w].normal_force() / a)
     }
 
-    /// Start (or replace) a servo on a wall.
+    /// Set the loaded area of wall `w` used for its stress and servo, m².
+    pub fn set_wall_area(&mut self, w: usize, area: Real) -> CoreResult<()> {
+        positive("area", area)?;
+        let wall = self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound { kind: "wall", name: w.to_string() })?;
+        wall.area = Some(area);
+        Ok(())
+    }
+
+    /// Start (or replace) a servo on a wall: `gain` is α of G = α A / (k_n,total Δt) (0.5 is
+    /// PFC's classic value; above 1 the control overshoots), `velocity_max` caps the wall speed
+    /// (m/s). See [`super::walls::Servo`] for the sign convention.
     pub fn set_servo(&mut self, w: usize, target: ServoTarget, gain: Real, velocity_max: Real) -> CoreResult<()> {
         if w >= self.walls.len() {
             return Err(CoreError::NotFound { kind: "wall", name: w.to_string() });
@@ -560,6 +582,9 @@ impl World {
 
     fn step_inner(&mut self, want_dt: bool) -> CoreResult<()> {
         let dt = self.dt;
+        if let Some(fl) = self.fluid.as_mut() {
+            fl.prepare(&self.balls, self.gravity, self.step, false)?;
+        }
         let t0 = std::time::Instant::now();
         let sums = {
             let ctx = ForceCtx {
@@ -570,6 +595,7 @@ impl World {
                 mass: &self.balls.mass,
                 damp: &self.balls.damp,
                 applied: &self.balls.force_applied,
+                fluid: self.fluid.as_ref().map(|f| f.forces()),
                 fixity: &self.balls.fixity,
                 group: &self.balls.group,
                 walls: &self.walls,
@@ -667,23 +693,61 @@ impl World {
         let dt = self.dt;
         for w in 0..self.walls.len() {
             let Some(servo) = self.walls[w].servo.clone() else { continue };
+            let (measured, target, area) = self.servo_reading(w, &servo.target);
             let wall = &self.walls[w];
-            let (measured, target, area) = match servo.target {
-                ServoTarget::Stress(s) => {
-                    let a = self.wall_area(w).unwrap_or(1.0);
-                    (wall.normal_force() / a, s, a)
-                }
-                ServoTarget::Force(f) => (wall.normal_force(), f, 1.0),
-            };
-            let speed = if wall.stiffness_sum > 0.0 {
+            let speed = if wall.stiffness_sum > 0.0 && dt > 0.0 {
                 let gain = servo.gain * area / (wall.stiffness_sum * dt);
                 (gain * (target - measured)).clamp(-servo.velocity_max, servo.velocity_max)
-            } else {
+            } else if target > measured {
+                // No contact: approach at the cap (a zero target with no load stays put).
                 servo.velocity_max
+            } else if target < measured {
+                -servo.velocity_max
+            } else {
+                0.0
             };
+            // Only the normal component is servoed; a tangential velocity set by the user stays.
             let n = wall.normal;
-            self.walls[w].vel = n * speed;
+            let v = wall.vel;
+            self.walls[w].vel = v - n * n.dot(&v) + n * speed;
         }
+    }
+
+    /// (measured, target, area) of a servo on wall `w`: stresses in Pa with the loaded area, or
+    /// forces in N with area 1.
+    fn servo_reading(&self, w: usize, target: &ServoTarget) -> (Real, Real, Real) {
+        let wall = &self.walls[w];
+        match *target {
+            ServoTarget::Stress(s) => {
+                let a = self.wall_area(w).unwrap_or(1.0);
+                (wall.normal_force() / a, s, a)
+            }
+            ServoTarget::Force(f) => (wall.normal_force(), f, 1.0),
+        }
+    }
+
+    /// Stop the servo of wall `w`; the normal component of its velocity (the servo's) is
+    /// zeroed, a tangential one set by the user is kept.
+    pub fn clear_servo(&mut self, w: usize) -> CoreResult<()> {
+        let wall = self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound { kind: "wall", name: w.to_string() })?;
+        if wall.servo.take().is_some() {
+            let n = wall.normal;
+            wall.vel -= n * n.dot(&wall.vel);
+        }
+        Ok(())
+    }
+
+    /// Largest relative servo error |measured − target| / target over the active servos
+    /// (`None` without an active servo). A zero target counts the absolute error in Pa or N.
+    pub fn servo_error(&self) -> Option<Real> {
+        let mut worst: Option<Real> = None;
+        for (w, wall) in self.walls.iter().enumerate() {
+            let Some(servo) = &wall.servo else { continue };
+            let (m, t, _) = self.servo_reading(w, &servo.target);
+            let e = if t > 0.0 { (m - t).abs() / t } else { m.abs() };
+            worst = Some(worst.map_or(e, |x: Real| x.max(e)));
+        }
+        worst
     }
 
     /// Critical timestep estimate before any force pass (no contacts known): from the
@@ -714,6 +778,56 @@ impl World {
             self.step()?;
         }
         Ok(true)
+    }
+
+    /// `model solve`: cycle until every given criterion holds — mean unbalanced-force ratio
+    /// below `ratio`, every active servo within `servo` (relative) of its target — or a limit
+    /// (`cycles` steps, `time` seconds of model time, both counted from the start of the solve)
+    /// is reached. With neither criterion, `ratio` is 1e-5; without `cycles`, at most
+    /// 1,000,000 steps. Criteria are checked after each step (at least one step is taken).
+    /// `interrupted` is asked before each step (Ctrl-C).
+    pub fn solve(&mut self, c: &SolveCriteria, mut interrupted: impl FnMut(&World) -> bool) -> CoreResult<SolveReport> {
+        if let Some(r) = c.ratio {
+            positive("ratio", r)?;
+        }
+        if let Some(t) = c.servo {
+            positive("servo tolerance", t)?;
+            if self.walls.iter().all(|w| w.servo.is_none()) {
+                return Err(CoreError::State("`solve servo`: no wall has an active servo".into()));
+            }
+        }
+        if let Some(t) = c.time {
+            positive("time", t)?;
+        }
+        if c.cycles == Some(0) {
+            return Err(CoreError::invalid("cycles", "expected at least 1"));
+        }
+        let ratio = match (c.ratio, c.servo) {
+            (None, None) => Some(1e-5),
+            (r, _) => r,
+        };
+        let max_steps = c.cycles.unwrap_or(1_000_000);
+        let t0 = self.time;
+        let mut steps = 0u64;
+        let stop = loop {
+            if interrupted(self) {
+                break SolveStop::Interrupted;
+            }
+            self.step()?;
+            steps += 1;
+            let ratio_ok = ratio.is_none_or(|r| self.unbalanced_ratio() < r);
+            let servo_ok = c.servo.is_none_or(|tol| self.servo_error().is_some_and(|e| e <= tol));
+            if ratio_ok && servo_ok {
+                break SolveStop::Converged;
+            }
+            if steps >= max_steps {
+                break SolveStop::Cycles;
+            }
+            if c.time.is_some_and(|t| self.time - t0 >= t) {
+                break SolveStop::Time;
+            }
+        };
+        Ok(SolveReport { steps, stop, ratio: self.unbalanced_ratio(), servo_error: self.servo_error() })
     }
 
     // ----- measurements --------------------------------------------------------------------
@@ -800,7 +914,60 @@ impl World {
 
     /// Bytes held by the model's arrays (capacity), for the memory benchmark.
     pub fn heap_bytes(&self) -> usize {
-        self.balls.heap_bytes() + self.neighbors.heap_bytes()
+        self.balls.heap_bytes() + self.neighbors.heap_bytes() + self.fluid.as_ref().map_or(0, |f| f.heap_bytes())
+    }
+}
+
+/// Criteria of [`World::solve`] (`model solve`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SolveCriteria {
+    /// Mean unbalanced-force ratio to reach, dimensionless.
+    pub ratio: Option<Real>,
+    /// Relative tolerance every active servo must reach, dimensionless.
+    pub servo: Option<Real>,
+    /// Most steps.
+    pub cycles: Option<u64>,
+    /// Most model time, s.
+    pub time: Option<Real>,
+}
+
+/// Why a solve stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SolveStop {
+    /// Every criterion holds.
+    Converged,
+    /// The step limit was reached first.
+    Cycles,
+    /// The time limit was reached first.
+    Time,
+    /// Interrupted (Ctrl-C).
+    Interrupted,
+}
+
+/// What a solve did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolveReport {
+    /// Steps taken.
+    pub steps: u64,
+    /// Why it stopped.
+    pub stop: SolveStop,
+    /// Unbalanced-force ratio at the end.
+    pub ratio: Real,
+    /// Largest relative servo error at the end (`None` without servos).
+    pub servo_error: Option<Real>,
+}
+
+impl SolveReport {
+    /// One line for the user.
+    pub fn message(&self) -> String {
+        let why = match self.stop {
+            SolveStop::Converged => "criteria met",
+            SolveStop::Cycles => "step limit reached before the criteria",
+            SolveStop::Time => "time limit reached before the criteria",
+            SolveStop::Interrupted => "interrupted",
+        };
+        let servo = self.servo_error.map(|e| format!(", servo error {:.3e}", e)).unwrap_or_default();
+        format!("solve: {} steps, {why}; unbalanced ratio {:.3e}{servo}", self.steps, self.ratio)
     }
 }
 

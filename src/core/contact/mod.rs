@@ -168,6 +168,16 @@ pub struct ContactOut {
     pub kt: Real,
 }
 
+/// Normal force with dashpot and no-tension cut (N), and the tangent normal stiffness (N/m).
+/// `vn`: normal relative velocity (m/s), negative while approaching. Both sides of a contact
+/// call this with the same arguments, so their forces agree to the bit.
+#[inline(always)]
+pub fn normal_force<L: ContactLaw>(p: &PairParams, un: Real, r_eff: Real, m_eff: Real, vn: Real) -> (Real, Real) {
+    let (fn_el, kn) = L::normal(p, un, r_eff);
+    let damp_n = if p.beta_n > 0.0 { 2.0 * p.beta_n * (m_eff * kn).sqrt() } else { 0.0 };
+    ((fn_el - damp_n * vn).max(0.0), kn)
+}
+
 /// The shared kernel: normal dashpot and no-tension cut, tangential history rotated into the
 /// current contact plane, incremented, damped and capped at μ f_n (the LAMMPS/PFC scheme:
 /// when sliding, the stored elastic force is reset to what the cap allows).
@@ -180,6 +190,7 @@ pub fn evaluate<L: ContactLaw>(
     m_eff: Real,
     n: &Vec3,
     vrel: &Vec3,
+    vn: Real,
     h: &mut Vec3,
     dt: Real,
 ) -> ContactOut {
@@ -190,11 +201,8 @@ pub fn evaluate<L: ContactLaw>(
         let ht2 = ht.norm_squared();
         *h = if ht2 > 0.0 { ht * (h_mag2 / ht2).sqrt() } else { Vec3::zeros() };
     }
-    let vn = vrel.dot(n);
     let vt = vrel - n * vn;
-    let (fn_el, kn) = L::normal(p, un, r_eff);
-    let damp_n = if p.beta_n > 0.0 { 2.0 * p.beta_n * (m_eff * kn).sqrt() } else { 0.0 };
-    let fn_total = (fn_el - damp_n * vn).max(0.0);
+    let (fn_total, kn) = normal_force::<L>(p, un, r_eff, m_eff, vn);
     let kt = L::shear_stiffness(p, un, r_eff, fn_total, h.norm());
     *h -= vt * (kt * dt);
     let damp_t = if p.beta_s > 0.0 { 2.0 * p.beta_s * (m_eff * kt).sqrt() } else { 0.0 };

@@ -38,13 +38,41 @@ pub fn drag_coefficient(re: Real) -> Real {
 /// Eq. 3.28: β = 150 (1−n)² μ / (n d²) + 1.75 (1−n) ρ |v−u| / d.
 #[inline]
 pub fn beta_ergun(n: Real, d: Real, w: Real, mu: Real, rho: Real) -> Real {
-    150.0 * (1.0 - n) * (1.0 - n) * mu / (n * d * d) + 1.75 * (1.0 - n) * rho * w / d
+    ergun_phi(n, 1.0 - n, d, w, mu, rho)
 }
 
 /// Eq. 3.29: β = ¾ ρ C_D (1−n) n^−1.7 |v−u| / d, C_D from eq. 3.30 at Re from eq. 3.31.
-/// Written as C_D |v−u| so that it stays finite (Stokes limit) as |v−u| → 0.
 #[inline]
 pub fn beta_wen_yu(n: Real, d: Real, w: Real, mu: Real, rho: Real) -> Real {
+    wen_yu_phi(n, 1.0 - n, d, w, mu, rho)
+}
+
+/// β for porosity `n`, mean diameter `d` (m), relative speed `w` = |v̄ − u| (m/s), viscosity
+/// `mu` (Pa·s) and density `rho` (kg/m³): eq. 3.28 for n ≤ 0.8, eq. 3.29 above.
+#[inline]
+pub fn beta(n: Real, d: Real, w: Real, mu: Real, rho: Real) -> (Real, Branch) {
+    beta_phi(n, 1.0 - n, d, w, mu, rho)
+}
+
+/// [`beta`] with the solid fraction φ = 1 − n passed separately, so that β/φ keeps its
+/// precision in nearly empty cells (φ ≪ 1).
+#[inline]
+pub fn beta_phi(n: Real, phi: Real, d: Real, w: Real, mu: Real, rho: Real) -> (Real, Branch) {
+    if n <= DENSE_LIMIT {
+        (ergun_phi(n, phi, d, w, mu, rho), Branch::Ergun)
+    } else {
+        (wen_yu_phi(n, phi, d, w, mu, rho), Branch::WenYu)
+    }
+}
+
+#[inline]
+fn ergun_phi(n: Real, phi: Real, d: Real, w: Real, mu: Real, rho: Real) -> Real {
+    150.0 * phi * phi * mu / (n * d * d) + 1.75 * phi * rho * w / d
+}
+
+/// Written with C_D |v−u| so that it stays finite (Stokes limit) as |v−u| → 0.
+#[inline]
+fn wen_yu_phi(n: Real, phi: Real, d: Real, w: Real, mu: Real, rho: Real) -> Real {
     let re = reynolds(n, w, d, mu, rho);
     let cd_w = if re <= 1000.0 {
         // 24/Re · w = 24 μ / (n d ρ)
@@ -52,16 +80,5 @@ pub fn beta_wen_yu(n: Real, d: Real, w: Real, mu: Real, rho: Real) -> Real {
     } else {
         0.44 * w
     };
-    0.75 * rho * cd_w * (1.0 - n) * n.powf(-1.7) / d
-}
-
-/// β for porosity `n`, mean diameter `d` (m), relative speed `w` = |v̄ − u| (m/s), viscosity
-/// `mu` (Pa·s) and density `rho` (kg/m³): eq. 3.28 for n ≤ 0.8, eq. 3.29 above.
-#[inline]
-pub fn beta(n: Real, d: Real, w: Real, mu: Real, rho: Real) -> (Real, Branch) {
-    if n <= DENSE_LIMIT {
-        (beta_ergun(n, d, w, mu, rho), Branch::Ergun)
-    } else {
-        (beta_wen_yu(n, d, w, mu, rho), Branch::WenYu)
-    }
+    0.75 * rho * cd_w * phi * n.powf(-1.7) / d
 }
