@@ -45,11 +45,14 @@ fn periodic_contact_equals_unwrapped() {
     let (mut wp, pa_i, pb_i) = pair_world(pa, pb_wrapped, true);
     let (mut wu, ua_i, ub_i) = pair_world(pa, pb_unwrapped, false);
     let mut touching_steps = 0;
+    // Relative to the peak force and moment of the contact: near its end the force tends to 0
+    // while the round-off of the minimum-image separation (~1e-17 m) stays.
+    let (mut scale, mut tscale) = (0.0f64, 0.0f64);
     for step in 0..400 {
         wp.step().unwrap();
         wu.step().unwrap();
-        let scale = wu.balls.force[ua_i].norm().max(1e-3);
-        let tscale = wu.balls.torque[ua_i].norm().max(1e-6);
+        scale = scale.max(wu.balls.force[ua_i].norm());
+        tscale = tscale.max(wu.balls.torque[ua_i].norm());
         assert!(close(wp.balls.force[pa_i], wu.balls.force[ua_i], scale), "step {step}: force a {:?} vs {:?}, contacts {} {}", wp.balls.force[pa_i], wu.balls.force[ua_i], wp.stats.contacts, wu.stats.contacts);
         assert!(close(wp.balls.force[pb_i], wu.balls.force[ub_i], scale), "step {step}: force b");
         assert!(close(wp.balls.torque[pa_i], wu.balls.torque[ua_i], tscale), "step {step}: torque a");
@@ -59,6 +62,7 @@ fn periodic_contact_equals_unwrapped() {
     }
     println!("periodic pair: touching for {touching_steps} of 400 steps; a at {:?}", wp.balls.pos[pa_i]);
     assert!(touching_steps > 100, "the balls must touch for a while ({touching_steps} steps)");
+    assert!(scale > 0.0 && tscale > 0.0, "no force or no moment: {scale} {tscale}");
 }
 
 /// A ball leaving through a periodic face comes back through the opposite one with its

@@ -170,8 +170,8 @@ fn value_errors_name_keyword_type_and_unit() {
     assert_eq!(err("ball create position (1,2,3,4) radius 1"), "in.dem:1:22: error: `position` expects a vector (x,y,z) in m, found 4 components");
     assert_eq!(err("ball create position 1 2 radius 1"), "in.dem:1:22: error: `position` expects a vector (x,y,z) in m, found 2 components");
     assert_eq!(err("ball create position (1,2,3"), "in.dem:1:22: error: unclosed `(` in the vector of `position`");
-    assert_eq!(err("model cycle 2.5"), "in.dem:1:13: error: `model cycle` N expects an integer, found number `2.5`");
-    assert_eq!(err("model cycle"), "in.dem:1:7: error: missing `model cycle` N: expected an integer");
+    assert_eq!(err("model cycle 2.5"), "in.dem:1:13: error: `model cycle` expects an integer, found number `2.5`");
+    assert_eq!(err("model cycle"), "in.dem:1:7: error: `model cycle` needs N (an integer)");
     assert_eq!(err("model domain extent 0 1 0 1"), "in.dem:1:14: error: `extent` expects 6 reals (xl xu yl yu zl zu) in m, found only 4");
     assert_eq!(err("wall create name bot position (0,0,0) normal (0,0,1) kn 'stiff'"), "in.dem:1:57: error: `kn` expects a real in N/m, found string 'stiff'");
     assert_eq!(err("ball gen rad 1"), "in.dem:1:6: error: `ball generate` needs `number` (an integer)");
@@ -301,8 +301,8 @@ fn substitutions_fill_slots_before_typing() {
 fn substitution_errors() {
     assert_eq!(err("model cycle @nope"), "in.dem:1:13: error: `@nope`: variable `nope` not found");
     assert_eq!(err("model cycle [1+]"), "in.dem:1:13: error: `[1+]`: cannot evaluate `1+`");
-    assert_eq!(err("model cycle @grp"), "in.dem:1:13: error: `model cycle` N expects an integer, but `@grp` gave the string \"sand\"");
-    assert_eq!(err("model cycle @r"), "in.dem:1:13: error: `model cycle` N expects an integer, but `@r` gave the number 0.0005");
+    assert_eq!(err("model cycle @grp"), "in.dem:1:13: error: `model cycle` expects an integer, but `@grp` gave the string \"sand\"");
+    assert_eq!(err("model cycle @r"), "in.dem:1:13: error: `model cycle` expects an integer, but `@r` gave the number 0.0005");
     assert_eq!(err("ball create position (0,0,0) radius @g"), "in.dem:1:37: error: `radius` expects a real in m, but `@g` gave the vector (0, 0, -9.81)");
     assert_eq!(err("ball create position (0,0,0) radius @nan"), "in.dem:1:37: error: `radius` expects a finite number, but `@nan` gave NaN");
     assert_eq!(err("ball create position (@g, 1) radius 1"), "in.dem:1:22: error: `position` expects a vector (x,y,z) in m, found 4 components");
@@ -504,9 +504,8 @@ fn exercise(name: &str, text: &str, seed: u64) {
         let _ = e.to_string();
     };
     let _ = needs_more_input(text);
-    match check_source(name, text) {
-        Err(e) => in_text(&e),
-        Ok(()) => {}
+    if let Err(e) = check_source(name, text) {
+        in_text(&e);
     }
     if let Ok(script) = lex(name, text) {
         for t in commands_of(&script) {
@@ -584,7 +583,7 @@ fn random_token_soups_never_panic() {
         let mut s = String::new();
         for _ in 0..n {
             s.push_str(&vocab[(rng.next() % vocab.len() as u64) as usize]);
-            if rng.next() % 5 != 0 {
+            if !rng.next().is_multiple_of(5) {
                 s.push(' ');
             }
         }

@@ -331,6 +331,7 @@ impl World {
 
     /// Set a ball's radius (index), m; keeps its density.
     pub fn set_radius(&mut self, i: usize, r: Real) -> CoreResult<()> {
+        self.check_index(i)?;
         positive("radius", r)?;
         let density = self.balls.density(i);
         self.balls.radius[i] = r;
@@ -341,6 +342,7 @@ impl World {
 
     /// Set a ball's density (index), kg/m³.
     pub fn set_density(&mut self, i: usize, rho: Real) -> CoreResult<()> {
+        self.check_index(i)?;
         positive("density", rho)?;
         self.balls.mass[i] = rho * super::balls::volume(self.balls.radius[i]);
         Ok(())
@@ -348,6 +350,7 @@ impl World {
 
     /// Set a ball's local damping coefficient α ∈ [0, 1).
     pub fn set_local_damping(&mut self, i: usize, alpha: Real) -> CoreResult<()> {
+        self.check_index(i)?;
         if !(alpha.is_finite() && (0.0..1.0).contains(&alpha)) {
             return Err(CoreError::invalid("damp", format!("expected 0 <= alpha < 1, got {alpha}")));
         }
@@ -357,12 +360,22 @@ impl World {
 
     /// Move a ball (index) to `pos`, m.
     pub fn set_position(&mut self, i: usize, pos: Vec3) -> CoreResult<()> {
+        self.check_index(i)?;
         if !finite(&pos) {
             return Err(CoreError::invalid("position", "components must be finite"));
         }
         self.balls.pos[i] = pos;
         self.neighbors.dirty = true;
         Ok(())
+    }
+
+    /// An error unless `i` is the dense index of a ball.
+    pub fn check_index(&self, i: usize) -> CoreResult<()> {
+        if i < self.balls.len() {
+            Ok(())
+        } else {
+            Err(CoreError::NotFound { kind: "ball index", name: i.to_string() })
+        }
     }
 
     /// Check a vector from user input.

@@ -98,6 +98,10 @@ fn noun_help(noun: &'static str) -> String {
     for c in commands_of(noun) {
         s.push_str(&format!("  {}\n      {}\n", syntax_line(c), c.doc));
     }
+    if let Some((_, d)) = super::registry::NOUN_DETAILS.iter().find(|(n, _)| *n == noun) {
+        s.push('\n');
+        s.push_str(&wrap(d, 2));
+    }
     s
 }
 
@@ -147,7 +151,7 @@ fn syntax_parts(spec: &CommandSpec) -> Vec<String> {
     let mut parts: Vec<String> = vec![spec.full_name()];
     for p in spec.positional {
         let m = p.meta_text();
-        parts.push(if p.required { m } else if m.starts_with('[') { m } else { format!("[{m}]") });
+        parts.push(if p.required || m.starts_with('[') { m } else { format!("[{m}]") });
     }
     parts.extend(scope_syntax(spec.keywords, spec.rules));
     if spec.range {
@@ -257,12 +261,12 @@ fn value_text(k: &KeywordSpec) -> String {
 
 fn table(rows: &[(String, String, String, String, String)]) -> String {
     let w0 = rows.iter().map(|r| r.0.len()).max().unwrap_or(0).max(7);
-    let w1 = rows.iter().map(|r| r.1.len()).max().unwrap_or(0).min(40).max(5);
+    let w1 = rows.iter().map(|r| r.1.len()).max().unwrap_or(0).clamp(5, 40);
     let w2 = rows.iter().map(|r| r.2.len()).max().unwrap_or(0).max(4);
     let w3 = rows.iter().map(|r| r.3.len()).max().unwrap_or(0).max(7);
     let mut s = format!("  {:<w0$}  {:<w1$}  {:<w2$}  {:<w3$}  {}\n", "keyword", "value", "unit", "default", "description");
     for r in rows {
-        s.push_str(&format!("  {:<w0$}  {:<w1$}  {:<w2$}  {:<w3$}  {}\n", r.0, r.1, r.2, r.3, r.4).trim_end().to_string());
+        s.push_str(format!("  {:<w0$}  {:<w1$}  {:<w2$}  {:<w3$}  {}", r.0, r.1, r.2, r.3, r.4).trim_end());
         s.push('\n');
     }
     s

@@ -383,8 +383,8 @@ pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
     for (i, row) in d.iter_mut().enumerate() {
         row[0] = i;
     }
-    for j in 0..=m {
-        d[0][j] = j;
+    for (j, cell) in d[0].iter_mut().enumerate() {
+        *cell = j;
     }
     for i in 1..=n {
         for j in 1..=m {
@@ -477,7 +477,7 @@ struct Frame {
 /// What a value is being read for, for messages.
 struct Ctx {
     spec: &'static KeywordSpec,
-    /// "`radius`" or "`model cycle` N".
+    /// "`radius`", "`model cycle`" or "`history add` QUANTITY".
     what: String,
     /// The keyword token (for a positional: the first value token).
     at: Span,
@@ -639,10 +639,9 @@ impl<'a, 's> Parser<'a, 's> {
         self.check_frame(&frame, None)?;
         for k in &spec.positional[self.next_positional.min(spec.positional.len())..] {
             if k.required {
-                let what = format!("`{}` {}", spec.full_name(), k.meta_text());
                 return self.err(
                     self.cmd_span,
-                    format!("missing {what}: expected {}", expects(k)),
+                    format!("`{}` needs {} ({})", spec.full_name(), k.meta_text(), expects(k)),
                 );
             }
         }
@@ -735,6 +734,14 @@ impl<'a, 's> Parser<'a, 's> {
                 };
                 self.err(vt.span, msg)
             }
+        }
+    }
+
+    /// "`model cycle`" for a command's only positional, "`history add` QUANTITY" otherwise.
+    fn positional_name(&self, spec: &KeywordSpec) -> String {
+        match self.cmd {
+            Some(c) if c.positional.len() == 1 => format!("`{}`", c.full_name()),
+            _ => format!("`{}` {}", self.cmd_name(), spec.meta_text()),
         }
     }
 
@@ -843,9 +850,7 @@ impl<'a, 's> Parser<'a, 's> {
             return self.err(span, format!("`{}` is given twice", spec.name));
         }
         let ctx = Ctx { spec, what: format!("`{}`", spec.name), at: span };
-        let (value, value_span) = if spec.kind == Kind::Flag {
-            (ArgValue::Flag, span)
-        } else if spec.optional_value && !self.value_follows() {
+        let (value, value_span) = if spec.kind == Kind::Flag || (spec.optional_value && !self.value_follows()) {
             (ArgValue::Flag, span)
         } else {
             self.read_value(&ctx)?
@@ -875,7 +880,7 @@ impl<'a, 's> Parser<'a, 's> {
         let spec = self.pending_positional().expect("pending positional");
         self.next_positional += 1;
         let at = self.peek().map(|t| t.span).unwrap_or(self.cmd_span);
-        let ctx = Ctx { spec, what: format!("`{}` {}", self.cmd_name(), spec.meta_text()), at };
+        let ctx = Ctx { spec, what: self.positional_name(spec), at };
         let (value, value_span) = self.read_value(&ctx)?;
         self.frames[0].args.push(Arg { name: spec.name, spec, value, sub: Vec::new(), span: value_span, value_span });
         if !spec.sub.is_empty() {
@@ -1158,10 +1163,7 @@ impl<'a, 's> Parser<'a, 's> {
                                 TokenKind::Str(s) => s.as_str(),
                                 _ => t.text.as_str(),
                             };
-                            match resolve(text, choices.iter().map(|w| (*w, *w, *w))) {
-                                Match::None => false,
-                                _ => true,
-                            }
+                            !matches!(resolve(text, choices.iter().map(|w| (*w, *w, *w))), Match::None)
                         }
                         TokenKind::Var(_) | TokenKind::Expr(_) => true,
                         _ => false,
@@ -1626,7 +1628,7 @@ mod tests {
     fn errors() {
         assert_eq!(err("model s 1"), "t.dem:1:7: error: ambiguous verb `s` for `model`: could be `save`, `seed`, `solve`, `step`");
         assert_eq!(err("model new 3"), "t.dem:1:11: error: unexpected number `3`: `model new` takes nothing more");
-        assert_eq!(err("model cycle"), "t.dem:1:7: error: missing `model cycle` N: expected an integer");
+        assert_eq!(err("model cycle"), "t.dem:1:7: error: `model cycle` needs N (an integer)");
         assert_eq!(err("cycle 10"), "t.dem:1:1: error: unknown command `cycle`; did you mean `model cycle`?");
         assert_eq!(err("ball attribute radius"), "t.dem:1:16: error: `radius` needs a value (a real in m) or `multiply`");
         assert_eq!(err("ball attribute radius 1 multiply 2"), "t.dem:1:25: error: `radius` takes a value or `multiply`, not both");

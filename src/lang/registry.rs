@@ -4,8 +4,8 @@
 //!
 //! A command is `NOUN VERB` ([`CommandSpec`]), then positional values ([`CommandSpec::positional`],
 //! which may be given anywhere among the keywords, in their order), keywords
-//! ([`CommandSpec::keywords`]), and, where [`CommandSpec::range`] is set, a closing range phrase
-//! ([`RANGE_ELEMENTS`]). A keyword may open a scope of sub-keywords ([`KeywordSpec::sub`]):
+//! ([`CommandSpec::keywords`]), and, where `CommandSpec.range` is set, a closing range phrase
+//! ([`RANGE_ELEMENTS`]). A keyword may open a scope of sub-keywords (`KeywordSpec.sub`):
 //! `gauss cutoff 0.75 1.25`, `contact model linear kn 1e8 ...`, `timestep auto safety 0.5`.
 //!
 //! Units are SI strings; `-` marks a dimensionless value or one without a unit (counts, names).
@@ -467,6 +467,47 @@ stiffness of the wall's contacts. Without contacts the wall approaches at veloci
 `force F` servos on the normal force F (N) instead of a stress; `off` stops the servo (the wall
 keeps its last velocity set by `wall attribute`, zero by default).";
 
+const FLUID_GRADIENT_DETAILS: &str = "\
+Each ball i gets the body force (Asgian et al. 1995, PHYSICS.md eq. 3.26)
+  f_i = -grad p / (1 - n) * (pi/6) d_i^3        [N; grad p in Pa/m, d_i in m]
+with n the given porosity, or with `local` the porosity of the fluid cells the ball overlaps (a
+ball cut by cell faces takes each part's volume with its cell's porosity, so the drag on the balls
+of a cell adds up to -grad p times the cell volume). The force is added like `force-applied`, so
+local damping acts on it. grad p is the flow's pressure gradient (no buoyancy is added: use the
+submerged density, or `fluid grid`, for that).";
+
+const FLUID_GRID_DETAILS: &str = "\
+A fixed grid of NX x NY x NZ box cells over the domain (or `box`), solved every I steps for an
+incompressible fluid in a saturated, confined domain (Tsuji et al.; PHYSICS.md eq. 3.20-3.32):
+  porosity   n = 1 - (ball volume in the cell) / (cell volume)        (3.21, exact volumes)
+  momentum   n (grad p - rho_f g) = beta (v - u)                       (steady, slow flow)
+  continuity div(n u + (1 - n) v) = 0                                  (fluid plus grains)
+  beta       150 (1-n)^2 mu/(n d^2) + 1.75 (1-n) rho_f |v-u|/d  for n <= 0.8   (3.28)
+             3/4 rho_f C_D (1-n) n^-1.7 |v-u|/d                 for n > 0.8    (3.29)
+  C_D = 24/Re (1 + 0.15 Re^0.687) (Re <= 1000, else 0.44),  Re = n |v-u| d rho_f/mu  (3.30-3.31)
+  drag       f_i = -(beta/(1-n) (v - u) + grad p) (pi/6) d_i^3                   (3.32)
+with v the mean ball velocity and d the mean ball diameter of the cell, u the interstitial fluid
+velocity (superficial velocity n u), p the pressure (with its hydrostatic part: gravity gives
+buoyancy). The reaction beta (v - u) acts on the fluid (two-way coupling). Faces named in
+`inlet`/`outlet` hold the pressure P (Pa); all others are no-flow; periodic axes wrap (no
+pressure face there). Cells without balls get the permeability h^2/12 of a slot one cell wide.";
+
+const FLUID_DETAILS: &str = "\
+Two ways to couple a fluid to the balls, both applied as a body force on every ball at the start
+of each step (SI units: Pa, Pa/m, Pa s, kg/m^3, m/s, N):
+  fluid gradient (gx,gy,gz) [porosity N|local]   steady drag -grad p/(1-n) V_i (eq. 3.26)
+  fluid grid cells NX NY NZ viscosity MU density RHO [inlet FACE P] [outlet FACE P] [interval I]
+                                                   coarse-grid fluid, eq. 3.20-3.32
+`fluid off` removes it; `fluid list` prints it. From Rhai: pressure_gradient(vec3(...)),
+fluid_grid(#{cells: [nx, ny, nz], viscosity: MU, density: RHO, inlet: [\"x-low\", P], ...}),
+fluid_cells() -> #{nx, ny, nz, count}, fluid_cell(i, j, k) -> #{porosity, pressure, velocity,
+gradient, centre, beta}, fluid_field(\"porosity\"|\"pressure\"|\"speed\") -> array over the cells
+(index i + nx (j + ny k)), b.force_fluid. `help fluid gradient` and `help fluid grid` give the
+equations and every keyword with its unit and default.";
+
+/// Extra text for `help NOUN`, after its list of commands.
+pub const NOUN_DETAILS: &[(&str, &str)] = &[("fluid", FLUID_DETAILS)];
+
 /// Every command, in help order.
 pub static COMMANDS: &[CommandSpec] = &[
     // ---------------------------------------------------------------- model
@@ -667,24 +708,31 @@ pub static COMMANDS: &[CommandSpec] = &[
         .range(),
     // ---------------------------------------------------------------- fluid
     cmd("fluid", "gradient", "apply a steady fluid pressure gradient as drag on every ball (PHYSICS.md 3.26)")
-        .details("Drag f = -grad p / (1 - n) * (pi/6) d^3 on each ball, n the porosity.")
-        .pos(&[kw("gradient", Kind::Vec3, "Pa/m", "", "pressure gradient grad p").meta("(gx,gy,gz)").req()])
-        .kws(&[kw(
-            "porosity",
-            Kind::RealOrWord(&["local"]),
-            "-",
-            "local",
-            "porosity n in the drag law: a number, or `local` (measured around each ball)",
-        )
-        .meta("N|local")]),
-    cmd("fluid", "grid", "solve the fluid on a coarse grid of cells over the domain (PHYSICS.md 3.20-3.32)")
+        .details(FLUID_GRADIENT_DETAILS)
+        .pos(&[kw("gradient", Kind::Vec3, "Pa/m", "", "pressure gradient grad p (the drag pushes balls down it)").meta("(gx,gy,gz)").req()])
         .kws(&[
-            kw("cells", Kind::Ints { min: 3, max: 3 }, "-", "", "cells along x, y, z").meta("NX NY NZ").req(),
-            kw("viscosity", Kind::Real, "Pa s", "", "dynamic viscosity mu_f").meta("MU").req(),
-            kw("density", Kind::Real, "kg/m^3", "", "fluid density rho_f").meta("RHO").req(),
-            kw("inlet", Kind::Seq(&[Kind::Word(FACES), Kind::Real]), "Pa", "", "fixed pressure P on a domain face").meta("FACE P"),
-            kw("outlet", Kind::Seq(&[Kind::Word(FACES), Kind::Real]), "Pa", "", "fixed pressure P on a domain face").meta("FACE P"),
+            kw(
+                "porosity",
+                Kind::RealOrWord(&["local"]),
+                "-",
+                "local",
+                "porosity n in the drag law: a number 0 < n < 1, or `local` (of the fluid cells each ball overlaps)",
+            )
+            .meta("N|local"),
+            kw("cells", Kind::Ints { min: 3, max: 3 }, "-", "about 4 mean diameters", "cells of the porosity grid (local)").meta("NX NY NZ"),
+            BOX.doc_box("box of the porosity grid (local)").dflt("model domain, else the balls' bounding box"),
+            kw("interval", Kind::Int, "-", "1", "steps between porosity updates (local)").meta("I"),
+        ]),
+    cmd("fluid", "grid", "solve the fluid on a coarse grid of cells over the domain (PHYSICS.md 3.20-3.32)")
+        .details(FLUID_GRID_DETAILS)
+        .kws(&[
+            kw("cells", Kind::Ints { min: 3, max: 3 }, "-", "", "cells along x, y, z (no cell smaller than a ball)").meta("NX NY NZ").req(),
+            kw("viscosity", Kind::Real, "Pa s", "", "dynamic viscosity mu_f (> 0; water 1.002e-3)").meta("MU").req(),
+            kw("density", Kind::Real, "kg/m^3", "", "fluid density rho_f (> 0; water 998.2)").meta("RHO").req(),
+            kw("inlet", Kind::Seq(&[Kind::Word(FACES), Kind::Real]), "Pa", "", "fixed pressure P on a face of the grid").meta("FACE P"),
+            kw("outlet", Kind::Seq(&[Kind::Word(FACES), Kind::Real]), "Pa", "", "fixed pressure P on another face").meta("FACE P"),
             kw("interval", Kind::Int, "-", "1", "steps between fluid updates").meta("I"),
+            BOX.doc_box("box of the grid").dflt("model domain"),
         ]),
     cmd("fluid", "off", "switch the fluid coupling off"),
     cmd("fluid", "list", "print the fluid settings and, for a grid, pressure and porosity statistics"),
