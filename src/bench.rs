@@ -26,11 +26,14 @@ pub struct SettleOptions {
     pub bed: Option<String>,
     /// Verlet skin as a fraction of the mean diameter (`None`: the model default).
     pub skin: Option<Real>,
+    /// Replicate the settled bed K × K side by side before timing (N → K² N, L → K L): how
+    /// large settled beds are made without settling 1e6 spheres.
+    pub tile: usize,
 }
 
 impl Default for SettleOptions {
     fn default() -> Self {
-        SettleOptions { n: 10_000, settle_steps: 100_000, steps: 2_000, threads: vec![1], seed: 1, lammps_data: None, bed: None, skin: None }
+        SettleOptions { n: 10_000, settle_steps: 100_000, steps: 2_000, threads: vec![1], seed: 1, lammps_data: None, bed: None, skin: None, tile: 1 }
     }
 }
 
@@ -53,6 +56,7 @@ pub fn settle_world(n: usize, seed: u64) -> World {
     let mut w = World::new();
     w.set_seed(seed);
     let l = box_side(n);
+    w.balls.reserve_exact(n);
     let beta = damping_ratio_for_restitution(LawKind::Linear, 0.5).expect("valid e");
     let mat = Material { kn: KN, ks: 2.0 / 7.0 * KN, friction: 0.5, damp_normal: beta, ..Material::default() };
     w.set_contact_model(LawKind::Linear, mat, None).expect("valid material");
@@ -146,7 +150,9 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
         }
     }
     atoms.sort_by_key(|a| a.0);
+    drop(text);
     let mut w = settle_world(0, 1);
+    w.balls.reserve_exact(atoms.len());
     for (id, [d, rho, x, y, z]) in &atoms {
         let bid = w.add_ball(vec3(*x, *y, *z), 0.5 * d, *rho, 0).map_err(|e| e.to_string())?;
         let i = w.balls.index(bid).expect("just added");
@@ -162,6 +168,33 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
         w.walls[k].point = if name == "xmax" { vec3(l, 0.0, 0.0) } else { vec3(0.0, l, 0.0) };
     }
     Ok(w)
+}
+
+/// Replicate a settle bed `k × k` times in x and y, moving the far walls to the new sides.
+pub fn tile_bed(w: &mut World, k: usize) -> Result<(), crate::core::CoreError> {
+    let n0 = w.balls.len();
+    let l0 = box_side(n0);
+    w.balls.reserve_exact(n0 * (k * k - 1));
+    for tx in 0..k {
+        for ty in 0..k {
+            if tx == 0 && ty == 0 {
+                continue;
+            }
+            let shift = vec3(tx as Real * l0, ty as Real * l0, 0.0);
+            for i in 0..n0 {
+                let id = w.add_ball(w.balls.pos[i] + shift, w.balls.radius[i], w.balls.density(i), 0)?;
+                let j = w.balls.index(id).expect("just added");
+                w.balls.vel[j] = w.balls.vel[i];
+                w.balls.spin[j] = w.balls.spin[i];
+            }
+        }
+    }
+    let l = k as Real * l0;
+    for (name, p) in [("xmax", vec3(l, 0.0, 0.0)), ("ymax", vec3(0.0, l, 0.0))] {
+        let i = w.wall_index(name).expect("settle walls");
+        w.walls[i].point = p;
+    }
+    Ok(())
 }
 
 /// Measured figures of one timed run.
@@ -207,6 +240,8 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     if let Some(skin) = opts.skin {
         w.skin_fraction = skin;
     }
+    // Peak memory of the model's own run: reading a bed's text is not the model.
+    crate::memory::reset_peak();
     let n = w.balls.len();
     println!("settle-{n}: box {:.4} m square, d = {D} m, kn = {KN} N/m, dt = {DT} s", box_side(n));
     w.set_threads(opts.threads[0]).map_err(|e| e.to_string())?;
@@ -225,6 +260,16 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
         w.unbalanced_ratio(),
         2.0 * w.stats.contacts as f64 / n as f64
     );
+    if opts.tile > 1 {
+        tile_bed(&mut w, opts.tile).map_err(|e| e.to_string())?;
+        let n = w.balls.len();
+        println!("tiled {k} x {k}: {n} spheres, box {:.4} m square", box_side(n), k = opts.tile);
+    }
+    let n = w.balls.len();
+    if opts.tile > 1 {
+        // The tiled model is the one measured; building it is not.
+        crate::memory::reset_peak();
+    }
     if let Some(path) = &opts.lammps_data {
         write_lammps_data(&w, path).map_err(|e| format!("{path}: {e}"))?;
         println!("wrote {path}");
@@ -250,7 +295,7 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     }
     let peak = peak_bytes();
     println!(
-        "memory: model arrays {:.0} B/particle; peak heap {:.0} B/particle ({:.1} MB)",
+        "memory: model arrays {:.0} B/particle; peak heap while stepping {:.0} B/particle ({:.1} MB)",
         w.heap_bytes() as f64 / n as f64,
         peak as f64 / n as f64,
         peak as f64 / 1e6
@@ -295,12 +340,13 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
             }
             "--lammps-data" => o.lammps_data = Some(val("--lammps-data")?),
             "--bed" => o.bed = Some(val("--bed")?),
+            "--tile" => o.tile = val("--tile")?.parse().map_err(|e| format!("--tile: {e}"))?,
             "--skin" => o.skin = Some(val("--skin")?.parse().map_err(|e| format!("--skin: {e}"))?),
-            other => return Err(format!("unknown option '{other}' (expected --n, --steps, --settle, --threads, --seed, --lammps-data, --bed, --skin)")),
+            other => return Err(format!("unknown option '{other}' (expected --n, --steps, --settle, --threads, --seed, --lammps-data, --bed, --skin, --tile)")),
         }
     }
-    if o.n == 0 {
-        return Err("--n must be >= 1".into());
+    if o.n == 0 || o.tile == 0 {
+        return Err("--n and --tile must be >= 1".into());
     }
     if !settle_given {
         // About 1e5 steps settle the bed at any N (it is ~22 d deep); fewer for quick looks.

@@ -6,5 +6,13 @@
 
 pub mod core;
 pub mod bench;
+pub mod bench_fluid;
+pub mod bench_pack;
+pub mod memory;
 pub mod lang;
 pub mod io;
+pub mod exec;
+pub mod script;
+pub mod cli;
+pub mod plot;
+pub mod flowback;

@@ -86,6 +86,26 @@ impl Balls {
         self.id.is_empty()
     }
 
+    /// Make room for `additional` more balls without over-allocating (memory is a benchmarked
+    /// figure; doubling growth would leave up to half of each array unused).
+    pub fn reserve_exact(&mut self, additional: usize) {
+        self.id.reserve_exact(additional);
+        self.pos.reserve_exact(additional);
+        self.vel.reserve_exact(additional);
+        self.spin.reserve_exact(additional);
+        self.force.reserve_exact(additional);
+        self.torque.reserve_exact(additional);
+        self.radius.reserve_exact(additional);
+        self.mass.reserve_exact(additional);
+        self.damp.reserve_exact(additional);
+        self.fixity.reserve_exact(additional);
+        self.group.reserve_exact(additional);
+        self.index_of_id.reserve_exact(additional);
+        if !self.force_applied.is_empty() {
+            self.force_applied.reserve_exact(additional);
+        }
+    }
+
     /// Append a ball; returns its stable id.
     pub fn push(&mut self, spec: &BallSpec) -> u32 {
         let id = self.index_of_id.len() as u32;

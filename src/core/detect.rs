@@ -3,8 +3,8 @@
 //! Candidate pairs (centre distance < R_i + R_j + skin, minimum image on periodic axes) are
 //! stored once, by their *owner* — the ball of lower index — in chunks of [`CHUNK`] balls, so a
 //! rebuild can replace one chunk at a time (peak memory: one extra chunk) and the force pass
-//! can write each pair's new history from exactly one thread. The other ball of a pair finds it
-//! through the `foreign` adjacency. Ball–wall candidates are owned by the ball, with the wall
+//! can write each pair's new history from exactly one thread. Queries of one ball's contacts
+//! find the pairs it does not own through [`Neighbors::foreign`], built on demand. Ball–wall candidates are owned by the ball, with the wall
 //! index tagged by [`WALL_BIT`]. A pair's tangential history survives rebuilds by a merge of
 //! the old and new sorted lists of its owner.
 
@@ -39,7 +39,7 @@ impl PairChunk {
     }
 }
 
-/// Candidate pairs and their history, plus the derived foreign adjacency.
+/// Candidate pairs and their history.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Neighbors {
     /// Owned pairs, chunked by owner.
@@ -47,18 +47,11 @@ pub struct Neighbors {
     /// Scratch: next history, same shape as `chunks[c].hist` (swapped after a good step).
     #[serde(skip)]
     pub hist_next: Vec<Vec<Vec3>>,
-    /// Scratch: one bit per owned pair, set by the force pass when the pair touches, so the
-    /// other ball skips pairs that do not.
+    /// For each ball, the pairs it belongs to as the non-owner, built on first use (queries
+    /// of one ball's contacts; the force pass does not need it).
     #[serde(skip)]
-    pub touching: Vec<Vec<u64>>,
+    pub foreign_cache: std::sync::OnceLock<Foreign>,
 
-    /// For each ball, the pairs it belongs to as the non-owner: `foreign[foreign_off[i]..]`,
-    /// each (owner index, index of the pair in the owner's chunk).
-    #[serde(skip)]
-    pub foreign_off: Vec<u32>,
-    /// See `foreign_off`.
-    #[serde(skip)]
-    pub foreign: Vec<(u32, u32)>,
     /// Verlet skin used by the last rebuild, m.
     pub skin: Real,
     /// Upper bound of any ball's displacement since the last rebuild, m.
@@ -70,6 +63,35 @@ pub struct Neighbors {
     pub built_for: usize,
     /// Number of rebuilds so far (diagnostics).
     pub rebuilds: u64,
+    /// Contact range beyond touching, m: a law acting across a gap (the nonlinear law's d_T)
+    /// needs its pairs as candidates before they touch. Added to the cutoff, not to the skin.
+    #[serde(default)]
+    pub extra: Real,
+    /// Pairs (owner, other) kept as candidates whatever their distance (intact bonds), sorted.
+    /// Set by the world before a rebuild; empty in most models.
+    #[serde(skip)]
+    pub forced: Vec<(u32, u32)>,
+    /// Pairs (owner, other) never candidates (spheres of one clump), sorted.
+    #[serde(skip)]
+    pub excluded: Vec<(u32, u32)>,
+}
+
+/// The entries of a sorted pair list whose owner is `i`.
+#[inline]
+fn pairs_of(list: &[(u32, u32)], i: u32) -> &[(u32, u32)] {
+    let lo = list.partition_point(|p| p.0 < i);
+    let hi = lo + list[lo..].partition_point(|p| p.0 == i);
+    &list[lo..hi]
+}
+
+/// Each ball's pairs as the non-owner: `pairs[off[i]..off[i+1]]`, each (owner index, index
+/// of the pair in the owner's chunk).
+#[derive(Clone, Debug, Default)]
+pub struct Foreign {
+    /// Offsets, one per ball plus one.
+    pub off: Vec<u32>,
+    /// (owner, pair index in the owner's chunk).
+    pub pairs: Vec<(u32, u32)>,
 }
 
 /// What a rebuild needs to know about the balls.
@@ -204,7 +226,7 @@ impl Neighbors {
             b += h.capacity() * 24;
         }
 
-        b + self.foreign_off.capacity() * 4 + self.foreign.capacity() * 8
+        b + (self.forced.capacity() + self.excluded.capacity()) * 8
     }
 
     /// Rebuild the candidate lists for the current positions, carrying tangential history.
@@ -217,7 +239,9 @@ impl Neighbors {
     ) -> CoreResult<()> {
         let n = balls.pos.len();
         let r_max = balls.radius.iter().cloned().fold(0.0, Real::max);
-        let cutoff = 2.0 * r_max + skin;
+        // The laws' own range (a gap law) widens the cutoff; the skin stays what drift uses.
+        let pad = skin + self.extra.max(0.0);
+        let cutoff = 2.0 * r_max + pad;
         for k in 0..3 {
             if domain.periodic(k) && domain.length(k) < 2.0 * cutoff {
                 return Err(CoreError::State(format!(
@@ -233,6 +257,8 @@ impl Neighbors {
         let grid = if n > 0 { Some(Grid::build(balls, domain, cutoff)) } else { None };
         let nchunks = n.div_ceil(CHUNK);
         let same_layout = self.chunks.len() == nchunks && self.built_for == n;
+        let (forced, excluded) = (&self.forced, &self.excluded);
+        let has_edits = !forced.is_empty() || !excluded.is_empty();
         let build_chunk = |c: usize, old: Option<&PairChunk>| -> PairChunk {
             let lo = c * CHUNK;
             let hi = (lo + CHUNK).min(n);
@@ -252,16 +278,27 @@ impl Neighbors {
                         if (j as usize) <= i {
                             continue;
                         }
-                        let reach = ri + balls.radius[j as usize] + skin;
+                        let reach = ri + balls.radius[j as usize] + pad;
                         let d = domain.separation(&xi, &balls.pos[j as usize], &periodic);
                         if d.norm_squared() < reach * reach {
                             cand.push(j);
                         }
                     }
                 }
+                if has_edits {
+                    let (forced, excluded) = (pairs_of(forced, i as u32), pairs_of(excluded, i as u32));
+                    if !excluded.is_empty() {
+                        cand.retain(|j| !excluded.iter().any(|p| p.1 == *j));
+                    }
+                    for p in forced {
+                        if (p.1 as usize) < n && !cand.contains(&p.1) {
+                            cand.push(p.1);
+                        }
+                    }
+                }
                 cand.sort_unstable();
                 for (w, wall) in walls.iter().enumerate() {
-                    if wall.closest(&xi, ri + skin).is_some() {
+                    if wall.closest(&xi, ri + pad).is_some() {
                         cand.push(WALL_BIT | w as u32);
                     }
                 }
@@ -305,7 +342,6 @@ impl Neighbors {
             self.chunks = (0..nchunks).into_par_iter().map(|c| build_chunk(c, lookup(c))).collect();
         }
         self.alloc_scratch();
-        self.build_foreign(n);
         self.skin = skin;
         self.drift = 0.0;
         self.dirty = false;
@@ -318,46 +354,46 @@ impl Neighbors {
     /// owned lists, after a restore: the lists are then exactly as before the save.
     pub fn rebuild_derived(&mut self) {
         self.alloc_scratch();
-        self.build_foreign(self.built_for);
+    }
+
+    /// The non-owner adjacency of the current lists (built once per rebuild, on first use).
+    pub fn foreign(&self) -> &Foreign {
+        self.foreign_cache.get_or_init(|| {
+            let n = self.built_for;
+            let mut off = vec![0u32; n + 1];
+            for chunk in &self.chunks {
+                for &o in &chunk.other {
+                    if o & WALL_BIT == 0 && (o as usize) < n {
+                        off[o as usize + 1] += 1;
+                    }
+                }
+            }
+            for i in 0..n {
+                off[i + 1] += off[i];
+            }
+            let mut fill: Vec<u32> = off[..n].to_vec();
+            let mut pairs = vec![(0u32, 0u32); off[n] as usize];
+            for (c, chunk) in self.chunks.iter().enumerate() {
+                for l in 0..chunk.off.len().saturating_sub(1) {
+                    let owner = (c * CHUNK + l) as u32;
+                    for k in chunk.range(l) {
+                        let o = chunk.other[k];
+                        if o & WALL_BIT == 0 && (o as usize) < n {
+                            let slot = &mut fill[o as usize];
+                            pairs[*slot as usize] = (owner, k as u32);
+                            *slot += 1;
+                        }
+                    }
+                }
+            }
+            Foreign { off, pairs }
+        })
     }
 
     /// Size the per-pair scratch buffers to the owned lists.
     fn alloc_scratch(&mut self) {
+        self.foreign_cache = std::sync::OnceLock::new();
         self.hist_next = self.chunks.iter().map(|c| vec![Vec3::zeros(); c.hist.len()]).collect();
-        self.touching = self.chunks.iter().map(|c| vec![0u64; c.hist.len().div_ceil(64)]).collect();
-    }
-
-    /// Transpose the owned ball–ball pairs into each ball's list of foreign pairs.
-    fn build_foreign(&mut self, n: usize) {
-        self.foreign = Vec::new();
-        let mut off = vec![0u32; n + 1];
-        for chunk in &self.chunks {
-            for &o in &chunk.other {
-                if o & WALL_BIT == 0 {
-                    off[o as usize + 1] += 1;
-                }
-            }
-        }
-        for i in 0..n {
-            off[i + 1] += off[i];
-        }
-        let mut fill: Vec<u32> = off[..n].to_vec();
-        let mut foreign = vec![(0u32, 0u32); off[n] as usize];
-        for (c, chunk) in self.chunks.iter().enumerate() {
-            for l in 0..chunk.off.len() - 1 {
-                let owner = (c * CHUNK + l) as u32;
-                for k in chunk.range(l) {
-                    let o = chunk.other[k];
-                    if o & WALL_BIT == 0 {
-                        let slot = &mut fill[o as usize];
-                        foreign[*slot as usize] = (owner, k as u32);
-                        *slot += 1;
-                    }
-                }
-            }
-        }
-        self.foreign_off = off;
-        self.foreign = foreign;
     }
 
     /// Renumber after balls were deleted (`map`: old index → new, `u32::MAX` deleted) and/or
@@ -408,7 +444,6 @@ impl Neighbors {
         self.chunks = chunks;
         self.built_for = n_new;
         self.alloc_scratch();
-        self.build_foreign(n_new);
         self.dirty = true;
     }
 }

@@ -285,8 +285,11 @@ pub struct DistributeReport {
     pub relax: Option<RelaxReport>,
 }
 
-/// Relaxation: steps with local damping at least `damp` and velocities zeroed every `calm`
-/// steps, until the mean overlap of ball–ball contacts is below `overlap` × the smaller radius.
+/// Relaxation: steps with local damping at least `damp`, and either FIRE velocity mixing
+/// (`fire`, the default: fastest to remove overlaps in dense packs) or velocities zeroed every
+/// `calm` steps, until the mean overlap of ball–ball contacts is below `overlap` × the smaller
+/// radius. Note that a contact law with friction 0 means *no slip limit* (pure Hooke): a pack
+/// meant to relax without friction needs `ks = 0`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RelaxSpec {
     /// Most steps.
@@ -297,11 +300,13 @@ pub struct RelaxSpec {
     pub calm: u64,
     /// Local damping used while relaxing (a ball keeps its own when larger).
     pub damp: Real,
+    /// Use FIRE velocity mixing instead of `calm` (see [`World::relax`]).
+    pub fire: bool,
 }
 
 impl Default for RelaxSpec {
     fn default() -> Self {
-        RelaxSpec { max_steps: 20_000, overlap: 0.005, calm: 10, damp: 0.7 }
+        RelaxSpec { max_steps: 20_000, overlap: 0.005, calm: 10, damp: 0.3, fire: true }
     }
 }
 
@@ -695,8 +700,9 @@ impl World {
     }
 
     /// Relax the model: steps with local damping at least `spec.damp` (each ball's own damping
-    /// is restored afterwards) and velocities zeroed every `spec.calm` steps, until the mean
-    /// relative overlap of ball–ball contacts is below `spec.overlap` or `spec.max_steps`.
+    /// is restored afterwards) and FIRE mixing or velocities zeroed every `spec.calm` steps,
+    /// until the mean relative overlap of ball–ball contacts is below `spec.overlap` or
+    /// `spec.max_steps`. Velocities are zeroed at the end.
     pub fn relax(&mut self, spec: &RelaxSpec) -> CoreResult<RelaxReport> {
         check_relax(spec)?;
         // Saved by id: balls may be deleted at destroy faces while relaxing.
@@ -705,6 +711,7 @@ impl World {
             *d = d.max(spec.damp);
         }
         let result = self.relax_inner(spec);
+        self.calm();
         for (id, d) in saved {
             if let Some(i) = self.balls.index(id) {
                 self.balls.damp[i] = d;
@@ -716,6 +723,7 @@ impl World {
     fn relax_inner(&mut self, spec: &RelaxSpec) -> CoreResult<RelaxReport> {
         let check_every = 50u64;
         let mut steps = 0u64;
+        let mut fire = Fire::new();
         let (mut mean, mut max) = overlap_stats(self)?;
         if mean <= spec.overlap {
             return Ok(RelaxReport { steps, overlap: mean, max_overlap: max, converged: true });
@@ -723,7 +731,9 @@ impl World {
         while steps < spec.max_steps {
             self.step()?;
             steps += 1;
-            if spec.calm > 0 && steps % spec.calm == 0 {
+            if spec.fire {
+                fire.mix(self);
+            } else if spec.calm > 0 && steps % spec.calm == 0 {
                 self.calm();
             }
             if steps % check_every == 0 || steps == spec.max_steps {
@@ -760,7 +770,7 @@ impl World {
         if members.is_empty() {
             return Err(CoreError::State("no ball has its centre in the box: nothing to expand".into()));
         }
-        let relax = RelaxSpec { max_steps: spec.relax_steps, overlap: 0.0, calm: spec.calm, damp: 0.7 };
+        let relax = RelaxSpec { max_steps: spec.relax_steps, overlap: 0.0, calm: spec.calm, damp: 0.7, fire: false };
         let n0 = super::measure::porosity(self, &region);
         let mut n = n0;
         let mut factor = 1.0;
@@ -812,6 +822,59 @@ fn check_relax(r: &RelaxSpec) -> CoreResult<()> {
         return Err(CoreError::invalid("overlap", format!("expected a finite value >= 0, got {}", r.overlap)));
     }
     Ok(())
+}
+
+/// FIRE velocity mixing (Bitzek et al. 2006, Phys. Rev. Lett. 97, 170201) on top of the
+/// model's own steps (the timestep is left alone): while the power P = Σ f·v is positive the
+/// velocities are steered towards the forces, v ← (1−a) v + a |v| f/|f|, with `a` decaying
+/// after 5 good steps; when P ≤ 0 all velocities are zeroed and `a` is reset.
+struct Fire {
+    a: Real,
+    good: u32,
+}
+
+impl Fire {
+    fn new() -> Fire {
+        Fire { a: 0.1, good: 0 }
+    }
+
+    fn mix(&mut self, w: &mut World) {
+        use super::balls::fix;
+        let b = &mut w.balls;
+        let (mut p, mut f2, mut v2) = (0.0, 0.0, 0.0);
+        for i in 0..b.len() {
+            if b.fixity[i] & fix::VEL != 0 {
+                continue;
+            }
+            p += b.force[i].dot(&b.vel[i]);
+            f2 += b.force[i].norm_squared();
+            v2 += b.vel[i].norm_squared();
+        }
+        if p > 0.0 && f2 > 0.0 {
+            let scale = self.a * (v2 / f2).sqrt();
+            for i in 0..b.len() {
+                if b.fixity[i] & fix::VEL != 0 {
+                    continue;
+                }
+                b.vel[i] = b.vel[i] * (1.0 - self.a) + b.force[i] * scale;
+            }
+            self.good += 1;
+            if self.good > 5 {
+                self.a *= 0.99;
+            }
+        } else {
+            for i in 0..b.len() {
+                if b.fixity[i] & fix::VEL == 0 {
+                    b.vel[i] = Vec3::zeros();
+                }
+                if b.fixity[i] & fix::SPIN == 0 {
+                    b.spin[i] = Vec3::zeros();
+                }
+            }
+            self.a = 0.1;
+            self.good = 0;
+        }
+    }
 }
 
 /// Mean and largest ball–ball overlap relative to the smaller radius of the pair.

@@ -30,3 +30,8 @@ pub fn rotate(v: &Vec3, theta: &Vec3) -> Vec3 {
     let (s, c) = angle.sin_cos();
     v * c + k.cross(v) * s + k * (k.dot(v) * (1.0 - c))
 }
+
+/// A unit quaternion (orientation of a rigid body, body frame → world frame).
+pub type Quat = nalgebra::UnitQuaternion<Real>;
+/// A 3×3 matrix (inertia tensors, kg·m²).
+pub type Mat3 = nalgebra::Matrix3<Real>;

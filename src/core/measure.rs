@@ -701,6 +701,66 @@ impl World {
         Ok(ball_stresses(self, &contacts))
     }
 
+    /// Stress tensor of ball `i` (dense index) alone, compression positive, Pa; cost
+    /// proportional to the ball's contacts (for `b.stress` in scripts).
+    pub fn ball_stress(&self, i: usize) -> Tensor {
+        let contacts = self.ball_contacts(i);
+        let mut t = [[0.0; 3]; 3];
+        if i >= self.balls.len() {
+            return t;
+        }
+        // Whichever side of the contact the ball is, the term is f ⊗ n (R_i − u_n/2) with f the
+        // force on ball 1 and n pointing to ball 1 (see `ball_stresses`).
+        for c in &contacts {
+            let arm = self.balls.radius[i] - 0.5 * c.overlap;
+            add(&mut t, &outer(&c.force(), &(c.normal * arm)), 1.0);
+        }
+        let v = sphere_volume(self.balls.radius[i]);
+        for row in t.iter_mut() {
+            for x in row.iter_mut() {
+                *x /= v;
+            }
+        }
+        t
+    }
+
+    /// One number of a measurement region, for histories and scripts: `porosity`,
+    /// `coordination`, `stress-xx|yy|zz|xy|xz|yz|yx|zx|zy`, `stress-mean` (Pa, compression
+    /// positive), `balls`, `contacts`.
+    pub fn measure_quantity(&mut self, name: &str, what: &str) -> CoreResult<Real> {
+        let w = what.to_ascii_lowercase();
+        let known = ["porosity", "coordination", "stress-mean", "balls", "contacts"];
+        let comp = w.strip_prefix("stress-").and_then(|c| {
+            let ax = |ch: char| "xyz".find(ch);
+            let cs: Vec<char> = c.chars().collect();
+            if cs.len() == 2 {
+                Some((ax(cs[0])?, ax(cs[1])?))
+            } else {
+                None
+            }
+        });
+        if !known.contains(&w.as_str()) && comp.is_none() {
+            return Err(CoreError::invalid(
+                "quantity",
+                format!("unknown measurement '{what}' (porosity, coordination, stress-xx ... stress-zz, stress-mean, balls, contacts)"),
+            ));
+        }
+        if w == "porosity" {
+            let i = self
+                .measure_index(name)
+                .ok_or_else(|| CoreError::NotFound { kind: "measurement region", name: name.to_string() })?;
+            return self.porosity(&self.measures[i].region.clone());
+        }
+        let m = self.measure(name)?;
+        Ok(match (w.as_str(), comp) {
+            (_, Some((i, j))) => m.stress[i][j],
+            ("coordination", _) => m.coordination,
+            ("stress-mean", _) => mean_stress(&m.stress),
+            ("balls", _) => m.balls as Real,
+            _ => m.contacts as Real,
+        })
+    }
+
     /// Contact-force statistics over the contacts `filter` keeps.
     pub fn contact_force_stats(&mut self, filter: &ContactFilter, bins: usize) -> CoreResult<ForceStats> {
         if let Some(r) = &filter.region {

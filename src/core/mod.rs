@@ -1,6 +1,8 @@
 //! The DEM core: world, detection, contact laws, integration. Knows nothing of Rhai or the CLI.
 
 pub mod balls;
+pub mod bond;
+pub mod clump;
 pub mod contact;
 pub mod detect;
 pub mod domain;
@@ -20,4 +22,4 @@ pub use domain::Condition;
 pub use error::{CoreError, CoreResult};
 pub use math::{vec3, Real, Vec3};
 pub use walls::{Servo, ServoTarget, Wall, WallShape};
-pub use world::{Timestep, World};
+pub use world::{SolveCriteria, SolveReport, SolveStop, Timestep, World};

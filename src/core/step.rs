@@ -6,7 +6,8 @@
 //! order. Nothing depends on the number of threads.
 
 use super::balls::fix;
-use super::contact::{evaluate, normal_force, ContactLaw, ContactOut, PairParams};
+use super::bond::{parallel_step, BondChunk, BondKind, BondOut, BondSet, BreakMode};
+use super::contact::{evaluate, evaluate_cohesive, ContactLaw, ContactOut, PairParams};
 use super::detect::{Neighbors, CHUNK, WALL_BIT};
 use super::domain::Domain;
 use super::math::{finite, Real, Vec3};
@@ -122,6 +123,8 @@ pub struct PassSums {
     pub dt_crit: Real,
     /// First ball (index) whose step would be non-finite or runaway, with the reason.
     pub bad: Option<(usize, String)>,
+    /// Bonds broken in this pass.
+    pub bond_breaks: u64,
 }
 
 impl PassSums {
@@ -149,6 +152,7 @@ impl PassSums {
         if self.bad.is_none() {
             self.bad = o.bad;
         }
+        self.bond_breaks += o.bond_breaks;
         self
     }
 }
@@ -199,7 +203,9 @@ fn ball_pair<L: ContactLaw>(
     let (ra, rb) = (ctx.radius_at(a), ctx.radius_at(b));
     let sum = ra + rb;
     let dist2 = d.norm_squared();
-    if dist2 >= sum * sum {
+    // A gap law acts out to its range; every other law only while touching.
+    let reach = if L::GAP { sum + L::range(pair_params(ctx, a, b).0) } else { sum };
+    if dist2 >= reach * reach {
         *h = Vec3::zeros();
         return None;
     }
@@ -223,7 +229,9 @@ fn wall_pair<L: ContactLaw>(
     let wall = &ctx.walls[w];
     let r = ctx.radius_at(i);
     let x = ctx.pos_at(i);
-    let Some((_q, n, dist)) = wall.closest(&x, r) else {
+    let p = &ctx.wall_table[ctx.group_at(i) as usize * ctx.walls.len() + w];
+    let reach = if L::GAP { r + L::range(p) } else { r };
+    let Some((_q, n, dist)) = wall.closest(&x, reach) else {
         *h = Vec3::zeros();
         return None;
     };
@@ -232,60 +240,158 @@ fn wall_pair<L: ContactLaw>(
     let c = x - n * lever;
     let dv = ctx.vel_at(i) - wall.velocity_at(&c);
     let vrel = dv - ctx.spin_at(i).cross(&n) * lever;
-    let p = &ctx.wall_table[ctx.group_at(i) as usize * ctx.walls.len() + w];
     let out = evaluate::<L>(p, un, r, ctx.mass_at(i), &n, &vrel, dv.dot(&n), h, ctx.dt);
     Some((out, n.cross(&out.force) * (-lever)))
 }
 
+/// A bonded ball–ball pair (a = owner) evaluated in full by the owner: the contact law (a
+/// cohesive contact for cohesion and contact bonds; the model's law plus the parallel bond
+/// otherwise), at any distance. Writes the bond's next state; returns the force on a, the
+/// torque on a, the pair's result for the other ball, and whether it broke.
+#[inline(never)]
+fn bonded_pair<L: ContactLaw>(
+    ctx: &ForceCtx,
+    a: usize,
+    b: usize,
+    h: &mut Vec3,
+    bc: &mut BondChunk,
+    k: usize,
+) -> (ContactOut, Vec3, BondOut, Option<BreakMode>) {
+    let d = separation(ctx, a, b);
+    let (ra, rb) = (ctx.radius_at(a), ctx.radius_at(b));
+    let sum = ra + rb;
+    let dist2 = d.norm_squared();
+    let (n, un, la, lb) = geometry(d, dist2, ra, rb);
+    let (wa, wb) = (ctx.spin_at(a), ctx.spin_at(b));
+    let dv = ctx.vel_at(a) - ctx.vel_at(b);
+    let vrel = dv - wa.cross(&n) * la - wb.cross(&n) * lb;
+    let (p, r_eff, m_eff) = pair_params(ctx, a, b);
+    let vn = dv.dot(&n);
+    let bd = &mut bc.next[k];
+    let bp = &bc.params[bd.param as usize];
+    match bd.kind {
+        BondKind::Cohesion | BondKind::Contact => {
+            let (out, broke) = evaluate_cohesive::<L>(
+                p, un, bd.rest, r_eff, m_eff, &n, &vrel, vn, h, ctx.dt, bp.normal_strength, bp.shear_strength,
+            );
+            if let Some(mode) = broke {
+                bd.broken = Some(mode);
+            }
+            let nxf = n.cross(&out.force);
+            let res = BondOut { force: out.force, torque_b: nxf * (-lb), kn: out.kn, kt_b: out.kt, valid: true };
+            (out, nxf * (-la), res, broke)
+        }
+        BondKind::Parallel => {
+            let reach = if L::GAP { sum + L::range(p) } else { sum };
+            let base = if dist2 < reach * reach {
+                evaluate::<L>(p, un, r_eff, m_eff, &n, &vrel, vn, h, ctx.dt)
+            } else {
+                *h = Vec3::zeros();
+                ContactOut { force: Vec3::zeros(), normal_force: 0.0, kn: 0.0, kt: 0.0 }
+            };
+            let pb = parallel_step(bd, bp, &n, &vrel, vn, &(wa - wb), ra, rb, ctx.dt);
+            if let Some(mode) = pb.broke {
+                bd.broken = Some(mode);
+            }
+            let force = base.force + pb.force;
+            let nxf = n.cross(&force);
+            let out = ContactOut {
+                force,
+                normal_force: base.normal_force + n.dot(&pb.force),
+                kn: base.kn + pb.kn,
+                kt: base.kt + pb.ks + pb.k_rot / (ra * ra),
+            };
+            let res = BondOut {
+                force,
+                torque_b: nxf * (-lb) - pb.moment,
+                kn: out.kn,
+                kt_b: base.kt + pb.ks + pb.k_rot / (rb * rb),
+                valid: true,
+            };
+            (out, nxf * (-la) + pb.moment, res, pb.broke)
+        }
+    }
+}
+
+/// A contact reaction on a ball of a later chunk, delivered after pass A.
+#[derive(Clone, Copy)]
+struct Reaction {
+    /// Dense index of the ball receiving it.
+    ball: u32,
+    /// Force, N.
+    force: Vec3,
+    /// Moment, N·m.
+    torque: Vec3,
+    /// Normal and tangential stiffness of the contact, N/m (for the timestep).
+    k: (Real, Real),
+}
+
 /// The force pass over all balls. Writes `force`, `torque` and the next history; returns sums.
 ///
-/// Pass A: each ball evaluates the contacts it owns (the contact law runs once per contact),
-/// writing the pair's new history and normal force. Pass B: each ball adds the reactions of
-/// the pairs it belongs to as the non-owner, from what pass A wrote (only the geometry is
-/// recomputed, with exactly the owner's operations, so the two sides are equal and opposite
-/// to the bit), then damping and the step check. With a shear dashpot the tangential force
-/// differs from the stored history, and pass B evaluates the law again instead.
+/// Pass A (parallel over chunks): each ball evaluates the contacts it owns — the contact law
+/// runs once per contact — writes the pair's new history, and adds the reaction to the other
+/// ball at once when that ball is in the same chunk, else records it for that ball's chunk.
+/// Pass B (parallel over chunks): each chunk adds the reactions recorded for it by earlier
+/// chunks, in chunk order, then damping and the step check. Every ball's sum has a fixed
+/// order, so the result does not depend on the thread count.
 pub fn force_pass<L: ContactLaw>(
     ctx: &ForceCtx,
     nb: &mut Neighbors,
     force: &mut [Vec3],
     torque: &mut [Vec3],
     want_dt: bool,
+    bonds: &mut BondSet,
 ) -> PassSums {
     ctx.check_lengths(force.len());
+    let n = force.len();
     let nwalls = ctx.walls.len();
-    let shear_dashpot = ctx.pair_table.iter().any(|p| p.beta_s > 0.0);
     let chunks = &nb.chunks;
-    // Per-ball stiffness sums of pass A, kept for pass B's timestep estimate.
-    let mut stiff: Vec<(Real, Real)> = if want_dt { vec![(0.0, 0.0); force.len()] } else { Vec::new() };
-    let nchunks = force.len().div_ceil(CHUNK);
+    // Per-ball stiffness sums (only for the automatic timestep).
+    let mut stiff: Vec<(Real, Real)> = if want_dt { vec![(0.0, 0.0); n] } else { Vec::new() };
+    let nchunks = n.div_ceil(CHUNK);
     let stiff_slices: Vec<Option<&mut [(Real, Real)]>> = if want_dt {
         stiff.chunks_mut(CHUNK).map(Some).collect()
     } else {
         (0..nchunks).map(|_| None).collect()
     };
-    let sums_a = force
+    // Bonds, per owner chunk (`None` where a chunk has none: the pair loop never looks).
+    let bond_chunks: Vec<Option<BondChunk>> = if !bonds.is_empty() {
+        bonds.prepare(n);
+        bonds.chunks(nchunks)
+    } else {
+        (0..nchunks).map(|_| None).collect()
+    };
+    let pass_a: Vec<(PassSums, Vec<Reaction>)> = force
         .par_chunks_mut(CHUNK)
         .zip(torque.par_chunks_mut(CHUNK))
         .zip(nb.hist_next.par_iter_mut())
-        .zip(nb.touching.par_iter_mut())
         .zip(stiff_slices.into_par_iter())
+        .zip(bond_chunks.into_par_iter())
         .enumerate()
-        .map(|(c, ((((fc, tc), next), touch), mut stiff_c))| {
-            touch.iter_mut().for_each(|w| *w = 0);
+        .map(|(c, ((((fc, tc), next), mut stiff_c), mut bond_c))| {
             let mut sums = PassSums::new(nwalls);
+            if let Some(bc) = bond_c.as_mut() {
+                bc.start();
+            }
+            let mut outgoing: Vec<Reaction> = Vec::new();
             let chunk = &chunks[c];
+            let base = c * CHUNK;
+            let end = base + fc.len();
             for l in 0..fc.len() {
-                let i = c * CHUNK + l;
-                let m = ctx.mass_at(i);
-                let mut f = ctx.gravity * m;
+                let i = base + l;
+                let mut f = ctx.gravity * ctx.mass_at(i);
                 if let Some(applied) = ctx.applied.get(i) {
                     f += applied;
                 }
                 if let Some(fl) = ctx.fluid {
                     f += fl[i];
                 }
-                let mut t = Vec3::zeros();
+                fc[l] = f;
+                tc[l] = Vec3::zeros();
+            }
+            for l in 0..fc.len() {
+                let i = base + l;
+                let (mut f, mut t) = (Vec3::zeros(), Vec3::zeros());
                 let (mut k_n, mut k_t) = (0.0, 0.0);
                 for k in chunk.range(l) {
                     let o = chunk.other[k];
@@ -300,13 +406,35 @@ pub fn force_pass<L: ContactLaw>(
                             out
                         })
                     } else {
-                        ball_pair::<L>(ctx, i, o as usize, &mut h).map(|(out, ta, _)| {
+                        let j = o as usize;
+                        // (result, torque on i, reaction on j: force, torque, stiffnesses)
+                        let pair = match bond_c.as_mut().and_then(|bc| bc.find(i as u32, o).map(|bk| (bc, bk))) {
+                            Some((bc, bk)) => {
+                                let (out, ta, res, broke) = bonded_pair::<L>(ctx, i, j, &mut h, bc, bk);
+                                bc.out[bk] = res;
+                                if broke.is_some() {
+                                    bc.breaks += 1;
+                                }
+                                Some((out, ta, -res.force, res.torque_b, (res.kn, res.kt_b)))
+                            }
+                            None => ball_pair::<L>(ctx, i, j, &mut h).map(|(out, ta, tb)| (out, ta, -out.force, tb, (out.kn, out.kt))),
+                        };
+                        pair.map(|(out, ta, fb, tb, kb)| {
                             t += ta;
+                            if j < end {
+                                fc[j - base] += fb;
+                                tc[j - base] += tb;
+                                if let Some(sc) = stiff_c.as_deref_mut() {
+                                    sc[j - base].0 += kb.0;
+                                    sc[j - base].1 += kb.1;
+                                }
+                            } else {
+                                outgoing.push(Reaction { ball: o, force: fb, torque: tb, k: kb });
+                            }
                             out
                         })
                     };
                     if let Some(out) = out {
-                        touch[k / 64] |= 1 << (k % 64);
                         f += out.force;
                         k_n += out.kn;
                         k_t += out.kt;
@@ -318,62 +446,53 @@ pub fn force_pass<L: ContactLaw>(
                     next[k] = h;
                 }
                 if let Some(sc) = stiff_c.as_deref_mut() {
-                    sc[l] = (k_n, k_t);
+                    sc[l].0 += k_n;
+                    sc[l].1 += k_t;
                 }
-                fc[l] = f;
-                tc[l] = t;
+                fc[l] += f;
+                tc[l] += t;
             }
-            sums
+            if let Some(bc) = bond_c.as_ref() {
+                sums.bond_breaks += bc.breaks;
+            }
+            // Group the reactions by receiving chunk, keeping their order within each.
+            outgoing.sort_by_key(|r| r.ball as usize / CHUNK);
+            (sums, outgoing)
         })
-        .collect::<Vec<_>>();
-    let (next_all, touching) = (&nb.hist_next, &nb.touching);
-    let (foreign_off, foreign) = (&nb.foreign_off, &nb.foreign);
+        .collect();
+    // For each source chunk, where the reactions for each later chunk start.
+    let starts: Vec<Vec<usize>> = pass_a
+        .par_iter()
+        .map(|(_, out)| (0..=nchunks).map(|c| out.partition_point(|r| (r.ball as usize / CHUNK) < c)).collect())
+        .collect();
     let stiff = &stiff;
+    let pass_a_ref = &pass_a;
+    let starts_ref = &starts;
     let sums_b = force
         .par_chunks_mut(CHUNK)
         .zip(torque.par_chunks_mut(CHUNK))
         .enumerate()
         .map(|(c, (fc, tc))| {
             let mut sums = PassSums::new(0);
+            let base = c * CHUNK;
+            let mut k_extra: Vec<(Real, Real)> = if want_dt { stiff[base..base + fc.len()].to_vec() } else { Vec::new() };
+            for src in 0..c {
+                let (_, out) = &pass_a_ref[src];
+                for r in &out[starts_ref[src][c]..starts_ref[src][c + 1]] {
+                    let l = r.ball as usize - base;
+                    fc[l] += r.force;
+                    tc[l] += r.torque;
+                    if want_dt {
+                        k_extra[l].0 += r.k.0;
+                        k_extra[l].1 += r.k.1;
+                    }
+                }
+            }
             for l in 0..fc.len() {
-                let i = c * CHUNK + l;
+                let i = base + l;
                 let m = ctx.mass_at(i);
                 let mut f = fc[l];
                 let mut t = tc[l];
-                let (mut k_n, mut k_t) = if want_dt { stiff[i] } else { (0.0, 0.0) };
-                let fr = foreign_off[i] as usize..foreign_off[i + 1] as usize;
-                for &(owner, k) in &foreign[fr] {
-                    let a = owner as usize;
-                    let (ca, k) = (a / CHUNK, k as usize);
-                    if shear_dashpot {
-                        let mut h = chunks[ca].hist[k];
-                        if let Some((out, _, tb)) = ball_pair::<L>(ctx, a, i, &mut h) {
-                            f -= out.force;
-                            t += tb;
-                            k_n += out.kn;
-                            k_t += out.kt;
-                        }
-                        continue;
-                    }
-                    // The owner's new history is this pair's tangential force (no shear
-                    // dashpot); the normal force is recomputed with the owner's operations.
-                    if touching[ca][k / 64] & (1 << (k % 64)) == 0 {
-                        continue;
-                    }
-                    let ft = next_all[ca][k];
-                    let d = separation(ctx, a, i);
-                    let (n, un, _la, lb) = geometry(d, d.norm_squared(), ctx.radius_at(a), ctx.radius_at(i));
-                    let (p, r_eff, m_eff) = pair_params(ctx, a, i);
-                    let vn = (ctx.vel_at(a) - ctx.vel_at(i)).dot(&n);
-                    let (fn_total, kn) = normal_force::<L>(p, un, r_eff, m_eff, vn);
-                    let fa = n * fn_total + ft;
-                    f -= fa;
-                    t += n.cross(&fa) * (-lb);
-                    if want_dt {
-                        k_n += kn;
-                        k_t += L::shear_stiffness(p, un, r_eff, fn_total, ft.norm());
-                    }
-                }
                 let fixity = ctx.fixity[i];
                 let v = ctx.vel_at(i);
                 let w = ctx.spin_at(i);
@@ -405,18 +524,20 @@ pub fn force_pass<L: ContactLaw>(
                             format!(
                                 "would move {:.3e} m in one step, more than its radius {:.3e} m",
                                 v_new.norm() * ctx.dt,
-                                ctx.radius_at(i)
+                                r
                             ),
                         ));
                     }
                 }
                 if want_dt {
+                    let (k_n, k_t) = k_extra[l];
                     let k_ref = ctx.k_ref[ctx.group_at(i) as usize];
                     let kt = k_n.max(k_ref);
-                    let inertia = 0.4 * m * ctx.radius_at(i) * ctx.radius_at(i);
+                    let r = ctx.radius_at(i);
+                    let inertia = 0.4 * m * r * r;
                     let mut dt = (m / kt).sqrt();
                     if k_t > 0.0 {
-                        dt = dt.min((inertia / (k_t * ctx.radius_at(i) * ctx.radius_at(i))).sqrt());
+                        dt = dt.min((inertia / (k_t * r * r)).sqrt());
                     }
                     sums.dt_crit = sums.dt_crit.min(dt);
                 }
@@ -426,7 +547,10 @@ pub fn force_pass<L: ContactLaw>(
             sums
         })
         .collect::<Vec<_>>();
-    let mut total = sums_a.into_iter().fold(PassSums::new(nwalls), PassSums::fold);
+    let mut total = PassSums::new(nwalls);
+    for (a, _) in pass_a {
+        total = total.fold(a);
+    }
     for b in sums_b {
         total.unbalanced_sum += b.unbalanced_sum;
         total.free_balls += b.free_balls;

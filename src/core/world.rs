@@ -2,7 +2,9 @@
 //! holds; scratch (the contact grid, parameter tables, the thread pool) lives beside it.
 
 use super::balls::{BallSpec, Balls};
-use super::contact::{HertzMindlin, LawKind, Linear, Material, PairParams};
+use super::bond::{BondKind, BondParams, BondSet, BondTarget};
+use super::clump::Clumps;
+use super::contact::{Brittle, ContactLaw, HertzMindlin, LawKind, Linear, Material, Nonlinear, PairParams};
 use super::detect::{BallView, Neighbors, WALL_BIT};
 use super::domain::{Condition, Domain};
 use super::fluid::Fluid;
@@ -115,6 +117,12 @@ pub struct World {
     /// Named measurement regions (`measure create`).
     #[serde(default)]
     pub measures: Vec<super::measure::MeasureRegion>,
+    /// Bonds: brittle cohesion, contact and parallel bonds (see [`super::bond`]).
+    #[serde(default)]
+    pub bonds: BondSet,
+    /// Clumps and clump templates (see [`super::clump`]).
+    #[serde(default)]
+    pub clumps: Clumps,
     #[serde(skip)]
     runtime: Runtime,
 }
@@ -148,6 +156,8 @@ impl World {
             stats: StepStats::default(),
             fluid: None,
             measures: Vec::new(),
+            bonds: BondSet::default(),
+            clumps: Clumps::default(),
             runtime: Runtime { tables_dirty: true, ..Default::default() },
         }
     }
@@ -257,6 +267,10 @@ impl World {
 
     /// Install a contact law with the given material for one group (or all, `None`).
     /// Changing the law kind applies to every group.
+    ///
+    /// The brittle law bonds every ball–ball pair touching now (in the group, when one is
+    /// given) with cohesion of the material's `tension` and `cohesion` strengths; leaving the
+    /// brittle law removes the cohesion. Contact bonds need the linear or brittle law.
     pub fn set_contact_model(&mut self, law: LawKind, material: Material, group: Option<u16>) -> CoreResult<()> {
         material.validate()?;
         if law != self.law && group.is_some() && self.groups.len() > 1 {
@@ -265,7 +279,31 @@ impl World {
                 self.law
             )));
         }
+        if !matches!(law, LawKind::Linear | LawKind::Brittle)
+            && self.bonds.list.iter().any(|b| b.kind == BondKind::Contact && b.intact())
+        {
+            return Err(CoreError::State(format!(
+                "the model has contact bonds, which need the linear (or brittle) law; the {} law cannot carry them",
+                law.name()
+            )));
+        }
+        if law == LawKind::Brittle {
+            // Validate the install before changing anything.
+            BondParams::contact(BondKind::Cohesion, material.tension, material.cohesion).validate()?;
+        }
+        if self.law == LawKind::Brittle && law != LawKind::Brittle {
+            self.bonds.remove_kind(BondKind::Cohesion);
+            self.neighbors.dirty = true;
+        }
+        let was = self.law;
         self.law = law;
+        if law == LawKind::Brittle {
+            let params = BondParams::contact(BondKind::Cohesion, material.tension, material.cohesion);
+            if let Err(e) = self.install_bonds(params, &BondTarget { group, gap: 0.0 }) {
+                self.law = was;
+                return Err(e);
+            }
+        }
         match group {
             Some(g) => {
                 *self.materials.get_mut(g as usize).ok_or_else(|| CoreError::NotFound { kind: "group", name: g.to_string() })? =
@@ -322,11 +360,18 @@ impl World {
                 keep[i] = false;
             }
         }
+        let gone: Vec<u32> = if self.clumps.is_empty() {
+            Vec::new()
+        } else {
+            (0..keep.len()).filter(|&i| !keep[i]).map(|i| self.balls.id[i]).collect()
+        };
         let map = self.balls.retain(&keep);
         if let Some(f) = self.fluid.as_mut() {
             f.retain(&keep);
         }
         self.neighbors.remap(Some(&map), None);
+        self.bonds.remap(&map);
+        self.clumps_after_delete(&gone);
     }
 
     /// Set a ball's radius (index), m; keeps its density.
@@ -536,11 +581,12 @@ impl World {
         for a in 0..g {
             let p = &pair[a * g + a];
             k_ref[a] = match self.law {
-                LawKind::Linear => p.kn,
+                LawKind::Linear | LawKind::Brittle => p.kn,
                 LawKind::Hertz => {
                     let r = if r_min[a].is_finite() { r_min[a] } else { 1e-3 };
                     2.0 * p.e_star * (0.5 * r * 0.01 * r).sqrt()
                 }
+                LawKind::Nonlinear => Nonlinear::max_stiffness(p),
             };
         }
         self.runtime.pair_table = pair;
@@ -551,15 +597,34 @@ impl World {
 
     /// Rebuild contact lists now if they are stale.
     pub fn ensure_neighbors(&mut self) -> CoreResult<()> {
+        self.ensure_neighbors_reach(0.0)
+    }
+
+    /// [`World::ensure_neighbors`], with candidates out to at least `gap` (m) beyond touching
+    /// (bond installs across a gap). The law's own range (the nonlinear law's d_T) is always
+    /// included.
+    pub(crate) fn ensure_neighbors_reach(&mut self, gap: Real) -> CoreResult<()> {
+        let law_range = if self.law == LawKind::Nonlinear {
+            self.materials.iter().map(|m| m.d_t).fold(0.0, Real::max)
+        } else {
+            0.0
+        };
+        let extra = law_range.max(gap);
         if !self.neighbors.dirty
             && self.neighbors.built_for == self.balls.len()
             && self.neighbors.drift < 0.5 * self.neighbors.skin
+            && self.neighbors.extra >= extra
         {
             return Ok(());
         }
         let n = self.balls.len();
         let mean_r = if n > 0 { self.balls.radius.iter().sum::<Real>() / n as Real } else { 0.0 };
         let skin = self.skin_fraction * 2.0 * mean_r;
+        // Law range (a gap law), bonded pairs kept, clump-internal pairs dropped.
+        self.neighbors.extra = extra;
+        self.neighbors.forced = if self.bonds.is_empty() { Vec::new() } else { self.bonds.forced_pairs() };
+        self.neighbors.excluded =
+            if self.clumps.is_empty() { Vec::new() } else { self.clumps.member_pairs(&self.balls) };
         let view = BallView { pos: &self.balls.pos, radius: &self.balls.radius };
         let (nb, walls, domain) = (&mut self.neighbors, &self.walls, &self.domain);
         match self.runtime.pool.as_ref() {
@@ -623,9 +688,12 @@ impl World {
                 k_ref: &self.runtime.k_ref,
             };
             let (f, t) = (&mut self.balls.force, &mut self.balls.torque);
+            let (nb, bonds) = (&mut self.neighbors, &mut self.bonds);
             match self.law {
-                LawKind::Linear => force_pass::<Linear>(&ctx, &mut self.neighbors, f, t, want_dt),
-                LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, &mut self.neighbors, f, t, want_dt),
+                LawKind::Linear => force_pass::<Linear>(&ctx, nb, f, t, want_dt, bonds),
+                LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, nb, f, t, want_dt, bonds),
+                LawKind::Brittle => force_pass::<Brittle>(&ctx, nb, f, t, want_dt, bonds),
+                LawKind::Nonlinear => force_pass::<Nonlinear>(&ctx, nb, f, t, want_dt, bonds),
             }
         };
         if let Some((i, why)) = &sums.bad {
@@ -643,6 +711,7 @@ impl World {
         for (chunk, next) in self.neighbors.chunks.iter_mut().zip(self.neighbors.hist_next.iter_mut()) {
             std::mem::swap(&mut chunk.hist, next);
         }
+        self.bonds.commit(&self.balls, self.step + 1, self.time + dt, sums.bond_breaks);
         self.record(&sums);
         self.servo_control();
         let t1 = std::time::Instant::now();
@@ -659,13 +728,14 @@ impl World {
             &self.domain,
             dt,
         );
+        let clump_speed = self.integrate_clumps(dt);
         self.runtime.stage_seconds[2] += t1.elapsed().as_secs_f64();
         let mut wall_speed: Real = 0.0;
         for w in self.walls.iter_mut() {
             w.advance(dt);
             wall_speed = wall_speed.max(w.vel.norm() + w.spin.norm() * 1.0);
         }
-        self.neighbors.drift += (out.max_speed + wall_speed) * dt;
+        self.neighbors.drift += (out.max_speed.max(clump_speed) + wall_speed) * dt;
         self.time += dt;
         self.step += 1;
         if !out.destroyed.is_empty() {
@@ -673,6 +743,18 @@ impl World {
             for &(i, face) in &out.destroyed {
                 self.domain.produced[face] += 1;
                 idx.push(i);
+            }
+            if !self.clumps.is_empty() {
+                // A clump leaves whole: its other spheres go with the first that crosses.
+                let mut extra = Vec::new();
+                for &i in &idx {
+                    if let Some(k) = self.clumps.clump_of_ball(self.balls.id[i]) {
+                        extra.extend(self.clumps.list[k].members.iter().filter_map(|&id| self.balls.index(id)));
+                    }
+                }
+                idx.extend(extra);
+                idx.sort_unstable();
+                idx.dedup();
             }
             self.delete_balls(&idx);
         }
@@ -868,11 +950,16 @@ impl World {
         self.domain.produced_total()
     }
 
-    /// Touching contacts, recomputed from the current geometry and stored history.
+    /// Touching contacts (and, for the nonlinear law, pairs within its range; for bonds,
+    /// every intact bonded pair), recomputed from the current geometry and stored history.
     pub fn contacts(&self) -> Vec<ContactInfo> {
         let mut out = Vec::new();
         let periodic = self.domain.periodic_lengths();
         let b = &self.balls;
+        let range = |p: &PairParams| if self.law == LawKind::Nonlinear { Nonlinear::range(p) } else { 0.0 };
+        let pair_p = |a: usize, j: usize| {
+            PairParams::mix(&self.materials[b.group[a] as usize], Some(&self.materials[b.group[j] as usize]))
+        };
         for (c, chunk) in self.neighbors.chunks.iter().enumerate() {
             for l in 0..chunk.off.len().saturating_sub(1) {
                 let a = c * super::detect::CHUNK + l;
@@ -885,7 +972,8 @@ impl World {
                     if o & WALL_BIT != 0 {
                         let w = (o & !WALL_BIT) as usize;
                         let Some(wall) = self.walls.get(w) else { continue };
-                        if let Some((_, n, dist)) = wall.closest(&b.pos[a], b.radius[a]) {
+                        let reach = b.radius[a] + range(&PairParams::mix(&self.materials[b.group[a] as usize], wall.material.as_ref()));
+                        if let Some((_, n, dist)) = wall.closest(&b.pos[a], reach) {
                             let un = b.radius[a] - dist;
                             out.push(self.contact_info(a, Other::Wall(w), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
                         }
@@ -897,11 +985,68 @@ impl World {
                         let d = self.domain.separation(&b.pos[a], &b.pos[j], &periodic);
                         let dist = d.norm();
                         let un = b.radius[a] + b.radius[j] - dist;
-                        if un > 0.0 && dist > 0.0 {
+                        let bonded = self.bonds.intact_bond(a, j).is_some();
+                        if (bonded || un > -range(&pair_p(a, j))) && dist > 0.0 {
                             let n = d / dist;
                             out.push(self.contact_info(a, Other::Ball(j), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
                         }
                     }
+                }
+            }
+        }
+        out
+    }
+
+    /// The contacts of ball `i` (dense index) alone, as [`World::contacts`] lists them (ball1
+    /// is the pair's owner, so `i` may be either side); cost proportional to its pairs.
+    pub fn ball_contacts(&self, i: usize) -> Vec<ContactInfo> {
+        let mut out = Vec::new();
+        let b = &self.balls;
+        if i >= b.len() || self.neighbors.built_for != b.len() {
+            return out;
+        }
+        let periodic = self.domain.periodic_lengths();
+        let range = |p: &PairParams| if self.law == LawKind::Nonlinear { Nonlinear::range(p) } else { 0.0 };
+        let ball_pair = |a: usize, j: usize, h: Vec3, out: &mut Vec<ContactInfo>| {
+            let d = self.domain.separation(&b.pos[a], &b.pos[j], &periodic);
+            let dist = d.norm();
+            let un = b.radius[a] + b.radius[j] - dist;
+            let p = PairParams::mix(&self.materials[b.group[a] as usize], Some(&self.materials[b.group[j] as usize]));
+            let bonded = self.bonds.intact_bond(a, j).is_some();
+            if (bonded || un > -range(&p)) && dist > 0.0 {
+                let n = d / dist;
+                out.push(self.contact_info(a, Other::Ball(j), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
+            }
+        };
+        let (c, l) = (i / super::detect::CHUNK, i % super::detect::CHUNK);
+        if let Some(chunk) = self.neighbors.chunks.get(c) {
+            if l + 1 < chunk.off.len() {
+                for k in chunk.range(l) {
+                    let o = chunk.other[k];
+                    let h = chunk.hist[k];
+                    if o & WALL_BIT != 0 {
+                        let w = (o & !WALL_BIT) as usize;
+                        let Some(wall) = self.walls.get(w) else { continue };
+                        let reach = b.radius[i] + range(&PairParams::mix(&self.materials[b.group[i] as usize], wall.material.as_ref()));
+                        if let Some((_, n, dist)) = wall.closest(&b.pos[i], reach) {
+                            let un = b.radius[i] - dist;
+                            out.push(self.contact_info(i, Other::Wall(w), n, un, b.pos[i] - n * (b.radius[i] - 0.5 * un), h));
+                        }
+                    } else if (o as usize) < b.len() {
+                        ball_pair(i, o as usize, h, &mut out);
+                    }
+                }
+            }
+        }
+        // Pairs where i is the other ball: owners have lower indices (a scan of their lists).
+        for (c, chunk) in self.neighbors.chunks.iter().enumerate() {
+            if c * super::detect::CHUNK >= i {
+                break;
+            }
+            for (k, &o) in chunk.other.iter().enumerate() {
+                if o as usize == i {
+                    let l = chunk.off.partition_point(|&x| x as usize <= k) - 1;
+                    ball_pair(c * super::detect::CHUNK + l, i, chunk.hist[k], &mut out);
                 }
             }
         }
@@ -918,16 +1063,39 @@ impl World {
             }
             Other::Wall(w) => (PairParams::mix(mat_a, self.walls[w].material.as_ref()), self.balls.radius[a]),
         };
-        let fn_el = match self.law {
-            LawKind::Linear => p.kn * un,
-            LawKind::Hertz => 4.0 / 3.0 * p.e_star * (r_eff * un).sqrt() * un,
+        let touching = un > 0.0;
+        let mut fn_el = match self.law {
+            LawKind::Linear | LawKind::Brittle => p.kn * un.max(0.0),
+            LawKind::Hertz => 4.0 / 3.0 * p.e_star * (r_eff * un.max(0.0)).sqrt() * un.max(0.0),
+            LawKind::Nonlinear => Nonlinear::normal(&p, un, r_eff).0,
         };
-        ContactInfo { ball1: a, other, point, normal: n, overlap: un, force_normal: fn_el, force_shear: h }
+        let mut shear = if touching || self.law == LawKind::Nonlinear { h } else { Vec3::zeros() };
+        let mut bond = None;
+        if let Other::Ball(j) = other {
+            if let Some(bd) = self.bonds.intact_bond(a, j) {
+                bond = Some(bd.kind);
+                match bd.kind {
+                    BondKind::Cohesion | BondKind::Contact => {
+                        fn_el = p.kn * (un - bd.rest);
+                        shear = h;
+                    }
+                    BondKind::Parallel => {
+                        fn_el += bd.force_n;
+                        shear += bd.force_s;
+                    }
+                }
+            }
+        }
+        ContactInfo { ball1: a, other, point, normal: n, overlap: un, force_normal: fn_el, force_shear: shear, bond }
     }
 
     /// Bytes held by the model's arrays (capacity), for the memory benchmark.
     pub fn heap_bytes(&self) -> usize {
-        self.balls.heap_bytes() + self.neighbors.heap_bytes() + self.fluid.as_ref().map_or(0, |f| f.heap_bytes())
+        self.balls.heap_bytes()
+            + self.neighbors.heap_bytes()
+            + self.fluid.as_ref().map_or(0, |f| f.heap_bytes())
+            + self.bonds.heap_bytes()
+            + self.clumps.heap_bytes()
     }
 }
 
@@ -1006,10 +1174,13 @@ pub struct ContactInfo {
     pub normal: Vec3,
     /// Overlap, m.
     pub overlap: Real,
-    /// Elastic normal force at the current overlap, N.
+    /// Elastic normal force at the current overlap (compression positive; a bond in tension
+    /// gives a negative value; includes a parallel bond's normal force), N.
     pub force_normal: Real,
-    /// Tangential force on ball1 (the stored history), N.
+    /// Tangential force on ball1 (the stored history, plus a parallel bond's shear force), N.
     pub force_shear: Vec3,
+    /// The intact bond of the pair, if any.
+    pub bond: Option<BondKind>,
 }
 
 impl ContactInfo {

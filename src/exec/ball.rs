@@ -110,7 +110,7 @@ pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
             w.balls.spin[i] = v;
         }
         if let Some((v, _)) = force {
-            w.balls.force_applied[i] = v;
+            w.balls.set_applied(i, v);
         }
     }
     Ok(())

@@ -19,6 +19,8 @@ fn material_from(law: LawKind, a: &Arg, base: &Material, cx: &Cx) -> ExecResult<
             m.shear_modulus = get("shear").unwrap_or(f64::NAN);
             m.poisson = get("poisson").unwrap_or(0.2);
         }
+        #[allow(unreachable_patterns)]
+        _ => {}
     }
     m.friction = get("friction").unwrap_or(0.0);
     m.damp_normal = get("damp-normal").unwrap_or(0.0);

@@ -27,11 +27,16 @@
 
 mod ball;
 mod contact;
+mod fluid;
 mod misc;
 mod model;
+mod output;
+mod pack;
 mod wall;
 
-pub use model::{cycle_steps, solve, SolveSpec, SolveOutcome};
+pub use output::after_step as output_after_step;
+pub use misc::{resolve_path, DepthGuard, MAX_CALL_DEPTH};
+pub use model::{cycle_steps, servo_error, solve, summary, SolveOutcome, SolveSpec};
 
 use crate::core::{CoreError, World};
 use crate::lang::{
@@ -47,12 +52,14 @@ use std::fmt;
 pub struct Model {
     /// The physics state.
     pub world: World,
+    /// Histories, periodic exports, the displacement reference ([`crate::io::save::OutputState`]).
+    pub output: crate::io::save::OutputState,
 }
 
 impl Model {
     /// An empty model.
     pub fn new() -> Self {
-        Model { world: World::new() }
+        Model { world: World::new(), output: Default::default() }
     }
 
     /// Called after every step taken by `model cycle`/`model solve` (and Rhai's `cycle`),
@@ -143,6 +150,25 @@ pub trait Host: Substitute {
     fn between_steps(&mut self, model: &RefCell<Model>, step: u64) -> ExecResult;
     /// Called by `model new`.
     fn model_cleared(&mut self) {}
+    /// The host's part of a save file (callbacks, globals, function sources), with notes on
+    /// what could not be saved.
+    fn save_state(&mut self) -> Result<(crate::io::save::HostState, Vec<String>), String> {
+        Ok(Default::default())
+    }
+    /// Replace the host's state by a saved one (`model restore`); on error nothing changed.
+    fn restore_state(&mut self, _state: &crate::io::save::HostState) -> Result<(), String> {
+        Ok(())
+    }
+    /// The value of a Rhai function of no argument that returns a number (for histories of
+    /// Rhai functions: `history add name h myfunction`).
+    fn call_number(&mut self, function: &str) -> Result<f64, String> {
+        Err(format!("cannot call the Rhai function `{function}` here"))
+    }
+    /// Help the host adds to the command language's (`help rhai`, and the list of topics for
+    /// a bare `help`); `None` to use [`crate::lang::help_text`] alone.
+    fn help(&self, _topic: Option<&str>) -> Option<String> {
+        None
+    }
 }
 
 /// What a handler works with.
@@ -189,6 +215,11 @@ pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
         ("model", "threads") => Some(model::threads),
         ("model", "list") => Some(model::list),
         ("ball", "create") => Some(ball::create),
+        ("ball", "generate") => Some(pack::generate),
+        ("ball", "distribute") => Some(pack::distribute),
+        ("ball", "expand") => Some(pack::expand),
+        ("measure", "create") => Some(pack::measure_create),
+        ("measure", "list") => Some(pack::measure_list),
         ("ball", "attribute") => Some(ball::attribute),
         ("ball", "fix") => Some(ball::fix),
         ("ball", "free") => Some(ball::free),
@@ -202,10 +233,25 @@ pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
         ("wall", "servo") => Some(wall::servo),
         ("contact", "model") => Some(contact::model),
         ("contact", "property") => Some(contact::property),
+        ("fluid", "gradient") => Some(fluid::gradient),
+        ("fluid", "grid") => Some(fluid::grid),
+        ("fluid", "off") => Some(fluid::off),
+        ("fluid", "list") => Some(fluid::list),
         ("script", "call") => Some(misc::script_call),
         ("program", "call") => Some(misc::program_call),
         ("callback", "add") => Some(misc::callback_add),
         ("callback", "remove") => Some(misc::callback_remove),
+        ("model", "save") => Some(output::model_save),
+        ("model", "restore") => Some(output::model_restore),
+        ("history", "add") => Some(output::history_add),
+        ("history", "export") => Some(output::history_export),
+        ("history", "list") => Some(output::history_list),
+        ("plot", "balls") => Some(output::plot_balls),
+        ("plot", "history") => Some(output::plot_history),
+        ("plot", "fluid") => Some(output::plot_fluid),
+        ("plot", "reference") => Some(output::plot_reference),
+        ("export", "vtk") => Some(output::export_vtk),
+        ("export", "hdf5") => Some(output::export_hdf5),
         ("help", _) => Some(misc::help),
         _ => None,
     };

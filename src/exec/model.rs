@@ -3,7 +3,6 @@
 use super::{fmt_vec, Cx, ErrorKind, ExecError, ExecResult, Model};
 use crate::core::{vec3, Condition, CoreError, LawKind, Real, ServoTarget, Timestep, World};
 use crate::lang::{Command, Span};
-use std::cell::RefCell;
 
 pub(super) fn new(_cmd: &Command, cx: &mut Cx) -> ExecResult {
     {
@@ -129,9 +128,24 @@ pub fn cycle_steps(
     n: u64,
     calm: u64,
     span: Span,
+    stop: impl FnMut(&World) -> bool,
+) -> ExecResult<u64> {
+    cycle_steps_shown(cx, n, calm, span, "cycle", stop)
+}
+
+/// [`cycle_steps`] with a progress bar (or periodic line) labelled `label`; a `solve` shows the
+/// unbalanced ratio and no ETA.
+fn cycle_steps_shown(
+    cx: &mut Cx,
+    n: u64,
+    calm: u64,
+    span: Span,
+    label: &str,
     mut stop: impl FnMut(&World) -> bool,
 ) -> ExecResult<u64> {
     check_cycle_ready(&cx.model.borrow().world, cx, span)?;
+    let solving = label == "solve";
+    let mut progress = crate::io::progress::Progress::new(label, if solving { None } else { Some(n) }, "steps");
     let mut taken = 0;
     while taken < n {
         if cx.host.interrupted() {
@@ -147,7 +161,7 @@ pub fn cycle_steps(
                 drop(m);
                 return Err(step_error(cx, span, e, taken));
             }
-            if calm > 0 && m.world.step % calm == 0 {
+            if calm > 0 && (taken + 1) % calm == 0 {
                 let b = &mut m.world.balls;
                 b.vel.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
                 b.spin.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
@@ -157,10 +171,13 @@ pub fn cycle_steps(
         };
         taken += 1;
         cx.host.between_steps(cx.model, step)?;
+        super::output::after_step(cx, span)?;
+        progress.set_with(taken, || if solving { format!("ratio {:.3e}", cx.model.borrow().world.unbalanced_ratio()) } else { String::new() });
         if stop(&cx.model.borrow().world) {
             break;
         }
     }
+    progress.finish();
     Ok(taken)
 }
 
@@ -249,7 +266,7 @@ pub fn solve(cx: &mut Cx, spec: &SolveSpec, span: Span) -> ExecResult<SolveOutco
     let mut converged = false;
     let steps = {
         let converged = &mut converged;
-        cycle_steps(cx, spec.cycles, 0, span, |w| {
+        cycle_steps_shown(cx, spec.cycles, 0, span, "solve", |w| {
             if met(w) {
                 *converged = true;
                 return true;
@@ -301,8 +318,8 @@ pub(super) fn solve_cmd(cmd: &Command, cx: &mut Cx) -> ExecResult {
 pub(super) fn threads(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let a = cmd.get("threads").expect("required");
     let n = a.value.as_int().unwrap_or(0);
-    if !(0..=4096).contains(&n) {
-        return Err(cx.err(a.value_span, format!("threads must be between 0 (all cores) and 4096, got {n}")));
+    if !(0..=1024).contains(&n) {
+        return Err(cx.err(a.value_span, format!("threads must be between 0 (all cores) and 1024, got {n}")));
     }
     let r = cx.model.borrow_mut().world.set_threads(n as usize);
     r.map_err(|e| cx.core(a.value_span, e))
@@ -311,8 +328,10 @@ pub(super) fn threads(cmd: &Command, cx: &mut Cx) -> ExecResult {
 /// The `model list` summary.
 pub fn summary(w: &World) -> String {
     let law = match w.law {
-        LawKind::Linear => "linear",
-        LawKind::Hertz => "hertz",
+        LawKind::Linear => "linear".to_string(),
+        LawKind::Hertz => "hertz".to_string(),
+        #[allow(unreachable_patterns)]
+        other => format!("{other:?}").to_lowercase(),
     };
     let ts = match w.timestep {
         Timestep::Auto { safety } => format!("auto (safety {safety})"),
@@ -360,11 +379,4 @@ pub(super) fn list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
     let s = summary(&cx.model.borrow().world);
     cx.print(s);
     Ok(())
-}
-
-/// Runs a solve from a plain `RefCell<Model>` for callers outside a command (Rhai's `solve`).
-pub fn solve_model(model: &RefCell<Model>, host: &mut dyn super::Host, spec: &SolveSpec) -> ExecResult<SolveOutcome> {
-    let script = crate::lang::lex("<solve>", "").expect("empty source lexes");
-    let mut cx = Cx { model, host, script: &script };
-    solve(&mut cx, spec, Span::new(1, 1, 1))
 }

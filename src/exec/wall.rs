@@ -126,7 +126,7 @@ pub(super) fn list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
                 WallShape::Plane => "plane".to_string(),
                 WallShape::Rect { half_u, half_v, .. } => format!("rectangle {:.4e} x {:.4e} m", 2.0 * half_u, 2.0 * half_v),
             };
-            let stress = w.wall_stress(i).map(|s| format!("{s:.4e} Pa")).unwrap_or_else(|| "-".into());
+            let stress = w.wall_stress(i).map(|s| format!("{:.4e} Pa", s + 0.0)).unwrap_or_else(|| "-".into());
             let servo = match &wall.servo {
                 None => "off".to_string(),
                 Some(sv) => match sv.target {
@@ -251,8 +251,9 @@ pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let name = cmd.get("name").expect("required");
     let w = wall_by_name(cx, name)?;
     if cmd.has("off") {
-        cx.model.borrow_mut().world.walls[w].servo = None;
-        return Ok(());
+        // Stops the servo and its (normal) velocity; a tangential velocity stays.
+        let r = cx.model.borrow_mut().world.clear_servo(w);
+        return r.map_err(|e| cx.core(name.value_span, e));
     }
     let spec = cmd.spec;
     let def = |k: &str| spec.find_keyword(k).and_then(|k| k.default_real()).unwrap_or(0.5);

@@ -1,36 +1,20 @@
 //! Per-ball fields derived for output: mean stress, speed, displacement.
 //!
-//! The mean stress here is computed from [`World::contacts`] until the measurement module
-//! offers a per-ball stress of its own; the definition is PFC's ball stress.
+//! The mean stress is the trace of the measurement module's per-ball stress tensor
+//! ([`crate::core::measure::ball_stresses`]), so pictures, VTK, HDF5 and Rhai's `b.stress`
+//! agree.
 
-use crate::core::math::PI;
-use crate::core::world::Other;
+use crate::core::measure::{ball_stresses, mean_stress as trace_mean};
 use crate::core::{Real, Vec3, World};
 
 /// Mean stress of each ball (dense index order), Pa, compression positive:
 ///
-/// σ̄ = −(1/3V) Σ_c (x_c − x_b)·F_c = (1/3V) Σ_c l_c F_n,c
+/// σ̄ = tr σ_b / 3,  σ_b,ij = −(1/V) Σ_c (x_c − x_b)_i F_c,j
 ///
-/// with V = 4/3 π R³ the ball's volume, l_c the distance from the centre to the contact point
-/// and F_n,c the normal contact force (the trace of the ball stress tensor
-/// σ_ij = −(1/V) Σ_c (x_c − x_b)_i F_c,j; shear forces are tangential and drop out of it).
+/// with V = 4/3 π R³ the ball's volume, x_c the contact points and F_c the contact forces on
+/// the ball; for normal forces F_n at distance l from the centre it is Σ l F_n / (3V).
 pub fn mean_stress(world: &World) -> Vec<Real> {
-    let b = &world.balls;
-    let mut sum = vec![0.0; b.len()];
-    for c in world.contacts() {
-        let a = c.ball1;
-        let la = b.radius[a] - 0.5 * c.overlap;
-        sum[a] += la * c.force_normal;
-        if let Other::Ball(j) = c.other {
-            let lj = b.radius[j] - 0.5 * c.overlap;
-            sum[j] += lj * c.force_normal;
-        }
-    }
-    for (i, s) in sum.iter_mut().enumerate() {
-        let r = b.radius[i];
-        *s /= 3.0 * (4.0 / 3.0 * PI * r * r * r);
-    }
-    sum
+    ball_stresses(world, &world.contacts()).iter().map(trace_mean).collect()
 }
 
 /// Speed of each ball, m/s.

@@ -198,9 +198,40 @@ impl Quantity {
             Quantity::WallForce(n, k) => wall(n).map(|i| w.walls[i].force[*k]),
             // NaN where the wall has no loaded area (an infinite plane in an unbounded domain).
             Quantity::WallStress(n) => wall(n).map(|i| w.wall_stress(i).unwrap_or(Real::NAN)),
-            Quantity::Measure(..) | Quantity::Script(_) => return None,
+            Quantity::Measure(name, what) => measure_value(w, name, what),
+            Quantity::Script(_) => return None,
         };
         Some(v)
+    }
+}
+
+/// A value of a named measurement region: porosity, coordination, stress-xx..zz|xy|xz|yz,
+/// stress-mean (Pa, compression positive).
+fn measure_value(w: &World, name: &str, what: &str) -> IoResult<Real> {
+    use crate::core::measure;
+    let k = w.measure_index(name).ok_or_else(|| {
+        IoError::Invalid(format!("history: no measurement region named '{name}' (see `measure create`)"))
+    })?;
+    let region = &w.measures[k].region;
+    let comp = |s: &str| -> Option<(usize, usize)> {
+        let ax = |c: char| "xyz".find(c);
+        let mut ch = s.chars();
+        match (ch.next(), ch.next(), ch.next()) {
+            (Some(a), Some(b), None) => Some((ax(a)?, ax(b)?)),
+            _ => None,
+        }
+    };
+    match what {
+        "porosity" => Ok(measure::porosity(w, region)),
+        "coordination" => Ok(measure::coordination(w, region, &w.contacts()).0),
+        "stress-mean" | "pressure" => Ok(measure::mean_stress(&measure::average_stress(w, region, &w.contacts()).0)),
+        s if s.starts_with("stress-") && comp(&s[7..]).is_some() => {
+            let (i, j) = comp(&s[7..]).expect("checked");
+            Ok(measure::average_stress(w, region, &w.contacts()).0[i][j])
+        }
+        _ => Err(IoError::Invalid(format!(
+            "unknown measurement '{what}' (porosity, coordination, stress-mean, stress-xx, stress-yy, stress-zz, stress-xy, stress-xz, stress-yz)"
+        ))),
     }
 }
 
@@ -298,6 +329,20 @@ impl Histories {
         let n = self.list.len();
         self.list.retain(|h| !h.name.eq_ignore_ascii_case(name));
         self.list.len() != n
+    }
+
+    /// The Rhai functions of the histories due at `step` (the caller evaluates them before
+    /// [`Histories::sample`], with no borrow of the model held).
+    pub fn scripts_due(&self, step: u64) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for h in &self.list {
+            if let Quantity::Script(f) = &h.quantity {
+                if step % h.every == 0 && h.steps.last() != Some(&step) && !out.contains(f) {
+                    out.push(f.clone());
+                }
+            }
+        }
+        out
     }
 
     /// True when some history samples at the world's current step.

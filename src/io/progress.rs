@@ -83,6 +83,12 @@ impl Progress {
 
     /// Units done so far.
     pub fn set(&mut self, done: u64) {
+        self.set_with(done, String::new);
+    }
+
+    /// Units done so far, and a status message computed only when it is shown (at most ten
+    /// times a second): `progress.set_with(step, || format!("ratio {r:.2e}"))`.
+    pub fn set_with(&mut self, done: u64, message: impl FnOnce() -> String) {
         self.done = done;
         if self.mode == Mode::Off {
             return;
@@ -94,6 +100,10 @@ impl Progress {
         self.next_check = now + Duration::from_millis(100);
         if now - self.start < Self::DELAY {
             return;
+        }
+        let m = message();
+        if !m.is_empty() {
+            self.message = m;
         }
         match self.mode {
             Mode::Bar => {

@@ -76,7 +76,7 @@ pub struct CallbackSpec {
 }
 
 /// An `export vtk PREFIX every N` series in progress.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct VtkSeriesState {
     /// File prefix.
     pub prefix: String,
@@ -84,25 +84,55 @@ pub struct VtkSeriesState {
     pub every: u64,
     /// Files written so far: (model time, step).
     pub written: Vec<(f64, u64)>,
+    /// ASCII arrays instead of base64 binary.
+    pub ascii: bool,
 }
 
-/// What lives beside the [`World`] in a session and is saved with it: histories, callbacks,
-/// Rhai globals and function sources, periodic exports. Plain data: no Rhai types.
+/// A Rhai global variable.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GlobalVar {
+    /// Name.
+    pub name: String,
+    /// Value.
+    pub value: Value,
+    /// Defined with `const` (read-only).
+    pub constant: bool,
+}
+
+/// What the executor keeps beside the [`World`] (no Rhai): histories, periodic exports, the
+/// displacement reference.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct SessionState {
+pub struct OutputState {
     /// Recorded histories.
     pub histories: Histories,
+    /// Periodic VTK series (`export vtk PREFIX every N`), and every prefix exported so far.
+    pub vtk: Vec<VtkSeriesState>,
+    /// Periodic HDF5 series (`export hdf5 FILE every N append`): (file, every).
+    pub hdf5: Vec<(String, u64)>,
+    /// Reference positions for `plot balls color-by displacement`: (ball id, position).
+    pub reference: Option<Vec<(u32, [f64; 3])>>,
+}
+
+/// What the scripting host keeps: callbacks, Rhai globals, the sources of its functions.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct HostState {
     /// Callbacks, in call order.
     pub callbacks: Vec<CallbackSpec>,
     /// Rhai global variables, in definition order.
-    pub globals: Vec<(String, Value)>,
-    /// Rhai sources whose function definitions persist (`define` blocks, `script call` files),
-    /// in the order they were run. On restore only their functions are re-created.
+    pub globals: Vec<GlobalVar>,
+    /// Rhai sources whose function definitions (and top-level imports) persist (`define`
+    /// blocks, `script call` files), in the order they were run. On restore only their
+    /// functions and imports are re-created, their statements are not run again.
     pub function_sources: Vec<String>,
-    /// Periodic VTK series.
-    pub vtk: Vec<VtkSeriesState>,
-    /// Reference positions for `plot balls color-by displacement`: (ball id, position).
-    pub reference: Option<Vec<(u32, [f64; 3])>>,
+}
+
+/// What lives beside the [`World`] in a session and is saved with it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SessionState {
+    /// The executor's part.
+    pub output: OutputState,
+    /// The scripting host's part.
+    pub host: HostState,
     /// Named pieces other layers add (key, bytes); unknown keys are kept as they are.
     pub extra: Vec<(String, Vec<u8>)>,
 }

@@ -198,7 +198,8 @@ pub fn balls_vtp(world: &World, enc: Encoding) -> String {
     x.vec_array("velocity", &b.vel);
     x.vec_array("spin", &b.spin);
     x.vec_array("force", &b.force);
-    x.vec_array("force_applied", &b.force_applied);
+    let applied: Vec<_> = (0..b.len()).map(|i| b.applied(i)).collect();
+    x.vec_array("force_applied", &applied);
     x.array("mean_stress", 1, Data::F64(&stress));
     x.array("coordination", 1, Data::I64(&coord));
     x.s.push_str("</PointData>\n<Points>\n");

@@ -768,7 +768,7 @@ pub static COMMANDS: &[CommandSpec] = &[
         .kws(&[
             kw(
                 "color-by",
-                Kind::Word(&["stress", "velocity", "radius", "displacement", "group"]),
+                Kind::Word(&["stress", "velocity", "radius", "displacement", "group", "none"]),
                 "-",
                 "stress",
                 "field that colours the balls (stress: darker = more compressed)",
@@ -778,20 +778,42 @@ pub static COMMANDS: &[CommandSpec] = &[
             kw("view", Kind::Word(&["xz", "xy", "yz"]), "-", "xz", "projection plane (horizontal axis first)"),
             kw("slice", Kind::Reals { min: 2, max: 2 }, "m", "", "show only balls whose centre lies between LO and HI along the axis normal to the view")
                 .meta("LO HI"),
+            kw("limits", Kind::Reals { min: 2, max: 2 }, "-", "the field's range in view", "colour scale from LO (lightest) to HI (darkest), in the field's unit (Pa, m/s, m)")
+                .meta("LO HI"),
+            kw("size", Kind::Reals { min: 1, max: 2 }, "px", "1600", "picture width [and height]; the height follows the model's shape when not given")
+                .meta("W [H]"),
+            kw("title", Kind::Str, "-", "", "title (default: the field, view and slice)").meta("T"),
             kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req(),
         ]),
     cmd("plot", "history", "line chart of one or more histories")
         .pos(&[kw("histories", Kind::Strs { min: 1, max: usize::MAX }, "-", "", "history names").meta("H...").req()])
-        .kws(&[kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req()]),
+        .kws(&[
+            flag("step", "steps on the horizontal axis instead of model time"),
+            kw("size", Kind::Reals { min: 1, max: 2 }, "px", "1600 900", "picture width [and height]").meta("W [H]"),
+            kw("title", Kind::Str, "-", "", "title (default: the history names)").meta("T"),
+            kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req(),
+        ]),
     cmd("plot", "fluid", "map of a fluid-grid field")
-        .pos(&[kw("field", Kind::Word(&["pressure", "porosity"]), "-", "pressure", "field to map")])
-        .kws(&[kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req()]),
+        .pos(&[kw("field", Kind::Word(&["pressure", "porosity", "speed"]), "-", "pressure", "field to map (averaged along the view direction)")])
+        .kws(&[
+            kw("view", Kind::Word(&["xz", "xy", "yz"]), "-", "xz", "projection plane (horizontal axis first)"),
+            kw("size", Kind::Reals { min: 1, max: 1 }, "px", "1600", "picture width").meta("W"),
+            kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req(),
+        ]),
+    cmd("plot", "reference", "record the current ball positions as the reference of `plot balls color-by displacement`"),
     // ---------------------------------------------------------------- export
     cmd("export", "vtk", "write balls, contacts and walls as VTK files (.vtp, with a .pvd series) for ParaView")
         .pos(&[kw("prefix", Kind::Str, "-", "", "file name prefix").meta("PREFIX").req()])
-        .kws(&[kw("every", Kind::Int, "-", "0", "also write a file every N steps while cycling (0: once, now)").meta("N")]),
+        .kws(&[
+            kw("every", Kind::Int, "-", "0", "also write a file every N steps while cycling (0: once, now)").meta("N"),
+            flag("ascii", "write the arrays as text instead of base64 binary (larger; both exact)"),
+        ]),
     cmd("export", "hdf5", "write an HDF5 snapshot (needs the `hdf5` feature)")
-        .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE").req()]),
+        .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE").req()])
+        .kws(&[
+            flag("append", "add the snapshot to the file as a new group /snapshots/NNNNNN (a time series) instead of replacing it"),
+            kw("every", Kind::Int, "-", "0", "also append a snapshot every N steps while cycling (0: once, now)").meta("N"),
+        ]),
     // ---------------------------------------------------------------- files, callbacks, help
     cmd("script", "call", "run a Rhai file in the model's global scope")
         .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE.rhai").req()]),

@@ -15,12 +15,17 @@
 //! - friction: the smaller coefficient (a coefficient of 0 means *no* Coulomb limit, i.e. pure
 //!   Hooke / pure Mindlin, as SPEC §2 defines it);
 //! - damping ratios: the mean of the two; a rigid wall takes the ball's.
+//! - nonlinear law (p0, d0, d_T): the mean of the two; a rigid wall takes the ball's.
 
+mod brittle;
 mod hertz_mindlin;
 mod linear;
+mod nonlinear;
 
+pub use brittle::{evaluate_cohesive, Brittle};
 pub use hertz_mindlin::HertzMindlin;
 pub use linear::Linear;
+pub use nonlinear::Nonlinear;
 
 use super::error::{non_negative, positive, CoreError, CoreResult};
 use super::math::{Real, Vec3};
@@ -33,6 +38,22 @@ pub enum LawKind {
     Linear,
     /// Simplified Hertz-Mindlin, see [`HertzMindlin`].
     Hertz,
+    /// Linear with breakable cohesion on the contacts present at installation, see [`Brittle`].
+    Brittle,
+    /// Fuente–Felippa nonlinear elastic gap law, see [`Nonlinear`].
+    Nonlinear,
+}
+
+impl LawKind {
+    /// The law's keyword (`contact model NAME`).
+    pub fn name(self) -> &'static str {
+        match self {
+            LawKind::Linear => "linear",
+            LawKind::Hertz => "hertz",
+            LawKind::Brittle => "brittle",
+            LawKind::Nonlinear => "nonlinear",
+        }
+    }
 }
 
 /// Contact properties of one ball group or one wall. Only the fields of the active law are used.
@@ -52,6 +73,34 @@ pub struct Material {
     pub damp_normal: Real,
     /// Shear dashpot as a fraction of critical damping, dimensionless.
     pub damp_shear: Real,
+    /// Brittle: tensile strength of the cohesion, N.
+    #[serde(default = "default_tension")]
+    pub tension: Real,
+    /// Brittle: shear strength of the cohesion, N (0: it does not break in shear).
+    #[serde(default)]
+    pub cohesion: Real,
+    /// Nonlinear: peak normal force p0, N.
+    #[serde(default = "default_p0")]
+    pub p0: Real,
+    /// Nonlinear: gap d0 at which the normal force is p0/2, m.
+    #[serde(default = "default_d0")]
+    pub d0: Real,
+    /// Nonlinear: gap d_T beyond which the normal force is zero, m.
+    #[serde(default = "default_dt")]
+    pub d_t: Real,
+}
+
+fn default_tension() -> Real {
+    1.0
+}
+fn default_p0() -> Real {
+    1.0
+}
+fn default_d0() -> Real {
+    1e-4
+}
+fn default_dt() -> Real {
+    1e-3
 }
 
 impl Default for Material {
@@ -64,6 +113,11 @@ impl Default for Material {
             friction: 0.5,
             damp_normal: 0.0,
             damp_shear: 0.0,
+            tension: default_tension(),
+            cohesion: 0.0,
+            p0: default_p0(),
+            d0: default_d0(),
+            d_t: default_dt(),
         }
     }
 }
@@ -86,6 +140,11 @@ impl Material {
                 return Err(CoreError::invalid(name, format!("expected 0 <= ratio < 1, got {b}")));
             }
         }
+        positive("tension", self.tension)?;
+        non_negative("cohesion", self.cohesion)?;
+        positive("p0", self.p0)?;
+        positive("d0", self.d0)?;
+        non_negative("dt", self.d_t)?;
         Ok(())
     }
 
@@ -112,6 +171,12 @@ pub struct PairParams {
     pub beta_n: Real,
     /// Shear critical damping ratio.
     pub beta_s: Real,
+    /// Nonlinear law: peak normal force p0, N.
+    pub p0: Real,
+    /// Nonlinear law: half-force gap d0, m.
+    pub d0: Real,
+    /// Nonlinear law: range d_T (no force beyond this gap), m.
+    pub d_t: Real,
 }
 
 impl PairParams {
@@ -130,6 +195,9 @@ impl PairParams {
                 friction: mu(a),
                 beta_n: a.damp_normal,
                 beta_s: a.damp_shear,
+                p0: a.p0,
+                d0: a.d0,
+                d_t: a.d_t,
             },
             Some(b) => PairParams {
                 kn: series(a.kn, b.kn),
@@ -139,6 +207,9 @@ impl PairParams {
                 friction: mu(a).min(mu(b)),
                 beta_n: 0.5 * (a.damp_normal + b.damp_normal),
                 beta_s: 0.5 * (a.damp_shear + b.damp_shear),
+                p0: 0.5 * (a.p0 + b.p0),
+                d0: 0.5 * (a.d0 + b.d0),
+                d_t: 0.5 * (a.d_t + b.d_t),
             },
         }
     }
@@ -153,6 +224,14 @@ pub trait ContactLaw: Send + Sync {
     /// Coulomb limit (elastic plus dashpot, after the no-tension cut) and the magnitude of the
     /// tangential history `ht` (N).
     fn shear_stiffness(p: &PairParams, un: Real, r_eff: Real, fn_el: Real, ht: Real) -> Real;
+    /// True for a law that acts across a gap (`un < 0`): its pairs interact while
+    /// `un > -range(p)`, and the detection cutoff includes that range.
+    const GAP: bool = false;
+    /// Largest gap across which the law acts, m (read only when `GAP`).
+    #[inline(always)]
+    fn range(_p: &PairParams) -> Real {
+        0.0
+    }
 }
 
 /// What a contact evaluation produces.
@@ -160,7 +239,7 @@ pub trait ContactLaw: Send + Sync {
 pub struct ContactOut {
     /// Total force on entity a, N.
     pub force: Vec3,
-    /// Normal force magnitude (≥ 0), N.
+    /// Normal force (≥ 0, compression; negative only for a bonded contact in tension), N.
     pub normal_force: Real,
     /// Tangent normal stiffness, N/m (for the critical timestep and servo gain).
     pub kn: Real,
@@ -232,8 +311,9 @@ pub fn damping_ratio_for_restitution(law: LawKind, e: Real) -> CoreResult<Real> 
         return Ok(0.0);
     }
     let f = |beta: Real| match law {
-        LawKind::Linear => restitution_linear(beta),
+        LawKind::Linear | LawKind::Brittle => restitution_linear(beta),
         LawKind::Hertz => restitution_hertz(beta),
+        LawKind::Nonlinear => restitution_linear(beta),
     };
     // e(β) decreases monotonically from 1 at β = 0.
     let (mut lo, mut hi) = (0.0, 0.999);
@@ -306,7 +386,7 @@ mod tests {
             for e in [0.2, 0.5, 0.8, 0.98] {
                 let b = damping_ratio_for_restitution(law, e).unwrap();
                 let back = match law {
-                    LawKind::Linear => restitution_linear(b),
+                    LawKind::Linear | LawKind::Brittle | LawKind::Nonlinear => restitution_linear(b),
                     LawKind::Hertz => restitution_hertz(b),
                 };
                 assert!((back - e).abs() < 1e-9, "{law:?} {e} -> {b} -> {back}");

@@ -82,3 +82,25 @@ fn wen_yu_phi(n: Real, phi: Real, d: Real, w: Real, mu: Real, rho: Real) -> Real
     };
     0.75 * rho * cd_w * phi * n.powf(-1.7) / d
 }
+
+/// d ln β / d ln |v − u| at the given state: 0 for a purely viscous (linear) drag, 1 for a
+/// purely inertial (quadratic) one. The grid solver uses it to relax its Picard iteration.
+pub fn beta_elasticity(n: Real, phi: Real, d: Real, w: Real, mu: Real, rho: Real) -> Real {
+    if n <= DENSE_LIMIT {
+        let b1 = 150.0 * phi * phi * mu / (n * d * d);
+        let b2w = 1.75 * phi * rho * w / d;
+        if b1 + b2w > 0.0 {
+            b2w / (b1 + b2w)
+        } else {
+            0.0
+        }
+    } else {
+        let re = reynolds(n, w, d, mu, rho);
+        if re <= 1000.0 {
+            let x = 0.15 * re.powf(0.687);
+            0.687 * x / (1.0 + x)
+        } else {
+            1.0
+        }
+    }
+}

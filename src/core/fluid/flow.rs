@@ -17,7 +17,8 @@
 //! J = a v̄ − K G with K = n² / β̂ and a = n β / β̂ + 1 − n, β̂ = max(β, β_w), and the pressure
 //! equation ∇·(K ∇p) = ∇·(a v̄ + K ρ_f g), solved by finite volumes (two-point fluxes,
 //! harmonic-mean face mobility) and preconditioned conjugate gradients. β depends on |v̄ − u|
-//! (eq. 3.28–3.31), so the solve is repeated (Picard) until u stops changing.
+//! (eq. 3.28–3.31), so the solve is repeated (Picard, with β relaxed geometrically) until u
+//! stops changing.
 //!
 //! Boundaries: a face with a fixed pressure P (Dirichlet, half a cell from the centre), every
 //! other face no-flow (J·n = 0), periodic axes wrap.
@@ -99,22 +100,48 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
         dir[f] = Some(p - p_ref);
     }
     out.pressure.iter_mut().for_each(|p| *p -= p_ref);
+    let nb = Neighbours::new(grid);
     let mut k_cell = vec![0.0; nc];
     let mut w_cell = vec![Vec3::zeros(); nc];
-    // Face transmissibility to the +axis neighbour (0: no face), per axis.
+    // Face transmissibility and mobility to the +axis neighbour (0: no face), per axis.
     let mut t_face = [vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]];
     let mut k_face = [vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]];
     let mut d_bc = vec![0.0; nc];
     let mut rhs = vec![0.0; nc];
     let mut report = SolveReport::default();
     let mut cg = Cg::new(nc);
+    let rg = g * prm.rho;
+    // Per cell: (β used, β(w) − β used) of the previous Picard iteration, for the secant step.
+    let mut hist: Vec<(Real, Real)> = vec![(0.0, 0.0); nc];
     for it in 0..prm.max_picard.max(1) {
         // β, mobility and advective coefficient from the current u.
         for c in 0..nc {
             let n = inp.porosity[c];
             let b = if inp.has_solid[c] {
                 let wrel = (inp.vbar[c] - out.velocity[c]).norm();
-                drag::beta_phi(n, inp.phi[c], inp.diameter[c], wrel, prm.mu, prm.rho).0
+                let (d, phi) = (inp.diameter[c], inp.phi[c]);
+                let b = drag::beta_phi(n, phi, d, wrel, prm.mu, prm.rho).0;
+                let old = out.beta[c];
+                if it > 0 && old > 0.0 && b > 0.0 {
+                    // Fixed point β = β(w(β)), cell by cell. A secant step on f = β(w) − β from
+                    // the last two iterations when it is well defined; else relaxation in log β
+                    // with weight θ = 1/(1+s), s = d ln β/d ln w, which cancels the first-order
+                    // error where the flow is pressure-driven (w ∝ 1/β): a purely quadratic
+                    // drag (s = 1, where plain Picard oscillates) converges like a linear one.
+                    let f = b - old;
+                    let (b_prev, f_prev) = hist[c];
+                    hist[c] = (old, f);
+                    let db = old - b_prev;
+                    let slope = if it > 1 && db.abs() > 1e-12 * old { (f - f_prev) / db } else { 0.0 };
+                    if slope < -1e-3 && slope.is_finite() && std::env::var("BALLAST_NOSECANT").is_err() {
+                        (old - f / slope).clamp(0.25 * old, 4.0 * old)
+                    } else {
+                        let s = drag::beta_elasticity(n, phi, d, wrel, prm.mu, prm.rho);
+                        old * (b / old).powf(1.0 / (1.0 + s))
+                    }
+                } else {
+                    b
+                }
             } else {
                 0.0
             };
@@ -127,45 +154,40 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
         // Assemble Σ T (p_c − p_nb) + T_b p_c = rhs.
         d_bc.iter_mut().for_each(|x| *x = 0.0);
         rhs.iter_mut().for_each(|x| *x = 0.0);
-        for c in 0..nc {
-            let ijk = grid.coords(c);
-            for ax in 0..3 {
+        for ax in 0..3 {
+            let (ar, hh) = (area[ax], h[ax]);
+            for c in 0..nc {
                 let kc = k_cell[c];
-                let src_c = w_cell[c][ax] + kc * prm.rho * g[ax];
-                match grid.step(ijk[ax], ax, true) {
-                    Some(j) => {
-                        let mut e_ijk = ijk;
-                        e_ijk[ax] = j;
-                        let e = grid.index(e_ijk[0], e_ijk[1], e_ijk[2]);
-                        let ke = k_cell[e];
-                        let kf = if kc + ke > 0.0 { 2.0 * kc * ke / (kc + ke) } else { 0.0 };
-                        k_face[ax][c] = kf;
-                        t_face[ax][c] = kf * area[ax] / h[ax];
-                        let wf = 0.5 * (w_cell[c][ax] + w_cell[e][ax]);
-                        let src = area[ax] * (wf + kf * prm.rho * g[ax]);
-                        rhs[c] -= src;
-                        rhs[e] += src;
-                    }
-                    None => {
-                        k_face[ax][c] = 0.0;
-                        t_face[ax][c] = 0.0;
-                        if let Some(p) = dir[2 * ax + 1] {
-                            let tb = kc * area[ax] / (0.5 * h[ax]);
-                            d_bc[c] += tb;
-                            rhs[c] += tb * p - area[ax] * src_c;
-                        }
+                let e = nb.up[ax][c];
+                if e != NONE {
+                    let e = e as usize;
+                    let ke = k_cell[e];
+                    let kf = if kc + ke > 0.0 { 2.0 * kc * ke / (kc + ke) } else { 0.0 };
+                    k_face[ax][c] = kf;
+                    t_face[ax][c] = kf * ar / hh;
+                    let wf = 0.5 * (w_cell[c][ax] + w_cell[e][ax]);
+                    let src = ar * (wf + kf * rg[ax]);
+                    rhs[c] -= src;
+                    rhs[e] += src;
+                } else {
+                    k_face[ax][c] = 0.0;
+                    t_face[ax][c] = 0.0;
+                    if let Some(p) = dir[2 * ax + 1] {
+                        let tb = kc * ar / (0.5 * hh);
+                        d_bc[c] += tb;
+                        rhs[c] += tb * p - ar * (w_cell[c][ax] + kc * rg[ax]);
                     }
                 }
-                if grid.step(ijk[ax], ax, false).is_none() {
+                if nb.dn[ax][c] == NONE {
                     if let Some(p) = dir[2 * ax] {
-                        let tb = kc * area[ax] / (0.5 * h[ax]);
+                        let tb = kc * ar / (0.5 * hh);
                         d_bc[c] += tb;
-                        rhs[c] += tb * p + area[ax] * src_c;
+                        rhs[c] += tb * p + ar * (w_cell[c][ax] + kc * rg[ax]);
                     }
                 }
             }
         }
-        let (iters, res) = cg.solve(grid, &t_face, &d_bc, &rhs, out.pressure);
+        let (iters, res) = cg.solve(&nb, &t_face, &d_bc, &rhs, out.pressure);
         report.cg += iters;
         report.residual = res;
         if dir.iter().all(|d| d.is_none()) {
@@ -177,50 +199,45 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
         let mut change: Real = 0.0;
         let mut scale: Real = 0.0;
         for c in 0..nc {
-            let ijk = grid.coords(c);
             let kc = k_cell[c];
+            let pc = out.pressure[c];
             let mut grad = Vec3::zeros();
             for ax in 0..3 {
-                let pc = out.pressure[c];
-                let flux_up = match grid.step(ijk[ax], ax, true) {
-                    Some(j) => {
-                        let mut e_ijk = ijk;
-                        e_ijk[ax] = j;
-                        let e = grid.index(e_ijk[0], e_ijk[1], e_ijk[2]);
-                        let kf = k_face[ax][c];
-                        0.5 * (w_cell[c][ax] + w_cell[e][ax]) - kf * ((out.pressure[e] - pc) / h[ax] - prm.rho * g[ax])
-                    }
-                    None => match dir[2 * ax + 1] {
-                        Some(p) => w_cell[c][ax] - kc * ((p - pc) / (0.5 * h[ax]) - prm.rho * g[ax]),
+                let hh = h[ax];
+                let e = nb.up[ax][c];
+                let flux_up = if e != NONE {
+                    let e = e as usize;
+                    0.5 * (w_cell[c][ax] + w_cell[e][ax]) - k_face[ax][c] * ((out.pressure[e] - pc) / hh - rg[ax])
+                } else {
+                    match dir[2 * ax + 1] {
+                        Some(p) => w_cell[c][ax] - kc * ((p - pc) / (0.5 * hh) - rg[ax]),
                         None => 0.0,
-                    },
+                    }
                 };
-                let flux_dn = match grid.step(ijk[ax], ax, false) {
-                    Some(j) => {
-                        let mut d_ijk = ijk;
-                        d_ijk[ax] = j;
-                        let d = grid.index(d_ijk[0], d_ijk[1], d_ijk[2]);
-                        let kf = k_face[ax][d];
-                        0.5 * (w_cell[c][ax] + w_cell[d][ax]) - kf * ((pc - out.pressure[d]) / h[ax] - prm.rho * g[ax])
-                    }
-                    None => match dir[2 * ax] {
-                        Some(p) => w_cell[c][ax] - kc * ((pc - p) / (0.5 * h[ax]) - prm.rho * g[ax]),
+                let d = nb.dn[ax][c];
+                let flux_dn = if d != NONE {
+                    let d = d as usize;
+                    0.5 * (w_cell[c][ax] + w_cell[d][ax]) - k_face[ax][d] * ((pc - out.pressure[d]) / hh - rg[ax])
+                } else {
+                    match dir[2 * ax] {
+                        Some(p) => w_cell[c][ax] - kc * ((pc - p) / (0.5 * hh) - rg[ax]),
                         None => 0.0,
-                    },
+                    }
                 };
                 let jc = 0.5 * (flux_up + flux_dn);
-                grad[ax] = prm.rho * g[ax] + (w_cell[c][ax] - jc) / kc;
+                grad[ax] = rg[ax] + (w_cell[c][ax] - jc) / kc;
             }
             out.gradient[c] = grad;
             let n = inp.porosity[c];
             let b = out.beta[c];
-            let u = (inp.vbar[c] * b - (grad - g * prm.rho) * n) / b.max(beta_w);
+            let u = (inp.vbar[c] * b - (grad - rg) * n) / b.max(beta_w);
             change = change.max((u - out.velocity[c]).norm());
             scale = scale.max(u.norm()).max(inp.vbar[c].norm());
             out.velocity[c] = u;
         }
         report.picard = it + 1;
         report.change = if scale > 0.0 { change / scale } else { 0.0 };
+        if std::env::var("BALLAST_FLUID_DEBUG").is_ok() { eprintln!("picard {it}: change {:.3e} cg {iters}", report.change); }
         if report.change <= prm.tolerance {
             report.converged = true;
             break;
@@ -228,6 +245,37 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
     }
     out.pressure.iter_mut().for_each(|p| *p += p_ref);
     report
+}
+
+/// "No neighbour" in [`Neighbours`].
+const NONE: u32 = u32::MAX;
+
+/// Index of the +axis and −axis neighbour of every cell (periodic axes wrap), [`NONE`] at a
+/// boundary.
+struct Neighbours {
+    up: [Vec<u32>; 3],
+    dn: [Vec<u32>; 3],
+}
+
+impl Neighbours {
+    fn new(grid: &Grid) -> Self {
+        let nc = grid.len();
+        let mut up = [vec![NONE; nc], vec![NONE; nc], vec![NONE; nc]];
+        let mut dn = [vec![NONE; nc], vec![NONE; nc], vec![NONE; nc]];
+        for c in 0..nc {
+            let ijk = grid.coords(c);
+            for ax in 0..3 {
+                for (upwards, table) in [(true, &mut up), (false, &mut dn)] {
+                    if let Some(j) = grid.step(ijk[ax], ax, upwards) {
+                        let mut e = ijk;
+                        e[ax] = j;
+                        table[ax][c] = grid.index(e[0], e[1], e[2]) as u32;
+                    }
+                }
+            }
+        }
+        Neighbours { up, dn }
+    }
 }
 
 /// Conjugate gradients with a Jacobi preconditioner, work arrays kept between Picard steps.
@@ -245,56 +293,45 @@ impl Cg {
     }
 
     /// y = A x for A = Σ_faces T (e_c − e_nb)(e_c − e_nb)ᵀ + diag(d_bc).
-    fn apply(grid: &Grid, t: &[Vec<Real>; 3], d_bc: &[Real], x: &[Real], y: &mut [Real]) {
+    fn apply(nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real], x: &[Real], y: &mut [Real]) {
         for c in 0..x.len() {
-            y[c] = d_bc[c] * x[c];
-        }
-        for c in 0..x.len() {
-            let ijk = grid.coords(c);
+            let mut v = d_bc[c] * x[c];
             for ax in 0..3 {
-                let tf = t[ax][c];
-                if tf == 0.0 {
-                    continue;
+                let e = nb.up[ax][c];
+                if e != NONE {
+                    v += t[ax][c] * (x[c] - x[e as usize]);
                 }
-                let mut e_ijk = ijk;
-                e_ijk[ax] = grid.step(ijk[ax], ax, true).expect("face has a neighbour");
-                let e = grid.index(e_ijk[0], e_ijk[1], e_ijk[2]);
-                let f = tf * (x[c] - x[e]);
-                y[c] += f;
-                y[e] -= f;
+                let d = nb.dn[ax][c];
+                if d != NONE {
+                    v += t[ax][d as usize] * (x[c] - x[d as usize]);
+                }
             }
+            y[c] = v;
         }
     }
 
     /// Solve A x = b from the initial guess in `x`; returns iterations and relative residual.
-    fn solve(&mut self, grid: &Grid, t: &[Vec<Real>; 3], d_bc: &[Real], b: &[Real], x: &mut [Real]) -> (usize, Real) {
+    fn solve(&mut self, nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real], b: &[Real], x: &mut [Real]) -> (usize, Real) {
         let n = b.len();
-        // Diagonal.
         for c in 0..n {
-            self.inv_diag[c] = d_bc[c];
-        }
-        for c in 0..n {
-            let ijk = grid.coords(c);
+            let mut d = d_bc[c];
             for ax in 0..3 {
-                let tf = t[ax][c];
-                if tf != 0.0 {
-                    let mut e_ijk = ijk;
-                    e_ijk[ax] = grid.step(ijk[ax], ax, true).expect("face has a neighbour");
-                    let e = grid.index(e_ijk[0], e_ijk[1], e_ijk[2]);
-                    self.inv_diag[c] += tf;
-                    self.inv_diag[e] += tf;
+                if nb.up[ax][c] != NONE {
+                    d += t[ax][c];
+                }
+                let dn = nb.dn[ax][c];
+                if dn != NONE {
+                    d += t[ax][dn as usize];
                 }
             }
-        }
-        for d in self.inv_diag.iter_mut() {
-            *d = if *d > 0.0 { 1.0 / *d } else { 0.0 };
+            self.inv_diag[c] = if d > 0.0 { 1.0 / d } else { 0.0 };
         }
         let bnorm = b.iter().map(|v| v * v).sum::<Real>().sqrt();
-        // Scale for an all-zero right-hand side: the size of A x.
-        Self::apply(grid, t, d_bc, x, &mut self.q);
+        Self::apply(nb, t, d_bc, x, &mut self.q);
         for c in 0..n {
             self.r[c] = b[c] - self.q[c];
         }
+        // Scale for an all-zero right-hand side: the size of A x.
         let ref_norm = if bnorm > 0.0 {
             bnorm
         } else {
@@ -319,24 +356,27 @@ impl Cg {
         let mut it = 0;
         while it < max_it {
             it += 1;
-            Self::apply(grid, t, d_bc, &self.p, &mut self.q);
+            Self::apply(nb, t, d_bc, &self.p, &mut self.q);
             let pq: Real = (0..n).map(|c| self.p[c] * self.q[c]).sum();
             if pq <= 0.0 {
                 break;
             }
             let alpha = rz / pq;
+            let mut rr = 0.0;
             for c in 0..n {
                 x[c] += alpha * self.p[c];
                 self.r[c] -= alpha * self.q[c];
+                rr += self.r[c] * self.r[c];
             }
-            rnorm = self.r.iter().map(|v| v * v).sum::<Real>().sqrt();
+            rnorm = rr.sqrt();
             if rnorm <= tol {
                 break;
             }
+            let mut rz_new = 0.0;
             for c in 0..n {
                 self.z[c] = self.r[c] * self.inv_diag[c];
+                rz_new += self.r[c] * self.z[c];
             }
-            let rz_new: Real = (0..n).map(|c| self.r[c] * self.z[c]).sum();
             let beta = rz_new / rz;
             rz = rz_new;
             for c in 0..n {

@@ -1,0 +1,310 @@
+//! The command line: `ballast` (the REPL), `ballast run FILE...`, `ballast check FILE...`,
+//! `ballast help [TOPIC]`, `ballast bench ...`, `ballast --version`.
+//!
+//! Exit codes (SPEC.md §1): 0 success; 1 a model or runtime error (a bad value, a missing
+//! wall, a refused step, an interrupt); 2 a usage, parse or script error.
+
+pub mod bench_script;
+pub mod repl;
+
+use crate::exec::ExecError;
+use crate::lang::{lex, Item};
+use crate::script::{parse_set_value, Session, SessionOptions};
+use std::path::PathBuf;
+
+/// Usage text.
+pub const USAGE: &str = "\
+usage:
+  ballast [--journal FILE] [--lib DIR] [--threads N]      the interactive REPL
+  ballast run FILE... [--threads N] [--set NAME=VALUE]... [--lib DIR]... [--max-seconds S]
+                                                          run command files (.dem) and Rhai files (.rhai), in order, in one model
+  ballast check FILE...                                   parse and resolve without running
+  ballast help [TOPIC]                                    help on commands (`help ball generate`), `help rhai`, `help globals`
+  ballast bench settle|script|fluid|pack [OPTIONS]             benchmark workloads
+  ballast --version";
+
+/// Options shared by `run` and the REPL.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// Files to run.
+    pub files: Vec<PathBuf>,
+    /// Worker threads.
+    pub threads: Option<usize>,
+    /// `--set NAME=VALUE` globals.
+    pub sets: Vec<(String, String)>,
+    /// `--lib DIR`s.
+    pub lib_dirs: Vec<PathBuf>,
+    /// Wall-clock limit, s.
+    pub max_seconds: Option<f64>,
+    /// REPL journal file.
+    pub journal: Option<PathBuf>,
+}
+
+/// Parses the options after `run` (or of the REPL).
+pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
+    let mut o = RunOptions::default();
+    let mut i = 0;
+    let value = |i: &mut usize, name: &str| -> Result<String, String> {
+        *i += 1;
+        args.get(*i).cloned().ok_or_else(|| format!("{name} needs a value"))
+    };
+    while i < args.len() {
+        let a = &args[i];
+        let (flag, inline) = match a.split_once('=') {
+            Some((f, v)) if f.starts_with("--") => (f.to_string(), Some(v.to_string())),
+            _ => (a.clone(), None),
+        };
+        let take = |i: &mut usize, name: &str| -> Result<String, String> {
+            match &inline {
+                Some(v) => Ok(v.clone()),
+                None => value(i, name),
+            }
+        };
+        match flag.as_str() {
+            "--threads" => {
+                let v = take(&mut i, "--threads")?;
+                o.threads = Some(v.parse().map_err(|_| format!("--threads: expected a number of threads, got '{v}'"))?);
+            }
+            "--set" => {
+                let v = take(&mut i, "--set")?;
+                let (n, val) = v.split_once('=').ok_or_else(|| format!("--set: expected NAME=VALUE, got '{v}'"))?;
+                let n = n.trim();
+                if n.is_empty() || !n.chars().all(|c| c.is_alphanumeric() || c == '_') || n.chars().next().is_some_and(|c| c.is_ascii_digit()) {
+                    return Err(format!("--set: '{n}' is not a variable name"));
+                }
+                o.sets.push((n.to_string(), val.to_string()));
+            }
+            "--lib" => o.lib_dirs.push(PathBuf::from(take(&mut i, "--lib")?)),
+            "--max-seconds" => {
+                let v = take(&mut i, "--max-seconds")?;
+                let s: f64 = v.parse().map_err(|_| format!("--max-seconds: expected seconds, got '{v}'"))?;
+                if !(s.is_finite() && s >= 0.0) {
+                    return Err(format!("--max-seconds: expected seconds >= 0, got '{v}'"));
+                }
+                o.max_seconds = Some(s);
+            }
+            "--journal" => o.journal = Some(PathBuf::from(take(&mut i, "--journal")?)),
+            f if f.starts_with("--") => return Err(format!("unknown option '{f}'")),
+            _ => o.files.push(PathBuf::from(a)),
+        }
+        i += 1;
+    }
+    Ok(o)
+}
+
+/// Installs the Ctrl-C handler (once): it sets [`crate::script::INTERRUPT`], so running
+/// commands stop at the next step boundary.
+pub fn install_interrupt_handler() {
+    use std::sync::Once;
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let _ = ctrlc::set_handler(crate::script::request_interrupt);
+    });
+}
+
+/// A session set up from the options (threads, `--set`, libraries, time limit).
+pub fn session_from(o: &RunOptions) -> Result<Session, String> {
+    let s = Session::new(SessionOptions { lib_dirs: o.lib_dirs.clone(), capture: false });
+    if let Some(n) = o.threads {
+        s.model_mut().world.set_threads(n).map_err(|e| format!("--threads: {e}"))?;
+    }
+    for (n, v) in &o.sets {
+        s.set_global(n, parse_set_value(v));
+    }
+    s.set_max_seconds(o.max_seconds);
+    Ok(s)
+}
+
+fn report(e: &ExecError) -> i32 {
+    eprintln!("{e}");
+    e.exit_code()
+}
+
+/// `ballast run`: returns the exit code.
+pub fn run(args: &[String]) -> i32 {
+    let o = match parse_run_args(args) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}\n{USAGE}");
+            return 2;
+        }
+    };
+    if o.files.is_empty() {
+        eprintln!("error: `ballast run` needs at least one file\n{USAGE}");
+        return 2;
+    }
+    let mut s = match session_from(&o) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
+    install_interrupt_handler();
+    for f in &o.files {
+        if let Err(e) = s.run_file(f) {
+            return report(&e);
+        }
+    }
+    0
+}
+
+/// Checks one file without running it: the commands are parsed (substitutions stand for any
+/// value), the Rhai of `define` blocks and `.rhai` files is compiled. Returns the errors.
+pub fn check_file(path: &std::path::Path) -> Result<(), String> {
+    let name = path.to_string_lossy().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| format!("error: cannot read '{name}': {e}"))?;
+    let engine = rhai::Engine::new();
+    let rhai_err = |e: rhai::ParseError, first_line: usize, lines: &[&str]| -> String {
+        let pos = e.position();
+        let line = first_line + pos.line().unwrap_or(1) - 1;
+        let col = pos.position().unwrap_or(1);
+        let src = lines.get(line - 1).copied().unwrap_or("");
+        crate::lang::LangError::new(&name, crate::lang::Span::new(line, col, 1), src, format!("syntax error: {}", e.err_type()))
+            .to_string()
+    };
+    let lines: Vec<&str> = text.split('\n').map(|l| l.trim_end_matches('\r')).collect();
+    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("rhai")) {
+        return engine.compile(&text).map(|_| ()).map_err(|e| rhai_err(e, 1, &lines));
+    }
+    let script = lex(&name, &text).map_err(|e| e.to_string())?;
+    crate::lang::check_script(&script).map_err(|e| e.to_string())?;
+    for item in &script.items {
+        if let Item::Define(b) = item {
+            engine.compile(&b.source).map_err(|e| rhai_err(e, b.first_line, &lines))?;
+        }
+    }
+    Ok(())
+}
+
+/// `ballast check`.
+pub fn check(args: &[String]) -> i32 {
+    if args.is_empty() {
+        eprintln!("error: `ballast check` needs a file\n{USAGE}");
+        return 2;
+    }
+    let mut code = 0;
+    for a in args {
+        match check_file(std::path::Path::new(a)) {
+            Ok(()) => println!("{a}: ok"),
+            Err(e) => {
+                eprintln!("{e}");
+                code = 2;
+            }
+        }
+    }
+    code
+}
+
+/// `ballast help [TOPIC]`.
+pub fn help(args: &[String]) -> i32 {
+    let topic = if args.is_empty() { None } else { Some(args.join(" ")) };
+    let s = Session::new(SessionOptions { capture: true, ..Default::default() });
+    let mut host = s.host();
+    let text = crate::exec::Host::help(&host, topic.as_deref())
+        .map(Ok)
+        .unwrap_or_else(|| crate::lang::help_text(topic.as_deref()));
+    let _ = &mut host;
+    match text {
+        Ok(t) => {
+            println!("{t}");
+            if topic.is_none() {
+                println!("\n{USAGE}");
+            }
+            0
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            2
+        }
+    }
+}
+
+/// The whole command line; `peak` reads the allocator's peak for the memory benchmarks.
+/// Runs on a thread with a 256 MiB stack (reserved, not committed), so deeply nested Rhai and
+/// `program call`s end in a clear error, never in a stack overflow.
+pub fn main(args: &[String], peak: &(dyn Fn() -> usize + Sync)) -> i32 {
+    std::thread::scope(|sc| {
+        std::thread::Builder::new()
+            .name("ballast".into())
+            .stack_size(256 << 20)
+            .spawn_scoped(sc, || main_inner(args, peak))
+            .map(|h| h.join().unwrap_or(101))
+            .unwrap_or_else(|_| main_inner(args, peak))
+    })
+}
+
+fn main_inner(args: &[String], peak: &dyn Fn() -> usize) -> i32 {
+    match args.first().map(String::as_str) {
+        None => repl::run(&[]),
+        Some("run") => run(&args[1..]),
+        Some("check") => check(&args[1..]),
+        Some("help") | Some("--help") | Some("-h") => help(&args[1..]),
+        Some("--version") | Some("-V") | Some("version") => {
+            println!("ballast {}", env!("CARGO_PKG_VERSION"));
+            0
+        }
+        Some("bench") => bench(&args[1..], peak),
+        Some(a) if a.starts_with("--") => repl::run(args),
+        Some(a) => {
+            let hint = if std::path::Path::new(a).exists() { format!(" (to run it: ballast run {a})") } else { String::new() };
+            eprintln!("error: unknown command '{a}'{hint}\n{USAGE}");
+            2
+        }
+    }
+}
+
+fn bench(args: &[String], peak: &dyn Fn() -> usize) -> i32 {
+    match args.first().map(String::as_str) {
+        Some("settle") => {
+            let opts = match crate::bench::parse_settle_args(&args[1..]) {
+                Ok(o) => o,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return 2;
+                }
+            };
+            if let Err(e) = crate::bench::run_settle(&opts, peak) {
+                eprintln!("error: {e}");
+                return 1;
+            }
+            0
+        }
+        Some("script") => bench_script::main(&args[1..]),
+        Some("pack") => match crate::bench_pack::parse_pack_args(&args[1..]) {
+            Ok(o) => match crate::bench_pack::run_pack(&o) {
+                Ok(_) => 0,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    1
+                }
+            },
+            Err(e) => {
+                eprintln!("error: {e}");
+                2
+            }
+        },
+        Some("fluid") => match crate::bench_fluid::parse_fluid_args(&args[1..]) {
+            Ok(o) => match crate::bench_fluid::run_fluid(&o) {
+                Ok(()) => 0,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    1
+                }
+            },
+            Err(e) => {
+                eprintln!("error: {e}");
+                2
+            }
+        },
+        _ => {
+            eprintln!(
+                "usage: ballast bench settle [--n N] [--settle S] [--steps S] [--threads T[,T..]] [--lammps-data FILE]\n       \
+                 ballast bench script [--balls N] [--steps S]\n       \
+                 ballast bench pack [--n N] [--porosity P] [--stress S] [--threads T] [--seed S] [--servo-cycles N]\n       \
+                 ballast bench fluid [--n N] [--steps S] [--threads T[,T..]] [--cells C] [--interval I] [--bed FILE [--tile K]]"
+            );
+            2
+        }
+    }
+}

@@ -1,0 +1,374 @@
+//! The REPL (`ballast` with no argument): commands and Rhai on one prompt, one model, one
+//! set of globals and functions (see `help repl`).
+
+use super::{install_interrupt_handler, parse_run_args, session_from, RunOptions, USAGE};
+use crate::lang::{needs_more_input, registry::NOUNS};
+use crate::script::{clear_interrupt, Session, BALL_PROPERTIES, CONTACT_PROPERTIES, RHAI_FUNCTIONS, WALL_PROPERTIES};
+use rustyline::completion::Completer;
+use rustyline::error::ReadlineError;
+use rustyline::highlight::Highlighter;
+use rustyline::hint::Hinter;
+use rustyline::history::DefaultHistory;
+use rustyline::validate::{ValidationContext, ValidationResult, Validator};
+use rustyline::{Context, Editor, Helper};
+use std::cell::RefCell;
+use std::io::Write;
+use std::path::PathBuf;
+use std::rc::Rc;
+
+/// Default journal file, in the working directory.
+pub const DEFAULT_JOURNAL: &str = "ballast-journal.dem";
+
+/// Rhai keywords offered by completion.
+const RHAI_KEYWORDS: &[&str] = &[
+    "let", "const", "fn", "if", "else", "for", "in", "while", "loop", "break", "continue", "return", "throw", "try",
+    "catch", "import", "export", "as", "true", "false", "print", "debug", "switch", "do", "until", "private", "this",
+    "type_of", "is_def_var", "Fn", "call", "len", "push", "quit",
+];
+
+/// True when `line` is a command (its first word is a command noun or a unique prefix of one,
+/// used as a word, or `define`), false when it is Rhai. `names` are the globals and
+/// functions, so that a lone word naming one is Rhai.
+pub fn is_command(line: &str, names: &[String]) -> bool {
+    let t = line.trim_start();
+    let end = t.find(|c: char| !(c.is_alphanumeric() || c == '_' || c == '-')).unwrap_or(t.len());
+    let word = &t[..end];
+    if word.is_empty() {
+        return false;
+    }
+    let lw = word.to_lowercase();
+    if lw == "define" {
+        return true;
+    }
+    let rest = t[end..].trim_start();
+    if let Some(c) = rest.chars().next() {
+        if "=+-*/.([{;!<>%&|^?:,".contains(c) && !rest.starts_with(';') {
+            return false;
+        }
+    } else if names.iter().any(|n| n == word) {
+        return false;
+    }
+    let exact = NOUNS.iter().any(|n| n.name == lw || n.aliases.contains(&lw.as_str()));
+    if exact {
+        return true;
+    }
+    let matches = NOUNS.iter().filter(|n| n.name.starts_with(&lw)).count();
+    matches == 1 && !names.iter().any(|n| n == word)
+}
+
+/// True when Rhai text has unclosed `( [ {` (strings and comments skipped).
+pub fn rhai_incomplete(text: &str) -> bool {
+    let mut depth: i64 = 0;
+    let c: Vec<char> = text.chars().collect();
+    let mut i = 0;
+    while i < c.len() {
+        match c[i] {
+            '/' if c.get(i + 1) == Some(&'/') => {
+                while i < c.len() && c[i] != '\n' {
+                    i += 1;
+                }
+            }
+            '/' if c.get(i + 1) == Some(&'*') => {
+                i += 2;
+                while i + 1 < c.len() && !(c[i] == '*' && c[i + 1] == '/') {
+                    i += 1;
+                }
+                if i + 1 >= c.len() {
+                    return true;
+                }
+                i += 1;
+            }
+            q @ ('"' | '`' | '\'') => {
+                i += 1;
+                while i < c.len() && c[i] != q {
+                    if c[i] == '\\' {
+                        i += 1;
+                    }
+                    i += 1;
+                }
+                if i >= c.len() && q == '`' {
+                    return true;
+                }
+            }
+            '(' | '[' | '{' => depth += 1,
+            ')' | ']' | '}' => depth -= 1,
+            _ => {}
+        }
+        i += 1;
+    }
+    depth > 0
+}
+
+/// Completion, multi-line validation.
+pub struct ReplHelper {
+    /// Globals and functions of the session (refreshed after each input).
+    pub names: Rc<RefCell<Vec<String>>>,
+}
+
+impl ReplHelper {
+    /// Candidates for `line` up to the cursor: (start byte, words).
+    pub fn candidates(&self, line: &str) -> (usize, Vec<String>) {
+        let names = self.names.borrow();
+        if is_command(line, &names) || line.trim().is_empty() && false {
+            return crate::lang::complete(line);
+        }
+        // Rhai: the word before the cursor.
+        let start = line
+            .char_indices()
+            .rev()
+            .take_while(|(_, c)| c.is_alphanumeric() || *c == '_')
+            .last()
+            .map(|(i, _)| i)
+            .unwrap_or(line.len());
+        let word = &line[start..];
+        let after_dot = line[..start].ends_with('.');
+        let mut out: Vec<String> = if after_dot {
+            BALL_PROPERTIES
+                .iter()
+                .chain(WALL_PROPERTIES)
+                .chain(CONTACT_PROPERTIES)
+                .chain(["x", "y", "z", "fix", "free", "exists"].iter())
+                .filter(|p| p.starts_with(word))
+                .map(|p| p.to_string())
+                .collect()
+        } else {
+            let mut v: Vec<String> = RHAI_FUNCTIONS
+                .iter()
+                .map(|(n, _, _)| *n)
+                .chain(RHAI_KEYWORDS.iter().copied())
+                .filter(|p| p.starts_with(word))
+                .map(|p| p.to_string())
+                .collect();
+            v.extend(names.iter().filter(|n| n.starts_with(word)).cloned());
+            if line[..start].trim().is_empty() {
+                // The first word may also start a command.
+                v.extend(NOUNS.iter().filter(|n| n.name.starts_with(word)).map(|n| n.name.to_string()));
+                if "define".starts_with(word) {
+                    v.push("define".into());
+                }
+            }
+            v
+        };
+        out.sort();
+        out.dedup();
+        (start, out)
+    }
+}
+
+impl Completer for ReplHelper {
+    type Candidate = String;
+    fn complete(&self, line: &str, pos: usize, _ctx: &Context<'_>) -> rustyline::Result<(usize, Vec<String>)> {
+        Ok(self.candidates(&line[..pos]))
+    }
+}
+
+impl Hinter for ReplHelper {
+    type Hint = String;
+}
+
+impl Highlighter for ReplHelper {}
+
+impl Validator for ReplHelper {
+    fn validate(&self, ctx: &mut ValidationContext) -> rustyline::Result<ValidationResult> {
+        Ok(if input_incomplete(ctx.input(), &self.names.borrow()) {
+            ValidationResult::Incomplete
+        } else {
+            ValidationResult::Valid(None)
+        })
+    }
+}
+
+impl Helper for ReplHelper {}
+
+/// True while an input needs more lines: an open `define` block, a trailing `&`, or Rhai with
+/// unclosed brackets.
+pub fn input_incomplete(text: &str, names: &[String]) -> bool {
+    if is_command(text, names) {
+        needs_more_input(text)
+    } else {
+        rhai_incomplete(text)
+    }
+}
+
+/// What one input did.
+#[derive(Debug, PartialEq)]
+pub enum Outcome {
+    /// Ran; `Some(text)` is a Rhai value to show.
+    Ok(Option<String>),
+    /// Failed with this (already rendered) error.
+    Error(String),
+    /// `quit`/`exit`.
+    Quit,
+}
+
+/// The REPL's state apart from the terminal: a session and its journal.
+pub struct Repl {
+    /// The session.
+    pub session: Session,
+    journal: Option<std::fs::File>,
+    count: usize,
+}
+
+impl Repl {
+    /// A REPL over `session`, journaling to `journal` (appended).
+    pub fn new(session: Session, journal: Option<PathBuf>) -> Repl {
+        let journal = journal.and_then(|p| {
+            let f = std::fs::OpenOptions::new().create(true).append(true).open(&p);
+            match f {
+                Ok(mut f) => {
+                    let secs = std::time::SystemTime::now()
+                        .duration_since(std::time::UNIX_EPOCH)
+                        .map(|d| d.as_secs())
+                        .unwrap_or(0);
+                    let _ = writeln!(f, "; ballast {} REPL session (unix time {secs})", env!("CARGO_PKG_VERSION"));
+                    Some(f)
+                }
+                Err(e) => {
+                    eprintln!("warning: cannot open the journal '{}': {e}", p.display());
+                    None
+                }
+            }
+        });
+        Repl { session, journal, count: 0 }
+    }
+
+    /// Globals and function names (for completion and command detection).
+    pub fn names(&self) -> Vec<String> {
+        let mut v = self.session.global_names();
+        v.extend(self.session.function_names().into_iter().filter(|n| !n.starts_with("anon$")));
+        v
+    }
+
+    fn journal(&mut self, text: &str, ok: bool, is_cmd: bool, err: &str) {
+        let Some(f) = self.journal.as_mut() else { return };
+        let body = if is_cmd { text.to_string() } else { format!("define\n{text}\nend") };
+        let _ = if ok {
+            writeln!(f, "{body}")
+        } else {
+            let mut s = String::new();
+            for l in err.lines().take(1) {
+                s.push_str(&format!("; error: {}\n", l));
+            }
+            for l in body.lines() {
+                s.push_str(&format!("; {l}\n"));
+            }
+            write!(f, "{s}")
+        };
+        let _ = f.flush();
+    }
+
+    /// Runs one input (possibly several lines).
+    pub fn handle(&mut self, text: &str) -> Outcome {
+        let t = text.trim();
+        if t.is_empty() {
+            return Outcome::Ok(None);
+        }
+        if matches!(t, "quit" | "exit" | "quit()" | "exit()") {
+            return Outcome::Quit;
+        }
+        clear_interrupt();
+        self.count += 1;
+        let names = self.names();
+        let is_cmd = is_command(text, &names);
+        let r = if is_cmd {
+            self.session.run_commands("<repl>", text).map(|_| None)
+        } else {
+            let file = "<repl>".to_string();
+            self.session.run_rhai(&file, text).map(|v| if v.is_unit() { None } else { Some(self.session.display(&v)) })
+        };
+        match r {
+            Ok(v) => {
+                self.journal(text, true, is_cmd, "");
+                Outcome::Ok(v)
+            }
+            Err(e) => {
+                let s = e.to_string();
+                self.journal(text, false, is_cmd, &s);
+                Outcome::Error(s)
+            }
+        }
+    }
+}
+
+fn history_path() -> Option<PathBuf> {
+    if let Ok(p) = std::env::var("BALLAST_HISTORY") {
+        return Some(PathBuf::from(p));
+    }
+    std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".ballast_history"))
+}
+
+/// `ballast` (the REPL); returns the exit code.
+pub fn run(args: &[String]) -> i32 {
+    let o: RunOptions = match parse_run_args(args) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("error: {e}\n{USAGE}");
+            return 2;
+        }
+    };
+    if !o.files.is_empty() {
+        eprintln!("error: to run files use `ballast run FILE...`\n{USAGE}");
+        return 2;
+    }
+    let session = match session_from(&o) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return 2;
+        }
+    };
+    install_interrupt_handler();
+    let journal = o.journal.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_JOURNAL));
+    let mut repl = Repl::new(session, Some(journal));
+    let names = Rc::new(RefCell::new(repl.names()));
+    let mut rl: Editor<ReplHelper, DefaultHistory> = match Editor::new() {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("error: cannot start the line editor: {e}");
+            return 1;
+        }
+    };
+    rl.set_helper(Some(ReplHelper { names: names.clone() }));
+    let hist = history_path();
+    if let Some(h) = &hist {
+        let _ = rl.load_history(h);
+    }
+    println!(
+        "ballast {} — commands (`help`) and Rhai (`help rhai`) on one prompt; Ctrl-C stops a cycle, Ctrl-D or `quit` leaves.",
+        env!("CARGO_PKG_VERSION")
+    );
+    loop {
+        match rl.readline("ballast> ") {
+            Ok(line) => {
+                if !line.trim().is_empty() {
+                    let _ = rl.add_history_entry(line.as_str());
+                    if let Some(h) = &hist {
+                        let _ = rl.save_history(h);
+                    }
+                }
+                match repl.handle(&line) {
+                    Outcome::Ok(Some(v)) => println!("=> {v}"),
+                    Outcome::Ok(None) => {}
+                    Outcome::Error(e) => {
+                        if e.contains("interrupted") {
+                            eprintln!();
+                        }
+                        eprintln!("{e}")
+                    }
+                    Outcome::Quit => break,
+                }
+                *names.borrow_mut() = repl.names();
+                let _ = std::io::stdout().flush();
+            }
+            Err(ReadlineError::Interrupted) => {
+                println!("(Ctrl-C: input cleared; Ctrl-D or `quit` leaves)");
+            }
+            Err(ReadlineError::Eof) => break,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return 1;
+            }
+        }
+    }
+    0
+}

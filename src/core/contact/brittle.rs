@@ -1,0 +1,87 @@
+//! Brittle (cohesive) law (Oñate & Rojek 2004, "Combination of discrete element and finite
+//! element methods for dynamic analysis of geomechanics problems", CMAME 193; PHYSICS.md §3.4).
+//!
+//! Linear elastic with cohesion: every ball–ball contact present (touching) when the law is
+//! installed gets a cohesive bond ([`crate::core::bond::BondKind::Cohesion`]). While it holds,
+//! the contact carries tension, f_n = k_n u_n (u_n < 0 apart), and shear without slip,
+//! Δf_t = −k_s v_t Δt. It breaks for good when the tensile force reaches the tensile strength
+//! (−f_n ≥ T) or, when a shear strength C > 0 is given, when |f_t| ≥ C. A broken contact, and
+//! every contact formed later, is Hooke–Coulomb (the linear law: no tension, |f_t| ≤ μ f_n).
+//! Compression is unlimited. Pairs never re-bond.
+//!
+//! A PFC contact bond ([`crate::core::bond::BondKind::Contact`]) is the same mechanism
+//! installed by `contact bond` on the linear law, so both use [`evaluate_cohesive`].
+
+use super::{ContactLaw, ContactOut, PairParams};
+use crate::core::bond::BreakMode;
+use crate::core::math::{Real, Vec3};
+
+/// The brittle law: the linear kernel; cohesion lives in the bonds.
+pub struct Brittle;
+
+impl ContactLaw for Brittle {
+    #[inline(always)]
+    fn normal(p: &PairParams, un: Real, _r_eff: Real) -> (Real, Real) {
+        (p.kn * un, p.kn)
+    }
+    #[inline(always)]
+    fn shear_stiffness(p: &PairParams, _un: Real, _r: Real, _fn_el: Real, _ht: Real) -> Real {
+        p.ks
+    }
+}
+
+/// A cohesive (bonded) contact: like [`super::evaluate`] without the no-tension cut and without
+/// slip, with the breakage test. `rest` is the overlap at which the bond was made (≤ 0 for a
+/// pair bonded across a gap, so the bond starts unloaded), `tension` and `shear` the strengths
+/// (N; `shear` 0: no shear breakage). On a tensile break the contact force is zero and the
+/// history cleared; on a shear break the Coulomb limit applies at once (no tension).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn evaluate_cohesive<L: ContactLaw>(
+    p: &PairParams,
+    un: Real,
+    rest: Real,
+    r_eff: Real,
+    m_eff: Real,
+    n: &Vec3,
+    vrel: &Vec3,
+    vn: Real,
+    h: &mut Vec3,
+    dt: Real,
+    tension: Real,
+    shear: Real,
+) -> (ContactOut, Option<BreakMode>) {
+    let h_mag2 = h.norm_squared();
+    if h_mag2 > 0.0 {
+        let ht = *h - n * n.dot(h);
+        let ht2 = ht.norm_squared();
+        *h = if ht2 > 0.0 { ht * (h_mag2 / ht2).sqrt() } else { Vec3::zeros() };
+    }
+    let vt = vrel - n * vn;
+    let (fn_el, kn) = L::normal(p, un - rest, r_eff);
+    let damp_n = if p.beta_n > 0.0 { 2.0 * p.beta_n * (m_eff * kn).sqrt() } else { 0.0 };
+    let fn_total = fn_el - damp_n * vn;
+    let kt = L::shear_stiffness(p, un, r_eff, fn_total.max(0.0), h.norm());
+    *h -= vt * (kt * dt);
+    let damp_t = if p.beta_s > 0.0 { 2.0 * p.beta_s * (m_eff * kt).sqrt() } else { 0.0 };
+    let mut ft = *h - vt * damp_t;
+    if -fn_total >= tension {
+        *h = Vec3::zeros();
+        return (ContactOut { force: Vec3::zeros(), normal_force: 0.0, kn, kt }, Some(BreakMode::Tension));
+    }
+    if shear > 0.0 && ft.norm_squared() >= shear * shear {
+        // Broken in shear: from now on Hooke–Coulomb, already for this step.
+        let fn_c = fn_total.max(0.0);
+        let limit = p.friction * fn_c;
+        let ft2 = ft.norm_squared();
+        if fn_c == 0.0 {
+            ft = Vec3::zeros();
+            *h = Vec3::zeros();
+        } else if ft2 > limit * limit {
+            ft *= limit / ft2.sqrt();
+            *h = ft + vt * damp_t;
+        }
+        return (ContactOut { force: n * fn_c + ft, normal_force: fn_c, kn, kt }, Some(BreakMode::Shear));
+    }
+    (ContactOut { force: n * fn_total + ft, normal_force: fn_total, kn, kt }, None)
+}

@@ -1,0 +1,112 @@
+//! `script call`, `program call`, `callback add|remove`, `help`.
+
+use super::{run_script, Cx, ErrorKind, ExecError, ExecResult};
+use crate::lang::{help_text, lex, Command, Script};
+use std::cell::Cell;
+use std::path::{Path, PathBuf};
+
+thread_local! {
+    static CALL_DEPTH: Cell<usize> = const { Cell::new(0) };
+}
+
+/// Deepest nesting of `program call` / `script call`.
+pub const MAX_CALL_DEPTH: usize = 32;
+
+/// Guards the call depth; decremented on drop.
+pub struct DepthGuard;
+
+impl DepthGuard {
+    /// Enters one more level, or `None` when too deep.
+    pub fn enter() -> Option<DepthGuard> {
+        CALL_DEPTH.with(|d| {
+            if d.get() >= MAX_CALL_DEPTH {
+                None
+            } else {
+                d.set(d.get() + 1);
+                Some(DepthGuard)
+            }
+        })
+    }
+}
+
+impl Drop for DepthGuard {
+    fn drop(&mut self) {
+        CALL_DEPTH.with(|d| d.set(d.get().saturating_sub(1)));
+    }
+}
+
+/// Finds a file named in a command: as given (relative to the working directory), else
+/// relative to the directory of the file the command is in.
+pub fn resolve_path(name: &str, from: &Script) -> PathBuf {
+    let p = Path::new(name);
+    if p.is_absolute() || p.exists() {
+        return p.to_path_buf();
+    }
+    if let Some(dir) = Path::new(&from.file).parent() {
+        let q = dir.join(p);
+        if q.exists() {
+            return q;
+        }
+    }
+    p.to_path_buf()
+}
+
+pub(super) fn script_call(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let a = cmd.get("file").expect("required");
+    let name = a.value.as_str().unwrap_or("").to_string();
+    let path = resolve_path(&name, cx.script);
+    let Some(_g) = DepthGuard::enter() else {
+        return Err(cx.err(a.value_span, format!("files call each other more than {MAX_CALL_DEPTH} levels deep")));
+    };
+    cx.host.script_call(&path.to_string_lossy(), cx.script, a.value_span)
+}
+
+pub(super) fn program_call(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let a = cmd.get("file").expect("required");
+    let name = a.value.as_str().unwrap_or("").to_string();
+    let path = resolve_path(&name, cx.script);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| cx.err(a.value_span, format!("cannot read '{}': {e}", path.display())))?;
+    let Some(_g) = DepthGuard::enter() else {
+        return Err(cx.err(a.value_span, format!("files call each other more than {MAX_CALL_DEPTH} levels deep")));
+    };
+    let script = lex(&path.to_string_lossy(), &text).map_err(|e| ExecError::new(ErrorKind::Parse, e))?;
+    let here = format!("{}:{}:{}", cx.script.file, a.span.line, a.span.col);
+    run_script(&script, cx.model, cx.host).map_err(|e| e.note(format!("in the file called at {here}")))
+}
+
+pub(super) fn callback_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let f = cmd.get("function").expect("required");
+    let name = f.value.as_str().unwrap_or("").to_string();
+    let every = match cmd.get("every") {
+        Some(e) => {
+            let v = e.value.as_int().unwrap_or(0);
+            if v <= 0 {
+                return Err(cx.err(e.value_span, format!("`every` must be >= 1, got {v}")));
+            }
+            v as u64
+        }
+        None => 1,
+    };
+    cx.host.callback_add(&name, every).map_err(|m| cx.err(f.value_span, m))
+}
+
+pub(super) fn callback_remove(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let f = cmd.get("function").expect("required");
+    let name = f.value.as_str().unwrap_or("").to_string();
+    cx.host.callback_remove(&name).map_err(|m| cx.err(f.value_span, m))
+}
+
+pub(super) fn help(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let topic = match cmd.get("topic").map(|a| &a.value) {
+        Some(crate::lang::ArgValue::Strs(v)) if !v.is_empty() => Some(v.join(" ")),
+        _ => None,
+    };
+    let span = cmd.get("topic").map(|a| a.value_span).unwrap_or(cmd.span);
+    let text = match cx.host.help(topic.as_deref()) {
+        Some(t) => t,
+        None => help_text(topic.as_deref()).map_err(|m| ExecError::new(ErrorKind::Parse, cx.script.error(span, m)))?,
+    };
+    cx.print(text);
+    Ok(())
+}

@@ -1,0 +1,423 @@
+//! Output commands: `plot balls|history|fluid|reference`, `history add|export|list`,
+//! `export vtk|hdf5`, `model save|restore`, and the per-step work of histories and periodic
+//! exports ([`after_step`]). The drawing and file formats are in [`crate::plot`] and
+//! [`crate::io`]; this module reads the command, checks it, and reports.
+
+use super::{Cx, ExecResult, Model};
+use crate::io::history::Quantity;
+use crate::io::save::{self, SessionState, VtkSeriesState};
+use crate::io::vtk::{self, Encoding};
+use crate::io::IoError;
+use crate::lang::{ArgValue, Command, Span};
+use crate::plot::{self, BallsOptions, ChartOptions, ColorBy, View};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+fn io_err(cx: &Cx, span: Span, e: IoError) -> super::ExecError {
+    cx.err(span, e.to_string())
+}
+
+fn file_arg<'a>(cmd: &'a Command, name: &str) -> (&'a str, Span) {
+    let a = cmd.get(name).expect("required by the registry");
+    (a.value.as_str().unwrap_or(""), a.value_span)
+}
+
+fn size_of(path: &Path) -> String {
+    match std::fs::metadata(path) {
+        Ok(m) if m.len() >= 1 << 20 => format!("{:.1} MB", m.len() as f64 / (1u64 << 20) as f64),
+        Ok(m) => format!("{:.1} kB", m.len() as f64 / 1024.0),
+        Err(_) => "?".into(),
+    }
+}
+
+// ------------------------------------------------------------------------------ plot
+
+/// `plot balls [color-by F] [forces] [velocity] [view V] [slice LO HI] [size W [H]]
+/// [limits LO HI] [title T] file F`.
+pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (file, fspan) = file_arg(cmd, "file");
+    let mut o = BallsOptions::default();
+    if let Some(a) = cmd.get("color-by") {
+        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("stress");
+        o.color_by = ColorBy::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
+    }
+    o.forces = cmd.has("forces");
+    o.velocity = cmd.has("velocity");
+    if let Some(a) = cmd.get("view") {
+        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("xz");
+        o.view = View::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
+    }
+    if let Some(a) = cmd.get("slice") {
+        let v = a.value.as_reals().unwrap_or_default();
+        if v.len() != 2 || !(v[0] < v[1]) {
+            return Err(cx.err(a.value_span, "`slice` takes LO HI with LO < HI (m, along the axis normal to the view)"));
+        }
+        o.slice = Some((v[0], v[1]));
+    }
+    if let Some(a) = cmd.get("limits") {
+        let v = a.value.as_reals().unwrap_or_default();
+        if v.len() != 2 || !(v[0] < v[1]) {
+            return Err(cx.err(a.value_span, "`limits` takes LO HI with LO < HI (the colour scale, in the field's SI unit)"));
+        }
+        o.range = Some((v[0], v[1]));
+    }
+    if let Some(a) = cmd.get("size") {
+        let v = a.value.as_reals().unwrap_or_default();
+        let ok = |x: f64| x.fract() == 0.0 && (200.0..=20000.0).contains(&x);
+        if v.is_empty() || !v.iter().all(|&x| ok(x)) {
+            return Err(cx.err(a.value_span, "`size` takes the width [and height] in pixels, 200 to 20000"));
+        }
+        o.width = v[0] as u32;
+        o.height = v.get(1).map(|&h| h as u32);
+    }
+    if let Some(t) = cmd.str("title") {
+        o.title = Some(t.to_string());
+    }
+    if o.color_by == ColorBy::Displacement {
+        o.reference = cx.model.borrow().output.reference.clone();
+    }
+    let path = PathBuf::from(file);
+    let m = cx.model.borrow();
+    let frame = plot::balls::plot_balls(&m.world, &o, &path).map_err(|e| io_err(cx, fspan, e))?;
+    drop(m);
+    cx.print(format!("plot: {} balls, {} contact lines -> {} ({}x{} px)", frame.balls, frame.contacts, file, frame.width, frame.height));
+    Ok(())
+}
+
+/// `plot reference`: the current positions become the reference of `color-by displacement`.
+pub(super) fn plot_reference(_cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let mut m = cx.model.borrow_mut();
+    let r = crate::io::fields::reference_positions(&m.world);
+    let n = r.len();
+    m.output.reference = Some(r);
+    drop(m);
+    cx.print(format!("plot: reference positions of {n} balls recorded"));
+    Ok(())
+}
+
+/// `plot history H... file F`.
+pub(super) fn plot_history(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (file, fspan) = file_arg(cmd, "file");
+    let names: Vec<String> = match cmd.get("histories").map(|a| &a.value) {
+        Some(ArgValue::Strs(v)) => v.clone(),
+        Some(ArgValue::Str(s)) => vec![s.clone()],
+        _ => vec![],
+    };
+    let span = cmd.get("histories").map(|a| a.value_span).unwrap_or(cmd.span);
+    let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+    let mut o = ChartOptions::default();
+    if let Some(a) = cmd.get("size") {
+        let v = a.value.as_reals().unwrap_or_default();
+        if v.is_empty() || !v.iter().all(|&x| x.fract() == 0.0 && (200.0..=20000.0).contains(&x)) {
+            return Err(cx.err(a.value_span, "`size` takes the width [and height] in pixels, 200 to 20000"));
+        }
+        o.width = v[0] as u32;
+        o.height = v.get(1).map(|&h| h as u32);
+    }
+    if let Some(t) = cmd.str("title") {
+        o.title = Some(t.to_string());
+    }
+    if cmd.has("step") {
+        o.x_time = false;
+    }
+    let m = cx.model.borrow();
+    let h = &m.output.histories;
+    h.choose(&refs).map_err(|e| io_err(cx, span, e))?;
+    plot::chart::plot_history(h, &refs, &o, Path::new(file)).map_err(|e| io_err(cx, fspan, e))?;
+    drop(m);
+    cx.print(format!("plot: history chart -> {file}"));
+    Ok(())
+}
+
+/// `plot fluid pressure|porosity file F`.
+pub(super) fn plot_fluid(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (file, fspan) = file_arg(cmd, "file");
+    let field = cmd.word("field").or(cmd.str("field")).unwrap_or("pressure").to_string();
+    let mut o = plot::fluid::FluidOptions::default();
+    if let Some(a) = cmd.get("view") {
+        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("xz");
+        o.view = View::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
+    }
+    if let Some(a) = cmd.get("size") {
+        let v = a.value.as_reals().unwrap_or_default();
+        if v.is_empty() || !v.iter().all(|&x| x.fract() == 0.0 && (200.0..=20000.0).contains(&x)) {
+            return Err(cx.err(a.value_span, "`size` takes the width [and height] in pixels, 200 to 20000"));
+        }
+        o.width = v[0] as u32;
+    }
+    o.field = plot::fluid::FluidField::parse(&field).map_err(|e| io_err(cx, cmd.span, e))?;
+    let m = cx.model.borrow();
+    plot::fluid::plot_fluid(&m.world, &o, Path::new(file)).map_err(|e| io_err(cx, fspan, e))?;
+    drop(m);
+    cx.print(format!("plot: fluid {field} map -> {file}"));
+    Ok(())
+}
+
+// ------------------------------------------------------------------------------ history
+
+/// `history add name H QUANTITY [id N | name W] [every N]`.
+pub(super) fn history_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let na = cmd.get("name").expect("required");
+    let name = na.value.as_str().unwrap_or("").to_string();
+    let qa = cmd.get("quantity").expect("required");
+    let text = qa.value.as_str().unwrap_or("").to_string();
+    let id = match qa.get("id") {
+        Some(a) => {
+            let v = a.value.as_int().unwrap_or(-1);
+            if !(0..=u32::MAX as i64).contains(&v) {
+                return Err(cx.err(a.value_span, format!("ball id must be >= 0, got {v}")));
+            }
+            Some(v as u32)
+        }
+        None => None,
+    };
+    let wname = qa.get("name").and_then(|a| a.value.as_str()).map(str::to_string);
+    let every = match cmd.get("every") {
+        Some(a) => {
+            let v = a.value.as_int().unwrap_or(0);
+            if v < 1 {
+                return Err(cx.err(a.value_span, format!("`every` must be >= 1, got {v}")));
+            }
+            v as u64
+        }
+        None => 10,
+    };
+    let q = Quantity::parse(&text, id, wname.as_deref()).map_err(|e| io_err(cx, qa.value_span, e))?;
+    let mut script_value = None;
+    if let Quantity::Script(f) = &q {
+        match cx.host.call_number(f) {
+            Ok(v) => script_value = Some(v),
+            Err(e) => {
+                return Err(cx.err(
+                    qa.value_span,
+                    format!(
+                        "history quantity '{text}' is not a built-in quantity, and calling it as a Rhai function failed: {e} \
+                         (see `help history add` for the quantities)"
+                    ),
+                ))
+            }
+        }
+    }
+    let mut m = cx.model.borrow_mut();
+    let Model { world, output, .. } = &mut *m;
+    let r = output.histories.add(&name, q, every, world, &mut |_| script_value.map(Ok));
+    drop(m);
+    r.map_err(|e| io_err(cx, na.value_span, e))?;
+    Ok(())
+}
+
+/// `history export FILE` (CSV).
+pub(super) fn history_export(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (file, span) = file_arg(cmd, "file");
+    let m = cx.model.borrow();
+    if m.output.histories.list.is_empty() {
+        return Err(cx.err(cmd.span, "there are no histories to export (`history add` records one)"));
+    }
+    m.output.histories.export_csv(Path::new(file), &[]).map_err(|e| io_err(cx, span, e))?;
+    let n = m.output.histories.list.len();
+    drop(m);
+    cx.print(format!("history: {n} series -> {file}"));
+    Ok(())
+}
+
+/// `history list`.
+pub(super) fn history_list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let s = cx.model.borrow().output.histories.list_text();
+    cx.print(s.trim_end());
+    Ok(())
+}
+
+// ------------------------------------------------------------------------------ export
+
+/// `export vtk PREFIX [every N] [ascii]`: write now; with `every N > 0` also every N steps.
+pub(super) fn export_vtk(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (prefix, span) = file_arg(cmd, "prefix");
+    if prefix.is_empty() {
+        return Err(cx.err(span, "empty file prefix"));
+    }
+    let every = match cmd.get("every") {
+        Some(a) => {
+            let v = a.value.as_int().unwrap_or(0);
+            if v < 0 {
+                return Err(cx.err(a.value_span, format!("`every` must be >= 0, got {v}")));
+            }
+            v as u64
+        }
+        None => 0,
+    };
+    let ascii = cmd.has("ascii");
+    let mut m = cx.model.borrow_mut();
+    let Model { world, output, .. } = &mut *m;
+    let k = match output.vtk.iter().position(|s| s.prefix == prefix) {
+        Some(k) => k,
+        None => {
+            output.vtk.push(VtkSeriesState { prefix: prefix.to_string(), every, written: vec![], ascii });
+            output.vtk.len() - 1
+        }
+    };
+    output.vtk[k].every = every;
+    output.vtk[k].ascii = ascii;
+    let enc = if ascii { Encoding::Ascii } else { Encoding::Base64 };
+    let files = vtk::export(world, &mut output.vtk[k], enc);
+    drop(m);
+    let files = files.map_err(|e| io_err(cx, span, e))?;
+    let every_text = if every > 0 { format!(", then every {every} steps") } else { String::new() };
+    cx.print(format!("export: {} files ({}){every_text}", files.len(), prefix.to_string() + ".pvd"));
+    Ok(())
+}
+
+/// `export hdf5 FILE [append] [every N]`.
+pub(super) fn export_hdf5(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (file, span) = file_arg(cmd, "file");
+    #[cfg(feature = "hdf5")]
+    {
+        let every = match cmd.get("every") {
+            Some(a) => {
+                let v = a.value.as_int().unwrap_or(0);
+                if v < 0 {
+                    return Err(cx.err(a.value_span, format!("`every` must be >= 0, got {v}")));
+                }
+                v as u64
+            }
+            None => 0,
+        };
+        let append = cmd.has("append") || every > 0;
+        let mut m = cx.model.borrow_mut();
+        let Model { world, output, .. } = &mut *m;
+        let r = crate::io::hdf5::export(world, Path::new(file), append);
+        if r.is_ok() && every > 0 {
+            output.hdf5.retain(|(f, _)| f != file);
+            output.hdf5.push((file.to_string(), every));
+        }
+        drop(m);
+        let n = r.map_err(|e| io_err(cx, span, e))?;
+        cx.print(format!("export: HDF5 snapshot {n} -> {file}"));
+        Ok(())
+    }
+    #[cfg(not(feature = "hdf5"))]
+    {
+        let _ = cmd;
+        Err(cx.err(
+            span,
+            format!("cannot write '{file}': this ballast was built without HDF5 (build with `cargo build --features hdf5`, which needs libhdf5)"),
+        ))
+    }
+}
+
+// ------------------------------------------------------------------------------ save/restore
+
+fn is_h5(path: &Path) -> bool {
+    matches!(path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(), Some("h5" | "hdf5"))
+}
+
+/// `model save FILE`: the world, histories, exports, Rhai globals, functions and callbacks.
+pub(super) fn model_save(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (file, span) = file_arg(cmd, "file");
+    let path = PathBuf::from(file);
+    let (host, warnings) = cx.host.save_state().map_err(|e| cx.err(span, e))?;
+    let m = cx.model.borrow();
+    let session = SessionState { output: m.output.clone(), host, extra: vec![] };
+    let r = if is_h5(&path) {
+        save_h5(&path, &m.world, &session)
+    } else {
+        save::save(&path, &m.world, &session)
+    };
+    let (step, time) = (m.world.step, m.world.time);
+    drop(m);
+    r.map_err(|e| io_err(cx, span, e))?;
+    for w in warnings {
+        cx.print(format!("note: {w}"));
+    }
+    cx.print(format!("saved step {step}, t = {time:.6e} s -> {file} ({})", size_of(&path)));
+    Ok(())
+}
+
+#[cfg(feature = "hdf5")]
+fn save_h5(path: &Path, w: &crate::core::World, s: &SessionState) -> Result<(), IoError> {
+    crate::io::hdf5::save(path, w, s)
+}
+#[cfg(not(feature = "hdf5"))]
+fn save_h5(path: &Path, _w: &crate::core::World, _s: &SessionState) -> Result<(), IoError> {
+    Err(IoError::Invalid(format!(
+        "{}: .h5 saves need HDF5 (build with `--features hdf5`); use another extension for the default format",
+        path.display()
+    )))
+}
+
+fn load_any(path: &Path) -> Result<save::SaveFile, IoError> {
+    if is_h5(path) {
+        #[cfg(feature = "hdf5")]
+        return crate::io::hdf5::load(path);
+        #[cfg(not(feature = "hdf5"))]
+        return Err(IoError::Invalid(format!("{}: .h5 saves need HDF5 (build with `--features hdf5`)", path.display())));
+    }
+    save::load(path)
+}
+
+/// `model restore FILE`: all or nothing: a file that cannot be read leaves the model, the
+/// histories and the Rhai state as they were.
+pub(super) fn model_restore(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (file, span) = file_arg(cmd, "file");
+    let path = PathBuf::from(file);
+    let f = load_any(&path).map_err(|e| io_err(cx, span, e))?;
+    cx.host.restore_state(&f.session.host).map_err(|e| cx.err(span, format!("{file}: cannot restore the Rhai state: {e}")))?;
+    let mut m = cx.model.borrow_mut();
+    let threads = m.world.threads();
+    let mut world = f.world;
+    if threads > 0 {
+        let _ = world.set_threads(threads);
+    }
+    let (step, time, n) = (world.step, world.time, world.balls.len());
+    m.world = world;
+    m.output = f.session.output;
+    drop(m);
+    cx.print(format!("restored step {step}, t = {time:.6e} s, {n} balls <- {file} (written by ballast {})", f.ballast_version));
+    Ok(())
+}
+
+// ------------------------------------------------------------------------------ per step
+
+/// After each step of `cycle`/`solve` (after the callbacks): sample the histories due, write
+/// the periodic exports due. Rhai history functions are called first, with the model not
+/// borrowed.
+pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
+    let scripts = {
+        let m = cx.model.borrow();
+        let step = m.world.step;
+        let o = &m.output;
+        let due = o.histories.due(step)
+            || o.vtk.iter().any(|s| s.every > 0 && step % s.every == 0)
+            || o.hdf5.iter().any(|(_, e)| *e > 0 && step % e == 0);
+        if !due {
+            return Ok(());
+        }
+        o.histories.scripts_due(step)
+    };
+    let mut vals: HashMap<String, f64> = HashMap::new();
+    for f in scripts {
+        let v = cx.host.call_number(&f).map_err(|e| cx.err(span, format!("history function {f}(): {e}")))?;
+        vals.insert(f, v);
+    }
+    let mut m = cx.model.borrow_mut();
+    let Model { world, output, .. } = &mut *m;
+    let step = world.step;
+    let r = output.histories.sample(world, &mut |q| match q {
+        Quantity::Script(f) => vals.get(f).map(|v| Ok(*v)),
+        _ => None,
+    });
+    let mut r = r.map(|_| ());
+    for s in output.vtk.iter_mut() {
+        if r.is_ok() && s.every > 0 && step % s.every == 0 {
+            let enc = if s.ascii { Encoding::Ascii } else { Encoding::Base64 };
+            r = vtk::export(world, s, enc).map(|_| ());
+        }
+    }
+    #[cfg(feature = "hdf5")]
+    for (f, e) in output.hdf5.iter() {
+        if r.is_ok() && *e > 0 && step % e == 0 {
+            r = crate::io::hdf5::export(world, Path::new(f), true).map(|_| ());
+        }
+    }
+    drop(m);
+    r.map_err(|e| io_err(cx, span, e))
+}

@@ -1,0 +1,237 @@
+//! `ball generate`, `ball distribute`, `ball expand`, `measure create`, `measure list`: the
+//! command side of [`crate::core::generate`] and [`crate::core::measure`].
+
+use super::{Cx, ExecResult};
+use crate::core::generate::{DistributeSpec, ExpandSpec, GenerateSpec, RadiusLaw, RelaxSpec};
+use crate::core::measure::{Measurement, Region, Tensor};
+use crate::core::world::DEFAULT_DENSITY;
+use crate::core::{vec3, CoreError, Vec3, World};
+use crate::lang::{Command, Span};
+
+fn box_of(cmd: &Command) -> Option<(Vec3, Vec3)> {
+    cmd.reals("box").filter(|e| e.len() == 6).map(|e| (vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5])))
+}
+
+/// The span a core error about parameter `name` belongs to.
+fn span_for(cmd: &Command, e: &CoreError) -> Span {
+    let name = match e {
+        CoreError::InvalidParameter { name, .. } => name.as_str(),
+        _ => "",
+    };
+    let arg = match name {
+        "radius" | "mean radius" | "standard deviation" => cmd.get("radius"),
+        "cutoff" => cmd.get("gauss").and_then(|g| g.get("cutoff")).or(cmd.get("gauss")),
+        "box" => cmd.get("box"),
+        "number" => cmd.get("number"),
+        "tries" => cmd.get("tries"),
+        "porosity" => cmd.get("porosity"),
+        "density" => cmd.get("density"),
+        "position" => cmd.get("position"),
+        _ => None,
+    };
+    arg.map(|a| a.value_span).unwrap_or(cmd.span)
+}
+
+/// The radius law of `radius RLO [RHI] [gauss [cutoff LO HI]]`.
+fn radius_law(cmd: &Command, cx: &Cx) -> ExecResult<RadiusLaw> {
+    let a = cmd.get("radius").expect("required");
+    let r = a.value.as_reals().unwrap_or_default();
+    let (lo, hi) = (r.first().copied().unwrap_or(f64::NAN), r.get(1).copied().unwrap_or(r.first().copied().unwrap_or(f64::NAN)));
+    let law = match cmd.get("gauss") {
+        Some(g) => {
+            let cutoff = match g.get("cutoff") {
+                Some(c) => {
+                    let v = c.value.as_reals().unwrap_or_default();
+                    Some((v.first().copied().unwrap_or(f64::NAN), v.get(1).copied().unwrap_or(f64::NAN)))
+                }
+                None => None,
+            };
+            RadiusLaw::gauss(lo, hi, cutoff)
+        }
+        None => RadiusLaw::uniform(lo, hi),
+    };
+    law.map_err(|e| cx.core(span_for(cmd, &e), e))
+}
+
+/// The group of `group G` (created when new; `created` says so, to undo on failure).
+fn group_of(cmd: &Command, world: &mut World, cx: &Cx) -> ExecResult<(u16, bool)> {
+    match cmd.get("group") {
+        Some(g) => {
+            let name = g.value.as_str().unwrap_or("default").to_string();
+            match world.find_group(&name) {
+                Some(id) => Ok((id, false)),
+                None => Ok((world.group_id(&name).map_err(|e| cx.core(g.value_span, e))?, true)),
+            }
+        }
+        None => Ok((0, false)),
+    }
+}
+
+/// Undo a group created by [`group_of`] (it is the last one).
+fn drop_group(world: &mut World, created: bool) {
+    if created {
+        world.groups.pop();
+        world.materials.pop();
+        world.invalidate_tables();
+    }
+}
+
+fn count(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<Option<u64>> {
+    match cmd.get(name) {
+        Some(a) => {
+            let v = a.value.as_int().unwrap_or(-1);
+            if v < 1 {
+                return Err(cx.err(a.value_span, format!("`{name}` must be >= 1, got {v}")));
+            }
+            Ok(Some(v as u64))
+        }
+        None => Ok(None),
+    }
+}
+
+pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let law = radius_law(cmd, cx)?;
+    let number = count(cmd, "number", cx)?.expect("required") as usize;
+    let tries = count(cmd, "tries", cx)?;
+    let mut m = cx.model.borrow_mut();
+    let w = &mut m.world;
+    let (group, created) = group_of(cmd, w, cx)?;
+    let spec = GenerateSpec { number, radius: law, bounds: box_of(cmd), tries, group, density: DEFAULT_DENSITY };
+    match w.generate(&spec) {
+        Ok(rep) => {
+            drop(m);
+            cx.print(rep.message());
+            Ok(())
+        }
+        Err(e) => {
+            drop_group(w, created);
+            Err(cx.core(span_for(cmd, &e), e))
+        }
+    }
+}
+
+pub(super) fn distribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let law = radius_law(cmd, cx)?;
+    let porosity = cmd.real("porosity").unwrap_or(f64::NAN);
+    let mut m = cx.model.borrow_mut();
+    let w = &mut m.world;
+    let (group, created) = group_of(cmd, w, cx)?;
+    let spec = DistributeSpec {
+        porosity,
+        radius: law,
+        bounds: box_of(cmd),
+        group,
+        density: DEFAULT_DENSITY,
+        relax: Some(RelaxSpec::default()),
+    };
+    // The relaxation steps the model: a refused step leaves the balls placed so far.
+    match w.distribute(&spec) {
+        Ok(rep) => {
+            drop(m);
+            let relax = rep
+                .relax
+                .as_ref()
+                .map(|r| {
+                    format!(
+                        "; relaxed {} steps, mean overlap {:.2e} of the smaller radius{}",
+                        r.steps,
+                        r.overlap,
+                        if r.converged { "" } else { " (warning: not below the target 5e-3)" }
+                    )
+                })
+                .unwrap_or_default();
+            cx.print(format!(
+                "distributed {} balls: porosity {:.4} without overlaps, {:.4} measured{relax}",
+                rep.placed, rep.nominal_porosity, rep.porosity
+            ));
+            Ok(())
+        }
+        Err(e) => {
+            drop_group(w, created);
+            Err(cx.core(span_for(cmd, &e), e))
+        }
+    }
+}
+
+pub(super) fn expand(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let mut spec = ExpandSpec::new(cmd.real("porosity").unwrap_or(f64::NAN));
+    spec.bounds = box_of(cmd);
+    let r = cx.model.borrow_mut().world.expand(&spec);
+    match r {
+        Ok(rep) => {
+            cx.print(rep.message());
+            Ok(())
+        }
+        Err(e) => Err(cx.core(span_for(cmd, &e), e)),
+    }
+}
+
+pub(super) fn measure_create(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let name_arg = cmd.get("name").expect("required");
+    let name = name_arg.value.as_str().unwrap_or("").to_string();
+    let region = if let Some(p) = cmd.vec3("position") {
+        let r = cmd.get("radius").expect("rule: position requires radius");
+        Region::sphere(vec3(p[0], p[1], p[2]), r.value.as_real().unwrap_or(f64::NAN)).map_err(|e| cx.core(r.value_span, e))?
+    } else {
+        let b = cmd.get("box").expect("rule: position or box");
+        let (lo, hi) = box_of(cmd).expect("6 reals");
+        Region::cuboid(lo, hi).map_err(|e| cx.core(b.value_span, e))?
+    };
+    let span = match &region {
+        Region::Sphere { .. } => cmd.get("position").map(|a| a.value_span),
+        Region::Box { .. } => cmd.get("box").map(|a| a.value_span),
+    }
+    .unwrap_or(cmd.span);
+    let mut m = cx.model.borrow_mut();
+    let w = &mut m.world;
+    if name.is_empty() || w.measure_index(&name).is_some() {
+        let e = w.add_measure(&name, region).expect_err("duplicate or empty name");
+        return Err(cx.core(name_arg.value_span, e));
+    }
+    w.add_measure(&name, region).map(|_| ()).map_err(|e| cx.core(span, e))
+}
+
+/// Lines of a measurement for `measure list`.
+pub fn measurement_text(name: &str, region: &Region, m: &Measurement) -> String {
+    let shape = match region {
+        Region::Sphere { center, radius } => format!("sphere centre ({:.6e}, {:.6e}, {:.6e}) radius {:.6e} m", center.x, center.y, center.z, radius),
+        Region::Box { lo, hi } => format!(
+            "box [{:.6e}, {:.6e}] x [{:.6e}, {:.6e}] x [{:.6e}, {:.6e}] m",
+            lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
+        ),
+    };
+    format!(
+        "measure {name}: {shape}\n  porosity      {:.6}\n  coordination  {:.4} ({} balls)\n  stress (Pa, compression positive; {} contacts)\n{}",
+        m.porosity,
+        m.coordination,
+        m.balls,
+        m.contacts,
+        tensor_text(&m.stress, "    ")
+    )
+}
+
+/// A tensor as three indented rows.
+pub fn tensor_text(t: &Tensor, indent: &str) -> String {
+    t.iter()
+        .map(|r| format!("{indent}[{:>13.6e} {:>13.6e} {:>13.6e}]", r[0], r[1], r[2]))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+pub(super) fn measure_list(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let mut out = Vec::new();
+    {
+        let mut m = cx.model.borrow_mut();
+        let w = &mut m.world;
+        if w.measures.is_empty() {
+            out.push("no measurement regions (see `measure create`)".to_string());
+        }
+        for k in 0..w.measures.len() {
+            let (name, region) = (w.measures[k].name.clone(), w.measures[k].region.clone());
+            let r = w.measure_region(&region).map_err(|e| cx.core(cmd.span, e))?;
+            out.push(measurement_text(&name, &region, &r));
+        }
+    }
+    cx.print(out.join("\n"));
+    Ok(())
+}

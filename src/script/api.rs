@@ -1,0 +1,786 @@
+//! The Rhai API (SPEC.md §3): `vec3`, handles for balls, walls and contacts, model
+//! functions, bulk functions, `command()`, callbacks. Every function that touches the model
+//! borrows it for its own duration only and returns a Rhai error (with the script position
+//! Rhai adds) instead of panicking: a handle to a deleted ball, an unknown wall, a bad value.
+//!
+//! To add a function for a later issue: register it in [`register`] (or a new `fn
+//! register_xxx` called from there), with `sh.model` for the model and [`SessionHost`] to
+//! run executor code, and list it in [`RHAI_FUNCTIONS`] (name, signature, doc) so `help rhai`
+//! and tab completion know it.
+
+use super::{add_callback, SessionHost, Shared};
+use crate::core::balls::fix;
+use crate::core::world::Other;
+use crate::core::{vec3, Real, ServoTarget, Vec3, World};
+use crate::exec::{self, Cx, SolveSpec};
+use crate::lang::{lex, Span};
+use rhai::{Array, Dynamic, Engine, EvalAltResult, FnPtr, ImmutableString, Map, NativeCallContext, FLOAT, INT};
+use std::rc::Rc;
+
+type R<T> = Result<T, Box<EvalAltResult>>;
+
+/// A 3-vector in Rhai (`vec3(x, y, z)`), type name `vec3`.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Vec3R {
+    /// x component.
+    pub x: f64,
+    /// y component.
+    pub y: f64,
+    /// z component.
+    pub z: f64,
+}
+
+impl Vec3R {
+    fn v(self) -> Vec3 {
+        vec3(self.x, self.y, self.z)
+    }
+}
+
+fn v3r(v: &Vec3) -> Vec3R {
+    Vec3R { x: v.x, y: v.y, z: v.z }
+}
+
+/// A handle to a ball, by stable id (type name `Ball`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BallRef {
+    /// Stable id.
+    pub id: u32,
+}
+
+/// A handle to a wall, by name (type name `Wall`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct WallRef {
+    /// Name.
+    pub name: ImmutableString,
+}
+
+/// A contact as it was when `contacts()` was called (type name `Contact`).
+#[derive(Clone, Debug)]
+pub struct ContactV {
+    ball1: BallRef,
+    ball2: Dynamic,
+    point: Vec3R,
+    normal: Vec3R,
+    overlap: f64,
+    force_normal: f64,
+    force_shear: Vec3R,
+    force: Vec3R,
+}
+
+/// Ball properties, for help and completion.
+pub const BALL_PROPERTIES: &[&str] = &[
+    "id", "pos", "vel", "spin", "radius", "mass", "density", "damp", "force", "force_applied", "stress", "group",
+    "contacts", "fixity", "force_fluid",
+];
+/// Wall properties, for help and completion.
+pub const WALL_PROPERTIES: &[&str] = &["name", "pos", "normal", "vel", "spin", "force", "stress", "contact_count", "servo"];
+/// Contact properties, for help and completion.
+pub const CONTACT_PROPERTIES: &[&str] =
+    &["ball1", "ball2", "point", "normal", "overlap", "force_normal", "force_shear", "force", "bonded"];
+
+/// The Rhai functions ballast adds: (name, signature, doc).
+pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
+    ("command", "command(text)", "run command-language text (one or more lines); errors are Rhai errors"),
+    ("cycle", "cycle(n) -> steps", "take n steps (callbacks run between steps); returns the steps taken"),
+    ("solve", "solve(#{ratio, cycles, time, servo}) -> #{steps, converged, ratio, servo_error}", "cycle to a criterion, as `model solve`"),
+    ("time", "time()", "model time, s"),
+    ("step", "step()", "steps taken"),
+    ("timestep", "timestep()", "timestep of the next step, s"),
+    ("ball_count", "ball_count()", "number of balls"),
+    ("unbalanced", "unbalanced()", "mean unbalanced-force ratio"),
+    ("produced", "produced()", "balls deleted at destroy boundaries"),
+    ("kinetic_energy", "kinetic_energy()", "kinetic energy, J"),
+    ("gravity", "gravity()", "gravity vector, m/s^2"),
+    ("balls", "balls()", "array of handles of every ball"),
+    ("ball", "ball(id)", "handle of the ball with this id (error if none)"),
+    ("balls_in", "balls_in(#{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]})", "handles of the balls whose centre lies inside"),
+    ("contacts", "contacts()", "array of the touching contacts (values, taken now)"),
+    ("wall", "wall(name)", "handle of the wall of this name (error if none)"),
+    ("walls", "walls()", "array of handles of every wall"),
+    ("servo", "servo(wall_name, stress, #{gain, vmax})", "servo a wall to a normal stress, Pa, as `wall servo`"),
+    ("generate", "generate(#{number, radius, gauss, cutoff, box, tries, group, seed}) -> #{placed, requested, attempts, porosity, first_id}", "random non-overlapping balls, as `ball generate`; radius: R or [RLO, RHI]; gauss: true (mean (RLO+RHI)/2, std (RHI-RLO)/2); cutoff: [LO, HI] x mean (implies gauss); seed: set the model seed first"),
+    ("distribute", "distribute(#{porosity, radius, gauss, cutoff, box, group, seed}) -> #{placed, porosity, nominal_porosity, relax_steps, overlap}", "overlapping placement to a porosity, then relaxation, as `ball distribute`"),
+    ("expand", "expand(P) or expand(#{porosity, box, tolerance, growth, relax}) -> #{porosity, factor, rounds, steps, converged}", "radius expansion to porosity P, as `ball expand`"),
+    ("porosity", "porosity() or porosity(#{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]})", "porosity of the domain or a region (exact volumes, overlaps subtracted)"),
+    ("measure", "measure(name or #{box}/#{sphere}) -> #{porosity, coordination, stress, mean_stress, balls, contacts, volume}", "a measurement region now; stress: 3x3 array, Pa, compression positive (Love-Weber)"),
+    ("measure_create", "measure_create(name, #{box} or #{sphere})", "create a named measurement region, as `measure create`"),
+    ("contact_force_stats", "contact_force_stats([#{box|sphere, balls_only, walls_only, group, bins}]) -> #{count, mean, max, min, std, mean_normal, histogram, bin_width}", "statistics of contact force magnitudes, N (all contacts, or those kept)"),
+    ("produced_faces", "produced_faces() -> #{x-low, x-high, y-low, y-high, z-low, z-high}", "balls deleted at each destroy face"),
+    ("domain_box", "domain_box() -> [xl,xu,yl,yu,zl,zu] or ()", "the model domain, m"),
+    ("servo_error", "servo_error() -> float or ()", "largest relative error |sigma - target| / target over the active servos"),
+    ("ball_stresses", "ball_stresses() -> array", "bulk: mean stress of every ball, Pa, compression positive (dense order)"),
+    ("callback", "callback(fn_ptr_or_name, every)", "call a function of no argument every N steps"),
+    ("remove_callback", "remove_callback(name)", "stop calling a callback"),
+    ("ids", "ids()", "bulk: array of every ball id (dense order, as the other bulk functions)"),
+    ("positions", "positions()", "bulk: array of every ball position (vec3), m"),
+    ("positions_flat", "positions_flat()", "bulk: [x0,y0,z0, x1,...] as floats, m (fastest)"),
+    ("velocities", "velocities()", "bulk: array of every ball velocity (vec3), m/s"),
+    ("radii", "radii()", "bulk: array of every ball radius, m"),
+    ("masses", "masses()", "bulk: array of every ball mass, kg"),
+    ("set_velocities", "set_velocities(array of vec3)", "bulk: set every ball velocity (same order as positions())"),
+    ("set_positions", "set_positions(array of vec3)", "bulk: move every ball"),
+    ("set_forces_applied", "set_forces_applied(array of vec3)", "bulk: set every ball's applied force, N"),
+    ("scale_velocities", "scale_velocities(f)", "bulk: multiply every ball velocity and spin by f"),
+    ("pressure_gradient", "pressure_gradient(vec3 [, porosity or #{porosity, cells, box, interval}])", "fluid gradient: drag -grad p/(1-n) V on every ball, Pa/m (porosity: a number or \"local\")"),
+    ("fluid_grid", "fluid_grid(#{cells, viscosity, density, inlet, outlet, interval, box})", "fluid grid; inlet/outlet as [\"x-low\", P]"),
+    ("fluid_off", "fluid_off()", "switch the fluid coupling off"),
+    ("fluid_update", "fluid_update()", "recompute porosity, pressure, velocity and fluid forces now"),
+    ("fluid_cells", "fluid_cells() -> #{nx, ny, nz, count, lo, hi, size} or ()", "the fluid grid"),
+    ("fluid_cell", "fluid_cell(i, j, k) or fluid_cell(index)", "#{porosity, pressure, gradient, velocity, ball_velocity, beta, centre}"),
+    ("fluid_field", "fluid_field(name) -> array", "per cell (index i + nx (j + ny k)): porosity, pressure, speed, velocity-x|y|z, gradient-x|y|z, beta, solid"),
+    ("plot_balls", "plot_balls(file [, #{color_by, forces, velocity, view, slice, limits, size, title}])", "ball picture, PNG or SVG by extension, as `plot balls`"),
+    ("plot_history", "plot_history(file, name or [names])", "line chart of histories, as `plot history`"),
+    ("history", "history(name, quantity or Fn(\"f\") [, every])", "record a quantity (\"wall.stress name top\") or a function every N steps (default 10), as `history add`"),
+    ("history_values", "history_values(name) -> array", "the values recorded by a history"),
+    ("save", "save(file)", "save the whole state (model, histories, globals, functions, callbacks), as `model save`"),
+    ("restore", "restore(file)", "restore a saved state, as `model restore`"),
+    ("export_vtk", "export_vtk(prefix [, every])", "VTK files for ParaView, as `export vtk`"),
+    ("export_hdf5", "export_hdf5(file)", "HDF5 snapshot (feature `hdf5`), as `export hdf5`"),
+    ("vec3", "vec3(x, y, z)", "a vector: .x .y .z, + - * /, dot, cross, norm, normalize"),
+    ("dot", "dot(a, b)", "dot product of two vec3"),
+    ("cross", "cross(a, b)", "cross product of two vec3"),
+    ("norm", "norm(v)", "length of a vec3"),
+    ("normalize", "normalize(v)", "unit vector along v"),
+];
+
+/// `help rhai`.
+pub fn api_help() -> String {
+    let mut s = String::from(
+        "The Rhai API (FISH in Rhai). Rhai runs between steps, on one thread.\n\
+         A `define ... end` block in a command file, a .rhai file (`script call`, `ballast run`),\n\
+         or a REPL line that is not a command, runs Rhai. See also `help globals`, `help stdlib`.\n\nFunctions:\n",
+    );
+    let w = RHAI_FUNCTIONS.iter().map(|(_, sig, _)| sig.len()).max().unwrap_or(0).min(48);
+    for (_, sig, doc) in RHAI_FUNCTIONS {
+        s.push_str(&format!("  {sig:<w$}  {doc}\n"));
+    }
+    s.push_str(&format!(
+        "\nBall handles (b = ball(3), for b in balls()):\n  properties: {}\n  settable: pos, vel, spin, radius, density, damp, force_applied, group\n  \
+         methods: b.fix(), b.free(), b.fix(\"velocity-z\"), b.free(\"spin\")\n  \
+         a handle to a deleted ball is an error. `force` is the resultant of the last step (contacts, gravity,\n  \
+         damping, applied); `stress` the mean stress, Pa (compression positive); `contacts` an array of contacts.\n\
+         Wall handles (w = wall(\"top\")): {}; settable: vel, spin, pos\n\
+         Contacts (for c in contacts()): {}\n  ball2 is a Ball or a Wall; force is the force on ball1, N.\n\n\
+         Example:\n  define\n    let n = 0;\n    fn tick() {{ n += 1; if ball_count() > 0 {{ print(ball(0).pos.z); }} }}\n  end\n  \
+         callback add tick every 100\n",
+        BALL_PROPERTIES.join(", "),
+        WALL_PROPERTIES.join(", "),
+        CONTACT_PROPERTIES.join(", ")
+    ));
+    s
+}
+
+/// A number from a Rhai value (int or float).
+pub fn as_f64(d: &Dynamic) -> Option<f64> {
+    if let Ok(f) = d.as_float() {
+        return Some(f);
+    }
+    d.as_int().ok().map(|i| i as f64)
+}
+
+fn num(d: &Dynamic, what: &str) -> R<f64> {
+    as_f64(d).ok_or_else(|| format!("{what} must be a number, got {}", d.type_name()).into())
+}
+
+/// A vector from a `vec3` or an array of three numbers.
+fn to_vec3(d: &Dynamic, what: &str) -> R<Vec3> {
+    if let Some(v) = d.clone().try_cast::<Vec3R>() {
+        return Ok(v.v());
+    }
+    if let Ok(a) = d.as_array_ref() {
+        if a.len() == 3 {
+            if let (Some(x), Some(y), Some(z)) = (as_f64(&a[0]), as_f64(&a[1]), as_f64(&a[2])) {
+                return Ok(vec3(x, y, z));
+            }
+        }
+    }
+    Err(format!("{what} must be a vec3 or an array of 3 numbers, got {}", d.type_name()).into())
+}
+
+fn finite_vec(v: Vec3, what: &str) -> R<Vec3> {
+    if v.x.is_finite() && v.y.is_finite() && v.z.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("{what} must be finite").into())
+    }
+}
+
+fn busy() -> Box<EvalAltResult> {
+    "the model is busy (a step is running)".into()
+}
+
+fn ball_index(w: &World, id: u32) -> R<usize> {
+    w.balls.index(id).ok_or_else(|| {
+        if id < w.balls.next_id() {
+            format!("ball {id} no longer exists (it was deleted)").into()
+        } else {
+            format!("no ball has id {id}").into()
+        }
+    })
+}
+
+fn wall_index(w: &World, name: &str) -> R<usize> {
+    w.wall_index(name).ok_or_else(|| {
+        let names: Vec<&str> = w.walls.iter().map(|w| w.name.as_str()).collect();
+        if names.is_empty() {
+            format!("no wall is named '{name}' (there are no walls)").into()
+        } else {
+            format!("no wall is named '{name}' (walls: {})", names.join(", ")).into()
+        }
+    })
+}
+
+fn read<T>(sh: &Shared, f: impl FnOnce(&World) -> R<T>) -> R<T> {
+    let m = sh.model.try_borrow().map_err(|_| busy())?;
+    f(&m.world)
+}
+
+fn write<T>(sh: &Shared, f: impl FnOnce(&mut World) -> R<T>) -> R<T> {
+    let mut m = sh.model.try_borrow_mut().map_err(|_| busy())?;
+    f(&mut m.world)
+}
+
+fn contact_values(w: &World) -> Vec<ContactV> {
+    w.contacts()
+        .into_iter()
+        .map(|c| ContactV {
+            ball1: BallRef { id: w.balls.id[c.ball1] },
+            ball2: match c.other {
+                Other::Ball(j) => Dynamic::from(BallRef { id: w.balls.id[j] }),
+                Other::Wall(k) => Dynamic::from(WallRef { name: w.walls[k].name.as_str().into() }),
+            },
+            point: v3r(&c.point),
+            normal: v3r(&c.normal),
+            overlap: c.overlap,
+            force_normal: c.force_normal,
+            force_shear: v3r(&c.force_shear),
+            force: v3r(&c.force()),
+        })
+        .collect()
+}
+
+/// Mean stress of ball `i`, Pa (PFC's ball stress, compression positive).
+fn ball_stress(w: &World, i: usize) -> f64 {
+    // Mean of the ball stress tensor (compression positive), from the ball's own contacts.
+    crate::core::measure::mean_stress(&w.ball_stress(i))
+}
+
+fn fix_bits(what: &str) -> R<u8> {
+    Ok(match what.to_lowercase().as_str() {
+        "velocity" => fix::VEL,
+        "velocity-x" => fix::VX,
+        "velocity-y" => fix::VY,
+        "velocity-z" => fix::VZ,
+        "spin" => fix::SPIN,
+        "all" => fix::VEL | fix::SPIN,
+        other => return Err(format!("unknown fixity '{other}' (velocity, velocity-x, velocity-y, velocity-z, spin, all)").into()),
+    })
+}
+
+/// Runs executor code from inside a native function.
+fn with_cx<T>(ctx: &NativeCallContext, sh: &Rc<Shared>, name: &str, f: impl FnOnce(&mut Cx) -> exec::ExecResult<T>) -> R<T> {
+    let mut host = SessionHost::new(ctx.engine(), sh.clone());
+    let script = lex(&format!("<{name}>"), "").expect("empty source lexes");
+    let r = {
+        let mut cx = Cx { model: &sh.model, host: &mut host, script: &script };
+        f(&mut cx)
+    };
+    r.map_err(|e| host.to_rhai(e))
+}
+
+/// Registers every type and function.
+pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
+    register_vec3(engine);
+    register_ball(engine, sh);
+    register_wall(engine, sh);
+    register_contact(engine);
+    register_model(engine, sh);
+    register_bulk(engine, sh);
+}
+
+fn register_vec3(engine: &mut Engine) {
+    engine.register_type_with_name::<Vec3R>("vec3");
+    engine.register_fn("vec3", |x: Dynamic, y: Dynamic, z: Dynamic| -> R<Vec3R> {
+        Ok(Vec3R { x: num(&x, "x")?, y: num(&y, "y")?, z: num(&z, "z")? })
+    });
+    engine.register_fn("vec3", |a: Array| -> R<Vec3R> { Ok(v3r(&to_vec3(&Dynamic::from_array(a), "vec3(array)")?)) });
+    engine.register_get_set("x", |v: &mut Vec3R| v.x, |v: &mut Vec3R, x: FLOAT| v.x = x);
+    engine.register_get_set("y", |v: &mut Vec3R| v.y, |v: &mut Vec3R, y: FLOAT| v.y = y);
+    engine.register_get_set("z", |v: &mut Vec3R| v.z, |v: &mut Vec3R, z: FLOAT| v.z = z);
+    engine.register_fn("+", |a: Vec3R, b: Vec3R| v3r(&(a.v() + b.v())));
+    engine.register_fn("-", |a: Vec3R, b: Vec3R| v3r(&(a.v() - b.v())));
+    engine.register_fn("-", |a: Vec3R| v3r(&(-a.v())));
+    engine.register_fn("*", |a: Vec3R, s: FLOAT| v3r(&(a.v() * s)));
+    engine.register_fn("*", |s: FLOAT, a: Vec3R| v3r(&(a.v() * s)));
+    engine.register_fn("*", |a: Vec3R, s: INT| v3r(&(a.v() * s as f64)));
+    engine.register_fn("*", |s: INT, a: Vec3R| v3r(&(a.v() * s as f64)));
+    engine.register_fn("/", |a: Vec3R, s: FLOAT| v3r(&(a.v() / s)));
+    engine.register_fn("/", |a: Vec3R, s: INT| v3r(&(a.v() / s as f64)));
+    engine.register_fn("==", |a: Vec3R, b: Vec3R| a == b);
+    engine.register_fn("!=", |a: Vec3R, b: Vec3R| a != b);
+    engine.register_fn("dot", |a: Vec3R, b: Vec3R| a.v().dot(&b.v()));
+    engine.register_fn("cross", |a: Vec3R, b: Vec3R| v3r(&a.v().cross(&b.v())));
+    engine.register_fn("norm", |a: Vec3R| a.v().norm());
+    engine.register_fn("normalize", |a: Vec3R| -> R<Vec3R> {
+        let n = a.v().norm();
+        if n > 0.0 && n.is_finite() {
+            Ok(v3r(&(a.v() / n)))
+        } else {
+            Err("cannot normalize a zero vector".into())
+        }
+    });
+    engine.register_fn("to_array", |a: Vec3R| -> Array { vec![a.x.into(), a.y.into(), a.z.into()] });
+    engine.register_indexer_get(|a: &mut Vec3R, i: INT| -> R<FLOAT> {
+        match i {
+            0 => Ok(a.x),
+            1 => Ok(a.y),
+            2 => Ok(a.z),
+            _ => Err(format!("vec3 index {i} out of range (0, 1, 2)").into()),
+        }
+    });
+    let show = |a: &mut Vec3R| format!("vec3({}, {}, {})", a.x, a.y, a.z);
+    engine.register_fn("to_string", show);
+    engine.register_fn("to_debug", show);
+}
+
+macro_rules! ball_get {
+    ($engine:expr, $sh:expr, $name:expr, |$w:ident, $i:ident| $body:expr) => {{
+        let s = $sh.clone();
+        $engine.register_get($name, move |b: &mut BallRef| -> R<_> {
+            read(&s, |$w| {
+                let $i = ball_index($w, b.id)?;
+                Ok($body)
+            })
+        });
+    }};
+}
+
+macro_rules! ball_set {
+    ($engine:expr, $sh:expr, $name:expr, |$w:ident, $i:ident, $v:ident| $body:expr) => {{
+        let s = $sh.clone();
+        $engine.register_set($name, move |b: &mut BallRef, $v: Dynamic| -> R<()> {
+            write(&s, |$w| {
+                let $i = ball_index($w, b.id)?;
+                $body
+            })
+        });
+    }};
+}
+
+fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
+    engine.register_type_with_name::<BallRef>("Ball");
+    engine.register_get("id", |b: &mut BallRef| b.id as INT);
+    ball_get!(engine, sh, "pos", |w, i| v3r(&w.balls.pos[i]));
+    ball_get!(engine, sh, "vel", |w, i| v3r(&w.balls.vel[i]));
+    ball_get!(engine, sh, "spin", |w, i| v3r(&w.balls.spin[i]));
+    ball_get!(engine, sh, "radius", |w, i| w.balls.radius[i]);
+    ball_get!(engine, sh, "mass", |w, i| w.balls.mass[i]);
+    ball_get!(engine, sh, "density", |w, i| w.balls.density(i));
+    ball_get!(engine, sh, "damp", |w, i| w.balls.damp[i]);
+    ball_get!(engine, sh, "force", |w, i| v3r(&w.balls.force[i]));
+    ball_get!(engine, sh, "force_applied", |w, i| v3r(&w.balls.applied(i)));
+    ball_get!(engine, sh, "stress", |w, i| ball_stress(w, i));
+    ball_get!(engine, sh, "fixity", |w, i| w.balls.fixity[i] as INT);
+    ball_get!(engine, sh, "group", |w, i| ImmutableString::from(
+        w.groups.get(w.balls.group[i] as usize).map(String::as_str).unwrap_or("default")
+    ));
+    ball_get!(engine, sh, "contacts", |w, i| {
+        let id = w.balls.id[i];
+        let mut a = Array::new();
+        for c in contact_values(w) {
+            let other_is = c.ball2.clone().try_cast::<BallRef>().is_some_and(|b| b.id == id);
+            if c.ball1.id == id || other_is {
+                a.push(Dynamic::from(c));
+            }
+        }
+        a
+    });
+    ball_set!(engine, sh, "pos", |w, i, v| {
+        let p = finite_vec(to_vec3(&v, "pos")?, "pos")?;
+        w.set_position(i, p).map_err(|e| e.to_string().into())
+    });
+    ball_set!(engine, sh, "vel", |w, i, v| {
+        w.balls.vel[i] = finite_vec(to_vec3(&v, "vel")?, "vel")?;
+        Ok(())
+    });
+    ball_set!(engine, sh, "spin", |w, i, v| {
+        w.balls.spin[i] = finite_vec(to_vec3(&v, "spin")?, "spin")?;
+        Ok(())
+    });
+    ball_set!(engine, sh, "force_applied", |w, i, v| {
+        let f = finite_vec(to_vec3(&v, "force_applied")?, "force_applied")?;
+        w.balls.set_applied(i, f);
+        Ok(())
+    });
+    ball_set!(engine, sh, "radius", |w, i, v| w.set_radius(i, num(&v, "radius")?).map_err(|e| e.to_string().into()));
+    ball_set!(engine, sh, "density", |w, i, v| w.set_density(i, num(&v, "density")?).map_err(|e| e.to_string().into()));
+    ball_set!(engine, sh, "damp", |w, i, v| w.set_local_damping(i, num(&v, "damp")?).map_err(|e| e.to_string().into()));
+    ball_set!(engine, sh, "group", |w, i, v| {
+        let name = v.into_string().map_err(|t| format!("group must be a string, got {t}"))?;
+        let g = w.group_id(&name).map_err(|e| e.to_string())?;
+        w.balls.group[i] = g;
+        w.invalidate_tables();
+        Ok(())
+    });
+    for (name, free) in [("fix", false), ("free", true)] {
+        let s = sh.clone();
+        engine.register_fn(name, move |b: &mut BallRef| -> R<()> {
+            write(&s, |w| {
+                let i = ball_index(w, b.id)?;
+                let bits = fix::VEL | fix::SPIN;
+                if free {
+                    w.balls.fixity[i] &= !bits
+                } else {
+                    w.balls.fixity[i] |= bits
+                }
+                Ok(())
+            })
+        });
+        let s = sh.clone();
+        engine.register_fn(name, move |b: &mut BallRef, what: &str| -> R<()> {
+            let bits = fix_bits(what)?;
+            write(&s, |w| {
+                let i = ball_index(w, b.id)?;
+                if free {
+                    w.balls.fixity[i] &= !bits
+                } else {
+                    w.balls.fixity[i] |= bits
+                }
+                Ok(())
+            })
+        });
+    }
+    let s = sh.clone();
+    engine.register_fn("exists", move |b: &mut BallRef| -> R<bool> { read(&s, |w| Ok(w.balls.index(b.id).is_some())) });
+    engine.register_fn("==", |a: BallRef, b: BallRef| a == b);
+    engine.register_fn("!=", |a: BallRef, b: BallRef| a != b);
+    let show = |b: &mut BallRef| format!("Ball({})", b.id);
+    engine.register_fn("to_string", show);
+    engine.register_fn("to_debug", show);
+}
+
+macro_rules! wall_get {
+    ($engine:expr, $sh:expr, $name:expr, |$w:ident, $k:ident| $body:expr) => {{
+        let s = $sh.clone();
+        $engine.register_get($name, move |h: &mut WallRef| -> R<_> {
+            read(&s, |$w| {
+                let $k = wall_index($w, &h.name)?;
+                Ok($body)
+            })
+        });
+    }};
+}
+
+fn register_wall(engine: &mut Engine, sh: &Rc<Shared>) {
+    engine.register_type_with_name::<WallRef>("Wall");
+    engine.register_get("name", |h: &mut WallRef| h.name.clone());
+    wall_get!(engine, sh, "pos", |w, k| v3r(&w.walls[k].point));
+    wall_get!(engine, sh, "normal", |w, k| v3r(&w.walls[k].normal));
+    wall_get!(engine, sh, "vel", |w, k| v3r(&w.walls[k].vel));
+    wall_get!(engine, sh, "spin", |w, k| v3r(&w.walls[k].spin));
+    wall_get!(engine, sh, "force", |w, k| v3r(&w.walls[k].force));
+    wall_get!(engine, sh, "stress", |w, k| w.wall_stress(k).unwrap_or(0.0));
+    wall_get!(engine, sh, "contact_count", |w, k| w.walls[k].contact_count as INT);
+    wall_get!(engine, sh, "servo", |w, k| {
+        let mut m = Map::new();
+        if let Some(s) = &w.walls[k].servo {
+            let (kind, t) = match s.target {
+                ServoTarget::Stress(t) => ("stress", t),
+                ServoTarget::Force(t) => ("force", t),
+            };
+            m.insert(kind.into(), t.into());
+            m.insert("gain".into(), s.gain.into());
+            m.insert("vmax".into(), s.velocity_max.into());
+        }
+        m
+    });
+    for (prop, which) in [("vel", 0), ("spin", 1), ("pos", 2)] {
+        let s = sh.clone();
+        engine.register_set(prop, move |h: &mut WallRef, v: Dynamic| -> R<()> {
+            let v = finite_vec(to_vec3(&v, prop)?, prop)?;
+            write(&s, |w| {
+                let k = wall_index(w, &h.name)?;
+                match which {
+                    0 => w.walls[k].vel = v,
+                    1 => w.walls[k].spin = v,
+                    _ => {
+                        w.walls[k].point = v;
+                        w.neighbors.dirty = true;
+                    }
+                }
+                Ok(())
+            })
+        });
+    }
+    let show = |h: &mut WallRef| format!("Wall({})", h.name);
+    engine.register_fn("to_string", show);
+    engine.register_fn("to_debug", show);
+    engine.register_fn("==", |a: WallRef, b: WallRef| a == b);
+}
+
+fn register_contact(engine: &mut Engine) {
+    engine.register_type_with_name::<ContactV>("Contact");
+    engine.register_get("ball1", |c: &mut ContactV| c.ball1);
+    engine.register_get("ball2", |c: &mut ContactV| c.ball2.clone());
+    engine.register_get("point", |c: &mut ContactV| c.point);
+    engine.register_get("normal", |c: &mut ContactV| c.normal);
+    engine.register_get("overlap", |c: &mut ContactV| c.overlap);
+    engine.register_get("force_normal", |c: &mut ContactV| c.force_normal);
+    engine.register_get("force_shear", |c: &mut ContactV| c.force_shear);
+    engine.register_get("force", |c: &mut ContactV| c.force);
+    engine.register_get("bonded", |_c: &mut ContactV| false);
+    let show = |c: &mut ContactV| format!("Contact(ball {} - {})", c.ball1.id, c.ball2);
+    engine.register_fn("to_string", show);
+    engine.register_fn("to_debug", show);
+}
+
+fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
+    let s = sh.clone();
+    engine.register_fn("command", move |ctx: NativeCallContext, text: &str| -> R<()> {
+        let Some(_depth) = exec::DepthGuard::enter() else {
+            return Err(format!("command(): commands and Rhai call each other more than {} levels deep", exec::MAX_CALL_DEPTH).into());
+        };
+        let mut host = SessionHost::new(ctx.engine(), s.clone());
+        exec::run_source("<command>", text, &s.model, &mut host).map_err(|e| host.to_rhai(e))
+    });
+    let s = sh.clone();
+    engine.register_fn("cycle", move |ctx: NativeCallContext, n: INT| -> R<INT> {
+        if n < 0 {
+            return Err(format!("cycle: the number of steps must be >= 0, got {n}").into());
+        }
+        with_cx(&ctx, &s, "cycle", |cx| exec::cycle_steps(cx, n as u64, 0, Span::new(1, 1, 1), |_| false)).map(|k| k as INT)
+    });
+    let solve_fn = move |ctx: &NativeCallContext, s: &Rc<Shared>, opts: Map| -> R<Map> {
+        let mut spec = SolveSpec::default();
+        for (k, v) in &opts {
+            match k.as_str() {
+                "ratio" => spec.ratio = Some(num(v, "ratio")?),
+                "servo" => spec.servo = Some(num(v, "servo")?),
+                "time" => spec.time = Some(num(v, "time")?),
+                "cycles" => {
+                    let c = num(v, "cycles")?;
+                    if !(c >= 1.0) {
+                        return Err(format!("solve: cycles must be >= 1, got {c}").into());
+                    }
+                    spec.cycles = c as u64
+                }
+                other => return Err(format!("solve: unknown option `{other}` (ratio, cycles, time, servo)").into()),
+            }
+        }
+        for (name, v) in [("ratio", spec.ratio), ("servo", spec.servo), ("time", spec.time)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(format!("solve: {name} must be > 0, got {v}").into());
+                }
+            }
+        }
+        let out = with_cx(ctx, s, "solve", |cx| exec::solve(cx, &spec, Span::new(1, 1, 1)))?;
+        let mut m = Map::new();
+        m.insert("steps".into(), (out.steps as INT).into());
+        m.insert("converged".into(), out.converged.into());
+        m.insert("ratio".into(), out.ratio.into());
+        m.insert("servo_error".into(), out.servo_error.into());
+        Ok(m)
+    };
+    let s = sh.clone();
+    engine.register_fn("solve", move |ctx: NativeCallContext, opts: Map| solve_fn(&ctx, &s, opts));
+    let s = sh.clone();
+    engine.register_fn("solve", move |ctx: NativeCallContext| solve_fn(&ctx, &s, Map::new()));
+
+    let s = sh.clone();
+    engine.register_fn("time", move || -> R<FLOAT> { read(&s, |w| Ok(w.time)) });
+    let s = sh.clone();
+    engine.register_fn("step", move || -> R<INT> { read(&s, |w| Ok(w.step as INT)) });
+    let s = sh.clone();
+    engine.register_fn("timestep", move || -> R<FLOAT> { read(&s, |w| Ok(w.dt)) });
+    let s = sh.clone();
+    engine.register_fn("ball_count", move || -> R<INT> { read(&s, |w| Ok(w.balls.len() as INT)) });
+    let s = sh.clone();
+    engine.register_fn("unbalanced", move || -> R<FLOAT> { read(&s, |w| Ok(w.unbalanced_ratio())) });
+    let s = sh.clone();
+    engine.register_fn("produced", move || -> R<INT> { read(&s, |w| Ok(w.produced() as INT)) });
+    let s = sh.clone();
+    engine.register_fn("kinetic_energy", move || -> R<FLOAT> { read(&s, |w| Ok(w.kinetic_energy())) });
+    let s = sh.clone();
+    engine.register_fn("gravity", move || -> R<Vec3R> { read(&s, |w| Ok(v3r(&w.gravity))) });
+
+    let s = sh.clone();
+    engine.register_fn("balls", move || -> R<Array> {
+        read(&s, |w| Ok(w.balls.id.iter().map(|&id| Dynamic::from(BallRef { id })).collect()))
+    });
+    let s = sh.clone();
+    engine.register_fn("ball", move |id: INT| -> R<BallRef> {
+        read(&s, |w| {
+            if id < 0 || id > u32::MAX as INT {
+                return Err(format!("no ball has id {id}").into());
+            }
+            ball_index(w, id as u32).map(|_| BallRef { id: id as u32 })
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("balls_in", move |opts: Map| -> R<Array> {
+        let get = |k: &str| -> R<Option<Vec<f64>>> {
+            match opts.get(k) {
+                None => Ok(None),
+                Some(v) => {
+                    let a = v.as_array_ref().map_err(|t| format!("balls_in: `{k}` must be an array, got {t}"))?;
+                    a.iter().map(|x| num(x, k)).collect::<R<Vec<f64>>>().map(Some)
+                }
+            }
+        };
+        let bx = get("box")?;
+        let sp = get("sphere")?;
+        if bx.is_none() && sp.is_none() {
+            return Err("balls_in needs #{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]}".into());
+        }
+        if bx.as_ref().is_some_and(|b| b.len() != 6) {
+            return Err("balls_in: `box` takes 6 numbers [xl,xu,yl,yu,zl,zu]".into());
+        }
+        if sp.as_ref().is_some_and(|b| b.len() != 4) {
+            return Err("balls_in: `sphere` takes 4 numbers [x,y,z,r]".into());
+        }
+        read(&s, |w| {
+            let b = &w.balls;
+            let mut out = Array::new();
+            for i in 0..b.len() {
+                let p = b.pos[i];
+                if let Some(e) = &bx {
+                    if !(p.x >= e[0] && p.x <= e[1] && p.y >= e[2] && p.y <= e[3] && p.z >= e[4] && p.z <= e[5]) {
+                        continue;
+                    }
+                }
+                if let Some(q) = &sp {
+                    if (p - vec3(q[0], q[1], q[2])).norm() > q[3] {
+                        continue;
+                    }
+                }
+                out.push(Dynamic::from(BallRef { id: b.id[i] }));
+            }
+            Ok(out)
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("contacts", move || -> R<Array> {
+        read(&s, |w| Ok(contact_values(w).into_iter().map(Dynamic::from).collect()))
+    });
+    let s = sh.clone();
+    engine.register_fn("wall", move |name: &str| -> R<WallRef> {
+        read(&s, |w| wall_index(w, name).map(|k| WallRef { name: w.walls[k].name.as_str().into() }))
+    });
+    let s = sh.clone();
+    engine.register_fn("walls", move || -> R<Array> {
+        read(&s, |w| Ok(w.walls.iter().map(|x| Dynamic::from(WallRef { name: x.name.as_str().into() })).collect()))
+    });
+    let servo_fn = move |s: &Rc<Shared>, name: &str, stress: Dynamic, opts: Map| -> R<()> {
+        let stress = num(&stress, "stress")?;
+        let mut gain = 0.5;
+        let mut vmax = 0.1;
+        for (k, v) in &opts {
+            match k.as_str() {
+                "gain" => gain = num(v, "gain")?,
+                "vmax" | "velocity_max" => vmax = num(v, "vmax")?,
+                other => return Err(format!("servo: unknown option `{other}` (gain, vmax)").into()),
+            }
+        }
+        write(s, |w| {
+            let k = wall_index(w, name)?;
+            w.set_servo(k, ServoTarget::Stress(stress), gain, vmax).map_err(|e| e.to_string().into())
+        })
+    };
+    let s = sh.clone();
+    engine.register_fn("servo", move |name: &str, stress: Dynamic, opts: Map| servo_fn(&s, name, stress, opts));
+    let s = sh.clone();
+    engine.register_fn("servo", move |name: &str, stress: Dynamic| servo_fn(&s, name, stress, Map::new()));
+
+    let s = sh.clone();
+    engine.register_fn("callback", move |f: FnPtr, every: INT| -> R<()> {
+        if every < 1 {
+            return Err(format!("callback: `every` must be >= 1, got {every}").into());
+        }
+        add_callback(&s, f.fn_name().to_string(), f, every as u64);
+        Ok(())
+    });
+    let s = sh.clone();
+    engine.register_fn("callback", move |ctx: NativeCallContext, name: &str, every: INT| -> R<()> {
+        let mut host = SessionHost::new(ctx.engine(), s.clone());
+        if every < 1 {
+            return Err(format!("callback: `every` must be >= 1, got {every}").into());
+        }
+        exec::Host::callback_add(&mut host, name, every as u64).map_err(|e| e.into())
+    });
+    let s = sh.clone();
+    engine.register_fn("remove_callback", move |ctx: NativeCallContext, name: &str| -> R<()> {
+        let mut host = SessionHost::new(ctx.engine(), s.clone());
+        exec::Host::callback_remove(&mut host, name).map_err(|e| e.into())
+    });
+    let s = sh.clone();
+    engine.register_fn("remove_callback", move |ctx: NativeCallContext, f: FnPtr| -> R<()> {
+        let mut host = SessionHost::new(ctx.engine(), s.clone());
+        exec::Host::callback_remove(&mut host, f.fn_name()).map_err(|e| e.into())
+    });
+}
+
+fn vec_array(v: &[Vec3]) -> Array {
+    v.iter().map(|p| Dynamic::from(v3r(p))).collect()
+}
+
+fn set_all(sh: &Shared, what: &str, a: Array, f: impl Fn(&mut World, usize, Vec3)) -> R<()> {
+    write(sh, |w| {
+        if a.len() != w.balls.len() {
+            return Err(format!("{what}: the array has {} values for {} balls", a.len(), w.balls.len()).into());
+        }
+        let vals = a.iter().map(|d| to_vec3(d, what).and_then(|v| finite_vec(v, what))).collect::<R<Vec<Vec3>>>()?;
+        for (i, v) in vals.into_iter().enumerate() {
+            f(w, i, v);
+        }
+        Ok(())
+    })
+}
+
+fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
+    let s = sh.clone();
+    engine.register_fn("ids", move || -> R<Array> { read(&s, |w| Ok(w.balls.id.iter().map(|&i| Dynamic::from(i as INT)).collect())) });
+    let s = sh.clone();
+    engine.register_fn("positions", move || -> R<Array> { read(&s, |w| Ok(vec_array(&w.balls.pos))) });
+    let s = sh.clone();
+    engine.register_fn("positions_flat", move || -> R<Array> {
+        read(&s, |w| {
+            let mut a = Array::with_capacity(3 * w.balls.len());
+            for p in &w.balls.pos {
+                a.push(Dynamic::from_float(p.x));
+                a.push(Dynamic::from_float(p.y));
+                a.push(Dynamic::from_float(p.z));
+            }
+            Ok(a)
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("velocities", move || -> R<Array> { read(&s, |w| Ok(vec_array(&w.balls.vel))) });
+    let s = sh.clone();
+    engine.register_fn("radii", move || -> R<Array> { read(&s, |w| Ok(w.balls.radius.iter().map(|&r| Dynamic::from_float(r)).collect())) });
+    let s = sh.clone();
+    engine.register_fn("masses", move || -> R<Array> { read(&s, |w| Ok(w.balls.mass.iter().map(|&r| Dynamic::from_float(r)).collect())) });
+    let s = sh.clone();
+    engine.register_fn("set_velocities", move |a: Array| set_all(&s, "set_velocities", a, |w, i, v| w.balls.vel[i] = v));
+    let s = sh.clone();
+    engine.register_fn("set_positions", move |a: Array| {
+        set_all(&s, "set_positions", a, |w, i, v| {
+            w.balls.pos[i] = v;
+            w.neighbors.dirty = true;
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("set_forces_applied", move |a: Array| set_all(&s, "set_forces_applied", a, |w, i, v| w.balls.set_applied(i, v)));
+    let s = sh.clone();
+    engine.register_fn("scale_velocities", move |f: Dynamic| -> R<()> {
+        let f: Real = num(&f, "factor")?;
+        if !f.is_finite() {
+            return Err("scale_velocities: the factor must be finite".into());
+        }
+        write(&s, |w| {
+            w.balls.vel.iter_mut().for_each(|v| *v *= f);
+            w.balls.spin.iter_mut().for_each(|v| *v *= f);
+            Ok(())
+        })
+    });
+}

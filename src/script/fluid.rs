@@ -1,0 +1,290 @@
+//! Rhai functions of the fluid coupling: `pressure_gradient`, `fluid_grid`, `fluid_off`,
+//! `fluid_update`, the per-cell readers `fluid_cells`, `fluid_cell`, `fluid_field`, and the ball
+//! property `force_fluid`.
+
+use super::api::{as_f64, BallRef, Vec3R};
+use super::Shared;
+use crate::core::fluid::{CellInfo, Face, GradientSettings, GridSettings, Porosity};
+use crate::core::{vec3, Vec3, World};
+use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, INT};
+use std::rc::Rc;
+
+type R<T> = Result<T, Box<EvalAltResult>>;
+
+fn busy() -> Box<EvalAltResult> {
+    "the model is busy (a step is running)".into()
+}
+
+fn read<T>(sh: &Shared, f: impl FnOnce(&World) -> R<T>) -> R<T> {
+    let m = sh.model.try_borrow().map_err(|_| busy())?;
+    f(&m.world)
+}
+
+fn write<T>(sh: &Shared, f: impl FnOnce(&mut World) -> R<T>) -> R<T> {
+    let mut m = sh.model.try_borrow_mut().map_err(|_| busy())?;
+    f(&mut m.world)
+}
+
+fn vr(v: &Vec3) -> Dynamic {
+    Dynamic::from(Vec3R { x: v.x, y: v.y, z: v.z })
+}
+
+fn to_vec3(d: &Dynamic, what: &str) -> R<Vec3> {
+    if let Some(v) = d.clone().try_cast::<Vec3R>() {
+        return Ok(vec3(v.x, v.y, v.z));
+    }
+    if let Ok(a) = d.as_array_ref() {
+        if a.len() == 3 {
+            if let (Some(x), Some(y), Some(z)) = (as_f64(&a[0]), as_f64(&a[1]), as_f64(&a[2])) {
+                return Ok(vec3(x, y, z));
+            }
+        }
+    }
+    Err(format!("{what} must be a vec3 or an array of 3 numbers, got {}", d.type_name()).into())
+}
+
+fn num(d: &Dynamic, what: &str) -> R<f64> {
+    as_f64(d).ok_or_else(|| format!("{what} must be a number, got {}", d.type_name()).into())
+}
+
+fn int(d: &Dynamic, what: &str) -> R<i64> {
+    match (d.as_int(), as_f64(d)) {
+        (Ok(i), _) => Ok(i),
+        (_, Some(f)) if f.fract() == 0.0 && f.abs() < 9e15 => Ok(f as i64),
+        _ => Err(format!("{what} must be an integer, got {}", d.type_name()).into()),
+    }
+}
+
+fn numbers(d: &Dynamic, n: usize, what: &str) -> R<Vec<f64>> {
+    let a = d.as_array_ref().map_err(|t| format!("{what} must be an array of {n} numbers, got {t}"))?;
+    if a.len() != n {
+        return Err(format!("{what} must have {n} numbers, got {}", a.len()).into());
+    }
+    a.iter().map(|x| num(x, what)).collect()
+}
+
+fn cells(d: &Dynamic) -> R<[usize; 3]> {
+    let v = numbers(d, 3, "cells")?;
+    if v.iter().any(|&x| !(x >= 1.0 && x.fract() == 0.0)) {
+        return Err(format!("cells must be three integers >= 1, got {v:?}").into());
+    }
+    Ok([v[0] as usize, v[1] as usize, v[2] as usize])
+}
+
+fn region(d: &Dynamic) -> R<(Vec3, Vec3)> {
+    let e = numbers(d, 6, "box")?;
+    Ok((vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5])))
+}
+
+fn face_pressure(d: &Dynamic, what: &str) -> R<(Face, f64)> {
+    let a = d.as_array_ref().map_err(|_| format!("{what} must be [face, pressure], e.g. [\"x-low\", 1e5]"))?;
+    if a.len() != 2 {
+        return Err(format!("{what} must be [face, pressure]").into());
+    }
+    let name = a[0].clone().into_string().map_err(|t| format!("{what}: the face must be a string, got {t}"))?;
+    let face = Face::parse(&name)
+        .ok_or_else(|| format!("{what}: unknown face '{name}' (x-low, x-high, y-low, y-high, z-low, z-high)"))?;
+    Ok((face, num(&a[1], what)?))
+}
+
+fn interval(d: &Dynamic) -> R<u64> {
+    let i = int(d, "interval")?;
+    if i < 1 {
+        return Err(format!("interval must be >= 1, got {i}").into());
+    }
+    Ok(i as u64)
+}
+
+fn check_keys(m: &Map, allowed: &[&str], what: &str) -> R<()> {
+    for k in m.keys() {
+        if !allowed.contains(&k.as_str()) {
+            return Err(format!("{what}: unknown key '{k}' (expected {})", allowed.join(", ")).into());
+        }
+    }
+    Ok(())
+}
+
+fn porosity(d: &Dynamic) -> R<Porosity> {
+    if let Ok(s) = d.clone().into_string() {
+        if s.eq_ignore_ascii_case("local") {
+            return Ok(Porosity::Local);
+        }
+        return Err(format!("porosity must be a number or \"local\", got \"{s}\"").into());
+    }
+    Ok(Porosity::Fixed(num(d, "porosity")?))
+}
+
+fn gradient_settings(g: Vec3, opts: Option<&Dynamic>) -> R<GradientSettings> {
+    let mut s = GradientSettings::new(g);
+    match opts {
+        None => {}
+        Some(d) if d.is_map() => {
+            let m = d.clone().cast::<Map>();
+            check_keys(&m, &["porosity", "cells", "box", "interval"], "pressure_gradient")?;
+            if let Some(p) = m.get("porosity") {
+                s.porosity = porosity(p)?;
+            }
+            if let Some(c) = m.get("cells") {
+                s.cells = Some(cells(c)?);
+            }
+            if let Some(b) = m.get("box") {
+                s.region = Some(region(b)?);
+            }
+            if let Some(i) = m.get("interval") {
+                s.interval = interval(i)?;
+            }
+        }
+        Some(d) => s.porosity = porosity(d)?,
+    }
+    Ok(s)
+}
+
+fn grid_settings(m: &Map) -> R<GridSettings> {
+    check_keys(
+        m,
+        &["cells", "viscosity", "density", "inlet", "outlet", "interval", "box", "tolerance", "iterations"],
+        "fluid_grid",
+    )?;
+    let need = |k: &str| m.get(k).ok_or_else(|| -> Box<EvalAltResult> { format!("fluid_grid needs `{k}`").into() });
+    let mut s = GridSettings::new(cells(need("cells")?)?, num(need("viscosity")?, "viscosity")?, num(need("density")?, "density")?);
+    if let Some(d) = m.get("inlet") {
+        s.inlet = Some(face_pressure(d, "inlet")?);
+    }
+    if let Some(d) = m.get("outlet") {
+        s.outlet = Some(face_pressure(d, "outlet")?);
+    }
+    if let Some(d) = m.get("interval") {
+        s.interval = interval(d)?;
+    }
+    if let Some(d) = m.get("box") {
+        s.region = Some(region(d)?);
+    }
+    if let Some(d) = m.get("tolerance") {
+        s.tolerance = num(d, "tolerance")?;
+    }
+    if let Some(d) = m.get("iterations") {
+        let i = int(d, "iterations")?;
+        if i < 1 {
+            return Err("iterations must be >= 1".into());
+        }
+        s.max_iterations = i as usize;
+    }
+    Ok(s)
+}
+
+fn cell_map(c: &CellInfo) -> Map {
+    let mut m = Map::new();
+    m.insert("index".into(), (c.index as INT).into());
+    m.insert("i".into(), (c.ijk[0] as INT).into());
+    m.insert("j".into(), (c.ijk[1] as INT).into());
+    m.insert("k".into(), (c.ijk[2] as INT).into());
+    m.insert("centre".into(), vr(&c.centre));
+    m.insert("porosity".into(), c.porosity.into());
+    m.insert("pressure".into(), c.pressure.into());
+    m.insert("gradient".into(), vr(&c.gradient));
+    m.insert("velocity".into(), vr(&c.velocity));
+    m.insert("ball_velocity".into(), vr(&c.ball_velocity));
+    m.insert("beta".into(), c.beta.into());
+    m
+}
+
+fn no_grid() -> Box<EvalAltResult> {
+    "no fluid grid (use `fluid grid ...`, or `fluid gradient ... porosity local`)".into()
+}
+
+/// Registers the fluid functions.
+pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
+    let s = sh.clone();
+    engine.register_fn("pressure_gradient", move |g: Dynamic| -> R<()> {
+        let st = gradient_settings(to_vec3(&g, "pressure_gradient")?, None)?;
+        write(&s, |w| w.fluid_gradient(st).map_err(|e| e.to_string().into()))
+    });
+    let s = sh.clone();
+    engine.register_fn("pressure_gradient", move |g: Dynamic, o: Dynamic| -> R<()> {
+        let st = gradient_settings(to_vec3(&g, "pressure_gradient")?, Some(&o))?;
+        write(&s, |w| w.fluid_gradient(st).map_err(|e| e.to_string().into()))
+    });
+    let s = sh.clone();
+    engine.register_fn("fluid_grid", move |m: Map| -> R<()> {
+        let st = grid_settings(&m)?;
+        write(&s, |w| w.fluid_grid(st).map_err(|e| e.to_string().into()))
+    });
+    let s = sh.clone();
+    engine.register_fn("fluid_off", move || -> R<()> { write(&s, |w| Ok(w.fluid_off())) });
+    let s = sh.clone();
+    engine.register_fn("fluid_update", move || -> R<()> { write(&s, |w| w.update_fluid().map_err(|e| e.to_string().into())) });
+    let s = sh.clone();
+    engine.register_fn("fluid_cells", move || -> R<Dynamic> {
+        read(&s, |w| {
+            let Some(g) = w.fluid.as_ref().and_then(|f| f.grid.as_ref()) else { return Ok(Dynamic::UNIT) };
+            let mut m = Map::new();
+            m.insert("nx".into(), (g.n[0] as INT).into());
+            m.insert("ny".into(), (g.n[1] as INT).into());
+            m.insert("nz".into(), (g.n[2] as INT).into());
+            m.insert("count".into(), (g.len() as INT).into());
+            m.insert("lo".into(), vr(&g.lo));
+            m.insert("hi".into(), vr(&g.hi));
+            m.insert("size".into(), vr(&g.h));
+            Ok(m.into())
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("fluid_cell", move |i: INT, j: INT, k: INT| -> R<Map> {
+        read(&s, |w| {
+            let f = w.fluid.as_ref().ok_or_else(no_grid)?;
+            let g = f.grid.as_ref().ok_or_else(no_grid)?;
+            let ok = |v: INT, n: usize| v >= 0 && (v as usize) < n;
+            if !(ok(i, g.n[0]) && ok(j, g.n[1]) && ok(k, g.n[2])) {
+                return Err(format!("cell ({i}, {j}, {k}) outside the grid of {} x {} x {}", g.n[0], g.n[1], g.n[2]).into());
+            }
+            Ok(cell_map(&f.cell(g.index(i as usize, j as usize, k as usize)).expect("inside")))
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("fluid_cell", move |c: INT| -> R<Map> {
+        read(&s, |w| {
+            let f = w.fluid.as_ref().ok_or_else(no_grid)?;
+            let g = f.grid.as_ref().ok_or_else(no_grid)?;
+            if c < 0 || c as usize >= g.len() {
+                return Err(format!("cell {c} outside the grid of {} cells", g.len()).into());
+            }
+            Ok(cell_map(&f.cell(c as usize).expect("inside")))
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("fluid_field", move |name: &str| -> R<Array> {
+        read(&s, |w| {
+            let f = w.fluid.as_ref().ok_or_else(no_grid)?;
+            let g = f.grid.as_ref().ok_or_else(no_grid)?;
+            let cl = &f.cells;
+            let vel = |c: usize| cl.velocity.get(c).copied().unwrap_or_else(Vec3::zeros);
+            let get: Box<dyn Fn(usize) -> f64> = match name.to_ascii_lowercase().as_str() {
+                "porosity" => Box::new(|c| cl.porosity[c]),
+                "pressure" => Box::new(|c| cl.pressure[c]),
+                "solid" => Box::new(|c| cl.solid[c]),
+                "beta" => Box::new(move |c| cl.beta.get(c).copied().unwrap_or(0.0)),
+                "speed" => Box::new(move |c| vel(c).norm()),
+                "velocity-x" => Box::new(move |c| vel(c).x),
+                "velocity-y" => Box::new(move |c| vel(c).y),
+                "velocity-z" => Box::new(move |c| vel(c).z),
+                "gradient-x" => Box::new(|c| cl.gradient[c].x),
+                "gradient-y" => Box::new(|c| cl.gradient[c].y),
+                "gradient-z" => Box::new(|c| cl.gradient[c].z),
+                other => {
+                    return Err(format!(
+                        "unknown fluid field '{other}' (porosity, pressure, speed, velocity-x|y|z, gradient-x|y|z, beta, solid)"
+                    )
+                    .into())
+                }
+            };
+            Ok((0..g.len()).map(|c| Dynamic::from(get(c))).collect())
+        })
+    });
+    let s = sh.clone();
+    engine.register_get("force_fluid", move |b: &mut BallRef| -> R<Dynamic> {
+        read(&s, |w| {
+            let i = w.balls.index(b.id).ok_or_else(|| -> Box<EvalAltResult> { format!("ball {} does not exist", b.id).into() })?;
+            Ok(vr(&w.fluid_force(i)))
+        })
+    });
+}

@@ -1,0 +1,423 @@
+//! Rhai functions of packing and measurement: `generate`, `distribute`, `expand`, `porosity`,
+//! `measure`, `measure_create`, `contact_force_stats`, `produced_faces`, `servo_error`,
+//! `ball_stresses`, and the properties `b.stress_tensor`, `w.stiffness`, `w.area`.
+//! (`servo(name, stress, #{gain, vmax})` and `b.stress` are in [`super::api`]; the docs of these
+//! functions are listed in [`super::api::RHAI_FUNCTIONS`].)
+
+use super::api::{as_f64, BallRef, WallRef};
+use super::Shared;
+use crate::core::generate::{DistributeSpec, ExpandSpec, GenerateSpec, RadiusLaw, RelaxSpec};
+use crate::core::measure::{mean_stress, ContactFilter, Measurement, Region, Tensor};
+use crate::core::world::DEFAULT_DENSITY;
+use crate::core::{vec3, Vec3, World};
+use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, FLOAT, INT};
+use std::rc::Rc;
+
+type R<T> = Result<T, Box<EvalAltResult>>;
+
+
+fn busy() -> Box<EvalAltResult> {
+    "the model is busy (a step is running)".into()
+}
+
+fn write<T>(sh: &Shared, f: impl FnOnce(&mut World) -> R<T>) -> R<T> {
+    let mut m = sh.model.try_borrow_mut().map_err(|_| busy())?;
+    f(&mut m.world)
+}
+
+fn read<T>(sh: &Shared, f: impl FnOnce(&World) -> R<T>) -> R<T> {
+    let m = sh.model.try_borrow().map_err(|_| busy())?;
+    f(&m.world)
+}
+
+fn num(d: &Dynamic, what: &str) -> R<f64> {
+    as_f64(d).ok_or_else(|| format!("{what} must be a number, got {}", d.type_name()).into())
+}
+
+fn numbers(d: &Dynamic, n: usize, what: &str) -> R<Vec<f64>> {
+    if n == 1 {
+        if let Some(x) = as_f64(d) {
+            return Ok(vec![x]);
+        }
+    }
+    let a = d.as_array_ref().map_err(|t| format!("{what} must be an array of {n} numbers, got {t}"))?;
+    if a.len() != n {
+        return Err(format!("{what} must have {n} numbers, got {}", a.len()).into());
+    }
+    a.iter().map(|x| num(x, what)).collect()
+}
+
+fn int(d: &Dynamic, what: &str) -> R<i64> {
+    match (d.as_int(), as_f64(d)) {
+        (Ok(i), _) => Ok(i),
+        (_, Some(f)) if f.fract() == 0.0 && f.abs() < 9e15 => Ok(f as i64),
+        _ => Err(format!("{what} must be an integer, got {}", d.type_name()).into()),
+    }
+}
+
+fn check_keys(m: &Map, allowed: &[&str], what: &str) -> R<()> {
+    for k in m.keys() {
+        if !allowed.contains(&k.as_str()) {
+            return Err(format!("{what}: unknown key '{k}' (expected {})", allowed.join(", ")).into());
+        }
+    }
+    Ok(())
+}
+
+fn core<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> Box<EvalAltResult> + '_ {
+    move |e| format!("{what}: {e}").into()
+}
+
+fn box_of(d: &Dynamic) -> R<(Vec3, Vec3)> {
+    let e = numbers(d, 6, "box")?;
+    Ok((vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5])))
+}
+
+/// A region from `#{box: [...]}` or `#{sphere: [x, y, z, r]}`.
+fn region_of(m: &Map, what: &str) -> R<Option<Region>> {
+    match (m.get("box"), m.get("sphere")) {
+        (Some(_), Some(_)) => Err(format!("{what}: give `box` or `sphere`, not both").into()),
+        (Some(b), None) => {
+            let (lo, hi) = box_of(b)?;
+            Ok(Some(Region::cuboid(lo, hi).map_err(core(what))?))
+        }
+        (None, Some(s)) => {
+            let v = numbers(s, 4, "sphere")?;
+            Ok(Some(Region::sphere(vec3(v[0], v[1], v[2]), v[3]).map_err(core(what))?))
+        }
+        (None, None) => Ok(None),
+    }
+}
+
+/// The radius law of `radius`, `gauss`, `cutoff`.
+fn law_of(m: &Map, what: &str) -> R<RadiusLaw> {
+    let r = m.get("radius").ok_or_else(|| format!("{what}: `radius` is required (R or [RLO, RHI])"))?;
+    let (lo, hi) = match as_f64(r) {
+        Some(x) => (x, x),
+        None => {
+            let a = r.as_array_ref().map_err(|_| format!("{what}: radius must be R or [RLO, RHI]"))?;
+            match a.len() {
+                1 => (num(&a[0], "radius")?, num(&a[0], "radius")?),
+                2 => (num(&a[0], "radius")?, num(&a[1], "radius")?),
+                n => return Err(format!("{what}: radius must be R or [RLO, RHI], got {n} numbers").into()),
+            }
+        }
+    };
+    let cutoff = match m.get("cutoff") {
+        Some(c) => {
+            let v = numbers(c, 2, "cutoff")?;
+            Some((v[0], v[1]))
+        }
+        None => None,
+    };
+    let gauss = match m.get("gauss") {
+        Some(g) => g.as_bool().map_err(|t| format!("{what}: gauss must be true or false, got {t}"))?,
+        None => cutoff.is_some(),
+    };
+    if gauss {
+        RadiusLaw::gauss(lo, hi, cutoff).map_err(core(what))
+    } else if cutoff.is_some() {
+        Err(format!("{what}: `cutoff` applies to a Gaussian law (gauss: true)").into())
+    } else {
+        RadiusLaw::uniform(lo, hi).map_err(core(what))
+    }
+}
+
+/// Group index (created when new) and whether it was created.
+fn group_of(w: &mut World, m: &Map, what: &str) -> R<(u16, bool)> {
+    match m.get("group") {
+        None => Ok((0, false)),
+        Some(g) => {
+            let name = g.clone().into_string().map_err(|t| format!("{what}: group must be a string, got {t}"))?;
+            match w.find_group(&name) {
+                Some(id) => Ok((id, false)),
+                None => Ok((w.group_id(&name).map_err(core(what))?, true)),
+            }
+        }
+    }
+}
+
+fn drop_group(w: &mut World, created: bool) {
+    if created {
+        w.groups.pop();
+        w.materials.pop();
+        w.invalidate_tables();
+    }
+}
+
+fn seed_of(m: &Map) -> R<Option<u64>> {
+    match m.get("seed") {
+        None => Ok(None),
+        Some(s) => {
+            let v = int(s, "seed")?;
+            if v < 0 {
+                return Err(format!("seed must be >= 0, got {v}").into());
+            }
+            Ok(Some(v as u64))
+        }
+    }
+}
+
+fn tensor(t: &Tensor) -> Array {
+    t.iter().map(|row| Dynamic::from_array(row.iter().map(|&x| Dynamic::from_float(x)).collect())).collect()
+}
+
+fn measurement_map(m: &Measurement) -> Map {
+    let mut out = Map::new();
+    out.insert("porosity".into(), m.porosity.into());
+    out.insert("coordination".into(), m.coordination.into());
+    out.insert("stress".into(), Dynamic::from_array(tensor(&m.stress)));
+    out.insert("mean_stress".into(), mean_stress(&m.stress).into());
+    out.insert("balls".into(), (m.balls as INT).into());
+    out.insert("contacts".into(), (m.contacts as INT).into());
+    out.insert("volume".into(), m.volume.into());
+    out
+}
+
+fn generate(sh: &Shared, m: Map) -> R<Map> {
+    const WHAT: &str = "generate";
+    check_keys(&m, &["number", "radius", "gauss", "cutoff", "box", "tries", "group", "seed", "density"], WHAT)?;
+    let number = int(m.get("number").ok_or("generate: `number` is required")?, "number")?;
+    if number < 1 {
+        return Err(format!("generate: number must be >= 1, got {number}").into());
+    }
+    let law = law_of(&m, WHAT)?;
+    let bounds = m.get("box").map(box_of).transpose()?;
+    let tries = match m.get("tries") {
+        Some(t) => {
+            let v = int(t, "tries")?;
+            if v < 1 {
+                return Err(format!("generate: tries must be >= 1, got {v}").into());
+            }
+            Some(v as u64)
+        }
+        None => None,
+    };
+    let density = m.get("density").map(|d| num(d, "density")).transpose()?.unwrap_or(DEFAULT_DENSITY);
+    let seed = seed_of(&m)?;
+    write(sh, |w| {
+        let (group, created) = group_of(w, &m, WHAT)?;
+        let saved = (w.seed, w.rng.clone());
+        if let Some(s) = seed {
+            w.set_seed(s);
+        }
+        let spec = GenerateSpec { number: number as usize, radius: law, bounds, tries, group, density };
+        match w.generate(&spec) {
+            Ok(rep) => {
+                sh.print(&rep.message());
+                let mut out = Map::new();
+                out.insert("placed".into(), (rep.placed as INT).into());
+                out.insert("requested".into(), (rep.requested as INT).into());
+                out.insert("attempts".into(), (rep.attempts as INT).into());
+                out.insert("porosity".into(), rep.porosity.into());
+                out.insert("first_id".into(), (rep.ids.start as INT).into());
+                Ok(out)
+            }
+            Err(e) => {
+                drop_group(w, created);
+                (w.seed, w.rng) = saved;
+                Err(core(WHAT)(e))
+            }
+        }
+    })
+}
+
+fn distribute(sh: &Shared, m: Map) -> R<Map> {
+    const WHAT: &str = "distribute";
+    check_keys(&m, &["porosity", "radius", "gauss", "cutoff", "box", "group", "seed", "density"], WHAT)?;
+    let porosity = num(m.get("porosity").ok_or("distribute: `porosity` is required")?, "porosity")?;
+    let law = law_of(&m, WHAT)?;
+    let bounds = m.get("box").map(box_of).transpose()?;
+    let density = m.get("density").map(|d| num(d, "density")).transpose()?.unwrap_or(DEFAULT_DENSITY);
+    let seed = seed_of(&m)?;
+    write(sh, |w| {
+        let (group, created) = group_of(w, &m, WHAT)?;
+        let saved = (w.seed, w.rng.clone());
+        if let Some(s) = seed {
+            w.set_seed(s);
+        }
+        let spec = DistributeSpec { porosity, radius: law, bounds, group, density, relax: Some(RelaxSpec::default()) };
+        match w.distribute(&spec) {
+            Ok(rep) => {
+                let mut out = Map::new();
+                out.insert("placed".into(), (rep.placed as INT).into());
+                out.insert("porosity".into(), rep.porosity.into());
+                out.insert("nominal_porosity".into(), rep.nominal_porosity.into());
+                let (steps, overlap) = rep.relax.map(|r| (r.steps as INT, r.overlap)).unwrap_or((0, 0.0));
+                out.insert("relax_steps".into(), steps.into());
+                out.insert("overlap".into(), overlap.into());
+                Ok(out)
+            }
+            Err(e) => {
+                drop_group(w, created);
+                (w.seed, w.rng) = saved;
+                Err(core(WHAT)(e))
+            }
+        }
+    })
+}
+
+fn expand(sh: &Shared, m: Map) -> R<Map> {
+    const WHAT: &str = "expand";
+    check_keys(&m, &["porosity", "box", "tolerance", "growth", "relax"], WHAT)?;
+    let mut spec = ExpandSpec::new(num(m.get("porosity").ok_or("expand: `porosity` is required")?, "porosity")?);
+    spec.bounds = m.get("box").map(box_of).transpose()?;
+    if let Some(t) = m.get("tolerance") {
+        spec.tolerance = num(t, "tolerance")?;
+    }
+    if let Some(g) = m.get("growth") {
+        spec.max_growth = num(g, "growth")?;
+    }
+    if let Some(r) = m.get("relax") {
+        let v = int(r, "relax")?;
+        if v < 0 {
+            return Err(format!("expand: relax must be >= 0 steps, got {v}").into());
+        }
+        spec.relax_steps = v as u64;
+    }
+    let rep = write(sh, |w| w.expand(&spec).map_err(core(WHAT)))?;
+    sh.print(&rep.message());
+    let mut out = Map::new();
+    out.insert("porosity".into(), rep.porosity.into());
+    out.insert("porosity_start".into(), rep.porosity_start.into());
+    out.insert("factor".into(), rep.factor.into());
+    out.insert("rounds".into(), (rep.rounds as INT).into());
+    out.insert("steps".into(), (rep.steps as INT).into());
+    out.insert("converged".into(), rep.converged.into());
+    Ok(out)
+}
+
+fn stats(sh: &Shared, m: Map) -> R<Map> {
+    const WHAT: &str = "contact_force_stats";
+    check_keys(&m, &["box", "sphere", "balls_only", "walls_only", "group", "bins"], WHAT)?;
+    let flag = |k: &str| -> R<bool> {
+        m.get(k).map(|v| v.as_bool().map_err(|t| format!("{WHAT}: {k} must be true or false, got {t}").into())).transpose().map(|b| b.unwrap_or(false))
+    };
+    let mut filter = ContactFilter { region: region_of(&m, WHAT)?, balls_only: flag("balls_only")?, walls_only: flag("walls_only")?, group: None };
+    let bins = match m.get("bins") {
+        Some(b) => {
+            let v = int(b, "bins")?;
+            if !(1..=100_000).contains(&v) {
+                return Err(format!("{WHAT}: bins must be between 1 and 100000, got {v}").into());
+            }
+            v as usize
+        }
+        None => 10,
+    };
+    write(sh, |w| {
+        if let Some(g) = m.get("group") {
+            let name = g.clone().into_string().map_err(|t| format!("{WHAT}: group must be a string, got {t}"))?;
+            filter.group = Some(w.find_group(&name).ok_or_else(|| format!("{WHAT}: no ball group is named '{name}'"))?);
+        }
+        let s = w.contact_force_stats(&filter, bins).map_err(core(WHAT))?;
+        let mut out = Map::new();
+        out.insert("count".into(), (s.count as INT).into());
+        out.insert("mean".into(), s.mean.into());
+        out.insert("max".into(), s.max.into());
+        out.insert("min".into(), s.min.into());
+        out.insert("std".into(), s.std.into());
+        out.insert("mean_normal".into(), s.mean_normal.into());
+        out.insert("histogram".into(), Dynamic::from_array(s.histogram.iter().map(|&c| Dynamic::from(c as INT)).collect()));
+        out.insert("bin_width".into(), s.bin_width.into());
+        Ok(out)
+    })
+}
+
+/// Registers the functions and properties.
+pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
+    let s = sh.clone();
+    engine.register_fn("generate", move |m: Map| generate(&s, m));
+    let s = sh.clone();
+    engine.register_fn("distribute", move |m: Map| distribute(&s, m));
+    let s = sh.clone();
+    engine.register_fn("expand", move |m: Map| expand(&s, m));
+    let s = sh.clone();
+    engine.register_fn("expand", move |p: Dynamic| {
+        let mut m = Map::new();
+        m.insert("porosity".into(), p);
+        expand(&s, m)
+    });
+    let s = sh.clone();
+    engine.register_fn("porosity", move || -> R<FLOAT> {
+        read(&s, |w| {
+            if !w.domain.bounded {
+                return Err("porosity(): no domain; give #{box: [...]} or #{sphere: [...]}".into());
+            }
+            let r = Region::cuboid(w.domain.lo, w.domain.hi).map_err(core("porosity"))?;
+            w.porosity(&r).map_err(core("porosity"))
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("porosity", move |m: Map| -> R<FLOAT> {
+        check_keys(&m, &["box", "sphere"], "porosity")?;
+        let r = region_of(&m, "porosity")?.ok_or("porosity: give #{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]}")?;
+        read(&s, |w| w.porosity(&r).map_err(core("porosity")))
+    });
+    let s = sh.clone();
+    engine.register_fn("measure", move |name: &str| -> R<Map> {
+        write(&s, |w| Ok(measurement_map(&w.measure(name).map_err(core("measure"))?)))
+    });
+    let s = sh.clone();
+    engine.register_fn("measure", move |m: Map| -> R<Map> {
+        check_keys(&m, &["box", "sphere"], "measure")?;
+        let r = region_of(&m, "measure")?.ok_or("measure: give a region name, #{box: [...]} or #{sphere: [...]}")?;
+        write(&s, |w| Ok(measurement_map(&w.measure_region(&r).map_err(core("measure"))?)))
+    });
+    let s = sh.clone();
+    engine.register_fn("measure_create", move |name: &str, m: Map| -> R<()> {
+        check_keys(&m, &["box", "sphere"], "measure_create")?;
+        let r = region_of(&m, "measure_create")?.ok_or("measure_create: give #{box: [...]} or #{sphere: [...]}")?;
+        write(&s, |w| w.add_measure(name, r).map(|_| ()).map_err(core("measure_create")))
+    });
+    let s = sh.clone();
+    engine.register_fn("contact_force_stats", move || stats(&s, Map::new()));
+    let s = sh.clone();
+    engine.register_fn("contact_force_stats", move |m: Map| stats(&s, m));
+    let s = sh.clone();
+    engine.register_fn("produced_faces", move || -> R<Map> {
+        read(&s, |w| {
+            let mut out = Map::new();
+            for (face, n) in crate::lang::registry::FACES.iter().zip(w.produced_per_face()) {
+                out.insert((*face).into(), (n as INT).into());
+            }
+            Ok(out)
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("domain_box", move || -> R<Dynamic> {
+        read(&s, |w| {
+            if !w.domain.bounded {
+                return Ok(Dynamic::UNIT);
+            }
+            let (lo, hi) = (w.domain.lo, w.domain.hi);
+            Ok(Dynamic::from_array([lo.x, hi.x, lo.y, hi.y, lo.z, hi.z].iter().map(|&x| Dynamic::from_float(x)).collect()))
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("servo_error", move || -> R<Dynamic> { read(&s, |w| Ok(w.servo_error().map(Dynamic::from_float).unwrap_or(Dynamic::UNIT))) });
+    let s = sh.clone();
+    engine.register_fn("ball_stresses", move || -> R<Array> {
+        write(&s, |w| Ok(w.ball_stresses().map_err(core("ball_stresses"))?.iter().map(|t| Dynamic::from_float(mean_stress(t))).collect()))
+    });
+    let s = sh.clone();
+    engine.register_get("stress_tensor", move |b: &mut BallRef| -> R<Array> {
+        read(&s, |w| {
+            let i = w.balls.index(b.id).ok_or_else(|| format!("ball {} does not exist", b.id))?;
+            Ok(tensor(&w.ball_stress(i)))
+        })
+    });
+    let s = sh.clone();
+    engine.register_get("stiffness", move |h: &mut WallRef| -> R<FLOAT> {
+        read(&s, |w| {
+            let k = w.wall_index(&h.name).ok_or_else(|| format!("no wall is named '{}'", h.name))?;
+            Ok(w.walls[k].stiffness_sum)
+        })
+    });
+    let s = sh.clone();
+    engine.register_get("area", move |h: &mut WallRef| -> R<Dynamic> {
+        read(&s, |w| {
+            let k = w.wall_index(&h.name).ok_or_else(|| format!("no wall is named '{}'", h.name))?;
+            Ok(w.wall_area(k).map(Dynamic::from_float).unwrap_or(Dynamic::UNIT))
+        })
+    });
+}

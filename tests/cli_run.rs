@@ -1,0 +1,195 @@
+//! The binary: `ballast run/check/help/--version`, exit codes, error format, `--set`,
+//! `--max-seconds`, the verification scripts, every script under `scripts/`, and replaying
+//! a REPL journal.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ballast(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ballast"))
+        .args(args)
+        .current_dir(dir)
+        .env("BALLAST_HISTORY", dir.join("history"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ballast-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn text(o: &Output) -> (String, String) {
+    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn exit_codes_and_error_format() {
+    let d = tmp("codes");
+    std::fs::write(d.join("ok.dem"), "model new\nball create position (0,0,0) radius 0.1\ndefine\n  print(`n=${ball_count()}`);\nend\n").unwrap();
+    std::fs::write(d.join("parse.dem"), "model new\nball create position (0,0,0) radus 0.1\n").unwrap();
+    std::fs::write(d.join("model.dem"), "model new\nwall delete name top\n").unwrap();
+    std::fs::write(d.join("script.dem"), "define\n  let x = 1;\n  x.nope();\nend\n").unwrap();
+    std::fs::write(d.join("s.rhai"), "let y = 2;\nprint(y * 21);\n").unwrap();
+    let o = ballast(&["run", "ok.dem", "s.rhai"], &d);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    assert_eq!(text(&o).0, "n=1\n42\n");
+    let o = ballast(&["run", "parse.dem"], &d);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        text(&o).1,
+        "parse.dem:2:30: error: unknown keyword `radus` for `ball create`; did you mean `radius`?\n  |\n2 | ball create position (0,0,0) radus 0.1\n  |                              ^^^^^\n"
+    );
+    let o = ballast(&["run", "model.dem"], &d);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(text(&o).1.starts_with("model.dem:2:18: error: no wall is named 'top'"), "{:?}", text(&o));
+    let o = ballast(&["run", "script.dem"], &d);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.starts_with("script.dem:3:5: error: function not found: nope"), "{:?}", text(&o));
+    assert!(text(&o).1.contains("3 |   x.nope();\n  |     ^^^^"), "{:?}", text(&o));
+    // Usage errors.
+    for args in [vec!["run"], vec!["run", "ok.dem", "--threads"], vec!["run", "ok.dem", "--bogus"], vec!["frobnicate"], vec!["check"]] {
+        let o = ballast(&args, &d);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(text(&o).1.contains("usage"), "{args:?}: {:?}", text(&o));
+    }
+    let o = ballast(&["run", "missing.dem"], &d);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.contains("cannot read 'missing.dem'"));
+    let o = ballast(&["--version"], &d);
+    assert_eq!(text(&o).0, format!("ballast {}\n", env!("CARGO_PKG_VERSION")));
+}
+
+#[test]
+fn check_parses_without_running() {
+    let d = tmp("check");
+    std::fs::write(d.join("good.dem"), "model new\nball create position @p radius [r*2]\ndefine\n  let x = 1;\nend\nmodel cycle 1000000000\n").unwrap();
+    std::fs::write(d.join("bad.dem"), "model new\nmodel cycle ten\n").unwrap();
+    std::fs::write(d.join("badrhai.dem"), "model new\n\ndefine\n  let = 1;\nend\n").unwrap();
+    std::fs::write(d.join("bad.rhai"), "let a = ;\n").unwrap();
+    let o = ballast(&["check", "good.dem"], &d);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    let o = ballast(&["check", "bad.dem"], &d);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.starts_with("bad.dem:2:13: error:"), "{:?}", text(&o));
+    let o = ballast(&["check", "badrhai.dem"], &d);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.starts_with("badrhai.dem:4:7: error: syntax error"), "{:?}", text(&o));
+    let o = ballast(&["check", "bad.rhai"], &d);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.starts_with("bad.rhai:1:9: error: syntax error"), "{:?}", text(&o));
+}
+
+#[test]
+fn help_topics() {
+    let d = tmp("help");
+    let o = ballast(&["help"], &d);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(text(&o).0.contains("ballast run FILE"));
+    for (topic, want) in [("ball", "ball create"), ("wall servo", "velocity-max"), ("rhai", "callback("), ("globals", "FISH"), ("stdlib", "units"), ("repl", "journal")] {
+        let args: Vec<&str> = std::iter::once("help").chain(topic.split(' ')).collect();
+        let o = ballast(&args, &d);
+        assert_eq!(o.status.code(), Some(0), "{topic}");
+        assert!(text(&o).0.contains(want), "{topic}: {}", text(&o).0);
+    }
+    let o = ballast(&["help", "bal", "gnerate"], &d);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn set_threads_lib_and_time_limit() {
+    let d = tmp("set");
+    std::fs::write(d.join("p.dem"), "define\n  print(`${n * 2} ${name} ${flag} ${x}`);\nend\nmodel threads 1\n").unwrap();
+    let o = ballast(&["run", "p.dem", "--set", "n=21", "--set", "name=abc", "--set=flag=true", "--set", "x=0.5", "--threads", "2"], &d);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    assert_eq!(text(&o).0, "42 abc true 0.5\n");
+    std::fs::create_dir_all(d.join("lib")).unwrap();
+    std::fs::write(d.join("lib/mine.rhai"), "fn hello() { \"hi\" }").unwrap();
+    std::fs::write(d.join("l.rhai"), "import \"mine\" as m;\nprint(m::hello());\n").unwrap();
+    let o = ballast(&["run", "l.rhai", "--lib", "lib"], &d);
+    assert_eq!(text(&o).0, "hi\n", "{:?}", text(&o));
+    std::fs::write(d.join("loop.rhai"), "let i = 0;\nwhile true { i += 1; }\n").unwrap();
+    let t = std::time::Instant::now();
+    let o = ballast(&["run", "loop.rhai", "--max-seconds", "0.5"], &d);
+    assert!(t.elapsed().as_secs_f64() < 20.0);
+    assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
+    assert!(text(&o).1.contains("--max-seconds limit (0.5 s)"), "{:?}", text(&o));
+    std::fs::write(d.join("cyc.dem"), "ball create position (0,0,0) radius 0.1\nmodel timestep fix 1e-3\nmodel cycle 2000000000\n").unwrap();
+    let o = ballast(&["run", "cyc.dem", "--max-seconds", "0.5"], &d);
+    assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
+    assert!(text(&o).1.contains("the model is intact"), "{:?}", text(&o));
+}
+
+#[test]
+fn verification_scripts_agree_with_the_core() {
+    let v = root().join("scripts/verification");
+    let o = ballast(&["run", "chung_ooi_test1.dem"], &v);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    assert!(text(&o).0.contains("maximum contact force (N): 10696."), "{}", text(&o).0);
+    let o = ballast(&["run", "incline_30.dem"], &v);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    assert!(text(&o).0.contains("(rolling)"), "{}", text(&o).0);
+    let o = ballast(&["run", "incline_30.dem", "--set", "mu=0.1"], &v);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    assert!(text(&o).0.contains("(sliding)"), "{}", text(&o).0);
+}
+
+fn scripts_in(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let mut entries: Vec<PathBuf> = rd.flatten().map(|e| e.path()).collect();
+    entries.sort();
+    for p in entries {
+        if p.is_dir() {
+            scripts_in(&p, out);
+        } else if p.extension().is_some_and(|e| e == "dem" || e == "rhai") {
+            out.push(p);
+        }
+    }
+}
+
+/// Every script under `scripts/` runs (with `--set quick=true`, which long scripts read to
+/// run a short version), from its own directory, and exits 0. Files under a `lib/` folder are
+/// libraries, not scripts.
+#[test]
+fn every_shipped_script_runs() {
+    let mut all = Vec::new();
+    scripts_in(&root().join("scripts"), &mut all);
+    assert!(all.len() >= 2, "{all:?}");
+    for p in all {
+        if p.components().any(|c| c.as_os_str() == "lib") {
+            continue;
+        }
+        let dir = p.parent().unwrap();
+        let name = p.file_name().unwrap().to_str().unwrap();
+        let o = ballast(&["run", name, "--set", "quick=true", "--max-seconds", "600"], dir);
+        assert_eq!(o.status.code(), Some(0), "{}: {:?}", p.display(), text(&o));
+    }
+}
+
+#[test]
+fn a_repl_journal_replays() {
+    use ballast::cli::repl::{Outcome, Repl};
+    use ballast::script::{Session, SessionOptions};
+    let d = tmp("journal");
+    let j = d.join("j.dem");
+    let s = Session::new(SessionOptions { capture: true, ..Default::default() });
+    let mut r = Repl::new(s, Some(j.clone()));
+    assert_eq!(r.handle("model timestep fix 1e-3"), Outcome::Ok(None));
+    assert_eq!(r.handle("ball create position (0,0,0) radius 0.1"), Outcome::Ok(None));
+    assert!(matches!(r.handle("ball create position (0,0,0) radius -1"), Outcome::Error(_)));
+    assert!(matches!(r.handle("let k = 0;\nfn tick() { k += 1; }"), Outcome::Ok(None)));
+    assert_eq!(r.handle("callback add tick every 2"), Outcome::Ok(None));
+    assert_eq!(r.handle("model cycle 10"), Outcome::Ok(None));
+    assert_eq!(r.handle("k"), Outcome::Ok(Some("5".into())));
+    assert!(matches!(r.handle("k.nosuch()"), Outcome::Error(_)));
+    assert_eq!(r.handle("print(`k=${k} n=${ball_count()} step=${step()}`);"), Outcome::Ok(None));
+    assert_eq!(r.handle("quit"), Outcome::Quit);
+    let o = ballast(&["run", "j.dem"], &d);
+    assert_eq!(o.status.code(), Some(0), "{:?}\n{}", text(&o), std::fs::read_to_string(&j).unwrap());
+    assert_eq!(text(&o).0, "5\nk=5 n=1 step=10\n");
+}

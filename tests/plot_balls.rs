@@ -1,0 +1,271 @@
+//! Ball pictures: a known small pack lands at the right pixels with the colour-bar colour of
+//! its known stress, force lines widen with the force, the SVG parses; a settled pack renders
+//! (written to target/plot-gallery for a person to look at).
+use ballast::core::rng::Rng;
+use ballast::core::*;
+use ballast::io::fields::mean_stress;
+use ballast::plot::balls::{plot_balls, render_balls, CHAIN_RED};
+use ballast::plot::colormap::Rgba;
+use ballast::plot::{BallsOptions, ColorBy, Format, View};
+use std::path::PathBuf;
+use tiny_skia::Pixmap;
+
+const R: f64 = 0.01;
+const KN: f64 = 1e6;
+
+/// Three touching pairs along x with overlaps 0.1, 0.2, 0.4 mm (forces 100, 200, 400 N) and a
+/// lone ball, all in the plane y = 0.
+fn known_pack() -> World {
+    let mut w = World::new();
+    let mat = Material { kn: KN, ks: KN, friction: 0.5, ..Material::default() };
+    w.set_contact_model(LawKind::Linear, mat, None).unwrap();
+    let mut x = 0.0;
+    for un in [1e-4, 2e-4, 4e-4] {
+        w.add_ball(vec3(x, 0.0, 0.0), R, 2650.0, 0).unwrap();
+        w.add_ball(vec3(x + 2.0 * R - un, 0.0, 0.0), R, 2650.0, 0).unwrap();
+        x += 5.0 * R;
+    }
+    w.add_ball(vec3(x, 0.0, 0.0), R, 2650.0, 0).unwrap();
+    w.ensure_neighbors().unwrap();
+    w
+}
+
+fn stress_of_pair(un: f64) -> f64 {
+    let f = KN * un;
+    let l = R - 0.5 * un;
+    l * f / (3.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3))
+}
+
+fn px(p: &Pixmap, x: f32, y: f32) -> Rgba {
+    let c = p.pixel(x as u32, y as u32).unwrap().demultiply();
+    Rgba(c.red(), c.green(), c.blue(), c.alpha())
+}
+
+fn close(a: Rgba, b: Rgba, tol: i32) -> bool {
+    (a.0 as i32 - b.0 as i32).abs() <= tol && (a.1 as i32 - b.1 as i32).abs() <= tol && (a.2 as i32 - b.2 as i32).abs() <= tol
+}
+
+#[test]
+fn known_pack_pixels_colours_and_force_widths() {
+    let w = known_pack();
+    assert_eq!(w.contacts().len(), 3);
+    let s = mean_stress(&w);
+    let expected = [stress_of_pair(1e-4), stress_of_pair(2e-4), stress_of_pair(4e-4)];
+    for k in 0..3 {
+        assert!((s[2 * k] - expected[k]).abs() < 1e-9 * expected[k], "pair {k}: {} vs {}", s[2 * k], expected[k]);
+        assert_eq!(s[2 * k].to_bits(), s[2 * k + 1].to_bits());
+    }
+    assert_eq!(s[6], 0.0);
+
+    let opts = BallsOptions {
+        forces: true,
+        range: Some((0.0, expected[2])),
+        force_width: Some(12.0),
+        ..BallsOptions::default()
+    };
+    let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    std::fs::write(gallery_dir().join("known-pack.png"), &bytes).unwrap();
+    let img = Pixmap::decode_png(&bytes).unwrap();
+    assert_eq!(img.width(), 1600);
+    assert_eq!(img.height(), frame.height);
+    assert!(frame.height > 200 && frame.height < 1600, "height {}", frame.height);
+    assert_eq!(frame.balls, 7);
+    assert_eq!(frame.contacts, 3);
+    let scale = frame.scale.unwrap();
+    let bar = frame.colorbar.expect("a colour bar");
+    let r_px = R as f32 * frame.px_per_m;
+    assert!(r_px > 20.0, "balls too small to test: {r_px} px");
+
+    for i in 0..w.balls.len() {
+        let p = w.balls.pos[i];
+        let (x, y) = frame.to_px(p.x, p.z);
+        // Half a radius above the centre: inside the ball, clear of the force line.
+        let got = px(&img, x, y - 0.5 * r_px);
+        let want = scale.color(s[i]);
+        assert!(close(got, want, 2), "ball {i} at ({x}, {y}): {got:?}, expected {want:?}");
+        // The same colour on the colour bar at that stress (low at the bottom, or the left of a
+        // horizontal bar).
+        let t = ((s[i] - scale.lo) / (scale.hi - scale.lo)) as f32;
+        let on_bar = if bar.h >= bar.w {
+            px(&img, bar.x + 0.5 * bar.w, (bar.y + bar.h * (1.0 - t)).clamp(bar.y + 2.0, bar.y + bar.h - 2.0))
+        } else {
+            px(&img, (bar.x + bar.w * t).clamp(bar.x + 2.0, bar.x + bar.w - 2.0), bar.y + 0.5 * bar.h)
+        };
+        assert!(close(on_bar, got, 8), "ball {i}: colour bar {on_bar:?} vs ball {got:?}");
+        // Background just outside the ball's left edge (between the pairs) is not ball-coloured.
+        if i % 2 == 0 {
+            let out = px(&img, x - r_px - 3.0, y);
+            assert!(close(out, Rgba(255, 255, 255, 255), 3), "ball {i}: outside {out:?}");
+        }
+    }
+    // Darker = more compressed.
+    assert!(scale.color(expected[2]).brightness() < scale.color(expected[0]).brightness());
+    assert!(scale.color(0.0).brightness() > 0.9);
+
+    // Force lines: count chain-red pixels across each contact; width ∝ force.
+    let mut widths = Vec::new();
+    for k in 0..3 {
+        let (a, b) = (w.balls.pos[2 * k], w.balls.pos[2 * k + 1]);
+        let (x, y) = frame.to_px(0.5 * (a.x + b.x), 0.0);
+        let mut n = 0.0;
+        for dy in -30..=30 {
+            let c = px(&img, x, y + dy as f32);
+            // Coverage of red over the ball colour: distance along the red channel mix.
+            if c.0 > 150 && c.1 < 120 && c.2 < 120 {
+                n += 1.0;
+            }
+        }
+        widths.push(n);
+        let _ = CHAIN_RED;
+    }
+    let expect_w: Vec<f32> = [100.0f32, 200.0, 400.0].iter().map(|f| f * frame.force_px_per_n).collect();
+    assert!((expect_w[2] - 12.0).abs() < 1e-3, "{expect_w:?}");
+    assert!(widths[0] < widths[1] && widths[1] < widths[2], "widths {widths:?}");
+    for k in 0..3 {
+        assert!((widths[k] - expect_w[k]).abs() <= 2.0, "line {k}: {} px, expected {} px", widths[k], expect_w[k]);
+    }
+}
+
+#[test]
+fn svg_parses_and_has_every_ball() {
+    let w = known_pack();
+    let opts = BallsOptions { forces: true, velocity: true, ..BallsOptions::default() };
+    let (bytes, frame) = render_balls(&w, &opts, Format::Svg).unwrap();
+    let text = String::from_utf8(bytes).unwrap();
+    let doc = roxmltree::Document::parse(&text).expect("well-formed SVG");
+    let root = doc.root_element();
+    assert_eq!(root.tag_name().name(), "svg");
+    assert_eq!(root.attribute("width"), Some("1600"));
+    assert_eq!(root.attribute("height").unwrap(), frame.height.to_string());
+    let circles = doc.descendants().filter(|n| n.has_tag_name("circle")).count();
+    assert_eq!(circles, 7);
+    let lines = doc.descendants().filter(|n| n.has_tag_name("line")).count();
+    assert!(lines >= 3, "{lines} lines");
+    let texts: String = doc.descendants().filter(|n| n.has_tag_name("text")).filter_map(|n| n.text()).collect();
+    assert!(texts.contains("mean stress [kPa]"), "{texts}");
+    assert!(texts.contains("step 0"), "{texts}");
+}
+
+#[test]
+fn bad_options_are_clear_errors() {
+    let w = known_pack();
+    let dir = std::env::temp_dir();
+    let e = plot_balls(&w, &BallsOptions::default(), &dir.join("x.jpg")).unwrap_err().to_string();
+    assert!(e.contains("unknown picture format '.jpg'"), "{e}");
+    let e = plot_balls(&w, &BallsOptions { slice: Some((1.0, 0.0)), ..Default::default() }, &dir.join("x.png"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("slice"), "{e}");
+    let e = plot_balls(&w, &BallsOptions { color_by: ColorBy::Displacement, ..Default::default() }, &dir.join("x.png"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("plot reference"), "{e}");
+    // An empty model still draws (axes, title).
+    let (bytes, _) = render_balls(&World::new(), &BallsOptions::default(), Format::Png).unwrap();
+    assert!(Pixmap::decode_png(&bytes).is_ok());
+}
+
+/// A fracture-like slot: balls rained between two plates, a servo-controlled lid.
+pub fn settled_slot(nx: usize, ny: usize, nz: usize, steps: u64) -> World {
+    let mut w = World::new();
+    let mat = Material { kn: 2e4, ks: 1e4, friction: 0.5, damp_normal: 0.2, ..Material::default() };
+    w.set_contact_model(LawKind::Linear, mat, None).unwrap();
+    w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
+    let d = 0.008;
+    let (lx, ly) = (nx as f64 * d, ny as f64 * d);
+    w.set_domain(vec3(0.0, 0.0, -0.01), vec3(lx, ly, nz as f64 * d * 1.6), [Condition::Stop, Condition::Periodic, Condition::Stop])
+        .unwrap();
+    for (name, p, n) in [
+        ("bottom", vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0)),
+        ("left", vec3(0.0, 0.0, 0.0), vec3(1.0, 0.0, 0.0)),
+        ("right", vec3(lx, 0.0, 0.0), vec3(-1.0, 0.0, 0.0)),
+        ("top", vec3(0.0, 0.0, nz as f64 * d * 1.3), vec3(0.0, 0.0, -1.0)),
+    ] {
+        w.add_wall(Wall::new(name, WallShape::Plane, p, n)).unwrap();
+    }
+    let top = w.wall_index("top").unwrap();
+    w.set_servo(top, ServoTarget::Stress(2000.0), 0.5, 0.5).unwrap();
+    let mut rng = Rng::new(11);
+    let g = w.group_id("marked").unwrap();
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let r = (0.5 * d * (0.8 + 0.1 * rng.normal())).clamp(0.3 * d, 0.49 * d);
+                let p = vec3((i as f64 + 0.5) * d, (j as f64 + 0.5) * d, (k as f64 + 0.5) * d * 1.2);
+                let group = if (i / 6 + k / 6) % 2 == 0 { 0 } else { g };
+                let id = w.add_ball(p, r, 2650.0, group).unwrap();
+                let b = w.balls.index(id).unwrap();
+                w.set_local_damping(b, 0.7).unwrap();
+                w.balls.vel[b] = vec3(rng.range(-0.05, 0.05), 0.0, rng.range(-0.05, 0.0));
+            }
+        }
+    }
+    w.set_timestep(Timestep::Auto { safety: 0.5 }).unwrap();
+    w.cycle(steps, |_| false).unwrap();
+    w
+}
+
+fn gallery_dir() -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("plot-gallery");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn settled_slot_renders_every_colouring() {
+    let w = settled_slot(40, 3, 14, 6000);
+    assert!(w.stats.contacts > 500, "contacts {}", w.stats.contacts);
+    let dir = gallery_dir();
+    let view = View::XZ;
+    for (name, opts) in [
+        ("stress-forces.png", BallsOptions { forces: true, view, ..Default::default() }),
+        ("stress-forces.svg", BallsOptions { forces: true, view, ..Default::default() }),
+        ("velocity.png", BallsOptions { color_by: ColorBy::Velocity, velocity: true, view, ..Default::default() }),
+        ("radius-xy.png", BallsOptions { color_by: ColorBy::Radius, view: View::XY, ..Default::default() }),
+        ("group-slice.png", BallsOptions { color_by: ColorBy::Group, slice: Some((0.0, 0.008)), view, ..Default::default() }),
+        ("stress-800px.png", BallsOptions { forces: true, width: 800, view, ..Default::default() }),
+    ] {
+        let f = plot_balls(&w, &opts, &dir.join(name)).unwrap();
+        assert!(f.balls > 0);
+        if name.ends_with(".png") {
+            let img = Pixmap::load_png(dir.join(name)).unwrap();
+            assert_eq!(img.width(), opts.width);
+        }
+    }
+    println!("pictures in {}", dir.display());
+}
+
+/// Timing of a 100,000-ball picture (not a timed assertion: prints the numbers).
+/// `cargo test --release --test plot_balls -- --ignored --nocapture render_100k_timing`
+#[test]
+#[ignore]
+fn render_100k_timing() {
+    let mut w = World::new();
+    let mut rng = Rng::new(5);
+    let (nx, ny, nz) = (100, 10, 100);
+    let d = 0.002;
+    for k in 0..nz {
+        for j in 0..ny {
+            for i in 0..nx {
+                let r = 0.5 * d * rng.range(0.95, 1.05);
+                w.add_ball(vec3(i as f64 * d, j as f64 * d, k as f64 * d), r, 2650.0, 0).unwrap();
+            }
+        }
+    }
+    w.ensure_neighbors().unwrap();
+    let t = std::time::Instant::now();
+    let n_contacts = w.contacts().len();
+    println!("{} balls, {} contacts: contacts() {:.3} s", w.balls.len(), n_contacts, t.elapsed().as_secs_f64());
+    let dir = gallery_dir();
+    for (name, opts) in [
+        ("big-stress.png", BallsOptions { ..Default::default() }),
+        ("big-stress-forces.png", BallsOptions { forces: true, ..Default::default() }),
+        ("big-velocity-arrows.png", BallsOptions { color_by: ColorBy::Velocity, velocity: true, ..Default::default() }),
+        ("big-slice-forces.png", BallsOptions { forces: true, slice: Some((0.0, 0.0045)), ..Default::default() }),
+        ("big-stress-forces.svg", BallsOptions { forces: true, ..Default::default() }),
+    ] {
+        let t = std::time::Instant::now();
+        let f = plot_balls(&w, &opts, &dir.join(name)).unwrap();
+        println!("{name}: {} balls, {} contacts drawn, {:.3} s", f.balls, f.contacts, t.elapsed().as_secs_f64());
+    }
+}

@@ -1,0 +1,172 @@
+//! Restart through the command language: a model with a servo, friction, histories (built-in
+//! and a Rhai function), a callback and Rhai globals runs 2,000 steps in one process, or 1,000,
+//! `model save`, then `model restore` in a new `ballast` process and 1,000 more: the two final
+//! saves agree bit for bit (world, contact history, histories, globals, callbacks). A corrupt
+//! or foreign file is refused and changes nothing.
+use ballast::io::save::{self, SaveFile, Value};
+use ballast::script::{Session, SessionOptions};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const SETUP: &str = r#"
+model new
+model seed 42
+model domain extent 0 0.06 0 0.02 -0.01 0.2 condition periodic periodic stop
+contact model linear kn 1e4 ks 5e3 friction 0.5 damp-normal 0.1
+model gravity 0 0 -9.81
+wall create plane name floor position (0,0,0) normal (0,0,1)
+wall create plane name lid position (0,0,0.12) normal (0,0,-1)
+ball generate number 250 radius 0.003 0.004 box 0 0.06 0 0.02 0 0.1
+ball attribute density 2650
+ball attribute damp 0.3
+wall servo name lid stress 100 velocity-max 0.1
+define
+  let count = 0;
+  const label = "run one";
+  let things = [1, 2.5, "x", vec3(1.0, 2.0, 3.0), #{a: 1}];
+  fn tick() { count += 1; }
+  fn lidz() { wall("lid").pos.z }
+end
+callback add tick every 7
+history add name z wall.position-z name lid every 10
+history add name ratio unbalanced every 25
+history add name f lidz every 20
+model cycle 1000
+"#;
+
+fn dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ballast-restart-cmd-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ballast(d: &Path, file: &str, text: &str) {
+    std::fs::write(d.join(file), text).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ballast"))
+        .args(["run", file])
+        .current_dir(d)
+        .env("BALLAST_PROGRESS", "off")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "ballast run {file} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn state_bits(f: &SaveFile) -> Vec<u64> {
+    let w = &f.world;
+    let b = &w.balls;
+    let mut out = Vec::new();
+    for arr in [&b.pos, &b.vel, &b.spin, &b.force, &b.torque] {
+        for v in arr.iter() {
+            out.extend([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]);
+        }
+    }
+    for c in w.contacts() {
+        out.extend([c.ball1 as u64, c.force_normal.to_bits(), c.force_shear.x.to_bits(), c.force_shear.y.to_bits(), c.force_shear.z.to_bits()]);
+    }
+    for wall in &w.walls {
+        out.extend([wall.point.z.to_bits(), wall.vel.z.to_bits(), wall.force.z.to_bits()]);
+    }
+    out.extend([w.time.to_bits(), w.dt.to_bits(), w.step, w.neighbors.rebuilds]);
+    out
+}
+
+fn restart(ext: &str) {
+    let d = dir(ext);
+    ballast(&d, "whole.dem", &format!("{SETUP}\nmodel cycle 1000\nmodel save \"a.{ext}\"\n"));
+    ballast(&d, "first.dem", &format!("{SETUP}\nmodel save \"mid.{ext}\"\n"));
+    ballast(&d, "second.dem", &format!("model restore \"mid.{ext}\"\nmodel cycle 1000\nmodel save \"b.{ext}\"\n"));
+    let load = |p: &str| -> SaveFile {
+        let path = d.join(p);
+        if ext == "h5" {
+            #[cfg(feature = "hdf5")]
+            return ballast::io::hdf5::load(&path).unwrap();
+        }
+        save::load(&path).unwrap()
+    };
+    let (a, b) = (load(&format!("a.{ext}")), load(&format!("b.{ext}")));
+    assert_eq!(a.world.step, 2000);
+    assert!(a.world.stats.contacts > 200, "{} contacts", a.world.stats.contacts);
+    let (sa, sb) = (state_bits(&a), state_bits(&b));
+    assert_eq!(sa.len(), sb.len());
+    let first = sa.iter().zip(&sb).position(|(x, y)| x != y);
+    assert!(first.is_none(), "{ext}: restarted run differs at word {first:?}");
+    assert_eq!(a.session.output.histories, b.session.output.histories, "{ext}: histories differ");
+    assert_eq!(a.session.output.histories.get("f").unwrap().values.len(), 2000 / 20 + 1);
+    assert_eq!(a.session.host, b.session.host, "{ext}: Rhai state differs");
+    let count = a.session.host.globals.iter().find(|g| g.name == "count").unwrap();
+    assert_eq!(count.value, Value::Int(2000 / 7));
+    let label = a.session.host.globals.iter().find(|g| g.name == "label").unwrap();
+    assert!(label.constant);
+    assert_eq!(a.session.host.callbacks.len(), 1);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn restart_in_a_new_process_is_bit_identical() {
+    restart("sav");
+}
+
+#[cfg(feature = "hdf5")]
+#[test]
+fn restart_from_hdf5_in_a_new_process_is_bit_identical() {
+    restart("h5");
+}
+
+fn session() -> Session {
+    Session::new(SessionOptions { capture: true, ..Default::default() })
+}
+
+#[test]
+fn restore_brings_back_globals_functions_callbacks_and_a_bad_file_changes_nothing() {
+    let d = dir("inproc");
+    let p = |f: &str| d.join(f).to_string_lossy().into_owned();
+    let mut s = session();
+    s.run_commands("setup.dem", SETUP).unwrap();
+    s.run_commands("t.dem", &format!("model save \"{}\"", p("good.sav"))).unwrap();
+    let good_step = s.model().world.step;
+    // Change everything, then restore.
+    s.run_commands("t.dem", "model cycle 50\ndefine\n  count = -5;\n  let extra = 1;\n  fn tick() { count += 100; }\nend\n").unwrap();
+    s.run_commands("t.dem", &format!("model restore \"{}\"", p("good.sav"))).unwrap();
+    assert_eq!(s.model().world.step, good_step);
+    assert_eq!(s.eval("count").unwrap().as_int().unwrap(), 1000 / 7);
+    assert!(s.global("extra").is_none(), "a global defined after the save survived the restore");
+    s.run_commands("t.dem", "model cycle 7").unwrap();
+    assert_eq!(s.eval("count").unwrap().as_int().unwrap(), 1000 / 7 + 1, "the restored tick() must run");
+    assert_eq!(s.eval("label").unwrap().into_string().unwrap(), "run one");
+    assert!(s.run_commands("t.dem", "define\n  label = \"x\";\nend").is_err(), "a restored constant must stay constant");
+    let things = s.eval("things").unwrap();
+    assert_eq!(things.into_array().unwrap().len(), 5);
+    assert!(s.eval("lidz()").unwrap().as_float().is_ok());
+
+    // Bad files: nothing changes.
+    let before = (s.model().world.step, format!("{:?}", s.model().world.balls.pos), s.eval("count").unwrap().as_int().unwrap());
+    let hist_before = s.model().output.histories.clone();
+    std::fs::write(d.join("junk.sav"), b"not a save").unwrap();
+    let mut bytes = std::fs::read(d.join("good.sav")).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 4;
+    std::fs::write(d.join("flip.sav"), &bytes).unwrap();
+    std::fs::write(d.join("cut.sav"), &bytes[..k]).unwrap();
+    for (f, msg) in [
+        ("junk.sav", "not a ballast save file"),
+        ("flip.sav", "checksum mismatch"),
+        ("cut.sav", "truncated"),
+        ("missing.sav", "No such file"),
+    ] {
+        let e = s.run_commands("t.dem", &format!("model restore \"{}\"", p(f))).unwrap_err().to_string();
+        assert!(e.contains(msg), "{f}: {e}");
+        let now = (s.model().world.step, format!("{:?}", s.model().world.balls.pos), s.eval("count").unwrap().as_int().unwrap());
+        assert_eq!(now, before, "{f} changed the model");
+        assert_eq!(s.model().output.histories, hist_before);
+    }
+    // Rhai save/restore.
+    s.run_commands("t.dem", &format!("define\n  save(\"{}\");\n  count = 0;\n  restore(\"{}\");\nend", p("r.sav"), p("r.sav"))).unwrap();
+    assert_eq!(s.eval("count").unwrap().as_int().unwrap(), 1000 / 7 + 1);
+    let _ = std::fs::remove_dir_all(&d);
+}
