@@ -10,7 +10,8 @@ use std::path::{Path, PathBuf};
 
 fn pack() -> World {
     let mut w = World::new();
-    let mat = Material { kn: 1e4, ks: 5e3, friction: 0.4, ..Material::default() };
+    // Damped, so the pack settles into lasting contacts within the 1,500 steps.
+    let mat = Material { kn: 1e4, ks: 5e3, friction: 0.4, damp_normal: 0.3, ..Material::default() };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
     w.set_domain(vec3(0.0, 0.0, 0.0), vec3(0.05, 0.05, 0.1), [Condition::Stop; 3]).unwrap();
@@ -26,6 +27,7 @@ fn pack() -> World {
             }
         }
     }
+    w.balls.damp.iter_mut().for_each(|a| *a = 0.7);
     w.set_timestep(Timestep::Auto { safety: 0.5 }).unwrap();
     w.cycle(1500, |_| false).unwrap();
     w
@@ -186,7 +188,7 @@ fn series_accumulates_steps() {
 #[test]
 fn python_vtk_reads_the_files() {
     let ok = std::process::Command::new("python3").args(["-c", "import vtk"]).output().map(|o| o.status.success());
-    if ok != Ok(true) {
+    if !matches!(ok, Ok(true)) {
         println!("python3 `vtk` package not installed: VTK's own reader not run (pip install vtk)");
         return;
     }

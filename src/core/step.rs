@@ -172,7 +172,7 @@ fn geometry(d: Vec3, dist2: Real, ra: Real, rb: Real) -> (Vec3, Real, Real, Real
     let sum = ra + rb;
     let dist = dist2.sqrt();
     // Coincident centres: any fixed direction keeps the step finite and deterministic.
-    let n = if dist > 1e-12 * sum { d / dist } else { Vec3::z() };
+    let n = if dist > 1e-12 * sum { d * (1.0 / dist) } else { Vec3::z() };
     let un = sum - dist;
     (n, un, ra - 0.5 * un, rb - 0.5 * un)
 }

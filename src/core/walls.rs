@@ -128,7 +128,7 @@ impl Wall {
                     return None;
                 }
                 let n = if dist > 1e-12 * reach {
-                    d / dist
+                    d * (1.0 / dist)
                 } else if h >= 0.0 {
                     self.normal
                 } else {

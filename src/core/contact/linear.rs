@@ -18,4 +18,13 @@ impl ContactLaw for Linear {
     fn shear_stiffness(p: &PairParams, _un: Real, _r: Real, _fn_el: Real, _ht: Real) -> Real {
         p.ks
     }
+    // Constant stiffnesses: 2β√k is precomputed, one √m* per contact serves both dashpots.
+    #[inline(always)]
+    fn dashpot_normal(p: &PairParams, _kn: Real, m_eff: Real) -> Real {
+        p.dash_n_linear * m_eff.sqrt()
+    }
+    #[inline(always)]
+    fn dashpot_shear(p: &PairParams, _kt: Real, m_eff: Real) -> Real {
+        p.dash_s_linear * m_eff.sqrt()
+    }
 }

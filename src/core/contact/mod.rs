@@ -177,6 +177,11 @@ pub struct PairParams {
     pub d0: Real,
     /// Nonlinear law: range d_T (no force beyond this gap), m.
     pub d_t: Real,
+    /// 2 β_n √k_n, kg^½/s: the normal dashpot per √(effective mass) of a constant-stiffness law
+    /// (saves a square root per contact).
+    pub dash_n_linear: Real,
+    /// 2 β_s √k_s, kg^½/s: the same for the shear dashpot.
+    pub dash_s_linear: Real,
 }
 
 impl PairParams {
@@ -186,7 +191,7 @@ impl PairParams {
         let mu = |m: &Material| if m.friction > 0.0 { m.friction } else { Real::INFINITY };
         let inv_e = |m: &Material| (1.0 - m.poisson * m.poisson) / m.young();
         let inv_g = |m: &Material| (2.0 - m.poisson) / m.shear_modulus;
-        match b {
+        let p = match b {
             None => PairParams {
                 kn: a.kn,
                 ks: a.ks,
@@ -198,6 +203,7 @@ impl PairParams {
                 p0: a.p0,
                 d0: a.d0,
                 d_t: a.d_t,
+                ..Default::default()
             },
             Some(b) => PairParams {
                 kn: series(a.kn, b.kn),
@@ -210,7 +216,13 @@ impl PairParams {
                 p0: 0.5 * (a.p0 + b.p0),
                 d0: 0.5 * (a.d0 + b.d0),
                 d_t: 0.5 * (a.d_t + b.d_t),
+                ..Default::default()
             },
+        };
+        PairParams {
+            dash_n_linear: 2.0 * p.beta_n * p.kn.sqrt(),
+            dash_s_linear: 2.0 * p.beta_s * p.ks.sqrt(),
+            ..p
         }
     }
 }
@@ -224,6 +236,17 @@ pub trait ContactLaw: Send + Sync {
     /// Coulomb limit (elastic plus dashpot, after the no-tension cut) and the magnitude of the
     /// tangential history `ht` (N).
     fn shear_stiffness(p: &PairParams, un: Real, r_eff: Real, fn_el: Real, ht: Real) -> Real;
+    /// Normal dashpot coefficient c_n = 2β_n √(m* k_n), N·s/m, for tangent stiffness `kn`
+    /// (N/m) and effective mass `m_eff` (kg).
+    #[inline(always)]
+    fn dashpot_normal(p: &PairParams, kn: Real, m_eff: Real) -> Real {
+        if p.beta_n > 0.0 { 2.0 * p.beta_n * (m_eff * kn).sqrt() } else { 0.0 }
+    }
+    /// Shear dashpot coefficient c_s = 2β_s √(m* k_t), N·s/m.
+    #[inline(always)]
+    fn dashpot_shear(p: &PairParams, kt: Real, m_eff: Real) -> Real {
+        if p.beta_s > 0.0 { 2.0 * p.beta_s * (m_eff * kt).sqrt() } else { 0.0 }
+    }
     /// True for a law that acts across a gap (`un < 0`): its pairs interact while
     /// `un > -range(p)`, and the detection cutoff includes that range.
     const GAP: bool = false;
@@ -253,7 +276,7 @@ pub struct ContactOut {
 #[inline(always)]
 pub fn normal_force<L: ContactLaw>(p: &PairParams, un: Real, r_eff: Real, m_eff: Real, vn: Real) -> (Real, Real) {
     let (fn_el, kn) = L::normal(p, un, r_eff);
-    let damp_n = if p.beta_n > 0.0 { 2.0 * p.beta_n * (m_eff * kn).sqrt() } else { 0.0 };
+    let damp_n = L::dashpot_normal(p, kn, m_eff);
     ((fn_el - damp_n * vn).max(0.0), kn)
 }
 
@@ -284,7 +307,7 @@ pub fn evaluate<L: ContactLaw>(
     let (fn_total, kn) = normal_force::<L>(p, un, r_eff, m_eff, vn);
     let kt = L::shear_stiffness(p, un, r_eff, fn_total, h.norm());
     *h -= vt * (kt * dt);
-    let damp_t = if p.beta_s > 0.0 { 2.0 * p.beta_s * (m_eff * kt).sqrt() } else { 0.0 };
+    let damp_t = L::dashpot_shear(p, kt, m_eff);
     let mut ft = *h - vt * damp_t;
     let limit = p.friction * fn_total;
     let ft2 = ft.norm_squared();
