@@ -326,6 +326,10 @@ struct Reaction {
     k: (Real, Real),
 }
 
+/// Per-chunk reaction lists kept between steps, so pass A neither allocates nor regrows them.
+#[derive(Default)]
+pub struct ReactionBuffers(Vec<Vec<Reaction>>);
+
 /// The force pass over all balls. Writes `force`, `torque` and the next history; returns sums.
 ///
 /// Pass A (parallel over chunks): each ball evaluates the contacts it owns — the contact law
@@ -341,6 +345,7 @@ pub fn force_pass<L: ContactLaw>(
     torque: &mut [Vec3],
     want_dt: bool,
     bonds: &mut BondSet,
+    reactions: &mut ReactionBuffers,
 ) -> PassSums {
     ctx.check_lengths(force.len());
     let n = force.len();
@@ -361,19 +366,21 @@ pub fn force_pass<L: ContactLaw>(
     } else {
         (0..nchunks).map(|_| None).collect()
     };
-    let pass_a: Vec<(PassSums, Vec<Reaction>)> = force
+    reactions.0.resize_with(nchunks, Vec::new);
+    let pass_a: Vec<PassSums> = force
         .par_chunks_mut(CHUNK)
         .zip(torque.par_chunks_mut(CHUNK))
         .zip(nb.hist_next.par_iter_mut())
         .zip(stiff_slices.into_par_iter())
         .zip(bond_chunks.into_par_iter())
+        .zip(reactions.0.par_iter_mut())
         .enumerate()
-        .map(|(c, ((((fc, tc), next), mut stiff_c), mut bond_c))| {
+        .map(|(c, (((((fc, tc), next), mut stiff_c), mut bond_c), outgoing))| {
             let mut sums = PassSums::new(nwalls);
             if let Some(bc) = bond_c.as_mut() {
                 bc.start();
             }
-            let mut outgoing: Vec<Reaction> = Vec::new();
+            outgoing.clear();
             let chunk = &chunks[c];
             let base = c * CHUNK;
             let end = base + fc.len();
@@ -455,18 +462,19 @@ pub fn force_pass<L: ContactLaw>(
             if let Some(bc) = bond_c.as_ref() {
                 sums.bond_breaks += bc.breaks;
             }
-            // Group the reactions by receiving chunk, keeping their order within each.
-            outgoing.sort_by_key(|r| r.ball as usize / CHUNK);
-            (sums, outgoing)
+            // Group the reactions by receiving chunk. The unstable sort needs no buffer, and its
+            // order within a chunk depends only on this chunk's list: the same for any thread count.
+            outgoing.sort_unstable_by_key(|r| r.ball as usize / CHUNK);
+            sums
         })
         .collect();
+    let reactions = &reactions.0;
     // For each source chunk, where the reactions for each later chunk start.
-    let starts: Vec<Vec<usize>> = pass_a
+    let starts: Vec<Vec<usize>> = reactions
         .par_iter()
-        .map(|(_, out)| (0..=nchunks).map(|c| out.partition_point(|r| (r.ball as usize / CHUNK) < c)).collect())
+        .map(|out| (0..=nchunks).map(|c| out.partition_point(|r| (r.ball as usize / CHUNK) < c)).collect())
         .collect();
     let stiff = &stiff;
-    let pass_a_ref = &pass_a;
     let starts_ref = &starts;
     let sums_b = force
         .par_chunks_mut(CHUNK)
@@ -477,7 +485,7 @@ pub fn force_pass<L: ContactLaw>(
             let base = c * CHUNK;
             let mut k_extra: Vec<(Real, Real)> = if want_dt { stiff[base..base + fc.len()].to_vec() } else { Vec::new() };
             for src in 0..c {
-                let (_, out) = &pass_a_ref[src];
+                let out = &reactions[src];
                 for r in &out[starts_ref[src][c]..starts_ref[src][c + 1]] {
                     let l = r.ball as usize - base;
                     fc[l] += r.force;
@@ -548,7 +556,7 @@ pub fn force_pass<L: ContactLaw>(
         })
         .collect::<Vec<_>>();
     let mut total = PassSums::new(nwalls);
-    for (a, _) in pass_a {
+    for a in pass_a {
         total = total.fold(a);
     }
     for b in sums_b {

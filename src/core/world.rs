@@ -11,7 +11,7 @@ use super::fluid::Fluid;
 use super::error::{finite_value, non_negative, positive, CoreError, CoreResult};
 use super::math::{finite, Real, Vec3};
 use super::rng::Rng;
-use super::step::{force_pass, integrate, ForceCtx, PassSums};
+use super::step::{force_pass, integrate, ForceCtx, PassSums, ReactionBuffers};
 use super::walls::{ServoTarget, Wall, WallShape};
 use serde::{Deserialize, Serialize};
 
@@ -51,6 +51,8 @@ struct Runtime {
     pair_table: Vec<PairParams>,
     wall_table: Vec<PairParams>,
     k_ref: Vec<Real>,
+    /// Pass A's cross-chunk reaction lists, reused from step to step.
+    reactions: ReactionBuffers,
     /// Seconds spent in neighbour rebuilds, force passes and integration.
     stage_seconds: [f64; 3],
 }
@@ -688,12 +690,12 @@ impl World {
                 k_ref: &self.runtime.k_ref,
             };
             let (f, t) = (&mut self.balls.force, &mut self.balls.torque);
-            let (nb, bonds) = (&mut self.neighbors, &mut self.bonds);
+            let (nb, bonds, rx) = (&mut self.neighbors, &mut self.bonds, &mut self.runtime.reactions);
             match self.law {
-                LawKind::Linear => force_pass::<Linear>(&ctx, nb, f, t, want_dt, bonds),
-                LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, nb, f, t, want_dt, bonds),
-                LawKind::Brittle => force_pass::<Brittle>(&ctx, nb, f, t, want_dt, bonds),
-                LawKind::Nonlinear => force_pass::<Nonlinear>(&ctx, nb, f, t, want_dt, bonds),
+                LawKind::Linear => force_pass::<Linear>(&ctx, nb, f, t, want_dt, bonds, rx),
+                LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, nb, f, t, want_dt, bonds, rx),
+                LawKind::Brittle => force_pass::<Brittle>(&ctx, nb, f, t, want_dt, bonds, rx),
+                LawKind::Nonlinear => force_pass::<Nonlinear>(&ctx, nb, f, t, want_dt, bonds, rx),
             }
         };
         if let Some((i, why)) = &sums.bad {
