@@ -45,9 +45,7 @@ pub fn parse_pack_args(args: &[String]) -> Result<PackOptions, String> {
             "--seed" => o.seed = val("--seed")?.parse().map_err(|e| format!("--seed: {e}"))?,
             "--servo-cycles" => o.servo_cycles = val("--servo-cycles")?.parse().map_err(|e| format!("--servo-cycles: {e}"))?,
             other => {
-                return Err(format!(
-                    "unknown option '{other}' (expected --n, --porosity, --stress, --threads, --seed, --servo-cycles)"
-                ))
+                return Err(format!("unknown option '{other}' (expected --n, --porosity, --stress, --threads, --seed, --servo-cycles)"))
             }
         }
     }
@@ -109,11 +107,15 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
         if o.threads == 0 { "all".to_string() } else { o.threads.to_string() }
     );
 
-    // Generate at a loose solid fraction of 0.3 (radii scaled down), then expand.
-    let s = (0.3 / (1.0 - p)).cbrt();
+    // Generate at a loose solid fraction of 0.25 (radii scaled down), then expand; as in the
+    // stdlib `packing` module, well below the random-sequential limit so that every ball is
+    // placed (a missing ball would be made up by larger radii).
+    let s = (0.25 / (1.0 - p)).cbrt();
     let law = RadiusLaw::gauss(s * r * (1.0 - cv), s * r * (1.0 + cv), Some((0.75, 1.25))).map_err(|e| e.to_string())?;
     let t = Instant::now();
-    let rep = w.generate(&GenerateSpec::new(o.n, law, vec3(0.0, 0.0, 0.0), vec3(l, l, h))).map_err(|e| e.to_string())?;
+    let mut gen = GenerateSpec::new(o.n, law, vec3(0.0, 0.0, 0.0), vec3(l, l, h));
+    gen.tries = Some(1000 * o.n as u64 + 20_000);
+    let rep = w.generate(&gen).map_err(|e| e.to_string())?;
     let generate_s = t.elapsed().as_secs_f64();
     println!("generate: {} ({generate_s:.2} s)", rep.message());
 
@@ -124,12 +126,18 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
     let expand_s = t.elapsed().as_secs_f64();
     let porosity = w.porosity(&Region::Box { lo: vec3(0.0, 0.0, 0.0), hi: vec3(l, l, h) }).map_err(|e| e.to_string())?;
     let mean_r = w.balls.radius.iter().sum::<Real>() / w.balls.len() as Real;
-    println!("expand: {} ({expand_s:.2} s, {:.1} ms/step); mean radius {:.4} mm", e.message(), 1e3 * expand_s / e.steps.max(1) as f64, mean_r * 1e3);
+    println!(
+        "expand: {} ({expand_s:.2} s, {:.1} ms/step); mean radius {:.4} mm",
+        e.message(),
+        1e3 * expand_s / e.steps.max(1) as f64,
+        mean_r * 1e3
+    );
 
     let (mut servo_s, mut servo_steps, mut stress) = (0.0, 0, (0.0, 0.0));
     if o.stress > 0.0 {
         let (e_mod, nu) = (24.1e9, 0.2);
-        let hertz = Material { shear_modulus: e_mod / (2.0 * (1.0 + nu)), poisson: nu, friction: 35f64.to_radians().tan(), ..Material::default() };
+        let hertz =
+            Material { shear_modulus: e_mod / (2.0 * (1.0 + nu)), poisson: nu, friction: 35f64.to_radians().tan(), ..Material::default() };
         w.set_contact_model(LawKind::Hertz, hertz, None).map_err(|e| e.to_string())?;
         for i in 0..w.balls.len() {
             w.set_local_damping(i, 0.7).map_err(|e| e.to_string())?;
@@ -154,14 +162,5 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
             (w.walls[top].point.z - w.walls[bottom].point.z) * 1e3
         );
     }
-    Ok(PackResult {
-        balls: rep.placed,
-        generate_s,
-        expand_s,
-        expand_steps: e.steps,
-        porosity,
-        servo_s,
-        servo_steps,
-        stress,
-    })
+    Ok(PackResult { balls: rep.placed, generate_s, expand_s, expand_steps: e.steps, porosity, servo_s, servo_steps, stress })
 }

@@ -9,6 +9,8 @@
 //!   `copy_file(from, to)`.
 //! - `parse_json(text)`: a JSON object to a map (`map.to_json()` is Rhai's own inverse).
 //! - `cpu_count()`: logical CPUs available to this process.
+//! - `temp_dir()`: the system's folder for temporary files (where reduced `quick=true` runs
+//!   write, so a test run leaves nothing in the source tree).
 //! - `run_jobs(jobs, parallel)`: run `ballast` (this very executable) once per job, at most
 //!   `parallel` at a time; a job is `#{args: ["run", "case.rhai", "--set", "seed=2"], log: "x.log"}`
 //!   (stdout and stderr go to `log`). Returns one map per job, in order:
@@ -301,6 +303,7 @@ pub fn register(engine: &mut Engine) {
     });
     engine.register_fn("parse_json", |t: &str| parse_json(t));
     engine.register_fn("cpu_count", || -> INT { std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1) as INT });
+    engine.register_fn("temp_dir", || -> String { std::env::temp_dir().to_string_lossy().into_owned() });
     engine.register_fn("run_jobs", |jobs: Array, parallel: INT| run_jobs(jobs, parallel));
     engine.register_fn("plot_xy", |f: &str, m: Map| plot_xy(f, m));
 }

@@ -94,12 +94,14 @@ fn defaults() {
         gain: 0.5,                   // servo gain alpha
         pack_cycles: 200000,         // most steps of each packing solve
         // flow
-        damp_flow: 0.3,              // local damping once the face is open (soils: Shiu & Donze 2005)
+        damp_flow: 0.7,              // local damping once the face is open (PFC's default; 0.3 lets
+                                     // the elastic energy released at the opening drive a dynamic
+                                     // extrusion: closure ~5x faster, docs/flowback.md)
         vmax_flow: 1.0,              // servo speed cap once the face is open, m/s
         window: 20000,               // steps per verdict window
         sample: 1000,                // steps between samples
         min_windows: 5,              // windows before any verdict
-        max_windows: 15,             // most windows
+        max_windows: 10,             // most windows
         // verdict thresholds (see VERDICT above)
         collapse_dp: 0.5,
         rate_dp: 0.002,
@@ -431,6 +433,29 @@ fn report(p, g, pk, fl, seconds) {
     };
     write_text(files.json, r.to_json());
     r
+}
+
+/// The repository root as a prefix ("", "../" or "../../") when the working directory is the
+/// root or a folder below it (scripts run from their own folder, as the CLI test does), so the
+/// shipped scripts find each other and write out/ and docs/ at the root; "" elsewhere.
+fn repo_root() {
+    for pre in ["", "../", "../../"] {
+        if file_exists(pre + "scripts/asgian1995/run_all.rhai") { return pre; }
+    }
+    ""
+}
+
+/// A shipped file (path from the repository root) as seen from the working directory.
+fn locate(rel) {
+    let path = repo_root() + rel;
+    if !file_exists(path) { throw `flowback: cannot find '${rel}' (run from the repository or a folder below it)`; }
+    path
+}
+
+/// Where a run writes: `ROOT/out/STUDY/NAME`, or with `quick` (a reduced run, e.g. the CLI
+/// test of every shipped script) `TMP/ballast-quick/STUDY/NAME`, so it leaves nothing in the tree.
+fn out_dir(study, name, quick) {
+    if quick { `${temp_dir()}/ballast-quick/${study}/${name}` } else { `${repo_root()}out/${study}/${name}` }
 }
 
 /// Merges the run options a case script collected from `--set` (seed, out, threads, quick,

@@ -54,10 +54,11 @@ fn cantilever_deflects_as_euler_bernoulli() {
     println!("tip deflection {delta:.6e} m, Euler-Bernoulli {eb:.6e} m, ratio {:.5}", delta / eb);
     assert!((delta / eb - 1.0).abs() < 0.05);
     assert!(w.bonds.events.is_empty());
-    // Equilibrium: the clamp carries the load and the moment P L.
+    // Equilibrium: the beam pulls the clamped ball down with the load P and twists it with
+    // the moment P L (the clamp's reaction is the opposite).
     let (f0, t0) = (w.balls.force[0], w.balls.torque[0]);
     println!("clamp force {:?}, moment {:?} (P L = {:.4e})", f0, t0, p * l);
-    assert!((f0.z / p - 1.0).abs() < 1e-3);
+    assert!((-f0.z / p - 1.0).abs() < 1e-3);
     assert!((t0.y.abs() / (p * l) - 1.0).abs() < 1e-2);
 }
 
@@ -108,7 +109,8 @@ fn bending_moment_breaks_at_beam_theory_stress() {
     assert!((p / p_break - 1.0).abs() < 0.05);
 }
 
-/// A parallel-bonded block of > 1 chunk, shaken: identical for 1 and 3 threads.
+/// A parallel-bonded block of > 1 chunk (balls touching, so the bonds start unloaded),
+/// shaken hard enough to break some bonds: identical for 1 and 3 threads.
 fn shaken_block(threads: usize) -> World {
     let mut w = World::new();
     w.set_threads(threads).unwrap();
@@ -121,9 +123,9 @@ fn shaken_block(threads: usize) -> World {
     for k in 0..n {
         for j in 0..n {
             for i in 0..n {
-                let id = w.add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R * 0.999), R, 2650.0, 0).unwrap();
+                let id = w.add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R), R, 2650.0, 0).unwrap();
                 let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(rnd(), rnd(), rnd()) * 0.05;
+                w.balls.vel[b] = vec3(rnd(), rnd(), rnd()) * 0.15;
                 w.balls.spin[b] = vec3(rnd(), rnd(), rnd()) * 20.0;
             }
         }

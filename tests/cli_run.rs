@@ -83,6 +83,15 @@ fn check_parses_without_running() {
     let o = ballast(&["check", "bad.rhai"], &d);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.starts_with("bad.rhai:1:9: error: syntax error"), "{:?}", text(&o));
+    // Imports are resolved: the stdlib from anywhere, --lib directories, a missing module.
+    std::fs::create_dir_all(d.join("lib")).unwrap();
+    std::fs::write(d.join("lib/mine.rhai"), "fn hello() { \"hi\" }").unwrap();
+    std::fs::write(d.join("imp.dem"), "model new\ndefine\n  import \"units\" as u;\n  import \"mine\" as m;\nend\n").unwrap();
+    let o = ballast(&["check", "imp.dem"], &d);
+    assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
+    assert!(text(&o).1.starts_with("imp.dem:4:10: error: ") && text(&o).1.contains("mine"), "{:?}", text(&o));
+    let o = ballast(&["check", "imp.dem", "--lib", "lib"], &d);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
 }
 
 #[test]
@@ -123,6 +132,17 @@ fn set_threads_lib_and_time_limit() {
     let o = ballast(&["run", "cyc.dem", "--max-seconds", "0.5"], &d);
     assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
     assert!(text(&o).1.contains("the model is intact"), "{:?}", text(&o));
+    // A runaway callback is stopped too (after its grace period), naming the callback.
+    std::fs::write(
+        d.join("cb.dem"),
+        "define\n  fn spin() { loop { } }\nend\nball create position (0,0,0) radius 0.1\nmodel timestep fix 1e-3\ncallback add spin\nmodel cycle 10\n",
+    )
+    .unwrap();
+    let t = std::time::Instant::now();
+    let o = ballast(&["run", "cb.dem", "--max-seconds", "0.5"], &d);
+    assert!(t.elapsed().as_secs_f64() < 20.0);
+    assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
+    assert!(text(&o).1.contains("--max-seconds limit (0.5 s)") && text(&o).1.contains("in callback `spin` after step 1"), "{:?}", text(&o));
 }
 
 #[test]
@@ -152,23 +172,59 @@ fn scripts_in(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// Every script under `scripts/` runs (with `--set quick=true`, which long scripts read to
-/// run a short version), from its own directory, and exits 0. Files under a `lib/` folder are
-/// libraries, not scripts.
+/// Files under `dir` (recursively) with their modification times, to see what a run wrote.
+fn snapshot(dir: &Path, out: &mut std::collections::BTreeMap<PathBuf, std::time::SystemTime>) {
+    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    for e in rd.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            snapshot(&p, out);
+        } else if let Ok(t) = e.metadata().and_then(|m| m.modified()) {
+            out.insert(p, t);
+        }
+    }
+}
+
+/// Every script under `scripts/` runs and exits 0. The contract for a shipped script:
+/// - it is run as `ballast run NAME --set quick=true --max-seconds 600` from its own directory
+///   (so it finds what it needs relative to itself or by walking up to the repository);
+/// - `quick=true` selects a short version (CI-sized: seconds to a minute);
+/// - a quick run creates no file under `scripts/` or `docs/` and rewrites no output there
+///   (pictures, data); its outputs go to a temporary folder.
+/// Files under a `lib/` folder are libraries, not scripts.
 #[test]
 fn every_shipped_script_runs() {
     let mut all = Vec::new();
     scripts_in(&root().join("scripts"), &mut all);
     assert!(all.len() >= 2, "{all:?}");
+    let mut before = std::collections::BTreeMap::new();
+    snapshot(&root().join("scripts"), &mut before);
+    snapshot(&root().join("docs"), &mut before);
     for p in all {
-        if p.components().any(|c| c.as_os_str() == "lib") {
+        if p.components().any(|c| c.as_os_str() == "lib" || c.as_os_str() == "out") {
             continue;
         }
         let dir = p.parent().unwrap();
         let name = p.file_name().unwrap().to_str().unwrap();
+        let t = std::time::Instant::now();
         let o = ballast(&["run", name, "--set", "quick=true", "--max-seconds", "600"], dir);
+        eprintln!("{}: {:.1} s", p.display(), t.elapsed().as_secs_f64());
         assert_eq!(o.status.code(), Some(0), "{}: {:?}", p.display(), text(&o));
     }
+    let mut after = std::collections::BTreeMap::new();
+    snapshot(&root().join("scripts"), &mut after);
+    snapshot(&root().join("docs"), &mut after);
+    // New files, and rewritten outputs (sources and text may be edited meanwhile by a person).
+    let source = |p: &Path| p.extension().is_some_and(|e| ["md", "rhai", "dem", "in", "rs"].iter().any(|s| e == *s));
+    let written: Vec<&PathBuf> = after
+        .iter()
+        .filter(|(p, t)| match before.get(*p) {
+            None => true,
+            Some(b) => b != *t && !source(p),
+        })
+        .map(|(p, _)| p)
+        .collect();
+    assert!(written.is_empty(), "quick runs wrote into the tree: {written:?}");
 }
 
 #[test]
@@ -191,5 +247,9 @@ fn a_repl_journal_replays() {
     assert_eq!(r.handle("quit"), Outcome::Quit);
     let o = ballast(&["run", "j.dem"], &d);
     assert_eq!(o.status.code(), Some(0), "{:?}\n{}", text(&o), std::fs::read_to_string(&j).unwrap());
-    assert_eq!(text(&o).0, "5\nk=5 n=1 step=10\n");
+    // The replay rebuilds the model and globals; values the REPL showed are comments.
+    assert_eq!(text(&o).0, "k=5 n=1 step=10\n");
+    let journal = std::fs::read_to_string(&j).unwrap();
+    assert!(journal.contains("define\nk\nend\n; => 5\n"), "{journal}");
+    assert!(journal.contains("; error: ") && journal.contains("; ball create position (0,0,0) radius -1\n"), "{journal}");
 }

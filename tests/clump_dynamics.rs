@@ -261,3 +261,34 @@ fn clump_generate_places_without_overlaps() {
     assert_eq!(w.clumps.list.len(), 59);
     assert_eq!(w.balls.len(), 117);
 }
+
+#[test]
+fn clumps_continue_bit_identically_after_save_and_restore() {
+    // Two spinning clumps colliding on a plane under gravity, saved mid-run.
+    let mut w = World::new();
+    let mat = Material { kn: 1e5, ks: 1e5, friction: 0.5, damp_normal: 0.2, ..Material::default() };
+    w.set_contact_model(LawKind::Linear, mat, None).unwrap();
+    w.add_wall(Wall::new("floor", WallShape::Plane, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0))).unwrap();
+    w.set_gravity(vec3(0.0, 0.0, -G)).unwrap();
+    let a = two_sphere_clump(&mut w, 1e-3, 0.6e-3, false, vec3(0.0, 0.0, 0.999e-3));
+    let b = two_sphere_clump(&mut w, 1e-3, 0.6e-3, true, vec3(3.0e-3, 0.0, 1.2e-3));
+    w.set_clump_motion(a, Some(vec3(0.05, 0.0, 0.0)), Some(vec3(0.0, 30.0, 10.0))).unwrap();
+    w.set_clump_motion(b, Some(vec3(-0.05, 0.0, 0.0)), Some(vec3(-20.0, 0.0, 5.0))).unwrap();
+    w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
+    w.cycle(3000, |_| false).unwrap();
+    let path = std::env::temp_dir().join(format!("ballast_clump_{}.sav", std::process::id()));
+    ballast::io::save::save(&path, &w, &Default::default()).unwrap();
+    let mut w2 = ballast::io::save::load(&path).unwrap().world;
+    let _ = std::fs::remove_file(&path);
+    assert_eq!(w.clumps.list, w2.clumps.list);
+    let mut touching = 0;
+    for _ in 0..3000 {
+        w.step().unwrap();
+        w2.step().unwrap();
+        touching += w.stats.contacts;
+    }
+    assert!(touching > 0, "the clumps touch something");
+    assert_eq!(w.clumps.list, w2.clumps.list);
+    assert_eq!(w.balls.pos, w2.balls.pos);
+    assert_eq!(w.balls.vel, w2.balls.vel);
+}

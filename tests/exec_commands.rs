@@ -314,8 +314,8 @@ fn contact_commands() {
     assert_eq!(e.kind, ErrorKind::Parse, "{e}");
     let e = fails(&mut s, "contact model linear kn 1e6 range id 1 3");
     assert!(e.error.message.contains("only `range group G`"), "{e}");
-    let e = fails(&mut s, "contact model brittle kn 1 tension 1");
-    assert!(e.error.message.contains("`contact model brittle` is not available yet"), "{e}");
+    let e = fails(&mut s, "contact model brittle kn 1 tension -1");
+    assert!(e.error.message.contains("tension"), "{e}");
     assert_eq!(fingerprint(&s), before);
     ok(&mut s, "contact property friction 0.1 range group sand");
     assert_eq!(s.model().world.materials[1].friction, 0.1);
@@ -407,32 +407,38 @@ fn files_callbacks_help_and_unwired_commands() {
     let e = fails(&mut s, "help nosuchtopic");
     assert_eq!(e.kind, ErrorKind::Parse);
 
-    let before = fingerprint(&s);
+    // Commands of later issues: each is either wired (and then runs or fails like any other
+    // command: positioned, model unchanged) or says it is not available yet.
+    let save = dir.join("x.bin");
     for (text, name) in [
-        ("model save 'x.bin'", "model save"),
-        ("model restore 'x.bin'", "model restore"),
-        ("ball generate number 5 radius 0.1 box 0 1 0 1 0 1", "ball generate"),
-        ("ball distribute porosity 0.4 radius 0.1", "ball distribute"),
-        ("ball expand porosity 0.4", "ball expand"),
-        ("contact bond normal-strength 1 shear-strength 1", "contact bond"),
-        ("contact parallel-bond kn 1 normal-strength 1 shear-strength 1", "contact parallel-bond"),
-        ("measure list", "measure list"),
-        ("history list", "history list"),
-        ("plot balls file a.png", "plot balls"),
-        ("export vtk out", "export vtk"),
+        (format!("model save '{}'", save.display()), "model save"),
+        (format!("model restore '{}'", save.display()), "model restore"),
+        ("model restore 'no/such/file.bin'".into(), "model restore"),
+        ("ball generate number 5 radius 0.1 box 0 1 0 1 0 1".into(), "ball generate"),
+        ("ball distribute porosity 0.4 radius 0.1".into(), "ball distribute"),
+        ("ball expand porosity 0.4".into(), "ball expand"),
+        ("contact bond normal-strength 1 shear-strength 1".into(), "contact bond"),
+        ("contact parallel-bond kn 1 normal-strength 1 shear-strength 1".into(), "contact parallel-bond"),
+        ("measure list".into(), "measure list"),
+        ("history list".into(), "history list"),
+        (format!("plot balls file '{}'", dir.join("a.png").display()), "plot balls"),
+        (format!("export vtk '{}'", dir.join("out").display()), "export vtk"),
     ] {
-        match s.run_commands("t.dem", text) {
+        let before = fingerprint(&s);
+        match s.run_commands("t.dem", &text) {
             Err(e) => {
-                assert!(
-                    e.error.message.contains(&format!("`{name}` is not available yet")) || e.kind == ErrorKind::Parse,
-                    "{text}: {e}"
-                );
+                assert_eq!((e.error.file.as_str(), e.error.line), ("t.dem", 1), "{text}: {e}");
+                assert!(e.to_string().contains("t.dem:1:"), "{text}: {e}");
+                assert!(matches!(e.kind, ErrorKind::Parse | ErrorKind::Model), "{text}: {e}");
+                if e.error.message.contains("is not available yet") {
+                    assert!(e.error.message.contains(name), "{text}: {e}");
+                }
+                assert_eq!(fingerprint(&s), before, "{text} failed but changed the model: {e}");
             }
-            // Wired by a later issue: fine, as long as it ran.
             Ok(()) => {}
         }
+        s.take_output();
     }
-    let _ = before;
     std::fs::remove_dir_all(&dir).ok();
 }
 

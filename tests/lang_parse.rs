@@ -150,7 +150,7 @@ fn typos_get_suggestions() {
     assert_eq!(err("ball generate number 10 radus 1 2"), "in.dem:1:25: error: unknown keyword `radus` for `ball generate`; did you mean `radius`?");
     assert_eq!(err("cycle 100"), "in.dem:1:1: error: unknown command `cycle`; did you mean `model cycle`?");
     assert_eq!(err("ball gen num 5 rad 1 cutoff 1 2"), "in.dem:1:22: error: `cutoff` must follow `gauss` in `ball generate`");
-    assert_eq!(err("plot balls color-by strss file a.png"), "in.dem:1:21: error: `color-by` expects one of stress|velocity|radius|displacement|group, found `strss`; did you mean `stress`?");
+    assert_eq!(err("plot balls color-by strss file a.png"), "in.dem:1:21: error: `color-by` expects one of stress|velocity|radius|displacement|group|none, found `strss`; did you mean `stress`?");
     assert_eq!(err("ball delete range grup a"), "in.dem:1:19: error: unknown range element `grup`; did you mean `group`?");
     assert_eq!(
         err("model domain extent 0 1 0 1 0 1 condition stop periodik"),

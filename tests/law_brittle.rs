@@ -33,6 +33,8 @@ fn block(nx: usize, ny: usize, nz: usize) -> (World, Vec<usize>, Vec<usize>) {
     w.set_timestep(Timestep::Fixed(5e-7)).unwrap();
     for &i in bottom.iter().chain(&top) {
         w.balls.fixity[i] = fix::VEL | fix::SPIN;
+        // Local damping would scale the force reported on the moving grips by 1 + alpha.
+        w.balls.damp[i] = 0.0;
     }
     (w, bottom, top)
 }

@@ -86,12 +86,18 @@ fn tangential_is_linear_then_slides_at_coulomb() {
     let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
     w.balls.fixity[ia] = fix::VEL | fix::SPIN;
     w.balls.fixity[ib] = fix::VEL | fix::SPIN;
-    let v = 1e-3;
+    // k_s v dt = 5e-4 N per step: the cap mu p0/2 = 0.4 N is reached after 800 steps, when b
+    // has moved 4e-6 m and the gap grown by 4e-9 m (f_n lower by 4e-5, relative).
+    let v = 0.05;
     w.balls.vel[ib] = vec3(0.0, v, 0.0);
     let mut shear = Vec::new();
-    for _ in 0..400 {
+    for _ in 0..1200 {
+        // The tangential part of the force on a: the normal turns as b moves (n_y ~ 1e-7
+        // per step here, which matters against the 1e-3 tolerance below).
+        let n = (w.balls.pos[ia] - w.balls.pos[ib]).normalize();
         w.step().unwrap();
-        shear.push(w.balls.force[ia].y);
+        let f = w.balls.force[ia];
+        shear.push((f - n * n.dot(&f)).y);
     }
     // Linear at first: the force on a follows b (+y), k_s v dt per step.
     let k1 = shear[9] / (10.0 * v * dt);

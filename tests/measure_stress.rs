@@ -57,6 +57,16 @@ fn love_weber_stress_equals_the_wall_load() {
         assert!(s[i][j].abs() < 1e-6 * target, "s[{i}][{j}] = {}", s[i][j]);
     }
     assert_eq!(m.contacts, NX * NX * (NZ - 1));
+    // The same numbers one at a time, as histories and scripts ask for them.
+    w.add_measure("cells", region.clone()).unwrap();
+    let q = |w: &World, what: &str| w.measure_quantity("cells", what).unwrap();
+    assert_eq!(q(&w, "stress-zz"), s[2][2]);
+    assert_eq!(q(&w, "stress-mean"), mean_stress(&s));
+    assert_eq!(q(&w, "porosity"), m.porosity);
+    assert_eq!(q(&w, "coordination"), m.coordination);
+    assert_eq!((q(&w, "balls"), q(&w, "contacts")), (m.balls as f64, m.contacts as f64));
+    assert!(w.measure_quantity("cells", "stress-zw").unwrap_err().to_string().contains("unknown measurement"));
+    assert!(w.measure_quantity("nope", "porosity").is_err());
     // Per-ball stress of an interior ball: 2 F (R − δ/2) / V_b along z, compression positive.
     let stresses = w.ball_stresses().unwrap();
     let f = target * AL * AL;

@@ -110,10 +110,16 @@ fn servo_commands_and_bad_input() {
 #[test]
 fn measure_commands_and_rhai_functions() {
     let mut s = session();
-    ok(&mut s, "model seed 1\nmodel domain extent 0 0.02 0 0.02 0 0.02 condition periodic\n\
+    ok(
+        &mut s,
+        "model seed 1\nmodel domain extent 0 0.02 0 0.02 0 0.02 condition periodic\n\
                 contact model linear kn 1e4 ks 0 friction 0\n\
-                ball distribute porosity 0.45 radius 1e-3 box 0 0.02 0 0.02 0 0.02");
-    let out = ok(&mut s, "measure create name all box 0 0.02 0 0.02 0 0.02\nmeasure create name core position (0.01,0.01,0.01) radius 0.005\nmeasure list");
+                ball distribute porosity 0.45 radius 1e-3 box 0 0.02 0 0.02 0 0.02",
+    );
+    let out = ok(
+        &mut s,
+        "measure create name all box 0 0.02 0 0.02 0 0.02\nmeasure create name core position (0.01,0.01,0.01) radius 0.005\nmeasure list",
+    );
     assert!(out.contains("measure all") && out.contains("porosity") && out.contains("coordination"), "{out}");
     let before = fingerprint(&s);
     let e = fails(&mut s, "measure create name all box 0 1 0 1 0 1");
@@ -150,4 +156,117 @@ fn measure_commands_and_rhai_functions() {
     assert!(a.run_rhai("t.rhai", "generate(#{number: 10, radius: 1e-3, colour: 3})").is_err());
     assert!(a.run_rhai("t.rhai", "expand(1.2)").is_err());
     assert_eq!(fingerprint(&a), before);
+}
+
+/// A Gaussian pack between two walls made with commands, then `model solve servo TOL`.
+const SERVO_SLOT: &str = "model seed 3
+model domain extent 0 6e-3 0 6e-3 -1e-3 9e-3 condition periodic periodic stop
+wall create name bottom position (0,0,0) normal (0,0,1)
+wall create name top position (0,0,8e-3) normal (0,0,-1)
+contact model linear kn 1e5 ks 0 friction 0
+ball generate number 137 radius 0.45e-3 0.55e-3 gauss cutoff 0.75 1.25 box 0 6e-3 0 6e-3 0 8e-3
+ball expand porosity 0.40 box 0 6e-3 0 6e-3 0 8e-3
+contact model linear kn 1e5 ks 5e4 friction 0.5
+model damping local 0.7
+wall servo name top stress 2e4 velocity-max 0.05";
+
+#[test]
+fn solve_servo_command_and_per_ball_stress() {
+    let mut s = session();
+    let out = ok(&mut s, SERVO_SLOT);
+    println!("{out}");
+    assert!(out.contains("placed 137 balls") && out.contains("expanded radii"), "{out}");
+    let out = ok(&mut s, "model solve servo 0.005 ratio 1e-4 cycles 100000");
+    println!("{out}");
+    assert!(out.contains("criteria met"), "{out}");
+    let (top, bottom, gap, area) = {
+        let m = s.model();
+        let w = &m.world;
+        let (t, b) = (w.wall_index("top").unwrap(), w.wall_index("bottom").unwrap());
+        (w.wall_stress(t).unwrap(), w.wall_stress(b).unwrap(), w.walls[t].point.z - w.walls[b].point.z, w.wall_area(t).unwrap())
+    };
+    println!("top {top:.1} Pa, bottom {bottom:.1} Pa, gap {gap:.4e} m, area {area:.4e} m2");
+    assert!((top / 2e4 - 1.0).abs() <= 0.005, "{top}");
+    // No gravity: the fixed floor carries the same load.
+    assert!((bottom / 2e4 - 1.0).abs() <= 0.01, "{bottom}");
+    assert!((area - 36e-6).abs() < 1e-12, "area of the plane inside the periodic domain");
+    // b.stress is the mean of b.stress_tensor and agrees with the bulk ball_stresses(); the sum
+    // of V_b sigma_b over the balls is the Love-Weber sum over every contact, which for a pack
+    // in equilibrium between the walls is sigma_wall x A x gap.
+    let r = s
+        .run_rhai(
+            "t.rhai",
+            "let ids = ids(); let bulk = ball_stresses(); let worst = 0.0; let vzz = 0.0; let scale = 0.0;
+             for k in 0..ids.len() {
+                 let b = ball(ids[k]);
+                 let t = b.stress_tensor;
+                 let m = (t[0][0] + t[1][1] + t[2][2]) / 3.0;
+                 let d = (b.stress - bulk[k]).abs() + (m - b.stress).abs();
+                 if d > worst { worst = d; }
+                 if b.stress.abs() > scale { scale = b.stress.abs(); }
+                 vzz += 4.0 / 3.0 * PI() * b.radius ** 3 * t[2][2];
+             }
+             [worst / scale, vzz]",
+        )
+        .unwrap()
+        .cast::<rhai::Array>();
+    let (rel, vzz) = (r[0].as_float().unwrap(), r[1].as_float().unwrap());
+    let expect = top * area * gap;
+    println!("b.stress vs ball_stresses: {rel:.2e} relative; sum V_b s_zz {vzz:.5e} vs s A h {expect:.5e}");
+    assert!(rel < 1e-12, "{rel}");
+    assert!((vzz / expect - 1.0).abs() < 0.02, "{vzz} vs {expect}");
+
+    // Measurements as history quantities: the last sample is the measurement now.
+    ok(
+        &mut s,
+        "measure create name core box 0 6e-3 0 6e-3 1e-3 5e-3
+         history add name n measure.porosity name core every 10
+         history add name szz measure.stress-zz name core every 10
+         history add name c measure.coordination name core every 10
+         model cycle 20",
+    );
+    let r = s
+        .run_rhai(
+            "t.rhai",
+            r#"let m = measure("core"); [history_values("n")[-1], m.porosity, history_values("szz")[-1], m.stress[2][2],
+              history_values("c")[-1], m.coordination, history_values("n").len()]"#,
+        )
+        .unwrap()
+        .cast::<rhai::Array>();
+    let v: Vec<f64> = r.iter().map(|x| x.as_float().unwrap_or_else(|_| x.as_int().unwrap() as f64)).collect();
+    println!("history vs measure now: porosity {} / {}, szz {} / {}, coordination {} / {}", v[0], v[1], v[2], v[3], v[4], v[5]);
+    assert!(v[6] >= 2.0, "{} samples", v[6]);
+    // Samples are taken at multiples of `every`, up to 9 steps before now: nearly the same state.
+    assert!((v[0] - v[1]).abs() < 1e-5 && (v[0] - 0.40).abs() < 0.05);
+    assert!((v[2] / v[3] - 1.0).abs() < 1e-3 && (v[3] / 2e4 - 1.0).abs() < 0.1, "{} {}", v[2], v[3]);
+    assert!((v[4] - v[5]).abs() < 0.05 && v[5] > 3.0);
+}
+
+#[test]
+fn produced_counts_per_face() {
+    let mut s = session();
+    ok(
+        &mut s,
+        "model domain extent 0 0.1 0 0.1 0 0.1 condition destroy periodic destroy\n\
+         ball create position (0.09,0.05,0.05) radius 0.004\n\
+         ball create position (0.05,0.05,0.012) radius 0.004\n\
+         ball create position (0.05,0.05,0.05) radius 0.004\n\
+         model timestep fix 1e-4",
+    );
+    let r = s
+        .run_rhai(
+            "t.rhai",
+            "let ids = ids(); let a = ball(ids[0]); a.vel = vec3(0.5, 0.0, 0.0); let b = ball(ids[1]); b.vel = vec3(0.0, 0.0, -0.5);
+             let c = ball(ids[2]); c.vel = vec3(0.0, 0.5, 0.0);
+             cycle(400);
+             import \"measure\" as ms; let p = ms::produced_report();
+             [p[\"x-low\"], p[\"x-high\"], p[\"y-low\"], p[\"y-high\"], p[\"z-low\"], p[\"z-high\"], p.total, ball_count()]",
+        )
+        .unwrap()
+        .cast::<rhai::Array>();
+    let v: Vec<i64> = r.iter().map(|x| x.as_int().unwrap()).collect();
+    println!("produced per face x-,x+,y-,y+,z-,z+, total, left: {v:?}");
+    // 0.02 m at 0.5 m/s in 0.04 s: the first two cross a destroy face, the third wraps in y.
+    assert_eq!(v, vec![0, 1, 0, 0, 1, 0, 2, 1]);
+    assert_eq!(s.model().world.domain.produced, [0, 1, 0, 0, 1, 0]);
 }

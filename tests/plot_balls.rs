@@ -17,7 +17,12 @@ const KN: f64 = 1e6;
 /// lone ball, all in the plane y = 0.
 fn known_pack() -> World {
     let mut w = World::new();
-    let mat = Material { kn: KN, ks: KN, friction: 0.5, ..Material::default() };
+    let mat = Material {
+        kn: KN,
+        ks: KN,
+        friction: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     let mut x = 0.0;
     for un in [1e-4, 2e-4, 4e-4] {
@@ -52,7 +57,12 @@ fn known_pack_pixels_colours_and_force_widths() {
     let s = mean_stress(&w);
     let expected = [stress_of_pair(1e-4), stress_of_pair(2e-4), stress_of_pair(4e-4)];
     for k in 0..3 {
-        assert!((s[2 * k] - expected[k]).abs() < 1e-9 * expected[k], "pair {k}: {} vs {}", s[2 * k], expected[k]);
+        assert!(
+            (s[2 * k] - expected[k]).abs() < 1e-9 * expected[k],
+            "pair {k}: {} vs {}",
+            s[2 * k],
+            expected[k]
+        );
         assert_eq!(s[2 * k].to_bits(), s[2 * k + 1].to_bits());
     }
     assert_eq!(s[6], 0.0);
@@ -87,9 +97,17 @@ fn known_pack_pixels_colours_and_force_widths() {
         // horizontal bar).
         let t = ((s[i] - scale.lo) / (scale.hi - scale.lo)) as f32;
         let on_bar = if bar.h >= bar.w {
-            px(&img, bar.x + 0.5 * bar.w, (bar.y + bar.h * (1.0 - t)).clamp(bar.y + 2.0, bar.y + bar.h - 2.0))
+            px(
+                &img,
+                bar.x + 0.5 * bar.w,
+                (bar.y + bar.h * (1.0 - t)).clamp(bar.y + 2.0, bar.y + bar.h - 2.0),
+            )
         } else {
-            px(&img, (bar.x + bar.w * t).clamp(bar.x + 2.0, bar.x + bar.w - 2.0), bar.y + 0.5 * bar.h)
+            px(
+                &img,
+                (bar.x + bar.w * t).clamp(bar.x + 2.0, bar.x + bar.w - 2.0),
+                bar.y + 0.5 * bar.h,
+            )
         };
         assert!(close(on_bar, got, 8), "ball {i}: colour bar {on_bar:?} vs ball {got:?}");
         // Background just outside the ball's left edge (between the pairs) is not ball-coloured.
@@ -122,14 +140,23 @@ fn known_pack_pixels_colours_and_force_widths() {
     assert!((expect_w[2] - 12.0).abs() < 1e-3, "{expect_w:?}");
     assert!(widths[0] < widths[1] && widths[1] < widths[2], "widths {widths:?}");
     for k in 0..3 {
-        assert!((widths[k] - expect_w[k]).abs() <= 2.0, "line {k}: {} px, expected {} px", widths[k], expect_w[k]);
+        assert!(
+            (widths[k] - expect_w[k]).abs() <= 2.0,
+            "line {k}: {} px, expected {} px",
+            widths[k],
+            expect_w[k]
+        );
     }
 }
 
 #[test]
 fn svg_parses_and_has_every_ball() {
     let w = known_pack();
-    let opts = BallsOptions { forces: true, velocity: true, ..BallsOptions::default() };
+    let opts = BallsOptions {
+        forces: true,
+        velocity: true,
+        ..BallsOptions::default()
+    };
     let (bytes, frame) = render_balls(&w, &opts, Format::Svg).unwrap();
     let text = String::from_utf8(bytes).unwrap();
     let doc = roxmltree::Document::parse(&text).expect("well-formed SVG");
@@ -141,7 +168,11 @@ fn svg_parses_and_has_every_ball() {
     assert_eq!(circles, 7);
     let lines = doc.descendants().filter(|n| n.has_tag_name("line")).count();
     assert!(lines >= 3, "{lines} lines");
-    let texts: String = doc.descendants().filter(|n| n.has_tag_name("text")).filter_map(|n| n.text()).collect();
+    let texts: String = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("text"))
+        .filter_map(|n| n.text())
+        .collect();
     assert!(texts.contains("mean stress [kPa]"), "{texts}");
     assert!(texts.contains("step 0"), "{texts}");
 }
@@ -150,15 +181,31 @@ fn svg_parses_and_has_every_ball() {
 fn bad_options_are_clear_errors() {
     let w = known_pack();
     let dir = std::env::temp_dir();
-    let e = plot_balls(&w, &BallsOptions::default(), &dir.join("x.jpg")).unwrap_err().to_string();
+    let e = plot_balls(&w, &BallsOptions::default(), &dir.join("x.jpg"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("unknown picture format '.jpg'"), "{e}");
-    let e = plot_balls(&w, &BallsOptions { slice: Some((1.0, 0.0)), ..Default::default() }, &dir.join("x.png"))
-        .unwrap_err()
-        .to_string();
+    let e = plot_balls(
+        &w,
+        &BallsOptions {
+            slice: Some((1.0, 0.0)),
+            ..Default::default()
+        },
+        &dir.join("x.png"),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("slice"), "{e}");
-    let e = plot_balls(&w, &BallsOptions { color_by: ColorBy::Displacement, ..Default::default() }, &dir.join("x.png"))
-        .unwrap_err()
-        .to_string();
+    let e = plot_balls(
+        &w,
+        &BallsOptions {
+            color_by: ColorBy::Displacement,
+            ..Default::default()
+        },
+        &dir.join("x.png"),
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("plot reference"), "{e}");
     // An empty model still draws (axes, title).
     let (bytes, _) = render_balls(&World::new(), &BallsOptions::default(), Format::Png).unwrap();
@@ -168,13 +215,23 @@ fn bad_options_are_clear_errors() {
 /// A fracture-like slot: balls rained between two plates, a servo-controlled lid.
 pub fn settled_slot(nx: usize, ny: usize, nz: usize, steps: u64) -> World {
     let mut w = World::new();
-    let mat = Material { kn: 2e4, ks: 1e4, friction: 0.5, damp_normal: 0.2, ..Material::default() };
+    let mat = Material {
+        kn: 2e4,
+        ks: 1e4,
+        friction: 0.5,
+        damp_normal: 0.2,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
     let d = 0.008;
     let (lx, ly) = (nx as f64 * d, ny as f64 * d);
-    w.set_domain(vec3(0.0, 0.0, -0.01), vec3(lx, ly, nz as f64 * d * 1.6), [Condition::Stop, Condition::Periodic, Condition::Stop])
-        .unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, -0.01),
+        vec3(lx, ly, nz as f64 * d * 1.6),
+        [Condition::Stop, Condition::Periodic, Condition::Stop],
+    )
+    .unwrap();
     for (name, p, n) in [
         ("bottom", vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0)),
         ("left", vec3(0.0, 0.0, 0.0), vec3(1.0, 0.0, 0.0)),
@@ -218,12 +275,57 @@ fn settled_slot_renders_every_colouring() {
     let dir = gallery_dir();
     let view = View::XZ;
     for (name, opts) in [
-        ("stress-forces.png", BallsOptions { forces: true, view, ..Default::default() }),
-        ("stress-forces.svg", BallsOptions { forces: true, view, ..Default::default() }),
-        ("velocity.png", BallsOptions { color_by: ColorBy::Velocity, velocity: true, view, ..Default::default() }),
-        ("radius-xy.png", BallsOptions { color_by: ColorBy::Radius, view: View::XY, ..Default::default() }),
-        ("group-slice.png", BallsOptions { color_by: ColorBy::Group, slice: Some((0.0, 0.008)), view, ..Default::default() }),
-        ("stress-800px.png", BallsOptions { forces: true, width: 800, view, ..Default::default() }),
+        (
+            "stress-forces.png",
+            BallsOptions {
+                forces: true,
+                view,
+                ..Default::default()
+            },
+        ),
+        (
+            "stress-forces.svg",
+            BallsOptions {
+                forces: true,
+                view,
+                ..Default::default()
+            },
+        ),
+        (
+            "velocity.png",
+            BallsOptions {
+                color_by: ColorBy::Velocity,
+                velocity: true,
+                view,
+                ..Default::default()
+            },
+        ),
+        (
+            "radius-xy.png",
+            BallsOptions {
+                color_by: ColorBy::Radius,
+                view: View::XY,
+                ..Default::default()
+            },
+        ),
+        (
+            "group-slice.png",
+            BallsOptions {
+                color_by: ColorBy::Group,
+                slice: Some((0.0, 0.008)),
+                view,
+                ..Default::default()
+            },
+        ),
+        (
+            "stress-800px.png",
+            BallsOptions {
+                forces: true,
+                width: 800,
+                view,
+                ..Default::default()
+            },
+        ),
     ] {
         let f = plot_balls(&w, &opts, &dir.join(name)).unwrap();
         assert!(f.balls > 0);
@@ -235,37 +337,166 @@ fn settled_slot_renders_every_colouring() {
     println!("pictures in {}", dir.display());
 }
 
-/// Timing of a 100,000-ball picture (not a timed assertion: prints the numbers).
-/// `cargo test --release --test plot_balls -- --ignored --nocapture render_100k_timing`
+/// Leaving out hidden balls does not visibly change the picture: in a settled slot 3 balls
+/// thick and in a lattice 8 balls deep, under 1.5 % of the pixels differ by more than 24 of
+/// 255 (blends of anti-aliased rims), under 0.01 % by more than 128 (thick force lines between
+/// two hidden balls poking out at a pinch), and the mean difference is under 1 of 255.
 #[test]
-#[ignore]
-fn render_100k_timing() {
+fn culling_hidden_balls_keeps_the_picture() {
+    // A settled slot 3 balls thick (little hidden), and a lattice 8 balls deep (most hidden).
+    let slot = settled_slot(40, 3, 14, 6000);
+    let lattice = lattice(40, 8, 40);
+    for (name, w, hides) in [("slot", &slot, false), ("lattice", &lattice, true)] {
+        let opts = BallsOptions {
+            forces: true,
+            view: View::XZ,
+            ..Default::default()
+        };
+        let (culled, fc) = render_balls(w, &opts, Format::Png).unwrap();
+        let (full, ff) = render_balls(
+            w,
+            &BallsOptions {
+                cull: false,
+                ..opts.clone()
+            },
+            Format::Png,
+        )
+        .unwrap();
+        assert_eq!((fc.width, fc.height, fc.balls), (ff.width, ff.height, ff.balls));
+        if hides {
+            assert!(
+                4 * fc.contacts < 3 * ff.contacts,
+                "{name}: {} of {} contact lines drawn",
+                fc.contacts,
+                ff.contacts
+            );
+        }
+        std::fs::write(gallery_dir().join(format!("cull-{name}.png")), &culled).unwrap();
+        std::fs::write(gallery_dir().join(format!("nocull-{name}.png")), &full).unwrap();
+        let (a, b) = (Pixmap::decode_png(&culled).unwrap(), Pixmap::decode_png(&full).unwrap());
+        // Largest channel difference of each pixel.
+        let diff: Vec<i32> = a
+            .pixels()
+            .iter()
+            .zip(b.pixels())
+            .map(|(p, q)| {
+                let d = |x: u8, y: u8| (x as i32 - y as i32).abs();
+                d(p.red(), q.red()).max(d(p.green(), q.green())).max(d(p.blue(), q.blue()))
+            })
+            .collect();
+        let n = diff.len() as f64;
+        let over = |t: i32| diff.iter().filter(|&&d| d > t).count() as f64 / n;
+        let mean = diff.iter().map(|&d| d as f64).sum::<f64>() / n;
+        println!(
+            "{name}: {} of {} contact lines drawn; pixels differing > 24: {:.3} %, > 128: {:.4} %, mean {mean:.3}",
+            fc.contacts,
+            ff.contacts,
+            100.0 * over(24),
+            100.0 * over(128)
+        );
+        assert!(
+            over(24) < 0.015 && over(128) < 1e-4 && mean < 1.0,
+            "{name}: the culled picture differs"
+        );
+    }
+}
+
+/// A cubic lattice of slightly overlapping balls (radius 0.95..1.05 of half the spacing) after
+/// one step, so that the contacts carry forces; random velocities.
+fn lattice(nx: usize, ny: usize, nz: usize) -> World {
     let mut w = World::new();
     let mut rng = Rng::new(5);
-    let (nx, ny, nz) = (100, 10, 100);
     let d = 0.002;
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
                 let r = 0.5 * d * rng.range(0.95, 1.05);
-                w.add_ball(vec3(i as f64 * d, j as f64 * d, k as f64 * d), r, 2650.0, 0).unwrap();
+                w.add_ball(vec3(i as f64 * d, j as f64 * d, k as f64 * d), r, 2650.0, 0)
+                    .unwrap();
             }
         }
     }
-    w.ensure_neighbors().unwrap();
+    w.set_contact_model(
+        LawKind::Linear,
+        Material {
+            kn: 1e4,
+            ks: 5e3,
+            ..Material::default()
+        },
+        None,
+    )
+    .unwrap();
+    w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
+    w.cycle(1, |_| false).unwrap();
+    for i in 0..w.balls.len() {
+        w.balls.vel[i] = vec3(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+    }
+    w
+}
+
+/// Timing of a 100,000-ball picture (not a timed assertion: prints the numbers).
+/// `cargo test --release --test plot_balls -- --ignored --nocapture render_100k_timing`
+#[test]
+#[ignore]
+fn render_100k_timing() {
+    let w = lattice(100, 10, 100);
     let t = std::time::Instant::now();
     let n_contacts = w.contacts().len();
-    println!("{} balls, {} contacts: contacts() {:.3} s", w.balls.len(), n_contacts, t.elapsed().as_secs_f64());
+    println!(
+        "{} balls, {} contacts: contacts() {:.3} s",
+        w.balls.len(),
+        n_contacts,
+        t.elapsed().as_secs_f64()
+    );
     let dir = gallery_dir();
     for (name, opts) in [
         ("big-stress.png", BallsOptions { ..Default::default() }),
-        ("big-stress-forces.png", BallsOptions { forces: true, ..Default::default() }),
-        ("big-velocity-arrows.png", BallsOptions { color_by: ColorBy::Velocity, velocity: true, ..Default::default() }),
-        ("big-slice-forces.png", BallsOptions { forces: true, slice: Some((0.0, 0.0045)), ..Default::default() }),
-        ("big-stress-forces.svg", BallsOptions { forces: true, ..Default::default() }),
+        (
+            "big-stress-forces.png",
+            BallsOptions {
+                forces: true,
+                ..Default::default()
+            },
+        ),
+        (
+            "big-velocity-arrows.png",
+            BallsOptions {
+                color_by: ColorBy::Velocity,
+                velocity: true,
+                ..Default::default()
+            },
+        ),
+        (
+            "big-slice-forces.png",
+            BallsOptions {
+                forces: true,
+                slice: Some((0.0, 0.0045)),
+                ..Default::default()
+            },
+        ),
+        (
+            "big-stress-forces-nocull.png",
+            BallsOptions {
+                forces: true,
+                cull: false,
+                ..Default::default()
+            },
+        ),
+        (
+            "big-stress-forces.svg",
+            BallsOptions {
+                forces: true,
+                ..Default::default()
+            },
+        ),
     ] {
         let t = std::time::Instant::now();
         let f = plot_balls(&w, &opts, &dir.join(name)).unwrap();
-        println!("{name}: {} balls, {} contacts drawn, {:.3} s", f.balls, f.contacts, t.elapsed().as_secs_f64());
+        println!(
+            "{name}: {} balls, {} contacts drawn, {:.3} s",
+            f.balls,
+            f.contacts,
+            t.elapsed().as_secs_f64()
+        );
     }
 }

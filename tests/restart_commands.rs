@@ -43,7 +43,10 @@ fn dir(tag: &str) -> PathBuf {
 
 fn ballast(d: &Path, file: &str, text: &str) {
     std::fs::write(d.join(file), text).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ballast"))
+    // BALLAST_TEST_BIN: a binary built with other features than the one cargo last linked
+    // at CARGO_BIN_EXE_ballast (a target directory shared between builds).
+    let bin = std::env::var("BALLAST_TEST_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_ballast").to_string());
+    let out = Command::new(bin)
         .args(["run", file])
         .current_dir(d)
         .env("BALLAST_PROGRESS", "off")
@@ -168,5 +171,58 @@ fn restore_brings_back_globals_functions_callbacks_and_a_bad_file_changes_nothin
     // Rhai save/restore.
     s.run_commands("t.dem", &format!("define\n  save(\"{}\");\n  count = 0;\n  restore(\"{}\");\nend", p("r.sav"), p("r.sav"))).unwrap();
     assert_eq!(s.eval("count").unwrap().as_int().unwrap(), 1000 / 7 + 1);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Bonds (parallel, with their force and moment history), a clump, a fluid grid and a servo:
+/// 100 + 300 steps equal 100, save, (300 steps), restore, 300 steps — the whole saved world
+/// agrees byte for byte.
+#[test]
+fn bonds_clumps_fluid_and_servo_restore_exactly() {
+    let d = dir("modules");
+    let p = |f: &str| d.join(f).to_string_lossy().into_owned();
+    let mut s = session();
+    s.run_commands(
+        "m.dem",
+        &format!(
+            r#"
+model new
+model seed 5
+model domain extent 0 0.04 0 0.04 0 0.08 condition stop stop stop
+contact model linear kn 1e4 ks 5e3 friction 0.5 damp-normal 0.2
+model gravity 0 0 -9.81
+wall create plane name floor position (0,0,0) normal (0,0,1)
+wall create plane name lid position (0,0,0.075) normal (0,0,-1)
+ball generate number 150 radius 0.002 0.0025 box 0 0.04 0 0.04 0 0.04
+ball attribute density 2650
+ball attribute damp 0.3
+model cycle 500
+contact parallel-bond kn 1e8 normal-strength 1e5 shear-strength 1e5 gap 0.001
+clump template name pair spheres 0 0 0 0.002 0.002 0 0 0.002
+clump create template pair position (0.02,0.02,0.06)
+fluid grid cells 4 4 8 viscosity 1e-3 density 1000 inlet z-low 500 outlet z-high 0
+wall servo name lid stress 50 velocity-max 0.05
+model cycle 100
+model save "{mid}"
+model cycle 300
+model save "{a}"
+model restore "{mid}"
+model cycle 300
+model save "{b}"
+"#,
+            mid = p("mid.sav"),
+            a = p("a.sav"),
+            b = p("b.sav")
+        ),
+    )
+    .unwrap();
+    let (a, b) = (save::load(&d.join("a.sav")).unwrap(), save::load(&d.join("b.sav")).unwrap());
+    assert_eq!(a.world.step, 900);
+    assert!(a.world.bonds.list.len() > 50, "{} bonds", a.world.bonds.list.len());
+    assert!(!a.world.clumps.is_empty(), "no clump");
+    assert!(a.world.fluid.is_some() && a.world.walls[1].servo.is_some());
+    assert_eq!(state_bits(&a), state_bits(&b));
+    let bytes = |f: &SaveFile| save::encode(&f.world, &Default::default()).unwrap();
+    assert!(bytes(&a) == bytes(&b), "the restored run's world differs");
     let _ = std::fs::remove_dir_all(&d);
 }

@@ -62,7 +62,7 @@ fn packing_slot_reaches_the_porosity_with_the_law() {
 #[test]
 fn consolidate_with_the_builtin_servo_and_normalized_forces() {
     let mut s = session();
-    rhai(&mut s, SLOT);
+    let _ = rhai(&mut s, SLOT);
     s.run_commands("t.dem", HERTZ).unwrap();
     let r = rhai(&mut s, &format!("import \"servo\" as sv; sv::consolidate(\"top\", \"bottom\", {CLOSURE:e}, 0.005)"));
     println!("{}\nconsolidate: {r:?}", s.take_output());
@@ -87,12 +87,14 @@ fn consolidate_with_the_builtin_servo_and_normalized_forces() {
 #[test]
 fn the_rhai_servo_reaches_closure_within_two_percent() {
     let mut s = session();
-    rhai(&mut s, SLOT);
+    let _ = rhai(&mut s, SLOT);
     s.run_commands("t.dem", HERTZ).unwrap();
     let t = std::time::Instant::now();
     let r = rhai(
         &mut s,
-        &format!("import \"servo\" as sv; sv::hold(\"top\", {CLOSURE:e}, #{{gain: 0.5, vmax: 0.5, tol: 0.002, ratio: 1e-4, cycles: 30000}})"),
+        &format!(
+            "import \"servo\" as sv; sv::hold(\"top\", {CLOSURE:e}, #{{gain: 0.5, vmax: 0.5, tol: 0.002, ratio: 1e-4, cycles: 30000}})"
+        ),
     );
     println!("Rhai servo: {r:?} ({:.1} s)", t.elapsed().as_secs_f64());
     assert!(r.clone().cast::<rhai::Map>()["converged"].as_bool().unwrap(), "{r:?}");
@@ -101,4 +103,47 @@ fn the_rhai_servo_reaches_closure_within_two_percent() {
     // The bottom wall (fixed) carries the same load.
     let bottom = rhai(&mut s, "wall(\"bottom\").stress").as_float().unwrap();
     assert!((bottom / CLOSURE - 1.0).abs() < 0.02, "{bottom}");
+}
+
+#[test]
+fn bad_stdlib_input_is_a_clear_error_and_changes_nothing() {
+    let mut s = session();
+    let fp = |s: &Session| {
+        let m = s.model();
+        let w = &m.world;
+        format!(
+            "{:?}|{:?}|{}|{:?}|{:?}",
+            w.balls.pos,
+            w.walls.iter().map(|w| (&w.name, w.point, &w.servo)).collect::<Vec<_>>(),
+            w.domain.bounded,
+            w.rng,
+            w.step
+        )
+    };
+    let before = fp(&s);
+    let slot = |extra: &str| {
+        format!(
+            "import \"packing\" as pk; let o = #{{ length: 4.0e-3, depth: 3.0e-3, width: 3.2e-3, mean: 0.292e-3, cv: 0.1, porosity: 0.4 }}; o.{extra}; pk::slot(o)"
+        )
+    };
+    for (text, expect) in [
+        (slot("porosity = 1.2"), "porosity must be in (0, 1)"),
+        (slot("porosity = 0.0"), "porosity must be in (0, 1)"),
+        (slot("width = 0.5e-3"), "smaller than a ball"),
+        (slot("mean = -1.0"), "mean must be > 0"),
+        ("import \"servo\" as sv; sv::consolidate(\"top\", \"\", -1e6, 0.01)".to_string(), "closure stress must be > 0"),
+        ("servo(\"nope\", 1e6, #{})".to_string(), "nope"),
+        ("import \"measure\" as ms; ms::normalized_forces(0.0)".to_string(), "closure stress must be > 0"),
+    ] {
+        let e = s.run_rhai("t.rhai", &text).expect_err(&text).to_string();
+        println!("{text}\n  -> {e}");
+        assert!(e.contains(expect), "{text}: {e}");
+        assert_eq!(fp(&s), before, "{text}");
+    }
+    // A servo on an existing wall with a negative stress.
+    s.run_commands("t.dem", "model domain extent 0 1 0 1 0 1\nwall create name top position (0,0,1) normal (0,0,-1)").unwrap();
+    let before = fp(&s);
+    let e = s.run_rhai("t.rhai", "servo(\"top\", -5.0, #{})").unwrap_err().to_string();
+    assert!(e.contains("stress"), "{e}");
+    assert_eq!(fp(&s), before);
 }

@@ -15,7 +15,7 @@ fn session(dirs: Vec<std::path::PathBuf>) -> Session {
 #[test]
 fn known_values() {
     let mut s = session(vec![]);
-    s.run_rhai("t.rhai", "import \"units\" as u;").unwrap();
+    let _ = s.run_rhai("t.rhai", "import \"units\" as u;").unwrap();
     let lbf = 0.45359237 * 9.80665;
     for (expr, want) in [
         ("u::inch(1.0)", 0.0254),
@@ -52,7 +52,7 @@ fn known_values() {
 #[test]
 fn round_trips() {
     let mut s = session(vec![]);
-    s.run_rhai("t.rhai", "import \"units\" as u;").unwrap();
+    let _ = s.run_rhai("t.rhai", "import \"units\" as u;").unwrap();
     for name in [
         "inch", "ft", "mm", "micron", "lb", "lbf", "psi", "kpsi", "bar", "mpa", "gpa", "psi_per_ft", "g_per_cc", "ppg",
         "lb_per_ft3", "cp", "md", "darcy", "gallon", "bbl", "bbl_per_min", "deg",

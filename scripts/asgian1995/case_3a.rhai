@@ -6,7 +6,8 @@
 //   ballast run scripts/asgian1995/case_3a.rhai --threads 1 [--set seed=2] [--set out=DIR]
 //                                                [--set quick=true] [--set max_windows=N]
 //                                                [--set params="name=value,..."]
-// Results: OUT/results.json, OUT/history.csv, OUT/*.png (OUT = out/asgian1995/3a/seedN).
+// Results: OUT/results.json, OUT/history.csv, OUT/*.png (OUT = out/asgian1995/3a/seedN at the
+// repository root; with quick=true under the system's temporary folder).
 import "units" as u;
 import "flowback" as fb;
 
@@ -20,10 +21,11 @@ p.gradient = u::psi_per_ft(150.0);
 p.paper = #{ grains: 1826, verdict: "unstable" };
 
 // Options from the command line (--set NAME=VALUE).
-let opts = #{ seed: 1, out: "out/asgian1995/3a/seed1" };
-if is_def_var("seed") { opts.seed = seed; opts.out = `out/asgian1995/3a/seed${seed}`; }
+let quick = is_def_var("quick") && quick;   // the reduced slot (CI; see flowback::apply)
+let opts = #{ seed: 1, quick: quick };
+if is_def_var("seed") { opts.seed = seed; }
+opts.out = fb::out_dir("asgian1995", `3a/seed${opts.seed}`, quick);
 if is_def_var("out") { opts.out = out; }
-if is_def_var("quick") { opts.quick = quick; }
 if is_def_var("max_windows") { opts.max_windows = max_windows; }
 if is_def_var("pictures") { opts.pictures = pictures; }
 if is_def_var("params") { opts = fb::parse_opts(params, opts); }   // any parameter: --set params="damp_flow=0.3,window=10000"

@@ -7,7 +7,8 @@
 //   ballast run scripts/asgian1995/case_3c.rhai --threads 1 [--set seed=2] [--set out=DIR]
 //                                                [--set quick=true] [--set max_windows=N]
 //                                                [--set params="name=value,..."]
-// Results: OUT/results.json, OUT/history.csv, OUT/*.png (OUT = out/asgian1995/3c/seedN).
+// Results: OUT/results.json, OUT/history.csv, OUT/*.png (OUT = out/asgian1995/3c/seedN at the
+// repository root; with quick=true under the system's temporary folder).
 import "units" as u;
 import "flowback" as fb;
 
@@ -21,10 +22,11 @@ p.gradient = u::psi_per_ft(75.0);
 p.paper = #{ grains: 1826, verdict: "stable", mean_force_lbf: 0.478, drag_lbf: 7.9e-5 };
 
 // Options from the command line (--set NAME=VALUE).
-let opts = #{ seed: 1, out: "out/asgian1995/3c/seed1" };
-if is_def_var("seed") { opts.seed = seed; opts.out = `out/asgian1995/3c/seed${seed}`; }
+let quick = is_def_var("quick") && quick;   // the reduced slot (CI; see flowback::apply)
+let opts = #{ seed: 1, quick: quick };
+if is_def_var("seed") { opts.seed = seed; }
+opts.out = fb::out_dir("asgian1995", `3c/seed${opts.seed}`, quick);
 if is_def_var("out") { opts.out = out; }
-if is_def_var("quick") { opts.quick = quick; }
 if is_def_var("max_windows") { opts.max_windows = max_windows; }
 if is_def_var("pictures") { opts.pictures = pictures; }
 if is_def_var("params") { opts = fb::parse_opts(params, opts); }   // any parameter: --set params="damp_flow=0.3,window=10000"

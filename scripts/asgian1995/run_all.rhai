@@ -9,8 +9,11 @@
 //       [--set canon=false]        skip the Canon sweep (its last results are still reported)
 //       [--set params="k=v,..."]   any flowback parameter for every case (see stdlib/flowback.rhai)
 //       [--set report_only=true]   only rewrite docs/flowback.md from the results on disk
-//       [--set quick=true]         reduced slots (CI-sized; the report is then not the study)
+//       [--set quick=true]         reduced slots, one seed, no Canon sweep (CI-sized; the
+//                                  report then goes to TMP/ballast-quick/asgian1995/flowback.md)
 //
+// Paths are taken from the repository root whether it runs from there or from this folder.
+
 // Outputs: out/asgian1995/CASE/seedN/ (results.json, history.csv, pictures), out/canon2003/,
 // docs/flowback.md and its pictures in docs/flowback/ (from the template
 // scripts/asgian1995/flowback.md.in).
@@ -22,15 +25,21 @@ fn join(a, sep) { let t = ""; for i in 0..a.len() { if i > 0 { t += sep; } t += 
 
 let all_cases = ["1", "2", "3", "3a", "3b", "3c", "4", "5"];
 let cases = if is_def_var("cases") { `${cases}`.split(",") } else { all_cases };
-let seeds = if is_def_var("seeds") { seeds } else { 3 };
-let parallel = if is_def_var("parallel") { parallel } else { cpu_count() };
-let do_canon = if is_def_var("canon") { canon } else { true };
-let report_only = is_def_var("report_only") && report_only;
 let quick = is_def_var("quick") && quick;
+let seeds = if is_def_var("seeds") { seeds } else if quick { 1 } else { 3 };
+let parallel = if is_def_var("parallel") { parallel } else { cpu_count() };
+let do_canon = if is_def_var("canon") { canon } else { !quick };
+let report_only = is_def_var("report_only") && report_only;
 let extra = if is_def_var("params") { params } else { "" };
 let lib = if is_def_var("lib") { ["--lib", lib] } else { [] };
-let root = "out/asgian1995";
-let docs = if is_def_var("docs") { docs } else { "docs/flowback.md" };
+let top = fb::repo_root();
+let root = fb::out_dir("asgian1995", "", quick);
+root = root.sub_string(0, root.len() - 1);
+let canon_root = fb::out_dir("canon2003", "", quick);
+canon_root = canon_root.sub_string(0, canon_root.len() - 1);
+let docs = if is_def_var("docs") { docs } else if quick { `${root}/flowback.md` } else { `${top}docs/flowback.md` };
+// The report's figures live beside it, in FOLDER/flowback/ (linked relatively).
+let figdir = docs.sub_string(0, docs.len() - 3);
 
 // Longest cases first, so the pool stays busy (cases 1, 4, 5 have the most grains).
 let order = ["1", "4", "5", "2", "3", "3a", "3b", "3c"];
@@ -39,7 +48,7 @@ for c in order {
     if !cases.contains(c) { continue; }
     for s in 1..=seeds {
         let dir = `${root}/${c}/seed${s}`;
-        let args = ["run"] + lib + [`scripts/asgian1995/case_${c}.rhai`, "--threads", "1",
+        let args = ["run"] + lib + [fb::locate(`scripts/asgian1995/case_${c}.rhai`), "--threads", "1",
                     "--set", `seed=${s}`, "--set", `out=${dir}`];
         if quick { args += ["--set", "quick=true"]; }
         if extra != "" { args += ["--set", `params=${extra}`]; }
@@ -47,10 +56,10 @@ for c in order {
     }
 }
 if do_canon && !report_only {
-    let args = ["run"] + lib + ["scripts/canon2003/sweep.rhai", "--set", "parallel=1"];
+    let args = ["run"] + lib + [fb::locate("scripts/canon2003/sweep.rhai"), "--set", "parallel=1"];
     if quick { args += ["--set", "quick=true"]; }
     if lib.len() > 0 { args += ["--set", `lib=${lib[1]}`]; }
-    jobs.push(#{ args: args, log: "out/canon2003/sweep.log", dir: "out/canon2003", case_id: "canon", seed: 0 });
+    jobs.push(#{ args: args, log: `${canon_root}/sweep.log`, dir: canon_root, case_id: "canon", seed: 0 });
 }
 
 let t0 = timestamp();
@@ -62,6 +71,16 @@ if report_only {
     done = run_jobs(jobs, parallel);
 }
 let wall_seconds = t0.elapsed;
+// The study's own wall time and command survive a later `report_only` rewrite.
+let cmd = `ballast run scripts/asgian1995/run_all.rhai --set seeds=${seeds}${if extra != "" { " --set params=\"" + extra + "\"" } else { "" }}${if quick { " --set quick=true" } else { "" }}`;
+if report_only {
+    if file_exists(`${root}/study.json`) {
+        let st = fb::load(`${root}/study.json`);
+        wall_seconds = st.wall_seconds; parallel = st.parallel; cmd = st.command;
+    }
+} else {
+    write_text(`${root}/study.json`, #{ wall_seconds: wall_seconds, parallel: parallel, command: cmd }.to_json());
+}
 
 // ---------------------------------------------------------------------------------------------
 // Collect.
@@ -145,7 +164,6 @@ if "3c" in by_case {
 }
 
 // Figures: seed 1 of each case, copied next to the report, and the production curves.
-let figdir = "docs/flowback";
 let figures = "";
 let curves = [];
 let ccurves = [];
@@ -176,12 +194,12 @@ if curves.len() > 0 {
 
 // Canon et al. (2003).
 let canon_text = "The Canon sweep has not been run yet (`ballast run scripts/canon2003/sweep.rhai`).\n";
-if file_exists("out/canon2003/summary.json") {
-    let s = fb::load("out/canon2003/summary.json");
-    copy_file("out/canon2003/canon_forces.png", `${figdir}/canon_forces.png`);
-    if file_exists("out/canon2003/canon_mean.png") { copy_file("out/canon2003/canon_mean.png", `${figdir}/canon_mean.png`); }
+if file_exists(`${canon_root}/summary.json`) {
+    let s = fb::load(`${canon_root}/summary.json`);
+    copy_file(`${canon_root}/canon_forces.png`, `${figdir}/canon_forces.png`);
+    if file_exists(`${canon_root}/canon_mean.png`) { copy_file(`${canon_root}/canon_mean.png`, `${figdir}/canon_mean.png`); }
     for w in [3.0, 7.0, 20.0] {
-        let pic = `out/canon2003/W${w}/seed1/stress.png`;
+        let pic = `${canon_root}/W${w}/seed1/stress.png`;
         if file_exists(pic) { copy_file(pic, `${figdir}/canon_W${w}.png`); }
     }
     canon_text = `| W_r (achieved, mean of ${s.seeds} seeds) | mean F / (sigma_c d^2) | max F / (sigma_c d^2) |${NL}|---|---|---|${NL}`;
@@ -203,8 +221,7 @@ if file_exists("out/canon2003/summary.json") {
     canon_text += `${NL}Reading (computed by the driver): at W_r = ${fb::fmt(s.widths[i3], 3)} the mean normalized force is ${fb::fmt(r_mean, 3)} times the value at W_r = ${fb::fmt(s.widths[i7], 3)} and the maximum ${fb::fmt(r_max, 3)} times (Canon: larger at 3 than at 7 — ${ok(r_mean > 1.0)} for the mean, ${ok(r_max > 1.0)} for the max); from W_r = 7 to 20 the mean varies by ${fb::fmt(100.0 * lev, 3)} % and the max by ${fb::fmt(100.0 * mlev, 3)} % (level within 20 %: ${ok(lev <= 0.2)} for the mean, ${ok(mlev <= 0.2)} for the max).${NL}`;
 }
 
-let cmd = `ballast run scripts/asgian1995/run_all.rhai --set seeds=${seeds}${if extra != "" { " --set params=\"" + extra + "\"" } else { "" }}${if quick { " --set quick=true" } else { "" }}`;
-let template = read_text("scripts/asgian1995/flowback.md.in");
+let template = read_text(fb::locate("scripts/asgian1995/flowback.md.in"));
 let text = template;
 text.replace("{{TABLE}}", table);
 text.replace("{{TRENDS}}", trends);

@@ -4,22 +4,23 @@
 // writes out/canon2003/summary.json, summary.csv and canon_forces.png.
 //
 //   ballast run scripts/canon2003/sweep.rhai [--set seeds=2] [--set parallel=2] [--set quick=true]
+// (quick: slots 8 x 4 d_p, one seed, no pictures, written under the system's temporary folder)
 import "flowback" as fb;
 
 let widths = [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 14.0, 20.0];
-let seeds = if is_def_var("seeds") { seeds } else { 2 };
-let parallel = if is_def_var("parallel") { parallel } else { cpu_count() };
 let quick = is_def_var("quick") && quick;
-let root = if is_def_var("out") { out } else { "out/canon2003" };
+let seeds = if is_def_var("seeds") { seeds } else if quick { 1 } else { 2 };
+let parallel = if is_def_var("parallel") { parallel } else { cpu_count() };
+let root = if is_def_var("out") { out } else { let r = fb::out_dir("canon2003", "", quick); r.sub_string(0, r.len() - 1) };
 let lib = if is_def_var("lib") { ["--lib", lib] } else { [] };
 
 let jobs = [];
 for w in widths {
     for s in 1..=seeds {
         let dir = `${root}/W${w}/seed${s}`;
-        let args = ["run"] + lib + ["scripts/canon2003/width.rhai", "--threads", "1",
+        let args = ["run"] + lib + [fb::locate("scripts/canon2003/width.rhai"), "--threads", "1",
                     "--set", `w_ratio=${w}`, "--set", `seed=${s}`, "--set", `out=${dir}`];
-        if quick { args += ["--set", "params=l_ratio=8.0,y_ratio=4.0,pictures=false"]; }
+        if quick { args += ["--set", "quick=true"]; }
         jobs.push(#{ args: args, log: `${dir}/run.log`, dir: dir, w: w, seed: s });
     }
 }

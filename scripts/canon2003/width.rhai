@@ -21,8 +21,9 @@ let opts = #{ w_ratio: 7.0, seed: 1 };
 if is_def_var("w_ratio") { opts.w_ratio = w_ratio; }
 if is_def_var("seed") { opts.seed = seed; }
 opts.label = `W${opts.w_ratio}`;
-opts.out = `out/canon2003/W${opts.w_ratio}/seed${opts.seed}`;
+let quick = is_def_var("quick") && quick;
+opts.out = fb::out_dir("canon2003", `W${opts.w_ratio}/seed${opts.seed}`, quick);
 if is_def_var("out") { opts.out = out; }
-if is_def_var("quick") { opts.quick = quick; }
+if quick { opts = fb::parse_opts("l_ratio=8.0,y_ratio=4.0,pictures=false", opts); }
 if is_def_var("params") { opts = fb::parse_opts(params, opts); }
 let r = fb::canon(fb::apply(p, opts));

@@ -18,7 +18,7 @@ usage:
   ballast [--journal FILE] [--lib DIR] [--threads N]      the interactive REPL
   ballast run FILE... [--threads N] [--set NAME=VALUE]... [--lib DIR]... [--max-seconds S]
                                                           run command files (.dem) and Rhai files (.rhai), in order, in one model
-  ballast check FILE...                                   parse and resolve without running
+  ballast check FILE... [--lib DIR]...                    parse, compile and resolve imports without running
   ballast help [TOPIC]                                    help on commands (`help ball generate`), `help rhai`, `help globals`
   ballast bench settle|script|fluid|pack [OPTIONS]             benchmark workloads
   ballast --version";
@@ -150,43 +150,69 @@ pub fn run(args: &[String]) -> i32 {
 }
 
 /// Checks one file without running it: the commands are parsed (substitutions stand for any
-/// value), the Rhai of `define` blocks and `.rhai` files is compiled. Returns the errors.
-pub fn check_file(path: &std::path::Path) -> Result<(), String> {
+/// value), the Rhai of `define` blocks and `.rhai` files is compiled and its `import`s are
+/// resolved (`lib_dirs`, `BALLAST_LIB`, the stdlib). Returns the rendered error.
+pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), String> {
     let name = path.to_string_lossy().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("error: cannot read '{name}': {e}"))?;
-    let engine = rhai::Engine::new();
-    let rhai_err = |e: rhai::ParseError, first_line: usize, lines: &[&str]| -> String {
-        let pos = e.position();
-        let line = first_line + pos.line().unwrap_or(1) - 1;
-        let col = pos.position().unwrap_or(1);
-        let src = lines.get(line - 1).copied().unwrap_or("");
-        crate::lang::LangError::new(&name, crate::lang::Span::new(line, col, 1), src, format!("syntax error: {}", e.err_type()))
-            .to_string()
-    };
+    // A session's engine knows every ballast function, which a module's top level may call.
+    let session = Session::new(SessionOptions { lib_dirs: lib_dirs.to_vec(), capture: true });
     let lines: Vec<&str> = text.split('\n').map(|l| l.trim_end_matches('\r')).collect();
+    let compile = |source: &str, first_line: usize| -> Result<(), String> {
+        let e = match session.engine().compile_into_self_contained(&rhai::Scope::new(), source) {
+            Ok(_) => return Ok(()),
+            Err(e) => e,
+        };
+        let pos = e.position();
+        let (mut line, mut col) = (first_line + pos.line().unwrap_or(1) - 1, pos.position().unwrap_or(1));
+        let message = crate::script::rhai_message_nopos(&e);
+        // Resolving the imports gives errors without a position: point at the `import` whose
+        // module the message names.
+        if pos.is_none() {
+            let hit = source.split('\n').enumerate().find_map(|(i, l)| {
+                let at = l.find("import")?;
+                let q = at + l[at..].find('"')?;
+                let len = l[q + 1..].find('"')?;
+                let m = &l[q + 1..q + 1 + len];
+                (message.contains(&format!("\"{m}\"")) || message.contains(&format!("{m}.rhai"))).then(|| (i, l[..q].chars().count() + 1))
+            });
+            if let Some((i, c)) = hit {
+                (line, col) = (first_line + i, c);
+            }
+        }
+        let src = lines.get(line - 1).copied().unwrap_or("");
+        Err(crate::lang::LangError::new(&name, crate::lang::Span::new(line, col, 1), src, message).to_string())
+    };
     if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("rhai")) {
-        return engine.compile(&text).map(|_| ()).map_err(|e| rhai_err(e, 1, &lines));
+        return compile(&text, 1);
     }
     let script = lex(&name, &text).map_err(|e| e.to_string())?;
     crate::lang::check_script(&script).map_err(|e| e.to_string())?;
     for item in &script.items {
         if let Item::Define(b) = item {
-            engine.compile(&b.source).map_err(|e| rhai_err(e, b.first_line, &lines))?;
+            compile(&b.source, b.first_line)?;
         }
     }
     Ok(())
 }
 
-/// `ballast check`.
+/// `ballast check FILE... [--lib DIR]...`.
 pub fn check(args: &[String]) -> i32 {
-    if args.is_empty() {
-        eprintln!("error: `ballast check` needs a file\n{USAGE}");
-        return 2;
-    }
+    let o = match parse_run_args(args) {
+        Ok(o) if !o.files.is_empty() => o,
+        Ok(_) => {
+            eprintln!("error: `ballast check` needs a file\n{USAGE}");
+            return 2;
+        }
+        Err(e) => {
+            eprintln!("error: {e}\n{USAGE}");
+            return 2;
+        }
+    };
     let mut code = 0;
-    for a in args {
-        match check_file(std::path::Path::new(a)) {
-            Ok(()) => println!("{a}: ok"),
+    for f in &o.files {
+        match check_file(f, &o.lib_dirs) {
+            Ok(()) => println!("{}: ok", f.display()),
             Err(e) => {
                 eprintln!("{e}");
                 code = 2;

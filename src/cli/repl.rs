@@ -239,11 +239,20 @@ impl Repl {
         v
     }
 
-    fn journal(&mut self, text: &str, ok: bool, is_cmd: bool, err: &str) {
+    /// Appends one input: commands as typed, Rhai inside `define ... end`, the value shown
+    /// (if any) as a `; => VALUE` comment (a replay does not echo values), a failed input
+    /// commented out below its error.
+    fn journal(&mut self, text: &str, ok: bool, is_cmd: bool, err: &str, shown: Option<&str>) {
         let Some(f) = self.journal.as_mut() else { return };
         let body = if is_cmd { text.to_string() } else { format!("define\n{text}\nend") };
         let _ = if ok {
-            writeln!(f, "{body}")
+            let mut s = format!("{body}\n");
+            if let Some(v) = shown {
+                for l in v.lines() {
+                    s.push_str(&format!("; => {l}\n"));
+                }
+            }
+            write!(f, "{s}")
         } else {
             let mut s = String::new();
             for l in err.lines().take(1) {
@@ -278,12 +287,12 @@ impl Repl {
         };
         match r {
             Ok(v) => {
-                self.journal(text, true, is_cmd, "");
+                self.journal(text, true, is_cmd, "", v.as_deref());
                 Outcome::Ok(v)
             }
             Err(e) => {
                 let s = e.to_string();
-                self.journal(text, false, is_cmd, &s);
+                self.journal(text, false, is_cmd, &s, None);
                 Outcome::Error(s)
             }
         }

@@ -532,10 +532,52 @@ impl BondSet {
         before - self.list.len()
     }
 
+    /// Every bond record as a segment between the two centres (the other ball's periodic image
+    /// across a periodic boundary), for VTK export and pictures, which draw broken bonds
+    /// differently from intact ones.
+    pub fn segments(&self, balls: &Balls, domain: &super::domain::Domain) -> Vec<BondSegment> {
+        let periodic = domain.periodic_lengths();
+        self.list
+            .iter()
+            .map(|bd| {
+                let (a, b) = (bd.a as usize, bd.b as usize);
+                let d = domain.separation(&balls.pos[a], &balls.pos[b], &periodic);
+                BondSegment {
+                    from: balls.pos[a],
+                    to: balls.pos[a] - d,
+                    ball1: balls.id[a],
+                    ball2: balls.id[b],
+                    kind: bd.kind,
+                    broken: bd.broken,
+                    broken_step: bd.broken_step,
+                }
+            })
+            .collect()
+    }
+
     /// Break-event count since event index `since` (for callbacks polling between steps).
     pub fn events_since(&self, since: usize) -> &[BreakEvent] {
         &self.events[since.min(self.events.len())..]
     }
+}
+
+/// A bond as drawn: see [`BondSet::segments`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BondSegment {
+    /// Centre of the first ball, m.
+    pub from: Vec3,
+    /// Centre of the second ball (its periodic image nearest the first), m.
+    pub to: Vec3,
+    /// Stable id of the first ball.
+    pub ball1: u32,
+    /// Stable id of the second ball.
+    pub ball2: u32,
+    /// Bond kind.
+    pub kind: BondKind,
+    /// `None` while intact; how it broke otherwise.
+    pub broken: Option<BreakMode>,
+    /// Step at which it broke (0 while intact).
+    pub broken_step: u64,
 }
 
 /// Which pairs an install bonds.

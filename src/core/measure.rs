@@ -725,11 +725,12 @@ impl World {
     }
 
     /// One number of a measurement region, for histories and scripts: `porosity`,
-    /// `coordination`, `stress-xx|yy|zz|xy|xz|yz|yx|zx|zy`, `stress-mean` (Pa, compression
-    /// positive), `balls`, `contacts`.
-    pub fn measure_quantity(&mut self, name: &str, what: &str) -> CoreResult<Real> {
+    /// `coordination`, `stress-xx|yy|zz|xy|xz|yz|yx|zx|zy`, `stress-mean` (or `pressure`; Pa,
+    /// compression positive), `balls`, `contacts`. Reads the contact lists as they are (current
+    /// during and after cycling; [`World::measure`] brings them up to date first), computing
+    /// only what is asked.
+    pub fn measure_quantity(&self, name: &str, what: &str) -> CoreResult<Real> {
         let w = what.to_ascii_lowercase();
-        let known = ["porosity", "coordination", "stress-mean", "balls", "contacts"];
         let comp = w.strip_prefix("stress-").and_then(|c| {
             let ax = |ch: char| "xyz".find(ch);
             let cs: Vec<char> = c.chars().collect();
@@ -739,25 +740,27 @@ impl World {
                 None
             }
         });
+        let known = ["porosity", "coordination", "stress-mean", "pressure", "balls", "contacts"];
         if !known.contains(&w.as_str()) && comp.is_none() {
             return Err(CoreError::invalid(
                 "quantity",
                 format!("unknown measurement '{what}' (porosity, coordination, stress-xx ... stress-zz, stress-mean, balls, contacts)"),
             ));
         }
+        let i = self
+            .measure_index(name)
+            .ok_or_else(|| CoreError::NotFound { kind: "measurement region", name: name.to_string() })?;
+        let region = &self.measures[i].region;
         if w == "porosity" {
-            let i = self
-                .measure_index(name)
-                .ok_or_else(|| CoreError::NotFound { kind: "measurement region", name: name.to_string() })?;
-            return self.porosity(&self.measures[i].region.clone());
+            return Ok(porosity(self, region));
         }
-        let m = self.measure(name)?;
+        let contacts = self.contacts();
         Ok(match (w.as_str(), comp) {
-            (_, Some((i, j))) => m.stress[i][j],
-            ("coordination", _) => m.coordination,
-            ("stress-mean", _) => mean_stress(&m.stress),
-            ("balls", _) => m.balls as Real,
-            _ => m.contacts as Real,
+            (_, Some((i, j))) => average_stress(self, region, &contacts).0[i][j],
+            ("stress-mean" | "pressure", _) => mean_stress(&average_stress(self, region, &contacts).0),
+            ("coordination", _) => coordination(self, region, &contacts).0,
+            ("balls", _) => coordination(self, region, &contacts).1 as Real,
+            _ => average_stress(self, region, &contacts).1 as Real,
         })
     }
 
@@ -794,9 +797,9 @@ mod tests {
         assert!((face / full - 0.5).abs() < 1e-12, "{}", face / full);
         assert!((edge / full - 0.25).abs() < 1e-10, "{}", edge / full);
         assert!((corner / full - 0.125).abs() < 1e-10, "{}", corner / full);
-        // Box inside the ball: its own volume.
+        // Box inside the ball (corner at 0.71 < r): its own volume, 1.0 x 0.8 x 0.6.
         let inner = sphere_box_volume(&c, r, &vec3(-0.5, -0.4, -0.3), &vec3(0.5, 0.4, 0.3));
-        assert!((inner - 0.24).abs() < 1e-10, "{inner}");
+        assert!((inner - 0.48).abs() < 1e-10, "{inner}");
         // Thin slab through the centre: cylinder-like, compare with the cap formula.
         let slab = sphere_box_volume(&c, r, &vec3(-big, -big, -0.2), &vec3(big, big, 0.2));
         let expect = full - 2.0 * cap_volume(r, r - 0.2);

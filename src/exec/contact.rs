@@ -2,6 +2,7 @@
 
 use super::{range_group, Cx, ExecResult};
 use crate::core::contact::damping_ratio_for_restitution;
+use crate::core::bond::{BondKind, BondParams, BondTarget};
 use crate::core::{LawKind, Material};
 use crate::lang::{Arg, Command};
 
@@ -19,8 +20,18 @@ fn material_from(law: LawKind, a: &Arg, base: &Material, cx: &Cx) -> ExecResult<
             m.shear_modulus = get("shear").unwrap_or(f64::NAN);
             m.poisson = get("poisson").unwrap_or(0.2);
         }
-        #[allow(unreachable_patterns)]
-        _ => {}
+        LawKind::Brittle => {
+            m.kn = get("kn").unwrap_or(f64::NAN);
+            m.ks = get("ks").unwrap_or(m.kn);
+            m.tension = get("tension").unwrap_or(f64::NAN);
+            m.cohesion = get("cohesion").unwrap_or(0.0);
+        }
+        LawKind::Nonlinear => {
+            m.p0 = get("p0").unwrap_or(f64::NAN);
+            m.d0 = get("d0").unwrap_or(f64::NAN);
+            m.d_t = get("dt").unwrap_or(f64::NAN);
+            m.ks = get("ks").unwrap_or(0.0);
+        }
     }
     m.friction = get("friction").unwrap_or(0.0);
     m.damp_normal = get("damp-normal").unwrap_or(0.0);
@@ -43,14 +54,9 @@ fn material_from(law: LawKind, a: &Arg, base: &Material, cx: &Cx) -> ExecResult<
 }
 
 pub(super) fn model(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let (law, a) = if let Some(a) = cmd.get("linear") {
-        (LawKind::Linear, a)
-    } else if let Some(a) = cmd.get("hertz") {
-        (LawKind::Hertz, a)
-    } else {
-        let which = cmd.get("brittle").or_else(|| cmd.get("nonlinear")).map(|a| (a.name, a.span));
-        let (name, span) = which.unwrap_or(("?", cmd.span));
-        return Err(cx.err(span, format!("`contact model {name}` is not available yet in this version of ballast")));
+    let laws = [LawKind::Linear, LawKind::Hertz, LawKind::Brittle, LawKind::Nonlinear];
+    let Some((law, a)) = laws.iter().find_map(|&l| cmd.get(l.name()).map(|a| (l, a))) else {
+        return Err(cx.err(cmd.span, "`contact model` needs one law: linear, hertz, brittle or nonlinear"));
     };
     let mut m = cx.model.borrow_mut();
     let group = range_group(&m.world, cmd, cx)?;
@@ -68,4 +74,37 @@ pub(super) fn property(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut m = cx.model.borrow_mut();
     let group = range_group(&m.world, cmd, cx)?;
     m.world.set_friction(mu, group).map_err(|e| cx.core(f.value_span, e))
+}
+
+/// `contact bond` / `contact parallel-bond`: bonds on the pairs touching now (or closer than
+/// `gap`), within `range group G`. The model is unchanged on error.
+fn install(cmd: &Command, cx: &mut Cx, params: BondParams) -> ExecResult {
+    let gap = cmd.real_or_default("gap").unwrap_or(0.0);
+    let mut m = cx.model.borrow_mut();
+    let group = range_group(&m.world, cmd, cx)?;
+    let made = m.world.install_bonds(params, &BondTarget { group, gap }).map_err(|e| {
+        // Point at the keyword the message names, when it is there.
+        let msg = e.to_string();
+        let span = cmd.args.iter().find(|a| msg.contains(a.name)).map(|a| a.value_span).unwrap_or(cmd.span);
+        cx.core(span, e)
+    })?;
+    let intact = m.world.bonds.intact_count();
+    drop(m);
+    cx.print(format!("bonded {made} pairs ({intact} intact bonds in the model)"));
+    Ok(())
+}
+
+pub(super) fn bond(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let sn = cmd.real("normal-strength").unwrap_or(f64::NAN);
+    let ss = cmd.real("shear-strength").unwrap_or(f64::NAN);
+    install(cmd, cx, BondParams::contact(BondKind::Contact, sn, ss))
+}
+
+pub(super) fn parallel_bond(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let kn = cmd.real("kn").unwrap_or(f64::NAN);
+    let ks = cmd.real("ks").unwrap_or(kn);
+    let sn = cmd.real("normal-strength").unwrap_or(f64::NAN);
+    let ss = cmd.real("shear-strength").unwrap_or(f64::NAN);
+    let lambda = cmd.real_or_default("radius-multiplier").unwrap_or(1.0);
+    install(cmd, cx, BondParams::parallel(kn, ks, sn, ss, lambda))
 }

@@ -26,6 +26,7 @@
 //! and callbacks go through the [`Host`] trait, which the script layer implements.
 
 mod ball;
+mod clump;
 mod contact;
 mod fluid;
 mod misc;
@@ -233,6 +234,12 @@ pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
         ("wall", "servo") => Some(wall::servo),
         ("contact", "model") => Some(contact::model),
         ("contact", "property") => Some(contact::property),
+        ("contact", "bond") => Some(contact::bond),
+        ("contact", "parallel-bond") => Some(contact::parallel_bond),
+        ("clump", "template") => Some(clump::template),
+        ("clump", "create") => Some(clump::create),
+        ("clump", "generate") => Some(clump::generate),
+        ("clump", "list") => Some(clump::list),
         ("fluid", "gradient") => Some(fluid::gradient),
         ("fluid", "grid") => Some(fluid::grid),
         ("fluid", "off") => Some(fluid::off),

@@ -8,7 +8,7 @@ use crate::core::world::DEFAULT_DENSITY;
 use crate::core::{vec3, CoreError, Vec3, World};
 use crate::lang::{Command, Span};
 
-fn box_of(cmd: &Command) -> Option<(Vec3, Vec3)> {
+pub(super) fn box_of(cmd: &Command) -> Option<(Vec3, Vec3)> {
     cmd.reals("box").filter(|e| e.len() == 6).map(|e| (vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5])))
 }
 
@@ -54,7 +54,7 @@ fn radius_law(cmd: &Command, cx: &Cx) -> ExecResult<RadiusLaw> {
 }
 
 /// The group of `group G` (created when new; `created` says so, to undo on failure).
-fn group_of(cmd: &Command, world: &mut World, cx: &Cx) -> ExecResult<(u16, bool)> {
+pub(super) fn group_of(cmd: &Command, world: &mut World, cx: &Cx) -> ExecResult<(u16, bool)> {
     match cmd.get("group") {
         Some(g) => {
             let name = g.value.as_str().unwrap_or("default").to_string();
@@ -68,7 +68,7 @@ fn group_of(cmd: &Command, world: &mut World, cx: &Cx) -> ExecResult<(u16, bool)
 }
 
 /// Undo a group created by [`group_of`] (it is the last one).
-fn drop_group(world: &mut World, created: bool) {
+pub(super) fn drop_group(world: &mut World, created: bool) {
     if created {
         world.groups.pop();
         world.materials.pop();
@@ -76,7 +76,7 @@ fn drop_group(world: &mut World, created: bool) {
     }
 }
 
-fn count(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<Option<u64>> {
+pub(super) fn count(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<Option<u64>> {
     match cmd.get(name) {
         Some(a) => {
             let v = a.value.as_int().unwrap_or(-1);

@@ -5,6 +5,7 @@
 //! agree.
 
 use crate::core::measure::{ball_stresses, mean_stress as trace_mean};
+use crate::core::world::ContactInfo;
 use crate::core::{Real, Vec3, World};
 
 /// Mean stress of each ball (dense index order), Pa, compression positive:
@@ -14,7 +15,12 @@ use crate::core::{Real, Vec3, World};
 /// with V = 4/3 π R³ the ball's volume, x_c the contact points and F_c the contact forces on
 /// the ball; for normal forces F_n at distance l from the centre it is Σ l F_n / (3V).
 pub fn mean_stress(world: &World) -> Vec<Real> {
-    ball_stresses(world, &world.contacts()).iter().map(trace_mean).collect()
+    ball_stress_with(world, &world.contacts())
+}
+
+/// [`mean_stress`] from contacts already listed by [`World::contacts`], Pa.
+pub fn ball_stress_with(world: &World, contacts: &[ContactInfo]) -> Vec<Real> {
+    ball_stresses(world, contacts).iter().map(trace_mean).collect()
 }
 
 /// Speed of each ball, m/s.

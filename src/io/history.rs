@@ -54,6 +54,10 @@ pub enum Quantity {
     Measure(String, String),
     /// A Rhai function of no argument returning a number (its name).
     Script(String),
+    /// Bonds broken so far: all (`None`) or by mode.
+    BondBreaks(Option<crate::core::bond::BreakMode>),
+    /// Intact bonds.
+    BondCount,
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -80,6 +84,10 @@ impl Quantity {
             ["produced"] => Quantity::Produced,
             ["ball-count"] | ["balls"] => Quantity::BallCount,
             ["contact-count"] | ["contacts"] => Quantity::ContactCount,
+            ["bond-breaks"] => Quantity::BondBreaks(None),
+            ["bond-breaks-tension"] => Quantity::BondBreaks(Some(crate::core::bond::BreakMode::Tension)),
+            ["bond-breaks-shear"] => Quantity::BondBreaks(Some(crate::core::bond::BreakMode::Shear)),
+            ["bond-count"] | ["bonds"] => Quantity::BondCount,
             ["kinetic-energy"] | ["energy"] => Quantity::KineticEnergy,
             ["contact-force-mean"] | ["mean-force"] => Quantity::MeanContactForce,
             ["contact-force-max"] | ["max-force"] => Quantity::MaxContactForce,
@@ -121,7 +129,9 @@ impl Quantity {
             | Quantity::Unbalanced
             | Quantity::Produced
             | Quantity::BallCount
-            | Quantity::ContactCount => "-",
+            | Quantity::ContactCount
+            | Quantity::BondBreaks(_)
+            | Quantity::BondCount => "-",
             Quantity::KineticEnergy => "J",
             Quantity::MeanContactForce | Quantity::MaxContactForce | Quantity::WallForce(..) => "N",
             Quantity::BallPos(..) | Quantity::WallPos(..) => "m",
@@ -162,6 +172,9 @@ impl Quantity {
             Quantity::WallStress(w) => format!("wall {w} stress"),
             Quantity::Measure(m, what) => format!("measure {m} {what}"),
             Quantity::Script(f) => format!("{f}()"),
+            Quantity::BondBreaks(None) => "bonds broken".into(),
+            Quantity::BondBreaks(Some(m)) => format!("bonds broken in {}", m.name()),
+            Quantity::BondCount => "intact bonds".into(),
         }
     }
 
@@ -186,6 +199,12 @@ impl Quantity {
             Quantity::Produced => Ok(w.produced() as Real),
             Quantity::BallCount => Ok(w.balls.len() as Real),
             Quantity::ContactCount => Ok(w.stats.contacts as Real),
+            Quantity::BondBreaks(None) => Ok(w.bond_breaks() as Real),
+            Quantity::BondBreaks(Some(m)) => {
+                let k = if *m == crate::core::bond::BreakMode::Tension { 0 } else { 1 };
+                Ok(w.bonds.broken_count.iter().map(|c| c[k]).sum::<u64>() as Real)
+            }
+            Quantity::BondCount => Ok(w.bonds.intact_count() as Real),
             Quantity::KineticEnergy => Ok(w.kinetic_energy()),
             Quantity::MeanContactForce => Ok(w.stats.mean_contact_force),
             Quantity::MaxContactForce => Ok(w.stats.max_contact_force),

@@ -2,7 +2,9 @@
 //! ETA (indicatif) when standard error is a terminal, otherwise one plain line every few
 //! seconds. Nothing is shown for a command that ends within [`Progress::DELAY`].
 //!
-//! `BALLAST_PROGRESS=off|plain|bar` overrides the choice (`off` in scripts that parse stderr).
+//! `BALLAST_PROGRESS=off|plain|bar` overrides the choice (`off` in scripts that parse stderr);
+//! `BALLAST_PROGRESS_EVERY=S` sets the seconds between plain lines (and caps the initial delay
+//! at S), for logs that want more or fewer lines.
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::{IsTerminal, Write};
@@ -47,6 +49,8 @@ pub struct Progress {
     start: Instant,
     next_check: Instant,
     last_plain: Instant,
+    delay: Duration,
+    plain_every: Duration,
     done: u64,
     message: String,
     bar: Option<ProgressBar>,
@@ -67,13 +71,21 @@ impl Progress {
     /// As [`Progress::new`] with a given mode.
     pub fn with_mode(label: &str, total: Option<u64>, unit: &'static str, mode: Mode) -> Progress {
         let now = Instant::now();
+        let every = std::env::var("BALLAST_PROGRESS_EVERY")
+            .ok()
+            .and_then(|v| v.trim().parse::<f64>().ok())
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .map(Duration::from_secs_f64);
+        let plain_every = every.unwrap_or(Self::PLAIN_EVERY);
         Progress {
+            delay: Self::DELAY.min(plain_every),
+            plain_every,
             mode,
             label: label.to_string(),
             unit,
             total,
             start: now,
-            next_check: now + Duration::from_millis(50),
+            next_check: now + Duration::from_millis(50).min(plain_every),
             last_plain: now,
             done: 0,
             message: String::new(),
@@ -97,8 +109,8 @@ impl Progress {
         if now < self.next_check {
             return;
         }
-        self.next_check = now + Duration::from_millis(100);
-        if now - self.start < Self::DELAY {
+        self.next_check = now + Duration::from_millis(100).min(self.plain_every);
+        if now - self.start < self.delay {
             return;
         }
         let m = message();
@@ -114,7 +126,7 @@ impl Progress {
                 }
             }
             Mode::Plain => {
-                if now - self.last_plain >= Self::PLAIN_EVERY {
+                if now - self.last_plain >= self.plain_every {
                     self.last_plain = now;
                     eprintln!("{}", self.line());
                 }

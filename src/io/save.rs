@@ -261,23 +261,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> IoResult<()> {
 /// [`write_atomic`] with a simulated fault, for the tests.
 #[doc(hidden)]
 pub fn write_atomic_with_fault(path: &Path, bytes: &[u8], fault: Fault) -> IoResult<()> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| IoError::Invalid(format!("{}: not a file name", path.display())))?
-        .to_string_lossy()
-        .into_owned();
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::fs::OpenOptions::new().write(true).create(true).truncate(true).open(&tmp)?;
+    replace_atomic(path, |tmp| {
+        let mut f = std::fs::OpenOptions::new().write(true).create(true).truncate(true).open(tmp)?;
         match fault {
-            Fault::None => f.write_all(bytes)?,
+            Fault::None => f.write_all(bytes),
             Fault::ErrorAfter(n) => {
                 f.write_all(&bytes[..n.min(bytes.len())])?;
-                return Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "simulated: no space left on device"));
+                Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "simulated: no space left on device"))
             }
             Fault::AbortAfter(n) => {
                 f.write_all(&bytes[..n.min(bytes.len())])?;
@@ -285,8 +275,42 @@ pub fn write_atomic_with_fault(path: &Path, bytes: &[u8], fault: Fault) -> IoRes
                 std::process::abort();
             }
         }
-        f.sync_all()?;
-        drop(f);
+    })
+    .map_err(|e| match e {
+        ReplaceError::Fill(e) | ReplaceError::Commit(e) => IoError::os(path, e),
+    })
+}
+
+/// Why [`replace_atomic`] failed: while the temporary file was written, or while it was
+/// made durable and renamed.
+pub enum ReplaceError<E> {
+    /// The `fill` function's error.
+    Fill(E),
+    /// fsync or rename failed.
+    Commit(std::io::Error),
+}
+
+/// Replace `path` atomically by what `fill` writes to the temporary path it is given (in the
+/// same directory, so the rename cannot cross file systems): fsync it, rename it over `path`,
+/// fsync the directory. On error the temporary file is removed and `path` is untouched.
+pub fn replace_atomic<E>(path: &Path, fill: impl FnOnce(&Path) -> Result<(), E>) -> Result<(), ReplaceError<E>> {
+    let name = match path.file_name() {
+        Some(n) => n.to_string_lossy().into_owned(),
+        None => {
+            return Err(ReplaceError::Commit(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name")))
+        }
+    };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    if let Err(e) = fill(&tmp) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(ReplaceError::Fill(e));
+    }
+    let commit = (|| -> std::io::Result<()> {
+        std::fs::OpenOptions::new().write(true).open(&tmp)?.sync_all()?;
         std::fs::rename(&tmp, path)?;
         // Make the rename itself durable.
         #[cfg(unix)]
@@ -295,9 +319,9 @@ pub fn write_atomic_with_fault(path: &Path, bytes: &[u8], fault: Fault) -> IoRes
         }
         Ok(())
     })();
-    if let Err(e) = result {
+    if let Err(e) = commit {
         let _ = std::fs::remove_file(&tmp);
-        return Err(IoError::os(path, e));
+        return Err(ReplaceError::Commit(e));
     }
     Ok(())
 }

@@ -332,6 +332,7 @@ pub static NOUNS: &[NounSpec] = &[
     NounSpec { name: "ball", aliases: &[], doc: "spherical particles: creation, generation, attributes, fixities" },
     NounSpec { name: "wall", aliases: &[], doc: "planar walls: creation, kinematics, servo control" },
     NounSpec { name: "contact", aliases: &[], doc: "contact laws, their properties, and bonds" },
+    NounSpec { name: "clump", aliases: &[], doc: "clumps: rigid groups of overlapping spheres moving as one body" },
     NounSpec { name: "fluid", aliases: &[], doc: "fluid coupling: pressure-gradient drag or a coarse fluid grid" },
     NounSpec { name: "measure", aliases: &[], doc: "measurement regions: porosity, coordination number, stress" },
     NounSpec { name: "history", aliases: &[], doc: "time series recorded while cycling" },
@@ -454,6 +455,7 @@ const HISTORY_QUANTITY_DETAILS: &str = "\
 Quantities: `time`, `step`, `unbalanced` (mean unbalanced-force ratio), `produced` (balls deleted
 at a destroy boundary), `ball-count`, `ball.pos.x|y|z`, `ball.vel.x|y|z` (with `id N`),
 `wall.position-x|y|z`, `wall.force-x|y|z`, `wall.stress` (with `name W`),
+`bond-breaks`, `bond-breaks-tension`, `bond-breaks-shear` (bonds broken so far), `bond-count` (intact),
 `measure.porosity`, `measure.coordination`, `measure.stress-xx|yy|zz|xy|xz|yz` (with `name M`),
 or the name of a Rhai function of no argument that returns a number.";
 
@@ -706,6 +708,46 @@ pub static COMMANDS: &[CommandSpec] = &[
             kw("gap", Kind::Real, "m", "0", "also bond pairs closer than this gap").meta("G"),
         ])
         .range(),
+    // ---------------------------------------------------------------- clump
+    cmd("clump", "template", "define a named clump shape: spheres in the template's own frame")
+        .details("The mass properties of the union of the spheres (overlaps counted once) are computed once, by ray \
+                  integration (about 2e-4 relative). A template of the same name is replaced. See docs/bonds.md.")
+        .kws(&[
+            kw("name", Kind::Str, "-", "", "template name").req(),
+            kw("spheres", Kind::Reals { min: 4, max: usize::MAX }, "m", "", "centre and radius of each sphere")
+                .meta("X Y Z R ...")
+                .req(),
+        ]),
+    cmd("clump", "create", "create one clump (a rigid body of overlapping spheres) from a template or spheres")
+        .details("The spheres become balls of the group that move as one rigid body with the mass, centre of mass and \
+                  inertia tensor of their union; contacts between them are ignored.")
+        .kws(&[
+            kw("template", Kind::Str, "-", "", "name of a `clump template`").meta("T"),
+            kw("spheres", Kind::Reals { min: 4, max: usize::MAX }, "m", "", "centre and radius of each sphere")
+                .meta("X Y Z R ..."),
+            kw("position", Kind::Vec3, "m", "", "centre of mass").req(),
+            kw("rotation", Kind::Vec3, "rad", "(0,0,0)", "rotation of the shape: axis times angle"),
+            kw("scale", Kind::Real, "-", "1", "size factor on the shape").meta("S"),
+            kw("density", Kind::Real, "kg/m^3", "2650", "density").meta("D"),
+            kw("velocity", Kind::Vec3, "m/s", "(0,0,0)", "velocity of the centre of mass"),
+            kw("spin", Kind::Vec3, "rad/s", "(0,0,0)", "angular velocity"),
+            kw("damp", Kind::Real, "-", "0", "local damping coefficient alpha of the clump").meta("A"),
+            GROUP,
+        ])
+        .rules(&[ExactlyOne(&["template", "spheres"])]),
+    cmd("clump", "generate", "place N random non-overlapping clumps of a template in a box; reports how many were placed")
+        .details("Positions (centre of mass) and scales are uniform, orientations uniformly random; every sphere lies \
+                  inside the box and overlaps no ball. Fewer than N placed is reported, not an error.")
+        .kws(&[
+            kw("template", Kind::Str, "-", "", "name of a `clump template`").meta("T").req(),
+            kw("number", Kind::Int, "-", "", "number of clumps").meta("N").req(),
+            kw("scale", Kind::Reals { min: 1, max: 2 }, "-", "1", "size factor, or a range drawn uniformly").meta("SLO [SHI]"),
+            BOX.doc_box("box to fill").dflt("model domain"),
+            kw("tries", Kind::Int, "-", "20000", "most placement attempts in all").meta("T"),
+            kw("density", Kind::Real, "kg/m^3", "2650", "density").meta("D"),
+            GROUP,
+        ]),
+    cmd("clump", "list", "print the clumps: mass, centre of mass, velocity, spin, principal moments"),
     // ---------------------------------------------------------------- fluid
     cmd("fluid", "gradient", "apply a steady fluid pressure gradient as drag on every ball (PHYSICS.md 3.26)")
         .details(FLUID_GRADIENT_DETAILS)

@@ -125,6 +125,10 @@ pub struct BallsOptions {
     pub arrow_length: Option<f32>,
     /// Reference positions (ball id, position) for [`ColorBy::Displacement`].
     pub reference: Option<Vec<(u32, [f64; 3])>>,
+    /// PNG only: leave out balls hidden behind nearer ones, with their arrows and the
+    /// contact lines between two hidden balls (the picture is the same; 100,000 balls draw
+    /// several times faster). SVG always has every ball.
+    pub cull: bool,
 }
 
 impl Default for BallsOptions {
@@ -144,6 +148,7 @@ impl Default for BallsOptions {
             force_max: None,
             arrow_length: None,
             reference: None,
+            cull: true,
         }
     }
 }
@@ -211,7 +216,66 @@ fn field(world: &World, opts: &BallsOptions) -> IoResult<Option<Field>> {
 }
 
 /// Draw the picture on any canvas of the frame's size; see [`layout`] for the frame.
-fn draw(world: &World, opts: &BallsOptions, c: &mut dyn Canvas, frame: &mut Frame, sel: &[usize], field: Option<&Field>) {
+/// Which selected balls (`sel` order) are hidden behind nearer ones, on a pixel coverage mask
+/// filled nearest first: a ball is hidden when every pixel of its disc (less the half-pixel
+/// anti-aliased rim) is already covered by the discs of nearer balls (the same, outline
+/// included: it is opaque). Their arrows go with them, and a contact line with both its balls
+/// hidden is covered too. What can change is the blend of a few rim pixels.
+fn hidden_balls(pos_px: &[(f32, f32)], r_px: &[f32], depth: &[Real], plot: &Rect) -> Vec<bool> {
+    let (x0, y0) = (plot.x.floor() as i64, plot.y.floor() as i64);
+    let (w, h) = (plot.w.ceil() as i64 + 1, plot.h.ceil() as i64 + 1);
+    let mut cov = vec![false; (w * h) as usize];
+    let mut idx: Vec<u32> = (0..pos_px.len() as u32).collect();
+    // Nearest first (largest depth key: the painter draws ascending).
+    idx.sort_unstable_by(|&a, &b| depth[b as usize].total_cmp(&depth[a as usize]).then(a.cmp(&b)));
+    let mut hidden = vec![false; pos_px.len()];
+    for &k in &idx {
+        let k = k as usize;
+        let ((cx, cy), r) = (pos_px[k], r_px[k]);
+        let span = |c: f32, rr: f32, lo: i64, n: i64| (((c - rr).floor() as i64 - lo).max(0), ((c + rr).ceil() as i64 - lo).min(n - 1));
+        let outer = r - 0.5;
+        let (ia, ib) = span(cx, outer, x0, w);
+        let (ja, jb) = span(cy, outer, y0, h);
+        let mut covered = true;
+        'scan: for j in ja..=jb {
+            let dy = (j + y0) as f32 + 0.5 - cy;
+            for i in ia..=ib {
+                let dx = (i + x0) as f32 + 0.5 - cx;
+                if dx * dx + dy * dy <= outer * outer && !cov[(j * w + i) as usize] {
+                    covered = false;
+                    break 'scan;
+                }
+            }
+        }
+        if covered {
+            hidden[k] = true;
+            continue;
+        }
+        let inner = outer;
+        if inner > 0.0 {
+            for j in ja..=jb {
+                let dy = (j + y0) as f32 + 0.5 - cy;
+                for i in ia..=ib {
+                    let dx = (i + x0) as f32 + 0.5 - cx;
+                    if dx * dx + dy * dy <= inner * inner {
+                        cov[(j * w + i) as usize] = true;
+                    }
+                }
+            }
+        }
+    }
+    hidden
+}
+
+fn draw(
+    world: &World,
+    opts: &BallsOptions,
+    c: &mut dyn Canvas,
+    frame: &mut Frame,
+    sel: &[usize],
+    field: Option<&Field>,
+    cull: bool,
+) {
     let s = Sizes::for_width(frame.width);
     let b = &world.balls;
     let (ha, va, da, near) = opts.view.axes();
@@ -237,11 +301,21 @@ fn draw(world: &World, opts: &BallsOptions, c: &mut dyn Canvas, frame: &mut Fram
         r.get(r.len() / 2).copied().unwrap_or(4.0)
     };
 
-    // Contacts among the selected balls.
-    let mut drawn = vec![false; b.len()];
-    for &i in sel {
-        drawn[i] = true;
+    // Raster pictures leave out what nearer balls hide (most of a thick pack seen through).
+    let hidden = if cull {
+        let pos_px: Vec<(f32, f32)> = sel.iter().map(|&i| frame.to_px(b.pos[i][ha], b.pos[i][va])).collect();
+        let depth: Vec<Real> = sel.iter().map(|&i| near * b.pos[i][da]).collect();
+        hidden_balls(&pos_px, &radii_px, &depth, &plot)
+    } else {
+        vec![false; sel.len()]
+    };
+
+    // Contacts among the selected balls: slot in `sel` of each ball (u32::MAX: not selected).
+    let mut slot = vec![u32::MAX; b.len()];
+    for (k, &i) in sel.iter().enumerate() {
+        slot[i] = k as u32;
     }
+    let is_hidden = |i: usize| slot[i] != u32::MAX && hidden[slot[i] as usize];
     struct Line {
         a: (f32, f32),
         b: (f32, f32),
@@ -252,18 +326,23 @@ fn draw(world: &World, opts: &BallsOptions, c: &mut dyn Canvas, frame: &mut Fram
     if opts.forces {
         for ct in world.contacts() {
             let a = ct.ball1;
-            if !drawn[a] {
+            if slot[a] == u32::MAX {
                 continue;
             }
             let (end, depth) = match ct.other {
                 Other::Ball(j) => {
-                    if !drawn[j] {
+                    if slot[j] == u32::MAX || (is_hidden(a) && is_hidden(j)) {
                         continue;
                     }
                     let dist = b.radius[a] + b.radius[j] - ct.overlap;
                     (b.pos[a] - ct.normal * dist, (near * b.pos[a][da]).max(near * b.pos[j][da]))
                 }
-                Other::Wall(_) => (b.pos[a] - ct.normal * (b.radius[a] - ct.overlap), near * b.pos[a][da]),
+                Other::Wall(_) => {
+                    if is_hidden(a) {
+                        continue;
+                    }
+                    (b.pos[a] - ct.normal * (b.radius[a] - ct.overlap), near * b.pos[a][da])
+                }
             };
             if ct.force_normal <= 0.0 {
                 continue;
@@ -293,6 +372,9 @@ fn draw(world: &World, opts: &BallsOptions, c: &mut dyn Canvas, frame: &mut Fram
     // Painter's order: (depth, kind, index); kind 0 ball, 1 its arrow, 2 contact line.
     let mut order: Vec<(Real, u8, u32)> = Vec::with_capacity(sel.len() * if opts.velocity { 2 } else { 1 } + lines.len());
     for (k, &i) in sel.iter().enumerate() {
+        if hidden[k] {
+            continue;
+        }
         let d = near * b.pos[i][da];
         order.push((d, 0, k as u32));
         if opts.velocity {
@@ -603,7 +685,7 @@ pub fn render_balls(world: &World, opts: &BallsOptions, format: Format) -> IoRes
             let mut c = Raster::new(frame.width, frame.height, Rgba(250, 250, 250, 255))
                 .ok_or_else(|| IoError::Invalid("picture too large".into()))?;
             let t0 = std::time::Instant::now();
-            draw(world, opts, &mut c, &mut frame, &sel, f.as_ref());
+            draw(world, opts, &mut c, &mut frame, &sel, f.as_ref(), opts.cull);
             let t1 = std::time::Instant::now();
             let png = c.png().map_err(IoError::Invalid)?;
             if std::env::var("BALLAST_PLOT_TIMING").is_ok() {
@@ -613,7 +695,7 @@ pub fn render_balls(world: &World, opts: &BallsOptions, format: Format) -> IoRes
         }
         Format::Svg => {
             let mut c = Svg::new(frame.width, frame.height, Rgba(250, 250, 250, 255));
-            draw(world, opts, &mut c, &mut frame, &sel, f.as_ref());
+            draw(world, opts, &mut c, &mut frame, &sel, f.as_ref(), false);
             Ok((c.finish().into_bytes(), frame))
         }
     }

@@ -65,6 +65,8 @@ pub struct ContactV {
     force_normal: f64,
     force_shear: Vec3R,
     force: Vec3R,
+    /// Kind of the pair's intact bond (`cohesion`, `contact`, `parallel`), if any.
+    bond: Option<&'static str>,
 }
 
 /// Ball properties, for help and completion.
@@ -76,7 +78,7 @@ pub const BALL_PROPERTIES: &[&str] = &[
 pub const WALL_PROPERTIES: &[&str] = &["name", "pos", "normal", "vel", "spin", "force", "stress", "contact_count", "servo"];
 /// Contact properties, for help and completion.
 pub const CONTACT_PROPERTIES: &[&str] =
-    &["ball1", "ball2", "point", "normal", "overlap", "force_normal", "force_shear", "force", "bonded"];
+    &["ball1", "ball2", "point", "normal", "overlap", "force_normal", "force_shear", "force", "bonded", "bond"];
 
 /// The Rhai functions ballast adds: (name, signature, doc).
 pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
@@ -110,6 +112,12 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("servo_error", "servo_error() -> float or ()", "largest relative error |sigma - target| / target over the active servos"),
     ("ball_stresses", "ball_stresses() -> array", "bulk: mean stress of every ball, Pa, compression positive (dense order)"),
     ("callback", "callback(fn_ptr_or_name, every)", "call a function of no argument every N steps"),
+    ("on_bond_break", "fn on_bond_break(e) { ... }", "defined by you: called once per bond broken in a step, e as in bond_events()"),
+    ("bond_count", "bond_count()", "intact bonds (cohesion, contact and parallel)"),
+    ("bond_breaks", "bond_breaks()", "bonds broken so far"),
+    ("bond_events", "bond_events([since]) -> array of #{step, time, ball1, ball2, kind, mode, point}", "breakages so far (from index since)"),
+    ("clumps", "clumps()", "array of handles of every clump: c.id, pos, vel, spin, mass, volume, density, inertia (3x3, kg m^2), force, torque, damp, balls; set pos, vel, spin, damp"),
+    ("clump", "clump(id)", "handle of the clump with this id (error if none)"),
     ("remove_callback", "remove_callback(name)", "stop calling a callback"),
     ("ids", "ids()", "bulk: array of every ball id (dense order, as the other bulk functions)"),
     ("positions", "positions()", "bulk: array of every ball position (vec3), m"),
@@ -255,6 +263,7 @@ fn contact_values(w: &World) -> Vec<ContactV> {
             force_normal: c.force_normal,
             force_shear: v3r(&c.force_shear),
             force: v3r(&c.force()),
+            bond: c.bond.map(|k| k.name()),
         })
         .collect()
 }
@@ -528,7 +537,8 @@ fn register_contact(engine: &mut Engine) {
     engine.register_get("force_normal", |c: &mut ContactV| c.force_normal);
     engine.register_get("force_shear", |c: &mut ContactV| c.force_shear);
     engine.register_get("force", |c: &mut ContactV| c.force);
-    engine.register_get("bonded", |_c: &mut ContactV| false);
+    engine.register_get("bonded", |c: &mut ContactV| c.bond.is_some());
+    engine.register_get("bond", |c: &mut ContactV| c.bond.map_or(Dynamic::UNIT, |k| Dynamic::from(k.to_string())));
     let show = |c: &mut ContactV| format!("Contact(ball {} - {})", c.ball1.id, c.ball2);
     engine.register_fn("to_string", show);
     engine.register_fn("to_debug", show);

@@ -38,6 +38,7 @@
 //! without Rhai's `sync` feature.
 
 mod api;
+mod bonds;
 mod fluid;
 mod output;
 mod pack;
@@ -195,7 +196,14 @@ pub struct Shared {
     /// Kind of the last command error turned into a Rhai error (so that a model error inside
     /// `command()` or `cycle()` keeps exit code 1).
     last_kind: Cell<Option<ErrorKind>>,
+    /// When the running callback started (None outside callbacks): a callback is not cut
+    /// short by Ctrl-C or the time limit in its first [`CALLBACK_GRACE`], so a short one
+    /// always completes and the cycle stops at the step boundary after it.
+    callback_since: Cell<Option<Instant>>,
 }
+
+/// How long a callback runs before Ctrl-C or `--max-seconds` may stop it part-way.
+const CALLBACK_GRACE: Duration = Duration::from_millis(500);
 
 impl Shared {
     /// Print a line to the session's output.
@@ -266,6 +274,7 @@ impl Session {
             out: RefCell::new(if opts.capture { Output::Capture(String::new()) } else { Output::Stdout }),
             deadline: Cell::new(None),
             last_kind: Cell::new(None),
+            callback_since: Cell::new(None),
         });
         let mut engine = Engine::new();
         // The limits of Rhai's release build, in every build (a dev build of Rhai would allow
@@ -299,12 +308,13 @@ impl Session {
         {
             let sh2 = sh.clone();
             engine.on_progress(move |ops| {
-                if INTERRUPT.load(Ordering::Relaxed) {
+                let in_grace = || sh2.callback_since.get().is_some_and(|t| t.elapsed() < CALLBACK_GRACE);
+                if INTERRUPT.load(Ordering::Relaxed) && !in_grace() {
                     return Some("interrupted".into());
                 }
                 if ops & 0x3ff == 0 {
                     if let Some((t, _)) = sh2.deadline.get() {
-                        if Instant::now() >= t {
+                        if Instant::now() >= t && !in_grace() {
                             return Some("deadline".into());
                         }
                     }
@@ -327,6 +337,7 @@ impl Session {
         api::register(&mut engine, &sh);
         fluid::register(&mut engine, &sh);
         pack::register(&mut engine, &sh);
+        bonds::register(&mut engine, &sh);
         output::register(&mut engine, &sh);
         crate::flowback::register(&mut engine);
         Session { engine, sh }
@@ -557,7 +568,8 @@ impl<'e> SessionHost<'e> {
         }
         for (n, v) in mine {
             let v = if v.is_read_only() || v.is_shared() { v } else { v.into_shared() };
-            g.set(&n, v.clone());
+            // `Dynamic::clone` drops the read-only flag: keep constants constant.
+            g.set(&n, if v.is_read_only() { v.clone().into_read_only() } else { v.clone() });
             push_entry(scope, n, v);
         }
     }
@@ -856,13 +868,21 @@ impl Host for SessionHost<'_> {
     fn between_steps(&mut self, _model: &RefCell<Model>, step: u64) -> ExecResult {
         let due: Vec<(String, FnPtr)> = {
             let st = self.sh.st.borrow();
-            if st.callbacks.is_empty() {
+            // `on_bond_break(e)` once per bond broken in this step, before the callbacks.
+            let breaks = bonds::break_calls(&self.sh, &st.lib, step);
+            if st.callbacks.is_empty() && breaks.is_empty() {
                 return Ok(());
             }
-            st.callbacks.iter().filter(|c| step % c.every == 0).map(|c| (c.name.clone(), c.f.clone())).collect()
+            let every = st.callbacks.iter().filter(|c| step % c.every == 0).map(|c| (c.name.clone(), c.f.clone()));
+            breaks.into_iter().chain(every).collect()
         };
         for (name, f) in due {
-            if let Err(e) = self.call_fnptr(&f) {
+            // Nested callbacks (a callback that cycles) keep the outer start time.
+            let outer = self.sh.callback_since.get();
+            self.sh.callback_since.set(Some(outer.unwrap_or_else(Instant::now)));
+            let r = self.call_fnptr(&f);
+            self.sh.callback_since.set(outer);
+            if let Err(e) = r {
                 let origin = self.sh.st.borrow().fn_origin.get(f.fn_name()).copied();
                 let mut err = match origin {
                     Some(o) => self.map_error(*e, o),

@@ -95,7 +95,8 @@ impl ModuleResolver for LibResolver {
             if !self.dirs.is_empty() {
                 known.push_str(&format!("; searched {}", self.dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")));
             }
-            return Err(format!("no module \"{path}\" (built-in modules: {known})").into());
+            let msg = format!("no module \"{path}\" (built-in modules: {known})");
+            return Err(EvalAltResult::ErrorRuntime(msg.into(), pos).into());
         };
         let ast = engine
             .compile(&text)

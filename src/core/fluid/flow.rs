@@ -111,8 +111,6 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
     let mut report = SolveReport::default();
     let mut cg = Cg::new(nc);
     let rg = g * prm.rho;
-    // Per cell: (β used, β(w) − β used) of the previous Picard iteration, for the secant step.
-    let mut hist: Vec<(Real, Real)> = vec![(0.0, 0.0); nc];
     for it in 0..prm.max_picard.max(1) {
         // β, mobility and advective coefficient from the current u.
         for c in 0..nc {
@@ -122,23 +120,16 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
                 let (d, phi) = (inp.diameter[c], inp.phi[c]);
                 let b = drag::beta_phi(n, phi, d, wrel, prm.mu, prm.rho).0;
                 let old = out.beta[c];
-                if it > 0 && old > 0.0 && b > 0.0 {
-                    // Fixed point β = β(w(β)), cell by cell. A secant step on f = β(w) − β from
-                    // the last two iterations when it is well defined; else relaxation in log β
-                    // with weight θ = 1/(1+s), s = d ln β/d ln w, which cancels the first-order
-                    // error where the flow is pressure-driven (w ∝ 1/β): a purely quadratic
-                    // drag (s = 1, where plain Picard oscillates) converges like a linear one.
-                    let f = b - old;
-                    let (b_prev, f_prev) = hist[c];
-                    hist[c] = (old, f);
-                    let db = old - b_prev;
-                    let slope = if it > 1 && db.abs() > 1e-12 * old { (f - f_prev) / db } else { 0.0 };
-                    if slope < -1e-3 && slope.is_finite() && std::env::var("BALLAST_NOSECANT").is_err() {
-                        (old - f / slope).clamp(0.25 * old, 4.0 * old)
-                    } else {
-                        let s = drag::beta_elasticity(n, phi, d, wrel, prm.mu, prm.rho);
-                        old * (b / old).powf(1.0 / (1.0 + s))
-                    }
+                if it > 0 && old > 0.0 && b > 0.0 && old >= beta_w && b >= beta_w {
+                    // Fixed point β = β(w(β)), cell by cell: relaxation in log β with weight
+                    // θ = 1/(1+s), s = d ln β/d ln w, which cancels the first-order error where
+                    // the flow is pressure-driven (w ∝ 1/β): a purely quadratic drag (s = 1,
+                    // where plain Picard oscillates) converges like a linear one. In a nearly
+                    // empty cell (β below the clear-fluid β_w) u hardly depends on β, so β(w) is
+                    // taken as it is: relaxing there would leave β lagging behind a u that has
+                    // already converged (the loop stops on u).
+                    let s = drag::beta_elasticity(n, phi, d, wrel, prm.mu, prm.rho);
+                    old * (b / old).powf(1.0 / (1.0 + s))
                 } else {
                     b
                 }
@@ -237,7 +228,6 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
         }
         report.picard = it + 1;
         report.change = if scale > 0.0 { change / scale } else { 0.0 };
-        if std::env::var("BALLAST_FLUID_DEBUG").is_ok() { eprintln!("picard {it}: change {:.3e} cg {iters}", report.change); }
         if report.change <= prm.tolerance {
             report.converged = true;
             break;
