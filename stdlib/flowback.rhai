@@ -82,6 +82,8 @@ fn defaults() {
         phi: 35.0,                   // friction angle, degrees (friction = tan phi)
         density: 2650.0,             // grain density, kg/m^3
         ef_ratio: 0.6,               // E_f / E_p of the fracture walls
+        segments: 1,                 // the top wall as this many plates along x, each servo-
+                                     // controlled on its own (1 = one rigid wall, as in the paper)
         // loads
         closure: 940.0 * psi,        // closure stress, Pa
         gradient: 0.0,               // pressure gradient toward the face, Pa/m (0 = none)
@@ -213,6 +215,39 @@ fn geometry(p) {
     }
 }
 
+/// The names of the top wall's plates: "top", or "top1".."topN" with `segments` = N > 1.
+fn tops(p) {
+    let n = get(p, "segments");
+    if n <= 1 { return ["top"]; }
+    let a = [];
+    for k in 0..n { a.push(`top${k + 1}`); }
+    a
+}
+
+/// Mean height of the top wall's plates, m.
+fn top_z(p) {
+    let t = tops(p);
+    let z = 0.0;
+    for w in t { z += wall(w).pos.z; }
+    z / t.len().to_float()
+}
+
+/// Mean servo stress on the top wall's plates, Pa.
+fn top_stress(p) {
+    let t = tops(p);
+    let s = 0.0;
+    for w in t { s += wall(w).stress; }
+    s / t.len().to_float()
+}
+
+/// Servo every plate of the top wall to the closure stress over its own area.
+fn servo_tops(p, g, vmax) {
+    let t = tops(p);
+    for w in t {
+        command(`wall servo name ${w} stress ${f(get(p, "closure"))} gain ${f(get(p, "gain"))} velocity-max ${vmax} area ${g.area / t.len().to_float()}`);
+    }
+}
+
 /// Stage 1: a new model with the domain, the contact law and the four walls (face closed).
 fn setup(p, g) {
     command("model new");
@@ -230,7 +265,12 @@ fn setup(p, g) {
     let ext = `extent 0 ${g.len} 0 ${g.depth} ${-g.dp} ${ztop}`;
     let wallmat = `shear ${g.g_f} poisson ${g.nu} friction ${g.mu}`;
     command(`wall create plane name bottom position (${0.5 * g.len},${0.5 * g.depth},0) normal (0,0,1) ${ext} ${wallmat}`);
-    command(`wall create plane name top position (${0.5 * g.len},${0.5 * g.depth},${g.h0}) normal (0,0,-1) ${ext} ${wallmat}`);
+    let t = tops(p);
+    let seg = g.len / t.len().to_float();
+    for k in 0..t.len() {
+        let x0 = k.to_float() * seg;
+        command(`wall create plane name ${t[k]} position (${x0 + 0.5 * seg},${0.5 * g.depth},${g.h0}) normal (0,0,-1) extent ${x0} ${x0 + seg} 0 ${g.depth} ${-g.dp} ${ztop} ${wallmat}`);
+    }
     if periodic { return; }
     let grainmat = `shear ${g.g_p} poisson ${g.nu} friction ${g.mu}`;
     command(`wall create plane name face position (0,0,0) normal (1,0,0) ${grainmat}`);
@@ -246,11 +286,11 @@ fn pack(p, g) {
     if placed < g.number { say(p, `warning: placed ${placed} of ${g.number} grains`); }
     command(`ball attribute density ${f(get(p, "density")) * f(get(p, "density_scale"))} damp ${f(get(p, "damp_pack"))}`);
     let sigma = f(get(p, "closure"));
-    command(`wall servo name top stress ${sigma} gain ${f(get(p, "gain"))} velocity-max ${f(get(p, "vmax_pack"))} area ${g.area}`);
+    servo_tops(p, g, f(get(p, "vmax_pack")));
     let r1 = solve(#{ servo: 0.02, ratio: 1e-3, cycles: get(p, "pack_cycles") });
     command(`contact property friction ${g.mu}`);
     let r2 = solve(#{ servo: 0.01, ratio: 1e-4, cycles: get(p, "pack_cycles") });
-    let z0 = wall("top").pos.z;
+    let z0 = top_z(p);
     let por = porosity(#{ box: [0.0, g.len, 0.0, g.depth, 0.0, z0] });
     let cb = contact_force_stats(#{ balls_only: true });
     let ca = contact_force_stats();
@@ -258,7 +298,7 @@ fn pack(p, g) {
         grains: placed, steps: r1.steps + r2.steps, converged: r2.converged,
         width: z0, w_ratio: z0 / g.dp, porosity: por,
         mean_force: cb.mean, max_force: ca.max, mean_force_all: ca.mean, contacts: ca.count,
-        stress: wall("top").stress, seconds: t0.elapsed, dt: timestep(),
+        stress: top_stress(p), seconds: t0.elapsed, dt: timestep(),
     };
     say(p, `packed ${placed} grains in ${rep.steps} steps (${fmt(rep.seconds, 3)} s): w_f = ${fmt(rep.w_ratio, 4)} d_p, porosity ${fmt(por, 4)}, mean grain contact force ${fmt(cb.mean, 4)} N`);
     rep
@@ -269,7 +309,7 @@ fn open_face(p, g, z0) {
     command("wall delete name face");
     command(`ball attribute damp ${f(get(p, "damp_flow"))}`);
     if get(p, "fix_spin") { command("ball attribute spin (0,0,0)"); command("ball fix spin"); }
-    command(`wall servo name top stress ${f(get(p, "closure"))} gain ${f(get(p, "gain"))} velocity-max ${f(get(p, "vmax_flow"))} area ${g.area}`);
+    servo_tops(p, g, f(get(p, "vmax_flow")));
     let grad = f(get(p, "gradient"));
     if grad > 0.0 {
         let n = get(p, "drag_porosity");
@@ -353,7 +393,7 @@ fn flow(p, g, z0) {
             kes += e;
             series.time.push(time() - time0);
             series.produced.push(produced_faces()["x-low"] - base);
-            series.closure.push((z0 - wall("top").pos.z) / g.dp);
+            series.closure.push((z0 - top_z(p)) / g.dp);
             series.ke.push(e);
             series.grains.push(ball_count());
         }

@@ -125,7 +125,7 @@ fn shaken_block(threads: usize) -> World {
             for i in 0..n {
                 let id = w.add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R), R, 2650.0, 0).unwrap();
                 let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(rnd(), rnd(), rnd()) * 0.15;
+                w.balls.vel[b] = vec3(rnd(), rnd(), rnd()) * 0.09;
                 w.balls.spin[b] = vec3(rnd(), rnd(), rnd()) * 20.0;
             }
         }
@@ -144,8 +144,9 @@ fn bonded_model_is_deterministic_across_threads() {
     let a = shaken_block(1);
     let b = shaken_block(3);
     println!("bonds {} intact, {} broken", a.bonds.intact_count(), a.bonds.events.len());
-    assert!(!a.bonds.events.is_empty(), "some bonds should break in this test");
-    assert!(a.bonds.intact_count() > 0);
+    // About a quarter of the bonds break (932 of 3630 when written): both paths are exercised.
+    assert!(a.bonds.events.len() > 100, "many bonds should break in this test");
+    assert!(a.bonds.intact_count() > 100, "many bonds should hold");
     assert_eq!(a.balls.pos, b.balls.pos);
     assert_eq!(a.balls.vel, b.balls.vel);
     assert_eq!(a.balls.spin, b.balls.spin);

@@ -76,3 +76,33 @@ fn plain_lines_with_rate_and_eta_and_none_when_off() {
         "progress must not touch standard output"
     );
 }
+
+/// `ball generate` and `ball expand` report progress too (placed balls; expansion rounds with
+/// the porosity reached).
+#[test]
+fn generate_and_expand_show_progress() {
+    let d = std::env::temp_dir().join(format!("ballast-progress-gen-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    std::fs::write(
+        d.join("g.dem"),
+        "model new\nmodel domain extent 0 1 0 1 0 1\nball generate number 150000 radius 0.001 0.001 box 0 1 0 1 0 1\n\
+         model new\nmodel domain extent 0 0.02 0 0.02 0 0.02 condition periodic periodic periodic\n\
+         ball generate number 400 radius 0.0008 0.0012 box 0 0.02 0 0.02 0 0.02\nball expand porosity 0.45\n",
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ballast"))
+        .args(["run", "g.dem"])
+        .current_dir(&d)
+        .env("BALLAST_PROGRESS", "plain")
+        .env("BALLAST_PROGRESS_EVERY", "0.005")
+        .output()
+        .unwrap();
+    let _ = std::fs::remove_dir_all(&d);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let gen: Vec<&str> = err.lines().filter(|l| l.starts_with("generate: ") && l.contains("/150000 balls (")).collect();
+    assert!(!gen.is_empty(), "no generate progress line:\n{err}");
+    let exp: Vec<&str> = err.lines().filter(|l| l.starts_with("expand: ") && l.contains(" rounds")).collect();
+    assert!(!exp.is_empty(), "no expand progress line:\n{err}");
+    assert!(exp.iter().all(|l| l.contains("porosity 0.") && l.contains("(target 0.45)")), "{exp:?}");
+}

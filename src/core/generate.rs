@@ -576,6 +576,12 @@ impl World {
     /// The overlap test uses a cell grid, so the cost is O(N). Fewer balls than asked is not an
     /// error: see [`GenerateReport::short`]. On an error nothing has changed.
     pub fn generate(&mut self, spec: &GenerateSpec) -> CoreResult<GenerateReport> {
+        self.generate_observed(spec, &mut |_| {})
+    }
+
+    /// [`World::generate`], calling `placed(count)` after each ball is placed (for a progress
+    /// display; the callback sees nothing of the model).
+    pub fn generate_observed(&mut self, spec: &GenerateSpec, placed_so_far: &mut dyn FnMut(usize)) -> CoreResult<GenerateReport> {
         if spec.number == 0 {
             return Err(CoreError::invalid("number", "expected at least 1 ball"));
         }
@@ -632,6 +638,7 @@ impl World {
                     pos.push(p);
                     rad.push(r);
                     placed += 1;
+                    placed_so_far(placed);
                     continue 'balls;
                 }
             }
@@ -761,6 +768,12 @@ impl World {
     /// at most `max_growth` per increment, relaxing after each, until |n − P| ≤ tolerance / 2
     /// (or `max_rounds`). Radii change at constant density.
     pub fn expand(&mut self, spec: &ExpandSpec) -> CoreResult<ExpandReport> {
+        self.expand_observed(spec, &mut |_, _, _| {})
+    }
+
+    /// [`World::expand`], calling `round(rounds, relaxation steps, porosity)` after each
+    /// increment (for a progress display).
+    pub fn expand_observed(&mut self, spec: &ExpandSpec, round: &mut dyn FnMut(usize, u64, Real)) -> CoreResult<ExpandReport> {
         check_porosity(spec.porosity)?;
         positive("tolerance", spec.tolerance)?;
         positive("growth", spec.max_growth)?;
@@ -794,6 +807,7 @@ impl World {
                 steps += self.relax(&relax)?.steps;
             }
             n = super::measure::porosity(self, &region);
+            round(rounds as usize, steps as u64, n);
         }
         Ok(ExpandReport {
             porosity_start: n0,

@@ -2,6 +2,7 @@
 //! command side of [`crate::core::generate`] and [`crate::core::measure`].
 
 use super::{Cx, ExecResult};
+use crate::io::progress::Progress;
 use crate::core::generate::{DistributeSpec, ExpandSpec, GenerateSpec, RadiusLaw, RelaxSpec};
 use crate::core::measure::{Measurement, Region, Tensor};
 use crate::core::world::DEFAULT_DENSITY;
@@ -97,7 +98,10 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let w = &mut m.world;
     let (group, created) = group_of(cmd, w, cx)?;
     let spec = GenerateSpec { number, radius: law, bounds: box_of(cmd), tries, group, density: DEFAULT_DENSITY };
-    match w.generate(&spec) {
+    let mut progress = Progress::new("generate", Some(number as u64), "balls");
+    let r = w.generate_observed(&spec, &mut |placed| progress.set(placed as u64));
+    progress.finish();
+    match r {
         Ok(rep) => {
             drop(m);
             cx.print(rep.message());
@@ -156,7 +160,12 @@ pub(super) fn distribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
 pub(super) fn expand(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut spec = ExpandSpec::new(cmd.real("porosity").unwrap_or(f64::NAN));
     spec.bounds = box_of(cmd);
-    let r = cx.model.borrow_mut().world.expand(&spec);
+    let target = spec.porosity;
+    let mut progress = Progress::new("expand", None, "rounds");
+    let r = cx.model.borrow_mut().world.expand_observed(&spec, &mut |rounds, steps, n| {
+        progress.set_with(rounds as u64, || format!("porosity {n:.4} (target {target}), {steps} relaxation steps"))
+    });
+    progress.finish();
     match r {
         Ok(rep) => {
             cx.print(rep.message());
