@@ -15,7 +15,11 @@ unsafe impl GlobalAlloc for PeakAlloc {
         let p = unsafe { System.alloc(layout) };
         if !p.is_null() {
             let live = LIVE.fetch_add(layout.size(), Ordering::Relaxed) + layout.size();
-            PEAK.fetch_max(live, Ordering::Relaxed);
+            // A plain load first: the read-modify-write only when this is a new peak, so small
+            // short-lived allocations (Rhai values) pay one atomic add, not two.
+            if live > PEAK.load(Ordering::Relaxed) {
+                PEAK.fetch_max(live, Ordering::Relaxed);
+            }
         }
         p
     }

@@ -227,31 +227,7 @@ impl Quantity {
 /// A value of a named measurement region: porosity, coordination, stress-xx..zz|xy|xz|yz,
 /// stress-mean (Pa, compression positive).
 fn measure_value(w: &World, name: &str, what: &str) -> IoResult<Real> {
-    use crate::core::measure;
-    let k = w.measure_index(name).ok_or_else(|| {
-        IoError::Invalid(format!("history: no measurement region named '{name}' (see `measure create`)"))
-    })?;
-    let region = &w.measures[k].region;
-    let comp = |s: &str| -> Option<(usize, usize)> {
-        let ax = |c: char| "xyz".find(c);
-        let mut ch = s.chars();
-        match (ch.next(), ch.next(), ch.next()) {
-            (Some(a), Some(b), None) => Some((ax(a)?, ax(b)?)),
-            _ => None,
-        }
-    };
-    match what {
-        "porosity" => Ok(measure::porosity(w, region)),
-        "coordination" => Ok(measure::coordination(w, region, &w.contacts()).0),
-        "stress-mean" | "pressure" => Ok(measure::mean_stress(&measure::average_stress(w, region, &w.contacts()).0)),
-        s if s.starts_with("stress-") && comp(&s[7..]).is_some() => {
-            let (i, j) = comp(&s[7..]).expect("checked");
-            Ok(measure::average_stress(w, region, &w.contacts()).0[i][j])
-        }
-        _ => Err(IoError::Invalid(format!(
-            "unknown measurement '{what}' (porosity, coordination, stress-mean, stress-xx, stress-yy, stress-zz, stress-xy, stress-xz, stress-yz)"
-        ))),
-    }
+    w.measure_quantity(name, what).map_err(|e| IoError::Invalid(format!("history: {e}")))
 }
 
 fn unknown(text: &str) -> IoError {
