@@ -88,6 +88,10 @@ fn defaults() {
         closure: 940.0 * psi,        // closure stress, Pa
         gradient: 0.0,               // pressure gradient toward the face, Pa/m (0 = none)
         drag_porosity: 0.5,          // porosity n in the drag law (Asgian et al.), or "local"
+        fluid_mode: "gradient",      // "gradient": eq. 3.26 (the paper's); "grid": the coarse-grid
+                                     // fluid (eq. 3.32, drag with the beta (v - u) resistance),
+                                     // pressure gradient x L across the slot, cells ~2.5 d_p
+        viscosity: 1.0e-3,           // fluid viscosity for "grid", Pa s
         // packing
         gen_porosity: 0.72,          // porosity of the loose box the grains are generated in
         pack_friction: 0.1,          // friction while compacting (dense packs)
@@ -313,7 +317,15 @@ fn open_face(p, g, z0) {
     let grad = f(get(p, "gradient"));
     if grad > 0.0 {
         let n = get(p, "drag_porosity");
-        if type_of(n) == "string" {
+        if get(p, "fluid_mode") == "grid" {
+            let c = 2.5 * g.dp;
+            let nx = (g.len / c).floor().to_int();
+            let ny = (g.depth / c).floor().to_int();
+            let nz = (z0 / c).floor().to_int();
+            if ny < 1 { ny = 1; }
+            if nz < 1 { nz = 1; }
+            command(`fluid grid cells ${nx} ${ny} ${nz} viscosity ${f(get(p, "viscosity"))} density 1000 inlet x-high ${grad * g.len} outlet x-low 0 interval 10 box 0 ${g.len} 0 ${g.depth} 0 ${z0}`);
+        } else if type_of(n) == "string" {
             command(`fluid gradient (${grad},0,0) porosity local box 0 ${g.len} 0 ${g.depth} 0 ${z0}`);
         } else {
             command(`fluid gradient (${grad},0,0) porosity ${f(n)}`);
@@ -517,6 +529,18 @@ fn apply(p, opts) {
     p
 }
 
+/// `v` as an integer or a float if it reads as one, else the text itself.
+private fn number_or_text(v) {
+    let r = v;
+    try {
+        let x = parse_float(v);
+        r = if v.contains(".") || v.contains("e") || v.contains("E") { x } else { parse_int(v) };
+    } catch {
+        r = v;
+    }
+    r
+}
+
 /// Parses "name=value,name=value" (numbers, true/false, or text) into `opts`: the
 /// `--set params=...` of the case scripts, to change any parameter from the command line.
 fn parse_opts(text, opts) {
@@ -525,10 +549,7 @@ fn parse_opts(text, opts) {
         if kv.len() != 2 { throw `flowback: expected name=value in '${item}'`; }
         let k = kv[0]; k.trim();
         let v = kv[1]; v.trim();
-        opts[k] = if v == "true" { true } else if v == "false" { false } else {
-            let x = parse_float(v);
-            if type_of(x) == "f64" && `${x}` != "NaN" { if v.contains(".") || v.contains("e") { x } else { parse_int(v) } } else { v }
-        };
+        opts[k] = if v == "true" { true } else if v == "false" { false } else { number_or_text(v) };
     }
     opts
 }

@@ -1,5 +1,6 @@
 //! Single-ball dynamics against closed forms: incline (rolling / sliding), local damping,
 //! free fall (leapfrog exact), energy of an undamped bouncing ball.
+use ballast::core::balls::fix;
 use ballast::core::*;
 
 const G: f64 = 9.81;
@@ -191,4 +192,28 @@ fn bouncing_ball_energy_bounded() {
     println!("bouncing ball: {bounces} bounces, worst energy drift {worst:.3e}");
     assert!(bounces >= 15, "only {bounces} bounces");
     assert!(worst < 0.01, "energy drift {worst}");
+}
+
+/// Local damping acts on free components only: a fixed ball moving at a prescribed velocity
+/// reports the contact force itself (k_n u_n), not a damped one, whatever its damping.
+#[test]
+fn fixed_ball_reports_the_undamped_contact_force() {
+    let (r, kn, un) = (0.01, 1e5, 1e-4);
+    let mut w = World::new();
+    let mat = Material { kn, ks: kn, friction: 0.5, ..Material::default() };
+    w.set_contact_model(LawKind::Linear, mat, None).unwrap();
+    w.set_timestep(Timestep::Fixed(1e-7)).unwrap();
+    let a = w.add_ball(vec3(0.0, 0.0, 0.0), r, 2650.0, 0).unwrap();
+    let b = w.add_ball(vec3(0.0, 0.0, 2.0 * r - un), r, 2650.0, 0).unwrap();
+    let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
+    for i in [ia, ib] {
+        w.balls.fixity[i] = fix::VEL | fix::SPIN;
+        w.set_local_damping(i, 0.7).unwrap();
+    }
+    w.balls.vel[ia] = vec3(0.0, 0.0, 0.01);
+    w.step().unwrap();
+    // The force of the step was computed at the overlap before it.
+    let f = w.balls.force[ia];
+    assert!((f.z / (-kn * un) - 1.0).abs() < 1e-9, "force on the fixed ball {f:?}, expected {}", -kn * un);
+    assert!((w.balls.force[ib].z / (kn * un) - 1.0).abs() < 1e-9, "{:?}", w.balls.force[ib]);
 }

@@ -18,27 +18,41 @@ const PSI: f64 = 6894.757293168361;
 fn run_case(case: &str, params: Option<&str>) -> (PathBuf, Map) {
     let out = std::env::temp_dir().join(format!("ballast-flowback-{case}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scripts/asgian1995/case_{case}.rhai"));
+    let script =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scripts/asgian1995/case_{case}.rhai"));
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_ballast"));
-    cmd.arg("run").arg(&script).args(["--threads", "1", "--set", "quick=true", "--set"]).arg(format!("out={}", out.display()));
+    cmd.arg("run")
+        .arg(&script)
+        .args(["--threads", "1", "--set", "quick=true", "--set"])
+        .arg(format!("out={}", out.display()));
     if let Some(p) = params {
         cmd.args(["--set", &format!("params={p}")]);
     }
     let o = cmd.output().expect("the binary runs");
-    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert_eq!(o.status.code(), Some(0), "case {case}: {text}");
     let json = std::fs::read_to_string(out.join("results.json")).expect("results.json written");
-    let r = rhai::Engine::new_raw().parse_json(&json, true).expect("results.json is JSON");
+    let r = rhai::Engine::new_raw()
+        .parse_json(&json, true)
+        .expect("results.json is JSON");
     (out, r)
 }
 
 fn num(r: &Map, k: &str) -> f64 {
     let v = r.get(k).unwrap_or_else(|| panic!("results has no '{k}'"));
-    v.as_float().or_else(|_| v.as_int().map(|i| i as f64)).unwrap_or_else(|_| panic!("'{k}' is not a number: {v}"))
+    v.as_float()
+        .or_else(|_| v.as_int().map(|i| i as f64))
+        .unwrap_or_else(|_| panic!("'{k}' is not a number: {v}"))
 }
 
 fn text(r: &Map, k: &str) -> String {
-    r.get(k).unwrap_or_else(|| panic!("results has no '{k}'")).to_string()
+    r.get(k)
+        .unwrap_or_else(|| panic!("results has no '{k}'"))
+        .to_string()
 }
 
 fn map(d: &Dynamic) -> Map {
@@ -49,13 +63,26 @@ fn map(d: &Dynamic) -> Map {
 fn history(out: &Path) -> Vec<Vec<f64>> {
     let t = std::fs::read_to_string(out.join("history.csv")).expect("history.csv written");
     let mut lines = t.lines();
-    assert_eq!(lines.next(), Some("time_ms,produced,closure_dp,pack_ke_J,grains"));
-    lines.map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap_or_else(|e| panic!("{l}: {e}"))).collect()).collect()
+    assert_eq!(
+        lines.next(),
+        Some("time_ms,produced,closure_dp,pack_ke_J,grains")
+    );
+    lines
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse::<f64>().unwrap_or_else(|e| panic!("{l}: {e}")))
+                .collect()
+        })
+        .collect()
 }
 
 fn assert_png(path: &Path) {
     let b = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    assert!(b.len() > 1000 && b.starts_with(b"\x89PNG\r\n\x1a\n"), "{} is not a PNG", path.display());
+    assert!(
+        b.len() > 1000 && b.starts_with(b"\x89PNG\r\n\x1a\n"),
+        "{} is not a PNG",
+        path.display()
+    );
 }
 
 /// Checks shared by every run: the results map agrees with the CSV and the per-window table,
@@ -81,7 +108,11 @@ fn check_outputs(out: &Path, r: &Map, w_ratio: f64) {
     let total: f64 = windows.iter().map(|w| num(&map(w), "produced")).sum();
     assert_eq!(total, num(r, "produced"));
     // The pack was made at the closure stress to the asked width (within 5 %).
-    assert!((num(r, "w_ratio") - w_ratio).abs() < 0.05 * w_ratio, "w_f/d_p = {}", num(r, "w_ratio"));
+    assert!(
+        (num(r, "w_ratio") - w_ratio).abs() < 0.05 * w_ratio,
+        "w_f/d_p = {}",
+        num(r, "w_ratio")
+    );
     assert!((num(r, "closure_psi") - 940.0).abs() < 1e-9);
     let por = num(r, "porosity");
     assert!(por > 0.3 && por < 0.5, "porosity {por}");
@@ -89,7 +120,10 @@ fn check_outputs(out: &Path, r: &Map, w_ratio: f64) {
     // sigma d_p^2 (Canon et al.: 0.5 - 1.5 sigma d^2), and the largest is above the mean.
     let s_d2 = 940.0 * PSI * num(r, "dp").powi(2);
     let mean = num(r, "mean_force_packed");
-    assert!(mean > 0.3 * s_d2 && mean < 3.0 * s_d2, "mean contact force {mean} N vs sigma d^2 = {s_d2} N");
+    assert!(
+        mean > 0.3 * s_d2 && mean < 3.0 * s_d2,
+        "mean contact force {mean} N vs sigma d^2 = {s_d2} N"
+    );
     assert!(num(r, "max_force") > num(r, "mean_force"));
     for f in ["packed.png", "stress.png", "velocity.png", "production.png"] {
         assert_png(&out.join(f));
@@ -103,7 +137,10 @@ fn a_wide_reduced_slot_collapses() {
     check_outputs(&out, &r, 7.5);
     assert_eq!(text(&r, "verdict"), "unstable");
     let reason = text(&r, "reason");
-    assert!(reason.starts_with("collapse") || reason.starts_with("closing"), "{reason}");
+    assert!(
+        reason.starts_with("collapse") || reason.starts_with("closing"),
+        "{reason}"
+    );
     assert!(num(&r, "produced") >= 10.0, "{}", num(&r, "produced"));
     assert!(num(&r, "closure_dp") > 0.05);
     let _ = std::fs::remove_dir_all(&out);
@@ -137,7 +174,12 @@ fn the_drag_of_case_3c_is_asgians_and_the_verdict_follows_the_criterion() {
     let windows = r.get("windows").unwrap().clone().into_array().unwrap();
     let w = map(windows.last().unwrap());
     let quiet = num(&w, "produced") == 0.0 && num(&w, "closure") < 0.002;
-    assert_eq!(text(&r, "verdict"), if quiet { "stable" } else { "unstable" }, "{}", text(&r, "reason"));
+    assert_eq!(
+        text(&r, "verdict"),
+        if quiet { "stable" } else { "unstable" },
+        "{}",
+        text(&r, "reason")
+    );
     // The drag carries only the loose grains in front of the arch: a handful.
     assert!(num(&r, "produced") <= 8.0, "{}", num(&r, "produced"));
     // Asgian et al.: d = 0.023 in, 75 psi/ft, n = 0.5 -> 7.9e-5 lbf = 3.54e-4 N (PHYSICS.md section 8).

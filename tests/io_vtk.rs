@@ -1,6 +1,8 @@
 //! VTK files read back and agree with the model, bit for bit: a reader written here (XML
 //! parsed with roxmltree, binary arrays base64-decoded) and, where Python's `vtk` package is
 //! installed (`pip install vtk`), VTK's own XML reader.
+use ballast::core::balls::fix;
+use ballast::core::bond::{parallel_section, BondKind, BondParams, BondTarget};
 use ballast::core::rng::Rng;
 use ballast::core::*;
 use ballast::io::fields::mean_stress;
@@ -104,7 +106,8 @@ fn vtp_files_read_back_and_agree_with_the_model() {
         let prefix = d.join("run").to_string_lossy().into_owned();
         let mut series = VtkSeriesState { prefix: prefix.clone(), every: 0, written: vec![], ascii: false };
         let files = vtk::export(&w, &mut series, enc).unwrap();
-        assert_eq!(files.len(), 7, "{files:?}");
+        // Four parts and five series files.
+        assert_eq!(files.len(), 9, "{files:?}");
         let b = &w.balls;
         let n = b.len();
 
@@ -148,8 +151,12 @@ fn vtp_files_read_back_and_agree_with_the_model() {
             assert_eq!(f64::from_bits(wp[3 * k + 2]), 0.0);
         }
 
+        // No bonds: an empty bonds part, so the series stays complete.
+        let bonds = Vtp::load(&vtk::part_path(&prefix, "bonds", w.step));
+        assert_eq!((bonds.piece_attr("NumberOfLines"), bonds.piece_attr("NumberOfPoints")), (0, 0));
+
         // The series files name every part.
-        for pvd in ["run.pvd", "run_balls.pvd", "run_contacts.pvd", "run_walls.pvd"] {
+        for pvd in ["run.pvd", "run_balls.pvd", "run_contacts.pvd", "run_walls.pvd", "run_bonds.pvd"] {
             let text = std::fs::read_to_string(d.join(pvd)).unwrap();
             let doc = roxmltree::Document::parse(&text).unwrap();
             for ds in doc.descendants().filter(|n| n.has_tag_name("DataSet")) {
@@ -180,8 +187,92 @@ fn series_accumulates_steps() {
     assert_eq!(times.len(), 4);
     assert!(times.windows(2).all(|p| p[1] > p[0]), "{times:?}");
     let all = std::fs::read_to_string(d.join("s.pvd")).unwrap();
-    assert_eq!(all.matches("<DataSet").count(), 12);
+    assert_eq!(all.matches("<DataSet").count(), 16);
     let _ = std::fs::remove_dir_all(&d);
+}
+
+const R: f64 = 1e-3;
+/// Parallel bond normal stiffness per area, Pa/m.
+const PB_KN: f64 = 1e12;
+
+/// Three bonded pairs along x, in the plane y = 0: A (contact bond, at rest: intact), B
+/// (contact bond pulled apart: broken in tension), C (parallel bond across a 0.1 µm gap, ball
+/// 5 drawn away at 1 mm/s: intact, in tension). 4500 steps of 1 µs.
+fn bonded_pairs() -> World {
+    let mut w = World::new();
+    let gap = 1e-4 * R;
+    let place = [(0.0, 0.0, 0), (2.0 * R, 0.0, 0), (0.0, -4.0 * R, 0), (2.0 * R, -4.0 * R, 0), (0.0, -8.0 * R, 1), (2.0 * R + gap, -8.0 * R, 1)];
+    for (x, z, g) in place {
+        w.add_ball(vec3(x, 0.0, z), R, 2650.0, g).unwrap();
+    }
+    let mat = Material { kn: 1e6, ks: 1e6, friction: 0.5, ..Material::default() };
+    w.set_contact_model(LawKind::Linear, mat, None).unwrap();
+    let made = w.install_bonds(BondParams::contact(BondKind::Contact, 10.0, 6.0), &BondTarget { group: Some(0), gap: 0.0 }).unwrap();
+    assert_eq!(made, 2);
+    let made = w
+        .install_bonds(BondParams::parallel(PB_KN, PB_KN, 1e9, 1e9, 1.0), &BondTarget { group: Some(1), gap: 2.0 * gap })
+        .unwrap();
+    assert_eq!(made, 1);
+    w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
+    for i in 0..6 {
+        w.balls.fixity[i] = fix::VEL | fix::SPIN;
+    }
+    w.balls.vel[3] = vec3(1e-2, 0.0, 0.0);
+    w.balls.vel[5] = vec3(1e-3, 0.0, 0.0);
+    w.cycle(1500, |_| false).unwrap();
+    w.balls.vel[3] = vec3(1.0, 0.0, 0.0);
+    w.cycle(3000, |_| false).unwrap();
+    w
+}
+
+#[test]
+fn bonds_part_agrees_with_the_bond_set() {
+    let w = bonded_pairs();
+    let segs = w.bonds.segments(&w.balls, &w.domain);
+    assert_eq!(segs.len(), 3);
+    assert_eq!(segs.iter().map(|s| s.broken.is_some()).collect::<Vec<_>>(), [false, true, false]);
+    for enc in [Encoding::Base64, Encoding::Ascii] {
+        let d = dir(&format!("bonds-{enc:?}"));
+        let prefix = d.join("b").to_string_lossy().into_owned();
+        let mut series = VtkSeriesState { prefix: prefix.clone(), every: 0, written: vec![], ascii: false };
+        vtk::export(&w, &mut series, enc).unwrap();
+        let v = Vtp::load(&vtk::part_path(&prefix, "bonds", w.step));
+        assert_eq!(v.piece_attr("NumberOfLines"), segs.len());
+        assert_eq!(v.piece_attr("NumberOfPoints"), 2 * segs.len());
+        let int = |name: &str| v.array("CellData", name).2.iter().map(|&x| x as i64).collect::<Vec<i64>>();
+        let intact: Vec<i64> = segs.iter().map(|s| s.broken.is_none() as i64).collect();
+        assert_eq!(int("intact"), intact);
+        assert_eq!(int("intact").iter().sum::<i64>() as usize, w.bonds.intact_count());
+        assert_eq!(int("kind"), [1, 1, 2]);
+        assert_eq!(int("break_mode"), [0, 1, 0]);
+        let steps: Vec<i64> = segs.iter().map(|s| s.broken_step as i64).collect();
+        assert_eq!(int("break_step"), steps);
+        assert_eq!(steps[1] as u64, w.bonds.events[0].step);
+        assert!(steps[1] > 900 && steps[1] < 1100, "pair B broke at step {}", steps[1]);
+        assert_eq!(int("ball1"), segs.iter().map(|s| s.ball1 as i64).collect::<Vec<_>>());
+        assert_eq!(int("ball2"), segs.iter().map(|s| s.ball2 as i64).collect::<Vec<_>>());
+        let ends: Vec<Vec3> = segs.iter().flat_map(|s| [s.from, s.to]).collect();
+        assert_eq!(v.array("Points", "Points").2, vbits(&ends));
+        // The parallel bond's load, bit for bit from its record, and against k̄_n A Δx.
+        let fnorm: Vec<f64> = w.bonds.list.iter().map(|b| b.force_n).collect();
+        assert_eq!(v.array("CellData", "force_normal").2, bits(&fnorm));
+        let mb: Vec<Vec3> = w.bonds.list.iter().map(|b| b.moment_b).collect();
+        assert_eq!(v.array("CellData", "moment_bending").2, vbits(&mb));
+        let (_, area, _, _) = parallel_section(1.0, R, R);
+        let dx = 4500.0 * 1e-3 * 1e-6;
+        let f_expected = -PB_KN * area * dx;
+        let f = f64::from_bits(v.array("CellData", "force_normal").2[2]);
+        let sigma = f64::from_bits(v.array("CellData", "tensile_stress").2[2]);
+        println!("parallel bond: F_n {f:.9e} N vs -k A dx {f_expected:.9e} N; sigma {sigma:.6e} Pa vs k dx {:.6e} Pa", PB_KN * dx);
+        assert!((f / f_expected - 1.0).abs() < 1e-6, "{f} vs {f_expected}");
+        assert!((sigma / (PB_KN * dx) - 1.0).abs() < 1e-6, "{sigma}");
+        // Force-only and broken bonds carry no bond load of their own.
+        for k in [0, 1] {
+            assert_eq!(f64::from_bits(v.array("CellData", "force_normal").2[k]), 0.0);
+            assert_eq!(f64::from_bits(v.array("CellData", "tensile_stress").2[k]), 0.0);
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }
 
 /// VTK's own reader, when Python's `vtk` is installed; says so and passes when it is not.

@@ -515,9 +515,15 @@ pub fn force_pass<L: ContactLaw>(
                 }
                 let alpha = ctx.damp[i];
                 if alpha > 0.0 {
+                    // Only free components: a fixed one does not move, and its force is what
+                    // the model reports as the reaction (a grip's load, a wall-like ball).
                     for k in 0..3 {
-                        f[k] -= alpha * f[k].abs() * sign(v[k]);
-                        t[k] -= alpha * t[k].abs() * sign(w[k]);
+                        if fixity & (fix::VX << k) == 0 {
+                            f[k] -= alpha * f[k].abs() * sign(v[k]);
+                        }
+                        if fixity & (fix::WX << k) == 0 {
+                            t[k] -= alpha * t[k].abs() * sign(w[k]);
+                        }
                     }
                 }
                 // Refuse a step that would make this ball non-finite or jump its radius.

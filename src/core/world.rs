@@ -899,10 +899,6 @@ impl World {
         if c.cycles == Some(0) {
             return Err(CoreError::invalid("cycles", "expected at least 1"));
         }
-        let ratio = match (c.ratio, c.servo) {
-            (None, None) => Some(1e-5),
-            (r, _) => r,
-        };
         let max_steps = c.cycles.unwrap_or(1_000_000);
         let t0 = self.time;
         let mut steps = 0u64;
@@ -912,9 +908,7 @@ impl World {
             }
             self.step()?;
             steps += 1;
-            let ratio_ok = ratio.is_none_or(|r| self.unbalanced_ratio() < r);
-            let servo_ok = c.servo.is_none_or(|tol| self.servo_error().is_some_and(|e| e <= tol));
-            if ratio_ok && servo_ok {
+            if c.met(self) {
                 break SolveStop::Converged;
             }
             if steps >= max_steps {
@@ -1112,6 +1106,18 @@ pub struct SolveCriteria {
     pub cycles: Option<u64>,
     /// Most model time, s.
     pub time: Option<Real>,
+}
+
+impl SolveCriteria {
+    /// True when the convergence criteria hold for `w` now: the unbalanced ratio below `ratio`
+    /// (1e-5 when neither `ratio` nor `servo` is given) and every active servo within `servo`.
+    pub fn met(&self, w: &World) -> bool {
+        let ratio = match (self.ratio, self.servo) {
+            (None, None) => Some(1e-5),
+            (r, _) => r,
+        };
+        ratio.is_none_or(|r| w.unbalanced_ratio() < r) && self.servo.is_none_or(|tol| w.servo_error().is_some_and(|e| e <= tol))
+    }
 }
 
 /// Why a solve stopped.

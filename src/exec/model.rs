@@ -1,7 +1,7 @@
 //! `model ...` commands, and the stepping loops shared with Rhai's `cycle` and `solve`.
 
 use super::{fmt_vec, Cx, ErrorKind, ExecError, ExecResult, Model};
-use crate::core::{vec3, Condition, CoreError, LawKind, Real, ServoTarget, Timestep, World};
+use crate::core::{vec3, Condition, CoreError, LawKind, Real, Timestep, World};
 use crate::lang::{Command, Span};
 
 pub(super) fn new(_cmd: &Command, cx: &mut Cx) -> ExecResult {
@@ -237,32 +237,16 @@ pub struct SolveOutcome {
     pub servo_error: Real,
 }
 
-/// Largest relative error |measured - target| / target over the active servos (absolute
-/// error for a zero target).
+/// Largest relative error |measured - target| / target over the active servos (0 without).
 pub fn servo_error(w: &World) -> Real {
-    let mut worst: Real = 0.0;
-    for (i, wall) in w.walls.iter().enumerate() {
-        let Some(s) = &wall.servo else { continue };
-        let (measured, target) = match s.target {
-            ServoTarget::Stress(t) => (w.wall_stress(i).unwrap_or(0.0), t),
-            ServoTarget::Force(t) => (wall.normal_force(), t),
-        };
-        let e = if target != 0.0 { ((measured - target) / target).abs() } else { measured.abs() };
-        worst = worst.max(e);
-    }
-    worst
+    w.servo_error().unwrap_or(0.0)
 }
 
 /// Cycles until the criteria of `spec` hold together or a limit is reached.
 pub fn solve(cx: &mut Cx, spec: &SolveSpec, span: Span) -> ExecResult<SolveOutcome> {
-    let ratio = match (spec.ratio, spec.servo) {
-        (None, None) => Some(1e-5),
-        (r, _) => r,
-    };
+    let criteria = crate::core::SolveCriteria { ratio: spec.ratio, servo: spec.servo, cycles: Some(spec.cycles), time: spec.time };
     let t0 = cx.model.borrow().world.time;
-    let met = |w: &World| {
-        ratio.is_none_or(|r| w.unbalanced_ratio() < r) && spec.servo.is_none_or(|tol| servo_error(w) <= tol)
-    };
+    let met = |w: &World| criteria.met(w);
     let mut converged = false;
     let steps = {
         let converged = &mut converged;

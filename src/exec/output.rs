@@ -32,7 +32,7 @@ fn size_of(path: &Path) -> String {
 
 // ------------------------------------------------------------------------------ plot
 
-/// `plot balls [color-by F] [forces] [velocity] [view V] [slice LO HI] [size W [H]]
+/// `plot balls [color-by F] [forces] [bonds] [velocity] [view V] [slice LO HI] [size W [H]]
 /// [limits LO HI] [title T] file F`.
 pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (file, fspan) = file_arg(cmd, "file");
@@ -42,6 +42,7 @@ pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
         o.color_by = ColorBy::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
     }
     o.forces = cmd.has("forces");
+    o.bonds = cmd.has("bonds");
     o.velocity = cmd.has("velocity");
     if let Some(a) = cmd.get("view") {
         let w = a.value.as_word().or(a.value.as_str()).unwrap_or("xz");

@@ -1,10 +1,11 @@
 //! VTK XML PolyData (`.vtp`) files and `.pvd` time series for ParaView, written by hand (the
 //! format is plain XML; no maintained Rust VTK writer fits better).
 //!
-//! One export writes three files, `PREFIX_balls_STEP.vtp`, `PREFIX_contacts_STEP.vtp` and
-//! `PREFIX_walls_STEP.vtp` (STEP zero-padded to 9 digits), and rewrites four series files:
-//! `PREFIX_balls.pvd`, `PREFIX_contacts.pvd`, `PREFIX_walls.pvd` and `PREFIX.pvd` (all three as
-//! parts of one multiblock). Every file carries the model time as the `TimeValue` field.
+//! One export writes four files, `PREFIX_balls_STEP.vtp`, `PREFIX_contacts_STEP.vtp`,
+//! `PREFIX_walls_STEP.vtp` and `PREFIX_bonds_STEP.vtp` (STEP zero-padded to 9 digits), and
+//! rewrites five series files: `PREFIX_balls.pvd`, `PREFIX_contacts.pvd`, `PREFIX_walls.pvd`,
+//! `PREFIX_bonds.pvd` and `PREFIX.pvd` (all four as parts of one multiblock). Every file
+//! carries the model time as the `TimeValue` field.
 //!
 //! - balls: one point (vertex cell) per ball, point data `id`, `group`, `radius` [m], `mass`
 //!   [kg], `velocity` [m/s], `spin` [rad/s], `force` [N] (resultant of the last step),
@@ -17,12 +18,22 @@
 //! - walls: one polygon per wall (an infinite plane clipped to the domain), cell data `wall`
 //!   (index), `force` [N], `normal_stress` [Pa], `velocity` [m/s]; the wall names are in the
 //!   file's `wall_names` comment and in order of `wall`.
+//! - bonds: one line per bond, intact or broken, from the first ball's centre to the second's
+//!   (its periodic image nearest the first), in the order of `BondSet::list`; cell data
+//!   `kind` (0 cohesion, 1 contact bond, 2 parallel bond), `intact` (1 or 0), `break_mode`
+//!   (0 intact, 1 tension, 2 shear), `break_step`, `ball1`, `ball2` (ids), and the parallel
+//!   bond's own load: `force_normal` [N, compression positive], `force_shear` [N, on ball1],
+//!   `moment_twist` [N·m], `moment_bending` [N·m, on ball1], `tensile_stress` and
+//!   `shear_stress` [Pa, beam theory on the disc's rim]. These are 0 for force-only bonds
+//!   (their force is the contact's, in the contacts part) and for broken bonds. An empty
+//!   file (no lines) when the model has no bonds, so the series stays complete.
 //!
 //! Arrays are Float64 (exact) or Int64, binary (base64, the default) or ASCII.
 
 use super::fields::{mean_stress, wall_outline};
 use super::save::{write_atomic, VtkSeriesState};
 use super::{IoError, IoResult};
+use crate::core::bond::{parallel_stresses, BondKind, BreakMode};
 use crate::core::world::Other;
 use crate::core::{Real, Vec3, World};
 use std::fmt::Write as _;
@@ -300,6 +311,75 @@ pub fn walls_vtp(world: &World, enc: Encoding) -> String {
     x.finish()
 }
 
+/// The bonds (intact and broken) as a `.vtp` document of lines.
+pub fn bonds_vtp(world: &World, enc: Encoding) -> String {
+    let (b, set) = (&world.balls, &world.bonds);
+    // `segments` is in the order of `list`, whose records carry the parallel bond's load.
+    let segs = set.segments(b, &world.domain);
+    let m = segs.len();
+    let mut pts = Vec::with_capacity(2 * m);
+    let (mut kind, mut intact, mut mode, mut step, mut id1, mut id2) =
+        (Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m));
+    let (mut fnorm, mut fshear, mut mtwist, mut mbend, mut sigma, mut tau) =
+        (Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m));
+    for (bd, sg) in set.list.iter().zip(&segs) {
+        pts.push(sg.from);
+        pts.push(sg.to);
+        kind.push(match sg.kind {
+            BondKind::Cohesion => 0,
+            BondKind::Contact => 1,
+            BondKind::Parallel => 2,
+        });
+        intact.push(sg.broken.is_none() as i64);
+        mode.push(match sg.broken {
+            None => 0,
+            Some(BreakMode::Tension) => 1,
+            Some(BreakMode::Shear) => 2,
+        });
+        step.push(sg.broken_step as i64);
+        id1.push(sg.ball1 as i64);
+        id2.push(sg.ball2 as i64);
+        fnorm.push(bd.force_n);
+        fshear.push(bd.force_s);
+        mtwist.push(bd.moment_t);
+        mbend.push(bd.moment_b);
+        let (s, t) = match (sg.kind, set.params.get(bd.param as usize)) {
+            (BondKind::Parallel, Some(bp)) if bd.intact() => {
+                parallel_stresses(bd, bp, b.radius[bd.a as usize], b.radius[bd.b as usize])
+            }
+            _ => (0.0, 0.0),
+        };
+        sigma.push(s);
+        tau.push(t);
+    }
+    let mut x = Xml::new(enc);
+    x.s.push_str("<!-- kind: 0 cohesion, 1 contact, 2 parallel; break_mode: 0 intact, 1 tension, 2 shear -->\n");
+    x.field_data(world.time, world.step);
+    let _ = writeln!(x.s, "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"{m}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">", 2 * m);
+    x.s.push_str("<CellData Scalars=\"intact\" Vectors=\"force_shear\">\n");
+    x.array("kind", 1, Data::I64(&kind));
+    x.array("intact", 1, Data::I64(&intact));
+    x.array("break_mode", 1, Data::I64(&mode));
+    x.array("break_step", 1, Data::I64(&step));
+    x.array("ball1", 1, Data::I64(&id1));
+    x.array("ball2", 1, Data::I64(&id2));
+    x.array("force_normal", 1, Data::F64(&fnorm));
+    x.vec_array("force_shear", &fshear);
+    x.array("moment_twist", 1, Data::F64(&mtwist));
+    x.vec_array("moment_bending", &mbend);
+    x.array("tensile_stress", 1, Data::F64(&sigma));
+    x.array("shear_stress", 1, Data::F64(&tau));
+    x.s.push_str("</CellData>\n<Points>\n");
+    x.vec_array("Points", &pts);
+    x.s.push_str("</Points>\n<Lines>\n");
+    let conn: Vec<i64> = (0..2 * m as i64).collect();
+    let offs: Vec<i64> = (1..=m as i64).map(|k| 2 * k).collect();
+    x.array("connectivity", 1, Data::I64(&conn));
+    x.array("offsets", 1, Data::I64(&offs));
+    x.s.push_str("</Lines>\n</Piece>\n");
+    x.finish()
+}
+
 fn xml_comment_safe(s: &str) -> String {
     s.replace("--", "-").replace(' ', "_")
 }
@@ -308,15 +388,15 @@ fn xml_attr(s: &str) -> String {
     s.replace('&', "&amp;").replace('"', "&quot;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// Which of the three files to write.
-pub const PARTS: [&str; 3] = ["balls", "contacts", "walls"];
+/// The parts, one file each per export.
+pub const PARTS: [&str; 4] = ["balls", "contacts", "walls", "bonds"];
 
 /// File name of one part at one step: `PREFIX_balls_000001000.vtp`.
 pub fn part_path(prefix: &str, part: &str, step: u64) -> PathBuf {
     PathBuf::from(format!("{prefix}_{part}_{step:09}.vtp"))
 }
 
-/// Write the three `.vtp` files for the current state and the `.pvd` series files, adding
+/// Write the four `.vtp` files for the current state and the `.pvd` series files, adding
 /// this state to `series` (created on the first export with this prefix). Returns the paths
 /// written. A second export at the same step replaces that step's files.
 pub fn export(world: &World, series: &mut VtkSeriesState, enc: Encoding) -> IoResult<Vec<PathBuf>> {
@@ -334,7 +414,8 @@ pub fn export(world: &World, series: &mut VtkSeriesState, enc: Encoding) -> IoRe
         let text = match part {
             "balls" => balls_vtp(world, enc),
             "contacts" => contacts_vtp(world, enc),
-            _ => walls_vtp(world, enc),
+            "walls" => walls_vtp(world, enc),
+            _ => bonds_vtp(world, enc),
         };
         let path = part_path(&prefix, part, world.step);
         write_atomic(&path, text.as_bytes())?;

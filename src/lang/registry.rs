@@ -816,6 +816,7 @@ pub static COMMANDS: &[CommandSpec] = &[
                 "field that colours the balls (stress: darker = more compressed)",
             ),
             flag("forces", "draw contact forces as lines of width proportional to the force"),
+            flag("bonds", "draw bonds as thin lines between centres: intact solid green, broken dashed magenta"),
             flag("velocity", "draw velocity arrows"),
             kw("view", Kind::Word(&["xz", "xy", "yz"]), "-", "xz", "projection plane (horizontal axis first)"),
             kw("slice", Kind::Reals { min: 2, max: 2 }, "m", "", "show only balls whose centre lies between LO and HI along the axis normal to the view")

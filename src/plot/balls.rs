@@ -1,14 +1,15 @@
 //! Ball field pictures (`plot balls`): a view along an axis, optionally a slice; balls drawn
 //! to scale and coloured by a field, contact force chains as lines between centres whose width
-//! is proportional to the normal force, velocity arrows, walls, colour bar, axes and a title
-//! with time and step.
+//! is proportional to the normal force, bonds as thin lines between centres (intact solid in
+//! [`BOND_INTACT`], broken dashed in [`BOND_BROKEN`]), velocity arrows, walls, colour bar,
+//! axes and a title with time and step.
 //!
-//! Drawing order is by depth (painter's algorithm): farther balls first, each contact line
-//! right after the nearer of its two balls, so a projection through a thick pack shows its
+//! Drawing order is by depth (painter's algorithm): farther balls first, each contact or bond
+//! line right after the nearer of its two balls, so a projection through a thick pack shows its
 //! front face with the chains between the visible balls.
 
 use super::axes::{draw_axes, draw_colorbar, draw_legend, Axis, Sizes, INK};
-use super::canvas::{Align, Canvas, Raster, Rect, Svg};
+use super::canvas::{text_width, Align, Canvas, Raster, Rect, Svg};
 use super::colormap::{si, si_range, Colormap, Rgba, Scale, WHITE};
 use super::{write_picture, Format};
 use crate::core::world::Other;
@@ -99,6 +100,8 @@ pub struct BallsOptions {
     pub color_by: ColorBy,
     /// Draw contact force chains.
     pub forces: bool,
+    /// Draw bonds (intact and broken, see [`crate::core::bond::BondSet::segments`]).
+    pub bonds: bool,
     /// Draw velocity arrows.
     pub velocity: bool,
     /// Draw walls.
@@ -136,6 +139,7 @@ impl Default for BallsOptions {
         BallsOptions {
             color_by: ColorBy::Stress,
             forces: false,
+            bonds: false,
             velocity: false,
             walls: true,
             view: View::XZ,
@@ -178,6 +182,12 @@ pub struct Frame {
     pub force_px_per_n: f32,
     /// Largest normal force among the drawn contacts, N.
     pub force_max: Real,
+    /// Intact bonds drawn.
+    pub bonds: usize,
+    /// Broken bonds drawn.
+    pub bonds_broken: usize,
+    /// Width of the bond lines, px.
+    pub bond_width: f32,
     /// Where the colour bar is, px (low values at the bottom or left).
     pub colorbar: Option<Rect>,
 }
@@ -192,6 +202,11 @@ impl Frame {
 const UNIFORM: Rgba = Rgba(200, 200, 200, 255);
 /// Colour of force chain lines over the stress colour map.
 pub const CHAIN_RED: Rgba = Rgba(200, 30, 30, 255);
+/// Colour of intact bonds (solid lines): green, apart from the blue stress map, the yellow-red
+/// speed map and the red force chains.
+pub const BOND_INTACT: Rgba = Rgba(0, 150, 70, 255);
+/// Colour of broken bonds (dashed lines).
+pub const BOND_BROKEN: Rgba = Rgba(230, 0, 160, 255);
 
 struct Field {
     values: Vec<Real>,
@@ -361,6 +376,35 @@ fn draw(
     frame.force_px_per_n = if fmax > 0.0 { wmax / fmax as f32 } else { 0.0 };
     frame.contacts = lines.len();
 
+    // Bonds among the selected balls (broken ones too: they show where the model cracked).
+    struct BondLine {
+        a: (f32, f32),
+        b: (f32, f32),
+        broken: bool,
+        depth: Real,
+    }
+    let mut bond_lines: Vec<BondLine> = Vec::new();
+    if opts.bonds {
+        // `segments` is in the order of `list`, which gives the dense indices.
+        let segs = world.bonds.segments(b, &world.domain);
+        for (bd, sg) in world.bonds.list.iter().zip(&segs) {
+            let (i, j) = (bd.a as usize, bd.b as usize);
+            if slot[i] == u32::MAX || slot[j] == u32::MAX || (is_hidden(i) && is_hidden(j)) {
+                continue;
+            }
+            bond_lines.push(BondLine {
+                a: frame.to_px(sg.from[ha], sg.from[va]),
+                b: frame.to_px(sg.to[ha], sg.to[va]),
+                broken: sg.broken.is_some(),
+                depth: (near * b.pos[i][da]).max(near * b.pos[j][da]),
+            });
+        }
+    }
+    let bond_w = (0.2 * median_r).clamp(1.5, 5.0);
+    frame.bond_width = bond_w;
+    frame.bonds_broken = bond_lines.iter().filter(|l| l.broken).count();
+    frame.bonds = bond_lines.len() - frame.bonds_broken;
+
     // Velocity arrows.
     let vmax = if opts.velocity {
         sel.iter().map(|&i| (b.vel[i][ha].powi(2) + b.vel[i][va].powi(2)).sqrt()).fold(0.0, Real::max)
@@ -369,8 +413,9 @@ fn draw(
     };
     let alen = opts.arrow_length.unwrap_or((3.0 * median_r).clamp(10.0, 80.0));
 
-    // Painter's order: (depth, kind, index); kind 0 ball, 1 its arrow, 2 contact line.
-    let mut order: Vec<(Real, u8, u32)> = Vec::with_capacity(sel.len() * if opts.velocity { 2 } else { 1 } + lines.len());
+    // Painter's order: (depth, kind, index); kind 0 ball, 1 its arrow, 2 contact line, 3 bond.
+    let mut order: Vec<(Real, u8, u32)> =
+        Vec::with_capacity(sel.len() * if opts.velocity { 2 } else { 1 } + lines.len() + bond_lines.len());
     for (k, &i) in sel.iter().enumerate() {
         if hidden[k] {
             continue;
@@ -383,6 +428,9 @@ fn draw(
     }
     for (k, l) in lines.iter().enumerate() {
         order.push((l.depth, 2, k as u32));
+    }
+    for (k, l) in bond_lines.iter().enumerate() {
+        order.push((l.depth, 3, k as u32));
     }
     order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
 
@@ -413,11 +461,19 @@ fn draw(
                 let (ux, uy) = ((vh / v) as f32, -(vv / v) as f32);
                 arrow(c, x, y, ux, uy, len, (0.1 * median_r).clamp(1.0, 3.0), INK);
             }
-            _ => {
+            2 => {
                 let l = &lines[k];
                 let w = frame.force_px_per_n * l.f as f32;
                 if w >= 0.05 {
                     c.line(l.a.0, l.a.1, l.b.0, l.b.1, w, chain_color);
+                }
+            }
+            _ => {
+                let l = &bond_lines[k];
+                if l.broken {
+                    dashed(c, l.a, l.b, bond_w, BOND_BROKEN);
+                } else {
+                    c.line(l.a.0, l.a.1, l.b.0, l.b.1, bond_w, BOND_INTACT);
                 }
             }
         }
@@ -454,6 +510,9 @@ fn draw(
                 c.polygon(&poly, Some(Rgba(120, 120, 120, 40)), Some((wc, 1.5 * s.line)));
             }
         }
+    }
+    if opts.bonds {
+        bond_legend(c, plot.x + 0.6 * s.label, plot.y + 0.6 * s.label, frame, &s);
     }
     c.clip(None);
 
@@ -492,6 +551,9 @@ fn draw(
         if opts.forces {
             t.push_str(", contact forces");
         }
+        if opts.bonds {
+            t.push_str(", bonds");
+        }
         if opts.velocity {
             t.push_str(", velocities");
         }
@@ -505,6 +567,9 @@ fn draw(
     let mut sub = format!("t = {}, step {}, {} balls shown", si(world.time, "s"), world.step, frame.balls);
     if opts.forces {
         sub.push_str(&format!(", {} contacts; line width {:.0} px = {} normal force", frame.contacts, wmax, si(fmax, "N")));
+    }
+    if opts.bonds {
+        sub.push_str(&format!("; bonds: {} intact, {} broken", frame.bonds, frame.bonds_broken));
     }
     if opts.velocity && vmax > 0.0 {
         sub.push_str(&format!("; longest arrow {}", si(vmax, "m/s")));
@@ -520,6 +585,53 @@ fn arrow(c: &mut dyn Canvas, x: f32, y: f32, ux: f32, uy: f32, len: f32, w: f32,
     c.line(x, y, bx, by, w, col);
     let (nx, ny) = (-uy * head * 0.45, ux * head * 0.45);
     c.polygon(&[(tx, ty), (bx + nx, by + ny), (bx - nx, by - ny)], Some(col), None);
+}
+
+/// Dash length and gap of broken bonds for line width `w`, px.
+fn dash_pattern(w: f32) -> (f32, f32) {
+    let dash = (3.0 * w).max(6.0);
+    (dash, 0.7 * dash)
+}
+
+/// A dashed line from `p` to `q` (both back ends: the dashes are separate segments), starting
+/// with a dash.
+fn dashed(c: &mut dyn Canvas, p: (f32, f32), q: (f32, f32), w: f32, col: Rgba) {
+    let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+    let len = (dx * dx + dy * dy).sqrt();
+    if len <= 0.0 {
+        return;
+    }
+    let (dash, gap) = dash_pattern(w);
+    let (ux, uy) = (dx / len, dy / len);
+    let mut t = 0.0;
+    while t < len {
+        let e = (t + dash).min(len);
+        c.line(p.0 + ux * t, p.1 + uy * t, p.0 + ux * e, p.1 + uy * e, w, col);
+        t = e + gap;
+    }
+}
+
+/// The bond legend in the plot's corner at (x, y): a solid and a dashed sample with counts.
+fn bond_legend(c: &mut dyn Canvas, x: f32, y: f32, frame: &Frame, s: &Sizes) {
+    let items = [
+        (format!("intact bond ({})", frame.bonds), false, BOND_INTACT),
+        (format!("broken bond ({})", frame.bonds_broken), true, BOND_BROKEN),
+    ];
+    let row = 1.35 * s.label;
+    let sample = 3.0 * s.label;
+    let w = items.iter().map(|(n, _, _)| text_width(n, s.label)).fold(0.0, f32::max) + sample + 1.4 * s.label;
+    let h = row * items.len() as f32 + 0.5 * s.label;
+    c.rect(Rect { x, y, w, h }, Some(Rgba(255, 255, 255, 230)), Some((Rgba(160, 160, 160, 255), s.line * 0.7)));
+    for (k, (name, broken, col)) in items.iter().enumerate() {
+        let cy = y + 0.25 * s.label + row * (k as f32 + 0.5);
+        let (p, q) = ((x + 0.4 * s.label, cy), (x + 0.4 * s.label + sample, cy));
+        if *broken {
+            dashed(c, p, q, frame.bond_width, *col);
+        } else {
+            c.line(p.0, p.1, q.0, q.1, frame.bond_width, *col);
+        }
+        c.text(q.0 + 0.6 * s.label, cy + 0.36 * s.label, s.label, Align::Start, false, name, INK);
+    }
 }
 
 fn polygon_area(p: &[(f32, f32)]) -> f32 {
@@ -666,6 +778,9 @@ fn layout(world: &World, opts: &BallsOptions, field: Option<&Field>) -> IoResult
         contacts: 0,
         force_px_per_n: 0.0,
         force_max: 0.0,
+        bonds: 0,
+        bonds_broken: 0,
+        bond_width: 0.0,
         colorbar: None,
     };
     Ok((frame, sel))

@@ -136,7 +136,7 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("fluid_cells", "fluid_cells() -> #{nx, ny, nz, count, lo, hi, size} or ()", "the fluid grid"),
     ("fluid_cell", "fluid_cell(i, j, k) or fluid_cell(index)", "#{porosity, pressure, gradient, velocity, ball_velocity, beta, centre}"),
     ("fluid_field", "fluid_field(name) -> array", "per cell (index i + nx (j + ny k)): porosity, pressure, speed, velocity-x|y|z, gradient-x|y|z, beta, solid"),
-    ("plot_balls", "plot_balls(file [, #{color_by, forces, velocity, view, slice, limits, size, title}])", "ball picture, PNG or SVG by extension, as `plot balls`"),
+    ("plot_balls", "plot_balls(file [, #{color_by, forces, bonds, velocity, view, slice, limits, size, title}])", "ball picture, PNG or SVG by extension, as `plot balls`"),
     ("plot_history", "plot_history(file, name or [names])", "line chart of histories, as `plot history`"),
     ("history", "history(name, quantity or Fn(\"f\") [, every])", "record a quantity (\"wall.stress name top\") or a function every N steps (default 10), as `history add`"),
     ("history_values", "history_values(name) -> array", "the values recorded by a history"),

@@ -214,6 +214,11 @@ fn plot_balls_command(file: &str, o: &Map) -> R<String> {
                     c.push_str(" forces")
                 }
             }
+            "bonds" => {
+                if v.as_bool().map_err(|_| "`bonds` must be true or false")? {
+                    c.push_str(" bonds")
+                }
+            }
             "velocity" | "arrows" => {
                 if v.as_bool().map_err(|_| "`velocity` must be true or false")? {
                     c.push_str(" velocity")
@@ -237,7 +242,7 @@ fn plot_balls_command(file: &str, o: &Map) -> R<String> {
             "title" => c.push_str(&format!(" title {}", quote(&v.to_string())?)),
             other => {
                 return Err(format!(
-                    "plot_balls: unknown option `{other}` (color_by, forces, velocity, view, slice, limits, size, title)"
+                    "plot_balls: unknown option `{other}` (color_by, forces, bonds, velocity, view, slice, limits, size, title)"
                 )
                 .into())
             }

@@ -1,0 +1,175 @@
+//! Bonds in ball pictures (`plot balls bonds`): an intact bond is a solid line of the intact
+//! colour between the two centres, a broken one a dashed line of the broken colour with the
+//! dash pattern's duty cycle; slices keep only the bonds whose two balls are in view; the
+//! command and Rhai's `plot_balls(file, #{bonds: true})` draw the same picture.
+use ballast::core::balls::fix;
+use ballast::core::bond::{BondKind, BondParams, BondTarget};
+use ballast::core::*;
+use ballast::plot::balls::{render_balls, Frame, BOND_BROKEN, BOND_INTACT};
+use ballast::plot::colormap::Rgba;
+use ballast::plot::{BallsOptions, ColorBy, Format, View};
+use ballast::script::{Session, SessionOptions};
+use tiny_skia::Pixmap;
+
+const R: f64 = 1e-3;
+
+/// Two contact-bonded pairs in the plane y = 0: pair A (balls 0, 1) at z = 0 stays put and
+/// intact; pair B (balls 2, 3) at z = −4R is pulled apart along x until its bond breaks, then
+/// 3 mm further. Returns the world and the dense indices of the four balls.
+fn intact_and_broken() -> (World, [usize; 4]) {
+    let mut w = World::new();
+    let mut idx = [0; 4];
+    for (k, p) in [(0.0, 0.0), (2.0 * R, 0.0), (0.0, -4.0 * R), (2.0 * R, -4.0 * R)].into_iter().enumerate() {
+        let id = w.add_ball(vec3(p.0, 0.0, p.1), R, 2650.0, 0).unwrap();
+        idx[k] = w.balls.index(id).unwrap();
+    }
+    let mat = Material { kn: 1e6, ks: 1e6, friction: 0.5, ..Material::default() };
+    w.set_contact_model(LawKind::Linear, mat, None).unwrap();
+    let made = w.install_bonds(BondParams::contact(BondKind::Contact, 10.0, 6.0), &BondTarget::default()).unwrap();
+    assert_eq!(made, 2);
+    w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
+    for &i in &idx {
+        w.balls.fixity[i] = fix::VEL | fix::SPIN;
+    }
+    // k_n v dt = 0.01 N per step: breaks after about 1000 steps.
+    w.balls.vel[idx[3]] = vec3(1e-2, 0.0, 0.0);
+    w.cycle(1500, |_| false).unwrap();
+    assert_eq!(w.bonds.events.len(), 1, "pair B broke");
+    w.balls.vel[idx[3]] = vec3(1.0, 0.0, 0.0);
+    w.cycle(3000, |_| false).unwrap();
+    w.balls.vel[idx[3]] = Vec3::zeros();
+    (w, idx)
+}
+
+fn px(p: &Pixmap, x: f32, y: f32) -> Rgba {
+    let c = p.pixel(x as u32, y as u32).unwrap().demultiply();
+    Rgba(c.red(), c.green(), c.blue(), c.alpha())
+}
+
+fn close(a: Rgba, b: Rgba, tol: i32) -> bool {
+    (a.0 as i32 - b.0 as i32).abs() <= tol && (a.1 as i32 - b.1 as i32).abs() <= tol && (a.2 as i32 - b.2 as i32).abs() <= tol
+}
+
+/// Colours of the pixels along the segment between two balls' centres (view xz), one per px,
+/// leaving out `margin` of the length at each end.
+fn along(img: &Pixmap, frame: &Frame, w: &World, i: usize, j: usize, margin: f32) -> Vec<Rgba> {
+    let (a, b) = (frame.to_px(w.balls.pos[i].x, w.balls.pos[i].z), frame.to_px(w.balls.pos[j].x, w.balls.pos[j].z));
+    let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+    let n = len.round() as usize;
+    (0..=n)
+        .map(|k| k as f32 / n as f32)
+        .filter(|t| *t >= margin && *t <= 1.0 - margin)
+        .map(|t| px(img, a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)))
+        .collect()
+}
+
+fn gallery(name: &str) -> std::path::PathBuf {
+    let d = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("plot-gallery");
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn intact_bonds_solid_broken_bonds_dashed() {
+    let (w, idx) = intact_and_broken();
+    let segs = w.bonds.segments(&w.balls, &w.domain);
+    assert_eq!(segs.iter().filter(|s| s.broken.is_none()).count(), 1);
+    let opts = BallsOptions { bonds: true, color_by: ColorBy::Uniform, ..BallsOptions::default() };
+    let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    std::fs::write(gallery("bonds.png"), &bytes).unwrap();
+    let img = Pixmap::decode_png(&bytes).unwrap();
+    assert_eq!((frame.bonds, frame.bonds_broken), (1, 1));
+    // 0.2 × the 200 px radius, capped at 5 px.
+    assert_eq!(frame.bond_width, 5.0);
+
+    // Intact (pair A, touching): the bond colour all along, over both balls.
+    let a = along(&img, &frame, &w, idx[0], idx[1], 0.02);
+    assert!(a.len() > 300, "{} px", a.len());
+    let bad: Vec<_> = a.iter().filter(|c| !close(**c, BOND_INTACT, 3)).collect();
+    assert!(bad.is_empty(), "intact bond: {} of {} px not the bond colour, e.g. {:?}", bad.len(), a.len(), bad[0]);
+
+    // Broken (pair B, 3 mm apart): dashes of the broken colour, never the intact colour; the
+    // dashes cover dash / (dash + gap) = 1 / 1.7 of the length, and there are gaps.
+    let b = along(&img, &frame, &w, idx[2], idx[3], 0.0);
+    assert!(b.len() > 900, "{} px", b.len());
+    assert!(b.iter().all(|c| !close(*c, BOND_INTACT, 40)));
+    let on: Vec<bool> = b.iter().map(|c| close(*c, BOND_BROKEN, 3)).collect();
+    let duty = on.iter().filter(|&&x| x).count() as f64 / on.len() as f64;
+    println!("broken bond: {} px, duty {duty:.3} (expected {:.3})", on.len(), 1.0 / 1.7);
+    assert!((duty - 1.0 / 1.7).abs() < 0.03, "duty {duty}");
+    // Runs of the dash: 3 × 5 px = 15 px long (±2 px of anti-aliasing), the first at the start.
+    let mut runs = vec![];
+    let mut n = 0;
+    for &x in on.iter().chain([false].iter()) {
+        if x {
+            n += 1;
+        } else if n > 0 {
+            runs.push(n);
+            n = 0;
+        }
+    }
+    assert!(on[0], "a dash at the first centre");
+    assert!(runs.len() > 30, "{} dashes", runs.len());
+    assert!(runs[..runs.len() - 1].iter().all(|&r| (13..=17).contains(&r)), "dash lengths {runs:?}");
+    // No broken-colour pixels along the intact bond.
+    assert!(a.iter().all(|c| !close(*c, BOND_BROKEN, 40)));
+
+    // The legend samples both styles: both colours appear in the plot's top-left corner.
+    let corner: Vec<Rgba> = (0..(12.0 * 22.0) as u32)
+        .flat_map(|dx| (0..(4.0 * 22.0) as u32).map(move |dy| (dx, dy)))
+        .map(|(dx, dy)| px(&img, frame.plot.x + dx as f32, frame.plot.y + dy as f32))
+        .collect();
+    assert!(corner.iter().any(|c| close(*c, BOND_INTACT, 3)));
+    assert!(corner.iter().any(|c| close(*c, BOND_BROKEN, 3)));
+
+    // Without the option: no bond pixels at all.
+    let (plain, f0) = render_balls(&w, &BallsOptions { bonds: false, ..opts.clone() }, Format::Png).unwrap();
+    assert_eq!((f0.bonds, f0.bonds_broken), (0, 0));
+    let plain = Pixmap::decode_png(&plain).unwrap();
+    let any = |img: &Pixmap, c: Rgba| {
+        img.pixels().iter().any(|p| {
+            let p = p.demultiply();
+            close(Rgba(p.red(), p.green(), p.blue(), 255), c, 3)
+        })
+    };
+    assert!(!any(&plain, BOND_INTACT) && !any(&plain, BOND_BROKEN));
+}
+
+#[test]
+fn slices_keep_only_bonds_in_view_and_svg_has_them() {
+    let (w, _) = intact_and_broken();
+    // Seen from above, a slice around z = 0 holds pair A only.
+    let opts = BallsOptions { bonds: true, view: View::XY, slice: Some((-R, R)), ..BallsOptions::default() };
+    let (_, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    assert_eq!((frame.balls, frame.bonds, frame.bonds_broken), (2, 1, 0));
+    let opts = BallsOptions { slice: Some((-5.0 * R, -3.0 * R)), ..opts };
+    let (_, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    assert_eq!((frame.balls, frame.bonds, frame.bonds_broken), (2, 0, 1));
+    // SVG: one solid line of the intact colour; the broken bond as dashes of the other.
+    let (svg, frame) = render_balls(&w, &BallsOptions { bonds: true, ..BallsOptions::default() }, Format::Svg).unwrap();
+    let text = String::from_utf8(svg).unwrap();
+    let doc = roxmltree::Document::parse(&text).expect("well-formed SVG");
+    let count = |c: Rgba| doc.descendants().filter(|n| n.has_tag_name("line") && n.attribute("stroke") == Some(&c.css())).count();
+    // Plus the legend's own samples (one solid line, a few dashes).
+    assert_eq!(count(BOND_INTACT), frame.bonds + 1, "{text:.0}");
+    assert!(count(BOND_BROKEN) > 30);
+}
+
+#[test]
+fn command_and_rhai_draw_the_same_picture() {
+    let (w, _) = intact_and_broken();
+    let opts = BallsOptions { bonds: true, color_by: ColorBy::Uniform, ..BallsOptions::default() };
+    let (direct, _) = render_balls(&w, &opts, Format::Png).unwrap();
+    let mut s = Session::new(SessionOptions { capture: true, ..Default::default() });
+    s.model_mut().world = w;
+    let dir = std::env::temp_dir().join(format!("ballast-plot-bonds-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (f1, f2) = (dir.join("cmd.png"), dir.join("rhai.png"));
+    s.run_commands("t.dem", &format!("plot balls bonds color-by none file \"{}\"", f1.display())).unwrap();
+    let _ = s.run_rhai("t.rhai", &format!("plot_balls(\"{}\", #{{bonds: true, color_by: \"none\"}});", f2.display())).unwrap();
+    assert!(std::fs::read(&f1).unwrap() == direct, "command picture differs");
+    assert!(std::fs::read(&f2).unwrap() == direct, "Rhai picture differs");
+    let e = s.run_rhai("t.rhai", &format!("plot_balls(\"{}\", #{{bonds: 1}});", f2.display())).unwrap_err();
+    assert!(e.to_string().contains("`bonds` must be true or false"), "{e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
