@@ -28,7 +28,9 @@
 //              (servo within 1 %, unbalanced ratio 1e-4);
 //   3. open:   the face wall is deleted, damping set to `damp_flow`, the servo speed cap to
 //              `vmax_flow`, and with `gradient` > 0 the drag -grad p / (1 - n) V_i toward the
-//              face (`fluid gradient`, porosity `drag_porosity`: a number or "local");
+//              face (`fluid gradient`, porosity `drag_porosity`: a number or "local"; or with
+//              fluid_mode "grid" the coarse-grid fluid of eq. 3.32, pressure gradient x L across
+//              the slot, which adds the beta (v - u) resistance to grain motion);
 //   4. flow:   cycles in windows of `window` steps, sampling every `sample` steps, until the
 //              verdict is decided (below) or `max_windows` windows;
 //   5. report: results map, CSV, pictures, results.json.

@@ -202,6 +202,8 @@ fn bonded_pairs() -> World {
     let mut w = World::new();
     let gap = 1e-4 * R;
     let place = [(0.0, 0.0, 0), (2.0 * R, 0.0, 0), (0.0, -4.0 * R, 0), (2.0 * R, -4.0 * R, 0), (0.0, -8.0 * R, 1), (2.0 * R + gap, -8.0 * R, 1)];
+    let g1 = w.group_id("pb").unwrap();
+    assert_eq!(g1, 1);
     for (x, z, g) in place {
         w.add_ball(vec3(x, 0.0, z), R, 2650.0, g).unwrap();
     }

@@ -79,8 +79,8 @@ fn intact_bonds_solid_broken_bonds_dashed() {
     std::fs::write(gallery("bonds.png"), &bytes).unwrap();
     let img = Pixmap::decode_png(&bytes).unwrap();
     assert_eq!((frame.bonds, frame.bonds_broken), (1, 1));
-    // 0.2 × the 200 px radius, capped at 5 px.
-    assert_eq!(frame.bond_width, 5.0);
+    // 0.1 × the 200 px radius, capped at 3.5 px.
+    assert_eq!(frame.bond_width, 3.5);
 
     // Intact (pair A, touching): the bond colour all along, over both balls.
     let a = along(&img, &frame, &w, idx[0], idx[1], 0.02);
@@ -88,16 +88,21 @@ fn intact_bonds_solid_broken_bonds_dashed() {
     let bad: Vec<_> = a.iter().filter(|c| !close(**c, BOND_INTACT, 3)).collect();
     assert!(bad.is_empty(), "intact bond: {} of {} px not the bond colour, e.g. {:?}", bad.len(), a.len(), bad[0]);
 
-    // Broken (pair B, 3 mm apart): dashes of the broken colour, never the intact colour; the
-    // dashes cover dash / (dash + gap) = 1 / 1.7 of the length, and there are gaps.
+    // Broken (pair B, 3 mm apart): dashes of the broken colour, never the intact colour. A
+    // dash is max(3 w, 6 px) long, a gap 0.7 dash; the anti-aliased ends of each dash lose
+    // about half a pixel of the colour, so (dash − 0.5) / (dash + gap) of the length shows it
+    // (within 0.03: one-pixel sampling of dashes 10 px long).
     let b = along(&img, &frame, &w, idx[2], idx[3], 0.0);
     assert!(b.len() > 900, "{} px", b.len());
     assert!(b.iter().all(|c| !close(*c, BOND_INTACT, 40)));
     let on: Vec<bool> = b.iter().map(|c| close(*c, BOND_BROKEN, 3)).collect();
     let duty = on.iter().filter(|&&x| x).count() as f64 / on.len() as f64;
-    println!("broken bond: {} px, duty {duty:.3} (expected {:.3})", on.len(), 1.0 / 1.7);
-    assert!((duty - 1.0 / 1.7).abs() < 0.03, "duty {duty}");
-    // Runs of the dash: 3 × 5 px = 15 px long (±2 px of anti-aliasing), the first at the start.
+    let dash = (3.0 * frame.bond_width as f64).max(6.0);
+    let expected = (dash - 0.5) / (1.7 * dash);
+    println!("broken bond: {} px, duty {duty:.3} (expected {expected:.3})", on.len());
+    assert!((duty - expected).abs() < 0.03, "duty {duty} vs {expected}");
+    // Runs of the dash: 3 × 3.5 px = 10.5 px long (±2 px of anti-aliasing), the first at the
+    // start.
     let mut runs = vec![];
     let mut n = 0;
     for &x in on.iter().chain([false].iter()) {
@@ -110,7 +115,7 @@ fn intact_bonds_solid_broken_bonds_dashed() {
     }
     assert!(on[0], "a dash at the first centre");
     assert!(runs.len() > 30, "{} dashes", runs.len());
-    assert!(runs[..runs.len() - 1].iter().all(|&r| (13..=17).contains(&r)), "dash lengths {runs:?}");
+    assert!(runs[..runs.len() - 1].iter().all(|&r| (9..=12).contains(&r)), "dash lengths {runs:?}");
     // No broken-colour pixels along the intact bond.
     assert!(a.iter().all(|c| !close(*c, BOND_BROKEN, 40)));
 
@@ -172,4 +177,72 @@ fn command_and_rhai_draw_the_same_picture() {
     let e = s.run_rhai("t.rhai", &format!("plot_balls(\"{}\", #{{bonds: 1}});", f2.display())).unwrap_err();
     assert!(e.to_string().contains("`bonds` must be true or false"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A parallel-bonded block of 11 × 3 × 11 balls, shaken until about a quarter of its bonds
+/// break (as in tests/bond_parallel.rs), seen through its front layer: the picture counts the
+/// bonds whose two balls are in the slice, intact and broken, as the bond set does. Written
+/// to target/tmp/plot-gallery/bonded-block.png for a person to look at.
+#[test]
+fn shaken_block_front_layer() {
+    let mut w = World::new();
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    for k in 0..11 {
+        for j in 0..3 {
+            for i in 0..11 {
+                let id = w.add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R), R, 2650.0, 0).unwrap();
+                let b = w.balls.index(id).unwrap();
+                w.balls.vel[b] = vec3(rnd(), rnd(), rnd()) * 0.09;
+                w.balls.spin[b] = vec3(rnd(), rnd(), rnd()) * 20.0;
+            }
+        }
+    }
+    let mat = Material { kn: 1e5, ks: 5e4, friction: 0.5, ..Material::default() };
+    w.set_contact_model(LawKind::Linear, mat, None).unwrap();
+    w.install_bonds(BondParams::parallel(1e11, 5e10, 3e4, 3e4, 0.8), &BondTarget::default()).unwrap();
+    w.set_timestep(Timestep::Auto { safety: 0.5 }).unwrap();
+    w.cycle(300, |_| false).unwrap();
+    let slice = (-0.5 * R, 0.5 * R);
+    let inside = |i: usize| w.balls.pos[i].y >= slice.0 && w.balls.pos[i].y <= slice.1;
+    let in_view: Vec<_> = w.bonds.list.iter().filter(|b| inside(b.a as usize) && inside(b.b as usize)).collect();
+    let broken = in_view.iter().filter(|b| !b.intact()).count();
+    println!("front layer: {} bonds, {broken} broken (model: {} bonds, {} broken)", in_view.len(), w.bonds.list.len(), w.bonds.events.len());
+    assert!(broken > 10 && in_view.len() - broken > 10, "both kinds in view");
+    let opts = BallsOptions { bonds: true, slice: Some(slice), width: 1200, ..BallsOptions::default() };
+    let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    std::fs::write(gallery("bonded-block.png"), &bytes).unwrap();
+    assert_eq!((frame.bonds, frame.bonds_broken), (in_view.len() - broken, broken));
+
+    // The whole block seen through: culling hidden balls keeps the picture and every bond
+    // (same thresholds as the culling test of tests/plot_balls.rs).
+    let opts = BallsOptions { bonds: true, width: 1200, ..BallsOptions::default() };
+    let (culled, fc) = render_balls(&w, &opts, Format::Png).unwrap();
+    let (full, ff) = render_balls(&w, &BallsOptions { cull: false, ..opts }, Format::Png).unwrap();
+    std::fs::write(gallery("bonded-block-all.png"), &culled).unwrap();
+    let (a, b) = (Pixmap::decode_png(&culled).unwrap(), Pixmap::decode_png(&full).unwrap());
+    let diff: Vec<i32> = a
+        .pixels()
+        .iter()
+        .zip(b.pixels())
+        .map(|(p, q)| {
+            let d = |x: u8, y: u8| (x as i32 - y as i32).abs();
+            d(p.red(), q.red()).max(d(p.green(), q.green())).max(d(p.blue(), q.blue()))
+        })
+        .collect();
+    let n = diff.len() as f64;
+    let over = |t: i32| diff.iter().filter(|&&d| d > t).count() as f64 / n;
+    println!(
+        "whole block: {} and {} bonds drawn culled and not; pixels differing > 24: {:.3} %, > 128: {:.4} %",
+        fc.bonds + fc.bonds_broken,
+        ff.bonds + ff.bonds_broken,
+        100.0 * over(24),
+        100.0 * over(128)
+    );
+    assert_eq!(ff.bonds + ff.bonds_broken, w.bonds.list.len());
+    assert_eq!((fc.bonds, fc.bonds_broken), (ff.bonds, ff.bonds_broken));
+    assert!(over(24) < 0.015 && over(128) < 1e-4, "the culled picture differs");
 }

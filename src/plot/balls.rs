@@ -385,11 +385,14 @@ fn draw(
     }
     let mut bond_lines: Vec<BondLine> = Vec::new();
     if opts.bonds {
-        // `segments` is in the order of `list`, which gives the dense indices.
+        // `segments` is in the order of `list`, which gives the dense indices. Unlike contact
+        // lines, a bond between two hidden balls is drawn: it runs centre to centre, so it
+        // can show outside the two discs (between balls pulled apart, or beside the point
+        // where two discs touch); nearer balls drawn later still cover the rest of it.
         let segs = world.bonds.segments(b, &world.domain);
         for (bd, sg) in world.bonds.list.iter().zip(&segs) {
             let (i, j) = (bd.a as usize, bd.b as usize);
-            if slot[i] == u32::MAX || slot[j] == u32::MAX || (is_hidden(i) && is_hidden(j)) {
+            if slot[i] == u32::MAX || slot[j] == u32::MAX {
                 continue;
             }
             bond_lines.push(BondLine {
@@ -400,7 +403,7 @@ fn draw(
             });
         }
     }
-    let bond_w = (0.2 * median_r).clamp(1.5, 5.0);
+    let bond_w = (0.1 * median_r).clamp(1.2, 3.5);
     frame.bond_width = bond_w;
     frame.bonds_broken = bond_lines.iter().filter(|l| l.broken).count();
     frame.bonds = bond_lines.len() - frame.bonds_broken;
