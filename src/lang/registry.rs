@@ -845,7 +845,7 @@ pub static COMMANDS: &[CommandSpec] = &[
         ]),
     cmd("plot", "reference", "record the current ball positions as the reference of `plot balls color-by displacement`"),
     // ---------------------------------------------------------------- export
-    cmd("export", "vtk", "write balls, contacts and walls as VTK files (.vtp, with a .pvd series) for ParaView")
+    cmd("export", "vtk", "write balls, contacts, walls and bonds as VTK files (.vtp, with a .pvd series) for ParaView")
         .pos(&[kw("prefix", Kind::Str, "-", "", "file name prefix").meta("PREFIX").req()])
         .kws(&[
             kw("every", Kind::Int, "-", "0", "also write a file every N steps while cycling (0: once, now)").meta("N"),
