@@ -233,6 +233,8 @@ pub fn time_steps(w: &mut World, steps: u64) -> Result<Timing, crate::core::Core
 
 /// Run `ballast bench settle`; prints its report. `peak_bytes` reads the process's peak heap.
 pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Result<(), String> {
+    // Count from before the model exists, so the live heap includes all of it.
+    crate::memory::start_counting();
     let mut w = match &opts.bed {
         Some(path) => read_lammps_data(path)?,
         None => settle_world(opts.n, opts.seed),
