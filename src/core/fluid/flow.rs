@@ -111,6 +111,11 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
     let mut report = SolveReport::default();
     let mut cg = Cg::new(nc);
     let rg = g * prm.rho;
+    // Inexact Picard: the pressure solve of an iteration needs only to be as accurate as the
+    // iterate it feeds (relative residual 1e-2 × the last change of u, between 1e-12 and 1e-6);
+    // once u has converged one more iteration solves to 1e-12, so the answer is as exact as a
+    // loop of tight solves, at a fraction of the conjugate-gradient iterations.
+    let mut cg_tol: Real = 1e-6;
     for it in 0..prm.max_picard.max(1) {
         // β, mobility and advective coefficient from the current u.
         for c in 0..nc {
@@ -178,7 +183,7 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
                 }
             }
         }
-        let (iters, res) = cg.solve(&nb, &t_face, &d_bc, &rhs, out.pressure);
+        let (iters, res) = cg.solve(&nb, &t_face, &d_bc, &rhs, out.pressure, cg_tol);
         report.cg += iters;
         report.residual = res;
         if dir.iter().all(|d| d.is_none()) {
@@ -229,13 +234,21 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
         report.picard = it + 1;
         report.change = if scale > 0.0 { change / scale } else { 0.0 };
         if report.change <= prm.tolerance {
-            report.converged = true;
-            break;
+            if cg_tol <= TIGHT_CG {
+                report.converged = true;
+                break;
+            }
+            cg_tol = TIGHT_CG;
+        } else {
+            cg_tol = (1e-2 * report.change).clamp(TIGHT_CG, 1e-6);
         }
     }
     out.pressure.iter_mut().for_each(|p| *p += p_ref);
     report
 }
+
+/// Relative residual of the final pressure solve.
+const TIGHT_CG: Real = 1e-12;
 
 /// "No neighbour" in [`Neighbours`].
 const NONE: u32 = u32::MAX;
@@ -300,8 +313,9 @@ impl Cg {
         }
     }
 
-    /// Solve A x = b from the initial guess in `x`; returns iterations and relative residual.
-    fn solve(&mut self, nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real], b: &[Real], x: &mut [Real]) -> (usize, Real) {
+    /// Solve A x = b from the initial guess in `x` to a relative residual `rel_tol`; returns
+    /// iterations and relative residual.
+    fn solve(&mut self, nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real], b: &[Real], x: &mut [Real], rel_tol: Real) -> (usize, Real) {
         let n = b.len();
         for c in 0..n {
             let mut d = d_bc[c];
@@ -332,7 +346,7 @@ impl Cg {
                 return (0, 0.0);
             }
         };
-        let tol = 1e-12 * ref_norm;
+        let tol = rel_tol * ref_norm;
         let mut rnorm = self.r.iter().map(|v| v * v).sum::<Real>().sqrt();
         if rnorm <= tol {
             return (0, rnorm / ref_norm);
