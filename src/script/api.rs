@@ -17,7 +17,8 @@ use crate::lang::{lex, Span};
 use rhai::{Array, Dynamic, Engine, EvalAltResult, FnPtr, ImmutableString, Map, NativeCallContext, FLOAT, INT};
 use std::rc::Rc;
 
-type R<T> = Result<T, Box<EvalAltResult>>;
+/// What a Rhai-facing function returns.
+pub(super) type R<T> = Result<T, Box<EvalAltResult>>;
 
 /// A 3-vector in Rhai (`vec3(x, y, z)`), type name `vec3`.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -213,7 +214,8 @@ fn finite_vec(v: Vec3, what: &str) -> R<Vec3> {
     }
 }
 
-fn busy() -> Box<EvalAltResult> {
+/// The error of a Rhai call made while the model is borrowed (inside a step).
+pub(super) fn busy() -> Box<EvalAltResult> {
     "the model is busy (a step is running)".into()
 }
 
@@ -238,12 +240,14 @@ fn wall_index(w: &World, name: &str) -> R<usize> {
     })
 }
 
-fn read<T>(sh: &Shared, f: impl FnOnce(&World) -> R<T>) -> R<T> {
+/// Run `f` on the model, read-only.
+pub(super) fn read<T>(sh: &Shared, f: impl FnOnce(&World) -> R<T>) -> R<T> {
     let m = sh.model.try_borrow().map_err(|_| busy())?;
     f(&m.world)
 }
 
-fn write<T>(sh: &Shared, f: impl FnOnce(&mut World) -> R<T>) -> R<T> {
+/// Run `f` on the model, mutably.
+pub(super) fn write<T>(sh: &Shared, f: impl FnOnce(&mut World) -> R<T>) -> R<T> {
     let mut m = sh.model.try_borrow_mut().map_err(|_| busy())?;
     f(&mut m.world)
 }

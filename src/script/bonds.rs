@@ -8,10 +8,10 @@ use super::api::{BallRef, Vec3R};
 use super::Shared;
 use crate::core::bond::BreakEvent;
 use crate::core::{vec3, Vec3, World};
-use rhai::{Array, Dynamic, Engine, EvalAltResult, FnPtr, Map, AST, INT};
+use rhai::{Array, Dynamic, Engine, FnPtr, Map, AST, INT};
 use std::rc::Rc;
 
-type R<T> = Result<T, Box<EvalAltResult>>;
+use super::api::{read, write, R};
 
 /// The user function called once per bond broken in a step: `fn on_bond_break(e) { ... }`.
 pub const ON_BOND_BREAK: &str = "on_bond_break";
@@ -23,19 +23,8 @@ pub struct ClumpRef {
     pub id: u32,
 }
 
-fn busy() -> Box<EvalAltResult> {
-    "the model is busy (a step is running)".into()
-}
 
-fn read<T>(sh: &Shared, f: impl FnOnce(&World) -> R<T>) -> R<T> {
-    let m = sh.model.try_borrow().map_err(|_| busy())?;
-    f(&m.world)
-}
 
-fn write<T>(sh: &Shared, f: impl FnOnce(&mut World) -> R<T>) -> R<T> {
-    let mut m = sh.model.try_borrow_mut().map_err(|_| busy())?;
-    f(&mut m.world)
-}
 
 fn clump_index(w: &World, id: u32) -> R<usize> {
     w.clumps.index(id).ok_or_else(|| {

@@ -5,25 +5,14 @@
 use super::api::{as_f64, BallRef, Vec3R};
 use super::Shared;
 use crate::core::fluid::{CellInfo, Face, GradientSettings, GridSettings, Porosity};
-use crate::core::{vec3, Vec3, World};
+use crate::core::{vec3, Vec3};
 use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, INT};
 use std::rc::Rc;
 
-type R<T> = Result<T, Box<EvalAltResult>>;
+use super::api::{read, write, R};
 
-fn busy() -> Box<EvalAltResult> {
-    "the model is busy (a step is running)".into()
-}
 
-fn read<T>(sh: &Shared, f: impl FnOnce(&World) -> R<T>) -> R<T> {
-    let m = sh.model.try_borrow().map_err(|_| busy())?;
-    f(&m.world)
-}
 
-fn write<T>(sh: &Shared, f: impl FnOnce(&mut World) -> R<T>) -> R<T> {
-    let mut m = sh.model.try_borrow_mut().map_err(|_| busy())?;
-    f(&mut m.world)
-}
 
 fn vr(v: &Vec3) -> Dynamic {
     Dynamic::from(Vec3R { x: v.x, y: v.y, z: v.z })

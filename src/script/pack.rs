@@ -13,22 +13,11 @@ use crate::core::{vec3, Vec3, World};
 use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, FLOAT, INT};
 use std::rc::Rc;
 
-type R<T> = Result<T, Box<EvalAltResult>>;
+use super::api::{read, write, R};
 
 
-fn busy() -> Box<EvalAltResult> {
-    "the model is busy (a step is running)".into()
-}
 
-fn write<T>(sh: &Shared, f: impl FnOnce(&mut World) -> R<T>) -> R<T> {
-    let mut m = sh.model.try_borrow_mut().map_err(|_| busy())?;
-    f(&mut m.world)
-}
 
-fn read<T>(sh: &Shared, f: impl FnOnce(&World) -> R<T>) -> R<T> {
-    let m = sh.model.try_borrow().map_err(|_| busy())?;
-    f(&m.world)
-}
 
 fn num(d: &Dynamic, what: &str) -> R<f64> {
     as_f64(d).ok_or_else(|| format!("{what} must be a number, got {}", d.type_name()).into())

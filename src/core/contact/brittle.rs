@@ -12,7 +12,7 @@
 //! A PFC contact bond ([`crate::core::bond::BondKind::Contact`]) is the same mechanism
 //! installed by `contact bond` on the linear law, so both use [`evaluate_cohesive`].
 
-use super::{ContactLaw, ContactOut, PairParams};
+use super::{rotate_history, ContactLaw, ContactOut, PairParams};
 use crate::core::bond::BreakMode;
 use crate::core::math::{Real, Vec3};
 
@@ -51,19 +51,14 @@ pub fn evaluate_cohesive<L: ContactLaw>(
     tension: Real,
     shear: Real,
 ) -> (ContactOut, Option<BreakMode>) {
-    let h_mag2 = h.norm_squared();
-    if h_mag2 > 0.0 {
-        let ht = *h - n * n.dot(h);
-        let ht2 = ht.norm_squared();
-        *h = if ht2 > 0.0 { ht * (h_mag2 / ht2).sqrt() } else { Vec3::zeros() };
-    }
+    rotate_history(h, n);
     let vt = vrel - n * vn;
     let (fn_el, kn) = L::normal(p, un - rest, r_eff);
-    let damp_n = if p.beta_n > 0.0 { 2.0 * p.beta_n * (m_eff * kn).sqrt() } else { 0.0 };
+    let damp_n = L::dashpot_normal(p, kn, m_eff);
     let fn_total = fn_el - damp_n * vn;
     let kt = L::shear_stiffness(p, un, r_eff, fn_total.max(0.0), h.norm());
     *h -= vt * (kt * dt);
-    let damp_t = if p.beta_s > 0.0 { 2.0 * p.beta_s * (m_eff * kt).sqrt() } else { 0.0 };
+    let damp_t = L::dashpot_shear(p, kt, m_eff);
     let mut ft = *h - vt * damp_t;
     if -fn_total >= tension {
         *h = Vec3::zeros();

@@ -280,6 +280,18 @@ pub fn normal_force<L: ContactLaw>(p: &PairParams, un: Real, r_eff: Real, m_eff:
     ((fn_el - damp_n * vn).max(0.0), kn)
 }
 
+/// Keep the tangential history `h` (N) in the contact plane of the current normal `n` as the
+/// plane rotates, preserving its magnitude.
+#[inline(always)]
+pub fn rotate_history(h: &mut Vec3, n: &Vec3) {
+    let h_mag2 = h.norm_squared();
+    if h_mag2 > 0.0 {
+        let ht = *h - n * n.dot(h);
+        let ht2 = ht.norm_squared();
+        *h = if ht2 > 0.0 { ht * (h_mag2 / ht2).sqrt() } else { Vec3::zeros() };
+    }
+}
+
 /// The shared kernel: normal dashpot and no-tension cut, tangential history rotated into the
 /// current contact plane, incremented, damped and capped at μ f_n (the LAMMPS/PFC scheme:
 /// when sliding, the stored elastic force is reset to what the cap allows).
@@ -296,13 +308,7 @@ pub fn evaluate<L: ContactLaw>(
     h: &mut Vec3,
     dt: Real,
 ) -> ContactOut {
-    // Keep the history tangential to the rotated contact plane, preserving its magnitude.
-    let h_mag2 = h.norm_squared();
-    if h_mag2 > 0.0 {
-        let ht = *h - n * n.dot(h);
-        let ht2 = ht.norm_squared();
-        *h = if ht2 > 0.0 { ht * (h_mag2 / ht2).sqrt() } else { Vec3::zeros() };
-    }
+    rotate_history(h, n);
     let vt = vrel - n * vn;
     let (fn_total, kn) = normal_force::<L>(p, un, r_eff, m_eff, vn);
     let kt = L::shear_stiffness(p, un, r_eff, fn_total, h.norm());
