@@ -41,16 +41,7 @@ fn box_of(a: &Arg, cx: &Cx) -> ExecResult<(Vec3, Vec3)> {
 }
 
 fn interval_of(cmd: &Command, cx: &Cx) -> ExecResult<u64> {
-    match cmd.get("interval") {
-        Some(a) => {
-            let v = a.value.as_int().unwrap_or(0);
-            if v < 1 {
-                return Err(cx.err(a.value_span, format!("`interval` must be >= 1, got {v}")));
-            }
-            Ok(v as u64)
-        }
-        None => Ok(1),
-    }
+    super::int_at_least(cmd, "interval", 1, 1, cx)
 }
 
 fn boundary(a: &Arg, cx: &Cx) -> ExecResult<(Face, f64)> {

@@ -78,16 +78,7 @@ pub(super) fn program_call(cmd: &Command, cx: &mut Cx) -> ExecResult {
 pub(super) fn callback_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let f = cmd.get("function").expect("required");
     let name = f.value.as_str().unwrap_or("").to_string();
-    let every = match cmd.get("every") {
-        Some(e) => {
-            let v = e.value.as_int().unwrap_or(0);
-            if v <= 0 {
-                return Err(cx.err(e.value_span, format!("`every` must be >= 1, got {v}")));
-            }
-            v as u64
-        }
-        None => 1,
-    };
+    let every = super::int_at_least(cmd, "every", 1, 1, cx)?;
     cx.host.callback_add(&name, every).map_err(|m| cx.err(f.value_span, m))
 }
 

@@ -367,6 +367,20 @@ pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u
     Ok(group)
 }
 
+/// The integer keyword `name`, checked to be at least `min`; `default` when it is absent.
+pub fn int_at_least(cmd: &Command, name: &str, min: i64, default: u64, cx: &Cx) -> ExecResult<u64> {
+    match cmd.get(name) {
+        Some(a) => {
+            let v = a.value.as_int().unwrap_or(min - 1);
+            if v < min {
+                return Err(cx.err(a.value_span, format!("`{name}` must be >= {min}, got {v}")));
+            }
+            Ok(v as u64)
+        }
+        None => Ok(default),
+    }
+}
+
 /// Formats a vector for listings.
 pub fn fmt_vec(v: &crate::core::Vec3) -> String {
     format!("({:.6e}, {:.6e}, {:.6e})", v.x, v.y, v.z)

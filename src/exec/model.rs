@@ -191,16 +191,7 @@ pub(super) fn cycle(cmd: &Command, cx: &mut Cx) -> ExecResult {
     if n < 0 {
         return Err(cx.err(a.value_span, format!("the number of steps must be >= 0, got {n}")));
     }
-    let calm = match cmd.get("calm") {
-        Some(c) => {
-            let v = c.value.as_int().unwrap_or(0);
-            if v < 0 {
-                return Err(cx.err(c.value_span, format!("`calm` must be >= 0, got {v}")));
-            }
-            v as u64
-        }
-        None => 0,
-    };
+    let calm = super::int_at_least(cmd, "calm", 0, 0, cx)?;
     cycle_steps(cx, n as u64, calm, cmd.span, |_| false)?;
     Ok(())
 }

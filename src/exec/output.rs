@@ -173,16 +173,7 @@ pub(super) fn history_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
         None => None,
     };
     let wname = qa.get("name").and_then(|a| a.value.as_str()).map(str::to_string);
-    let every = match cmd.get("every") {
-        Some(a) => {
-            let v = a.value.as_int().unwrap_or(0);
-            if v < 1 {
-                return Err(cx.err(a.value_span, format!("`every` must be >= 1, got {v}")));
-            }
-            v as u64
-        }
-        None => 10,
-    };
+    let every = super::int_at_least(cmd, "every", 1, 10, cx)?;
     let q = Quantity::parse(&text, id, wname.as_deref()).map_err(|e| io_err(cx, qa.value_span, e))?;
     let mut script_value = None;
     if let Quantity::Script(f) = &q {
@@ -236,16 +227,7 @@ pub(super) fn export_vtk(cmd: &Command, cx: &mut Cx) -> ExecResult {
     if prefix.is_empty() {
         return Err(cx.err(span, "empty file prefix"));
     }
-    let every = match cmd.get("every") {
-        Some(a) => {
-            let v = a.value.as_int().unwrap_or(0);
-            if v < 0 {
-                return Err(cx.err(a.value_span, format!("`every` must be >= 0, got {v}")));
-            }
-            v as u64
-        }
-        None => 0,
-    };
+    let every = super::int_at_least(cmd, "every", 0, 0, cx)?;
     let ascii = cmd.has("ascii");
     let mut m = cx.model.borrow_mut();
     let Model { world, output, .. } = &mut *m;
@@ -272,16 +254,7 @@ pub(super) fn export_hdf5(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (file, span) = file_arg(cmd, "file");
     #[cfg(feature = "hdf5")]
     {
-        let every = match cmd.get("every") {
-            Some(a) => {
-                let v = a.value.as_int().unwrap_or(0);
-                if v < 0 {
-                    return Err(cx.err(a.value_span, format!("`every` must be >= 0, got {v}")));
-                }
-                v as u64
-            }
-            None => 0,
-        };
+        let every = super::int_at_least(cmd, "every", 0, 0, cx)?;
         let append = cmd.has("append") || every > 0;
         let mut m = cx.model.borrow_mut();
         let Model { world, output, .. } = &mut *m;

@@ -78,16 +78,10 @@ pub(super) fn drop_group(world: &mut World, created: bool) {
 }
 
 pub(super) fn count(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<Option<u64>> {
-    match cmd.get(name) {
-        Some(a) => {
-            let v = a.value.as_int().unwrap_or(-1);
-            if v < 1 {
-                return Err(cx.err(a.value_span, format!("`{name}` must be >= 1, got {v}")));
-            }
-            Ok(Some(v as u64))
-        }
-        None => Ok(None),
+    if cmd.get(name).is_none() {
+        return Ok(None);
     }
+    super::int_at_least(cmd, name, 1, 0, cx).map(Some)
 }
 
 pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
