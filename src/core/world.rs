@@ -951,42 +951,14 @@ impl World {
     pub fn contacts(&self) -> Vec<ContactInfo> {
         let mut out = Vec::new();
         let periodic = self.domain.periodic_lengths();
-        let b = &self.balls;
-        let range = |p: &PairParams| if self.law == LawKind::Nonlinear { Nonlinear::range(p) } else { 0.0 };
-        let pair_p = |a: usize, j: usize| {
-            PairParams::mix(&self.materials[b.group[a] as usize], Some(&self.materials[b.group[j] as usize]))
-        };
         for (c, chunk) in self.neighbors.chunks.iter().enumerate() {
             for l in 0..chunk.off.len().saturating_sub(1) {
                 let a = c * super::detect::CHUNK + l;
-                if a >= b.len() {
+                if a >= self.balls.len() {
                     continue;
                 }
                 for k in chunk.range(l) {
-                    let o = chunk.other[k];
-                    let h = chunk.hist[k];
-                    if o & WALL_BIT != 0 {
-                        let w = (o & !WALL_BIT) as usize;
-                        let Some(wall) = self.walls.get(w) else { continue };
-                        let reach = b.radius[a] + range(&PairParams::mix(&self.materials[b.group[a] as usize], wall.material.as_ref()));
-                        if let Some((_, n, dist)) = wall.closest(&b.pos[a], reach) {
-                            let un = b.radius[a] - dist;
-                            out.push(self.contact_info(a, Other::Wall(w), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
-                        }
-                    } else {
-                        let j = o as usize;
-                        if j >= b.len() {
-                            continue;
-                        }
-                        let d = self.domain.separation(&b.pos[a], &b.pos[j], &periodic);
-                        let dist = d.norm();
-                        let un = b.radius[a] + b.radius[j] - dist;
-                        let bonded = self.bonds.intact_bond(a, j).is_some();
-                        if (bonded || un > -range(&pair_p(a, j))) && dist > 0.0 {
-                            let n = d / dist;
-                            out.push(self.contact_info(a, Other::Ball(j), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
-                        }
-                    }
+                    self.push_pair_contact(a, chunk.other[k], chunk.hist[k], &periodic, &mut out);
                 }
             }
         }
@@ -997,40 +969,15 @@ impl World {
     /// is the pair's owner, so `i` may be either side); cost proportional to its pairs.
     pub fn ball_contacts(&self, i: usize) -> Vec<ContactInfo> {
         let mut out = Vec::new();
-        let b = &self.balls;
-        if i >= b.len() || self.neighbors.built_for != b.len() {
+        if i >= self.balls.len() || self.neighbors.built_for != self.balls.len() {
             return out;
         }
         let periodic = self.domain.periodic_lengths();
-        let range = |p: &PairParams| if self.law == LawKind::Nonlinear { Nonlinear::range(p) } else { 0.0 };
-        let ball_pair = |a: usize, j: usize, h: Vec3, out: &mut Vec<ContactInfo>| {
-            let d = self.domain.separation(&b.pos[a], &b.pos[j], &periodic);
-            let dist = d.norm();
-            let un = b.radius[a] + b.radius[j] - dist;
-            let p = PairParams::mix(&self.materials[b.group[a] as usize], Some(&self.materials[b.group[j] as usize]));
-            let bonded = self.bonds.intact_bond(a, j).is_some();
-            if (bonded || un > -range(&p)) && dist > 0.0 {
-                let n = d / dist;
-                out.push(self.contact_info(a, Other::Ball(j), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
-            }
-        };
         let (c, l) = (i / super::detect::CHUNK, i % super::detect::CHUNK);
         if let Some(chunk) = self.neighbors.chunks.get(c) {
             if l + 1 < chunk.off.len() {
                 for k in chunk.range(l) {
-                    let o = chunk.other[k];
-                    let h = chunk.hist[k];
-                    if o & WALL_BIT != 0 {
-                        let w = (o & !WALL_BIT) as usize;
-                        let Some(wall) = self.walls.get(w) else { continue };
-                        let reach = b.radius[i] + range(&PairParams::mix(&self.materials[b.group[i] as usize], wall.material.as_ref()));
-                        if let Some((_, n, dist)) = wall.closest(&b.pos[i], reach) {
-                            let un = b.radius[i] - dist;
-                            out.push(self.contact_info(i, Other::Wall(w), n, un, b.pos[i] - n * (b.radius[i] - 0.5 * un), h));
-                        }
-                    } else if (o as usize) < b.len() {
-                        ball_pair(i, o as usize, h, &mut out);
-                    }
+                    self.push_pair_contact(i, chunk.other[k], chunk.hist[k], &periodic, &mut out);
                 }
             }
         }
@@ -1042,11 +989,41 @@ impl World {
             for (k, &o) in chunk.other.iter().enumerate() {
                 if o as usize == i {
                     let l = chunk.off.partition_point(|&x| x as usize <= k) - 1;
-                    ball_pair(c * super::detect::CHUNK + l, i, chunk.hist[k], &mut out);
+                    self.push_pair_contact(c * super::detect::CHUNK + l, o, chunk.hist[k], &periodic, &mut out);
                 }
             }
         }
         out
+    }
+
+    /// The contact of owner `a` with candidate `o` (a ball index or `WALL_BIT | wall`) and
+    /// stored history `h`, appended to `out` when the pair interacts now.
+    fn push_pair_contact(&self, a: usize, o: u32, h: Vec3, periodic: &[Option<Real>; 3], out: &mut Vec<ContactInfo>) {
+        let b = &self.balls;
+        let range = |p: &PairParams| if self.law == LawKind::Nonlinear { Nonlinear::range(p) } else { 0.0 };
+        let mat_a = &self.materials[b.group[a] as usize];
+        if o & WALL_BIT != 0 {
+            let w = (o & !WALL_BIT) as usize;
+            let Some(wall) = self.walls.get(w) else { return };
+            let reach = b.radius[a] + range(&PairParams::mix(mat_a, wall.material.as_ref()));
+            if let Some((_, n, dist)) = wall.closest(&b.pos[a], reach) {
+                let un = b.radius[a] - dist;
+                out.push(self.contact_info(a, Other::Wall(w), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
+            }
+            return;
+        }
+        let j = o as usize;
+        if j >= b.len() {
+            return;
+        }
+        let d = self.domain.separation(&b.pos[a], &b.pos[j], periodic);
+        let dist = d.norm();
+        let un = b.radius[a] + b.radius[j] - dist;
+        let bonded = self.bonds.intact_bond(a, j).is_some();
+        if (bonded || un > -range(&PairParams::mix(mat_a, Some(&self.materials[b.group[j] as usize])))) && dist > 0.0 {
+            let n = d / dist;
+            out.push(self.contact_info(a, Other::Ball(j), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
+        }
     }
 
     fn contact_info(&self, a: usize, other: Other, n: Vec3, un: Real, point: Vec3, h: Vec3) -> ContactInfo {
