@@ -136,6 +136,20 @@ impl Xml {
         self.s.push_str("</PolyData>\n</VTKFile>\n");
         self.s
     }
+
+    /// The points and the `m` two-point lines (point 2k to 2k+1) of a piece of segments, then
+    /// the end of the document.
+    fn lines_and_finish(mut self, pts: &[Vec3], m: usize) -> String {
+        self.s.push_str("<Points>\n");
+        self.vec_array("Points", pts);
+        self.s.push_str("</Points>\n<Lines>\n");
+        let conn: Vec<i64> = (0..2 * m as i64).collect();
+        let offs: Vec<i64> = (1..=m as i64).map(|k| 2 * k).collect();
+        self.array("connectivity", 1, Data::I64(&conn));
+        self.array("offsets", 1, Data::I64(&offs));
+        self.s.push_str("</Lines>\n</Piece>\n");
+        self.finish()
+    }
 }
 
 /// Base64 (RFC 4648, with padding) of `bytes`, appended to `out`.
@@ -265,15 +279,8 @@ pub fn contacts_vtp(world: &World, enc: Encoding) -> String {
     x.array("overlap", 1, Data::F64(&overlap));
     x.array("ball1", 1, Data::I64(&id1));
     x.array("ball2", 1, Data::I64(&id2));
-    x.s.push_str("</CellData>\n<Points>\n");
-    x.vec_array("Points", &pts);
-    x.s.push_str("</Points>\n<Lines>\n");
-    let conn: Vec<i64> = (0..2 * m as i64).collect();
-    let offs: Vec<i64> = (1..=m as i64).map(|k| 2 * k).collect();
-    x.array("connectivity", 1, Data::I64(&conn));
-    x.array("offsets", 1, Data::I64(&offs));
-    x.s.push_str("</Lines>\n</Piece>\n");
-    x.finish()
+    x.s.push_str("</CellData>\n");
+    x.lines_and_finish(&pts, m)
 }
 
 /// The walls as a `.vtp` document of polygons.
@@ -369,15 +376,8 @@ pub fn bonds_vtp(world: &World, enc: Encoding) -> String {
     x.vec_array("moment_bending", &mbend);
     x.array("tensile_stress", 1, Data::F64(&sigma));
     x.array("shear_stress", 1, Data::F64(&tau));
-    x.s.push_str("</CellData>\n<Points>\n");
-    x.vec_array("Points", &pts);
-    x.s.push_str("</Points>\n<Lines>\n");
-    let conn: Vec<i64> = (0..2 * m as i64).collect();
-    let offs: Vec<i64> = (1..=m as i64).map(|k| 2 * k).collect();
-    x.array("connectivity", 1, Data::I64(&conn));
-    x.array("offsets", 1, Data::I64(&offs));
-    x.s.push_str("</Lines>\n</Piece>\n");
-    x.finish()
+    x.s.push_str("</CellData>\n");
+    x.lines_and_finish(&pts, m)
 }
 
 fn xml_comment_safe(s: &str) -> String {
