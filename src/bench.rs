@@ -316,6 +316,16 @@ pub fn vm_hwm() -> Option<usize> {
     Some(kb * 1024)
 }
 
+/// A `--threads` list such as `1,2`: thread counts, each at least 1.
+pub fn parse_thread_list(s: &str) -> Result<Vec<usize>, String> {
+    let threads: Vec<usize> =
+        s.split(',').map(|t| t.trim().parse::<usize>().map_err(|e| format!("--threads: {e}"))).collect::<Result<_, _>>()?;
+    if threads.is_empty() || threads.contains(&0) {
+        return Err("--threads: give counts >= 1, e.g. 1,2".into());
+    }
+    Ok(threads)
+}
+
 /// Parse `ballast bench settle` arguments.
 pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
     let mut o = SettleOptions::default();
@@ -331,15 +341,7 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
                 settle_given = true;
             }
             "--seed" => o.seed = val("--seed")?.parse().map_err(|e| format!("--seed: {e}"))?,
-            "--threads" => {
-                o.threads = val("--threads")?
-                    .split(',')
-                    .map(|t| t.trim().parse::<usize>().map_err(|e| format!("--threads: {e}")))
-                    .collect::<Result<_, _>>()?;
-                if o.threads.is_empty() || o.threads.contains(&0) {
-                    return Err("--threads: give counts >= 1, e.g. 1,2".into());
-                }
-            }
+            "--threads" => o.threads = parse_thread_list(&val("--threads")?)?,
             "--lammps-data" => o.lammps_data = Some(val("--lammps-data")?),
             "--bed" => o.bed = Some(val("--bed")?),
             "--tile" => o.tile = val("--tile")?.parse().map_err(|e| format!("--tile: {e}"))?,

@@ -53,15 +53,7 @@ pub fn parse_fluid_args(args: &[String]) -> Result<FluidBenchOptions, String> {
             "--warmup" => o.warmup = val("--warmup")?.parse().map_err(|e| format!("--warmup: {e}"))?,
             "--bed" => o.bed = Some(val("--bed")?),
             "--tile" => o.tile = val("--tile")?.parse().map_err(|e| format!("--tile: {e}"))?,
-            "--threads" => {
-                o.threads = val("--threads")?
-                    .split(',')
-                    .map(|t| t.trim().parse::<usize>().map_err(|e| format!("--threads: {e}")))
-                    .collect::<Result<_, _>>()?;
-                if o.threads.is_empty() || o.threads.contains(&0) {
-                    return Err("--threads: give counts >= 1, e.g. 1,2".into());
-                }
-            }
+            "--threads" => o.threads = crate::bench::parse_thread_list(&val("--threads")?)?,
             other => {
                 return Err(format!(
                     "unknown option '{other}' (expected --n, --steps, --threads, --cells, --interval, --warmup, --bed, --tile)"
