@@ -4,9 +4,10 @@
 //! The pack is a settled bed read from a LAMMPS data file (`--bed`, as written by
 //! `ballast bench settle --lammps-data FILE`, optionally tiled `--tile K` times K in x and y), or
 //! else a simple-cubic column of touching spheres (six contacts each, no gravity; the settle-N
-//! material and timestep). Each mode runs the same number of steps on the same, continuing model; the
-//! cost of a mode is the wall-clock time per step minus that of the plain steps (timed before
-//! and after, averaged), and also the fluid's own update time per step.
+//! material and timestep). Each mode runs the same number of steps on the same, continuing model,
+//! after one untimed update interval (a mode's first update starts from rest); the cost of a mode
+//! is the wall-clock time per step minus that of the plain steps (timed before and after,
+//! averaged), and also the fluid's own update time per step.
 
 use crate::bench::{read_lammps_data, settle_world, tile_bed, time_steps, D};
 use crate::core::fluid::{Face, GradientSettings, GridSettings, Porosity};
@@ -155,16 +156,22 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
     for &threads in &opts.threads {
         w.set_threads(threads).map_err(|e| e.to_string())?;
         let mut rows: Vec<Row> = Vec::new();
-        let mut timed = |w: &mut World, name: String| -> Result<(), String> {
+        // Each mode first runs one grid interval untimed: the first update of a mode starts
+        // from rest (the grid solve from zero velocity), a one-off cost that a long run does
+        // not pay per step; it is reported apart.
+        let mut timed = |w: &mut World, name: String| -> Result<f64, String> {
+            time_steps(w, opts.interval).map_err(|e| e.to_string())?;
+            let fluid_state = |w: &World| w.fluid.as_ref().map_or((0.0, 0), |f| (f.seconds, f.updates));
+            let (fs0, up0) = fluid_state(w);
             let t = time_steps(w, opts.steps).map_err(|e| e.to_string())?;
-            let (fs, updates) = w.fluid.as_ref().map_or((0.0, 0), |f| (f.seconds, f.updates));
+            let (fs, updates) = fluid_state(w);
             rows.push(Row {
                 name,
                 ms_per_step: 1e3 * t.seconds / opts.steps as f64,
-                fluid_ms_per_step: 1e3 * fs / opts.steps as f64,
-                updates,
+                fluid_ms_per_step: 1e3 * (fs - fs0) / opts.steps as f64,
+                updates: updates - up0,
             });
-            Ok(())
+            Ok(1e3 * fs0)
         };
         w.fluid_off();
         timed(&mut w, "no fluid".into())?;
@@ -187,7 +194,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         s.outlet = Some((Face::XHigh, 0.0));
         w.fluid_grid(s).map_err(|e| e.to_string())?;
         let fluid_bytes = w.fluid.as_ref().map_or(0, |f| f.heap_bytes());
-        timed(&mut w, format!("fluid grid {}x{}x{} interval {}", cells[0], cells[1], cells[2], opts.interval))?;
+        let grid_first_ms = timed(&mut w, format!("fluid grid {}x{}x{} interval {}", cells[0], cells[1], cells[2], opts.interval))?;
         let report = w.fluid.as_ref().map(|f| f.report.clone()).unwrap_or_default();
         w.fluid_off();
         timed(&mut w, "no fluid (again)".into())?;
@@ -206,9 +213,10 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
             );
         }
         println!(
-            "  grid solve at the last update: {} Picard iterations, {} CG iterations; fluid arrays {:.1} B/ball",
+            "  grid solve at the last update: {} Picard iterations, {} CG iterations; first update (from rest, untimed) {:.1} ms; fluid arrays {:.1} B/ball",
             report.picard,
             report.cg,
+            grid_first_ms,
             fluid_bytes as f64 / n as f64
         );
         println!(

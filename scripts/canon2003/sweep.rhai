@@ -3,13 +3,14 @@
 // Runs scripts/canon2003/width.rhai once per width and seed (in parallel processes), then
 // writes out/canon2003/summary.json, summary.csv and canon_forces.png.
 //
-//   ballast run scripts/canon2003/sweep.rhai [--set seeds=2] [--set parallel=2] [--set quick=true]
+//   ballast run scripts/canon2003/sweep.rhai [--set seeds=8] [--set parallel=2] [--set quick=true]
+// (eight seeds by default: the maximum force is one extreme value per pack and needs them)
 // (quick: slots 8 x 4 d_p, one seed, no pictures, written under the system's temporary folder)
 import "flowback" as fb;
 
 let widths = [3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 14.0, 20.0];
 let quick = is_def_var("quick") && quick;
-let seeds = if is_def_var("seeds") { seeds } else if quick { 1 } else { 2 };
+let seeds = if is_def_var("seeds") { seeds } else if quick { 1 } else { 8 };
 let parallel = if is_def_var("parallel") { parallel } else { cpu_count() };
 let root = if is_def_var("out") { out } else { let r = fb::out_dir("canon2003", "", quick); r.sub_string(0, r.len() - 1) };
 let lib = if is_def_var("lib") { ["--lib", lib] } else { [] };

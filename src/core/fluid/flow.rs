@@ -109,39 +109,68 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
     let mut d_bc = vec![0.0; nc];
     let mut rhs = vec![0.0; nc];
     let mut report = SolveReport::default();
-    let mut cg = Cg::new(nc);
+    let mut cg = Cg::new(nc, grid.n[0]);
+    let mut anderson = Anderson::new(ANDERSON_DEPTH);
+    let (mut log_old, mut log_new) = (vec![0.0; nc], vec![0.0; nc]);
+    let (mut mixed, mut was_mixed) = (vec![false; nc], vec![false; nc]);
     let rg = g * prm.rho;
     // Inexact Picard: the pressure solve of an iteration needs only to be as accurate as the
-    // iterate it feeds (relative residual 1e-2 × the last change of u, between 1e-12 and 1e-6);
-    // once u has converged one more iteration solves to 1e-12, so the answer is as exact as a
+    // iterate it feeds (relative residual 1e-2 × the last change of u, between 1e-10 and 1e-6);
+    // once u has converged one more iteration solves to 1e-10, so the answer is as exact as a
     // loop of tight solves, at a fraction of the conjugate-gradient iterations.
     let mut cg_tol: Real = 1e-6;
     for it in 0..prm.max_picard.max(1) {
-        // β, mobility and advective coefficient from the current u.
+        // β from the current u (relaxed, see below), then mixed with the earlier iterates; in
+        // ln β, which keeps β positive and makes the relaxation linear.
         for c in 0..nc {
             let n = inp.porosity[c];
-            let b = if inp.has_solid[c] {
+            let old = out.beta[c];
+            mixed[c] = false;
+            out.beta[c] = if inp.has_solid[c] {
                 let wrel = (inp.vbar[c] - out.velocity[c]).norm();
                 let (d, phi) = (inp.diameter[c], inp.phi[c]);
                 let b = drag::beta_phi(n, phi, d, wrel, prm.mu, prm.rho).0;
-                let old = out.beta[c];
-                if it > 0 && old > 0.0 && b > 0.0 && old >= beta_w && b >= beta_w {
-                    // Fixed point β = β(w(β)), cell by cell: relaxation in log β with weight
-                    // θ = 1/(1+s), s = d ln β/d ln w, which cancels the first-order error where
-                    // the flow is pressure-driven (w ∝ 1/β): a purely quadratic drag (s = 1,
-                    // where plain Picard oscillates) converges like a linear one. In a nearly
-                    // empty cell (β below the clear-fluid β_w) u hardly depends on β, so β(w) is
-                    // taken as it is: relaxing there would leave β lagging behind a u that has
-                    // already converged (the loop stops on u).
-                    let s = drag::beta_elasticity(n, phi, d, wrel, prm.mu, prm.rho);
-                    old * (b / old).powf(1.0 / (1.0 + s))
-                } else {
-                    b
+                if it > 0 && old > 0.0 && b > 0.0 {
+                    mixed[c] = true;
+                    // ln β of the previous iterate: the mixed value kept from then, or (if that
+                    // iterate was not mixed) its logarithm.
+                    if !was_mixed[c] {
+                        log_old[c] = old.ln();
+                    }
+                    let lb = b.ln();
+                    log_new[c] = if old >= beta_w && b >= beta_w {
+                        // Fixed point β = β(w(β)), cell by cell: relaxation in log β with weight
+                        // θ = 1/(1+s), s = d ln β/d ln w, which cancels the first-order error
+                        // where the flow is pressure-driven (w ∝ 1/β): a purely quadratic drag
+                        // (s = 1, where plain Picard oscillates) converges like a linear one. In a
+                        // nearly empty cell (β below the clear-fluid β_w) u hardly depends on β,
+                        // so β(w) is taken as it is: relaxing there would leave β lagging behind a
+                        // u that has already converged (the loop stops on u).
+                        let s = drag::beta_elasticity(n, phi, d, wrel, prm.mu, prm.rho);
+                        log_old[c] + (lb - log_old[c]) / (1.0 + s)
+                    } else {
+                        lb
+                    };
                 }
+                b
             } else {
                 0.0
             };
-            out.beta[c] = b;
+            if !mixed[c] {
+                (log_old[c], log_new[c]) = (0.0, 0.0);
+            }
+        }
+        if it > 0 {
+            anderson.step(&log_old, &mut log_new);
+        }
+        for c in 0..nc {
+            let n = inp.porosity[c];
+            if mixed[c] {
+                out.beta[c] = log_new[c].exp();
+                log_old[c] = log_new[c];
+            }
+            was_mixed[c] = mixed[c];
+            let b = out.beta[c];
             let bt = b.max(beta_w);
             k_cell[c] = n * n / bt;
             let a = n * b / bt + inp.phi[c];
@@ -232,6 +261,7 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
             out.velocity[c] = u;
         }
         report.picard = it + 1;
+        let last_change = report.change;
         report.change = if scale > 0.0 { change / scale } else { 0.0 };
         if report.change <= prm.tolerance {
             if cg_tol <= TIGHT_CG {
@@ -240,15 +270,96 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
             }
             cg_tol = TIGHT_CG;
         } else {
-            cg_tol = (1e-2 * report.change).clamp(TIGHT_CG, 1e-6);
+            // When the change shrinks so fast that the next iteration should meet the
+            // tolerance, that iteration solves tightly at once (saving the extra final one).
+            let rate = if it > 0 && last_change > 0.0 { (report.change / last_change).min(1.0) } else { 1.0 };
+            cg_tol = if report.change * rate <= 0.5 * prm.tolerance { TIGHT_CG } else { (1e-2 * report.change).clamp(TIGHT_CG, 1e-6) };
         }
     }
     out.pressure.iter_mut().for_each(|p| *p += p_ref);
     report
 }
 
-/// Relative residual of the final pressure solve.
-const TIGHT_CG: Real = 1e-12;
+/// Iterates kept by the Anderson mixing of the Picard loop.
+const ANDERSON_DEPTH: usize = 3;
+
+/// Anderson acceleration (type II; Walker & Ni, SIAM J. Numer. Anal. 49, 2011) of the fixed point
+/// x = Φ(x), x = ln β per cell: the next iterate is the combination of the last few Φ(x) whose
+/// residuals Φ(x) − x cancel best in the least-squares sense. The per-cell relaxation makes Φ
+/// locally exact; the mixing takes care of the coupling between cells through the pressure
+/// field, which leaves plain Picard converging linearly (a factor ≈ 0.3 per iteration).
+struct Anderson {
+    depth: usize,
+    /// Earlier iterates x and residuals f = Φ(x) − x, oldest first.
+    xs: std::collections::VecDeque<Vec<Real>>,
+    fs: std::collections::VecDeque<Vec<Real>>,
+}
+
+impl Anderson {
+    fn new(depth: usize) -> Self {
+        Anderson { depth, xs: Default::default(), fs: Default::default() }
+    }
+
+    /// Given the iterate `x` and `g` = Φ(x), overwrite `g` with the mixed next iterate.
+    fn step(&mut self, x: &[Real], g: &mut [Real]) {
+        let f: Vec<Real> = g.iter().zip(x).map(|(g, x)| g - x).collect();
+        if self.xs.len() > self.depth {
+            self.xs.pop_front();
+            self.fs.pop_front();
+        }
+        self.xs.push_back(x.to_vec());
+        self.fs.push_back(f);
+        let m = self.xs.len() - 1;
+        if m == 0 {
+            return;
+        }
+        // ΔF_j = f_{j+1} − f_j, ΔX_j likewise; minimise |f − ΔF γ| (normal equations, lightly
+        // regularised so that nearly dependent differences do not blow γ up).
+        let n = x.len();
+        let last = &self.fs[m];
+        let df = |j: usize, c: usize| self.fs[j + 1][c] - self.fs[j][c];
+        let mut a = nalgebra::DMatrix::<Real>::zeros(m, m);
+        let mut rhs = nalgebra::DVector::<Real>::zeros(m);
+        for c in 0..n {
+            for i in 0..m {
+                let di = df(i, c);
+                rhs[i] += di * last[c];
+                for j in 0..=i {
+                    a[(i, j)] += di * df(j, c);
+                }
+            }
+        }
+        for i in 0..m {
+            for j in 0..i {
+                a[(j, i)] = a[(i, j)];
+            }
+        }
+        let trace: Real = (0..m).map(|i| a[(i, i)]).sum();
+        if trace.is_nan() || trace <= 0.0 {
+            return;
+        }
+        for i in 0..m {
+            a[(i, i)] += 1e-12 * trace;
+        }
+        let Some(chol) = a.cholesky() else { return };
+        let gamma = chol.solve(&rhs);
+        if gamma.iter().any(|v| !v.is_finite()) {
+            return;
+        }
+        for c in 0..n {
+            let mut v = g[c];
+            for j in 0..m {
+                let dx = self.xs[j + 1][c] - self.xs[j][c];
+                v -= gamma[j] * (dx + df(j, c));
+            }
+            g[c] = v;
+        }
+    }
+}
+
+/// Relative residual of the final pressure solve (far below what the Picard tolerance leaves
+/// in u; 1e-12 cost half again as many iterations for no difference in the drag).
+const TIGHT_CG: Real = 1e-10;
 
 /// "No neighbour" in [`Neighbours`].
 const NONE: u32 = u32::MAX;
@@ -281,35 +392,251 @@ impl Neighbours {
     }
 }
 
-/// Conjugate gradients with a Jacobi preconditioner, work arrays kept between Picard steps.
+/// The pressure matrix A = Σ_faces T (e_c − e_nb)(e_c − e_nb)ᵀ + diag(d_bc) as a 7-point stencil,
+/// split into the entries left (lower) and right (upper) of the diagonal. A cell has at most three
+/// of each except next to a periodic wrap, whose surplus goes to the short `extra` lists; unused
+/// slots point at the cell itself with coefficient 0, so the sweeps need no branch per entry.
+struct Stencil {
+    diag: Vec<Real>,
+    lo_idx: Vec<[u32; 3]>,
+    /// Lower entries A_{c,j}, j < c (≤ 0).
+    lo_val: Vec<[Real; 3]>,
+    hi_idx: Vec<[u32; 3]>,
+    /// Upper entries A_{c,j}, j > c (≤ 0).
+    hi_val: Vec<[Real; 3]>,
+    /// Lower and upper entries beyond three: (row, column, value), by row.
+    extra_lo: Vec<(u32, u32, Real)>,
+    extra_hi: Vec<(u32, u32, Real)>,
+}
+
+impl Stencil {
+    fn new(n: usize) -> Self {
+        Stencil {
+            diag: vec![0.0; n],
+            lo_idx: vec![[0; 3]; n],
+            lo_val: vec![[0.0; 3]; n],
+            hi_idx: vec![[0; 3]; n],
+            hi_val: vec![[0.0; 3]; n],
+            extra_lo: Vec::new(),
+            extra_hi: Vec::new(),
+        }
+    }
+
+    /// Fill from the face transmissibilities (to the +axis neighbour) and the boundary terms.
+    /// A periodic axis of two cells gives two faces between the same pair: they are merged, so
+    /// that each entry is one matrix element.
+    fn assemble(&mut self, nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real]) {
+        self.extra_lo.clear();
+        self.extra_hi.clear();
+        for c in 0..d_bc.len() {
+            let mut diag = d_bc[c];
+            let mut idx = [0u32; 6];
+            let mut off = [0.0; 6];
+            let mut used = 0;
+            for ax in 0..3 {
+                // The face's transmissibility is stored at its −axis cell.
+                let faces = [(nb.up[ax][c], c), (nb.dn[ax][c], nb.dn[ax][c] as usize)];
+                for (e, owner) in faces {
+                    if e == NONE || e as usize == c {
+                        continue;
+                    }
+                    let tf = t[ax][owner];
+                    diag += tf;
+                    match idx[..used].iter().position(|&j| j == e) {
+                        Some(k) => off[k] -= tf,
+                        None => {
+                            idx[used] = e;
+                            off[used] = -tf;
+                            used += 1;
+                        }
+                    }
+                }
+            }
+            self.diag[c] = diag;
+            let (mut lo_idx, mut lo_val, mut hi_idx, mut hi_val) = ([c as u32; 3], [0.0; 3], [c as u32; 3], [0.0; 3]);
+            let (mut nl, mut nh) = (0, 0);
+            for k in 0..used {
+                let (j, v) = (idx[k], off[k]);
+                if (j as usize) < c {
+                    if nl < 3 {
+                        (lo_idx[nl], lo_val[nl]) = (j, v);
+                        nl += 1;
+                    } else {
+                        self.extra_lo.push((c as u32, j, v));
+                    }
+                } else if nh < 3 {
+                    (hi_idx[nh], hi_val[nh]) = (j, v);
+                    nh += 1;
+                } else {
+                    self.extra_hi.push((c as u32, j, v));
+                }
+            }
+            (self.lo_idx[c], self.lo_val[c], self.hi_idx[c], self.hi_val[c]) = (lo_idx, lo_val, hi_idx, hi_val);
+        }
+    }
+
+    /// The lower entries of row `c`: (column, value).
+    fn lower(&self, c: usize) -> impl Iterator<Item = (usize, Real)> + '_ {
+        let slots = (0..3).map(move |k| (self.lo_idx[c][k] as usize, self.lo_val[c][k]));
+        let extra = self.extra_lo.iter().filter(move |e| e.0 as usize == c).map(|e| (e.1 as usize, e.2));
+        slots.filter(move |&(j, _)| j != c).chain(extra)
+    }
+
+    /// Sum of the upper entries of row `c`.
+    fn upper_sum(&self, c: usize) -> Real {
+        self.hi_val[c].iter().sum::<Real>() + self.extra_hi.iter().filter(|e| e.0 as usize == c).map(|e| e.2).sum::<Real>()
+    }
+
+    /// y = A x.
+    fn apply(&self, x: &[Real], y: &mut [Real]) {
+        for (c, yc) in y.iter_mut().enumerate() {
+            let (li, lv, hi, hv) = (&self.lo_idx[c], &self.lo_val[c], &self.hi_idx[c], &self.hi_val[c]);
+            *yc = self.diag[c] * x[c]
+                + lv[0] * x[li[0] as usize]
+                + lv[1] * x[li[1] as usize]
+                + lv[2] * x[li[2] as usize]
+                + hv[0] * x[hi[0] as usize]
+                + hv[1] * x[hi[1] as usize]
+                + hv[2] * x[hi[2] as usize];
+        }
+        for &(c, j, v) in self.extra_lo.iter().chain(&self.extra_hi) {
+            y[c as usize] += v * x[j as usize];
+        }
+    }
+}
+
+/// Conjugate gradients preconditioned by a modified incomplete Cholesky factorisation, MIC(0)
+/// (M = (D + L) D⁻¹ (D + L)ᵀ, L the strict lower part of A in the grid's natural order; D such
+/// that the row sums of M match A's up to a factor τ; Bridson, "Fluid Simulation for Computer
+/// Graphics", §5.3). On these grids it needs about a third of the iterations of a Jacobi
+/// preconditioner; work arrays are kept between Picard steps.
 struct Cg {
+    a: Stencil,
+    /// D of the factorisation.
+    d: Vec<Real>,
+    /// 1 / D (0 where D is 0).
+    inv_d: Vec<Real>,
+    /// Cells per row (along x).
+    nx: usize,
     r: Vec<Real>,
     z: Vec<Real>,
     p: Vec<Real>,
     q: Vec<Real>,
-    inv_diag: Vec<Real>,
 }
 
+/// Rows swept together by the preconditioner.
+const SWEPT_ROWS: usize = 4;
+
+/// The MIC(0) blending factor τ (0: plain IC(0), 1: fully modified).
+const MIC_TAU: Real = 0.97;
+/// Where the modified pivot falls below this fraction of A's diagonal, A's diagonal is used.
+const MIC_SAFETY: Real = 0.25;
+
 impl Cg {
-    fn new(n: usize) -> Self {
-        Cg { r: vec![0.0; n], z: vec![0.0; n], p: vec![0.0; n], q: vec![0.0; n], inv_diag: vec![0.0; n] }
+    fn new(n: usize, nx: usize) -> Self {
+        Cg { a: Stencil::new(n), d: vec![0.0; n], inv_d: vec![0.0; n], nx, r: vec![0.0; n], z: vec![0.0; n], p: vec![0.0; n], q: vec![0.0; n] }
     }
 
-    /// y = A x for A = Σ_faces T (e_c − e_nb)(e_c − e_nb)ᵀ + diag(d_bc).
-    fn apply(nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real], x: &[Real], y: &mut [Real]) {
-        for c in 0..x.len() {
-            let mut v = d_bc[c] * x[c];
-            for ax in 0..3 {
-                let e = nb.up[ax][c];
-                if e != NONE {
-                    v += t[ax][c] * (x[c] - x[e as usize]);
-                }
-                let d = nb.dn[ax][c];
-                if d != NONE {
-                    v += t[ax][d as usize] * (x[c] - x[d as usize]);
+    /// D of MIC(0): d_i = a_ii − Σ_{k<i} a_ik (a_ik + τ (U_k − a_ik)) / d_k, U_k the sum of row
+    /// k's entries right of the diagonal.
+    fn factor(&mut self) {
+        let a = &self.a;
+        let n = a.diag.len();
+        let upper_sum: Vec<Real> = (0..n).map(|k| a.upper_sum(k)).collect();
+        for i in 0..n {
+            let mut d = a.diag[i];
+            for (k, aik) in a.lower(i) {
+                if self.d[k] > 0.0 {
+                    d -= aik * (aik + MIC_TAU * (upper_sum[k] - aik)) / self.d[k];
                 }
             }
-            y[c] = v;
+            self.d[i] = if d >= MIC_SAFETY * a.diag[i] { d } else { a.diag[i] };
+            self.inv_d[i] = if self.d[i] > 0.0 { 1.0 / self.d[i] } else { 0.0 };
+        }
+    }
+
+    /// z = M⁻¹ r: forward (D + L) w = r, then backward (D + Lᵀ) z = D w.
+    ///
+    /// A cell's lower entries are its own row (x-neighbours) and earlier rows at the same x, so
+    /// [`SWEPT_ROWS`] rows are swept together, each one cell behind the row before: independent
+    /// chains, which hide the latency of the recurrence (1.5× faster), and every cell sees the
+    /// same operands in the same order as in a plain sweep. Grids with extra entries (periodic
+    /// wraps with more than three neighbours on one side) are swept plainly.
+    fn precondition(a: &Stencil, inv_d: &[Real], nx: usize, r: &[Real], z: &mut [Real]) {
+        if a.extra_lo.is_empty() && a.extra_hi.is_empty() {
+            Self::sweep_rows(a, inv_d, nx, r, z)
+        } else {
+            Self::sweep_plain(a, inv_d, r, z)
+        }
+    }
+
+    /// Lower-slot row of the forward sweep (extras not included).
+    #[inline(always)]
+    fn forward_cell(a: &Stencil, inv_d: &[Real], r: &[Real], c: usize, z: &mut [Real]) {
+        let (li, lv) = (&a.lo_idx[c], &a.lo_val[c]);
+        z[c] = (r[c] - lv[0] * z[li[0] as usize] - lv[1] * z[li[1] as usize] - lv[2] * z[li[2] as usize]) * inv_d[c];
+    }
+
+    /// Upper-slot row of the backward sweep (extras not included).
+    #[inline(always)]
+    fn backward_cell(a: &Stencil, inv_d: &[Real], c: usize, z: &mut [Real]) {
+        let (hi, hv) = (&a.hi_idx[c], &a.hi_val[c]);
+        let v = hv[0] * z[hi[0] as usize] + hv[1] * z[hi[1] as usize] + hv[2] * z[hi[2] as usize];
+        z[c] -= v * inv_d[c];
+    }
+
+    /// The sweeps in cell order, extra entries (by row) after the slots.
+    fn sweep_plain(a: &Stencil, inv_d: &[Real], r: &[Real], z: &mut [Real]) {
+        let n = r.len();
+        let mut e = 0;
+        for c in 0..n {
+            Self::forward_cell(a, inv_d, r, c, z);
+            while let Some(&(row, j, val)) = a.extra_lo.get(e) {
+                if row as usize != c {
+                    break;
+                }
+                z[c] -= val * z[j as usize] * inv_d[c];
+                e += 1;
+            }
+        }
+        let mut e = a.extra_hi.len();
+        for c in (0..n).rev() {
+            Self::backward_cell(a, inv_d, c, z);
+            while e > 0 && a.extra_hi[e - 1].0 as usize == c {
+                let (_, j, val) = a.extra_hi[e - 1];
+                z[c] -= val * z[j as usize] * inv_d[c];
+                e -= 1;
+            }
+        }
+    }
+
+    /// The sweeps [`SWEPT_ROWS`] rows at a time, skewed (no extra entries).
+    fn sweep_rows(a: &Stencil, inv_d: &[Real], nx: usize, r: &[Real], z: &mut [Real]) {
+        let n = r.len();
+        let rows = n / nx;
+        let blocks = rows / SWEPT_ROWS;
+        for block in 0..blocks {
+            let base = block * SWEPT_ROWS * nx;
+            for t in 0..nx + SWEPT_ROWS - 1 {
+                for s in 0..SWEPT_ROWS {
+                    if t >= s && t - s < nx {
+                        Self::forward_cell(a, inv_d, r, base + s * nx + t - s, z);
+                    }
+                }
+            }
+        }
+        (blocks * SWEPT_ROWS * nx..n).for_each(|c| Self::forward_cell(a, inv_d, r, c, z));
+        // Backward: the rows left over at the top first, then the blocks from the top down.
+        (blocks * SWEPT_ROWS * nx..n).rev().for_each(|c| Self::backward_cell(a, inv_d, c, z));
+        for block in (0..blocks).rev() {
+            let top = (block + 1) * SWEPT_ROWS * nx - 1;
+            for t in 0..nx + SWEPT_ROWS - 1 {
+                for s in 0..SWEPT_ROWS {
+                    if t >= s && t - s < nx {
+                        Self::backward_cell(a, inv_d, top - s * nx - (t - s), z);
+                    }
+                }
+            }
         }
     }
 
@@ -317,21 +644,10 @@ impl Cg {
     /// iterations and relative residual.
     fn solve(&mut self, nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real], b: &[Real], x: &mut [Real], rel_tol: Real) -> (usize, Real) {
         let n = b.len();
-        for c in 0..n {
-            let mut d = d_bc[c];
-            for ax in 0..3 {
-                if nb.up[ax][c] != NONE {
-                    d += t[ax][c];
-                }
-                let dn = nb.dn[ax][c];
-                if dn != NONE {
-                    d += t[ax][dn as usize];
-                }
-            }
-            self.inv_diag[c] = if d > 0.0 { 1.0 / d } else { 0.0 };
-        }
+        self.a.assemble(nb, t, d_bc);
+        self.factor();
         let bnorm = b.iter().map(|v| v * v).sum::<Real>().sqrt();
-        Self::apply(nb, t, d_bc, x, &mut self.q);
+        self.a.apply(x, &mut self.q);
         for c in 0..n {
             self.r[c] = b[c] - self.q[c];
         }
@@ -351,16 +667,14 @@ impl Cg {
         if rnorm <= tol {
             return (0, rnorm / ref_norm);
         }
-        for c in 0..n {
-            self.z[c] = self.r[c] * self.inv_diag[c];
-            self.p[c] = self.z[c];
-        }
+        Self::precondition(&self.a, &self.inv_d, self.nx, &self.r, &mut self.z);
+        self.p.copy_from_slice(&self.z);
         let mut rz: Real = (0..n).map(|c| self.r[c] * self.z[c]).sum();
         let max_it = (4 * n + 200).min(20_000);
         let mut it = 0;
         while it < max_it {
             it += 1;
-            Self::apply(nb, t, d_bc, &self.p, &mut self.q);
+            self.a.apply(&self.p, &mut self.q);
             let pq: Real = (0..n).map(|c| self.p[c] * self.q[c]).sum();
             if pq <= 0.0 {
                 break;
@@ -376,11 +690,8 @@ impl Cg {
             if rnorm <= tol {
                 break;
             }
-            let mut rz_new = 0.0;
-            for c in 0..n {
-                self.z[c] = self.r[c] * self.inv_diag[c];
-                rz_new += self.r[c] * self.z[c];
-            }
+            Self::precondition(&self.a, &self.inv_d, self.nx, &self.r, &mut self.z);
+            let rz_new: Real = (0..n).map(|c| self.r[c] * self.z[c]).sum();
             let beta = rz_new / rz;
             rz = rz_new;
             for c in 0..n {
@@ -388,5 +699,101 @@ impl Cg {
             }
         }
         (it, rnorm / ref_norm)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::math::vec3;
+
+    /// A reproducible pseudo-random number in [0, 1).
+    fn rnd(state: &mut u64) -> Real {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*state >> 11) as Real / (1u64 << 53) as Real
+    }
+
+    /// A grid's face transmissibilities in [0.5, 2) and boundary terms on a few cells.
+    fn system(n: [usize; 3], periodic: [bool; 3], seed: u64) -> (Neighbours, [Vec<Real>; 3], Vec<Real>) {
+        let grid = Grid::new(vec3(0.0, 0.0, 0.0), vec3(1.0, 1.0, 1.0), n, periodic).unwrap();
+        let nb = Neighbours::new(&grid);
+        let nc = grid.len();
+        let mut state = seed;
+        let mut t = [vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]];
+        for ax in 0..3 {
+            for c in 0..nc {
+                if nb.up[ax][c] != NONE {
+                    t[ax][c] = 0.5 + 1.5 * rnd(&mut state);
+                }
+            }
+        }
+        let d_bc = (0..nc).map(|c| if c % 7 == 0 { 1.0 + rnd(&mut state) } else { 0.0 }).collect();
+        (nb, t, d_bc)
+    }
+
+    /// A x straight from the faces, independent of the stencil's storage.
+    fn faces_apply(nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real], x: &[Real]) -> Vec<Real> {
+        let mut y: Vec<Real> = d_bc.iter().zip(x).map(|(d, x)| d * x).collect();
+        for ax in 0..3 {
+            for c in 0..x.len() {
+                let e = nb.up[ax][c];
+                if e != NONE && e as usize != c {
+                    let f = t[ax][c] * (x[c] - x[e as usize]);
+                    y[c] += f;
+                    y[e as usize] -= f;
+                }
+            }
+        }
+        y
+    }
+
+    #[test]
+    fn stencil_matches_faces_and_cg_solves() {
+        let cases = [
+            ([5, 4, 3], [false; 3]),
+            ([6, 5, 9], [true, false, false]),
+            ([2, 3, 4], [true, true, true]),
+            ([4, 2, 5], [false, true, true]),
+        ];
+        for (k, (n, periodic)) in cases.into_iter().enumerate() {
+            let (nb, t, d_bc) = system(n, periodic, 17 + k as u64);
+            let nc = d_bc.len();
+            let mut state = 99 + k as u64;
+            let x_true: Vec<Real> = (0..nc).map(|_| rnd(&mut state) - 0.5).collect();
+            let b = faces_apply(&nb, &t, &d_bc, &x_true);
+            let mut cg = Cg::new(nc, n[0]);
+            cg.a.assemble(&nb, &t, &d_bc);
+            let mut y = vec![0.0; nc];
+            cg.a.apply(&x_true, &mut y);
+            for c in 0..nc {
+                assert!((y[c] - b[c]).abs() < 1e-13, "{n:?} {periodic:?}: A x differs at cell {c}");
+            }
+            let mut x = vec![0.0; nc];
+            let (its, res) = cg.solve(&nb, &t, &d_bc, &b, &mut x, 1e-12);
+            assert!(res <= 1e-12, "{n:?} {periodic:?}: residual {res} after {its} iterations");
+            let err = x.iter().zip(&x_true).map(|(a, b)| (a - b).abs()).fold(0.0, Real::max);
+            assert!(err < 1e-9, "{n:?} {periodic:?}: |x − x_true| = {err}");
+            // MIC(0) must need far fewer iterations than unpreconditioned CG would (≈ n^(1/3)
+            // times the grid size for these systems); a broken factorisation shows here.
+            assert!(its <= 40, "{n:?} {periodic:?}: {its} iterations");
+        }
+    }
+
+    #[test]
+    fn skewed_sweeps_equal_plain_ones() {
+        for (n, periodic) in [([7, 6, 5], [false; 3]), ([5, 9, 2], [false, false, true])] {
+            let (nb, t, d_bc) = system(n, periodic, 5);
+            let nc = d_bc.len();
+            let mut cg = Cg::new(nc, n[0]);
+            cg.a.assemble(&nb, &t, &d_bc);
+            cg.factor();
+            assert!(cg.a.extra_lo.is_empty(), "these grids need no extra entries");
+            let mut state = 3;
+            let r: Vec<Real> = (0..nc).map(|_| rnd(&mut state) - 0.5).collect();
+            let (mut z1, mut z2) = (vec![0.0; nc], vec![0.0; nc]);
+            Cg::sweep_plain(&cg.a, &cg.inv_d, &r, &mut z1);
+            Cg::sweep_rows(&cg.a, &cg.inv_d, n[0], &r, &mut z2);
+            assert_eq!(z1, z2, "{n:?} {periodic:?}");
+        }
     }
 }

@@ -122,11 +122,14 @@ impl Grid {
         // Per axis: the range of cell coordinates the sphere spans (unwrapped).
         let mut range = [(0i64, 0i64); 3];
         let mut rel = [0.0; 3];
+        // Whether the sphere lies inside the grid and crosses at most one plane per axis.
+        let mut simple = true;
         for k in 0..3 {
             let x = p[k] - self.lo[k];
             let (h, n) = (self.h[k], self.n[k] as i64);
-            let mut a = ((x - r) / h).floor() as i64;
-            let mut b = ((x + r) / h).floor() as i64;
+            let mut a = floor_int((x - r) / h);
+            let mut b = floor_int((x + r) / h);
+            simple &= b - a <= 1 && (self.periodic[k] && n > 1 || (a >= 0 && b < n));
             if !self.periodic[k] {
                 a = a.max(0);
                 b = b.min(n - 1);
@@ -141,7 +144,20 @@ impl Grid {
             rel[k] = x;
         }
         let vol_full = 4.0 / 3.0 * PI * r * r * r;
-        let wrap = |i: i64, k: usize| -> usize { i.rem_euclid(self.n[k] as i64) as usize };
+        // Cell coordinates outside [0, n) (periodic axes only) are nearly always within one
+        // grid length of it: compares first, `rem_euclid` (an integer division) only beyond.
+        let wrap = |i: i64, k: usize| -> usize {
+            let n = self.n[k] as i64;
+            (if (0..n).contains(&i) {
+                i
+            } else if (-n..0).contains(&i) {
+                i + n
+            } else if (n..2 * n).contains(&i) {
+                i - n
+            } else {
+                i.rem_euclid(n)
+            }) as usize
+        };
         if range.iter().all(|&(a, b)| a == b) {
             // One cell on every axis: whole ball unless it sticks out of the grid.
             let inside = (0..3).all(|k| {
@@ -155,11 +171,37 @@ impl Grid {
             }
         }
         let inv = 1.0 / r;
+        let r3 = r * r * r;
+        if simple {
+            // Per cut axis: the plane's distance from the centre (radii), and the cells on the
+            // centre's side and the far side.
+            let (mut u, mut near, mut far, mut axis) = ([0.0; 3], [0i64; 3], [0i64; 3], [0usize; 3]);
+            let mut m = 0;
+            for k in 0..3 {
+                let (a, b) = range[k];
+                if b > a {
+                    let t = (b as Real * self.h[k] - rel[k]) * inv;
+                    (u[m], near[m], far[m]) = if t >= 0.0 { (t, a, b) } else { (-t, b, a) };
+                    axis[m] = k;
+                    m += 1;
+                }
+            }
+            let v = super::overlap::plane_pieces(&u[..m]);
+            for (mask, &vm) in v.iter().enumerate().take(1 << m) {
+                let mut ijk = [range[0].0, range[1].0, range[2].0];
+                for j in 0..m {
+                    ijk[axis[j]] = if mask & (1 << j) != 0 { far[j] } else { near[j] };
+                }
+                if vm > 0.0 {
+                    f(self.index(wrap(ijk[0], 0), wrap(ijk[1], 1), wrap(ijk[2], 2)), vm * r3);
+                }
+            }
+            return;
+        }
         let bounds = |i: i64, k: usize| -> (Real, Real) {
             let h = self.h[k];
             ((i as Real * h - rel[k]) * inv, ((i + 1) as Real * h - rel[k]) * inv)
         };
-        let r3 = r * r * r;
         for iz in range[2].0..=range[2].1 {
             let (z0, z1) = bounds(iz, 2);
             for iy in range[1].0..=range[1].1 {
@@ -173,5 +215,17 @@ impl Grid {
                 }
             }
         }
+    }
+}
+
+/// ⌊x⌋ as an integer, inline (without SSE4.1 `f64::floor` is a libm call, and the porosity
+/// pass takes six per ball). Saturates like `as` for values beyond `i64`.
+#[inline]
+fn floor_int(x: Real) -> i64 {
+    let t = x as i64;
+    if (t as Real) > x {
+        t - 1
+    } else {
+        t
     }
 }

@@ -142,7 +142,7 @@ pub struct GridSettings {
     pub region: Option<(Vec3, Vec3)>,
     /// Picard iterations per update at most (default 50).
     pub max_iterations: usize,
-    /// Relative change of the fluid velocity that ends the Picard loop (default 1e-8).
+    /// Relative change of the fluid velocity that ends the Picard loop (default 1e-6).
     pub tolerance: Real,
 }
 
@@ -158,7 +158,7 @@ impl GridSettings {
             interval: 1,
             region: None,
             max_iterations: 50,
-            tolerance: 1e-8,
+            tolerance: 1e-6,
         }
     }
 }

@@ -35,13 +35,6 @@ pub fn cap(c: Real) -> Real {
     }
 }
 
-/// Area of the disc of radius `s` in {y ≥ c} (a circular segment), c² < s².
-#[inline]
-fn segment(s: Real, c: Real) -> Real {
-    let q = (c / s).clamp(-1.0, 1.0);
-    s * s * q.acos() - c * (s * s - c * c).max(0.0).sqrt()
-}
-
 /// Unit ball: volume of {y ≥ b, z ≥ c}.
 pub fn wedge(b: Real, c: Real) -> Real {
     if b >= 1.0 || c >= 1.0 {
@@ -66,12 +59,14 @@ pub fn wedge(b: Real, c: Real) -> Real {
     let (sb, sc) = ((1.0 - b * b).sqrt(), (1.0 - c * c).sqrt());
     // Interior angle at both vertices (±√(1−b²−c²), b, c).
     let alpha = (b * c / (sb * sc)).clamp(-1.0, 1.0).acos();
-    // Arc on y = b (circle of radius sb in the xz-plane) where z ≥ c, and on z = c where y ≥ b.
-    let phi_y = 2.0 * (c / sb).clamp(-1.0, 1.0).acos();
-    let phi_z = 2.0 * (b / sc).clamp(-1.0, 1.0).acos();
-    let s = 2.0 * alpha - (b * phi_y + c * phi_z);
-    let a_y = segment(sb, c);
-    let a_z = segment(sc, b);
+    // Half the arc on y = b (circle of radius sb in the xz-plane) where z ≥ c, and on z = c where
+    // y ≥ b; the same angles give the flat faces' circular segments (`segment`, inlined).
+    let half_y = (c / sb).clamp(-1.0, 1.0).acos();
+    let half_z = (b / sc).clamp(-1.0, 1.0).acos();
+    let chord = (1.0 - b * b - c * c).max(0.0).sqrt();
+    let s = 2.0 * alpha - 2.0 * (b * half_y + c * half_z);
+    let a_y = sb * sb * half_y - c * chord;
+    let a_z = sc * sc * half_z - b * chord;
     ((s - b * a_y - c * a_z) / 3.0).max(0.0)
 }
 
@@ -164,6 +159,40 @@ pub fn unit_ball_in_box(lo: [Real; 3], hi: [Real; 3]) -> Real {
     v.max(0.0)
 }
 
+/// The pieces of the unit ball cut by one plane on each of `u.len()` (≤ 3) distinct axes, each
+/// plane at distance `u_k ∈ [0, 1)` from the centre. Entry `B` (a bit mask over the planes) is the
+/// volume on the far side of the planes in `B` and on the centre's side of the others.
+///
+/// With G(A) = vol{x_k ≥ u_k for k ∈ A} (one corner, wedge or cap each), inclusion–exclusion
+/// gives V_B = Σ_{A ⊇ B} (−1)^{|A∖B|} G(A): 2^m closed forms instead of one box each, and every
+/// difference subtracts a far-side piece from one at least as large, so small pieces keep their
+/// precision.
+pub fn plane_pieces(u: &[Real]) -> [Real; 8] {
+    let m = u.len();
+    debug_assert!(m <= 3);
+    let mut g = [0.0; 8];
+    for (mask, gm) in g.iter_mut().enumerate().take(1 << m) {
+        let mut arg = [FREE; 3];
+        for (k, &uk) in u.iter().enumerate() {
+            if mask & (1 << k) != 0 {
+                arg[k] = uk;
+            }
+        }
+        *gm = corner(arg[0], arg[1], arg[2]);
+    }
+    let mut v = [0.0; 8];
+    for (b, vb) in v.iter_mut().enumerate().take(1 << m) {
+        let mut s = 0.0;
+        for (a, &ga) in g.iter().enumerate().take(1 << m) {
+            if a & b == b {
+                s += if (a ^ b).count_ones() % 2 == 0 { ga } else { -ga };
+            }
+        }
+        *vb = s.max(0.0);
+    }
+    v
+}
+
 /// Volume of the sphere (centre `p`, radius `r`) inside the box `[lo, hi]`, m³.
 pub fn sphere_box_volume(p: [Real; 3], r: Real, lo: [Real; 3], hi: [Real; 3]) -> Real {
     let inv = 1.0 / r;
@@ -222,6 +251,30 @@ mod tests {
             }
             assert!((s / ball - 1.0).abs() < 1e-13, "octants of ({a},{b},{c}) sum to {s}");
         }
+    }
+
+    #[test]
+    fn plane_pieces_match_boxes() {
+        // Planes at x = 0.3, y = −0.55 (far side below), z = 0.8: each piece against its box.
+        let (t, far_up) = ([0.3, -0.55, 0.8], [true, false, true]);
+        let u: Vec<Real> = t.iter().map(|x: &Real| x.abs()).collect();
+        let v = plane_pieces(&u);
+        let mut total = 0.0;
+        for b in 0..8 {
+            let (mut lo, mut hi) = ([-5.0; 3], [5.0; 3]);
+            for k in 0..3 {
+                let far = b & (1 << k) != 0;
+                if far == far_up[k] {
+                    lo[k] = t[k];
+                } else {
+                    hi[k] = t[k];
+                }
+            }
+            let exact = unit_ball_in_box(lo, hi);
+            assert!((v[b] - exact).abs() < 1e-14, "piece {b}: {} vs box {exact}", v[b]);
+            total += v[b];
+        }
+        assert!((total / (4.0 / 3.0 * PI) - 1.0).abs() < 1e-14);
     }
 
     #[test]
