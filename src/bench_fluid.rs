@@ -3,8 +3,8 @@
 //!
 //! The pack is a settled bed read from a LAMMPS data file (`--bed`, as written by
 //! `ballast bench settle --lammps-data FILE`, optionally tiled `--tile K` times K in x and y), or
-//! else a simple-cubic column of touching spheres (six contacts each, no gravity; the settle-N
-//! material and timestep). Each mode runs the same number of steps on the same, continuing model,
+//! else a simple-cubic column of touching spheres (six contacts each, held in place, no gravity;
+//! the settle-N material and timestep). Each mode runs the same number of steps on the same, continuing model,
 //! after one untimed update interval (a mode's first update starts from rest); the cost of a mode
 //! is the wall-clock time per step minus that of the plain steps (timed before and after,
 //! averaged), and also the fluid's own update time per step.
@@ -93,8 +93,11 @@ fn lattice_pack(n: usize) -> World {
         let k = w.wall_index(name).expect("settle walls");
         w.walls[k].point = if name == "xmax" { vec3(l, 0.0, 0.0) } else { vec3(0.0, l, 0.0) };
     }
-    // No gravity: the touching lattice stays as it is, so every mode steps the same pack.
+    // The overlaps would push a free lattice apart (it loses most of its contacts within a few
+    // hundred steps and the fluid sees grains flying at ~1 m/s): the balls are held (velocity
+    // and spin fixed, forces still computed), so every mode steps the same packed bed.
     w.set_gravity(Vec3::zeros()).expect("finite");
+    w.balls.fixity.iter_mut().for_each(|f| *f = crate::core::balls::fix::VEL | crate::core::balls::fix::SPIN);
     w
 }
 
@@ -144,7 +147,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         opts.steps,
         match &opts.bed {
             Some(b) => format!(", bed {b} tiled {}x{}", opts.tile, opts.tile),
-            None => ", simple-cubic column of touching spheres".into(),
+            None => ", simple-cubic column of touching spheres, held".into(),
         }
     );
     let region = Some((lo, hi));

@@ -202,7 +202,7 @@ if file_exists(`${canon_root}/summary.json`) {
         let pic = `${canon_root}/W${w}/seed1/stress.png`;
         if file_exists(pic) { copy_file(pic, `${figdir}/canon_W${w}.png`); }
     }
-    canon_text = `From \`ballast run scripts/canon2003/sweep.rhai --set seeds=${s.seeds}\`: ${s.runs} runs in ${fb::fmt(s.seconds, 3)} s of wall time.${NL}${NL}`;
+    canon_text = "From `ballast run scripts/canon2003/sweep.rhai --set seeds=" + `${s.seeds}` + "`: " + `${s.runs} runs in ${fb::fmt(s.seconds, 3)} s of wall time.${NL}${NL}`;
     canon_text += `| W_r (achieved, mean of ${s.seeds} seeds) | mean F / (sigma_c d^2) | max F / (sigma_c d^2) |${NL}|---|---|---|${NL}`;
     let i3 = 0; let i7 = 0;
     let lo = 1e30; let hi = -1e30; let mlo = 1e30; let mhi = -1e30;
