@@ -97,3 +97,33 @@ fn cell_pieces_sum_to_the_ball() {
         assert!(count >= 1);
     }
 }
+
+/// Each cell's piece (the one-plane-per-axis closed forms, periodic wrap included) against the
+/// sphere–box volume of that cell, for balls at pseudo-random places.
+#[test]
+fn cell_pieces_match_their_boxes() {
+    let (n, h) = ([5usize, 4, 3], [0.2, 0.25, 1.0 / 3.0]);
+    let grid = Grid::new(vec3(0.0, 0.0, 0.0), vec3(1.0, 1.0, 1.0), n, [false, true, false]).unwrap();
+    let mut state = 12345u64;
+    let mut rnd = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..300 {
+        let r = 0.02 + 0.07 * rnd();
+        let p = vec3(r + (1.0 - 2.0 * r) * rnd(), rnd(), r + (1.0 - 2.0 * r) * rnd());
+        let mut got = vec![0.0; n[0] * n[1] * n[2]];
+        grid.pieces(&p, r, |c, v| got[c] += v);
+        for (c, &v) in got.iter().enumerate() {
+            let [i, j, k] = grid.coords(c);
+            let lo = [i as f64 * h[0], j as f64 * h[1], k as f64 * h[2]];
+            let hi = [lo[0] + h[0], lo[1] + h[1], lo[2] + h[2]];
+            // The cell and its periodic images along y.
+            let want: f64 = [-1.0, 0.0, 1.0]
+                .iter()
+                .map(|s| sphere_box_volume([p.x, p.y - s, p.z], r, lo, hi))
+                .sum();
+            assert!((v - want).abs() <= 1e-13 * r * r * r, "ball {p:?} r {r}: cell {c} {v} vs {want}");
+        }
+    }
+}
