@@ -508,8 +508,9 @@ impl Stencil {
 /// Conjugate gradients preconditioned by a modified incomplete Cholesky factorisation, MIC(0)
 /// (M = (D + L) D⁻¹ (D + L)ᵀ, L the strict lower part of A in the grid's natural order; D such
 /// that the row sums of M match A's up to a factor τ; Bridson, "Fluid Simulation for Computer
-/// Graphics", §5.3). On these grids it needs about a third of the iterations of a Jacobi
-/// preconditioner; work arrays are kept between Picard steps.
+/// Graphics", §5.3). On the 20³ benchmark grid it needs a fourth to a sixth of the iterations of
+/// a Jacobi preconditioner (11–20 instead of 60–80 per solve); work arrays are kept between
+/// Picard steps.
 struct Cg {
     a: Stencil,
     /// D of the factorisation.
