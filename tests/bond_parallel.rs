@@ -24,7 +24,7 @@ fn beam(n: usize, kn: f64, ks: f64, strength: f64) -> World {
         .install_bonds(BondParams::parallel(kn, ks, strength, strength, 1.0), &BondTarget { group: None, gap: 2.0 * gap })
         .unwrap();
     assert_eq!(made, n);
-    w.set_timestep(Timestep::Auto { safety: 0.5 }).unwrap();
+    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
     w
 }
 
@@ -134,7 +134,7 @@ fn shaken_block(threads: usize) -> World {
     let mat = Material { kn: 1e5, ks: 5e4, friction: 0.5, ..Material::default() };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     w.install_bonds(BondParams::parallel(1e11, 5e10, 3e4, 3e4, 0.8), &BondTarget::default()).unwrap();
-    w.set_timestep(Timestep::Auto { safety: 0.5 }).unwrap();
+    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
     w.cycle(300, |_| false).unwrap();
     w
 }

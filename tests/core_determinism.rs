@@ -70,7 +70,7 @@ fn run(threads: Option<usize>) -> (Vec<u64>, Vec<u64>, u64) {
         }
     }
     assert!(w.balls.len() > 2 * detect::CHUNK);
-    w.set_timestep(Timestep::Auto { safety: 0.5 }).unwrap();
+    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
     w.cycle(800, |_| false).unwrap();
     let mid = snapshot(&w);
     w.delete_balls(&[500, 1800]);

@@ -157,8 +157,8 @@ fn invalid_parameters_are_errors() {
     // Model settings.
     is_invalid(w.set_timestep(Timestep::Fixed(-1e-5)), "negative dt");
     is_invalid(w.set_timestep(Timestep::Fixed(nan)), "NaN dt");
-    is_invalid(w.set_timestep(Timestep::Auto { safety: 1.5 }), "safety > 1");
-    is_invalid(w.set_timestep(Timestep::Auto { safety: 0.0 }), "safety 0");
+    is_invalid(w.set_timestep(Timestep::Auto { safety: 1.5, interval: 1 }), "safety > 1");
+    is_invalid(w.set_timestep(Timestep::Auto { safety: 0.0, interval: 1 }), "safety 0");
     is_invalid(w.set_gravity(vec3(0.0, nan, 0.0)), "NaN gravity");
     is_invalid(w.set_viscous_damping(-1.0), "negative viscous damping");
     is_invalid(w.set_domain(vec3(0.0, 0.0, 0.0), vec3(1.0, -1.0, 1.0), [Condition::Open; 3]), "inverted domain");

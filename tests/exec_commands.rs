@@ -71,9 +71,9 @@ fn model_commands() {
     ok(&mut s, "model timestep fix 1e-6");
     assert_eq!(s.model().world.timestep, Timestep::Fixed(1e-6));
     ok(&mut s, "model timestep auto safety 0.5");
-    assert_eq!(s.model().world.timestep, Timestep::Auto { safety: 0.5 });
+    assert_eq!(s.model().world.timestep, Timestep::Auto { safety: 0.5, interval: 1 });
     ok(&mut s, "model ti au");
-    assert_eq!(s.model().world.timestep, Timestep::Auto { safety: 0.8 });
+    assert_eq!(s.model().world.timestep, Timestep::Auto { safety: 0.8, interval: 1 });
     let e = fails(&mut s, "model timestep auto safety 2");
     assert_eq!(e.kind, ErrorKind::Model);
     let e = fails(&mut s, "model timestep fix 1e-6 auto");

@@ -257,7 +257,7 @@ pub fn settled_slot(nx: usize, ny: usize, nz: usize, steps: u64) -> World {
             }
         }
     }
-    w.set_timestep(Timestep::Auto { safety: 0.5 }).unwrap();
+    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
     w.cycle(steps, |_| false).unwrap();
     w
 }

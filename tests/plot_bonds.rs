@@ -204,7 +204,7 @@ fn shaken_block_front_layer() {
     let mat = Material { kn: 1e5, ks: 5e4, friction: 0.5, ..Material::default() };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     w.install_bonds(BondParams::parallel(1e11, 5e10, 3e4, 3e4, 0.8), &BondTarget::default()).unwrap();
-    w.set_timestep(Timestep::Auto { safety: 0.5 }).unwrap();
+    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
     w.cycle(300, |_| false).unwrap();
     let slice = (-0.5 * R, 0.5 * R);
     let inside = |i: usize| w.balls.pos[i].y >= slice.0 && w.balls.pos[i].y <= slice.1;

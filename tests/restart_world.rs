@@ -53,7 +53,7 @@ fn build() -> World {
         }
     }
     assert!(w.balls.len() > detect::CHUNK);
-    w.set_timestep(Timestep::Auto { safety: 0.5 }).unwrap();
+    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
     w
 }
 

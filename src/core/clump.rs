@@ -609,7 +609,7 @@ impl World {
 
     /// The rigid-body stage (after the balls' integration): sum, integrate, place the spheres.
     /// Returns the largest sphere speed, m/s.
-    pub(crate) fn integrate_clumps(&mut self, dt: Real) -> Real {
+    pub(crate) fn integrate_clumps(&mut self, kick: Real, dt: Real) -> Real {
         if self.clumps.list.is_empty() {
             return 0.0;
         }
@@ -640,11 +640,12 @@ impl World {
             }
             c.force = f;
             c.torque = t;
+            // Kicks over `kick` (between half steps), drifts over `dt`, as for balls.
             if c.fixity & fix::VEL == 0 {
-                c.vel += f * (dt / c.mass);
+                c.vel += f * (kick / c.mass);
             }
             if c.fixity & fix::SPIN == 0 {
-                c.ang_mom += t * dt;
+                c.ang_mom += t * kick;
                 let w0 = c.omega(&c.orient, &c.ang_mom);
                 let q_half = Quat::from_scaled_axis(w0 * (0.5 * dt)) * c.orient;
                 c.spin = c.omega(&q_half, &c.ang_mom);

@@ -596,7 +596,8 @@ pub struct IntegrateSums {
     pub destroyed: Vec<(usize, usize)>,
 }
 
-/// Central-difference update of velocities, spins and positions; domain conditions.
+/// Central-difference update of velocities and spins (over `kick`, s: the time between the
+/// half steps) and positions (over `dt`, s); domain conditions.
 #[allow(clippy::too_many_arguments)]
 pub fn integrate(
     pos: &mut [Vec3],
@@ -608,6 +609,7 @@ pub fn integrate(
     radius: &[Real],
     fixity: &[u8],
     domain: &Domain,
+    kick: Real,
     dt: Real,
 ) -> IntegrateSums {
     use super::domain::Condition;
@@ -625,8 +627,8 @@ pub fn integrate(
                 let fx = fixity[i];
                 let m = mass[i];
                 let r = radius[i];
-                let dt_m = dt / m;
-                let dt_i = dt / (0.4 * m * r * r);
+                let dt_m = kick / m;
+                let dt_i = kick / (0.4 * m * r * r);
                 if fx == 0 {
                     vc[l] += force[i] * dt_m;
                     wc[l] += torque[i] * dt_i;

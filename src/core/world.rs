@@ -18,13 +18,24 @@ use serde::{Deserialize, Serialize};
 /// How the timestep is chosen.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Timestep {
-    /// Critical timestep (eq. 3.19) times `safety`, re-evaluated every step.
+    /// Critical timestep (eq. 3.19) times `safety`, re-evaluated every `interval` steps from the
+    /// smallest critical timestep of those steps, and at once when the step in use exceeds the
+    /// current critical one.
     Auto {
         /// Safety factor, dimensionless (default 0.8).
         safety: Real,
+        /// Steps between re-evaluations (default 1: every step). A timestep that follows the
+        /// contact state step by step pumps energy into an undamped Hertz pack (the integrator
+        /// is then not symplectic); 100 keeps it bounded, see README "Known problems".
+        #[serde(default = "one_step")]
+        interval: u64,
     },
     /// A fixed timestep, s.
     Fixed(Real),
+}
+
+fn one_step() -> u64 {
+    1
 }
 
 /// Statistics of the last force pass.
@@ -97,6 +108,15 @@ pub struct World {
     pub timestep: Timestep,
     /// Timestep of the next step, s.
     pub dt: Real,
+    /// Timestep of the last step taken, s (0 before the first).
+    #[serde(default)]
+    pub dt_last: Real,
+    /// Smallest critical timestep since the automatic timestep was last re-evaluated, s.
+    #[serde(default)]
+    pub dt_window_min: Real,
+    /// Steps since the automatic timestep was last re-evaluated.
+    #[serde(default)]
+    pub dt_window_steps: u64,
     /// Model time, s.
     pub time: Real,
     /// Steps taken.
@@ -146,8 +166,11 @@ impl World {
             groups: vec!["default".to_string()],
             materials: vec![Material::default()],
             gravity: Vec3::zeros(),
-            timestep: Timestep::Auto { safety: 0.8 },
+            timestep: Timestep::Auto { safety: 0.8, interval: 1 },
             dt: 0.0,
+            dt_last: 0.0,
+            dt_window_min: 0.0,
+            dt_window_steps: 0,
             time: 0.0,
             step: 0,
             viscous_damping: 0.0,
@@ -205,9 +228,12 @@ impl World {
     /// Set the timestep rule.
     pub fn set_timestep(&mut self, t: Timestep) -> CoreResult<()> {
         match t {
-            Timestep::Auto { safety } => {
+            Timestep::Auto { safety, interval } => {
                 if !(safety > 0.0 && safety <= 1.0) {
                     return Err(CoreError::invalid("safety", format!("expected 0 < s <= 1, got {safety}")));
+                }
+                if interval == 0 {
+                    return Err(CoreError::invalid("interval", "expected at least 1 step"));
                 }
             }
             Timestep::Fixed(dt) => {
@@ -215,6 +241,7 @@ impl World {
             }
         }
         self.timestep = t;
+        self.dt_window_steps = 0;
         if let Timestep::Fixed(dt) = t {
             self.dt = dt;
         }
@@ -647,7 +674,7 @@ impl World {
         if self.dt <= 0.0 {
             self.dt = match self.timestep {
                 Timestep::Fixed(dt) => dt,
-                Timestep::Auto { safety } => safety * self.estimate_critical_dt(),
+                Timestep::Auto { safety, .. } => safety * self.estimate_critical_dt(),
             };
         }
         let want_dt = matches!(self.timestep, Timestep::Auto { .. });
@@ -718,6 +745,9 @@ impl World {
         self.servo_control();
         let t1 = std::time::Instant::now();
         self.runtime.stage_seconds[1] += (t1 - t0).as_secs_f64();
+        // Velocities live at half steps: with a timestep that changes from one step to the next,
+        // the kick between the half steps t − Δt_last/2 and t + Δt/2 spans their mean.
+        let kick = if self.dt_last > 0.0 { 0.5 * (self.dt_last + dt) } else { dt };
         let out = integrate(
             &mut self.balls.pos,
             &mut self.balls.vel,
@@ -728,9 +758,11 @@ impl World {
             &self.balls.radius,
             &self.balls.fixity,
             &self.domain,
+            kick,
             dt,
         );
-        let clump_speed = self.integrate_clumps(dt);
+        let clump_speed = self.integrate_clumps(kick, dt);
+        self.dt_last = dt;
         self.runtime.stage_seconds[2] += t1.elapsed().as_secs_f64();
         let mut wall_speed: Real = 0.0;
         for w in self.walls.iter_mut() {
@@ -760,9 +792,15 @@ impl World {
             }
             self.delete_balls(&idx);
         }
-        if let Timestep::Auto { safety } = self.timestep {
+        if let Timestep::Auto { safety, interval } = self.timestep {
             if sums.dt_crit.is_finite() {
-                self.dt = safety * sums.dt_crit;
+                self.dt_window_min =
+                    if self.dt_window_steps == 0 { sums.dt_crit } else { self.dt_window_min.min(sums.dt_crit) };
+                self.dt_window_steps += 1;
+                if self.dt_window_steps >= interval || self.dt > sums.dt_crit {
+                    self.dt = safety * self.dt_window_min;
+                    self.dt_window_steps = 0;
+                }
             }
         }
         Ok(())

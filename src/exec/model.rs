@@ -74,7 +74,14 @@ pub(super) fn timestep(cmd: &Command, cx: &mut Cx) -> ExecResult {
         let a = cmd.get("auto").expect("exactly one");
         let s = a.get("safety");
         let safety = s.and_then(|s| s.value.as_real()).unwrap_or(0.8);
-        (Timestep::Auto { safety }, s.map(|s| s.value_span).unwrap_or(a.span))
+        let i = a.get("interval");
+        let interval = i.and_then(|i| i.value.as_int()).unwrap_or(1);
+        if interval < 1 {
+            let span = i.map(|i| i.value_span).unwrap_or(a.span);
+            return Err(cx.err(span, format!("`interval` must be >= 1, got {interval}")));
+        }
+        let span = s.map(|s| s.value_span).unwrap_or(a.span);
+        (Timestep::Auto { safety, interval: interval as u64 }, span)
     };
     let r = cx.model.borrow_mut().world.set_timestep(t);
     r.map_err(|e| cx.core(span, e))
@@ -309,7 +316,8 @@ pub fn summary(w: &World) -> String {
         other => format!("{other:?}").to_lowercase(),
     };
     let ts = match w.timestep {
-        Timestep::Auto { safety } => format!("auto (safety {safety})"),
+        Timestep::Auto { safety, interval: 1 } => format!("auto (safety {safety})"),
+        Timestep::Auto { safety, interval } => format!("auto (safety {safety}, re-evaluated every {interval} steps)"),
         Timestep::Fixed(dt) => format!("fixed {dt:.6e} s"),
     };
     let domain = if w.domain.bounded {

@@ -536,7 +536,18 @@ pub static COMMANDS: &[CommandSpec] = &[
     cmd("model", "timestep", "choose the timestep: automatic (critical timestep times a safety factor) or fixed")
         .kws(&[
             flag("auto", "critical timestep (PHYSICS.md 3.19), recomputed as stiffnesses change, times `safety`")
-                .sub(&[kw("safety", Kind::Real, "-", "0.8", "safety factor on the critical timestep").meta("S")]),
+                .sub(&[
+                    kw("safety", Kind::Real, "-", "0.8", "safety factor on the critical timestep").meta("S"),
+                    kw(
+                        "interval",
+                        Kind::Int,
+                        "steps",
+                        "1",
+                        "re-evaluate every N steps from the smallest critical timestep of those steps (at once if the step \
+                         in use exceeds the critical one); 100 keeps undamped Hertz packs from gaining energy",
+                    )
+                    .meta("N"),
+                ]),
             kw("fix", Kind::Real, "s", "", "fixed timestep").meta("DT"),
         ])
         .rules(&[ExactlyOne(&["auto", "fix"])]),
