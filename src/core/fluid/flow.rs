@@ -475,16 +475,23 @@ impl Stencil {
         }
     }
 
+    /// The extra entries of row `c` in a list sorted by row.
+    fn extras_of(list: &[(u32, u32, Real)], c: usize) -> &[(u32, u32, Real)] {
+        let start = list.partition_point(|e| (e.0 as usize) < c);
+        let len = list[start..].partition_point(|e| e.0 as usize == c);
+        &list[start..start + len]
+    }
+
     /// The lower entries of row `c`: (column, value).
     fn lower(&self, c: usize) -> impl Iterator<Item = (usize, Real)> + '_ {
         let slots = (0..3).map(move |k| (self.lo_idx[c][k] as usize, self.lo_val[c][k]));
-        let extra = self.extra_lo.iter().filter(move |e| e.0 as usize == c).map(|e| (e.1 as usize, e.2));
+        let extra = Self::extras_of(&self.extra_lo, c).iter().map(|e| (e.1 as usize, e.2));
         slots.filter(move |&(j, _)| j != c).chain(extra)
     }
 
     /// Sum of the upper entries of row `c`.
     fn upper_sum(&self, c: usize) -> Real {
-        self.hi_val[c].iter().sum::<Real>() + self.extra_hi.iter().filter(|e| e.0 as usize == c).map(|e| e.2).sum::<Real>()
+        self.hi_val[c].iter().sum::<Real>() + Self::extras_of(&self.extra_hi, c).iter().map(|e| e.2).sum::<Real>()
     }
 
     /// y = A x.
