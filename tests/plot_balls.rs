@@ -10,6 +10,8 @@ use ballast::plot::{BallsOptions, ColorBy, Format, View};
 use std::path::PathBuf;
 use tiny_skia::Pixmap;
 
+mod common;
+
 const R: f64 = 0.01;
 const KN: f64 = 1e6;
 
@@ -373,17 +375,7 @@ fn culling_hidden_balls_keeps_the_picture() {
         }
         std::fs::write(gallery_dir().join(format!("cull-{name}.png")), &culled).unwrap();
         std::fs::write(gallery_dir().join(format!("nocull-{name}.png")), &full).unwrap();
-        let (a, b) = (Pixmap::decode_png(&culled).unwrap(), Pixmap::decode_png(&full).unwrap());
-        // Largest channel difference of each pixel.
-        let diff: Vec<i32> = a
-            .pixels()
-            .iter()
-            .zip(b.pixels())
-            .map(|(p, q)| {
-                let d = |x: u8, y: u8| (x as i32 - y as i32).abs();
-                d(p.red(), q.red()).max(d(p.green(), q.green())).max(d(p.blue(), q.blue()))
-            })
-            .collect();
+        let diff = common::pixel_differences(&culled, &full);
         let n = diff.len() as f64;
         let over = |t: i32| diff.iter().filter(|&&d| d > t).count() as f64 / n;
         let mean = diff.iter().map(|&d| d as f64).sum::<f64>() / n;

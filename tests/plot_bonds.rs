@@ -11,6 +11,8 @@ use ballast::plot::{BallsOptions, ColorBy, Format, View};
 use ballast::script::{Session, SessionOptions};
 use tiny_skia::Pixmap;
 
+mod common;
+
 const R: f64 = 1e-3;
 
 /// Two contact-bonded pairs in the plane y = 0: pair A (balls 0, 1) at z = 0 stays put and
@@ -223,16 +225,7 @@ fn shaken_block_front_layer() {
     let (culled, fc) = render_balls(&w, &opts, Format::Png).unwrap();
     let (full, ff) = render_balls(&w, &BallsOptions { cull: false, ..opts }, Format::Png).unwrap();
     std::fs::write(gallery("bonded-block-all.png"), &culled).unwrap();
-    let (a, b) = (Pixmap::decode_png(&culled).unwrap(), Pixmap::decode_png(&full).unwrap());
-    let diff: Vec<i32> = a
-        .pixels()
-        .iter()
-        .zip(b.pixels())
-        .map(|(p, q)| {
-            let d = |x: u8, y: u8| (x as i32 - y as i32).abs();
-            d(p.red(), q.red()).max(d(p.green(), q.green())).max(d(p.blue(), q.blue()))
-        })
-        .collect();
+    let diff = common::pixel_differences(&culled, &full);
     let n = diff.len() as f64;
     let over = |t: i32| diff.iter().filter(|&&d| d > t).count() as f64 / n;
     println!(
