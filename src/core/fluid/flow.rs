@@ -302,13 +302,18 @@ impl Anderson {
 
     /// Given the iterate `x` and `g` = Φ(x), overwrite `g` with the mixed next iterate.
     fn step(&mut self, x: &[Real], g: &mut [Real]) {
-        let f: Vec<Real> = g.iter().zip(x).map(|(g, x)| g - x).collect();
-        if self.xs.len() > self.depth {
-            self.xs.pop_front();
-            self.fs.pop_front();
-        }
-        self.xs.push_back(x.to_vec());
-        self.fs.push_back(f);
+        // Reuse the oldest pair's buffers once the history is full.
+        let (mut xv, mut fv) = if self.xs.len() > self.depth {
+            (self.xs.pop_front().unwrap_or_default(), self.fs.pop_front().unwrap_or_default())
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        xv.clear();
+        xv.extend_from_slice(x);
+        fv.clear();
+        fv.extend(g.iter().zip(x).map(|(g, x)| g - x));
+        self.xs.push_back(xv);
+        self.fs.push_back(fv);
         let m = self.xs.len() - 1;
         if m == 0 {
             return;
@@ -535,6 +540,19 @@ struct Cg {
 /// Rows swept together by the preconditioner.
 const SWEPT_ROWS: usize = 4;
 
+/// Visit `(s, i)`, row `s` of [`SWEPT_ROWS`] and cell `i` of `nx`, each row one cell behind the
+/// row before it.
+#[inline(always)]
+fn skewed(nx: usize, mut visit: impl FnMut(usize, usize)) {
+    for t in 0..nx + SWEPT_ROWS - 1 {
+        for s in 0..SWEPT_ROWS.min(t + 1) {
+            if t - s < nx {
+                visit(s, t - s);
+            }
+        }
+    }
+}
+
 /// The MIC(0) blending factor τ (0: plain IC(0), 1: fully modified).
 const MIC_TAU: Real = 0.97;
 /// Where the modified pivot falls below this fraction of A's diagonal, A's diagonal is used.
@@ -621,30 +639,18 @@ impl Cg {
     /// The sweeps [`SWEPT_ROWS`] rows at a time, skewed (no extra entries).
     fn sweep_rows(a: &Stencil, inv_d: &[Real], nx: usize, r: &[Real], z: &mut [Real]) {
         let n = r.len();
-        let rows = n / nx;
-        let blocks = rows / SWEPT_ROWS;
+        let blocks = n / nx / SWEPT_ROWS;
+        let rest = blocks * SWEPT_ROWS * nx;
         for block in 0..blocks {
             let base = block * SWEPT_ROWS * nx;
-            for t in 0..nx + SWEPT_ROWS - 1 {
-                for s in 0..SWEPT_ROWS {
-                    if t >= s && t - s < nx {
-                        Self::forward_cell(a, inv_d, r, base + s * nx + t - s, z);
-                    }
-                }
-            }
+            skewed(nx, |s, i| Self::forward_cell(a, inv_d, r, base + s * nx + i, z));
         }
-        (blocks * SWEPT_ROWS * nx..n).for_each(|c| Self::forward_cell(a, inv_d, r, c, z));
+        (rest..n).for_each(|c| Self::forward_cell(a, inv_d, r, c, z));
         // Backward: the rows left over at the top first, then the blocks from the top down.
-        (blocks * SWEPT_ROWS * nx..n).rev().for_each(|c| Self::backward_cell(a, inv_d, c, z));
+        (rest..n).rev().for_each(|c| Self::backward_cell(a, inv_d, c, z));
         for block in (0..blocks).rev() {
             let top = (block + 1) * SWEPT_ROWS * nx - 1;
-            for t in 0..nx + SWEPT_ROWS - 1 {
-                for s in 0..SWEPT_ROWS {
-                    if t >= s && t - s < nx {
-                        Self::backward_cell(a, inv_d, top - s * nx - (t - s), z);
-                    }
-                }
-            }
+            skewed(nx, |s, i| Self::backward_cell(a, inv_d, top - s * nx - i, z));
         }
     }
 
