@@ -588,7 +588,6 @@ pub fn integrate(
 crate::core::simd::avx2_twin! {
     /// Pass B on chunk `c`: the reactions recorded for it by earlier chunks, in chunk order,
     /// then damping and the step check.
-    #[allow(clippy::too_many_arguments)]
     fn pass_b_chunk(
         ctx: &ForceCtx,
         c: usize,
