@@ -91,17 +91,3 @@ fn bit_identical_for_any_thread_count() {
         assert!(end == end1, "threads {threads:?}: differs after the deletion");
     }
 }
-
-/// The AVX2 copies of the hot loops give the same bits as the baseline ones.
-#[test]
-fn bit_identical_with_and_without_avx2() {
-    if !simd::avx2_available() {
-        println!("no AVX2 on this processor: only the baseline runs");
-        return;
-    }
-    simd::set_baseline_only(true);
-    let baseline = run(Some(2));
-    simd::set_baseline_only(false);
-    let avx2 = run(Some(2));
-    assert!(baseline.0 == avx2.0 && baseline.1 == avx2.1, "AVX2 and baseline differ");
-}

@@ -12,7 +12,6 @@ pub mod fluid;
 pub mod math;
 pub mod measure;
 pub mod rng;
-pub mod simd;
 pub mod step;
 pub mod walls;
 pub mod world;

@@ -8,8 +8,8 @@
 use super::balls::fix;
 use super::bond::{parallel_step, BondChunk, BondKind, BondOut, BondSet, BreakMode};
 use super::contact::{evaluate, evaluate_cohesive, ContactLaw, ContactOut, PairParams};
-use super::detect::{Neighbors, PairChunk, CHUNK, WALL_BIT};
-use super::domain::{Condition, Domain};
+use super::detect::{Neighbors, CHUNK, WALL_BIT};
+use super::domain::Domain;
 use super::math::{finite, Real, Vec3};
 use super::walls::Wall;
 use rayon::prelude::*;
@@ -46,8 +46,6 @@ pub struct ForceCtx<'a> {
     pub groups: usize,
     /// Periodic lengths.
     pub periodic: [Option<Real>; 3],
-    /// Any axis periodic (`periodic` has an entry): pairs then take the minimum image.
-    pub any_periodic: bool,
     /// Domain (for minimum image).
     pub domain: &'a Domain,
     /// Gravity, m/s².
@@ -161,7 +159,7 @@ impl PassSums {
 
 #[inline(always)]
 fn separation(ctx: &ForceCtx, a: usize, b: usize) -> Vec3 {
-    if ctx.any_periodic {
+    if ctx.periodic.iter().any(|p| p.is_some()) {
         ctx.domain.separation(&ctx.pos_at(a), &ctx.pos_at(b), &ctx.periodic)
     } else {
         ctx.pos_at(a) - ctx.pos_at(b)
@@ -377,9 +375,97 @@ pub fn force_pass<L: ContactLaw>(
         .zip(bond_chunks.into_par_iter())
         .zip(reactions.0.par_iter_mut())
         .enumerate()
-        .map(|(c, (((((fc, tc), next), stiff_c), bond_c), outgoing))| {
-            let chunk = PassAChunk { c, chunk: &chunks[c], fc, tc, next, stiff_c, bond_c, outgoing };
-            pass_a_chunk_dispatch::<L>(ctx, chunk, nwalls)
+        .map(|(c, (((((fc, tc), next), mut stiff_c), mut bond_c), outgoing))| {
+            let mut sums = PassSums::new(nwalls);
+            if let Some(bc) = bond_c.as_mut() {
+                bc.start();
+            }
+            outgoing.clear();
+            let chunk = &chunks[c];
+            let base = c * CHUNK;
+            let end = base + fc.len();
+            for l in 0..fc.len() {
+                let i = base + l;
+                let mut f = ctx.gravity * ctx.mass_at(i);
+                if let Some(applied) = ctx.applied.get(i) {
+                    f += applied;
+                }
+                if let Some(fl) = ctx.fluid {
+                    f += fl[i];
+                }
+                fc[l] = f;
+                tc[l] = Vec3::zeros();
+            }
+            for l in 0..fc.len() {
+                let i = base + l;
+                let (mut f, mut t) = (Vec3::zeros(), Vec3::zeros());
+                let (mut k_n, mut k_t) = (0.0, 0.0);
+                for k in chunk.range(l) {
+                    let o = chunk.other[k];
+                    let mut h = chunk.hist[k];
+                    let out = if o & WALL_BIT != 0 {
+                        let w = (o & !WALL_BIT) as usize;
+                        wall_pair::<L>(ctx, i, w, &mut h).map(|(out, ti)| {
+                            sums.wall_force[w] -= out.force;
+                            sums.wall_k[w] += out.kn;
+                            sums.wall_count[w] += 1;
+                            t += ti;
+                            out
+                        })
+                    } else {
+                        let j = o as usize;
+                        // (result, torque on i, reaction on j: force, torque, stiffnesses)
+                        let pair = match bond_c.as_mut().and_then(|bc| bc.find(i as u32, o).map(|bk| (bc, bk))) {
+                            Some((bc, bk)) => {
+                                let (out, ta, res, broke) = bonded_pair::<L>(ctx, i, j, &mut h, bc, bk);
+                                bc.out[bk] = res;
+                                if broke.is_some() {
+                                    bc.breaks += 1;
+                                }
+                                Some((out, ta, -res.force, res.torque_b, (res.kn, res.kt_b)))
+                            }
+                            None => ball_pair::<L>(ctx, i, j, &mut h).map(|(out, ta, tb)| (out, ta, -out.force, tb, (out.kn, out.kt))),
+                        };
+                        pair.map(|(out, ta, fb, tb, kb)| {
+                            t += ta;
+                            if j < end {
+                                fc[j - base] += fb;
+                                tc[j - base] += tb;
+                                if let Some(sc) = stiff_c.as_deref_mut() {
+                                    sc[j - base].0 += kb.0;
+                                    sc[j - base].1 += kb.1;
+                                }
+                            } else {
+                                outgoing.push(Reaction { ball: o, force: fb, torque: tb, k: kb });
+                            }
+                            out
+                        })
+                    };
+                    if let Some(out) = out {
+                        f += out.force;
+                        k_n += out.kn;
+                        k_t += out.kt;
+                        let mag = out.force.norm();
+                        sums.contact_force_sum += mag;
+                        sums.contact_force_max = sums.contact_force_max.max(mag);
+                        sums.contacts += 1;
+                    }
+                    next[k] = h;
+                }
+                if let Some(sc) = stiff_c.as_deref_mut() {
+                    sc[l].0 += k_n;
+                    sc[l].1 += k_t;
+                }
+                fc[l] += f;
+                tc[l] += t;
+            }
+            if let Some(bc) = bond_c.as_ref() {
+                sums.bond_breaks += bc.breaks;
+            }
+            // Group the reactions by receiving chunk. The unstable sort needs no buffer, and its
+            // order within a chunk depends only on this chunk's list: the same for any thread count.
+            outgoing.sort_unstable_by_key(|r| r.ball as usize / CHUNK);
+            sums
         })
         .collect();
     let reactions = &reactions.0;
@@ -394,7 +480,86 @@ pub fn force_pass<L: ContactLaw>(
         .par_chunks_mut(CHUNK)
         .zip(torque.par_chunks_mut(CHUNK))
         .enumerate()
-        .map(|(c, (fc, tc))| pass_b_chunk(ctx, c, fc, tc, want_dt, stiff, reactions, starts_ref))
+        .map(|(c, (fc, tc))| {
+            let mut sums = PassSums::new(0);
+            let base = c * CHUNK;
+            let mut k_extra: Vec<(Real, Real)> = if want_dt { stiff[base..base + fc.len()].to_vec() } else { Vec::new() };
+            for src in 0..c {
+                let out = &reactions[src];
+                for r in &out[starts_ref[src][c]..starts_ref[src][c + 1]] {
+                    let l = r.ball as usize - base;
+                    fc[l] += r.force;
+                    tc[l] += r.torque;
+                    if want_dt {
+                        k_extra[l].0 += r.k.0;
+                        k_extra[l].1 += r.k.1;
+                    }
+                }
+            }
+            for l in 0..fc.len() {
+                let i = base + l;
+                let m = ctx.mass_at(i);
+                let mut f = fc[l];
+                let mut t = tc[l];
+                let fixity = ctx.fixity[i];
+                let v = ctx.vel_at(i);
+                let w = ctx.spin_at(i);
+                if fixity & fix::VEL != fix::VEL {
+                    sums.unbalanced_sum += f.norm();
+                    sums.free_balls += 1;
+                }
+                // Global viscous damping (mass proportional), then PFC local damping:
+                // each component reduced by α |F_k| sign(v_k).
+                if ctx.viscous > 0.0 {
+                    f -= v * (ctx.viscous * m);
+                }
+                let alpha = ctx.damp[i];
+                if alpha > 0.0 {
+                    // Only free components: a fixed one does not move, and its force is what
+                    // the model reports as the reaction (a grip's load, a wall-like ball).
+                    for k in 0..3 {
+                        if fixity & (fix::VX << k) == 0 {
+                            f[k] -= alpha * f[k].abs() * sign(v[k]);
+                        }
+                        if fixity & (fix::WX << k) == 0 {
+                            t[k] -= alpha * t[k].abs() * sign(w[k]);
+                        }
+                    }
+                }
+                // Refuse a step that would make this ball non-finite or jump its radius.
+                if sums.bad.is_none() {
+                    let v_new = v + f * (ctx.dt / m);
+                    let r = ctx.radius_at(i);
+                    if !finite(&f) || !finite(&t) {
+                        sums.bad = Some((i, "non-finite force or moment".into()));
+                    } else if v_new.norm_squared() * (ctx.dt * ctx.dt) > r * r {
+                        sums.bad = Some((
+                            i,
+                            format!(
+                                "would move {:.3e} m in one step, more than its radius {:.3e} m",
+                                v_new.norm() * ctx.dt,
+                                r
+                            ),
+                        ));
+                    }
+                }
+                if want_dt {
+                    let (k_n, k_t) = k_extra[l];
+                    let k_ref = ctx.k_ref[ctx.group_at(i) as usize];
+                    let kt = k_n.max(k_ref);
+                    let r = ctx.radius_at(i);
+                    let inertia = 0.4 * m * r * r;
+                    let mut dt = (m / kt).sqrt();
+                    if k_t > 0.0 {
+                        dt = dt.min((inertia / (k_t * r * r)).sqrt());
+                    }
+                    sums.dt_crit = sums.dt_crit.min(dt);
+                }
+                fc[l] = f;
+                tc[l] = t;
+            }
+            sums
+        })
         .collect::<Vec<_>>();
     let mut total = PassSums::new(nwalls);
     for a in pass_a {
@@ -409,126 +574,6 @@ pub fn force_pass<L: ContactLaw>(
         }
     }
     total
-}
-
-/// What pass A works on for one chunk of balls.
-struct PassAChunk<'a> {
-    /// Chunk index.
-    c: usize,
-    /// The chunk's owned pairs.
-    chunk: &'a PairChunk,
-    /// Forces (N) and moments (N·m) of the chunk's balls.
-    fc: &'a mut [Vec3],
-    tc: &'a mut [Vec3],
-    /// Next tangential history of the chunk's pairs, N.
-    next: &'a mut Vec<Vec3>,
-    /// Stiffness sums for the automatic timestep, N/m.
-    stiff_c: Option<&'a mut [(Real, Real)]>,
-    /// The chunk's bonds.
-    bond_c: Option<BondChunk<'a>>,
-    /// Reactions on balls of later chunks.
-    outgoing: &'a mut Vec<Reaction>,
-}
-
-crate::core::simd::avx2_twin! {
-    /// Pass A on one chunk.
-    fn pass_a_chunk_dispatch<L: ContactLaw>(ctx: &ForceCtx, chunk: PassAChunk, nwalls: usize) -> PassSums {
-        pass_a_chunk::<L>(ctx, chunk, nwalls)
-    }
-}
-
-#[inline(always)]
-fn pass_a_chunk<L: ContactLaw>(ctx: &ForceCtx, chunk: PassAChunk, nwalls: usize) -> PassSums {
-    let PassAChunk { c, chunk, fc, tc, next, mut stiff_c, mut bond_c, outgoing } = chunk;
-    let mut sums = PassSums::new(nwalls);
-    if let Some(bc) = bond_c.as_mut() {
-        bc.start();
-    }
-    outgoing.clear();
-    let base = c * CHUNK;
-    let end = base + fc.len();
-    for l in 0..fc.len() {
-        let i = base + l;
-        let mut f = ctx.gravity * ctx.mass_at(i);
-        if let Some(applied) = ctx.applied.get(i) {
-            f += applied;
-        }
-        if let Some(fl) = ctx.fluid {
-            f += fl[i];
-        }
-        fc[l] = f;
-        tc[l] = Vec3::zeros();
-    }
-    for l in 0..fc.len() {
-        let i = base + l;
-        let (mut f, mut t) = (Vec3::zeros(), Vec3::zeros());
-        let (mut k_n, mut k_t) = (0.0, 0.0);
-        for k in chunk.range(l) {
-            let o = chunk.other[k];
-            let mut h = chunk.hist[k];
-            let out = if o & WALL_BIT != 0 {
-                let w = (o & !WALL_BIT) as usize;
-                wall_pair::<L>(ctx, i, w, &mut h).map(|(out, ti)| {
-                    sums.wall_force[w] -= out.force;
-                    sums.wall_k[w] += out.kn;
-                    sums.wall_count[w] += 1;
-                    t += ti;
-                    out
-                })
-            } else {
-                let j = o as usize;
-                // (result, torque on i, reaction on j: force, torque, stiffnesses)
-                let pair = match bond_c.as_mut().and_then(|bc| bc.find(i as u32, o).map(|bk| (bc, bk))) {
-                    Some((bc, bk)) => {
-                        let (out, ta, res, broke) = bonded_pair::<L>(ctx, i, j, &mut h, bc, bk);
-                        bc.out[bk] = res;
-                        if broke.is_some() {
-                            bc.breaks += 1;
-                        }
-                        Some((out, ta, -res.force, res.torque_b, (res.kn, res.kt_b)))
-                    }
-                    None => ball_pair::<L>(ctx, i, j, &mut h).map(|(out, ta, tb)| (out, ta, -out.force, tb, (out.kn, out.kt))),
-                };
-                pair.map(|(out, ta, fb, tb, kb)| {
-                    t += ta;
-                    if j < end {
-                        fc[j - base] += fb;
-                        tc[j - base] += tb;
-                        if let Some(sc) = stiff_c.as_deref_mut() {
-                            sc[j - base].0 += kb.0;
-                            sc[j - base].1 += kb.1;
-                        }
-                    } else {
-                        outgoing.push(Reaction { ball: o, force: fb, torque: tb, k: kb });
-                    }
-                    out
-                })
-            };
-            if let Some(out) = out {
-                f += out.force;
-                k_n += out.kn;
-                k_t += out.kt;
-                let mag = out.force.norm();
-                sums.contact_force_sum += mag;
-                sums.contact_force_max = sums.contact_force_max.max(mag);
-                sums.contacts += 1;
-            }
-            next[k] = h;
-        }
-        if let Some(sc) = stiff_c.as_deref_mut() {
-            sc[l].0 += k_n;
-            sc[l].1 += k_t;
-        }
-        fc[l] += f;
-        tc[l] += t;
-    }
-    if let Some(bc) = bond_c.as_ref() {
-        sums.bond_breaks += bc.breaks;
-    }
-    // Group the reactions by receiving chunk. The unstable sort needs no buffer, and its
-    // order within a chunk depends only on this chunk's list: the same for any thread count.
-    outgoing.sort_unstable_by_key(|r| r.ball as usize / CHUNK);
-    sums
 }
 
 #[inline(always)]
@@ -567,6 +612,7 @@ pub fn integrate(
     kick: Real,
     dt: Real,
 ) -> IntegrateSums {
+    use super::domain::Condition;
     // Most models have no boundary condition on any axis: skip the per-axis checks then.
     let bounded: Vec<usize> = (0..3).filter(|&k| domain.condition[k] != Condition::Open).collect();
     pos.par_chunks_mut(CHUNK)
@@ -574,7 +620,62 @@ pub fn integrate(
         .zip(spin.par_chunks_mut(CHUNK))
         .enumerate()
         .map(|(c, ((pc, vc), wc))| {
-            integrate_chunk(c, pc, vc, wc, force, torque, mass, radius, fixity, domain, &bounded, kick, dt)
+            let mut out = IntegrateSums::default();
+            let mut max_speed2: Real = 0.0;
+            for l in 0..pc.len() {
+                let i = c * CHUNK + l;
+                let fx = fixity[i];
+                let m = mass[i];
+                let r = radius[i];
+                let dt_m = kick / m;
+                let dt_i = kick / (0.4 * m * r * r);
+                if fx == 0 {
+                    vc[l] += force[i] * dt_m;
+                    wc[l] += torque[i] * dt_i;
+                } else {
+                    for k in 0..3 {
+                        if fx & (fix::VX << k) == 0 {
+                            vc[l][k] += force[i][k] * dt_m;
+                        }
+                        if fx & (fix::WX << k) == 0 {
+                            wc[l][k] += torque[i][k] * dt_i;
+                        }
+                    }
+                }
+                pc[l] += vc[l] * dt;
+                for &k in &bounded {
+                    let (lo, hi) = (domain.lo[k], domain.hi[k]);
+                    let x = pc[l][k];
+                    if x >= lo && x < hi {
+                        continue;
+                    }
+                    match domain.condition[k] {
+                        Condition::Open => {}
+                        Condition::Periodic => {
+                            let len = hi - lo;
+                            let mut y = lo + (x - lo).rem_euclid(len);
+                            if y >= hi {
+                                y = lo;
+                            }
+                            pc[l][k] = y;
+                        }
+                        Condition::Destroy => {
+                            if x < lo {
+                                out.destroyed.push((i, 2 * k));
+                            } else if x > hi {
+                                out.destroyed.push((i, 2 * k + 1));
+                            }
+                        }
+                        Condition::Stop => {
+                            pc[l][k] = x.clamp(lo, hi);
+                            vc[l][k] = 0.0;
+                        }
+                    }
+                }
+                max_speed2 = max_speed2.max(vc[l].norm_squared());
+            }
+            out.max_speed = max_speed2.sqrt();
+            out
         })
         .collect::<Vec<_>>()
         .into_iter()
@@ -583,175 +684,4 @@ pub fn integrate(
             a.destroyed.extend(b.destroyed);
             a
         })
-}
-
-crate::core::simd::avx2_twin! {
-    /// Pass B on chunk `c`: the reactions recorded for it by earlier chunks, in chunk order,
-    /// then damping and the step check.
-    fn pass_b_chunk(
-        ctx: &ForceCtx,
-        c: usize,
-        fc: &mut [Vec3],
-        tc: &mut [Vec3],
-        want_dt: bool,
-        stiff: &[(Real, Real)],
-        reactions: &[Vec<Reaction>],
-        starts_ref: &[Vec<usize>],
-    ) -> PassSums {
-    let mut sums = PassSums::new(0);
-    let base = c * CHUNK;
-    let mut k_extra: Vec<(Real, Real)> = if want_dt { stiff[base..base + fc.len()].to_vec() } else { Vec::new() };
-    for src in 0..c {
-        let out = &reactions[src];
-        for r in &out[starts_ref[src][c]..starts_ref[src][c + 1]] {
-            let l = r.ball as usize - base;
-            fc[l] += r.force;
-            tc[l] += r.torque;
-            if want_dt {
-                k_extra[l].0 += r.k.0;
-                k_extra[l].1 += r.k.1;
-            }
-        }
-    }
-    for l in 0..fc.len() {
-        let i = base + l;
-        let m = ctx.mass_at(i);
-        let mut f = fc[l];
-        let mut t = tc[l];
-        let fixity = ctx.fixity[i];
-        let v = ctx.vel_at(i);
-        let w = ctx.spin_at(i);
-        if fixity & fix::VEL != fix::VEL {
-            sums.unbalanced_sum += f.norm();
-            sums.free_balls += 1;
-        }
-        // Global viscous damping (mass proportional), then PFC local damping:
-        // each component reduced by α |F_k| sign(v_k).
-        if ctx.viscous > 0.0 {
-            f -= v * (ctx.viscous * m);
-        }
-        let alpha = ctx.damp[i];
-        if alpha > 0.0 {
-            // Only free components: a fixed one does not move, and its force is what
-            // the model reports as the reaction (a grip's load, a wall-like ball).
-            for k in 0..3 {
-                if fixity & (fix::VX << k) == 0 {
-                    f[k] -= alpha * f[k].abs() * sign(v[k]);
-                }
-                if fixity & (fix::WX << k) == 0 {
-                    t[k] -= alpha * t[k].abs() * sign(w[k]);
-                }
-            }
-        }
-        // Refuse a step that would make this ball non-finite or jump its radius.
-        if sums.bad.is_none() {
-            let v_new = v + f * (ctx.dt / m);
-            let r = ctx.radius_at(i);
-            if !finite(&f) || !finite(&t) {
-                sums.bad = Some((i, "non-finite force or moment".into()));
-            } else if v_new.norm_squared() * (ctx.dt * ctx.dt) > r * r {
-                sums.bad = Some((
-                    i,
-                    format!(
-                        "would move {:.3e} m in one step, more than its radius {:.3e} m",
-                        v_new.norm() * ctx.dt,
-                        r
-                    ),
-                ));
-            }
-        }
-        if want_dt {
-            let (k_n, k_t) = k_extra[l];
-            let k_ref = ctx.k_ref[ctx.group_at(i) as usize];
-            let kt = k_n.max(k_ref);
-            let r = ctx.radius_at(i);
-            let inertia = 0.4 * m * r * r;
-            let mut dt = (m / kt).sqrt();
-            if k_t > 0.0 {
-                dt = dt.min((inertia / (k_t * r * r)).sqrt());
-            }
-            sums.dt_crit = sums.dt_crit.min(dt);
-        }
-        fc[l] = f;
-        tc[l] = t;
-    }
-    sums
-    }
-}
-
-crate::core::simd::avx2_twin! {
-    /// Integration of chunk `c` (see [`integrate`]).
-    #[allow(clippy::too_many_arguments)]
-    fn integrate_chunk(
-        c: usize,
-        pc: &mut [Vec3],
-        vc: &mut [Vec3],
-        wc: &mut [Vec3],
-        force: &[Vec3],
-        torque: &[Vec3],
-        mass: &[Real],
-        radius: &[Real],
-        fixity: &[u8],
-        domain: &Domain,
-        bounded: &[usize],
-        kick: Real,
-        dt: Real,
-    ) -> IntegrateSums {
-    let mut out = IntegrateSums::default();
-    let mut max_speed2: Real = 0.0;
-    for l in 0..pc.len() {
-        let i = c * CHUNK + l;
-        let fx = fixity[i];
-        let m = mass[i];
-        let r = radius[i];
-        let dt_m = kick / m;
-        let dt_i = kick / (0.4 * m * r * r);
-        if fx == 0 {
-            vc[l] += force[i] * dt_m;
-            wc[l] += torque[i] * dt_i;
-        } else {
-            for k in 0..3 {
-                if fx & (fix::VX << k) == 0 {
-                    vc[l][k] += force[i][k] * dt_m;
-                }
-                if fx & (fix::WX << k) == 0 {
-                    wc[l][k] += torque[i][k] * dt_i;
-                }
-            }
-        }
-        pc[l] += vc[l] * dt;
-        for &k in bounded {
-            let (lo, hi) = (domain.lo[k], domain.hi[k]);
-            let x = pc[l][k];
-            if x >= lo && x < hi {
-                continue;
-            }
-            match domain.condition[k] {
-                Condition::Open => {}
-                Condition::Periodic => {
-                    let len = hi - lo;
-                    let mut y = lo + (x - lo).rem_euclid(len);
-                    if y >= hi {
-                        y = lo;
-                    }
-                    pc[l][k] = y;
-                }
-                Condition::Destroy => {
-                    if x < lo {
-                        out.destroyed.push((i, 2 * k));
-                    } else if x > hi {
-                        out.destroyed.push((i, 2 * k + 1));
-                    }
-                }
-                Condition::Stop => {
-                    pc[l][k] = x.clamp(lo, hi);
-                    vc[l][k] = 0.0;
-                }
-            }
-        }
-        max_speed2 = max_speed2.max(vc[l].norm_squared());
-    }
-    out.max_speed = max_speed2.sqrt();
-    out
-    }
 }

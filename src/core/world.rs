@@ -710,7 +710,6 @@ impl World {
                 wall_table: &self.runtime.wall_table,
                 groups: self.groups.len(),
                 periodic: self.domain.periodic_lengths(),
-                any_periodic: self.domain.periodic_lengths().iter().any(|p| p.is_some()),
                 domain: &self.domain,
                 gravity: self.gravity,
                 viscous: self.viscous_damping,
