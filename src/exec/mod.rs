@@ -41,7 +41,7 @@ pub use model::{cycle_steps, servo_error, solve, summary, SolveOutcome, SolveSpe
 
 use crate::core::{CoreError, World};
 use crate::lang::{
-    lex, parse_command, Command, DefineBlock, Item, LangError, RangeFilter, Script, Span,
+    lex, parse_command, Arg, Command, DefineBlock, Item, LangError, RangeFilter, Script, Span,
     Substitute,
 };
 use std::cell::RefCell;
@@ -369,7 +369,12 @@ pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u
 
 /// The integer keyword `name`, checked to be at least `min`; `default` when it is absent.
 pub fn int_at_least(cmd: &Command, name: &str, min: i64, default: u64, cx: &Cx) -> ExecResult<u64> {
-    match cmd.get(name) {
+    int_arg_at_least(cmd.get(name), name, min, default, cx)
+}
+
+/// [`int_at_least`] for an argument already looked up (a flag's sub-keyword, say).
+pub fn int_arg_at_least(arg: Option<&Arg>, name: &str, min: i64, default: u64, cx: &Cx) -> ExecResult<u64> {
+    match arg {
         Some(a) => {
             let v = a.value.as_int().unwrap_or(min - 1);
             if v < min {

@@ -74,14 +74,9 @@ pub(super) fn timestep(cmd: &Command, cx: &mut Cx) -> ExecResult {
         let a = cmd.get("auto").expect("exactly one");
         let s = a.get("safety");
         let safety = s.and_then(|s| s.value.as_real()).unwrap_or(0.8);
-        let i = a.get("interval");
-        let interval = i.and_then(|i| i.value.as_int()).unwrap_or(1);
-        if interval < 1 {
-            let span = i.map(|i| i.value_span).unwrap_or(a.span);
-            return Err(cx.err(span, format!("`interval` must be >= 1, got {interval}")));
-        }
+        let interval = super::int_arg_at_least(a.get("interval"), "interval", 1, 1, cx)?;
         let span = s.map(|s| s.value_span).unwrap_or(a.span);
-        (Timestep::Auto { safety, interval: interval as u64 }, span)
+        (Timestep::Auto { safety, interval }, span)
     };
     let r = cx.model.borrow_mut().world.set_timestep(t);
     r.map_err(|e| cx.core(span, e))
