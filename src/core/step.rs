@@ -208,27 +208,37 @@ fn reach_test<L: ContactLaw>(ctx: &ForceCtx, a: usize, b: usize) -> (Vec3, Real,
     (d, d.norm_squared(), reach)
 }
 
-/// Pass A scratch of one chunk: the candidates worth evaluating, and each ball's sums over
-/// the pairs it owns (kept apart from `force`, which also collects reactions, so every sum has
-/// the same order as a per-ball loop).
+/// Pass A scratch of one chunk: the candidates worth evaluating, and each ball's sums of what
+/// its own chunk computes (body forces, then the chunk's contacts in pair order). Pass B of the
+/// parallel path reuses the sums for the reactions from earlier chunks.
 #[derive(Default)]
 struct ChunkScratch {
     /// Chunk-local owner of each pair (and one past the last).
     owner: Vec<u16>,
     /// Chunk-local indices of the pairs to evaluate, in pair order.
     live: Vec<u32>,
-    /// Force on each ball from its own pairs, N.
+    /// Force on each ball, N.
     force: Vec<Vec3>,
-    /// Moment on each ball from its own pairs, N·m.
+    /// Moment on each ball, N·m.
     torque: Vec<Vec3>,
-    /// Normal and tangential stiffness of each ball's own pairs, N/m.
+    /// Normal and tangential stiffness of each ball's contacts, N/m.
     stiff: Vec<(Real, Real)>,
 }
 
 impl ChunkScratch {
-    /// Zero the sums, find each pair's owner, and select the pairs to evaluate: the ball–ball
-    /// candidates that act (the same test as `ball_pair`; all of them where `keep_all`, a
-    /// chunk with bonds) and every wall candidate; zero the next history of the rest. One flat, branch-free loop over
+    /// Zeroed sums for `balls` balls.
+    fn zero_sums(&mut self, balls: usize) {
+        for v in [&mut self.force, &mut self.torque] {
+            v.clear();
+            v.resize(balls, Vec3::zeros());
+        }
+        self.stiff.clear();
+        self.stiff.resize(balls, (0.0, 0.0));
+    }
+
+    /// Find each pair's owner and select the pairs to evaluate: the ball–ball candidates that
+    /// act (the same test as `ball_pair`; all of them where `keep_all`, a chunk with bonds) and
+    /// every wall candidate; zero the next history of the rest. One flat, branch-free loop over
     /// the chunk's pairs: about half the candidates of a settled bed do not touch, and both
     /// that test and a per-ball inner loop would mispredict about once per pair or ball.
     fn select<L: ContactLaw>(
@@ -239,13 +249,6 @@ impl ChunkScratch {
         next: &mut [Vec3],
         keep_all: bool,
     ) {
-        let balls = chunk.off.len() - 1;
-        for v in [&mut self.force, &mut self.torque] {
-            v.clear();
-            v.resize(balls, Vec3::zeros());
-        }
-        self.stiff.clear();
-        self.stiff.resize(balls, (0.0, 0.0));
         // Ball l's pairs end at off[l + 1], so pair k's owner is the number of balls whose
         // pairs end at or before k: a scatter and a running sum, no branch.
         self.owner.clear();
@@ -393,7 +396,7 @@ fn bonded_pair<L: ContactLaw>(
     }
 }
 
-/// A contact reaction on a ball of a later chunk, delivered after pass A.
+/// A contact reaction on a ball of a later chunk, recorded in pass A for that chunk's pass B.
 #[derive(Clone, Copy)]
 struct Reaction {
     /// Dense index of the ball receiving it.
@@ -406,9 +409,52 @@ struct Reaction {
     k: (Real, Real),
 }
 
+/// One chunk's recorded reactions, one list per receiving chunk, each in pair order. A chunk
+/// sends to few others (the next one or two, plus periodic images), so a short search finds
+/// the list, and nothing needs sorting.
+#[derive(Default)]
+struct Outgoing {
+    /// (receiving chunk, its reactions); the first `used` are this step's, the rest keep
+    /// their capacity for later steps.
+    lists: Vec<(usize, Vec<Reaction>)>,
+    /// Lists in use this step.
+    used: usize,
+}
+
+impl Outgoing {
+    fn clear(&mut self) {
+        for (_, list) in &mut self.lists[..self.used] {
+            list.clear();
+        }
+        self.used = 0;
+    }
+
+    #[inline(always)]
+    fn push(&mut self, r: Reaction) {
+        let target = r.ball as usize / CHUNK;
+        let lists = &mut self.lists[..self.used];
+        if let Some((_, list)) = lists.iter_mut().rev().find(|(t, _)| *t == target) {
+            list.push(r);
+            return;
+        }
+        if self.used == self.lists.len() {
+            self.lists.push((target, Vec::new()));
+        }
+        let (t, list) = &mut self.lists[self.used];
+        *t = target;
+        list.push(r);
+        self.used += 1;
+    }
+
+    /// The reactions for chunk `target`.
+    fn for_chunk(&self, target: usize) -> &[Reaction] {
+        self.lists[..self.used].iter().find(|(t, _)| *t == target).map_or(&[], |(_, list)| &list[..])
+    }
+}
+
 /// Per-chunk reaction lists kept between steps, so pass A neither allocates nor regrows them.
 #[derive(Default)]
-pub struct ReactionBuffers(Vec<Vec<Reaction>>);
+pub struct ReactionBuffers(Vec<Outgoing>);
 
 // Chunk-local ball indices are u16.
 const _: () = assert!(CHUNK <= u16::MAX as usize);
@@ -419,15 +465,48 @@ thread_local! {
     static SCRATCH: std::cell::Cell<ChunkScratch> = std::cell::Cell::new(ChunkScratch::default());
 }
 
+/// Where pass A sends the reactions on balls of later chunks. Either way each such ball sums
+/// them from zero in the same order (recording chunk, then pair order).
+enum Sink<'s> {
+    /// One thread: straight into the balls' force, moment and stiffness arrays, which hold
+    /// nothing else until the balls' own chunk is done.
+    Direct { force: &'s mut [Vec3], torque: &'s mut [Vec3], stiff: Option<&'s mut [(Real, Real)]> },
+    /// Several threads: recorded for pass B of the receiving chunk.
+    Record(&'s mut Outgoing),
+}
+
+impl Sink<'_> {
+    #[inline(always)]
+    fn send(&mut self, ball: u32, force: Vec3, torque: Vec3, k: (Real, Real)) {
+        match self {
+            Sink::Direct { force: f, torque: t, stiff } => {
+                let j = ball as usize;
+                f[j] += force;
+                t[j] += torque;
+                if let Some(s) = stiff.as_deref_mut() {
+                    s[j].0 += k.0;
+                    s[j].1 += k.1;
+                }
+            }
+            Sink::Record(out) => out.push(Reaction { ball, force, torque, k }),
+        }
+    }
+}
+
 /// The force pass over all balls. Writes `force`, `torque` and the next history; returns sums.
 ///
-/// Pass A (parallel over chunks): each ball evaluates the contacts it owns — the contact law
-/// runs once per contact — writes the pair's new history, and adds the reaction to the other
-/// ball at once when that ball is in the same chunk, else records it for that ball's chunk.
-/// Pass B (parallel over chunks): each chunk adds the reactions recorded for it by earlier
-/// chunks, in chunk order, then damping and the step check. On one thread each chunk's pass B
-/// runs right after its pass A (everything it needs is done by then). Every ball's sum has a
-/// fixed order, so the result does not depend on the thread count.
+/// Each ball's force (and moment, and stiffness) is the sum of two parts, each in a fixed
+/// order: what its own chunk computes — body forces, then the chunk's contacts in pair order —
+/// and the reactions from contacts owned by balls of earlier chunks, summed from zero in
+/// chunk order, then pair order. The contact law runs once per contact, in its owner's chunk,
+/// which also writes the pair's new history.
+///
+/// On one thread, chunk by chunk: pass A sends reactions on later chunks straight into their
+/// balls' arrays (zeroed first); then the chunk adds its own part and finishes its balls
+/// (damping and the step check), as every reaction to them has arrived. On several threads,
+/// pass A (parallel over chunks) records those reactions; pass B (parallel over chunks) sums
+/// the ones for its chunk, then finishes. Either way the sums are the same, so the result does
+/// not depend on the thread count.
 pub fn force_pass<L: ContactLaw>(
     ctx: &ForceCtx,
     nb: &mut Neighbors,
@@ -444,11 +523,6 @@ pub fn force_pass<L: ContactLaw>(
     // Per-ball stiffness sums (only for the automatic timestep).
     let mut stiff: Vec<(Real, Real)> = if want_dt { vec![(0.0, 0.0); n] } else { Vec::new() };
     let nchunks = n.div_ceil(CHUNK);
-    let stiff_slices: Vec<Option<&mut [(Real, Real)]>> = if want_dt {
-        stiff.chunks_mut(CHUNK).map(Some).collect()
-    } else {
-        (0..nchunks).map(|_| None).collect()
-    };
     // Bonds, per owner chunk (`None` where a chunk has none: the pair loop never looks).
     let bond_chunks: Vec<Option<BondChunk>> = if !bonds.is_empty() {
         bonds.prepare(n);
@@ -456,52 +530,61 @@ pub fn force_pass<L: ContactLaw>(
     } else {
         (0..nchunks).map(|_| None).collect()
     };
-    reactions.0.resize_with(nchunks, Vec::new);
-    // Pass A of chunk c; returns its sums and where its reactions for each chunk start.
+    // Pass A of chunk c: its own part of its balls' sums, left in `scratch`.
     let pass_a = |c: usize,
-                  fc: &mut [Vec3],
-                  tc: &mut [Vec3],
                   next: &mut [Vec3],
-                  mut stiff_c: Option<&mut [(Real, Real)]>,
                   mut bond_c: Option<BondChunk>,
-                  outgoing: &mut Vec<Reaction>|
-     -> (PassSums, Vec<u32>) {
+                  scratch: &mut ChunkScratch,
+                  sink: &mut Sink|
+     -> PassSums {
         let mut sums = PassSums::new(nwalls);
         if let Some(bc) = bond_c.as_mut() {
             bc.start();
         }
-        outgoing.clear();
         let chunk = &chunks[c];
         let base = c * CHUNK;
-        let end = base + fc.len();
-        for l in 0..fc.len() {
+        let end = (base + CHUNK).min(n);
+        scratch.zero_sums(end - base);
+        for (l, f) in scratch.force.iter_mut().enumerate() {
             let i = base + l;
-            let mut f = ctx.gravity * ctx.mass_at(i);
+            *f = ctx.gravity * ctx.mass_at(i);
             if let Some(applied) = ctx.applied.get(i) {
-                f += applied;
+                *f += applied;
             }
             if let Some(fl) = ctx.fluid {
-                f += fl[i];
+                *f += fl[i];
             }
-            fc[l] = f;
-            tc[l] = Vec3::zeros();
         }
-        let mut scratch = SCRATCH.take();
         scratch.select::<L>(ctx, chunk, base, next, bond_c.is_some());
-        let ChunkScratch { owner, live, force: own_f, torque: own_t, stiff: own_k } = &mut scratch;
+        let ChunkScratch { owner, live, force: own_f, torque: own_t, stiff: own_k } = scratch;
+        let balls = end - base;
+        assert!(
+            own_f.len() == balls && own_t.len() == balls && own_k.len() == balls && owner.len() > chunk.other.len()
+                && chunk.hist.len() == chunk.other.len() && next.len() == chunk.other.len()
+        );
+        // Unchecked indexing in this loop (it is most of the pass's work): `live` holds pair
+        // indices k < other.len(), a pair's owner l = owner[k] < balls (off[balls] = other.len()),
+        // and a ball j of this chunk has j - base < balls.
+        macro_rules! at {
+            ($v:expr, $i:expr) => {
+                *unsafe { $v.get_unchecked_mut($i) }
+            };
+        }
         for &k in live.iter() {
             let k = k as usize;
-            let l = owner[k] as usize;
+            debug_assert!(k < chunk.other.len());
+            let l = at!(owner, k) as usize;
+            debug_assert!(l < balls);
             let i = base + l;
-            let o = chunk.other[k];
-            let mut h = chunk.hist[k];
+            let o = *unsafe { chunk.other.get_unchecked(k) };
+            let mut h = *unsafe { chunk.hist.get_unchecked(k) };
             let out = if o & WALL_BIT != 0 {
                 let w = (o & !WALL_BIT) as usize;
                 wall_pair::<L>(ctx, i, w, &mut h).map(|(out, ti)| {
                     sums.wall_force[w] -= out.force;
                     sums.wall_k[w] += out.kn;
                     sums.wall_count[w] += 1;
-                    own_t[l] += ti;
+                    at!(own_t, l) += ti;
                     out
                 })
             } else {
@@ -519,80 +602,42 @@ pub fn force_pass<L: ContactLaw>(
                     None => ball_pair::<L>(ctx, i, j, &mut h).map(|(out, ta, tb)| (out, ta, -out.force, tb, (out.kn, out.kt))),
                 };
                 pair.map(|(out, ta, fb, tb, kb)| {
-                    own_t[l] += ta;
-                    // A ball of this chunk after i: its own sums come later, so this
-                    // reaction lands before them, as in a per-ball loop.
-                    if j < end {
-                        fc[j - base] += fb;
-                        tc[j - base] += tb;
-                        if let Some(sc) = stiff_c.as_deref_mut() {
-                            sc[j - base].0 += kb.0;
-                            sc[j - base].1 += kb.1;
+                    at!(own_t, l) += ta;
+                    let lj = j.wrapping_sub(base);
+                    if lj < balls {
+                        // A later ball of this chunk: its own pairs come after this one.
+                        at!(own_f, lj) += fb;
+                        at!(own_t, lj) += tb;
+                        if want_dt {
+                            at!(own_k, lj).0 += kb.0;
+                            at!(own_k, lj).1 += kb.1;
                         }
                     } else {
-                        outgoing.push(Reaction { ball: o, force: fb, torque: tb, k: kb });
+                        sink.send(o, fb, tb, kb);
                     }
                     out
                 })
             };
             if let Some(out) = out {
-                own_f[l] += out.force;
-                own_k[l].0 += out.kn;
-                own_k[l].1 += out.kt;
+                at!(own_f, l) += out.force;
+                if want_dt {
+                    at!(own_k, l).0 += out.kn;
+                    at!(own_k, l).1 += out.kt;
+                }
                 sums.add_contact(&out);
             }
-            next[k] = h;
+            at!(next, k) = h;
         }
-        // Every reaction to ball l came from a ball before it, so adding its own sums now
-        // gives the same order as adding them right after its pairs.
-        for l in 0..fc.len() {
-            if let Some(sc) = stiff_c.as_deref_mut() {
-                sc[l].0 += own_k[l].0;
-                sc[l].1 += own_k[l].1;
-            }
-            fc[l] += own_f[l];
-            tc[l] += own_t[l];
-        }
-        SCRATCH.set(scratch);
         if let Some(bc) = bond_c.as_ref() {
             sums.bond_breaks += bc.breaks;
         }
-        // Group the reactions by receiving chunk. The unstable sort needs no buffer, and its
-        // order within a chunk depends only on this chunk's list: the same for any thread count.
-        outgoing.sort_unstable_by_key(|r| r.ball as usize / CHUNK);
-        let mut starts = Vec::with_capacity(nchunks + 1);
-        let mut k = 0;
-        for target in 0..=nchunks {
-            while k < outgoing.len() && (outgoing[k].ball as usize / CHUNK) < target {
-                k += 1;
-            }
-            starts.push(k as u32);
-        }
-        (sums, starts)
+        sums
     };
-    // Pass B of chunk c, given the reactions of the chunks before it (`sources`) and where
-    // each source's reactions for each chunk start.
-    let pass_b = |c: usize,
-                  fc: &mut [Vec3],
-                  tc: &mut [Vec3],
-                  stiff_c: Option<&[(Real, Real)]>,
-                  sources: &[Vec<Reaction>],
-                  starts: &[Vec<u32>]|
-     -> PassSums {
+    // Damping and the step check of chunk c's balls, given their summed force, moment and
+    // stiffness (`None` without the automatic timestep).
+    let finish = |c: usize, fc: &mut [Vec3], tc: &mut [Vec3], k_sum: Option<&[(Real, Real)]>| -> PassSums {
         let mut sums = PassSums::new(0);
         let base = c * CHUNK;
-        let mut k_extra: Vec<(Real, Real)> = stiff_c.map(|s| s.to_vec()).unwrap_or_default();
-        for (out, starts) in sources.iter().zip(starts) {
-            for r in &out[starts[c] as usize..starts[c + 1] as usize] {
-                let l = r.ball as usize - base;
-                fc[l] += r.force;
-                tc[l] += r.torque;
-                if want_dt {
-                    k_extra[l].0 += r.k.0;
-                    k_extra[l].1 += r.k.1;
-                }
-            }
-        }
         for l in 0..fc.len() {
             let i = base + l;
             let m = ctx.mass_at(i);
@@ -640,8 +685,8 @@ pub fn force_pass<L: ContactLaw>(
                     ));
                 }
             }
-            if want_dt {
-                let (k_n, k_t) = k_extra[l];
+            if let Some(k_sum) = k_sum {
+                let (k_n, k_t) = k_sum[l];
                 let k_ref = ctx.k_ref[ctx.group_at(i) as usize];
                 let kt = k_n.max(k_ref);
                 let r = ctx.radius_at(i);
@@ -658,20 +703,36 @@ pub fn force_pass<L: ContactLaw>(
         sums
     };
     let (sums_a, sums_b): (Vec<PassSums>, Vec<PassSums>) = if rayon::current_num_threads() == 1 {
-        // One thread: each chunk's pass B right after its pass A, while its balls and the
-        // reactions from the chunks just before it are still in cache. Same sums, same order.
-        let (mut sums_a, mut sums_b, mut starts) = (Vec::new(), Vec::new(), Vec::new());
-        let items = force.chunks_mut(CHUNK).zip(torque.chunks_mut(CHUNK)).zip(nb.hist_next.iter_mut());
-        for (c, ((((fc, tc), next), mut stiff_c), bond_c)) in items.zip(stiff_slices).zip(bond_chunks).enumerate() {
-            let (sources, rest) = reactions.0.split_at_mut(c);
-            let (sa, st) = pass_a(c, fc, tc, next, stiff_c.as_deref_mut(), bond_c, &mut rest[0]);
-            starts.push(st);
-            sums_b.push(pass_b(c, fc, tc, stiff_c.as_deref(), sources, &starts[..c]));
-            sums_a.push(sa);
+        let mut scratch = SCRATCH.take();
+        force.fill(Vec3::zeros());
+        torque.fill(Vec3::zeros());
+        let mut stiff_all = want_dt.then_some(&mut stiff[..]);
+        let (mut sums_a, mut sums_b) = (Vec::with_capacity(nchunks), Vec::with_capacity(nchunks));
+        for (c, (next, bond_c)) in nb.hist_next.iter_mut().zip(bond_chunks).enumerate() {
+            let sink = &mut Sink::Direct { force, torque, stiff: stiff_all.as_deref_mut() };
+            sums_a.push(pass_a(c, next, bond_c, &mut scratch, sink));
+            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+            let (fc, tc) = (&mut force[range.clone()], &mut torque[range.clone()]);
+            for l in 0..fc.len() {
+                fc[l] = scratch.force[l] + fc[l];
+                tc[l] = scratch.torque[l] + tc[l];
+            }
+            let k_sum = stiff_all.as_deref_mut().map(|s| {
+                let kc = &mut s[range];
+                for (k, own) in kc.iter_mut().zip(&scratch.stiff) {
+                    *k = (own.0 + k.0, own.1 + k.1);
+                }
+                &*kc
+            });
+            sums_b.push(finish(c, fc, tc, k_sum));
         }
+        SCRATCH.set(scratch);
         (sums_a, sums_b)
     } else {
-        let (sums_a, starts): (Vec<PassSums>, Vec<Vec<u32>>) = force
+        reactions.0.resize_with(nchunks, Outgoing::default);
+        let stiff_slices: Vec<Option<&mut [(Real, Real)]>> =
+            if want_dt { stiff.chunks_mut(CHUNK).map(Some).collect() } else { (0..nchunks).map(|_| None).collect() };
+        let sums_a: Vec<PassSums> = force
             .par_chunks_mut(CHUNK)
             .zip(torque.par_chunks_mut(CHUNK))
             .zip(nb.hist_next.par_iter_mut())
@@ -679,8 +740,19 @@ pub fn force_pass<L: ContactLaw>(
             .zip(bond_chunks.into_par_iter())
             .zip(reactions.0.par_iter_mut())
             .enumerate()
-            .map(|(c, (((((fc, tc), next), stiff_c), bond_c), outgoing))| pass_a(c, fc, tc, next, stiff_c, bond_c, outgoing))
-            .unzip();
+            .map(|(c, (((((fc, tc), next), stiff_c), bond_c), outgoing))| {
+                let mut scratch = SCRATCH.take();
+                outgoing.clear();
+                let sums = pass_a(c, next, bond_c, &mut scratch, &mut Sink::Record(outgoing));
+                fc.copy_from_slice(&scratch.force);
+                tc.copy_from_slice(&scratch.torque);
+                if let Some(kc) = stiff_c {
+                    kc.copy_from_slice(&scratch.stiff);
+                }
+                SCRATCH.set(scratch);
+                sums
+            })
+            .collect();
         let stiff_chunks: Vec<Option<&[(Real, Real)]>> =
             if want_dt { stiff.chunks(CHUNK).map(Some).collect() } else { (0..nchunks).map(|_| None).collect() };
         let sources = &reactions.0;
@@ -689,7 +761,34 @@ pub fn force_pass<L: ContactLaw>(
             .zip(torque.par_chunks_mut(CHUNK))
             .zip(stiff_chunks.into_par_iter())
             .enumerate()
-            .map(|(c, ((fc, tc), stiff_c))| pass_b(c, fc, tc, stiff_c, &sources[..c], &starts[..c]))
+            .map(|(c, ((fc, tc), stiff_c))| {
+                // The scratch sums now collect the reactions from earlier chunks.
+                let mut ext = SCRATCH.take();
+                ext.zero_sums(fc.len());
+                let base = c * CHUNK;
+                for source in &sources[..c] {
+                    for r in source.for_chunk(c) {
+                        let l = r.ball as usize - base;
+                        ext.force[l] += r.force;
+                        ext.torque[l] += r.torque;
+                        ext.stiff[l].0 += r.k.0;
+                        ext.stiff[l].1 += r.k.1;
+                    }
+                }
+                for l in 0..fc.len() {
+                    fc[l] += ext.force[l];
+                    tc[l] += ext.torque[l];
+                }
+                let k_sum = stiff_c.map(|own| {
+                    for (k, own) in ext.stiff.iter_mut().zip(own) {
+                        *k = (own.0 + k.0, own.1 + k.1);
+                    }
+                    &ext.stiff[..]
+                });
+                let sums = finish(c, fc, tc, k_sum);
+                SCRATCH.set(ext);
+                sums
+            })
             .collect();
         (sums_a, sums_b)
     };
