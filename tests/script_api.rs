@@ -274,3 +274,36 @@ fn substitution_values() {
     let e = s.run_commands("t.dem", "model cycle [#{a: 1}]").unwrap_err();
     assert!(e.error.message.contains("cannot stand for a command value"), "{e}");
 }
+
+/// A small falling pack, then `model cycle` with what the session must do between steps.
+fn falling_pack(hooks: &str) -> Session {
+    let mut s = session();
+    cmds(
+        &mut s,
+        "model seed 3\ncontact model linear kn 1e4 friction 0.5 damp-normal 0.2\n\
+         wall create plane name floor position (0,0,0) normal (0,0,1)\n\
+         ball generate number 300 radius 0.0005 0.0005 box 0 0.01 0 0.01 0 0.01\n\
+         ball attribute density 2650\nmodel gravity 0 0 -9.81\nmodel timestep fix 1e-6",
+    );
+    cmds(&mut s, hooks);
+    cmds(&mut s, "model cycle 1000");
+    s
+}
+
+#[test]
+fn quiet_steps_run_as_a_batch_with_the_same_results_and_hooks_on_time() {
+    // `model cycle` takes the steps between hooks as one batch on the world's threads; the
+    // callbacks, histories and calm still come exactly at their steps.
+    let hooks = "define\n  let seen = [];\n  fn tick() { seen.push(step()); }\nend\n\
+                 callback add tick every 13\nhistory add name ke kinetic-energy every 37\nmodel cycle 0";
+    let batched = falling_pack(hooks);
+    let seen: Vec<i64> = batched.global("seen").unwrap().into_array().unwrap().iter().map(|v| v.as_int().unwrap()).collect();
+    assert_eq!(seen, (1..=1000 / 13).map(|k| 13 * k).collect::<Vec<i64>>());
+    let h = &batched.model().output.histories.list[0];
+    assert_eq!(h.steps, (0..=1000 / 37).map(|k| 37 * k).collect::<Vec<u64>>());
+    // The same physics, every step a hook (no batch): the same bits.
+    let per_step = falling_pack("define\n  fn every_step() { }\nend\ncallback add every_step every 1");
+    assert_eq!(batched.model().world.balls.pos, per_step.model().world.balls.pos);
+    assert_eq!(batched.model().world.balls.vel, per_step.model().world.balls.vel);
+    assert_eq!(batched.model().world.step, 1000);
+}

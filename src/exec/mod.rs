@@ -130,6 +130,31 @@ impl std::error::Error for ExecError {}
 /// Result of a handler.
 pub type ExecResult<T = ()> = Result<T, ExecError>;
 
+/// Ctrl-C and a time limit, checked from any thread.
+#[derive(Clone, Copy, Debug)]
+pub struct InterruptProbe {
+    /// Set by the Ctrl-C handler.
+    pub flag: &'static std::sync::atomic::AtomicBool,
+    /// When the time limit runs out.
+    pub deadline: Option<std::time::Instant>,
+}
+
+impl InterruptProbe {
+    /// True once Ctrl-C was pressed or the deadline passed.
+    pub fn hit(&self) -> bool {
+        self.flag.load(std::sync::atomic::Ordering::Relaxed) || self.deadline.is_some_and(|t| std::time::Instant::now() >= t)
+    }
+}
+
+/// Steps after step `step` before the next multiple of `every` (which is due); `u64::MAX`
+/// for `every` = 0 (never due).
+pub fn quiet_until_multiple(step: u64, every: u64) -> u64 {
+    if every == 0 {
+        return u64::MAX;
+    }
+    every - 1 - step % every
+}
+
 /// The scripting side, as the executor needs it (implemented by [`crate::script`]).
 /// Implementations are re-entrant: a callback may run a command that runs a callback.
 pub trait Host: Substitute {
@@ -149,6 +174,16 @@ pub trait Host: Substitute {
     /// Called after each step of `cycle`/`solve`, with the model not borrowed: runs the
     /// callbacks that are due at step `step`.
     fn between_steps(&mut self, model: &RefCell<Model>, step: u64) -> ExecResult;
+    /// How many steps after step `step` need no `between_steps` call, whatever happens in
+    /// them (`u64::MAX`: none ever will). The default, 0, has it called after every step.
+    fn quiet_steps(&self, _step: u64) -> u64 {
+        0
+    }
+    /// Ctrl-C and the time limit as a check the world's worker threads can make, so that quiet
+    /// steps run as one batch; `None` (the default): this host's cycles are never batched.
+    fn interrupt_probe(&self) -> Option<InterruptProbe> {
+        None
+    }
     /// Called by `model new`.
     fn model_cleared(&mut self) {}
     /// The host's part of a save file (callbacks, globals, function sources), with notes on

@@ -135,6 +135,9 @@ pub fn cycle_steps(
     cycle_steps_shown(cx, n, calm, span, "cycle", stop)
 }
 
+/// Most steps of a `cycle` taken as one batch (the progress display moves between batches).
+const BATCH_STEPS: u64 = 100;
+
 /// [`cycle_steps`] with a progress bar (or periodic line) labelled `label`; a `solve` shows the
 /// unbalanced ratio and no ETA.
 fn cycle_steps_shown(
@@ -150,6 +153,31 @@ fn cycle_steps_shown(
     let mut progress = crate::io::progress::Progress::new(label, if solving { None } else { Some(n) }, "steps");
     let mut taken = 0;
     while taken < n {
+        // Steps that no hook, output or calm is due in run as one batch on the world's
+        // threads: a lone step hands over to them and back (about 14 % of a step at one thread).
+        if !solving {
+            if let Some(probe) = cx.host.interrupt_probe() {
+                let quiet = {
+                    let m = cx.model.borrow();
+                    let step = m.world.step;
+                    let calm_quiet = if calm > 0 { super::quiet_until_multiple(taken, calm) } else { u64::MAX };
+                    let output_quiet = super::output::quiet_steps(&m.output, step);
+                    cx.host.quiet_steps(step).min(output_quiet).min(calm_quiet).min(n - taken - 1).min(BATCH_STEPS)
+                };
+                if quiet > 0 && !probe.hit() {
+                    let mut m = cx.model.borrow_mut();
+                    let before = m.world.step;
+                    let r = m.world.cycle(quiet, move |_| probe.hit());
+                    taken += m.world.step - before;
+                    drop(m);
+                    if let Err(e) = r {
+                        return Err(step_error(cx, span, e, taken));
+                    }
+                    progress.set_with(taken, String::new);
+                    continue;
+                }
+            }
+        }
         if cx.host.interrupted() {
             let step = cx.model.borrow().world.step;
             return Err(ExecError::new(

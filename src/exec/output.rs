@@ -351,6 +351,13 @@ pub(super) fn model_restore(cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 // ------------------------------------------------------------------------------ per step
 
+/// Steps after step `step` with no history, VTK or HDF5 output due (`u64::MAX`: none ever).
+pub fn quiet_steps(o: &save::OutputState, step: u64) -> u64 {
+    let everies = o.histories.list.iter().map(|h| h.every);
+    let series = o.vtk.iter().map(|s| s.every).chain(o.hdf5.iter().map(|(_, e)| *e)).filter(|&e| e > 0);
+    everies.chain(series).map(|e| super::quiet_until_multiple(step, e)).min().unwrap_or(u64::MAX)
+}
+
 /// After each step of `cycle`/`solve` (after the callbacks): sample the histories due, write
 /// the periodic exports due. Rhai history functions are called first, with the model not
 /// borrowed.

@@ -820,6 +820,19 @@ impl Host for SessionHost<'_> {
         self.sh.interrupted()
     }
 
+    fn interrupt_probe(&self) -> Option<crate::exec::InterruptProbe> {
+        Some(crate::exec::InterruptProbe { flag: &INTERRUPT, deadline: self.sh.deadline.get().map(|(t, _)| t) })
+    }
+
+    fn quiet_steps(&self, step: u64) -> u64 {
+        let Ok(st) = self.sh.st.try_borrow() else { return 0 };
+        // A bond may break in any step, and `on_bond_break` must hear of it in that step.
+        if st.lib.iter_functions().any(|f| f.name == bonds::ON_BOND_BREAK) {
+            return 0;
+        }
+        st.callbacks.iter().map(|c| crate::exec::quiet_until_multiple(step, c.every)).min().unwrap_or(u64::MAX)
+    }
+
     fn define(&mut self, script: &Script, block: &DefineBlock) -> ExecResult {
         let lines = Rc::new(script.lines.clone());
         self.run_block(&script.file, block.first_line, lines, &block.source).map(|_| ())
