@@ -1,9 +1,9 @@
 //! One step: forces (parallel, one writer per slot), then servo, then integration.
 //!
-//! Determinism: each ball's force is summed by one thread in a fixed order (its owned pairs,
-//! then its foreign pairs), every pair's history is written only by its owner, and the
-//! reductions over balls (wall forces, statistics) are per fixed-size chunk, folded in chunk
-//! order. Nothing depends on the number of threads.
+//! Determinism: each ball's force is summed in a fixed order (its own chunk's part, then the
+//! reactions from earlier chunks; see [`force_pass`]), every pair's history is written only by
+//! its owner, and the reductions over balls (wall forces, statistics) are per fixed-size chunk,
+//! folded in chunk order. Nothing depends on the number of threads.
 
 use super::balls::fix;
 use super::bond::{parallel_step, BondChunk, BondKind, BondOut, BondSet, BreakMode};
