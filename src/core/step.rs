@@ -405,50 +405,65 @@ struct Reaction {
     force: Vec3,
     /// Moment, N·m.
     torque: Vec3,
-    /// Normal and tangential stiffness of the contact, N/m (for the timestep).
-    k: (Real, Real),
 }
 
-/// One chunk's recorded reactions, one list per receiving chunk, each in pair order. A chunk
-/// sends to few others (the next one or two, plus periodic images), so a short search finds
-/// the list, and nothing needs sorting.
+/// The reactions one chunk sends to one other, in pair order.
+#[derive(Default)]
+struct ReactionList {
+    /// The receiving chunk.
+    target: usize,
+    reactions: Vec<Reaction>,
+    /// Normal and tangential stiffness of each contact, N/m: only for the automatic timestep,
+    /// else empty (it would be a fifth of the records' memory).
+    stiff: Vec<(Real, Real)>,
+}
+
+/// One chunk's recorded reactions, one list per receiving chunk. A chunk sends to few others
+/// (the next one or two, plus periodic images), so a short search finds the list, and nothing
+/// needs sorting.
 #[derive(Default)]
 struct Outgoing {
-    /// (receiving chunk, its reactions); the first `used` are this step's, the rest keep
-    /// their capacity for later steps.
-    lists: Vec<(usize, Vec<Reaction>)>,
+    /// The first `used` are this step's; the rest keep their capacity for later steps.
+    lists: Vec<ReactionList>,
     /// Lists in use this step.
     used: usize,
 }
 
 impl Outgoing {
     fn clear(&mut self) {
-        for (_, list) in &mut self.lists[..self.used] {
-            list.clear();
+        for list in &mut self.lists[..self.used] {
+            list.reactions.clear();
+            list.stiff.clear();
         }
         self.used = 0;
     }
 
     #[inline(always)]
-    fn push(&mut self, r: Reaction) {
+    fn push(&mut self, r: Reaction, k: Option<(Real, Real)>) {
         let target = r.ball as usize / CHUNK;
-        let lists = &mut self.lists[..self.used];
-        if let Some((_, list)) = lists.iter_mut().rev().find(|(t, _)| *t == target) {
-            list.push(r);
-            return;
+        let found = self.lists[..self.used].iter().rposition(|list| list.target == target);
+        let at = found.unwrap_or_else(|| {
+            if self.used == self.lists.len() {
+                self.lists.push(ReactionList::default());
+            }
+            self.lists[self.used].target = target;
+            self.used += 1;
+            self.used - 1
+        });
+        let list = &mut self.lists[at];
+        list.reactions.push(r);
+        if let Some(k) = k {
+            list.stiff.push(k);
         }
-        if self.used == self.lists.len() {
-            self.lists.push((target, Vec::new()));
-        }
-        let (t, list) = &mut self.lists[self.used];
-        *t = target;
-        list.push(r);
-        self.used += 1;
     }
 
-    /// The reactions for chunk `target`.
-    fn for_chunk(&self, target: usize) -> &[Reaction] {
-        self.lists[..self.used].iter().find(|(t, _)| *t == target).map_or(&[], |(_, list)| &list[..])
+    /// The reactions for chunk `target`, and their stiffnesses (empty without the automatic
+    /// timestep).
+    fn for_chunk(&self, target: usize) -> (&[Reaction], &[(Real, Real)]) {
+        self.lists[..self.used]
+            .iter()
+            .find(|list| list.target == target)
+            .map_or((&[], &[]), |list| (&list.reactions[..], &list.stiff[..]))
     }
 }
 
@@ -471,8 +486,9 @@ enum Sink<'s> {
     /// One thread: straight into the balls' force, moment and stiffness arrays, which hold
     /// nothing else until the balls' own chunk is done.
     Direct { force: &'s mut [Vec3], torque: &'s mut [Vec3], stiff: Option<&'s mut [(Real, Real)]> },
-    /// Several threads: recorded for pass B of the receiving chunk.
-    Record(&'s mut Outgoing),
+    /// Several threads: recorded for pass B of the receiving chunk (with the stiffnesses when
+    /// the flag, the automatic timestep, is set).
+    Record(&'s mut Outgoing, bool),
 }
 
 impl Sink<'_> {
@@ -488,7 +504,7 @@ impl Sink<'_> {
                     s[j].1 += k.1;
                 }
             }
-            Sink::Record(out) => out.push(Reaction { ball, force, torque, k }),
+            Sink::Record(out, want_k) => out.push(Reaction { ball, force, torque }, want_k.then_some(k)),
         }
     }
 }
@@ -743,7 +759,7 @@ pub fn force_pass<L: ContactLaw>(
             .map(|(c, (((((fc, tc), next), stiff_c), bond_c), outgoing))| {
                 let mut scratch = SCRATCH.take();
                 outgoing.clear();
-                let sums = pass_a(c, next, bond_c, &mut scratch, &mut Sink::Record(outgoing));
+                let sums = pass_a(c, next, bond_c, &mut scratch, &mut Sink::Record(outgoing, want_dt));
                 fc.copy_from_slice(&scratch.force);
                 tc.copy_from_slice(&scratch.torque);
                 if let Some(kc) = stiff_c {
@@ -767,12 +783,16 @@ pub fn force_pass<L: ContactLaw>(
                 ext.zero_sums(fc.len());
                 let base = c * CHUNK;
                 for source in &sources[..c] {
-                    for r in source.for_chunk(c) {
+                    let (reactions, stiff) = source.for_chunk(c);
+                    for r in reactions {
                         let l = r.ball as usize - base;
                         ext.force[l] += r.force;
                         ext.torque[l] += r.torque;
-                        ext.stiff[l].0 += r.k.0;
-                        ext.stiff[l].1 += r.k.1;
+                    }
+                    for (r, k) in reactions.iter().zip(stiff) {
+                        let l = r.ball as usize - base;
+                        ext.stiff[l].0 += k.0;
+                        ext.stiff[l].1 += k.1;
                     }
                 }
                 for l in 0..fc.len() {
