@@ -586,14 +586,19 @@ pub fn force_pass<L: ContactLaw>(
                 *unsafe { $v.get_unchecked_mut($i) }
             };
         }
+        macro_rules! get {
+            ($v:expr, $i:expr) => {
+                *unsafe { $v.get_unchecked($i) }
+            };
+        }
         for &k in live.iter() {
             let k = k as usize;
             debug_assert!(k < chunk.other.len());
-            let l = at!(owner, k) as usize;
+            let l = get!(owner, k) as usize;
             debug_assert!(l < balls);
             let i = base + l;
-            let o = *unsafe { chunk.other.get_unchecked(k) };
-            let mut h = *unsafe { chunk.hist.get_unchecked(k) };
+            let o = get!(chunk.other, k);
+            let mut h = get!(chunk.hist, k);
             let out = if o & WALL_BIT != 0 {
                 let w = (o & !WALL_BIT) as usize;
                 wall_pair::<L>(ctx, i, w, &mut h).map(|(out, ti)| {

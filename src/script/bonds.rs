@@ -61,6 +61,11 @@ fn event_map(e: &BreakEvent) -> Dynamic {
     Dynamic::from_map(m)
 }
 
+/// True when the script defines `on_bond_break(e)`, a function of one argument.
+pub fn has_break_handler(lib: &AST) -> bool {
+    lib.iter_functions().any(|f| f.name == ON_BOND_BREAK && f.params.len() == 1)
+}
+
 /// The `on_bond_break(e)` calls due after step `step`: one per bond broken in it, in order,
 /// each a function pointer with the event curried. Empty (and cheap) when nothing broke or no
 /// such function of one argument is defined.
@@ -70,7 +75,7 @@ pub fn break_calls(sh: &Shared, lib: &AST, step: u64) -> Vec<(String, FnPtr)> {
     if !matches!(events.last(), Some(e) if e.step == step) {
         return Vec::new();
     }
-    if !lib.iter_functions().any(|f| f.name == ON_BOND_BREAK && f.params.len() == 1) {
+    if !has_break_handler(lib) {
         return Vec::new();
     }
     let first = events.iter().rposition(|e| e.step != step).map_or(0, |k| k + 1);

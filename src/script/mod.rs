@@ -223,10 +223,12 @@ impl Shared {
     }
 
     fn interrupted(&self) -> bool {
-        if INTERRUPT.load(Ordering::Relaxed) {
-            return true;
-        }
-        matches!(self.deadline.get(), Some((t, _)) if Instant::now() >= t)
+        self.interrupt_probe().hit()
+    }
+
+    /// Ctrl-C and the `--max-seconds` deadline, as a check any thread can make.
+    fn interrupt_probe(&self) -> crate::exec::InterruptProbe {
+        crate::exec::InterruptProbe { flag: &INTERRUPT, deadline: self.deadline.get().map(|(t, _)| t) }
     }
 
     fn interrupt_message(&self) -> String {
@@ -821,13 +823,13 @@ impl Host for SessionHost<'_> {
     }
 
     fn interrupt_probe(&self) -> Option<crate::exec::InterruptProbe> {
-        Some(crate::exec::InterruptProbe { flag: &INTERRUPT, deadline: self.sh.deadline.get().map(|(t, _)| t) })
+        Some(self.sh.interrupt_probe())
     }
 
     fn quiet_steps(&self, step: u64) -> u64 {
         let Ok(st) = self.sh.st.try_borrow() else { return 0 };
         // A bond may break in any step, and `on_bond_break` must hear of it in that step.
-        if st.lib.iter_functions().any(|f| f.name == bonds::ON_BOND_BREAK) {
+        if bonds::has_break_handler(&st.lib) {
             return 0;
         }
         st.callbacks.iter().map(|c| crate::exec::quiet_until_multiple(step, c.every)).min().unwrap_or(u64::MAX)
