@@ -342,7 +342,9 @@ fn settled_slot_renders_every_colouring() {
 /// Leaving out hidden balls does not visibly change the picture: in a settled slot 3 balls
 /// thick and in a lattice 8 balls deep, under 1.5 % of the pixels differ by more than 24 of
 /// 255 (blends of anti-aliased rims), under 0.01 % by more than 128 (thick force lines between
-/// two hidden balls poking out at a pinch), and the mean difference is under 1 of 255.
+/// two hidden balls poking out at a pinch), and the mean difference is under 1 of 255. Only
+/// the plot area counts: the caption gives the number of contact lines drawn, which culling
+/// changes by design.
 #[test]
 fn culling_hidden_balls_keeps_the_picture() {
     // A settled slot 3 balls thick (little hidden), and a lattice 8 balls deep (most hidden).
@@ -375,7 +377,7 @@ fn culling_hidden_balls_keeps_the_picture() {
         }
         std::fs::write(gallery_dir().join(format!("cull-{name}.png")), &culled).unwrap();
         std::fs::write(gallery_dir().join(format!("nocull-{name}.png")), &full).unwrap();
-        let diff = common::pixel_differences(&culled, &full);
+        let diff = common::pixel_differences(&culled, &full, &fc.plot);
         let n = diff.len() as f64;
         let over = |t: i32| diff.iter().filter(|&&d| d > t).count() as f64 / n;
         let mean = diff.iter().map(|&d| d as f64).sum::<f64>() / n;

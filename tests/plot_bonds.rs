@@ -225,7 +225,7 @@ fn shaken_block_front_layer() {
     let (culled, fc) = render_balls(&w, &opts, Format::Png).unwrap();
     let (full, ff) = render_balls(&w, &BallsOptions { cull: false, ..opts }, Format::Png).unwrap();
     std::fs::write(gallery("bonded-block-all.png"), &culled).unwrap();
-    let diff = common::pixel_differences(&culled, &full);
+    let diff = common::pixel_differences(&culled, &full, &fc.plot);
     let n = diff.len() as f64;
     let over = |t: i32| diff.iter().filter(|&&d| d > t).count() as f64 / n;
     println!(

@@ -280,15 +280,30 @@ pub fn normal_force<L: ContactLaw>(p: &PairParams, un: Real, r_eff: Real, m_eff:
     ((fn_el - damp_n * vn).max(0.0), kn)
 }
 
-/// Keep the tangential history `h` (N) in the contact plane of the current normal `n` as the
-/// plane rotates, preserving its magnitude.
+/// Keep the tangential history `h` (N) in the contact plane of the current (unit) normal `n`
+/// as the plane rotates, preserving its magnitude: h ← s (h − n (n·h)), s = |h| / |h − n (n·h)|.
 #[inline(always)]
 pub fn rotate_history(h: &mut Vec3, n: &Vec3) {
     let h_mag2 = h.norm_squared();
     if h_mag2 > 0.0 {
-        let ht = *h - n * n.dot(h);
-        let ht2 = ht.norm_squared();
-        *h = if ht2 > 0.0 { ht * (h_mag2 / ht2).sqrt() } else { Vec3::zeros() };
+        let c = n.dot(h);
+        let ht = *h - n * c;
+        // s = (1 − x)^(−1/2) with x = c² / |h|², the squared sine of the angle the plane turned
+        // through since the last step, which is tiny. For x < 1e-4 the series to x³ is exact to
+        // round-off (the next term, 35/128 x⁴, is below 3e-17), and 1/|h|² needs only the stored
+        // history, so it is ready early: this skips a division and a root that would wait on
+        // the normal, the longest dependent chain of a contact.
+        let x = c * c * (1.0 / h_mag2);
+        *h = if x < 1e-4 {
+            ht * (1.0 + x * (0.5 + x * (0.375 + x * 0.3125)))
+        } else {
+            let ht2 = ht.norm_squared();
+            if ht2 > 0.0 {
+                ht * (h_mag2 / ht2).sqrt()
+            } else {
+                Vec3::zeros()
+            }
+        };
     }
 }
 
@@ -424,5 +439,34 @@ mod tests {
         // Small damping: linear e ≈ exp(−πβ) (the tension cut matters little).
         let b = 0.01;
         assert!((restitution_linear(b) - (-std::f64::consts::PI * b).exp()).abs() < 1e-3);
+    }
+
+    /// A history in the old contact plane, after the normal turns by θ: it must lie in the new
+    /// plane with its old magnitude, to round-off, on both sides of the series' range
+    /// (x = sin²θ' = 1e-4 at θ' ≈ 0.01 rad, θ' the history's angle out of the new plane).
+    #[test]
+    fn rotated_history_keeps_magnitude_and_plane() {
+        let n_old = Vec3::new(0.0, 0.0, 1.0);
+        for theta in [1e-9, 1e-6, 1e-3, 0.0099, 0.0101, 0.1, 0.7, 1.4_f64] {
+            for phi in [0.0, 0.4, 1.3_f64] {
+                // The normal turns about the y axis; the history points at angle φ in the old plane.
+                let n = Vec3::new(theta.sin(), 0.0, theta.cos());
+                let h0 = Vec3::new(phi.cos(), phi.sin(), 0.0) * 2.5;
+                assert_eq!(h0.dot(&n_old), 0.0);
+                let mut h = h0;
+                rotate_history(&mut h, &n);
+                let rel = (h.norm() - h0.norm()).abs() / h0.norm();
+                assert!(rel < 4e-16, "θ {theta} φ {phi}: |h| off by {rel:e}");
+                let off_plane = h.dot(&n).abs() / h0.norm();
+                assert!(off_plane < 4e-16, "θ {theta} φ {phi}: h·n/|h| = {off_plane:e}");
+            }
+        }
+        // No history stays none; a history along the new normal has no part in its plane.
+        let mut h = Vec3::zeros();
+        rotate_history(&mut h, &n_old);
+        assert_eq!(h, Vec3::zeros());
+        let mut h = n_old * 3.0;
+        rotate_history(&mut h, &n_old);
+        assert_eq!(h, Vec3::zeros());
     }
 }
