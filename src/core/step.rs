@@ -547,10 +547,13 @@ pub fn force_pass<L: ContactLaw>(
         (0..nchunks).map(|_| None).collect()
     };
     // Pass A of chunk c: its own part of its balls' sums, left in `scratch`.
+    // `own`: where the chunk's own part goes (force, moment; stiffness with the automatic
+    // timestep); `None`: the scratch's sums.
     let pass_a = |c: usize,
                   next: &mut [Vec3],
                   mut bond_c: Option<BondChunk>,
                   scratch: &mut ChunkScratch,
+                  own: Option<(&mut [Vec3], &mut [Vec3], Option<&mut [(Real, Real)]>)>,
                   sink: &mut Sink|
      -> PassSums {
         let mut sums = PassSums::new(nwalls);
@@ -560,8 +563,33 @@ pub fn force_pass<L: ContactLaw>(
         let chunk = &chunks[c];
         let base = c * CHUNK;
         let end = (base + CHUNK).min(n);
-        scratch.zero_sums(end - base);
-        for (l, f) in scratch.force.iter_mut().enumerate() {
+        scratch.select::<L>(ctx, chunk, base, next, bond_c.is_some());
+        let ChunkScratch { owner, live, force, torque, stiff } = scratch;
+        let (own_f, own_t, own_k): (&mut [Vec3], &mut [Vec3], &mut [(Real, Real)]) = match own {
+            Some((f, t, k)) => {
+                t.fill(Vec3::zeros());
+                let k = match k {
+                    Some(k) => k,
+                    // Never read without the automatic timestep; the loop only needs the length.
+                    None => {
+                        stiff.resize(end - base, (0.0, 0.0));
+                        &mut stiff[..]
+                    }
+                };
+                k.fill((0.0, 0.0));
+                (f, t, k)
+            }
+            None => {
+                for v in [&mut *force, &mut *torque] {
+                    v.clear();
+                    v.resize(end - base, Vec3::zeros());
+                }
+                stiff.clear();
+                stiff.resize(end - base, (0.0, 0.0));
+                (&mut force[..], &mut torque[..], &mut stiff[..])
+            }
+        };
+        for (l, f) in own_f.iter_mut().enumerate() {
             let i = base + l;
             *f = ctx.gravity * ctx.mass_at(i);
             if let Some(applied) = ctx.applied.get(i) {
@@ -571,8 +599,6 @@ pub fn force_pass<L: ContactLaw>(
                 *f += fl[i];
             }
         }
-        scratch.select::<L>(ctx, chunk, base, next, bond_c.is_some());
-        let ChunkScratch { owner, live, force: own_f, torque: own_t, stiff: own_k } = scratch;
         let balls = end - base;
         assert!(
             own_f.len() == balls && own_t.len() == balls && own_k.len() == balls && owner.len() > chunk.other.len()
@@ -731,7 +757,7 @@ pub fn force_pass<L: ContactLaw>(
         let (mut sums_a, mut sums_b) = (Vec::with_capacity(nchunks), Vec::with_capacity(nchunks));
         for (c, (next, bond_c)) in nb.hist_next.iter_mut().zip(bond_chunks).enumerate() {
             let sink = &mut Sink::Direct { force, torque, stiff: stiff_all.as_deref_mut() };
-            sums_a.push(pass_a(c, next, bond_c, &mut scratch, sink));
+            sums_a.push(pass_a(c, next, bond_c, &mut scratch, None, sink));
             let range = c * CHUNK..((c + 1) * CHUNK).min(n);
             let (fc, tc) = (&mut force[range.clone()], &mut torque[range.clone()]);
             for l in 0..fc.len() {
@@ -764,12 +790,8 @@ pub fn force_pass<L: ContactLaw>(
             .map(|(c, (((((fc, tc), next), stiff_c), bond_c), outgoing))| {
                 let mut scratch = SCRATCH.take();
                 outgoing.clear();
-                let sums = pass_a(c, next, bond_c, &mut scratch, &mut Sink::Record(outgoing, want_dt));
-                fc.copy_from_slice(&scratch.force);
-                tc.copy_from_slice(&scratch.torque);
-                if let Some(kc) = stiff_c {
-                    kc.copy_from_slice(&scratch.stiff);
-                }
+                let own = Some((fc, tc, stiff_c));
+                let sums = pass_a(c, next, bond_c, &mut scratch, own, &mut Sink::Record(outgoing, want_dt));
                 SCRATCH.set(scratch);
                 sums
             })
@@ -878,30 +900,36 @@ pub fn integrate(
         .map(|(c, ((pc, vc), wc))| {
             let mut out = IntegrateSums::default();
             let mut max_speed2: Real = 0.0;
-            for l in 0..pc.len() {
-                let i = c * CHUNK + l;
-                let fx = fixity[i];
-                let m = mass[i];
-                let r = radius[i];
+            let range = c * CHUNK..c * CHUNK + pc.len();
+            let ball = pc
+                .iter_mut()
+                .zip(vc.iter_mut())
+                .zip(wc.iter_mut())
+                .zip(&force[range.clone()])
+                .zip(&torque[range.clone()])
+                .zip(&mass[range.clone()])
+                .zip(&radius[range.clone()])
+                .zip(&fixity[range]);
+            for (l, (((((((p, v), w), f), t), &m), &r), &fx)) in ball.enumerate() {
                 let dt_m = kick / m;
                 let dt_i = kick / (0.4 * m * r * r);
                 if fx == 0 {
-                    vc[l] += force[i] * dt_m;
-                    wc[l] += torque[i] * dt_i;
+                    *v += f * dt_m;
+                    *w += t * dt_i;
                 } else {
                     for k in 0..3 {
                         if fx & (fix::VX << k) == 0 {
-                            vc[l][k] += force[i][k] * dt_m;
+                            v[k] += f[k] * dt_m;
                         }
                         if fx & (fix::WX << k) == 0 {
-                            wc[l][k] += torque[i][k] * dt_i;
+                            w[k] += t[k] * dt_i;
                         }
                     }
                 }
-                pc[l] += vc[l] * dt;
+                *p += *v * dt;
                 for &k in &bounded {
                     let (lo, hi) = (domain.lo[k], domain.hi[k]);
-                    let x = pc[l][k];
+                    let x = p[k];
                     if x >= lo && x < hi {
                         continue;
                     }
@@ -913,9 +941,10 @@ pub fn integrate(
                             if y >= hi {
                                 y = lo;
                             }
-                            pc[l][k] = y;
+                            p[k] = y;
                         }
                         Condition::Destroy => {
+                            let i = c * CHUNK + l;
                             if x < lo {
                                 out.destroyed.push((i, 2 * k));
                             } else if x > hi {
@@ -923,12 +952,15 @@ pub fn integrate(
                             }
                         }
                         Condition::Stop => {
-                            pc[l][k] = x.clamp(lo, hi);
-                            vc[l][k] = 0.0;
+                            p[k] = x.clamp(lo, hi);
+                            v[k] = 0.0;
                         }
                     }
                 }
-                max_speed2 = max_speed2.max(vc[l].norm_squared());
+                let speed2 = v.norm_squared();
+                if speed2 > max_speed2 {
+                    max_speed2 = speed2;
+                }
             }
             out.max_speed = max_speed2.sqrt();
             out
