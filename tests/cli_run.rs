@@ -253,3 +253,24 @@ fn a_repl_journal_replays() {
     assert!(journal.contains("define\nk\nend\n; => 5\n"), "{journal}");
     assert!(journal.contains("; error: ") && journal.contains("; ball create position (0,0,0) radius -1\n"), "{journal}");
 }
+
+/// Output into a pipe whose reader has gone (`ballast help | head -1`) ends the program quietly,
+/// without a panic message.
+#[cfg(unix)]
+#[test]
+fn closed_pipe_ends_quietly() {
+    use std::process::Stdio;
+    for _ in 0..3 {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_ballast"))
+            .arg("help")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close the reading end before (most likely) the first line is written.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!stderr.contains("panicked"), "stderr: {stderr}");
+    }
+}

@@ -546,9 +546,8 @@ pub fn force_pass<L: ContactLaw>(
     } else {
         (0..nchunks).map(|_| None).collect()
     };
-    // Pass A of chunk c: its own part of its balls' sums, left in `scratch`.
-    // `own`: where the chunk's own part goes (force, moment; stiffness with the automatic
-    // timestep); `None`: the scratch's sums.
+    // Pass A of chunk c: its own part of its balls' sums, left in `own` (force, moment, and
+    // stiffness with the automatic timestep) or, where `None`, in the scratch's sums.
     let pass_a = |c: usize,
                   next: &mut [Vec3],
                   mut bond_c: Option<BondChunk>,
@@ -564,30 +563,22 @@ pub fn force_pass<L: ContactLaw>(
         let base = c * CHUNK;
         let end = (base + CHUNK).min(n);
         scratch.select::<L>(ctx, chunk, base, next, bond_c.is_some());
+        match &own {
+            None => scratch.zero_sums(end - base),
+            // Without the automatic timestep the scratch's stiffnesses stand in for `own`'s:
+            // never read then, the loop only needs their length.
+            Some((_, _, None)) => scratch.stiff.resize(end - base, (0.0, 0.0)),
+            Some(_) => {}
+        }
         let ChunkScratch { owner, live, force, torque, stiff } = scratch;
         let (own_f, own_t, own_k): (&mut [Vec3], &mut [Vec3], &mut [(Real, Real)]) = match own {
             Some((f, t, k)) => {
                 t.fill(Vec3::zeros());
-                let k = match k {
-                    Some(k) => k,
-                    // Never read without the automatic timestep; the loop only needs the length.
-                    None => {
-                        stiff.resize(end - base, (0.0, 0.0));
-                        &mut stiff[..]
-                    }
-                };
+                let k = k.unwrap_or(&mut stiff[..]);
                 k.fill((0.0, 0.0));
                 (f, t, k)
             }
-            None => {
-                for v in [&mut *force, &mut *torque] {
-                    v.clear();
-                    v.resize(end - base, Vec3::zeros());
-                }
-                stiff.clear();
-                stiff.resize(end - base, (0.0, 0.0));
-                (&mut force[..], &mut torque[..], &mut stiff[..])
-            }
+            None => (&mut force[..], &mut torque[..], &mut stiff[..]),
         };
         for (l, f) in own_f.iter_mut().enumerate() {
             let i = base + l;
