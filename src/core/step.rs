@@ -563,19 +563,25 @@ pub fn force_pass<L: ContactLaw>(
         let base = c * CHUNK;
         let end = (base + CHUNK).min(n);
         scratch.select::<L>(ctx, chunk, base, next, bond_c.is_some());
-        match &own {
-            None => scratch.zero_sums(end - base),
-            // Without the automatic timestep the scratch's stiffnesses stand in for `own`'s:
-            // never read then, the loop only needs their length.
-            Some((_, _, None)) => scratch.stiff.resize(end - base, (0.0, 0.0)),
-            Some(_) => {}
+        if own.is_none() {
+            scratch.zero_sums(end - base);
         }
         let ChunkScratch { owner, live, force, torque, stiff } = scratch;
         let (own_f, own_t, own_k): (&mut [Vec3], &mut [Vec3], &mut [(Real, Real)]) = match own {
             Some((f, t, k)) => {
                 t.fill(Vec3::zeros());
-                let k = k.unwrap_or(&mut stiff[..]);
-                k.fill((0.0, 0.0));
+                let k = match k {
+                    Some(k) => {
+                        k.fill((0.0, 0.0));
+                        k
+                    }
+                    // Without the automatic timestep the scratch's stiffnesses stand in: never
+                    // read then, the loop only needs their length.
+                    None => {
+                        stiff.resize(end - base, (0.0, 0.0));
+                        &mut stiff[..]
+                    }
+                };
                 (f, t, k)
             }
             None => (&mut force[..], &mut torque[..], &mut stiff[..]),
