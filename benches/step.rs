@@ -7,7 +7,10 @@
 use std::time::Instant;
 
 fn main() {
-    let n: usize = std::env::var("BALLAST_BENCH_N").ok().and_then(|s| s.parse().ok()).unwrap_or(4000);
+    let n: usize = std::env::var("BALLAST_BENCH_N")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(4000);
     for threads in [1, 2] {
         let mut w = ballast::bench::settle_world(n, 1);
         w.set_threads(threads).expect("thread pool");

@@ -33,7 +33,17 @@ pub struct SettleOptions {
 
 impl Default for SettleOptions {
     fn default() -> Self {
-        SettleOptions { n: 10_000, settle_steps: 100_000, steps: 2_000, threads: vec![1], seed: 1, lammps_data: None, bed: None, skin: None, tile: 1 }
+        SettleOptions {
+            n: 10_000,
+            settle_steps: 100_000,
+            steps: 2_000,
+            threads: vec![1],
+            seed: 1,
+            lammps_data: None,
+            bed: None,
+            skin: None,
+            tile: 1,
+        }
     }
 }
 
@@ -58,8 +68,15 @@ pub fn settle_world(n: usize, seed: u64) -> World {
     let l = box_side(n);
     w.balls.reserve_exact(n);
     let beta = damping_ratio_for_restitution(LawKind::Linear, 0.5).expect("valid e");
-    let mat = Material { kn: KN, ks: 2.0 / 7.0 * KN, friction: 0.5, damp_normal: beta, ..Material::default() };
-    w.set_contact_model(LawKind::Linear, mat, None).expect("valid material");
+    let mat = Material {
+        kn: KN,
+        ks: 2.0 / 7.0 * KN,
+        friction: 0.5,
+        damp_normal: beta,
+        ..Material::default()
+    };
+    w.set_contact_model(LawKind::Linear, mat, None)
+        .expect("valid material");
     w.set_gravity(vec3(0.0, 0.0, -9.81)).expect("finite");
     w.set_timestep(Timestep::Fixed(DT)).expect("positive");
     for (name, p, nrm) in [
@@ -69,7 +86,8 @@ pub fn settle_world(n: usize, seed: u64) -> World {
         ("ymax", vec3(0.0, l, 0.0), vec3(0.0, -1.0, 0.0)),
         ("floor", vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0)),
     ] {
-        w.add_wall(Wall::new(name, WallShape::Plane, p, nrm)).expect("unique wall");
+        w.add_wall(Wall::new(name, WallShape::Plane, p, nrm))
+            .expect("unique wall");
     }
     let a = 1.1 * D;
     let per_row = ((l - D) / a).floor() as usize + 1;
@@ -84,9 +102,15 @@ pub fn settle_world(n: usize, seed: u64) -> World {
                 let x = 0.5 * D + 0.05 * D + kx as Real * a + j(&mut w.rng);
                 let y = 0.5 * D + 0.05 * D + ky as Real * a + j(&mut w.rng);
                 let z = 0.5 * D + 0.05 * D + kz as Real * a + j(&mut w.rng);
-                let id = w.add_ball(vec3(x, y, z), 0.5 * D, RHO, 0).expect("valid ball");
+                let id = w
+                    .add_ball(vec3(x, y, z), 0.5 * D, RHO, 0)
+                    .expect("valid ball");
                 let i = w.balls.index(id).expect("just added");
-                let v = vec3(w.rng.range(-1.0, 1.0), w.rng.range(-1.0, 1.0), w.rng.range(-1.0, 1.0)) * 0.01;
+                let v = vec3(
+                    w.rng.range(-1.0, 1.0),
+                    w.rng.range(-1.0, 1.0),
+                    w.rng.range(-1.0, 1.0),
+                ) * 0.01;
                 w.balls.vel[i] = v;
                 placed += 1;
             }
@@ -102,17 +126,38 @@ pub fn write_lammps_data(w: &World, path: &str) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(f, "ballast settled bed, {} spheres\n", w.balls.len())?;
     writeln!(f, "{} atoms\n1 atom types\n", w.balls.len())?;
-    writeln!(f, "0 {l:.17e} xlo xhi\n0 {l:.17e} ylo yhi\n0 {zmax:.17e} zlo zhi\n")?;
+    writeln!(
+        f,
+        "0 {l:.17e} xlo xhi\n0 {l:.17e} ylo yhi\n0 {zmax:.17e} zlo zhi\n"
+    )?;
     writeln!(f, "Atoms # sphere\n")?;
     for i in 0..w.balls.len() {
         let p = w.balls.pos[i];
         let d = 2.0 * w.balls.radius[i];
-        writeln!(f, "{} 1 {d:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, w.balls.density(i), p.x, p.y, p.z)?;
+        writeln!(
+            f,
+            "{} 1 {d:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+            i + 1,
+            w.balls.density(i),
+            p.x,
+            p.y,
+            p.z
+        )?;
     }
     writeln!(f, "\nVelocities\n")?;
     for i in 0..w.balls.len() {
         let (v, s) = (w.balls.vel[i], w.balls.spin[i]);
-        writeln!(f, "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, v.x, v.y, v.z, s.x, s.y, s.z)?;
+        writeln!(
+            f,
+            "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+            i + 1,
+            v.x,
+            v.y,
+            v.z,
+            s.x,
+            s.y,
+            s.z
+        )?;
     }
     Ok(())
 }
@@ -141,9 +186,15 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
             return Err(format!("{path}:{}: expected numbers", ln + 1));
         };
         match section {
-            "atoms" if nums.len() >= 7 => atoms.push((nums[0] as usize, [nums[2], nums[3], nums[4], nums[5], nums[6]])),
+            "atoms" if nums.len() >= 7 => atoms.push((
+                nums[0] as usize,
+                [nums[2], nums[3], nums[4], nums[5], nums[6]],
+            )),
             "vel" if nums.len() >= 7 => {
-                vels.insert(nums[0] as usize, [nums[1], nums[2], nums[3], nums[4], nums[5], nums[6]]);
+                vels.insert(
+                    nums[0] as usize,
+                    [nums[1], nums[2], nums[3], nums[4], nums[5], nums[6]],
+                );
             }
             "" => {}
             _ => return Err(format!("{path}:{}: short line", ln + 1)),
@@ -154,7 +205,9 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
     let mut w = settle_world(0, 1);
     w.balls.reserve_exact(atoms.len());
     for (id, [d, rho, x, y, z]) in &atoms {
-        let bid = w.add_ball(vec3(*x, *y, *z), 0.5 * d, *rho, 0).map_err(|e| e.to_string())?;
+        let bid = w
+            .add_ball(vec3(*x, *y, *z), 0.5 * d, *rho, 0)
+            .map_err(|e| e.to_string())?;
         let i = w.balls.index(bid).expect("just added");
         if let Some(v) = vels.get(id) {
             w.balls.vel[i] = vec3(v[0], v[1], v[2]);
@@ -165,7 +218,11 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
     let l = box_side(atoms.len());
     for name in ["xmax", "ymax"] {
         let k = w.wall_index(name).expect("settle walls");
-        w.walls[k].point = if name == "xmax" { vec3(l, 0.0, 0.0) } else { vec3(0.0, l, 0.0) };
+        w.walls[k].point = if name == "xmax" {
+            vec3(l, 0.0, 0.0)
+        } else {
+            vec3(0.0, l, 0.0)
+        };
     }
     Ok(w)
 }
@@ -182,7 +239,12 @@ pub fn tile_bed(w: &mut World, k: usize) -> Result<(), crate::core::CoreError> {
             }
             let shift = vec3(tx as Real * l0, ty as Real * l0, 0.0);
             for i in 0..n0 {
-                let id = w.add_ball(w.balls.pos[i] + shift, w.balls.radius[i], w.balls.density(i), 0)?;
+                let id = w.add_ball(
+                    w.balls.pos[i] + shift,
+                    w.balls.radius[i],
+                    w.balls.density(i),
+                    0,
+                )?;
                 let j = w.balls.index(id).expect("just added");
                 w.balls.vel[j] = w.balls.vel[i];
                 w.balls.spin[j] = w.balls.spin[i];
@@ -224,7 +286,11 @@ pub fn time_steps(w: &mut World, steps: u64) -> Result<Timing, crate::core::Core
         threads: w.threads(),
         seconds,
         rate: (w.balls.len() as f64 * steps as f64) / seconds,
-        stages: [after[0] - before[0], after[1] - before[1], after[2] - before[2]],
+        stages: [
+            after[0] - before[0],
+            after[1] - before[1],
+            after[2] - before[2],
+        ],
         rebuilds: w.neighbors.rebuilds - rebuilds,
     })
 }
@@ -243,11 +309,23 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     // Peak memory of the model's own run: reading a bed's text is not the model.
     crate::memory::reset_peak();
     let n = w.balls.len();
-    println!("settle-{n}: box {:.4} m square, d = {D} m, kn = {KN} N/m, dt = {DT} s", box_side(n));
+    println!(
+        "settle-{n}: box {:.4} m square, d = {D} m, kn = {KN} N/m, dt = {DT} s",
+        box_side(n)
+    );
     w.set_threads(opts.threads[0]).map_err(|e| e.to_string())?;
-    let settle_steps = if opts.bed.is_some() { 0 } else { opts.settle_steps };
+    let settle_steps = if opts.bed.is_some() {
+        0
+    } else {
+        opts.settle_steps
+    };
     let t = time_steps(&mut w, settle_steps.max(1)).map_err(|e| e.to_string())?;
-    let zmax = w.balls.pos.iter().map(|p| p.z + 0.5 * D).fold(0.0, Real::max);
+    let zmax = w
+        .balls
+        .pos
+        .iter()
+        .map(|p| p.z + 0.5 * D)
+        .fold(0.0, Real::max);
     println!(
         "settling: {} steps in {:.2} s ({:.3e} particle-steps/s, {} threads, {} rebuilds); \
          bed top {:.1} d, unbalanced ratio {:.2e}, contacts/ball {:.2}",
@@ -263,7 +341,11 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     if opts.tile > 1 {
         tile_bed(&mut w, opts.tile).map_err(|e| e.to_string())?;
         let n = w.balls.len();
-        println!("tiled {k} x {k}: {n} spheres, box {:.4} m square", box_side(n), k = opts.tile);
+        println!(
+            "tiled {k} x {k}: {n} spheres, box {:.4} m square",
+            box_side(n),
+            k = opts.tile
+        );
     }
     let n = w.balls.len();
     if opts.tile > 1 {
@@ -301,7 +383,11 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
         peak as f64 / 1e6
     );
     if let Some(hwm) = vm_hwm() {
-        println!("memory: peak resident set {:.0} B/particle ({:.1} MB, includes the binary)", hwm as f64 / n as f64, hwm as f64 / 1e6);
+        println!(
+            "memory: peak resident set {:.0} B/particle ({:.1} MB, includes the binary)",
+            hwm as f64 / n as f64,
+            hwm as f64 / 1e6
+        );
     }
     Ok(())
 }
@@ -316,8 +402,14 @@ pub fn vm_hwm() -> Option<usize> {
 
 /// A `--threads` list such as `1,2`: thread counts, each at least 1.
 pub fn parse_thread_list(s: &str) -> Result<Vec<usize>, String> {
-    let threads: Vec<usize> =
-        s.split(',').map(|t| t.trim().parse::<usize>().map_err(|e| format!("--threads: {e}"))).collect::<Result<_, _>>()?;
+    let threads: Vec<usize> = s
+        .split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<usize>()
+                .map_err(|e| format!("--threads: {e}"))
+        })
+        .collect::<Result<_, _>>()?;
     if threads.is_empty() || threads.contains(&0) {
         return Err("--threads: give counts >= 1, e.g. 1,2".into());
     }
@@ -330,7 +422,11 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
     let mut settle_given = false;
     let mut it = args.iter();
     while let Some(a) = it.next() {
-        let mut val = |name: &str| it.next().cloned().ok_or_else(|| format!("{name} needs a value"));
+        let mut val = |name: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| format!("{name} needs a value"))
+        };
         match a.as_str() {
             "--n" => o.n = val("--n")?.parse().map_err(|e| format!("--n: {e}"))?,
             "--steps" => o.steps = val("--steps")?.parse().map_err(|e| format!("--steps: {e}"))?,

@@ -36,7 +36,16 @@ pub struct FluidBenchOptions {
 
 impl Default for FluidBenchOptions {
     fn default() -> Self {
-        FluidBenchOptions { n: 100_000, steps: 100, threads: vec![1], cells: 20, interval: 10, bed: None, tile: 1, warmup: 200 }
+        FluidBenchOptions {
+            n: 100_000,
+            steps: 100,
+            threads: vec![1],
+            cells: 20,
+            interval: 10,
+            bed: None,
+            tile: 1,
+            warmup: 200,
+        }
     }
 }
 
@@ -45,7 +54,11 @@ pub fn parse_fluid_args(args: &[String]) -> Result<FluidBenchOptions, String> {
     let mut o = FluidBenchOptions::default();
     let mut it = args.iter();
     while let Some(a) = it.next() {
-        let mut val = |name: &str| it.next().cloned().ok_or_else(|| format!("{name} needs a value"));
+        let mut val = |name: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| format!("{name} needs a value"))
+        };
         match a.as_str() {
             "--n" => o.n = val("--n")?.parse().map_err(|e| format!("--n: {e}"))?,
             "--steps" => o.steps = val("--steps")?.parse().map_err(|e| format!("--steps: {e}"))?,
@@ -83,21 +96,33 @@ fn lattice_pack(n: usize) -> World {
                 if placed == n {
                     break 'fill;
                 }
-                let p = vec3(0.5 * D + kx as Real * a, 0.5 * D + ky as Real * a, 0.4995 * D + kz as Real * a);
-                w.add_ball(p, 0.5 * D, crate::bench::RHO, 0).expect("valid ball");
+                let p = vec3(
+                    0.5 * D + kx as Real * a,
+                    0.5 * D + ky as Real * a,
+                    0.4995 * D + kz as Real * a,
+                );
+                w.add_ball(p, 0.5 * D, crate::bench::RHO, 0)
+                    .expect("valid ball");
                 placed += 1;
             }
         }
     }
     for name in ["xmax", "ymax"] {
         let k = w.wall_index(name).expect("settle walls");
-        w.walls[k].point = if name == "xmax" { vec3(l, 0.0, 0.0) } else { vec3(0.0, l, 0.0) };
+        w.walls[k].point = if name == "xmax" {
+            vec3(l, 0.0, 0.0)
+        } else {
+            vec3(0.0, l, 0.0)
+        };
     }
     // The overlaps would push a free lattice apart (it loses most of its contacts within a few
     // hundred steps and the fluid sees grains flying at ~1 m/s): the balls are held (velocity
     // and spin fixed, forces still computed), so every mode steps the same packed bed.
     w.set_gravity(Vec3::zeros()).expect("finite");
-    w.balls.fixity.iter_mut().for_each(|f| *f = crate::core::balls::fix::VEL | crate::core::balls::fix::SPIN);
+    w.balls
+        .fixity
+        .iter_mut()
+        .for_each(|f| *f = crate::core::balls::fix::VEL | crate::core::balls::fix::SPIN);
     w
 }
 
@@ -137,7 +162,11 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
     w.set_threads(opts.threads[0]).map_err(|e| e.to_string())?;
     time_steps(&mut w, opts.warmup.max(1)).map_err(|e| e.to_string())?;
     let (lo, hi) = bounds(&w);
-    let dmax = w.balls.radius.iter().fold(0.0, |a: Real, &r| a.max(2.0 * r));
+    let dmax = w
+        .balls
+        .radius
+        .iter()
+        .fold(0.0, |a: Real, &r| a.max(2.0 * r));
     println!(
         "fluid bench: {n} spheres, pack {:.4} x {:.4} x {:.4} m, {} contacts/ball, {} steps per mode{}",
         hi.x - lo.x,
@@ -164,7 +193,11 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         // not pay per step; it is reported apart.
         let mut timed = |w: &mut World, name: String| -> Result<f64, String> {
             time_steps(w, opts.interval).map_err(|e| e.to_string())?;
-            let fluid_state = |w: &World| w.fluid.as_ref().map_or((0.0, 0), |f| (f.seconds, f.updates));
+            let fluid_state = |w: &World| {
+                w.fluid
+                    .as_ref()
+                    .map_or((0.0, 0), |f| (f.seconds, f.updates))
+            };
             let (fs0, up0) = fluid_state(w);
             let t = time_steps(w, opts.steps).map_err(|e| e.to_string())?;
             let (fs, updates) = fluid_state(w);
@@ -185,11 +218,28 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         let mut g = GradientSettings::new(vec3(1.0e3, 0.0, 0.0));
         g.region = region;
         w.fluid_gradient(g.clone()).map_err(|e| e.to_string())?;
-        let gcells = w.fluid.as_ref().and_then(|f| f.grid.as_ref()).map(|g| g.n).unwrap_or([0; 3]);
-        timed(&mut w, format!("fluid gradient porosity local ({}x{}x{} cells, every step)", gcells[0], gcells[1], gcells[2]))?;
+        let gcells = w
+            .fluid
+            .as_ref()
+            .and_then(|f| f.grid.as_ref())
+            .map(|g| g.n)
+            .unwrap_or([0; 3]);
+        timed(
+            &mut w,
+            format!(
+                "fluid gradient porosity local ({}x{}x{} cells, every step)",
+                gcells[0], gcells[1], gcells[2]
+            ),
+        )?;
         g.interval = 10;
         w.fluid_gradient(g).map_err(|e| e.to_string())?;
-        timed(&mut w, format!("fluid gradient porosity local ({}x{}x{} cells, interval 10)", gcells[0], gcells[1], gcells[2]))?;
+        timed(
+            &mut w,
+            format!(
+                "fluid gradient porosity local ({}x{}x{} cells, interval 10)",
+                gcells[0], gcells[1], gcells[2]
+            ),
+        )?;
         let mut s = GridSettings::new(cells, 1.002e-3, 998.2);
         s.region = region;
         s.interval = opts.interval;
@@ -197,13 +247,30 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         s.outlet = Some((Face::XHigh, 0.0));
         w.fluid_grid(s).map_err(|e| e.to_string())?;
         let fluid_bytes = w.fluid.as_ref().map_or(0, |f| f.heap_bytes());
-        let grid_first_ms = timed(&mut w, format!("fluid grid {}x{}x{} interval {}", cells[0], cells[1], cells[2], opts.interval))?;
-        let report = w.fluid.as_ref().map(|f| f.report.clone()).unwrap_or_default();
+        let grid_first_ms = timed(
+            &mut w,
+            format!(
+                "fluid grid {}x{}x{} interval {}",
+                cells[0], cells[1], cells[2], opts.interval
+            ),
+        )?;
+        let report = w
+            .fluid
+            .as_ref()
+            .map(|f| f.report.clone())
+            .unwrap_or_default();
         w.fluid_off();
         timed(&mut w, "no fluid (again)".into())?;
         let base = 0.5 * (rows[0].ms_per_step + rows[rows.len() - 1].ms_per_step);
-        println!("threads={threads}: plain step {base:.3} ms (before {:.3}, after {:.3})", rows[0].ms_per_step, rows[rows.len() - 1].ms_per_step);
-        println!("  {:<58} {:>10} {:>10} {:>12} {:>10} {:>8}", "mode", "ms/step", "extra %", "fluid ms/st", "fluid %", "updates");
+        println!(
+            "threads={threads}: plain step {base:.3} ms (before {:.3}, after {:.3})",
+            rows[0].ms_per_step,
+            rows[rows.len() - 1].ms_per_step
+        );
+        println!(
+            "  {:<58} {:>10} {:>10} {:>12} {:>10} {:>8}",
+            "mode", "ms/step", "extra %", "fluid ms/st", "fluid %", "updates"
+        );
         for r in &rows[1..rows.len() - 1] {
             println!(
                 "  {:<58} {:>10.3} {:>9.1}% {:>12.3} {:>9.1}% {:>8}",

@@ -5,7 +5,9 @@
 
 use crate::core::generate::{ExpandSpec, GenerateSpec, RadiusLaw};
 use crate::core::measure::Region;
-use crate::core::{vec3, Condition, LawKind, Material, Real, ServoTarget, SolveCriteria, Wall, WallShape, World};
+use crate::core::{
+    vec3, Condition, LawKind, Material, Real, ServoTarget, SolveCriteria, Wall, WallShape, World,
+};
 use std::time::Instant;
 
 /// Options of `ballast bench pack`.
@@ -27,7 +29,14 @@ pub struct PackOptions {
 
 impl Default for PackOptions {
     fn default() -> Self {
-        PackOptions { n: 100_000, porosity: 0.38, stress: 940.0 * 6894.757, threads: 0, seed: 1, servo_cycles: 200_000 }
+        PackOptions {
+            n: 100_000,
+            porosity: 0.38,
+            stress: 940.0 * 6894.757,
+            threads: 0,
+            seed: 1,
+            servo_cycles: 200_000,
+        }
     }
 }
 
@@ -36,7 +45,11 @@ pub fn parse_pack_args(args: &[String]) -> Result<PackOptions, String> {
     let mut o = PackOptions::default();
     let mut it = args.iter();
     while let Some(a) = it.next() {
-        let mut val = |name: &str| it.next().cloned().ok_or_else(|| format!("{name} needs a value"));
+        let mut val = |name: &str| {
+            it.next()
+                .cloned()
+                .ok_or_else(|| format!("{name} needs a value"))
+        };
         match a.as_str() {
             "--n" => o.n = val("--n")?.parse().map_err(|e| format!("--n: {e}"))?,
             "--porosity" => o.porosity = val("--porosity")?.parse().map_err(|e| format!("--porosity: {e}"))?,
@@ -49,8 +62,14 @@ pub fn parse_pack_args(args: &[String]) -> Result<PackOptions, String> {
             }
         }
     }
-    if o.n == 0 || !(o.porosity > 0.0 && o.porosity < 1.0) || !(o.stress >= 0.0) || o.servo_cycles == 0 {
-        return Err("--n and --servo-cycles must be >= 1, --porosity in (0, 1), --stress >= 0".into());
+    if o.n == 0
+        || !(o.porosity > 0.0 && o.porosity < 1.0)
+        || !(o.stress >= 0.0)
+        || o.servo_cycles == 0
+    {
+        return Err(
+            "--n and --servo-cycles must be >= 1, --porosity in (0, 1), --stress >= 0".into(),
+        );
     }
     Ok(o)
 }
@@ -89,14 +108,36 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
     let mut w = World::new();
     w.set_threads(o.threads).map_err(|e| e.to_string())?;
     w.set_seed(o.seed);
-    w.set_domain(vec3(0.0, 0.0, -2.0 * r), vec3(l, l, h + 2.0 * r), [Condition::Periodic, Condition::Periodic, Condition::Stop])
-        .map_err(|e| e.to_string())?;
-    w.add_wall(Wall::new("bottom", WallShape::Plane, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0))).map_err(|e| e.to_string())?;
-    w.add_wall(Wall::new("top", WallShape::Plane, vec3(0.0, 0.0, h), vec3(0.0, 0.0, -1.0))).map_err(|e| e.to_string())?;
+    w.set_domain(
+        vec3(0.0, 0.0, -2.0 * r),
+        vec3(l, l, h + 2.0 * r),
+        [Condition::Periodic, Condition::Periodic, Condition::Stop],
+    )
+    .map_err(|e| e.to_string())?;
+    w.add_wall(Wall::new(
+        "bottom",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.0, 0.0, 1.0),
+    ))
+    .map_err(|e| e.to_string())?;
+    w.add_wall(Wall::new(
+        "top",
+        WallShape::Plane,
+        vec3(0.0, 0.0, h),
+        vec3(0.0, 0.0, -1.0),
+    ))
+    .map_err(|e| e.to_string())?;
     // Genesis: frictionless linear contacts (ks = 0) of about the stiffness of the Hertz
     // contacts at closure.
-    let genesis = Material { kn: 5e5, ks: 0.0, friction: 0.0, ..Material::default() };
-    w.set_contact_model(LawKind::Linear, genesis, None).map_err(|e| e.to_string())?;
+    let genesis = Material {
+        kn: 5e5,
+        ks: 0.0,
+        friction: 0.0,
+        ..Material::default()
+    };
+    w.set_contact_model(LawKind::Linear, genesis, None)
+        .map_err(|e| e.to_string())?;
     println!(
         "bench pack: {} balls, mean diameter {:.3} mm (std 10 %, cut-off 0.75-1.25), slot {:.2} x {:.2} x {:.2} mm, threads {}",
         o.n,
@@ -111,7 +152,8 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
     // stdlib `packing` module, well below the random-sequential limit so that every ball is
     // placed (a missing ball would be made up by larger radii).
     let s = (0.25 / (1.0 - p)).cbrt();
-    let law = RadiusLaw::gauss(s * r * (1.0 - cv), s * r * (1.0 + cv), Some((0.75, 1.25))).map_err(|e| e.to_string())?;
+    let law = RadiusLaw::gauss(s * r * (1.0 - cv), s * r * (1.0 + cv), Some((0.75, 1.25)))
+        .map_err(|e| e.to_string())?;
     let t = Instant::now();
     let mut gen = GenerateSpec::new(o.n, law, vec3(0.0, 0.0, 0.0), vec3(l, l, h));
     gen.tries = Some(1000 * o.n as u64 + 20_000);
@@ -124,7 +166,12 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
     let t = Instant::now();
     let e = w.expand(&spec).map_err(|e| e.to_string())?;
     let expand_s = t.elapsed().as_secs_f64();
-    let porosity = w.porosity(&Region::Box { lo: vec3(0.0, 0.0, 0.0), hi: vec3(l, l, h) }).map_err(|e| e.to_string())?;
+    let porosity = w
+        .porosity(&Region::Box {
+            lo: vec3(0.0, 0.0, 0.0),
+            hi: vec3(l, l, h),
+        })
+        .map_err(|e| e.to_string())?;
     let mean_r = w.balls.radius.iter().sum::<Real>() / w.balls.len() as Real;
     println!(
         "expand: {} ({expand_s:.2} s, {:.1} ms/step); mean radius {:.4} mm",
@@ -136,23 +183,40 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
     let (mut servo_s, mut servo_steps, mut stress) = (0.0, 0, (0.0, 0.0));
     if o.stress > 0.0 {
         let (e_mod, nu) = (24.1e9, 0.2);
-        let hertz =
-            Material { shear_modulus: e_mod / (2.0 * (1.0 + nu)), poisson: nu, friction: 35f64.to_radians().tan(), ..Material::default() };
-        w.set_contact_model(LawKind::Hertz, hertz, None).map_err(|e| e.to_string())?;
+        let hertz = Material {
+            shear_modulus: e_mod / (2.0 * (1.0 + nu)),
+            poisson: nu,
+            friction: 35f64.to_radians().tan(),
+            ..Material::default()
+        };
+        w.set_contact_model(LawKind::Hertz, hertz, None)
+            .map_err(|e| e.to_string())?;
         for i in 0..w.balls.len() {
             w.set_local_damping(i, 0.7).map_err(|e| e.to_string())?;
         }
         let (top, bottom) = (1, 0);
         for k in [top, bottom] {
-            w.set_servo(k, ServoTarget::Stress(o.stress), 0.5, 0.5).map_err(|e| e.to_string())?;
+            w.set_servo(k, ServoTarget::Stress(o.stress), 0.5, 0.5)
+                .map_err(|e| e.to_string())?;
         }
         let t = Instant::now();
         let rep = w
-            .solve(&SolveCriteria { ratio: Some(1e-3), servo: Some(0.01), cycles: Some(o.servo_cycles), time: None }, |_| false)
+            .solve(
+                &SolveCriteria {
+                    ratio: Some(1e-3),
+                    servo: Some(0.01),
+                    cycles: Some(o.servo_cycles),
+                    time: None,
+                },
+                |_| false,
+            )
             .map_err(|e| e.to_string())?;
         servo_s = t.elapsed().as_secs_f64();
         servo_steps = rep.steps;
-        stress = (w.wall_stress(top).unwrap_or(0.0), w.wall_stress(bottom).unwrap_or(0.0));
+        stress = (
+            w.wall_stress(top).unwrap_or(0.0),
+            w.wall_stress(bottom).unwrap_or(0.0),
+        );
         println!(
             "servo: {} ({servo_s:.2} s, {:.1} ms/step); top {:.4} MPa, bottom {:.4} MPa, gap {:.3} mm",
             rep.message(),
@@ -162,5 +226,14 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
             (w.walls[top].point.z - w.walls[bottom].point.z) * 1e3
         );
     }
-    Ok(PackResult { balls: rep.placed, generate_s, expand_s, expand_steps: e.steps, porosity, servo_s, servo_steps, stress })
+    Ok(PackResult {
+        balls: rep.placed,
+        generate_s,
+        expand_s,
+        expand_steps: e.steps,
+        porosity,
+        servo_s,
+        servo_steps,
+        stress,
+    })
 }

@@ -4,15 +4,15 @@
 //! nothing of `lang` (the command language) or the binary.
 #![warn(missing_docs)]
 
-pub mod core;
 pub mod bench;
 pub mod bench_fluid;
 pub mod bench_pack;
-pub mod memory;
-pub mod lang;
-pub mod io;
-pub mod exec;
-pub mod script;
 pub mod cli;
-pub mod plot;
+pub mod core;
+pub mod exec;
 pub mod flowback;
+pub mod io;
+pub mod lang;
+pub mod memory;
+pub mod plot;
+pub mod script;

@@ -13,9 +13,19 @@ fn bonded_pair() -> (World, usize, usize) {
     let mut w = World::new();
     let a = w.add_ball(vec3(0.0, 0.0, 0.0), R, 2650.0, 0).unwrap();
     let b = w.add_ball(vec3(2.0 * R, 0.0, 0.0), R, 2650.0, 0).unwrap();
-    let mat = Material { kn: KN, ks: KN, friction: 0.5, ..Material::default() };
+    let mat = Material {
+        kn: KN,
+        ks: KN,
+        friction: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    let made = w.install_bonds(BondParams::contact(BondKind::Contact, SN, SS), &BondTarget::default()).unwrap();
+    let made = w
+        .install_bonds(
+            BondParams::contact(BondKind::Contact, SN, SS),
+            &BondTarget::default(),
+        )
+        .unwrap();
     assert_eq!(made, 1);
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
     let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
@@ -54,7 +64,11 @@ fn breaks_in_tension_at_the_normal_strength() {
     for _ in 0..6000 {
         w.step().unwrap();
     }
-    assert!(w.balls.force[ia].x < 0.0, "in compression: {:?}", w.balls.force[ia]);
+    assert!(
+        w.balls.force[ia].x < 0.0,
+        "in compression: {:?}",
+        w.balls.force[ia]
+    );
     assert_eq!(w.bonds.intact_count(), 0);
 }
 

@@ -13,18 +13,35 @@ fn beam(n: usize, kn: f64, ks: f64, strength: f64) -> World {
     let mut w = World::new();
     let gap = 1e-4 * R;
     for k in 0..=n {
-        let id = w.add_ball(vec3(k as f64 * (2.0 * R + gap), 0.0, 0.0), R, 2650.0, 0).unwrap();
+        let id = w
+            .add_ball(vec3(k as f64 * (2.0 * R + gap), 0.0, 0.0), R, 2650.0, 0)
+            .unwrap();
         let i = w.balls.index(id).unwrap();
         w.balls.damp[i] = 0.7;
     }
     w.balls.fixity[0] = fix::VEL | fix::SPIN;
-    let mat = Material { kn: 1e5, ks: 1e5, friction: 0.5, ..Material::default() };
+    let mat = Material {
+        kn: 1e5,
+        ks: 1e5,
+        friction: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     let made = w
-        .install_bonds(BondParams::parallel(kn, ks, strength, strength, 1.0), &BondTarget { group: None, gap: 2.0 * gap })
+        .install_bonds(
+            BondParams::parallel(kn, ks, strength, strength, 1.0),
+            &BondTarget {
+                group: None,
+                gap: 2.0 * gap,
+            },
+        )
         .unwrap();
     assert_eq!(made, n);
-    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
+    w.set_timestep(Timestep::Auto {
+        safety: 0.5,
+        interval: 1,
+    })
+    .unwrap();
     w
 }
 
@@ -51,13 +68,21 @@ fn cantilever_deflects_as_euler_bernoulli() {
     let ei = kn * inertia * s;
     let l = n as f64 * s;
     let eb = p * l * l * l / (3.0 * ei);
-    println!("tip deflection {delta:.6e} m, Euler-Bernoulli {eb:.6e} m, ratio {:.5}", delta / eb);
+    println!(
+        "tip deflection {delta:.6e} m, Euler-Bernoulli {eb:.6e} m, ratio {:.5}",
+        delta / eb
+    );
     assert!((delta / eb - 1.0).abs() < 0.05);
     assert!(w.bonds.events.is_empty());
     // Equilibrium: the beam pulls the clamped ball down with the load P and twists it with
     // the moment P L (the clamp's reaction is the opposite).
     let (f0, t0) = (w.balls.force[0], w.balls.torque[0]);
-    println!("clamp force {:?}, moment {:?} (P L = {:.4e})", f0, t0, p * l);
+    println!(
+        "clamp force {:?}, moment {:?} (P L = {:.4e})",
+        f0,
+        t0,
+        p * l
+    );
     assert!((-f0.z / p - 1.0).abs() < 1e-3);
     assert!((t0.y.abs() / (p * l) - 1.0).abs() < 1e-2);
 }
@@ -76,10 +101,16 @@ fn breaks_in_tension_at_the_tensile_strength() {
         w.step().unwrap();
         peak = peak.max(w.balls.force[0].x);
     }
-    println!("peak tension {peak:.5} N, sigma_c A = {:.5} N", sigma_c * area);
+    println!(
+        "peak tension {peak:.5} N, sigma_c A = {:.5} N",
+        sigma_c * area
+    );
     assert!((peak / (sigma_c * area) - 1.0).abs() < 0.01);
     assert_eq!(w.bonds.events.len(), 1);
-    assert_eq!((w.bonds.events[0].kind, w.bonds.events[0].mode), (BondKind::Parallel, BreakMode::Tension));
+    assert_eq!(
+        (w.bonds.events[0].kind, w.bonds.events[0].mode),
+        (BondKind::Parallel, BreakMode::Tension)
+    );
 }
 
 #[test]
@@ -117,13 +148,17 @@ fn shaken_block(threads: usize) -> World {
     let n = 11;
     let mut seed = 12345u64;
     let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     };
     for k in 0..n {
         for j in 0..n {
             for i in 0..n {
-                let id = w.add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R), R, 2650.0, 0).unwrap();
+                let id = w
+                    .add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R), R, 2650.0, 0)
+                    .unwrap();
                 let b = w.balls.index(id).unwrap();
                 w.balls.vel[b] = vec3(rnd(), rnd(), rnd()) * 0.09;
                 w.balls.spin[b] = vec3(rnd(), rnd(), rnd()) * 20.0;
@@ -131,10 +166,23 @@ fn shaken_block(threads: usize) -> World {
         }
     }
     assert!(w.balls.len() > detect::CHUNK);
-    let mat = Material { kn: 1e5, ks: 5e4, friction: 0.5, ..Material::default() };
+    let mat = Material {
+        kn: 1e5,
+        ks: 5e4,
+        friction: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    w.install_bonds(BondParams::parallel(1e11, 5e10, 3e4, 3e4, 0.8), &BondTarget::default()).unwrap();
-    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
+    w.install_bonds(
+        BondParams::parallel(1e11, 5e10, 3e4, 3e4, 0.8),
+        &BondTarget::default(),
+    )
+    .unwrap();
+    w.set_timestep(Timestep::Auto {
+        safety: 0.5,
+        interval: 1,
+    })
+    .unwrap();
     w.cycle(300, |_| false).unwrap();
     w
 }
@@ -143,9 +191,16 @@ fn shaken_block(threads: usize) -> World {
 fn bonded_model_is_deterministic_across_threads() {
     let a = shaken_block(1);
     let b = shaken_block(3);
-    println!("bonds {} intact, {} broken", a.bonds.intact_count(), a.bonds.events.len());
+    println!(
+        "bonds {} intact, {} broken",
+        a.bonds.intact_count(),
+        a.bonds.events.len()
+    );
     // About a quarter of the bonds break (932 of 3630 when written): both paths are exercised.
-    assert!(a.bonds.events.len() > 100, "many bonds should break in this test");
+    assert!(
+        a.bonds.events.len() > 100,
+        "many bonds should break in this test"
+    );
     assert!(a.bonds.intact_count() > 100, "many bonds should hold");
     assert_eq!(a.balls.pos, b.balls.pos);
     assert_eq!(a.balls.vel, b.balls.vel);

@@ -6,7 +6,10 @@ use ballast::script::{Session, SessionOptions};
 use rhai::Dynamic;
 
 fn session() -> Session {
-    Session::new(SessionOptions { capture: true, ..Default::default() })
+    Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    })
 }
 
 fn cmds(s: &mut Session, text: &str) -> String {
@@ -51,7 +54,10 @@ fn breakage_reaches_callbacks_histories_and_contacts() {
            moving.vel = vec3(0.01, 0.0, 0.0);\n\
          end",
     );
-    let v = rhai(&mut s, "let c = contacts(); [c.len(), c[0].bonded, c[0].bond, bond_count()]");
+    let v = rhai(
+        &mut s,
+        "let c = contacts(); [c.len(), c[0].bonded, c[0].bond, bond_count()]",
+    );
     let v = v.into_array().unwrap();
     assert_eq!(v[0].as_int().unwrap(), 1);
     assert!(v[1].as_bool().unwrap());
@@ -71,13 +77,35 @@ fn breakage_reaches_callbacks_histories_and_contacts() {
     let step = v[3].as_int().unwrap();
     println!("bond broke at step {step} (strength / (k_n v dt) = 1000)");
     assert!((995..=1005).contains(&step), "{step}");
-    assert_eq!(v[4].as_int().unwrap(), step, "called after the step in which it broke");
+    assert_eq!(
+        v[4].as_int().unwrap(),
+        step,
+        "called after the step in which it broke"
+    );
     assert_eq!((v[5].as_int().unwrap(), v[6].as_int().unwrap()), (1, 0));
-    assert_eq!((v[7].as_int().unwrap(), v[8].as_int().unwrap(), v[9].as_int().unwrap()), (1, 0, 0));
+    assert_eq!(
+        (
+            v[7].as_int().unwrap(),
+            v[8].as_int().unwrap(),
+            v[9].as_int().unwrap()
+        ),
+        (1, 0, 0)
+    );
     // The histories step from 0 to 1 (and 1 to 0) at that step.
-    let h = rhai(&mut s, "[history_values(\"nb\"), history_values(\"nt\"), history_values(\"nbonds\")]").into_array().unwrap();
-    let series: Vec<Vec<f64>> = h.into_iter().map(|a| a.into_array().unwrap().into_iter().map(float).collect()).collect();
-    let first_one = series[0].iter().position(|&x| x == 1.0).expect("recorded the break");
+    let h = rhai(
+        &mut s,
+        "[history_values(\"nb\"), history_values(\"nt\"), history_values(\"nbonds\")]",
+    )
+    .into_array()
+    .unwrap();
+    let series: Vec<Vec<f64>> = h
+        .into_iter()
+        .map(|a| a.into_array().unwrap().into_iter().map(float).collect())
+        .collect();
+    let first_one = series[0]
+        .iter()
+        .position(|&x| x == 1.0)
+        .expect("recorded the break");
     assert_eq!(series[0][first_one - 1], 0.0);
     assert_eq!(series[0][..], series[1][..]);
     assert!(series[2].iter().zip(&series[0]).all(|(b, n)| b + n == 1.0));
@@ -106,11 +134,21 @@ fn clump_handles() {
     assert_eq!(v[4].as_int().unwrap(), 2);
     assert!(v[5].as_bool().unwrap());
     cmds(&mut s, "model cycle 10");
-    let v = rhai(&mut s, "let c = clump(0); [c.pos.x, c.spin.z, c.balls[0].vel.x]").into_array().unwrap();
+    let v = rhai(
+        &mut s,
+        "let c = clump(0); [c.pos.x, c.spin.z, c.balls[0].vel.x]",
+    )
+    .into_array()
+    .unwrap();
     // Free flight without gravity: x = v t after 10 steps of 1e-5 s; the spin stays.
     assert!((float(v[0].clone()) - 2.0 * 1e-4).abs() < 1e-15, "{v:?}");
     assert!((float(v[1].clone()) - 3.0).abs() < 1e-12, "{v:?}");
-    for bad in ["clump(7)", "clump(-1)", "clump(0).damp = 1.5", "clump(0).vel = 3"] {
+    for bad in [
+        "clump(7)",
+        "clump(-1)",
+        "clump(0).damp = 1.5",
+        "clump(0).vel = 3",
+    ] {
         assert!(s.run_rhai("t.rhai", bad).is_err(), "{bad}");
     }
 }

@@ -4,7 +4,12 @@ use ballast::core::*;
 fn glass() -> Material {
     let e = 4.8e10;
     let nu = 0.2;
-    Material { shear_modulus: e / (2.0 * (1.0 + nu)), poisson: nu, friction: 0.0, ..Material::default() }
+    Material {
+        shear_modulus: e / (2.0 * (1.0 + nu)),
+        poisson: nu,
+        friction: 0.0,
+        ..Material::default()
+    }
 }
 
 #[test]
@@ -38,16 +43,31 @@ fn test1_glass_head_on() {
     assert!((fmax / 10.697e3 - 1.0).abs() < 0.005, "Fmax {fmax}");
     assert!((dmax / 274.11e-6 - 1.0).abs() < 0.005, "dmax {dmax}");
     assert!((tc / 40.34e-6 - 1.0).abs() < 0.005, "tc {tc}");
-    assert!((w.balls.vel[ia].x + 10.0).abs() < 0.01, "rebound {:?}", w.balls.vel[ia]);
+    assert!(
+        (w.balls.vel[ia].x + 10.0).abs() < 0.01,
+        "rebound {:?}",
+        w.balls.vel[ia]
+    );
 }
 
 /// Elastic material from Young's modulus and Poisson's ratio.
 fn elastic(e: f64, nu: f64, friction: f64) -> Material {
-    Material { shear_modulus: e / (2.0 * (1.0 + nu)), poisson: nu, friction, ..Material::default() }
+    Material {
+        shear_modulus: e / (2.0 * (1.0 + nu)),
+        poisson: nu,
+        friction,
+        ..Material::default()
+    }
 }
 
 fn rigid_floor(w: &mut World) {
-    w.add_wall(Wall::new("floor", WallShape::Plane, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0))).unwrap();
+    w.add_wall(Wall::new(
+        "floor",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.0, 0.0, 1.0),
+    ))
+    .unwrap();
 }
 
 /// Test 2: Al alloy sphere, normal impact on a rigid plane (Hertz, E* = E/(1−ν²), R* = R).
@@ -55,7 +75,8 @@ fn rigid_floor(w: &mut World) {
 fn test2_al_sphere_on_rigid_plane() {
     let (r, rho, v0) = (0.10, 2699.0, 0.2);
     let mut w = World::new();
-    w.set_contact_model(LawKind::Hertz, elastic(7.0e10, 0.30, 0.0), None).unwrap();
+    w.set_contact_model(LawKind::Hertz, elastic(7.0e10, 0.30, 0.0), None)
+        .unwrap();
     rigid_floor(&mut w);
     let a = w.add_ball(vec3(0.0, 0.0, r + 1e-7), r, rho, 0).unwrap();
     let i = w.balls.index(a).unwrap();
@@ -88,7 +109,13 @@ fn test2_al_sphere_on_rigid_plane() {
 /// Normal restitution of one impact under the linear law with a dashpot giving `e`.
 fn linear_restitution(e: f64, against_wall: bool) -> f64 {
     let beta = contact::damping_ratio_for_restitution(LawKind::Linear, e).unwrap();
-    let mat = Material { kn: 1e6, ks: 1e6, friction: 0.0, damp_normal: beta, ..Material::default() };
+    let mat = Material {
+        kn: 1e6,
+        ks: 1e6,
+        friction: 0.0,
+        damp_normal: beta,
+        ..Material::default()
+    };
     let (r, rho, v0) = (0.01, 2650.0, 1.0);
     let mut w = World::new();
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
@@ -136,7 +163,10 @@ fn test4_oblique_impact_gross_sliding() {
     for theta_deg in [45.0f64, 60.0, 80.0] {
         let theta = theta_deg.to_radians();
         let mut w = World::new();
-        let mat = Material { damp_normal: beta, ..elastic(3.8e11, 0.23, mu) };
+        let mat = Material {
+            damp_normal: beta,
+            ..elastic(3.8e11, 0.23, mu)
+        };
         w.set_contact_model(LawKind::Hertz, mat, None).unwrap();
         rigid_floor(&mut w);
         let a = w.add_ball(vec3(0.0, 0.0, r + 1e-9), r, rho, 0).unwrap();
@@ -168,9 +198,15 @@ fn test4_oblique_impact_gross_sliding() {
             spin.y
         );
         assert!((en - 0.98).abs() < 0.005, "{theta_deg}: e_n {en}");
-        assert!((et - et_theory).abs() < 0.005, "{theta_deg}: e_t {et} vs {et_theory}");
+        assert!(
+            (et - et_theory).abs() < 0.005,
+            "{theta_deg}: e_t {et} vs {et_theory}"
+        );
         // Friction on the underside of a ball moving +x spins it about +y.
-        assert!((spin.y / spin_theory - 1.0).abs() < 0.01, "{theta_deg}: spin {spin:?} vs {spin_theory}");
+        assert!(
+            (spin.y / spin_theory - 1.0).abs() < 0.01,
+            "{theta_deg}: spin {spin:?} vs {spin_theory}"
+        );
         assert!(spin.x.abs() < 1e-9 * spin_theory && spin.z.abs() < 1e-9 * spin_theory);
     }
 }
@@ -181,7 +217,15 @@ fn test4_oblique_impact_gross_sliding() {
 fn test7_head_on_with_matched_spins() {
     let r = 0.010;
     let mut w = World::new();
-    w.set_contact_model(LawKind::Hertz, Material { friction: 0.35, ..glass() }, None).unwrap();
+    w.set_contact_model(
+        LawKind::Hertz,
+        Material {
+            friction: 0.35,
+            ..glass()
+        },
+        None,
+    )
+    .unwrap();
     let a = w.add_ball(vec3(-r - 1e-6, 0.0, 0.0), r, 2800.0, 0).unwrap();
     let b = w.add_ball(vec3(r + 1e-6, 0.0, 0.0), r, 2800.0, 0).unwrap();
     let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
@@ -199,11 +243,24 @@ fn test7_head_on_with_matched_spins() {
         touched |= w.stats.contacts > 0;
         for (i, s) in [(ia, omega), (ib, -omega)] {
             let v = w.balls.vel[i];
-            assert!(v.y.abs() <= 1e-9 * v0 && v.z.abs() <= 1e-9 * v0, "tangential velocity {v:?}");
+            assert!(
+                v.y.abs() <= 1e-9 * v0 && v.z.abs() <= 1e-9 * v0,
+                "tangential velocity {v:?}"
+            );
             let spin = w.balls.spin[i];
-            assert!((spin - vec3(0.0, 0.0, s)).norm() <= 1e-9 * omega, "spin {spin:?}");
+            assert!(
+                (spin - vec3(0.0, 0.0, s)).norm() <= 1e-9 * omega,
+                "spin {spin:?}"
+            );
         }
     }
-    assert!(touched && w.stats.contacts == 0, "the impact must happen and end");
-    assert!((w.balls.vel[ia].x + v0).abs() < 1e-3 * v0, "rebound {:?}", w.balls.vel[ia]);
+    assert!(
+        touched && w.stats.contacts == 0,
+        "the impact must happen and end"
+    );
+    assert!(
+        (w.balls.vel[ia].x + v0).abs() < 1e-3 * v0,
+        "rebound {:?}",
+        w.balls.vel[ia]
+    );
 }

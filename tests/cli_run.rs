@@ -21,7 +21,10 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 fn text(o: &Output) -> (String, String) {
-    (String::from_utf8_lossy(&o.stdout).into_owned(), String::from_utf8_lossy(&o.stderr).into_owned())
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 fn root() -> PathBuf {
@@ -32,9 +35,17 @@ fn root() -> PathBuf {
 fn exit_codes_and_error_format() {
     let d = tmp("codes");
     std::fs::write(d.join("ok.dem"), "model new\nball create position (0,0,0) radius 0.1\ndefine\n  print(`n=${ball_count()}`);\nend\n").unwrap();
-    std::fs::write(d.join("parse.dem"), "model new\nball create position (0,0,0) radus 0.1\n").unwrap();
+    std::fs::write(
+        d.join("parse.dem"),
+        "model new\nball create position (0,0,0) radus 0.1\n",
+    )
+    .unwrap();
     std::fs::write(d.join("model.dem"), "model new\nwall delete name top\n").unwrap();
-    std::fs::write(d.join("script.dem"), "define\n  let x = 1;\n  x.nope();\nend\n").unwrap();
+    std::fs::write(
+        d.join("script.dem"),
+        "define\n  let x = 1;\n  x.nope();\nend\n",
+    )
+    .unwrap();
     std::fs::write(d.join("s.rhai"), "let y = 2;\nprint(y * 21);\n").unwrap();
     let o = ballast(&["run", "ok.dem", "s.rhai"], &d);
     assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
@@ -47,13 +58,35 @@ fn exit_codes_and_error_format() {
     );
     let o = ballast(&["run", "model.dem"], &d);
     assert_eq!(o.status.code(), Some(1));
-    assert!(text(&o).1.starts_with("model.dem:2:18: error: no wall is named 'top'"), "{:?}", text(&o));
+    assert!(
+        text(&o)
+            .1
+            .starts_with("model.dem:2:18: error: no wall is named 'top'"),
+        "{:?}",
+        text(&o)
+    );
     let o = ballast(&["run", "script.dem"], &d);
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o).1.starts_with("script.dem:3:5: error: function not found: nope"), "{:?}", text(&o));
-    assert!(text(&o).1.contains("3 |   x.nope();\n  |     ^^^^"), "{:?}", text(&o));
+    assert!(
+        text(&o)
+            .1
+            .starts_with("script.dem:3:5: error: function not found: nope"),
+        "{:?}",
+        text(&o)
+    );
+    assert!(
+        text(&o).1.contains("3 |   x.nope();\n  |     ^^^^"),
+        "{:?}",
+        text(&o)
+    );
     // Usage errors.
-    for args in [vec!["run"], vec!["run", "ok.dem", "--threads"], vec!["run", "ok.dem", "--bogus"], vec!["frobnicate"], vec!["check"]] {
+    for args in [
+        vec!["run"],
+        vec!["run", "ok.dem", "--threads"],
+        vec!["run", "ok.dem", "--bogus"],
+        vec!["frobnicate"],
+        vec!["check"],
+    ] {
         let o = ballast(&args, &d);
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(text(&o).1.contains("usage"), "{args:?}: {:?}", text(&o));
@@ -62,7 +95,10 @@ fn exit_codes_and_error_format() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).1.contains("cannot read 'missing.dem'"));
     let o = ballast(&["--version"], &d);
-    assert_eq!(text(&o).0, format!("ballast {}\n", env!("CARGO_PKG_VERSION")));
+    assert_eq!(
+        text(&o).0,
+        format!("ballast {}\n", env!("CARGO_PKG_VERSION"))
+    );
 }
 
 #[test]
@@ -70,26 +106,52 @@ fn check_parses_without_running() {
     let d = tmp("check");
     std::fs::write(d.join("good.dem"), "model new\nball create position @p radius [r*2]\ndefine\n  let x = 1;\nend\nmodel cycle 1000000000\n").unwrap();
     std::fs::write(d.join("bad.dem"), "model new\nmodel cycle ten\n").unwrap();
-    std::fs::write(d.join("badrhai.dem"), "model new\n\ndefine\n  let = 1;\nend\n").unwrap();
+    std::fs::write(
+        d.join("badrhai.dem"),
+        "model new\n\ndefine\n  let = 1;\nend\n",
+    )
+    .unwrap();
     std::fs::write(d.join("bad.rhai"), "let a = ;\n").unwrap();
     let o = ballast(&["check", "good.dem"], &d);
     assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
     let o = ballast(&["check", "bad.dem"], &d);
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o).1.starts_with("bad.dem:2:13: error:"), "{:?}", text(&o));
+    assert!(
+        text(&o).1.starts_with("bad.dem:2:13: error:"),
+        "{:?}",
+        text(&o)
+    );
     let o = ballast(&["check", "badrhai.dem"], &d);
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o).1.starts_with("badrhai.dem:4:7: error: syntax error"), "{:?}", text(&o));
+    assert!(
+        text(&o)
+            .1
+            .starts_with("badrhai.dem:4:7: error: syntax error"),
+        "{:?}",
+        text(&o)
+    );
     let o = ballast(&["check", "bad.rhai"], &d);
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o).1.starts_with("bad.rhai:1:9: error: syntax error"), "{:?}", text(&o));
+    assert!(
+        text(&o).1.starts_with("bad.rhai:1:9: error: syntax error"),
+        "{:?}",
+        text(&o)
+    );
     // Imports are resolved: the stdlib from anywhere, --lib directories, a missing module.
     std::fs::create_dir_all(d.join("lib")).unwrap();
     std::fs::write(d.join("lib/mine.rhai"), "fn hello() { \"hi\" }").unwrap();
-    std::fs::write(d.join("imp.dem"), "model new\ndefine\n  import \"units\" as u;\n  import \"mine\" as m;\nend\n").unwrap();
+    std::fs::write(
+        d.join("imp.dem"),
+        "model new\ndefine\n  import \"units\" as u;\n  import \"mine\" as m;\nend\n",
+    )
+    .unwrap();
     let o = ballast(&["check", "imp.dem"], &d);
     assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
-    assert!(text(&o).1.starts_with("imp.dem:4:10: error: ") && text(&o).1.contains("mine"), "{:?}", text(&o));
+    assert!(
+        text(&o).1.starts_with("imp.dem:4:10: error: ") && text(&o).1.contains("mine"),
+        "{:?}",
+        text(&o)
+    );
     let o = ballast(&["check", "imp.dem", "--lib", "lib"], &d);
     assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
 }
@@ -100,7 +162,14 @@ fn help_topics() {
     let o = ballast(&["help"], &d);
     assert_eq!(o.status.code(), Some(0));
     assert!(text(&o).0.contains("ballast run FILE"));
-    for (topic, want) in [("ball", "ball create"), ("wall servo", "velocity-max"), ("rhai", "callback("), ("globals", "FISH"), ("stdlib", "units"), ("repl", "journal")] {
+    for (topic, want) in [
+        ("ball", "ball create"),
+        ("wall servo", "velocity-max"),
+        ("rhai", "callback("),
+        ("globals", "FISH"),
+        ("stdlib", "units"),
+        ("repl", "journal"),
+    ] {
         let args: Vec<&str> = std::iter::once("help").chain(topic.split(' ')).collect();
         let o = ballast(&args, &d);
         assert_eq!(o.status.code(), Some(0), "{topic}");
@@ -113,13 +182,36 @@ fn help_topics() {
 #[test]
 fn set_threads_lib_and_time_limit() {
     let d = tmp("set");
-    std::fs::write(d.join("p.dem"), "define\n  print(`${n * 2} ${name} ${flag} ${x}`);\nend\nmodel threads 1\n").unwrap();
-    let o = ballast(&["run", "p.dem", "--set", "n=21", "--set", "name=abc", "--set=flag=true", "--set", "x=0.5", "--threads", "2"], &d);
+    std::fs::write(
+        d.join("p.dem"),
+        "define\n  print(`${n * 2} ${name} ${flag} ${x}`);\nend\nmodel threads 1\n",
+    )
+    .unwrap();
+    let o = ballast(
+        &[
+            "run",
+            "p.dem",
+            "--set",
+            "n=21",
+            "--set",
+            "name=abc",
+            "--set=flag=true",
+            "--set",
+            "x=0.5",
+            "--threads",
+            "2",
+        ],
+        &d,
+    );
     assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
     assert_eq!(text(&o).0, "42 abc true 0.5\n");
     std::fs::create_dir_all(d.join("lib")).unwrap();
     std::fs::write(d.join("lib/mine.rhai"), "fn hello() { \"hi\" }").unwrap();
-    std::fs::write(d.join("l.rhai"), "import \"mine\" as m;\nprint(m::hello());\n").unwrap();
+    std::fs::write(
+        d.join("l.rhai"),
+        "import \"mine\" as m;\nprint(m::hello());\n",
+    )
+    .unwrap();
     let o = ballast(&["run", "l.rhai", "--lib", "lib"], &d);
     assert_eq!(text(&o).0, "hi\n", "{:?}", text(&o));
     std::fs::write(d.join("loop.rhai"), "let i = 0;\nwhile true { i += 1; }\n").unwrap();
@@ -127,7 +219,11 @@ fn set_threads_lib_and_time_limit() {
     let o = ballast(&["run", "loop.rhai", "--max-seconds", "0.5"], &d);
     assert!(t.elapsed().as_secs_f64() < 20.0);
     assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
-    assert!(text(&o).1.contains("--max-seconds limit (0.5 s)"), "{:?}", text(&o));
+    assert!(
+        text(&o).1.contains("--max-seconds limit (0.5 s)"),
+        "{:?}",
+        text(&o)
+    );
     std::fs::write(d.join("cyc.dem"), "ball create position (0,0,0) radius 0.1\nmodel timestep fix 1e-3\nmodel cycle 2000000000\n").unwrap();
     let o = ballast(&["run", "cyc.dem", "--max-seconds", "0.5"], &d);
     assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
@@ -142,7 +238,12 @@ fn set_threads_lib_and_time_limit() {
     let o = ballast(&["run", "cb.dem", "--max-seconds", "0.5"], &d);
     assert!(t.elapsed().as_secs_f64() < 20.0);
     assert_eq!(o.status.code(), Some(1), "{:?}", text(&o));
-    assert!(text(&o).1.contains("--max-seconds limit (0.5 s)") && text(&o).1.contains("in callback `spin` after step 1"), "{:?}", text(&o));
+    assert!(
+        text(&o).1.contains("--max-seconds limit (0.5 s)")
+            && text(&o).1.contains("in callback `spin` after step 1"),
+        "{:?}",
+        text(&o)
+    );
 }
 
 #[test]
@@ -150,7 +251,11 @@ fn verification_scripts_agree_with_the_core() {
     let v = root().join("scripts/verification");
     let o = ballast(&["run", "chung_ooi_test1.dem"], &v);
     assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
-    assert!(text(&o).0.contains("maximum contact force (N): 10696."), "{}", text(&o).0);
+    assert!(
+        text(&o).0.contains("maximum contact force (N): 10696."),
+        "{}",
+        text(&o).0
+    );
     let o = ballast(&["run", "incline_30.dem"], &v);
     assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
     assert!(text(&o).0.contains("(rolling)"), "{}", text(&o).0);
@@ -160,7 +265,9 @@ fn verification_scripts_agree_with_the_core() {
 }
 
 fn scripts_in(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
     let mut entries: Vec<PathBuf> = rd.flatten().map(|e| e.path()).collect();
     entries.sort();
     for p in entries {
@@ -174,7 +281,9 @@ fn scripts_in(dir: &Path, out: &mut Vec<PathBuf>) {
 
 /// Files under `dir` (recursively) with their modification times, to see what a run wrote.
 fn snapshot(dir: &Path, out: &mut std::collections::BTreeMap<PathBuf, std::time::SystemTime>) {
-    let Ok(rd) = std::fs::read_dir(dir) else { return };
+    let Ok(rd) = std::fs::read_dir(dir) else {
+        return;
+    };
     for e in rd.flatten() {
         let p = e.path();
         if p.is_dir() {
@@ -201,13 +310,18 @@ fn every_shipped_script_runs() {
     snapshot(&root().join("scripts"), &mut before);
     snapshot(&root().join("docs"), &mut before);
     for p in all {
-        if p.components().any(|c| c.as_os_str() == "lib" || c.as_os_str() == "out") {
+        if p.components()
+            .any(|c| c.as_os_str() == "lib" || c.as_os_str() == "out")
+        {
             continue;
         }
         let dir = p.parent().unwrap();
         let name = p.file_name().unwrap().to_str().unwrap();
         let t = std::time::Instant::now();
-        let o = ballast(&["run", name, "--set", "quick=true", "--max-seconds", "600"], dir);
+        let o = ballast(
+            &["run", name, "--set", "quick=true", "--max-seconds", "600"],
+            dir,
+        );
         eprintln!("{}: {:.1} s", p.display(), t.elapsed().as_secs_f64());
         assert_eq!(o.status.code(), Some(0), "{}: {:?}", p.display(), text(&o));
     }
@@ -215,7 +329,10 @@ fn every_shipped_script_runs() {
     snapshot(&root().join("scripts"), &mut after);
     snapshot(&root().join("docs"), &mut after);
     // New files, and rewritten outputs (sources and text may be edited meanwhile by a person).
-    let source = |p: &Path| p.extension().is_some_and(|e| ["md", "rhai", "dem", "in", "rs"].iter().any(|s| e == *s));
+    let source = |p: &Path| {
+        p.extension()
+            .is_some_and(|e| ["md", "rhai", "dem", "in", "rs"].iter().any(|s| e == *s))
+    };
     let written: Vec<&PathBuf> = after
         .iter()
         .filter(|(p, t)| match before.get(*p) {
@@ -224,7 +341,10 @@ fn every_shipped_script_runs() {
         })
         .map(|(p, _)| p)
         .collect();
-    assert!(written.is_empty(), "quick runs wrote into the tree: {written:?}");
+    assert!(
+        written.is_empty(),
+        "quick runs wrote into the tree: {written:?}"
+    );
 }
 
 #[test]
@@ -233,25 +353,50 @@ fn a_repl_journal_replays() {
     use ballast::script::{Session, SessionOptions};
     let d = tmp("journal");
     let j = d.join("j.dem");
-    let s = Session::new(SessionOptions { capture: true, ..Default::default() });
+    let s = Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    });
     let mut r = Repl::new(s, Some(j.clone()));
     assert_eq!(r.handle("model timestep fix 1e-3"), Outcome::Ok(None));
-    assert_eq!(r.handle("ball create position (0,0,0) radius 0.1"), Outcome::Ok(None));
-    assert!(matches!(r.handle("ball create position (0,0,0) radius -1"), Outcome::Error(_)));
-    assert!(matches!(r.handle("let k = 0;\nfn tick() { k += 1; }"), Outcome::Ok(None)));
+    assert_eq!(
+        r.handle("ball create position (0,0,0) radius 0.1"),
+        Outcome::Ok(None)
+    );
+    assert!(matches!(
+        r.handle("ball create position (0,0,0) radius -1"),
+        Outcome::Error(_)
+    ));
+    assert!(matches!(
+        r.handle("let k = 0;\nfn tick() { k += 1; }"),
+        Outcome::Ok(None)
+    ));
     assert_eq!(r.handle("callback add tick every 2"), Outcome::Ok(None));
     assert_eq!(r.handle("model cycle 10"), Outcome::Ok(None));
     assert_eq!(r.handle("k"), Outcome::Ok(Some("5".into())));
     assert!(matches!(r.handle("k.nosuch()"), Outcome::Error(_)));
-    assert_eq!(r.handle("print(`k=${k} n=${ball_count()} step=${step()}`);"), Outcome::Ok(None));
+    assert_eq!(
+        r.handle("print(`k=${k} n=${ball_count()} step=${step()}`);"),
+        Outcome::Ok(None)
+    );
     assert_eq!(r.handle("quit"), Outcome::Quit);
     let o = ballast(&["run", "j.dem"], &d);
-    assert_eq!(o.status.code(), Some(0), "{:?}\n{}", text(&o), std::fs::read_to_string(&j).unwrap());
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{:?}\n{}",
+        text(&o),
+        std::fs::read_to_string(&j).unwrap()
+    );
     // The replay rebuilds the model and globals; values the REPL showed are comments.
     assert_eq!(text(&o).0, "k=5 n=1 step=10\n");
     let journal = std::fs::read_to_string(&j).unwrap();
     assert!(journal.contains("define\nk\nend\n; => 5\n"), "{journal}");
-    assert!(journal.contains("; error: ") && journal.contains("; ball create position (0,0,0) radius -1\n"), "{journal}");
+    assert!(
+        journal.contains("; error: ")
+            && journal.contains("; ball create position (0,0,0) radius -1\n"),
+        "{journal}"
+    );
 }
 
 /// Output into a pipe whose reader has gone (`ballast help | head -1`) ends the program quietly,

@@ -18,11 +18,21 @@ fn analytic_union(r: f64, c: f64) -> (f64, f64, f64) {
     let h = (b - a) / n as f64;
     let f = |x: f64| {
         let rho2 = (r * r - (x - c) * (x - c)).max(0.0);
-        (pi * rho2, 0.5 * pi * rho2 * rho2, pi * rho2 * (0.25 * rho2 + x * x))
+        (
+            pi * rho2,
+            0.5 * pi * rho2 * rho2,
+            pi * rho2 * (0.25 * rho2 + x * x),
+        )
     };
     let (mut v, mut ix, mut iy) = (0.0, 0.0, 0.0);
     for k in 0..=n {
-        let wgt = if k == 0 || k == n { 1.0 } else if k % 2 == 1 { 4.0 } else { 2.0 };
+        let wgt = if k == 0 || k == n {
+            1.0
+        } else if k % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
         let (a1, a2, a3) = f(a + k as f64 * h);
         v += wgt * a1;
         ix += wgt * a2;
@@ -33,7 +43,11 @@ fn analytic_union(r: f64, c: f64) -> (f64, f64, f64) {
 }
 
 fn two_sphere_clump(w: &mut World, r: f64, c: f64, axis_y: bool, pos: Vec3) -> usize {
-    let e = if axis_y { vec3(0.0, c, 0.0) } else { vec3(c, 0.0, 0.0) };
+    let e = if axis_y {
+        vec3(0.0, c, 0.0)
+    } else {
+        vec3(c, 0.0, 0.0)
+    };
     let id = w
         .add_clump(&ClumpSpec {
             spheres: vec![(-e, r), (e, r)],
@@ -76,11 +90,19 @@ fn two_sphere_inertia_matches_the_analytic_union() {
     assert!((it[(1, 1)] / (RHO * iyy) - 1.0).abs() < 0.01);
     assert!((it[(2, 2)] / (RHO * iyy) - 1.0).abs() < 0.01);
     for (a, b) in [(0, 1), (0, 2), (1, 2)] {
-        assert!(it[(a, b)].abs() < 1e-3 * RHO * iyy, "off-diagonal {a}{b}: {}", it[(a, b)]);
+        assert!(
+            it[(a, b)].abs() < 1e-3 * RHO * iyy,
+            "off-diagonal {a}{b}: {}",
+            it[(a, b)]
+        );
     }
     // Centre of mass where it was put; spheres at ±c from it.
     assert!((cl.pos - vec3(0.1, 0.2, 0.3)).norm() < 1e-15);
-    let p: Vec<Vec3> = cl.members.iter().map(|&id| w.balls.pos[w.balls.index(id).unwrap()]).collect();
+    let p: Vec<Vec3> = cl
+        .members
+        .iter()
+        .map(|&id| w.balls.pos[w.balls.index(id).unwrap()])
+        .collect();
     assert!(((p[0] - p[1]).norm() - 2.0 * c).abs() < 1e-12);
 }
 
@@ -100,7 +122,9 @@ fn fit_acceleration(t: &[f64], s: &[f64]) -> f64 {
         }
     }
     for col in 0..3 {
-        let piv = (col..3).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs())).unwrap();
+        let piv = (col..3)
+            .max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs()))
+            .unwrap();
         m.swap(col, piv);
         for r in 0..3 {
             if r != col {
@@ -122,9 +146,22 @@ fn clump_rolls_down_a_30_degree_incline_as_its_inertia_predicts() {
     let (r, c) = (5e-3, 3e-3);
     let kn = 1e5;
     let mut w = World::new();
-    let mat = Material { kn, ks: kn, friction: 0.5, damp_normal: 0.5, damp_shear: 0.5, ..Material::default() };
+    let mat = Material {
+        kn,
+        ks: kn,
+        friction: 0.5,
+        damp_normal: 0.5,
+        damp_shear: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    w.add_wall(Wall::new("slope", WallShape::Plane, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0))).unwrap();
+    w.add_wall(Wall::new(
+        "slope",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.0, 0.0, 1.0),
+    ))
+    .unwrap();
     let k = two_sphere_clump(&mut w, r, c, true, vec3(0.0, 0.0, r));
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
     // Settle under the normal component, then release along the slope.
@@ -132,8 +169,13 @@ fn clump_rolls_down_a_30_degree_incline_as_its_inertia_predicts() {
     w.set_clump_damping(k, 0.7).unwrap();
     w.cycle(8000, |_| false).unwrap();
     w.set_clump_damping(k, 0.0).unwrap();
-    assert!(w.clumps.list[k].vel.norm() < 1e-6, "not settled: {:?}", w.clumps.list[k].vel);
-    w.set_gravity(vec3(G * th.sin(), 0.0, -G * th.cos())).unwrap();
+    assert!(
+        w.clumps.list[k].vel.norm() < 1e-6,
+        "not settled: {:?}",
+        w.clumps.list[k].vel
+    );
+    w.set_gravity(vec3(G * th.sin(), 0.0, -G * th.cos()))
+        .unwrap();
     w.cycle(2000, |_| false).unwrap();
     let (mut ts, mut xs) = (Vec::new(), Vec::new());
     for _ in 0..20000 {
@@ -167,7 +209,11 @@ fn free_spinning_clump_conserves_angular_momentum() {
     // An asymmetric clump of three spheres.
     let id = w
         .add_clump(&ClumpSpec {
-            spheres: vec![(vec3(0.0, 0.0, 0.0), 1e-3), (vec3(1.2e-3, 0.3e-3, 0.0), 0.8e-3), (vec3(0.2e-3, 1.0e-3, 0.7e-3), 0.6e-3)],
+            spheres: vec![
+                (vec3(0.0, 0.0, 0.0), 1e-3),
+                (vec3(1.2e-3, 0.3e-3, 0.0), 0.8e-3),
+                (vec3(0.2e-3, 1.0e-3, 0.7e-3), 0.6e-3),
+            ],
             props: None,
             position: vec3(0.0, 0.0, 1.0),
             rotation: vec3(0.3, -0.2, 0.5),
@@ -177,13 +223,17 @@ fn free_spinning_clump_conserves_angular_momentum() {
         })
         .unwrap();
     let k = w.clumps.index(id).unwrap();
-    w.set_clump_motion(k, Some(vec3(0.1, 0.0, 0.0)), Some(vec3(40.0, -25.0, 60.0))).unwrap();
+    w.set_clump_motion(k, Some(vec3(0.1, 0.0, 0.0)), Some(vec3(40.0, -25.0, 60.0)))
+        .unwrap();
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
     let l0 = w.clumps.list[k].ang_mom;
     let e0 = 0.5 * w.clumps.list[k].spin.dot(&l0);
     let offsets0: Vec<f64> = {
         let cl = &w.clumps.list[k];
-        cl.members.iter().map(|&m| (w.balls.pos[w.balls.index(m).unwrap()] - cl.pos).norm()).collect()
+        cl.members
+            .iter()
+            .map(|&m| (w.balls.pos[w.balls.index(m).unwrap()] - cl.pos).norm())
+            .collect()
     };
     let steps = 20000;
     let mut max_rel: f64 = 0.0;
@@ -197,14 +247,22 @@ fn free_spinning_clump_conserves_angular_momentum() {
     }
     let cl = &w.clumps.list[k];
     let t = w.time;
-    println!("max |ΔL|/|L| = {max_rel:.3e}, rotational energy drift {e_drift:.3e}, spin now {:?}", cl.spin);
+    println!(
+        "max |ΔL|/|L| = {max_rel:.3e}, rotational energy drift {e_drift:.3e}, spin now {:?}",
+        cl.spin
+    );
     assert!(max_rel < 1e-9);
     assert!(e_drift < 1e-4);
     // The spin precesses (asymmetric body), so ω is not constant while L is.
     assert!((cl.spin - vec3(40.0, -25.0, 60.0)).norm() > 1.0);
     // Free fall of the centre of mass (leapfrog: exact for constant force up to the half step).
     let z_theory = 1.0 - 0.5 * G * t * t;
-    assert!((cl.pos.z - z_theory).abs() < G * 1e-5 * t, "z {} vs {}", cl.pos.z, z_theory);
+    assert!(
+        (cl.pos.z - z_theory).abs() < G * 1e-5 * t,
+        "z {} vs {}",
+        cl.pos.z,
+        z_theory
+    );
     assert!((cl.pos.x - 0.1 * t).abs() < 1e-12);
     // Spheres stay rigidly attached.
     for (m, &id) in cl.members.iter().enumerate() {
@@ -218,7 +276,13 @@ fn clump_generate_places_without_overlaps() {
     let mut w = World::new();
     w.set_seed(4);
     let t = w
-        .add_clump_template("peanut", vec![(vec3(-0.5e-3, 0.0, 0.0), 1e-3), (vec3(0.5e-3, 0.0, 0.0), 1e-3)])
+        .add_clump_template(
+            "peanut",
+            vec![
+                (vec3(-0.5e-3, 0.0, 0.0), 1e-3),
+                (vec3(0.5e-3, 0.0, 0.0), 1e-3),
+            ],
+        )
         .unwrap();
     let rep = w
         .generate_clumps(&ClumpGenerateSpec {
@@ -235,10 +299,15 @@ fn clump_generate_places_without_overlaps() {
     assert_eq!(rep.placed, 60);
     assert_eq!(w.balls.len(), 120);
     // No two spheres of different clumps overlap; every sphere is inside the box.
-    let owner: Vec<usize> = (0..w.balls.len()).map(|i| w.clumps.clump_of_ball(w.balls.id[i]).unwrap()).collect();
+    let owner: Vec<usize> = (0..w.balls.len())
+        .map(|i| w.clumps.clump_of_ball(w.balls.id[i]).unwrap())
+        .collect();
     for i in 0..w.balls.len() {
         for k in 0..3 {
-            assert!(w.balls.pos[i][k] - w.balls.radius[i] >= -1e-12 && w.balls.pos[i][k] + w.balls.radius[i] <= 0.02 + 1e-12);
+            assert!(
+                w.balls.pos[i][k] - w.balls.radius[i] >= -1e-12
+                    && w.balls.pos[i][k] + w.balls.radius[i] <= 0.02 + 1e-12
+            );
         }
         for j in i + 1..w.balls.len() {
             if owner[i] != owner[j] {
@@ -266,14 +335,28 @@ fn clump_generate_places_without_overlaps() {
 fn clumps_continue_bit_identically_after_save_and_restore() {
     // Two spinning clumps colliding on a plane under gravity, saved mid-run.
     let mut w = World::new();
-    let mat = Material { kn: 1e5, ks: 1e5, friction: 0.5, damp_normal: 0.2, ..Material::default() };
+    let mat = Material {
+        kn: 1e5,
+        ks: 1e5,
+        friction: 0.5,
+        damp_normal: 0.2,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    w.add_wall(Wall::new("floor", WallShape::Plane, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0))).unwrap();
+    w.add_wall(Wall::new(
+        "floor",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.0, 0.0, 1.0),
+    ))
+    .unwrap();
     w.set_gravity(vec3(0.0, 0.0, -G)).unwrap();
     let a = two_sphere_clump(&mut w, 1e-3, 0.6e-3, false, vec3(0.0, 0.0, 0.999e-3));
     let b = two_sphere_clump(&mut w, 1e-3, 0.6e-3, true, vec3(3.0e-3, 0.0, 1.2e-3));
-    w.set_clump_motion(a, Some(vec3(0.05, 0.0, 0.0)), Some(vec3(0.0, 30.0, 10.0))).unwrap();
-    w.set_clump_motion(b, Some(vec3(-0.05, 0.0, 0.0)), Some(vec3(-20.0, 0.0, 5.0))).unwrap();
+    w.set_clump_motion(a, Some(vec3(0.05, 0.0, 0.0)), Some(vec3(0.0, 30.0, 10.0)))
+        .unwrap();
+    w.set_clump_motion(b, Some(vec3(-0.05, 0.0, 0.0)), Some(vec3(-20.0, 0.0, 5.0)))
+        .unwrap();
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
     w.cycle(3000, |_| false).unwrap();
     let path = std::env::temp_dir().join(format!("ballast_clump_{}.sav", std::process::id()));

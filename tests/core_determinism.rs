@@ -14,7 +14,11 @@ fn snapshot(w: &World) -> Vec<u64> {
     }
     out.extend(b.id.iter().map(|&i| i as u64));
     for wall in &w.walls {
-        out.extend([wall.force.x.to_bits(), wall.force.y.to_bits(), wall.force.z.to_bits()]);
+        out.extend([
+            wall.force.x.to_bits(),
+            wall.force.y.to_bits(),
+            wall.force.z.to_bits(),
+        ]);
     }
     out.extend([
         w.stats.contacts,
@@ -34,7 +38,13 @@ fn run(threads: Option<usize>) -> (Vec<u64>, Vec<u64>, u64) {
     if let Some(n) = threads {
         w.set_threads(n).unwrap();
     }
-    let mat = Material { kn: 5e3, ks: 2.5e3, friction: 0.5, damp_normal: 0.1, ..Material::default() };
+    let mat = Material {
+        kn: 5e3,
+        ks: 2.5e3,
+        friction: 0.5,
+        damp_normal: 0.1,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
     let side = 0.16;
@@ -63,31 +73,59 @@ fn run(threads: Option<usize>) -> (Vec<u64>, Vec<u64>, u64) {
                 );
                 let id = w.add_ball(p, r, 2650.0, 0).unwrap();
                 let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(rng.range(-0.2, 0.2), rng.range(-0.2, 0.2), rng.range(-1.0, -0.3));
-                w.balls.spin[b] = vec3(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-5.0, 5.0));
+                w.balls.vel[b] = vec3(
+                    rng.range(-0.2, 0.2),
+                    rng.range(-0.2, 0.2),
+                    rng.range(-1.0, -0.3),
+                );
+                w.balls.spin[b] = vec3(
+                    rng.range(-5.0, 5.0),
+                    rng.range(-5.0, 5.0),
+                    rng.range(-5.0, 5.0),
+                );
                 w.set_local_damping(b, 0.2).unwrap();
             }
         }
     }
     assert!(w.balls.len() > 2 * detect::CHUNK);
-    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
+    w.set_timestep(Timestep::Auto {
+        safety: 0.5,
+        interval: 1,
+    })
+    .unwrap();
     w.cycle(800, |_| false).unwrap();
     let mid = snapshot(&w);
     w.delete_balls(&[500, 1800]);
     w.cycle(800, |_| false).unwrap();
-    assert!(w.stats.contacts > 1000, "too few contacts: {}", w.stats.contacts);
+    assert!(
+        w.stats.contacts > 1000,
+        "too few contacts: {}",
+        w.stats.contacts
+    );
     (mid, snapshot(&w), w.neighbors.rebuilds)
 }
 
 #[test]
 fn bit_identical_for_any_thread_count() {
     let (mid1, end1, rebuilds) = run(Some(1));
-    println!("determinism: {rebuilds} neighbour rebuilds, {} words compared", end1.len());
-    assert!(rebuilds >= 4, "the run must cross neighbour rebuilds (got {rebuilds})");
+    println!(
+        "determinism: {rebuilds} neighbour rebuilds, {} words compared",
+        end1.len()
+    );
+    assert!(
+        rebuilds >= 4,
+        "the run must cross neighbour rebuilds (got {rebuilds})"
+    );
     for threads in [Some(2), Some(4), None] {
         let (mid, end, rb) = run(threads);
         assert_eq!(rb, rebuilds, "threads {threads:?}: different rebuilds");
-        assert!(mid == mid1, "threads {threads:?}: differs before the deletion");
-        assert!(end == end1, "threads {threads:?}: differs after the deletion");
+        assert!(
+            mid == mid1,
+            "threads {threads:?}: differs before the deletion"
+        );
+        assert!(
+            end == end1,
+            "threads {threads:?}: differs after the deletion"
+        );
     }
 }

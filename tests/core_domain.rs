@@ -2,13 +2,21 @@
 use ballast::core::*;
 
 fn material() -> Material {
-    Material { kn: 2e3, ks: 1e3, friction: 0.4, damp_normal: 0.2, damp_shear: 0.1, ..Material::default() }
+    Material {
+        kn: 2e3,
+        ks: 1e3,
+        friction: 0.4,
+        damp_normal: 0.2,
+        damp_shear: 0.1,
+        ..Material::default()
+    }
 }
 
 /// Two touching balls with velocities and spins, their centres at `pa` and `pb`.
 fn pair_world(pa: Vec3, pb: Vec3, periodic: bool) -> (World, usize, usize) {
     let mut w = World::new();
-    w.set_contact_model(LawKind::Linear, material(), None).unwrap();
+    w.set_contact_model(LawKind::Linear, material(), None)
+        .unwrap();
     if periodic {
         w.set_domain(
             vec3(0.0, 0.0, 0.0),
@@ -53,16 +61,41 @@ fn periodic_contact_equals_unwrapped() {
         wu.step().unwrap();
         scale = scale.max(wu.balls.force[ua_i].norm());
         tscale = tscale.max(wu.balls.torque[ua_i].norm());
-        assert!(close(wp.balls.force[pa_i], wu.balls.force[ua_i], scale), "step {step}: force a {:?} vs {:?}, contacts {} {}", wp.balls.force[pa_i], wu.balls.force[ua_i], wp.stats.contacts, wu.stats.contacts);
-        assert!(close(wp.balls.force[pb_i], wu.balls.force[ub_i], scale), "step {step}: force b");
-        assert!(close(wp.balls.torque[pa_i], wu.balls.torque[ua_i], tscale), "step {step}: torque a");
-        assert!(close(wp.balls.torque[pb_i], wu.balls.torque[ub_i], tscale), "step {step}: torque b");
+        assert!(
+            close(wp.balls.force[pa_i], wu.balls.force[ua_i], scale),
+            "step {step}: force a {:?} vs {:?}, contacts {} {}",
+            wp.balls.force[pa_i],
+            wu.balls.force[ua_i],
+            wp.stats.contacts,
+            wu.stats.contacts
+        );
+        assert!(
+            close(wp.balls.force[pb_i], wu.balls.force[ub_i], scale),
+            "step {step}: force b"
+        );
+        assert!(
+            close(wp.balls.torque[pa_i], wu.balls.torque[ua_i], tscale),
+            "step {step}: torque a"
+        );
+        assert!(
+            close(wp.balls.torque[pb_i], wu.balls.torque[ub_i], tscale),
+            "step {step}: torque b"
+        );
         touching_steps += (wp.stats.contacts > 0) as u32;
         assert_eq!(wp.stats.contacts, wu.stats.contacts);
     }
-    println!("periodic pair: touching for {touching_steps} of 400 steps; a at {:?}", wp.balls.pos[pa_i]);
-    assert!(touching_steps > 100, "the balls must touch for a while ({touching_steps} steps)");
-    assert!(scale > 0.0 && tscale > 0.0, "no force or no moment: {scale} {tscale}");
+    println!(
+        "periodic pair: touching for {touching_steps} of 400 steps; a at {:?}",
+        wp.balls.pos[pa_i]
+    );
+    assert!(
+        touching_steps > 100,
+        "the balls must touch for a while ({touching_steps} steps)"
+    );
+    assert!(
+        scale > 0.0 && tscale > 0.0,
+        "no force or no moment: {scale} {tscale}"
+    );
 }
 
 /// A ball leaving through a periodic face comes back through the opposite one with its
@@ -70,9 +103,17 @@ fn periodic_contact_equals_unwrapped() {
 #[test]
 fn periodic_wrap_reenters() {
     let mut w = World::new();
-    w.set_contact_model(LawKind::Linear, material(), None).unwrap();
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(0.1, 0.1, 0.1), [Condition::Periodic; 3]).unwrap();
-    let id = w.add_ball(vec3(0.095, 0.05, 0.002), 0.005, 2650.0, 0).unwrap();
+    w.set_contact_model(LawKind::Linear, material(), None)
+        .unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.1, 0.1, 0.1),
+        [Condition::Periodic; 3],
+    )
+    .unwrap();
+    let id = w
+        .add_ball(vec3(0.095, 0.05, 0.002), 0.005, 2650.0, 0)
+        .unwrap();
     let i = w.balls.index(id).unwrap();
     let v = vec3(1.0, 0.0, -0.5);
     w.balls.vel[i] = v;
@@ -96,7 +137,10 @@ fn periodic_wrap_reenters() {
         wrapped_z |= p.z > before.z;
         assert_eq!(w.balls.vel[i], v);
     }
-    assert!(wrapped_x && wrapped_z, "the ball must cross the x+ and z- faces");
+    assert!(
+        wrapped_x && wrapped_z,
+        "the ball must cross the x+ and z- faces"
+    );
     assert_eq!(w.balls.len(), 1);
     assert_eq!(w.produced(), 0);
 }
@@ -106,7 +150,8 @@ fn periodic_wrap_reenters() {
 #[test]
 fn destroy_face_deletes_and_counts() {
     let mut w = World::new();
-    w.set_contact_model(LawKind::Linear, material(), None).unwrap();
+    w.set_contact_model(LawKind::Linear, material(), None)
+        .unwrap();
     w.set_domain(
         vec3(0.0, 0.0, 0.0),
         vec3(0.1, 0.1, 0.1),
@@ -133,12 +178,23 @@ fn destroy_face_deletes_and_counts() {
     }
     // Faller: z from 0.02 to below 0 under gravity takes √(2·0.02/9.81) ≈ 0.0639 s; runner:
     // x from 0.09 past 0.1 at 0.5 m/s takes 0.02 s.
-    println!("destroy: produced {:?} at steps {produced_at:?}", w.domain.produced);
+    println!(
+        "destroy: produced {:?} at steps {produced_at:?}",
+        w.domain.produced
+    );
     assert_eq!(w.domain.produced, [0, 1, 0, 0, 1, 0]);
     assert_eq!(w.produced(), 2);
     assert_eq!(produced_at.len(), 2);
-    assert!((produced_at[0] as i64 - 201).abs() <= 1, "runner left at step {}", produced_at[0]);
-    assert!((produced_at[1] as i64 - 639).abs() <= 2, "faller left at step {}", produced_at[1]);
+    assert!(
+        (produced_at[0] as i64 - 201).abs() <= 1,
+        "runner left at step {}",
+        produced_at[0]
+    );
+    assert!(
+        (produced_at[1] as i64 - 639).abs() <= 2,
+        "faller left at step {}",
+        produced_at[1]
+    );
     assert_eq!(w.balls.len(), 1);
     assert!(w.balls.index(faller).is_none() && w.balls.index(runner).is_none());
     let s = w.balls.index(stayer).unwrap();
@@ -150,8 +206,15 @@ fn destroy_face_deletes_and_counts() {
 #[test]
 fn stop_face_holds_the_ball() {
     let mut w = World::new();
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(0.1, 0.1, 0.1), [Condition::Stop; 3]).unwrap();
-    let id = w.add_ball(vec3(0.05, 0.05, 0.05), 0.004, 2650.0, 0).unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.1, 0.1, 0.1),
+        [Condition::Stop; 3],
+    )
+    .unwrap();
+    let id = w
+        .add_ball(vec3(0.05, 0.05, 0.05), 0.004, 2650.0, 0)
+        .unwrap();
     let i = w.balls.index(id).unwrap();
     w.balls.vel[i] = vec3(0.0, 0.3, 1.0);
     w.set_timestep(Timestep::Fixed(1e-4)).unwrap();

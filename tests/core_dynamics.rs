@@ -22,7 +22,9 @@ fn fit_acceleration(t: &[f64], s: &[f64]) -> f64 {
         }
     }
     for col in 0..3 {
-        let piv = (col..3).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs())).unwrap();
+        let piv = (col..3)
+            .max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs()))
+            .unwrap();
         m.swap(col, piv);
         for r in 0..3 {
             if r != col {
@@ -45,9 +47,17 @@ fn incline_acceleration(theta_deg: f64, mu: f64) -> (f64, f64) {
     let down = vec3(th.cos(), 0.0, -th.sin());
     let (r, rho, kn) = (0.01, 2650.0, 1e5);
     let mut w = World::new();
-    let mat = Material { kn, ks: kn, friction: mu, damp_normal: 0.5, damp_shear: 0.5, ..Material::default() };
+    let mat = Material {
+        kn,
+        ks: kn,
+        friction: mu,
+        damp_normal: 0.5,
+        damp_shear: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    w.add_wall(Wall::new("slope", WallShape::Plane, vec3(0.0, 0.0, 0.0), n)).unwrap();
+    w.add_wall(Wall::new("slope", WallShape::Plane, vec3(0.0, 0.0, 0.0), n))
+        .unwrap();
     let id = w.add_ball(n * r, r, rho, 0).unwrap();
     let i = w.balls.index(id).unwrap();
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
@@ -56,8 +66,15 @@ fn incline_acceleration(theta_deg: f64, mu: f64) -> (f64, f64) {
     w.cycle(5000, |_| false).unwrap();
     let overlap = r - (w.balls.pos[i] - w.walls[0].point).dot(&n);
     let m = w.balls.mass[i];
-    assert!((overlap / (m * G * th.cos() / kn) - 1.0).abs() < 1e-6, "settled overlap {overlap}");
-    assert!(w.balls.vel[i].norm() < 1e-9, "not at rest: {:?}", w.balls.vel[i]);
+    assert!(
+        (overlap / (m * G * th.cos() / kn) - 1.0).abs() < 1e-6,
+        "settled overlap {overlap}"
+    );
+    assert!(
+        w.balls.vel[i].norm() < 1e-9,
+        "not at rest: {:?}",
+        w.balls.vel[i]
+    );
     // Release under full gravity; skip the transient of the tangential spring, then measure.
     w.set_gravity(vec3(0.0, 0.0, -G)).unwrap();
     w.cycle(2000, |_| false).unwrap();
@@ -102,9 +119,20 @@ fn local_damping_restitution() {
     for alpha in [0.3f64, 0.7] {
         let (r, rho, v0) = (0.01, 2650.0, 0.5);
         let mut w = World::new();
-        let mat = Material { kn: 1e6, ks: 1e6, friction: 0.0, ..Material::default() };
+        let mat = Material {
+            kn: 1e6,
+            ks: 1e6,
+            friction: 0.0,
+            ..Material::default()
+        };
         w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-        w.add_wall(Wall::new("floor", WallShape::Plane, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0))).unwrap();
+        w.add_wall(Wall::new(
+            "floor",
+            WallShape::Plane,
+            vec3(0.0, 0.0, 0.0),
+            vec3(0.0, 0.0, 1.0),
+        ))
+        .unwrap();
         let id = w.add_ball(vec3(0.0, 0.0, r + 1e-6), r, rho, 0).unwrap();
         let i = w.balls.index(id).unwrap();
         w.set_local_damping(i, alpha).unwrap();
@@ -119,7 +147,10 @@ fn local_damping_restitution() {
         if alpha == 0.3 {
             assert!((theory - 0.7338).abs() < 1e-4);
         }
-        assert!((e / theory - 1.0).abs() < 0.01, "alpha {alpha}: e {e} vs {theory}");
+        assert!(
+            (e / theory - 1.0).abs() < 0.01,
+            "alpha {alpha}: e {e} vs {theory}"
+        );
     }
 }
 
@@ -147,7 +178,12 @@ fn free_fall_matches_leapfrog_closed_form() {
         let ex = (w.balls.pos[i] - x).norm() / (x - x0).norm();
         let ev = (w.balls.vel[i] - v).norm() / v.norm();
         worst = worst.max(ex).max(ev);
-        assert!(ex < 1e-12 && ev < 1e-12, "step {n}: x {:?} vs {x:?}, v {:?} vs {v:?}", w.balls.pos[i], w.balls.vel[i]);
+        assert!(
+            ex < 1e-12 && ev < 1e-12,
+            "step {n}: x {:?} vs {x:?}, v {:?} vs {v:?}",
+            w.balls.pos[i],
+            w.balls.vel[i]
+        );
     }
     assert!((w.time / (2000.0 * dt) - 1.0).abs() < 1e-12);
     assert_eq!(w.step, 2000);
@@ -159,9 +195,20 @@ fn free_fall_matches_leapfrog_closed_form() {
 fn bouncing_ball_energy_bounded() {
     let (r, rho, kn) = (0.01, 2650.0, 1e5);
     let mut w = World::new();
-    let mat = Material { kn, ks: kn, friction: 0.0, ..Material::default() };
-    w.set_contact_model(LawKind::Linear, mat.clone(), None).unwrap();
-    let mut floor = Wall::new("floor", WallShape::Plane, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0));
+    let mat = Material {
+        kn,
+        ks: kn,
+        friction: 0.0,
+        ..Material::default()
+    };
+    w.set_contact_model(LawKind::Linear, mat.clone(), None)
+        .unwrap();
+    let mut floor = Wall::new(
+        "floor",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.0, 0.0, 1.0),
+    );
     floor.material = Some(mat);
     w.add_wall(floor).unwrap();
     let g = -G;
@@ -200,11 +247,18 @@ fn bouncing_ball_energy_bounded() {
 fn fixed_ball_reports_the_undamped_contact_force() {
     let (r, kn, un) = (0.01, 1e5, 1e-4);
     let mut w = World::new();
-    let mat = Material { kn, ks: kn, friction: 0.5, ..Material::default() };
+    let mat = Material {
+        kn,
+        ks: kn,
+        friction: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     w.set_timestep(Timestep::Fixed(1e-7)).unwrap();
     let a = w.add_ball(vec3(0.0, 0.0, 0.0), r, 2650.0, 0).unwrap();
-    let b = w.add_ball(vec3(0.0, 0.0, 2.0 * r - un), r, 2650.0, 0).unwrap();
+    let b = w
+        .add_ball(vec3(0.0, 0.0, 2.0 * r - un), r, 2650.0, 0)
+        .unwrap();
     let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
     for i in [ia, ib] {
         w.balls.fixity[i] = fix::VEL | fix::SPIN;
@@ -214,6 +268,14 @@ fn fixed_ball_reports_the_undamped_contact_force() {
     w.step().unwrap();
     // The force of the step was computed at the overlap before it.
     let f = w.balls.force[ia];
-    assert!((f.z / (-kn * un) - 1.0).abs() < 1e-9, "force on the fixed ball {f:?}, expected {}", -kn * un);
-    assert!((w.balls.force[ib].z / (kn * un) - 1.0).abs() < 1e-9, "{:?}", w.balls.force[ib]);
+    assert!(
+        (f.z / (-kn * un) - 1.0).abs() < 1e-9,
+        "force on the fixed ball {f:?}, expected {}",
+        -kn * un
+    );
+    assert!(
+        (w.balls.force[ib].z / (kn * un) - 1.0).abs() < 1e-9,
+        "{:?}",
+        w.balls.force[ib]
+    );
 }

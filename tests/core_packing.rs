@@ -7,7 +7,9 @@ fn solid_fraction(w: &World, lo: Vec3, hi: Vec3, pts: usize) -> f64 {
     let b = &w.balls;
     let r_max = b.radius.iter().cloned().fold(0.0, f64::max);
     let cell = 2.0 * r_max;
-    let dims: Vec<usize> = (0..3).map(|k| (((hi[k] - lo[k]) / cell).ceil() as usize + 2).max(1)).collect();
+    let dims: Vec<usize> = (0..3)
+        .map(|k| (((hi[k] - lo[k]) / cell).ceil() as usize + 2).max(1))
+        .collect();
     let cell_of = |p: &Vec3, k: usize| -> isize { ((p[k] - lo[k]) / cell).floor() as isize + 1 };
     let mut bins: Vec<Vec<usize>> = vec![Vec::new(); dims[0] * dims[1] * dims[2]];
     for i in 0..b.len() {
@@ -20,7 +22,8 @@ fn solid_fraction(w: &World, lo: Vec3, hi: Vec3, pts: usize) -> f64 {
     for a in 0..pts {
         for bb in 0..pts {
             for c in 0..pts {
-                let f = |q: usize, k: usize| lo[k] + (q as f64 + 0.5) / pts as f64 * (hi[k] - lo[k]);
+                let f =
+                    |q: usize, k: usize| lo[k] + (q as f64 + 0.5) / pts as f64 * (hi[k] - lo[k]);
                 let p = vec3(f(a, 0), f(bb, 1), f(c, 2));
                 let cc: Vec<isize> = (0..3).map(|k| cell_of(&p, k)).collect();
                 let mut hit = false;
@@ -57,7 +60,13 @@ fn gravity_deposition_porosity() {
     let d = 2.0 * r;
     let side = 12.0 * d;
     let mut w = World::new();
-    let mat = Material { kn: 5e3, ks: 2.5e3, friction: 0.5, damp_normal: 0.2, ..Material::default() };
+    let mat = Material {
+        kn: 5e3,
+        ks: 2.5e3,
+        friction: 0.5,
+        damp_normal: 0.2,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
     for (name, p, n) in [
@@ -118,6 +127,10 @@ fn gravity_deposition_porosity() {
         w.step,
         w.unbalanced_ratio()
     );
-    assert!(w.unbalanced_ratio() < 1e-3 && vmax < 2e-3, "not settled: ratio {}, vmax {vmax}", w.unbalanced_ratio());
+    assert!(
+        w.unbalanced_ratio() < 1e-3 && vmax < 2e-3,
+        "not settled: ratio {}, vmax {vmax}",
+        w.unbalanced_ratio()
+    );
     assert!((0.36..=0.45).contains(&porosity), "porosity {porosity}");
 }

@@ -8,7 +8,10 @@ use ballast::script::{Session, SessionOptions};
 /// 300 nearly frictionless Hertz grains dropped into a box, no damping; kinetic energy (J) after
 /// `settle` steps and the largest after `settle + more`.
 fn undamped_pack(timestep: &str, settle: u64, more: u64) -> (f64, f64) {
-    let mut s = Session::new(SessionOptions { capture: true, ..Default::default() });
+    let mut s = Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    });
     let text = format!(
         "model domain extent 0 0.004 0 0.004 0 0.016 condition stop stop stop\n\
          contact model hertz shear 1e8 poisson 0.2 friction 0.0001\n\
@@ -40,17 +43,40 @@ fn windowed_auto_timestep_keeps_an_undamped_hertz_pack_bounded() {
     // A fixed step keeps the rattling energy within a factor of about 2 of its settled level;
     // the windowed automatic step must do as well. (Re-evaluated every step, the same pack goes
     // from 2.1e-6 to 3.7e-4 J in these 2e5 steps.)
-    assert!(most < 3.0 * settled.max(fixed_settled), "kinetic energy grew from {settled:e} to {most:e} J");
+    assert!(
+        most < 3.0 * settled.max(fixed_settled),
+        "kinetic energy grew from {settled:e} to {most:e} J"
+    );
 }
 
 #[test]
 fn interval_is_parsed_checked_and_listed() {
-    let mut s = Session::new(SessionOptions { capture: true, ..Default::default() });
-    s.run_commands("t.dem", "model timestep auto safety 0.5 interval 100").unwrap();
-    assert_eq!(s.model().world.timestep, Timestep::Auto { safety: 0.5, interval: 100 });
-    let e = s.run_commands("t.dem", "model timestep auto interval 0").unwrap_err().to_string();
+    let mut s = Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    });
+    s.run_commands("t.dem", "model timestep auto safety 0.5 interval 100")
+        .unwrap();
+    assert_eq!(
+        s.model().world.timestep,
+        Timestep::Auto {
+            safety: 0.5,
+            interval: 100
+        }
+    );
+    let e = s
+        .run_commands("t.dem", "model timestep auto interval 0")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("t.dem:1:") && e.contains("interval"), "{e}");
-    assert_eq!(s.model().world.timestep, Timestep::Auto { safety: 0.5, interval: 100 }, "a refused command changes nothing");
+    assert_eq!(
+        s.model().world.timestep,
+        Timestep::Auto {
+            safety: 0.5,
+            interval: 100
+        },
+        "a refused command changes nothing"
+    );
     s.run_commands("t.dem", "model list").unwrap();
     assert!(s.take_output().contains("re-evaluated every 100 steps"));
 }

@@ -10,10 +10,21 @@ fn world_with_rect(pos: Vec3, vel: Vec3, friction: f64) -> (World, usize) {
     let mut w = World::new();
     // friction 0 means no slip limit: give such a ball no shear spring either (frictionless).
     let ks = if friction > 0.0 { 5e4 } else { 0.0 };
-    let mat = Material { kn: 1e5, ks, friction, ..Material::default() };
+    let mat = Material {
+        kn: 1e5,
+        ks,
+        friction,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    let shape = WallShape::Rect { u: Vec3::x(), v: Vec3::y(), half_u: 0.05, half_v: 0.03 };
-    w.add_wall(Wall::new("plate", shape, Vec3::zeros(), Vec3::z())).unwrap();
+    let shape = WallShape::Rect {
+        u: Vec3::x(),
+        v: Vec3::y(),
+        half_u: 0.05,
+        half_v: 0.03,
+    };
+    w.add_wall(Wall::new("plate", shape, Vec3::zeros(), Vec3::z()))
+        .unwrap();
     let id = w.add_ball(pos, R, 2650.0, 0).unwrap();
     let i = w.balls.index(id).unwrap();
     w.balls.vel[i] = vel;
@@ -35,7 +46,10 @@ fn impact(pos: Vec3, vel: Vec3, dir: Vec3) -> (Vec3, u32) {
             let along = f.dot(&dir);
             assert!(along > 0.0, "force {f:?} does not push along {dir:?}");
             // Off-axis part relative to the peak force: at first touch the overlap is round-off.
-            assert!((f - dir * along).norm() <= 1e-9 * peak, "force {f:?} not along {dir:?}");
+            assert!(
+                (f - dir * along).norm() <= 1e-9 * peak,
+                "force {f:?} not along {dir:?}"
+            );
             assert_eq!(w.walls[0].contact_count, 1);
         }
     }
@@ -56,7 +70,11 @@ fn edge_contact_acts_along_the_edge_normal() {
     assert!((v - dir * speed).norm() < 1e-3 * speed, "rebound {v:?}");
     // A ball moving along −z onto the edge line still gets pushed along the edge normal,
     // which changes as it moves: it is deflected outwards (+x) and upwards.
-    let (mut w, i) = world_with_rect(vec3(0.05 + 0.5 * R, 0.0, R + 1e-4), vec3(0.0, 0.0, -0.3), 0.0);
+    let (mut w, i) = world_with_rect(
+        vec3(0.05 + 0.5 * R, 0.0, R + 1e-4),
+        vec3(0.0, 0.0, -0.3),
+        0.0,
+    );
     let (mut seen, mut peak) = (false, 0.0f64);
     for _ in 0..4000 {
         w.step().unwrap();
@@ -69,7 +87,10 @@ fn edge_contact_acts_along_the_edge_normal() {
             // normal from the position then, x_n = x_{n+1} − v_{n+1/2} dt.
             let x = w.balls.pos[i] - w.balls.vel[i] * 1e-5;
             let n = (x - vec3(q.x, x.y, q.z)).normalize();
-            assert!((f - n * f.dot(&n)).norm() < 1e-9 * peak, "force {f:?} vs edge normal {n:?}");
+            assert!(
+                (f - n * f.dot(&n)).norm() < 1e-9 * peak,
+                "force {f:?} vs edge normal {n:?}"
+            );
             assert!(f.dot(&n) > 0.0);
         }
     }
@@ -93,22 +114,37 @@ fn face_contact_from_either_side() {
         let n = vec3(0.0, 0.0, side);
         let (v, touching) = impact(vec3(0.01, 0.01, side * (R + 1e-4)), -n * 0.3, n);
         assert!(touching > 50);
-        assert!((v - n * 0.3).norm() < 1e-3 * 0.3, "side {side}: rebound {v:?}");
+        assert!(
+            (v - n * 0.3).norm() < 1e-3 * 0.3,
+            "side {side}: rebound {v:?}"
+        );
     }
 }
 
 #[test]
 fn ball_beside_the_rectangle_passes_untouched() {
     // Outside the extent along u by 1 mm more than a radius, and beyond a corner diagonally.
-    for (x, y) in [(0.05 + R + 1e-3, 0.0), (0.0, -0.03 - R - 1e-3), (0.05 + 0.75 * R, 0.03 + 0.75 * R)] {
+    for (x, y) in [
+        (0.05 + R + 1e-3, 0.0),
+        (0.0, -0.03 - R - 1e-3),
+        (0.05 + 0.75 * R, 0.03 + 0.75 * R),
+    ] {
         let v0 = vec3(0.0, 0.0, -1.0);
         let (mut w, i) = world_with_rect(vec3(x, y, 0.05), v0, 0.5);
         for _ in 0..10_000 {
             w.step().unwrap();
-            assert_eq!(w.balls.force[i], Vec3::zeros(), "touched at {:?}", w.balls.pos[i]);
+            assert_eq!(
+                w.balls.force[i],
+                Vec3::zeros(),
+                "touched at {:?}",
+                w.balls.pos[i]
+            );
             assert_eq!(w.stats.contacts, 0);
         }
         assert_eq!(w.balls.vel[i], v0);
-        assert!(w.balls.pos[i].z < -0.04, "the ball must pass the plate's plane");
+        assert!(
+            w.balls.pos[i].z < -0.04,
+            "the ball must pass the plate's plane"
+        );
     }
 }

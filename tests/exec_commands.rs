@@ -7,7 +7,10 @@ use ballast::exec::ErrorKind;
 use ballast::script::{Session, SessionOptions};
 
 fn session() -> Session {
-    Session::new(SessionOptions { capture: true, ..Default::default() })
+    Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    })
 }
 
 fn ok(s: &mut Session, text: &str) -> String {
@@ -35,7 +38,10 @@ fn fingerprint(s: &Session) -> String {
         w.balls.radius,
         w.balls.mass,
         w.balls.fixity,
-        w.walls.iter().map(|w| (&w.name, w.point, w.vel, &w.servo, w.area)).collect::<Vec<_>>(),
+        w.walls
+            .iter()
+            .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
+            .collect::<Vec<_>>(),
         w.materials,
         w.gravity,
         w.timestep,
@@ -46,17 +52,29 @@ fn fingerprint(s: &Session) -> String {
 #[test]
 fn model_commands() {
     let mut s = session();
-    ok(&mut s, "model domain extent -1 1 -2 2 -3 3 condition destroy periodic stop");
+    ok(
+        &mut s,
+        "model domain extent -1 1 -2 2 -3 3 condition destroy periodic stop",
+    );
     {
         let w = &s.model().world;
-        assert_eq!(w.domain.condition, [Condition::Destroy, Condition::Periodic, Condition::Stop]);
+        assert_eq!(
+            w.domain.condition,
+            [Condition::Destroy, Condition::Periodic, Condition::Stop]
+        );
         assert_eq!(w.domain.hi.y, 2.0);
     }
     ok(&mut s, "model dom ext -1 1 -1 1 -1 1 cond per");
     assert_eq!(s.model().world.domain.condition, [Condition::Periodic; 3]);
-    let e = fails(&mut s, "model domain extent -1 1 -1 1 -1 1 condition stop stop");
+    let e = fails(
+        &mut s,
+        "model domain extent -1 1 -1 1 -1 1 condition stop stop",
+    );
     assert_eq!((e.error.line, e.error.col), (1, 46), "{e}");
-    assert!(e.error.message.contains("one value (all axes) or three"), "{e}");
+    assert!(
+        e.error.message.contains("one value (all axes) or three"),
+        "{e}"
+    );
     let e = fails(&mut s, "model domain extent 1 -1 -1 1 -1 1");
     assert!(e.error.message.contains("upper bound"), "{e}");
 
@@ -71,9 +89,21 @@ fn model_commands() {
     ok(&mut s, "model timestep fix 1e-6");
     assert_eq!(s.model().world.timestep, Timestep::Fixed(1e-6));
     ok(&mut s, "model timestep auto safety 0.5");
-    assert_eq!(s.model().world.timestep, Timestep::Auto { safety: 0.5, interval: 1 });
+    assert_eq!(
+        s.model().world.timestep,
+        Timestep::Auto {
+            safety: 0.5,
+            interval: 1
+        }
+    );
     ok(&mut s, "model ti au");
-    assert_eq!(s.model().world.timestep, Timestep::Auto { safety: 0.8, interval: 1 });
+    assert_eq!(
+        s.model().world.timestep,
+        Timestep::Auto {
+            safety: 0.8,
+            interval: 1
+        }
+    );
     let e = fails(&mut s, "model timestep auto safety 2");
     assert_eq!(e.kind, ErrorKind::Model);
     let e = fails(&mut s, "model timestep fix 1e-6 auto");
@@ -86,12 +116,19 @@ fn model_commands() {
     let e = fails(&mut s, "model damping local 1.5");
     assert!(e.error.message.contains("0 <= alpha < 1"), "{e}");
 
-    ok(&mut s, "model gravity 0 0 -9.81\nmodel timestep fix 1e-4\nmodel cycle 10");
+    ok(
+        &mut s,
+        "model gravity 0 0 -9.81\nmodel timestep fix 1e-4\nmodel cycle 10",
+    );
     assert_eq!(s.model().world.step, 10);
     ok(&mut s, "model step 5"); // alias
     assert_eq!(s.model().world.step, 15);
     ok(&mut s, "model cycle 4 calm 2");
-    assert_eq!(s.model().world.balls.vel[0].norm(), 0.0, "calm zeroes velocities every 2 steps");
+    assert_eq!(
+        s.model().world.balls.vel[0].norm(),
+        0.0,
+        "calm zeroes velocities every 2 steps"
+    );
     let e = fails(&mut s, "model cycle -3");
     assert_eq!((e.error.line, e.error.col), (1, 13), "{e}");
 
@@ -100,12 +137,22 @@ fn model_commands() {
     let out = ok(&mut s, "model solve time 1e-3");
     assert!(out.contains("after 10 steps"), "{out}");
     let e = fails(&mut s, "model solve servo 0.01");
-    assert!(e.error.message.contains("no wall is servo-controlled"), "{e}");
+    assert!(
+        e.error.message.contains("no wall is servo-controlled"),
+        "{e}"
+    );
 
     ok(&mut s, "model threads 2");
     assert_eq!(s.model().world.threads(), 2);
     let out = ok(&mut s, "model list");
-    for k in ["balls      1", "step       ", "timestep", "kinetic", "unbalanced", "threads    2"] {
+    for k in [
+        "balls      1",
+        "step       ",
+        "timestep",
+        "kinetic",
+        "unbalanced",
+        "threads    2",
+    ] {
         assert!(out.contains(k), "{k} in {out}");
     }
     ok(&mut s, "model new");
@@ -125,7 +172,10 @@ fn ball_commands_and_ranges() {
     );
     assert_eq!(s.model().world.balls.len(), 4);
     assert_eq!(s.model().world.groups, ["default", "big", "small"]);
-    ok(&mut s, "ball attribute density 1000 damp 0.3 velocity (1,2,3) spin (0,0,1) force-applied (0,0,-1)");
+    ok(
+        &mut s,
+        "ball attribute density 1000 damp 0.3 velocity (1,2,3) spin (0,0,1) force-applied (0,0,-1)",
+    );
     {
         let w = &s.model().world;
         assert!((w.balls.density(3) - 1000.0).abs() < 1e-9);
@@ -142,7 +192,10 @@ fn ball_commands_and_ranges() {
     }
     ok(&mut s, "ball initialize radius 0.5 range id 0"); // alias
     assert_eq!(s.model().world.balls.radius[0], 0.5);
-    ok(&mut s, "ball attribute velocity (9,9,9) range position-x 0.5 2.5 group big");
+    ok(
+        &mut s,
+        "ball attribute velocity (9,9,9) range position-x 0.5 2.5 group big",
+    );
     assert_eq!(s.model().world.balls.vel[1].x, 9.0);
     assert_eq!(s.model().world.balls.vel[2].x, 9.0);
     assert_eq!(s.model().world.balls.vel[3].x, 1.0);
@@ -170,7 +223,10 @@ fn ball_commands_and_ranges() {
 #[test]
 fn bad_ball_values_change_nothing() {
     let mut s = session();
-    ok(&mut s, "ball create position (0,0,0) radius 0.1\nball create position (1,0,0) radius 0.1");
+    ok(
+        &mut s,
+        "ball create position (0,0,0) radius 0.1\nball create position (1,0,0) radius 0.1",
+    );
     let before = fingerprint(&s);
     for (text, col) in [
         ("ball create position (0,0,0) radius -1", 37),
@@ -186,7 +242,11 @@ fn bad_ball_values_change_nothing() {
         assert_eq!(fingerprint(&s), before, "{text} changed the model");
     }
     // Parse errors too.
-    for text in ["ball create position (0,0) radius 1", "ball creat position (0,0,0) radius 1 extra", "ball attribute"] {
+    for text in [
+        "ball create position (0,0) radius 1",
+        "ball creat position (0,0,0) radius 1 extra",
+        "ball attribute",
+    ] {
         let e = fails(&mut s, text);
         assert_eq!(e.kind, ErrorKind::Parse, "{text}: {e}");
         assert_eq!(fingerprint(&s), before, "{text} changed the model");
@@ -199,7 +259,10 @@ fn bad_ball_values_change_nothing() {
 fn wall_commands() {
     let mut s = session();
     ok(&mut s, "model domain extent 0 1 0 1 0 1");
-    ok(&mut s, "wall create plane name floor position (0,0,0) normal (0,0,2) kn 1e6 ks 5e5 friction 0.2");
+    ok(
+        &mut s,
+        "wall create plane name floor position (0,0,0) normal (0,0,2) kn 1e6 ks 5e5 friction 0.2",
+    );
     {
         let w = &s.model().world.walls[0];
         assert_eq!(w.normal.z, 1.0, "normalised");
@@ -210,22 +273,41 @@ fn wall_commands() {
     ok(&mut s, "wall create name lid pos (0.5,0.5,1) norm (0,0,-1) shear 1e9 poisson 0.3 extent 0 1 0 0.5 0 1");
     {
         let w = &s.model().world.walls[1];
-        assert!(matches!(w.shape, WallShape::Rect { half_u, half_v, .. } if half_u == 0.5 && half_v == 0.25), "{:?}", w.shape);
+        assert!(
+            matches!(w.shape, WallShape::Rect { half_u, half_v, .. } if half_u == 0.5 && half_v == 0.25),
+            "{:?}",
+            w.shape
+        );
         assert_eq!(w.point.y, 0.25, "the rectangle is centred in the extent");
         assert_eq!(w.point.z, 1.0);
         let m = w.material.as_ref().unwrap();
         assert_eq!((m.shear_modulus, m.poisson), (1e9, 0.3));
     }
     let before = fingerprint(&s);
-    let e = fails(&mut s, "wall create plane name floor position (0,0,0) normal (0,0,1)");
+    let e = fails(
+        &mut s,
+        "wall create plane name floor position (0,0,0) normal (0,0,1)",
+    );
     assert!(e.error.message.contains("exists already"), "{e}");
-    let e = fails(&mut s, "wall create name w2 position (0,0,0) normal (0,0,0)");
+    let e = fails(
+        &mut s,
+        "wall create name w2 position (0,0,0) normal (0,0,0)",
+    );
     assert_eq!((e.error.line, e.error.col), (1, 46), "{e}");
-    let e = fails(&mut s, "wall create name w2 position (0,0,0) normal (1,1,0) extent 0 1 0 1 0 1");
+    let e = fails(
+        &mut s,
+        "wall create name w2 position (0,0,0) normal (1,1,0) extent 0 1 0 1 0 1",
+    );
     assert!(e.error.message.contains("normal along x, y or z"), "{e}");
-    let e = fails(&mut s, "wall create name w2 position (0,0,0) normal (0,0,1) kn 1e6 shear 1e9");
+    let e = fails(
+        &mut s,
+        "wall create name w2 position (0,0,0) normal (0,0,1) kn 1e6 shear 1e9",
+    );
     assert_eq!(e.kind, ErrorKind::Parse, "{e}");
-    let e = fails(&mut s, "wall create name w2 position (0,0,0) normal (0,0,1) kn -1");
+    let e = fails(
+        &mut s,
+        "wall create name w2 position (0,0,0) normal (0,0,1) kn -1",
+    );
     assert_eq!(e.kind, ErrorKind::Model, "{e}");
     assert_eq!(fingerprint(&s), before);
 
@@ -238,13 +320,22 @@ fn wall_commands() {
     assert_eq!((e.error.line, e.error.col), (1, 38), "{e}");
     assert!(e.error.message.contains("walls: floor, lid"), "{e}");
 
-    ok(&mut s, "wall servo name lid stress 1e5 gain 0.3 velocity-max 0.05");
+    ok(
+        &mut s,
+        "wall servo name lid stress 1e5 gain 0.3 velocity-max 0.05",
+    );
     {
         let sv = s.model().world.walls[1].servo.clone().unwrap();
-        assert_eq!((sv.target, sv.gain, sv.velocity_max), (ServoTarget::Stress(1e5), 0.3, 0.05));
+        assert_eq!(
+            (sv.target, sv.gain, sv.velocity_max),
+            (ServoTarget::Stress(1e5), 0.3, 0.05)
+        );
     }
     ok(&mut s, "wall servo name floor force 10 area 2");
-    assert_eq!(s.model().world.walls[0].servo.as_ref().unwrap().target, ServoTarget::Force(10.0));
+    assert_eq!(
+        s.model().world.walls[0].servo.as_ref().unwrap().target,
+        ServoTarget::Force(10.0)
+    );
     assert_eq!(s.model().world.walls[0].area, Some(2.0));
     ok(&mut s, "wall servo name floor off");
     assert!(s.model().world.walls[0].servo.is_none());
@@ -253,7 +344,10 @@ fn wall_commands() {
     let e = fails(&mut s, "wall servo name lid stress 5 force 3");
     assert_eq!(e.kind, ErrorKind::Parse, "{e}");
     let out = ok(&mut s, "wall list");
-    assert!(out.contains("lid: rectangle") && out.contains("servo stress 1.0000e5 Pa"), "{out}");
+    assert!(
+        out.contains("lid: rectangle") && out.contains("servo stress 1.0000e5 Pa"),
+        "{out}"
+    );
 
     ok(&mut s, "wall delete name floor");
     assert_eq!(s.model().world.walls.len(), 1);
@@ -264,9 +358,23 @@ fn wall_commands() {
     {
         let w = &s.model().world;
         let names: Vec<&str> = w.walls.iter().map(|w| w.name.as_str()).collect();
-        assert_eq!(names, ["lid", "box-x-low", "box-x-high", "box-y-low", "box-y-high", "box-z-low", "box-z-high"]);
+        assert_eq!(
+            names,
+            [
+                "lid",
+                "box-x-low",
+                "box-x-high",
+                "box-y-low",
+                "box-y-high",
+                "box-z-low",
+                "box-z-high"
+            ]
+        );
         let top = &w.walls[6];
-        assert_eq!((top.point.z, top.normal.z, top.area), (3.0, -1.0, Some(2.0)));
+        assert_eq!(
+            (top.point.z, top.normal.z, top.area),
+            (3.0, -1.0, Some(2.0))
+        );
         assert_eq!(w.walls[1].normal.x, 1.0, "normals point inward");
     }
     let before = fingerprint(&s);
@@ -282,24 +390,37 @@ fn wall_commands() {
 #[test]
 fn contact_commands() {
     let mut s = session();
-    ok(&mut s, "contact model linear kn 1e6 ks 2e5 friction 0.4 damp-normal 0.1 damp-shear 0.2");
+    ok(
+        &mut s,
+        "contact model linear kn 1e6 ks 2e5 friction 0.4 damp-normal 0.1 damp-shear 0.2",
+    );
     {
         let w = &s.model().world;
         assert_eq!(w.law, LawKind::Linear);
         let m = &w.materials[0];
-        assert_eq!((m.kn, m.ks, m.friction, m.damp_normal, m.damp_shear), (1e6, 2e5, 0.4, 0.1, 0.2));
+        assert_eq!(
+            (m.kn, m.ks, m.friction, m.damp_normal, m.damp_shear),
+            (1e6, 2e5, 0.4, 0.1, 0.2)
+        );
     }
     ok(&mut s, "contact model linear kn 1e6 restitution 0.5");
     let beta = ballast::core::contact::damping_ratio_for_restitution(LawKind::Linear, 0.5).unwrap();
     assert_eq!(s.model().world.materials[0].damp_normal, beta);
     assert_eq!(s.model().world.materials[0].ks, 1e6, "ks defaults to kn");
-    ok(&mut s, "contact mod hertz shear 2e10 poisson 0.25 friction 0.5 rest 0.8");
+    ok(
+        &mut s,
+        "contact mod hertz shear 2e10 poisson 0.25 friction 0.5 rest 0.8",
+    );
     {
         let w = &s.model().world;
         assert_eq!(w.law, LawKind::Hertz);
-        let beta = ballast::core::contact::damping_ratio_for_restitution(LawKind::Hertz, 0.8).unwrap();
+        let beta =
+            ballast::core::contact::damping_ratio_for_restitution(LawKind::Hertz, 0.8).unwrap();
         let m = &w.materials[0];
-        assert_eq!((m.shear_modulus, m.poisson, m.friction, m.damp_normal), (2e10, 0.25, 0.5, beta));
+        assert_eq!(
+            (m.shear_modulus, m.poisson, m.friction, m.damp_normal),
+            (2e10, 0.25, 0.5, beta)
+        );
     }
     ok(&mut s, "ball create position (0,0,0) radius 1 group sand");
     ok(&mut s, "contact model hertz shear 1e9 range group sand");
@@ -310,7 +431,10 @@ fn contact_commands() {
     assert!(e.error.message.contains("poisson"), "{e}");
     let e = fails(&mut s, "contact model linear kn 1e6 restitution 0");
     assert!(e.error.message.contains("restitution"), "{e}");
-    let e = fails(&mut s, "contact model linear kn 1e6 restitution 0.5 damp-normal 0.1");
+    let e = fails(
+        &mut s,
+        "contact model linear kn 1e6 restitution 0.5 damp-normal 0.1",
+    );
     assert_eq!(e.kind, ErrorKind::Parse, "{e}");
     let e = fails(&mut s, "contact model linear kn 1e6 range id 1 3");
     assert!(e.error.message.contains("only `range group G`"), "{e}");
@@ -353,7 +477,10 @@ fn substitution_continuation_comments() {
     assert!(e.error.message.contains("nosuch"), "{e}");
     let e = fails(&mut s, "ball create position (0,0,0) radius [\"text\"]");
     assert_eq!(e.kind, ErrorKind::Parse, "{e}");
-    let e = fails(&mut s, "model cycle\nball create position (0,0,0) radius 1 &\n  bogus 3");
+    let e = fails(
+        &mut s,
+        "model cycle\nball create position (0,0,0) radius 1 &\n  bogus 3",
+    );
     assert_eq!((e.error.line, e.error.col), (1, 7), "{e}");
 }
 
@@ -364,11 +491,22 @@ fn files_callbacks_help_and_unwired_commands() {
     let rhai = dir.join("lib.rhai");
     std::fs::write(&rhai, "let from_script = 5;\nfn add_ball() { command(\"ball create position (0,0,0) radius 0.1\"); }\n").unwrap();
     let dem = dir.join("setup.dem");
-    std::fs::write(&dem, "ball create position (0,0,1) radius 0.2\nmodel gravity 0 0 -1\n").unwrap();
+    std::fs::write(
+        &dem,
+        "ball create position (0,0,1) radius 0.2\nmodel gravity 0 0 -1\n",
+    )
+    .unwrap();
     let bad = dir.join("bad.dem");
     std::fs::write(&bad, "model new\nball create position (0,0,0) radius -2\n").unwrap();
     let mut s = session();
-    ok(&mut s, &format!("script call '{}'\nprogram call \"{}\"", rhai.display(), dem.display()));
+    ok(
+        &mut s,
+        &format!(
+            "script call '{}'\nprogram call \"{}\"",
+            rhai.display(),
+            dem.display()
+        ),
+    );
     assert_eq!(s.model().world.balls.len(), 1);
     assert_eq!(s.global("from_script").unwrap().as_int().unwrap(), 5);
     ok(&mut s, "define\n  add_ball();\nend");
@@ -376,7 +514,10 @@ fn files_callbacks_help_and_unwired_commands() {
     let e = fails(&mut s, &format!("program call '{}'", bad.display()));
     assert_eq!(e.error.line, 2, "{e}");
     assert!(e.error.file.ends_with("bad.dem"), "{e}");
-    assert!(e.notes[0].contains("in the file called at t.dem:1:1"), "{e}");
+    assert!(
+        e.notes[0].contains("in the file called at t.dem:1:1"),
+        "{e}"
+    );
     let e = fails(&mut s, "program call nosuchfile.dem");
     assert!(e.error.message.contains("cannot read"), "{e}");
     // A file that calls itself stops at the depth limit instead of overflowing the stack.
@@ -401,7 +542,10 @@ fn files_callbacks_help_and_unwired_commands() {
     let out = ok(&mut s, "help ball gen");
     assert!(out.contains("ball generate"), "{out}");
     let out = ok(&mut s, "help rhai");
-    assert!(out.contains("balls_in") && out.contains("positions()"), "{out}");
+    assert!(
+        out.contains("balls_in") && out.contains("positions()"),
+        "{out}"
+    );
     let out = ok(&mut s, "help globals");
     assert!(out.contains("FISH"), "{out}");
     let e = fails(&mut s, "help nosuchtopic");
@@ -412,28 +556,60 @@ fn files_callbacks_help_and_unwired_commands() {
     let save = dir.join("x.bin");
     for (text, name) in [
         (format!("model save '{}'", save.display()), "model save"),
-        (format!("model restore '{}'", save.display()), "model restore"),
+        (
+            format!("model restore '{}'", save.display()),
+            "model restore",
+        ),
         ("model restore 'no/such/file.bin'".into(), "model restore"),
-        ("ball generate number 5 radius 0.1 box 0 1 0 1 0 1".into(), "ball generate"),
-        ("ball distribute porosity 0.4 radius 0.1".into(), "ball distribute"),
+        (
+            "ball generate number 5 radius 0.1 box 0 1 0 1 0 1".into(),
+            "ball generate",
+        ),
+        (
+            "ball distribute porosity 0.4 radius 0.1".into(),
+            "ball distribute",
+        ),
         ("ball expand porosity 0.4".into(), "ball expand"),
-        ("contact bond normal-strength 1 shear-strength 1".into(), "contact bond"),
-        ("contact parallel-bond kn 1 normal-strength 1 shear-strength 1".into(), "contact parallel-bond"),
+        (
+            "contact bond normal-strength 1 shear-strength 1".into(),
+            "contact bond",
+        ),
+        (
+            "contact parallel-bond kn 1 normal-strength 1 shear-strength 1".into(),
+            "contact parallel-bond",
+        ),
         ("measure list".into(), "measure list"),
         ("history list".into(), "history list"),
-        (format!("plot balls file '{}'", dir.join("a.png").display()), "plot balls"),
-        (format!("export vtk '{}'", dir.join("out").display()), "export vtk"),
+        (
+            format!("plot balls file '{}'", dir.join("a.png").display()),
+            "plot balls",
+        ),
+        (
+            format!("export vtk '{}'", dir.join("out").display()),
+            "export vtk",
+        ),
     ] {
         let before = fingerprint(&s);
         match s.run_commands("t.dem", &text) {
             Err(e) => {
-                assert_eq!((e.error.file.as_str(), e.error.line), ("t.dem", 1), "{text}: {e}");
+                assert_eq!(
+                    (e.error.file.as_str(), e.error.line),
+                    ("t.dem", 1),
+                    "{text}: {e}"
+                );
                 assert!(e.to_string().contains("t.dem:1:"), "{text}: {e}");
-                assert!(matches!(e.kind, ErrorKind::Parse | ErrorKind::Model), "{text}: {e}");
+                assert!(
+                    matches!(e.kind, ErrorKind::Parse | ErrorKind::Model),
+                    "{text}: {e}"
+                );
                 if e.error.message.contains("is not available yet") {
                     assert!(e.error.message.contains(name), "{text}: {e}");
                 }
-                assert_eq!(fingerprint(&s), before, "{text} failed but changed the model: {e}");
+                assert_eq!(
+                    fingerprint(&s),
+                    before,
+                    "{text} failed but changed the model: {e}"
+                );
             }
             Ok(()) => {}
         }

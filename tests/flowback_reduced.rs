@@ -21,14 +21,25 @@ fn run_case(case: &str, params: Option<&str>) -> (PathBuf, Map) {
 
 /// [`run_case`] with the packing's seed.
 fn run_case_seeded(case: &str, params: Option<&str>, seed: u64) -> (PathBuf, Map) {
-    let out = std::env::temp_dir().join(format!("ballast-flowback-{case}-{seed}-{}", std::process::id()));
+    let out = std::env::temp_dir().join(format!(
+        "ballast-flowback-{case}-{seed}-{}",
+        std::process::id()
+    ));
     let _ = std::fs::remove_dir_all(&out);
     let script =
         Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scripts/asgian1995/case_{case}.rhai"));
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_ballast"));
     cmd.arg("run")
         .arg(&script)
-        .args(["--threads", "1", "--set", "quick=true", "--set", &format!("seed={seed}"), "--set"])
+        .args([
+            "--threads",
+            "1",
+            "--set",
+            "quick=true",
+            "--set",
+            &format!("seed={seed}"),
+            "--set",
+        ])
         .arg(format!("out={}", out.display()));
     if let Some(p) = params {
         cmd.args(["--set", &format!("params={p}")]);
@@ -176,8 +187,16 @@ fn a_narrow_reduced_slot_without_rolling_holds() {
             assert!(num(&w, "closure") < 0.002);
         } else {
             // Not settled: still only a drip, never a collapse.
-            assert!(num(&r, "produced") <= 6.0, "seed {seed}: {}", num(&r, "produced"));
-            assert!(num(&r, "closure_dp") < 0.01, "seed {seed}: {}", num(&r, "closure_dp"));
+            assert!(
+                num(&r, "produced") <= 6.0,
+                "seed {seed}: {}",
+                num(&r, "produced")
+            );
+            assert!(
+                num(&r, "closure_dp") < 0.01,
+                "seed {seed}: {}",
+                num(&r, "closure_dp")
+            );
         }
         let _ = std::fs::remove_dir_all(&out);
     }

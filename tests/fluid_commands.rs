@@ -4,7 +4,10 @@ use ballast::core::fluid::{Face, Mode, Porosity};
 use ballast::script::{Session, SessionOptions};
 
 fn session() -> Session {
-    Session::new(SessionOptions { capture: true, ..Default::default() })
+    Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    })
 }
 
 fn ok(s: &mut Session, text: &str) -> String {
@@ -64,7 +67,10 @@ fn gradient_command() {
     let e = fails(&mut s, "fluid gradient (1,0,0) cells 20 2 2");
     assert!(e.error.message.contains("finer than a ball"), "{e}");
     assert_eq!(e.error.col, 30, "{e}");
-    assert_eq!(before, format!("{:?}", s.model().world.fluid.as_ref().unwrap().mode));
+    assert_eq!(
+        before,
+        format!("{:?}", s.model().world.fluid.as_ref().unwrap().mode)
+    );
     ok(&mut s, "fluid off");
     assert!(s.model().world.fluid.is_none());
     assert!(ok(&mut s, "fluid list").contains("off"));
@@ -91,17 +97,32 @@ fn grid_command() {
     ok(&mut s, "model cycle 1");
     let out = ok(&mut s, "fluid list");
     assert!(out.contains("inlet x-low at 100 Pa"), "{out}");
-    let e = fails(&mut s, "fluid grid cells 2 1 2 viscosity -1e-3 density 998.2");
+    let e = fails(
+        &mut s,
+        "fluid grid cells 2 1 2 viscosity -1e-3 density 998.2",
+    );
     assert_eq!(e.error.col, 34, "{e}");
     assert!(e.error.message.contains("viscosity"), "{e}");
-    let e = fails(&mut s, "fluid grid cells 2 1 2 viscosity 1e-3 density 998.2 inlet y-low 100");
+    let e = fails(
+        &mut s,
+        "fluid grid cells 2 1 2 viscosity 1e-3 density 998.2 inlet y-low 100",
+    );
     assert!(e.error.message.contains("periodic"), "{e}");
-    let e = fails(&mut s, "fluid grid cells 8 1 2 viscosity 1e-3 density 998.2");
+    let e = fails(
+        &mut s,
+        "fluid grid cells 8 1 2 viscosity 1e-3 density 998.2",
+    );
     assert!(e.error.message.contains("finer than a ball"), "{e}");
-    let e = fails(&mut s, "fluid grid cells 2 1 2 viscosity 1e-3 density 998.2 interval 0");
+    let e = fails(
+        &mut s,
+        "fluid grid cells 2 1 2 viscosity 1e-3 density 998.2 interval 0",
+    );
     assert!(e.error.message.contains("interval"), "{e}");
     // The grid of before is still there.
-    assert!(matches!(s.model().world.fluid.as_ref().unwrap().mode, Mode::Grid(_)));
+    assert!(matches!(
+        s.model().world.fluid.as_ref().unwrap().mode,
+        Mode::Grid(_)
+    ));
 }
 
 #[test]
@@ -128,8 +149,14 @@ fn rhai_functions() {
   pressure_gradient(vec3(1e5, 0, 0), #{porosity: \"local\", cells: [1, 1, 1], interval: 2});
 end",
     );
-    assert!(matches!(s.model().world.fluid.as_ref().unwrap().mode, Mode::Gradient(_)));
-    let e = fails(&mut s, "define\n  fluid_grid(#{cells: [2, 1, 2], viscosity: -1.0, density: 998.2});\nend");
+    assert!(matches!(
+        s.model().world.fluid.as_ref().unwrap().mode,
+        Mode::Gradient(_)
+    ));
+    let e = fails(
+        &mut s,
+        "define\n  fluid_grid(#{cells: [2, 1, 2], viscosity: -1.0, density: 998.2});\nend",
+    );
     assert!(e.to_string().contains("viscosity"), "{e}");
     let e = fails(&mut s, "define\n  fluid_cell(5, 0, 0);\nend");
     assert!(e.to_string().contains("outside the grid"), "{e}");
@@ -141,7 +168,15 @@ end",
 fn help_fluid() {
     let mut s = session();
     let out = ok(&mut s, "help fluid");
-    for want in ["fluid gradient", "fluid grid", "Pa/m", "Pa s", "kg/m^3", "pressure_gradient", "fluid_cell"] {
+    for want in [
+        "fluid gradient",
+        "fluid grid",
+        "Pa/m",
+        "Pa s",
+        "kg/m^3",
+        "pressure_gradient",
+        "fluid_cell",
+    ] {
         assert!(out.contains(want), "`help fluid` lacks {want}:\n{out}");
     }
     let out = ok(&mut s, "help fluid grid");

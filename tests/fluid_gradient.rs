@@ -14,7 +14,10 @@ const LBF: f64 = 4.44822;
 fn asgian_drag_on_one_grain() {
     let d = 0.023 * INCH;
     let grad = 75.0 * PSI / FT;
-    assert!((grad / 1.6965e6 - 1.0).abs() < 1e-4, "75 psi/ft = {grad} Pa/m");
+    assert!(
+        (grad / 1.6965e6 - 1.0).abs() < 1e-4,
+        "75 psi/ft = {grad} Pa/m"
+    );
     let mut w = World::new();
     w.add_ball(vec3(0.0, 0.0, 0.0), 0.5 * d, 2650.0, 0).unwrap();
     let mut s = GradientSettings::new(vec3(grad, 0.0, 0.0));
@@ -25,23 +28,39 @@ fn asgian_drag_on_one_grain() {
     // The drag pushes the grain down the gradient.
     assert!(f.x < 0.0 && f.y == 0.0 && f.z == 0.0, "{f:?}");
     let mag = f.norm();
-    assert!((mag / 3.54e-4 - 1.0).abs() < 0.005, "drag {mag} N, Asgian et al. 3.54e-4 N");
+    assert!(
+        (mag / 3.54e-4 - 1.0).abs() < 0.005,
+        "drag {mag} N, Asgian et al. 3.54e-4 N"
+    );
     // 7.9e-5 lbf is the same number rounded to two digits (7.96e-5).
-    assert!((mag / LBF / 7.9e-5 - 1.0).abs() < 0.01, "drag {} lbf", mag / LBF);
+    assert!(
+        (mag / LBF / 7.9e-5 - 1.0).abs() < 0.01,
+        "drag {} lbf",
+        mag / LBF
+    );
 }
 
 /// A jittered cubic lattice of fixed balls filling `[0, l]³`, spacing `a`, radius `r`.
 fn fixed_pack(l: f64, a: f64, r: f64, seed: u64) -> World {
     let mut w = World::new();
     w.set_seed(seed);
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Open; 3]).unwrap();
+    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Open; 3])
+        .unwrap();
     let m = (l / a).round() as usize;
     for i in 0..m {
         for j in 0..m {
             for k in 0..m {
                 let jit = 0.5 * (a - 2.0 * r);
-                let (jx, jy, jz) = (w.rng.range(-jit, jit), w.rng.range(-jit, jit), w.rng.range(-jit, jit));
-                let p = vec3((i as f64 + 0.5) * a + jx, (j as f64 + 0.5) * a + jy, (k as f64 + 0.5) * a + jz);
+                let (jx, jy, jz) = (
+                    w.rng.range(-jit, jit),
+                    w.rng.range(-jit, jit),
+                    w.rng.range(-jit, jit),
+                );
+                let p = vec3(
+                    (i as f64 + 0.5) * a + jx,
+                    (j as f64 + 0.5) * a + jy,
+                    (k as f64 + 0.5) * a + jz,
+                );
                 let rr = r * (0.8 + 0.2 * w.rng.range(0.0, 1.0));
                 let id = w.add_ball(p, rr, 2650.0, 0).unwrap();
                 let b = w.balls.index(id).unwrap();
@@ -60,7 +79,12 @@ fn force_balance_on_a_fixed_pack() {
     let grad = vec3(2.0e5, -3.0e4, 1.0e4);
     let mut w = fixed_pack(l, a, r, 7);
     let vbox = l * l * l;
-    let solid: f64 = w.balls.radius.iter().map(|&r| ballast::core::balls::volume(r)).sum();
+    let solid: f64 = w
+        .balls
+        .radius
+        .iter()
+        .map(|&r| ballast::core::balls::volume(r))
+        .sum();
     let n_pack = 1.0 - solid / vbox;
     // Given porosity: the pack's own.
     let mut s = GradientSettings::new(grad);
@@ -69,20 +93,33 @@ fn force_balance_on_a_fixed_pack() {
     w.step().unwrap();
     let sum: Vec3 = w.fluid.as_ref().unwrap().forces().iter().sum();
     let want = -grad * vbox;
-    assert!((sum - want).norm() / want.norm() < 1e-9, "fixed n = {n_pack}: {sum:?} vs {want:?}");
+    assert!(
+        (sum - want).norm() / want.norm() < 1e-9,
+        "fixed n = {n_pack}: {sum:?} vs {want:?}"
+    );
     // Local porosity on 3 x 4 x 5 cells over the pack (cells larger than a ball).
     let mut s = GradientSettings::new(grad);
     s.cells = Some([3, 4, 5]);
     w.fluid_gradient(s).unwrap();
     w.step().unwrap();
     let fl = w.fluid.as_ref().unwrap();
-    assert!(fl.cells.porosity.iter().all(|&n| n > 0.5 && n < 0.8), "porosities {:?}", fl.cells.porosity);
+    assert!(
+        fl.cells.porosity.iter().all(|&n| n > 0.5 && n < 0.8),
+        "porosities {:?}",
+        fl.cells.porosity
+    );
     let sum: Vec3 = fl.forces().iter().sum();
-    assert!((sum - want).norm() / want.norm() < 1e-9, "local porosity: {sum:?} vs {want:?}");
+    assert!(
+        (sum - want).norm() / want.norm() < 1e-9,
+        "local porosity: {sum:?} vs {want:?}"
+    );
     // The porosity is by volume: the mean cell porosity is the pack's (balls cut by cell faces
     // count in both cells).
     let mean_n = fl.cells.porosity.iter().sum::<f64>() / fl.cells.porosity.len() as f64;
-    assert!((mean_n - n_pack).abs() < 1e-12, "mean cell porosity {mean_n} vs pack {n_pack}");
+    assert!(
+        (mean_n - n_pack).abs() < 1e-12,
+        "mean cell porosity {mean_n} vs pack {n_pack}"
+    );
 }
 
 /// The drag enters the force pass like an applied force: a free ball accelerates at f/m, and
@@ -100,13 +137,20 @@ fn drag_moves_a_free_ball_and_is_damped() {
     let f = -1.0e5 / 0.6 * ballast::core::balls::volume(r);
     w.step().unwrap();
     let dv = w.balls.vel[0].z;
-    assert!((dv / (f / m * 1e-5) - 1.0).abs() < 1e-12, "dv {dv} vs {}", f / m * 1e-5);
+    assert!(
+        (dv / (f / m * 1e-5) - 1.0).abs() < 1e-12,
+        "dv {dv} vs {}",
+        f / m * 1e-5
+    );
     // Local damping 0.7: each later step gains (1 − 0.7) f/m dt.
     w.set_local_damping(0, 0.7).unwrap();
     let v0 = w.balls.vel[0].z;
     w.step().unwrap();
     let dv = w.balls.vel[0].z - v0;
-    assert!((dv / (0.3 * f / m * 1e-5) - 1.0).abs() < 1e-9, "damped dv {dv}");
+    assert!(
+        (dv / (0.3 * f / m * 1e-5) - 1.0).abs() < 1e-9,
+        "damped dv {dv}"
+    );
     // Off: no more drag.
     w.fluid_off();
     let v1 = w.balls.vel[0];
@@ -142,8 +186,12 @@ fn interval_and_deletion() {
 #[test]
 fn sanity_errors() {
     let mut w = fixed_pack(0.004, 1e-3, 0.45e-3, 1);
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(0.004, 0.004, 0.004), [Condition::Open, Condition::Periodic, Condition::Open])
-        .unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.004, 0.004, 0.004),
+        [Condition::Open, Condition::Periodic, Condition::Open],
+    )
+    .unwrap();
     let mut s = GradientSettings::new(vec3(1.0, 0.0, 0.0));
     s.porosity = Porosity::Fixed(1.2);
     assert!(w.fluid_gradient(s).is_err());
@@ -152,10 +200,14 @@ fn sanity_errors() {
     assert!(w.fluid_gradient(s).is_err());
     assert!(w.fluid.is_none());
     // Negative viscosity.
-    let e = w.fluid_grid(GridSettings::new([2, 2, 2], -1e-3, 1000.0)).unwrap_err();
+    let e = w
+        .fluid_grid(GridSettings::new([2, 2, 2], -1e-3, 1000.0))
+        .unwrap_err();
     assert!(e.to_string().contains("viscosity"), "{e}");
     // A grid finer than a ball: 0.4 mm cells, 0.9 mm balls.
-    let e = w.fluid_grid(GridSettings::new([10, 2, 2], 1e-3, 1000.0)).unwrap_err();
+    let e = w
+        .fluid_grid(GridSettings::new([10, 2, 2], 1e-3, 1000.0))
+        .unwrap_err();
     assert!(e.to_string().contains("finer than a ball"), "{e}");
     // A pressure boundary on the periodic y axis.
     let mut g = GridSettings::new([2, 2, 2], 1e-3, 1000.0);

@@ -18,12 +18,17 @@ fn bcc_bed(d: f64, n: f64, m: [usize; 3]) -> (World, f64) {
     assert!(s * 3f64.sqrt() / 2.0 > d, "BCC neighbours must not overlap");
     let mut w = World::new();
     let hi = vec3(m[0] as f64 * s, m[1] as f64 * s, m[2] as f64 * s);
-    w.set_domain(vec3(0.0, 0.0, 0.0), hi, [Condition::Open; 3]).unwrap();
+    w.set_domain(vec3(0.0, 0.0, 0.0), hi, [Condition::Open; 3])
+        .unwrap();
     for i in -1..=m[0] as i64 + 1 {
         for j in -1..=m[1] as i64 + 1 {
             for k in -1..=m[2] as i64 + 1 {
                 for off in [0.0, 0.5] {
-                    let p = vec3((i as f64 + off) * s, (j as f64 + off) * s, (k as f64 + off) * s);
+                    let p = vec3(
+                        (i as f64 + off) * s,
+                        (j as f64 + off) * s,
+                        (k as f64 + off) * s,
+                    );
                     let inside = (0..3).all(|a| p[a] + 0.5 * d > 0.0 && p[a] - 0.5 * d < hi[a]);
                     if inside {
                         let id = w.add_ball(p, 0.5 * d, 2650.0, 0).unwrap();
@@ -59,18 +64,37 @@ fn ergun_pressure_drop_through_a_fixed_bed() {
     assert!(fl.report.converged, "{:?}", fl.report);
     for c in 0..fl.grid.as_ref().unwrap().len() {
         let cell = fl.cell(c).unwrap();
-        assert!((cell.porosity - n).abs() < 1e-12, "cell {c} porosity {}", cell.porosity);
+        assert!(
+            (cell.porosity - n).abs() < 1e-12,
+            "cell {c} porosity {}",
+            cell.porosity
+        );
         let q = cell.velocity * cell.porosity; // superficial velocity
-        assert!((q.x / u_sup - 1.0).abs() < 0.02, "cell {c}: superficial velocity {} m/s", q.x);
-        assert!(q.y.abs() < 1e-9 * q.x && q.z.abs() < 1e-9 * q.x, "cell {c}: {q:?}");
-        assert!((-cell.gradient.x / 3414.5 - 1.0).abs() < 0.02, "cell {c}: dp/dx {}", cell.gradient.x);
+        assert!(
+            (q.x / u_sup - 1.0).abs() < 0.02,
+            "cell {c}: superficial velocity {} m/s",
+            q.x
+        );
+        assert!(
+            q.y.abs() < 1e-9 * q.x && q.z.abs() < 1e-9 * q.x,
+            "cell {c}: {q:?}"
+        );
+        assert!(
+            (-cell.gradient.x / 3414.5 - 1.0).abs() < 0.02,
+            "cell {c}: dp/dx {}",
+            cell.gradient.x
+        );
     }
     let q = fl.cell(0).unwrap().velocity.x * n;
     eprintln!("Ergun bed: superficial velocity {q:.6e} m/s for -dp/dx = 3414.5 Pa/m (Ergun: 1e-3)");
     // The bed carries the whole pressure drop: Σ drag = Δp × cross-section.
     let sum: Vec3 = fl.forces().iter().sum();
     let area = 16.0 * s * s;
-    assert!((sum.x / (3414.5 * len * area) - 1.0).abs() < 1e-6, "Σ drag {} N", sum.x);
+    assert!(
+        (sum.x / (3414.5 * len * area) - 1.0).abs() < 1e-6,
+        "Σ drag {} N",
+        sum.x
+    );
 }
 
 /// A 0.5 mm sand grain (2650 kg/m³) released in still water in one large cell reaches the
@@ -81,10 +105,17 @@ fn terminal_velocity_of_a_sand_grain() {
     let d = 0.5e-3;
     let mut w = World::new();
     w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(0.02, 0.02, 0.04), [Condition::Open; 3]).unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.02, 0.02, 0.04),
+        [Condition::Open; 3],
+    )
+    .unwrap();
     w.set_timestep(Timestep::Fixed(2e-5)).unwrap();
-    w.add_ball(vec3(0.01, 0.01, 0.032), 0.5 * d, 2650.0, 0).unwrap();
-    w.fluid_grid(GridSettings::new([1, 1, 1], MU_W, RHO_W)).unwrap();
+    w.add_ball(vec3(0.01, 0.01, 0.032), 0.5 * d, 2650.0, 0)
+        .unwrap();
+    w.fluid_grid(GridSettings::new([1, 1, 1], MU_W, RHO_W))
+        .unwrap();
     // 0.15 s: the grain has relaxed to within 1e-7 of its terminal speed (≈ 11 mm fallen).
     for _ in 0..7500 {
         w.step().unwrap();
@@ -92,12 +123,19 @@ fn terminal_velocity_of_a_sand_grain() {
     let v = -w.balls.vel[0].z;
     eprintln!("terminal velocity {v:.6e} m/s (Schiller-Naumann 7.849e-2)");
     assert!((v / 0.07849 - 1.0).abs() < 0.01, "terminal velocity {v}");
-    assert!((v / 0.0784903 - 1.0).abs() < 1e-3, "terminal velocity {v} (tighter)");
+    assert!(
+        (v / 0.0784903 - 1.0).abs() < 1e-3,
+        "terminal velocity {v} (tighter)"
+    );
     let cell = w.fluid.as_ref().unwrap().cell(0).unwrap();
     assert!(cell.porosity > 0.99999);
     // The fluid moves up to make room for the grain (mixture continuity): n u = −(1−n) v.
     let expect = (1.0 - cell.porosity) * v / cell.porosity;
-    assert!((cell.velocity.z / expect - 1.0).abs() < 1e-3, "fluid {:e} vs {expect:e}", cell.velocity.z);
+    assert!(
+        (cell.velocity.z / expect - 1.0).abs() < 1e-3,
+        "fluid {:e} vs {expect:e}",
+        cell.velocity.z
+    );
 }
 
 /// No flow, gravity on: the pressure is hydrostatic and every ball feels exactly its buoyancy.
@@ -112,7 +150,11 @@ fn hydrostatic_buoyancy() {
     let fl = w.fluid.as_ref().unwrap();
     for c in 0..fl.grid.as_ref().unwrap().len() {
         let cell = fl.cell(c).unwrap();
-        assert!((cell.gradient.z / (-RHO_W * 9.81) - 1.0).abs() < 1e-9, "dp/dz {}", cell.gradient.z);
+        assert!(
+            (cell.gradient.z / (-RHO_W * 9.81) - 1.0).abs() < 1e-9,
+            "dp/dz {}",
+            cell.gradient.z
+        );
         assert!(cell.velocity.norm() < 1e-12, "u {:?}", cell.velocity);
     }
     // Each ball: f = ρ_f |g| V (upward) for the part of it inside the grid.
@@ -121,7 +163,10 @@ fn hydrostatic_buoyancy() {
         let mut inside = 0.0;
         grid.pieces(&w.balls.pos[i], w.balls.radius[i], |_, v| inside += v);
         let f = fl.forces()[i];
-        assert!((f.z - RHO_W * 9.81 * inside).abs() <= 1e-9 * RHO_W * 9.81 * volume(w.balls.radius[i]), "ball {i}: {f:?}");
+        assert!(
+            (f.z - RHO_W * 9.81 * inside).abs() <= 1e-9 * RHO_W * 9.81 * volume(w.balls.radius[i]),
+            "ball {i}: {f:?}"
+        );
     }
 }
 
@@ -145,16 +190,25 @@ fn beta_branches() {
     assert_eq!(b2, drag::beta_wen_yu(n2, d, w, mu, rho));
     // C_D above Re = 1000.
     assert_eq!(drag::drag_coefficient(2000.0), 0.44);
-    assert!((drag::drag_coefficient(1000.0) - 0.024 * (1.0 + 0.15 * 1000f64.powf(0.687))).abs() < 1e-15);
+    assert!(
+        (drag::drag_coefficient(1000.0) - 0.024 * (1.0 + 0.15 * 1000f64.powf(0.687))).abs() < 1e-15
+    );
     // In the grid: a dense cell (n = 0.4) is Ergun, a cell with one grain is Wen–Yu.
     let (mut wd, s) = bcc_bed(d, 0.4, [4, 2, 2]);
     let mut g = GridSettings::new([2, 1, 1], mu, rho);
     g.region = Some((vec3(0.0, 0.0, 0.0), vec3(8.0 * s, 2.0 * s, 2.0 * s)));
     g.inlet = Some((Face::XLow, 10.0));
     g.outlet = Some((Face::XHigh, 0.0));
-    wd.set_domain(vec3(0.0, 0.0, 0.0), vec3(8.0 * s, 2.0 * s, 2.0 * s), [Condition::Open; 3]).unwrap();
+    wd.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(8.0 * s, 2.0 * s, 2.0 * s),
+        [Condition::Open; 3],
+    )
+    .unwrap();
     // Keep only the balls of the lower half in x for the second cell to be nearly empty.
-    let far: Vec<usize> = (0..wd.balls.len()).filter(|&i| wd.balls.pos[i].x > 4.5 * s).collect();
+    let far: Vec<usize> = (0..wd.balls.len())
+        .filter(|&i| wd.balls.pos[i].x > 4.5 * s)
+        .collect();
     wd.delete_balls(&far);
     wd.fluid_grid(g).unwrap();
     wd.update_fluid().unwrap();
@@ -164,8 +218,17 @@ fn beta_branches() {
         let dm = fl.cells.diameter[c];
         let wrel = cell.velocity.norm();
         let (want, br) = drag::beta(cell.porosity, dm, wrel, mu, rho);
-        assert_eq!(br, if c == 0 { Branch::Ergun } else { Branch::WenYu }, "cell {c} n = {}", cell.porosity);
-        assert!((cell.beta / want - 1.0).abs() < 1e-6, "cell {c}: β {} vs {want}", cell.beta);
+        assert_eq!(
+            br,
+            if c == 0 { Branch::Ergun } else { Branch::WenYu },
+            "cell {c} n = {}",
+            cell.porosity
+        );
+        assert!(
+            (cell.beta / want - 1.0).abs() < 1e-6,
+            "cell {c}: β {} vs {want}",
+            cell.beta
+        );
     }
 }
 
@@ -175,7 +238,8 @@ fn beta_branches() {
 fn grains_drag_the_fluid_along() {
     let (mut w, s) = bcc_bed(0.5e-3, 0.45, [4, 4, 4]);
     let l = 4.0 * s;
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3]).unwrap();
+    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3])
+        .unwrap();
     // Only the balls centred in the periodic box (the lattice is periodic over it).
     let out: Vec<usize> = (0..w.balls.len())
         .filter(|&i| (0..3).any(|a| w.balls.pos[i][a] < 0.0 || w.balls.pos[i][a] >= l - 1e-12))
@@ -184,13 +248,18 @@ fn grains_drag_the_fluid_along() {
     for v in w.balls.vel.iter_mut() {
         *v = vec3(0.01, 0.0, 0.0);
     }
-    w.fluid_grid(GridSettings::new([2, 2, 2], MU_W, RHO_W)).unwrap();
+    w.fluid_grid(GridSettings::new([2, 2, 2], MU_W, RHO_W))
+        .unwrap();
     w.update_fluid().unwrap();
     let fl = w.fluid.as_ref().unwrap();
     for c in 0..8 {
         let cell = fl.cell(c).unwrap();
         assert!((cell.porosity - 0.45).abs() < 1e-12, "n {}", cell.porosity);
-        assert!((cell.velocity - vec3(0.01, 0.0, 0.0)).norm() < 1e-9, "u {:?}", cell.velocity);
+        assert!(
+            (cell.velocity - vec3(0.01, 0.0, 0.0)).norm() < 1e-9,
+            "u {:?}",
+            cell.velocity
+        );
     }
     assert!(fl.forces().iter().all(|f| f.norm() < 1e-12 * 1e-6));
 }
@@ -203,8 +272,12 @@ fn deterministic_and_continuable() {
         let (mut w, s) = bcc_bed(0.5e-3, 0.7, [4, 4, 4]);
         w.set_threads(threads).unwrap();
         let l = 4.0 * s;
-        w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic, Condition::Periodic, Condition::Stop])
-            .unwrap();
+        w.set_domain(
+            vec3(0.0, 0.0, 0.0),
+            vec3(l, l, l),
+            [Condition::Periodic, Condition::Periodic, Condition::Stop],
+        )
+        .unwrap();
         let out: Vec<usize> = (0..w.balls.len())
             .filter(|&i| (0..3).any(|a| w.balls.pos[i][a] < 0.0 || w.balls.pos[i][a] >= l - 1e-12))
             .collect();
@@ -225,7 +298,10 @@ fn deterministic_and_continuable() {
     let a = run(1);
     let b = run(2);
     assert_eq!(a.balls.pos, b.balls.pos);
-    assert_eq!(a.fluid.as_ref().unwrap().forces(), b.fluid.as_ref().unwrap().forces());
+    assert_eq!(
+        a.fluid.as_ref().unwrap().forces(),
+        b.fluid.as_ref().unwrap().forces()
+    );
     let mut c = a.clone();
     let mut a = a;
     for _ in 0..10 {
@@ -233,7 +309,10 @@ fn deterministic_and_continuable() {
         c.step().unwrap();
     }
     assert_eq!(a.balls.pos, c.balls.pos);
-    assert_eq!(a.fluid.as_ref().unwrap().cells, c.fluid.as_ref().unwrap().cells);
+    assert_eq!(
+        a.fluid.as_ref().unwrap().cells,
+        c.fluid.as_ref().unwrap().cells
+    );
 }
 
 /// Saved between two fluid updates (interval 4) and restored, the model continues bit for bit:
@@ -243,7 +322,12 @@ fn save_restore_continues_exactly() {
     use ballast::io::save::{decode, encode, SessionState};
     let (mut w, s) = bcc_bed(0.5e-3, 0.7, [4, 4, 4]);
     let l = 4.0 * s;
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic, Condition::Periodic, Condition::Stop]).unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(l, l, l),
+        [Condition::Periodic, Condition::Periodic, Condition::Stop],
+    )
+    .unwrap();
     let out: Vec<usize> = (0..w.balls.len())
         .filter(|&i| (0..3).any(|a| w.balls.pos[i][a] < 0.0 || w.balls.pos[i][a] >= l - 1e-12))
         .collect();
@@ -266,6 +350,12 @@ fn save_restore_continues_exactly() {
     }
     assert_eq!(w.balls.pos, r.balls.pos);
     assert_eq!(w.balls.vel, r.balls.vel);
-    assert_eq!(w.fluid.as_ref().unwrap().forces(), r.fluid.as_ref().unwrap().forces());
-    assert_eq!(w.fluid.as_ref().unwrap().cells, r.fluid.as_ref().unwrap().cells);
+    assert_eq!(
+        w.fluid.as_ref().unwrap().forces(),
+        r.fluid.as_ref().unwrap().forces()
+    );
+    assert_eq!(
+        w.fluid.as_ref().unwrap().cells,
+        r.fluid.as_ref().unwrap().cells
+    );
 }

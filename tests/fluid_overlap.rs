@@ -56,7 +56,10 @@ fn random_boxes_match_quadrature() {
         let exact = unit_ball_in_box(lo, hi);
         let quad = numeric(lo, hi, 800);
         worst = worst.max((exact - quad).abs());
-        assert!((exact - quad).abs() < 1e-4, "box {lo:?}-{hi:?}: exact {exact}, quadrature {quad}");
+        assert!(
+            (exact - quad).abs() < 1e-4,
+            "box {lo:?}-{hi:?}: exact {exact}, quadrature {quad}"
+        );
     }
     eprintln!("largest difference from quadrature: {worst:.2e} (unit ball volume 4.19)");
 }
@@ -67,12 +70,21 @@ fn scaled_and_shifted() {
     let v = sphere_box_volume([1.0, 2.0, 3.0], r, [1.0, 2.0, 3.0], [2.0, 3.0, 4.0]);
     let ball = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
     assert!((v / (ball / 8.0) - 1.0).abs() < 1e-13);
-    assert_eq!(sphere_box_volume([0.0; 3], r, [r, -1.0, -1.0], [1.0, 1.0, 1.0]), 0.0);
+    assert_eq!(
+        sphere_box_volume([0.0; 3], r, [r, -1.0, -1.0], [1.0, 1.0, 1.0]),
+        0.0
+    );
 }
 
 #[test]
 fn cell_pieces_sum_to_the_ball() {
-    let grid = Grid::new(vec3(0.0, 0.0, 0.0), vec3(1.0, 1.0, 1.0), [4, 4, 4], [false, true, false]).unwrap();
+    let grid = Grid::new(
+        vec3(0.0, 0.0, 0.0),
+        vec3(1.0, 1.0, 1.0),
+        [4, 4, 4],
+        [false, true, false],
+    )
+    .unwrap();
     let r = 0.1;
     let ball = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
     // Corner of four... eight cells, across the periodic y boundary, and a face of the grid.
@@ -89,10 +101,16 @@ fn cell_pieces_sum_to_the_ball() {
             count += 1;
         });
         if inside > 0.0 {
-            assert!((sum / ball - 1.0).abs() < 1e-12, "pieces of {p:?} sum to {sum} of {ball}");
+            assert!(
+                (sum / ball - 1.0).abs() < 1e-12,
+                "pieces of {p:?} sum to {sum} of {ball}"
+            );
         } else {
             let expect = sphere_box_volume([p.x, p.y, p.z], r, [0.0, -9.0, -9.0], [9.0, 9.0, 9.0]);
-            assert!((sum / expect - 1.0).abs() < 1e-12, "clipped ball {sum} vs {expect}");
+            assert!(
+                (sum / expect - 1.0).abs() < 1e-12,
+                "clipped ball {sum} vs {expect}"
+            );
         }
         assert!(count >= 1);
     }
@@ -103,15 +121,27 @@ fn cell_pieces_sum_to_the_ball() {
 #[test]
 fn cell_pieces_match_their_boxes() {
     let (n, h) = ([5usize, 4, 3], [0.2, 0.25, 1.0 / 3.0]);
-    let grid = Grid::new(vec3(0.0, 0.0, 0.0), vec3(1.0, 1.0, 1.0), n, [false, true, false]).unwrap();
+    let grid = Grid::new(
+        vec3(0.0, 0.0, 0.0),
+        vec3(1.0, 1.0, 1.0),
+        n,
+        [false, true, false],
+    )
+    .unwrap();
     let mut state = 12345u64;
     let mut rnd = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
     for _ in 0..300 {
         let r = 0.02 + 0.07 * rnd();
-        let p = vec3(r + (1.0 - 2.0 * r) * rnd(), rnd(), r + (1.0 - 2.0 * r) * rnd());
+        let p = vec3(
+            r + (1.0 - 2.0 * r) * rnd(),
+            rnd(),
+            r + (1.0 - 2.0 * r) * rnd(),
+        );
         let mut got = vec![0.0; n[0] * n[1] * n[2]];
         grid.pieces(&p, r, |c, v| got[c] += v);
         for (c, &v) in got.iter().enumerate() {
@@ -123,7 +153,10 @@ fn cell_pieces_match_their_boxes() {
                 .iter()
                 .map(|s| sphere_box_volume([p.x, p.y - s, p.z], r, lo, hi))
                 .sum();
-            assert!((v - want).abs() <= 1e-13 * r * r * r, "ball {p:?} r {r}: cell {c} {v} vs {want}");
+            assert!(
+                (v - want).abs() <= 1e-13 * r * r * r,
+                "ball {p:?} r {r}: cell {c} {v} vs {want}"
+            );
         }
     }
 }

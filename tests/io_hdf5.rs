@@ -51,7 +51,11 @@ fn pack() -> World {
         }
     }
     w.balls.damp.iter_mut().for_each(|a| *a = 0.7);
-    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
+    w.set_timestep(Timestep::Auto {
+        safety: 0.5,
+        interval: 1,
+    })
+    .unwrap();
     w.cycle(1500, |_| false).unwrap();
     w
 }

@@ -100,9 +100,19 @@ fn generate_and_expand_show_progress() {
     let _ = std::fs::remove_dir_all(&d);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    let gen: Vec<&str> = err.lines().filter(|l| l.starts_with("generate: ") && l.contains("/150000 balls (")).collect();
+    let gen: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("generate: ") && l.contains("/150000 balls ("))
+        .collect();
     assert!(!gen.is_empty(), "no generate progress line:\n{err}");
-    let exp: Vec<&str> = err.lines().filter(|l| l.starts_with("expand: ") && l.contains(" rounds")).collect();
+    let exp: Vec<&str> = err
+        .lines()
+        .filter(|l| l.starts_with("expand: ") && l.contains(" rounds"))
+        .collect();
     assert!(!exp.is_empty(), "no expand progress line:\n{err}");
-    assert!(exp.iter().all(|l| l.contains("porosity 0.") && l.contains("(target 0.45)")), "{exp:?}");
+    assert!(
+        exp.iter()
+            .all(|l| l.contains("porosity 0.") && l.contains("(target 0.45)")),
+        "{exp:?}"
+    );
 }

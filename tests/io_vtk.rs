@@ -13,24 +13,61 @@ use std::path::{Path, PathBuf};
 fn pack() -> World {
     let mut w = World::new();
     // Damped, so the pack settles into lasting contacts within the 1,500 steps.
-    let mat = Material { kn: 1e4, ks: 5e3, friction: 0.4, damp_normal: 0.3, ..Material::default() };
+    let mat = Material {
+        kn: 1e4,
+        ks: 5e3,
+        friction: 0.4,
+        damp_normal: 0.3,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(0.05, 0.05, 0.1), [Condition::Stop; 3]).unwrap();
-    w.add_wall(Wall::new("floor", WallShape::Plane, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0))).unwrap();
-    let rect = WallShape::Rect { u: vec3(1.0, 0.0, 0.0), v: vec3(0.0, 0.0, 1.0), half_u: 0.025, half_v: 0.05 };
-    w.add_wall(Wall::new("back", rect, vec3(0.025, 0.05, 0.05), vec3(0.0, -1.0, 0.0))).unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.05, 0.05, 0.1),
+        [Condition::Stop; 3],
+    )
+    .unwrap();
+    w.add_wall(Wall::new(
+        "floor",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.0, 0.0, 1.0),
+    ))
+    .unwrap();
+    let rect = WallShape::Rect {
+        u: vec3(1.0, 0.0, 0.0),
+        v: vec3(0.0, 0.0, 1.0),
+        half_u: 0.025,
+        half_v: 0.05,
+    };
+    w.add_wall(Wall::new(
+        "back",
+        rect,
+        vec3(0.025, 0.05, 0.05),
+        vec3(0.0, -1.0, 0.0),
+    ))
+    .unwrap();
     let mut rng = Rng::new(1);
     for k in 0..6 {
         for j in 0..4 {
             for i in 0..4 {
-                let p = vec3(0.006 + 0.0115 * i as f64, 0.006 + 0.0115 * j as f64, 0.005 + 0.0105 * k as f64);
-                w.add_ball(p, 0.005 * rng.range(0.9, 1.1), 2650.0, 0).unwrap();
+                let p = vec3(
+                    0.006 + 0.0115 * i as f64,
+                    0.006 + 0.0115 * j as f64,
+                    0.005 + 0.0105 * k as f64,
+                );
+                w.add_ball(p, 0.005 * rng.range(0.9, 1.1), 2650.0, 0)
+                    .unwrap();
             }
         }
     }
     w.balls.damp.iter_mut().for_each(|a| *a = 0.7);
-    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
+    w.set_timestep(Timestep::Auto {
+        safety: 0.5,
+        interval: 1,
+    })
+    .unwrap();
     w.cycle(1500, |_| false).unwrap();
     w
 }
@@ -41,21 +78,29 @@ struct Vtp {
 
 impl Vtp {
     fn load(p: &Path) -> Vtp {
-        Vtp { doc_text: std::fs::read_to_string(p).unwrap() }
+        Vtp {
+            doc_text: std::fs::read_to_string(p).unwrap(),
+        }
     }
     fn doc(&self) -> roxmltree::Document<'_> {
         roxmltree::Document::parse(&self.doc_text).expect("well-formed XML")
     }
     fn piece_attr(&self, name: &str) -> usize {
         let d = self.doc();
-        let piece = d.descendants().find(|n| n.has_tag_name("Piece")).expect("a Piece");
+        let piece = d
+            .descendants()
+            .find(|n| n.has_tag_name("Piece"))
+            .expect("a Piece");
         piece.attribute(name).unwrap().parse().unwrap()
     }
     /// The values of the DataArray called `name` under the element `parent` (as raw f64 bits
     /// for Float64, values for Int64).
     fn array(&self, parent: &str, name: &str) -> (String, usize, Vec<u64>) {
         let d = self.doc();
-        let sec = d.descendants().find(|n| n.has_tag_name(parent)).unwrap_or_else(|| panic!("no {parent}"));
+        let sec = d
+            .descendants()
+            .find(|n| n.has_tag_name(parent))
+            .unwrap_or_else(|| panic!("no {parent}"));
         let a = sec
             .children()
             .find(|n| n.has_tag_name("DataArray") && n.attribute("Name") == Some(name))
@@ -66,13 +111,22 @@ impl Vtp {
         let vals: Vec<u64> = match a.attribute("format").unwrap() {
             "ascii" => text
                 .split_whitespace()
-                .map(|t| if ty == "Float64" { t.parse::<f64>().unwrap().to_bits() } else { t.parse::<i64>().unwrap() as u64 })
+                .map(|t| {
+                    if ty == "Float64" {
+                        t.parse::<f64>().unwrap().to_bits()
+                    } else {
+                        t.parse::<i64>().unwrap() as u64
+                    }
+                })
                 .collect(),
             "binary" => {
                 let bytes = base64_decode(text).expect("valid base64");
                 let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
                 assert_eq!(n, bytes.len() - 8, "{name}: header byte count");
-                bytes[8..].chunks(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect()
+                bytes[8..]
+                    .chunks(8)
+                    .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+                    .collect()
             }
             f => panic!("format {f}"),
         };
@@ -84,7 +138,9 @@ fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
 fn vbits(v: &[Vec3]) -> Vec<u64> {
-    v.iter().flat_map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()]).collect()
+    v.iter()
+        .flat_map(|x| [x.x.to_bits(), x.y.to_bits(), x.z.to_bits()])
+        .collect()
 }
 
 fn dir(tag: &str) -> PathBuf {
@@ -99,12 +155,20 @@ fn vtp_files_read_back_and_agree_with_the_model() {
     let w = pack();
     let contacts = w.contacts();
     assert!(contacts.len() > 50, "{} contacts", contacts.len());
-    let wall_contacts = contacts.iter().filter(|c| matches!(c.other, ballast::core::world::Other::Wall(_))).count();
+    let wall_contacts = contacts
+        .iter()
+        .filter(|c| matches!(c.other, ballast::core::world::Other::Wall(_)))
+        .count();
     assert!(wall_contacts > 0);
     for enc in [Encoding::Base64, Encoding::Ascii] {
         let d = dir(&format!("{enc:?}"));
         let prefix = d.join("run").to_string_lossy().into_owned();
-        let mut series = VtkSeriesState { prefix: prefix.clone(), every: 0, written: vec![], ascii: false };
+        let mut series = VtkSeriesState {
+            prefix: prefix.clone(),
+            every: 0,
+            written: vec![],
+            ascii: false,
+        };
         let files = vtk::export(&w, &mut series, enc).unwrap();
         // Four parts and five series files.
         assert_eq!(files.len(), 9, "{files:?}");
@@ -121,11 +185,20 @@ fn vtp_files_read_back_and_agree_with_the_model() {
         assert_eq!(vel, vbits(&b.vel));
         assert_eq!(balls.array("PointData", "spin").2, vbits(&b.spin));
         assert_eq!(balls.array("PointData", "force").2, vbits(&b.force));
-        assert_eq!(balls.array("PointData", "mean_stress").2, bits(&mean_stress(&w)));
+        assert_eq!(
+            balls.array("PointData", "mean_stress").2,
+            bits(&mean_stress(&w))
+        );
         let ids: Vec<u64> = b.id.iter().map(|&i| i as u64).collect();
         assert_eq!(balls.array("PointData", "id").2, ids);
-        assert_eq!(balls.array("PointData", "group").2, b.group.iter().map(|&g| g as u64).collect::<Vec<_>>());
-        assert_eq!(balls.array("FieldData", "TimeValue").2, vec![w.time.to_bits()]);
+        assert_eq!(
+            balls.array("PointData", "group").2,
+            b.group.iter().map(|&g| g as u64).collect::<Vec<_>>()
+        );
+        assert_eq!(
+            balls.array("FieldData", "TimeValue").2,
+            vec![w.time.to_bits()]
+        );
         assert_eq!(balls.array("Verts", "offsets").2.len(), n);
 
         let c = Vtp::load(&vtk::part_path(&prefix, "contacts", w.step));
@@ -138,7 +211,10 @@ fn vtp_files_read_back_and_agree_with_the_model() {
         let pts = c.array("Points", "Points").2;
         for (k, ct) in contacts.iter().enumerate() {
             let p = b.pos[ct.ball1];
-            assert_eq!(&pts[6 * k..6 * k + 3], &[p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]);
+            assert_eq!(
+                &pts[6 * k..6 * k + 3],
+                &[p.x.to_bits(), p.y.to_bits(), p.z.to_bits()]
+            );
         }
 
         let walls = Vtp::load(&vtk::part_path(&prefix, "walls", w.step));
@@ -153,10 +229,22 @@ fn vtp_files_read_back_and_agree_with_the_model() {
 
         // No bonds: an empty bonds part, so the series stays complete.
         let bonds = Vtp::load(&vtk::part_path(&prefix, "bonds", w.step));
-        assert_eq!((bonds.piece_attr("NumberOfLines"), bonds.piece_attr("NumberOfPoints")), (0, 0));
+        assert_eq!(
+            (
+                bonds.piece_attr("NumberOfLines"),
+                bonds.piece_attr("NumberOfPoints")
+            ),
+            (0, 0)
+        );
 
         // The series files name every part.
-        for pvd in ["run.pvd", "run_balls.pvd", "run_contacts.pvd", "run_walls.pvd", "run_bonds.pvd"] {
+        for pvd in [
+            "run.pvd",
+            "run_balls.pvd",
+            "run_contacts.pvd",
+            "run_walls.pvd",
+            "run_bonds.pvd",
+        ] {
             let text = std::fs::read_to_string(d.join(pvd)).unwrap();
             let doc = roxmltree::Document::parse(&text).unwrap();
             for ds in doc.descendants().filter(|n| n.has_tag_name("DataSet")) {
@@ -172,7 +260,12 @@ fn series_accumulates_steps() {
     let mut w = pack();
     let d = dir("series");
     let prefix = d.join("s").to_string_lossy().into_owned();
-    let mut series = VtkSeriesState { prefix, every: 100, written: vec![], ascii: false };
+    let mut series = VtkSeriesState {
+        prefix,
+        every: 100,
+        written: vec![],
+        ascii: false,
+    };
     for _ in 0..3 {
         vtk::export(&w, &mut series, Encoding::Base64).unwrap();
         w.cycle(100, |_| false).unwrap();
@@ -182,8 +275,11 @@ fn series_accumulates_steps() {
     assert_eq!(series.written.len(), 4);
     let text = std::fs::read_to_string(d.join("s_balls.pvd")).unwrap();
     let doc = roxmltree::Document::parse(&text).unwrap();
-    let times: Vec<f64> =
-        doc.descendants().filter(|n| n.has_tag_name("DataSet")).map(|n| n.attribute("timestep").unwrap().parse().unwrap()).collect();
+    let times: Vec<f64> = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("DataSet"))
+        .map(|n| n.attribute("timestep").unwrap().parse().unwrap())
+        .collect();
     assert_eq!(times.len(), 4);
     assert!(times.windows(2).all(|p| p[1] > p[0]), "{times:?}");
     let all = std::fs::read_to_string(d.join("s.pvd")).unwrap();
@@ -201,18 +297,44 @@ const PB_KN: f64 = 1e12;
 fn bonded_pairs() -> World {
     let mut w = World::new();
     let gap = 1e-4 * R;
-    let place = [(0.0, 0.0, 0), (2.0 * R, 0.0, 0), (0.0, -4.0 * R, 0), (2.0 * R, -4.0 * R, 0), (0.0, -8.0 * R, 1), (2.0 * R + gap, -8.0 * R, 1)];
+    let place = [
+        (0.0, 0.0, 0),
+        (2.0 * R, 0.0, 0),
+        (0.0, -4.0 * R, 0),
+        (2.0 * R, -4.0 * R, 0),
+        (0.0, -8.0 * R, 1),
+        (2.0 * R + gap, -8.0 * R, 1),
+    ];
     let g1 = w.group_id("pb").unwrap();
     assert_eq!(g1, 1);
     for (x, z, g) in place {
         w.add_ball(vec3(x, 0.0, z), R, 2650.0, g).unwrap();
     }
-    let mat = Material { kn: 1e6, ks: 1e6, friction: 0.5, ..Material::default() };
+    let mat = Material {
+        kn: 1e6,
+        ks: 1e6,
+        friction: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    let made = w.install_bonds(BondParams::contact(BondKind::Contact, 10.0, 6.0), &BondTarget { group: Some(0), gap: 0.0 }).unwrap();
+    let made = w
+        .install_bonds(
+            BondParams::contact(BondKind::Contact, 10.0, 6.0),
+            &BondTarget {
+                group: Some(0),
+                gap: 0.0,
+            },
+        )
+        .unwrap();
     assert_eq!(made, 2);
     let made = w
-        .install_bonds(BondParams::parallel(PB_KN, PB_KN, 1e9, 1e9, 1.0), &BondTarget { group: Some(1), gap: 2.0 * gap })
+        .install_bonds(
+            BondParams::parallel(PB_KN, PB_KN, 1e9, 1e9, 1.0),
+            &BondTarget {
+                group: Some(1),
+                gap: 2.0 * gap,
+            },
+        )
         .unwrap();
     assert_eq!(made, 1);
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
@@ -232,27 +354,54 @@ fn bonds_part_agrees_with_the_bond_set() {
     let w = bonded_pairs();
     let segs = w.bonds.segments(&w.balls, &w.domain);
     assert_eq!(segs.len(), 3);
-    assert_eq!(segs.iter().map(|s| s.broken.is_some()).collect::<Vec<_>>(), [false, true, false]);
+    assert_eq!(
+        segs.iter().map(|s| s.broken.is_some()).collect::<Vec<_>>(),
+        [false, true, false]
+    );
     for enc in [Encoding::Base64, Encoding::Ascii] {
         let d = dir(&format!("bonds-{enc:?}"));
         let prefix = d.join("b").to_string_lossy().into_owned();
-        let mut series = VtkSeriesState { prefix: prefix.clone(), every: 0, written: vec![], ascii: false };
+        let mut series = VtkSeriesState {
+            prefix: prefix.clone(),
+            every: 0,
+            written: vec![],
+            ascii: false,
+        };
         vtk::export(&w, &mut series, enc).unwrap();
         let v = Vtp::load(&vtk::part_path(&prefix, "bonds", w.step));
         assert_eq!(v.piece_attr("NumberOfLines"), segs.len());
         assert_eq!(v.piece_attr("NumberOfPoints"), 2 * segs.len());
-        let int = |name: &str| v.array("CellData", name).2.iter().map(|&x| x as i64).collect::<Vec<i64>>();
+        let int = |name: &str| {
+            v.array("CellData", name)
+                .2
+                .iter()
+                .map(|&x| x as i64)
+                .collect::<Vec<i64>>()
+        };
         let intact: Vec<i64> = segs.iter().map(|s| s.broken.is_none() as i64).collect();
         assert_eq!(int("intact"), intact);
-        assert_eq!(int("intact").iter().sum::<i64>() as usize, w.bonds.intact_count());
+        assert_eq!(
+            int("intact").iter().sum::<i64>() as usize,
+            w.bonds.intact_count()
+        );
         assert_eq!(int("kind"), [1, 1, 2]);
         assert_eq!(int("break_mode"), [0, 1, 0]);
         let steps: Vec<i64> = segs.iter().map(|s| s.broken_step as i64).collect();
         assert_eq!(int("break_step"), steps);
         assert_eq!(steps[1] as u64, w.bonds.events[0].step);
-        assert!(steps[1] > 900 && steps[1] < 1100, "pair B broke at step {}", steps[1]);
-        assert_eq!(int("ball1"), segs.iter().map(|s| s.ball1 as i64).collect::<Vec<_>>());
-        assert_eq!(int("ball2"), segs.iter().map(|s| s.ball2 as i64).collect::<Vec<_>>());
+        assert!(
+            steps[1] > 900 && steps[1] < 1100,
+            "pair B broke at step {}",
+            steps[1]
+        );
+        assert_eq!(
+            int("ball1"),
+            segs.iter().map(|s| s.ball1 as i64).collect::<Vec<_>>()
+        );
+        assert_eq!(
+            int("ball2"),
+            segs.iter().map(|s| s.ball2 as i64).collect::<Vec<_>>()
+        );
         let ends: Vec<Vec3> = segs.iter().flat_map(|s| [s.from, s.to]).collect();
         assert_eq!(v.array("Points", "Points").2, vbits(&ends));
         // The parallel bond's load, bit for bit from its record, and against k̄_n A Δx.
@@ -270,8 +419,14 @@ fn bonds_part_agrees_with_the_bond_set() {
         assert!((sigma / (PB_KN * dx) - 1.0).abs() < 1e-6, "{sigma}");
         // Force-only and broken bonds carry no bond load of their own.
         for k in [0, 1] {
-            assert_eq!(f64::from_bits(v.array("CellData", "force_normal").2[k]), 0.0);
-            assert_eq!(f64::from_bits(v.array("CellData", "tensile_stress").2[k]), 0.0);
+            assert_eq!(
+                f64::from_bits(v.array("CellData", "force_normal").2[k]),
+                0.0
+            );
+            assert_eq!(
+                f64::from_bits(v.array("CellData", "tensile_stress").2[k]),
+                0.0
+            );
         }
         let _ = std::fs::remove_dir_all(&d);
     }
@@ -280,7 +435,10 @@ fn bonds_part_agrees_with_the_bond_set() {
 /// VTK's own reader, when Python's `vtk` is installed; says so and passes when it is not.
 #[test]
 fn python_vtk_reads_the_files() {
-    let ok = std::process::Command::new("python3").args(["-c", "import vtk"]).output().map(|o| o.status.success());
+    let ok = std::process::Command::new("python3")
+        .args(["-c", "import vtk"])
+        .output()
+        .map(|o| o.status.success());
     if !matches!(ok, Ok(true)) {
         println!("python3 `vtk` package not installed: VTK's own reader not run (pip install vtk)");
         return;
@@ -288,7 +446,12 @@ fn python_vtk_reads_the_files() {
     let w = pack();
     let d = dir("py");
     let prefix = d.join("py").to_string_lossy().into_owned();
-    let mut series = VtkSeriesState { prefix: prefix.clone(), every: 0, written: vec![], ascii: false };
+    let mut series = VtkSeriesState {
+        prefix: prefix.clone(),
+        every: 0,
+        written: vec![],
+        ascii: false,
+    };
     vtk::export(&w, &mut series, Encoding::Base64).unwrap();
     let script = r#"
 import sys, vtk
@@ -313,16 +476,37 @@ r = vtk.vtkPVDReader() if hasattr(vtk, 'vtkPVDReader') else None
         .arg(vtk::part_path(&prefix, "walls", w.step))
         .output()
         .unwrap();
-    assert!(out.status.success(), "python vtk failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "python vtk failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = String::from_utf8(out.stdout).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     let contacts = w.contacts();
-    assert_eq!(lines[0], format!("{} {} {}", w.balls.len(), contacts.len(), w.walls.len()));
+    assert_eq!(
+        lines[0],
+        format!("{} {} {}", w.balls.len(), contacts.len(), w.walls.len())
+    );
     // Sums in the same order as numpy's pairwise summation are not guaranteed: compare closely.
-    let close = |s: &str, v: f64| (s.parse::<f64>().unwrap() - v).abs() <= 1e-12 * v.abs().max(1e-300);
+    let close =
+        |s: &str, v: f64| (s.parse::<f64>().unwrap() - v).abs() <= 1e-12 * v.abs().max(1e-300);
     assert!(close(lines[1], w.balls.radius.iter().sum()), "{}", lines[1]);
-    assert!(close(lines[2], w.balls.pos.iter().map(|p| p.z).sum()), "{}", lines[2]);
-    assert!(close(lines[3], contacts.iter().map(|c| c.force_normal).sum()), "{}", lines[3]);
-    println!("python vtk read {} balls, {} contacts, {} walls", w.balls.len(), contacts.len(), w.walls.len());
+    assert!(
+        close(lines[2], w.balls.pos.iter().map(|p| p.z).sum()),
+        "{}",
+        lines[2]
+    );
+    assert!(
+        close(lines[3], contacts.iter().map(|c| c.force_normal).sum()),
+        "{}",
+        lines[3]
+    );
+    println!(
+        "python vtk read {} balls, {} contacts, {} walls",
+        w.balls.len(),
+        contacts.len(),
+        w.walls.len()
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

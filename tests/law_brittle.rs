@@ -28,7 +28,14 @@ fn block(nx: usize, ny: usize, nz: usize) -> (World, Vec<usize>, Vec<usize>) {
             }
         }
     }
-    let mat = Material { kn: KN, ks: KN, friction: 0.5, tension: T, cohesion: 0.0, ..Material::default() };
+    let mat = Material {
+        kn: KN,
+        ks: KN,
+        friction: 0.5,
+        tension: T,
+        cohesion: 0.0,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Brittle, mat, None).unwrap();
     w.set_timestep(Timestep::Fixed(5e-7)).unwrap();
     for &i in bottom.iter().chain(&top) {
@@ -70,13 +77,22 @@ fn block_fails_at_bond_strength_and_never_rebonds() {
         assert!(steps < 200_000, "no failure");
     }
     let strength = (nx * ny) as f64 * T;
-    println!("peak {peak:.5} N, section strength {strength} N, {} bonds broken", w.bonds.events.len());
-    assert!((peak / strength - 1.0).abs() < 0.03, "peak {peak} vs {strength}");
-    assert!(w.bonds.events.iter().all(|e| e.mode == bond::BreakMode::Tension));
+    println!(
+        "peak {peak:.5} N, section strength {strength} N, {} bonds broken",
+        w.bonds.events.len()
+    );
+    assert!(
+        (peak / strength - 1.0).abs() < 0.03,
+        "peak {peak} vs {strength}"
+    );
+    assert!(w
+        .bonds
+        .events
+        .iter()
+        .all(|e| e.mode == bond::BreakMode::Tension));
     let intact_after = w.bonds.intact_count();
     assert!(intact_after < bonds_made);
-    let broken_pairs: Vec<(u32, u32)> =
-        w.bonds.events.iter().map(|e| (e.ball1, e.ball2)).collect();
+    let broken_pairs: Vec<(u32, u32)> = w.bonds.events.iter().map(|e| (e.ball1, e.ball2)).collect();
     // Push the pieces back together (compression across the broken section), then pull again.
     for &i in &top {
         w.balls.vel[i] = vec3(0.0, 0.0, -v);
@@ -90,10 +106,17 @@ fn block_fails_at_bond_strength_and_never_rebonds() {
         }
     }
     assert!(compressed, "the broken section did not close");
-    assert_eq!(w.bonds.intact_count(), intact_after, "no new bonds on re-contact");
+    assert_eq!(
+        w.bonds.intact_count(),
+        intact_after,
+        "no new bonds on re-contact"
+    );
     for (a, b) in &broken_pairs {
         let (ia, ib) = (w.balls.index(*a).unwrap(), w.balls.index(*b).unwrap());
-        assert!(w.bonds.intact_bond(ia, ib).is_none(), "pair {a}-{b} re-bonded");
+        assert!(
+            w.bonds.intact_bond(ia, ib).is_none(),
+            "pair {a}-{b} re-bonded"
+        );
     }
     for &i in &top {
         w.balls.vel[i] = vec3(0.0, 0.0, v);
@@ -104,7 +127,10 @@ fn block_fails_at_bond_strength_and_never_rebonds() {
         peak2 = peak2.max(top_force(&w, &top));
     }
     println!("second pull: peak tension {peak2:.3e} N");
-    assert!(peak2 < 0.01 * strength, "tension carried across a broken section: {peak2}");
+    assert!(
+        peak2 < 0.01 * strength,
+        "tension carried across a broken section: {peak2}"
+    );
 }
 
 #[test]
@@ -113,7 +139,14 @@ fn cohesion_breaks_in_shear_when_given() {
     let a = w.add_ball(vec3(0.0, 0.0, 0.0), R, 2650.0, 0).unwrap();
     let b = w.add_ball(vec3(2.0 * R, 0.0, 0.0), R, 2650.0, 0).unwrap();
     let c = 2.0;
-    let mat = Material { kn: KN, ks: KN, friction: 0.5, tension: T, cohesion: c, ..Material::default() };
+    let mat = Material {
+        kn: KN,
+        ks: KN,
+        friction: 0.5,
+        tension: T,
+        cohesion: c,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Brittle, mat, None).unwrap();
     assert_eq!(w.bonds.intact_count(), 1);
     let dt = 1e-6;

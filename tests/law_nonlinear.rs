@@ -1,15 +1,22 @@
 //! The Fuente–Felippa nonlinear elastic gap law (PHYSICS.md §3.5): f = p0/2 at d = d0, p0 at
 //! contact, zero beyond d_T; pairs are found across gaps wider than the Verlet skin; the
 //! tangential force is linear with the Coulomb limit.
-use ballast::core::contact::{ContactLaw, Nonlinear, PairParams};
 use ballast::core::balls::fix;
+use ballast::core::contact::{ContactLaw, Nonlinear, PairParams};
 use ballast::core::*;
 
 const P0: f64 = 2.0;
 const D0: f64 = 1e-4;
 
 fn material(d_t: f64) -> Material {
-    Material { p0: P0, d0: D0, d_t, ks: 1e5, friction: 0.4, ..Material::default() }
+    Material {
+        p0: P0,
+        d0: D0,
+        d_t,
+        ks: 1e5,
+        friction: 0.4,
+        ..Material::default()
+    }
 }
 
 #[test]
@@ -17,7 +24,11 @@ fn kernel_values() {
     let p = PairParams::mix(&material(1e-3), None);
     let f = |d: f64| Nonlinear::normal(&p, -d, 1e-3).0;
     assert_eq!(f(0.0), P0, "p0 at contact");
-    assert!((f(D0) / (P0 / 2.0) - 1.0).abs() < 1e-12, "p0/2 at d0: {}", f(D0));
+    assert!(
+        (f(D0) / (P0 / 2.0) - 1.0).abs() < 1e-12,
+        "p0/2 at d0: {}",
+        f(D0)
+    );
     assert_eq!(f(-1e-5), P0, "p0 when overlapping");
     assert_eq!(f(1.01e-3), 0.0, "zero beyond d_T");
     let x: f64 = 3.0;
@@ -29,17 +40,23 @@ fn kernel_values() {
         let d = i as f64 * 1e-7;
         slope_max = slope_max.max((f(d) - f(d + 1e-9)) / 1e-9);
     }
-    assert!(slope_max <= k * (1.0 + 1e-4) && slope_max > 0.999 * k, "{slope_max} vs {k}");
+    assert!(
+        slope_max <= k * (1.0 + 1e-4) && slope_max > 0.999 * k,
+        "{slope_max} vs {k}"
+    );
 }
 
 /// Two balls of radius r held with their surfaces `gap` apart: the normal force of one pass.
 fn pair_force(gap: f64, d_t: f64) -> (f64, u64) {
     let r = 1e-3;
     let mut w = World::new();
-    w.set_contact_model(LawKind::Nonlinear, material(d_t), None).unwrap();
+    w.set_contact_model(LawKind::Nonlinear, material(d_t), None)
+        .unwrap();
     w.set_timestep(Timestep::Fixed(1e-7)).unwrap();
     let a = w.add_ball(vec3(0.0, 0.0, 0.0), r, 2650.0, 0).unwrap();
-    let b = w.add_ball(vec3(2.0 * r + gap, 0.0, 0.0), r, 2650.0, 0).unwrap();
+    let b = w
+        .add_ball(vec3(2.0 * r + gap, 0.0, 0.0), r, 2650.0, 0)
+        .unwrap();
     for id in [a, b] {
         let i = w.balls.index(id).unwrap();
         w.balls.fixity[i] = fix::VEL | fix::SPIN;
@@ -78,11 +95,14 @@ fn tangential_is_linear_then_slides_at_coulomb() {
     let r = 1e-3;
     let mat = material(1e-3);
     let mut w = World::new();
-    w.set_contact_model(LawKind::Nonlinear, mat.clone(), None).unwrap();
+    w.set_contact_model(LawKind::Nonlinear, mat.clone(), None)
+        .unwrap();
     let dt = 1e-7;
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
     let a = w.add_ball(vec3(0.0, 0.0, 0.0), r, 2650.0, 0).unwrap();
-    let b = w.add_ball(vec3(2.0 * r + D0, 0.0, 0.0), r, 2650.0, 0).unwrap();
+    let b = w
+        .add_ball(vec3(2.0 * r + D0, 0.0, 0.0), r, 2650.0, 0)
+        .unwrap();
     let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
     w.balls.fixity[ia] = fix::VEL | fix::SPIN;
     w.balls.fixity[ib] = fix::VEL | fix::SPIN;

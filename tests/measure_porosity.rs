@@ -11,7 +11,11 @@ fn lattice(w: &mut World, a: f64, r: f64, basis: &[[f64; 3]], lo: f64, hi: f64) 
         for j in i0..=i1 {
             for k in i0..=i1 {
                 for b in basis {
-                    let p = vec3((i as f64 + b[0]) * a, (j as f64 + b[1]) * a, (k as f64 + b[2]) * a);
+                    let p = vec3(
+                        (i as f64 + b[0]) * a,
+                        (j as f64 + b[1]) * a,
+                        (k as f64 + b[2]) * a,
+                    );
                     w.add_ball(p, r, 2650.0, 0).unwrap();
                 }
             }
@@ -19,7 +23,12 @@ fn lattice(w: &mut World, a: f64, r: f64, basis: &[[f64; 3]], lo: f64, hi: f64) 
     }
 }
 
-const FCC: [[f64; 3]; 4] = [[0.0, 0.0, 0.0], [0.5, 0.5, 0.0], [0.5, 0.0, 0.5], [0.0, 0.5, 0.5]];
+const FCC: [[f64; 3]; 4] = [
+    [0.0, 0.0, 0.0],
+    [0.5, 0.5, 0.0],
+    [0.5, 0.0, 0.5],
+    [0.0, 0.5, 0.5],
+];
 
 #[test]
 fn fcc_porosity_by_box_and_sphere() {
@@ -57,9 +66,13 @@ fn simple_cubic_porosity_by_box_and_sphere() {
     let mut w = World::new();
     lattice(&mut w, a, r, &[[0.0, 0.0, 0.0]], -20.0 * a, 20.0 * a);
     let lo = vec3(-0.37 * a, 0.11 * a, 0.26 * a);
-    let nb = w.porosity(&Region::cuboid(lo, lo + vec3(3.0 * a, 5.0 * a, 2.0 * a)).unwrap()).unwrap();
+    let nb = w
+        .porosity(&Region::cuboid(lo, lo + vec3(3.0 * a, 5.0 * a, 2.0 * a)).unwrap())
+        .unwrap();
     // The simple cubic lattice samples worse than FCC (8e-4 at R = 7 a, 8e-5 at 20 a): R = 20 a.
-    let ns = w.porosity(&Region::sphere(vec3(0.13 * a, 0.29 * a, -0.07 * a), 20.0 * a).unwrap()).unwrap();
+    let ns = w
+        .porosity(&Region::sphere(vec3(0.13 * a, 0.29 * a, -0.07 * a), 20.0 * a).unwrap())
+        .unwrap();
     println!("SC porosity: exact {exact:.6}, box {nb:.6}, sphere {ns:.6}");
     assert!((exact - 0.476401).abs() < 1e-6);
     assert!((nb - 0.476401).abs() < 1e-4, "{nb}");
@@ -74,17 +87,34 @@ fn overlap_lenses_are_subtracted() {
     // Two overlapping balls well inside a box: solid = 2 V − lens.
     w.add_ball(vec3(0.0, 0.0, 0.0), r, 2650.0, 0).unwrap();
     w.add_ball(vec3(1.5 * r, 0.0, 0.0), r, 2650.0, 0).unwrap();
-    let region = Region::cuboid(vec3(-3.0 * r, -3.0 * r, -3.0 * r), vec3(4.0 * r, 3.0 * r, 3.0 * r)).unwrap();
+    let region = Region::cuboid(
+        vec3(-3.0 * r, -3.0 * r, -3.0 * r),
+        vec3(4.0 * r, 3.0 * r, 3.0 * r),
+    )
+    .unwrap();
     let solid = 2.0 * sphere_volume(r) - lens_volume(r, r, 1.5 * r);
     let expect = 1.0 - solid / region.volume();
     let n = w.porosity(&region).unwrap();
     assert!((n - expect).abs() < 1e-14, "{n} vs {expect}");
     // Half of each ball inside a box ending at x = 0.75 r (the lens's plane): the lens's point
     // is on the face, counted inside.
-    let half = Region::cuboid(vec3(-3.0 * r, -3.0 * r, -3.0 * r), vec3(0.75 * r, 3.0 * r, 3.0 * r)).unwrap();
+    let half = Region::cuboid(
+        vec3(-3.0 * r, -3.0 * r, -3.0 * r),
+        vec3(0.75 * r, 3.0 * r, 3.0 * r),
+    )
+    .unwrap();
     let n = w.porosity(&half).unwrap();
-    let inside = ballast::core::measure::sphere_box_volume(&vec3(0.0, 0.0, 0.0), r, &vec3(-3.0 * r, -3.0 * r, -3.0 * r), &vec3(0.75 * r, 3.0 * r, 3.0 * r))
-        + ballast::core::measure::sphere_box_volume(&vec3(1.5 * r, 0.0, 0.0), r, &vec3(-3.0 * r, -3.0 * r, -3.0 * r), &vec3(0.75 * r, 3.0 * r, 3.0 * r));
+    let inside = ballast::core::measure::sphere_box_volume(
+        &vec3(0.0, 0.0, 0.0),
+        r,
+        &vec3(-3.0 * r, -3.0 * r, -3.0 * r),
+        &vec3(0.75 * r, 3.0 * r, 3.0 * r),
+    ) + ballast::core::measure::sphere_box_volume(
+        &vec3(1.5 * r, 0.0, 0.0),
+        r,
+        &vec3(-3.0 * r, -3.0 * r, -3.0 * r),
+        &vec3(0.75 * r, 3.0 * r, 3.0 * r),
+    );
     let expect = 1.0 - (inside - lens_volume(r, r, 1.5 * r)) / half.volume();
     assert!((n - expect).abs() < 1e-14);
 }
@@ -95,16 +125,24 @@ fn periodic_images_count() {
     let r = 1e-3;
     let l = 5.0 * r;
     let mut w = World::new();
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3]).unwrap();
-    w.add_ball(vec3(0.2 * r, l - 0.3 * r, 0.5 * r), r, 2650.0, 0).unwrap();
+    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3])
+        .unwrap();
+    w.add_ball(vec3(0.2 * r, l - 0.3 * r, 0.5 * r), r, 2650.0, 0)
+        .unwrap();
     // And two overlapping across the x faces.
-    w.add_ball(vec3(0.5 * r, 2.5 * r, 2.5 * r), r, 2650.0, 0).unwrap();
-    w.add_ball(vec3(l - 0.5 * r, 2.5 * r, 2.5 * r), r, 2650.0, 0).unwrap();
-    let n = w.porosity(&Region::cuboid(w.domain.lo, w.domain.hi).unwrap()).unwrap();
+    w.add_ball(vec3(0.5 * r, 2.5 * r, 2.5 * r), r, 2650.0, 0)
+        .unwrap();
+    w.add_ball(vec3(l - 0.5 * r, 2.5 * r, 2.5 * r), r, 2650.0, 0)
+        .unwrap();
+    let n = w
+        .porosity(&Region::cuboid(w.domain.lo, w.domain.hi).unwrap())
+        .unwrap();
     let expect = 1.0 - (3.0 * sphere_volume(r) - lens_volume(r, r, r)) / (l * l * l);
     assert!((n - expect).abs() < 1e-12, "{n} vs {expect}");
     // A region reaching outside a periodic domain is refused.
-    assert!(w.porosity(&Region::cuboid(vec3(-r, 0.0, 0.0), vec3(l, l, l)).unwrap()).is_err());
+    assert!(w
+        .porosity(&Region::cuboid(vec3(-r, 0.0, 0.0), vec3(l, l, l)).unwrap())
+        .is_err());
     assert!(Region::sphere(vec3(0.0, 0.0, 0.0), -1.0).is_err());
     assert!(Region::cuboid(vec3(1.0, 0.0, 0.0), vec3(0.0, 1.0, 1.0)).is_err());
 }

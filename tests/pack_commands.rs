@@ -4,7 +4,10 @@
 use ballast::script::{Session, SessionOptions};
 
 fn session() -> Session {
-    Session::new(SessionOptions { capture: true, ..Default::default() })
+    Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    })
 }
 
 fn ok(s: &mut Session, text: &str) -> String {
@@ -28,7 +31,10 @@ fn fingerprint(s: &Session) -> String {
         "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
         w.balls.pos,
         w.balls.radius,
-        w.walls.iter().map(|w| (&w.name, w.point, w.vel, &w.servo, w.area)).collect::<Vec<_>>(),
+        w.walls
+            .iter()
+            .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
+            .collect::<Vec<_>>(),
         w.groups,
         w.measures,
         w.rng,
@@ -48,10 +54,16 @@ fn generate_reports_and_reproduces() {
     assert_eq!(a.model().world.balls.radius, b.model().world.balls.radius);
     // A full box: a warning, not an error.
     let mut c = session();
-    let out = ok(&mut c, "ball generate number 300 radius 1e-3 box 0 6e-3 0 6e-3 0 6e-3 tries 3000");
+    let out = ok(
+        &mut c,
+        "ball generate number 300 radius 1e-3 box 0 6e-3 0 6e-3 0 6e-3 tries 3000",
+    );
     assert!(out.starts_with("warning: placed"), "{out}");
     // A group is created for the new balls.
-    ok(&mut c, "ball generate number 2 radius 1e-4 box 0.1 0.2 0.1 0.2 0.1 0.2 group grains");
+    ok(
+        &mut c,
+        "ball generate number 2 radius 1e-4 box 0.1 0.2 0.1 0.2 0.1 0.2 group grains",
+    );
     let m = c.model();
     assert_eq!(m.world.groups.last().map(String::as_str), Some("grains"));
 }
@@ -59,9 +71,15 @@ fn generate_reports_and_reproduces() {
 #[test]
 fn bad_generation_input_changes_nothing() {
     let mut s = session();
-    ok(&mut s, "model seed 3\nball generate number 20 radius 1e-3 box 0 0.02 0 0.02 0 0.02");
+    ok(
+        &mut s,
+        "model seed 3\nball generate number 20 radius 1e-3 box 0 0.02 0 0.02 0 0.02",
+    );
     let before = fingerprint(&s);
-    let e = fails(&mut s, "ball generate number 10 radius 1e-3 box 0 1.5e-3 0 1 0 1 group newgroup");
+    let e = fails(
+        &mut s,
+        "ball generate number 10 radius 1e-3 box 0 1.5e-3 0 1 0 1 group newgroup",
+    );
     assert!(e.contains("smaller than a ball"), "{e}");
     assert!(e.contains("t.dem:1:"), "{e}");
     for bad in [
@@ -80,7 +98,10 @@ fn bad_generation_input_changes_nothing() {
         println!("{bad}\n  -> {e}");
         assert_eq!(fingerprint(&s), before, "{bad}");
     }
-    let e = fails(&mut s, "ball distribute porosity 1.5 radius 1e-3 box 0 0.01 0 0.01 0 0.01");
+    let e = fails(
+        &mut s,
+        "ball distribute porosity 1.5 radius 1e-3 box 0 0.01 0 0.01 0 0.01",
+    );
     assert!(e.contains("porosity") && e.contains("0 < P < 1"), "{e}");
 }
 
@@ -99,7 +120,10 @@ fn servo_commands_and_bad_input() {
     ok(&mut s, "ball create position (0.005,0.005,0.001) radius 0.001\nmodel timestep fix 1e-5\nmodel cycle 3");
     {
         let m = s.model();
-        assert!((m.world.walls[0].vel.z + 0.2).abs() < 1e-12, "approaches at the cap");
+        assert!(
+            (m.world.walls[0].vel.z + 0.2).abs() < 1e-12,
+            "approaches at the cap"
+        );
     }
     ok(&mut s, "wall servo name top off");
     let m = s.model();
@@ -120,24 +144,60 @@ fn measure_commands_and_rhai_functions() {
         &mut s,
         "measure create name all box 0 0.02 0 0.02 0 0.02\nmeasure create name core position (0.01,0.01,0.01) radius 0.005\nmeasure list",
     );
-    assert!(out.contains("measure all") && out.contains("porosity") && out.contains("coordination"), "{out}");
+    assert!(
+        out.contains("measure all") && out.contains("porosity") && out.contains("coordination"),
+        "{out}"
+    );
     let before = fingerprint(&s);
     let e = fails(&mut s, "measure create name all box 0 1 0 1 0 1");
     assert!(e.contains("exists"), "{e}");
     fails(&mut s, "measure create name s position (0,0,0) radius -1");
     fails(&mut s, "measure create name s box 0 0.03 0 0.02 0 0.02");
     assert_eq!(fingerprint(&s), before);
-    let n = s.run_rhai("t.rhai", "porosity(#{box: [0.0, 0.02, 0.0, 0.02, 0.0, 0.02]})").unwrap().as_float().unwrap();
-    let m = s.run_rhai("t.rhai", "measure(\"all\").porosity").unwrap().as_float().unwrap();
-    let d = s.run_rhai("t.rhai", "porosity()").unwrap().as_float().unwrap();
+    let n = s
+        .run_rhai(
+            "t.rhai",
+            "porosity(#{box: [0.0, 0.02, 0.0, 0.02, 0.0, 0.02]})",
+        )
+        .unwrap()
+        .as_float()
+        .unwrap();
+    let m = s
+        .run_rhai("t.rhai", "measure(\"all\").porosity")
+        .unwrap()
+        .as_float()
+        .unwrap();
+    let d = s
+        .run_rhai("t.rhai", "porosity()")
+        .unwrap()
+        .as_float()
+        .unwrap();
     assert_eq!(n, m);
     assert_eq!(n, d);
     assert!((n - 0.45).abs() < 0.01, "{n}");
-    let c = s.run_rhai("t.rhai", "let st = contact_force_stats(#{bins: 5}); st.histogram.len()").unwrap().as_int().unwrap();
+    let c = s
+        .run_rhai(
+            "t.rhai",
+            "let st = contact_force_stats(#{bins: 5}); st.histogram.len()",
+        )
+        .unwrap()
+        .as_int()
+        .unwrap();
     assert_eq!(c, 5);
-    let faces = s.run_rhai("t.rhai", "produced_faces()[\"z-low\"]").unwrap().as_int().unwrap();
+    let faces = s
+        .run_rhai("t.rhai", "produced_faces()[\"z-low\"]")
+        .unwrap()
+        .as_int()
+        .unwrap();
     assert_eq!(faces, 0);
-    let sz = s.run_rhai("t.rhai", "measure(#{sphere: [0.01, 0.01, 0.01, 0.005]}).stress.len()").unwrap().as_int().unwrap();
+    let sz = s
+        .run_rhai(
+            "t.rhai",
+            "measure(#{sphere: [0.01, 0.01, 0.01, 0.005]}).stress.len()",
+        )
+        .unwrap()
+        .as_int()
+        .unwrap();
     assert_eq!(sz, 3);
     // generate() with a seed is reproducible; bad options are Rhai errors that change nothing.
     let mut a = session();
@@ -152,8 +212,15 @@ fn measure_commands_and_rhai_functions() {
     }
     assert_eq!(a.model().world.balls.pos, b.model().world.balls.pos);
     let before = fingerprint(&a);
-    assert!(a.run_rhai("t.rhai", "generate(#{number: 10, radius: 1e-3, box: [0, 1e-3, 0, 1, 0, 1], seed: 4})").is_err());
-    assert!(a.run_rhai("t.rhai", "generate(#{number: 10, radius: 1e-3, colour: 3})").is_err());
+    assert!(a
+        .run_rhai(
+            "t.rhai",
+            "generate(#{number: 10, radius: 1e-3, box: [0, 1e-3, 0, 1, 0, 1], seed: 4})"
+        )
+        .is_err());
+    assert!(a
+        .run_rhai("t.rhai", "generate(#{number: 10, radius: 1e-3, colour: 3})")
+        .is_err());
     assert!(a.run_rhai("t.rhai", "expand(1.2)").is_err());
     assert_eq!(fingerprint(&a), before);
 }
@@ -175,21 +242,35 @@ fn solve_servo_command_and_per_ball_stress() {
     let mut s = session();
     let out = ok(&mut s, SERVO_SLOT);
     println!("{out}");
-    assert!(out.contains("placed 137 balls") && out.contains("expanded radii"), "{out}");
+    assert!(
+        out.contains("placed 137 balls") && out.contains("expanded radii"),
+        "{out}"
+    );
     let out = ok(&mut s, "model solve servo 0.005 ratio 1e-4 cycles 100000");
     println!("{out}");
     assert!(out.contains("criteria met"), "{out}");
     let (top, bottom, gap, area) = {
         let m = s.model();
         let w = &m.world;
-        let (t, b) = (w.wall_index("top").unwrap(), w.wall_index("bottom").unwrap());
-        (w.wall_stress(t).unwrap(), w.wall_stress(b).unwrap(), w.walls[t].point.z - w.walls[b].point.z, w.wall_area(t).unwrap())
+        let (t, b) = (
+            w.wall_index("top").unwrap(),
+            w.wall_index("bottom").unwrap(),
+        );
+        (
+            w.wall_stress(t).unwrap(),
+            w.wall_stress(b).unwrap(),
+            w.walls[t].point.z - w.walls[b].point.z,
+            w.wall_area(t).unwrap(),
+        )
     };
     println!("top {top:.1} Pa, bottom {bottom:.1} Pa, gap {gap:.4e} m, area {area:.4e} m2");
     assert!((top / 2e4 - 1.0).abs() <= 0.005, "{top}");
     // No gravity: the fixed floor carries the same load.
     assert!((bottom / 2e4 - 1.0).abs() <= 0.01, "{bottom}");
-    assert!((area - 36e-6).abs() < 1e-12, "area of the plane inside the periodic domain");
+    assert!(
+        (area - 36e-6).abs() < 1e-12,
+        "area of the plane inside the periodic domain"
+    );
     // b.stress is the mean of b.stress_tensor and agrees with the bulk ball_stresses(); the sum
     // of V_b sigma_b over the balls is the Love-Weber sum over every contact, which for a pack
     // in equilibrium between the walls is sigma_wall x A x gap.
@@ -233,12 +314,23 @@ fn solve_servo_command_and_per_ball_stress() {
         )
         .unwrap()
         .cast::<rhai::Array>();
-    let v: Vec<f64> = r.iter().map(|x| x.as_float().unwrap_or_else(|_| x.as_int().unwrap() as f64)).collect();
-    println!("history vs measure now: porosity {} / {}, szz {} / {}, coordination {} / {}", v[0], v[1], v[2], v[3], v[4], v[5]);
+    let v: Vec<f64> = r
+        .iter()
+        .map(|x| x.as_float().unwrap_or_else(|_| x.as_int().unwrap() as f64))
+        .collect();
+    println!(
+        "history vs measure now: porosity {} / {}, szz {} / {}, coordination {} / {}",
+        v[0], v[1], v[2], v[3], v[4], v[5]
+    );
     assert!(v[6] >= 2.0, "{} samples", v[6]);
     // Samples are taken at multiples of `every`, up to 9 steps before now: nearly the same state.
     assert!((v[0] - v[1]).abs() < 1e-5 && (v[0] - 0.40).abs() < 0.05);
-    assert!((v[2] / v[3] - 1.0).abs() < 1e-3 && (v[3] / 2e4 - 1.0).abs() < 0.1, "{} {}", v[2], v[3]);
+    assert!(
+        (v[2] / v[3] - 1.0).abs() < 1e-3 && (v[3] / 2e4 - 1.0).abs() < 0.1,
+        "{} {}",
+        v[2],
+        v[3]
+    );
     assert!((v[4] - v[5]).abs() < 0.05 && v[5] > 3.0);
 }
 

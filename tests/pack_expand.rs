@@ -9,11 +9,20 @@ fn loose_periodic_pack(seed: u64, n: usize, friction: f64) -> World {
     w.set_seed(seed);
     // Box for a solid fraction of 0.25 with the nominal mean radius.
     let l = (n as f64 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / 0.25).cbrt();
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3]).unwrap();
-    let mat = Material { kn: 1e5, ks: 0.5e5, friction, ..Material::default() };
+    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3])
+        .unwrap();
+    let mat = Material {
+        kn: 1e5,
+        ks: 0.5e5,
+        friction,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     let law = RadiusLaw::gauss(0.9 * r, 1.1 * r, Some((0.75, 1.25))).unwrap();
-    let spec = GenerateSpec { bounds: None, ..GenerateSpec::new(n, law, Vec3::zeros(), Vec3::zeros()) };
+    let spec = GenerateSpec {
+        bounds: None,
+        ..GenerateSpec::new(n, law, Vec3::zeros(), Vec3::zeros())
+    };
     let rep = w.generate(&spec).unwrap();
     assert_eq!(rep.placed, n, "{}", rep.message());
     w
@@ -28,9 +37,17 @@ fn expansion_reaches_040_then_037_in_a_periodic_box() {
         let rep = w.expand(&ExpandSpec::new(target)).unwrap();
         let n = w.porosity(&whole).unwrap();
         let m = w.measure_region(&whole).unwrap();
-        println!("{}  -> measured {n:.4}, coordination {:.2} ({:.1} s)", rep.message(), m.coordination, t.elapsed().as_secs_f64());
+        println!(
+            "{}  -> measured {n:.4}, coordination {:.2} ({:.1} s)",
+            rep.message(),
+            m.coordination,
+            t.elapsed().as_secs_f64()
+        );
         assert!(rep.converged);
-        assert!((n - target).abs() <= 0.005, "porosity {n} for target {target}");
+        assert!(
+            (n - target).abs() <= 0.005,
+            "porosity {n} for target {target}"
+        );
         // The expansion formula: the radius factor over the run matches the volume change.
         assert!(rep.factor > 1.0);
     }
@@ -40,7 +57,10 @@ fn expansion_reaches_040_then_037_in_a_periodic_box() {
     }
     w.cycle(2000, |_| false).unwrap();
     let n = w.porosity(&whole).unwrap();
-    println!("after 2000 more steps: porosity {n:.4}, unbalanced ratio {:.2e}", w.unbalanced_ratio());
+    println!(
+        "after 2000 more steps: porosity {n:.4}, unbalanced ratio {:.2e}",
+        w.unbalanced_ratio()
+    );
     assert!((n - 0.37).abs() <= 0.005, "{n}");
 }
 

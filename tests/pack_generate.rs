@@ -20,7 +20,13 @@ fn truncated_std(k: f64) -> f64 {
     let mut s = 0.0;
     for i in 0..=m {
         let x = i as f64 * h;
-        let w = if i == 0 || i == m { 1.0 } else if i % 2 == 1 { 4.0 } else { 2.0 };
+        let w = if i == 0 || i == m {
+            1.0
+        } else if i % 2 == 1 {
+            4.0
+        } else {
+            2.0
+        };
         s += w * (-0.5 * x * x).exp();
     }
     let p = 2.0 * s * h / 3.0 / (2.0 * std::f64::consts::PI).sqrt();
@@ -50,7 +56,11 @@ fn gaussian_radii_match_the_request_and_the_cutoff() {
     println!("requested mean {mean:.4e} std {std:.4e}; got mean {m:.4e} std {s:.4e}");
     assert!((m / mean - 1.0).abs() < 0.02, "mean {m}");
     assert!((s / std - 1.0).abs() < 0.02, "std {s}");
-    assert!(w.balls.radius.iter().all(|&r| r >= 0.75 * mean && r <= 1.25 * mean));
+    assert!(w
+        .balls
+        .radius
+        .iter()
+        .all(|&r| r >= 0.75 * mean && r <= 1.25 * mean));
 
     // std 10 % with Canon et al.'s 0.75–1.25 cut-off (±2.5 σ): radii are redrawn, not clamped,
     // so they follow the truncated normal law, whose std is 0.9546 σ.
@@ -61,10 +71,19 @@ fn gaussian_radii_match_the_request_and_the_cutoff() {
     println!("std 10 %: got mean {m:.4e} std {s:.4e}, truncated-normal std {expect:.4e}");
     assert!((m / mean - 1.0).abs() < 0.02, "mean {m}");
     assert!((s / expect - 1.0).abs() < 0.02, "std {s} vs {expect}");
-    let inside = w.balls.radius.iter().all(|&r| r >= 0.75 * mean && r <= 1.25 * mean);
+    let inside = w
+        .balls
+        .radius
+        .iter()
+        .all(|&r| r >= 0.75 * mean && r <= 1.25 * mean);
     assert!(inside);
     // No pile-up at the bounds (clamping would put ~1.2 % of the radii exactly there).
-    let at_bounds = w.balls.radius.iter().filter(|&&r| r == 0.75 * mean || r == 1.25 * mean).count();
+    let at_bounds = w
+        .balls
+        .radius
+        .iter()
+        .filter(|&&r| r == 0.75 * mean || r == 1.25 * mean)
+        .count();
     assert_eq!(at_bounds, 0);
 }
 
@@ -82,13 +101,22 @@ fn same_seed_same_pack_bit_for_bit_other_seed_independent() {
     }
     // Another seed: a different realisation, with no correlation between the radius sequences.
     let c = gauss_pack(43, mean, 0.1 * mean, (0.75, 1.25));
-    let same = (0..a.balls.len()).filter(|&i| a.balls.radius[i] == c.balls.radius[i]).count();
+    let same = (0..a.balls.len())
+        .filter(|&i| a.balls.radius[i] == c.balls.radius[i])
+        .count();
     assert_eq!(same, 0);
     let (ra, rc) = (&a.balls.radius, &c.balls.radius);
     let (ma, _) = moments(ra);
     let (mc, _) = moments(rc);
-    let cov: f64 = ra.iter().zip(rc).map(|(x, y)| (x - ma) * (y - mc)).sum::<f64>();
-    let corr = cov / (ra.iter().map(|x| (x - ma).powi(2)).sum::<f64>() * rc.iter().map(|y| (y - mc).powi(2)).sum::<f64>()).sqrt();
+    let cov: f64 = ra
+        .iter()
+        .zip(rc)
+        .map(|(x, y)| (x - ma) * (y - mc))
+        .sum::<f64>();
+    let corr = cov
+        / (ra.iter().map(|x| (x - ma).powi(2)).sum::<f64>()
+            * rc.iter().map(|y| (y - mc).powi(2)).sum::<f64>())
+        .sqrt();
     println!("correlation of radii between seeds 42 and 43: {corr:.4}");
     assert!(corr.abs() < 0.05, "{corr}");
     // The generator state is part of the model: the next draw continues the stream.
@@ -122,9 +150,18 @@ fn periodic_box_overlaps_tested_across_the_boundary() {
     let r = 1e-3;
     let mut w = World::new();
     let l = 20.0 * r;
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3]).unwrap();
+    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3])
+        .unwrap();
     w.set_seed(1);
-    let spec = GenerateSpec { bounds: None, ..GenerateSpec::new(450, RadiusLaw::uniform(r, r).unwrap(), Vec3::zeros(), Vec3::zeros()) };
+    let spec = GenerateSpec {
+        bounds: None,
+        ..GenerateSpec::new(
+            450,
+            RadiusLaw::uniform(r, r).unwrap(),
+            Vec3::zeros(),
+            Vec3::zeros(),
+        )
+    };
     let rep = w.generate(&spec).unwrap();
     assert_eq!(rep.placed, 450, "{}", rep.message());
     let b = &w.balls;
@@ -136,12 +173,20 @@ fn periodic_box_overlaps_tested_across_the_boundary() {
         }
         for j in i + 1..b.len() {
             let d = w.domain.separation(&b.pos[i], &b.pos[j], &per);
-            assert!(d.norm() >= 2.0 * r, "balls {i} and {j} overlap across the boundary");
+            assert!(
+                d.norm() >= 2.0 * r,
+                "balls {i} and {j} overlap across the boundary"
+            );
         }
     }
     // Balls straddle the periodic faces (no margin on a periodic axis the box spans).
     assert!(crossing > 50, "{crossing}");
-    let n = w.porosity(&Region::Box { lo: w.domain.lo, hi: w.domain.hi }).unwrap();
+    let n = w
+        .porosity(&Region::Box {
+            lo: w.domain.lo,
+            hi: w.domain.hi,
+        })
+        .unwrap();
     let expect = 1.0 - 450.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / l.powi(3);
     assert!((n - expect).abs() < 1e-12, "{n} vs {expect}");
 }
@@ -151,7 +196,12 @@ fn fewer_than_asked_is_reported() {
     let r = 1e-3;
     let mut w = World::new();
     let side = 6.0 * r;
-    let mut spec = GenerateSpec::new(200, RadiusLaw::uniform(r, r).unwrap(), Vec3::zeros(), vec3(side, side, side));
+    let mut spec = GenerateSpec::new(
+        200,
+        RadiusLaw::uniform(r, r).unwrap(),
+        Vec3::zeros(),
+        vec3(side, side, side),
+    );
     spec.tries = Some(5_000);
     let rep = w.generate(&spec).unwrap();
     println!("{}", rep.message());
@@ -166,8 +216,14 @@ fn fewer_than_asked_is_reported() {
 fn existing_balls_are_avoided() {
     let r = 1e-3;
     let mut w = World::new();
-    w.add_ball(vec3(8.0 * r, 8.0 * r, 8.0 * r), 4.0 * r, 2650.0, 0).unwrap();
-    let spec = GenerateSpec::new(300, RadiusLaw::uniform(0.5 * r, r).unwrap(), Vec3::zeros(), vec3(16.0 * r, 16.0 * r, 16.0 * r));
+    w.add_ball(vec3(8.0 * r, 8.0 * r, 8.0 * r), 4.0 * r, 2650.0, 0)
+        .unwrap();
+    let spec = GenerateSpec::new(
+        300,
+        RadiusLaw::uniform(0.5 * r, r).unwrap(),
+        Vec3::zeros(),
+        vec3(16.0 * r, 16.0 * r, 16.0 * r),
+    );
     let rep = w.generate(&spec).unwrap();
     assert_eq!(rep.placed, 300, "{}", rep.message());
     for i in 1..w.balls.len() {
@@ -185,18 +241,43 @@ fn bad_input_is_a_clear_error_and_changes_nothing() {
     let rng0 = w.rng.clone();
     let law = RadiusLaw::uniform(r, r).unwrap();
     // A box smaller than a ball.
-    let e = w.generate(&GenerateSpec::new(10, law.clone(), Vec3::zeros(), vec3(1.5 * r, 10.0 * r, 10.0 * r))).unwrap_err();
+    let e = w
+        .generate(&GenerateSpec::new(
+            10,
+            law.clone(),
+            Vec3::zeros(),
+            vec3(1.5 * r, 10.0 * r, 10.0 * r),
+        ))
+        .unwrap_err();
     println!("{e}");
     assert!(e.to_string().contains("smaller than a ball"), "{e}");
     // Inverted box, zero balls, bad radii.
-    assert!(w.generate(&GenerateSpec::new(10, law.clone(), vec3(1.0, 0.0, 0.0), vec3(0.0, 1.0, 1.0))).is_err());
-    assert!(w.generate(&GenerateSpec::new(0, law.clone(), Vec3::zeros(), vec3(1.0, 1.0, 1.0))).is_err());
+    assert!(w
+        .generate(&GenerateSpec::new(
+            10,
+            law.clone(),
+            vec3(1.0, 0.0, 0.0),
+            vec3(0.0, 1.0, 1.0)
+        ))
+        .is_err());
+    assert!(w
+        .generate(&GenerateSpec::new(
+            0,
+            law.clone(),
+            Vec3::zeros(),
+            vec3(1.0, 1.0, 1.0)
+        ))
+        .is_err());
     assert!(RadiusLaw::uniform(-r, r).is_err());
     assert!(RadiusLaw::gauss(2.0 * r, r, None).is_err());
     // No box and no domain.
     let mut spec = GenerateSpec::new(10, law.clone(), Vec3::zeros(), Vec3::zeros());
     spec.bounds = None;
-    assert!(w.generate(&spec).unwrap_err().to_string().contains("domain"));
+    assert!(w
+        .generate(&spec)
+        .unwrap_err()
+        .to_string()
+        .contains("domain"));
     // Porosity outside (0, 1).
     for p in [0.0, 1.0, -0.2, 1.5, f64::NAN] {
         let d = DistributeSpec {
@@ -209,7 +290,9 @@ fn bad_input_is_a_clear_error_and_changes_nothing() {
         };
         let e = w.distribute(&d).unwrap_err();
         assert!(e.to_string().contains("porosity"), "{e}");
-        let e = w.expand(&ballast::core::generate::ExpandSpec::new(p)).unwrap_err();
+        let e = w
+            .expand(&ballast::core::generate::ExpandSpec::new(p))
+            .unwrap_err();
         assert!(e.to_string().contains("porosity"), "{e}");
     }
     assert_eq!(w.balls.len(), 1);
@@ -221,10 +304,16 @@ fn distribute_reaches_the_nominal_porosity_then_relaxes() {
     let r = 1e-3;
     let mut w = World::new();
     let l = 14.0 * r;
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3]).unwrap();
+    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3])
+        .unwrap();
     w.set_seed(3);
     // Frictionless (ks = 0; friction 0 alone would mean no slip limit).
-    let mat = Material { kn: 1e4, ks: 0.0, friction: 0.0, ..Material::default() };
+    let mat = Material {
+        kn: 1e4,
+        ks: 0.0,
+        friction: 0.0,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     let spec = DistributeSpec {
         porosity: 0.40,
@@ -232,7 +321,11 @@ fn distribute_reaches_the_nominal_porosity_then_relaxes() {
         bounds: None,
         group: 0,
         density: 2650.0,
-        relax: Some(RelaxSpec { max_steps: 20_000, overlap: 0.002, ..RelaxSpec::default() }),
+        relax: Some(RelaxSpec {
+            max_steps: 20_000,
+            overlap: 0.002,
+            ..RelaxSpec::default()
+        }),
     };
     let rep = w.distribute(&spec).unwrap();
     let relax = rep.relax.clone().unwrap();

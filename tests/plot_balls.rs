@@ -29,7 +29,8 @@ fn known_pack() -> World {
     let mut x = 0.0;
     for un in [1e-4, 2e-4, 4e-4] {
         w.add_ball(vec3(x, 0.0, 0.0), R, 2650.0, 0).unwrap();
-        w.add_ball(vec3(x + 2.0 * R - un, 0.0, 0.0), R, 2650.0, 0).unwrap();
+        w.add_ball(vec3(x + 2.0 * R - un, 0.0, 0.0), R, 2650.0, 0)
+            .unwrap();
         x += 5.0 * R;
     }
     w.add_ball(vec3(x, 0.0, 0.0), R, 2650.0, 0).unwrap();
@@ -49,7 +50,9 @@ fn px(p: &Pixmap, x: f32, y: f32) -> Rgba {
 }
 
 fn close(a: Rgba, b: Rgba, tol: i32) -> bool {
-    (a.0 as i32 - b.0 as i32).abs() <= tol && (a.1 as i32 - b.1 as i32).abs() <= tol && (a.2 as i32 - b.2 as i32).abs() <= tol
+    (a.0 as i32 - b.0 as i32).abs() <= tol
+        && (a.1 as i32 - b.1 as i32).abs() <= tol
+        && (a.2 as i32 - b.2 as i32).abs() <= tol
 }
 
 #[test]
@@ -57,7 +60,11 @@ fn known_pack_pixels_colours_and_force_widths() {
     let w = known_pack();
     assert_eq!(w.contacts().len(), 3);
     let s = mean_stress(&w);
-    let expected = [stress_of_pair(1e-4), stress_of_pair(2e-4), stress_of_pair(4e-4)];
+    let expected = [
+        stress_of_pair(1e-4),
+        stress_of_pair(2e-4),
+        stress_of_pair(4e-4),
+    ];
     for k in 0..3 {
         assert!(
             (s[2 * k] - expected[k]).abs() < 1e-9 * expected[k],
@@ -80,7 +87,11 @@ fn known_pack_pixels_colours_and_force_widths() {
     let img = Pixmap::decode_png(&bytes).unwrap();
     assert_eq!(img.width(), 1600);
     assert_eq!(img.height(), frame.height);
-    assert!(frame.height > 200 && frame.height < 1600, "height {}", frame.height);
+    assert!(
+        frame.height > 200 && frame.height < 1600,
+        "height {}",
+        frame.height
+    );
     assert_eq!(frame.balls, 7);
     assert_eq!(frame.contacts, 3);
     let scale = frame.scale.unwrap();
@@ -94,7 +105,10 @@ fn known_pack_pixels_colours_and_force_widths() {
         // Half a radius above the centre: inside the ball, clear of the force line.
         let got = px(&img, x, y - 0.5 * r_px);
         let want = scale.color(s[i]);
-        assert!(close(got, want, 2), "ball {i} at ({x}, {y}): {got:?}, expected {want:?}");
+        assert!(
+            close(got, want, 2),
+            "ball {i} at ({x}, {y}): {got:?}, expected {want:?}"
+        );
         // The same colour on the colour bar at that stress (low at the bottom, or the left of a
         // horizontal bar).
         let t = ((s[i] - scale.lo) / (scale.hi - scale.lo)) as f32;
@@ -111,11 +125,17 @@ fn known_pack_pixels_colours_and_force_widths() {
                 bar.y + 0.5 * bar.h,
             )
         };
-        assert!(close(on_bar, got, 8), "ball {i}: colour bar {on_bar:?} vs ball {got:?}");
+        assert!(
+            close(on_bar, got, 8),
+            "ball {i}: colour bar {on_bar:?} vs ball {got:?}"
+        );
         // Background just outside the ball's left edge (between the pairs) is not ball-coloured.
         if i % 2 == 0 {
             let out = px(&img, x - r_px - 3.0, y);
-            assert!(close(out, Rgba(255, 255, 255, 255), 3), "ball {i}: outside {out:?}");
+            assert!(
+                close(out, Rgba(255, 255, 255, 255), 3),
+                "ball {i}: outside {out:?}"
+            );
         }
     }
     // Darker = more compressed.
@@ -138,9 +158,15 @@ fn known_pack_pixels_colours_and_force_widths() {
         widths.push(n);
         let _ = CHAIN_RED;
     }
-    let expect_w: Vec<f32> = [100.0f32, 200.0, 400.0].iter().map(|f| f * frame.force_px_per_n).collect();
+    let expect_w: Vec<f32> = [100.0f32, 200.0, 400.0]
+        .iter()
+        .map(|f| f * frame.force_px_per_n)
+        .collect();
     assert!((expect_w[2] - 12.0).abs() < 1e-3, "{expect_w:?}");
-    assert!(widths[0] < widths[1] && widths[1] < widths[2], "widths {widths:?}");
+    assert!(
+        widths[0] < widths[1] && widths[1] < widths[2],
+        "widths {widths:?}"
+    );
     for k in 0..3 {
         assert!(
             (widths[k] - expect_w[k]).abs() <= 2.0,
@@ -166,7 +192,10 @@ fn svg_parses_and_has_every_ball() {
     assert_eq!(root.tag_name().name(), "svg");
     assert_eq!(root.attribute("width"), Some("1600"));
     assert_eq!(root.attribute("height").unwrap(), frame.height.to_string());
-    let circles = doc.descendants().filter(|n| n.has_tag_name("circle")).count();
+    let circles = doc
+        .descendants()
+        .filter(|n| n.has_tag_name("circle"))
+        .count();
     assert_eq!(circles, 7);
     let lines = doc.descendants().filter(|n| n.has_tag_name("line")).count();
     assert!(lines >= 3, "{lines} lines");
@@ -238,19 +267,28 @@ pub fn settled_slot(nx: usize, ny: usize, nz: usize, steps: u64) -> World {
         ("bottom", vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0)),
         ("left", vec3(0.0, 0.0, 0.0), vec3(1.0, 0.0, 0.0)),
         ("right", vec3(lx, 0.0, 0.0), vec3(-1.0, 0.0, 0.0)),
-        ("top", vec3(0.0, 0.0, nz as f64 * d * 1.3), vec3(0.0, 0.0, -1.0)),
+        (
+            "top",
+            vec3(0.0, 0.0, nz as f64 * d * 1.3),
+            vec3(0.0, 0.0, -1.0),
+        ),
     ] {
         w.add_wall(Wall::new(name, WallShape::Plane, p, n)).unwrap();
     }
     let top = w.wall_index("top").unwrap();
-    w.set_servo(top, ServoTarget::Stress(2000.0), 0.5, 0.5).unwrap();
+    w.set_servo(top, ServoTarget::Stress(2000.0), 0.5, 0.5)
+        .unwrap();
     let mut rng = Rng::new(11);
     let g = w.group_id("marked").unwrap();
     for k in 0..nz {
         for j in 0..ny {
             for i in 0..nx {
                 let r = (0.5 * d * (0.8 + 0.1 * rng.normal())).clamp(0.3 * d, 0.49 * d);
-                let p = vec3((i as f64 + 0.5) * d, (j as f64 + 0.5) * d, (k as f64 + 0.5) * d * 1.2);
+                let p = vec3(
+                    (i as f64 + 0.5) * d,
+                    (j as f64 + 0.5) * d,
+                    (k as f64 + 0.5) * d * 1.2,
+                );
                 let group = if (i / 6 + k / 6) % 2 == 0 { 0 } else { g };
                 let id = w.add_ball(p, r, 2650.0, group).unwrap();
                 let b = w.balls.index(id).unwrap();
@@ -259,7 +297,11 @@ pub fn settled_slot(nx: usize, ny: usize, nz: usize, steps: u64) -> World {
             }
         }
     }
-    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
+    w.set_timestep(Timestep::Auto {
+        safety: 0.5,
+        interval: 1,
+    })
+    .unwrap();
     w.cycle(steps, |_| false).unwrap();
     w
 }
@@ -366,7 +408,10 @@ fn culling_hidden_balls_keeps_the_picture() {
             Format::Png,
         )
         .unwrap();
-        assert_eq!((fc.width, fc.height, fc.balls), (ff.width, ff.height, ff.balls));
+        assert_eq!(
+            (fc.width, fc.height, fc.balls),
+            (ff.width, ff.height, ff.balls)
+        );
         if hides {
             assert!(
                 4 * fc.contacts < 3 * ff.contacts,
@@ -423,7 +468,11 @@ fn lattice(nx: usize, ny: usize, nz: usize) -> World {
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
     w.cycle(1, |_| false).unwrap();
     for i in 0..w.balls.len() {
-        w.balls.vel[i] = vec3(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+        w.balls.vel[i] = vec3(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        );
     }
     w
 }
@@ -444,7 +493,12 @@ fn render_100k_timing() {
     );
     let dir = gallery_dir();
     for (name, opts) in [
-        ("big-stress.png", BallsOptions { ..Default::default() }),
+        (
+            "big-stress.png",
+            BallsOptions {
+                ..Default::default()
+            },
+        ),
         (
             "big-stress-forces.png",
             BallsOptions {

@@ -21,13 +21,31 @@ const R: f64 = 1e-3;
 fn intact_and_broken() -> (World, [usize; 4]) {
     let mut w = World::new();
     let mut idx = [0; 4];
-    for (k, p) in [(0.0, 0.0), (2.0 * R, 0.0), (0.0, -4.0 * R), (2.0 * R, -4.0 * R)].into_iter().enumerate() {
+    for (k, p) in [
+        (0.0, 0.0),
+        (2.0 * R, 0.0),
+        (0.0, -4.0 * R),
+        (2.0 * R, -4.0 * R),
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let id = w.add_ball(vec3(p.0, 0.0, p.1), R, 2650.0, 0).unwrap();
         idx[k] = w.balls.index(id).unwrap();
     }
-    let mat = Material { kn: 1e6, ks: 1e6, friction: 0.5, ..Material::default() };
+    let mat = Material {
+        kn: 1e6,
+        ks: 1e6,
+        friction: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    let made = w.install_bonds(BondParams::contact(BondKind::Contact, 10.0, 6.0), &BondTarget::default()).unwrap();
+    let made = w
+        .install_bonds(
+            BondParams::contact(BondKind::Contact, 10.0, 6.0),
+            &BondTarget::default(),
+        )
+        .unwrap();
     assert_eq!(made, 2);
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
     for &i in &idx {
@@ -49,13 +67,18 @@ fn px(p: &Pixmap, x: f32, y: f32) -> Rgba {
 }
 
 fn close(a: Rgba, b: Rgba, tol: i32) -> bool {
-    (a.0 as i32 - b.0 as i32).abs() <= tol && (a.1 as i32 - b.1 as i32).abs() <= tol && (a.2 as i32 - b.2 as i32).abs() <= tol
+    (a.0 as i32 - b.0 as i32).abs() <= tol
+        && (a.1 as i32 - b.1 as i32).abs() <= tol
+        && (a.2 as i32 - b.2 as i32).abs() <= tol
 }
 
 /// Colours of the pixels along the segment between two balls' centres (view xz), one per px,
 /// leaving out `margin` of the length at each end.
 fn along(img: &Pixmap, frame: &Frame, w: &World, i: usize, j: usize, margin: f32) -> Vec<Rgba> {
-    let (a, b) = (frame.to_px(w.balls.pos[i].x, w.balls.pos[i].z), frame.to_px(w.balls.pos[j].x, w.balls.pos[j].z));
+    let (a, b) = (
+        frame.to_px(w.balls.pos[i].x, w.balls.pos[i].z),
+        frame.to_px(w.balls.pos[j].x, w.balls.pos[j].z),
+    );
     let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
     let n = len.round() as usize;
     (0..=n)
@@ -76,7 +99,11 @@ fn intact_bonds_solid_broken_bonds_dashed() {
     let (w, idx) = intact_and_broken();
     let segs = w.bonds.segments(&w.balls, &w.domain);
     assert_eq!(segs.iter().filter(|s| s.broken.is_none()).count(), 1);
-    let opts = BallsOptions { bonds: true, color_by: ColorBy::Uniform, ..BallsOptions::default() };
+    let opts = BallsOptions {
+        bonds: true,
+        color_by: ColorBy::Uniform,
+        ..BallsOptions::default()
+    };
     let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
     std::fs::write(gallery("bonds.png"), &bytes).unwrap();
     let img = Pixmap::decode_png(&bytes).unwrap();
@@ -88,7 +115,13 @@ fn intact_bonds_solid_broken_bonds_dashed() {
     let a = along(&img, &frame, &w, idx[0], idx[1], 0.02);
     assert!(a.len() > 300, "{} px", a.len());
     let bad: Vec<_> = a.iter().filter(|c| !close(**c, BOND_INTACT, 3)).collect();
-    assert!(bad.is_empty(), "intact bond: {} of {} px not the bond colour, e.g. {:?}", bad.len(), a.len(), bad[0]);
+    assert!(
+        bad.is_empty(),
+        "intact bond: {} of {} px not the bond colour, e.g. {:?}",
+        bad.len(),
+        a.len(),
+        bad[0]
+    );
 
     // Broken (pair B, 3 mm apart): dashes of the broken colour, never the intact colour. A
     // dash is max(3 w, 6 px) long, a gap 0.7 dash; the anti-aliased ends of each dash lose
@@ -101,7 +134,10 @@ fn intact_bonds_solid_broken_bonds_dashed() {
     let duty = on.iter().filter(|&&x| x).count() as f64 / on.len() as f64;
     let dash = (3.0 * frame.bond_width as f64).max(6.0);
     let expected = (dash - 0.5) / (1.7 * dash);
-    println!("broken bond: {} px, duty {duty:.3} (expected {expected:.3})", on.len());
+    println!(
+        "broken bond: {} px, duty {duty:.3} (expected {expected:.3})",
+        on.len()
+    );
     assert!((duty - expected).abs() < 0.03, "duty {duty} vs {expected}");
     // Runs of the dash: 3 × 3.5 px = 10.5 px long (±2 px of anti-aliasing), the first at the
     // start.
@@ -117,7 +153,12 @@ fn intact_bonds_solid_broken_bonds_dashed() {
     }
     assert!(on[0], "a dash at the first centre");
     assert!(runs.len() > 30, "{} dashes", runs.len());
-    assert!(runs[..runs.len() - 1].iter().all(|&r| (9..=12).contains(&r)), "dash lengths {runs:?}");
+    assert!(
+        runs[..runs.len() - 1]
+            .iter()
+            .all(|&r| (9..=12).contains(&r)),
+        "dash lengths {runs:?}"
+    );
     // No broken-colour pixels along the intact bond.
     assert!(a.iter().all(|c| !close(*c, BOND_BROKEN, 40)));
 
@@ -130,7 +171,15 @@ fn intact_bonds_solid_broken_bonds_dashed() {
     assert!(corner.iter().any(|c| close(*c, BOND_BROKEN, 3)));
 
     // Without the option: no bond pixels at all.
-    let (plain, f0) = render_balls(&w, &BallsOptions { bonds: false, ..opts.clone() }, Format::Png).unwrap();
+    let (plain, f0) = render_balls(
+        &w,
+        &BallsOptions {
+            bonds: false,
+            ..opts.clone()
+        },
+        Format::Png,
+    )
+    .unwrap();
     assert_eq!((f0.bonds, f0.bonds_broken), (0, 0));
     let plain = Pixmap::decode_png(&plain).unwrap();
     let any = |img: &Pixmap, c: Rgba| {
@@ -146,17 +195,37 @@ fn intact_bonds_solid_broken_bonds_dashed() {
 fn slices_keep_only_bonds_in_view_and_svg_has_them() {
     let (w, _) = intact_and_broken();
     // Seen from above, a slice around z = 0 holds pair A only.
-    let opts = BallsOptions { bonds: true, view: View::XY, slice: Some((-R, R)), ..BallsOptions::default() };
+    let opts = BallsOptions {
+        bonds: true,
+        view: View::XY,
+        slice: Some((-R, R)),
+        ..BallsOptions::default()
+    };
     let (_, frame) = render_balls(&w, &opts, Format::Png).unwrap();
     assert_eq!((frame.balls, frame.bonds, frame.bonds_broken), (2, 1, 0));
-    let opts = BallsOptions { slice: Some((-5.0 * R, -3.0 * R)), ..opts };
+    let opts = BallsOptions {
+        slice: Some((-5.0 * R, -3.0 * R)),
+        ..opts
+    };
     let (_, frame) = render_balls(&w, &opts, Format::Png).unwrap();
     assert_eq!((frame.balls, frame.bonds, frame.bonds_broken), (2, 0, 1));
     // SVG: one solid line of the intact colour; the broken bond as dashes of the other.
-    let (svg, frame) = render_balls(&w, &BallsOptions { bonds: true, ..BallsOptions::default() }, Format::Svg).unwrap();
+    let (svg, frame) = render_balls(
+        &w,
+        &BallsOptions {
+            bonds: true,
+            ..BallsOptions::default()
+        },
+        Format::Svg,
+    )
+    .unwrap();
     let text = String::from_utf8(svg).unwrap();
     let doc = roxmltree::Document::parse(&text).expect("well-formed SVG");
-    let count = |c: Rgba| doc.descendants().filter(|n| n.has_tag_name("line") && n.attribute("stroke") == Some(&c.css())).count();
+    let count = |c: Rgba| {
+        doc.descendants()
+            .filter(|n| n.has_tag_name("line") && n.attribute("stroke") == Some(&c.css()))
+            .count()
+    };
     // Plus the legend's own samples (one solid line, a few dashes).
     assert_eq!(count(BOND_INTACT), frame.bonds + 1, "{text:.0}");
     assert!(count(BOND_BROKEN) > 30);
@@ -165,19 +234,52 @@ fn slices_keep_only_bonds_in_view_and_svg_has_them() {
 #[test]
 fn command_and_rhai_draw_the_same_picture() {
     let (w, _) = intact_and_broken();
-    let opts = BallsOptions { bonds: true, color_by: ColorBy::Uniform, ..BallsOptions::default() };
+    let opts = BallsOptions {
+        bonds: true,
+        color_by: ColorBy::Uniform,
+        ..BallsOptions::default()
+    };
     let (direct, _) = render_balls(&w, &opts, Format::Png).unwrap();
-    let mut s = Session::new(SessionOptions { capture: true, ..Default::default() });
+    let mut s = Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    });
     s.model_mut().world = w;
     let dir = std::env::temp_dir().join(format!("ballast-plot-bonds-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (f1, f2) = (dir.join("cmd.png"), dir.join("rhai.png"));
-    s.run_commands("t.dem", &format!("plot balls bonds color-by none file \"{}\"", f1.display())).unwrap();
-    let _ = s.run_rhai("t.rhai", &format!("plot_balls(\"{}\", #{{bonds: true, color_by: \"none\"}});", f2.display())).unwrap();
-    assert!(std::fs::read(&f1).unwrap() == direct, "command picture differs");
-    assert!(std::fs::read(&f2).unwrap() == direct, "Rhai picture differs");
-    let e = s.run_rhai("t.rhai", &format!("plot_balls(\"{}\", #{{bonds: 1}});", f2.display())).unwrap_err();
-    assert!(e.to_string().contains("`bonds` must be true or false"), "{e}");
+    s.run_commands(
+        "t.dem",
+        &format!("plot balls bonds color-by none file \"{}\"", f1.display()),
+    )
+    .unwrap();
+    let _ = s
+        .run_rhai(
+            "t.rhai",
+            &format!(
+                "plot_balls(\"{}\", #{{bonds: true, color_by: \"none\"}});",
+                f2.display()
+            ),
+        )
+        .unwrap();
+    assert!(
+        std::fs::read(&f1).unwrap() == direct,
+        "command picture differs"
+    );
+    assert!(
+        std::fs::read(&f2).unwrap() == direct,
+        "Rhai picture differs"
+    );
+    let e = s
+        .run_rhai(
+            "t.rhai",
+            &format!("plot_balls(\"{}\", #{{bonds: 1}});", f2.display()),
+        )
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("`bonds` must be true or false"),
+        "{e}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -190,40 +292,90 @@ fn shaken_block_front_layer() {
     let mut w = World::new();
     let mut seed = 12345u64;
     let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
     };
     for k in 0..11 {
         for j in 0..3 {
             for i in 0..11 {
-                let id = w.add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R), R, 2650.0, 0).unwrap();
+                let id = w
+                    .add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R), R, 2650.0, 0)
+                    .unwrap();
                 let b = w.balls.index(id).unwrap();
                 w.balls.vel[b] = vec3(rnd(), rnd(), rnd()) * 0.09;
                 w.balls.spin[b] = vec3(rnd(), rnd(), rnd()) * 20.0;
             }
         }
     }
-    let mat = Material { kn: 1e5, ks: 5e4, friction: 0.5, ..Material::default() };
+    let mat = Material {
+        kn: 1e5,
+        ks: 5e4,
+        friction: 0.5,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    w.install_bonds(BondParams::parallel(1e11, 5e10, 3e4, 3e4, 0.8), &BondTarget::default()).unwrap();
-    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
+    w.install_bonds(
+        BondParams::parallel(1e11, 5e10, 3e4, 3e4, 0.8),
+        &BondTarget::default(),
+    )
+    .unwrap();
+    w.set_timestep(Timestep::Auto {
+        safety: 0.5,
+        interval: 1,
+    })
+    .unwrap();
     w.cycle(300, |_| false).unwrap();
     let slice = (-0.5 * R, 0.5 * R);
     let inside = |i: usize| w.balls.pos[i].y >= slice.0 && w.balls.pos[i].y <= slice.1;
-    let in_view: Vec<_> = w.bonds.list.iter().filter(|b| inside(b.a as usize) && inside(b.b as usize)).collect();
+    let in_view: Vec<_> = w
+        .bonds
+        .list
+        .iter()
+        .filter(|b| inside(b.a as usize) && inside(b.b as usize))
+        .collect();
     let broken = in_view.iter().filter(|b| !b.intact()).count();
-    println!("front layer: {} bonds, {broken} broken (model: {} bonds, {} broken)", in_view.len(), w.bonds.list.len(), w.bonds.events.len());
-    assert!(broken > 10 && in_view.len() - broken > 10, "both kinds in view");
-    let opts = BallsOptions { bonds: true, slice: Some(slice), width: 1200, ..BallsOptions::default() };
+    println!(
+        "front layer: {} bonds, {broken} broken (model: {} bonds, {} broken)",
+        in_view.len(),
+        w.bonds.list.len(),
+        w.bonds.events.len()
+    );
+    assert!(
+        broken > 10 && in_view.len() - broken > 10,
+        "both kinds in view"
+    );
+    let opts = BallsOptions {
+        bonds: true,
+        slice: Some(slice),
+        width: 1200,
+        ..BallsOptions::default()
+    };
     let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
     std::fs::write(gallery("bonded-block.png"), &bytes).unwrap();
-    assert_eq!((frame.bonds, frame.bonds_broken), (in_view.len() - broken, broken));
+    assert_eq!(
+        (frame.bonds, frame.bonds_broken),
+        (in_view.len() - broken, broken)
+    );
 
     // The whole block seen through: culling hidden balls keeps the picture and every bond
     // (same thresholds as the culling test of tests/plot_balls.rs).
-    let opts = BallsOptions { bonds: true, width: 1200, ..BallsOptions::default() };
+    let opts = BallsOptions {
+        bonds: true,
+        width: 1200,
+        ..BallsOptions::default()
+    };
     let (culled, fc) = render_balls(&w, &opts, Format::Png).unwrap();
-    let (full, ff) = render_balls(&w, &BallsOptions { cull: false, ..opts }, Format::Png).unwrap();
+    let (full, ff) = render_balls(
+        &w,
+        &BallsOptions {
+            cull: false,
+            ..opts
+        },
+        Format::Png,
+    )
+    .unwrap();
     std::fs::write(gallery("bonded-block-all.png"), &culled).unwrap();
     let diff = common::pixel_differences(&culled, &full, &fc.plot);
     let n = diff.len() as f64;
@@ -237,5 +389,8 @@ fn shaken_block_front_layer() {
     );
     assert_eq!(ff.bonds + ff.bonds_broken, w.bonds.list.len());
     assert_eq!((fc.bonds, fc.bonds_broken), (ff.bonds, ff.bonds_broken));
-    assert!(over(24) < 0.015 && over(128) < 1e-4, "the culled picture differs");
+    assert!(
+        over(24) < 0.015 && over(128) < 1e-4,
+        "the culled picture differs"
+    );
 }

@@ -117,7 +117,10 @@ plot history z clock file "{}"
         .any(|n| n.has_tag_name("polyline") || n.has_tag_name("path")));
     // Time axis named once (under the last panel), in ms for this 0.2 s run; y axes with units.
     assert_eq!(svg.matches("time [ms]").count(), 1, "time axis label");
-    assert!(svg.contains("z [m]") && !svg.contains("> [ms]<"), "axes with units");
+    assert!(
+        svg.contains("z [m]") && !svg.contains("> [ms]<"),
+        "axes with units"
+    );
 
     // Errors name the problem and change nothing.
     let e = s

@@ -23,8 +23,10 @@ fn start(dir: &std::path::Path) -> PtySession {
 /// each new `readline` first switches bracketed paste on (`ESC [?2004h`, TERM=xterm). Input
 /// sent before that may be read ahead by the previous `readline` and dropped with it.
 fn fresh(p: &mut PtySession, after: &str) {
-    p.exp_string("\x1b[?2004h").unwrap_or_else(|e| panic!("after {after}: {e}"));
-    p.exp_string(PROMPT).unwrap_or_else(|e| panic!("after {after}: {e}"));
+    p.exp_string("\x1b[?2004h")
+        .unwrap_or_else(|e| panic!("after {after}: {e}"));
+    p.exp_string(PROMPT)
+        .unwrap_or_else(|e| panic!("after {after}: {e}"));
 }
 
 fn line(p: &mut PtySession, text: &str) {
@@ -39,7 +41,8 @@ fn typ(p: &mut PtySession, text: &str) {
 }
 
 fn expect(p: &mut PtySession, text: &str) {
-    p.exp_string(text).unwrap_or_else(|e| panic!("expected `{text}`: {e}"));
+    p.exp_string(text)
+        .unwrap_or_else(|e| panic!("expected `{text}`: {e}"));
 }
 
 #[test]
@@ -67,8 +70,12 @@ fn repl_as_a_user() {
     expect(&mut p, "=> 144");
     fresh(&mut p, "sq(12)");
     // A wrong command: an error with its caret, and the session goes on.
-    p.send_line("ball craete position (0,0,0) radius 1").unwrap();
-    expect(&mut p, "<repl>:1:6: error: unknown verb `craete` for `ball`; did you mean `create`?");
+    p.send_line("ball craete position (0,0,0) radius 1")
+        .unwrap();
+    expect(
+        &mut p,
+        "<repl>:1:6: error: unknown verb `craete` for `ball`; did you mean `create`?",
+    );
     expect(&mut p, "  |      ^^^^^^");
     fresh(&mut p, "the wrong command");
     // Help on an abbreviated command, from the registry.
@@ -93,7 +100,8 @@ fn repl_as_a_user() {
     expect(&mut p, "the model is intact");
     fresh(&mut p, "Ctrl-C");
     // The model is consistent: the callback ran once per step taken, the ball is there.
-    p.send_line("print(`check ${n == step() - 7} ${step() > 7} ${ball_count()}`);").unwrap();
+    p.send_line("print(`check ${n == step() - 7} ${step() > 7} ${ball_count()}`);")
+        .unwrap();
     expect(&mut p, "check true true 1");
     fresh(&mut p, "the check");
     // Completion of a keyword and of a Rhai function; Ctrl-C at the prompt clears the line.
@@ -117,9 +125,19 @@ fn repl_as_a_user() {
     p.send_control('d').unwrap();
     p.exp_eof().unwrap();
     let j = std::fs::read_to_string(dir.join("j.dem")).unwrap();
-    assert!(j.contains("model timestep fix 1e-6\nball create position (0,0,0) radius 0.01\n"), "{j}");
-    assert!(j.contains("define\n  let n = 0;\n  fn tick() { n += 1; }\n  print(\"defined \" + n);\nend\n"), "{j}");
+    assert!(
+        j.contains("model timestep fix 1e-6\nball create position (0,0,0) radius 0.01\n"),
+        "{j}"
+    );
+    assert!(
+        j.contains(
+            "define\n  let n = 0;\n  fn tick() { n += 1; }\n  print(\"defined \" + n);\nend\n"
+        ),
+        "{j}"
+    );
     assert!(j.contains("; ball craete position (0,0,0) radius 1"), "{j}");
-    assert!(std::fs::read_to_string(dir.join("history")).unwrap().contains("model cycle 2000000000"));
+    assert!(std::fs::read_to_string(dir.join("history"))
+        .unwrap()
+        .contains("model cycle 2000000000"));
     std::fs::remove_dir_all(&dir).ok();
 }

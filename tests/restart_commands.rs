@@ -45,7 +45,8 @@ fn ballast(d: &Path, file: &str, text: &str) {
     std::fs::write(d.join(file), text).unwrap();
     // BALLAST_TEST_BIN: a binary built with other features than the one cargo last linked
     // at CARGO_BIN_EXE_ballast (a target directory shared between builds).
-    let bin = std::env::var("BALLAST_TEST_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_ballast").to_string());
+    let bin = std::env::var("BALLAST_TEST_BIN")
+        .unwrap_or_else(|_| env!("CARGO_BIN_EXE_ballast").to_string());
     let out = Command::new(bin)
         .args(["run", file])
         .current_dir(d)
@@ -70,20 +71,47 @@ fn state_bits(f: &SaveFile) -> Vec<u64> {
         }
     }
     for c in w.contacts() {
-        out.extend([c.ball1 as u64, c.force_normal.to_bits(), c.force_shear.x.to_bits(), c.force_shear.y.to_bits(), c.force_shear.z.to_bits()]);
+        out.extend([
+            c.ball1 as u64,
+            c.force_normal.to_bits(),
+            c.force_shear.x.to_bits(),
+            c.force_shear.y.to_bits(),
+            c.force_shear.z.to_bits(),
+        ]);
     }
     for wall in &w.walls {
-        out.extend([wall.point.z.to_bits(), wall.vel.z.to_bits(), wall.force.z.to_bits()]);
+        out.extend([
+            wall.point.z.to_bits(),
+            wall.vel.z.to_bits(),
+            wall.force.z.to_bits(),
+        ]);
     }
-    out.extend([w.time.to_bits(), w.dt.to_bits(), w.step, w.neighbors.rebuilds]);
+    out.extend([
+        w.time.to_bits(),
+        w.dt.to_bits(),
+        w.step,
+        w.neighbors.rebuilds,
+    ]);
     out
 }
 
 fn restart(ext: &str) {
     let d = dir(ext);
-    ballast(&d, "whole.dem", &format!("{SETUP}\nmodel cycle 1000\nmodel save \"a.{ext}\"\n"));
-    ballast(&d, "first.dem", &format!("{SETUP}\nmodel save \"mid.{ext}\"\n"));
-    ballast(&d, "second.dem", &format!("model restore \"mid.{ext}\"\nmodel cycle 1000\nmodel save \"b.{ext}\"\n"));
+    ballast(
+        &d,
+        "whole.dem",
+        &format!("{SETUP}\nmodel cycle 1000\nmodel save \"a.{ext}\"\n"),
+    );
+    ballast(
+        &d,
+        "first.dem",
+        &format!("{SETUP}\nmodel save \"mid.{ext}\"\n"),
+    );
+    ballast(
+        &d,
+        "second.dem",
+        &format!("model restore \"mid.{ext}\"\nmodel cycle 1000\nmodel save \"b.{ext}\"\n"),
+    );
     let load = |p: &str| -> SaveFile {
         let path = d.join(p);
         if ext == "h5" {
@@ -94,17 +122,42 @@ fn restart(ext: &str) {
     };
     let (a, b) = (load(&format!("a.{ext}")), load(&format!("b.{ext}")));
     assert_eq!(a.world.step, 2000);
-    assert!(a.world.stats.contacts > 200, "{} contacts", a.world.stats.contacts);
+    assert!(
+        a.world.stats.contacts > 200,
+        "{} contacts",
+        a.world.stats.contacts
+    );
     let (sa, sb) = (state_bits(&a), state_bits(&b));
     assert_eq!(sa.len(), sb.len());
     let first = sa.iter().zip(&sb).position(|(x, y)| x != y);
-    assert!(first.is_none(), "{ext}: restarted run differs at word {first:?}");
-    assert_eq!(a.session.output.histories, b.session.output.histories, "{ext}: histories differ");
-    assert_eq!(a.session.output.histories.get("f").unwrap().values.len(), 2000 / 20 + 1);
+    assert!(
+        first.is_none(),
+        "{ext}: restarted run differs at word {first:?}"
+    );
+    assert_eq!(
+        a.session.output.histories, b.session.output.histories,
+        "{ext}: histories differ"
+    );
+    assert_eq!(
+        a.session.output.histories.get("f").unwrap().values.len(),
+        2000 / 20 + 1
+    );
     assert_eq!(a.session.host, b.session.host, "{ext}: Rhai state differs");
-    let count = a.session.host.globals.iter().find(|g| g.name == "count").unwrap();
+    let count = a
+        .session
+        .host
+        .globals
+        .iter()
+        .find(|g| g.name == "count")
+        .unwrap();
     assert_eq!(count.value, Value::Int(2000 / 7));
-    let label = a.session.host.globals.iter().find(|g| g.name == "label").unwrap();
+    let label = a
+        .session
+        .host
+        .globals
+        .iter()
+        .find(|g| g.name == "label")
+        .unwrap();
     assert!(label.constant);
     assert_eq!(a.session.host.callbacks.len(), 1);
     let _ = std::fs::remove_dir_all(&d);
@@ -122,7 +175,10 @@ fn restart_from_hdf5_in_a_new_process_is_bit_identical() {
 }
 
 fn session() -> Session {
-    Session::new(SessionOptions { capture: true, ..Default::default() })
+    Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    })
 }
 
 #[test]
@@ -131,24 +187,41 @@ fn restore_brings_back_globals_functions_callbacks_and_a_bad_file_changes_nothin
     let p = |f: &str| d.join(f).to_string_lossy().into_owned();
     let mut s = session();
     s.run_commands("setup.dem", SETUP).unwrap();
-    s.run_commands("t.dem", &format!("model save \"{}\"", p("good.sav"))).unwrap();
+    s.run_commands("t.dem", &format!("model save \"{}\"", p("good.sav")))
+        .unwrap();
     let good_step = s.model().world.step;
     // Change everything, then restore.
     s.run_commands("t.dem", "model cycle 50\ndefine\n  count = -5;\n  let extra = 1;\n  fn tick() { count += 100; }\nend\n").unwrap();
-    s.run_commands("t.dem", &format!("model restore \"{}\"", p("good.sav"))).unwrap();
+    s.run_commands("t.dem", &format!("model restore \"{}\"", p("good.sav")))
+        .unwrap();
     assert_eq!(s.model().world.step, good_step);
     assert_eq!(s.eval("count").unwrap().as_int().unwrap(), 1000 / 7);
-    assert!(s.global("extra").is_none(), "a global defined after the save survived the restore");
+    assert!(
+        s.global("extra").is_none(),
+        "a global defined after the save survived the restore"
+    );
     s.run_commands("t.dem", "model cycle 7").unwrap();
-    assert_eq!(s.eval("count").unwrap().as_int().unwrap(), 1000 / 7 + 1, "the restored tick() must run");
+    assert_eq!(
+        s.eval("count").unwrap().as_int().unwrap(),
+        1000 / 7 + 1,
+        "the restored tick() must run"
+    );
     assert_eq!(s.eval("label").unwrap().into_string().unwrap(), "run one");
-    assert!(s.run_commands("t.dem", "define\n  label = \"x\";\nend").is_err(), "a restored constant must stay constant");
+    assert!(
+        s.run_commands("t.dem", "define\n  label = \"x\";\nend")
+            .is_err(),
+        "a restored constant must stay constant"
+    );
     let things = s.eval("things").unwrap();
     assert_eq!(things.into_array().unwrap().len(), 5);
     assert!(s.eval("lidz()").unwrap().as_float().is_ok());
 
     // Bad files: nothing changes.
-    let before = (s.model().world.step, format!("{:?}", s.model().world.balls.pos), s.eval("count").unwrap().as_int().unwrap());
+    let before = (
+        s.model().world.step,
+        format!("{:?}", s.model().world.balls.pos),
+        s.eval("count").unwrap().as_int().unwrap(),
+    );
     let hist_before = s.model().output.histories.clone();
     std::fs::write(d.join("junk.sav"), b"not a save").unwrap();
     let mut bytes = std::fs::read(d.join("good.sav")).unwrap();
@@ -162,14 +235,29 @@ fn restore_brings_back_globals_functions_callbacks_and_a_bad_file_changes_nothin
         ("cut.sav", "truncated"),
         ("missing.sav", "No such file"),
     ] {
-        let e = s.run_commands("t.dem", &format!("model restore \"{}\"", p(f))).unwrap_err().to_string();
+        let e = s
+            .run_commands("t.dem", &format!("model restore \"{}\"", p(f)))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(msg), "{f}: {e}");
-        let now = (s.model().world.step, format!("{:?}", s.model().world.balls.pos), s.eval("count").unwrap().as_int().unwrap());
+        let now = (
+            s.model().world.step,
+            format!("{:?}", s.model().world.balls.pos),
+            s.eval("count").unwrap().as_int().unwrap(),
+        );
         assert_eq!(now, before, "{f} changed the model");
         assert_eq!(s.model().output.histories, hist_before);
     }
     // Rhai save/restore.
-    s.run_commands("t.dem", &format!("define\n  save(\"{}\");\n  count = 0;\n  restore(\"{}\");\nend", p("r.sav"), p("r.sav"))).unwrap();
+    s.run_commands(
+        "t.dem",
+        &format!(
+            "define\n  save(\"{}\");\n  count = 0;\n  restore(\"{}\");\nend",
+            p("r.sav"),
+            p("r.sav")
+        ),
+    )
+    .unwrap();
     assert_eq!(s.eval("count").unwrap().as_int().unwrap(), 1000 / 7 + 1);
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -216,9 +304,16 @@ model save "{b}"
         ),
     )
     .unwrap();
-    let (a, b) = (save::load(&d.join("a.sav")).unwrap(), save::load(&d.join("b.sav")).unwrap());
+    let (a, b) = (
+        save::load(&d.join("a.sav")).unwrap(),
+        save::load(&d.join("b.sav")).unwrap(),
+    );
     assert_eq!(a.world.step, 900);
-    assert!(a.world.bonds.list.len() > 50, "{} bonds", a.world.bonds.list.len());
+    assert!(
+        a.world.bonds.list.len() > 50,
+        "{} bonds",
+        a.world.bonds.list.len()
+    );
     assert!(!a.world.clumps.is_empty(), "no clump");
     assert!(a.world.fluid.is_some() && a.world.walls[1].servo.is_some());
     assert_eq!(state_bits(&a), state_bits(&b));

@@ -13,13 +13,23 @@ use std::path::{Path, PathBuf};
 /// A frictional pack of > 1 chunk of balls raining into a box whose lid is servo-controlled.
 fn build() -> World {
     let mut w = World::new();
-    let mat = Material { kn: 5e3, ks: 2.5e3, friction: 0.5, damp_normal: 0.1, ..Material::default() };
+    let mat = Material {
+        kn: 5e3,
+        ks: 2.5e3,
+        friction: 0.5,
+        damp_normal: 0.1,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
     w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
     w.set_seed(7);
     let side = 0.12;
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(side, side, 0.3), [Condition::Periodic, Condition::Stop, Condition::Stop])
-        .unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(side, side, 0.3),
+        [Condition::Periodic, Condition::Stop, Condition::Stop],
+    )
+    .unwrap();
     for (name, p, n) in [
         ("floor", vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0)),
         ("y0", vec3(0.0, 0.0, 0.0), vec3(0.0, 1.0, 0.0)),
@@ -31,7 +41,8 @@ fn build() -> World {
         w.add_wall(wall).unwrap();
     }
     let lid = w.wall_index("lid").unwrap();
-    w.set_servo(lid, ServoTarget::Stress(50.0), 0.5, 0.2).unwrap();
+    w.set_servo(lid, ServoTarget::Stress(50.0), 0.5, 0.2)
+        .unwrap();
     let mut rng = Rng::new(3);
     let (nx, ny, nz) = (10, 10, 12);
     let pitch = side / nx as f64;
@@ -46,24 +57,40 @@ fn build() -> World {
                 );
                 let id = w.add_ball(p, r, 2650.0, 0).unwrap();
                 let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(rng.range(-0.2, 0.2), rng.range(-0.2, 0.2), rng.range(-1.0, -0.3));
-                w.balls.spin[b] = vec3(rng.range(-5.0, 5.0), rng.range(-5.0, 5.0), rng.range(-5.0, 5.0));
+                w.balls.vel[b] = vec3(
+                    rng.range(-0.2, 0.2),
+                    rng.range(-0.2, 0.2),
+                    rng.range(-1.0, -0.3),
+                );
+                w.balls.spin[b] = vec3(
+                    rng.range(-5.0, 5.0),
+                    rng.range(-5.0, 5.0),
+                    rng.range(-5.0, 5.0),
+                );
                 w.set_local_damping(b, 0.2).unwrap();
             }
         }
     }
     assert!(w.balls.len() > detect::CHUNK);
-    w.set_timestep(Timestep::Auto { safety: 0.5, interval: 1 }).unwrap();
+    w.set_timestep(Timestep::Auto {
+        safety: 0.5,
+        interval: 1,
+    })
+    .unwrap();
     w
 }
 
 fn histories(w: &World) -> Histories {
     let mut h = Histories::default();
     let mut none = |_: &Quantity| None;
-    h.add("z7", Quantity::BallPos(7, 2), 10, w, &mut none).unwrap();
-    h.add("lid", Quantity::WallStress("lid".into()), 25, w, &mut none).unwrap();
-    h.add("lidz", Quantity::WallPos("lid".into(), 2), 25, w, &mut none).unwrap();
-    h.add("ratio", Quantity::Unbalanced, 50, w, &mut none).unwrap();
+    h.add("z7", Quantity::BallPos(7, 2), 10, w, &mut none)
+        .unwrap();
+    h.add("lid", Quantity::WallStress("lid".into()), 25, w, &mut none)
+        .unwrap();
+    h.add("lidz", Quantity::WallPos("lid".into(), 2), 25, w, &mut none)
+        .unwrap();
+    h.add("ratio", Quantity::Unbalanced, 50, w, &mut none)
+        .unwrap();
     h
 }
 
@@ -85,12 +112,26 @@ fn snapshot(w: &World, h: &Histories) -> Vec<u64> {
     }
     for c in w.contacts() {
         out.extend([c.ball1 as u64, c.force_normal.to_bits()]);
-        out.extend([c.force_shear.x.to_bits(), c.force_shear.y.to_bits(), c.force_shear.z.to_bits()]);
+        out.extend([
+            c.force_shear.x.to_bits(),
+            c.force_shear.y.to_bits(),
+            c.force_shear.z.to_bits(),
+        ]);
     }
     for wall in &w.walls {
-        out.extend([wall.point.z.to_bits(), wall.vel.z.to_bits(), wall.force.z.to_bits()]);
+        out.extend([
+            wall.point.z.to_bits(),
+            wall.vel.z.to_bits(),
+            wall.force.z.to_bits(),
+        ]);
     }
-    out.extend([w.time.to_bits(), w.dt.to_bits(), w.step, w.neighbors.rebuilds, w.stats.contacts]);
+    out.extend([
+        w.time.to_bits(),
+        w.dt.to_bits(),
+        w.step,
+        w.neighbors.rebuilds,
+        w.stats.contacts,
+    ]);
     for hist in &h.list {
         out.extend(hist.steps.iter().copied());
         out.extend(hist.values.iter().map(|v| v.to_bits()));
@@ -107,7 +148,10 @@ fn tmp(name: &str) -> PathBuf {
 /// The second half, in a child process.
 #[test]
 fn restart_child() {
-    let (Ok(input), Ok(output)) = (std::env::var("BALLAST_RESTART_IN"), std::env::var("BALLAST_RESTART_OUT")) else {
+    let (Ok(input), Ok(output)) = (
+        std::env::var("BALLAST_RESTART_IN"),
+        std::env::var("BALLAST_RESTART_OUT"),
+    ) else {
         return; // run by the parent only
     };
     let file = save::load(Path::new(&input)).unwrap();
@@ -120,7 +164,13 @@ fn restart_child() {
 fn in_child(input: &Path, output: &Path) {
     let exe = std::env::current_exe().unwrap();
     let out = std::process::Command::new(exe)
-        .args(["--exact", "restart_child", "--nocapture", "--test-threads", "1"])
+        .args([
+            "--exact",
+            "restart_child",
+            "--nocapture",
+            "--test-threads",
+            "1",
+        ])
         .env("BALLAST_RESTART_IN", input)
         .env("BALLAST_RESTART_OUT", output)
         .output()
@@ -140,8 +190,16 @@ fn save_restore_in_new_process_is_bit_identical() {
     let mut ha = histories(&a);
     run(&mut a, &mut ha, 2000);
     let expected = snapshot(&a, &ha);
-    assert!(a.neighbors.rebuilds >= 4, "the run must cross neighbour rebuilds (got {})", a.neighbors.rebuilds);
-    assert!(a.stats.contacts > 500, "too few contacts: {}", a.stats.contacts);
+    assert!(
+        a.neighbors.rebuilds >= 4,
+        "the run must cross neighbour rebuilds (got {})",
+        a.neighbors.rebuilds
+    );
+    assert!(
+        a.stats.contacts > 500,
+        "too few contacts: {}",
+        a.stats.contacts
+    );
 
     // Interrupted at 1000.
     let mut b = build();
@@ -149,13 +207,27 @@ fn save_restore_in_new_process_is_bit_identical() {
     run(&mut b, &mut hb, 1000);
     let mid = tmp("mid.ballast");
     let end = tmp("end.ballast");
-    save::save(&mid, &b, &SessionState { output: OutputState { histories: hb, ..Default::default() }, ..Default::default() }).unwrap();
+    save::save(
+        &mid,
+        &b,
+        &SessionState {
+            output: OutputState {
+                histories: hb,
+                ..Default::default()
+            },
+            ..Default::default()
+        },
+    )
+    .unwrap();
     in_child(&mid, &end);
     let file = save::load(&end).unwrap();
     let got = snapshot(&file.world, &file.session.output.histories);
     assert_eq!(got.len(), expected.len(), "different sizes");
     let first = got.iter().zip(&expected).position(|(x, y)| x != y);
-    assert!(first.is_none(), "restart differs from the uninterrupted run at word {first:?}");
+    assert!(
+        first.is_none(),
+        "restart differs from the uninterrupted run at word {first:?}"
+    );
     let _ = std::fs::remove_dir_all(mid.parent().unwrap());
 }
 
@@ -170,11 +242,24 @@ fn restore_in_process_continues_identically_also_before_first_step() {
         let mut b = build();
         let mut hb = histories(&b);
         run(&mut b, &mut hb, save_at);
-        let bytes = save::encode(&b, &SessionState { output: OutputState { histories: hb, ..Default::default() }, ..Default::default() }).unwrap();
+        let bytes = save::encode(
+            &b,
+            &SessionState {
+                output: OutputState {
+                    histories: hb,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+        )
+        .unwrap();
         drop(b);
         let file = save::decode(&bytes, Path::new("memory")).unwrap();
         let (mut c, mut hc) = (file.world, file.session.output.histories);
         run(&mut c, &mut hc, 400);
-        assert!(snapshot(&c, &hc) == snapshot(&a, &ha), "save at step {save_at}: continuation differs");
+        assert!(
+            snapshot(&c, &hc) == snapshot(&a, &ha),
+            "save at step {save_at}: continuation differs"
+        );
     }
 }

@@ -7,7 +7,10 @@ use ballast::script::{Session, SessionOptions};
 use rhai::Dynamic;
 
 fn session() -> Session {
-    Session::new(SessionOptions { capture: true, ..Default::default() })
+    Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    })
 }
 
 fn cmds(s: &mut Session, text: &str) -> String {
@@ -25,7 +28,10 @@ fn rhai(s: &mut Session, text: &str) -> Dynamic {
 }
 
 fn int(s: &Session, name: &str) -> i64 {
-    s.global(name).unwrap_or_else(|| panic!("no global {name}")).as_int().unwrap()
+    s.global(name)
+        .unwrap_or_else(|| panic!("no global {name}"))
+        .as_int()
+        .unwrap()
 }
 
 fn float(v: Dynamic) -> f64 {
@@ -36,10 +42,16 @@ fn float(v: Dynamic) -> f64 {
 fn fish_globals_are_visible_and_assignable_everywhere() {
     let mut s = session();
     // Defined and used by a function in the same block.
-    cmds(&mut s, "define\n  let count = 0;\n  fn bump() { count += 1; }\n  bump();\n  bump();\nend");
+    cmds(
+        &mut s,
+        "define\n  let count = 0;\n  fn bump() { count += 1; }\n  bump();\n  bump();\nend",
+    );
     assert_eq!(int(&s, "count"), 2);
     // A later block sees and assigns it; a function defined later too.
-    cmds(&mut s, "define\n  count = count * 10;\n  fn reset() { count = 0; }\nend");
+    cmds(
+        &mut s,
+        "define\n  count = count * 10;\n  fn reset() { count = 0; }\nend",
+    );
     assert_eq!(int(&s, "count"), 20);
     // A REPL-style Rhai input and a callback.
     rhai(&mut s, "bump();");
@@ -47,7 +59,10 @@ fn fish_globals_are_visible_and_assignable_everywhere() {
     cmds(&mut s, "ball create position (0,0,0) radius 0.1\nmodel timestep fix 1e-3\ncallback add bump every 5\nmodel cycle 20");
     assert_eq!(int(&s, "count"), 25);
     // @name and [expr] see it.
-    cmds(&mut s, "callback remove bump\nmodel cycle @count\nball attribute radius [count / 100.0]");
+    cmds(
+        &mut s,
+        "callback remove bump\nmodel cycle @count\nball attribute radius [count / 100.0]",
+    );
     assert_eq!(s.model().world.step, 45);
     assert_eq!(s.model().world.balls.radius[0], 0.25);
     // Functions that call functions, nested loops, closures.
@@ -56,34 +71,56 @@ fn fish_globals_are_visible_and_assignable_everywhere() {
     rhai(&mut s, "reset();");
     assert_eq!(int(&s, "count"), 0);
     // A local of the same name shadows the global.
-    rhai(&mut s, "fn local() { let count = 99; count += 1; count }\nlet seen = local();");
+    rhai(
+        &mut s,
+        "fn local() { let count = 99; count += 1; count }\nlet seen = local();",
+    );
     assert_eq!(int(&s, "count"), 0);
     assert_eq!(int(&s, "seen"), 100);
     // Arrays and maps as globals, mutated in place from functions.
-    rhai(&mut s, "let log = [];\nlet m = #{n: 0};\nfn note(x) { log.push(x); m.n += 1; }\nnote(1); note(2);");
+    rhai(
+        &mut s,
+        "let log = [];\nlet m = #{n: 0};\nfn note(x) { log.push(x); m.n += 1; }\nnote(1); note(2);",
+    );
     assert_eq!(s.global("log").unwrap().into_array().unwrap().len(), 2);
     assert_eq!(rhai(&mut s, "m.n").as_int().unwrap(), 2);
     // Constants are read-only globals.
     rhai(&mut s, "const LIMIT = 7;\nfn lim() { LIMIT * 2 }");
     assert_eq!(rhai(&mut s, "lim()").as_int().unwrap(), 14);
-    let e = s.run_rhai("t.rhai", "fn bad() { LIMIT = 1; }\nbad();").unwrap_err();
+    let e = s
+        .run_rhai("t.rhai", "fn bad() { LIMIT = 1; }\nbad();")
+        .unwrap_err();
     assert!(e.error.message.to_lowercase().contains("constant"), "{e}");
     // Redefining a global variable at the top level replaces it for functions too.
     rhai(&mut s, "let count = \"text\";");
-    assert_eq!(rhai(&mut s, "fn get() { count }\nget()").into_string().unwrap(), "text");
+    assert_eq!(
+        rhai(&mut s, "fn get() { count }\nget()")
+            .into_string()
+            .unwrap(),
+        "text"
+    );
 }
 
 #[test]
 fn functions_and_imports_persist() {
     let mut s = session();
-    cmds(&mut s, "define\n  import \"units\" as u;\n  fn sq(x) { x * x }\n  let p = u::psi(1.0);\nend");
+    cmds(
+        &mut s,
+        "define\n  import \"units\" as u;\n  fn sq(x) { x * x }\n  let p = u::psi(1.0);\nend",
+    );
     assert!((float(s.global("p").unwrap()) - 6894.757293168361).abs() < 1e-9);
     // A later block, a substitution and a function called as a callback all use `u`.
-    cmds(&mut s, "define\n  let q = sq(u::inch(1.0));\n  fn in_cb() { q = u::ft(1.0); }\nend");
+    cmds(
+        &mut s,
+        "define\n  let q = sq(u::inch(1.0));\n  fn in_cb() { q = u::ft(1.0); }\nend",
+    );
     assert!((float(s.global("q").unwrap()) - 0.0254 * 0.0254).abs() < 1e-15);
     cmds(&mut s, "ball create position (0,0,0) radius [u::inch(1)]");
     assert!((s.model().world.balls.radius[0] - 0.0254).abs() < 1e-15);
-    cmds(&mut s, "model timestep fix 1e-4\ncallback add in_cb\nmodel cycle 1");
+    cmds(
+        &mut s,
+        "model timestep fix 1e-4\ncallback add in_cb\nmodel cycle 1",
+    );
     assert!((float(s.global("q").unwrap()) - 0.3048).abs() < 1e-15);
     // Redefinition replaces.
     rhai(&mut s, "fn sq(x) { x * x * x }");
@@ -138,11 +175,20 @@ fn model_functions_and_handles() {
     ] {
         let e = s.run_rhai("t.rhai", src).unwrap_err();
         assert!(e.error.message.contains(msg), "{src}: {e}");
-        assert_eq!((e.error.file.as_str(), e.error.line), ("t.rhai", 1), "{src}: {e}");
+        assert_eq!(
+            (e.error.file.as_str(), e.error.line),
+            ("t.rhai", 1),
+            "{src}: {e}"
+        );
     }
     assert_eq!(s.model().world.balls.radius[0], 0.012);
     // A handle to a deleted ball is an error.
-    let e = s.run_rhai("t.rhai", "let h = ball(1);\ncommand(\"ball delete range id 1\");\nh.pos").unwrap_err();
+    let e = s
+        .run_rhai(
+            "t.rhai",
+            "let h = ball(1);\ncommand(\"ball delete range id 1\");\nh.pos",
+        )
+        .unwrap_err();
     assert_eq!(e.error.line, 3, "{e}");
     assert!(e.error.message.contains("ball 1 no longer exists"), "{e}");
     assert!(!rhai(&mut s, "h.exists()").as_bool().unwrap());
@@ -182,7 +228,10 @@ fn model_functions_and_handles() {
     );
     assert!(v.as_bool().unwrap(), "{}", s.take_output());
     // solve() and servo().
-    cmds(&mut s, "ball delete range id 2\nball attribute velocity (0,0,0) force-applied (0,0,0) damp 0.7");
+    cmds(
+        &mut s,
+        "ball delete range id 2\nball attribute velocity (0,0,0) force-applied (0,0,0) damp 0.7",
+    );
     let v = rhai(&mut s, "let r = solve(#{ratio: 1e-2, cycles: 200000}); r.converged && r.steps > 0 && r.ratio < 1e-2");
     assert!(v.as_bool().unwrap());
     rhai(&mut s, "servo(\"floor\", 1e3, #{gain: 0.3, vmax: 0.01});");
@@ -192,42 +241,86 @@ fn model_functions_and_handles() {
 #[test]
 fn command_from_rhai_and_error_kinds() {
     let mut s = session();
-    rhai(&mut s, "let r = 0.1;\nfor i in 0..3 { command(`ball create position (${i}, 0, 0) radius @r`); }");
+    rhai(
+        &mut s,
+        "let r = 0.1;\nfor i in 0..3 { command(`ball create position (${i}, 0, 0) radius @r`); }",
+    );
     assert_eq!(s.model().world.balls.len(), 3);
-    rhai(&mut s, "command(\"model gravity 0 0 -1\\nmodel timestep fix 1e-3\");");
+    rhai(
+        &mut s,
+        "command(\"model gravity 0 0 -1\\nmodel timestep fix 1e-3\");",
+    );
     assert_eq!(s.model().world.gravity.z, -1.0);
     // A command's model error inside Rhai: positioned at the call, kind Model (exit code 1).
-    let e = s.run_rhai("t.rhai", "let x = 1;\n  command(\"ball create position (0,0,0) radius -1\");").unwrap_err();
+    let e = s
+        .run_rhai(
+            "t.rhai",
+            "let x = 1;\n  command(\"ball create position (0,0,0) radius -1\");",
+        )
+        .unwrap_err();
     assert_eq!((e.error.line, e.error.col), (2, 3), "{e}");
-    assert!(e.error.message.contains("the radius must be > 0, got -1"), "{e}");
+    assert!(
+        e.error.message.contains("the radius must be > 0, got -1"),
+        "{e}"
+    );
     assert!(e.error.message.contains("column 37"), "{e}");
     assert_eq!(e.kind, ErrorKind::Model);
     assert_eq!(e.exit_code(), 1);
     // A parse error inside command(): exit code 2.
-    let e = s.run_rhai("t.rhai", "command(\"ball creat\");").unwrap_err();
+    let e = s
+        .run_rhai("t.rhai", "command(\"ball creat\");")
+        .unwrap_err();
     assert_eq!(e.exit_code(), 2, "{e}");
     // Plain Rhai errors: exit code 2, with the script position, also in define blocks.
-    let e = s.run_commands("f.dem", "model new\ndefine\n  let a = 1;\n  let b = a + nosuch;\nend").unwrap_err();
-    assert_eq!((e.error.file.as_str(), e.error.line, e.error.col), ("f.dem", 4, 15), "{e}");
+    let e = s
+        .run_commands(
+            "f.dem",
+            "model new\ndefine\n  let a = 1;\n  let b = a + nosuch;\nend",
+        )
+        .unwrap_err();
+    assert_eq!(
+        (e.error.file.as_str(), e.error.line, e.error.col),
+        ("f.dem", 4, 15),
+        "{e}"
+    );
     assert_eq!(e.error.len, 6, "caret under the whole name: {e}");
     assert_eq!(e.kind, ErrorKind::Script);
     assert_eq!(e.exit_code(), 2);
     assert!(e.to_string().contains("4 |   let b = a + nosuch;"), "{e}");
     // An error inside a function defined in another block is placed in that block, with the
     // call as a note.
-    cmds(&mut s, "model new\n\n\ndefine\n  fn deep(x) {\n    x.no_such_method()\n  }\nend");
-    let e = s.run_commands("g.dem", "define\n  deep(1);\nend").unwrap_err();
-    assert_eq!((e.error.file.as_str(), e.error.line, e.error.col), ("t.dem", 6, 7), "{e}");
-    assert!(e.notes.iter().any(|n| n.contains("in function `deep` called at g.dem:2:3")), "{e}");
+    cmds(
+        &mut s,
+        "model new\n\n\ndefine\n  fn deep(x) {\n    x.no_such_method()\n  }\nend",
+    );
+    let e = s
+        .run_commands("g.dem", "define\n  deep(1);\nend")
+        .unwrap_err();
+    assert_eq!(
+        (e.error.file.as_str(), e.error.line, e.error.col),
+        ("t.dem", 6, 7),
+        "{e}"
+    );
+    assert!(
+        e.notes
+            .iter()
+            .any(|n| n.contains("in function `deep` called at g.dem:2:3")),
+        "{e}"
+    );
     // Syntax errors in a block.
-    let e = s.run_commands("h.dem", "define\n  let = 3;\nend").unwrap_err();
+    let e = s
+        .run_commands("h.dem", "define\n  let = 3;\nend")
+        .unwrap_err();
     assert_eq!((e.error.line, e.error.col), (2, 7), "{e}");
     assert!(e.error.message.starts_with("syntax error"), "{e}");
     // A callback error stops the cycle at a step boundary.
     cmds(&mut s, "ball create position (0,0,0) radius 0.1\nmodel timestep fix 1e-3\ndefine\n  fn boom() { if step() == 5 { throw \"boom\"; } }\nend\ncallback add boom");
     let e = s.run_commands("t.dem", "model cycle 100").unwrap_err();
     assert_eq!(s.model().world.step, 5);
-    assert!(e.to_string().contains("boom") && e.to_string().contains("in callback `boom` after step 5"), "{e}");
+    assert!(
+        e.to_string().contains("boom") && e.to_string().contains("in callback `boom` after step 5"),
+        "{e}"
+    );
     // print() goes to the session output.
     rhai(&mut s, "print(\"hello\");");
     assert!(s.take_output().contains("hello"));
@@ -243,17 +336,24 @@ fn command_from_rhai_and_error_kinds() {
 #[test]
 fn runaway_loops_stop_at_the_time_limit() {
     let mut s = session();
-    cmds(&mut s, "ball create position (0,0,0) radius 0.1\nmodel timestep fix 1e-3");
+    cmds(
+        &mut s,
+        "ball create position (0,0,0) radius 0.1\nmodel timestep fix 1e-3",
+    );
     s.set_max_seconds(Some(0.3));
     let t = std::time::Instant::now();
-    let e = s.run_rhai("t.rhai", "let n = 0;\nloop { n += 1; }").unwrap_err();
+    let e = s
+        .run_rhai("t.rhai", "let n = 0;\nloop { n += 1; }")
+        .unwrap_err();
     assert!(t.elapsed().as_secs_f64() < 5.0);
     assert_eq!(e.kind, ErrorKind::Interrupted, "{e}");
     assert!(e.error.message.contains("--max-seconds"), "{e}");
     assert_eq!(e.error.line, 2);
     // A long cycle stops at a step boundary with the model intact.
     s.set_max_seconds(Some(0.3));
-    let e = s.run_commands("t.dem", "model cycle 1000000000").unwrap_err();
+    let e = s
+        .run_commands("t.dem", "model cycle 1000000000")
+        .unwrap_err();
     assert_eq!(e.kind, ErrorKind::Interrupted, "{e}");
     let w = &s.model().world;
     assert!(w.step > 0 && w.step < 1_000_000_000);
@@ -265,14 +365,25 @@ fn substitution_values() {
     let mut s = session();
     s.set_global("n", Dynamic::from(3_i64));
     s.set_global("name", Dynamic::from("lid".to_string()));
-    cmds(&mut s, "model timestep fix 1e-3\nball create position (0,0,0) radius 0.1\nmodel cycle @n");
+    cmds(
+        &mut s,
+        "model timestep fix 1e-3\nball create position (0,0,0) radius 0.1\nmodel cycle @n",
+    );
     assert_eq!(s.model().world.step, 3);
     assert_eq!(s.eval("n * 2").unwrap().as_int().unwrap(), 6);
     assert!(s.eval("nosuch").unwrap_err().contains("nosuch"));
-    cmds(&mut s, "wall create name @name position (0,0,1) normal (0,0,-1)");
+    cmds(
+        &mut s,
+        "wall create name @name position (0,0,1) normal (0,0,-1)",
+    );
     assert_eq!(s.model().world.walls[0].name, "lid");
-    let e = s.run_commands("t.dem", "model cycle [#{a: 1}]").unwrap_err();
-    assert!(e.error.message.contains("cannot stand for a command value"), "{e}");
+    let e = s
+        .run_commands("t.dem", "model cycle [#{a: 1}]")
+        .unwrap_err();
+    assert!(
+        e.error.message.contains("cannot stand for a command value"),
+        "{e}"
+    );
 }
 
 /// A small falling pack, then `model cycle` with what the session must do between steps.
@@ -297,13 +408,30 @@ fn quiet_steps_run_as_a_batch_with_the_same_results_and_hooks_on_time() {
     let hooks = "define\n  let seen = [];\n  fn tick() { seen.push(step()); }\nend\n\
                  callback add tick every 13\nhistory add name ke kinetic-energy every 37\nmodel cycle 0";
     let batched = falling_pack(hooks);
-    let seen: Vec<i64> = batched.global("seen").unwrap().into_array().unwrap().iter().map(|v| v.as_int().unwrap()).collect();
+    let seen: Vec<i64> = batched
+        .global("seen")
+        .unwrap()
+        .into_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_int().unwrap())
+        .collect();
     assert_eq!(seen, (1..=1000 / 13).map(|k| 13 * k).collect::<Vec<i64>>());
     let h = &batched.model().output.histories.list[0];
-    assert_eq!(h.steps, (0..=1000 / 37).map(|k| 37 * k).collect::<Vec<u64>>());
+    assert_eq!(
+        h.steps,
+        (0..=1000 / 37).map(|k| 37 * k).collect::<Vec<u64>>()
+    );
     // The same physics, every step a hook (no batch): the same bits.
-    let per_step = falling_pack("define\n  fn every_step() { }\nend\ncallback add every_step every 1");
-    assert_eq!(batched.model().world.balls.pos, per_step.model().world.balls.pos);
-    assert_eq!(batched.model().world.balls.vel, per_step.model().world.balls.vel);
+    let per_step =
+        falling_pack("define\n  fn every_step() { }\nend\ncallback add every_step every 1");
+    assert_eq!(
+        batched.model().world.balls.pos,
+        per_step.model().world.balls.pos
+    );
+    assert_eq!(
+        batched.model().world.balls.vel,
+        per_step.model().world.balls.vel
+    );
     assert_eq!(batched.model().world.step, 1000);
 }

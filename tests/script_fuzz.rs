@@ -8,7 +8,10 @@ use ballast::script::{Session, SessionOptions};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 fn session() -> Session {
-    let s = Session::new(SessionOptions { capture: true, ..Default::default() });
+    let s = Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    });
     s.set_max_seconds(Some(0.25));
     s
 }
@@ -31,7 +34,12 @@ fn try_input(input: &str) -> Option<String> {
         s.set_max_seconds(Some(1.0));
         let _ = s.run_commands("after", "model list\nball list\nwall list");
     }));
-    r.err().map(|e| e.downcast_ref::<String>().cloned().or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default())
+    r.err().map(|e| {
+        e.downcast_ref::<String>()
+            .cloned()
+            .or_else(|| e.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_default()
+    })
 }
 
 struct Rng(u64);
@@ -59,18 +67,86 @@ fn generate(rng: &mut Rng) -> String {
         }
     }
     let frags = [
-        "0", "1", "-1", "0.5", "1e-3", "1e308", "-1e308", "1e-320", "3", "100", "(", ")", ",", "=", "(0,0,0)", "(1,2)", "@x", "@nosuch",
-        "[x]", "[x + 1]", "[vec3(1,2,3)]", "[\"s\"]", "[ball_count()]", "[cycle(2)]", "[1/0]", "range", "id 0 1", "group g", "name w",
-        "position-x -1 1", "'quoted'", "\"w\"", "&\n", ";", "\n", "define\nx += 1;\nend\n", "ball(0)", ".pos", ".vel = vec3(0,0,1);",
-        "balls()", "contacts()", "walls()", "wall(\"w\")", "command(\"model cycle 2\");", "cycle(3);", "solve(#{cycles: 5});", "f();",
-        "let y = ", "x", "{", "}", "[", "]", "fn h() { h() }", "h();", "positions();", "set_velocities(velocities());", "vec3(1, 2, 3)",
-        "callback(f, 1);", "import \"units\" as u;", "u::psi(1)", "for b in balls() { b.radius = 0.05; }", "throw \"t\";", "ball(99)",
-        "b.free();", ".fix(\"spin\");", "let b = ball(1);", "command(\"ball delete range id 1\");", "b.pos", "model new\n", "help",
+        "0",
+        "1",
+        "-1",
+        "0.5",
+        "1e-3",
+        "1e308",
+        "-1e308",
+        "1e-320",
+        "3",
+        "100",
+        "(",
+        ")",
+        ",",
+        "=",
+        "(0,0,0)",
+        "(1,2)",
+        "@x",
+        "@nosuch",
+        "[x]",
+        "[x + 1]",
+        "[vec3(1,2,3)]",
+        "[\"s\"]",
+        "[ball_count()]",
+        "[cycle(2)]",
+        "[1/0]",
+        "range",
+        "id 0 1",
+        "group g",
+        "name w",
+        "position-x -1 1",
+        "'quoted'",
+        "\"w\"",
+        "&\n",
+        ";",
+        "\n",
+        "define\nx += 1;\nend\n",
+        "ball(0)",
+        ".pos",
+        ".vel = vec3(0,0,1);",
+        "balls()",
+        "contacts()",
+        "walls()",
+        "wall(\"w\")",
+        "command(\"model cycle 2\");",
+        "cycle(3);",
+        "solve(#{cycles: 5});",
+        "f();",
+        "let y = ",
+        "x",
+        "{",
+        "}",
+        "[",
+        "]",
+        "fn h() { h() }",
+        "h();",
+        "positions();",
+        "set_velocities(velocities());",
+        "vec3(1, 2, 3)",
+        "callback(f, 1);",
+        "import \"units\" as u;",
+        "u::psi(1)",
+        "for b in balls() { b.radius = 0.05; }",
+        "throw \"t\";",
+        "ball(99)",
+        "b.free();",
+        ".fix(\"spin\");",
+        "let b = ball(1);",
+        "command(\"ball delete range id 1\");",
+        "b.pos",
+        "model new\n",
+        "help",
     ];
     let n = 1 + rng.next() % 12;
     let mut s = String::new();
     for _ in 0..n {
-        let w = if rng.next() % 2 == 0 { rng.pick(&words) } else { rng.pick(&frags) };
+        let w = if rng.next() % 2 == 0 {
+            rng.pick(&words)
+        } else {
+            rng.pick(&frags)
+        };
         s.push_str(w);
         s.push(if rng.next() % 5 == 0 { '\n' } else { ' ' });
     }
@@ -81,7 +157,11 @@ fn corpus(dir: &str) -> Vec<(String, String)> {
     let d = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(dir);
     let mut out = Vec::new();
     if let Ok(rd) = std::fs::read_dir(&d) {
-        let mut paths: Vec<_> = rd.flatten().map(|e| e.path()).filter(|p| p.is_file()).collect();
+        let mut paths: Vec<_> = rd
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| p.is_file())
+            .collect();
         paths.sort();
         for p in paths {
             if let Ok(t) = std::fs::read_to_string(&p) {
@@ -93,7 +173,12 @@ fn corpus(dir: &str) -> Vec<(String, String)> {
 }
 
 fn on_big_stack(f: impl FnOnce() + Send + 'static) {
-    std::thread::Builder::new().stack_size(256 << 20).spawn(f).unwrap().join().unwrap();
+    std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(f)
+        .unwrap()
+        .join()
+        .unwrap();
 }
 
 #[test]
@@ -116,7 +201,10 @@ fn corpus_replays_without_panic() {
 fn generated_inputs_do_not_panic() {
     on_big_stack(|| {
         let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
-        let n: usize = std::env::var("BALLAST_FUZZ_N").ok().and_then(|v| v.parse().ok()).unwrap_or(1500);
+        let n: usize = std::env::var("BALLAST_FUZZ_N")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(1500);
         let mut failures = Vec::new();
         for _ in 0..n {
             let input = generate(&mut rng);

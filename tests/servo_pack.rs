@@ -14,10 +14,32 @@ pub fn slot_pack(seed: u64) -> World {
     let (l, h) = (6.0 * d, 10.0 * d);
     let mut w = World::new();
     w.set_seed(seed);
-    w.set_domain(vec3(0.0, 0.0, -d), vec3(l, l, h + d), [Condition::Periodic, Condition::Periodic, Condition::Open]).unwrap();
-    w.add_wall(Wall::new("bottom", WallShape::Plane, vec3(0.0, 0.0, 0.0), vec3(0.0, 0.0, 1.0))).unwrap();
-    w.add_wall(Wall::new("top", WallShape::Plane, vec3(0.0, 0.0, h), vec3(0.0, 0.0, -1.0))).unwrap();
-    let genesis = Material { kn: 2e5, ks: 0.0, friction: 0.0, ..Material::default() };
+    w.set_domain(
+        vec3(0.0, 0.0, -d),
+        vec3(l, l, h + d),
+        [Condition::Periodic, Condition::Periodic, Condition::Open],
+    )
+    .unwrap();
+    w.add_wall(Wall::new(
+        "bottom",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.0, 0.0, 1.0),
+    ))
+    .unwrap();
+    w.add_wall(Wall::new(
+        "top",
+        WallShape::Plane,
+        vec3(0.0, 0.0, h),
+        vec3(0.0, 0.0, -1.0),
+    ))
+    .unwrap();
+    let genesis = Material {
+        kn: 2e5,
+        ks: 0.0,
+        friction: 0.0,
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Linear, genesis, None).unwrap();
     let spec = DistributeSpec {
         porosity: 0.40,
@@ -31,7 +53,12 @@ pub fn slot_pack(seed: u64) -> World {
     assert!(rep.relax.unwrap().converged);
     let e = 24.1e9;
     let nu = 0.2;
-    let hertz = Material { shear_modulus: e / (2.0 * (1.0 + nu)), poisson: nu, friction: 35f64.to_radians().tan(), ..Material::default() };
+    let hertz = Material {
+        shear_modulus: e / (2.0 * (1.0 + nu)),
+        poisson: nu,
+        friction: 35f64.to_radians().tan(),
+        ..Material::default()
+    };
     w.set_contact_model(LawKind::Hertz, hertz, None).unwrap();
     for i in 0..w.balls.len() {
         w.set_local_damping(i, 0.7).unwrap();
@@ -44,11 +71,27 @@ fn servo_reaches_and_holds_closure_stress() {
     let mut w = slot_pack(1);
     let n = w.balls.len();
     let top = w.wall_required("top").unwrap();
-    w.set_servo(top, ServoTarget::Stress(CLOSURE), 0.5, 0.5).unwrap();
+    w.set_servo(top, ServoTarget::Stress(CLOSURE), 0.5, 0.5)
+        .unwrap();
     let t = std::time::Instant::now();
-    let rep = w.solve(&SolveCriteria { ratio: Some(1e-4), servo: Some(1e-3), cycles: Some(100_000), time: None }, |_| false).unwrap();
+    let rep = w
+        .solve(
+            &SolveCriteria {
+                ratio: Some(1e-4),
+                servo: Some(1e-3),
+                cycles: Some(100_000),
+                time: None,
+            },
+            |_| false,
+        )
+        .unwrap();
     let s = w.wall_stress(top).unwrap();
-    println!("{n} balls: {}; top wall {:.4} MPa ({:.1} s)", rep.message(), s / 1e6, t.elapsed().as_secs_f64());
+    println!(
+        "{n} balls: {}; top wall {:.4} MPa ({:.1} s)",
+        rep.message(),
+        s / 1e6,
+        t.elapsed().as_secs_f64()
+    );
     assert_eq!(rep.stop, SolveStop::Converged);
     assert!((s / CLOSURE - 1.0).abs() < 0.01, "{s}");
     // The floor carries the same load (no gravity).
@@ -64,7 +107,8 @@ fn servo_reaches_and_holds_closure_stress() {
     let mut sum = 0.0;
     let samples = 200;
     for k in 0..samples {
-        w.set_friction(mu0 + (0.3 - mu0) * (k + 1) as f64 / samples as f64, None).unwrap();
+        w.set_friction(mu0 + (0.3 - mu0) * (k + 1) as f64 / samples as f64, None)
+            .unwrap();
         // The stress averaged over each window of 100 steps (slip events make it flicker).
         let mut acc = 0.0;
         for _ in 0..100 {
@@ -88,9 +132,22 @@ fn servo_reaches_and_holds_closure_stress() {
         w.unbalanced_ratio()
     );
     assert!(z0 - z1 > 1e-6, "the pack did not creep");
-    assert!((sum / samples as f64).abs() < 0.01, "mean stress error while creeping");
+    assert!(
+        (sum / samples as f64).abs() < 0.01,
+        "mean stress error while creeping"
+    );
     assert!(worst < 0.01, "worst stress error while creeping {worst}");
-    let rep = w.solve(&SolveCriteria { ratio: Some(1e-4), servo: Some(1e-3), cycles: Some(100_000), time: None }, |_| false).unwrap();
+    let rep = w
+        .solve(
+            &SolveCriteria {
+                ratio: Some(1e-4),
+                servo: Some(1e-3),
+                cycles: Some(100_000),
+                time: None,
+            },
+            |_| false,
+        )
+        .unwrap();
     let s = w.wall_stress(top).unwrap();
     println!("after creep: {}; {:.4} MPa", rep.message(), s / 1e6);
     assert!((s / CLOSURE - 1.0).abs() < 0.01);
@@ -99,11 +156,26 @@ fn servo_reaches_and_holds_closure_stress() {
 #[test]
 fn two_servos_at_once_and_force_target() {
     let mut w = slot_pack(2);
-    let (top, bottom) = (w.wall_required("top").unwrap(), w.wall_required("bottom").unwrap());
-    w.set_servo(top, ServoTarget::Stress(CLOSURE), 0.5, 0.5).unwrap();
+    let (top, bottom) = (
+        w.wall_required("top").unwrap(),
+        w.wall_required("bottom").unwrap(),
+    );
+    w.set_servo(top, ServoTarget::Stress(CLOSURE), 0.5, 0.5)
+        .unwrap();
     let a = w.wall_area(bottom).unwrap();
-    w.set_servo(bottom, ServoTarget::Force(CLOSURE * a), 0.5, 0.5).unwrap();
-    let rep = w.solve(&SolveCriteria { ratio: Some(1e-4), servo: Some(1e-3), cycles: Some(100_000), time: None }, |_| false).unwrap();
+    w.set_servo(bottom, ServoTarget::Force(CLOSURE * a), 0.5, 0.5)
+        .unwrap();
+    let rep = w
+        .solve(
+            &SolveCriteria {
+                ratio: Some(1e-4),
+                servo: Some(1e-3),
+                cycles: Some(100_000),
+                time: None,
+            },
+            |_| false,
+        )
+        .unwrap();
     println!("{}", rep.message());
     assert_eq!(rep.stop, SolveStop::Converged);
     for wall in [top, bottom] {
@@ -121,8 +193,19 @@ fn two_servos_at_once_and_force_target() {
 #[test]
 fn servo_without_contacts_approaches_at_the_cap() {
     let mut w = World::new();
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(1.0, 1.0, 1.0), [Condition::Stop; 3]).unwrap();
-    w.add_wall(Wall::new("top", WallShape::Plane, vec3(0.0, 0.0, 1.0), vec3(0.0, 0.0, -1.0))).unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(1.0, 1.0, 1.0),
+        [Condition::Stop; 3],
+    )
+    .unwrap();
+    w.add_wall(Wall::new(
+        "top",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 1.0),
+        vec3(0.0, 0.0, -1.0),
+    ))
+    .unwrap();
     w.add_ball(vec3(0.5, 0.5, 0.1), 0.05, 2650.0, 0).unwrap();
     w.set_timestep(Timestep::Fixed(1e-4)).unwrap();
     w.set_servo(0, ServoTarget::Stress(1e3), 0.5, 0.2).unwrap();
@@ -144,27 +227,68 @@ fn servo_without_contacts_approaches_at_the_cap() {
 #[test]
 fn bad_servo_input_is_refused_and_changes_nothing() {
     let mut w = World::new();
-    w.set_domain(vec3(0.0, 0.0, 0.0), vec3(1.0, 1.0, 1.0), [Condition::Stop; 3]).unwrap();
-    w.add_wall(Wall::new("top", WallShape::Plane, vec3(0.0, 0.0, 1.0), vec3(0.0, 0.0, -1.0))).unwrap();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(1.0, 1.0, 1.0),
+        [Condition::Stop; 3],
+    )
+    .unwrap();
+    w.add_wall(Wall::new(
+        "top",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 1.0),
+        vec3(0.0, 0.0, -1.0),
+    ))
+    .unwrap();
     let e = w.wall_required("nope").unwrap_err();
     assert_eq!(e.to_string(), "wall 'nope' not found");
     assert!(w.set_servo(5, ServoTarget::Stress(1e3), 0.5, 0.1).is_err());
-    let e = w.set_servo(0, ServoTarget::Stress(-1e3), 0.5, 0.1).unwrap_err();
+    let e = w
+        .set_servo(0, ServoTarget::Stress(-1e3), 0.5, 0.1)
+        .unwrap_err();
     assert!(e.to_string().contains("stress"), "{e}");
     assert!(w.set_servo(0, ServoTarget::Force(-1.0), 0.5, 0.1).is_err());
     assert!(w.set_servo(0, ServoTarget::Stress(1e3), 0.0, 0.1).is_err());
     assert!(w.set_servo(0, ServoTarget::Stress(1e3), 0.5, -0.1).is_err());
-    assert!(w.set_servo(0, ServoTarget::Stress(f64::NAN), 0.5, 0.1).is_err());
+    assert!(w
+        .set_servo(0, ServoTarget::Stress(f64::NAN), 0.5, 0.1)
+        .is_err());
     assert!(w.walls[0].servo.is_none());
     // A solve on servos with none active is an error, and takes no step.
-    let e = w.solve(&SolveCriteria { servo: Some(0.01), ..Default::default() }, |_| false).unwrap_err();
+    let e = w
+        .solve(
+            &SolveCriteria {
+                servo: Some(0.01),
+                ..Default::default()
+            },
+            |_| false,
+        )
+        .unwrap_err();
     assert!(e.to_string().contains("servo"), "{e}");
     assert_eq!(w.step, 0);
-    assert!(w.solve(&SolveCriteria { ratio: Some(-1.0), ..Default::default() }, |_| false).is_err());
+    assert!(w
+        .solve(
+            &SolveCriteria {
+                ratio: Some(-1.0),
+                ..Default::default()
+            },
+            |_| false
+        )
+        .is_err());
     // A plane wall in an unbounded model has no loaded area: a stress servo needs one.
     let mut u = World::new();
-    u.add_wall(Wall::new("top", WallShape::Plane, vec3(0.0, 0.0, 1.0), vec3(0.0, 0.0, -1.0))).unwrap();
-    assert!(u.set_servo(0, ServoTarget::Stress(1e3), 0.5, 0.1).unwrap_err().to_string().contains("area"));
+    u.add_wall(Wall::new(
+        "top",
+        WallShape::Plane,
+        vec3(0.0, 0.0, 1.0),
+        vec3(0.0, 0.0, -1.0),
+    ))
+    .unwrap();
+    assert!(u
+        .set_servo(0, ServoTarget::Stress(1e3), 0.5, 0.1)
+        .unwrap_err()
+        .to_string()
+        .contains("area"));
     u.set_wall_area(0, 2.0).unwrap();
     u.set_servo(0, ServoTarget::Stress(1e3), 0.5, 0.1).unwrap();
     assert!(u.set_wall_area(0, -2.0).is_err());

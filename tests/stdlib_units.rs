@@ -4,12 +4,17 @@
 use ballast::script::{Session, SessionOptions};
 
 fn eval(s: &mut Session, src: &str) -> f64 {
-    let v = s.run_rhai("t.rhai", src).unwrap_or_else(|e| panic!("{src}\n{e}"));
+    let v = s
+        .run_rhai("t.rhai", src)
+        .unwrap_or_else(|e| panic!("{src}\n{e}"));
     v.as_float().unwrap_or_else(|_| v.as_int().unwrap() as f64)
 }
 
 fn session(dirs: Vec<std::path::PathBuf>) -> Session {
-    Session::new(SessionOptions { capture: true, lib_dirs: dirs })
+    Session::new(SessionOptions {
+        capture: true,
+        lib_dirs: dirs,
+    })
 }
 
 #[test]
@@ -43,7 +48,10 @@ fn known_values() {
         ("u::mesh(20)", 0.841e-3),
     ] {
         let got = eval(&mut s, expr);
-        assert!((got / want - 1.0).abs() < 1e-12, "{expr} = {got}, want {want}");
+        assert!(
+            (got / want - 1.0).abs() < 1e-12,
+            "{expr} = {got}, want {want}"
+        );
     }
     // The asgian-3c example's values.
     assert!((eval(&mut s, "u::psi_per_ft(75.0)") - 1_696_545.2).abs() < 1.0);
@@ -54,8 +62,28 @@ fn round_trips() {
     let mut s = session(vec![]);
     let _ = s.run_rhai("t.rhai", "import \"units\" as u;").unwrap();
     for name in [
-        "inch", "ft", "mm", "micron", "lb", "lbf", "psi", "kpsi", "bar", "mpa", "gpa", "psi_per_ft", "g_per_cc", "ppg",
-        "lb_per_ft3", "cp", "md", "darcy", "gallon", "bbl", "bbl_per_min", "deg",
+        "inch",
+        "ft",
+        "mm",
+        "micron",
+        "lb",
+        "lbf",
+        "psi",
+        "kpsi",
+        "bar",
+        "mpa",
+        "gpa",
+        "psi_per_ft",
+        "g_per_cc",
+        "ppg",
+        "lb_per_ft3",
+        "cp",
+        "md",
+        "darcy",
+        "gallon",
+        "bbl",
+        "bbl_per_min",
+        "deg",
     ] {
         let v = eval(&mut s, &format!("u::to_{name}(u::{name}(3.7))"));
         assert!((v / 3.7 - 1.0).abs() < 1e-13, "{name}: {v}");
@@ -76,13 +104,21 @@ fn user_library_first_then_env_then_stdlib() {
     std::env::set_var("BALLAST_LIB", b.display().to_string());
     let mut s = session(vec![a.clone()]);
     assert_eq!(eval(&mut s, "import \"units\" as u; u::psi(1.0)"), 42.0);
-    assert_eq!(eval(&mut s, "import \"envmod_ballast_test\" as m; m::answer()"), 7.0);
+    assert_eq!(
+        eval(&mut s, "import \"envmod_ballast_test\" as m; m::answer()"),
+        7.0
+    );
     // Without the directory: the embedded stdlib, from any working directory.
     let mut s2 = session(vec![]);
     assert!((eval(&mut s2, "import \"units\" as u; u::psi(1.0)") - 6894.757293168361).abs() < 1e-9);
-    let e = s2.run_rhai("t.rhai", "import \"nosuch\" as n;").unwrap_err();
+    let e = s2
+        .run_rhai("t.rhai", "import \"nosuch\" as n;")
+        .unwrap_err();
     assert!(e.error.message.contains("no module \"nosuch\""), "{e}");
-    assert!(e.error.message.contains("units"), "lists the built-in modules: {e}");
+    assert!(
+        e.error.message.contains("units"),
+        "lists the built-in modules: {e}"
+    );
     // A module with a syntax error is reported with its name.
     std::fs::write(a.join("broken.rhai"), "fn f( {").unwrap();
     let e = s.run_rhai("t.rhai", "import \"broken\" as b;").unwrap_err();

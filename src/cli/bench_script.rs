@@ -20,7 +20,11 @@ pub struct ScriptBenchOptions {
 
 impl Default for ScriptBenchOptions {
     fn default() -> Self {
-        ScriptBenchOptions { balls: 10_000, steps: 20_000, repeats: 5 }
+        ScriptBenchOptions {
+            balls: 10_000,
+            steps: 20_000,
+            repeats: 5,
+        }
     }
 }
 
@@ -38,11 +42,16 @@ pub struct Figure {
 }
 
 fn session() -> Session {
-    Session::new(SessionOptions { capture: true, ..Default::default() })
+    Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    })
 }
 
 fn best_of(repeats: usize, mut f: impl FnMut() -> f64) -> f64 {
-    (0..repeats.max(1)).map(|_| f()).fold(f64::INFINITY, f64::min)
+    (0..repeats.max(1))
+        .map(|_| f())
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Runs the measurements.
@@ -54,17 +63,24 @@ pub fn measure(o: &ScriptBenchOptions) -> Result<Vec<Figure>, String> {
         {
             let mut m = s.model_mut();
             let w = &mut m.world;
-            w.add_ball(vec3(0.0, 0.0, 0.0), 1e-3, 2650.0, 0).map_err(|e| e.to_string())?;
-            w.set_timestep(Timestep::Fixed(1e-6)).map_err(|e| e.to_string())?;
+            w.add_ball(vec3(0.0, 0.0, 0.0), 1e-3, 2650.0, 0)
+                .map_err(|e| e.to_string())?;
+            w.set_timestep(Timestep::Fixed(1e-6))
+                .map_err(|e| e.to_string())?;
         }
-        let _ = s.run_rhai("<bench>", "fn empty() { }").map_err(|e| e.to_string())?;
+        let _ = s
+            .run_rhai("<bench>", "fn empty() { }")
+            .map_err(|e| e.to_string())?;
 
         if with_cb {
-            s.run_commands("<bench>", "callback add empty every 1").map_err(|e| e.to_string())?;
+            s.run_commands("<bench>", "callback add empty every 1")
+                .map_err(|e| e.to_string())?;
         }
-        s.run_commands("<bench>", "model cycle 100").map_err(|e| e.to_string())?;
+        s.run_commands("<bench>", "model cycle 100")
+            .map_err(|e| e.to_string())?;
         let t = Instant::now();
-        s.run_commands("<bench>", &format!("model cycle {}", o.steps)).map_err(|e| e.to_string())?;
+        s.run_commands("<bench>", &format!("model cycle {}", o.steps))
+            .map_err(|e| e.to_string())?;
         let el = t.elapsed().as_secs_f64();
         if with_cb && s.callbacks().is_empty() {
             return Err("the callback was not installed".into());
@@ -73,7 +89,12 @@ pub fn measure(o: &ScriptBenchOptions) -> Result<Vec<Figure>, String> {
     };
     let base = best_of(o.repeats.min(3), || steps_time(false).unwrap_or(f64::NAN));
     let with = best_of(o.repeats.min(3), || steps_time(true).unwrap_or(f64::NAN));
-    out.push(Figure { name: "step of a 1-ball model, no callback", ns: base / o.steps as f64 * 1e9, per: "step", target: None });
+    out.push(Figure {
+        name: "step of a 1-ball model, no callback",
+        ns: base / o.steps as f64 * 1e9,
+        per: "step",
+        target: None,
+    });
     out.push(Figure {
         name: "callback every step, empty body",
         ns: (with - base) / o.steps as f64 * 1e9,
@@ -95,7 +116,9 @@ pub fn measure(o: &ScriptBenchOptions) -> Result<Vec<Figure>, String> {
                         break 'outer;
                     }
                     let p = vec3(i as f64 * 3e-3, j as f64 * 3e-3, l as f64 * 3e-3);
-                    m.world.add_ball(p, 1e-3, 2650.0, 0).map_err(|e| e.to_string())?;
+                    m.world
+                        .add_ball(p, 1e-3, 2650.0, 0)
+                        .map_err(|e| e.to_string())?;
                     k += 1;
                 }
             }
@@ -112,13 +135,33 @@ pub fn measure(o: &ScriptBenchOptions) -> Result<Vec<Figure>, String> {
         })
     };
     let count_loop = time_rhai(&format!("let c = 0; for i in 0..{} {{ c += 1; }}", o.balls));
-    out.push(Figure { name: "Rhai loop `for i in 0..n { c += 1; }` (reference)", ns: count_loop / n * 1e9, per: "iteration", target: None });
+    out.push(Figure {
+        name: "Rhai loop `for i in 0..n { c += 1; }` (reference)",
+        ns: count_loop / n * 1e9,
+        per: "iteration",
+        target: None,
+    });
     let pos_loop = time_rhai("let s = 0.0; for b in balls() { let p = b.pos; s += p.x; }");
-    out.push(Figure { name: "Rhai loop reading `b.pos` of every ball", ns: pos_loop / n * 1e9, per: "ball", target: Some(1000.0) });
+    out.push(Figure {
+        name: "Rhai loop reading `b.pos` of every ball",
+        ns: pos_loop / n * 1e9,
+        per: "ball",
+        target: Some(1000.0),
+    });
     let bulk = time_rhai("let p = positions();");
-    out.push(Figure { name: "bulk `positions()` into an array of vec3", ns: bulk / n * 1e9, per: "ball", target: Some(50.0) });
+    out.push(Figure {
+        name: "bulk `positions()` into an array of vec3",
+        ns: bulk / n * 1e9,
+        per: "ball",
+        target: Some(50.0),
+    });
     let flat = time_rhai("let p = positions_flat();");
-    out.push(Figure { name: "bulk `positions_flat()` into an array of floats", ns: flat / n * 1e9, per: "ball", target: Some(50.0) });
+    out.push(Figure {
+        name: "bulk `positions_flat()` into an array of floats",
+        ns: flat / n * 1e9,
+        per: "ball",
+        target: Some(50.0),
+    });
     Ok(out)
 }
 
@@ -126,9 +169,15 @@ pub fn measure(o: &ScriptBenchOptions) -> Result<Vec<Figure>, String> {
 pub fn table(figs: &[Figure]) -> String {
     let mut s = String::from("| measurement | cost | target |\n|---|---:|---:|\n");
     for f in figs {
-        let cost = if f.ns >= 1000.0 { format!("{:.2} µs/{}", f.ns / 1000.0, f.per) } else { format!("{:.0} ns/{}", f.ns, f.per) };
+        let cost = if f.ns >= 1000.0 {
+            format!("{:.2} µs/{}", f.ns / 1000.0, f.per)
+        } else {
+            format!("{:.0} ns/{}", f.ns, f.per)
+        };
         let target = match f.target {
-            Some(t) if t >= 1000.0 => format!("< {} µs {}", t / 1000.0, if f.ns < t { "✓" } else { "✗" }),
+            Some(t) if t >= 1000.0 => {
+                format!("< {} µs {}", t / 1000.0, if f.ns < t { "✓" } else { "✗" })
+            }
             Some(t) => format!("< {t} ns {}", if f.ns < t { "✓" } else { "✗" }),
             None => "—".into(),
         };
@@ -154,7 +203,10 @@ pub fn main(args: &[String]) -> i32 {
         }
         i += 2;
     }
-    println!("ballast bench script: {} balls, {} steps, best of {} runs", o.balls, o.steps, o.repeats);
+    println!(
+        "ballast bench script: {} balls, {} steps, best of {} runs",
+        o.balls, o.steps, o.repeats
+    );
     match measure(&o) {
         Ok(f) => {
             print!("{}", table(&f));

@@ -46,7 +46,9 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
     let mut i = 0;
     let value = |i: &mut usize, name: &str| -> Result<String, String> {
         *i += 1;
-        args.get(*i).cloned().ok_or_else(|| format!("{name} needs a value"))
+        args.get(*i)
+            .cloned()
+            .ok_or_else(|| format!("{name} needs a value"))
     };
     while i < args.len() {
         let a = &args[i];
@@ -63,13 +65,21 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
         match flag.as_str() {
             "--threads" => {
                 let v = take(&mut i, "--threads")?;
-                o.threads = Some(v.parse().map_err(|_| format!("--threads: expected a number of threads, got '{v}'"))?);
+                o.threads =
+                    Some(v.parse().map_err(|_| {
+                        format!("--threads: expected a number of threads, got '{v}'")
+                    })?);
             }
             "--set" => {
                 let v = take(&mut i, "--set")?;
-                let (n, val) = v.split_once('=').ok_or_else(|| format!("--set: expected NAME=VALUE, got '{v}'"))?;
+                let (n, val) = v
+                    .split_once('=')
+                    .ok_or_else(|| format!("--set: expected NAME=VALUE, got '{v}'"))?;
                 let n = n.trim();
-                if n.is_empty() || !n.chars().all(|c| c.is_alphanumeric() || c == '_') || n.chars().next().is_some_and(|c| c.is_ascii_digit()) {
+                if n.is_empty()
+                    || !n.chars().all(|c| c.is_alphanumeric() || c == '_')
+                    || n.chars().next().is_some_and(|c| c.is_ascii_digit())
+                {
                     return Err(format!("--set: '{n}' is not a variable name"));
                 }
                 o.sets.push((n.to_string(), val.to_string()));
@@ -77,7 +87,9 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
             "--lib" => o.lib_dirs.push(PathBuf::from(take(&mut i, "--lib")?)),
             "--max-seconds" => {
                 let v = take(&mut i, "--max-seconds")?;
-                let s: f64 = v.parse().map_err(|_| format!("--max-seconds: expected seconds, got '{v}'"))?;
+                let s: f64 = v
+                    .parse()
+                    .map_err(|_| format!("--max-seconds: expected seconds, got '{v}'"))?;
                 if !(s.is_finite() && s >= 0.0) {
                     return Err(format!("--max-seconds: expected seconds >= 0, got '{v}'"));
                 }
@@ -104,9 +116,15 @@ pub fn install_interrupt_handler() {
 
 /// A session set up from the options (threads, `--set`, libraries, time limit).
 pub fn session_from(o: &RunOptions) -> Result<Session, String> {
-    let s = Session::new(SessionOptions { lib_dirs: o.lib_dirs.clone(), capture: false });
+    let s = Session::new(SessionOptions {
+        lib_dirs: o.lib_dirs.clone(),
+        capture: false,
+    });
     if let Some(n) = o.threads {
-        s.model_mut().world.set_threads(n).map_err(|e| format!("--threads: {e}"))?;
+        s.model_mut()
+            .world
+            .set_threads(n)
+            .map_err(|e| format!("--threads: {e}"))?;
     }
     for (n, v) in &o.sets {
         s.set_global(n, parse_set_value(v));
@@ -154,17 +172,27 @@ pub fn run(args: &[String]) -> i32 {
 /// resolved (`lib_dirs`, `BALLAST_LIB`, the stdlib). Returns the rendered error.
 pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), String> {
     let name = path.to_string_lossy().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| format!("error: cannot read '{name}': {e}"))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| format!("error: cannot read '{name}': {e}"))?;
     // A session's engine knows every ballast function, which a module's top level may call.
-    let session = Session::new(SessionOptions { lib_dirs: lib_dirs.to_vec(), capture: true });
+    let session = Session::new(SessionOptions {
+        lib_dirs: lib_dirs.to_vec(),
+        capture: true,
+    });
     let lines: Vec<&str> = text.split('\n').map(|l| l.trim_end_matches('\r')).collect();
     let compile = |source: &str, first_line: usize| -> Result<(), String> {
-        let e = match session.engine().compile_into_self_contained(&rhai::Scope::new(), source) {
+        let e = match session
+            .engine()
+            .compile_into_self_contained(&rhai::Scope::new(), source)
+        {
             Ok(_) => return Ok(()),
             Err(e) => e,
         };
         let pos = e.position();
-        let (mut line, mut col) = (first_line + pos.line().unwrap_or(1) - 1, pos.position().unwrap_or(1));
+        let (mut line, mut col) = (
+            first_line + pos.line().unwrap_or(1) - 1,
+            pos.position().unwrap_or(1),
+        );
         let message = crate::script::rhai_message_nopos(&e);
         // Resolving the imports gives errors without a position: point at the `import` whose
         // module the message names.
@@ -174,16 +202,23 @@ pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), St
                 let q = at + l[at..].find('"')?;
                 let len = l[q + 1..].find('"')?;
                 let m = &l[q + 1..q + 1 + len];
-                (message.contains(&format!("\"{m}\"")) || message.contains(&format!("{m}.rhai"))).then(|| (i, l[..q].chars().count() + 1))
+                (message.contains(&format!("\"{m}\"")) || message.contains(&format!("{m}.rhai")))
+                    .then(|| (i, l[..q].chars().count() + 1))
             });
             if let Some((i, c)) = hit {
                 (line, col) = (first_line + i, c);
             }
         }
         let src = lines.get(line - 1).copied().unwrap_or("");
-        Err(crate::lang::LangError::new(&name, crate::lang::Span::new(line, col, 1), src, message).to_string())
+        Err(
+            crate::lang::LangError::new(&name, crate::lang::Span::new(line, col, 1), src, message)
+                .to_string(),
+        )
     };
-    if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("rhai")) {
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("rhai"))
+    {
         return compile(&text, 1);
     }
     let script = lex(&name, &text).map_err(|e| e.to_string())?;
@@ -224,8 +259,15 @@ pub fn check(args: &[String]) -> i32 {
 
 /// `ballast help [TOPIC]`.
 pub fn help(args: &[String]) -> i32 {
-    let topic = if args.is_empty() { None } else { Some(args.join(" ")) };
-    let s = Session::new(SessionOptions { capture: true, ..Default::default() });
+    let topic = if args.is_empty() {
+        None
+    } else {
+        Some(args.join(" "))
+    };
+    let s = Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    });
     let mut host = s.host();
     let text = crate::exec::Host::help(&host, topic.as_deref())
         .map(Ok)
@@ -273,7 +315,11 @@ fn main_inner(args: &[String], peak: &dyn Fn() -> usize) -> i32 {
         Some("bench") => bench(&args[1..], peak),
         Some(a) if a.starts_with("--") => repl::run(args),
         Some(a) => {
-            let hint = if std::path::Path::new(a).exists() { format!(" (to run it: ballast run {a})") } else { String::new() };
+            let hint = if std::path::Path::new(a).exists() {
+                format!(" (to run it: ballast run {a})")
+            } else {
+                String::new()
+            };
             eprintln!("error: unknown command '{a}'{hint}\n{USAGE}");
             2
         }

@@ -3,7 +3,9 @@
 
 use super::{install_interrupt_handler, parse_run_args, session_from, RunOptions, USAGE};
 use crate::lang::{needs_more_input, registry::NOUNS};
-use crate::script::{clear_interrupt, Session, BALL_PROPERTIES, CONTACT_PROPERTIES, RHAI_FUNCTIONS, WALL_PROPERTIES};
+use crate::script::{
+    clear_interrupt, Session, BALL_PROPERTIES, CONTACT_PROPERTIES, RHAI_FUNCTIONS, WALL_PROPERTIES,
+};
 use rustyline::completion::Completer;
 use rustyline::error::ReadlineError;
 use rustyline::highlight::Highlighter;
@@ -21,9 +23,40 @@ pub const DEFAULT_JOURNAL: &str = "ballast-journal.dem";
 
 /// Rhai keywords offered by completion.
 const RHAI_KEYWORDS: &[&str] = &[
-    "let", "const", "fn", "if", "else", "for", "in", "while", "loop", "break", "continue", "return", "throw", "try",
-    "catch", "import", "export", "as", "true", "false", "print", "debug", "switch", "do", "until", "private", "this",
-    "type_of", "is_def_var", "Fn", "call", "len", "push", "quit",
+    "let",
+    "const",
+    "fn",
+    "if",
+    "else",
+    "for",
+    "in",
+    "while",
+    "loop",
+    "break",
+    "continue",
+    "return",
+    "throw",
+    "try",
+    "catch",
+    "import",
+    "export",
+    "as",
+    "true",
+    "false",
+    "print",
+    "debug",
+    "switch",
+    "do",
+    "until",
+    "private",
+    "this",
+    "type_of",
+    "is_def_var",
+    "Fn",
+    "call",
+    "len",
+    "push",
+    "quit",
 ];
 
 /// True when `line` is a command (its first word is a command noun or a unique prefix of one,
@@ -31,7 +64,9 @@ const RHAI_KEYWORDS: &[&str] = &[
 /// functions, so that a lone word naming one is Rhai.
 pub fn is_command(line: &str, names: &[String]) -> bool {
     let t = line.trim_start();
-    let end = t.find(|c: char| !(c.is_alphanumeric() || c == '_' || c == '-')).unwrap_or(t.len());
+    let end = t
+        .find(|c: char| !(c.is_alphanumeric() || c == '_' || c == '-'))
+        .unwrap_or(t.len());
     let word = &t[..end];
     if word.is_empty() {
         return false;
@@ -48,7 +83,9 @@ pub fn is_command(line: &str, names: &[String]) -> bool {
     } else if names.iter().any(|n| n == word) {
         return false;
     }
-    let exact = NOUNS.iter().any(|n| n.name == lw || n.aliases.contains(&lw.as_str()));
+    let exact = NOUNS
+        .iter()
+        .any(|n| n.name == lw || n.aliases.contains(&lw.as_str()));
     if exact {
         return true;
     }
@@ -142,7 +179,12 @@ impl ReplHelper {
             v.extend(names.iter().filter(|n| n.starts_with(word)).cloned());
             if line[..start].trim().is_empty() {
                 // The first word may also start a command.
-                v.extend(NOUNS.iter().filter(|n| n.name.starts_with(word)).map(|n| n.name.to_string()));
+                v.extend(
+                    NOUNS
+                        .iter()
+                        .filter(|n| n.name.starts_with(word))
+                        .map(|n| n.name.to_string()),
+                );
                 if "define".starts_with(word) {
                     v.push("define".into());
                 }
@@ -157,7 +199,12 @@ impl ReplHelper {
 
 impl Completer for ReplHelper {
     type Candidate = String;
-    fn complete(&self, line: &str, pos: usize, _ctx: &Context<'_>) -> rustyline::Result<(usize, Vec<String>)> {
+    fn complete(
+        &self,
+        line: &str,
+        pos: usize,
+        _ctx: &Context<'_>,
+    ) -> rustyline::Result<(usize, Vec<String>)> {
         Ok(self.candidates(&line[..pos]))
     }
 }
@@ -213,14 +260,21 @@ impl Repl {
     /// A REPL over `session`, journaling to `journal` (appended).
     pub fn new(session: Session, journal: Option<PathBuf>) -> Repl {
         let journal = journal.and_then(|p| {
-            let f = std::fs::OpenOptions::new().create(true).append(true).open(&p);
+            let f = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&p);
             match f {
                 Ok(mut f) => {
                     let secs = std::time::SystemTime::now()
                         .duration_since(std::time::UNIX_EPOCH)
                         .map(|d| d.as_secs())
                         .unwrap_or(0);
-                    let _ = writeln!(f, "; ballast {} REPL session (unix time {secs})", env!("CARGO_PKG_VERSION"));
+                    let _ = writeln!(
+                        f,
+                        "; ballast {} REPL session (unix time {secs})",
+                        env!("CARGO_PKG_VERSION")
+                    );
                     Some(f)
                 }
                 Err(e) => {
@@ -229,13 +283,22 @@ impl Repl {
                 }
             }
         });
-        Repl { session, journal, count: 0 }
+        Repl {
+            session,
+            journal,
+            count: 0,
+        }
     }
 
     /// Globals and function names (for completion and command detection).
     pub fn names(&self) -> Vec<String> {
         let mut v = self.session.global_names();
-        v.extend(self.session.function_names().into_iter().filter(|n| !n.starts_with("anon$")));
+        v.extend(
+            self.session
+                .function_names()
+                .into_iter()
+                .filter(|n| !n.starts_with("anon$")),
+        );
         v
     }
 
@@ -243,8 +306,14 @@ impl Repl {
     /// (if any) as a `; => VALUE` comment (a replay does not echo values), a failed input
     /// commented out below its error.
     fn journal(&mut self, text: &str, ok: bool, is_cmd: bool, err: &str, shown: Option<&str>) {
-        let Some(f) = self.journal.as_mut() else { return };
-        let body = if is_cmd { text.to_string() } else { format!("define\n{text}\nend") };
+        let Some(f) = self.journal.as_mut() else {
+            return;
+        };
+        let body = if is_cmd {
+            text.to_string()
+        } else {
+            format!("define\n{text}\nend")
+        };
         let _ = if ok {
             let mut s = format!("{body}\n");
             if let Some(v) = shown {
@@ -283,7 +352,13 @@ impl Repl {
             self.session.run_commands("<repl>", text).map(|_| None)
         } else {
             let file = "<repl>".to_string();
-            self.session.run_rhai(&file, text).map(|v| if v.is_unit() { None } else { Some(self.session.display(&v)) })
+            self.session.run_rhai(&file, text).map(|v| {
+                if v.is_unit() {
+                    None
+                } else {
+                    Some(self.session.display(&v))
+                }
+            })
         };
         match r {
             Ok(v) => {
@@ -327,7 +402,10 @@ pub fn run(args: &[String]) -> i32 {
         }
     };
     install_interrupt_handler();
-    let journal = o.journal.clone().unwrap_or_else(|| PathBuf::from(DEFAULT_JOURNAL));
+    let journal = o
+        .journal
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(DEFAULT_JOURNAL));
     let mut repl = Repl::new(session, Some(journal));
     let names = Rc::new(RefCell::new(repl.names()));
     let mut rl: Editor<ReplHelper, DefaultHistory> = match Editor::new() {
@@ -337,7 +415,9 @@ pub fn run(args: &[String]) -> i32 {
             return 1;
         }
     };
-    rl.set_helper(Some(ReplHelper { names: names.clone() }));
+    rl.set_helper(Some(ReplHelper {
+        names: names.clone(),
+    }));
     let hist = history_path();
     if let Some(h) = &hist {
         let _ = rl.load_history(h);

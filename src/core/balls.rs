@@ -144,7 +144,10 @@ impl Balls {
     /// Applied force on ball `i`, N.
     #[inline]
     pub fn applied(&self, i: usize) -> Vec3 {
-        self.force_applied.get(i).copied().unwrap_or_else(Vec3::zeros)
+        self.force_applied
+            .get(i)
+            .copied()
+            .unwrap_or_else(Vec3::zeros)
     }
 
     /// Set the applied force on ball `i`, N.

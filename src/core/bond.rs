@@ -109,12 +109,32 @@ pub struct BondParams {
 impl BondParams {
     /// A cohesion or contact bond with strengths in N.
     pub fn contact(kind: BondKind, normal_strength: Real, shear_strength: Real) -> BondParams {
-        BondParams { kind, normal_strength, shear_strength, kn: 0.0, ks: 0.0, radius_multiplier: 1.0 }
+        BondParams {
+            kind,
+            normal_strength,
+            shear_strength,
+            kn: 0.0,
+            ks: 0.0,
+            radius_multiplier: 1.0,
+        }
     }
 
     /// A parallel bond: stiffnesses per area (Pa/m), strengths (Pa), radius multiplier.
-    pub fn parallel(kn: Real, ks: Real, normal_strength: Real, shear_strength: Real, radius_multiplier: Real) -> BondParams {
-        BondParams { kind: BondKind::Parallel, normal_strength, shear_strength, kn, ks, radius_multiplier }
+    pub fn parallel(
+        kn: Real,
+        ks: Real,
+        normal_strength: Real,
+        shear_strength: Real,
+        radius_multiplier: Real,
+    ) -> BondParams {
+        BondParams {
+            kind: BondKind::Parallel,
+            normal_strength,
+            shear_strength,
+            kn,
+            ks,
+            radius_multiplier,
+        }
     }
 
     /// Check every field against its valid range.
@@ -330,7 +350,11 @@ fn to_plane(v: &mut Vec3, n: &Vec3) {
     if m2 > 0.0 {
         let t = *v - n * n.dot(v);
         let t2 = t.norm_squared();
-        *v = if t2 > 0.0 { t * (m2 / t2).sqrt() } else { Vec3::zeros() };
+        *v = if t2 > 0.0 {
+            t * (m2 / t2).sqrt()
+        } else {
+            Vec3::zeros()
+        };
     }
 }
 
@@ -377,9 +401,23 @@ pub fn parallel_step(
         bd.force_s = Vec3::zeros();
         bd.moment_t = 0.0;
         bd.moment_b = Vec3::zeros();
-        return ParallelOut { force: Vec3::zeros(), moment: Vec3::zeros(), kn, ks, k_rot, broke };
+        return ParallelOut {
+            force: Vec3::zeros(),
+            moment: Vec3::zeros(),
+            kn,
+            ks,
+            k_rot,
+            broke,
+        };
     }
-    ParallelOut { force: n * bd.force_n + bd.force_s, moment: n * bd.moment_t + bd.moment_b, kn, ks, k_rot, broke }
+    ParallelOut {
+        force: n * bd.force_n + bd.force_s,
+        moment: n * bd.moment_t + bd.moment_b,
+        kn,
+        ks,
+        k_rot,
+        broke,
+    }
 }
 
 impl BondSet {
@@ -409,7 +447,11 @@ impl BondSet {
 
     /// Intact bonded pairs (a, b), sorted: the detection keeps them as candidates.
     pub fn forced_pairs(&self) -> Vec<(u32, u32)> {
-        self.list.iter().filter(|b| b.intact()).map(|b| (b.a, b.b)).collect()
+        self.list
+            .iter()
+            .filter(|b| b.intact())
+            .map(|b| (b.a, b.b))
+            .collect()
     }
 
     /// The index of the record of pair (a, b), a < b.
@@ -423,7 +465,9 @@ impl BondSet {
         if self.list.is_empty() {
             return None;
         }
-        self.find(a, b).map(|k| &self.list[k]).filter(|bd| bd.intact())
+        self.find(a, b)
+            .map(|k| &self.list[k])
+            .filter(|bd| bd.intact())
     }
 
     /// Size the scratch to the list and compute the chunk offsets for `n` balls.
@@ -488,7 +532,8 @@ impl BondSet {
             let before = &self.work.next[k];
             if let (Some(mode), None) = (bd.broken, before.broken) {
                 bd.broken_step = step;
-                self.broken_count[bd.kind.slot()][if mode == BreakMode::Tension { 0 } else { 1 }] += 1;
+                self.broken_count[bd.kind.slot()]
+                    [if mode == BreakMode::Tension { 0 } else { 1 }] += 1;
                 let (a, b) = (bd.a as usize, bd.b as usize);
                 self.events.push(BreakEvent {
                     step,
@@ -601,7 +646,9 @@ impl World {
     pub fn install_bonds(&mut self, params: BondParams, target: &BondTarget) -> CoreResult<usize> {
         params.validate()?;
         non_negative("gap", target.gap)?;
-        if params.kind == BondKind::Contact && !matches!(self.law, LawKind::Linear | LawKind::Brittle) {
+        if params.kind == BondKind::Contact
+            && !matches!(self.law, LawKind::Linear | LawKind::Brittle)
+        {
             return Err(CoreError::State(format!(
                 "contact bonds act with the linear contact law in tension; the model uses the {} law \
                  (install `contact model linear ...` first, or use `contact parallel-bond`)",
@@ -636,9 +683,14 @@ impl World {
                         continue;
                     }
                     let sum = b.radius[a] + b.radius[j];
-                    let dist = self.domain.separation(&b.pos[a], &b.pos[j], &periodic).norm();
+                    let dist = self
+                        .domain
+                        .separation(&b.pos[a], &b.pos[j], &periodic)
+                        .norm();
                     let un = sum - dist;
-                    if un >= -target.gap - TOUCH_TOL * sum && members.binary_search(&(a as u32, j as u32)).is_err() {
+                    if un >= -target.gap - TOUCH_TOL * sum
+                        && members.binary_search(&(a as u32, j as u32)).is_err()
+                    {
                         fresh.push((a as u32, j as u32, un.min(0.0)));
                     }
                 }

@@ -53,7 +53,10 @@ pub struct MassProps {
 /// (centre, radius), by ray integration with `rays × rays` rays (see the module docs).
 pub fn mass_properties(spheres: &[(Vec3, Real)], rays: usize) -> MassProps {
     let rays = rays.max(8);
-    let (mut lo, mut hi) = (Vec3::repeat(Real::INFINITY), Vec3::repeat(Real::NEG_INFINITY));
+    let (mut lo, mut hi) = (
+        Vec3::repeat(Real::INFINITY),
+        Vec3::repeat(Real::NEG_INFINITY),
+    );
     for (c, r) in spheres {
         lo = lo.inf(&(c - Vec3::repeat(*r)));
         hi = hi.sup(&(c + Vec3::repeat(*r)));
@@ -130,7 +133,11 @@ pub fn mass_properties(spheres: &[(Vec3, Real)], rays: usize) -> MassProps {
         -syz,
         sxx + syy,
     );
-    MassProps { volume: vol, centroid: c, inertia }
+    MassProps {
+        volume: vol,
+        centroid: c,
+        inertia,
+    }
 }
 
 /// Principal moments (ascending) and the rotation whose columns are the principal axes.
@@ -144,7 +151,9 @@ pub fn principal_axes(inertia: &Mat3) -> (Vec3, Mat3) {
         moments[k] = eig.eigenvalues[i];
         let mut v: Vec3 = eig.eigenvectors.column(i).into_owned();
         // A deterministic sign: the largest component positive.
-        let big = (0..3).max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs())).unwrap_or(0);
+        let big = (0..3)
+            .max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs()))
+            .unwrap_or(0);
         if v[big] < 0.0 {
             v = -v;
         }
@@ -172,16 +181,26 @@ impl ClumpTemplate {
     /// A template from spheres; computes its mass properties.
     pub fn new(name: &str, spheres: Vec<(Vec3, Real)>) -> CoreResult<ClumpTemplate> {
         if spheres.is_empty() {
-            return Err(CoreError::invalid("spheres", "a clump needs at least one sphere"));
+            return Err(CoreError::invalid(
+                "spheres",
+                "a clump needs at least one sphere",
+            ));
         }
         for (c, r) in &spheres {
             if !finite(c) {
-                return Err(CoreError::invalid("spheres", "sphere centres must be finite"));
+                return Err(CoreError::invalid(
+                    "spheres",
+                    "sphere centres must be finite",
+                ));
             }
             positive("sphere radius", *r)?;
         }
         let props = mass_properties(&spheres, DEFAULT_RAYS);
-        Ok(ClumpTemplate { name: name.to_string(), spheres, props })
+        Ok(ClumpTemplate {
+            name: name.to_string(),
+            spheres,
+            props,
+        })
     }
 }
 
@@ -232,7 +251,11 @@ impl Clump {
     fn omega(&self, q: &Quat, l: &Vec3) -> Vec3 {
         let lb = q.inverse_transform_vector(l);
         let inv = |i: Real| if i > 0.0 { 1.0 / i } else { 0.0 };
-        q.transform_vector(&Vec3::new(lb.x * inv(self.inertia.x), lb.y * inv(self.inertia.y), lb.z * inv(self.inertia.z)))
+        q.transform_vector(&Vec3::new(
+            lb.x * inv(self.inertia.x),
+            lb.y * inv(self.inertia.y),
+            lb.z * inv(self.inertia.z),
+        ))
     }
 
     /// World-frame inertia tensor, kg·m².
@@ -301,14 +324,21 @@ impl Clumps {
 
     /// Index of a template by name (case-insensitive).
     pub fn template(&self, name: &str) -> Option<usize> {
-        self.templates.iter().position(|t| t.name.eq_ignore_ascii_case(name))
+        self.templates
+            .iter()
+            .position(|t| t.name.eq_ignore_ascii_case(name))
     }
 
     /// Sorted dense-index pairs (a < b) of spheres of the same clump: never contact candidates.
     pub fn member_pairs(&self, balls: &super::balls::Balls) -> Vec<(u32, u32)> {
         let mut out = Vec::new();
         for c in &self.list {
-            let idx: Vec<u32> = c.members.iter().filter_map(|&id| balls.index(id)).map(|i| i as u32).collect();
+            let idx: Vec<u32> = c
+                .members
+                .iter()
+                .filter_map(|&id| balls.index(id))
+                .map(|i| i as u32)
+                .collect();
             for (x, &a) in idx.iter().enumerate() {
                 for &b in &idx[x + 1..] {
                     out.push((a.min(b), a.max(b)));
@@ -327,7 +357,11 @@ impl Clumps {
     /// Bytes held (capacity).
     pub fn heap_bytes(&self) -> usize {
         self.list.capacity() * std::mem::size_of::<Clump>()
-            + self.list.iter().map(|c| c.members.capacity() * 4 + c.offsets.capacity() * 24).sum::<usize>()
+            + self
+                .list
+                .iter()
+                .map(|c| c.members.capacity() * 4 + c.offsets.capacity() * 24)
+                .sum::<usize>()
     }
 }
 
@@ -375,16 +409,25 @@ impl World {
             return Err(CoreError::invalid("position", "components must be finite"));
         }
         if spec.spheres.is_empty() {
-            return Err(CoreError::invalid("spheres", "a clump needs at least one sphere"));
+            return Err(CoreError::invalid(
+                "spheres",
+                "a clump needs at least one sphere",
+            ));
         }
         for (c, r) in &spec.spheres {
             if !finite(c) {
-                return Err(CoreError::invalid("spheres", "sphere centres must be finite"));
+                return Err(CoreError::invalid(
+                    "spheres",
+                    "sphere centres must be finite",
+                ));
             }
             positive("sphere radius", *r)?;
         }
         if spec.group as usize >= self.groups.len() {
-            return Err(CoreError::NotFound { kind: "group", name: spec.group.to_string() });
+            return Err(CoreError::NotFound {
+                kind: "group",
+                name: spec.group.to_string(),
+            });
         }
         let props = match &spec.props {
             Some(p) => p.clone(),
@@ -395,8 +438,11 @@ impl World {
         let rot = Quat::from_scaled_axis(spec.rotation);
         let body = Quat::from_rotation_matrix(&nalgebra::Rotation3::from_matrix_unchecked(axes));
         let orient = rot * body;
-        let offsets: Vec<Vec3> =
-            spec.spheres.iter().map(|(c, _)| body.inverse_transform_vector(&((c - props.centroid) * s))).collect();
+        let offsets: Vec<Vec3> = spec
+            .spheres
+            .iter()
+            .map(|(c, _)| body.inverse_transform_vector(&((c - props.centroid) * s)))
+            .collect();
         let id = self.clumps.next_id;
         let mut members = Vec::with_capacity(offsets.len());
         let (mut ball_mass, mut ball_moment) = (0.0, Vec3::zeros());
@@ -437,7 +483,11 @@ impl World {
     }
 
     /// Add (or replace) a named template.
-    pub fn add_clump_template(&mut self, name: &str, spheres: Vec<(Vec3, Real)>) -> CoreResult<usize> {
+    pub fn add_clump_template(
+        &mut self,
+        name: &str,
+        spheres: Vec<(Vec3, Real)>,
+    ) -> CoreResult<usize> {
         if name.is_empty() {
             return Err(CoreError::invalid("name", "a template needs a name"));
         }
@@ -455,8 +505,20 @@ impl World {
     }
 
     /// Set a clump's velocity (m/s) and/or spin (rad/s, world frame); its spheres follow now.
-    pub fn set_clump_motion(&mut self, k: usize, vel: Option<Vec3>, spin: Option<Vec3>) -> CoreResult<()> {
-        let c = self.clumps.list.get_mut(k).ok_or_else(|| CoreError::NotFound { kind: "clump", name: k.to_string() })?;
+    pub fn set_clump_motion(
+        &mut self,
+        k: usize,
+        vel: Option<Vec3>,
+        spin: Option<Vec3>,
+    ) -> CoreResult<()> {
+        let c = self
+            .clumps
+            .list
+            .get_mut(k)
+            .ok_or_else(|| CoreError::NotFound {
+                kind: "clump",
+                name: k.to_string(),
+            })?;
         if let Some(v) = vel {
             if !finite(&v) {
                 return Err(CoreError::invalid("velocity", "components must be finite"));
@@ -476,9 +538,19 @@ impl World {
     /// Set a clump's local damping α ∈ [0, 1).
     pub fn set_clump_damping(&mut self, k: usize, alpha: Real) -> CoreResult<()> {
         if !(alpha.is_finite() && (0.0..1.0).contains(&alpha)) {
-            return Err(CoreError::invalid("damp", format!("expected 0 <= alpha < 1, got {alpha}")));
+            return Err(CoreError::invalid(
+                "damp",
+                format!("expected 0 <= alpha < 1, got {alpha}"),
+            ));
         }
-        let c = self.clumps.list.get_mut(k).ok_or_else(|| CoreError::NotFound { kind: "clump", name: k.to_string() })?;
+        let c = self
+            .clumps
+            .list
+            .get_mut(k)
+            .ok_or_else(|| CoreError::NotFound {
+                kind: "clump",
+                name: k.to_string(),
+            })?;
         c.damp = alpha;
         Ok(())
     }
@@ -488,7 +560,14 @@ impl World {
         if !finite(&pos) {
             return Err(CoreError::invalid("position", "components must be finite"));
         }
-        let c = self.clumps.list.get_mut(k).ok_or_else(|| CoreError::NotFound { kind: "clump", name: k.to_string() })?;
+        let c = self
+            .clumps
+            .list
+            .get_mut(k)
+            .ok_or_else(|| CoreError::NotFound {
+                kind: "clump",
+                name: k.to_string(),
+            })?;
         c.pos = pos;
         self.sync_clump(k);
         self.neighbors.dirty = true;
@@ -496,13 +575,33 @@ impl World {
     }
 
     /// Fix or free a clump's velocity (`vel`) and/or spin (`spin`).
-    pub fn set_clump_fixity(&mut self, k: usize, vel: Option<bool>, spin: Option<bool>) -> CoreResult<()> {
-        let c = self.clumps.list.get_mut(k).ok_or_else(|| CoreError::NotFound { kind: "clump", name: k.to_string() })?;
+    pub fn set_clump_fixity(
+        &mut self,
+        k: usize,
+        vel: Option<bool>,
+        spin: Option<bool>,
+    ) -> CoreResult<()> {
+        let c = self
+            .clumps
+            .list
+            .get_mut(k)
+            .ok_or_else(|| CoreError::NotFound {
+                kind: "clump",
+                name: k.to_string(),
+            })?;
         if let Some(f) = vel {
-            c.fixity = if f { c.fixity | fix::VEL } else { c.fixity & !fix::VEL };
+            c.fixity = if f {
+                c.fixity | fix::VEL
+            } else {
+                c.fixity & !fix::VEL
+            };
         }
         if let Some(f) = spin {
-            c.fixity = if f { c.fixity | fix::SPIN } else { c.fixity & !fix::SPIN };
+            c.fixity = if f {
+                c.fixity | fix::SPIN
+            } else {
+                c.fixity & !fix::SPIN
+            };
         }
         Ok(())
     }
@@ -531,7 +630,9 @@ impl World {
         let periodic = self.domain.periodic_lengths();
         let c = &self.clumps.list[k];
         for (m, &id) in c.members.iter().enumerate() {
-            let Some(i) = self.balls.index(id) else { continue };
+            let Some(i) = self.balls.index(id) else {
+                continue;
+            };
             let r = c.orient.transform_vector(&c.offsets[m]);
             self.balls.pos[i] = wrap(c.pos + r, &self.domain, &periodic);
             self.balls.vel[i] = c.vel + c.spin.cross(&r);
@@ -676,27 +777,42 @@ impl World {
     /// mass), random orientations and scales, none of whose spheres overlaps an existing ball
     /// or another new sphere, every sphere inside the box.
     pub fn generate_clumps(&mut self, spec: &ClumpGenerateSpec) -> CoreResult<ClumpGenerateReport> {
-        let t = self.clumps.templates.get(spec.template).cloned().ok_or_else(|| CoreError::NotFound {
-            kind: "clump template",
-            name: spec.template.to_string(),
-        })?;
+        let t = self
+            .clumps
+            .templates
+            .get(spec.template)
+            .cloned()
+            .ok_or_else(|| CoreError::NotFound {
+                kind: "clump template",
+                name: spec.template.to_string(),
+            })?;
         if spec.number == 0 {
             return Err(CoreError::invalid("number", "expected at least 1 clump"));
         }
         positive("scale", spec.scale.0)?;
         positive("scale", spec.scale.1)?;
         if spec.scale.1 < spec.scale.0 {
-            return Err(CoreError::invalid("scale", "upper scale below the lower one"));
+            return Err(CoreError::invalid(
+                "scale",
+                "upper scale below the lower one",
+            ));
         }
         positive("density", spec.density)?;
         non_negative("tries", spec.tries as Real)?;
         for k in 0..3 {
             if !(spec.lo[k].is_finite() && spec.hi[k].is_finite() && spec.hi[k] > spec.lo[k]) {
-                return Err(CoreError::invalid("box", "bounds must be finite, upper above lower"));
+                return Err(CoreError::invalid(
+                    "box",
+                    "bounds must be finite, upper above lower",
+                ));
             }
         }
         // Extent of the template about its centroid.
-        let reach_t = t.spheres.iter().map(|(c, r)| (c - t.props.centroid).norm() + r).fold(0.0, Real::max);
+        let reach_t = t
+            .spheres
+            .iter()
+            .map(|(c, r)| (c - t.props.centroid).norm() + r)
+            .fold(0.0, Real::max);
         let r_max_t = t.spheres.iter().map(|s| s.1).fold(0.0, Real::max) * spec.scale.1;
         let r_old = self.balls.radius.iter().cloned().fold(0.0, Real::max);
         let reach = r_max_t + r_max_t.max(r_old);
@@ -733,8 +849,11 @@ impl World {
                     (1.0 - u1).sqrt() * (2.0 * PI * u2).cos(),
                     (u1).sqrt() * (2.0 * PI * u3).sin(),
                 ));
-                let spheres: Vec<(Vec3, Real)> =
-                    t.spheres.iter().map(|(c, r)| (p + q.transform_vector(&((c - t.props.centroid) * s)), r * s)).collect();
+                let spheres: Vec<(Vec3, Real)> = t
+                    .spheres
+                    .iter()
+                    .map(|(c, r)| (p + q.transform_vector(&((c - t.props.centroid) * s)), r * s))
+                    .collect();
                 let mut free = true;
                 for (x, r) in &spheres {
                     grid.for_each_near(x, |j| {
@@ -774,7 +893,12 @@ impl World {
             };
             ids.push(self.add_clump(&cs)?);
         }
-        Ok(ClumpGenerateReport { requested: spec.number, placed: ids.len(), attempts, ids })
+        Ok(ClumpGenerateReport {
+            requested: spec.number,
+            placed: ids.len(),
+            attempts,
+            ids,
+        })
     }
 }
 
@@ -818,7 +942,11 @@ mod tests {
         assert!((p.centroid - Vec3::new(1.0, -2.0, 0.5)).norm() < 1e-9);
         let i = 0.4 * v * r * r;
         for k in 0..3 {
-            assert!((p.inertia[(k, k)] / i - 1.0).abs() < 2e-4, "{}", p.inertia[(k, k)] / i - 1.0);
+            assert!(
+                (p.inertia[(k, k)] / i - 1.0).abs() < 2e-4,
+                "{}",
+                p.inertia[(k, k)] / i - 1.0
+            );
         }
         assert!(p.inertia[(0, 1)].abs() < 1e-9 * i);
     }

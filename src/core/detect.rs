@@ -133,7 +133,9 @@ impl Grid {
         let max_cells = (4 * n + 64) as Real;
         let mut cell = cell_min;
         let count = |c: Real| -> Real {
-            (0..3).map(|k| ((hi[k] - lo[k]) / c).floor().max(1.0)).product::<Real>()
+            (0..3)
+                .map(|k| ((hi[k] - lo[k]) / c).floor().max(1.0))
+                .product::<Real>()
         };
         while count(cell) > max_cells {
             cell *= 1.26;
@@ -145,9 +147,20 @@ impl Grid {
             let d = ((len / cell).floor() as usize).max(1);
             dims[k] = d;
             // Periodic axes: cells tile the period exactly. Others: cells of size `cell`.
-            inv_cell[k] = if periodic[k] { d as Real / len } else { 1.0 / cell };
+            inv_cell[k] = if periodic[k] {
+                d as Real / len
+            } else {
+                1.0 / cell
+            };
         }
-        let mut g = Grid { lo, inv_cell, dims, periodic, start: Vec::new(), balls: Vec::new() };
+        let mut g = Grid {
+            lo,
+            inv_cell,
+            dims,
+            periodic,
+            start: Vec::new(),
+            balls: Vec::new(),
+        };
         let ncell = dims[0] * dims[1] * dims[2];
         let cells: Vec<u32> = b.pos.par_iter().map(|p| g.cell_of(p) as u32).collect();
         let mut start = vec![0u32; ncell + 1];
@@ -254,7 +267,11 @@ impl Neighbors {
             }
         }
         let periodic = domain.periodic_lengths();
-        let grid = if n > 0 { Some(Grid::build(balls, domain, cutoff)) } else { None };
+        let grid = if n > 0 {
+            Some(Grid::build(balls, domain, cutoff))
+        } else {
+            None
+        };
         let nchunks = n.div_ceil(CHUNK);
         let same_layout = self.chunks.len() == nchunks && self.built_for == n;
         let (forced, excluded) = (&self.forced, &self.excluded);
@@ -262,7 +279,10 @@ impl Neighbors {
         let build_chunk = |c: usize, old: Option<&PairChunk>| -> PairChunk {
             let lo = c * CHUNK;
             let hi = (lo + CHUNK).min(n);
-            let mut out = PairChunk { off: Vec::with_capacity(hi - lo + 1), ..Default::default() };
+            let mut out = PairChunk {
+                off: Vec::with_capacity(hi - lo + 1),
+                ..Default::default()
+            };
             out.off.push(0);
             let mut cells = Vec::with_capacity(27);
             let mut cand: Vec<u32> = Vec::with_capacity(64);
@@ -286,7 +306,8 @@ impl Neighbors {
                     }
                 }
                 if has_edits {
-                    let (forced, excluded) = (pairs_of(forced, i as u32), pairs_of(excluded, i as u32));
+                    let (forced, excluded) =
+                        (pairs_of(forced, i as u32), pairs_of(excluded, i as u32));
                     if !excluded.is_empty() {
                         cand.retain(|j| !excluded.iter().any(|p| p.1 == *j));
                     }
@@ -331,15 +352,21 @@ impl Neighbors {
         };
         if same_layout {
             // Each chunk reads only its own old lists: replace in place, one chunk at a time.
-            self.chunks.par_iter_mut().enumerate().for_each(|(c, chunk)| {
-                let fresh = build_chunk(c, Some(chunk));
-                *chunk = fresh;
-            });
+            self.chunks
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(c, chunk)| {
+                    let fresh = build_chunk(c, Some(chunk));
+                    *chunk = fresh;
+                });
         } else {
             let old = std::mem::take(&mut self.chunks);
             let old_ref = &old;
             let lookup = |c: usize| -> Option<&PairChunk> { old_ref.get(c) };
-            self.chunks = (0..nchunks).into_par_iter().map(|c| build_chunk(c, lookup(c))).collect();
+            self.chunks = (0..nchunks)
+                .into_par_iter()
+                .map(|c| build_chunk(c, lookup(c)))
+                .collect();
         }
         self.alloc_scratch();
         self.skin = skin;
@@ -393,7 +420,11 @@ impl Neighbors {
     /// Size the per-pair scratch buffers to the owned lists.
     fn alloc_scratch(&mut self) {
         self.foreign_cache = std::sync::OnceLock::new();
-        self.hist_next = self.chunks.iter().map(|c| vec![Vec3::zeros(); c.hist.len()]).collect();
+        self.hist_next = self
+            .chunks
+            .iter()
+            .map(|c| vec![Vec3::zeros(); c.hist.len()])
+            .collect();
     }
 
     /// Renumber after balls were deleted (`map`: old index → new, `u32::MAX` deleted) and/or
@@ -401,9 +432,14 @@ impl Neighbors {
     pub fn remap(&mut self, map: Option<&[u32]>, wall_map: Option<&[u32]>) {
         let old = std::mem::take(&mut self.chunks);
         let n_old = map.map(|m| m.len()).unwrap_or(self.built_for);
-        let n_new = map.map(|m| m.iter().filter(|&&x| x != u32::MAX).count()).unwrap_or(n_old);
+        let n_new = map
+            .map(|m| m.iter().filter(|&&x| x != u32::MAX).count())
+            .unwrap_or(n_old);
         let mut chunks: Vec<PairChunk> = (0..n_new.div_ceil(CHUNK))
-            .map(|_| PairChunk { off: vec![0], ..Default::default() })
+            .map(|_| PairChunk {
+                off: vec![0],
+                ..Default::default()
+            })
             .collect();
         for (c, chunk) in old.iter().enumerate() {
             for l in 0..chunk.off.len().saturating_sub(1) {

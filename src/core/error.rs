@@ -40,7 +40,10 @@ pub enum CoreError {
 impl CoreError {
     /// Shorthand for [`CoreError::InvalidParameter`].
     pub fn invalid(name: impl Into<String>, message: impl Into<String>) -> Self {
-        CoreError::InvalidParameter { name: name.into(), message: message.into() }
+        CoreError::InvalidParameter {
+            name: name.into(),
+            message: message.into(),
+        }
     }
 }
 
@@ -52,7 +55,10 @@ pub fn positive(name: &str, value: f64) -> CoreResult<f64> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {
-        Err(CoreError::invalid(name, format!("expected a finite value > 0, got {value}")))
+        Err(CoreError::invalid(
+            name,
+            format!("expected a finite value > 0, got {value}"),
+        ))
     }
 }
 
@@ -61,7 +67,10 @@ pub fn non_negative(name: &str, value: f64) -> CoreResult<f64> {
     if value.is_finite() && value >= 0.0 {
         Ok(value)
     } else {
-        Err(CoreError::invalid(name, format!("expected a finite value >= 0, got {value}")))
+        Err(CoreError::invalid(
+            name,
+            format!("expected a finite value >= 0, got {value}"),
+        ))
     }
 }
 
@@ -70,6 +79,9 @@ pub fn finite_value(name: &str, value: f64) -> CoreResult<f64> {
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(CoreError::invalid(name, format!("expected a finite number, got {value}")))
+        Err(CoreError::invalid(
+            name,
+            format!("expected a finite number, got {value}"),
+        ))
     }
 }

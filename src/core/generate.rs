@@ -58,13 +58,20 @@ impl RadiusLaw {
         positive("radius", rlo)?;
         positive("radius", rhi)?;
         if rhi < rlo {
-            return Err(CoreError::invalid("radius", format!("upper radius {rhi} is below the lower radius {rlo}")));
+            return Err(CoreError::invalid(
+                "radius",
+                format!("upper radius {rhi} is below the lower radius {rlo}"),
+            ));
         }
         Self::gauss_mean_std(0.5 * (rlo + rhi), 0.5 * (rhi - rlo), cutoff)
     }
 
     /// A normal law given by its mean and standard deviation (m).
-    pub fn gauss_mean_std(mean: Real, std: Real, cutoff: Option<(Real, Real)>) -> CoreResult<RadiusLaw> {
+    pub fn gauss_mean_std(
+        mean: Real,
+        std: Real,
+        cutoff: Option<(Real, Real)>,
+    ) -> CoreResult<RadiusLaw> {
         let law = RadiusLaw::Gauss { mean, std, cutoff };
         law.validate()?;
         Ok(law)
@@ -77,13 +84,19 @@ impl RadiusLaw {
                 positive("radius", lo)?;
                 positive("radius", hi)?;
                 if hi < lo {
-                    return Err(CoreError::invalid("radius", format!("upper radius {hi} is below the lower radius {lo}")));
+                    return Err(CoreError::invalid(
+                        "radius",
+                        format!("upper radius {hi} is below the lower radius {lo}"),
+                    ));
                 }
             }
             RadiusLaw::Gauss { mean, std, cutoff } => {
                 positive("mean radius", mean)?;
                 if !(std.is_finite() && std >= 0.0) {
-                    return Err(CoreError::invalid("standard deviation", format!("expected a finite value >= 0, got {std}")));
+                    return Err(CoreError::invalid(
+                        "standard deviation",
+                        format!("expected a finite value >= 0, got {std}"),
+                    ));
                 }
                 let (a, b) = match cutoff {
                     Some((lo, hi)) => {
@@ -122,8 +135,16 @@ impl RadiusLaw {
     pub fn min_radius(&self) -> Real {
         match *self {
             RadiusLaw::Uniform { lo, .. } => lo,
-            RadiusLaw::Gauss { mean, std, cutoff: Some((lo, _)) } => (lo * mean).max(if std == 0.0 { mean } else { 0.0 }),
-            RadiusLaw::Gauss { mean, std, cutoff: None } => (mean - 3.0 * std).max(0.01 * mean),
+            RadiusLaw::Gauss {
+                mean,
+                std,
+                cutoff: Some((lo, _)),
+            } => (lo * mean).max(if std == 0.0 { mean } else { 0.0 }),
+            RadiusLaw::Gauss {
+                mean,
+                std,
+                cutoff: None,
+            } => (mean - 3.0 * std).max(0.01 * mean),
         }
     }
 
@@ -178,7 +199,10 @@ fn normal_cdf(x: Real) -> Real {
     }
     let z = x / std::f64::consts::SQRT_2;
     let t = 1.0 / (1.0 + 0.327_591_1 * z.abs());
-    let poly = t * (0.254_829_592 + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
     let erf = 1.0 - poly * (-z * z).exp();
     0.5 * (1.0 + if z >= 0.0 { erf } else { -erf })
 }
@@ -306,7 +330,13 @@ pub struct RelaxSpec {
 
 impl Default for RelaxSpec {
     fn default() -> Self {
-        RelaxSpec { max_steps: 20_000, overlap: 0.005, calm: 10, damp: 0.3, fire: true }
+        RelaxSpec {
+            max_steps: 20_000,
+            overlap: 0.005,
+            calm: 10,
+            damp: 0.3,
+            fire: true,
+        }
     }
 }
 
@@ -345,7 +375,15 @@ pub struct ExpandSpec {
 impl ExpandSpec {
     /// Expand to `porosity` in the domain with the default schedule.
     pub fn new(porosity: Real) -> ExpandSpec {
-        ExpandSpec { porosity, bounds: None, tolerance: 0.005, max_growth: 0.02, relax_steps: 200, calm: 10, max_rounds: 400 }
+        ExpandSpec {
+            porosity,
+            bounds: None,
+            tolerance: 0.005,
+            max_growth: 0.02,
+            relax_steps: 200,
+            calm: 10,
+            max_rounds: 400,
+        }
     }
 }
 
@@ -371,7 +409,11 @@ impl ExpandReport {
     pub fn message(&self) -> String {
         format!(
             "{}expanded radii by {:.5}: porosity {:.4} -> {:.4} ({} increments, {} steps)",
-            if self.converged { "" } else { "warning: target not reached: " },
+            if self.converged {
+                ""
+            } else {
+                "warning: target not reached: "
+            },
             self.factor,
             self.porosity_start,
             self.porosity,
@@ -409,10 +451,18 @@ impl CellGrid {
                 hi[k] = d.hi[k];
             }
         }
-        let reach = if reach > 0.0 && reach.is_finite() { reach } else { 1.0 };
+        let reach = if reach > 0.0 && reach.is_finite() {
+            reach
+        } else {
+            1.0
+        };
         let max_cells = (8 * n + 64) as Real;
         let mut cell = reach;
-        let count = |c: Real| -> Real { (0..3).map(|k| ((hi[k] - lo[k]) / c).floor().clamp(1.0, 1e7)).product::<Real>() };
+        let count = |c: Real| -> Real {
+            (0..3)
+                .map(|k| ((hi[k] - lo[k]) / c).floor().clamp(1.0, 1e7))
+                .product::<Real>()
+        };
         while count(cell) > max_cells {
             cell *= 1.26;
         }
@@ -421,13 +471,24 @@ impl CellGrid {
         for k in 0..3 {
             let len = (hi[k] - lo[k]).max(0.0);
             dims[k] = ((len / cell).floor() as usize).clamp(1, 10_000_000);
-            size[k] = if len > 0.0 { len / dims[k] as Real } else { cell };
+            size[k] = if len > 0.0 {
+                len / dims[k] as Real
+            } else {
+                cell
+            };
             if size[k] < reach {
                 size[k] = reach;
             }
         }
         let cells = dims[0] * dims[1] * dims[2];
-        CellGrid { lo, cell: size, dims, periodic, head: vec![NIL; cells], next: Vec::with_capacity(n) }
+        CellGrid {
+            lo,
+            cell: size,
+            dims,
+            periodic,
+            head: vec![NIL; cells],
+            next: Vec::with_capacity(n),
+        }
     }
 
     fn coord(&self, x: Real, k: usize) -> usize {
@@ -442,7 +503,8 @@ impl CellGrid {
     /// Add entry `idx` (entries must be added as 0, 1, 2, ...) at `p`.
     pub(crate) fn insert(&mut self, idx: usize, p: &Vec3) {
         debug_assert_eq!(idx, self.next.len());
-        let c = (self.coord(p.z, 2) * self.dims[1] + self.coord(p.y, 1)) * self.dims[0] + self.coord(p.x, 0);
+        let c = (self.coord(p.z, 2) * self.dims[1] + self.coord(p.y, 1)) * self.dims[0]
+            + self.coord(p.x, 0);
         self.next.push(self.head[c]);
         self.head[c] = idx as u32;
     }
@@ -506,7 +568,9 @@ fn resolve_box(world: &World, bounds: Option<(Vec3, Vec3)>) -> CoreResult<(Vec3,
         Some(b) => b,
         None => {
             if !world.domain.bounded {
-                return Err(CoreError::State("no box given and no model domain set: give `box xl xu yl yu zl zu`".into()));
+                return Err(CoreError::State(
+                    "no box given and no model domain set: give `box xl xu yl yu zl zu`".into(),
+                ));
             }
             (world.domain.lo, world.domain.hi)
         }
@@ -518,7 +582,12 @@ fn resolve_box(world: &World, bounds: Option<(Vec3, Vec3)>) -> CoreResult<(Vec3,
         if hi[k] <= lo[k] {
             return Err(CoreError::invalid(
                 "box",
-                format!("upper bound {} must exceed lower bound {} on axis {}", hi[k], lo[k], ["x", "y", "z"][k]),
+                format!(
+                    "upper bound {} must exceed lower bound {} on axis {}",
+                    hi[k],
+                    lo[k],
+                    ["x", "y", "z"][k]
+                ),
             ));
         }
     }
@@ -555,7 +624,11 @@ fn check_fits(pl: &Placement, r: Real) -> CoreResult<()> {
 fn draw_position(rng: &mut Rng, pl: &Placement, r: Real) -> Vec3 {
     let mut p = Vec3::zeros();
     for k in 0..3 {
-        p[k] = if pl.wrap[k] { rng.range(pl.lo[k], pl.hi[k]) } else { rng.range(pl.lo[k] + r, pl.hi[k] - r) };
+        p[k] = if pl.wrap[k] {
+            rng.range(pl.lo[k], pl.hi[k])
+        } else {
+            rng.range(pl.lo[k] + r, pl.hi[k] - r)
+        };
     }
     p
 }
@@ -563,7 +636,10 @@ fn draw_position(rng: &mut Rng, pl: &Placement, r: Real) -> Vec3 {
 fn check_group_density(world: &World, group: u16, density: Real) -> CoreResult<()> {
     positive("density", density)?;
     if group as usize >= world.groups.len() {
-        return Err(CoreError::NotFound { kind: "group", name: group.to_string() });
+        return Err(CoreError::NotFound {
+            kind: "group",
+            name: group.to_string(),
+        });
     }
     Ok(())
 }
@@ -581,12 +657,22 @@ impl World {
 
     /// [`World::generate`], calling `placed(count)` after each ball is placed (for a progress
     /// display; the callback sees nothing of the model).
-    pub fn generate_observed(&mut self, spec: &GenerateSpec, placed_so_far: &mut dyn FnMut(usize)) -> CoreResult<GenerateReport> {
+    pub fn generate_observed(
+        &mut self,
+        spec: &GenerateSpec,
+        placed_so_far: &mut dyn FnMut(usize),
+    ) -> CoreResult<GenerateReport> {
         if spec.number == 0 {
             return Err(CoreError::invalid("number", "expected at least 1 ball"));
         }
         if spec.number > 50_000_000 {
-            return Err(CoreError::invalid("number", format!("{} balls is more than ballast supports (50,000,000)", spec.number)));
+            return Err(CoreError::invalid(
+                "number",
+                format!(
+                    "{} balls is more than ballast supports (50,000,000)",
+                    spec.number
+                ),
+            ));
         }
         spec.radius.validate()?;
         check_group_density(self, spec.group, spec.density)?;
@@ -599,7 +685,9 @@ impl World {
             None => default_tries(spec.number),
         };
 
-        let radii: Vec<Real> = (0..spec.number).map(|_| spec.radius.sample(&mut self.rng)).collect();
+        let radii: Vec<Real> = (0..spec.number)
+            .map(|_| spec.radius.sample(&mut self.rng))
+            .collect();
         let r_new = radii.iter().cloned().fold(0.0, Real::max);
         let r_old = self.balls.radius.iter().cloned().fold(0.0, Real::max);
         let reach = r_new + r_new.max(r_old);
@@ -626,7 +714,11 @@ impl World {
                 let p = draw_position(&mut self.rng, &pl, r);
                 let mut free = true;
                 grid.for_each_near(&p, |j| {
-                    let d = if any_periodic { self.domain.separation(&p, &pos[j], &periodic) } else { p - pos[j] };
+                    let d = if any_periodic {
+                        self.domain.separation(&p, &pos[j], &periodic)
+                    } else {
+                        p - pos[j]
+                    };
                     let s = r + rad[j];
                     if d.norm_squared() < s * s {
                         free = false;
@@ -676,7 +768,10 @@ impl World {
         let target = (1.0 - spec.porosity) * v_box;
         let mean_v = 4.0 / 3.0 * PI * spec.radius.mean().powi(3);
         if target / mean_v > 50_000_000.0 {
-            return Err(CoreError::invalid("porosity", "the box would need more than 50,000,000 balls"));
+            return Err(CoreError::invalid(
+                "porosity",
+                "the box would need more than 50,000,000 balls",
+            ));
         }
         let mut radii = Vec::new();
         let mut solid = 0.0;
@@ -693,7 +788,10 @@ impl World {
             radii.push(r);
         }
         let first = self.balls.next_id();
-        let positions: Vec<Vec3> = radii.iter().map(|&r| draw_position(&mut self.rng, &pl, r)).collect();
+        let positions: Vec<Vec3> = radii
+            .iter()
+            .map(|&r| draw_position(&mut self.rng, &pl, r))
+            .collect();
         for (p, &r) in positions.iter().zip(&radii) {
             self.add_ball(*p, r, spec.density, spec.group)?;
         }
@@ -703,7 +801,13 @@ impl World {
             None => None,
         };
         let porosity = super::measure::porosity(self, &super::measure::Region::Box { lo, hi });
-        Ok(DistributeReport { placed: radii.len(), ids, nominal_porosity: 1.0 - solid / v_box, porosity, relax })
+        Ok(DistributeReport {
+            placed: radii.len(),
+            ids,
+            nominal_porosity: 1.0 - solid / v_box,
+            porosity,
+            relax,
+        })
     }
 
     /// Relax the model: steps with local damping at least `spec.damp` (each ball's own damping
@@ -713,7 +817,13 @@ impl World {
     pub fn relax(&mut self, spec: &RelaxSpec) -> CoreResult<RelaxReport> {
         check_relax(spec)?;
         // Saved by id: balls may be deleted at destroy faces while relaxing.
-        let saved: Vec<(u32, Real)> = self.balls.id.iter().copied().zip(self.balls.damp.iter().copied()).collect();
+        let saved: Vec<(u32, Real)> = self
+            .balls
+            .id
+            .iter()
+            .copied()
+            .zip(self.balls.damp.iter().copied())
+            .collect();
         for d in self.balls.damp.iter_mut() {
             *d = d.max(spec.damp);
         }
@@ -733,7 +843,12 @@ impl World {
         let mut fire = Fire::new();
         let (mut mean, mut max) = overlap_stats(self)?;
         if mean <= spec.overlap {
-            return Ok(RelaxReport { steps, overlap: mean, max_overlap: max, converged: true });
+            return Ok(RelaxReport {
+                steps,
+                overlap: mean,
+                max_overlap: max,
+                converged: true,
+            });
         }
         while steps < spec.max_steps {
             self.step()?;
@@ -746,11 +861,21 @@ impl World {
             if steps % check_every == 0 || steps == spec.max_steps {
                 (mean, max) = overlap_stats(self)?;
                 if mean <= spec.overlap {
-                    return Ok(RelaxReport { steps, overlap: mean, max_overlap: max, converged: true });
+                    return Ok(RelaxReport {
+                        steps,
+                        overlap: mean,
+                        max_overlap: max,
+                        converged: true,
+                    });
                 }
             }
         }
-        Ok(RelaxReport { steps, overlap: mean, max_overlap: max, converged: false })
+        Ok(RelaxReport {
+            steps,
+            overlap: mean,
+            max_overlap: max,
+            converged: false,
+        })
     }
 
     /// Zero every ball's velocity and spin (PFC's `calm`).
@@ -773,17 +898,36 @@ impl World {
 
     /// [`World::expand`], calling `round(rounds, relaxation steps, porosity)` after each
     /// increment (for a progress display).
-    pub fn expand_observed(&mut self, spec: &ExpandSpec, round: &mut dyn FnMut(usize, u64, Real)) -> CoreResult<ExpandReport> {
+    pub fn expand_observed(
+        &mut self,
+        spec: &ExpandSpec,
+        round: &mut dyn FnMut(usize, u64, Real),
+    ) -> CoreResult<ExpandReport> {
         check_porosity(spec.porosity)?;
         positive("tolerance", spec.tolerance)?;
         positive("growth", spec.max_growth)?;
         let (lo, hi) = resolve_box(self, spec.bounds)?;
         let region = super::measure::Region::Box { lo, hi };
-        let members: Vec<usize> = (0..self.balls.len()).filter(|&i| region.contains(&super::measure::wrap_point(&self.domain, &self.balls.pos[i]))).collect();
+        let members: Vec<usize> = (0..self.balls.len())
+            .filter(|&i| {
+                region.contains(&super::measure::wrap_point(
+                    &self.domain,
+                    &self.balls.pos[i],
+                ))
+            })
+            .collect();
         if members.is_empty() {
-            return Err(CoreError::State("no ball has its centre in the box: nothing to expand".into()));
+            return Err(CoreError::State(
+                "no ball has its centre in the box: nothing to expand".into(),
+            ));
         }
-        let relax = RelaxSpec { max_steps: spec.relax_steps, overlap: 0.0, calm: spec.calm, damp: 0.7, fire: false };
+        let relax = RelaxSpec {
+            max_steps: spec.relax_steps,
+            overlap: 0.0,
+            calm: spec.calm,
+            damp: 0.7,
+            fire: false,
+        };
         let n0 = super::measure::porosity(self, &region);
         let mut n = n0;
         let mut factor = 1.0;
@@ -795,7 +939,9 @@ impl World {
                 break;
             }
             let g = spec.max_growth;
-            let m = ((1.0 - target) / (1.0 - n)).cbrt().clamp(1.0 / (1.0 + g), 1.0 + g);
+            let m = ((1.0 - target) / (1.0 - n))
+                .cbrt()
+                .clamp(1.0 / (1.0 + g), 1.0 + g);
             for &i in &members {
                 let r = self.balls.radius[i] * m;
                 self.set_radius(i, r)?;
@@ -824,16 +970,25 @@ fn check_porosity(p: Real) -> CoreResult<()> {
     if p.is_finite() && p > 0.0 && p < 1.0 {
         Ok(())
     } else {
-        Err(CoreError::invalid("porosity", format!("expected 0 < P < 1, got {p}")))
+        Err(CoreError::invalid(
+            "porosity",
+            format!("expected 0 < P < 1, got {p}"),
+        ))
     }
 }
 
 fn check_relax(r: &RelaxSpec) -> CoreResult<()> {
     if !(r.damp.is_finite() && (0.0..1.0).contains(&r.damp)) {
-        return Err(CoreError::invalid("damp", format!("expected 0 <= alpha < 1, got {}", r.damp)));
+        return Err(CoreError::invalid(
+            "damp",
+            format!("expected 0 <= alpha < 1, got {}", r.damp),
+        ));
     }
     if !(r.overlap.is_finite() && r.overlap >= 0.0) {
-        return Err(CoreError::invalid("overlap", format!("expected a finite value >= 0, got {}", r.overlap)));
+        return Err(CoreError::invalid(
+            "overlap",
+            format!("expected a finite value >= 0, got {}", r.overlap),
+        ));
     }
     Ok(())
 }

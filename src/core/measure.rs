@@ -74,7 +74,12 @@ impl Region {
             if hi[k] <= lo[k] {
                 return Err(CoreError::invalid(
                     "box",
-                    format!("upper bound {} must exceed lower bound {} on axis {}", hi[k], lo[k], ["x", "y", "z"][k]),
+                    format!(
+                        "upper bound {} must exceed lower bound {} on axis {}",
+                        hi[k],
+                        lo[k],
+                        ["x", "y", "z"][k]
+                    ),
                 ));
             }
         }
@@ -92,7 +97,10 @@ impl Region {
     /// Bounding box.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         match self {
-            Region::Sphere { center, radius } => (center - Vec3::repeat(*radius), center + Vec3::repeat(*radius)),
+            Region::Sphere { center, radius } => (
+                center - Vec3::repeat(*radius),
+                center + Vec3::repeat(*radius),
+            ),
             Region::Box { lo, hi } => (*lo, *hi),
         }
     }
@@ -122,7 +130,10 @@ impl Region {
                 if lo[k] < d.lo[k] - tol || hi[k] > d.hi[k] + tol {
                     return Err(CoreError::invalid(
                         "region",
-                        format!("on the periodic axis {} a region must lie inside the domain", ["x", "y", "z"][k]),
+                        format!(
+                            "on the periodic axis {} a region must lie inside the domain",
+                            ["x", "y", "z"][k]
+                        ),
                     ));
                 }
             }
@@ -218,7 +229,8 @@ pub fn lens_volume(r1: Real, r2: Real, d: Real) -> Real {
 fn int_s(a: Real, b: Real, rho: Real) -> Real {
     let f = |x: Real| {
         let x = x.clamp(-rho, rho);
-        0.5 * (x * (rho * rho - x * x).max(0.0).sqrt() + rho * rho * (x / rho).clamp(-1.0, 1.0).asin())
+        0.5 * (x * (rho * rho - x * x).max(0.0).sqrt()
+            + rho * rho * (x / rho).clamp(-1.0, 1.0).asin())
     };
     f(b) - f(a)
 }
@@ -257,7 +269,9 @@ fn disc_quadrant(x_max: Real, y_max: Real, rho: Real) -> Real {
 
 /// Area of the disc of radius `rho` (centre at the origin) inside [x0, x1] × [y0, y1].
 fn disc_rect(rho: Real, x0: Real, x1: Real, y0: Real, y1: Real) -> Real {
-    (disc_quadrant(x1, y1, rho) - disc_quadrant(x0, y1, rho) - disc_quadrant(x1, y0, rho) + disc_quadrant(x0, y0, rho)).max(0.0)
+    (disc_quadrant(x1, y1, rho) - disc_quadrant(x0, y1, rho) - disc_quadrant(x1, y0, rho)
+        + disc_quadrant(x0, y0, rho))
+    .max(0.0)
 }
 
 /// Gauss–Legendre nodes and weights on [−1, 1].
@@ -459,12 +473,19 @@ pub fn porosity(w: &World, region: &Region) -> Real {
     let mut grid = CellGrid::new(w, lo - margin, hi + margin, 2.0 * r_max, near.len());
     let per = w.domain.periodic_lengths();
     let any_per = per.iter().any(|p| p.is_some());
-    let pts: Vec<Vec3> = near.iter().map(|&i| wrap_point(&w.domain, &b.pos[i])).collect();
+    let pts: Vec<Vec3> = near
+        .iter()
+        .map(|&i| wrap_point(&w.domain, &b.pos[i]))
+        .collect();
     for (a, &i) in near.iter().enumerate() {
         let (pi, ri) = (pts[a], b.radius[i]);
         grid.for_each_near(&pi, |e| {
             let j = near[e];
-            let d = if any_per { w.domain.separation(&pi, &pts[e], &per) } else { pi - pts[e] };
+            let d = if any_per {
+                w.domain.separation(&pi, &pts[e], &per)
+            } else {
+                pi - pts[e]
+            };
             let rj = b.radius[j];
             let dist = d.norm();
             if dist < ri + rj {
@@ -484,7 +505,12 @@ pub fn porosity(w: &World, region: &Region) -> Real {
 
 /// Coordination number in the region (see the module docs), from a contact list.
 pub fn coordination(w: &World, region: &Region, contacts: &[ContactInfo]) -> (Real, usize) {
-    let inside: Vec<bool> = w.balls.pos.iter().map(|p| region.contains(&wrap_point(&w.domain, p))).collect();
+    let inside: Vec<bool> = w
+        .balls
+        .pos
+        .iter()
+        .map(|p| region.contains(&wrap_point(&w.domain, p)))
+        .collect();
     let nb = inside.iter().filter(|&&x| x).count();
     let mut n = 0usize;
     for c in contacts {
@@ -556,9 +582,17 @@ pub fn ball_stresses(w: &World, contacts: &[ContactInfo]) -> Vec<Tensor> {
     for c in contacts {
         let f = c.force();
         let r1 = b.radius[c.ball1];
-        add(&mut out[c.ball1], &outer(&f, &(c.normal * (r1 - 0.5 * c.overlap))), 1.0);
+        add(
+            &mut out[c.ball1],
+            &outer(&f, &(c.normal * (r1 - 0.5 * c.overlap))),
+            1.0,
+        );
         if let Other::Ball(j) = c.other {
-            add(&mut out[j], &outer(&f, &(c.normal * (b.radius[j] - 0.5 * c.overlap))), 1.0);
+            add(
+                &mut out[j],
+                &outer(&f, &(c.normal * (b.radius[j] - 0.5 * c.overlap))),
+                1.0,
+            );
         }
     }
     for (i, t) in out.iter_mut().enumerate() {
@@ -574,7 +608,12 @@ pub fn ball_stresses(w: &World, contacts: &[ContactInfo]) -> Vec<Tensor> {
 
 /// Statistics of contact force magnitudes over the contacts the filter keeps; `bins` histogram
 /// bins over [0, max] (at least 1).
-pub fn force_stats(w: &World, contacts: &[ContactInfo], filter: &ContactFilter, bins: usize) -> ForceStats {
+pub fn force_stats(
+    w: &World,
+    contacts: &[ContactInfo],
+    filter: &ContactFilter,
+    bins: usize,
+) -> ForceStats {
     let keep = |c: &ContactInfo| -> bool {
         let is_wall = matches!(c.other, Other::Wall(_));
         if (filter.balls_only && is_wall) || (filter.walls_only && !is_wall) {
@@ -592,7 +631,11 @@ pub fn force_stats(w: &World, contacts: &[ContactInfo], filter: &ContactFilter, 
             None => true,
         }
     };
-    let mags: Vec<(Real, Real)> = contacts.iter().filter(|c| keep(c)).map(|c| (c.force().norm(), c.force_normal)).collect();
+    let mags: Vec<(Real, Real)> = contacts
+        .iter()
+        .filter(|c| keep(c))
+        .map(|c| (c.force().norm(), c.force_normal))
+        .collect();
     let count = mags.len();
     let bins = bins.max(1);
     if count == 0 {
@@ -618,7 +661,16 @@ pub fn force_stats(w: &World, contacts: &[ContactInfo], filter: &ContactFilter, 
         let k = ((m.0 / bin_width) as usize).min(bins - 1);
         histogram[k] += 1;
     }
-    ForceStats { count, mean, max, min, std: var.sqrt(), mean_normal, histogram, bin_width }
+    ForceStats {
+        count,
+        mean,
+        max,
+        min,
+        std: var.sqrt(),
+        mean_normal,
+        histogram,
+        bin_width,
+    }
 }
 
 impl World {
@@ -653,16 +705,23 @@ impl World {
 
     /// Index of the measurement region called `name` (case-insensitive).
     pub fn measure_index(&self, name: &str) -> Option<usize> {
-        self.measures.iter().position(|m| m.name.eq_ignore_ascii_case(name))
+        self.measures
+            .iter()
+            .position(|m| m.name.eq_ignore_ascii_case(name))
     }
 
     /// Add a named measurement region (`measure create`); names are unique.
     pub fn add_measure(&mut self, name: &str, region: Region) -> CoreResult<usize> {
         if name.is_empty() {
-            return Err(CoreError::invalid("name", "a measurement region needs a name"));
+            return Err(CoreError::invalid(
+                "name",
+                "a measurement region needs a name",
+            ));
         }
         if self.measure_index(name).is_some() {
-            return Err(CoreError::State(format!("a measurement region named '{name}' exists already")));
+            return Err(CoreError::State(format!(
+                "a measurement region named '{name}' exists already"
+            )));
         }
         match &region {
             Region::Sphere { center, radius } => {
@@ -673,7 +732,10 @@ impl World {
             }
         }
         region.check_in(&self.domain)?;
-        self.measures.push(MeasureRegion { name: name.to_string(), region });
+        self.measures.push(MeasureRegion {
+            name: name.to_string(),
+            region,
+        });
         Ok(self.measures.len() - 1)
     }
 
@@ -681,7 +743,10 @@ impl World {
     pub fn delete_measure(&mut self, name: &str) -> CoreResult<()> {
         let i = self
             .measure_index(name)
-            .ok_or_else(|| CoreError::NotFound { kind: "measurement region", name: name.to_string() })?;
+            .ok_or_else(|| CoreError::NotFound {
+                kind: "measurement region",
+                name: name.to_string(),
+            })?;
         self.measures.remove(i);
         Ok(())
     }
@@ -690,7 +755,10 @@ impl World {
     pub fn measure(&mut self, name: &str) -> CoreResult<Measurement> {
         let i = self
             .measure_index(name)
-            .ok_or_else(|| CoreError::NotFound { kind: "measurement region", name: name.to_string() })?;
+            .ok_or_else(|| CoreError::NotFound {
+                kind: "measurement region",
+                name: name.to_string(),
+            })?;
         let region = self.measures[i].region.clone();
         self.measure_region(&region)
     }
@@ -740,7 +808,14 @@ impl World {
                 None
             }
         });
-        let known = ["porosity", "coordination", "stress-mean", "pressure", "balls", "contacts"];
+        let known = [
+            "porosity",
+            "coordination",
+            "stress-mean",
+            "pressure",
+            "balls",
+            "contacts",
+        ];
         if !known.contains(&w.as_str()) && comp.is_none() {
             return Err(CoreError::invalid(
                 "quantity",
@@ -749,7 +824,10 @@ impl World {
         }
         let i = self
             .measure_index(name)
-            .ok_or_else(|| CoreError::NotFound { kind: "measurement region", name: name.to_string() })?;
+            .ok_or_else(|| CoreError::NotFound {
+                kind: "measurement region",
+                name: name.to_string(),
+            })?;
         let region = &self.measures[i].region;
         if w == "porosity" {
             return Ok(porosity(self, region));
@@ -757,7 +835,9 @@ impl World {
         let contacts = self.contacts();
         Ok(match (w.as_str(), comp) {
             (_, Some((i, j))) => average_stress(self, region, &contacts).0[i][j],
-            ("stress-mean" | "pressure", _) => mean_stress(&average_stress(self, region, &contacts).0),
+            ("stress-mean" | "pressure", _) => {
+                mean_stress(&average_stress(self, region, &contacts).0)
+            }
             ("coordination", _) => coordination(self, region, &contacts).0,
             ("balls", _) => coordination(self, region, &contacts).1 as Real,
             _ => average_stress(self, region, &contacts).1 as Real,
@@ -765,7 +845,11 @@ impl World {
     }
 
     /// Contact-force statistics over the contacts `filter` keeps.
-    pub fn contact_force_stats(&mut self, filter: &ContactFilter, bins: usize) -> CoreResult<ForceStats> {
+    pub fn contact_force_stats(
+        &mut self,
+        filter: &ContactFilter,
+        bins: usize,
+    ) -> CoreResult<ForceStats> {
         if let Some(r) = &filter.region {
             r.check_in(&self.domain)?;
         }
@@ -831,7 +915,11 @@ mod tests {
                 }
             }
         }
-        assert!((total / sphere_volume(r) - 1.0).abs() < 1e-10, "{}", total / sphere_volume(r));
+        assert!(
+            (total / sphere_volume(r) - 1.0).abs() < 1e-10,
+            "{}",
+            total / sphere_volume(r)
+        );
     }
 
     #[test]

@@ -168,7 +168,8 @@ impl PassSums {
 #[inline(always)]
 fn separation(ctx: &ForceCtx, a: usize, b: usize) -> Vec3 {
     if ctx.periodic.iter().any(|p| p.is_some()) {
-        ctx.domain.separation(&ctx.pos_at(a), &ctx.pos_at(b), &ctx.periodic)
+        ctx.domain
+            .separation(&ctx.pos_at(a), &ctx.pos_at(b), &ctx.periodic)
     } else {
         ctx.pos_at(a) - ctx.pos_at(b)
     }
@@ -180,7 +181,11 @@ fn geometry(d: Vec3, dist2: Real, ra: Real, rb: Real) -> (Vec3, Real, Real, Real
     let sum = ra + rb;
     let dist = dist2.sqrt();
     // Coincident centres: any fixed direction keeps the step finite and deterministic.
-    let n = if dist > 1e-12 * sum { d * (1.0 / dist) } else { Vec3::z() };
+    let n = if dist > 1e-12 * sum {
+        d * (1.0 / dist)
+    } else {
+        Vec3::z()
+    };
     let un = sum - dist;
     (n, un, ra - 0.5 * un, rb - 0.5 * un)
 }
@@ -204,7 +209,11 @@ fn pair_params<'a>(ctx: &'a ForceCtx, a: usize, b: usize) -> (&'a PairParams, Re
 fn reach_test<L: ContactLaw>(ctx: &ForceCtx, a: usize, b: usize) -> (Vec3, Real, Real) {
     let d = separation(ctx, a, b);
     let sum = ctx.radius_at(a) + ctx.radius_at(b);
-    let reach = if L::GAP { sum + L::range(pair_params(ctx, a, b).0) } else { sum };
+    let reach = if L::GAP {
+        sum + L::range(pair_params(ctx, a, b).0)
+    } else {
+        sum
+    };
     (d, d.norm_squared(), reach)
 }
 
@@ -355,13 +364,30 @@ fn bonded_pair<L: ContactLaw>(
     match bd.kind {
         BondKind::Cohesion | BondKind::Contact => {
             let (out, broke) = evaluate_cohesive::<L>(
-                p, un, bd.rest, r_eff, m_eff, &n, &vrel, vn, h, ctx.dt, bp.normal_strength, bp.shear_strength,
+                p,
+                un,
+                bd.rest,
+                r_eff,
+                m_eff,
+                &n,
+                &vrel,
+                vn,
+                h,
+                ctx.dt,
+                bp.normal_strength,
+                bp.shear_strength,
             );
             if let Some(mode) = broke {
                 bd.broken = Some(mode);
             }
             let nxf = n.cross(&out.force);
-            let res = BondOut { force: out.force, torque_b: nxf * (-lb), kn: out.kn, kt_b: out.kt, valid: true };
+            let res = BondOut {
+                force: out.force,
+                torque_b: nxf * (-lb),
+                kn: out.kn,
+                kt_b: out.kt,
+                valid: true,
+            };
             (out, nxf * (-la), res, broke)
         }
         BondKind::Parallel => {
@@ -370,7 +396,12 @@ fn bonded_pair<L: ContactLaw>(
                 evaluate::<L>(p, un, r_eff, m_eff, &n, &vrel, vn, h, ctx.dt)
             } else {
                 *h = Vec3::zeros();
-                ContactOut { force: Vec3::zeros(), normal_force: 0.0, kn: 0.0, kt: 0.0 }
+                ContactOut {
+                    force: Vec3::zeros(),
+                    normal_force: 0.0,
+                    kn: 0.0,
+                    kt: 0.0,
+                }
             };
             let pb = parallel_step(bd, bp, &n, &vrel, vn, &(wa - wb), ra, rb, ctx.dt);
             if let Some(mode) = pb.broke {
@@ -441,7 +472,9 @@ impl Outgoing {
     #[inline(always)]
     fn push(&mut self, r: Reaction, k: Option<(Real, Real)>) {
         let target = r.ball as usize / CHUNK;
-        let found = self.lists[..self.used].iter().rposition(|list| list.target == target);
+        let found = self.lists[..self.used]
+            .iter()
+            .rposition(|list| list.target == target);
         let at = found.unwrap_or_else(|| {
             if self.used == self.lists.len() {
                 self.lists.push(ReactionList::default());
@@ -485,7 +518,11 @@ thread_local! {
 enum Sink<'s> {
     /// One thread: straight into the balls' force, moment and stiffness arrays, which hold
     /// nothing else until the balls' own chunk is done.
-    Direct { force: &'s mut [Vec3], torque: &'s mut [Vec3], stiff: Option<&'s mut [(Real, Real)]> },
+    Direct {
+        force: &'s mut [Vec3],
+        torque: &'s mut [Vec3],
+        stiff: Option<&'s mut [(Real, Real)]>,
+    },
     /// Several threads: recorded for pass B of the receiving chunk (with the stiffnesses when
     /// the flag, the automatic timestep, is set).
     Record(&'s mut Outgoing, bool),
@@ -495,7 +532,11 @@ impl Sink<'_> {
     #[inline(always)]
     fn send(&mut self, ball: u32, force: Vec3, torque: Vec3, k: (Real, Real)) {
         match self {
-            Sink::Direct { force: f, torque: t, stiff } => {
+            Sink::Direct {
+                force: f,
+                torque: t,
+                stiff,
+            } => {
                 let j = ball as usize;
                 f[j] += force;
                 t[j] += torque;
@@ -504,7 +545,14 @@ impl Sink<'_> {
                     s[j].1 += k.1;
                 }
             }
-            Sink::Record(out, want_k) => out.push(Reaction { ball, force, torque }, want_k.then_some(k)),
+            Sink::Record(out, want_k) => out.push(
+                Reaction {
+                    ball,
+                    force,
+                    torque,
+                },
+                want_k.then_some(k),
+            ),
         }
     }
 }
@@ -537,7 +585,11 @@ pub fn force_pass<L: ContactLaw>(
     let nwalls = ctx.walls.len();
     let chunks = &nb.chunks;
     // Per-ball stiffness sums (only for the automatic timestep).
-    let mut stiff: Vec<(Real, Real)> = if want_dt { vec![(0.0, 0.0); n] } else { Vec::new() };
+    let mut stiff: Vec<(Real, Real)> = if want_dt {
+        vec![(0.0, 0.0); n]
+    } else {
+        Vec::new()
+    };
     let nchunks = n.div_ceil(CHUNK);
     // Bonds, per owner chunk (`None` where a chunk has none: the pair loop never looks).
     let bond_chunks: Vec<Option<BondChunk>> = if !bonds.is_empty() {
@@ -566,7 +618,13 @@ pub fn force_pass<L: ContactLaw>(
         if own.is_none() {
             scratch.zero_sums(end - base);
         }
-        let ChunkScratch { owner, live, force, torque, stiff } = scratch;
+        let ChunkScratch {
+            owner,
+            live,
+            force,
+            torque,
+            stiff,
+        } = scratch;
         let (own_f, own_t, own_k): (&mut [Vec3], &mut [Vec3], &mut [(Real, Real)]) = match own {
             Some((f, t, k)) => {
                 t.fill(Vec3::zeros());
@@ -598,8 +656,12 @@ pub fn force_pass<L: ContactLaw>(
         }
         let balls = end - base;
         assert!(
-            own_f.len() == balls && own_t.len() == balls && own_k.len() == balls && owner.len() > chunk.other.len()
-                && chunk.hist.len() == chunk.other.len() && next.len() == chunk.other.len()
+            own_f.len() == balls
+                && own_t.len() == balls
+                && own_k.len() == balls
+                && owner.len() > chunk.other.len()
+                && chunk.hist.len() == chunk.other.len()
+                && next.len() == chunk.other.len()
         );
         // Unchecked indexing in this loop (it is most of the pass's work): `live` holds pair
         // indices k < other.len(), a pair's owner l = owner[k] < balls (off[balls] = other.len()),
@@ -634,7 +696,10 @@ pub fn force_pass<L: ContactLaw>(
             } else {
                 let j = o as usize;
                 // (result, torque on i, reaction on j: force, torque, stiffnesses)
-                let pair = match bond_c.as_mut().and_then(|bc| bc.find(i as u32, o).map(|bk| (bc, bk))) {
+                let pair = match bond_c
+                    .as_mut()
+                    .and_then(|bc| bc.find(i as u32, o).map(|bk| (bc, bk)))
+                {
                     Some((bc, bk)) => {
                         let (out, ta, res, broke) = bonded_pair::<L>(ctx, i, j, &mut h, bc, bk);
                         bc.out[bk] = res;
@@ -643,7 +708,8 @@ pub fn force_pass<L: ContactLaw>(
                         }
                         Some((out, ta, -res.force, res.torque_b, (res.kn, res.kt_b)))
                     }
-                    None => ball_pair::<L>(ctx, i, j, &mut h).map(|(out, ta, tb)| (out, ta, -out.force, tb, (out.kn, out.kt))),
+                    None => ball_pair::<L>(ctx, i, j, &mut h)
+                        .map(|(out, ta, tb)| (out, ta, -out.force, tb, (out.kn, out.kt))),
                 };
                 pair.map(|(out, ta, fb, tb, kb)| {
                     at!(own_t, l) += ta;
@@ -679,73 +745,74 @@ pub fn force_pass<L: ContactLaw>(
     };
     // Damping and the step check of chunk c's balls, given their summed force, moment and
     // stiffness (`None` without the automatic timestep).
-    let finish = |c: usize, fc: &mut [Vec3], tc: &mut [Vec3], k_sum: Option<&[(Real, Real)]>| -> PassSums {
-        let mut sums = PassSums::new(0);
-        let base = c * CHUNK;
-        for l in 0..fc.len() {
-            let i = base + l;
-            let m = ctx.mass_at(i);
-            let mut f = fc[l];
-            let mut t = tc[l];
-            let fixity = ctx.fixity[i];
-            let v = ctx.vel_at(i);
-            let w = ctx.spin_at(i);
-            if fixity & fix::VEL != fix::VEL {
-                sums.unbalanced_sum += f.norm();
-                sums.free_balls += 1;
-            }
-            // Global viscous damping (mass proportional), then PFC local damping:
-            // each component reduced by α |F_k| sign(v_k).
-            if ctx.viscous > 0.0 {
-                f -= v * (ctx.viscous * m);
-            }
-            let alpha = ctx.damp[i];
-            if alpha > 0.0 {
-                // Only free components: a fixed one does not move, and its force is what
-                // the model reports as the reaction (a grip's load, a wall-like ball).
-                for k in 0..3 {
-                    if fixity & (fix::VX << k) == 0 {
-                        f[k] -= alpha * f[k].abs() * sign(v[k]);
+    let finish =
+        |c: usize, fc: &mut [Vec3], tc: &mut [Vec3], k_sum: Option<&[(Real, Real)]>| -> PassSums {
+            let mut sums = PassSums::new(0);
+            let base = c * CHUNK;
+            for l in 0..fc.len() {
+                let i = base + l;
+                let m = ctx.mass_at(i);
+                let mut f = fc[l];
+                let mut t = tc[l];
+                let fixity = ctx.fixity[i];
+                let v = ctx.vel_at(i);
+                let w = ctx.spin_at(i);
+                if fixity & fix::VEL != fix::VEL {
+                    sums.unbalanced_sum += f.norm();
+                    sums.free_balls += 1;
+                }
+                // Global viscous damping (mass proportional), then PFC local damping:
+                // each component reduced by α |F_k| sign(v_k).
+                if ctx.viscous > 0.0 {
+                    f -= v * (ctx.viscous * m);
+                }
+                let alpha = ctx.damp[i];
+                if alpha > 0.0 {
+                    // Only free components: a fixed one does not move, and its force is what
+                    // the model reports as the reaction (a grip's load, a wall-like ball).
+                    for k in 0..3 {
+                        if fixity & (fix::VX << k) == 0 {
+                            f[k] -= alpha * f[k].abs() * sign(v[k]);
+                        }
+                        if fixity & (fix::WX << k) == 0 {
+                            t[k] -= alpha * t[k].abs() * sign(w[k]);
+                        }
                     }
-                    if fixity & (fix::WX << k) == 0 {
-                        t[k] -= alpha * t[k].abs() * sign(w[k]);
+                }
+                // Refuse a step that would make this ball non-finite or jump its radius.
+                if sums.bad.is_none() {
+                    let v_new = v + f * (ctx.dt / m);
+                    let r = ctx.radius_at(i);
+                    if !finite(&f) || !finite(&t) {
+                        sums.bad = Some((i, "non-finite force or moment".into()));
+                    } else if v_new.norm_squared() * (ctx.dt * ctx.dt) > r * r {
+                        sums.bad = Some((
+                            i,
+                            format!(
+                                "would move {:.3e} m in one step, more than its radius {:.3e} m",
+                                v_new.norm() * ctx.dt,
+                                r
+                            ),
+                        ));
                     }
                 }
-            }
-            // Refuse a step that would make this ball non-finite or jump its radius.
-            if sums.bad.is_none() {
-                let v_new = v + f * (ctx.dt / m);
-                let r = ctx.radius_at(i);
-                if !finite(&f) || !finite(&t) {
-                    sums.bad = Some((i, "non-finite force or moment".into()));
-                } else if v_new.norm_squared() * (ctx.dt * ctx.dt) > r * r {
-                    sums.bad = Some((
-                        i,
-                        format!(
-                            "would move {:.3e} m in one step, more than its radius {:.3e} m",
-                            v_new.norm() * ctx.dt,
-                            r
-                        ),
-                    ));
+                if let Some(k_sum) = k_sum {
+                    let (k_n, k_t) = k_sum[l];
+                    let k_ref = ctx.k_ref[ctx.group_at(i) as usize];
+                    let kt = k_n.max(k_ref);
+                    let r = ctx.radius_at(i);
+                    let inertia = 0.4 * m * r * r;
+                    let mut dt = (m / kt).sqrt();
+                    if k_t > 0.0 {
+                        dt = dt.min((inertia / (k_t * r * r)).sqrt());
+                    }
+                    sums.dt_crit = sums.dt_crit.min(dt);
                 }
+                fc[l] = f;
+                tc[l] = t;
             }
-            if let Some(k_sum) = k_sum {
-                let (k_n, k_t) = k_sum[l];
-                let k_ref = ctx.k_ref[ctx.group_at(i) as usize];
-                let kt = k_n.max(k_ref);
-                let r = ctx.radius_at(i);
-                let inertia = 0.4 * m * r * r;
-                let mut dt = (m / kt).sqrt();
-                if k_t > 0.0 {
-                    dt = dt.min((inertia / (k_t * r * r)).sqrt());
-                }
-                sums.dt_crit = sums.dt_crit.min(dt);
-            }
-            fc[l] = f;
-            tc[l] = t;
-        }
-        sums
-    };
+            sums
+        };
     let (sums_a, sums_b): (Vec<PassSums>, Vec<PassSums>) = if rayon::current_num_threads() == 1 {
         let mut scratch = SCRATCH.take();
         force.fill(Vec3::zeros());
@@ -753,7 +820,11 @@ pub fn force_pass<L: ContactLaw>(
         let mut stiff_all = want_dt.then_some(&mut stiff[..]);
         let (mut sums_a, mut sums_b) = (Vec::with_capacity(nchunks), Vec::with_capacity(nchunks));
         for (c, (next, bond_c)) in nb.hist_next.iter_mut().zip(bond_chunks).enumerate() {
-            let sink = &mut Sink::Direct { force, torque, stiff: stiff_all.as_deref_mut() };
+            let sink = &mut Sink::Direct {
+                force,
+                torque,
+                stiff: stiff_all.as_deref_mut(),
+            };
             sums_a.push(pass_a(c, next, bond_c, &mut scratch, None, sink));
             let range = c * CHUNK..((c + 1) * CHUNK).min(n);
             let (fc, tc) = (&mut force[range.clone()], &mut torque[range.clone()]);
@@ -774,8 +845,11 @@ pub fn force_pass<L: ContactLaw>(
         (sums_a, sums_b)
     } else {
         reactions.0.resize_with(nchunks, Outgoing::default);
-        let stiff_slices: Vec<Option<&mut [(Real, Real)]>> =
-            if want_dt { stiff.chunks_mut(CHUNK).map(Some).collect() } else { (0..nchunks).map(|_| None).collect() };
+        let stiff_slices: Vec<Option<&mut [(Real, Real)]>> = if want_dt {
+            stiff.chunks_mut(CHUNK).map(Some).collect()
+        } else {
+            (0..nchunks).map(|_| None).collect()
+        };
         let sums_a: Vec<PassSums> = force
             .par_chunks_mut(CHUNK)
             .zip(torque.par_chunks_mut(CHUNK))
@@ -788,13 +862,23 @@ pub fn force_pass<L: ContactLaw>(
                 let mut scratch = SCRATCH.take();
                 outgoing.clear();
                 let own = Some((fc, tc, stiff_c));
-                let sums = pass_a(c, next, bond_c, &mut scratch, own, &mut Sink::Record(outgoing, want_dt));
+                let sums = pass_a(
+                    c,
+                    next,
+                    bond_c,
+                    &mut scratch,
+                    own,
+                    &mut Sink::Record(outgoing, want_dt),
+                );
                 SCRATCH.set(scratch);
                 sums
             })
             .collect();
-        let stiff_chunks: Vec<Option<&[(Real, Real)]>> =
-            if want_dt { stiff.chunks(CHUNK).map(Some).collect() } else { (0..nchunks).map(|_| None).collect() };
+        let stiff_chunks: Vec<Option<&[(Real, Real)]>> = if want_dt {
+            stiff.chunks(CHUNK).map(Some).collect()
+        } else {
+            (0..nchunks).map(|_| None).collect()
+        };
         let sources = &reactions.0;
         let sums_b = force
             .par_chunks_mut(CHUNK)
@@ -889,7 +973,9 @@ pub fn integrate(
 ) -> IntegrateSums {
     use super::domain::Condition;
     // Most models have no boundary condition on any axis: skip the per-axis checks then.
-    let bounded: Vec<usize> = (0..3).filter(|&k| domain.condition[k] != Condition::Open).collect();
+    let bounded: Vec<usize> = (0..3)
+        .filter(|&k| domain.condition[k] != Condition::Open)
+        .collect();
     pos.par_chunks_mut(CHUNK)
         .zip(vel.par_chunks_mut(CHUNK))
         .zip(spin.par_chunks_mut(CHUNK))

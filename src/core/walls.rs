@@ -118,7 +118,12 @@ impl Wall {
                     None
                 }
             }
-            WallShape::Rect { u, v, half_u, half_v } => {
+            WallShape::Rect {
+                u,
+                v,
+                half_u,
+                half_v,
+            } => {
                 let a = rel.dot(u).clamp(-half_u, *half_u);
                 let b = rel.dot(v).clamp(-half_v, *half_v);
                 let q = self.point + u * a + v * b;

@@ -4,11 +4,13 @@
 use super::balls::{BallSpec, Balls};
 use super::bond::{BondKind, BondParams, BondSet, BondTarget};
 use super::clump::Clumps;
-use super::contact::{Brittle, ContactLaw, HertzMindlin, LawKind, Linear, Material, Nonlinear, PairParams};
+use super::contact::{
+    Brittle, ContactLaw, HertzMindlin, LawKind, Linear, Material, Nonlinear, PairParams,
+};
 use super::detect::{BallView, Neighbors, WALL_BIT};
 use super::domain::{Condition, Domain};
-use super::fluid::Fluid;
 use super::error::{finite_value, non_negative, positive, CoreError, CoreResult};
+use super::fluid::Fluid;
 use super::math::{finite, Real, Vec3};
 use super::rng::Rng;
 use super::step::{force_pass, integrate, ForceCtx, PassSums, ReactionBuffers};
@@ -70,7 +72,10 @@ struct Runtime {
 
 impl Clone for Runtime {
     fn clone(&self) -> Self {
-        Runtime { tables_dirty: true, ..Default::default() }
+        Runtime {
+            tables_dirty: true,
+            ..Default::default()
+        }
     }
 }
 
@@ -166,7 +171,10 @@ impl World {
             groups: vec!["default".to_string()],
             materials: vec![Material::default()],
             gravity: Vec3::zeros(),
-            timestep: Timestep::Auto { safety: 0.8, interval: 1 },
+            timestep: Timestep::Auto {
+                safety: 0.8,
+                interval: 1,
+            },
             dt: 0.0,
             dt_last: 0.0,
             dt_window_min: 0.0,
@@ -177,13 +185,19 @@ impl World {
             skin_fraction: 0.1,
             rng: Rng::new(0),
             seed: 0,
-            neighbors: Neighbors { dirty: true, ..Default::default() },
+            neighbors: Neighbors {
+                dirty: true,
+                ..Default::default()
+            },
             stats: StepStats::default(),
             fluid: None,
             measures: Vec::new(),
             bonds: BondSet::default(),
             clumps: Clumps::default(),
-            runtime: Runtime { tables_dirty: true, ..Default::default() },
+            runtime: Runtime {
+                tables_dirty: true,
+                ..Default::default()
+            },
         }
     }
 
@@ -230,7 +244,10 @@ impl World {
         match t {
             Timestep::Auto { safety, interval } => {
                 if !(safety > 0.0 && safety <= 1.0) {
-                    return Err(CoreError::invalid("safety", format!("expected 0 < s <= 1, got {safety}")));
+                    return Err(CoreError::invalid(
+                        "safety",
+                        format!("expected 0 < s <= 1, got {safety}"),
+                    ));
                 }
                 if interval == 0 {
                     return Err(CoreError::invalid("interval", "expected at least 1 step"));
@@ -256,7 +273,12 @@ impl World {
             if hi[k] <= lo[k] {
                 return Err(CoreError::invalid(
                     "domain extent",
-                    format!("upper bound {} must exceed lower bound {} on axis {}", hi[k], lo[k], ["x", "y", "z"][k]),
+                    format!(
+                        "upper bound {} must exceed lower bound {} on axis {}",
+                        hi[k],
+                        lo[k],
+                        ["x", "y", "z"][k]
+                    ),
                 ));
             }
         }
@@ -276,7 +298,11 @@ impl World {
 
     /// Index of a group, created if new.
     pub fn group_id(&mut self, name: &str) -> CoreResult<u16> {
-        if let Some(i) = self.groups.iter().position(|g| g.eq_ignore_ascii_case(name)) {
+        if let Some(i) = self
+            .groups
+            .iter()
+            .position(|g| g.eq_ignore_ascii_case(name))
+        {
             return Ok(i as u16);
         }
         if self.groups.len() >= u16::MAX as usize {
@@ -291,7 +317,10 @@ impl World {
 
     /// Index of an existing group.
     pub fn find_group(&self, name: &str) -> Option<u16> {
-        self.groups.iter().position(|g| g.eq_ignore_ascii_case(name)).map(|i| i as u16)
+        self.groups
+            .iter()
+            .position(|g| g.eq_ignore_ascii_case(name))
+            .map(|i| i as u16)
     }
 
     /// Install a contact law with the given material for one group (or all, `None`).
@@ -300,7 +329,12 @@ impl World {
     /// The brittle law bonds every ball–ball pair touching now (in the group, when one is
     /// given) with cohesion of the material's `tension` and `cohesion` strengths; leaving the
     /// brittle law removes the cohesion. Contact bonds need the linear or brittle law.
-    pub fn set_contact_model(&mut self, law: LawKind, material: Material, group: Option<u16>) -> CoreResult<()> {
+    pub fn set_contact_model(
+        &mut self,
+        law: LawKind,
+        material: Material,
+        group: Option<u16>,
+    ) -> CoreResult<()> {
         material.validate()?;
         if law != self.law && group.is_some() && self.groups.len() > 1 {
             return Err(CoreError::State(format!(
@@ -309,7 +343,11 @@ impl World {
             )));
         }
         if !matches!(law, LawKind::Linear | LawKind::Brittle)
-            && self.bonds.list.iter().any(|b| b.kind == BondKind::Contact && b.intact())
+            && self
+                .bonds
+                .list
+                .iter()
+                .any(|b| b.kind == BondKind::Contact && b.intact())
         {
             return Err(CoreError::State(format!(
                 "the model has contact bonds, which need the linear (or brittle) law; the {} law cannot carry them",
@@ -318,7 +356,8 @@ impl World {
         }
         if law == LawKind::Brittle {
             // Validate the install before changing anything.
-            BondParams::contact(BondKind::Cohesion, material.tension, material.cohesion).validate()?;
+            BondParams::contact(BondKind::Cohesion, material.tension, material.cohesion)
+                .validate()?;
         }
         if self.law == LawKind::Brittle && law != LawKind::Brittle {
             self.bonds.remove_kind(BondKind::Cohesion);
@@ -327,7 +366,8 @@ impl World {
         let was = self.law;
         self.law = law;
         if law == LawKind::Brittle {
-            let params = BondParams::contact(BondKind::Cohesion, material.tension, material.cohesion);
+            let params =
+                BondParams::contact(BondKind::Cohesion, material.tension, material.cohesion);
             if let Err(e) = self.install_bonds(params, &BondTarget { group, gap: 0.0 }) {
                 self.law = was;
                 return Err(e);
@@ -335,10 +375,18 @@ impl World {
         }
         match group {
             Some(g) => {
-                *self.materials.get_mut(g as usize).ok_or_else(|| CoreError::NotFound { kind: "group", name: g.to_string() })? =
-                    material
+                *self
+                    .materials
+                    .get_mut(g as usize)
+                    .ok_or_else(|| CoreError::NotFound {
+                        kind: "group",
+                        name: g.to_string(),
+                    })? = material
             }
-            None => self.materials.iter_mut().for_each(|m| *m = material.clone()),
+            None => self
+                .materials
+                .iter_mut()
+                .for_each(|m| *m = material.clone()),
         }
         self.runtime.tables_dirty = true;
         Ok(())
@@ -364,17 +412,32 @@ impl World {
     // ----- balls ---------------------------------------------------------------------------
 
     /// Add a ball; returns its stable id.
-    pub fn add_ball(&mut self, pos: Vec3, radius: Real, density: Real, group: u16) -> CoreResult<u32> {
+    pub fn add_ball(
+        &mut self,
+        pos: Vec3,
+        radius: Real,
+        density: Real,
+        group: u16,
+    ) -> CoreResult<u32> {
         if !finite(&pos) {
             return Err(CoreError::invalid("position", "components must be finite"));
         }
         positive("radius", radius)?;
         positive("density", density)?;
         if group as usize >= self.groups.len() {
-            return Err(CoreError::NotFound { kind: "group", name: group.to_string() });
+            return Err(CoreError::NotFound {
+                kind: "group",
+                name: group.to_string(),
+            });
         }
         self.neighbors.dirty = true;
-        Ok(self.balls.push(&BallSpec { pos, radius, density, group, damp: DEFAULT_LOCAL_DAMPING }))
+        Ok(self.balls.push(&BallSpec {
+            pos,
+            radius,
+            density,
+            group,
+            damp: DEFAULT_LOCAL_DAMPING,
+        }))
     }
 
     /// Delete the balls with the given dense indices (between steps). History of the other
@@ -392,7 +455,10 @@ impl World {
         let gone: Vec<u32> = if self.clumps.is_empty() {
             Vec::new()
         } else {
-            (0..keep.len()).filter(|&i| !keep[i]).map(|i| self.balls.id[i]).collect()
+            (0..keep.len())
+                .filter(|&i| !keep[i])
+                .map(|i| self.balls.id[i])
+                .collect()
         };
         let map = self.balls.retain(&keep);
         if let Some(f) = self.fluid.as_mut() {
@@ -426,7 +492,10 @@ impl World {
     pub fn set_local_damping(&mut self, i: usize, alpha: Real) -> CoreResult<()> {
         self.check_index(i)?;
         if !(alpha.is_finite() && (0.0..1.0).contains(&alpha)) {
-            return Err(CoreError::invalid("damp", format!("expected 0 <= alpha < 1, got {alpha}")));
+            return Err(CoreError::invalid(
+                "damp",
+                format!("expected 0 <= alpha < 1, got {alpha}"),
+            ));
         }
         self.balls.damp[i] = alpha;
         Ok(())
@@ -448,7 +517,10 @@ impl World {
         if i < self.balls.len() {
             Ok(())
         } else {
-            Err(CoreError::NotFound { kind: "ball index", name: i.to_string() })
+            Err(CoreError::NotFound {
+                kind: "ball index",
+                name: i.to_string(),
+            })
         }
     }
 
@@ -469,10 +541,16 @@ impl World {
             return Err(CoreError::invalid("name", "a wall needs a name"));
         }
         if self.wall_index(&wall.name).is_some() {
-            return Err(CoreError::State(format!("a wall named '{}' exists already", wall.name)));
+            return Err(CoreError::State(format!(
+                "a wall named '{}' exists already",
+                wall.name
+            )));
         }
         if !finite(&wall.point) || !finite(&wall.normal) || wall.normal.norm() < 0.999 {
-            return Err(CoreError::invalid("wall", "position and normal must be finite, normal non-zero"));
+            return Err(CoreError::invalid(
+                "wall",
+                "position and normal must be finite, normal non-zero",
+            ));
         }
         if let WallShape::Rect { half_u, half_v, .. } = wall.shape {
             positive("extent", half_u)?;
@@ -492,12 +570,17 @@ impl World {
 
     /// Index of the wall called `name` (case-insensitive).
     pub fn wall_index(&self, name: &str) -> Option<usize> {
-        self.walls.iter().position(|w| w.name.eq_ignore_ascii_case(name))
+        self.walls
+            .iter()
+            .position(|w| w.name.eq_ignore_ascii_case(name))
     }
 
     /// Index of a wall or a NotFound error.
     pub fn wall_required(&self, name: &str) -> CoreResult<usize> {
-        self.wall_index(name).ok_or_else(|| CoreError::NotFound { kind: "wall", name: name.to_string() })
+        self.wall_index(name).ok_or_else(|| CoreError::NotFound {
+            kind: "wall",
+            name: name.to_string(),
+        })
     }
 
     /// Delete a wall by name.
@@ -545,7 +628,10 @@ impl World {
     /// Set the loaded area of wall `w` used for its stress and servo, m².
     pub fn set_wall_area(&mut self, w: usize, area: Real) -> CoreResult<()> {
         positive("area", area)?;
-        let wall = self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound { kind: "wall", name: w.to_string() })?;
+        let wall = self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound {
+            kind: "wall",
+            name: w.to_string(),
+        })?;
         wall.area = Some(area);
         Ok(())
     }
@@ -553,9 +639,18 @@ impl World {
     /// Start (or replace) a servo on a wall: `gain` is α of G = α A / (k_n,total Δt) (0.5 is
     /// PFC's classic value; above 1 the control overshoots), `velocity_max` caps the wall speed
     /// (m/s). See [`super::walls::Servo`] for the sign convention.
-    pub fn set_servo(&mut self, w: usize, target: ServoTarget, gain: Real, velocity_max: Real) -> CoreResult<()> {
+    pub fn set_servo(
+        &mut self,
+        w: usize,
+        target: ServoTarget,
+        gain: Real,
+        velocity_max: Real,
+    ) -> CoreResult<()> {
         if w >= self.walls.len() {
-            return Err(CoreError::NotFound { kind: "wall", name: w.to_string() });
+            return Err(CoreError::NotFound {
+                kind: "wall",
+                name: w.to_string(),
+            });
         }
         match target {
             ServoTarget::Stress(s) => {
@@ -573,7 +668,11 @@ impl World {
         }
         positive("gain", gain)?;
         positive("velocity-max", velocity_max)?;
-        self.walls[w].servo = Some(super::walls::Servo { target, gain, velocity_max });
+        self.walls[w].servo = Some(super::walls::Servo {
+            target,
+            gain,
+            velocity_max,
+        });
         Ok(())
     }
 
@@ -585,7 +684,10 @@ impl World {
         let mut pair = Vec::with_capacity(g * g);
         for a in 0..g {
             for b in 0..g {
-                pair.push(PairParams::mix(&self.materials[a], Some(&self.materials[b])));
+                pair.push(PairParams::mix(
+                    &self.materials[a],
+                    Some(&self.materials[b]),
+                ));
             }
         }
         let mut wall = Vec::with_capacity(g * nw);
@@ -647,14 +749,28 @@ impl World {
             return Ok(());
         }
         let n = self.balls.len();
-        let mean_r = if n > 0 { self.balls.radius.iter().sum::<Real>() / n as Real } else { 0.0 };
+        let mean_r = if n > 0 {
+            self.balls.radius.iter().sum::<Real>() / n as Real
+        } else {
+            0.0
+        };
         let skin = self.skin_fraction * 2.0 * mean_r;
         // Law range (a gap law), bonded pairs kept, clump-internal pairs dropped.
         self.neighbors.extra = extra;
-        self.neighbors.forced = if self.bonds.is_empty() { Vec::new() } else { self.bonds.forced_pairs() };
-        self.neighbors.excluded =
-            if self.clumps.is_empty() { Vec::new() } else { self.clumps.member_pairs(&self.balls) };
-        let view = BallView { pos: &self.balls.pos, radius: &self.balls.radius };
+        self.neighbors.forced = if self.bonds.is_empty() {
+            Vec::new()
+        } else {
+            self.bonds.forced_pairs()
+        };
+        self.neighbors.excluded = if self.clumps.is_empty() {
+            Vec::new()
+        } else {
+            self.clumps.member_pairs(&self.balls)
+        };
+        let view = BallView {
+            pos: &self.balls.pos,
+            radius: &self.balls.radius,
+        };
         let (nb, walls, domain) = (&mut self.neighbors, &self.walls, &self.domain);
         match self.runtime.pool.as_ref() {
             Some(pool) => pool.install(|| nb.rebuild(&view, walls, domain, skin)),
@@ -717,7 +833,11 @@ impl World {
                 k_ref: &self.runtime.k_ref,
             };
             let (f, t) = (&mut self.balls.force, &mut self.balls.torque);
-            let (nb, bonds, rx) = (&mut self.neighbors, &mut self.bonds, &mut self.runtime.reactions);
+            let (nb, bonds, rx) = (
+                &mut self.neighbors,
+                &mut self.bonds,
+                &mut self.runtime.reactions,
+            );
             match self.law {
                 LawKind::Linear => force_pass::<Linear>(&ctx, nb, f, t, want_dt, bonds, rx),
                 LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, nb, f, t, want_dt, bonds, rx),
@@ -737,17 +857,27 @@ impl World {
             });
         }
         // Commit: the new history becomes current.
-        for (chunk, next) in self.neighbors.chunks.iter_mut().zip(self.neighbors.hist_next.iter_mut()) {
+        for (chunk, next) in self
+            .neighbors
+            .chunks
+            .iter_mut()
+            .zip(self.neighbors.hist_next.iter_mut())
+        {
             std::mem::swap(&mut chunk.hist, next);
         }
-        self.bonds.commit(&self.balls, self.step + 1, self.time + dt, sums.bond_breaks);
+        self.bonds
+            .commit(&self.balls, self.step + 1, self.time + dt, sums.bond_breaks);
         self.record(&sums);
         self.servo_control();
         let t1 = std::time::Instant::now();
         self.runtime.stage_seconds[1] += (t1 - t0).as_secs_f64();
         // Velocities live at half steps: with a timestep that changes from one step to the next,
         // the kick between the half steps t − Δt_last/2 and t + Δt/2 spans their mean.
-        let kick = if self.dt_last > 0.0 { 0.5 * (self.dt_last + dt) } else { dt };
+        let kick = if self.dt_last > 0.0 {
+            0.5 * (self.dt_last + dt)
+        } else {
+            dt
+        };
         let out = integrate(
             &mut self.balls.pos,
             &mut self.balls.vel,
@@ -783,7 +913,12 @@ impl World {
                 let mut extra = Vec::new();
                 for &i in &idx {
                     if let Some(k) = self.clumps.clump_of_ball(self.balls.id[i]) {
-                        extra.extend(self.clumps.list[k].members.iter().filter_map(|&id| self.balls.index(id)));
+                        extra.extend(
+                            self.clumps.list[k]
+                                .members
+                                .iter()
+                                .filter_map(|&id| self.balls.index(id)),
+                        );
                     }
                 }
                 idx.extend(extra);
@@ -794,8 +929,11 @@ impl World {
         }
         if let Timestep::Auto { safety, interval } = self.timestep {
             if sums.dt_crit.is_finite() {
-                self.dt_window_min =
-                    if self.dt_window_steps == 0 { sums.dt_crit } else { self.dt_window_min.min(sums.dt_crit) };
+                self.dt_window_min = if self.dt_window_steps == 0 {
+                    sums.dt_crit
+                } else {
+                    self.dt_window_min.min(sums.dt_crit)
+                };
                 self.dt_window_steps += 1;
                 if self.dt_window_steps >= interval || self.dt > sums.dt_crit {
                     self.dt = safety * self.dt_window_min;
@@ -814,9 +952,17 @@ impl World {
         }
         self.stats = StepStats {
             contacts: s.contacts,
-            mean_contact_force: if s.contacts > 0 { s.contact_force_sum / s.contacts as Real } else { 0.0 },
+            mean_contact_force: if s.contacts > 0 {
+                s.contact_force_sum / s.contacts as Real
+            } else {
+                0.0
+            },
             max_contact_force: s.contact_force_max,
-            mean_unbalanced_force: if s.free_balls > 0 { s.unbalanced_sum / s.free_balls as Real } else { 0.0 },
+            mean_unbalanced_force: if s.free_balls > 0 {
+                s.unbalanced_sum / s.free_balls as Real
+            } else {
+                0.0
+            },
             dt_critical: s.dt_crit,
         };
     }
@@ -827,7 +973,9 @@ impl World {
     fn servo_control(&mut self) {
         let dt = self.dt;
         for w in 0..self.walls.len() {
-            let Some(servo) = self.walls[w].servo.clone() else { continue };
+            let Some(servo) = self.walls[w].servo.clone() else {
+                continue;
+            };
             let (measured, target, area) = self.servo_reading(w, &servo.target);
             let wall = &self.walls[w];
             let speed = if wall.stiffness_sum > 0.0 && dt > 0.0 {
@@ -864,7 +1012,10 @@ impl World {
     /// Stop the servo of wall `w`; the normal component of its velocity (the servo's) is
     /// zeroed, a tangential one set by the user is kept.
     pub fn clear_servo(&mut self, w: usize) -> CoreResult<()> {
-        let wall = self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound { kind: "wall", name: w.to_string() })?;
+        let wall = self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound {
+            kind: "wall",
+            name: w.to_string(),
+        })?;
         if wall.servo.take().is_some() {
             let n = wall.normal;
             wall.vel -= n * n.dot(&wall.vel);
@@ -918,7 +1069,11 @@ impl World {
     }
 
     /// Take `n` steps, stopping early (returning `Ok(false)`) when `interrupted` says so.
-    pub fn cycle(&mut self, n: u64, mut interrupted: impl FnMut(&World) -> bool + Send) -> CoreResult<bool> {
+    pub fn cycle(
+        &mut self,
+        n: u64,
+        mut interrupted: impl FnMut(&World) -> bool + Send,
+    ) -> CoreResult<bool> {
         self.in_pool(|w| {
             for _ in 0..n {
                 if interrupted(w) {
@@ -936,18 +1091,28 @@ impl World {
     /// is reached. With neither criterion, `ratio` is 1e-5; without `cycles`, at most
     /// 1,000,000 steps. Criteria are checked after each step (at least one step is taken).
     /// `interrupted` is asked before each step (Ctrl-C).
-    pub fn solve(&mut self, c: &SolveCriteria, interrupted: impl FnMut(&World) -> bool + Send) -> CoreResult<SolveReport> {
+    pub fn solve(
+        &mut self,
+        c: &SolveCriteria,
+        interrupted: impl FnMut(&World) -> bool + Send,
+    ) -> CoreResult<SolveReport> {
         self.in_pool(|w| w.solve_here(c, interrupted))
     }
 
-    fn solve_here(&mut self, c: &SolveCriteria, mut interrupted: impl FnMut(&World) -> bool) -> CoreResult<SolveReport> {
+    fn solve_here(
+        &mut self,
+        c: &SolveCriteria,
+        mut interrupted: impl FnMut(&World) -> bool,
+    ) -> CoreResult<SolveReport> {
         if let Some(r) = c.ratio {
             positive("ratio", r)?;
         }
         if let Some(t) = c.servo {
             positive("servo tolerance", t)?;
             if self.walls.iter().all(|w| w.servo.is_none()) {
-                return Err(CoreError::State("`solve servo`: no wall has an active servo".into()));
+                return Err(CoreError::State(
+                    "`solve servo`: no wall has an active servo".into(),
+                ));
             }
         }
         if let Some(t) = c.time {
@@ -975,7 +1140,12 @@ impl World {
                 break SolveStop::Time;
             }
         };
-        Ok(SolveReport { steps, stop, ratio: self.unbalanced_ratio(), servo_error: self.servo_error() })
+        Ok(SolveReport {
+            steps,
+            stop,
+            ratio: self.unbalanced_ratio(),
+            servo_error: self.servo_error(),
+        })
     }
 
     // ----- measurements --------------------------------------------------------------------
@@ -994,7 +1164,10 @@ impl World {
     pub fn kinetic_energy(&self) -> Real {
         let b = &self.balls;
         (0..b.len())
-            .map(|i| 0.5 * b.mass[i] * b.vel[i].norm_squared() + 0.5 * b.inertia(i) * b.spin[i].norm_squared())
+            .map(|i| {
+                0.5 * b.mass[i] * b.vel[i].norm_squared()
+                    + 0.5 * b.inertia(i) * b.spin[i].norm_squared()
+            })
             .sum()
     }
 
@@ -1046,7 +1219,13 @@ impl World {
             for (k, &o) in chunk.other.iter().enumerate() {
                 if o as usize == i {
                     let l = chunk.off.partition_point(|&x| x as usize <= k) - 1;
-                    self.push_pair_contact(c * super::detect::CHUNK + l, o, chunk.hist[k], &periodic, &mut out);
+                    self.push_pair_contact(
+                        c * super::detect::CHUNK + l,
+                        o,
+                        chunk.hist[k],
+                        &periodic,
+                        &mut out,
+                    );
                 }
             }
         }
@@ -1055,17 +1234,39 @@ impl World {
 
     /// The contact of owner `a` with candidate `o` (a ball index or `WALL_BIT | wall`) and
     /// stored history `h`, appended to `out` when the pair interacts now.
-    fn push_pair_contact(&self, a: usize, o: u32, h: Vec3, periodic: &[Option<Real>; 3], out: &mut Vec<ContactInfo>) {
+    fn push_pair_contact(
+        &self,
+        a: usize,
+        o: u32,
+        h: Vec3,
+        periodic: &[Option<Real>; 3],
+        out: &mut Vec<ContactInfo>,
+    ) {
         let b = &self.balls;
-        let range = |p: &PairParams| if self.law == LawKind::Nonlinear { Nonlinear::range(p) } else { 0.0 };
+        let range = |p: &PairParams| {
+            if self.law == LawKind::Nonlinear {
+                Nonlinear::range(p)
+            } else {
+                0.0
+            }
+        };
         let mat_a = &self.materials[b.group[a] as usize];
         if o & WALL_BIT != 0 {
             let w = (o & !WALL_BIT) as usize;
-            let Some(wall) = self.walls.get(w) else { return };
+            let Some(wall) = self.walls.get(w) else {
+                return;
+            };
             let reach = b.radius[a] + range(&PairParams::mix(mat_a, wall.material.as_ref()));
             if let Some((_, n, dist)) = wall.closest(&b.pos[a], reach) {
                 let un = b.radius[a] - dist;
-                out.push(self.contact_info(a, Other::Wall(w), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
+                out.push(self.contact_info(
+                    a,
+                    Other::Wall(w),
+                    n,
+                    un,
+                    b.pos[a] - n * (b.radius[a] - 0.5 * un),
+                    h,
+                ));
             }
             return;
         }
@@ -1077,21 +1278,49 @@ impl World {
         let dist = d.norm();
         let un = b.radius[a] + b.radius[j] - dist;
         let bonded = self.bonds.intact_bond(a, j).is_some();
-        if (bonded || un > -range(&PairParams::mix(mat_a, Some(&self.materials[b.group[j] as usize])))) && dist > 0.0 {
+        if (bonded
+            || un
+                > -range(&PairParams::mix(
+                    mat_a,
+                    Some(&self.materials[b.group[j] as usize]),
+                )))
+            && dist > 0.0
+        {
             let n = d / dist;
-            out.push(self.contact_info(a, Other::Ball(j), n, un, b.pos[a] - n * (b.radius[a] - 0.5 * un), h));
+            out.push(self.contact_info(
+                a,
+                Other::Ball(j),
+                n,
+                un,
+                b.pos[a] - n * (b.radius[a] - 0.5 * un),
+                h,
+            ));
         }
     }
 
-    fn contact_info(&self, a: usize, other: Other, n: Vec3, un: Real, point: Vec3, h: Vec3) -> ContactInfo {
+    fn contact_info(
+        &self,
+        a: usize,
+        other: Other,
+        n: Vec3,
+        un: Real,
+        point: Vec3,
+        h: Vec3,
+    ) -> ContactInfo {
         let mat_a = &self.materials[self.balls.group[a] as usize];
         let (p, r_eff) = match other {
             Other::Ball(j) => {
                 let rj = self.balls.radius[j];
                 let ra = self.balls.radius[a];
-                (PairParams::mix(mat_a, Some(&self.materials[self.balls.group[j] as usize])), ra * rj / (ra + rj))
+                (
+                    PairParams::mix(mat_a, Some(&self.materials[self.balls.group[j] as usize])),
+                    ra * rj / (ra + rj),
+                )
             }
-            Other::Wall(w) => (PairParams::mix(mat_a, self.walls[w].material.as_ref()), self.balls.radius[a]),
+            Other::Wall(w) => (
+                PairParams::mix(mat_a, self.walls[w].material.as_ref()),
+                self.balls.radius[a],
+            ),
         };
         let touching = un > 0.0;
         let mut fn_el = match self.law {
@@ -1099,7 +1328,11 @@ impl World {
             LawKind::Hertz => 4.0 / 3.0 * p.e_star * (r_eff * un.max(0.0)).sqrt() * un.max(0.0),
             LawKind::Nonlinear => Nonlinear::normal(&p, un, r_eff).0,
         };
-        let mut shear = if touching || self.law == LawKind::Nonlinear { h } else { Vec3::zeros() };
+        let mut shear = if touching || self.law == LawKind::Nonlinear {
+            h
+        } else {
+            Vec3::zeros()
+        };
         let mut bond = None;
         if let Other::Ball(j) = other {
             if let Some(bd) = self.bonds.intact_bond(a, j) {
@@ -1116,7 +1349,16 @@ impl World {
                 }
             }
         }
-        ContactInfo { ball1: a, other, point, normal: n, overlap: un, force_normal: fn_el, force_shear: shear, bond }
+        ContactInfo {
+            ball1: a,
+            other,
+            point,
+            normal: n,
+            overlap: un,
+            force_normal: fn_el,
+            force_shear: shear,
+            bond,
+        }
     }
 
     /// Bytes held by the model's arrays (capacity), for the memory benchmark.
@@ -1150,7 +1392,10 @@ impl SolveCriteria {
             (None, None) => Some(1e-5),
             (r, _) => r,
         };
-        ratio.is_none_or(|r| w.unbalanced_ratio() < r) && self.servo.is_none_or(|tol| w.servo_error().is_some_and(|e| e <= tol))
+        ratio.is_none_or(|r| w.unbalanced_ratio() < r)
+            && self
+                .servo
+                .is_none_or(|tol| w.servo_error().is_some_and(|e| e <= tol))
     }
 }
 
@@ -1189,8 +1434,14 @@ impl SolveReport {
             SolveStop::Time => "time limit reached before the criteria",
             SolveStop::Interrupted => "interrupted",
         };
-        let servo = self.servo_error.map(|e| format!(", servo error {:.3e}", e)).unwrap_or_default();
-        format!("solve: {} steps, {why}; unbalanced ratio {:.3e}{servo}", self.steps, self.ratio)
+        let servo = self
+            .servo_error
+            .map(|e| format!(", servo error {:.3e}", e))
+            .unwrap_or_default();
+        format!(
+            "solve: {} steps, {why}; unbalanced ratio {:.3e}{servo}",
+            self.steps, self.ratio
+        )
     }
 }
 

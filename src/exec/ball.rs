@@ -16,7 +16,10 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let pos = v3(p.value.as_vec3().unwrap_or([0.0; 3]));
     let radius = r.value.as_real().unwrap_or(0.0);
     if !(radius.is_finite() && radius > 0.0) {
-        return Err(cx.err(r.value_span, format!("the radius must be > 0, got {radius}")));
+        return Err(cx.err(
+            r.value_span,
+            format!("the radius must be > 0, got {radius}"),
+        ));
     }
     if !(pos.x.is_finite() && pos.y.is_finite() && pos.z.is_finite()) {
         return Err(cx.err(p.value_span, "the position must be finite"));
@@ -35,14 +38,28 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
         }
         None => 0,
     };
-    w.add_ball(pos, radius, DEFAULT_DENSITY, group).map_err(|e| cx.core(cmd.span, e))?;
+    w.add_ball(pos, radius, DEFAULT_DENSITY, group)
+        .map_err(|e| cx.core(cmd.span, e))?;
     Ok(())
 }
 
 pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
     // Validate every value first.
-    let real = |name: &str| cmd.get(name).map(|a| (a.value.as_real().unwrap_or(f64::NAN), a.value_span));
-    let vec = |name: &str| cmd.get(name).map(|a| (a.value.as_vec3().map(v3).unwrap_or(vec3(f64::NAN, 0.0, 0.0)), a.value_span));
+    let real = |name: &str| {
+        cmd.get(name)
+            .map(|a| (a.value.as_real().unwrap_or(f64::NAN), a.value_span))
+    };
+    let vec = |name: &str| {
+        cmd.get(name).map(|a| {
+            (
+                a.value
+                    .as_vec3()
+                    .map(v3)
+                    .unwrap_or(vec3(f64::NAN, 0.0, 0.0)),
+                a.value_span,
+            )
+        })
+    };
     let density = real("density");
     let damp = real("damp");
     let velocity = vec("velocity");
@@ -56,8 +73,16 @@ pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
         None => None,
         Some(a) => match (a.value.as_real(), a.get("multiply")) {
             (Some(v), None) => Some((Radius::Set(v), a.value_span)),
-            (None, Some(m)) => Some((Radius::Multiply(m.value.as_real().unwrap_or(f64::NAN)), m.value_span)),
-            (Some(_), Some(m)) => return Err(cx.err(m.span, "give either `radius R` or `radius multiply M`, not both")),
+            (None, Some(m)) => Some((
+                Radius::Multiply(m.value.as_real().unwrap_or(f64::NAN)),
+                m.value_span,
+            )),
+            (Some(_), Some(m)) => {
+                return Err(cx.err(
+                    m.span,
+                    "give either `radius R` or `radius multiply M`, not both",
+                ))
+            }
             (None, None) => return Err(cx.err(a.span, "`radius` needs a value R, or `multiply M`")),
         },
     };
@@ -68,7 +93,10 @@ pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
     if let Some((d, s)) = damp {
         if !(d.is_finite() && (0.0..1.0).contains(&d)) {
-            return Err(cx.err(s, format!("local damping must satisfy 0 <= alpha < 1, got {d}")));
+            return Err(cx.err(
+                s,
+                format!("local damping must satisfy 0 <= alpha < 1, got {d}"),
+            ));
         }
     }
     for (v, s) in [velocity, spin, force].into_iter().flatten() {
@@ -77,8 +105,13 @@ pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
         }
     }
     match &radius {
-        Some((Radius::Set(v), s)) | Some((Radius::Multiply(v), s)) if !(v.is_finite() && *v > 0.0) => {
-            return Err(cx.err(*s, format!("the radius (or its multiplier) must be > 0, got {v}")));
+        Some((Radius::Set(v), s)) | Some((Radius::Multiply(v), s))
+            if !(v.is_finite() && *v > 0.0) =>
+        {
+            return Err(cx.err(
+                *s,
+                format!("the radius (or its multiplier) must be > 0, got {v}"),
+            ));
         }
         _ => {}
     }
@@ -186,11 +219,17 @@ pub(super) fn list(cmd: &Command, cx: &mut Cx) -> ExecResult {
                 fmt_vec(&b.pos[i]),
                 b.radius[i],
                 fmt_vec(&b.vel[i]),
-                w.groups.get(b.group[i] as usize).map(String::as_str).unwrap_or("?")
+                w.groups
+                    .get(b.group[i] as usize)
+                    .map(String::as_str)
+                    .unwrap_or("?")
             ));
         }
         if sel.len() > LIST_MAX {
-            s.push_str(&format!("\n... and {} more (narrow the range)", sel.len() - LIST_MAX));
+            s.push_str(&format!(
+                "\n... and {} more (narrow the range)",
+                sel.len() - LIST_MAX
+            ));
         }
         s
     };

@@ -14,34 +14,56 @@ fn span_for(cmd: &Command, e: &CoreError) -> Span {
         CoreError::InvalidParameter { name, .. } => name.as_str(),
         _ => return cmd.span,
     };
-    cmd.args.iter().find(|a| name.contains(a.name)).map(|a| a.value_span).unwrap_or(cmd.span)
+    cmd.args
+        .iter()
+        .find(|a| name.contains(a.name))
+        .map(|a| a.value_span)
+        .unwrap_or(cmd.span)
 }
 
 /// The spheres of `spheres X Y Z R ...`.
 fn spheres_of(a: &Arg, cx: &Cx) -> ExecResult<Vec<(Vec3, Real)>> {
     let v = a.value.as_reals().unwrap_or_default();
     if v.len() % 4 != 0 {
-        return Err(cx.err(a.value_span, format!("`spheres` takes X Y Z R for each sphere; {} values is not a multiple of 4", v.len())));
+        return Err(cx.err(
+            a.value_span,
+            format!(
+                "`spheres` takes X Y Z R for each sphere; {} values is not a multiple of 4",
+                v.len()
+            ),
+        ));
     }
-    Ok(v.chunks(4).map(|c| (vec3(c[0], c[1], c[2]), c[3])).collect())
+    Ok(v.chunks(4)
+        .map(|c| (vec3(c[0], c[1], c[2]), c[3]))
+        .collect())
 }
 
 /// The template named by `template T`.
 fn template_of(cmd: &Command, w: &World, cx: &Cx) -> ExecResult<usize> {
     let a = cmd.get("template").expect("checked by the caller");
     let name = a.value.as_str().unwrap_or("");
-    w.clumps
-        .template(name)
-        .ok_or_else(|| cx.err(a.value_span, format!("no clump template is named '{name}' (define it with `clump template`)")))
+    w.clumps.template(name).ok_or_else(|| {
+        cx.err(
+            a.value_span,
+            format!("no clump template is named '{name}' (define it with `clump template`)"),
+        )
+    })
 }
 
 /// The vector of `name`, checked finite.
 fn vector(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<Option<Vec3>> {
     match cmd.get(name) {
         Some(a) => {
-            let v = a.value.as_vec3().map(|v| vec3(v[0], v[1], v[2])).unwrap_or(vec3(f64::NAN, 0.0, 0.0));
+            let v = a
+                .value
+                .as_vec3()
+                .map(|v| vec3(v[0], v[1], v[2]))
+                .unwrap_or(vec3(f64::NAN, 0.0, 0.0));
             if !finite(&v) {
-                return Err(cx.err(a.value_span, format!("`{name}` must have finite components")));
+                return Err(cx.err(
+                    a.value_span,
+                    format!("`{name}` must have finite components"),
+                ));
             }
             Ok(Some(v))
         }
@@ -54,7 +76,10 @@ pub(super) fn template(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let sp = cmd.get("spheres").expect("required");
     let spheres = spheres_of(sp, cx)?;
     let mut m = cx.model.borrow_mut();
-    let k = m.world.add_clump_template(&name, spheres).map_err(|e| cx.core(span_for(cmd, &e), e))?;
+    let k = m
+        .world
+        .add_clump_template(&name, spheres)
+        .map_err(|e| cx.core(span_for(cmd, &e), e))?;
     let t = &m.world.clumps.templates[k];
     let msg = format!(
         "clump template '{}': {} spheres, volume {:.6e} m^3, centroid {}",
@@ -105,10 +130,17 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
     };
     // Inputs were checked above, so these cannot fail.
     let k = w.clumps.index(id).expect("just made");
-    w.set_clump_motion(k, vel, spin).map_err(|e| cx.core(cmd.span, e))?;
-    w.set_clump_damping(k, damp).map_err(|e| cx.core(cmd.span, e))?;
+    w.set_clump_motion(k, vel, spin)
+        .map_err(|e| cx.core(cmd.span, e))?;
+    w.set_clump_damping(k, damp)
+        .map_err(|e| cx.core(cmd.span, e))?;
     let c = &w.clumps.list[k];
-    let msg = format!("clump {id}: {} spheres, mass {:.6e} kg, centre of mass {}", c.members.len(), c.mass, fmt_vec(&c.pos));
+    let msg = format!(
+        "clump {id}: {} spheres, mass {:.6e} kg, centre of mass {}",
+        c.members.len(),
+        c.mass,
+        fmt_vec(&c.pos)
+    );
     drop(m);
     cx.print(msg);
     Ok(())
@@ -125,7 +157,12 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (lo, hi) = match box_of(cmd) {
         Some(b) => b,
         None if w.domain.bounded => (w.domain.lo, w.domain.hi),
-        None => return Err(cx.err(cmd.span, "no box given and no model domain set: give `box xl xu yl yu zl zu`")),
+        None => {
+            return Err(cx.err(
+                cmd.span,
+                "no box given and no model domain set: give `box xl xu yl yu zl zu`",
+            ))
+        }
     };
     let (group, created) = group_of(cmd, w, cx)?;
     let spec = ClumpGenerateSpec {
@@ -141,8 +178,15 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
     match w.generate_clumps(&spec) {
         Ok(rep) => {
             drop(m);
-            let warn = if rep.placed < rep.requested { "warning: " } else { "" };
-            cx.print(format!("{warn}placed {} of {} clumps ({} attempts)", rep.placed, rep.requested, rep.attempts));
+            let warn = if rep.placed < rep.requested {
+                "warning: "
+            } else {
+                ""
+            };
+            cx.print(format!(
+                "{warn}placed {} of {} clumps ({} attempts)",
+                rep.placed, rep.requested, rep.attempts
+            ));
             Ok(())
         }
         Err(e) => {

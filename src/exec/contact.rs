@@ -1,8 +1,8 @@
 //! `contact ...` commands.
 
 use super::{range_group, Cx, ExecResult};
-use crate::core::contact::damping_ratio_for_restitution;
 use crate::core::bond::{BondKind, BondParams, BondTarget};
+use crate::core::contact::damping_ratio_for_restitution;
 use crate::core::{LawKind, Material};
 use crate::lang::{Arg, Command};
 
@@ -38,14 +38,18 @@ fn material_from(law: LawKind, a: &Arg, base: &Material, cx: &Cx) -> ExecResult<
     m.damp_shear = get("damp-shear").unwrap_or(0.0);
     if let Some(e) = a.get("restitution") {
         let ev = e.value.as_real().unwrap_or(f64::NAN);
-        m.damp_normal = damping_ratio_for_restitution(law, ev).map_err(|err| cx.core(e.value_span, err))?;
+        m.damp_normal =
+            damping_ratio_for_restitution(law, ev).map_err(|err| cx.core(e.value_span, err))?;
     }
     if let Err(err) = m.validate() {
         // Point at the keyword the message names, when it is there.
         let span = a
             .sub
             .iter()
-            .find(|s| err.to_string().contains(s.name) || (s.name == "shear" && err.to_string().contains("shear modulus")))
+            .find(|s| {
+                err.to_string().contains(s.name)
+                    || (s.name == "shear" && err.to_string().contains("shear modulus"))
+            })
             .map(|s| s.value_span)
             .unwrap_or(a.span);
         return Err(cx.core(span, err));
@@ -54,15 +58,25 @@ fn material_from(law: LawKind, a: &Arg, base: &Material, cx: &Cx) -> ExecResult<
 }
 
 pub(super) fn model(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let laws = [LawKind::Linear, LawKind::Hertz, LawKind::Brittle, LawKind::Nonlinear];
+    let laws = [
+        LawKind::Linear,
+        LawKind::Hertz,
+        LawKind::Brittle,
+        LawKind::Nonlinear,
+    ];
     let Some((law, a)) = laws.iter().find_map(|&l| cmd.get(l.name()).map(|a| (l, a))) else {
-        return Err(cx.err(cmd.span, "`contact model` needs one law: linear, hertz, brittle or nonlinear"));
+        return Err(cx.err(
+            cmd.span,
+            "`contact model` needs one law: linear, hertz, brittle or nonlinear",
+        ));
     };
     let mut m = cx.model.borrow_mut();
     let group = range_group(&m.world, cmd, cx)?;
     let base = m.world.materials[group.unwrap_or(0) as usize].clone();
     let mat = material_from(law, a, &base, cx)?;
-    m.world.set_contact_model(law, mat, group).map_err(|e| cx.core(cmd.span, e))
+    m.world
+        .set_contact_model(law, mat, group)
+        .map_err(|e| cx.core(cmd.span, e))
 }
 
 pub(super) fn property(cmd: &Command, cx: &mut Cx) -> ExecResult {
@@ -73,7 +87,9 @@ pub(super) fn property(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
     let mut m = cx.model.borrow_mut();
     let group = range_group(&m.world, cmd, cx)?;
-    m.world.set_friction(mu, group).map_err(|e| cx.core(f.value_span, e))
+    m.world
+        .set_friction(mu, group)
+        .map_err(|e| cx.core(f.value_span, e))
 }
 
 /// `contact bond` / `contact parallel-bond`: bonds on the pairs touching now (or closer than
@@ -82,15 +98,25 @@ fn install(cmd: &Command, cx: &mut Cx, params: BondParams) -> ExecResult {
     let gap = cmd.real_or_default("gap").unwrap_or(0.0);
     let mut m = cx.model.borrow_mut();
     let group = range_group(&m.world, cmd, cx)?;
-    let made = m.world.install_bonds(params, &BondTarget { group, gap }).map_err(|e| {
-        // Point at the keyword the message names, when it is there.
-        let msg = e.to_string();
-        let span = cmd.args.iter().find(|a| msg.contains(a.name)).map(|a| a.value_span).unwrap_or(cmd.span);
-        cx.core(span, e)
-    })?;
+    let made = m
+        .world
+        .install_bonds(params, &BondTarget { group, gap })
+        .map_err(|e| {
+            // Point at the keyword the message names, when it is there.
+            let msg = e.to_string();
+            let span = cmd
+                .args
+                .iter()
+                .find(|a| msg.contains(a.name))
+                .map(|a| a.value_span)
+                .unwrap_or(cmd.span);
+            cx.core(span, e)
+        })?;
     let intact = m.world.bonds.intact_count();
     drop(m);
-    cx.print(format!("bonded {made} pairs ({intact} intact bonds in the model)"));
+    cx.print(format!(
+        "bonded {made} pairs ({intact} intact bonds in the model)"
+    ));
     Ok(())
 }
 

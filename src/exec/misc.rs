@@ -56,36 +56,53 @@ pub(super) fn script_call(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let name = a.value.as_str().unwrap_or("").to_string();
     let path = resolve_path(&name, cx.script);
     let Some(_g) = DepthGuard::enter() else {
-        return Err(cx.err(a.value_span, format!("files call each other more than {MAX_CALL_DEPTH} levels deep")));
+        return Err(cx.err(
+            a.value_span,
+            format!("files call each other more than {MAX_CALL_DEPTH} levels deep"),
+        ));
     };
-    cx.host.script_call(&path.to_string_lossy(), cx.script, a.value_span)
+    cx.host
+        .script_call(&path.to_string_lossy(), cx.script, a.value_span)
 }
 
 pub(super) fn program_call(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let a = cmd.get("file").expect("required");
     let name = a.value.as_str().unwrap_or("").to_string();
     let path = resolve_path(&name, cx.script);
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| cx.err(a.value_span, format!("cannot read '{}': {e}", path.display())))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        cx.err(
+            a.value_span,
+            format!("cannot read '{}': {e}", path.display()),
+        )
+    })?;
     let Some(_g) = DepthGuard::enter() else {
-        return Err(cx.err(a.value_span, format!("files call each other more than {MAX_CALL_DEPTH} levels deep")));
+        return Err(cx.err(
+            a.value_span,
+            format!("files call each other more than {MAX_CALL_DEPTH} levels deep"),
+        ));
     };
-    let script = lex(&path.to_string_lossy(), &text).map_err(|e| ExecError::new(ErrorKind::Parse, e))?;
+    let script =
+        lex(&path.to_string_lossy(), &text).map_err(|e| ExecError::new(ErrorKind::Parse, e))?;
     let here = format!("{}:{}:{}", cx.script.file, a.span.line, a.span.col);
-    run_script(&script, cx.model, cx.host).map_err(|e| e.note(format!("in the file called at {here}")))
+    run_script(&script, cx.model, cx.host)
+        .map_err(|e| e.note(format!("in the file called at {here}")))
 }
 
 pub(super) fn callback_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let f = cmd.get("function").expect("required");
     let name = f.value.as_str().unwrap_or("").to_string();
     let every = super::int_at_least(cmd, "every", 1, 1, cx)?;
-    cx.host.callback_add(&name, every).map_err(|m| cx.err(f.value_span, m))
+    cx.host
+        .callback_add(&name, every)
+        .map_err(|m| cx.err(f.value_span, m))
 }
 
 pub(super) fn callback_remove(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let f = cmd.get("function").expect("required");
     let name = f.value.as_str().unwrap_or("").to_string();
-    cx.host.callback_remove(&name).map_err(|m| cx.err(f.value_span, m))
+    cx.host
+        .callback_remove(&name)
+        .map_err(|m| cx.err(f.value_span, m))
 }
 
 pub(super) fn help(cmd: &Command, cx: &mut Cx) -> ExecResult {
@@ -96,7 +113,8 @@ pub(super) fn help(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let span = cmd.get("topic").map(|a| a.value_span).unwrap_or(cmd.span);
     let text = match cx.host.help(topic.as_deref()) {
         Some(t) => t,
-        None => help_text(topic.as_deref()).map_err(|m| ExecError::new(ErrorKind::Parse, cx.script.error(span, m)))?,
+        None => help_text(topic.as_deref())
+            .map_err(|m| ExecError::new(ErrorKind::Parse, cx.script.error(span, m)))?,
     };
     cx.print(text);
     Ok(())

@@ -35,9 +35,9 @@ mod output;
 mod pack;
 mod wall;
 
-pub use output::after_step as output_after_step;
 pub use misc::{resolve_path, DepthGuard, MAX_CALL_DEPTH};
 pub use model::{cycle_steps, servo_error, solve, summary, SolveOutcome, SolveSpec};
+pub use output::after_step as output_after_step;
 
 use crate::core::{CoreError, World};
 use crate::lang::{
@@ -60,7 +60,10 @@ pub struct Model {
 impl Model {
     /// An empty model.
     pub fn new() -> Self {
-        Model { world: World::new(), output: Default::default() }
+        Model {
+            world: World::new(),
+            output: Default::default(),
+        }
     }
 
     /// Called after every step taken by `model cycle`/`model solve` (and Rhai's `cycle`),
@@ -97,7 +100,11 @@ pub struct ExecError {
 impl ExecError {
     /// An error of `kind`.
     pub fn new(kind: ErrorKind, error: LangError) -> Self {
-        ExecError { kind, error, notes: Vec::new() }
+        ExecError {
+            kind,
+            error,
+            notes: Vec::new(),
+        }
     }
 
     /// Adds a note line.
@@ -142,7 +149,10 @@ pub struct InterruptProbe {
 impl InterruptProbe {
     /// True once Ctrl-C was pressed or the deadline passed.
     pub fn hit(&self) -> bool {
-        self.flag.load(std::sync::atomic::Ordering::Relaxed) || self.deadline.is_some_and(|t| std::time::Instant::now() >= t)
+        self.flag.load(std::sync::atomic::Ordering::Relaxed)
+            || self
+                .deadline
+                .is_some_and(|t| std::time::Instant::now() >= t)
     }
 }
 
@@ -307,7 +317,10 @@ pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
 pub fn not_available(cmd: &Command, cx: &Cx) -> ExecError {
     cx.err(
         cmd.span,
-        format!("`{}` is not available yet in this version of ballast", cmd.full_name()),
+        format!(
+            "`{}` is not available yet in this version of ballast",
+            cmd.full_name()
+        ),
     )
 }
 
@@ -331,7 +344,11 @@ pub fn run_script(script: &Script, model: &RefCell<Model>, host: &mut dyn Host) 
             Item::Command(tokens) => {
                 let cmd = parse_command(script, tokens, host)
                     .map_err(|e| ExecError::new(ErrorKind::Parse, e))?;
-                let mut cx = Cx { model, host, script };
+                let mut cx = Cx {
+                    model,
+                    host,
+                    script,
+                };
                 execute(&cmd, &mut cx)?;
             }
         }
@@ -340,7 +357,12 @@ pub fn run_script(script: &Script, model: &RefCell<Model>, host: &mut dyn Host) 
 }
 
 /// Lexes `text` (named `file` in errors) and runs it with [`run_script`].
-pub fn run_source(file: &str, text: &str, model: &RefCell<Model>, host: &mut dyn Host) -> ExecResult {
+pub fn run_source(
+    file: &str,
+    text: &str,
+    model: &RefCell<Model>,
+    host: &mut dyn Host,
+) -> ExecResult {
     let script = lex(file, text).map_err(|e| ExecError::new(ErrorKind::Parse, e))?;
     run_script(&script, model, host)
 }
@@ -368,7 +390,10 @@ pub fn select_balls(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Vec<usi
                 }
             }
             RangeFilter::Name(_) => {
-                return Err(cx.err(el.span, "`range name` selects walls; balls are chosen by id, group or position"))
+                return Err(cx.err(
+                    el.span,
+                    "`range name` selects walls; balls are chosen by id, group or position",
+                ))
             }
             RangeFilter::Position { axis, lo, hi } => {
                 for (i, k) in keep.iter_mut().enumerate() {
@@ -378,7 +403,12 @@ pub fn select_balls(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Vec<usi
             }
         }
     }
-    Ok(keep.iter().enumerate().filter(|(_, &k)| k).map(|(i, _)| i).collect())
+    Ok(keep
+        .iter()
+        .enumerate()
+        .filter(|(_, &k)| k)
+        .map(|(i, _)| i)
+        .collect())
 }
 
 /// The group a `range` phrase names, for commands that act per group (`contact model`,
@@ -391,12 +421,13 @@ pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u
                 Some(gid) => group = Some(gid),
                 None => return Err(cx.err(el.span, format!("no ball group is named '{g}'"))),
             },
-            _ => {
-                return Err(cx.err(
-                    el.span,
-                    format!("`{}` takes only `range group G` (contact properties are set per ball group)", cmd.full_name()),
-                ))
-            }
+            _ => return Err(cx.err(
+                el.span,
+                format!(
+                    "`{}` takes only `range group G` (contact properties are set per ball group)",
+                    cmd.full_name()
+                ),
+            )),
         }
     }
     Ok(group)
@@ -408,7 +439,13 @@ pub fn int_at_least(cmd: &Command, name: &str, min: i64, default: u64, cx: &Cx) 
 }
 
 /// [`int_at_least`] for an argument already looked up (a flag's sub-keyword, say).
-pub fn int_arg_at_least(arg: Option<&Arg>, name: &str, min: i64, default: u64, cx: &Cx) -> ExecResult<u64> {
+pub fn int_arg_at_least(
+    arg: Option<&Arg>,
+    name: &str,
+    min: i64,
+    default: u64,
+    cx: &Cx,
+) -> ExecResult<u64> {
     match arg {
         Some(a) => {
             let v = a.value.as_int().unwrap_or(min - 1);

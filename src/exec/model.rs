@@ -28,7 +28,10 @@ pub(super) fn domain(cmd: &Command, cx: &mut Cx) -> ExecResult {
         Some(crate::lang::ArgValue::Words(w)) => w.clone(),
         _ => vec!["stop"],
     };
-    let cond_span = cmd.get("condition").map(|a| a.value_span).unwrap_or(cmd.span);
+    let cond_span = cmd
+        .get("condition")
+        .map(|a| a.value_span)
+        .unwrap_or(cmd.span);
     let to_cond = |w: &str| match w {
         "destroy" => Condition::Destroy,
         "periodic" => Condition::Periodic,
@@ -63,13 +66,20 @@ pub(super) fn seed(cmd: &Command, cx: &mut Cx) -> ExecResult {
 pub(super) fn gravity(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let a = cmd.get("gravity").expect("required");
     let g = a.value.as_vec3().unwrap_or([0.0; 3]);
-    let r = cx.model.borrow_mut().world.set_gravity(vec3(g[0], g[1], g[2]));
+    let r = cx
+        .model
+        .borrow_mut()
+        .world
+        .set_gravity(vec3(g[0], g[1], g[2]));
     r.map_err(|e| cx.core(a.value_span, e))
 }
 
 pub(super) fn timestep(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (t, span) = if let Some(a) = cmd.get("fix") {
-        (Timestep::Fixed(a.value.as_real().unwrap_or(0.0)), a.value_span)
+        (
+            Timestep::Fixed(a.value.as_real().unwrap_or(0.0)),
+            a.value_span,
+        )
     } else {
         let a = cmd.get("auto").expect("exactly one");
         let s = a.get("safety");
@@ -88,13 +98,19 @@ pub(super) fn damping(cmd: &Command, cx: &mut Cx) -> ExecResult {
     if let Some(a) = local {
         let v = a.value.as_real().unwrap_or(0.0);
         if !(v.is_finite() && (0.0..1.0).contains(&v)) {
-            return Err(cx.err(a.value_span, format!("local damping must satisfy 0 <= alpha < 1, got {v}")));
+            return Err(cx.err(
+                a.value_span,
+                format!("local damping must satisfy 0 <= alpha < 1, got {v}"),
+            ));
         }
     }
     if let Some(a) = viscous {
         let v = a.value.as_real().unwrap_or(0.0);
         if !(v.is_finite() && v >= 0.0) {
-            return Err(cx.err(a.value_span, format!("viscous damping must be >= 0, got {v}")));
+            return Err(cx.err(
+                a.value_span,
+                format!("viscous damping must be >= 0, got {v}"),
+            ));
         }
     }
     let mut m = cx.model.borrow_mut();
@@ -106,14 +122,27 @@ pub(super) fn damping(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
     if let Some(a) = viscous {
         let v = a.value.as_real().unwrap_or(0.0);
-        m.world.set_viscous_damping(v).map_err(|e| cx.core(a.value_span, e))?;
+        m.world
+            .set_viscous_damping(v)
+            .map_err(|e| cx.core(a.value_span, e))?;
     }
     Ok(())
 }
 
 fn check_cycle_ready(world: &World, cx: &Cx, span: Span) -> ExecResult {
-    if let Some(i) = world.balls.mass.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
-        return Err(cx.err(span, format!("ball {} has no mass: give it a density > 0", world.balls.id[i])));
+    if let Some(i) = world
+        .balls
+        .mass
+        .iter()
+        .position(|m| !(m.is_finite() && *m > 0.0))
+    {
+        return Err(cx.err(
+            span,
+            format!(
+                "ball {} has no mass: give it a density > 0",
+                world.balls.id[i]
+            ),
+        ));
     }
     Ok(())
 }
@@ -150,7 +179,8 @@ fn cycle_steps_shown(
 ) -> ExecResult<u64> {
     check_cycle_ready(&cx.model.borrow().world, cx, span)?;
     let solving = label == "solve";
-    let mut progress = crate::io::progress::Progress::new(label, if solving { None } else { Some(n) }, "steps");
+    let mut progress =
+        crate::io::progress::Progress::new(label, if solving { None } else { Some(n) }, "steps");
     let mut taken = 0;
     while taken < n {
         // Steps that no hook, output or calm is due in run as one batch on the world's
@@ -160,9 +190,18 @@ fn cycle_steps_shown(
                 let quiet = {
                     let m = cx.model.borrow();
                     let step = m.world.step;
-                    let calm_quiet = if calm > 0 { super::quiet_until_multiple(taken, calm) } else { u64::MAX };
+                    let calm_quiet = if calm > 0 {
+                        super::quiet_until_multiple(taken, calm)
+                    } else {
+                        u64::MAX
+                    };
                     let output_quiet = super::output::quiet_steps(&m.output, step);
-                    cx.host.quiet_steps(step).min(output_quiet).min(calm_quiet).min(n - taken - 1).min(BATCH_STEPS)
+                    cx.host
+                        .quiet_steps(step)
+                        .min(output_quiet)
+                        .min(calm_quiet)
+                        .min(n - taken - 1)
+                        .min(BATCH_STEPS)
                 };
                 if quiet > 0 && !probe.hit() {
                     let mut m = cx.model.borrow_mut();
@@ -202,7 +241,13 @@ fn cycle_steps_shown(
         taken += 1;
         cx.host.between_steps(cx.model, step)?;
         super::output::after_step(cx, span)?;
-        progress.set_with(taken, || if solving { format!("ratio {:.3e}", cx.model.borrow().world.unbalanced_ratio()) } else { String::new() });
+        progress.set_with(taken, || {
+            if solving {
+                format!("ratio {:.3e}", cx.model.borrow().world.unbalanced_ratio())
+            } else {
+                String::new()
+            }
+        });
         if stop(&cx.model.borrow().world) {
             break;
         }
@@ -212,14 +257,19 @@ fn cycle_steps_shown(
 }
 
 fn step_error(cx: &Cx, span: Span, e: CoreError, taken: u64) -> ExecError {
-    cx.core(span, e).note(format!("{taken} steps were taken before; the refused step was not"))
+    cx.core(span, e).note(format!(
+        "{taken} steps were taken before; the refused step was not"
+    ))
 }
 
 pub(super) fn cycle(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let a = cmd.get("steps").expect("required");
     let n = a.value.as_int().unwrap_or(0);
     if n < 0 {
-        return Err(cx.err(a.value_span, format!("the number of steps must be >= 0, got {n}")));
+        return Err(cx.err(
+            a.value_span,
+            format!("the number of steps must be >= 0, got {n}"),
+        ));
     }
     let calm = super::int_at_least(cmd, "calm", 0, 0, cx)?;
     cycle_steps(cx, n as u64, calm, cmd.span, |_| false)?;
@@ -241,7 +291,12 @@ pub struct SolveSpec {
 
 impl Default for SolveSpec {
     fn default() -> Self {
-        SolveSpec { ratio: None, servo: None, cycles: 1_000_000, time: None }
+        SolveSpec {
+            ratio: None,
+            servo: None,
+            cycles: 1_000_000,
+            time: None,
+        }
     }
 }
 
@@ -265,7 +320,12 @@ pub fn servo_error(w: &World) -> Real {
 
 /// Cycles until the criteria of `spec` hold together or a limit is reached.
 pub fn solve(cx: &mut Cx, spec: &SolveSpec, span: Span) -> ExecResult<SolveOutcome> {
-    let criteria = crate::core::SolveCriteria { ratio: spec.ratio, servo: spec.servo, cycles: Some(spec.cycles), time: spec.time };
+    let criteria = crate::core::SolveCriteria {
+        ratio: spec.ratio,
+        servo: spec.servo,
+        cycles: Some(spec.cycles),
+        time: spec.time,
+    };
     let t0 = cx.model.borrow().world.time;
     let met = |w: &World| criteria.met(w);
     let mut converged = false;
@@ -280,12 +340,21 @@ pub fn solve(cx: &mut Cx, spec: &SolveSpec, span: Span) -> ExecResult<SolveOutco
         })?
     };
     let w = &cx.model.borrow().world;
-    Ok(SolveOutcome { steps, converged, ratio: w.unbalanced_ratio(), servo_error: servo_error(w) })
+    Ok(SolveOutcome {
+        steps,
+        converged,
+        ratio: w.unbalanced_ratio(),
+        servo_error: servo_error(w),
+    })
 }
 
 pub(super) fn solve_cmd(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut spec = SolveSpec::default();
-    for (name, slot) in [("ratio", &mut spec.ratio), ("servo", &mut spec.servo), ("time", &mut spec.time)] {
+    for (name, slot) in [
+        ("ratio", &mut spec.ratio),
+        ("servo", &mut spec.servo),
+        ("time", &mut spec.time),
+    ] {
         if let Some(a) = cmd.get(name) {
             let v = a.value.as_real().unwrap_or(0.0);
             if !(v.is_finite() && v > 0.0) {
@@ -301,15 +370,29 @@ pub(super) fn solve_cmd(cmd: &Command, cx: &mut Cx) -> ExecResult {
         }
         spec.cycles = v as u64;
     }
-    if spec.servo.is_some() && !cx.model.borrow().world.walls.iter().any(|w| w.servo.is_some()) {
+    if spec.servo.is_some()
+        && !cx
+            .model
+            .borrow()
+            .world
+            .walls
+            .iter()
+            .any(|w| w.servo.is_some())
+    {
         let a = cmd.get("servo").expect("given");
-        return Err(cx.err(a.span, "`servo` was given but no wall is servo-controlled (see `wall servo`)"));
+        return Err(cx.err(
+            a.span,
+            "`servo` was given but no wall is servo-controlled (see `wall servo`)",
+        ));
     }
     let out = solve(cx, &spec, cmd.span)?;
     let mut msg = if out.converged {
         format!("solve: criteria met after {} steps", out.steps)
     } else {
-        format!("solve: stopped at a limit after {} steps, criteria not met", out.steps)
+        format!(
+            "solve: stopped at a limit after {} steps, criteria not met",
+            out.steps
+        )
     };
     msg.push_str(&format!(" (unbalanced ratio {:.3e}", out.ratio));
     if spec.servo.is_some() {
@@ -324,7 +407,10 @@ pub(super) fn threads(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let a = cmd.get("threads").expect("required");
     let n = a.value.as_int().unwrap_or(0);
     if !(0..=1024).contains(&n) {
-        return Err(cx.err(a.value_span, format!("threads must be between 0 (all cores) and 1024, got {n}")));
+        return Err(cx.err(
+            a.value_span,
+            format!("threads must be between 0 (all cores) and 1024, got {n}"),
+        ));
     }
     let r = cx.model.borrow_mut().world.set_threads(n as usize);
     r.map_err(|e| cx.core(a.value_span, e))
@@ -339,8 +425,13 @@ pub fn summary(w: &World) -> String {
         other => format!("{other:?}").to_lowercase(),
     };
     let ts = match w.timestep {
-        Timestep::Auto { safety, interval: 1 } => format!("auto (safety {safety})"),
-        Timestep::Auto { safety, interval } => format!("auto (safety {safety}, re-evaluated every {interval} steps)"),
+        Timestep::Auto {
+            safety,
+            interval: 1,
+        } => format!("auto (safety {safety})"),
+        Timestep::Auto { safety, interval } => {
+            format!("auto (safety {safety}, re-evaluated every {interval} steps)")
+        }
         Timestep::Fixed(dt) => format!("fixed {dt:.6e} s"),
     };
     let domain = if w.domain.bounded {
@@ -352,13 +443,24 @@ pub fn summary(w: &World) -> String {
         };
         format!(
             "[{}, {}] x [{}, {}] x [{}, {}] m, conditions {} {} {}",
-            w.domain.lo.x, w.domain.hi.x, w.domain.lo.y, w.domain.hi.y, w.domain.lo.z, w.domain.hi.z,
-            c(w.domain.condition[0]), c(w.domain.condition[1]), c(w.domain.condition[2])
+            w.domain.lo.x,
+            w.domain.hi.x,
+            w.domain.lo.y,
+            w.domain.hi.y,
+            w.domain.lo.z,
+            w.domain.hi.z,
+            c(w.domain.condition[0]),
+            c(w.domain.condition[1]),
+            c(w.domain.condition[2])
         )
     } else {
         "unbounded".to_string()
     };
-    let threads = if w.threads() == 0 { "all cores".to_string() } else { w.threads().to_string() };
+    let threads = if w.threads() == 0 {
+        "all cores".to_string()
+    } else {
+        w.threads().to_string()
+    };
     format!(
         "balls      {}\nwalls      {}\ncontacts   {}\nproduced   {}\ntime       {:.6e} s\nstep       {}\n\
          timestep   {:.6e} s, {}\nlaw        {}\ngravity    {} m/s^2\ndomain     {}\n\

@@ -51,14 +51,20 @@ pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
     if let Some(a) = cmd.get("slice") {
         let v = a.value.as_reals().unwrap_or_default();
         if v.len() != 2 || !(v[0] < v[1]) {
-            return Err(cx.err(a.value_span, "`slice` takes LO HI with LO < HI (m, along the axis normal to the view)"));
+            return Err(cx.err(
+                a.value_span,
+                "`slice` takes LO HI with LO < HI (m, along the axis normal to the view)",
+            ));
         }
         o.slice = Some((v[0], v[1]));
     }
     if let Some(a) = cmd.get("limits") {
         let v = a.value.as_reals().unwrap_or_default();
         if v.len() != 2 || !(v[0] < v[1]) {
-            return Err(cx.err(a.value_span, "`limits` takes LO HI with LO < HI (the colour scale, in the field's SI unit)"));
+            return Err(cx.err(
+                a.value_span,
+                "`limits` takes LO HI with LO < HI (the colour scale, in the field's SI unit)",
+            ));
         }
         o.range = Some((v[0], v[1]));
     }
@@ -66,7 +72,10 @@ pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
         let v = a.value.as_reals().unwrap_or_default();
         let ok = |x: f64| x.fract() == 0.0 && (200.0..=20000.0).contains(&x);
         if v.is_empty() || !v.iter().all(|&x| ok(x)) {
-            return Err(cx.err(a.value_span, "`size` takes the width [and height] in pixels, 200 to 20000"));
+            return Err(cx.err(
+                a.value_span,
+                "`size` takes the width [and height] in pixels, 200 to 20000",
+            ));
         }
         o.width = v[0] as u32;
         o.height = v.get(1).map(|&h| h as u32);
@@ -81,7 +90,10 @@ pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let m = cx.model.borrow();
     let frame = plot::balls::plot_balls(&m.world, &o, &path).map_err(|e| io_err(cx, fspan, e))?;
     drop(m);
-    cx.print(format!("plot: {} balls, {} contact lines -> {} ({}x{} px)", frame.balls, frame.contacts, file, frame.width, frame.height));
+    cx.print(format!(
+        "plot: {} balls, {} contact lines -> {} ({}x{} px)",
+        frame.balls, frame.contacts, file, frame.width, frame.height
+    ));
     Ok(())
 }
 
@@ -104,13 +116,23 @@ pub(super) fn plot_history(cmd: &Command, cx: &mut Cx) -> ExecResult {
         Some(ArgValue::Str(s)) => vec![s.clone()],
         _ => vec![],
     };
-    let span = cmd.get("histories").map(|a| a.value_span).unwrap_or(cmd.span);
+    let span = cmd
+        .get("histories")
+        .map(|a| a.value_span)
+        .unwrap_or(cmd.span);
     let refs: Vec<&str> = names.iter().map(String::as_str).collect();
     let mut o = ChartOptions::default();
     if let Some(a) = cmd.get("size") {
         let v = a.value.as_reals().unwrap_or_default();
-        if v.is_empty() || !v.iter().all(|&x| x.fract() == 0.0 && (200.0..=20000.0).contains(&x)) {
-            return Err(cx.err(a.value_span, "`size` takes the width [and height] in pixels, 200 to 20000"));
+        if v.is_empty()
+            || !v
+                .iter()
+                .all(|&x| x.fract() == 0.0 && (200.0..=20000.0).contains(&x))
+        {
+            return Err(cx.err(
+                a.value_span,
+                "`size` takes the width [and height] in pixels, 200 to 20000",
+            ));
         }
         o.width = v[0] as u32;
         o.height = v.get(1).map(|&h| h as u32);
@@ -133,7 +155,11 @@ pub(super) fn plot_history(cmd: &Command, cx: &mut Cx) -> ExecResult {
 /// `plot fluid pressure|porosity file F`.
 pub(super) fn plot_fluid(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (file, fspan) = file_arg(cmd, "file");
-    let field = cmd.word("field").or(cmd.str("field")).unwrap_or("pressure").to_string();
+    let field = cmd
+        .word("field")
+        .or(cmd.str("field"))
+        .unwrap_or("pressure")
+        .to_string();
     let mut o = plot::fluid::FluidOptions::default();
     if let Some(a) = cmd.get("view") {
         let w = a.value.as_word().or(a.value.as_str()).unwrap_or("xz");
@@ -141,8 +167,15 @@ pub(super) fn plot_fluid(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
     if let Some(a) = cmd.get("size") {
         let v = a.value.as_reals().unwrap_or_default();
-        if v.is_empty() || !v.iter().all(|&x| x.fract() == 0.0 && (200.0..=20000.0).contains(&x)) {
-            return Err(cx.err(a.value_span, "`size` takes the width [and height] in pixels, 200 to 20000"));
+        if v.is_empty()
+            || !v
+                .iter()
+                .all(|&x| x.fract() == 0.0 && (200.0..=20000.0).contains(&x))
+        {
+            return Err(cx.err(
+                a.value_span,
+                "`size` takes the width [and height] in pixels, 200 to 20000",
+            ));
         }
         o.width = v[0] as u32;
     }
@@ -172,9 +205,13 @@ pub(super) fn history_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
         }
         None => None,
     };
-    let wname = qa.get("name").and_then(|a| a.value.as_str()).map(str::to_string);
+    let wname = qa
+        .get("name")
+        .and_then(|a| a.value.as_str())
+        .map(str::to_string);
     let every = super::int_at_least(cmd, "every", 1, 10, cx)?;
-    let q = Quantity::parse(&text, id, wname.as_deref()).map_err(|e| io_err(cx, qa.value_span, e))?;
+    let q =
+        Quantity::parse(&text, id, wname.as_deref()).map_err(|e| io_err(cx, qa.value_span, e))?;
     let mut script_value = None;
     if let Quantity::Script(f) = &q {
         match cx.host.call_number(f) {
@@ -192,7 +229,9 @@ pub(super) fn history_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
     let mut m = cx.model.borrow_mut();
     let Model { world, output, .. } = &mut *m;
-    let r = output.histories.add(&name, q, every, world, &mut |_| script_value.map(Ok));
+    let r = output
+        .histories
+        .add(&name, q, every, world, &mut |_| script_value.map(Ok));
     drop(m);
     r.map_err(|e| io_err(cx, na.value_span, e))?;
     Ok(())
@@ -203,9 +242,15 @@ pub(super) fn history_export(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (file, span) = file_arg(cmd, "file");
     let m = cx.model.borrow();
     if m.output.histories.list.is_empty() {
-        return Err(cx.err(cmd.span, "there are no histories to export (`history add` records one)"));
+        return Err(cx.err(
+            cmd.span,
+            "there are no histories to export (`history add` records one)",
+        ));
     }
-    m.output.histories.export_csv(Path::new(file), &[]).map_err(|e| io_err(cx, span, e))?;
+    m.output
+        .histories
+        .export_csv(Path::new(file), &[])
+        .map_err(|e| io_err(cx, span, e))?;
     let n = m.output.histories.list.len();
     drop(m);
     cx.print(format!("history: {n} series -> {file}"));
@@ -234,18 +279,35 @@ pub(super) fn export_vtk(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let k = match output.vtk.iter().position(|s| s.prefix == prefix) {
         Some(k) => k,
         None => {
-            output.vtk.push(VtkSeriesState { prefix: prefix.to_string(), every, written: vec![], ascii });
+            output.vtk.push(VtkSeriesState {
+                prefix: prefix.to_string(),
+                every,
+                written: vec![],
+                ascii,
+            });
             output.vtk.len() - 1
         }
     };
     output.vtk[k].every = every;
     output.vtk[k].ascii = ascii;
-    let enc = if ascii { Encoding::Ascii } else { Encoding::Base64 };
+    let enc = if ascii {
+        Encoding::Ascii
+    } else {
+        Encoding::Base64
+    };
     let files = vtk::export(world, &mut output.vtk[k], enc);
     drop(m);
     let files = files.map_err(|e| io_err(cx, span, e))?;
-    let every_text = if every > 0 { format!(", then every {every} steps") } else { String::new() };
-    cx.print(format!("export: {} files ({}){every_text}", files.len(), prefix.to_string() + ".pvd"));
+    let every_text = if every > 0 {
+        format!(", then every {every} steps")
+    } else {
+        String::new()
+    };
+    cx.print(format!(
+        "export: {} files ({}){every_text}",
+        files.len(),
+        prefix.to_string() + ".pvd"
+    ));
     Ok(())
 }
 
@@ -281,7 +343,13 @@ pub(super) fn export_hdf5(cmd: &Command, cx: &mut Cx) -> ExecResult {
 // ------------------------------------------------------------------------------ save/restore
 
 fn is_h5(path: &Path) -> bool {
-    matches!(path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref(), Some("h5" | "hdf5"))
+    matches!(
+        path.extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref(),
+        Some("h5" | "hdf5")
+    )
 }
 
 /// `model save FILE`: the world, histories, exports, Rhai globals, functions and callbacks.
@@ -290,7 +358,11 @@ pub(super) fn model_save(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let path = PathBuf::from(file);
     let (host, warnings) = cx.host.save_state().map_err(|e| cx.err(span, e))?;
     let m = cx.model.borrow();
-    let session = SessionState { output: m.output.clone(), host, extra: vec![] };
+    let session = SessionState {
+        output: m.output.clone(),
+        host,
+        extra: vec![],
+    };
     let r = if is_h5(&path) {
         save_h5(&path, &m.world, &session)
     } else {
@@ -302,7 +374,10 @@ pub(super) fn model_save(cmd: &Command, cx: &mut Cx) -> ExecResult {
     for w in warnings {
         cx.print(format!("note: {w}"));
     }
-    cx.print(format!("saved step {step}, t = {time:.6e} s -> {file} ({})", size_of(&path)));
+    cx.print(format!(
+        "saved step {step}, t = {time:.6e} s -> {file} ({})",
+        size_of(&path)
+    ));
     Ok(())
 }
 
@@ -323,7 +398,10 @@ fn load_any(path: &Path) -> Result<save::SaveFile, IoError> {
         #[cfg(feature = "hdf5")]
         return crate::io::hdf5::load(path);
         #[cfg(not(feature = "hdf5"))]
-        return Err(IoError::Invalid(format!("{}: .h5 saves need HDF5 (build with `--features hdf5`)", path.display())));
+        return Err(IoError::Invalid(format!(
+            "{}: .h5 saves need HDF5 (build with `--features hdf5`)",
+            path.display()
+        )));
     }
     save::load(path)
 }
@@ -334,7 +412,9 @@ pub(super) fn model_restore(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (file, span) = file_arg(cmd, "file");
     let path = PathBuf::from(file);
     let f = load_any(&path).map_err(|e| io_err(cx, span, e))?;
-    cx.host.restore_state(&f.session.host).map_err(|e| cx.err(span, format!("{file}: cannot restore the Rhai state: {e}")))?;
+    cx.host
+        .restore_state(&f.session.host)
+        .map_err(|e| cx.err(span, format!("{file}: cannot restore the Rhai state: {e}")))?;
     let mut m = cx.model.borrow_mut();
     let threads = m.world.threads();
     let mut world = f.world;
@@ -345,7 +425,10 @@ pub(super) fn model_restore(cmd: &Command, cx: &mut Cx) -> ExecResult {
     m.world = world;
     m.output = f.session.output;
     drop(m);
-    cx.print(format!("restored step {step}, t = {time:.6e} s, {n} balls <- {file} (written by ballast {})", f.ballast_version));
+    cx.print(format!(
+        "restored step {step}, t = {time:.6e} s, {n} balls <- {file} (written by ballast {})",
+        f.ballast_version
+    ));
     Ok(())
 }
 
@@ -354,8 +437,17 @@ pub(super) fn model_restore(cmd: &Command, cx: &mut Cx) -> ExecResult {
 /// Steps after step `step` with no history, VTK or HDF5 output due (`u64::MAX`: none ever).
 pub fn quiet_steps(o: &save::OutputState, step: u64) -> u64 {
     let everies = o.histories.list.iter().map(|h| h.every);
-    let series = o.vtk.iter().map(|s| s.every).chain(o.hdf5.iter().map(|(_, e)| *e)).filter(|&e| e > 0);
-    everies.chain(series).map(|e| super::quiet_until_multiple(step, e)).min().unwrap_or(u64::MAX)
+    let series = o
+        .vtk
+        .iter()
+        .map(|s| s.every)
+        .chain(o.hdf5.iter().map(|(_, e)| *e))
+        .filter(|&e| e > 0);
+    everies
+        .chain(series)
+        .map(|e| super::quiet_until_multiple(step, e))
+        .min()
+        .unwrap_or(u64::MAX)
 }
 
 /// After each step of `cycle`/`solve` (after the callbacks): sample the histories due, write
@@ -376,7 +468,10 @@ pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
     };
     let mut vals: HashMap<String, f64> = HashMap::new();
     for f in scripts {
-        let v = cx.host.call_number(&f).map_err(|e| cx.err(span, format!("history function {f}(): {e}")))?;
+        let v = cx
+            .host
+            .call_number(&f)
+            .map_err(|e| cx.err(span, format!("history function {f}(): {e}")))?;
         vals.insert(f, v);
     }
     let mut m = cx.model.borrow_mut();
@@ -389,7 +484,11 @@ pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
     let mut r = r.map(|_| ());
     for s in output.vtk.iter_mut() {
         if r.is_ok() && s.every > 0 && step % s.every == 0 {
-            let enc = if s.ascii { Encoding::Ascii } else { Encoding::Base64 };
+            let enc = if s.ascii {
+                Encoding::Ascii
+            } else {
+                Encoding::Base64
+            };
             r = vtk::export(world, s, enc).map(|_| ());
         }
     }

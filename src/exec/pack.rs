@@ -2,15 +2,17 @@
 //! command side of [`crate::core::generate`] and [`crate::core::measure`].
 
 use super::{Cx, ExecResult};
-use crate::io::progress::Progress;
 use crate::core::generate::{DistributeSpec, ExpandSpec, GenerateSpec, RadiusLaw, RelaxSpec};
 use crate::core::measure::{Measurement, Region, Tensor};
 use crate::core::world::DEFAULT_DENSITY;
 use crate::core::{vec3, CoreError, Vec3, World};
+use crate::io::progress::Progress;
 use crate::lang::{Command, Span};
 
 pub(super) fn box_of(cmd: &Command) -> Option<(Vec3, Vec3)> {
-    cmd.reals("box").filter(|e| e.len() == 6).map(|e| (vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5])))
+    cmd.reals("box")
+        .filter(|e| e.len() == 6)
+        .map(|e| (vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5])))
 }
 
 /// The span a core error about parameter `name` belongs to.
@@ -21,7 +23,10 @@ fn span_for(cmd: &Command, e: &CoreError) -> Span {
     };
     let arg = match name {
         "radius" | "mean radius" | "standard deviation" => cmd.get("radius"),
-        "cutoff" => cmd.get("gauss").and_then(|g| g.get("cutoff")).or(cmd.get("gauss")),
+        "cutoff" => cmd
+            .get("gauss")
+            .and_then(|g| g.get("cutoff"))
+            .or(cmd.get("gauss")),
         "box" => cmd.get("box"),
         "number" => cmd.get("number"),
         "tries" => cmd.get("tries"),
@@ -37,13 +42,21 @@ fn span_for(cmd: &Command, e: &CoreError) -> Span {
 fn radius_law(cmd: &Command, cx: &Cx) -> ExecResult<RadiusLaw> {
     let a = cmd.get("radius").expect("required");
     let r = a.value.as_reals().unwrap_or_default();
-    let (lo, hi) = (r.first().copied().unwrap_or(f64::NAN), r.get(1).copied().unwrap_or(r.first().copied().unwrap_or(f64::NAN)));
+    let (lo, hi) = (
+        r.first().copied().unwrap_or(f64::NAN),
+        r.get(1)
+            .copied()
+            .unwrap_or(r.first().copied().unwrap_or(f64::NAN)),
+    );
     let law = match cmd.get("gauss") {
         Some(g) => {
             let cutoff = match g.get("cutoff") {
                 Some(c) => {
                     let v = c.value.as_reals().unwrap_or_default();
-                    Some((v.first().copied().unwrap_or(f64::NAN), v.get(1).copied().unwrap_or(f64::NAN)))
+                    Some((
+                        v.first().copied().unwrap_or(f64::NAN),
+                        v.get(1).copied().unwrap_or(f64::NAN),
+                    ))
                 }
                 None => None,
             };
@@ -61,7 +74,12 @@ pub(super) fn group_of(cmd: &Command, world: &mut World, cx: &Cx) -> ExecResult<
             let name = g.value.as_str().unwrap_or("default").to_string();
             match world.find_group(&name) {
                 Some(id) => Ok((id, false)),
-                None => Ok((world.group_id(&name).map_err(|e| cx.core(g.value_span, e))?, true)),
+                None => Ok((
+                    world
+                        .group_id(&name)
+                        .map_err(|e| cx.core(g.value_span, e))?,
+                    true,
+                )),
             }
         }
         None => Ok((0, false)),
@@ -91,7 +109,14 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut m = cx.model.borrow_mut();
     let w = &mut m.world;
     let (group, created) = group_of(cmd, w, cx)?;
-    let spec = GenerateSpec { number, radius: law, bounds: box_of(cmd), tries, group, density: DEFAULT_DENSITY };
+    let spec = GenerateSpec {
+        number,
+        radius: law,
+        bounds: box_of(cmd),
+        tries,
+        group,
+        density: DEFAULT_DENSITY,
+    };
     let mut progress = Progress::new("generate", Some(number as u64), "balls");
     let r = w.generate_observed(&spec, &mut |placed| progress.set(placed as u64));
     progress.finish();
@@ -134,7 +159,11 @@ pub(super) fn distribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
                         "; relaxed {} steps, mean overlap {:.2e} of the smaller radius{}",
                         r.steps,
                         r.overlap,
-                        if r.converged { "" } else { " (warning: not below the target 5e-3)" }
+                        if r.converged {
+                            ""
+                        } else {
+                            " (warning: not below the target 5e-3)"
+                        }
                     )
                 })
                 .unwrap_or_default();
@@ -156,9 +185,15 @@ pub(super) fn expand(cmd: &Command, cx: &mut Cx) -> ExecResult {
     spec.bounds = box_of(cmd);
     let target = spec.porosity;
     let mut progress = Progress::new("expand", None, "rounds");
-    let r = cx.model.borrow_mut().world.expand_observed(&spec, &mut |rounds, steps, n| {
-        progress.set_with(rounds as u64, || format!("porosity {n:.4} (target {target}), {steps} relaxation steps"))
-    });
+    let r = cx
+        .model
+        .borrow_mut()
+        .world
+        .expand_observed(&spec, &mut |rounds, steps, n| {
+            progress.set_with(rounds as u64, || {
+                format!("porosity {n:.4} (target {target}), {steps} relaxation steps")
+            })
+        });
     progress.finish();
     match r {
         Ok(rep) => {
@@ -174,7 +209,11 @@ pub(super) fn measure_create(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let name = name_arg.value.as_str().unwrap_or("").to_string();
     let region = if let Some(p) = cmd.vec3("position") {
         let r = cmd.get("radius").expect("rule: position requires radius");
-        Region::sphere(vec3(p[0], p[1], p[2]), r.value.as_real().unwrap_or(f64::NAN)).map_err(|e| cx.core(r.value_span, e))?
+        Region::sphere(
+            vec3(p[0], p[1], p[2]),
+            r.value.as_real().unwrap_or(f64::NAN),
+        )
+        .map_err(|e| cx.core(r.value_span, e))?
     } else {
         let b = cmd.get("box").expect("rule: position or box");
         let (lo, hi) = box_of(cmd).expect("6 reals");
@@ -188,16 +227,23 @@ pub(super) fn measure_create(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut m = cx.model.borrow_mut();
     let w = &mut m.world;
     if name.is_empty() || w.measure_index(&name).is_some() {
-        let e = w.add_measure(&name, region).expect_err("duplicate or empty name");
+        let e = w
+            .add_measure(&name, region)
+            .expect_err("duplicate or empty name");
         return Err(cx.core(name_arg.value_span, e));
     }
-    w.add_measure(&name, region).map(|_| ()).map_err(|e| cx.core(span, e))
+    w.add_measure(&name, region)
+        .map(|_| ())
+        .map_err(|e| cx.core(span, e))
 }
 
 /// Lines of a measurement for `measure list`.
 pub fn measurement_text(name: &str, region: &Region, m: &Measurement) -> String {
     let shape = match region {
-        Region::Sphere { center, radius } => format!("sphere centre ({:.6e}, {:.6e}, {:.6e}) radius {:.6e} m", center.x, center.y, center.z, radius),
+        Region::Sphere { center, radius } => format!(
+            "sphere centre ({:.6e}, {:.6e}, {:.6e}) radius {:.6e} m",
+            center.x, center.y, center.z, radius
+        ),
         Region::Box { lo, hi } => format!(
             "box [{:.6e}, {:.6e}] x [{:.6e}, {:.6e}] x [{:.6e}, {:.6e}] m",
             lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
@@ -231,7 +277,9 @@ pub(super) fn measure_list(cmd: &Command, cx: &mut Cx) -> ExecResult {
         }
         for k in 0..w.measures.len() {
             let (name, region) = (w.measures[k].name.clone(), w.measures[k].region.clone());
-            let r = w.measure_region(&region).map_err(|e| cx.core(cmd.span, e))?;
+            let r = w
+                .measure_region(&region)
+                .map_err(|e| cx.core(cmd.span, e))?;
             out.push(measurement_text(&name, &region, &r));
         }
     }

@@ -15,11 +15,18 @@ fn wall_material(cmd: &Command, cx: &Cx) -> ExecResult<(Option<Material>, Option
     if let Some(kn) = cmd.get("kn") {
         let kn_v = kn.value.as_real().unwrap_or(f64::NAN);
         let ks_v = cmd.real("ks").unwrap_or(kn_v);
-        mat = Some(Material { kn: kn_v, ks: ks_v, ..Material::default() });
+        mat = Some(Material {
+            kn: kn_v,
+            ks: ks_v,
+            ..Material::default()
+        });
         let m = mat.as_ref().expect("set");
         m.validate().map_err(|e| cx.core(kn.value_span, e))?;
     } else if let Some(ks) = cmd.get("ks") {
-        return Err(cx.err(ks.span, "`ks` needs `kn` (a wall without `kn` or `shear` is rigid)"));
+        return Err(cx.err(
+            ks.span,
+            "`ks` needs `kn` (a wall without `kn` or `shear` is rigid)",
+        ));
     }
     if let Some(g) = cmd.get("shear") {
         let m = Material {
@@ -30,7 +37,10 @@ fn wall_material(cmd: &Command, cx: &Cx) -> ExecResult<(Option<Material>, Option
         m.validate().map_err(|e| cx.core(g.value_span, e))?;
         mat = Some(m);
     } else if let Some(p) = cmd.get("poisson") {
-        return Err(cx.err(p.span, "`poisson` needs `shear` (a wall without `kn` or `shear` is rigid)"));
+        return Err(cx.err(
+            p.span,
+            "`poisson` needs `shear` (a wall without `kn` or `shear` is rigid)",
+        ));
     }
     let friction = match cmd.get("friction") {
         Some(f) => {
@@ -69,11 +79,20 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
     if let Some(ext) = cmd.get("extent") {
         let e = ext.value.as_reals().unwrap_or_default();
         let Some(k) = (0..3).find(|&k| n[k].abs() > 1.0 - 1e-9) else {
-            return Err(cx.err(ext.span, "`extent` needs a normal along x, y or z (the rectangle is the box's face)"));
+            return Err(cx.err(
+                ext.span,
+                "`extent` needs a normal along x, y or z (the rectangle is the box's face)",
+            ));
         };
         for a in 0..3 {
             if !(e[2 * a + 1] > e[2 * a]) {
-                return Err(cx.err(ext.value_span, format!("extent: upper bound must exceed lower bound on axis {}", ["x", "y", "z"][a])));
+                return Err(cx.err(
+                    ext.value_span,
+                    format!(
+                        "extent: upper bound must exceed lower bound on axis {}",
+                        ["x", "y", "z"][a]
+                    ),
+                ));
             }
         }
         let (a, b) = ((k + 1) % 3, (k + 2) % 3);
@@ -103,7 +122,11 @@ fn wall_by_name(cx: &Cx, a: &Arg) -> ExecResult<usize> {
     let m = cx.model.borrow();
     m.world.wall_index(name).ok_or_else(|| {
         let names: Vec<String> = m.world.walls.iter().map(|w| w.name.clone()).collect();
-        let known = if names.is_empty() { "there are no walls".to_string() } else { format!("walls: {}", names.join(", ")) };
+        let known = if names.is_empty() {
+            "there are no walls".to_string()
+        } else {
+            format!("walls: {}", names.join(", "))
+        };
         cx.err(a.value_span, format!("no wall is named '{name}' ({known})"))
     })
 }
@@ -124,9 +147,14 @@ pub(super) fn list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
         for (i, wall) in w.walls.iter().enumerate() {
             let shape = match &wall.shape {
                 WallShape::Plane => "plane".to_string(),
-                WallShape::Rect { half_u, half_v, .. } => format!("rectangle {:.4e} x {:.4e} m", 2.0 * half_u, 2.0 * half_v),
+                WallShape::Rect { half_u, half_v, .. } => {
+                    format!("rectangle {:.4e} x {:.4e} m", 2.0 * half_u, 2.0 * half_v)
+                }
             };
-            let stress = w.wall_stress(i).map(|s| format!("{:.4e} Pa", s + 0.0)).unwrap_or_else(|| "-".into());
+            let stress = w
+                .wall_stress(i)
+                .map(|s| format!("{:.4e} Pa", s + 0.0))
+                .unwrap_or_else(|| "-".into());
             let servo = match &wall.servo {
                 None => "off".to_string(),
                 Some(sv) => match sv.target {
@@ -156,7 +184,11 @@ pub(super) fn list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
 /// Names of the six `wall generate box` walls for `prefix`.
 pub fn box_wall_names(prefix: &str) -> [String; 6] {
     let faces = crate::lang::registry::FACES;
-    let sep = if prefix.is_empty() || prefix.ends_with(['-', '_', '.']) { "" } else { "-" };
+    let sep = if prefix.is_empty() || prefix.ends_with(['-', '_', '.']) {
+        ""
+    } else {
+        "-"
+    };
     std::array::from_fn(|k| format!("{prefix}{sep}{}", faces[k]))
 }
 
@@ -165,7 +197,13 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let e = b.value.as_reals().unwrap_or_default();
     for a in 0..3 {
         if !(e[2 * a].is_finite() && e[2 * a + 1].is_finite() && e[2 * a + 1] > e[2 * a]) {
-            return Err(cx.err(b.value_span, format!("box: upper bound must exceed lower bound on axis {}", ["x", "y", "z"][a])));
+            return Err(cx.err(
+                b.value_span,
+                format!(
+                    "box: upper bound must exceed lower bound on axis {}",
+                    ["x", "y", "z"][a]
+                ),
+            ));
         }
     }
     let prefix = cmd.str("name").unwrap_or("").to_string();
@@ -175,7 +213,10 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
     for nm in &names {
         if m.world.wall_index(nm).is_some() {
             let span = cmd.get("name").map(|a| a.value_span).unwrap_or(cmd.span);
-            return Err(cx.err(span, format!("a wall named '{nm}' exists already (choose another `name` prefix)")));
+            return Err(cx.err(
+                span,
+                format!("a wall named '{nm}' exists already (choose another `name` prefix)"),
+            ));
         }
     }
     let len = [e[1] - e[0], e[3] - e[2], e[5] - e[4]];
@@ -183,7 +224,11 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
     for (k, nm) in names.iter().enumerate() {
         let axis = k / 2;
         let high = k % 2 == 1;
-        let mut p = vec3(0.5 * (e[0] + e[1]), 0.5 * (e[2] + e[3]), 0.5 * (e[4] + e[5]));
+        let mut p = vec3(
+            0.5 * (e[0] + e[1]),
+            0.5 * (e[2] + e[3]),
+            0.5 * (e[4] + e[5]),
+        );
         p[axis] = if high { e[2 * axis + 1] } else { e[2 * axis] };
         let mut n = Vec3::zeros();
         n[axis] = if high { -1.0 } else { 1.0 };
@@ -198,7 +243,12 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
         if let Err(err) = m.world.add_wall(w) {
             // Undo the walls added so far.
             while m.world.walls.len() > before {
-                let nm = m.world.walls.last().map(|w| w.name.clone()).unwrap_or_default();
+                let nm = m
+                    .world
+                    .walls
+                    .last()
+                    .map(|w| w.name.clone())
+                    .unwrap_or_default();
                 let _ = m.world.delete_wall(&nm);
             }
             return Err(cx.core(cmd.span, err));
@@ -256,18 +306,33 @@ pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
         return r.map_err(|e| cx.core(name.value_span, e));
     }
     let spec = cmd.spec;
-    let def = |k: &str| spec.find_keyword(k).and_then(|k| k.default_real()).unwrap_or(0.5);
+    let def = |k: &str| {
+        spec.find_keyword(k)
+            .and_then(|k| k.default_real())
+            .unwrap_or(0.5)
+    };
     let (gain, _) = positive(cx, cmd.get("gain"), def("gain"), "gain")?;
-    let (vmax, _) = positive(cx, cmd.get("velocity-max"), def("velocity-max"), "velocity-max")?;
+    let (vmax, _) = positive(
+        cx,
+        cmd.get("velocity-max"),
+        def("velocity-max"),
+        "velocity-max",
+    )?;
     let area = match cmd.get("area") {
         Some(a) => Some(positive(cx, Some(a), 1.0, "area")?.0),
         None => None,
     };
     let (target, span) = if let Some(a) = cmd.get("stress") {
-        (ServoTarget::Stress(a.value.as_real().unwrap_or(f64::NAN)), a.value_span)
+        (
+            ServoTarget::Stress(a.value.as_real().unwrap_or(f64::NAN)),
+            a.value_span,
+        )
     } else {
         let a = cmd.get("force").expect("exactly one of stress/force/off");
-        (ServoTarget::Force(a.value.as_real().unwrap_or(f64::NAN)), a.value_span)
+        (
+            ServoTarget::Force(a.value.as_real().unwrap_or(f64::NAN)),
+            a.value_span,
+        )
     };
     let mut m = cx.model.borrow_mut();
     let old_area = m.world.walls[w].area;

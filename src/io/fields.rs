@@ -20,7 +20,10 @@ pub fn mean_stress(world: &World) -> Vec<Real> {
 
 /// [`mean_stress`] from contacts already listed by [`World::contacts`], Pa.
 pub fn ball_stress_with(world: &World, contacts: &[ContactInfo]) -> Vec<Real> {
-    ball_stresses(world, contacts).iter().map(trace_mean).collect()
+    ball_stresses(world, contacts)
+        .iter()
+        .map(trace_mean)
+        .collect()
 }
 
 /// Speed of each ball, m/s.
@@ -44,7 +47,9 @@ pub fn displacement(world: &World, reference: &[(u32, [f64; 3])]) -> Vec<Real> {
 /// The current positions as a reference for [`displacement`].
 pub fn reference_positions(world: &World) -> Vec<(u32, [f64; 3])> {
     let b = &world.balls;
-    (0..b.len()).map(|i| (b.id[i], [b.pos[i].x, b.pos[i].y, b.pos[i].z])).collect()
+    (0..b.len())
+        .map(|i| (b.id[i], [b.pos[i].x, b.pos[i].y, b.pos[i].z]))
+        .collect()
 }
 
 /// The box walls are drawn in: the domain when bounded, else the balls' bounding box grown by
@@ -77,19 +82,42 @@ pub fn wall_outline(world: &World, w: usize) -> Vec<Vec3> {
     let wall = &world.walls[w];
     let n = wall.normal;
     match &wall.shape {
-        WallShape::Rect { u, v, half_u, half_v } => {
+        WallShape::Rect {
+            u,
+            v,
+            half_u,
+            half_v,
+        } => {
             let (a, b) = (u * *half_u, v * *half_v);
-            vec![wall.point - a - b, wall.point + a - b, wall.point + a + b, wall.point - a + b]
+            vec![
+                wall.point - a - b,
+                wall.point + a - b,
+                wall.point + a + b,
+                wall.point - a + b,
+            ]
         }
         WallShape::Plane => {
             let (eu, ev) = plane_basis(&n);
             let square = |half: Real| {
                 let (a, b) = (eu * half, ev * half);
-                vec![wall.point - a - b, wall.point + a - b, wall.point + a + b, wall.point - a + b]
+                vec![
+                    wall.point - a - b,
+                    wall.point + a - b,
+                    wall.point + a + b,
+                    wall.point - a + b,
+                ]
             };
-            let Some((lo, hi)) = scene_box(world) else { return square(0.5) };
+            let Some((lo, hi)) = scene_box(world) else {
+                return square(0.5);
+            };
             // Intersections of the plane with the 12 box edges.
-            let corner = |k: usize| Vec3::new(if k & 1 == 0 { lo.x } else { hi.x }, if k & 2 == 0 { lo.y } else { hi.y }, if k & 4 == 0 { lo.z } else { hi.z });
+            let corner = |k: usize| {
+                Vec3::new(
+                    if k & 1 == 0 { lo.x } else { hi.x },
+                    if k & 2 == 0 { lo.y } else { hi.y },
+                    if k & 4 == 0 { lo.z } else { hi.z },
+                )
+            };
             let mut pts: Vec<Vec3> = Vec::new();
             for a in 0..8usize {
                 for bit in [1usize, 2, 4] {
@@ -99,9 +127,16 @@ pub fn wall_outline(world: &World, w: usize) -> Vec<Vec3> {
                     let (p, q) = (corner(a), corner(a | bit));
                     let (dp, dq) = ((p - wall.point).dot(&n), (q - wall.point).dot(&n));
                     if (dp <= 0.0 && dq >= 0.0) || (dp >= 0.0 && dq <= 0.0) {
-                        let t = if (dq - dp).abs() > 0.0 { dp / (dp - dq) } else { 0.0 };
+                        let t = if (dq - dp).abs() > 0.0 {
+                            dp / (dp - dq)
+                        } else {
+                            0.0
+                        };
                         let x = p + (q - p) * t;
-                        if !pts.iter().any(|y| (y - x).norm() <= 1e-12 * (hi - lo).norm()) {
+                        if !pts
+                            .iter()
+                            .any(|y| (y - x).norm() <= 1e-12 * (hi - lo).norm())
+                        {
                             pts.push(x);
                         }
                     }
@@ -123,7 +158,11 @@ pub fn wall_outline(world: &World, w: usize) -> Vec<Vec3> {
 
 /// Two unit vectors completing `n` to a right-handed orthonormal basis.
 pub fn plane_basis(n: &Vec3) -> (Vec3, Vec3) {
-    let a = if n.x.abs() < 0.9 { Vec3::x() } else { Vec3::y() };
+    let a = if n.x.abs() < 0.9 {
+        Vec3::x()
+    } else {
+        Vec3::y()
+    };
     let u = n.cross(&a).normalize();
     let v = n.cross(&u);
     (u, v)

@@ -72,9 +72,16 @@ impl Quantity {
     /// function name.
     pub fn parse(text: &str, id: Option<u32>, name: Option<&str>) -> IoResult<Quantity> {
         let t = text.to_ascii_lowercase();
-        let need_id = || id.ok_or_else(|| IoError::Invalid(format!("history quantity '{text}' needs `id N` (the ball)")));
-        let need_name =
-            |what: &str| name.map(str::to_string).ok_or_else(|| IoError::Invalid(format!("history quantity '{text}' needs `name {what}`")));
+        let need_id = || {
+            id.ok_or_else(|| {
+                IoError::Invalid(format!("history quantity '{text}' needs `id N` (the ball)"))
+            })
+        };
+        let need_name = |what: &str| {
+            name.map(str::to_string).ok_or_else(|| {
+                IoError::Invalid(format!("history quantity '{text}' needs `name {what}`"))
+            })
+        };
         let parts: Vec<&str> = t.split('.').collect();
         let q = match parts.as_slice() {
             ["time"] => Quantity::Time,
@@ -85,8 +92,12 @@ impl Quantity {
             ["ball-count"] | ["balls"] => Quantity::BallCount,
             ["contact-count"] | ["contacts"] => Quantity::ContactCount,
             ["bond-breaks"] => Quantity::BondBreaks(None),
-            ["bond-breaks-tension"] => Quantity::BondBreaks(Some(crate::core::bond::BreakMode::Tension)),
-            ["bond-breaks-shear"] => Quantity::BondBreaks(Some(crate::core::bond::BreakMode::Shear)),
+            ["bond-breaks-tension"] => {
+                Quantity::BondBreaks(Some(crate::core::bond::BreakMode::Tension))
+            }
+            ["bond-breaks-shear"] => {
+                Quantity::BondBreaks(Some(crate::core::bond::BreakMode::Shear))
+            }
             ["bond-count"] | ["bonds"] => Quantity::BondCount,
             ["kinetic-energy"] | ["energy"] => Quantity::KineticEnergy,
             ["contact-force-mean"] | ["mean-force"] => Quantity::MeanContactForce,
@@ -189,8 +200,15 @@ impl Quantity {
 
     /// The value from the core, or `None` for quantities another layer answers.
     pub fn eval_core(&self, w: &World) -> Option<IoResult<Real>> {
-        let ball = |id: u32| w.balls.index(id).ok_or_else(|| IoError::Invalid(format!("history: ball {id} does not exist")));
-        let wall = |name: &str| w.wall_index(name).ok_or_else(|| IoError::Invalid(format!("history: no wall named '{name}'")));
+        let ball = |id: u32| {
+            w.balls
+                .index(id)
+                .ok_or_else(|| IoError::Invalid(format!("history: ball {id} does not exist")))
+        };
+        let wall = |name: &str| {
+            w.wall_index(name)
+                .ok_or_else(|| IoError::Invalid(format!("history: no wall named '{name}'")))
+        };
         let v = match self {
             Quantity::Time => Ok(w.time),
             Quantity::Step => Ok(w.step as Real),
@@ -201,7 +219,11 @@ impl Quantity {
             Quantity::ContactCount => Ok(w.stats.contacts as Real),
             Quantity::BondBreaks(None) => Ok(w.bond_breaks() as Real),
             Quantity::BondBreaks(Some(m)) => {
-                let k = if *m == crate::core::bond::BreakMode::Tension { 0 } else { 1 };
+                let k = if *m == crate::core::bond::BreakMode::Tension {
+                    0
+                } else {
+                    1
+                };
                 Ok(w.bonds.broken_count.iter().map(|c| c[k]).sum::<u64>() as Real)
             }
             Quantity::BondCount => Ok(w.bonds.intact_count() as Real),
@@ -227,7 +249,8 @@ impl Quantity {
 /// A value of a named measurement region: porosity, coordination, stress-xx..zz|xy|xz|yz,
 /// stress-mean (Pa, compression positive).
 fn measure_value(w: &World, name: &str, what: &str) -> IoResult<Real> {
-    w.measure_quantity(name, what).map_err(|e| IoError::Invalid(format!("history: {e}")))
+    w.measure_quantity(name, what)
+        .map_err(|e| IoError::Invalid(format!("history: {e}")))
 }
 
 fn unknown(text: &str) -> IoError {
@@ -240,7 +263,8 @@ fn unknown(text: &str) -> IoError {
 
 fn is_identifier(s: &str) -> bool {
     let mut c = s.chars();
-    matches!(c.next(), Some(ch) if ch.is_ascii_alphabetic() || ch == '_') && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
+    matches!(c.next(), Some(ch) if ch.is_ascii_alphabetic() || ch == '_')
+        && c.all(|ch| ch.is_ascii_alphanumeric() || ch == '_')
 }
 
 /// One recorded series.
@@ -298,14 +322,25 @@ impl Histories {
             return Err(IoError::Invalid("a history needs a name".into()));
         }
         if self.get(name).is_some() {
-            return Err(IoError::Invalid(format!("a history named '{name}' exists already")));
+            return Err(IoError::Invalid(format!(
+                "a history named '{name}' exists already"
+            )));
         }
         if every == 0 {
-            return Err(IoError::Invalid("history: `every` must be at least 1".into()));
+            return Err(IoError::Invalid(
+                "history: `every` must be at least 1".into(),
+            ));
         }
         quantity.check(world)?;
-        let mut h =
-            History { name: name.to_string(), quantity, every, unit: None, steps: vec![], times: vec![], values: vec![] };
+        let mut h = History {
+            name: name.to_string(),
+            quantity,
+            every,
+            unit: None,
+            steps: vec![],
+            times: vec![],
+            values: vec![],
+        };
         let v = eval(&h.quantity, world, resolve)?;
         h.steps.push(world.step);
         h.times.push(world.time);
@@ -342,7 +377,9 @@ impl Histories {
 
     /// True when some history samples at the world's current step.
     pub fn due(&self, step: u64) -> bool {
-        self.list.iter().any(|h| step % h.every == 0 && h.steps.last() != Some(&step))
+        self.list
+            .iter()
+            .any(|h| step % h.every == 0 && h.steps.last() != Some(&step))
     }
 
     /// Record every history due at the world's current step (call after each step). All
@@ -421,7 +458,9 @@ impl Histories {
                 self.get(n).ok_or_else(|| {
                     let known: Vec<&str> = self.list.iter().map(|h| h.name.as_str()).collect();
                     IoError::Invalid(if known.is_empty() {
-                        format!("no history named '{n}' (there are none: `history add` records one)")
+                        format!(
+                            "no history named '{n}' (there are none: `history add` records one)"
+                        )
                     } else {
                         format!("no history named '{n}' (known: {})", known.join(", "))
                     })
@@ -437,7 +476,11 @@ impl Histories {
         }
         let mut s = String::new();
         for h in &self.list {
-            let last = h.values.last().map(|v| format!("{v:.6e}")).unwrap_or_else(|| "-".into());
+            let last = h
+                .values
+                .last()
+                .map(|v| format!("{v:.6e}"))
+                .unwrap_or_else(|| "-".into());
             let _ = writeln!(
                 s,
                 "{:<16} {:<28} every {:<6} {:>7} samples, last {} {}",
@@ -453,11 +496,18 @@ impl Histories {
     }
 }
 
-fn eval(q: &Quantity, world: &World, resolve: &mut dyn FnMut(&Quantity) -> Option<IoResult<Real>>) -> IoResult<Real> {
+fn eval(
+    q: &Quantity,
+    world: &World,
+    resolve: &mut dyn FnMut(&Quantity) -> Option<IoResult<Real>>,
+) -> IoResult<Real> {
     match q.eval_core(world) {
         Some(v) => v,
         None => resolve(q).unwrap_or_else(|| {
-            Err(IoError::Invalid(format!("history quantity {} cannot be evaluated here", q.describe())))
+            Err(IoError::Invalid(format!(
+                "history quantity {} cannot be evaluated here",
+                q.describe()
+            )))
         }),
     }
 }

@@ -5,13 +5,13 @@
 //! globals, function sources, callbacks) reaches a save file through [`save::SessionState`],
 //! plain data the script layer converts to and from.
 
+pub mod fields;
+#[cfg(feature = "hdf5")]
+pub mod hdf5;
 pub mod history;
 pub mod progress;
 pub mod save;
-pub mod fields;
 pub mod vtk;
-#[cfg(feature = "hdf5")]
-pub mod hdf5;
 
 use std::path::PathBuf;
 use thiserror::Error;
@@ -80,7 +80,10 @@ pub enum IoError {
 impl IoError {
     /// An OS error on `path`.
     pub fn os(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
-        IoError::Os { path: path.into(), source }
+        IoError::Os {
+            path: path.into(),
+            source,
+        }
     }
 }
 

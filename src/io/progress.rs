@@ -24,7 +24,12 @@ pub enum Mode {
 impl Mode {
     /// From `BALLAST_PROGRESS`, else a bar on a terminal and plain lines otherwise.
     pub fn detect() -> Mode {
-        match std::env::var("BALLAST_PROGRESS").ok().as_deref().map(str::to_ascii_lowercase).as_deref() {
+        match std::env::var("BALLAST_PROGRESS")
+            .ok()
+            .as_deref()
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
             Some("off" | "0" | "none") => Mode::Off,
             Some("plain") => Mode::Plain,
             Some("bar") => Mode::Bar,
@@ -119,7 +124,9 @@ impl Progress {
         }
         match self.mode {
             Mode::Bar => {
-                let bar = self.bar.get_or_insert_with(|| make_bar(&self.label, self.total, self.unit));
+                let bar = self
+                    .bar
+                    .get_or_insert_with(|| make_bar(&self.label, self.total, self.unit));
                 bar.set_position(done);
                 if !self.message.is_empty() {
                     bar.set_message(self.message.clone());
@@ -155,7 +162,10 @@ impl Progress {
                 rate,
                 self.unit
             ),
-            _ => format!("{}: {} {}, {:.0} {}/s", self.label, self.done, self.unit, rate, self.unit),
+            _ => format!(
+                "{}: {} {}, {:.0} {}/s",
+                self.label, self.done, self.unit, rate, self.unit
+            ),
         };
         if let Some(t) = self.total {
             if rate > 0.0 && self.done < t {
@@ -192,7 +202,9 @@ fn make_bar(label: &str, total: Option<u64>, unit: &str) -> ProgressBar {
         None => ProgressBar::with_draw_target(None, ProgressDrawTarget::stderr()),
     };
     let template = match total {
-        Some(_) => format!("{label} [{{bar:30.cyan/blue}}] {{pos}}/{{len}} {unit} {{per_sec}} ETA {{eta}} {{msg}}"),
+        Some(_) => format!(
+            "{label} [{{bar:30.cyan/blue}}] {{pos}}/{{len}} {unit} {{per_sec}} ETA {{eta}} {{msg}}"
+        ),
         None => format!("{label} {{spinner}} {{pos}} {unit} {{per_sec}} {{elapsed}} {{msg}}"),
     };
     if let Ok(style) = ProgressStyle::with_template(&template) {

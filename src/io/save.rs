@@ -165,7 +165,10 @@ pub fn encode(world: &World, session: &SessionState) -> IoResult<Vec<u8>> {
         neighbors_dirty: world.neighbors.dirty,
         session,
     })
-    .map_err(|e| IoError::Format { path: PathBuf::new(), message: format!("cannot encode the model: {e}") })?;
+    .map_err(|e| IoError::Format {
+        path: PathBuf::new(),
+        message: format!("cannot encode the model: {e}"),
+    })?;
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -185,11 +188,18 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
         return Err(IoError::NotASave { path: p() });
     }
     if bytes.len() < HEADER_LEN {
-        return Err(IoError::Truncated { path: p(), expected: HEADER_LEN as u64, found: bytes.len() as u64 });
+        return Err(IoError::Truncated {
+            path: p(),
+            expected: HEADER_LEN as u64,
+            found: bytes.len() as u64,
+        });
     }
     let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().expect("4 bytes"));
     if crc32fast::hash(&bytes[..28]) != u32_at(28) {
-        return Err(IoError::Checksum { path: p(), what: "header" });
+        return Err(IoError::Checksum {
+            path: p(),
+            what: "header",
+        });
     }
     let version = u32_at(8);
     if version != FORMAT_VERSION {
@@ -203,14 +213,23 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
     let len = u64::from_le_bytes(bytes[16..24].try_into().expect("8 bytes"));
     let found = (bytes.len() - HEADER_LEN) as u64;
     if found != len {
-        return Err(IoError::Truncated { path: p(), expected: len, found });
+        return Err(IoError::Truncated {
+            path: p(),
+            expected: len,
+            found,
+        });
     }
     let payload = &bytes[HEADER_LEN..];
     if crc32fast::hash(payload) != u32_at(24) {
-        return Err(IoError::Checksum { path: p(), what: "data" });
+        return Err(IoError::Checksum {
+            path: p(),
+            what: "data",
+        });
     }
-    let mut file: SaveFile = postcard::from_bytes(payload)
-        .map_err(|e| IoError::Format { path: p(), message: format!("cannot decode the saved model: {e}") })?;
+    let mut file: SaveFile = postcard::from_bytes(payload).map_err(|e| IoError::Format {
+        path: p(),
+        message: format!("cannot decode the saved model: {e}"),
+    })?;
     prepare_restored(&mut file.world, file.neighbors_dirty);
     Ok(file)
 }
@@ -226,7 +245,10 @@ pub fn prepare_restored(world: &mut World, neighbors_dirty: bool) {
 /// Save the model and session to `path`, atomically.
 pub fn save(path: &Path, world: &World, session: &SessionState) -> IoResult<()> {
     let bytes = encode(world, session).map_err(|e| match e {
-        IoError::Format { message, .. } => IoError::Format { path: path.to_path_buf(), message },
+        IoError::Format { message, .. } => IoError::Format {
+            path: path.to_path_buf(),
+            message,
+        },
         e => e,
     })?;
     write_atomic(path, &bytes)
@@ -262,12 +284,19 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> IoResult<()> {
 #[doc(hidden)]
 pub fn write_atomic_with_fault(path: &Path, bytes: &[u8], fault: Fault) -> IoResult<()> {
     replace_atomic(path, |tmp| {
-        let mut f = std::fs::OpenOptions::new().write(true).create(true).truncate(true).open(tmp)?;
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(tmp)?;
         match fault {
             Fault::None => f.write_all(bytes),
             Fault::ErrorAfter(n) => {
                 f.write_all(&bytes[..n.min(bytes.len())])?;
-                Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "simulated: no space left on device"))
+                Err(std::io::Error::new(
+                    std::io::ErrorKind::StorageFull,
+                    "simulated: no space left on device",
+                ))
             }
             Fault::AbortAfter(n) => {
                 f.write_all(&bytes[..n.min(bytes.len())])?;
@@ -293,11 +322,17 @@ pub enum ReplaceError<E> {
 /// Replace `path` atomically by what `fill` writes to the temporary path it is given (in the
 /// same directory, so the rename cannot cross file systems): fsync it, rename it over `path`,
 /// fsync the directory. On error the temporary file is removed and `path` is untouched.
-pub fn replace_atomic<E>(path: &Path, fill: impl FnOnce(&Path) -> Result<(), E>) -> Result<(), ReplaceError<E>> {
+pub fn replace_atomic<E>(
+    path: &Path,
+    fill: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), ReplaceError<E>> {
     let name = match path.file_name() {
         Some(n) => n.to_string_lossy().into_owned(),
         None => {
-            return Err(ReplaceError::Commit(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a file name")))
+            return Err(ReplaceError::Commit(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "not a file name",
+            )))
         }
     };
     let dir = match path.parent() {
@@ -310,7 +345,10 @@ pub fn replace_atomic<E>(path: &Path, fill: impl FnOnce(&Path) -> Result<(), E>)
         return Err(ReplaceError::Fill(e));
     }
     let commit = (|| -> std::io::Result<()> {
-        std::fs::OpenOptions::new().write(true).open(&tmp)?.sync_all()?;
+        std::fs::OpenOptions::new()
+            .write(true)
+            .open(&tmp)?
+            .sync_all()?;
         std::fs::rename(&tmp, path)?;
         // Make the rename itself durable.
         #[cfg(unix)]

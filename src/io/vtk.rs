@@ -111,8 +111,12 @@ impl Xml {
                 let mut bytes = Vec::with_capacity(8 + 8 * n);
                 bytes.extend_from_slice(&((8 * n) as u64).to_le_bytes());
                 match data {
-                    Data::F64(d) => d.iter().for_each(|v| bytes.extend_from_slice(&v.to_le_bytes())),
-                    Data::I64(d) => d.iter().for_each(|v| bytes.extend_from_slice(&v.to_le_bytes())),
+                    Data::F64(d) => d
+                        .iter()
+                        .for_each(|v| bytes.extend_from_slice(&v.to_le_bytes())),
+                    Data::I64(d) => d
+                        .iter()
+                        .for_each(|v| bytes.extend_from_slice(&v.to_le_bytes())),
                 }
                 base64_into(&bytes, &mut self.s);
             }
@@ -161,8 +165,16 @@ pub fn base64_into(bytes: &[u8], out: &mut String) {
         let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
         out.push(T[(n >> 18) as usize & 63] as char);
         out.push(T[(n >> 12) as usize & 63] as char);
-        out.push(if c.len() > 1 { T[(n >> 6) as usize & 63] as char } else { '=' });
-        out.push(if c.len() > 2 { T[n as usize & 63] as char } else { '=' });
+        out.push(if c.len() > 1 {
+            T[(n >> 6) as usize & 63] as char
+        } else {
+            '='
+        });
+        out.push(if c.len() > 2 {
+            T[n as usize & 63] as char
+        } else {
+            '='
+        });
     }
 }
 
@@ -244,8 +256,13 @@ pub fn contacts_vtp(world: &World, enc: Encoding) -> String {
     let contacts = world.contacts();
     let m = contacts.len();
     let mut pts = Vec::with_capacity(2 * m);
-    let (mut fnorm, mut fshear, mut force, mut normal, mut overlap) =
-        (Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m));
+    let (mut fnorm, mut fshear, mut force, mut normal, mut overlap) = (
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+    );
     let (mut id1, mut id2) = (Vec::with_capacity(m), Vec::with_capacity(m));
     for c in &contacts {
         let a = c.ball1;
@@ -298,9 +315,15 @@ pub fn walls_vtp(world: &World, enc: Encoding) -> String {
     let idx: Vec<i64> = (0..nw as i64).collect();
     let force: Vec<Vec3> = world.walls.iter().map(|w| w.force).collect();
     let vel: Vec<Vec3> = world.walls.iter().map(|w| w.vel).collect();
-    let stress: Vec<f64> = (0..nw).map(|w| world.wall_stress(w).unwrap_or(f64::NAN)).collect();
+    let stress: Vec<f64> = (0..nw)
+        .map(|w| world.wall_stress(w).unwrap_or(f64::NAN))
+        .collect();
     let mut x = Xml::new(enc);
-    let names: Vec<String> = world.walls.iter().map(|w| xml_comment_safe(&w.name)).collect();
+    let names: Vec<String> = world
+        .walls
+        .iter()
+        .map(|w| xml_comment_safe(&w.name))
+        .collect();
     let _ = writeln!(x.s, "<!-- wall_names: {} -->", names.join(" "));
     x.field_data(world.time, world.step);
     let _ = writeln!(x.s, "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{nw}\">", pts.len());
@@ -325,10 +348,22 @@ pub fn bonds_vtp(world: &World, enc: Encoding) -> String {
     let segs = set.segments(b, &world.domain);
     let m = segs.len();
     let mut pts = Vec::with_capacity(2 * m);
-    let (mut kind, mut intact, mut mode, mut step, mut id1, mut id2) =
-        (Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m));
-    let (mut fnorm, mut fshear, mut mtwist, mut mbend, mut sigma, mut tau) =
-        (Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m), Vec::with_capacity(m));
+    let (mut kind, mut intact, mut mode, mut step, mut id1, mut id2) = (
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+    );
+    let (mut fnorm, mut fshear, mut mtwist, mut mbend, mut sigma, mut tau) = (
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+        Vec::with_capacity(m),
+    );
     for (bd, sg) in set.list.iter().zip(&segs) {
         pts.push(sg.from);
         pts.push(sg.to);
@@ -385,7 +420,10 @@ fn xml_comment_safe(s: &str) -> String {
 }
 
 fn xml_attr(s: &str) -> String {
-    s.replace('&', "&amp;").replace('"', "&quot;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('"', "&quot;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 /// The parts, one file each per export.
@@ -432,7 +470,10 @@ pub fn export(world: &World, series: &mut VtkSeriesState, enc: Encoding) -> IoRe
 pub fn write_pvd(series: &VtkSeriesState) -> IoResult<Vec<PathBuf>> {
     let prefix = &series.prefix;
     let file_name = |part: &str, step: u64| -> String {
-        part_path(prefix, part, step).file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default()
+        part_path(prefix, part, step)
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default()
     };
     let head = "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n<Collection>\n";
     let tail = "</Collection>\n</VTKFile>\n";
@@ -442,7 +483,10 @@ pub fn write_pvd(series: &VtkSeriesState) -> IoResult<Vec<PathBuf>> {
         let mut s = String::from(head);
         for &(t, step) in &series.written {
             let f = xml_attr(&file_name(part, step));
-            let _ = writeln!(s, "<DataSet timestep=\"{t:?}\" group=\"\" part=\"0\" file=\"{f}\"/>");
+            let _ = writeln!(
+                s,
+                "<DataSet timestep=\"{t:?}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+            );
             let _ = writeln!(all, "<DataSet timestep=\"{t:?}\" group=\"\" part=\"{k}\" name=\"{part}\" file=\"{f}\"/>");
         }
         s.push_str(tail);

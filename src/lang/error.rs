@@ -17,7 +17,11 @@ pub struct Span {
 impl Span {
     /// A span at `line`:`col` covering `len` characters.
     pub fn new(line: usize, col: usize, len: usize) -> Span {
-        Span { line, col, len: len.max(1) }
+        Span {
+            line,
+            col,
+            len: len.max(1),
+        }
     }
 
     /// The span from the start of `self` to the end of `other` when both lie on one line;
@@ -78,7 +82,10 @@ impl LangError {
 
     /// Only the first line: `FILE:LINE:COL: error: message`.
     pub fn header(&self) -> String {
-        format!("{}:{}:{}: error: {}", self.file, self.line, self.col, self.message)
+        format!(
+            "{}:{}:{}: error: {}",
+            self.file, self.line, self.col, self.message
+        )
     }
 }
 
@@ -100,7 +107,11 @@ impl fmt::Display for LangError {
         let width = shown.chars().count();
         // The caret may sit just past the end of the line (a missing value), never further.
         let col = self.col.clamp(1, width + 1);
-        let len = if col > width { 1 } else { self.len.clamp(1, width + 1 - col) };
+        let len = if col > width {
+            1
+        } else {
+            self.len.clamp(1, width + 1 - col)
+        };
         write!(
             f,
             "\n{pad} |\n{num} | {shown}\n{pad} | {}{}",

@@ -2,7 +2,9 @@
 
 use super::lexer::{is_word_char, lex_inner, parse_number, Item};
 use super::parse::{abbreviates, completion_candidates, expects, resolve, suggest, Match};
-use super::registry::{commands_of, CommandSpec, Constraint, Kind, KeywordSpec, COMMANDS, NOUNS, RANGE_ELEMENTS};
+use super::registry::{
+    commands_of, CommandSpec, Constraint, KeywordSpec, Kind, COMMANDS, NOUNS, RANGE_ELEMENTS,
+};
 
 const WIDTH: usize = 96;
 
@@ -11,12 +13,17 @@ const WIDTH: usize = 96;
 /// and keyword table; `"range"` for the range phrase; `"syntax"` (or `"define"`) for the
 /// rules of the language. An unknown topic is an error message suggesting the nearest one.
 pub fn help_text(topic: Option<&str>) -> Result<String, String> {
-    let words: Vec<&str> = topic.map(|t| t.split_whitespace().collect()).unwrap_or_default();
+    let words: Vec<&str> = topic
+        .map(|t| t.split_whitespace().collect())
+        .unwrap_or_default();
     if words.is_empty() {
         return Ok(overview());
     }
     if words.len() > 2 {
-        return Err(format!("help takes at most two words (NOUN VERB), got `{}`", words.join(" ")));
+        return Err(format!(
+            "help takes at most two words (NOUN VERB), got `{}`",
+            words.join(" ")
+        ));
     }
     #[derive(Clone, Copy)]
     enum Topic {
@@ -24,20 +31,29 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
         Range,
         Syntax,
     }
-    let mut cands: Vec<(&'static str, &'static str, Topic)> =
-        NOUNS.iter().map(|n| (n.name, n.name, Topic::Noun(n.name))).collect();
+    let mut cands: Vec<(&'static str, &'static str, Topic)> = NOUNS
+        .iter()
+        .map(|n| (n.name, n.name, Topic::Noun(n.name)))
+        .collect();
     cands.push(("range", "range", Topic::Range));
     cands.push(("syntax", "syntax", Topic::Syntax));
     cands.push(("define", "define", Topic::Syntax));
     let topic = match resolve(words[0], cands.clone()) {
         Match::One(t) => t,
         Match::Ambiguous(c) => {
-            return Err(format!("ambiguous help topic `{}`: could be {}", words[0], quote(&c)))
+            return Err(format!(
+                "ambiguous help topic `{}`: could be {}",
+                words[0],
+                quote(&c)
+            ))
         }
         Match::None => {
             return Err(match suggest(words[0], cands.iter().map(|c| c.0)) {
                 Some(s) => format!("no help on `{}`; did you mean `{s}`?", words[0]),
-                None => format!("no help on `{}`; try `help` for the list of commands", words[0]),
+                None => format!(
+                    "no help on `{}`; try `help` for the list of commands",
+                    words[0]
+                ),
             })
         }
     };
@@ -60,9 +76,16 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
     });
     match resolve(words[1], cands) {
         Match::One(c) => Ok(command_help(c)),
-        Match::Ambiguous(c) => Err(format!("ambiguous verb `{}` for `{noun}`: could be {}", words[1], quote(&c))),
+        Match::Ambiguous(c) => Err(format!(
+            "ambiguous verb `{}` for `{noun}`: could be {}",
+            words[1],
+            quote(&c)
+        )),
         Match::None => Err(match suggest(words[1], verbs.iter().map(|c| c.verb)) {
-            Some(s) => format!("unknown verb `{}` for `{noun}`; did you mean `{s}`?", words[1]),
+            Some(s) => format!(
+                "unknown verb `{}` for `{noun}`; did you mean `{s}`?",
+                words[1]
+            ),
             None => format!(
                 "unknown verb `{}` for `{noun}`; expected one of: {}",
                 words[1],
@@ -73,7 +96,11 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
 }
 
 fn quote(names: &[&str]) -> String {
-    names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+    names
+        .iter()
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn overview() -> String {
@@ -81,14 +108,21 @@ fn overview() -> String {
         "Commands are NOUN VERB keywords... [range ...]; any unique prefix will do (`ball gen num 100`).\n\
          `help NOUN VERB` documents one command, `help syntax` the language, `help range` the range phrase.\n",
     );
-    let w = COMMANDS.iter().map(|c| c.full_name().len()).max().unwrap_or(0);
+    let w = COMMANDS
+        .iter()
+        .map(|c| c.full_name().len())
+        .max()
+        .unwrap_or(0);
     for n in NOUNS {
         s.push('\n');
         for c in commands_of(n.name) {
             s.push_str(&format!("  {:<w$}  {}\n", c.full_name(), c.doc));
         }
     }
-    s.push_str(&format!("\n  {:<w$}  {}\n", "define ... end", "a block of Rhai run in the model's global scope"));
+    s.push_str(&format!(
+        "\n  {:<w$}  {}\n",
+        "define ... end", "a block of Rhai run in the model's global scope"
+    ));
     s
 }
 
@@ -98,7 +132,10 @@ fn noun_help(noun: &'static str) -> String {
     for c in commands_of(noun) {
         s.push_str(&format!("  {}\n      {}\n", syntax_line(c), c.doc));
     }
-    if let Some((_, d)) = super::registry::NOUN_DETAILS.iter().find(|(n, _)| *n == noun) {
+    if let Some((_, d)) = super::registry::NOUN_DETAILS
+        .iter()
+        .find(|(n, _)| *n == noun)
+    {
         s.push('\n');
         s.push_str(&wrap(d, 2));
     }
@@ -151,7 +188,11 @@ fn syntax_parts(spec: &CommandSpec) -> Vec<String> {
     let mut parts: Vec<String> = vec![spec.full_name()];
     for p in spec.positional {
         let m = p.meta_text();
-        parts.push(if p.required || m.starts_with('[') { m } else { format!("[{m}]") });
+        parts.push(if p.required || m.starts_with('[') {
+            m
+        } else {
+            format!("[{m}]")
+        });
     }
     parts.extend(scope_syntax(spec.keywords, spec.rules));
     if spec.range {
@@ -201,7 +242,11 @@ fn scope_syntax(ks: &[KeywordSpec], rules: &[Constraint]) -> Vec<String> {
                     .map(keyword_syntax)
                     .collect();
                 done.extend(names.iter());
-                out.push(if exactly { format!("({})", alts.join(" | ")) } else { format!("[{}]", alts.join(" | ")) });
+                out.push(if exactly {
+                    format!("({})", alts.join(" | "))
+                } else {
+                    format!("[{}]", alts.join(" | "))
+                });
             }
             None => {
                 done.push(k.name);
@@ -254,25 +299,47 @@ fn value_text(k: &KeywordSpec) -> String {
         _ => {
             let m = k.meta_text();
             let d = k.kind.describe();
-            if m.is_empty() { d } else { format!("{m}: {d}") }
+            if m.is_empty() {
+                d
+            } else {
+                format!("{m}: {d}")
+            }
         }
     }
 }
 
 fn table(rows: &[(String, String, String, String, String)]) -> String {
     let w0 = rows.iter().map(|r| r.0.len()).max().unwrap_or(0).max(7);
-    let w1 = rows.iter().map(|r| r.1.len()).max().unwrap_or(0).clamp(5, 40);
+    let w1 = rows
+        .iter()
+        .map(|r| r.1.len())
+        .max()
+        .unwrap_or(0)
+        .clamp(5, 40);
     let w2 = rows.iter().map(|r| r.2.len()).max().unwrap_or(0).max(4);
     let w3 = rows.iter().map(|r| r.3.len()).max().unwrap_or(0).max(7);
-    let mut s = format!("  {:<w0$}  {:<w1$}  {:<w2$}  {:<w3$}  {}\n", "keyword", "value", "unit", "default", "description");
+    let mut s = format!(
+        "  {:<w0$}  {:<w1$}  {:<w2$}  {:<w3$}  {}\n",
+        "keyword", "value", "unit", "default", "description"
+    );
     for r in rows {
-        s.push_str(format!("  {:<w0$}  {:<w1$}  {:<w2$}  {:<w3$}  {}", r.0, r.1, r.2, r.3, r.4).trim_end());
+        s.push_str(
+            format!(
+                "  {:<w0$}  {:<w1$}  {:<w2$}  {:<w3$}  {}",
+                r.0, r.1, r.2, r.3, r.4
+            )
+            .trim_end(),
+        );
         s.push('\n');
     }
     s
 }
 
-fn rows_of(ks: &[KeywordSpec], depth: usize, rows: &mut Vec<(String, String, String, String, String)>) {
+fn rows_of(
+    ks: &[KeywordSpec],
+    depth: usize,
+    rows: &mut Vec<(String, String, String, String, String)>,
+) {
     for k in ks {
         let default = if k.required {
             "required".to_string()
@@ -316,7 +383,14 @@ pub fn command_help(spec: &CommandSpec) -> String {
     let mut s = format!("{}: {}\n\n", spec.full_name(), spec.doc);
     s.push_str(&syntax_wrapped(spec, 2));
     if !spec.aliases.is_empty() {
-        s.push_str(&format!("  (also: {})\n", spec.aliases.iter().map(|a| format!("{} {a}", spec.noun)).collect::<Vec<_>>().join(", ")));
+        s.push_str(&format!(
+            "  (also: {})\n",
+            spec.aliases
+                .iter()
+                .map(|a| format!("{} {a}", spec.noun))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
     }
     if !spec.details.is_empty() {
         s.push('\n');
@@ -329,7 +403,13 @@ pub fn command_help(spec: &CommandSpec) -> String {
     }
     rows_of(spec.keywords, 0, &mut rows);
     if spec.range {
-        rows.push(("range".into(), "ELEMENT...".into(), "-".into(), "everything".into(), "see `help range`".into()));
+        rows.push((
+            "range".into(),
+            "ELEMENT...".into(),
+            "-".into(),
+            "everything".into(),
+            "see `help range`".into(),
+        ));
     }
     if !rows.is_empty() {
         s.push('\n');
@@ -398,7 +478,15 @@ pub fn complete(line: &str) -> (usize, Vec<String>) {
     // Inside a comment: nothing to complete.
     if before.contains(';') {
         if let Ok(full) = lex_inner("<line>", line) {
-            let n = |s: &super::lexer::Script| s.items.iter().map(|i| match i { Item::Command(t) => t.len(), _ => 0 }).sum::<usize>();
+            let n = |s: &super::lexer::Script| {
+                s.items
+                    .iter()
+                    .map(|i| match i {
+                        Item::Command(t) => t.len(),
+                        _ => 0,
+                    })
+                    .sum::<usize>()
+            };
             if n(&full) == n(&script) && !partial.is_empty() {
                 return (start, Vec::new());
             }
@@ -438,20 +526,37 @@ mod tests {
         assert!(help_text(None).unwrap().contains("ball generate"));
         let g = help_text(Some("ball gen")).unwrap();
         assert!(g.starts_with("ball generate: "), "{g}");
-        assert!(g.contains("ball generate number N radius RLO [RHI] [gauss [cutoff LO HI]]"), "{g}");
+        assert!(
+            g.contains("ball generate number N radius RLO [RHI] [gauss [cutoff LO HI]]"),
+            "{g}"
+        );
         assert!(help_text(Some("ball")).unwrap().contains("ball fix"));
         assert!(help_text(Some("range")).unwrap().contains("position-x"));
         assert!(help_text(Some("syntax")).unwrap().contains("define"));
-        assert_eq!(help_text(Some("bal genrate")).unwrap_err(), "unknown verb `genrate` for `ball`; did you mean `generate`?");
-        assert_eq!(help_text(Some("p")).unwrap_err(), "ambiguous help topic `p`: could be `plot`, `program`");
-        assert_eq!(help_text(Some("wal")).map(|s| s.starts_with("wall:")), Ok(true));
-        assert_eq!(help_text(Some("zzz")).unwrap_err(), "no help on `zzz`; try `help` for the list of commands");
+        assert_eq!(
+            help_text(Some("bal genrate")).unwrap_err(),
+            "unknown verb `genrate` for `ball`; did you mean `generate`?"
+        );
+        assert_eq!(
+            help_text(Some("p")).unwrap_err(),
+            "ambiguous help topic `p`: could be `plot`, `program`"
+        );
+        assert_eq!(
+            help_text(Some("wal")).map(|s| s.starts_with("wall:")),
+            Ok(true)
+        );
+        assert_eq!(
+            help_text(Some("zzz")).unwrap_err(),
+            "no help on `zzz`; try `help` for the list of commands"
+        );
         // Every command has help.
         for c in COMMANDS {
             let t = help_text(Some(&c.full_name())).unwrap();
             assert!(t.starts_with(&format!("{}: ", c.full_name())), "{t}");
         }
-        assert!(help_text(Some("wall servo")).unwrap().contains("advances the wall"));
+        assert!(help_text(Some("wall servo"))
+            .unwrap()
+            .contains("advances the wall"));
     }
 
     #[test]
@@ -462,18 +567,49 @@ mod tests {
         assert_eq!(complete("ball gen"), (5, vec!["generate".to_string()]));
         assert_eq!(completions("ball generate number 10 r"), ["radius"]);
         assert_eq!(completions("ball generate number 10 gauss c"), ["cutoff"]);
-        assert_eq!(completions("model domain extent 0 1 0 1 0 1 condition "), CONDITIONS_SORTED);
+        assert_eq!(
+            completions("model domain extent 0 1 0 1 0 1 condition "),
+            CONDITIONS_SORTED
+        );
         assert_eq!(completions("plot balls color-by s"), ["stress"]);
-        assert_eq!(completions("ball fix vel"), ["velocity", "velocity-x", "velocity-y", "velocity-z"]);
-        assert_eq!(completions("ball delete range "), ["group", "id", "name", "position-x", "position-y", "position-z"]);
-        assert_eq!(completions("contact model linear kn 1e8 "), [
-            "damp-normal", "damp-shear", "friction", "ks", "range", "restitution",
-        ].iter().map(|s| s.to_string()).collect::<Vec<_>>().tap_sort());
+        assert_eq!(
+            completions("ball fix vel"),
+            ["velocity", "velocity-x", "velocity-y", "velocity-z"]
+        );
+        assert_eq!(
+            completions("ball delete range "),
+            [
+                "group",
+                "id",
+                "name",
+                "position-x",
+                "position-y",
+                "position-z"
+            ]
+        );
+        assert_eq!(
+            completions("contact model linear kn 1e8 "),
+            [
+                "damp-normal",
+                "damp-shear",
+                "friction",
+                "ks",
+                "range",
+                "restitution",
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+            .tap_sort()
+        );
         assert_eq!(completions("help ba"), ["ball"]);
         assert_eq!(completions("help ball g"), ["generate"]);
         assert!(completions("ball gen 'unterminated").is_empty());
         assert!(completions("model cycle 1").is_empty());
-        assert_eq!(completions("fluid grid inlet "), ["x-high", "x-low", "y-high", "y-low", "z-high", "z-low"]);
+        assert_eq!(
+            completions("fluid grid inlet "),
+            ["x-high", "x-low", "y-high", "y-low", "z-high", "z-low"]
+        );
     }
 
     const CONDITIONS_SORTED: [&str; 3] = ["destroy", "periodic", "stop"];

@@ -108,7 +108,10 @@ pub struct Script {
 impl Script {
     /// The text of 1-based line `line` ("" if out of range).
     pub fn line_text(&self, line: usize) -> &str {
-        line.checked_sub(1).and_then(|i| self.lines.get(i)).map(|s| s.as_str()).unwrap_or("")
+        line.checked_sub(1)
+            .and_then(|i| self.lines.get(i))
+            .map(|s| s.as_str())
+            .unwrap_or("")
     }
 
     /// An error at `span` in this script, with the source line for the caret display.
@@ -148,9 +151,15 @@ pub(crate) struct LexError {
 }
 
 pub(crate) fn lex_inner(file: &str, text: &str) -> Result<Script, LexError> {
-    let lines: Vec<String> =
-        text.split('\n').map(|l| l.strip_suffix('\r').unwrap_or(l).to_string()).collect();
-    let mut script = Script { file: file.to_string(), lines, items: Vec::new() };
+    let lines: Vec<String> = text
+        .split('\n')
+        .map(|l| l.strip_suffix('\r').unwrap_or(l).to_string())
+        .collect();
+    let mut script = Script {
+        file: file.to_string(),
+        lines,
+        items: Vec::new(),
+    };
     let err = |script: &Script, span: Span, msg: String, incomplete: bool| LexError {
         error: script.error(span, msg),
         incomplete,
@@ -211,13 +220,17 @@ pub(crate) fn lex_inner(file: &str, text: &str) -> Result<Script, LexError> {
             }
         }
         let mut lx = LineLexer::new(&line, line_no);
-        let cont = lx.run().map_err(|(span, msg)| err(&script, span, msg, false))?;
+        let cont = lx
+            .run()
+            .map_err(|(span, msg)| err(&script, span, msg, false))?;
         // A blank or comment-only line does not end a continued command.
         let blank = lx.tokens.is_empty() && !cont;
         current.append(&mut lx.tokens);
         continuing = cont || (continuing && blank);
         if !continuing && !current.is_empty() {
-            script.items.push(Item::Command(std::mem::take(&mut current)));
+            script
+                .items
+                .push(Item::Command(std::mem::take(&mut current)));
         }
         i += 1;
     }
@@ -243,12 +256,19 @@ fn block_marker(line: &str) -> Option<Marker> {
         end += 1;
     }
     let word: String = chars[start..end].iter().collect::<String>().to_lowercase();
-    let rest = chars[end..].iter().position(|c| !c.is_whitespace()).map(|k| end + k);
+    let rest = chars[end..]
+        .iter()
+        .position(|c| !c.is_whitespace())
+        .map(|k| end + k);
     let rest_is_comment = rest.map(|k| chars[k] == ';').unwrap_or(true);
     match word.as_str() {
         "define" => Some(Marker::Define {
             col: start + 1,
-            trailing: if rest_is_comment { None } else { rest.map(|k| k + 1) },
+            trailing: if rest_is_comment {
+                None
+            } else {
+                rest.map(|k| k + 1)
+            },
         }),
         "end" if rest_is_comment => Some(Marker::End { col: start + 1 }),
         _ => None,
@@ -261,7 +281,11 @@ fn is_end_line(line: &str) -> bool {
 
 /// True for characters that may appear in a word.
 pub(crate) fn is_word_char(c: char) -> bool {
-    !c.is_whitespace() && !matches!(c, '(' | ')' | ',' | '=' | ';' | '\'' | '"' | '[' | ']' | '@' | '&')
+    !c.is_whitespace()
+        && !matches!(
+            c,
+            '(' | ')' | ',' | '=' | ';' | '\'' | '"' | '[' | ']' | '@' | '&'
+        )
 }
 
 /// Reads `s` as a number literal: optional sign, digits with an optional `.` (at least one
@@ -325,7 +349,13 @@ type LineResult<T> = Result<T, (Span, String)>;
 
 impl LineLexer {
     fn new(line: &str, line_no: usize) -> LineLexer {
-        LineLexer { chars: line.chars().collect(), line: line_no, pos: 0, last_end: None, tokens: Vec::new() }
+        LineLexer {
+            chars: line.chars().collect(),
+            line: line_no,
+            pos: 0,
+            last_end: None,
+            tokens: Vec::new(),
+        }
     }
 
     fn span(&self, start: usize, end: usize) -> Span {
@@ -338,7 +368,12 @@ impl LineLexer {
 
     fn push(&mut self, kind: TokenKind, start: usize, end: usize) {
         let glued = self.last_end == Some(start);
-        self.tokens.push(Token { kind, text: self.text(start, end), span: self.span(start, end), glued });
+        self.tokens.push(Token {
+            kind,
+            text: self.text(start, end),
+            span: self.span(start, end),
+            glued,
+        });
         self.last_end = Some(end);
     }
 
@@ -351,7 +386,9 @@ impl LineLexer {
                 c if c.is_whitespace() => self.pos += 1,
                 ';' => return Ok(false),
                 '&' => {
-                    let rest = self.chars[start + 1..].iter().position(|c| !c.is_whitespace());
+                    let rest = self.chars[start + 1..]
+                        .iter()
+                        .position(|c| !c.is_whitespace());
                     match rest {
                         None => return Ok(true),
                         Some(k) if self.chars[start + 1 + k] == ';' => return Ok(true),
@@ -514,7 +551,9 @@ mod tests {
         assert_eq!(parse_number("1e-3"), Some((1e-3, None)));
         assert_eq!(parse_number("+4."), Some((4.0, None)));
         assert_eq!(parse_number("1.e5"), Some((1e5, None)));
-        for w in ["-", ".", "e5", "1e", "1e+", "inf", "nan", "1.2.3", "3d", "--1", "0x10", "-x"] {
+        for w in [
+            "-", ".", "e5", "1e", "1e+", "inf", "nan", "1.2.3", "3d", "--1", "0x10", "-x",
+        ] {
             assert_eq!(parse_number(w), None, "{w}");
         }
     }
@@ -525,14 +564,26 @@ mod tests {
         let k: Vec<_> = t.iter().map(|t| t.kind.clone()).collect();
         assert_eq!(k[0], TokenKind::Word);
         assert_eq!(k[3], TokenKind::Equals);
-        assert_eq!(k[4], TokenKind::Number { value: 100.0, int: Some(100) });
+        assert_eq!(
+            k[4],
+            TokenKind::Number {
+                value: 100.0,
+                int: Some(100)
+            }
+        );
         assert_eq!(k[6], TokenKind::LParen);
         assert_eq!(k[10], TokenKind::RParen);
         assert_eq!(k[11], TokenKind::Str("a b".into()));
         assert_eq!(k[12], TokenKind::Str("c".into()));
         assert_eq!(k[13], TokenKind::Var("x".into()));
         assert_eq!(k[14], TokenKind::Expr("f(1, [2])".into()));
-        assert_eq!(k[15], TokenKind::Number { value: -25.0, int: None });
+        assert_eq!(
+            k[15],
+            TokenKind::Number {
+                value: -25.0,
+                int: None
+            }
+        );
         assert_eq!(t[2].span, Span::new(1, 10, 3));
         assert_eq!(t[14].span, Span::new(1, 41, 11));
         assert!(!t[2].glued && t[3].glued && t[4].glued);
@@ -541,11 +592,19 @@ mod tests {
     #[test]
     fn comments_and_continuation() {
         assert_eq!(texts("a b ; c d"), ["a", "b"]);
-        assert_eq!(texts("a 'x;y' [s(\";\")] ; z"), ["a", "'x;y'", "[s(\";\")]"]);
+        assert_eq!(
+            texts("a 'x;y' [s(\";\")] ; z"),
+            ["a", "'x;y'", "[s(\";\")]"]
+        );
         let s = lex("t", "ball gen &\n  num 5 & ; note\n rad 1\nmodel new").unwrap();
         assert_eq!(s.items.len(), 2);
-        let Item::Command(t) = &s.items[0] else { panic!() };
-        assert_eq!(t.iter().map(|t| t.text.as_str()).collect::<Vec<_>>(), ["ball", "gen", "num", "5", "rad", "1"]);
+        let Item::Command(t) = &s.items[0] else {
+            panic!()
+        };
+        assert_eq!(
+            t.iter().map(|t| t.text.as_str()).collect::<Vec<_>>(),
+            ["ball", "gen", "num", "5", "rad", "1"]
+        );
         assert_eq!(t[4].span, Span::new(3, 2, 3));
         assert!(lex("t", "a & b").is_err());
         assert_eq!(texts("[a && b]"), ["[a && b]"]);
@@ -553,20 +612,32 @@ mod tests {
 
     #[test]
     fn define_blocks() {
-        let s = lex("t", "model new\nDefine ; setup\n  let x = [1, 2];\n  end_it();\n END\nmodel cycle @x").unwrap();
+        let s = lex(
+            "t",
+            "model new\nDefine ; setup\n  let x = [1, 2];\n  end_it();\n END\nmodel cycle @x",
+        )
+        .unwrap();
         assert_eq!(s.items.len(), 3);
-        let Item::Define(d) = &s.items[1] else { panic!() };
+        let Item::Define(d) = &s.items[1] else {
+            panic!()
+        };
         assert_eq!(d.source, "  let x = [1, 2];\n  end_it();\n");
         assert_eq!(d.first_line, 3);
         assert_eq!(d.end_line, 5);
         assert_eq!(d.span, Span::new(2, 1, 6));
         let e = lex("t", "define\nlet a = 1;\n").unwrap_err();
-        assert_eq!(e.header(), "t:1:1: error: this `define` block has no closing line `end`");
+        assert_eq!(
+            e.header(),
+            "t:1:1: error: this `define` block has no closing line `end`"
+        );
         assert!(needs_more_input("define\nlet a = 1;\n"));
         assert!(needs_more_input("ball gen &"));
         assert!(!needs_more_input("ball gen"));
         let e = lex("t", "  end").unwrap_err();
-        assert_eq!(e.header(), "t:1:3: error: `end` without a `define` block to close");
+        assert_eq!(
+            e.header(),
+            "t:1:3: error: `end` without a `define` block to close"
+        );
         let e = lex("t", "define foo\nend").unwrap_err();
         assert_eq!((e.line, e.col), (1, 8));
     }
@@ -575,10 +646,19 @@ mod tests {
     fn lexer_errors() {
         let h = |s: &str| lex("f", s).unwrap_err().header();
         assert_eq!(h("a 'bc"), "f:1:3: error: unterminated string");
-        assert_eq!(h("a [1 + [2]"), "f:1:3: error: unclosed `[`: an expression `[ ... ]` must close on its line");
+        assert_eq!(
+            h("a [1 + [2]"),
+            "f:1:3: error: unclosed `[`: an expression `[ ... ]` must close on its line"
+        );
         assert_eq!(h("a ]"), "f:1:3: error: unmatched `]`");
-        assert_eq!(h("a @ b"), "f:1:3: error: `@` must be followed by a variable name");
-        assert_eq!(h("a @b.c"), "f:1:3: error: `@` takes a variable name only; write `[b.c]` for an expression");
+        assert_eq!(
+            h("a @ b"),
+            "f:1:3: error: `@` must be followed by a variable name"
+        );
+        assert_eq!(
+            h("a @b.c"),
+            "f:1:3: error: `@` takes a variable name only; write `[b.c]` for an expression"
+        );
         assert_eq!(h("a 1e999"), "f:1:3: error: number `1e999` is out of range");
     }
 }

@@ -18,7 +18,7 @@
 use super::error::{LangError, Span};
 use super::lexer::{lex, Item, Script, Token, TokenKind};
 use super::registry::{
-    commands_of, Constraint, CommandSpec, Kind, KeywordSpec, NOUNS, RANGE_ELEMENTS,
+    commands_of, CommandSpec, Constraint, KeywordSpec, Kind, NOUNS, RANGE_ELEMENTS,
 };
 
 /// A value produced by a substitution (`@name` or `[expr]`).
@@ -251,7 +251,8 @@ impl Command {
 
     /// The real value of `name`, or else its registry default read as a number.
     pub fn real_or_default(&self, name: &str) -> Option<f64> {
-        self.real(name).or_else(|| self.spec.find_param(name).and_then(|k| k.default_real()))
+        self.real(name)
+            .or_else(|| self.spec.find_param(name).and_then(|k| k.default_real()))
     }
 
     /// `noun verb`.
@@ -329,7 +330,10 @@ pub(crate) fn abbreviates(word: &str, cand: &str) -> bool {
         let ws: Vec<&str> = word.split('-').collect();
         let cs: Vec<&str> = cand.split('-').collect();
         return ws.len() == cs.len()
-            && ws.iter().zip(&cs).all(|(w, c)| !w.is_empty() && c.starts_with(w));
+            && ws
+                .iter()
+                .zip(&cs)
+                .all(|(w, c)| !w.is_empty() && c.starts_with(w));
     }
     false
 }
@@ -389,7 +393,9 @@ pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
     for i in 1..=n {
         for j in 1..=m {
             let cost = usize::from(a[i - 1] != b[j - 1]);
-            let mut v = (d[i - 1][j] + 1).min(d[i][j - 1] + 1).min(d[i - 1][j - 1] + cost);
+            let mut v = (d[i - 1][j] + 1)
+                .min(d[i][j - 1] + 1)
+                .min(d[i - 1][j - 1] + cost);
             if i > 1 && j > 1 && a[i - 1] == b[j - 2] && a[i - 2] == b[j - 1] {
                 v = v.min(d[i - 2][j - 2] + 1);
             }
@@ -400,7 +406,10 @@ pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
 }
 
 /// The candidate nearest to `word`, when near enough to be a likely typo.
-pub(crate) fn suggest(word: &str, cands: impl IntoIterator<Item = &'static str>) -> Option<&'static str> {
+pub(crate) fn suggest(
+    word: &str,
+    cands: impl IntoIterator<Item = &'static str>,
+) -> Option<&'static str> {
     let w = word.to_lowercase();
     let n = w.chars().count();
     let limit = ((n + 1) / 3).max(1);
@@ -420,7 +429,11 @@ pub(crate) fn suggest(word: &str, cands: impl IntoIterator<Item = &'static str>)
 }
 
 fn quoted_list(names: &[&str]) -> String {
-    names.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ")
+    names
+        .iter()
+        .map(|n| format!("`{n}`"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 // ------------------------------------------------------------------------------------------
@@ -552,7 +565,10 @@ impl<'a, 's> Parser<'a, 's> {
 
     /// Skips `, =` only (keeps `(` and `)`, which matter for vectors).
     fn skip_soft_seps(&mut self) {
-        while matches!(self.peek().map(|t| &t.kind), Some(TokenKind::Comma | TokenKind::Equals)) {
+        while matches!(
+            self.peek().map(|t| &t.kind),
+            Some(TokenKind::Comma | TokenKind::Equals)
+        ) {
             self.pos += 1;
         }
     }
@@ -577,9 +593,17 @@ impl<'a, 's> Parser<'a, 's> {
 
     pub(crate) fn run(&mut self) -> PResult<Command> {
         let spec = self.command_head()?;
-        self.frames.push(Frame { specs: spec.keywords, rules: spec.rules, args: Vec::new(), owner: None });
+        self.frames.push(Frame {
+            specs: spec.keywords,
+            rules: spec.rules,
+            args: Vec::new(),
+            owner: None,
+        });
         loop {
-            let pending_vec = self.pending_positional().map(|k| k.kind == Kind::Vec3).unwrap_or(false);
+            let pending_vec = self
+                .pending_positional()
+                .map(|k| k.kind == Kind::Vec3)
+                .unwrap_or(false);
             if pending_vec {
                 self.skip_soft_seps();
                 if matches!(self.peek().map(|t| &t.kind), Some(TokenKind::RParen)) {
@@ -608,7 +632,10 @@ impl<'a, 's> Parser<'a, 's> {
                             .map(|k| {
                                 matches!(
                                     k.kind,
-                                    Kind::Str | Kind::Strs { .. } | Kind::Word(_) | Kind::RealOrWord(_)
+                                    Kind::Str
+                                        | Kind::Strs { .. }
+                                        | Kind::Word(_)
+                                        | Kind::RealOrWord(_)
                                 )
                             })
                             .unwrap_or(false);
@@ -624,9 +651,15 @@ impl<'a, 's> Parser<'a, 's> {
             } else {
                 let found = describe_token(tok);
                 let msg = if spec.keywords.is_empty() && spec.positional.is_empty() {
-                    format!("unexpected {found}: `{}` takes nothing more", spec.full_name())
+                    format!(
+                        "unexpected {found}: `{}` takes nothing more",
+                        spec.full_name()
+                    )
                 } else {
-                    format!("unexpected {found} in `{}`: expected a keyword", self.scope_name(self.frames.len() - 1))
+                    format!(
+                        "unexpected {found} in `{}`: expected a keyword",
+                        self.scope_name(self.frames.len() - 1)
+                    )
                 };
                 return self.err(tok.span, msg);
             }
@@ -641,12 +674,23 @@ impl<'a, 's> Parser<'a, 's> {
             if k.required {
                 return self.err(
                     self.cmd_span,
-                    format!("`{}` needs {} ({})", spec.full_name(), k.meta_text(), expects(k)),
+                    format!(
+                        "`{}` needs {} ({})",
+                        spec.full_name(),
+                        k.meta_text(),
+                        expects(k)
+                    ),
                 );
             }
         }
         let first = self.toks[0].span;
-        let last = self.toks.iter().rev().find(|t| t.span.line == first.line).map(|t| t.span).unwrap_or(first);
+        let last = self
+            .toks
+            .iter()
+            .rev()
+            .find(|t| t.span.line == first.line)
+            .map(|t| t.span)
+            .unwrap_or(first);
         Ok(Command {
             noun: spec.noun,
             verb: spec.verb,
@@ -665,29 +709,48 @@ impl<'a, 's> Parser<'a, 's> {
             return self.err(Span::new(1, 1, 1), "empty command");
         };
         if tok.kind != TokenKind::Word {
-            return self.err(tok.span, format!("expected a command, found {}", describe_token(tok)));
+            return self.err(
+                tok.span,
+                format!("expected a command, found {}", describe_token(tok)),
+            );
         }
         self.pos += 1;
         let nouns = NOUNS.iter().flat_map(|n| {
-            std::iter::once((n.name, n.name, n.name)).chain(n.aliases.iter().map(move |a| (*a, n.name, n.name)))
+            std::iter::once((n.name, n.name, n.name))
+                .chain(n.aliases.iter().map(move |a| (*a, n.name, n.name)))
         });
         let noun = match resolve(&tok.text, nouns) {
             Match::One(n) => n,
             Match::Ambiguous(c) => {
                 return self.err(
                     tok.span,
-                    format!("ambiguous command `{}`: could be {}", tok.text, quoted_list(&c)),
+                    format!(
+                        "ambiguous command `{}`: could be {}",
+                        tok.text,
+                        quoted_list(&c)
+                    ),
                 )
             }
             Match::None => {
                 let w = tok.text.to_lowercase();
                 let msg = if let Some(s) = suggest(&w, NOUNS.iter().map(|n| n.name)) {
                     format!("unknown command `{}`; did you mean `{s}`?", tok.text)
-                } else if let Some(c) = super::registry::COMMANDS.iter().find(|c| !c.verb.is_empty() && c.verb == w) {
-                    format!("unknown command `{}`; did you mean `{}`?", tok.text, c.full_name())
+                } else if let Some(c) = super::registry::COMMANDS
+                    .iter()
+                    .find(|c| !c.verb.is_empty() && c.verb == w)
+                {
+                    format!(
+                        "unknown command `{}`; did you mean `{}`?",
+                        tok.text,
+                        c.full_name()
+                    )
                 } else {
                     let all: Vec<&str> = NOUNS.iter().map(|n| n.name).collect();
-                    format!("unknown command `{}`; the commands are {}", tok.text, all.join(", "))
+                    format!(
+                        "unknown command `{}`; the commands are {}",
+                        tok.text,
+                        all.join(", ")
+                    )
                 };
                 return self.err(tok.span, msg);
             }
@@ -704,18 +767,26 @@ impl<'a, 's> Parser<'a, 's> {
             if self.completing {
                 return Err(Stop::Complete(Expect::Verb(noun)));
             }
-            return self.err(tok.span, format!("`{noun}` needs a verb: {}", names.join(", ")));
+            return self.err(
+                tok.span,
+                format!("`{noun}` needs a verb: {}", names.join(", ")),
+            );
         };
         if vt.kind != TokenKind::Word {
             return self.err(
                 vt.span,
-                format!("expected a verb for `{noun}` ({}), found {}", names.join(", "), describe_token(vt)),
+                format!(
+                    "expected a verb for `{noun}` ({}), found {}",
+                    names.join(", "),
+                    describe_token(vt)
+                ),
             );
         }
         self.pos += 1;
         let cands = verbs.iter().flat_map(|c| {
             let c = *c;
-            std::iter::once((c.verb, c.verb, c)).chain(c.aliases.iter().map(move |a| (*a, c.verb, c)))
+            std::iter::once((c.verb, c.verb, c))
+                .chain(c.aliases.iter().map(move |a| (*a, c.verb, c)))
         });
         match resolve(&vt.text, cands) {
             Match::One(c) => {
@@ -725,12 +796,23 @@ impl<'a, 's> Parser<'a, 's> {
             }
             Match::Ambiguous(c) => self.err(
                 vt.span,
-                format!("ambiguous verb `{}` for `{noun}`: could be {}", vt.text, quoted_list(&c)),
+                format!(
+                    "ambiguous verb `{}` for `{noun}`: could be {}",
+                    vt.text,
+                    quoted_list(&c)
+                ),
             ),
             Match::None => {
                 let msg = match suggest(&vt.text, names.iter().copied()) {
-                    Some(s) => format!("unknown verb `{}` for `{noun}`; did you mean `{s}`?", vt.text),
-                    None => format!("unknown verb `{}` for `{noun}`; expected one of: {}", vt.text, names.join(", ")),
+                    Some(s) => format!(
+                        "unknown verb `{}` for `{noun}`; did you mean `{s}`?",
+                        vt.text
+                    ),
+                    None => format!(
+                        "unknown verb `{}` for `{noun}`; expected one of: {}",
+                        vt.text,
+                        names.join(", ")
+                    ),
                 };
                 self.err(vt.span, msg)
             }
@@ -746,7 +828,8 @@ impl<'a, 's> Parser<'a, 's> {
     }
 
     pub(crate) fn pending_positional(&self) -> Option<&'static KeywordSpec> {
-        self.cmd.and_then(|c| c.positional.get(self.next_positional))
+        self.cmd
+            .and_then(|c| c.positional.get(self.next_positional))
     }
 
     /// The candidates of frame `fi`: its keywords, plus `range` at the command level.
@@ -795,7 +878,11 @@ impl<'a, 's> Parser<'a, 's> {
         // A sub-keyword of a keyword whose scope is not open?
         fn find_owner(ks: &'static [KeywordSpec], w: &str) -> Option<(&'static str, &'static str)> {
             for k in ks {
-                if let Some(s) = k.sub.iter().find(|s| s.name == w || (w.len() >= 2 && abbreviates(w, s.name))) {
+                if let Some(s) = k
+                    .sub
+                    .iter()
+                    .find(|s| s.name == w || (w.len() >= 2 && abbreviates(w, s.name)))
+                {
                     return Some((s.name, k.name));
                 }
                 if let Some(r) = find_owner(k.sub, w) {
@@ -811,12 +898,26 @@ impl<'a, 's> Parser<'a, 's> {
         // A mistyped word of a choice list that is still open (`condition destroy periodik`).
         let list_hint = self.open_list.and_then(|l| suggest(&w, l.iter().copied()));
         let msg = if let Some(s) = list_hint {
-            format!("unknown word `{}` in `{}`; did you mean `{s}`?", tok.text, self.scope_name(top))
+            format!(
+                "unknown word `{}` in `{}`; did you mean `{s}`?",
+                tok.text,
+                self.scope_name(top)
+            )
         } else if spec.keywords.is_empty() && !spec.range {
-            format!("unexpected word `{}`: `{}` takes no keywords", tok.text, spec.full_name())
+            format!(
+                "unexpected word `{}`: `{}` takes no keywords",
+                tok.text,
+                spec.full_name()
+            )
         } else if let Some(s) = suggest(&w, all.iter().copied()) {
-            format!("unknown keyword `{}` for `{}`; did you mean `{s}`?", tok.text, self.scope_name(top))
-        } else if let Some((sub, owner)) = find_owner(spec.keywords, &w).or_else(|| find_owner(spec.positional, &w)) {
+            format!(
+                "unknown keyword `{}` for `{}`; did you mean `{s}`?",
+                tok.text,
+                self.scope_name(top)
+            )
+        } else if let Some((sub, owner)) =
+            find_owner(spec.keywords, &w).or_else(|| find_owner(spec.positional, &w))
+        {
             format!("`{sub}` must follow `{owner}` in `{}`", spec.full_name())
         } else {
             format!(
@@ -849,15 +950,32 @@ impl<'a, 's> Parser<'a, 's> {
         if self.frames[top].args.iter().any(|a| a.name == spec.name) {
             return self.err(span, format!("`{}` is given twice", spec.name));
         }
-        let ctx = Ctx { spec, what: format!("`{}`", spec.name), at: span };
-        let (value, value_span) = if spec.kind == Kind::Flag || (spec.optional_value && !self.value_follows()) {
-            (ArgValue::Flag, span)
-        } else {
-            self.read_value(&ctx)?
+        let ctx = Ctx {
+            spec,
+            what: format!("`{}`", spec.name),
+            at: span,
         };
-        self.frames[top].args.push(Arg { name: spec.name, spec, value, sub: Vec::new(), span, value_span });
+        let (value, value_span) =
+            if spec.kind == Kind::Flag || (spec.optional_value && !self.value_follows()) {
+                (ArgValue::Flag, span)
+            } else {
+                self.read_value(&ctx)?
+            };
+        self.frames[top].args.push(Arg {
+            name: spec.name,
+            spec,
+            value,
+            sub: Vec::new(),
+            span,
+            value_span,
+        });
         if !spec.sub.is_empty() {
-            self.frames.push(Frame { specs: spec.sub, rules: spec.rules, args: Vec::new(), owner: Some((spec, span)) });
+            self.frames.push(Frame {
+                specs: spec.sub,
+                rules: spec.rules,
+                args: Vec::new(),
+                owner: Some((spec, span)),
+            });
         }
         Ok(())
     }
@@ -865,12 +983,23 @@ impl<'a, 's> Parser<'a, 's> {
     /// True when the next token (separators skipped) can start a value.
     fn value_follows(&self) -> bool {
         let mut i = self.pos;
-        while self.toks.get(i).map(|t| matches!(t.kind, TokenKind::Comma | TokenKind::Equals)).unwrap_or(false) {
+        while self
+            .toks
+            .get(i)
+            .map(|t| matches!(t.kind, TokenKind::Comma | TokenKind::Equals))
+            .unwrap_or(false)
+        {
             i += 1;
         }
         matches!(
             self.toks.get(i).map(|t| &t.kind),
-            Some(TokenKind::Number { .. } | TokenKind::Str(_) | TokenKind::Var(_) | TokenKind::Expr(_) | TokenKind::LParen)
+            Some(
+                TokenKind::Number { .. }
+                    | TokenKind::Str(_)
+                    | TokenKind::Var(_)
+                    | TokenKind::Expr(_)
+                    | TokenKind::LParen
+            )
         )
     }
 
@@ -880,11 +1009,27 @@ impl<'a, 's> Parser<'a, 's> {
         let spec = self.pending_positional().expect("pending positional");
         self.next_positional += 1;
         let at = self.peek().map(|t| t.span).unwrap_or(self.cmd_span);
-        let ctx = Ctx { spec, what: self.positional_name(spec), at };
+        let ctx = Ctx {
+            spec,
+            what: self.positional_name(spec),
+            at,
+        };
         let (value, value_span) = self.read_value(&ctx)?;
-        self.frames[0].args.push(Arg { name: spec.name, spec, value, sub: Vec::new(), span: value_span, value_span });
+        self.frames[0].args.push(Arg {
+            name: spec.name,
+            spec,
+            value,
+            sub: Vec::new(),
+            span: value_span,
+            value_span,
+        });
         if !spec.sub.is_empty() {
-            self.frames.push(Frame { specs: spec.sub, rules: spec.rules, args: Vec::new(), owner: Some((spec, value_span)) });
+            self.frames.push(Frame {
+                specs: spec.sub,
+                rules: spec.rules,
+                args: Vec::new(),
+                owner: Some((spec, value_span)),
+            });
         }
         Ok(())
     }
@@ -904,14 +1049,23 @@ impl<'a, 's> Parser<'a, 's> {
                 if a.value == ArgValue::Flag && a.sub.is_empty() {
                     return self.err(
                         a.span,
-                        format!("`{}` needs a value ({}) or {}", k.name, expects(k), quoted_list(&subs)),
+                        format!(
+                            "`{}` needs a value ({}) or {}",
+                            k.name,
+                            expects(k),
+                            quoted_list(&subs)
+                        ),
                     );
                 }
                 if a.value != ArgValue::Flag {
                     if let Some(s) = a.sub.first() {
                         return self.err(
                             s.span,
-                            format!("`{}` takes a value or {}, not both", k.name, quoted_list(&subs)),
+                            format!(
+                                "`{}` takes a value or {}, not both",
+                                k.name,
+                                quoted_list(&subs)
+                            ),
                         );
                     }
                 }
@@ -925,7 +1079,8 @@ impl<'a, 's> Parser<'a, 's> {
         for r in f.rules {
             match *r {
                 Constraint::ExactlyOne(names) | Constraint::AtMostOne(names) => {
-                    let present: Vec<&Arg> = f.args.iter().filter(|a| names.contains(&a.name)).collect();
+                    let present: Vec<&Arg> =
+                        f.args.iter().filter(|a| names.contains(&a.name)).collect();
                     if present.len() > 1 {
                         return self.err(
                             present[1].span,
@@ -938,12 +1093,16 @@ impl<'a, 's> Parser<'a, 's> {
                         );
                     }
                     if present.is_empty() && matches!(r, Constraint::ExactlyOne(_)) {
-                        return self.err(at, format!("{scope} needs one of {}", quoted_list(names)));
+                        return self
+                            .err(at, format!("{scope} needs one of {}", quoted_list(names)));
                     }
                 }
                 Constraint::AtLeastOne(names) => {
                     if !f.args.iter().any(|a| names.contains(&a.name)) {
-                        return self.err(at, format!("{scope} needs at least one of {}", quoted_list(names)));
+                        return self.err(
+                            at,
+                            format!("{scope} needs at least one of {}", quoted_list(names)),
+                        );
                     }
                 }
                 Constraint::Requires(a, b) => {
@@ -982,21 +1141,38 @@ impl<'a, 's> Parser<'a, 's> {
             if tok.kind != TokenKind::Word {
                 return self.err(
                     tok.span,
-                    format!("expected a range element ({}), found {}", names.join(", "), describe_token(tok)),
+                    format!(
+                        "expected a range element ({}), found {}",
+                        names.join(", "),
+                        describe_token(tok)
+                    ),
                 );
             }
-            let spec = match resolve(&tok.text, RANGE_ELEMENTS.iter().map(|k| (k.name, k.name, k))) {
+            let spec = match resolve(
+                &tok.text,
+                RANGE_ELEMENTS.iter().map(|k| (k.name, k.name, k)),
+            ) {
                 Match::One(k) => k,
                 Match::Ambiguous(c) => {
                     return self.err(
                         tok.span,
-                        format!("ambiguous range element `{}`: could be {}", tok.text, quoted_list(&c)),
+                        format!(
+                            "ambiguous range element `{}`: could be {}",
+                            tok.text,
+                            quoted_list(&c)
+                        ),
                     )
                 }
                 Match::None => {
                     let mut msg = match suggest(&tok.text, names.iter().copied()) {
-                        Some(s) => format!("unknown range element `{}`; did you mean `{s}`?", tok.text),
-                        None => format!("unknown range element `{}`; expected one of: {}", tok.text, names.join(", ")),
+                        Some(s) => {
+                            format!("unknown range element `{}`; did you mean `{s}`?", tok.text)
+                        }
+                        None => format!(
+                            "unknown range element `{}`; expected one of: {}",
+                            tok.text,
+                            names.join(", ")
+                        ),
                     };
                     let is_kw = self.cmd.map(|c| {
                         let w = tok.text.to_lowercase();
@@ -1009,25 +1185,46 @@ impl<'a, 's> Parser<'a, 's> {
                 }
             };
             self.pos += 1;
-            let ctx = Ctx { spec, what: format!("`range {}`", spec.name), at: tok.span };
+            let ctx = Ctx {
+                spec,
+                what: format!("`range {}`", spec.name),
+                at: tok.span,
+            };
             let (value, _) = self.read_value(&ctx)?;
             let filter = match (spec.name, value) {
-                ("id", ArgValue::Ints(v)) => RangeFilter::Id { lo: v[0], hi: *v.get(1).unwrap_or(&v[0]) },
+                ("id", ArgValue::Ints(v)) => RangeFilter::Id {
+                    lo: v[0],
+                    hi: *v.get(1).unwrap_or(&v[0]),
+                },
                 ("group", ArgValue::Str(s)) => RangeFilter::Group(s),
                 ("name", ArgValue::Str(s)) => RangeFilter::Name(s),
                 (n, ArgValue::Reals(v)) if n.starts_with("position-") => {
-                    let axis = match n { "position-x" => 0, "position-y" => 1, _ => 2 };
-                    RangeFilter::Position { axis, lo: v[0], hi: v[1] }
+                    let axis = match n {
+                        "position-x" => 0,
+                        "position-y" => 1,
+                        _ => 2,
+                    };
+                    RangeFilter::Position {
+                        axis,
+                        lo: v[0],
+                        hi: v[1],
+                    }
                 }
                 _ => return self.err(tok.span, "internal: unexpected range value"),
             };
-            self.range.push(RangeElement { filter, span: tok.span });
+            self.range.push(RangeElement {
+                filter,
+                span: tok.span,
+            });
         }
         if self.completing {
             return Err(Stop::Complete(Expect::RangeElement));
         }
         if self.range.is_empty() {
-            return self.err(span, format!("`range` needs at least one element: {}", names.join(", ")));
+            return self.err(
+                span,
+                format!("`range` needs at least one element: {}", names.join(", ")),
+            );
         }
         Ok(())
     }
@@ -1039,11 +1236,22 @@ impl<'a, 's> Parser<'a, 's> {
         if self.completing {
             return Err(Stop::Complete(Expect::Choices(kind.choices())));
         }
-        self.err(c.at, format!("missing value for {}: expected {}", c.what, expects(c.spec)))
+        self.err(
+            c.at,
+            format!("missing value for {}: expected {}", c.what, expects(c.spec)),
+        )
     }
 
     fn wrong<T>(&self, c: &Ctx, tok: &Token) -> PResult<T> {
-        self.err(tok.span, format!("{} expects {}, found {}", c.what, expects(c.spec), describe_token(tok)))
+        self.err(
+            tok.span,
+            format!(
+                "{} expects {}, found {}",
+                c.what,
+                expects(c.spec),
+                describe_token(tok)
+            ),
+        )
     }
 
     fn wrong_subst<T>(&self, c: &Ctx, tok: &Token, sc: &Sc) -> PResult<T> {
@@ -1054,7 +1262,15 @@ impl<'a, 's> Parser<'a, 's> {
             Sc::Bool(b) => format!("{b}"),
             Sc::Unknown => "a value".into(),
         };
-        self.err(tok.span, format!("{} expects {}, but `{}` gave {got}", c.what, expects(c.spec), tok.text))
+        self.err(
+            tok.span,
+            format!(
+                "{} expects {}, but `{}` gave {got}",
+                c.what,
+                expects(c.spec),
+                tok.text
+            ),
+        )
     }
 
     /// Reads one scalar token (consuming it); substitutions are evaluated here.
@@ -1074,7 +1290,10 @@ impl<'a, 's> Parser<'a, 's> {
             },
             _ => {
                 self.pos -= 1;
-                return self.err(tok.span, format!("expected a value, found {}", describe_token(tok)));
+                return self.err(
+                    tok.span,
+                    format!("expected a value, found {}", describe_token(tok)),
+                );
             }
         };
         match v {
@@ -1091,7 +1310,13 @@ impl<'a, 's> Parser<'a, 's> {
         if v.is_finite() {
             Ok(v)
         } else {
-            self.err(tok.span, format!("{} expects a finite number, but `{}` gave {v}", c.what, tok.text))
+            self.err(
+                tok.span,
+                format!(
+                    "{} expects a finite number, but `{}` gave {v}",
+                    c.what, tok.text
+                ),
+            )
         }
     }
 
@@ -1099,7 +1324,10 @@ impl<'a, 's> Parser<'a, 's> {
         let start = self.pos;
         let kind = c.spec.kind;
         let v = self.read_kind(c, &kind)?;
-        let first = self.toks[start..self.pos].iter().find(|t| !t.is_separator()).map(|t| t.span);
+        let first = self.toks[start..self.pos]
+            .iter()
+            .find(|t| !t.is_separator())
+            .map(|t| t.span);
         let span = match first {
             Some(f) => {
                 let last = self.toks[start..self.pos]
@@ -1163,7 +1391,10 @@ impl<'a, 's> Parser<'a, 's> {
                                 TokenKind::Str(s) => s.as_str(),
                                 _ => t.text.as_str(),
                             };
-                            !matches!(resolve(text, choices.iter().map(|w| (*w, *w, *w))), Match::None)
+                            !matches!(
+                                resolve(text, choices.iter().map(|w| (*w, *w, *w))),
+                                Match::None
+                            )
                         }
                         TokenKind::Var(_) | TokenKind::Expr(_) => true,
                         _ => false,
@@ -1185,13 +1416,17 @@ impl<'a, 's> Parser<'a, 's> {
                     match t.kind {
                         TokenKind::Word => {
                             let w = t.text.to_lowercase();
-                            let is_kw = (0..self.frames.len())
-                                .any(|fi| self.frame_cands(fi).iter().any(|k| abbreviates(&w, k.name)));
+                            let is_kw = (0..self.frames.len()).any(|fi| {
+                                self.frame_cands(fi).iter().any(|k| abbreviates(&w, k.name))
+                            });
                             if is_kw {
                                 break;
                             }
                         }
-                        TokenKind::Number { .. } | TokenKind::Str(_) | TokenKind::Var(_) | TokenKind::Expr(_) => {}
+                        TokenKind::Number { .. }
+                        | TokenKind::Str(_)
+                        | TokenKind::Var(_)
+                        | TokenKind::Expr(_) => {}
                         _ => break,
                     }
                     v.push(self.read_str(c, kind)?);
@@ -1210,7 +1445,9 @@ impl<'a, 's> Parser<'a, 's> {
                         let t = t.clone();
                         match self.scalar(&t)? {
                             Sc::Num(v, _) => ArgValue::Real(self.finite(c, &t, v)?),
-                            Sc::Str(s) | Sc::Word(s) => ArgValue::Word(self.choice_of(c, &t, &s, choices)?),
+                            Sc::Str(s) | Sc::Word(s) => {
+                                ArgValue::Word(self.choice_of(c, &t, &s, choices)?)
+                            }
                             Sc::Unknown => ArgValue::Real(0.0),
                             other => return self.wrong_subst(c, &t, &other),
                         }
@@ -1237,7 +1474,10 @@ impl<'a, 's> Parser<'a, 's> {
                 if got == 0 || self.completing {
                     return self.eof(c, kind);
                 }
-                self.err(c.at, format!("{} expects {}, found only {got}", c.what, expects(c.spec)))
+                self.err(
+                    c.at,
+                    format!("{} expects {}, found only {got}", c.what, expects(c.spec)),
+                )
             }
             Some(t) => {
                 if got == 0 {
@@ -1245,7 +1485,12 @@ impl<'a, 's> Parser<'a, 's> {
                 }
                 self.err(
                     t.span,
-                    format!("{} expects {}, found only {got} before {}", c.what, expects(c.spec), describe_token(t)),
+                    format!(
+                        "{} expects {}, found only {got} before {}",
+                        c.what,
+                        expects(c.spec),
+                        describe_token(t)
+                    ),
                 )
             }
         }
@@ -1253,7 +1498,9 @@ impl<'a, 's> Parser<'a, 's> {
 
     fn read_real(&mut self, c: &Ctx, kind: &Kind) -> PResult<f64> {
         self.skip_seps();
-        let Some(t) = self.peek() else { return self.eof(c, kind) };
+        let Some(t) = self.peek() else {
+            return self.eof(c, kind);
+        };
         match t.kind {
             TokenKind::Number { value, .. } => {
                 self.pos += 1;
@@ -1270,9 +1517,13 @@ impl<'a, 's> Parser<'a, 's> {
 
     fn read_int(&mut self, c: &Ctx, kind: &Kind) -> PResult<i64> {
         self.skip_seps();
-        let Some(t) = self.peek() else { return self.eof(c, kind) };
+        let Some(t) = self.peek() else {
+            return self.eof(c, kind);
+        };
         let as_int = |v: f64, int: Option<i64>| -> Option<i64> {
-            int.or_else(|| (v.fract() == 0.0 && v.abs() <= 9.007_199_254_740_992e15).then_some(v as i64))
+            int.or_else(|| {
+                (v.fract() == 0.0 && v.abs() <= 9.007_199_254_740_992e15).then_some(v as i64)
+            })
         };
         match t.kind {
             TokenKind::Number { value, int } => match as_int(value, int) {
@@ -1297,9 +1548,19 @@ impl<'a, 's> Parser<'a, 's> {
     fn read_vec3(&mut self, c: &Ctx) -> PResult<[f64; 3]> {
         let kind = Kind::Vec3;
         self.skip_soft_seps();
-        let Some(t) = self.peek() else { return self.eof(c, &kind) };
+        let Some(t) = self.peek() else {
+            return self.eof(c, &kind);
+        };
         let arity = |p: &Self, span: Span, n: usize| -> PResult<[f64; 3]> {
-            p.err(span, format!("{} expects {}, found {n} component{}", c.what, expects(c.spec), if n == 1 { "" } else { "s" }))
+            p.err(
+                span,
+                format!(
+                    "{} expects {}, found {n} component{}",
+                    c.what,
+                    expects(c.spec),
+                    if n == 1 { "" } else { "s" }
+                ),
+            )
         };
         match t.kind {
             TokenKind::LParen => {
@@ -1343,7 +1604,11 @@ impl<'a, 's> Parser<'a, 's> {
                         _ => return self.wrong(c, t),
                     }
                     if vals.len() + if whole.is_some() { 3 } else { 0 } > 3 {
-                        return arity(self, open.to(t.span), vals.len() + if whole.is_some() { 3 } else { 0 });
+                        return arity(
+                            self,
+                            open.to(t.span),
+                            vals.len() + if whole.is_some() { 3 } else { 0 },
+                        );
                     }
                 }
             }
@@ -1374,7 +1639,9 @@ impl<'a, 's> Parser<'a, 's> {
                     self.skip_soft_seps();
                     match self.peek() {
                         Some(t) if is_numeric_start(t) => vals.push(self.read_real(c, &kind)?),
-                        None if self.completing => return Err(Stop::Complete(Expect::Choices(&[]))),
+                        None if self.completing => {
+                            return Err(Stop::Complete(Expect::Choices(&[])))
+                        }
                         _ => {
                             let last = self.toks[self.pos - 1].span;
                             return arity(self, first_tok.span.to(last), vals.len());
@@ -1389,11 +1656,14 @@ impl<'a, 's> Parser<'a, 's> {
 
     fn read_str(&mut self, c: &Ctx, kind: &Kind) -> PResult<String> {
         self.skip_seps();
-        let Some(t) = self.peek() else { return self.eof(c, kind) };
+        let Some(t) = self.peek() else {
+            return self.eof(c, kind);
+        };
         if t.kind == TokenKind::Word && *kind == Kind::Str {
             // A bare keyword where a name is expected is almost surely a forgotten value.
             let w = t.text.to_lowercase();
-            let clash = (0..self.frames.len()).any(|fi| self.frame_cands(fi).iter().any(|k| k.name == w));
+            let clash =
+                (0..self.frames.len()).any(|fi| self.frame_cands(fi).iter().any(|k| k.name == w));
             if clash && c.what.starts_with('`') && !c.what.contains(' ') {
                 return self.err(
                     t.span,
@@ -1410,7 +1680,11 @@ impl<'a, 's> Parser<'a, 's> {
         while let Some(n) = self.peek() {
             let piece = matches!(
                 n.kind,
-                TokenKind::Word | TokenKind::Number { .. } | TokenKind::Str(_) | TokenKind::Var(_) | TokenKind::Expr(_)
+                TokenKind::Word
+                    | TokenKind::Number { .. }
+                    | TokenKind::Str(_)
+                    | TokenKind::Var(_)
+                    | TokenKind::Expr(_)
             );
             if !(n.glued && piece) {
                 break;
@@ -1442,9 +1716,16 @@ impl<'a, 's> Parser<'a, 's> {
         }
     }
 
-    fn read_choice(&mut self, c: &Ctx, kind: &Kind, choices: &'static [&'static str]) -> PResult<&'static str> {
+    fn read_choice(
+        &mut self,
+        c: &Ctx,
+        kind: &Kind,
+        choices: &'static [&'static str],
+    ) -> PResult<&'static str> {
         self.skip_seps();
-        let Some(t) = self.peek() else { return self.eof(c, kind) };
+        let Some(t) = self.peek() else {
+            return self.eof(c, kind);
+        };
         let text = match &t.kind {
             TokenKind::Word => t.text.clone(),
             TokenKind::Str(s) => s.clone(),
@@ -1462,12 +1743,22 @@ impl<'a, 's> Parser<'a, 's> {
         Ok(r)
     }
 
-    fn choice_of(&self, c: &Ctx, t: &Token, text: &str, choices: &'static [&'static str]) -> PResult<&'static str> {
+    fn choice_of(
+        &self,
+        c: &Ctx,
+        t: &Token,
+        text: &str,
+        choices: &'static [&'static str],
+    ) -> PResult<&'static str> {
         match resolve(text, choices.iter().map(|w| (*w, *w, *w))) {
             Match::One(w) => Ok(w),
             Match::Ambiguous(cands) => self.err(
                 t.span,
-                format!("ambiguous value `{text}` for {}: could be {}", c.what, quoted_list(&cands)),
+                format!(
+                    "ambiguous value `{text}` for {}: could be {}",
+                    c.what,
+                    quoted_list(&cands)
+                ),
             ),
             Match::None => {
                 let hint = match suggest(text, choices.iter().copied()) {
@@ -1476,7 +1767,11 @@ impl<'a, 's> Parser<'a, 's> {
                 };
                 self.err(
                     t.span,
-                    format!("{} expects one of {}, found `{text}`{hint}", c.what, choices.join("|")),
+                    format!(
+                        "{} expects one of {}, found `{text}`{hint}",
+                        c.what,
+                        choices.join("|")
+                    ),
                 )
             }
         }
@@ -1484,13 +1779,19 @@ impl<'a, 's> Parser<'a, 's> {
 }
 
 fn is_numeric_start(t: &Token) -> bool {
-    matches!(t.kind, TokenKind::Number { .. } | TokenKind::Var(_) | TokenKind::Expr(_))
+    matches!(
+        t.kind,
+        TokenKind::Number { .. } | TokenKind::Var(_) | TokenKind::Expr(_)
+    )
 }
 
 /// "a real in m", "a vector (x,y,z) in m/s", "an integer".
 pub(crate) fn expects(k: &KeywordSpec) -> String {
     let d = k.kind.describe();
-    let unit_matters = !matches!(k.kind, Kind::Flag | Kind::Str | Kind::Word(_) | Kind::Strs { .. } | Kind::Words { .. });
+    let unit_matters = !matches!(
+        k.kind,
+        Kind::Flag | Kind::Str | Kind::Word(_) | Kind::Strs { .. } | Kind::Words { .. }
+    );
     let meta = match k.kind {
         Kind::Reals { min, .. } if min > 1 && !k.meta.is_empty() => format!(" ({})", k.meta),
         _ => String::new(),
@@ -1544,7 +1845,9 @@ pub(crate) fn completion_candidates(script: &Script, tokens: &[Token]) -> Vec<&'
                         out.extend(["range", "syntax"]);
                     }
                     1 => {
-                        if let Match::One(n) = resolve(&given[0], NOUNS.iter().map(|n| (n.name, n.name, n.name))) {
+                        if let Match::One(n) =
+                            resolve(&given[0], NOUNS.iter().map(|n| (n.name, n.name, n.name)))
+                        {
                             out.extend(commands_of(n).map(|c| c.verb).filter(|v| !v.is_empty()));
                         }
                     }
@@ -1568,7 +1871,9 @@ pub(crate) fn completion_candidates(script: &Script, tokens: &[Token]) -> Vec<&'
                         Constraint::ExactlyOne(n) | Constraint::AtMostOne(n) => {
                             n.contains(&k.name) && n.iter().any(|m| given(m))
                         }
-                        Constraint::Excludes(a, b) => (a == k.name && given(b)) || (b == k.name && given(a)),
+                        Constraint::Excludes(a, b) => {
+                            (a == k.name && given(b)) || (b == k.name && given(a))
+                        }
                         _ => false,
                     });
                     if !used && !excluded {
@@ -1587,7 +1892,9 @@ mod tests {
 
     fn parse1(src: &str) -> Result<Command, LangError> {
         let s = lex("t.dem", src)?;
-        let Item::Command(t) = &s.items[0] else { panic!("not a command") };
+        let Item::Command(t) = &s.items[0] else {
+            panic!("not a command")
+        };
         parse_command(&s, t, &mut NoSubstitute)
     }
 
@@ -1627,11 +1934,26 @@ mod tests {
     #[test]
     fn errors() {
         assert_eq!(err("model s 1"), "t.dem:1:7: error: ambiguous verb `s` for `model`: could be `save`, `seed`, `solve`, `step`");
-        assert_eq!(err("model new 3"), "t.dem:1:11: error: unexpected number `3`: `model new` takes nothing more");
-        assert_eq!(err("model cycle"), "t.dem:1:7: error: `model cycle` needs N (an integer)");
-        assert_eq!(err("cycle 10"), "t.dem:1:1: error: unknown command `cycle`; did you mean `model cycle`?");
-        assert_eq!(err("ball attribute radius"), "t.dem:1:16: error: `radius` needs a value (a real in m) or `multiply`");
-        assert_eq!(err("ball attribute radius 1 multiply 2"), "t.dem:1:25: error: `radius` takes a value or `multiply`, not both");
+        assert_eq!(
+            err("model new 3"),
+            "t.dem:1:11: error: unexpected number `3`: `model new` takes nothing more"
+        );
+        assert_eq!(
+            err("model cycle"),
+            "t.dem:1:7: error: `model cycle` needs N (an integer)"
+        );
+        assert_eq!(
+            err("cycle 10"),
+            "t.dem:1:1: error: unknown command `cycle`; did you mean `model cycle`?"
+        );
+        assert_eq!(
+            err("ball attribute radius"),
+            "t.dem:1:16: error: `radius` needs a value (a real in m) or `multiply`"
+        );
+        assert_eq!(
+            err("ball attribute radius 1 multiply 2"),
+            "t.dem:1:25: error: `radius` takes a value or `multiply`, not both"
+        );
         assert_eq!(err("wall create name position (0,0,0) normal (0,0,1)"), "t.dem:1:18: error: missing value for `name`: expected a string, found the keyword `position` (quote it to use it as a name)");
     }
 }

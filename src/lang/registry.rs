@@ -88,11 +88,19 @@ impl Kind {
             Kind::Reals { min, max } => count(*min, *max, "real", "reals"),
             Kind::Ints { min, max } => count(*min, *max, "integer", "integers"),
             Kind::Words { choices, min, max } => {
-                format!("{} of {}", count(*min, *max, "", "").trim(), choices.join("|"))
+                format!(
+                    "{} of {}",
+                    count(*min, *max, "", "").trim(),
+                    choices.join("|")
+                )
             }
             Kind::Strs { min, max } => count(*min, *max, "string", "strings"),
             Kind::RealOrWord(c) => format!("a real or one of {}", c.join("|")),
-            Kind::Seq(ks) => ks.iter().map(|k| k.describe()).collect::<Vec<_>>().join(", then "),
+            Kind::Seq(ks) => ks
+                .iter()
+                .map(|k| k.describe())
+                .collect::<Vec<_>>()
+                .join(", then "),
         }
     }
 
@@ -279,7 +287,8 @@ impl CommandSpec {
 
     /// The keyword or positional `name` (exact canonical name, top level).
     pub fn find_param(&self, name: &str) -> Option<&'static KeywordSpec> {
-        self.find_keyword(name).or_else(|| self.positional.iter().find(|k| k.name == name))
+        self.find_keyword(name)
+            .or_else(|| self.positional.iter().find(|k| k.name == name))
     }
 }
 
@@ -328,20 +337,76 @@ use Constraint::*;
 
 /// The nouns, in help order.
 pub static NOUNS: &[NounSpec] = &[
-    NounSpec { name: "model", aliases: &[], doc: "the model as a whole: domain, time stepping, cycling, save/restore" },
-    NounSpec { name: "ball", aliases: &[], doc: "spherical particles: creation, generation, attributes, fixities" },
-    NounSpec { name: "wall", aliases: &[], doc: "planar walls: creation, kinematics, servo control" },
-    NounSpec { name: "contact", aliases: &[], doc: "contact laws, their properties, and bonds" },
-    NounSpec { name: "clump", aliases: &[], doc: "clumps: rigid groups of overlapping spheres moving as one body" },
-    NounSpec { name: "fluid", aliases: &[], doc: "fluid coupling: pressure-gradient drag or a coarse fluid grid" },
-    NounSpec { name: "measure", aliases: &[], doc: "measurement regions: porosity, coordination number, stress" },
-    NounSpec { name: "history", aliases: &[], doc: "time series recorded while cycling" },
-    NounSpec { name: "plot", aliases: &[], doc: "pictures (PNG or SVG by file extension)" },
-    NounSpec { name: "export", aliases: &[], doc: "files for other programs: VTK for ParaView, HDF5" },
-    NounSpec { name: "script", aliases: &[], doc: "Rhai script files" },
-    NounSpec { name: "program", aliases: &[], doc: "command files" },
-    NounSpec { name: "callback", aliases: &[], doc: "Rhai functions called between steps" },
-    NounSpec { name: "help", aliases: &[], doc: "this help" },
+    NounSpec {
+        name: "model",
+        aliases: &[],
+        doc: "the model as a whole: domain, time stepping, cycling, save/restore",
+    },
+    NounSpec {
+        name: "ball",
+        aliases: &[],
+        doc: "spherical particles: creation, generation, attributes, fixities",
+    },
+    NounSpec {
+        name: "wall",
+        aliases: &[],
+        doc: "planar walls: creation, kinematics, servo control",
+    },
+    NounSpec {
+        name: "contact",
+        aliases: &[],
+        doc: "contact laws, their properties, and bonds",
+    },
+    NounSpec {
+        name: "clump",
+        aliases: &[],
+        doc: "clumps: rigid groups of overlapping spheres moving as one body",
+    },
+    NounSpec {
+        name: "fluid",
+        aliases: &[],
+        doc: "fluid coupling: pressure-gradient drag or a coarse fluid grid",
+    },
+    NounSpec {
+        name: "measure",
+        aliases: &[],
+        doc: "measurement regions: porosity, coordination number, stress",
+    },
+    NounSpec {
+        name: "history",
+        aliases: &[],
+        doc: "time series recorded while cycling",
+    },
+    NounSpec {
+        name: "plot",
+        aliases: &[],
+        doc: "pictures (PNG or SVG by file extension)",
+    },
+    NounSpec {
+        name: "export",
+        aliases: &[],
+        doc: "files for other programs: VTK for ParaView, HDF5",
+    },
+    NounSpec {
+        name: "script",
+        aliases: &[],
+        doc: "Rhai script files",
+    },
+    NounSpec {
+        name: "program",
+        aliases: &[],
+        doc: "command files",
+    },
+    NounSpec {
+        name: "callback",
+        aliases: &[],
+        doc: "Rhai functions called between steps",
+    },
+    NounSpec {
+        name: "help",
+        aliases: &[],
+        doc: "this help",
+    },
 ];
 
 /// Wall faces of a box, for the fluid grid (`x-low` is the face at the lowest x).
@@ -350,10 +415,22 @@ pub const FACES: &[&str] = &["x-low", "x-high", "y-low", "y-high", "z-low", "z-h
 /// Boundary conditions of a domain axis.
 pub const CONDITIONS: &[&str] = &["destroy", "periodic", "stop"];
 
-const BOX: KeywordSpec = kw("box", Kind::Reals { min: 6, max: 6 }, "m", "", "axis-aligned box")
-    .meta("xl xu yl yu zl zu");
+const BOX: KeywordSpec = kw(
+    "box",
+    Kind::Reals { min: 6, max: 6 },
+    "m",
+    "",
+    "axis-aligned box",
+)
+.meta("xl xu yl yu zl zu");
 
-const GROUP: KeywordSpec = kw("group", Kind::Str, "-", "", "group name given to the new balls");
+const GROUP: KeywordSpec = kw(
+    "group",
+    Kind::Str,
+    "-",
+    "",
+    "group name given to the new balls",
+);
 
 const GAUSS: KeywordSpec = flag(
     "gauss",
@@ -379,11 +456,39 @@ const RADII: KeywordSpec = kw(
 .req();
 
 const STIFFNESS_WALL: [KeywordSpec; 5] = [
-    kw("kn", Kind::Real, "N/m", "", "normal stiffness (linear law); without elastic properties the wall is rigid").meta("K"),
-    kw("ks", Kind::Real, "N/m", "kn", "shear stiffness (linear law)").meta("K"),
+    kw(
+        "kn",
+        Kind::Real,
+        "N/m",
+        "",
+        "normal stiffness (linear law); without elastic properties the wall is rigid",
+    )
+    .meta("K"),
+    kw(
+        "ks",
+        Kind::Real,
+        "N/m",
+        "kn",
+        "shear stiffness (linear law)",
+    )
+    .meta("K"),
     kw("shear", Kind::Real, "Pa", "", "shear modulus G (Hertz law)").meta("G"),
-    kw("poisson", Kind::Real, "-", "0.2", "Poisson's ratio (Hertz law)").meta("NU"),
-    kw("friction", Kind::Real, "-", "0", "friction coefficient mu = tan(phi)").meta("MU"),
+    kw(
+        "poisson",
+        Kind::Real,
+        "-",
+        "0.2",
+        "Poisson's ratio (Hertz law)",
+    )
+    .meta("NU"),
+    kw(
+        "friction",
+        Kind::Real,
+        "-",
+        "0",
+        "friction coefficient mu = tan(phi)",
+    )
+    .meta("MU"),
 ];
 
 const WALL_ELASTIC_RULES: &[Constraint] = &[
@@ -399,14 +504,16 @@ const DAMP_NORMAL: KeywordSpec = kw(
     "-",
     "0",
     "normal dashpot, as a fraction of critical damping",
-).meta("B");
+)
+.meta("B");
 const DAMP_SHEAR: KeywordSpec = kw(
     "damp-shear",
     Kind::Real,
     "-",
     "0",
     "shear dashpot, as a fraction of critical damping",
-).meta("B");
+)
+.meta("B");
 const RESTITUTION: KeywordSpec = kw(
     "restitution",
     Kind::Real,
@@ -416,39 +523,126 @@ const RESTITUTION: KeywordSpec = kw(
 ).meta("E");
 
 const LINEAR_SUBS: &[KeywordSpec] = &[
-    kw("kn", Kind::Real, "N/m", "", "normal stiffness").meta("K").req(),
-    kw("ks", Kind::Real, "N/m", "kn", "shear stiffness (default: equal to kn)").meta("K"),
-    kw("friction", Kind::Real, "-", "0", "Coulomb friction coefficient mu = tan(phi); 0 = pure Hooke").meta("MU"),
+    kw("kn", Kind::Real, "N/m", "", "normal stiffness")
+        .meta("K")
+        .req(),
+    kw(
+        "ks",
+        Kind::Real,
+        "N/m",
+        "kn",
+        "shear stiffness (default: equal to kn)",
+    )
+    .meta("K"),
+    kw(
+        "friction",
+        Kind::Real,
+        "-",
+        "0",
+        "Coulomb friction coefficient mu = tan(phi); 0 = pure Hooke",
+    )
+    .meta("MU"),
     DAMP_NORMAL,
     DAMP_SHEAR,
     RESTITUTION,
 ];
 
 const HERTZ_SUBS: &[KeywordSpec] = &[
-    kw("shear", Kind::Real, "Pa", "", "shear modulus G of the grains").meta("G").req(),
+    kw(
+        "shear",
+        Kind::Real,
+        "Pa",
+        "",
+        "shear modulus G of the grains",
+    )
+    .meta("G")
+    .req(),
     kw("poisson", Kind::Real, "-", "0.2", "Poisson's ratio nu").meta("NU"),
-    kw("friction", Kind::Real, "-", "0", "friction coefficient mu = tan(phi)").meta("MU"),
+    kw(
+        "friction",
+        Kind::Real,
+        "-",
+        "0",
+        "friction coefficient mu = tan(phi)",
+    )
+    .meta("MU"),
     DAMP_NORMAL,
     DAMP_SHEAR,
     RESTITUTION,
 ];
 
 const BRITTLE_SUBS: &[KeywordSpec] = &[
-    kw("kn", Kind::Real, "N/m", "", "normal stiffness").meta("K").req(),
-    kw("ks", Kind::Real, "N/m", "kn", "shear stiffness (default: equal to kn)").meta("K"),
-    kw("friction", Kind::Real, "-", "0", "friction coefficient once the cohesion is broken").meta("MU"),
-    kw("tension", Kind::Real, "N", "", "tensile strength of the cohesion").meta("T").req(),
-    kw("cohesion", Kind::Real, "N", "0", "shear strength of the cohesion").meta("C"),
+    kw("kn", Kind::Real, "N/m", "", "normal stiffness")
+        .meta("K")
+        .req(),
+    kw(
+        "ks",
+        Kind::Real,
+        "N/m",
+        "kn",
+        "shear stiffness (default: equal to kn)",
+    )
+    .meta("K"),
+    kw(
+        "friction",
+        Kind::Real,
+        "-",
+        "0",
+        "friction coefficient once the cohesion is broken",
+    )
+    .meta("MU"),
+    kw(
+        "tension",
+        Kind::Real,
+        "N",
+        "",
+        "tensile strength of the cohesion",
+    )
+    .meta("T")
+    .req(),
+    kw(
+        "cohesion",
+        Kind::Real,
+        "N",
+        "0",
+        "shear strength of the cohesion",
+    )
+    .meta("C"),
     DAMP_NORMAL,
     DAMP_SHEAR,
 ];
 
 const NONLINEAR_SUBS: &[KeywordSpec] = &[
-    kw("p0", Kind::Real, "N", "", "peak normal force").meta("P").req(),
-    kw("d0", Kind::Real, "m", "", "gap at which the normal force is p0/2").meta("D").req(),
-    kw("dt", Kind::Real, "m", "", "gap beyond which the normal force is zero").meta("D").req(),
+    kw("p0", Kind::Real, "N", "", "peak normal force")
+        .meta("P")
+        .req(),
+    kw(
+        "d0",
+        Kind::Real,
+        "m",
+        "",
+        "gap at which the normal force is p0/2",
+    )
+    .meta("D")
+    .req(),
+    kw(
+        "dt",
+        Kind::Real,
+        "m",
+        "",
+        "gap beyond which the normal force is zero",
+    )
+    .meta("D")
+    .req(),
     kw("ks", Kind::Real, "N/m", "0", "shear stiffness").meta("K"),
-    kw("friction", Kind::Real, "-", "0", "friction coefficient mu = tan(phi)").meta("MU"),
+    kw(
+        "friction",
+        Kind::Real,
+        "-",
+        "0",
+        "friction coefficient mu = tan(phi)",
+    )
+    .meta("MU"),
 ];
 
 const HISTORY_QUANTITY_DETAILS: &str = "\
@@ -903,12 +1097,40 @@ impl KeywordSpec {
 
 /// The elements of a range phrase `range ELEMENT... ` (several elements intersect).
 pub static RANGE_ELEMENTS: &[KeywordSpec] = &[
-    kw("id", Kind::Ints { min: 1, max: 2 }, "-", "", "ids from A to B inclusive (A alone: one id)").meta("A [B]"),
+    kw(
+        "id",
+        Kind::Ints { min: 1, max: 2 },
+        "-",
+        "",
+        "ids from A to B inclusive (A alone: one id)",
+    )
+    .meta("A [B]"),
     kw("group", Kind::Str, "-", "", "balls of group G").meta("G"),
     kw("name", Kind::Str, "-", "", "the wall or object named N").meta("N"),
-    kw("position-x", Kind::Reals { min: 2, max: 2 }, "m", "", "centre x in [A, B]").meta("A B"),
-    kw("position-y", Kind::Reals { min: 2, max: 2 }, "m", "", "centre y in [A, B]").meta("A B"),
-    kw("position-z", Kind::Reals { min: 2, max: 2 }, "m", "", "centre z in [A, B]").meta("A B"),
+    kw(
+        "position-x",
+        Kind::Reals { min: 2, max: 2 },
+        "m",
+        "",
+        "centre x in [A, B]",
+    )
+    .meta("A B"),
+    kw(
+        "position-y",
+        Kind::Reals { min: 2, max: 2 },
+        "m",
+        "",
+        "centre y in [A, B]",
+    )
+    .meta("A B"),
+    kw(
+        "position-z",
+        Kind::Reals { min: 2, max: 2 },
+        "m",
+        "",
+        "centre z in [A, B]",
+    )
+    .meta("A B"),
 ];
 
 /// The noun `name` (canonical, exact).
@@ -936,8 +1158,16 @@ mod tests {
         for k in ks {
             assert!(seen.insert(k.name), "{ctx}: duplicate keyword {}", k.name);
             assert_eq!(k.name, k.name.to_lowercase(), "{ctx}: {}", k.name);
-            assert!(!k.doc.is_empty() && !k.unit.is_empty(), "{ctx}: {} lacks doc or unit", k.name);
-            assert!(!(k.required && k.kind == Kind::Flag), "{ctx}: required flag {}", k.name);
+            assert!(
+                !k.doc.is_empty() && !k.unit.is_empty(),
+                "{ctx}: {} lacks doc or unit",
+                k.name
+            );
+            assert!(
+                !(k.required && k.kind == Kind::Flag),
+                "{ctx}: required flag {}",
+                k.name
+            );
             check_scope(&format!("{ctx} {}", k.name), k.sub, k.rules);
         }
         for r in rules {
@@ -956,7 +1186,11 @@ mod tests {
         let mut names = HashSet::new();
         for c in COMMANDS {
             assert!(find_noun(c.noun).is_some(), "noun of {}", c.full_name());
-            assert!(names.insert(c.full_name()), "duplicate command {}", c.full_name());
+            assert!(
+                names.insert(c.full_name()),
+                "duplicate command {}",
+                c.full_name()
+            );
             assert!(!c.doc.is_empty());
             let mut all: Vec<KeywordSpec> = c.keywords.to_vec();
             all.extend_from_slice(c.positional);
@@ -966,7 +1200,11 @@ mod tests {
             }
         }
         for n in NOUNS {
-            assert!(commands_of(n.name).count() > 0, "noun {} has no command", n.name);
+            assert!(
+                commands_of(n.name).count() > 0,
+                "noun {} has no command",
+                n.name
+            );
         }
         check_scope("range", RANGE_ELEMENTS, &[]);
     }
@@ -974,9 +1212,19 @@ mod tests {
     #[test]
     fn defaults_read_as_numbers() {
         let ts = find_command("model", "timestep").unwrap();
-        assert_eq!(ts.find_keyword("auto").unwrap().find_sub("safety").unwrap().default_real(), Some(0.8));
+        assert_eq!(
+            ts.find_keyword("auto")
+                .unwrap()
+                .find_sub("safety")
+                .unwrap()
+                .default_real(),
+            Some(0.8)
+        );
         let g = find_command("ball", "generate").unwrap();
-        assert_eq!(g.find_keyword("tries").unwrap().default_real(), Some(20000.0));
+        assert_eq!(
+            g.find_keyword("tries").unwrap().default_real(),
+            Some(20000.0)
+        );
         assert_eq!(g.find_keyword("box").unwrap().default_real(), None);
     }
 }

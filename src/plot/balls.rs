@@ -73,7 +73,11 @@ impl View {
             "xz" | "zx" => View::XZ,
             "xy" | "yx" => View::XY,
             "yz" | "zy" => View::YZ,
-            _ => return Err(IoError::Invalid(format!("unknown view '{s}' (expected xz, xy or yz)"))),
+            _ => {
+                return Err(IoError::Invalid(format!(
+                    "unknown view '{s}' (expected xz, xy or yz)"
+                )))
+            }
         })
     }
     /// (horizontal axis, vertical axis, depth axis, sign of "nearer" along depth).
@@ -217,14 +221,37 @@ struct Field {
 
 fn field(world: &World, opts: &BallsOptions) -> IoResult<Option<Field>> {
     Ok(Some(match opts.color_by {
-        ColorBy::Stress => Field { values: mean_stress(world), name: "mean stress", unit: "Pa", map: Colormap::Stress },
-        ColorBy::Velocity => Field { values: speed(world), name: "speed", unit: "m/s", map: Colormap::Speed },
-        ColorBy::Radius => Field { values: world.balls.radius.clone(), name: "radius", unit: "m", map: Colormap::Viridis },
+        ColorBy::Stress => Field {
+            values: mean_stress(world),
+            name: "mean stress",
+            unit: "Pa",
+            map: Colormap::Stress,
+        },
+        ColorBy::Velocity => Field {
+            values: speed(world),
+            name: "speed",
+            unit: "m/s",
+            map: Colormap::Speed,
+        },
+        ColorBy::Radius => Field {
+            values: world.balls.radius.clone(),
+            name: "radius",
+            unit: "m",
+            map: Colormap::Viridis,
+        },
         ColorBy::Displacement => {
             let r = opts.reference.as_ref().ok_or_else(|| {
-                IoError::Invalid("color-by displacement needs reference positions: run `plot reference` first".into())
+                IoError::Invalid(
+                    "color-by displacement needs reference positions: run `plot reference` first"
+                        .into(),
+                )
             })?;
-            Field { values: displacement(world, r), name: "displacement", unit: "m", map: Colormap::Displacement }
+            Field {
+                values: displacement(world, r),
+                name: "displacement",
+                unit: "m",
+                map: Colormap::Displacement,
+            }
         }
         ColorBy::Group | ColorBy::Uniform => return Ok(None),
     }))
@@ -242,12 +269,21 @@ fn hidden_balls(pos_px: &[(f32, f32)], r_px: &[f32], depth: &[Real], plot: &Rect
     let mut cov = vec![false; (w * h) as usize];
     let mut idx: Vec<u32> = (0..pos_px.len() as u32).collect();
     // Nearest first (largest depth key: the painter draws ascending).
-    idx.sort_unstable_by(|&a, &b| depth[b as usize].total_cmp(&depth[a as usize]).then(a.cmp(&b)));
+    idx.sort_unstable_by(|&a, &b| {
+        depth[b as usize]
+            .total_cmp(&depth[a as usize])
+            .then(a.cmp(&b))
+    });
     let mut hidden = vec![false; pos_px.len()];
     for &k in &idx {
         let k = k as usize;
         let ((cx, cy), r) = (pos_px[k], r_px[k]);
-        let span = |c: f32, rr: f32, lo: i64, n: i64| (((c - rr).floor() as i64 - lo).max(0), ((c + rr).ceil() as i64 - lo).min(n - 1));
+        let span = |c: f32, rr: f32, lo: i64, n: i64| {
+            (
+                ((c - rr).floor() as i64 - lo).max(0),
+                ((c + rr).ceil() as i64 - lo).min(n - 1),
+            )
+        };
         let outer = r - 0.5;
         let (ia, ib) = span(cx, outer, x0, w);
         let (ja, jb) = span(cy, outer, y0, h);
@@ -307,9 +343,16 @@ fn draw(
             _ => UNIFORM,
         }
     };
-    let chain_color = if opts.color_by == ColorBy::Stress { CHAIN_RED } else { Rgba(20, 20, 20, 235) };
+    let chain_color = if opts.color_by == ColorBy::Stress {
+        CHAIN_RED
+    } else {
+        Rgba(20, 20, 20, 235)
+    };
 
-    let radii_px: Vec<f32> = sel.iter().map(|&i| b.radius[i] as f32 * frame.px_per_m).collect();
+    let radii_px: Vec<f32> = sel
+        .iter()
+        .map(|&i| b.radius[i] as f32 * frame.px_per_m)
+        .collect();
     let median_r = {
         let mut r = radii_px.clone();
         r.sort_by(f32::total_cmp);
@@ -318,7 +361,10 @@ fn draw(
 
     // Raster pictures leave out what nearer balls hide (most of a thick pack seen through).
     let hidden = if cull {
-        let pos_px: Vec<(f32, f32)> = sel.iter().map(|&i| frame.to_px(b.pos[i][ha], b.pos[i][va])).collect();
+        let pos_px: Vec<(f32, f32)> = sel
+            .iter()
+            .map(|&i| frame.to_px(b.pos[i][ha], b.pos[i][va]))
+            .collect();
         let depth: Vec<Real> = sel.iter().map(|&i| near * b.pos[i][da]).collect();
         hidden_balls(&pos_px, &radii_px, &depth, &plot)
     } else {
@@ -350,13 +396,19 @@ fn draw(
                         continue;
                     }
                     let dist = b.radius[a] + b.radius[j] - ct.overlap;
-                    (b.pos[a] - ct.normal * dist, (near * b.pos[a][da]).max(near * b.pos[j][da]))
+                    (
+                        b.pos[a] - ct.normal * dist,
+                        (near * b.pos[a][da]).max(near * b.pos[j][da]),
+                    )
                 }
                 Other::Wall(_) => {
                     if is_hidden(a) {
                         continue;
                     }
-                    (b.pos[a] - ct.normal * (b.radius[a] - ct.overlap), near * b.pos[a][da])
+                    (
+                        b.pos[a] - ct.normal * (b.radius[a] - ct.overlap),
+                        near * b.pos[a][da],
+                    )
                 }
             };
             if ct.force_normal <= 0.0 {
@@ -370,8 +422,12 @@ fn draw(
             });
         }
     }
-    let fmax = opts.force_max.unwrap_or_else(|| lines.iter().map(|l| l.f).fold(0.0, Real::max));
-    let wmax = opts.force_width.unwrap_or((0.8 * median_r).clamp(1.5, 16.0));
+    let fmax = opts
+        .force_max
+        .unwrap_or_else(|| lines.iter().map(|l| l.f).fold(0.0, Real::max));
+    let wmax = opts
+        .force_width
+        .unwrap_or((0.8 * median_r).clamp(1.5, 16.0));
     frame.force_max = fmax;
     frame.force_px_per_n = if fmax > 0.0 { wmax / fmax as f32 } else { 0.0 };
     frame.contacts = lines.len();
@@ -410,15 +466,20 @@ fn draw(
 
     // Velocity arrows.
     let vmax = if opts.velocity {
-        sel.iter().map(|&i| (b.vel[i][ha].powi(2) + b.vel[i][va].powi(2)).sqrt()).fold(0.0, Real::max)
+        sel.iter()
+            .map(|&i| (b.vel[i][ha].powi(2) + b.vel[i][va].powi(2)).sqrt())
+            .fold(0.0, Real::max)
     } else {
         0.0
     };
-    let alen = opts.arrow_length.unwrap_or((3.0 * median_r).clamp(10.0, 80.0));
+    let alen = opts
+        .arrow_length
+        .unwrap_or((3.0 * median_r).clamp(10.0, 80.0));
 
     // Painter's order: (depth, kind, index); kind 0 ball, 1 its arrow, 2 contact line, 3 bond.
-    let mut order: Vec<(Real, u8, u32)> =
-        Vec::with_capacity(sel.len() * if opts.velocity { 2 } else { 1 } + lines.len() + bond_lines.len());
+    let mut order: Vec<(Real, u8, u32)> = Vec::with_capacity(
+        sel.len() * if opts.velocity { 2 } else { 1 } + lines.len() + bond_lines.len(),
+    );
     for (k, &i) in sel.iter().enumerate() {
         if hidden[k] {
             continue;
@@ -446,7 +507,11 @@ fn draw(
                 let r = radii_px[k];
                 let fill = color_of(i);
                 let ring = fill.mix(Rgba(0, 0, 0, 255), 0.45);
-                let outline = if r >= 3.0 { Some((ring, (0.07 * r).clamp(0.6, 2.0))) } else { None };
+                let outline = if r >= 3.0 {
+                    Some((ring, (0.07 * r).clamp(0.6, 2.0)))
+                } else {
+                    None
+                };
                 c.disc(x, y, r, fill, outline);
             }
             1 => {
@@ -489,28 +554,53 @@ fn draw(
             if wall.normal[da].abs() > 0.99 {
                 continue; // seen face-on: it would cover the whole view
             }
-            let poly: Vec<(f32, f32)> = wall_outline(world, w).iter().map(|p| frame.to_px(p[ha], p[va])).collect();
+            let poly: Vec<(f32, f32)> = wall_outline(world, w)
+                .iter()
+                .map(|p| frame.to_px(p[ha], p[va]))
+                .collect();
             let area = polygon_area(&poly);
             let wc = Rgba(70, 70, 70, 255);
             if area.abs() < 4.0 {
                 // Edge-on: the two farthest-apart corners, clipped to the plot.
                 let (p, q) = farthest_pair(&poly);
-                let Some((p, q)) = clip_segment(p, q, &plot) else { continue };
+                let Some((p, q)) = clip_segment(p, q, &plot) else {
+                    continue;
+                };
                 c.line(p.0, p.1, q.0, q.1, 2.5 * s.line, wc);
                 // The name beside the segment's middle, inside the plot.
                 let (mx, my) = (0.5 * (p.0 + q.0), 0.5 * (p.1 + q.1));
                 let vertical = (q.1 - p.1).abs() > (q.0 - p.0).abs();
                 let ts = 0.85 * s.tick;
                 let (lx, ly) = if vertical {
-                    let x = if mx - plot.x < 0.5 * plot.w { mx + 1.1 * ts } else { mx - 0.5 * ts };
+                    let x = if mx - plot.x < 0.5 * plot.w {
+                        mx + 1.1 * ts
+                    } else {
+                        mx - 0.5 * ts
+                    };
                     (x, my)
                 } else {
-                    let y = if my - plot.y > 0.5 * plot.h { my - 0.5 * ts } else { my + 1.2 * ts };
+                    let y = if my - plot.y > 0.5 * plot.h {
+                        my - 0.5 * ts
+                    } else {
+                        my + 1.2 * ts
+                    };
                     (mx, y)
                 };
-                c.text(lx, ly, ts, Align::Middle, vertical, &wall.name, Rgba(90, 90, 90, 255));
+                c.text(
+                    lx,
+                    ly,
+                    ts,
+                    Align::Middle,
+                    vertical,
+                    &wall.name,
+                    Rgba(90, 90, 90, 255),
+                );
             } else {
-                c.polygon(&poly, Some(Rgba(120, 120, 120, 40)), Some((wc, 1.5 * s.line)));
+                c.polygon(
+                    &poly,
+                    Some(Rgba(120, 120, 120, 40)),
+                    Some((wc, 1.5 * s.line)),
+                );
             }
         }
     }
@@ -521,7 +611,16 @@ fn draw(
 
     // Frame, axes, colour bar, title.
     let names = ["x", "y", "z"];
-    draw_axes(c, plot, &frame.h, &frame.v, (names[ha], "m"), (names[va], "m"), &s, false);
+    draw_axes(
+        c,
+        plot,
+        &frame.h,
+        &frame.v,
+        (names[ha], "m"),
+        (names[va], "m"),
+        &s,
+        false,
+    );
     let legend_x = plot.x + plot.w + 1.2 * s.label;
     match (field, frame.scale) {
         (Some(f), Some(sc)) => {
@@ -535,7 +634,16 @@ fn draw(
             present.dedup();
             let items: Vec<(String, Rgba)> = present
                 .iter()
-                .map(|&g| (world.groups.get(g as usize).cloned().unwrap_or_else(|| g.to_string()), Colormap::category(g as usize)))
+                .map(|&g| {
+                    (
+                        world
+                            .groups
+                            .get(g as usize)
+                            .cloned()
+                            .unwrap_or_else(|| g.to_string()),
+                        Colormap::category(g as usize),
+                    )
+                })
                 .collect();
             draw_legend(c, legend_x, plot.y, &items, false, &s);
         }
@@ -567,18 +675,47 @@ fn draw(
         title.push_str(&format!(", slice {} {}", names[da], si_range(lo, hi, "m")));
     }
     title.push(')');
-    let mut sub = format!("t = {}, step {}, {} balls shown", si(world.time, "s"), world.step, frame.balls);
+    let mut sub = format!(
+        "t = {}, step {}, {} balls shown",
+        si(world.time, "s"),
+        world.step,
+        frame.balls
+    );
     if opts.forces {
-        sub.push_str(&format!(", {} contacts; line width {:.0} px = {} normal force", frame.contacts, wmax, si(fmax, "N")));
+        sub.push_str(&format!(
+            ", {} contacts; line width {:.0} px = {} normal force",
+            frame.contacts,
+            wmax,
+            si(fmax, "N")
+        ));
     }
     if opts.bonds {
-        sub.push_str(&format!("; bonds: {} intact, {} broken", frame.bonds, frame.bonds_broken));
+        sub.push_str(&format!(
+            "; bonds: {} intact, {} broken",
+            frame.bonds, frame.bonds_broken
+        ));
     }
     if opts.velocity && vmax > 0.0 {
         sub.push_str(&format!("; longest arrow {}", si(vmax, "m/s")));
     }
-    c.text(plot.x, 1.25 * s.title, s.title, Align::Start, false, &title, INK);
-    c.text(plot.x, 1.25 * s.title + 1.3 * s.label, s.label, Align::Start, false, &sub, Rgba(80, 80, 80, 255));
+    c.text(
+        plot.x,
+        1.25 * s.title,
+        s.title,
+        Align::Start,
+        false,
+        &title,
+        INK,
+    );
+    c.text(
+        plot.x,
+        1.25 * s.title + 1.3 * s.label,
+        s.label,
+        Align::Start,
+        false,
+        &sub,
+        Rgba(80, 80, 80, 255),
+    );
 }
 
 fn arrow(c: &mut dyn Canvas, x: f32, y: f32, ux: f32, uy: f32, len: f32, w: f32, col: Rgba) {
@@ -587,7 +724,11 @@ fn arrow(c: &mut dyn Canvas, x: f32, y: f32, ux: f32, uy: f32, len: f32, w: f32,
     let (bx, by) = (tx - ux * head, ty - uy * head);
     c.line(x, y, bx, by, w, col);
     let (nx, ny) = (-uy * head * 0.45, ux * head * 0.45);
-    c.polygon(&[(tx, ty), (bx + nx, by + ny), (bx - nx, by - ny)], Some(col), None);
+    c.polygon(
+        &[(tx, ty), (bx + nx, by + ny), (bx - nx, by - ny)],
+        Some(col),
+        None,
+    );
 }
 
 /// Dash length and gap of broken bonds for line width `w`, px.
@@ -609,7 +750,14 @@ fn dashed(c: &mut dyn Canvas, p: (f32, f32), q: (f32, f32), w: f32, col: Rgba) {
     let mut t = 0.0;
     while t < len {
         let e = (t + dash).min(len);
-        c.line(p.0 + ux * t, p.1 + uy * t, p.0 + ux * e, p.1 + uy * e, w, col);
+        c.line(
+            p.0 + ux * t,
+            p.1 + uy * t,
+            p.0 + ux * e,
+            p.1 + uy * e,
+            w,
+            col,
+        );
         t = e + gap;
     }
 }
@@ -618,13 +766,26 @@ fn dashed(c: &mut dyn Canvas, p: (f32, f32), q: (f32, f32), w: f32, col: Rgba) {
 fn bond_legend(c: &mut dyn Canvas, x: f32, y: f32, frame: &Frame, s: &Sizes) {
     let items = [
         (format!("intact bond ({})", frame.bonds), false, BOND_INTACT),
-        (format!("broken bond ({})", frame.bonds_broken), true, BOND_BROKEN),
+        (
+            format!("broken bond ({})", frame.bonds_broken),
+            true,
+            BOND_BROKEN,
+        ),
     ];
     let row = 1.35 * s.label;
     let sample = 3.0 * s.label;
-    let w = items.iter().map(|(n, _, _)| text_width(n, s.label)).fold(0.0, f32::max) + sample + 1.4 * s.label;
+    let w = items
+        .iter()
+        .map(|(n, _, _)| text_width(n, s.label))
+        .fold(0.0, f32::max)
+        + sample
+        + 1.4 * s.label;
     let h = row * items.len() as f32 + 0.5 * s.label;
-    c.rect(Rect { x, y, w, h }, Some(Rgba(255, 255, 255, 230)), Some((Rgba(160, 160, 160, 255), s.line * 0.7)));
+    c.rect(
+        Rect { x, y, w, h },
+        Some(Rgba(255, 255, 255, 230)),
+        Some((Rgba(160, 160, 160, 255), s.line * 0.7)),
+    );
     for (k, (name, broken, col)) in items.iter().enumerate() {
         let cy = y + 0.25 * s.label + row * (k as f32 + 0.5);
         let (p, q) = ((x + 0.4 * s.label, cy), (x + 0.4 * s.label + sample, cy));
@@ -633,13 +794,24 @@ fn bond_legend(c: &mut dyn Canvas, x: f32, y: f32, frame: &Frame, s: &Sizes) {
         } else {
             c.line(p.0, p.1, q.0, q.1, frame.bond_width, *col);
         }
-        c.text(q.0 + 0.6 * s.label, cy + 0.36 * s.label, s.label, Align::Start, false, name, INK);
+        c.text(
+            q.0 + 0.6 * s.label,
+            cy + 0.36 * s.label,
+            s.label,
+            Align::Start,
+            false,
+            name,
+            INK,
+        );
     }
 }
 
 fn polygon_area(p: &[(f32, f32)]) -> f32 {
     let n = p.len();
-    (0..n).map(|k| p[k].0 * p[(k + 1) % n].1 - p[(k + 1) % n].0 * p[k].1).sum::<f32>() * 0.5
+    (0..n)
+        .map(|k| p[k].0 * p[(k + 1) % n].1 - p[(k + 1) % n].0 * p[k].1)
+        .sum::<f32>()
+        * 0.5
 }
 
 fn farthest_pair(p: &[(f32, f32)]) -> ((f32, f32), (f32, f32)) {
@@ -659,7 +831,12 @@ fn farthest_pair(p: &[(f32, f32)]) -> ((f32, f32), (f32, f32)) {
 fn clip_segment(p: (f32, f32), q: (f32, f32), r: &Rect) -> Option<((f32, f32), (f32, f32))> {
     let (dx, dy) = (q.0 - p.0, q.1 - p.1);
     let (mut t0, mut t1) = (0.0f32, 1.0f32);
-    for (pk, qk) in [(-dx, p.0 - r.x), (dx, r.x + r.w - p.0), (-dy, p.1 - r.y), (dy, r.y + r.h - p.1)] {
+    for (pk, qk) in [
+        (-dx, p.0 - r.x),
+        (dx, r.x + r.w - p.0),
+        (-dy, p.1 - r.y),
+        (dy, r.y + r.h - p.1),
+    ] {
         if pk == 0.0 {
             if qk < 0.0 {
                 return None;
@@ -673,34 +850,60 @@ fn clip_segment(p: (f32, f32), q: (f32, f32), r: &Rect) -> Option<((f32, f32), (
             }
         }
     }
-    (t0 <= t1).then(|| ((p.0 + t0 * dx, p.1 + t0 * dy), (p.0 + t1 * dx, p.1 + t1 * dy)))
+    (t0 <= t1).then(|| {
+        (
+            (p.0 + t0 * dx, p.1 + t0 * dy),
+            (p.0 + t1 * dx, p.1 + t1 * dy),
+        )
+    })
 }
 
 fn colorbar_rect(frame: &Frame, s: &Sizes) -> Rect {
     let p = frame.plot;
     if p.h >= 10.0 * s.label {
         let h = (p.h * 0.8).min(30.0 * s.label);
-        Rect { x: p.x + p.w + 1.6 * s.label, y: p.y + 0.5 * (p.h - h), w: 1.3 * s.label, h }
+        Rect {
+            x: p.x + p.w + 1.6 * s.label,
+            y: p.y + 0.5 * (p.h - h),
+            w: 1.3 * s.label,
+            h,
+        }
     } else {
         // A flat model: the bar goes under the plot.
         let w = (p.w * 0.5).min(30.0 * s.label);
-        Rect { x: p.x + p.w - w, y: p.y + p.h + 4.4 * s.label, w, h: 0.9 * s.label }
+        Rect {
+            x: p.x + p.w - w,
+            y: p.y + p.h + 4.4 * s.label,
+            w,
+            h: 0.9 * s.label,
+        }
     }
 }
 
 /// Pick the balls in view and lay out the picture.
-fn layout(world: &World, opts: &BallsOptions, field: Option<&Field>) -> IoResult<(Frame, Vec<usize>)> {
+fn layout(
+    world: &World,
+    opts: &BallsOptions,
+    field: Option<&Field>,
+) -> IoResult<(Frame, Vec<usize>)> {
     if opts.width < 200 || opts.width > 20000 {
-        return Err(IoError::Invalid(format!("picture width {} px: expected 200 to 20000", opts.width)));
+        return Err(IoError::Invalid(format!(
+            "picture width {} px: expected 200 to 20000",
+            opts.width
+        )));
     }
     if let Some(h) = opts.height {
         if !(100..=20000).contains(&h) {
-            return Err(IoError::Invalid(format!("picture height {h} px: expected 100 to 20000")));
+            return Err(IoError::Invalid(format!(
+                "picture height {h} px: expected 100 to 20000"
+            )));
         }
     }
     if let Some((lo, hi)) = opts.slice {
         if !(lo.is_finite() && hi.is_finite() && hi > lo) {
-            return Err(IoError::Invalid(format!("slice {lo} {hi}: expected LO < HI")));
+            return Err(IoError::Invalid(format!(
+                "slice {lo} {hi}: expected LO < HI"
+            )));
         }
     }
     let b = &world.balls;
@@ -712,7 +915,12 @@ fn layout(world: &World, opts: &BallsOptions, field: Option<&Field>) -> IoResult
         })
         .collect();
     // Extent: the balls in view, else the scene box.
-    let (mut h0, mut h1, mut v0, mut v1) = (Real::INFINITY, Real::NEG_INFINITY, Real::INFINITY, Real::NEG_INFINITY);
+    let (mut h0, mut h1, mut v0, mut v1) = (
+        Real::INFINITY,
+        Real::NEG_INFINITY,
+        Real::INFINITY,
+        Real::NEG_INFINITY,
+    );
     for &i in &sel {
         let r = b.radius[i];
         h0 = h0.min(b.pos[i][ha] - r);
@@ -721,15 +929,26 @@ fn layout(world: &World, opts: &BallsOptions, field: Option<&Field>) -> IoResult
         v1 = v1.max(b.pos[i][va] + r);
     }
     if sel.is_empty() {
-        let (lo, hi) = scene_box(world).unwrap_or((crate::core::Vec3::repeat(-0.5), crate::core::Vec3::repeat(0.5)));
+        let (lo, hi) = scene_box(world).unwrap_or((
+            crate::core::Vec3::repeat(-0.5),
+            crate::core::Vec3::repeat(0.5),
+        ));
         (h0, h1, v0, v1) = (lo[ha], hi[ha], lo[va], hi[va]);
     }
     let pad = 0.03 * (h1 - h0).max(v1 - v0).max(1e-12);
     let (h0, h1, v0, v1) = (h0 - pad, h1 + pad, v0 - pad, v1 + pad);
     let s = Sizes::for_width(opts.width);
     let has_bar = field.is_some() || opts.color_by == ColorBy::Group;
-    let (left, right, top, bottom) =
-        (5.8 * s.label, if has_bar { 8.5 * s.label } else { 2.0 * s.label }, 3.9 * s.title, 4.2 * s.label);
+    let (left, right, top, bottom) = (
+        5.8 * s.label,
+        if has_bar {
+            8.5 * s.label
+        } else {
+            2.0 * s.label
+        },
+        3.9 * s.title,
+        4.2 * s.label,
+    );
     let w = opts.width as f32;
     let avail_w = (w - left - right).max(50.0);
     let (dh, dv) = ((h1 - h0) as f32, (v1 - v0) as f32);
@@ -744,16 +963,27 @@ fn layout(world: &World, opts: &BallsOptions, field: Option<&Field>) -> IoResult
             if dv * ppm > max_plot_h {
                 ppm = max_plot_h / dv;
             }
-            let flat_extra = if dv * ppm < 10.0 * s.label && has_bar { 5.5 * s.label } else { 0.0 };
+            let flat_extra = if dv * ppm < 10.0 * s.label && has_bar {
+                5.5 * s.label
+            } else {
+                0.0
+            };
             ((dv * ppm + top + bottom + flat_extra).ceil() as u32, ppm)
         }
     };
     let (pw, ph) = (dh * ppm, dv * ppm);
-    let plot = Rect { x: left + 0.5 * (avail_w - pw), y: top, w: pw, h: ph };
+    let plot = Rect {
+        x: left + 0.5 * (avail_w - pw),
+        y: top,
+        w: pw,
+        h: ph,
+    };
     let scale = match field {
         Some(f) => {
             let vals = sel.iter().map(|&i| f.values[i]).filter(|v| v.is_finite());
-            let (lo, hi) = vals.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+            let (lo, hi) = vals.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
             let (mut lo, mut hi) = match opts.range {
                 Some(r) => r,
                 None if !lo.is_finite() => (0.0, 1.0),
@@ -763,7 +993,11 @@ fn layout(world: &World, opts: &BallsOptions, field: Option<&Field>) -> IoResult
                 },
             };
             if !(hi > lo) {
-                (lo, hi) = if lo == 0.0 { (0.0, 1.0) } else { (lo - lo.abs() * 0.5, hi + hi.abs() * 0.5) };
+                (lo, hi) = if lo == 0.0 {
+                    (0.0, 1.0)
+                } else {
+                    (lo - lo.abs() * 0.5, hi + hi.abs() * 0.5)
+                };
             }
             Some(Scale { lo, hi, map: f.map })
         }
@@ -773,8 +1007,18 @@ fn layout(world: &World, opts: &BallsOptions, field: Option<&Field>) -> IoResult
         width: opts.width,
         height,
         plot,
-        h: Axis { lo: h0, hi: h1, p0: plot.x, p1: plot.x + pw },
-        v: Axis { lo: v0, hi: v1, p0: plot.y + ph, p1: plot.y },
+        h: Axis {
+            lo: h0,
+            hi: h1,
+            p0: plot.x,
+            p1: plot.x + pw,
+        },
+        v: Axis {
+            lo: v0,
+            hi: v1,
+            p0: plot.y + ph,
+            p1: plot.y,
+        },
         px_per_m: ppm,
         scale,
         balls: sel.len(),
@@ -790,10 +1034,16 @@ fn layout(world: &World, opts: &BallsOptions, field: Option<&Field>) -> IoResult
 }
 
 /// Render a ball picture in `format`: the file's bytes and the frame.
-pub fn render_balls(world: &World, opts: &BallsOptions, format: Format) -> IoResult<(Vec<u8>, Frame)> {
+pub fn render_balls(
+    world: &World,
+    opts: &BallsOptions,
+    format: Format,
+) -> IoResult<(Vec<u8>, Frame)> {
     if let Some((lo, hi)) = opts.range {
         if !(lo.is_finite() && hi.is_finite() && hi > lo) {
-            return Err(IoError::Invalid(format!("range {lo} {hi}: expected LO < HI")));
+            return Err(IoError::Invalid(format!(
+                "range {lo} {hi}: expected LO < HI"
+            )));
         }
     }
     let f = field(world, opts)?;
@@ -807,7 +1057,11 @@ pub fn render_balls(world: &World, opts: &BallsOptions, format: Format) -> IoRes
             let t1 = std::time::Instant::now();
             let png = c.png().map_err(IoError::Invalid)?;
             if std::env::var("BALLAST_PLOT_TIMING").is_ok() {
-                eprintln!("draw {:.3} s, png {:.3} s", (t1 - t0).as_secs_f64(), t1.elapsed().as_secs_f64());
+                eprintln!(
+                    "draw {:.3} s, png {:.3} s",
+                    (t1 - t0).as_secs_f64(),
+                    t1.elapsed().as_secs_f64()
+                );
             }
             Ok((png, frame))
         }

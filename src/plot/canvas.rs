@@ -46,7 +46,16 @@ pub trait Canvas {
     /// A filled and/or outlined rectangle.
     fn rect(&mut self, r: Rect, fill: Option<Rgba>, stroke: Option<(Rgba, f32)>);
     /// Text at baseline (x, y), `size` px em, rotated by −90° (reading upwards) when `vertical`.
-    fn text(&mut self, x: f32, y: f32, size: f32, align: Align, vertical: bool, s: &str, color: Rgba);
+    fn text(
+        &mut self,
+        x: f32,
+        y: f32,
+        size: f32,
+        align: Align,
+        vertical: bool,
+        s: &str,
+        color: Rgba,
+    );
     /// Restrict drawing to `r` (None: the whole canvas).
     fn clip(&mut self, r: Option<Rect>);
 }
@@ -54,7 +63,10 @@ pub trait Canvas {
 /// The embedded font (DejaVu Sans, from the `dejavu` crate; licence in `docs/output.md`).
 pub fn font() -> &'static FontRef<'static> {
     static FONT: OnceLock<FontRef<'static>> = OnceLock::new();
-    FONT.get_or_init(|| FontRef::try_from_slice(dejavu::sans::regular()).expect("the embedded DejaVu Sans font parses"))
+    FONT.get_or_init(|| {
+        FontRef::try_from_slice(dejavu::sans::regular())
+            .expect("the embedded DejaVu Sans font parses")
+    })
 }
 
 fn px_scale(size: f32) -> PxScale {
@@ -91,8 +103,17 @@ impl Raster {
     /// A canvas of `w` × `h` px filled with `background`.
     pub fn new(w: u32, h: u32, background: Rgba) -> Option<Raster> {
         let mut pixmap = Pixmap::new(w, h)?;
-        pixmap.fill(tiny_skia::Color::from_rgba8(background.0, background.1, background.2, background.3));
-        Some(Raster { pixmap, clip: None, mask: None })
+        pixmap.fill(tiny_skia::Color::from_rgba8(
+            background.0,
+            background.1,
+            background.2,
+            background.3,
+        ));
+        Some(Raster {
+            pixmap,
+            clip: None,
+            mask: None,
+        })
     }
 
     /// PNG bytes: 8-bit RGB when every pixel is opaque (the usual case), else RGBA; fast
@@ -102,7 +123,9 @@ impl Raster {
         let px = self.pixmap.pixels();
         let opaque = px.iter().all(|p| p.alpha() == 255);
         let data: Vec<u8> = if opaque {
-            px.iter().flat_map(|p| [p.red(), p.green(), p.blue()]).collect()
+            px.iter()
+                .flat_map(|p| [p.red(), p.green(), p.blue()])
+                .collect()
         } else {
             px.iter()
                 .flat_map(|p| {
@@ -114,11 +137,18 @@ impl Raster {
         let mut out = Vec::with_capacity(data.len() / 8);
         {
             let mut enc = png::Encoder::new(&mut out, w, h);
-            enc.set_color(if opaque { png::ColorType::Rgb } else { png::ColorType::Rgba });
+            enc.set_color(if opaque {
+                png::ColorType::Rgb
+            } else {
+                png::ColorType::Rgba
+            });
             enc.set_depth(png::BitDepth::Eight);
             enc.set_compression(png::Compression::Fast);
-            let mut wr = enc.write_header().map_err(|e| format!("cannot encode PNG: {e}"))?;
-            wr.write_image_data(&data).map_err(|e| format!("cannot encode PNG: {e}"))?;
+            let mut wr = enc
+                .write_header()
+                .map_err(|e| format!("cannot encode PNG: {e}"))?;
+            wr.write_image_data(&data)
+                .map_err(|e| format!("cannot encode PNG: {e}"))?;
         }
         Ok(out)
     }
@@ -213,7 +243,16 @@ impl Canvas for Raster {
             return;
         }
         let (nx, ny) = (-dy / len * width * 0.5, dx / len * width * 0.5);
-        self.polygon(&[(x0 + nx, y0 + ny), (x1 + nx, y1 + ny), (x1 - nx, y1 - ny), (x0 - nx, y0 - ny)], Some(color), None);
+        self.polygon(
+            &[
+                (x0 + nx, y0 + ny),
+                (x1 + nx, y1 + ny),
+                (x1 - nx, y1 - ny),
+                (x0 - nx, y0 - ny),
+            ],
+            Some(color),
+            None,
+        );
     }
 
     fn polyline(&mut self, pts: &[(f32, f32)], width: f32, color: Rgba) {
@@ -226,8 +265,18 @@ impl Canvas for Raster {
             pb.line_to(p.0, p.1);
         }
         if let Some(path) = pb.finish() {
-            let stroke = Stroke { width, line_join: tiny_skia::LineJoin::Round, ..Stroke::default() };
-            self.pixmap.stroke_path(&path, &Self::paint(color), &stroke, Transform::identity(), self.mask.as_ref());
+            let stroke = Stroke {
+                width,
+                line_join: tiny_skia::LineJoin::Round,
+                ..Stroke::default()
+            };
+            self.pixmap.stroke_path(
+                &path,
+                &Self::paint(color),
+                &stroke,
+                Transform::identity(),
+                self.mask.as_ref(),
+            );
         }
     }
 
@@ -243,19 +292,52 @@ impl Canvas for Raster {
         pb.close();
         let Some(path) = pb.finish() else { return };
         if let Some(c) = fill {
-            self.pixmap.fill_path(&path, &Self::paint(c), FillRule::Winding, Transform::identity(), self.mask.as_ref());
+            self.pixmap.fill_path(
+                &path,
+                &Self::paint(c),
+                FillRule::Winding,
+                Transform::identity(),
+                self.mask.as_ref(),
+            );
         }
         if let Some((c, w)) = stroke {
-            let s = Stroke { width: w, ..Stroke::default() };
-            self.pixmap.stroke_path(&path, &Self::paint(c), &s, Transform::identity(), self.mask.as_ref());
+            let s = Stroke {
+                width: w,
+                ..Stroke::default()
+            };
+            self.pixmap.stroke_path(
+                &path,
+                &Self::paint(c),
+                &s,
+                Transform::identity(),
+                self.mask.as_ref(),
+            );
         }
     }
 
     fn rect(&mut self, r: Rect, fill: Option<Rgba>, stroke: Option<(Rgba, f32)>) {
-        self.polygon(&[(r.x, r.y), (r.x + r.w, r.y), (r.x + r.w, r.y + r.h), (r.x, r.y + r.h)], fill, stroke);
+        self.polygon(
+            &[
+                (r.x, r.y),
+                (r.x + r.w, r.y),
+                (r.x + r.w, r.y + r.h),
+                (r.x, r.y + r.h),
+            ],
+            fill,
+            stroke,
+        );
     }
 
-    fn text(&mut self, x: f32, y: f32, size: f32, align: Align, vertical: bool, s: &str, color: Rgba) {
+    fn text(
+        &mut self,
+        x: f32,
+        y: f32,
+        size: f32,
+        align: Align,
+        vertical: bool,
+        s: &str,
+        color: Rgba,
+    ) {
         let f = font().as_scaled(px_scale(size));
         let w = text_width(s, size);
         let start = match align {
@@ -275,12 +357,18 @@ impl Canvas for Raster {
             let glyph: Glyph = id.with_scale_and_position(f.scale(), ab_glyph::point(pen, 0.0));
             pen += f.h_advance(id);
             prev = Some(id);
-            let Some(og) = font().outline_glyph(glyph) else { continue };
+            let Some(og) = font().outline_glyph(glyph) else {
+                continue;
+            };
             let b = og.px_bounds();
             let mut cov: Vec<(i32, i32, f32)> = Vec::new();
             og.draw(|gx, gy, c| {
                 let (u, v) = (b.min.x + gx as f32, b.min.y + gy as f32);
-                let (px, py) = if vertical { (x + v, y - u) } else { (x + u, y + v) };
+                let (px, py) = if vertical {
+                    (x + v, y - u)
+                } else {
+                    (x + u, y + v)
+                };
                 cov.push((px.floor() as i32, py.floor() as i32, c));
             });
             for (px, py, c) in cov {
@@ -296,7 +384,12 @@ impl Canvas for Raster {
         self.mask = r.and_then(|r| {
             let mut m = Mask::new(self.pixmap.width(), self.pixmap.height())?;
             let rect = tiny_skia::Rect::from_xywh(r.x, r.y, r.w, r.h)?;
-            m.fill_path(&PathBuilder::from_rect(rect), FillRule::Winding, false, Transform::identity());
+            m.fill_path(
+                &PathBuilder::from_rect(rect),
+                FillRule::Winding,
+                false,
+                Transform::identity(),
+            );
             Some(m)
         });
     }
@@ -312,14 +405,21 @@ pub struct Svg {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 fn fill_attr(c: Rgba) -> String {
     if c.3 == 255 {
         format!("fill=\"{}\"", c.css())
     } else {
-        format!("fill=\"{}\" fill-opacity=\"{:.3}\"", c.css(), c.3 as f32 / 255.0)
+        format!(
+            "fill=\"{}\" fill-opacity=\"{:.3}\"",
+            c.css(),
+            c.3 as f32 / 255.0
+        )
     }
 }
 
@@ -327,15 +427,29 @@ fn stroke_attr(c: Rgba, w: f32) -> String {
     if c.3 == 255 {
         format!("stroke=\"{}\" stroke-width=\"{w:.2}\"", c.css())
     } else {
-        format!("stroke=\"{}\" stroke-opacity=\"{:.3}\" stroke-width=\"{w:.2}\"", c.css(), c.3 as f32 / 255.0)
+        format!(
+            "stroke=\"{}\" stroke-opacity=\"{:.3}\" stroke-width=\"{w:.2}\"",
+            c.css(),
+            c.3 as f32 / 255.0
+        )
     }
 }
 
 impl Svg {
     /// An SVG of `w` × `h` px with a background.
     pub fn new(w: u32, h: u32, background: Rgba) -> Svg {
-        let mut s = Svg { body: String::with_capacity(1 << 20), w, h, clips: 0, in_clip: false };
-        let _ = writeln!(s.body, "<rect x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" {}/>", fill_attr(background));
+        let mut s = Svg {
+            body: String::with_capacity(1 << 20),
+            w,
+            h,
+            clips: 0,
+            in_clip: false,
+        };
+        let _ = writeln!(
+            s.body,
+            "<rect x=\"0\" y=\"0\" width=\"{w}\" height=\"{h}\" {}/>",
+            fill_attr(background)
+        );
         s
     }
 
@@ -366,7 +480,11 @@ impl Canvas for Svg {
                 );
             }
             _ => {
-                let _ = writeln!(self.body, "<circle cx=\"{cx:.2}\" cy=\"{cy:.2}\" r=\"{r:.2}\" {}/>", fill_attr(fill));
+                let _ = writeln!(
+                    self.body,
+                    "<circle cx=\"{cx:.2}\" cy=\"{cy:.2}\" r=\"{r:.2}\" {}/>",
+                    fill_attr(fill)
+                );
             }
         }
     }
@@ -406,13 +524,17 @@ impl Canvas for Svg {
         for (x, y) in pts {
             let _ = write!(p, "{x:.2},{y:.2} ");
         }
-        let f = fill.map(fill_attr).unwrap_or_else(|| "fill=\"none\"".into());
+        let f = fill
+            .map(fill_attr)
+            .unwrap_or_else(|| "fill=\"none\"".into());
         let s = stroke.map(|(c, w)| stroke_attr(c, w)).unwrap_or_default();
         let _ = writeln!(self.body, "<polygon points=\"{}\" {f} {s}/>", p.trim_end());
     }
 
     fn rect(&mut self, r: Rect, fill: Option<Rgba>, stroke: Option<(Rgba, f32)>) {
-        let f = fill.map(fill_attr).unwrap_or_else(|| "fill=\"none\"".into());
+        let f = fill
+            .map(fill_attr)
+            .unwrap_or_else(|| "fill=\"none\"".into());
         let s = stroke.map(|(c, w)| stroke_attr(c, w)).unwrap_or_default();
         let _ = writeln!(
             self.body,
@@ -421,13 +543,26 @@ impl Canvas for Svg {
         );
     }
 
-    fn text(&mut self, x: f32, y: f32, size: f32, align: Align, vertical: bool, s: &str, color: Rgba) {
+    fn text(
+        &mut self,
+        x: f32,
+        y: f32,
+        size: f32,
+        align: Align,
+        vertical: bool,
+        s: &str,
+        color: Rgba,
+    ) {
         let anchor = match align {
             Align::Start => "start",
             Align::Middle => "middle",
             Align::End => "end",
         };
-        let rot = if vertical { format!(" transform=\"rotate(-90 {x:.2} {y:.2})\"") } else { String::new() };
+        let rot = if vertical {
+            format!(" transform=\"rotate(-90 {x:.2} {y:.2})\"")
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             self.body,
             "<text x=\"{x:.2}\" y=\"{y:.2}\" font-size=\"{size:.1}\" text-anchor=\"{anchor}\" {}{rot}>{}</text>",

@@ -26,7 +26,13 @@ pub struct ChartOptions {
 
 impl Default for ChartOptions {
     fn default() -> Self {
-        ChartOptions { width: 1600, height: None, title: None, x_time: true, log_y: None }
+        ChartOptions {
+            width: 1600,
+            height: None,
+            title: None,
+            x_time: true,
+            log_y: None,
+        }
     }
 }
 
@@ -44,12 +50,22 @@ fn draw(c: &mut dyn Canvas, hist: &[&History], opts: &ChartOptions, width: u32, 
         let col = Colormap::category(k);
         match panels.iter_mut().find(|p| p.unit == h.unit()) {
             Some(p) => p.series.push((h, col)),
-            None => panels.push(Panel { unit: h.unit().to_string(), series: vec![(h, col)], log: false }),
+            None => panels.push(Panel {
+                unit: h.unit().to_string(),
+                series: vec![(h, col)],
+                log: false,
+            }),
         }
     }
     for p in &mut panels {
-        let all_positive = p.series.iter().all(|(h, _)| h.values.iter().filter(|v| v.is_finite()).all(|&v| v > 0.0));
-        let auto = p.series.iter().all(|(h, _)| h.quantity == Quantity::Unbalanced);
+        let all_positive = p
+            .series
+            .iter()
+            .all(|(h, _)| h.values.iter().filter(|v| v.is_finite()).all(|&v| v > 0.0));
+        let auto = p
+            .series
+            .iter()
+            .all(|(h, _)| h.quantity == Quantity::Unbalanced);
         p.log = opts.log_y.unwrap_or(auto) && all_positive;
     }
     let xs = |h: &History| -> Vec<f64> {
@@ -67,7 +83,11 @@ fn draw(c: &mut dyn Canvas, hist: &[&History], opts: &ChartOptions, width: u32, 
         }
     }
     if !(x1 > x0) {
-        (x0, x1) = if x0.is_finite() { (x0 - 0.5, x0 + 0.5) } else { (0.0, 1.0) };
+        (x0, x1) = if x0.is_finite() {
+            (x0 - 0.5, x0 + 0.5)
+        } else {
+            (0.0, 1.0)
+        };
     }
     let (left, right, top, bottom) = (7.5 * s.label, 2.0 * s.label, 3.2 * s.title, 4.6 * s.label);
     let gap = 3.2 * s.label;
@@ -78,9 +98,22 @@ fn draw(c: &mut dyn Canvas, hist: &[&History], opts: &ChartOptions, width: u32, 
         let names: Vec<&str> = hist.iter().map(|h| h.name.as_str()).collect();
         format!("History: {}", names.join(", "))
     });
-    c.text(left, 1.3 * s.title, s.title, Align::Start, false, &title, INK);
+    c.text(
+        left,
+        1.3 * s.title,
+        s.title,
+        Align::Start,
+        false,
+        &title,
+        INK,
+    );
     for (k, p) in panels.iter().enumerate() {
-        let plot = Rect { x: left, y: top + k as f32 * (ph + gap), w: pw, h: ph };
+        let plot = Rect {
+            x: left,
+            y: top + k as f32 * (ph + gap),
+            w: pw,
+            h: ph,
+        };
         c.rect(plot, Some(WHITE), None);
         let tf = |v: f64| if p.log { v.log10() } else { v };
         let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -93,12 +126,29 @@ fn draw(c: &mut dyn Canvas, hist: &[&History], opts: &ChartOptions, width: u32, 
             }
         }
         if !(y1 > y0) {
-            (y0, y1) = if y0.is_finite() { (y0 - 0.5 * y0.abs().max(1e-30), y1 + 0.5 * y1.abs().max(1e-30)) } else { (0.0, 1.0) };
+            (y0, y1) = if y0.is_finite() {
+                (
+                    y0 - 0.5 * y0.abs().max(1e-30),
+                    y1 + 0.5 * y1.abs().max(1e-30),
+                )
+            } else {
+                (0.0, 1.0)
+            };
         }
         let pad = 0.05 * (y1 - y0);
         let (y0, y1) = (y0 - pad, y1 + pad);
-        let xa = Axis { lo: x0, hi: x1, p0: plot.x, p1: plot.x + plot.w };
-        let ya = Axis { lo: y0, hi: y1, p0: plot.y + plot.h, p1: plot.y };
+        let xa = Axis {
+            lo: x0,
+            hi: x1,
+            p0: plot.x,
+            p1: plot.x + plot.w,
+        };
+        let ya = Axis {
+            lo: y0,
+            hi: y1,
+            p0: plot.y + plot.h,
+            p1: plot.y,
+        };
         c.clip(Some(plot));
         for (h, col) in &p.series {
             let x = xs(h);
@@ -117,9 +167,17 @@ fn draw(c: &mut dyn Canvas, hist: &[&History], opts: &ChartOptions, width: u32, 
             c.polyline(&run, 2.2 * s.line, *col);
         }
         c.clip(None);
-        let xname = if opts.x_time { ("time", "s") } else { ("step", "-") };
+        let xname = if opts.x_time {
+            ("time", "s")
+        } else {
+            ("step", "-")
+        };
         let last = k + 1 == panels.len();
-        let yname = if p.log { format!("log10 {}", panel_name(p)) } else { panel_name(p) };
+        let yname = if p.log {
+            format!("log10 {}", panel_name(p))
+        } else {
+            panel_name(p)
+        };
         let yunit = if p.log { "" } else { p.unit.as_str() };
         if last {
             draw_axes(c, plot, &xa, &ya, xname, (&yname, yunit), &s, true);
@@ -127,9 +185,24 @@ fn draw(c: &mut dyn Canvas, hist: &[&History], opts: &ChartOptions, width: u32, 
             // Ticks on x, but the axis name only under the last panel.
             draw_axes(c, plot, &xa, &ya, ("", xname.1), (&yname, yunit), &s, true);
         }
-        let items: Vec<(String, Rgba)> = p.series.iter().map(|(h, col)| (legend_name(h), *col)).collect();
-        let lw = items.iter().map(|(n, _)| super::canvas::text_width(n, s.label)).fold(0.0, f32::max) + 3.6 * s.label;
-        draw_legend(c, plot.x + plot.w - lw - 0.5 * s.label, plot.y + 0.5 * s.label, &items, true, &s);
+        let items: Vec<(String, Rgba)> = p
+            .series
+            .iter()
+            .map(|(h, col)| (legend_name(h), *col))
+            .collect();
+        let lw = items
+            .iter()
+            .map(|(n, _)| super::canvas::text_width(n, s.label))
+            .fold(0.0, f32::max)
+            + 3.6 * s.label;
+        draw_legend(
+            c,
+            plot.x + plot.w - lw - 0.5 * s.label,
+            plot.y + 0.5 * s.label,
+            &items,
+            true,
+            &s,
+        );
     }
 }
 
@@ -154,13 +227,23 @@ fn legend_name(h: &History) -> String {
 }
 
 /// Render a chart of the named histories (all when empty).
-pub fn render_history(histories: &Histories, names: &[&str], opts: &ChartOptions, format: Format) -> IoResult<Vec<u8>> {
+pub fn render_history(
+    histories: &Histories,
+    names: &[&str],
+    opts: &ChartOptions,
+    format: Format,
+) -> IoResult<Vec<u8>> {
     let chosen = histories.choose(names)?;
     if chosen.is_empty() {
-        return Err(IoError::Invalid("plot history: there are no histories (`history add` records one)".into()));
+        return Err(IoError::Invalid(
+            "plot history: there are no histories (`history add` records one)".into(),
+        ));
     }
     if opts.width < 200 || opts.width > 20000 {
-        return Err(IoError::Invalid(format!("picture width {} px: expected 200 to 20000", opts.width)));
+        return Err(IoError::Invalid(format!(
+            "picture width {} px: expected 200 to 20000",
+            opts.width
+        )));
     }
     let mut units: Vec<&str> = chosen.iter().map(|h| h.unit()).collect();
     units.dedup();
@@ -174,7 +257,10 @@ pub fn render_history(histories: &Histories, names: &[&str], opts: &ChartOptions
         u.len() as u32
     };
     let k = opts.width as f32 / 1600.0;
-    let height = opts.height.unwrap_or(((900.0 + 500.0 * (panels.saturating_sub(1)) as f32) * k) as u32).clamp(100, 20000);
+    let height = opts
+        .height
+        .unwrap_or(((900.0 + 500.0 * (panels.saturating_sub(1)) as f32) * k) as u32)
+        .clamp(100, 20000);
     match format {
         Format::Png => {
             let mut c = Raster::new(opts.width, height, Rgba(250, 250, 250, 255))
@@ -191,7 +277,12 @@ pub fn render_history(histories: &Histories, names: &[&str], opts: &ChartOptions
 }
 
 /// `plot history H... file F`.
-pub fn plot_history(histories: &Histories, names: &[&str], opts: &ChartOptions, path: &Path) -> IoResult<()> {
+pub fn plot_history(
+    histories: &Histories,
+    names: &[&str],
+    opts: &ChartOptions,
+    path: &Path,
+) -> IoResult<()> {
     let format = Format::from_path(path)?;
     let bytes = render_history(histories, names, opts, format)?;
     write_picture(path, &bytes)

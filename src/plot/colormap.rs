@@ -19,8 +19,17 @@ impl Rgba {
     }
     /// Mix towards `o` by `t` in [0, 1].
     pub fn mix(self, o: Rgba, t: f32) -> Rgba {
-        let l = |a: u8, b: u8| (a as f32 + (b as f32 - a as f32) * t).round().clamp(0.0, 255.0) as u8;
-        Rgba(l(self.0, o.0), l(self.1, o.1), l(self.2, o.2), l(self.3, o.3))
+        let l = |a: u8, b: u8| {
+            (a as f32 + (b as f32 - a as f32) * t)
+                .round()
+                .clamp(0.0, 255.0) as u8
+        };
+        Rgba(
+            l(self.0, o.0),
+            l(self.1, o.1),
+            l(self.2, o.2),
+            l(self.3, o.3),
+        )
     }
     /// Relative luminance-like brightness in [0, 1] (for choosing a readable outline).
     pub fn brightness(self) -> f32 {
@@ -52,15 +61,29 @@ pub enum Colormap {
     Categorical,
 }
 
-const STRESS: &[u32] = &[0xf7fbff, 0xdeebf7, 0xc6dbef, 0x9ecae1, 0x6baed6, 0x4292c6, 0x2171b5, 0x08519c, 0x08306b];
-const SPEED: &[u32] = &[0xffffcc, 0xffeda0, 0xfed976, 0xfeb24c, 0xfd8d3c, 0xfc4e2a, 0xe31a1c, 0xbd0026, 0x800026];
-const VIRIDIS: &[u32] =
-    &[0x440154, 0x482878, 0x3e4989, 0x31688e, 0x26828e, 0x1f9e89, 0x35b779, 0x6ece58, 0xb5de2b, 0xfde725];
-const DISPLACEMENT: &[u32] = &[0xffffe5, 0xf7fcb9, 0xd9f0a3, 0xaddd8e, 0x78c679, 0x41ab5d, 0x238443, 0x006837, 0x004529];
-const GREYS: &[u32] = &[0xf0f0f0, 0xd9d9d9, 0xbdbdbd, 0x969696, 0x737373, 0x525252, 0x252525];
-const DIVERGING: &[u32] = &[0x2166ac, 0x67a9cf, 0xd1e5f0, 0xf7f7f7, 0xfddbc7, 0xef8a62, 0xb2182b];
-const TAB10: &[u32] =
-    &[0x1f77b4, 0xff7f0e, 0x2ca02c, 0xd62728, 0x9467bd, 0x8c564b, 0xe377c2, 0x7f7f7f, 0xbcbd22, 0x17becf];
+const STRESS: &[u32] = &[
+    0xf7fbff, 0xdeebf7, 0xc6dbef, 0x9ecae1, 0x6baed6, 0x4292c6, 0x2171b5, 0x08519c, 0x08306b,
+];
+const SPEED: &[u32] = &[
+    0xffffcc, 0xffeda0, 0xfed976, 0xfeb24c, 0xfd8d3c, 0xfc4e2a, 0xe31a1c, 0xbd0026, 0x800026,
+];
+const VIRIDIS: &[u32] = &[
+    0x440154, 0x482878, 0x3e4989, 0x31688e, 0x26828e, 0x1f9e89, 0x35b779, 0x6ece58, 0xb5de2b,
+    0xfde725,
+];
+const DISPLACEMENT: &[u32] = &[
+    0xffffe5, 0xf7fcb9, 0xd9f0a3, 0xaddd8e, 0x78c679, 0x41ab5d, 0x238443, 0x006837, 0x004529,
+];
+const GREYS: &[u32] = &[
+    0xf0f0f0, 0xd9d9d9, 0xbdbdbd, 0x969696, 0x737373, 0x525252, 0x252525,
+];
+const DIVERGING: &[u32] = &[
+    0x2166ac, 0x67a9cf, 0xd1e5f0, 0xf7f7f7, 0xfddbc7, 0xef8a62, 0xb2182b,
+];
+const TAB10: &[u32] = &[
+    0x1f77b4, 0xff7f0e, 0x2ca02c, 0xd62728, 0x9467bd, 0x8c564b, 0xe377c2, 0x7f7f7f, 0xbcbd22,
+    0x17becf,
+];
 
 impl Colormap {
     fn anchors(self) -> &'static [u32] {
@@ -105,7 +128,11 @@ impl Scale {
     /// The colour of value `v`.
     pub fn color(&self, v: f64) -> Rgba {
         let span = self.hi - self.lo;
-        let t = if span > 0.0 { (v - self.lo) / span } else { 0.0 };
+        let t = if span > 0.0 {
+            (v - self.lo) / span
+        } else {
+            0.0
+        };
         self.map.at(t)
     }
 }
@@ -145,7 +172,10 @@ pub fn ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 /// An SI prefix for values up to `max_abs` in `unit`: (factor to divide by, prefixed unit).
 /// Units without a prefixable base (`-`, `""`, counts) keep factor 1.
 pub fn si_prefix(max_abs: f64, unit: &str) -> (f64, String) {
-    let prefixable = matches!(unit, "Pa" | "m" | "N" | "m/s" | "J" | "s" | "kg" | "N/m" | "Pa/m");
+    let prefixable = matches!(
+        unit,
+        "Pa" | "m" | "N" | "m/s" | "J" | "s" | "kg" | "N/m" | "Pa/m"
+    );
     if !prefixable || !(max_abs.is_finite() && max_abs > 0.0) {
         return (1.0, unit.to_string());
     }
@@ -173,18 +203,32 @@ pub fn si_prefix(max_abs: f64, unit: &str) -> (f64, String) {
 /// Format tick values with as many decimals as their spacing needs (no exponent for values
 /// between 1e-4 and 1e6 after scaling).
 pub fn format_ticks(values: &[f64]) -> Vec<String> {
-    let step = if values.len() > 1 { (values[1] - values[0]).abs() } else { values.first().map(|v| v.abs()).unwrap_or(1.0) };
+    let step = if values.len() > 1 {
+        (values[1] - values[0]).abs()
+    } else {
+        values.first().map(|v| v.abs()).unwrap_or(1.0)
+    };
     let max = values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     if max >= 1e6 || (max > 0.0 && max < 1e-4) {
         return values.iter().map(|v| format!("{v:.2e}")).collect();
     }
-    let decimals = if step > 0.0 { (-(step.log10().floor())).max(0.0) as usize } else { 0 };
-    let decimals = if step > 0.0 && ((step * 10f64.powi(decimals as i32)).round() - step * 10f64.powi(decimals as i32)).abs() > 1e-6 {
+    let decimals = if step > 0.0 {
+        (-(step.log10().floor())).max(0.0) as usize
+    } else {
+        0
+    };
+    let decimals = if step > 0.0
+        && ((step * 10f64.powi(decimals as i32)).round() - step * 10f64.powi(decimals as i32)).abs()
+            > 1e-6
+    {
         decimals + 1
     } else {
         decimals
     };
-    values.iter().map(|v| format!("{:.*}", decimals.min(8), v)).collect()
+    values
+        .iter()
+        .map(|v| format!("{:.*}", decimals.min(8), v))
+        .collect()
 }
 
 /// Three significant digits, trailing zeros dropped: `164`, `8`, `0.901`, `1.25e-7`.

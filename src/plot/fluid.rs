@@ -28,7 +28,11 @@ impl FluidField {
             "pressure" => FluidField::Pressure,
             "porosity" => FluidField::Porosity,
             "speed" | "velocity" => FluidField::Speed,
-            _ => return Err(IoError::Invalid(format!("unknown fluid field '{s}' (pressure, porosity or speed)"))),
+            _ => {
+                return Err(IoError::Invalid(format!(
+                    "unknown fluid field '{s}' (pressure, porosity or speed)"
+                )))
+            }
         })
     }
 }
@@ -48,12 +52,21 @@ pub struct FluidOptions {
 
 impl Default for FluidOptions {
     fn default() -> Self {
-        FluidOptions { field: FluidField::Pressure, view: View::XZ, width: 1600, balls: true }
+        FluidOptions {
+            field: FluidField::Pressure,
+            view: View::XZ,
+            width: 1600,
+            balls: true,
+        }
     }
 }
 
 fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoResult<u32> {
-    let fl = world.fluid.as_ref().ok_or_else(|| IoError::Invalid("plot fluid: the fluid coupling is off (see `fluid grid`, `fluid gradient`)".into()))?;
+    let fl = world.fluid.as_ref().ok_or_else(|| {
+        IoError::Invalid(
+            "plot fluid: the fluid coupling is off (see `fluid grid`, `fluid gradient`)".into(),
+        )
+    })?;
     let g = fl.grid.as_ref().ok_or_else(|| {
         IoError::Invalid("plot fluid: this fluid scheme has no cell grid (use `fluid grid`, or `fluid gradient ... porosity local`)".into())
     })?;
@@ -81,8 +94,22 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
             map[a + nh * b] = sum / nd as Real;
         }
     }
-    let (lo, hi) = map.iter().filter(|v| v.is_finite()).fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
-    let (lo, hi) = if !lo.is_finite() { (0.0, 1.0) } else if hi > lo { (lo, hi) } else { (lo - 0.5 * lo.abs().max(1e-30), hi + 0.5 * hi.abs().max(1e-30)) };
+    let (lo, hi) = map
+        .iter()
+        .filter(|v| v.is_finite())
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let (lo, hi) = if !lo.is_finite() {
+        (0.0, 1.0)
+    } else if hi > lo {
+        (lo, hi)
+    } else {
+        (
+            lo - 0.5 * lo.abs().max(1e-30),
+            hi + 0.5 * hi.abs().max(1e-30),
+        )
+    };
     let (name, unit, cmap) = match o.field {
         FluidField::Pressure => ("pressure", "Pa", Colormap::Viridis),
         FluidField::Porosity => ("porosity", "-", Colormap::Stress),
@@ -101,9 +128,24 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
     let (pw, ph) = ((h1 - h0) as f32 * ppm, (v1 - v0) as f32 * ppm);
     let flat = ph < 10.0 * s.label;
     let height = (ph + top + bottom + if flat { 5.5 * s.label } else { 0.0 }).ceil() as u32;
-    let plot = Rect { x: left + 0.5 * (avail_w - pw), y: top, w: pw, h: ph };
-    let ha_ax = Axis { lo: h0, hi: h1, p0: plot.x, p1: plot.x + pw };
-    let va_ax = Axis { lo: v0, hi: v1, p0: plot.y + ph, p1: plot.y };
+    let plot = Rect {
+        x: left + 0.5 * (avail_w - pw),
+        y: top,
+        w: pw,
+        h: ph,
+    };
+    let ha_ax = Axis {
+        lo: h0,
+        hi: h1,
+        p0: plot.x,
+        p1: plot.x + pw,
+    };
+    let va_ax = Axis {
+        lo: v0,
+        hi: v1,
+        p0: plot.y + ph,
+        p1: plot.y,
+    };
     c.rect(plot, Some(WHITE), None);
     c.clip(Some(plot));
     for a in 0..nh {
@@ -112,7 +154,16 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
             let x1 = ha_ax.px(h0 + (a + 1) as Real * g.h[ha]);
             let y0 = va_ax.px(v0 + (b + 1) as Real * g.h[va]);
             let y1 = va_ax.px(v0 + b as Real * g.h[va]);
-            c.rect(Rect { x: x0, y: y0, w: x1 - x0 + 0.5, h: y1 - y0 + 0.5 }, Some(scale.color(map[a + nh * b])), None);
+            c.rect(
+                Rect {
+                    x: x0,
+                    y: y0,
+                    w: x1 - x0 + 0.5,
+                    h: y1 - y0 + 0.5,
+                },
+                Some(scale.color(map[a + nh * b])),
+                None,
+            );
         }
     }
     if o.balls {
@@ -132,23 +183,70 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
     }
     c.clip(None);
     let names = ["x", "y", "z"];
-    draw_axes(c, plot, &ha_ax, &va_ax, (names[ha], "m"), (names[va], "m"), &s, false);
+    draw_axes(
+        c,
+        plot,
+        &ha_ax,
+        &va_ax,
+        (names[ha], "m"),
+        (names[va], "m"),
+        &s,
+        false,
+    );
     let bar = if !flat {
         let h = (ph * 0.8).min(30.0 * s.label);
-        Rect { x: plot.x + pw + 1.6 * s.label, y: plot.y + 0.5 * (ph - h), w: 1.3 * s.label, h }
+        Rect {
+            x: plot.x + pw + 1.6 * s.label,
+            y: plot.y + 0.5 * (ph - h),
+            w: 1.3 * s.label,
+            h,
+        }
     } else {
         let w = (pw * 0.5).min(30.0 * s.label);
-        Rect { x: plot.x + pw - w, y: plot.y + ph + 4.4 * s.label, w, h: 0.9 * s.label }
+        Rect {
+            x: plot.x + pw - w,
+            y: plot.y + ph + 4.4 * s.label,
+            w,
+            h: 0.9 * s.label,
+        }
     };
     draw_colorbar(c, bar, &scale, name, unit, &s);
-    let title = format!("Fluid {name}, {} x {} x {} cells, averaged along {} (view {})", g.n[0], g.n[1], g.n[2], names[da], match o.view {
-        View::XZ => "xz",
-        View::XY => "xy",
-        View::YZ => "yz",
-    });
-    c.text(plot.x, 1.25 * s.title, s.title, Align::Start, false, &title, INK);
-    let sub = format!("t = {}, step {}, {} balls", si(world.time, "s"), world.step, world.balls.len());
-    c.text(plot.x, 1.25 * s.title + 1.3 * s.label, s.label, Align::Start, false, &sub, Rgba(80, 80, 80, 255));
+    let title = format!(
+        "Fluid {name}, {} x {} x {} cells, averaged along {} (view {})",
+        g.n[0],
+        g.n[1],
+        g.n[2],
+        names[da],
+        match o.view {
+            View::XZ => "xz",
+            View::XY => "xy",
+            View::YZ => "yz",
+        }
+    );
+    c.text(
+        plot.x,
+        1.25 * s.title,
+        s.title,
+        Align::Start,
+        false,
+        &title,
+        INK,
+    );
+    let sub = format!(
+        "t = {}, step {}, {} balls",
+        si(world.time, "s"),
+        world.step,
+        world.balls.len()
+    );
+    c.text(
+        plot.x,
+        1.25 * s.title + 1.3 * s.label,
+        s.label,
+        Align::Start,
+        false,
+        &sub,
+        Rgba(80, 80, 80, 255),
+    );
     Ok(height)
 }
 
@@ -159,7 +257,8 @@ pub fn render_fluid(world: &World, o: &FluidOptions, format: Format) -> IoResult
     let height = draw(world, o, &mut probe, o.width)?;
     match format {
         Format::Png => {
-            let mut c = Raster::new(o.width, height, Rgba(250, 250, 250, 255)).ok_or_else(|| IoError::Invalid("picture too large".into()))?;
+            let mut c = Raster::new(o.width, height, Rgba(250, 250, 250, 255))
+                .ok_or_else(|| IoError::Invalid("picture too large".into()))?;
             draw(world, o, &mut c, o.width)?;
             c.png().map_err(IoError::Invalid)
         }

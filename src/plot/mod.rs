@@ -29,14 +29,22 @@ pub enum Format {
 impl Format {
     /// The format of a file name, by its extension (case-insensitive).
     pub fn from_path(path: &Path) -> IoResult<Format> {
-        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+        match path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase)
+            .as_deref()
+        {
             Some("png") => Ok(Format::Png),
             Some("svg") => Ok(Format::Svg),
             Some(other) => Err(IoError::Invalid(format!(
                 "{}: unknown picture format '.{other}': use a .png or .svg file name",
                 path.display()
             ))),
-            None => Err(IoError::Invalid(format!("{}: a picture file name needs .png or .svg", path.display()))),
+            None => Err(IoError::Invalid(format!(
+                "{}: a picture file name needs .png or .svg",
+                path.display()
+            ))),
         }
     }
 }

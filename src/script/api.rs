@@ -14,7 +14,10 @@ use crate::core::world::Other;
 use crate::core::{vec3, Real, ServoTarget, Vec3, World};
 use crate::exec::{self, Cx, SolveSpec};
 use crate::lang::{lex, Span};
-use rhai::{Array, Dynamic, Engine, EvalAltResult, FnPtr, ImmutableString, Map, NativeCallContext, FLOAT, INT};
+use rhai::{
+    Array, Dynamic, Engine, EvalAltResult, FnPtr, ImmutableString, Map, NativeCallContext, FLOAT,
+    INT,
+};
 use std::rc::Rc;
 
 /// What a Rhai-facing function returns.
@@ -38,7 +41,11 @@ impl Vec3R {
 }
 
 fn v3r(v: &Vec3) -> Vec3R {
-    Vec3R { x: v.x, y: v.y, z: v.z }
+    Vec3R {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    }
 }
 
 /// A handle to a ball, by stable id (type name `Ball`).
@@ -72,14 +79,47 @@ pub struct ContactV {
 
 /// Ball properties, for help and completion.
 pub const BALL_PROPERTIES: &[&str] = &[
-    "id", "pos", "vel", "spin", "radius", "mass", "density", "damp", "force", "force_applied", "stress", "group",
-    "contacts", "fixity", "force_fluid",
+    "id",
+    "pos",
+    "vel",
+    "spin",
+    "radius",
+    "mass",
+    "density",
+    "damp",
+    "force",
+    "force_applied",
+    "stress",
+    "group",
+    "contacts",
+    "fixity",
+    "force_fluid",
 ];
 /// Wall properties, for help and completion.
-pub const WALL_PROPERTIES: &[&str] = &["name", "pos", "normal", "vel", "spin", "force", "stress", "contact_count", "servo"];
+pub const WALL_PROPERTIES: &[&str] = &[
+    "name",
+    "pos",
+    "normal",
+    "vel",
+    "spin",
+    "force",
+    "stress",
+    "contact_count",
+    "servo",
+];
 /// Contact properties, for help and completion.
-pub const CONTACT_PROPERTIES: &[&str] =
-    &["ball1", "ball2", "point", "normal", "overlap", "force_normal", "force_shear", "force", "bonded", "bond"];
+pub const CONTACT_PROPERTIES: &[&str] = &[
+    "ball1",
+    "ball2",
+    "point",
+    "normal",
+    "overlap",
+    "force_normal",
+    "force_shear",
+    "force",
+    "bonded",
+    "bond",
+];
 
 /// The Rhai functions ballast adds: (name, signature, doc).
 pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
@@ -159,7 +199,12 @@ pub fn api_help() -> String {
          A `define ... end` block in a command file, a .rhai file (`script call`, `ballast run`),\n\
          or a REPL line that is not a command, runs Rhai. See also `help globals`, `help stdlib`.\n\nFunctions:\n",
     );
-    let w = RHAI_FUNCTIONS.iter().map(|(_, sig, _)| sig.len()).max().unwrap_or(0).min(48);
+    let w = RHAI_FUNCTIONS
+        .iter()
+        .map(|(_, sig, _)| sig.len())
+        .max()
+        .unwrap_or(0)
+        .min(48);
     for (_, sig, doc) in RHAI_FUNCTIONS {
         s.push_str(&format!("  {sig:<w$}  {doc}\n"));
     }
@@ -203,7 +248,11 @@ fn to_vec3(d: &Dynamic, what: &str) -> R<Vec3> {
             }
         }
     }
-    Err(format!("{what} must be a vec3 or an array of 3 numbers, got {}", d.type_name()).into())
+    Err(format!(
+        "{what} must be a vec3 or an array of 3 numbers, got {}",
+        d.type_name()
+    )
+    .into())
 }
 
 fn finite_vec(v: Vec3, what: &str) -> R<Vec3> {
@@ -256,10 +305,14 @@ fn contact_values(w: &World) -> Vec<ContactV> {
     w.contacts()
         .into_iter()
         .map(|c| ContactV {
-            ball1: BallRef { id: w.balls.id[c.ball1] },
+            ball1: BallRef {
+                id: w.balls.id[c.ball1],
+            },
             ball2: match c.other {
                 Other::Ball(j) => Dynamic::from(BallRef { id: w.balls.id[j] }),
-                Other::Wall(k) => Dynamic::from(WallRef { name: w.walls[k].name.as_str().into() }),
+                Other::Wall(k) => Dynamic::from(WallRef {
+                    name: w.walls[k].name.as_str().into(),
+                }),
             },
             point: v3r(&c.point),
             normal: v3r(&c.normal),
@@ -286,16 +339,28 @@ fn fix_bits(what: &str) -> R<u8> {
         "velocity-z" => fix::VZ,
         "spin" => fix::SPIN,
         "all" => fix::VEL | fix::SPIN,
-        other => return Err(format!("unknown fixity '{other}' (velocity, velocity-x, velocity-y, velocity-z, spin, all)").into()),
+        other => return Err(format!(
+            "unknown fixity '{other}' (velocity, velocity-x, velocity-y, velocity-z, spin, all)"
+        )
+        .into()),
     })
 }
 
 /// Runs executor code from inside a native function.
-fn with_cx<T>(ctx: &NativeCallContext, sh: &Rc<Shared>, name: &str, f: impl FnOnce(&mut Cx) -> exec::ExecResult<T>) -> R<T> {
+fn with_cx<T>(
+    ctx: &NativeCallContext,
+    sh: &Rc<Shared>,
+    name: &str,
+    f: impl FnOnce(&mut Cx) -> exec::ExecResult<T>,
+) -> R<T> {
     let mut host = SessionHost::new(ctx.engine(), sh.clone());
     let script = lex(&format!("<{name}>"), "").expect("empty source lexes");
     let r = {
-        let mut cx = Cx { model: &sh.model, host: &mut host, script: &script };
+        let mut cx = Cx {
+            model: &sh.model,
+            host: &mut host,
+            script: &script,
+        };
         f(&mut cx)
     };
     r.map_err(|e| host.to_rhai(e))
@@ -314,9 +379,15 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
 fn register_vec3(engine: &mut Engine) {
     engine.register_type_with_name::<Vec3R>("vec3");
     engine.register_fn("vec3", |x: Dynamic, y: Dynamic, z: Dynamic| -> R<Vec3R> {
-        Ok(Vec3R { x: num(&x, "x")?, y: num(&y, "y")?, z: num(&z, "z")? })
+        Ok(Vec3R {
+            x: num(&x, "x")?,
+            y: num(&y, "y")?,
+            z: num(&z, "z")?,
+        })
     });
-    engine.register_fn("vec3", |a: Array| -> R<Vec3R> { Ok(v3r(&to_vec3(&Dynamic::from_array(a), "vec3(array)")?)) });
+    engine.register_fn("vec3", |a: Array| -> R<Vec3R> {
+        Ok(v3r(&to_vec3(&Dynamic::from_array(a), "vec3(array)")?))
+    });
     engine.register_get_set("x", |v: &mut Vec3R| v.x, |v: &mut Vec3R, x: FLOAT| v.x = x);
     engine.register_get_set("y", |v: &mut Vec3R| v.y, |v: &mut Vec3R, y: FLOAT| v.y = y);
     engine.register_get_set("z", |v: &mut Vec3R| v.z, |v: &mut Vec3R, z: FLOAT| v.z = z);
@@ -342,7 +413,9 @@ fn register_vec3(engine: &mut Engine) {
             Err("cannot normalize a zero vector".into())
         }
     });
-    engine.register_fn("to_array", |a: Vec3R| -> Array { vec![a.x.into(), a.y.into(), a.z.into()] });
+    engine.register_fn("to_array", |a: Vec3R| -> Array {
+        vec![a.x.into(), a.y.into(), a.z.into()]
+    });
     engine.register_indexer_get(|a: &mut Vec3R, i: INT| -> R<FLOAT> {
         match i {
             0 => Ok(a.x),
@@ -395,13 +468,20 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
     ball_get!(engine, sh, "stress", |w, i| ball_stress(w, i));
     ball_get!(engine, sh, "fixity", |w, i| w.balls.fixity[i] as INT);
     ball_get!(engine, sh, "group", |w, i| ImmutableString::from(
-        w.groups.get(w.balls.group[i] as usize).map(String::as_str).unwrap_or("default")
+        w.groups
+            .get(w.balls.group[i] as usize)
+            .map(String::as_str)
+            .unwrap_or("default")
     ));
     ball_get!(engine, sh, "contacts", |w, i| {
         let id = w.balls.id[i];
         let mut a = Array::new();
         for c in contact_values(w) {
-            let other_is = c.ball2.clone().try_cast::<BallRef>().is_some_and(|b| b.id == id);
+            let other_is = c
+                .ball2
+                .clone()
+                .try_cast::<BallRef>()
+                .is_some_and(|b| b.id == id);
             if c.ball1.id == id || other_is {
                 a.push(Dynamic::from(c));
             }
@@ -425,11 +505,19 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
         w.balls.set_applied(i, f);
         Ok(())
     });
-    ball_set!(engine, sh, "radius", |w, i, v| w.set_radius(i, num(&v, "radius")?).map_err(|e| e.to_string().into()));
-    ball_set!(engine, sh, "density", |w, i, v| w.set_density(i, num(&v, "density")?).map_err(|e| e.to_string().into()));
-    ball_set!(engine, sh, "damp", |w, i, v| w.set_local_damping(i, num(&v, "damp")?).map_err(|e| e.to_string().into()));
+    ball_set!(engine, sh, "radius", |w, i, v| w
+        .set_radius(i, num(&v, "radius")?)
+        .map_err(|e| e.to_string().into()));
+    ball_set!(engine, sh, "density", |w, i, v| w
+        .set_density(i, num(&v, "density")?)
+        .map_err(|e| e.to_string().into()));
+    ball_set!(engine, sh, "damp", |w, i, v| w
+        .set_local_damping(i, num(&v, "damp")?)
+        .map_err(|e| e.to_string().into()));
     ball_set!(engine, sh, "group", |w, i, v| {
-        let name = v.into_string().map_err(|t| format!("group must be a string, got {t}"))?;
+        let name = v
+            .into_string()
+            .map_err(|t| format!("group must be a string, got {t}"))?;
         let g = w.group_id(&name).map_err(|e| e.to_string())?;
         w.balls.group[i] = g;
         w.invalidate_tables();
@@ -464,7 +552,9 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
         });
     }
     let s = sh.clone();
-    engine.register_fn("exists", move |b: &mut BallRef| -> R<bool> { read(&s, |w| Ok(w.balls.index(b.id).is_some())) });
+    engine.register_fn("exists", move |b: &mut BallRef| -> R<bool> {
+        read(&s, |w| Ok(w.balls.index(b.id).is_some()))
+    });
     engine.register_fn("==", |a: BallRef, b: BallRef| a == b);
     engine.register_fn("!=", |a: BallRef, b: BallRef| a != b);
     let show = |b: &mut BallRef| format!("Ball({})", b.id);
@@ -493,7 +583,8 @@ fn register_wall(engine: &mut Engine, sh: &Rc<Shared>) {
     wall_get!(engine, sh, "spin", |w, k| v3r(&w.walls[k].spin));
     wall_get!(engine, sh, "force", |w, k| v3r(&w.walls[k].force));
     wall_get!(engine, sh, "stress", |w, k| w.wall_stress(k).unwrap_or(0.0));
-    wall_get!(engine, sh, "contact_count", |w, k| w.walls[k].contact_count as INT);
+    wall_get!(engine, sh, "contact_count", |w, k| w.walls[k].contact_count
+        as INT);
     wall_get!(engine, sh, "servo", |w, k| {
         let mut m = Map::new();
         if let Some(s) = &w.walls[k].servo {
@@ -542,7 +633,10 @@ fn register_contact(engine: &mut Engine) {
     engine.register_get("force_shear", |c: &mut ContactV| c.force_shear);
     engine.register_get("force", |c: &mut ContactV| c.force);
     engine.register_get("bonded", |c: &mut ContactV| c.bond.is_some());
-    engine.register_get("bond", |c: &mut ContactV| c.bond.map_or(Dynamic::UNIT, |k| Dynamic::from(k.to_string())));
+    engine.register_get("bond", |c: &mut ContactV| {
+        c.bond
+            .map_or(Dynamic::UNIT, |k| Dynamic::from(k.to_string()))
+    });
     let show = |c: &mut ContactV| format!("Contact(ball {} - {})", c.ball1.id, c.ball2);
     engine.register_fn("to_string", show);
     engine.register_fn("to_debug", show);
@@ -550,19 +644,29 @@ fn register_contact(engine: &mut Engine) {
 
 fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
-    engine.register_fn("command", move |ctx: NativeCallContext, text: &str| -> R<()> {
-        let Some(_depth) = exec::DepthGuard::enter() else {
-            return Err(format!("command(): commands and Rhai call each other more than {} levels deep", exec::MAX_CALL_DEPTH).into());
-        };
-        let mut host = SessionHost::new(ctx.engine(), s.clone());
-        exec::run_source("<command>", text, &s.model, &mut host).map_err(|e| host.to_rhai(e))
-    });
+    engine.register_fn(
+        "command",
+        move |ctx: NativeCallContext, text: &str| -> R<()> {
+            let Some(_depth) = exec::DepthGuard::enter() else {
+                return Err(format!(
+                    "command(): commands and Rhai call each other more than {} levels deep",
+                    exec::MAX_CALL_DEPTH
+                )
+                .into());
+            };
+            let mut host = SessionHost::new(ctx.engine(), s.clone());
+            exec::run_source("<command>", text, &s.model, &mut host).map_err(|e| host.to_rhai(e))
+        },
+    );
     let s = sh.clone();
     engine.register_fn("cycle", move |ctx: NativeCallContext, n: INT| -> R<INT> {
         if n < 0 {
             return Err(format!("cycle: the number of steps must be >= 0, got {n}").into());
         }
-        with_cx(&ctx, &s, "cycle", |cx| exec::cycle_steps(cx, n as u64, 0, Span::new(1, 1, 1), |_| false)).map(|k| k as INT)
+        with_cx(&ctx, &s, "cycle", |cx| {
+            exec::cycle_steps(cx, n as u64, 0, Span::new(1, 1, 1), |_| false)
+        })
+        .map(|k| k as INT)
     });
     let solve_fn = move |ctx: &NativeCallContext, s: &Rc<Shared>, opts: Map| -> R<Map> {
         let mut spec = SolveSpec::default();
@@ -578,17 +682,28 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
                     }
                     spec.cycles = c as u64
                 }
-                other => return Err(format!("solve: unknown option `{other}` (ratio, cycles, time, servo)").into()),
+                other => {
+                    return Err(format!(
+                        "solve: unknown option `{other}` (ratio, cycles, time, servo)"
+                    )
+                    .into())
+                }
             }
         }
-        for (name, v) in [("ratio", spec.ratio), ("servo", spec.servo), ("time", spec.time)] {
+        for (name, v) in [
+            ("ratio", spec.ratio),
+            ("servo", spec.servo),
+            ("time", spec.time),
+        ] {
             if let Some(v) = v {
                 if !(v.is_finite() && v > 0.0) {
                     return Err(format!("solve: {name} must be > 0, got {v}").into());
                 }
             }
         }
-        let out = with_cx(ctx, s, "solve", |cx| exec::solve(cx, &spec, Span::new(1, 1, 1)))?;
+        let out = with_cx(ctx, s, "solve", |cx| {
+            exec::solve(cx, &spec, Span::new(1, 1, 1))
+        })?;
         let mut m = Map::new();
         m.insert("steps".into(), (out.steps as INT).into());
         m.insert("converged".into(), out.converged.into());
@@ -597,30 +712,52 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
         Ok(m)
     };
     let s = sh.clone();
-    engine.register_fn("solve", move |ctx: NativeCallContext, opts: Map| solve_fn(&ctx, &s, opts));
+    engine.register_fn("solve", move |ctx: NativeCallContext, opts: Map| {
+        solve_fn(&ctx, &s, opts)
+    });
     let s = sh.clone();
-    engine.register_fn("solve", move |ctx: NativeCallContext| solve_fn(&ctx, &s, Map::new()));
+    engine.register_fn("solve", move |ctx: NativeCallContext| {
+        solve_fn(&ctx, &s, Map::new())
+    });
 
     let s = sh.clone();
     engine.register_fn("time", move || -> R<FLOAT> { read(&s, |w| Ok(w.time)) });
     let s = sh.clone();
-    engine.register_fn("step", move || -> R<INT> { read(&s, |w| Ok(w.step as INT)) });
+    engine.register_fn("step", move || -> R<INT> {
+        read(&s, |w| Ok(w.step as INT))
+    });
     let s = sh.clone();
     engine.register_fn("timestep", move || -> R<FLOAT> { read(&s, |w| Ok(w.dt)) });
     let s = sh.clone();
-    engine.register_fn("ball_count", move || -> R<INT> { read(&s, |w| Ok(w.balls.len() as INT)) });
+    engine.register_fn("ball_count", move || -> R<INT> {
+        read(&s, |w| Ok(w.balls.len() as INT))
+    });
     let s = sh.clone();
-    engine.register_fn("unbalanced", move || -> R<FLOAT> { read(&s, |w| Ok(w.unbalanced_ratio())) });
+    engine.register_fn("unbalanced", move || -> R<FLOAT> {
+        read(&s, |w| Ok(w.unbalanced_ratio()))
+    });
     let s = sh.clone();
-    engine.register_fn("produced", move || -> R<INT> { read(&s, |w| Ok(w.produced() as INT)) });
+    engine.register_fn("produced", move || -> R<INT> {
+        read(&s, |w| Ok(w.produced() as INT))
+    });
     let s = sh.clone();
-    engine.register_fn("kinetic_energy", move || -> R<FLOAT> { read(&s, |w| Ok(w.kinetic_energy())) });
+    engine.register_fn("kinetic_energy", move || -> R<FLOAT> {
+        read(&s, |w| Ok(w.kinetic_energy()))
+    });
     let s = sh.clone();
-    engine.register_fn("gravity", move || -> R<Vec3R> { read(&s, |w| Ok(v3r(&w.gravity))) });
+    engine.register_fn("gravity", move || -> R<Vec3R> {
+        read(&s, |w| Ok(v3r(&w.gravity)))
+    });
 
     let s = sh.clone();
     engine.register_fn("balls", move || -> R<Array> {
-        read(&s, |w| Ok(w.balls.id.iter().map(|&id| Dynamic::from(BallRef { id })).collect()))
+        read(&s, |w| {
+            Ok(w.balls
+                .id
+                .iter()
+                .map(|&id| Dynamic::from(BallRef { id }))
+                .collect())
+        })
     });
     let s = sh.clone();
     engine.register_fn("ball", move |id: INT| -> R<BallRef> {
@@ -637,15 +774,22 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
             match opts.get(k) {
                 None => Ok(None),
                 Some(v) => {
-                    let a = v.as_array_ref().map_err(|t| format!("balls_in: `{k}` must be an array, got {t}"))?;
-                    a.iter().map(|x| num(x, k)).collect::<R<Vec<f64>>>().map(Some)
+                    let a = v
+                        .as_array_ref()
+                        .map_err(|t| format!("balls_in: `{k}` must be an array, got {t}"))?;
+                    a.iter()
+                        .map(|x| num(x, k))
+                        .collect::<R<Vec<f64>>>()
+                        .map(Some)
                 }
             }
         };
         let bx = get("box")?;
         let sp = get("sphere")?;
         if bx.is_none() && sp.is_none() {
-            return Err("balls_in needs #{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]}".into());
+            return Err(
+                "balls_in needs #{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]}".into(),
+            );
         }
         if bx.as_ref().is_some_and(|b| b.len() != 6) {
             return Err("balls_in: `box` takes 6 numbers [xl,xu,yl,yu,zl,zu]".into());
@@ -659,7 +803,13 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
             for i in 0..b.len() {
                 let p = b.pos[i];
                 if let Some(e) = &bx {
-                    if !(p.x >= e[0] && p.x <= e[1] && p.y >= e[2] && p.y <= e[3] && p.z >= e[4] && p.z <= e[5]) {
+                    if !(p.x >= e[0]
+                        && p.x <= e[1]
+                        && p.y >= e[2]
+                        && p.y <= e[3]
+                        && p.z >= e[4]
+                        && p.z <= e[5])
+                    {
                         continue;
                     }
                 }
@@ -675,15 +825,30 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
     });
     let s = sh.clone();
     engine.register_fn("contacts", move || -> R<Array> {
-        read(&s, |w| Ok(contact_values(w).into_iter().map(Dynamic::from).collect()))
+        read(&s, |w| {
+            Ok(contact_values(w).into_iter().map(Dynamic::from).collect())
+        })
     });
     let s = sh.clone();
     engine.register_fn("wall", move |name: &str| -> R<WallRef> {
-        read(&s, |w| wall_index(w, name).map(|k| WallRef { name: w.walls[k].name.as_str().into() }))
+        read(&s, |w| {
+            wall_index(w, name).map(|k| WallRef {
+                name: w.walls[k].name.as_str().into(),
+            })
+        })
     });
     let s = sh.clone();
     engine.register_fn("walls", move || -> R<Array> {
-        read(&s, |w| Ok(w.walls.iter().map(|x| Dynamic::from(WallRef { name: x.name.as_str().into() })).collect()))
+        read(&s, |w| {
+            Ok(w.walls
+                .iter()
+                .map(|x| {
+                    Dynamic::from(WallRef {
+                        name: x.name.as_str().into(),
+                    })
+                })
+                .collect())
+        })
     });
     let servo_fn = move |s: &Rc<Shared>, name: &str, stress: Dynamic, opts: Map| -> R<()> {
         let stress = num(&stress, "stress")?;
@@ -698,13 +863,18 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
         }
         write(s, |w| {
             let k = wall_index(w, name)?;
-            w.set_servo(k, ServoTarget::Stress(stress), gain, vmax).map_err(|e| e.to_string().into())
+            w.set_servo(k, ServoTarget::Stress(stress), gain, vmax)
+                .map_err(|e| e.to_string().into())
         })
     };
     let s = sh.clone();
-    engine.register_fn("servo", move |name: &str, stress: Dynamic, opts: Map| servo_fn(&s, name, stress, opts));
+    engine.register_fn("servo", move |name: &str, stress: Dynamic, opts: Map| {
+        servo_fn(&s, name, stress, opts)
+    });
     let s = sh.clone();
-    engine.register_fn("servo", move |name: &str, stress: Dynamic| servo_fn(&s, name, stress, Map::new()));
+    engine.register_fn("servo", move |name: &str, stress: Dynamic| {
+        servo_fn(&s, name, stress, Map::new())
+    });
 
     let s = sh.clone();
     engine.register_fn("callback", move |f: FnPtr, every: INT| -> R<()> {
@@ -715,23 +885,32 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
         Ok(())
     });
     let s = sh.clone();
-    engine.register_fn("callback", move |ctx: NativeCallContext, name: &str, every: INT| -> R<()> {
-        let mut host = SessionHost::new(ctx.engine(), s.clone());
-        if every < 1 {
-            return Err(format!("callback: `every` must be >= 1, got {every}").into());
-        }
-        exec::Host::callback_add(&mut host, name, every as u64).map_err(|e| e.into())
-    });
+    engine.register_fn(
+        "callback",
+        move |ctx: NativeCallContext, name: &str, every: INT| -> R<()> {
+            let mut host = SessionHost::new(ctx.engine(), s.clone());
+            if every < 1 {
+                return Err(format!("callback: `every` must be >= 1, got {every}").into());
+            }
+            exec::Host::callback_add(&mut host, name, every as u64).map_err(|e| e.into())
+        },
+    );
     let s = sh.clone();
-    engine.register_fn("remove_callback", move |ctx: NativeCallContext, name: &str| -> R<()> {
-        let mut host = SessionHost::new(ctx.engine(), s.clone());
-        exec::Host::callback_remove(&mut host, name).map_err(|e| e.into())
-    });
+    engine.register_fn(
+        "remove_callback",
+        move |ctx: NativeCallContext, name: &str| -> R<()> {
+            let mut host = SessionHost::new(ctx.engine(), s.clone());
+            exec::Host::callback_remove(&mut host, name).map_err(|e| e.into())
+        },
+    );
     let s = sh.clone();
-    engine.register_fn("remove_callback", move |ctx: NativeCallContext, f: FnPtr| -> R<()> {
-        let mut host = SessionHost::new(ctx.engine(), s.clone());
-        exec::Host::callback_remove(&mut host, f.fn_name()).map_err(|e| e.into())
-    });
+    engine.register_fn(
+        "remove_callback",
+        move |ctx: NativeCallContext, f: FnPtr| -> R<()> {
+            let mut host = SessionHost::new(ctx.engine(), s.clone());
+            exec::Host::callback_remove(&mut host, f.fn_name()).map_err(|e| e.into())
+        },
+    );
 }
 
 fn vec_array(v: &[Vec3]) -> Array {
@@ -741,9 +920,17 @@ fn vec_array(v: &[Vec3]) -> Array {
 fn set_all(sh: &Shared, what: &str, a: Array, f: impl Fn(&mut World, usize, Vec3)) -> R<()> {
     write(sh, |w| {
         if a.len() != w.balls.len() {
-            return Err(format!("{what}: the array has {} values for {} balls", a.len(), w.balls.len()).into());
+            return Err(format!(
+                "{what}: the array has {} values for {} balls",
+                a.len(),
+                w.balls.len()
+            )
+            .into());
         }
-        let vals = a.iter().map(|d| to_vec3(d, what).and_then(|v| finite_vec(v, what))).collect::<R<Vec<Vec3>>>()?;
+        let vals = a
+            .iter()
+            .map(|d| to_vec3(d, what).and_then(|v| finite_vec(v, what)))
+            .collect::<R<Vec<Vec3>>>()?;
         for (i, v) in vals.into_iter().enumerate() {
             f(w, i, v);
         }
@@ -753,9 +940,19 @@ fn set_all(sh: &Shared, what: &str, a: Array, f: impl Fn(&mut World, usize, Vec3
 
 fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
-    engine.register_fn("ids", move || -> R<Array> { read(&s, |w| Ok(w.balls.id.iter().map(|&i| Dynamic::from(i as INT)).collect())) });
+    engine.register_fn("ids", move || -> R<Array> {
+        read(&s, |w| {
+            Ok(w.balls
+                .id
+                .iter()
+                .map(|&i| Dynamic::from(i as INT))
+                .collect())
+        })
+    });
     let s = sh.clone();
-    engine.register_fn("positions", move || -> R<Array> { read(&s, |w| Ok(vec_array(&w.balls.pos))) });
+    engine.register_fn("positions", move || -> R<Array> {
+        read(&s, |w| Ok(vec_array(&w.balls.pos)))
+    });
     let s = sh.clone();
     engine.register_fn("positions_flat", move || -> R<Array> {
         read(&s, |w| {
@@ -769,13 +966,33 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
         })
     });
     let s = sh.clone();
-    engine.register_fn("velocities", move || -> R<Array> { read(&s, |w| Ok(vec_array(&w.balls.vel))) });
+    engine.register_fn("velocities", move || -> R<Array> {
+        read(&s, |w| Ok(vec_array(&w.balls.vel)))
+    });
     let s = sh.clone();
-    engine.register_fn("radii", move || -> R<Array> { read(&s, |w| Ok(w.balls.radius.iter().map(|&r| Dynamic::from_float(r)).collect())) });
+    engine.register_fn("radii", move || -> R<Array> {
+        read(&s, |w| {
+            Ok(w.balls
+                .radius
+                .iter()
+                .map(|&r| Dynamic::from_float(r))
+                .collect())
+        })
+    });
     let s = sh.clone();
-    engine.register_fn("masses", move || -> R<Array> { read(&s, |w| Ok(w.balls.mass.iter().map(|&r| Dynamic::from_float(r)).collect())) });
+    engine.register_fn("masses", move || -> R<Array> {
+        read(&s, |w| {
+            Ok(w.balls
+                .mass
+                .iter()
+                .map(|&r| Dynamic::from_float(r))
+                .collect())
+        })
+    });
     let s = sh.clone();
-    engine.register_fn("set_velocities", move |a: Array| set_all(&s, "set_velocities", a, |w, i, v| w.balls.vel[i] = v));
+    engine.register_fn("set_velocities", move |a: Array| {
+        set_all(&s, "set_velocities", a, |w, i, v| w.balls.vel[i] = v)
+    });
     let s = sh.clone();
     engine.register_fn("set_positions", move |a: Array| {
         set_all(&s, "set_positions", a, |w, i, v| {
@@ -784,7 +1001,11 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
         })
     });
     let s = sh.clone();
-    engine.register_fn("set_forces_applied", move |a: Array| set_all(&s, "set_forces_applied", a, |w, i, v| w.balls.set_applied(i, v)));
+    engine.register_fn("set_forces_applied", move |a: Array| {
+        set_all(&s, "set_forces_applied", a, |w, i, v| {
+            w.balls.set_applied(i, v)
+        })
+    });
     let s = sh.clone();
     engine.register_fn("scale_velocities", move |f: Dynamic| -> R<()> {
         let f: Real = num(&f, "factor")?;

@@ -23,9 +23,6 @@ pub struct ClumpRef {
     pub id: u32,
 }
 
-
-
-
 fn clump_index(w: &World, id: u32) -> R<usize> {
     w.clumps.index(id).ok_or_else(|| {
         if id < w.clumps.next_id {
@@ -37,7 +34,11 @@ fn clump_index(w: &World, id: u32) -> R<usize> {
 }
 
 fn v3r(v: &Vec3) -> Vec3R {
-    Vec3R { x: v.x, y: v.y, z: v.z }
+    Vec3R {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    }
 }
 
 fn vector(d: &Dynamic, what: &str) -> R<Vec3> {
@@ -63,14 +64,17 @@ fn event_map(e: &BreakEvent) -> Dynamic {
 
 /// True when the script defines `on_bond_break(e)`, a function of one argument.
 pub fn has_break_handler(lib: &AST) -> bool {
-    lib.iter_functions().any(|f| f.name == ON_BOND_BREAK && f.params.len() == 1)
+    lib.iter_functions()
+        .any(|f| f.name == ON_BOND_BREAK && f.params.len() == 1)
 }
 
 /// The `on_bond_break(e)` calls due after step `step`: one per bond broken in it, in order,
 /// each a function pointer with the event curried. Empty (and cheap) when nothing broke or no
 /// such function of one argument is defined.
 pub fn break_calls(sh: &Shared, lib: &AST, step: u64) -> Vec<(String, FnPtr)> {
-    let Ok(m) = sh.model.try_borrow() else { return Vec::new() };
+    let Ok(m) = sh.model.try_borrow() else {
+        return Vec::new();
+    };
     let events = &m.world.bonds.events;
     if !matches!(events.last(), Some(e) if e.step == step) {
         return Vec::new();
@@ -78,8 +82,13 @@ pub fn break_calls(sh: &Shared, lib: &AST, step: u64) -> Vec<(String, FnPtr)> {
     if !has_break_handler(lib) {
         return Vec::new();
     }
-    let first = events.iter().rposition(|e| e.step != step).map_or(0, |k| k + 1);
-    let Ok(f) = FnPtr::new(ON_BOND_BREAK) else { return Vec::new() };
+    let first = events
+        .iter()
+        .rposition(|e| e.step != step)
+        .map_or(0, |k| k + 1);
+    let Ok(f) = FnPtr::new(ON_BOND_BREAK) else {
+        return Vec::new();
+    };
     events[first..]
         .iter()
         .map(|e| {
@@ -105,20 +114,38 @@ macro_rules! clump_get {
 /// Registers the functions and the `Clump` type.
 pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
-    engine.register_fn("bond_count", move || -> R<INT> { read(&s, |w| Ok(w.bonds.intact_count() as INT)) });
+    engine.register_fn("bond_count", move || -> R<INT> {
+        read(&s, |w| Ok(w.bonds.intact_count() as INT))
+    });
     let s = sh.clone();
-    engine.register_fn("bond_breaks", move || -> R<INT> { read(&s, |w| Ok(w.bond_breaks() as INT)) });
+    engine.register_fn("bond_breaks", move || -> R<INT> {
+        read(&s, |w| Ok(w.bond_breaks() as INT))
+    });
     let s = sh.clone();
-    engine.register_fn("bond_events", move || -> R<Array> { read(&s, |w| Ok(w.bonds.events.iter().map(event_map).collect())) });
+    engine.register_fn("bond_events", move || -> R<Array> {
+        read(&s, |w| Ok(w.bonds.events.iter().map(event_map).collect()))
+    });
     let s = sh.clone();
     engine.register_fn("bond_events", move |since: INT| -> R<Array> {
-        read(&s, |w| Ok(w.bonds.events_since(since.max(0) as usize).iter().map(event_map).collect()))
+        read(&s, |w| {
+            Ok(w.bonds
+                .events_since(since.max(0) as usize)
+                .iter()
+                .map(event_map)
+                .collect())
+        })
     });
 
     engine.register_type_with_name::<ClumpRef>("Clump");
     let s = sh.clone();
     engine.register_fn("clumps", move || -> R<Array> {
-        read(&s, |w| Ok(w.clumps.list.iter().map(|c| Dynamic::from(ClumpRef { id: c.id })).collect()))
+        read(&s, |w| {
+            Ok(w.clumps
+                .list
+                .iter()
+                .map(|c| Dynamic::from(ClumpRef { id: c.id }))
+                .collect())
+        })
     });
     let s = sh.clone();
     engine.register_fn("clump", move |id: INT| -> R<ClumpRef> {
@@ -140,9 +167,15 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     clump_get!(engine, sh, "inertia", |c| {
         // World-frame inertia tensor, kg m^2, as rows.
         let t = c.inertia_world();
-        (0..3).map(|r| Dynamic::from((0..3).map(|k| Dynamic::from(t[(r, k)])).collect::<Array>())).collect::<Array>()
+        (0..3)
+            .map(|r| Dynamic::from((0..3).map(|k| Dynamic::from(t[(r, k)])).collect::<Array>()))
+            .collect::<Array>()
     });
-    clump_get!(engine, sh, "balls", |c| c.members.iter().map(|&id| Dynamic::from(BallRef { id })).collect::<Array>());
+    clump_get!(engine, sh, "balls", |c| c
+        .members
+        .iter()
+        .map(|&id| Dynamic::from(BallRef { id }))
+        .collect::<Array>());
     for name in ["pos", "vel", "spin", "damp"] {
         let s = sh.clone();
         engine.register_set(name, move |h: &mut ClumpRef, v: Dynamic| -> R<()> {
@@ -153,7 +186,9 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
                     "vel" => w.set_clump_motion(k, Some(vector(&v, name)?), None),
                     "spin" => w.set_clump_motion(k, None, Some(vector(&v, name)?)),
                     _ => {
-                        let a = super::api::as_f64(&v).ok_or_else(|| format!("damp must be a number, got {}", v.type_name()))?;
+                        let a = super::api::as_f64(&v).ok_or_else(|| {
+                            format!("damp must be a number, got {}", v.type_name())
+                        })?;
                         w.set_clump_damping(k, a)
                     }
                 };

@@ -11,11 +11,12 @@ use std::rc::Rc;
 
 use super::api::{read, write, R};
 
-
-
-
 fn vr(v: &Vec3) -> Dynamic {
-    Dynamic::from(Vec3R { x: v.x, y: v.y, z: v.z })
+    Dynamic::from(Vec3R {
+        x: v.x,
+        y: v.y,
+        z: v.z,
+    })
 }
 
 fn to_vec3(d: &Dynamic, what: &str) -> R<Vec3> {
@@ -29,7 +30,11 @@ fn to_vec3(d: &Dynamic, what: &str) -> R<Vec3> {
             }
         }
     }
-    Err(format!("{what} must be a vec3 or an array of 3 numbers, got {}", d.type_name()).into())
+    Err(format!(
+        "{what} must be a vec3 or an array of 3 numbers, got {}",
+        d.type_name()
+    )
+    .into())
 }
 
 fn num(d: &Dynamic, what: &str) -> R<f64> {
@@ -45,7 +50,9 @@ fn int(d: &Dynamic, what: &str) -> R<i64> {
 }
 
 fn numbers(d: &Dynamic, n: usize, what: &str) -> R<Vec<f64>> {
-    let a = d.as_array_ref().map_err(|t| format!("{what} must be an array of {n} numbers, got {t}"))?;
+    let a = d
+        .as_array_ref()
+        .map_err(|t| format!("{what} must be an array of {n} numbers, got {t}"))?;
     if a.len() != n {
         return Err(format!("{what} must have {n} numbers, got {}", a.len()).into());
     }
@@ -66,13 +73,19 @@ fn region(d: &Dynamic) -> R<(Vec3, Vec3)> {
 }
 
 fn face_pressure(d: &Dynamic, what: &str) -> R<(Face, f64)> {
-    let a = d.as_array_ref().map_err(|_| format!("{what} must be [face, pressure], e.g. [\"x-low\", 1e5]"))?;
+    let a = d
+        .as_array_ref()
+        .map_err(|_| format!("{what} must be [face, pressure], e.g. [\"x-low\", 1e5]"))?;
     if a.len() != 2 {
         return Err(format!("{what} must be [face, pressure]").into());
     }
-    let name = a[0].clone().into_string().map_err(|t| format!("{what}: the face must be a string, got {t}"))?;
-    let face = Face::parse(&name)
-        .ok_or_else(|| format!("{what}: unknown face '{name}' (x-low, x-high, y-low, y-high, z-low, z-high)"))?;
+    let name = a[0]
+        .clone()
+        .into_string()
+        .map_err(|t| format!("{what}: the face must be a string, got {t}"))?;
+    let face = Face::parse(&name).ok_or_else(|| {
+        format!("{what}: unknown face '{name}' (x-low, x-high, y-low, y-high, z-low, z-high)")
+    })?;
     Ok((face, num(&a[1], what)?))
 }
 
@@ -87,7 +100,11 @@ fn interval(d: &Dynamic) -> R<u64> {
 fn check_keys(m: &Map, allowed: &[&str], what: &str) -> R<()> {
     for k in m.keys() {
         if !allowed.contains(&k.as_str()) {
-            return Err(format!("{what}: unknown key '{k}' (expected {})", allowed.join(", ")).into());
+            return Err(format!(
+                "{what}: unknown key '{k}' (expected {})",
+                allowed.join(", ")
+            )
+            .into());
         }
     }
     Ok(())
@@ -109,7 +126,11 @@ fn gradient_settings(g: Vec3, opts: Option<&Dynamic>) -> R<GradientSettings> {
         None => {}
         Some(d) if d.is_map() => {
             let m = d.clone().cast::<Map>();
-            check_keys(&m, &["porosity", "cells", "box", "interval"], "pressure_gradient")?;
+            check_keys(
+                &m,
+                &["porosity", "cells", "box", "interval"],
+                "pressure_gradient",
+            )?;
             if let Some(p) = m.get("porosity") {
                 s.porosity = porosity(p)?;
             }
@@ -131,11 +152,28 @@ fn gradient_settings(g: Vec3, opts: Option<&Dynamic>) -> R<GradientSettings> {
 fn grid_settings(m: &Map) -> R<GridSettings> {
     check_keys(
         m,
-        &["cells", "viscosity", "density", "inlet", "outlet", "interval", "box", "tolerance", "iterations"],
+        &[
+            "cells",
+            "viscosity",
+            "density",
+            "inlet",
+            "outlet",
+            "interval",
+            "box",
+            "tolerance",
+            "iterations",
+        ],
         "fluid_grid",
     )?;
-    let need = |k: &str| m.get(k).ok_or_else(|| -> Box<EvalAltResult> { format!("fluid_grid needs `{k}`").into() });
-    let mut s = GridSettings::new(cells(need("cells")?)?, num(need("viscosity")?, "viscosity")?, num(need("density")?, "density")?);
+    let need = |k: &str| {
+        m.get(k)
+            .ok_or_else(|| -> Box<EvalAltResult> { format!("fluid_grid needs `{k}`").into() })
+    };
+    let mut s = GridSettings::new(
+        cells(need("cells")?)?,
+        num(need("viscosity")?, "viscosity")?,
+        num(need("density")?, "density")?,
+    );
     if let Some(d) = m.get("inlet") {
         s.inlet = Some(face_pressure(d, "inlet")?);
     }
@@ -186,26 +224,39 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("pressure_gradient", move |g: Dynamic| -> R<()> {
         let st = gradient_settings(to_vec3(&g, "pressure_gradient")?, None)?;
-        write(&s, |w| w.fluid_gradient(st).map_err(|e| e.to_string().into()))
+        write(&s, |w| {
+            w.fluid_gradient(st).map_err(|e| e.to_string().into())
+        })
     });
     let s = sh.clone();
-    engine.register_fn("pressure_gradient", move |g: Dynamic, o: Dynamic| -> R<()> {
-        let st = gradient_settings(to_vec3(&g, "pressure_gradient")?, Some(&o))?;
-        write(&s, |w| w.fluid_gradient(st).map_err(|e| e.to_string().into()))
-    });
+    engine.register_fn(
+        "pressure_gradient",
+        move |g: Dynamic, o: Dynamic| -> R<()> {
+            let st = gradient_settings(to_vec3(&g, "pressure_gradient")?, Some(&o))?;
+            write(&s, |w| {
+                w.fluid_gradient(st).map_err(|e| e.to_string().into())
+            })
+        },
+    );
     let s = sh.clone();
     engine.register_fn("fluid_grid", move |m: Map| -> R<()> {
         let st = grid_settings(&m)?;
         write(&s, |w| w.fluid_grid(st).map_err(|e| e.to_string().into()))
     });
     let s = sh.clone();
-    engine.register_fn("fluid_off", move || -> R<()> { write(&s, |w| Ok(w.fluid_off())) });
+    engine.register_fn("fluid_off", move || -> R<()> {
+        write(&s, |w| Ok(w.fluid_off()))
+    });
     let s = sh.clone();
-    engine.register_fn("fluid_update", move || -> R<()> { write(&s, |w| w.update_fluid().map_err(|e| e.to_string().into())) });
+    engine.register_fn("fluid_update", move || -> R<()> {
+        write(&s, |w| w.update_fluid().map_err(|e| e.to_string().into()))
+    });
     let s = sh.clone();
     engine.register_fn("fluid_cells", move || -> R<Dynamic> {
         read(&s, |w| {
-            let Some(g) = w.fluid.as_ref().and_then(|f| f.grid.as_ref()) else { return Ok(Dynamic::UNIT) };
+            let Some(g) = w.fluid.as_ref().and_then(|f| f.grid.as_ref()) else {
+                return Ok(Dynamic::UNIT);
+            };
             let mut m = Map::new();
             m.insert("nx".into(), (g.n[0] as INT).into());
             m.insert("ny".into(), (g.n[1] as INT).into());
@@ -224,9 +275,16 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
             let g = f.grid.as_ref().ok_or_else(no_grid)?;
             let ok = |v: INT, n: usize| v >= 0 && (v as usize) < n;
             if !(ok(i, g.n[0]) && ok(j, g.n[1]) && ok(k, g.n[2])) {
-                return Err(format!("cell ({i}, {j}, {k}) outside the grid of {} x {} x {}", g.n[0], g.n[1], g.n[2]).into());
+                return Err(format!(
+                    "cell ({i}, {j}, {k}) outside the grid of {} x {} x {}",
+                    g.n[0], g.n[1], g.n[2]
+                )
+                .into());
             }
-            Ok(cell_map(&f.cell(g.index(i as usize, j as usize, k as usize)).expect("inside")))
+            Ok(cell_map(
+                &f.cell(g.index(i as usize, j as usize, k as usize))
+                    .expect("inside"),
+            ))
         })
     });
     let s = sh.clone();
@@ -272,7 +330,9 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_get("force_fluid", move |b: &mut BallRef| -> R<Dynamic> {
         read(&s, |w| {
-            let i = w.balls.index(b.id).ok_or_else(|| -> Box<EvalAltResult> { format!("ball {} does not exist", b.id).into() })?;
+            let i = w.balls.index(b.id).ok_or_else(|| -> Box<EvalAltResult> {
+                format!("ball {} does not exist", b.id).into()
+            })?;
             Ok(vr(&w.fluid_force(i)))
         })
     });

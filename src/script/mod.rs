@@ -44,7 +44,9 @@ mod output;
 mod pack;
 mod stdlib;
 
-pub use api::{api_help, Vec3R, RHAI_FUNCTIONS, BALL_PROPERTIES, WALL_PROPERTIES, CONTACT_PROPERTIES};
+pub use api::{
+    api_help, Vec3R, BALL_PROPERTIES, CONTACT_PROPERTIES, RHAI_FUNCTIONS, WALL_PROPERTIES,
+};
 pub use stdlib::{stdlib_help, stdlib_module_names, stdlib_source, LibResolver};
 
 use crate::exec::{self, ErrorKind, ExecError, ExecResult, Host, Model};
@@ -228,7 +230,10 @@ impl Shared {
 
     /// Ctrl-C and the `--max-seconds` deadline, as a check any thread can make.
     fn interrupt_probe(&self) -> crate::exec::InterruptProbe {
-        crate::exec::InterruptProbe { flag: &INTERRUPT, deadline: self.deadline.get().map(|(t, _)| t) }
+        crate::exec::InterruptProbe {
+            flag: &INTERRUPT,
+            deadline: self.deadline.get().map(|(t, _)| t),
+        }
     }
 
     fn interrupt_message(&self) -> String {
@@ -273,7 +278,11 @@ impl Session {
                 call_ast: None,
                 version: 0,
             }),
-            out: RefCell::new(if opts.capture { Output::Capture(String::new()) } else { Output::Stdout }),
+            out: RefCell::new(if opts.capture {
+                Output::Capture(String::new())
+            } else {
+                Output::Stdout
+            }),
             deadline: Cell::new(None),
             last_kind: Cell::new(None),
             callback_since: Cell::new(None),
@@ -310,7 +319,11 @@ impl Session {
         {
             let sh2 = sh.clone();
             engine.on_progress(move |ops| {
-                let in_grace = || sh2.callback_since.get().is_some_and(|t| t.elapsed() < CALLBACK_GRACE);
+                let in_grace = || {
+                    sh2.callback_since
+                        .get()
+                        .is_some_and(|t| t.elapsed() < CALLBACK_GRACE)
+                };
                 if INTERRUPT.load(Ordering::Relaxed) && !in_grace() {
                     return Some("interrupted".into());
                 }
@@ -367,12 +380,17 @@ impl Session {
 
     /// A host over this session (to call the executor directly).
     pub fn host(&self) -> SessionHost<'_> {
-        SessionHost { engine: &self.engine, sh: self.sh.clone() }
+        SessionHost {
+            engine: &self.engine,
+            sh: self.sh.clone(),
+        }
     }
 
     /// Stop scripts and cycles after `seconds` of wall-clock time from now (`None`: no limit).
     pub fn set_max_seconds(&self, seconds: Option<f64>) {
-        self.sh.deadline.set(seconds.map(|s| (Instant::now() + Duration::from_secs_f64(s.max(0.0)), s)));
+        self.sh
+            .deadline
+            .set(seconds.map(|s| (Instant::now() + Duration::from_secs_f64(s.max(0.0)), s)));
     }
 
     /// Text printed so far (captured sessions only), emptied.
@@ -400,7 +418,11 @@ impl Session {
     /// of its last statement.
     pub fn run_rhai(&mut self, file: &str, text: &str) -> ExecResult<Dynamic> {
         let host = self.host();
-        let lines = Rc::new(text.split('\n').map(|l| l.trim_end_matches('\r').to_string()).collect());
+        let lines = Rc::new(
+            text.split('\n')
+                .map(|l| l.trim_end_matches('\r').to_string())
+                .collect(),
+        );
         host.run_block(file, 1, lines, text)
     }
 
@@ -408,9 +430,20 @@ impl Session {
     pub fn run_file(&mut self, path: &Path) -> ExecResult {
         let name = path.to_string_lossy().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| {
-            ExecError::new(ErrorKind::Parse, LangError::new(&name, Span::new(1, 1, 1), "", format!("cannot read '{name}': {e}")))
+            ExecError::new(
+                ErrorKind::Parse,
+                LangError::new(
+                    &name,
+                    Span::new(1, 1, 1),
+                    "",
+                    format!("cannot read '{name}': {e}"),
+                ),
+            )
         })?;
-        if path.extension().is_some_and(|e| e.eq_ignore_ascii_case("rhai")) {
+        if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("rhai"))
+        {
             self.run_rhai(&name, &text).map(|_| ())
         } else {
             self.run_commands(&name, &text)
@@ -424,7 +457,11 @@ impl Session {
 
     /// The value of a global variable.
     pub fn global(&self, name: &str) -> Option<Dynamic> {
-        self.sh.globals.borrow().get(name).map(|v| v.flatten_clone())
+        self.sh
+            .globals
+            .borrow()
+            .get(name)
+            .map(|v| v.flatten_clone())
     }
 
     /// Names of the global variables, in definition order.
@@ -435,7 +472,11 @@ impl Session {
     /// Names of the script functions defined so far.
     pub fn function_names(&self) -> Vec<String> {
         let st = self.sh.st.borrow();
-        let mut v: Vec<String> = st.lib.iter_functions().map(|f| f.name.to_string()).collect();
+        let mut v: Vec<String> = st
+            .lib
+            .iter_functions()
+            .map(|f| f.name.to_string())
+            .collect();
         v.sort();
         v.dedup();
         v
@@ -443,7 +484,13 @@ impl Session {
 
     /// Names (and call intervals) of the callbacks, in call order.
     pub fn callbacks(&self) -> Vec<(String, u64)> {
-        self.sh.st.borrow().callbacks.iter().map(|c| (c.name.clone(), c.every)).collect()
+        self.sh
+            .st
+            .borrow()
+            .callbacks
+            .iter()
+            .map(|c| (c.name.clone(), c.every))
+            .collect()
     }
 
     /// Sources whose functions persist, in the order they ran (for save files).
@@ -479,29 +526,59 @@ impl<'e> SessionHost<'e> {
         SessionHost { engine, sh }
     }
 
-    fn add_origin(&self, file: &str, first_line: usize, first_col: usize, lines: Rc<Vec<String>>) -> usize {
+    fn add_origin(
+        &self,
+        file: &str,
+        first_line: usize,
+        first_col: usize,
+        lines: Rc<Vec<String>>,
+    ) -> usize {
         let mut st = self.sh.st.borrow_mut();
-        st.origins.push(Origin { file: file.to_string(), first_line, first_col, lines });
+        st.origins.push(Origin {
+            file: file.to_string(),
+            first_line,
+            first_col,
+            lines,
+        });
         st.origins.len() - 1
     }
 
     /// An AST of the replayed imports, then `stmts`, over the persistent functions.
     fn program(&self, stmts: impl IntoIterator<Item = Stmt>) -> AST {
         let st = self.sh.st.borrow();
-        AST::new(st.imports.iter().cloned().chain(stmts), st.lib.shared_lib().clone())
+        AST::new(
+            st.imports.iter().cloned().chain(stmts),
+            st.lib.shared_lib().clone(),
+        )
     }
 
     /// Compiles and runs one block of Rhai (`source`, whose line 1 is line `first_line` of
     /// `file`), statement by statement, making its top-level variables global.
-    fn run_block(&self, file: &str, first_line: usize, lines: Rc<Vec<String>>, source: &str) -> ExecResult<Dynamic> {
+    fn run_block(
+        &self,
+        file: &str,
+        first_line: usize,
+        lines: Rc<Vec<String>>,
+        source: &str,
+    ) -> ExecResult<Dynamic> {
         let origin = self.add_origin(file, first_line, 0, lines);
         let Some(_depth) = exec::DepthGuard::enter() else {
             return Err(ExecError::new(
                 ErrorKind::Script,
-                self.error_at(origin, Position::new(1, 1), format!("Rhai and commands call each other more than {} levels deep", exec::MAX_CALL_DEPTH)),
+                self.error_at(
+                    origin,
+                    Position::new(1, 1),
+                    format!(
+                        "Rhai and commands call each other more than {} levels deep",
+                        exec::MAX_CALL_DEPTH
+                    ),
+                ),
             ));
         };
-        let ast = self.engine.compile(source).map_err(|e| self.map_error(EvalAltResult::from(e), origin))?;
+        let ast = self
+            .engine
+            .compile(source)
+            .map_err(|e| self.map_error(EvalAltResult::from(e), origin))?;
         // Persist the functions first, so the block's statements can call them.
         let has_fns = ast.iter_functions().next().is_some();
         if has_fns {
@@ -526,7 +603,9 @@ impl<'e> SessionHost<'e> {
                 ));
             }
             let program = self.program([stmt.clone()]);
-            let r = self.engine.eval_ast_with_scope::<Dynamic>(&mut scope, &program);
+            let r = self
+                .engine
+                .eval_ast_with_scope::<Dynamic>(&mut scope, &program);
             if let Stmt::Var(x, ..) = stmt {
                 if x.2.is_none() {
                     layout.push(x.0.name.to_string());
@@ -550,7 +629,10 @@ impl<'e> SessionHost<'e> {
     /// last in the scope (where the compiled slot offsets expect them), made shared and
     /// recorded as globals; everything else (pre-filled or pulled globals) goes first.
     fn sync(&self, scope: &mut Scope<'static>, layout: &[String]) {
-        let entries: Vec<(String, Dynamic)> = std::mem::take(scope).into_iter().map(|(n, v, _)| (n, v)).collect();
+        let entries: Vec<(String, Dynamic)> = std::mem::take(scope)
+            .into_iter()
+            .map(|(n, v, _)| (n, v))
+            .collect();
         let mut chosen: Vec<Option<usize>> = vec![None; layout.len()];
         for (k, name) in layout.iter().enumerate() {
             chosen[k] = entries.iter().rposition(|(n, _)| n == name);
@@ -569,9 +651,20 @@ impl<'e> SessionHost<'e> {
             push_entry(scope, n, v);
         }
         for (n, v) in mine {
-            let v = if v.is_read_only() || v.is_shared() { v } else { v.into_shared() };
+            let v = if v.is_read_only() || v.is_shared() {
+                v
+            } else {
+                v.into_shared()
+            };
             // `Dynamic::clone` drops the read-only flag: keep constants constant.
-            g.set(&n, if v.is_read_only() { v.clone().into_read_only() } else { v.clone() });
+            g.set(
+                &n,
+                if v.is_read_only() {
+                    v.clone().into_read_only()
+                } else {
+                    v.clone()
+                },
+            );
             push_entry(scope, n, v);
         }
     }
@@ -581,19 +674,27 @@ impl<'e> SessionHost<'e> {
         let ast = self.engine.compile(src).map_err(|e| e.to_string())?;
         let program = {
             let st = self.sh.st.borrow();
-            AST::new(st.imports.iter().cloned().chain(ast.statements().iter().cloned()), st.lib.merge(&ast).shared_lib().clone())
+            AST::new(
+                st.imports
+                    .iter()
+                    .cloned()
+                    .chain(ast.statements().iter().cloned()),
+                st.lib.merge(&ast).shared_lib().clone(),
+            )
         };
         let mut scope = self.sh.globals.borrow().scope();
-        self.engine.eval_ast_with_scope::<Dynamic>(&mut scope, &program).map_err(|e| {
-            let mut e = *e;
-            let pos = e.position();
-            e.set_position(Position::NONE);
-            let msg = rhai_message(&e);
-            match pos.position() {
-                Some(c) if !pos.is_none() => format!("{msg} (column {c} of the expression)"),
-                _ => msg,
-            }
-        })
+        self.engine
+            .eval_ast_with_scope::<Dynamic>(&mut scope, &program)
+            .map_err(|e| {
+                let mut e = *e;
+                let pos = e.position();
+                e.set_position(Position::NONE);
+                let msg = rhai_message(&e);
+                match pos.position() {
+                    Some(c) if !pos.is_none() => format!("{msg} (column {c} of the expression)"),
+                    _ => msg,
+                }
+            })
     }
 
     /// Calls a function pointer with no argument in the global scope.
@@ -604,9 +705,15 @@ impl<'e> SessionHost<'e> {
             match &st.call_ast {
                 Some((v, ast)) if *v == version => ast.clone(),
                 _ => {
-                    let call = self.engine.compile("__cb.call()").expect("fixed source compiles");
+                    let call = self
+                        .engine
+                        .compile("__cb.call()")
+                        .expect("fixed source compiles");
                     let ast = AST::new(
-                        st.imports.iter().cloned().chain(call.statements().iter().cloned()),
+                        st.imports
+                            .iter()
+                            .cloned()
+                            .chain(call.statements().iter().cloned()),
                         st.lib.shared_lib().clone(),
                     );
                     st.call_ast = Some((version, ast.clone()));
@@ -628,9 +735,18 @@ impl<'e> SessionHost<'e> {
         };
         let file_line = o.first_line + line - 1;
         let col = if line == 1 { col + o.first_col } else { col };
-        let text = o.lines.get(file_line.wrapping_sub(1)).cloned().unwrap_or_default();
+        let text = o
+            .lines
+            .get(file_line.wrapping_sub(1))
+            .cloned()
+            .unwrap_or_default();
         // Mark the whole identifier or number at the position.
-        let len = text.chars().skip(col.saturating_sub(1)).take_while(|c| c.is_alphanumeric() || *c == '_').count().max(1);
+        let len = text
+            .chars()
+            .skip(col.saturating_sub(1))
+            .take_while(|c| c.is_alphanumeric() || *c == '_')
+            .count()
+            .max(1);
         LangError::new(&o.file, Span::new(file_line, col, len), &text, message)
     }
 
@@ -648,7 +764,11 @@ impl<'e> SessionHost<'e> {
         loop {
             match cur {
                 EvalAltResult::ErrorInFunctionCall(name, _src, inner, pos) => {
-                    let shown = if name.starts_with("anon$") { "closure".to_string() } else { format!("function `{name}`") };
+                    let shown = if name.starts_with("anon$") {
+                        "closure".to_string()
+                    } else {
+                        format!("function `{name}`")
+                    };
                     notes.push(format!("in {shown} called at {}", self.pos_text(org, pos)));
                     if let Some(o) = self.sh.st.borrow().fn_origin.get(&name) {
                         org = *o;
@@ -656,12 +776,22 @@ impl<'e> SessionHost<'e> {
                     cur = *inner;
                 }
                 EvalAltResult::ErrorInModule(name, inner, pos) => {
-                    notes.push(format!("in module '{name}' imported at {}", self.pos_text(org, pos)));
+                    notes.push(format!(
+                        "in module '{name}' imported at {}",
+                        self.pos_text(org, pos)
+                    ));
                     cur = *inner;
                     // Module positions are in the module's own source: show it by name.
                     let msg = rhai_message_nopos(&cur);
                     let p = cur.position();
-                    notes.insert(0, format!("{name}.rhai:{}:{}: {msg}", p.line().unwrap_or(0), p.position().unwrap_or(0)));
+                    notes.insert(
+                        0,
+                        format!(
+                            "{name}.rhai:{}:{}: {msg}",
+                            p.line().unwrap_or(0),
+                            p.position().unwrap_or(0)
+                        ),
+                    );
                     break;
                 }
                 _ => break,
@@ -689,11 +819,19 @@ impl<'e> SessionHost<'e> {
         self.sh.last_kind.set(Some(e.kind));
         let f = &e.error.file;
         let mut msg = if f == "<command>" && !e.error.source_line.is_empty() {
-            format!("{} (in `{}`, column {})", e.error.message, e.error.source_line.trim(), e.error.col)
+            format!(
+                "{} (in `{}`, column {})",
+                e.error.message,
+                e.error.source_line.trim(),
+                e.error.col
+            )
         } else if f.starts_with('<') {
             e.error.message.clone()
         } else {
-            format!("{}:{}:{}: {}", f, e.error.line, e.error.col, e.error.message)
+            format!(
+                "{}:{}:{}: {}",
+                f, e.error.line, e.error.col, e.error.message
+            )
         };
         for n in &e.notes {
             msg.push_str(&format!("; {n}"));
@@ -731,7 +869,9 @@ fn push_entry(scope: &mut Scope<'static>, n: String, v: Dynamic) {
 /// `throw` show their value alone.
 pub fn rhai_message_nopos(e: &EvalAltResult) -> String {
     match e {
-        EvalAltResult::ErrorRuntime(d, _) if d.is_string() => d.clone().into_string().unwrap_or_default(),
+        EvalAltResult::ErrorRuntime(d, _) if d.is_string() => {
+            d.clone().into_string().unwrap_or_default()
+        }
         EvalAltResult::ErrorRuntime(d, _) => format!("thrown: {d}"),
         EvalAltResult::ErrorParsing(p, _) => format!("syntax error: {p}"),
         EvalAltResult::ErrorTerminated(..) => "interrupted".into(),
@@ -783,11 +923,19 @@ pub fn to_value(v: &Dynamic) -> Result<Value, String> {
         if a.len() == 3 {
             let mut out = [0.0; 3];
             for (k, x) in a.iter().enumerate() {
-                out[k] = api::as_f64(x).ok_or_else(|| format!("an array used as a vector must hold 3 numbers, got {}", x.type_name()))?;
+                out[k] = api::as_f64(x).ok_or_else(|| {
+                    format!(
+                        "an array used as a vector must hold 3 numbers, got {}",
+                        x.type_name()
+                    )
+                })?;
             }
             return Ok(Value::Vec3(out));
         }
-        return Err(format!("an array of {} values cannot stand for a command value (a vector needs 3)", a.len()));
+        return Err(format!(
+            "an array of {} values cannot stand for a command value (a vector needs 3)",
+            a.len()
+        ));
     }
     Err(format!("a `{}` cannot stand for a command value (use a number, a string, a vec3 or an array of 3 numbers)", v.type_name()))
 }
@@ -827,30 +975,52 @@ impl Host for SessionHost<'_> {
     }
 
     fn quiet_steps(&self, step: u64) -> u64 {
-        let Ok(st) = self.sh.st.try_borrow() else { return 0 };
+        let Ok(st) = self.sh.st.try_borrow() else {
+            return 0;
+        };
         // A bond may break in any step, and `on_bond_break` must hear of it in that step.
         if bonds::has_break_handler(&st.lib) {
             return 0;
         }
-        st.callbacks.iter().map(|c| crate::exec::quiet_until_multiple(step, c.every)).min().unwrap_or(u64::MAX)
+        st.callbacks
+            .iter()
+            .map(|c| crate::exec::quiet_until_multiple(step, c.every))
+            .min()
+            .unwrap_or(u64::MAX)
     }
 
     fn define(&mut self, script: &Script, block: &DefineBlock) -> ExecResult {
         let lines = Rc::new(script.lines.clone());
-        self.run_block(&script.file, block.first_line, lines, &block.source).map(|_| ())
+        self.run_block(&script.file, block.first_line, lines, &block.source)
+            .map(|_| ())
     }
 
     fn script_call(&mut self, path: &str, script: &Script, at: Span) -> ExecResult {
         let text = std::fs::read_to_string(path).map_err(|e| {
-            ExecError::new(ErrorKind::Model, script.error(at, format!("cannot read '{path}': {e}")))
+            ExecError::new(
+                ErrorKind::Model,
+                script.error(at, format!("cannot read '{path}': {e}")),
+            )
         })?;
-        let lines = Rc::new(text.split('\n').map(|l| l.trim_end_matches('\r').to_string()).collect());
+        let lines = Rc::new(
+            text.split('\n')
+                .map(|l| l.trim_end_matches('\r').to_string())
+                .collect(),
+        );
         let here = format!("{}:{}:{}", script.file, at.line, at.col);
-        self.run_block(path, 1, lines, &text).map(|_| ()).map_err(|e| e.note(format!("in the file called at {here}")))
+        self.run_block(path, 1, lines, &text)
+            .map(|_| ())
+            .map_err(|e| e.note(format!("in the file called at {here}")))
     }
 
     fn callback_add(&mut self, function: &str, every: u64) -> Result<(), String> {
-        let exists = self.sh.st.borrow().lib.iter_functions().any(|f| f.name == function && f.params.is_empty());
+        let exists = self
+            .sh
+            .st
+            .borrow()
+            .lib
+            .iter_functions()
+            .any(|f| f.name == function && f.params.is_empty());
         if !exists {
             let st = self.sh.st.borrow();
             let names: Vec<&str> = st.lib.iter_functions().map(|f| f.name).collect();
@@ -874,7 +1044,10 @@ impl Host for SessionHost<'_> {
             return Err(if names.is_empty() {
                 format!("`{function}` is not a callback (there are none)")
             } else {
-                format!("`{function}` is not a callback (callbacks: {})", names.join(", "))
+                format!(
+                    "`{function}` is not a callback (callbacks: {})",
+                    names.join(", ")
+                )
             });
         }
         Ok(())
@@ -888,13 +1061,19 @@ impl Host for SessionHost<'_> {
             if st.callbacks.is_empty() && breaks.is_empty() {
                 return Ok(());
             }
-            let every = st.callbacks.iter().filter(|c| step % c.every == 0).map(|c| (c.name.clone(), c.f.clone()));
+            let every = st
+                .callbacks
+                .iter()
+                .filter(|c| step % c.every == 0)
+                .map(|c| (c.name.clone(), c.f.clone()));
             breaks.into_iter().chain(every).collect()
         };
         for (name, f) in due {
             // Nested callbacks (a callback that cycles) keep the outer start time.
             let outer = self.sh.callback_since.get();
-            self.sh.callback_since.set(Some(outer.unwrap_or_else(Instant::now)));
+            self.sh
+                .callback_since
+                .set(Some(outer.unwrap_or_else(Instant::now)));
             let r = self.call_fnptr(&f);
             self.sh.callback_since.set(outer);
             if let Err(e) = r {
@@ -903,7 +1082,15 @@ impl Host for SessionHost<'_> {
                     Some(o) => self.map_error(*e, o),
                     None => {
                         let kind = self.sh.last_kind.take().unwrap_or(ErrorKind::Script);
-                        ExecError::new(kind, LangError::new("<callback>", Span::new(1, 1, 1), "", rhai_message_nopos(&e)))
+                        ExecError::new(
+                            kind,
+                            LangError::new(
+                                "<callback>",
+                                Span::new(1, 1, 1),
+                                "",
+                                rhai_message_nopos(&e),
+                            ),
+                        )
                     }
                 };
                 // The callback layer wraps the function call: drop the synthetic outer frame.
@@ -923,13 +1110,22 @@ impl Host for SessionHost<'_> {
     }
 
     fn call_number(&mut self, function: &str) -> Result<f64, String> {
-        let exists = self.sh.st.borrow().lib.iter_functions().any(|f| f.name == function && f.params.is_empty());
+        let exists = self
+            .sh
+            .st
+            .borrow()
+            .lib
+            .iter_functions()
+            .any(|f| f.name == function && f.params.is_empty());
         if !exists {
             return Err(format!("no Rhai function `{function}()` of no argument"));
         }
         let f = FnPtr::new(function).map_err(|e| e.to_string())?;
-        let v = self.call_fnptr(&f).map_err(|e| format!("in `{function}()`: {}", rhai_message_nopos(&e)))?;
-        api::as_f64(&v).ok_or_else(|| format!("`{function}()` returned a {}, not a number", v.type_name()))
+        let v = self
+            .call_fnptr(&f)
+            .map_err(|e| format!("in `{function}()`: {}", rhai_message_nopos(&e)))?;
+        api::as_f64(&v)
+            .ok_or_else(|| format!("`{function}()` returned a {}, not a number", v.type_name()))
     }
 
     fn help(&self, topic: Option<&str>) -> Option<String> {
@@ -953,7 +1149,11 @@ impl Host for SessionHost<'_> {
 fn add_callback(sh: &Shared, name: String, f: FnPtr, every: u64) {
     let mut st = sh.st.borrow_mut();
     st.callbacks.retain(|c| c.name != name);
-    st.callbacks.push(Callback { name, f, every: every.max(1) });
+    st.callbacks.push(Callback {
+        name,
+        f,
+        every: every.max(1),
+    });
 }
 
 /// Parses `--set NAME=VALUE` values: an integer, a real, `true`/`false`, else a string.

@@ -11,7 +11,10 @@ use super::api::{BallRef, Vec3R, WallRef};
 use super::{Callback, Globals, SessionHost, Shared};
 use crate::exec;
 use crate::io::save::{CallbackSpec, GlobalVar, HostState, Value};
-use rhai::{Array, Blob, Dynamic, Engine, EvalAltResult, FnPtr, ImmutableString, Map, NativeCallContext, Stmt, AST, INT};
+use rhai::{
+    Array, Blob, Dynamic, Engine, EvalAltResult, FnPtr, ImmutableString, Map, NativeCallContext,
+    Stmt, AST, INT,
+};
 use std::collections::HashMap;
 use std::rc::Rc;
 
@@ -40,7 +43,11 @@ pub fn to_saved(v: &Dynamic) -> Result<Value, String> {
     }
     if v.is_array() {
         let a = v.into_array().unwrap_or_default();
-        return a.iter().map(to_saved).collect::<Result<Vec<_>, _>>().map(Value::Array);
+        return a
+            .iter()
+            .map(to_saved)
+            .collect::<Result<Vec<_>, _>>()
+            .map(Value::Array);
     }
     if v.is_blob() {
         return Ok(Value::Blob(v.into_blob().unwrap_or_default()));
@@ -87,11 +94,19 @@ pub fn from_saved(v: &Value) -> Result<Dynamic, String> {
             }
             Dynamic::from(out)
         }
-        Value::Vec3([x, y, z]) => Dynamic::from(Vec3R { x: *x, y: *y, z: *z }),
+        Value::Vec3([x, y, z]) => Dynamic::from(Vec3R {
+            x: *x,
+            y: *y,
+            z: *z,
+        }),
         Value::Blob(b) => Dynamic::from(b.clone() as Blob),
         Value::Handle(t, key) => match t.as_str() {
-            "Ball" => Dynamic::from(BallRef { id: key.parse().map_err(|_| format!("bad ball id '{key}'"))? }),
-            "Wall" => Dynamic::from(WallRef { name: key.as_str().into() }),
+            "Ball" => Dynamic::from(BallRef {
+                id: key.parse().map_err(|_| format!("bad ball id '{key}'"))?,
+            }),
+            "Wall" => Dynamic::from(WallRef {
+                name: key.as_str().into(),
+            }),
             "Fn" => Dynamic::from(FnPtr::new(key.as_str()).map_err(|e| e.to_string())?),
             other => return Err(format!("unknown saved handle type '{other}'")),
         },
@@ -108,14 +123,34 @@ pub(super) fn save_state(h: &SessionHost) -> Result<(HostState, Vec<String>), St
         for n in &g.names {
             let v = &g.values[n];
             match to_saved(v) {
-                Ok(value) => globals.push(GlobalVar { name: n.clone(), value, constant: v.is_read_only() }),
-                Err(ty) => notes.push(format!("global `{n}` holds a {ty}, which a save file cannot hold: it was not saved")),
+                Ok(value) => globals.push(GlobalVar {
+                    name: n.clone(),
+                    value,
+                    constant: v.is_read_only(),
+                }),
+                Err(ty) => notes.push(format!(
+                    "global `{n}` holds a {ty}, which a save file cannot hold: it was not saved"
+                )),
             }
         }
     }
     let st = h.sh.st.borrow();
-    let callbacks = st.callbacks.iter().map(|c| CallbackSpec { function: c.name.clone(), every: c.every }).collect();
-    Ok((HostState { callbacks, globals, function_sources: st.fn_sources.clone() }, notes))
+    let callbacks = st
+        .callbacks
+        .iter()
+        .map(|c| CallbackSpec {
+            function: c.name.clone(),
+            every: c.every,
+        })
+        .collect();
+    Ok((
+        HostState {
+            callbacks,
+            globals,
+            function_sources: st.fn_sources.clone(),
+        },
+        notes,
+    ))
 }
 
 /// Replace globals, functions, imports and callbacks by the saved ones. Everything is
@@ -126,8 +161,16 @@ pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), String
     let mut imports: Vec<Stmt> = Vec::new();
     let mut fn_names: Vec<(String, usize)> = Vec::new();
     for (k, src) in s.function_sources.iter().enumerate() {
-        let ast = h.engine.compile(src).map_err(|e| format!("saved Rhai source {} does not compile: {e}", k + 1))?;
-        imports.extend(ast.statements().iter().filter(|st| matches!(st, Stmt::Import(..))).cloned());
+        let ast = h
+            .engine
+            .compile(src)
+            .map_err(|e| format!("saved Rhai source {} does not compile: {e}", k + 1))?;
+        imports.extend(
+            ast.statements()
+                .iter()
+                .filter(|st| matches!(st, Stmt::Import(..)))
+                .cloned(),
+        );
         for f in ast.iter_functions() {
             fn_names.push((f.name.to_string(), k));
         }
@@ -139,30 +182,54 @@ pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), String
     let mut globals = Globals::default();
     for g in &s.globals {
         let v = from_saved(&g.value).map_err(|e| format!("global `{}`: {e}", g.name))?;
-        let v = if g.constant { v.into_read_only() } else { v.into_shared() };
+        let v = if g.constant {
+            v.into_read_only()
+        } else {
+            v.into_shared()
+        };
         globals.set(&g.name, v);
     }
     // Callbacks: their functions must exist.
     let mut callbacks = Vec::new();
     for c in &s.callbacks {
-        if !lib.iter_functions().any(|f| f.name == c.function && f.params.is_empty()) {
-            return Err(format!("callback `{}` names no saved function of no argument", c.function));
+        if !lib
+            .iter_functions()
+            .any(|f| f.name == c.function && f.params.is_empty())
+        {
+            return Err(format!(
+                "callback `{}` names no saved function of no argument",
+                c.function
+            ));
         }
         let f = FnPtr::new(c.function.as_str()).map_err(|e| e.to_string())?;
-        callbacks.push(Callback { name: c.function.clone(), f, every: c.every.max(1) });
+        callbacks.push(Callback {
+            name: c.function.clone(),
+            f,
+            every: c.every.max(1),
+        });
     }
     // Commit.
     let origins: Vec<usize> = s
         .function_sources
         .iter()
-        .map(|src| h.add_origin("<restored>", 1, 0, Rc::new(src.lines().map(str::to_string).collect())))
+        .map(|src| {
+            h.add_origin(
+                "<restored>",
+                1,
+                0,
+                Rc::new(src.lines().map(str::to_string).collect()),
+            )
+        })
         .collect();
     let mut st = h.sh.st.borrow_mut();
     st.lib = lib;
     st.imports = imports;
     st.callbacks = callbacks;
     st.fn_sources = s.function_sources.clone();
-    st.fn_origin = fn_names.into_iter().map(|(n, k)| (n, origins[k])).collect::<HashMap<_, _>>();
+    st.fn_origin = fn_names
+        .into_iter()
+        .map(|(n, k)| (n, origins[k]))
+        .collect::<HashMap<_, _>>();
     st.call_ast = None;
     st.version += 1;
     drop(st);
@@ -182,7 +249,8 @@ fn quote(s: &str) -> R<String> {
 }
 
 fn num(d: &Dynamic, what: &str) -> R<f64> {
-    super::api::as_f64(d).ok_or_else(|| format!("`{what}` must be a number, got {}", d.type_name()).into())
+    super::api::as_f64(d)
+        .ok_or_else(|| format!("`{what}` must be a number, got {}", d.type_name()).into())
 }
 
 fn nums(d: &Dynamic, what: &str, n: &[usize]) -> R<Vec<f64>> {
@@ -192,7 +260,15 @@ fn nums(d: &Dynamic, what: &str, n: &[usize]) -> R<Vec<f64>> {
         vec![num(d, what)?]
     };
     if !n.contains(&v.len()) {
-        return Err(format!("`{what}` takes {} numbers, got {}", n.iter().map(|k| k.to_string()).collect::<Vec<_>>().join(" or "), v.len()).into());
+        return Err(format!(
+            "`{what}` takes {} numbers, got {}",
+            n.iter()
+                .map(|k| k.to_string())
+                .collect::<Vec<_>>()
+                .join(" or "),
+            v.len()
+        )
+        .into());
     }
     Ok(v)
 }
@@ -255,32 +331,52 @@ fn plot_balls_command(file: &str, o: &Map) -> R<String> {
 /// Registers the output functions.
 pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
-    engine.register_fn("plot_balls", move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
-        let text = plot_balls_command(file, &o)?;
-        run(&ctx, &s, "plot_balls", &text)
-    });
+    engine.register_fn(
+        "plot_balls",
+        move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
+            let text = plot_balls_command(file, &o)?;
+            run(&ctx, &s, "plot_balls", &text)
+        },
+    );
     let s = sh.clone();
-    engine.register_fn("plot_balls", move |ctx: NativeCallContext, file: &str| -> R<()> {
-        let text = plot_balls_command(file, &Map::new())?;
-        run(&ctx, &s, "plot_balls", &text)
-    });
+    engine.register_fn(
+        "plot_balls",
+        move |ctx: NativeCallContext, file: &str| -> R<()> {
+            let text = plot_balls_command(file, &Map::new())?;
+            run(&ctx, &s, "plot_balls", &text)
+        },
+    );
     let s = sh.clone();
-    engine.register_fn("plot_history", move |ctx: NativeCallContext, file: &str, names: Array| -> R<()> {
-        if names.is_empty() {
-            return Err("plot_history: give at least one history name".into());
-        }
-        let mut c = String::from("plot history");
-        for n in names {
-            c.push(' ');
-            c.push_str(&quote(&n.into_string().map_err(|_| "plot_history: history names are strings")?)?);
-        }
-        c.push_str(&format!(" file {}", quote(file)?));
-        run(&ctx, &s, "plot_history", &c)
-    });
+    engine.register_fn(
+        "plot_history",
+        move |ctx: NativeCallContext, file: &str, names: Array| -> R<()> {
+            if names.is_empty() {
+                return Err("plot_history: give at least one history name".into());
+            }
+            let mut c = String::from("plot history");
+            for n in names {
+                c.push(' ');
+                c.push_str(&quote(
+                    &n.into_string()
+                        .map_err(|_| "plot_history: history names are strings")?,
+                )?);
+            }
+            c.push_str(&format!(" file {}", quote(file)?));
+            run(&ctx, &s, "plot_history", &c)
+        },
+    );
     let s = sh.clone();
-    engine.register_fn("plot_history", move |ctx: NativeCallContext, file: &str, name: &str| -> R<()> {
-        run(&ctx, &s, "plot_history", &format!("plot history {} file {}", quote(name)?, quote(file)?))
-    });
+    engine.register_fn(
+        "plot_history",
+        move |ctx: NativeCallContext, file: &str, name: &str| -> R<()> {
+            run(
+                &ctx,
+                &s,
+                "plot_history",
+                &format!("plot history {} file {}", quote(name)?, quote(file)?),
+            )
+        },
+    );
     let s = sh.clone();
     let history = move |ctx: NativeCallContext, name: &str, what: Dynamic, every: INT| -> R<()> {
         let q = if let Some(f) = what.clone().try_cast::<FnPtr>() {
@@ -293,34 +389,78 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
         if every < 1 {
             return Err(format!("history: `every` must be >= 1, got {every}").into());
         }
-        run(&ctx, &s, "history", &format!("history add name {} {q} every {every}", quote(name)?))
+        run(
+            &ctx,
+            &s,
+            "history",
+            &format!("history add name {} {q} every {every}", quote(name)?),
+        )
     };
     engine.register_fn("history", history.clone());
-    engine.register_fn("history", move |ctx: NativeCallContext, name: &str, what: Dynamic| history(ctx, name, what, 10));
+    engine.register_fn(
+        "history",
+        move |ctx: NativeCallContext, name: &str, what: Dynamic| history(ctx, name, what, 10),
+    );
     let s = sh.clone();
     engine.register_fn("save", move |ctx: NativeCallContext, file: &str| -> R<()> {
         run(&ctx, &s, "save", &format!("model save {}", quote(file)?))
     });
     let s = sh.clone();
-    engine.register_fn("restore", move |ctx: NativeCallContext, file: &str| -> R<()> {
-        run(&ctx, &s, "restore", &format!("model restore {}", quote(file)?))
-    });
+    engine.register_fn(
+        "restore",
+        move |ctx: NativeCallContext, file: &str| -> R<()> {
+            run(
+                &ctx,
+                &s,
+                "restore",
+                &format!("model restore {}", quote(file)?),
+            )
+        },
+    );
     let s = sh.clone();
-    engine.register_fn("export_vtk", move |ctx: NativeCallContext, prefix: &str| -> R<()> {
-        run(&ctx, &s, "export_vtk", &format!("export vtk {}", quote(prefix)?))
-    });
+    engine.register_fn(
+        "export_vtk",
+        move |ctx: NativeCallContext, prefix: &str| -> R<()> {
+            run(
+                &ctx,
+                &s,
+                "export_vtk",
+                &format!("export vtk {}", quote(prefix)?),
+            )
+        },
+    );
     let s = sh.clone();
-    engine.register_fn("export_vtk", move |ctx: NativeCallContext, prefix: &str, every: INT| -> R<()> {
-        run(&ctx, &s, "export_vtk", &format!("export vtk {} every {every}", quote(prefix)?))
-    });
+    engine.register_fn(
+        "export_vtk",
+        move |ctx: NativeCallContext, prefix: &str, every: INT| -> R<()> {
+            run(
+                &ctx,
+                &s,
+                "export_vtk",
+                &format!("export vtk {} every {every}", quote(prefix)?),
+            )
+        },
+    );
     let s = sh.clone();
-    engine.register_fn("export_hdf5", move |ctx: NativeCallContext, file: &str| -> R<()> {
-        run(&ctx, &s, "export_hdf5", &format!("export hdf5 {}", quote(file)?))
-    });
+    engine.register_fn(
+        "export_hdf5",
+        move |ctx: NativeCallContext, file: &str| -> R<()> {
+            run(
+                &ctx,
+                &s,
+                "export_hdf5",
+                &format!("export hdf5 {}", quote(file)?),
+            )
+        },
+    );
     let s = sh.clone();
     engine.register_fn("history_values", move |name: &str| -> R<Array> {
         let m = s.model.try_borrow().map_err(|_| "the model is busy")?;
-        let h = m.output.histories.get(name).ok_or_else(|| format!("no history named '{name}'"))?;
+        let h = m
+            .output
+            .histories
+            .get(name)
+            .ok_or_else(|| format!("no history named '{name}'"))?;
         Ok(h.values.iter().map(|&v| Dynamic::from(v)).collect())
     });
 }

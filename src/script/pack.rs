@@ -15,10 +15,6 @@ use std::rc::Rc;
 
 use super::api::{read, write, R};
 
-
-
-
-
 fn num(d: &Dynamic, what: &str) -> R<f64> {
     as_f64(d).ok_or_else(|| format!("{what} must be a number, got {}", d.type_name()).into())
 }
@@ -29,7 +25,9 @@ fn numbers(d: &Dynamic, n: usize, what: &str) -> R<Vec<f64>> {
             return Ok(vec![x]);
         }
     }
-    let a = d.as_array_ref().map_err(|t| format!("{what} must be an array of {n} numbers, got {t}"))?;
+    let a = d
+        .as_array_ref()
+        .map_err(|t| format!("{what} must be an array of {n} numbers, got {t}"))?;
     if a.len() != n {
         return Err(format!("{what} must have {n} numbers, got {}", a.len()).into());
     }
@@ -47,7 +45,11 @@ fn int(d: &Dynamic, what: &str) -> R<i64> {
 fn check_keys(m: &Map, allowed: &[&str], what: &str) -> R<()> {
     for k in m.keys() {
         if !allowed.contains(&k.as_str()) {
-            return Err(format!("{what}: unknown key '{k}' (expected {})", allowed.join(", ")).into());
+            return Err(format!(
+                "{what}: unknown key '{k}' (expected {})",
+                allowed.join(", ")
+            )
+            .into());
         }
     }
     Ok(())
@@ -72,7 +74,9 @@ fn region_of(m: &Map, what: &str) -> R<Option<Region>> {
         }
         (None, Some(s)) => {
             let v = numbers(s, 4, "sphere")?;
-            Ok(Some(Region::sphere(vec3(v[0], v[1], v[2]), v[3]).map_err(core(what))?))
+            Ok(Some(
+                Region::sphere(vec3(v[0], v[1], v[2]), v[3]).map_err(core(what))?,
+            ))
         }
         (None, None) => Ok(None),
     }
@@ -80,15 +84,23 @@ fn region_of(m: &Map, what: &str) -> R<Option<Region>> {
 
 /// The radius law of `radius`, `gauss`, `cutoff`.
 fn law_of(m: &Map, what: &str) -> R<RadiusLaw> {
-    let r = m.get("radius").ok_or_else(|| format!("{what}: `radius` is required (R or [RLO, RHI])"))?;
+    let r = m
+        .get("radius")
+        .ok_or_else(|| format!("{what}: `radius` is required (R or [RLO, RHI])"))?;
     let (lo, hi) = match as_f64(r) {
         Some(x) => (x, x),
         None => {
-            let a = r.as_array_ref().map_err(|_| format!("{what}: radius must be R or [RLO, RHI]"))?;
+            let a = r
+                .as_array_ref()
+                .map_err(|_| format!("{what}: radius must be R or [RLO, RHI]"))?;
             match a.len() {
                 1 => (num(&a[0], "radius")?, num(&a[0], "radius")?),
                 2 => (num(&a[0], "radius")?, num(&a[1], "radius")?),
-                n => return Err(format!("{what}: radius must be R or [RLO, RHI], got {n} numbers").into()),
+                n => {
+                    return Err(
+                        format!("{what}: radius must be R or [RLO, RHI], got {n} numbers").into(),
+                    )
+                }
             }
         }
     };
@@ -100,7 +112,9 @@ fn law_of(m: &Map, what: &str) -> R<RadiusLaw> {
         None => None,
     };
     let gauss = match m.get("gauss") {
-        Some(g) => g.as_bool().map_err(|t| format!("{what}: gauss must be true or false, got {t}"))?,
+        Some(g) => g
+            .as_bool()
+            .map_err(|t| format!("{what}: gauss must be true or false, got {t}"))?,
         None => cutoff.is_some(),
     };
     if gauss {
@@ -117,7 +131,10 @@ fn group_of(w: &mut World, m: &Map, what: &str) -> R<(u16, bool)> {
     match m.get("group") {
         None => Ok((0, false)),
         Some(g) => {
-            let name = g.clone().into_string().map_err(|t| format!("{what}: group must be a string, got {t}"))?;
+            let name = g
+                .clone()
+                .into_string()
+                .map_err(|t| format!("{what}: group must be a string, got {t}"))?;
             match w.find_group(&name) {
                 Some(id) => Ok((id, false)),
                 None => Ok((w.group_id(&name).map_err(core(what))?, true)),
@@ -148,7 +165,9 @@ fn seed_of(m: &Map) -> R<Option<u64>> {
 }
 
 fn tensor(t: &Tensor) -> Array {
-    t.iter().map(|row| Dynamic::from_array(row.iter().map(|&x| Dynamic::from_float(x)).collect())).collect()
+    t.iter()
+        .map(|row| Dynamic::from_array(row.iter().map(|&x| Dynamic::from_float(x)).collect()))
+        .collect()
 }
 
 fn measurement_map(m: &Measurement) -> Map {
@@ -165,8 +184,17 @@ fn measurement_map(m: &Measurement) -> Map {
 
 fn generate(sh: &Shared, m: Map) -> R<Map> {
     const WHAT: &str = "generate";
-    check_keys(&m, &["number", "radius", "gauss", "cutoff", "box", "tries", "group", "seed", "density"], WHAT)?;
-    let number = int(m.get("number").ok_or("generate: `number` is required")?, "number")?;
+    check_keys(
+        &m,
+        &[
+            "number", "radius", "gauss", "cutoff", "box", "tries", "group", "seed", "density",
+        ],
+        WHAT,
+    )?;
+    let number = int(
+        m.get("number").ok_or("generate: `number` is required")?,
+        "number",
+    )?;
     if number < 1 {
         return Err(format!("generate: number must be >= 1, got {number}").into());
     }
@@ -182,7 +210,11 @@ fn generate(sh: &Shared, m: Map) -> R<Map> {
         }
         None => None,
     };
-    let density = m.get("density").map(|d| num(d, "density")).transpose()?.unwrap_or(DEFAULT_DENSITY);
+    let density = m
+        .get("density")
+        .map(|d| num(d, "density"))
+        .transpose()?
+        .unwrap_or(DEFAULT_DENSITY);
     let seed = seed_of(&m)?;
     write(sh, |w| {
         let (group, created) = group_of(w, &m, WHAT)?;
@@ -190,7 +222,14 @@ fn generate(sh: &Shared, m: Map) -> R<Map> {
         if let Some(s) = seed {
             w.set_seed(s);
         }
-        let spec = GenerateSpec { number: number as usize, radius: law, bounds, tries, group, density };
+        let spec = GenerateSpec {
+            number: number as usize,
+            radius: law,
+            bounds,
+            tries,
+            group,
+            density,
+        };
         match w.generate(&spec) {
             Ok(rep) => {
                 sh.print(&rep.message());
@@ -213,11 +252,25 @@ fn generate(sh: &Shared, m: Map) -> R<Map> {
 
 fn distribute(sh: &Shared, m: Map) -> R<Map> {
     const WHAT: &str = "distribute";
-    check_keys(&m, &["porosity", "radius", "gauss", "cutoff", "box", "group", "seed", "density"], WHAT)?;
-    let porosity = num(m.get("porosity").ok_or("distribute: `porosity` is required")?, "porosity")?;
+    check_keys(
+        &m,
+        &[
+            "porosity", "radius", "gauss", "cutoff", "box", "group", "seed", "density",
+        ],
+        WHAT,
+    )?;
+    let porosity = num(
+        m.get("porosity")
+            .ok_or("distribute: `porosity` is required")?,
+        "porosity",
+    )?;
     let law = law_of(&m, WHAT)?;
     let bounds = m.get("box").map(box_of).transpose()?;
-    let density = m.get("density").map(|d| num(d, "density")).transpose()?.unwrap_or(DEFAULT_DENSITY);
+    let density = m
+        .get("density")
+        .map(|d| num(d, "density"))
+        .transpose()?
+        .unwrap_or(DEFAULT_DENSITY);
     let seed = seed_of(&m)?;
     write(sh, |w| {
         let (group, created) = group_of(w, &m, WHAT)?;
@@ -225,14 +278,24 @@ fn distribute(sh: &Shared, m: Map) -> R<Map> {
         if let Some(s) = seed {
             w.set_seed(s);
         }
-        let spec = DistributeSpec { porosity, radius: law, bounds, group, density, relax: Some(RelaxSpec::default()) };
+        let spec = DistributeSpec {
+            porosity,
+            radius: law,
+            bounds,
+            group,
+            density,
+            relax: Some(RelaxSpec::default()),
+        };
         match w.distribute(&spec) {
             Ok(rep) => {
                 let mut out = Map::new();
                 out.insert("placed".into(), (rep.placed as INT).into());
                 out.insert("porosity".into(), rep.porosity.into());
                 out.insert("nominal_porosity".into(), rep.nominal_porosity.into());
-                let (steps, overlap) = rep.relax.map(|r| (r.steps as INT, r.overlap)).unwrap_or((0, 0.0));
+                let (steps, overlap) = rep
+                    .relax
+                    .map(|r| (r.steps as INT, r.overlap))
+                    .unwrap_or((0, 0.0));
                 out.insert("relax_steps".into(), steps.into());
                 out.insert("overlap".into(), overlap.into());
                 Ok(out)
@@ -248,8 +311,15 @@ fn distribute(sh: &Shared, m: Map) -> R<Map> {
 
 fn expand(sh: &Shared, m: Map) -> R<Map> {
     const WHAT: &str = "expand";
-    check_keys(&m, &["porosity", "box", "tolerance", "growth", "relax"], WHAT)?;
-    let mut spec = ExpandSpec::new(num(m.get("porosity").ok_or("expand: `porosity` is required")?, "porosity")?);
+    check_keys(
+        &m,
+        &["porosity", "box", "tolerance", "growth", "relax"],
+        WHAT,
+    )?;
+    let mut spec = ExpandSpec::new(num(
+        m.get("porosity").ok_or("expand: `porosity` is required")?,
+        "porosity",
+    )?);
     spec.bounds = m.get("box").map(box_of).transpose()?;
     if let Some(t) = m.get("tolerance") {
         spec.tolerance = num(t, "tolerance")?;
@@ -278,11 +348,26 @@ fn expand(sh: &Shared, m: Map) -> R<Map> {
 
 fn stats(sh: &Shared, m: Map) -> R<Map> {
     const WHAT: &str = "contact_force_stats";
-    check_keys(&m, &["box", "sphere", "balls_only", "walls_only", "group", "bins"], WHAT)?;
+    check_keys(
+        &m,
+        &["box", "sphere", "balls_only", "walls_only", "group", "bins"],
+        WHAT,
+    )?;
     let flag = |k: &str| -> R<bool> {
-        m.get(k).map(|v| v.as_bool().map_err(|t| format!("{WHAT}: {k} must be true or false, got {t}").into())).transpose().map(|b| b.unwrap_or(false))
+        m.get(k)
+            .map(|v| {
+                v.as_bool()
+                    .map_err(|t| format!("{WHAT}: {k} must be true or false, got {t}").into())
+            })
+            .transpose()
+            .map(|b| b.unwrap_or(false))
     };
-    let mut filter = ContactFilter { region: region_of(&m, WHAT)?, balls_only: flag("balls_only")?, walls_only: flag("walls_only")?, group: None };
+    let mut filter = ContactFilter {
+        region: region_of(&m, WHAT)?,
+        balls_only: flag("balls_only")?,
+        walls_only: flag("walls_only")?,
+        group: None,
+    };
     let bins = match m.get("bins") {
         Some(b) => {
             let v = int(b, "bins")?;
@@ -295,8 +380,14 @@ fn stats(sh: &Shared, m: Map) -> R<Map> {
     };
     write(sh, |w| {
         if let Some(g) = m.get("group") {
-            let name = g.clone().into_string().map_err(|t| format!("{WHAT}: group must be a string, got {t}"))?;
-            filter.group = Some(w.find_group(&name).ok_or_else(|| format!("{WHAT}: no ball group is named '{name}'"))?);
+            let name = g
+                .clone()
+                .into_string()
+                .map_err(|t| format!("{WHAT}: group must be a string, got {t}"))?;
+            filter.group = Some(
+                w.find_group(&name)
+                    .ok_or_else(|| format!("{WHAT}: no ball group is named '{name}'"))?,
+            );
         }
         let s = w.contact_force_stats(&filter, bins).map_err(core(WHAT))?;
         let mut out = Map::new();
@@ -306,7 +397,15 @@ fn stats(sh: &Shared, m: Map) -> R<Map> {
         out.insert("min".into(), s.min.into());
         out.insert("std".into(), s.std.into());
         out.insert("mean_normal".into(), s.mean_normal.into());
-        out.insert("histogram".into(), Dynamic::from_array(s.histogram.iter().map(|&c| Dynamic::from(c as INT)).collect()));
+        out.insert(
+            "histogram".into(),
+            Dynamic::from_array(
+                s.histogram
+                    .iter()
+                    .map(|&c| Dynamic::from(c as INT))
+                    .collect(),
+            ),
+        );
         out.insert("bin_width".into(), s.bin_width.into());
         Ok(out)
     })
@@ -339,24 +438,37 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("porosity", move |m: Map| -> R<FLOAT> {
         check_keys(&m, &["box", "sphere"], "porosity")?;
-        let r = region_of(&m, "porosity")?.ok_or("porosity: give #{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]}")?;
+        let r = region_of(&m, "porosity")?
+            .ok_or("porosity: give #{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]}")?;
         read(&s, |w| w.porosity(&r).map_err(core("porosity")))
     });
     let s = sh.clone();
     engine.register_fn("measure", move |name: &str| -> R<Map> {
-        write(&s, |w| Ok(measurement_map(&w.measure(name).map_err(core("measure"))?)))
+        write(&s, |w| {
+            Ok(measurement_map(&w.measure(name).map_err(core("measure"))?))
+        })
     });
     let s = sh.clone();
     engine.register_fn("measure", move |m: Map| -> R<Map> {
         check_keys(&m, &["box", "sphere"], "measure")?;
-        let r = region_of(&m, "measure")?.ok_or("measure: give a region name, #{box: [...]} or #{sphere: [...]}")?;
-        write(&s, |w| Ok(measurement_map(&w.measure_region(&r).map_err(core("measure"))?)))
+        let r = region_of(&m, "measure")?
+            .ok_or("measure: give a region name, #{box: [...]} or #{sphere: [...]}")?;
+        write(&s, |w| {
+            Ok(measurement_map(
+                &w.measure_region(&r).map_err(core("measure"))?,
+            ))
+        })
     });
     let s = sh.clone();
     engine.register_fn("measure_create", move |name: &str, m: Map| -> R<()> {
         check_keys(&m, &["box", "sphere"], "measure_create")?;
-        let r = region_of(&m, "measure_create")?.ok_or("measure_create: give #{box: [...]} or #{sphere: [...]}")?;
-        write(&s, |w| w.add_measure(name, r).map(|_| ()).map_err(core("measure_create")))
+        let r = region_of(&m, "measure_create")?
+            .ok_or("measure_create: give #{box: [...]} or #{sphere: [...]}")?;
+        write(&s, |w| {
+            w.add_measure(name, r)
+                .map(|_| ())
+                .map_err(core("measure_create"))
+        })
     });
     let s = sh.clone();
     engine.register_fn("contact_force_stats", move || stats(&s, Map::new()));
@@ -366,7 +478,10 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     engine.register_fn("produced_faces", move || -> R<Map> {
         read(&s, |w| {
             let mut out = Map::new();
-            for (face, n) in crate::lang::registry::FACES.iter().zip(w.produced_per_face()) {
+            for (face, n) in crate::lang::registry::FACES
+                .iter()
+                .zip(w.produced_per_face())
+            {
                 out.insert((*face).into(), (n as INT).into());
             }
             Ok(out)
@@ -379,34 +494,60 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
                 return Ok(Dynamic::UNIT);
             }
             let (lo, hi) = (w.domain.lo, w.domain.hi);
-            Ok(Dynamic::from_array([lo.x, hi.x, lo.y, hi.y, lo.z, hi.z].iter().map(|&x| Dynamic::from_float(x)).collect()))
+            Ok(Dynamic::from_array(
+                [lo.x, hi.x, lo.y, hi.y, lo.z, hi.z]
+                    .iter()
+                    .map(|&x| Dynamic::from_float(x))
+                    .collect(),
+            ))
         })
     });
     let s = sh.clone();
-    engine.register_fn("servo_error", move || -> R<Dynamic> { read(&s, |w| Ok(w.servo_error().map(Dynamic::from_float).unwrap_or(Dynamic::UNIT))) });
+    engine.register_fn("servo_error", move || -> R<Dynamic> {
+        read(&s, |w| {
+            Ok(w.servo_error()
+                .map(Dynamic::from_float)
+                .unwrap_or(Dynamic::UNIT))
+        })
+    });
     let s = sh.clone();
     engine.register_fn("ball_stresses", move || -> R<Array> {
-        write(&s, |w| Ok(w.ball_stresses().map_err(core("ball_stresses"))?.iter().map(|t| Dynamic::from_float(mean_stress(t))).collect()))
+        write(&s, |w| {
+            Ok(w.ball_stresses()
+                .map_err(core("ball_stresses"))?
+                .iter()
+                .map(|t| Dynamic::from_float(mean_stress(t)))
+                .collect())
+        })
     });
     let s = sh.clone();
     engine.register_get("stress_tensor", move |b: &mut BallRef| -> R<Array> {
         read(&s, |w| {
-            let i = w.balls.index(b.id).ok_or_else(|| format!("ball {} does not exist", b.id))?;
+            let i = w
+                .balls
+                .index(b.id)
+                .ok_or_else(|| format!("ball {} does not exist", b.id))?;
             Ok(tensor(&w.ball_stress(i)))
         })
     });
     let s = sh.clone();
     engine.register_get("stiffness", move |h: &mut WallRef| -> R<FLOAT> {
         read(&s, |w| {
-            let k = w.wall_index(&h.name).ok_or_else(|| format!("no wall is named '{}'", h.name))?;
+            let k = w
+                .wall_index(&h.name)
+                .ok_or_else(|| format!("no wall is named '{}'", h.name))?;
             Ok(w.walls[k].stiffness_sum)
         })
     });
     let s = sh.clone();
     engine.register_get("area", move |h: &mut WallRef| -> R<Dynamic> {
         read(&s, |w| {
-            let k = w.wall_index(&h.name).ok_or_else(|| format!("no wall is named '{}'", h.name))?;
-            Ok(w.wall_area(k).map(Dynamic::from_float).unwrap_or(Dynamic::UNIT))
+            let k = w
+                .wall_index(&h.name)
+                .ok_or_else(|| format!("no wall is named '{}'", h.name))?;
+            Ok(w.wall_area(k)
+                .map(Dynamic::from_float)
+                .unwrap_or(Dynamic::UNIT))
         })
     });
 }

@@ -37,7 +37,11 @@ pub fn stdlib_help() -> String {
          modules built into ballast:\n",
     );
     for (name, src) in STDLIB {
-        let first: Vec<&str> = src.lines().take_while(|l| l.starts_with("//")).map(|l| l.trim_start_matches("//")).collect();
+        let first: Vec<&str> = src
+            .lines()
+            .take_while(|l| l.starts_with("//"))
+            .map(|l| l.trim_start_matches("//"))
+            .collect();
         s.push_str(&format!("\n{name}:\n"));
         for l in first {
             s.push_str(&format!("  {l}\n"));
@@ -58,7 +62,10 @@ impl LibResolver {
         if let Ok(v) = std::env::var("BALLAST_LIB") {
             dirs.extend(v.split(':').filter(|s| !s.is_empty()).map(PathBuf::from));
         }
-        LibResolver { dirs, cache: RefCell::new(HashMap::new()) }
+        LibResolver {
+            dirs,
+            cache: RefCell::new(HashMap::new()),
+        }
     }
 
     /// The directories searched before the stdlib.
@@ -67,7 +74,11 @@ impl LibResolver {
     }
 
     fn source_of(&self, path: &str) -> Option<(String, String)> {
-        let file = if path.ends_with(".rhai") { path.to_string() } else { format!("{path}.rhai") };
+        let file = if path.ends_with(".rhai") {
+            path.to_string()
+        } else {
+            format!("{path}.rhai")
+        };
         for d in &self.dirs {
             let p = d.join(&file);
             if let Ok(text) = std::fs::read_to_string(&p) {
@@ -86,21 +97,38 @@ impl LibResolver {
 }
 
 impl ModuleResolver for LibResolver {
-    fn resolve(&self, engine: &Engine, _source: Option<&str>, path: &str, pos: Position) -> Result<Shared<Module>, Box<EvalAltResult>> {
+    fn resolve(
+        &self,
+        engine: &Engine,
+        _source: Option<&str>,
+        path: &str,
+        pos: Position,
+    ) -> Result<Shared<Module>, Box<EvalAltResult>> {
         if let Some(m) = self.cache.borrow().get(path) {
             return Ok(m.clone());
         }
         let Some((file, text)) = self.source_of(path) else {
             let mut known = stdlib_module_names().join(", ");
             if !self.dirs.is_empty() {
-                known.push_str(&format!("; searched {}", self.dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")));
+                known.push_str(&format!(
+                    "; searched {}",
+                    self.dirs
+                        .iter()
+                        .map(|d| d.display().to_string())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ));
             }
             let msg = format!("no module \"{path}\" (built-in modules: {known})");
             return Err(EvalAltResult::ErrorRuntime(msg.into(), pos).into());
         };
-        let ast = engine
-            .compile(&text)
-            .map_err(|e| Box::new(EvalAltResult::ErrorInModule(file.clone(), EvalAltResult::from(e).into(), pos)))?;
+        let ast = engine.compile(&text).map_err(|e| {
+            Box::new(EvalAltResult::ErrorInModule(
+                file.clone(),
+                EvalAltResult::from(e).into(),
+                pos,
+            ))
+        })?;
         let m = Module::eval_ast_as_new(Scope::new(), &ast, engine)
             .map_err(|e| Box::new(EvalAltResult::ErrorInModule(file.clone(), e, pos)))?;
         let m: Shared<Module> = m.into();

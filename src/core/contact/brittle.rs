@@ -62,7 +62,15 @@ pub fn evaluate_cohesive<L: ContactLaw>(
     let mut ft = *h - vt * damp_t;
     if -fn_total >= tension {
         *h = Vec3::zeros();
-        return (ContactOut { force: Vec3::zeros(), normal_force: 0.0, kn, kt }, Some(BreakMode::Tension));
+        return (
+            ContactOut {
+                force: Vec3::zeros(),
+                normal_force: 0.0,
+                kn,
+                kt,
+            },
+            Some(BreakMode::Tension),
+        );
     }
     if shear > 0.0 && ft.norm_squared() >= shear * shear {
         // Broken in shear: from now on Hooke–Coulomb, already for this step.
@@ -76,7 +84,23 @@ pub fn evaluate_cohesive<L: ContactLaw>(
             ft *= limit / ft2.sqrt();
             *h = ft + vt * damp_t;
         }
-        return (ContactOut { force: n * fn_c + ft, normal_force: fn_c, kn, kt }, Some(BreakMode::Shear));
+        return (
+            ContactOut {
+                force: n * fn_c + ft,
+                normal_force: fn_c,
+                kn,
+                kt,
+            },
+            Some(BreakMode::Shear),
+        );
     }
-    (ContactOut { force: n * fn_total + ft, normal_force: fn_total, kn, kt }, None)
+    (
+        ContactOut {
+            force: n * fn_total + ft,
+            normal_force: fn_total,
+            kn,
+            kt,
+        },
+        None,
+    )
 }

@@ -135,9 +135,15 @@ impl Material {
             ));
         }
         non_negative("friction", self.friction)?;
-        for (name, b) in [("damp-normal", self.damp_normal), ("damp-shear", self.damp_shear)] {
+        for (name, b) in [
+            ("damp-normal", self.damp_normal),
+            ("damp-shear", self.damp_shear),
+        ] {
             if !(b.is_finite() && (0.0..1.0).contains(&b)) {
-                return Err(CoreError::invalid(name, format!("expected 0 <= ratio < 1, got {b}")));
+                return Err(CoreError::invalid(
+                    name,
+                    format!("expected 0 <= ratio < 1, got {b}"),
+                ));
             }
         }
         positive("tension", self.tension)?;
@@ -187,8 +193,20 @@ pub struct PairParams {
 impl PairParams {
     /// Mix two materials (`b = None`: a rigid wall) by the rules in the module docs.
     pub fn mix(a: &Material, b: Option<&Material>) -> PairParams {
-        let series = |x: Real, y: Real| if x + y > 0.0 { 2.0 * x * y / (x + y) } else { 0.0 };
-        let mu = |m: &Material| if m.friction > 0.0 { m.friction } else { Real::INFINITY };
+        let series = |x: Real, y: Real| {
+            if x + y > 0.0 {
+                2.0 * x * y / (x + y)
+            } else {
+                0.0
+            }
+        };
+        let mu = |m: &Material| {
+            if m.friction > 0.0 {
+                m.friction
+            } else {
+                Real::INFINITY
+            }
+        };
         let inv_e = |m: &Material| (1.0 - m.poisson * m.poisson) / m.young();
         let inv_g = |m: &Material| (2.0 - m.poisson) / m.shear_modulus;
         let p = match b {
@@ -240,12 +258,20 @@ pub trait ContactLaw: Send + Sync {
     /// (N/m) and effective mass `m_eff` (kg).
     #[inline(always)]
     fn dashpot_normal(p: &PairParams, kn: Real, m_eff: Real) -> Real {
-        if p.beta_n > 0.0 { 2.0 * p.beta_n * (m_eff * kn).sqrt() } else { 0.0 }
+        if p.beta_n > 0.0 {
+            2.0 * p.beta_n * (m_eff * kn).sqrt()
+        } else {
+            0.0
+        }
     }
     /// Shear dashpot coefficient c_s = 2β_s √(m* k_t), N·s/m.
     #[inline(always)]
     fn dashpot_shear(p: &PairParams, kt: Real, m_eff: Real) -> Real {
-        if p.beta_s > 0.0 { 2.0 * p.beta_s * (m_eff * kt).sqrt() } else { 0.0 }
+        if p.beta_s > 0.0 {
+            2.0 * p.beta_s * (m_eff * kt).sqrt()
+        } else {
+            0.0
+        }
     }
     /// True for a law that acts across a gap (`un < 0`): its pairs interact while
     /// `un > -range(p)`, and the detection cutoff includes that range.
@@ -274,7 +300,13 @@ pub struct ContactOut {
 /// `vn`: normal relative velocity (m/s), negative while approaching. Both sides of a contact
 /// call this with the same arguments, so their forces agree to the bit.
 #[inline(always)]
-pub fn normal_force<L: ContactLaw>(p: &PairParams, un: Real, r_eff: Real, m_eff: Real, vn: Real) -> (Real, Real) {
+pub fn normal_force<L: ContactLaw>(
+    p: &PairParams,
+    un: Real,
+    r_eff: Real,
+    m_eff: Real,
+    vn: Real,
+) -> (Real, Real) {
     let (fn_el, kn) = L::normal(p, un, r_eff);
     let damp_n = L::dashpot_normal(p, kn, m_eff);
     ((fn_el - damp_n * vn).max(0.0), kn)
@@ -336,7 +368,12 @@ pub fn evaluate<L: ContactLaw>(
         ft *= limit / ft2.sqrt();
         *h = ft + vt * damp_t;
     }
-    ContactOut { force: n * fn_total + ft, normal_force: fn_total, kn, kt }
+    ContactOut {
+        force: n * fn_total + ft,
+        normal_force: fn_total,
+        kn,
+        kt,
+    }
 }
 
 /// Damping ratio β (fraction of critical) that gives restitution coefficient `e` for a normal
@@ -349,7 +386,10 @@ pub fn evaluate<L: ContactLaw>(
 /// dimensionless form. Both are inverted by bisection to 1e-12.
 pub fn damping_ratio_for_restitution(law: LawKind, e: Real) -> CoreResult<Real> {
     if !(e.is_finite() && e > 0.0 && e <= 1.0) {
-        return Err(CoreError::invalid("restitution", format!("expected 0 < e <= 1, got {e}")));
+        return Err(CoreError::invalid(
+            "restitution",
+            format!("expected 0 < e <= 1, got {e}"),
+        ));
     }
     if e == 1.0 {
         return Ok(0.0);
@@ -362,7 +402,10 @@ pub fn damping_ratio_for_restitution(law: LawKind, e: Real) -> CoreResult<Real> 
     // e(β) decreases monotonically from 1 at β = 0.
     let (mut lo, mut hi) = (0.0, 0.999);
     if f(hi) > e {
-        return Err(CoreError::invalid("restitution", format!("{e} is below what a dashpot gives")));
+        return Err(CoreError::invalid(
+            "restitution",
+            format!("{e} is below what a dashpot gives"),
+        ));
     }
     for _ in 0..60 {
         let mid = 0.5 * (lo + hi);
@@ -430,7 +473,9 @@ mod tests {
             for e in [0.2, 0.5, 0.8, 0.98] {
                 let b = damping_ratio_for_restitution(law, e).unwrap();
                 let back = match law {
-                    LawKind::Linear | LawKind::Brittle | LawKind::Nonlinear => restitution_linear(b),
+                    LawKind::Linear | LawKind::Brittle | LawKind::Nonlinear => {
+                        restitution_linear(b)
+                    }
                     LawKind::Hertz => restitution_hertz(b),
                 };
                 assert!((back - e).abs() < 1e-9, "{law:?} {e} -> {b} -> {back}");
@@ -458,7 +503,10 @@ mod tests {
                 let rel = (h.norm() - h0.norm()).abs() / h0.norm();
                 assert!(rel < 4e-16, "θ {theta} φ {phi}: |h| off by {rel:e}");
                 let off_plane = h.dot(&n).abs() / h0.norm();
-                assert!(off_plane < 4e-16, "θ {theta} φ {phi}: h·n/|h| = {off_plane:e}");
+                assert!(
+                    off_plane < 4e-16,
+                    "θ {theta} φ {phi}: h·n/|h| = {off_plane:e}"
+                );
             }
         }
         // No history stays none; a history along the new normal has no part in its plane.

@@ -187,7 +187,11 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
                 if e != NONE {
                     let e = e as usize;
                     let ke = k_cell[e];
-                    let kf = if kc + ke > 0.0 { 2.0 * kc * ke / (kc + ke) } else { 0.0 };
+                    let kf = if kc + ke > 0.0 {
+                        2.0 * kc * ke / (kc + ke)
+                    } else {
+                        0.0
+                    };
                     k_face[ax][c] = kf;
                     t_face[ax][c] = kf * ar / hh;
                     let wf = 0.5 * (w_cell[c][ax] + w_cell[e][ax]);
@@ -232,7 +236,8 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
                 let e = nb.up[ax][c];
                 let flux_up = if e != NONE {
                     let e = e as usize;
-                    0.5 * (w_cell[c][ax] + w_cell[e][ax]) - k_face[ax][c] * ((out.pressure[e] - pc) / hh - rg[ax])
+                    0.5 * (w_cell[c][ax] + w_cell[e][ax])
+                        - k_face[ax][c] * ((out.pressure[e] - pc) / hh - rg[ax])
                 } else {
                     match dir[2 * ax + 1] {
                         Some(p) => w_cell[c][ax] - kc * ((p - pc) / (0.5 * hh) - rg[ax]),
@@ -242,7 +247,8 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
                 let d = nb.dn[ax][c];
                 let flux_dn = if d != NONE {
                     let d = d as usize;
-                    0.5 * (w_cell[c][ax] + w_cell[d][ax]) - k_face[ax][d] * ((pc - out.pressure[d]) / hh - rg[ax])
+                    0.5 * (w_cell[c][ax] + w_cell[d][ax])
+                        - k_face[ax][d] * ((pc - out.pressure[d]) / hh - rg[ax])
                 } else {
                     match dir[2 * ax] {
                         Some(p) => w_cell[c][ax] - kc * ((pc - p) / (0.5 * hh) - rg[ax]),
@@ -272,8 +278,16 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
         } else {
             // When the change shrinks so fast that the next iteration should meet the
             // tolerance, that iteration solves tightly at once (saving the extra final one).
-            let rate = if it > 0 && last_change > 0.0 { (report.change / last_change).min(1.0) } else { 1.0 };
-            cg_tol = if report.change * rate <= 0.5 * prm.tolerance { TIGHT_CG } else { (1e-2 * report.change).clamp(TIGHT_CG, 1e-6) };
+            let rate = if it > 0 && last_change > 0.0 {
+                (report.change / last_change).min(1.0)
+            } else {
+                1.0
+            };
+            cg_tol = if report.change * rate <= 0.5 * prm.tolerance {
+                TIGHT_CG
+            } else {
+                (1e-2 * report.change).clamp(TIGHT_CG, 1e-6)
+            };
         }
     }
     out.pressure.iter_mut().for_each(|p| *p += p_ref);
@@ -297,14 +311,21 @@ struct Anderson {
 
 impl Anderson {
     fn new(depth: usize) -> Self {
-        Anderson { depth, xs: Default::default(), fs: Default::default() }
+        Anderson {
+            depth,
+            xs: Default::default(),
+            fs: Default::default(),
+        }
     }
 
     /// Given the iterate `x` and `g` = Φ(x), overwrite `g` with the mixed next iterate.
     fn step(&mut self, x: &[Real], g: &mut [Real]) {
         // Reuse the oldest pair's buffers once the history is full.
         let (mut xv, mut fv) = if self.xs.len() > self.depth {
-            (self.xs.pop_front().unwrap_or_default(), self.fs.pop_front().unwrap_or_default())
+            (
+                self.xs.pop_front().unwrap_or_default(),
+                self.fs.pop_front().unwrap_or_default(),
+            )
         } else {
             (Vec::new(), Vec::new())
         };
@@ -458,7 +479,8 @@ impl Stencil {
                 }
             }
             self.diag[c] = diag;
-            let (mut lo_idx, mut lo_val, mut hi_idx, mut hi_val) = ([c as u32; 3], [0.0; 3], [c as u32; 3], [0.0; 3]);
+            let (mut lo_idx, mut lo_val, mut hi_idx, mut hi_val) =
+                ([c as u32; 3], [0.0; 3], [c as u32; 3], [0.0; 3]);
             let (mut nl, mut nh) = (0, 0);
             for k in 0..used {
                 let (j, v) = (idx[k], off[k]);
@@ -476,7 +498,12 @@ impl Stencil {
                     self.extra_hi.push((c as u32, j, v));
                 }
             }
-            (self.lo_idx[c], self.lo_val[c], self.hi_idx[c], self.hi_val[c]) = (lo_idx, lo_val, hi_idx, hi_val);
+            (
+                self.lo_idx[c],
+                self.lo_val[c],
+                self.hi_idx[c],
+                self.hi_val[c],
+            ) = (lo_idx, lo_val, hi_idx, hi_val);
         }
     }
 
@@ -490,19 +517,30 @@ impl Stencil {
     /// The lower entries of row `c`: (column, value).
     fn lower(&self, c: usize) -> impl Iterator<Item = (usize, Real)> + '_ {
         let slots = (0..3).map(move |k| (self.lo_idx[c][k] as usize, self.lo_val[c][k]));
-        let extra = Self::extras_of(&self.extra_lo, c).iter().map(|e| (e.1 as usize, e.2));
+        let extra = Self::extras_of(&self.extra_lo, c)
+            .iter()
+            .map(|e| (e.1 as usize, e.2));
         slots.filter(move |&(j, _)| j != c).chain(extra)
     }
 
     /// Sum of the upper entries of row `c`.
     fn upper_sum(&self, c: usize) -> Real {
-        self.hi_val[c].iter().sum::<Real>() + Self::extras_of(&self.extra_hi, c).iter().map(|e| e.2).sum::<Real>()
+        self.hi_val[c].iter().sum::<Real>()
+            + Self::extras_of(&self.extra_hi, c)
+                .iter()
+                .map(|e| e.2)
+                .sum::<Real>()
     }
 
     /// y = A x.
     fn apply(&self, x: &[Real], y: &mut [Real]) {
         for (c, yc) in y.iter_mut().enumerate() {
-            let (li, lv, hi, hv) = (&self.lo_idx[c], &self.lo_val[c], &self.hi_idx[c], &self.hi_val[c]);
+            let (li, lv, hi, hv) = (
+                &self.lo_idx[c],
+                &self.lo_val[c],
+                &self.hi_idx[c],
+                &self.hi_val[c],
+            );
             *yc = self.diag[c] * x[c]
                 + lv[0] * x[li[0] as usize]
                 + lv[1] * x[li[1] as usize]
@@ -560,7 +598,16 @@ const MIC_SAFETY: Real = 0.25;
 
 impl Cg {
     fn new(n: usize, nx: usize) -> Self {
-        Cg { a: Stencil::new(n), d: vec![0.0; n], inv_d: vec![0.0; n], nx, r: vec![0.0; n], z: vec![0.0; n], p: vec![0.0; n], q: vec![0.0; n] }
+        Cg {
+            a: Stencil::new(n),
+            d: vec![0.0; n],
+            inv_d: vec![0.0; n],
+            nx,
+            r: vec![0.0; n],
+            z: vec![0.0; n],
+            p: vec![0.0; n],
+            q: vec![0.0; n],
+        }
     }
 
     /// D of MIC(0): d_i = a_ii − Σ_{k<i} a_ik (a_ik + τ (U_k − a_ik)) / d_k, U_k the sum of row
@@ -576,8 +623,16 @@ impl Cg {
                     d -= aik * (aik + MIC_TAU * (upper_sum[k] - aik)) / self.d[k];
                 }
             }
-            self.d[i] = if d >= MIC_SAFETY * a.diag[i] { d } else { a.diag[i] };
-            self.inv_d[i] = if self.d[i] > 0.0 { 1.0 / self.d[i] } else { 0.0 };
+            self.d[i] = if d >= MIC_SAFETY * a.diag[i] {
+                d
+            } else {
+                a.diag[i]
+            };
+            self.inv_d[i] = if self.d[i] > 0.0 {
+                1.0 / self.d[i]
+            } else {
+                0.0
+            };
         }
     }
 
@@ -600,7 +655,11 @@ impl Cg {
     #[inline(always)]
     fn forward_cell(a: &Stencil, inv_d: &[Real], r: &[Real], c: usize, z: &mut [Real]) {
         let (li, lv) = (&a.lo_idx[c], &a.lo_val[c]);
-        z[c] = (r[c] - lv[0] * z[li[0] as usize] - lv[1] * z[li[1] as usize] - lv[2] * z[li[2] as usize]) * inv_d[c];
+        z[c] = (r[c]
+            - lv[0] * z[li[0] as usize]
+            - lv[1] * z[li[1] as usize]
+            - lv[2] * z[li[2] as usize])
+            * inv_d[c];
     }
 
     /// Upper-slot row of the backward sweep (extras not included).
@@ -643,20 +702,34 @@ impl Cg {
         let rest = blocks * SWEPT_ROWS * nx;
         for block in 0..blocks {
             let base = block * SWEPT_ROWS * nx;
-            skewed(nx, |s, i| Self::forward_cell(a, inv_d, r, base + s * nx + i, z));
+            skewed(nx, |s, i| {
+                Self::forward_cell(a, inv_d, r, base + s * nx + i, z)
+            });
         }
         (rest..n).for_each(|c| Self::forward_cell(a, inv_d, r, c, z));
         // Backward: the rows left over at the top first, then the blocks from the top down.
-        (rest..n).rev().for_each(|c| Self::backward_cell(a, inv_d, c, z));
+        (rest..n)
+            .rev()
+            .for_each(|c| Self::backward_cell(a, inv_d, c, z));
         for block in (0..blocks).rev() {
             let top = (block + 1) * SWEPT_ROWS * nx - 1;
-            skewed(nx, |s, i| Self::backward_cell(a, inv_d, top - s * nx - i, z));
+            skewed(nx, |s, i| {
+                Self::backward_cell(a, inv_d, top - s * nx - i, z)
+            });
         }
     }
 
     /// Solve A x = b from the initial guess in `x` to a relative residual `rel_tol`; returns
     /// iterations and relative residual.
-    fn solve(&mut self, nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real], b: &[Real], x: &mut [Real], rel_tol: Real) -> (usize, Real) {
+    fn solve(
+        &mut self,
+        nb: &Neighbours,
+        t: &[Vec<Real>; 3],
+        d_bc: &[Real],
+        b: &[Real],
+        x: &mut [Real],
+        rel_tol: Real,
+    ) -> (usize, Real) {
         let n = b.len();
         self.a.assemble(nb, t, d_bc);
         self.factor();
@@ -723,12 +796,18 @@ mod tests {
 
     /// A reproducible pseudo-random number in [0, 1).
     fn rnd(state: &mut u64) -> Real {
-        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (*state >> 11) as Real / (1u64 << 53) as Real
     }
 
     /// A grid's face transmissibilities in [0.5, 2) and boundary terms on a few cells.
-    fn system(n: [usize; 3], periodic: [bool; 3], seed: u64) -> (Neighbours, [Vec<Real>; 3], Vec<Real>) {
+    fn system(
+        n: [usize; 3],
+        periodic: [bool; 3],
+        seed: u64,
+    ) -> (Neighbours, [Vec<Real>; 3], Vec<Real>) {
         let grid = Grid::new(vec3(0.0, 0.0, 0.0), vec3(1.0, 1.0, 1.0), n, periodic).unwrap();
         let nb = Neighbours::new(&grid);
         let nc = grid.len();
@@ -741,7 +820,15 @@ mod tests {
                 }
             }
         }
-        let d_bc = (0..nc).map(|c| if c % 7 == 0 { 1.0 + rnd(&mut state) } else { 0.0 }).collect();
+        let d_bc = (0..nc)
+            .map(|c| {
+                if c % 7 == 0 {
+                    1.0 + rnd(&mut state)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         (nb, t, d_bc)
     }
 
@@ -780,12 +867,22 @@ mod tests {
             let mut y = vec![0.0; nc];
             cg.a.apply(&x_true, &mut y);
             for c in 0..nc {
-                assert!((y[c] - b[c]).abs() < 1e-13, "{n:?} {periodic:?}: A x differs at cell {c}");
+                assert!(
+                    (y[c] - b[c]).abs() < 1e-13,
+                    "{n:?} {periodic:?}: A x differs at cell {c}"
+                );
             }
             let mut x = vec![0.0; nc];
             let (its, res) = cg.solve(&nb, &t, &d_bc, &b, &mut x, 1e-12);
-            assert!(res <= 1e-12, "{n:?} {periodic:?}: residual {res} after {its} iterations");
-            let err = x.iter().zip(&x_true).map(|(a, b)| (a - b).abs()).fold(0.0, Real::max);
+            assert!(
+                res <= 1e-12,
+                "{n:?} {periodic:?}: residual {res} after {its} iterations"
+            );
+            let err = x
+                .iter()
+                .zip(&x_true)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, Real::max);
             assert!(err < 1e-9, "{n:?} {periodic:?}: |x − x_true| = {err}");
             // MIC(0) must need far fewer iterations than unpreconditioned CG would (≈ n^(1/3)
             // times the grid size for these systems); a broken factorisation shows here.
@@ -801,7 +898,10 @@ mod tests {
             let mut cg = Cg::new(nc, n[0]);
             cg.a.assemble(&nb, &t, &d_bc);
             cg.factor();
-            assert!(cg.a.extra_lo.is_empty(), "these grids need no extra entries");
+            assert!(
+                cg.a.extra_lo.is_empty(),
+                "these grids need no extra entries"
+            );
             let mut state = 3;
             let r: Vec<Real> = (0..nc).map(|_| rnd(&mut state) - 0.5).collect();
             let (mut z1, mut z2) = (vec![0.0; nc], vec![0.0; nc]);

@@ -30,14 +30,27 @@ impl Grid {
                 return Err(CoreError::invalid("cells", "at least one cell per axis"));
             }
             if !(lo[k].is_finite() && hi[k].is_finite() && hi[k] > lo[k]) {
-                return Err(CoreError::invalid("box", format!("empty or unbounded extent on axis {}", ["x", "y", "z"][k])));
+                return Err(CoreError::invalid(
+                    "box",
+                    format!("empty or unbounded extent on axis {}", ["x", "y", "z"][k]),
+                ));
             }
         }
         if n.iter().product::<usize>() > 50_000_000 {
             return Err(CoreError::invalid("cells", "more than 5e7 cells"));
         }
-        let h = Vec3::new((hi.x - lo.x) / n[0] as Real, (hi.y - lo.y) / n[1] as Real, (hi.z - lo.z) / n[2] as Real);
-        Ok(Grid { lo, hi, n, h, periodic })
+        let h = Vec3::new(
+            (hi.x - lo.x) / n[0] as Real,
+            (hi.y - lo.y) / n[1] as Real,
+            (hi.z - lo.z) / n[2] as Real,
+        );
+        Ok(Grid {
+            lo,
+            hi,
+            n,
+            h,
+            periodic,
+        })
     }
 
     /// Number of cells.
@@ -59,7 +72,11 @@ impl Grid {
     /// `(i, j, k)` of a cell index.
     #[inline]
     pub fn coords(&self, c: usize) -> [usize; 3] {
-        [c % self.n[0], (c / self.n[0]) % self.n[1], c / (self.n[0] * self.n[1])]
+        [
+            c % self.n[0],
+            (c / self.n[0]) % self.n[1],
+            c / (self.n[0] * self.n[1]),
+        ]
     }
 
     /// Centre of a cell, m.
@@ -164,7 +181,11 @@ impl Grid {
                 let (a, h) = (range[k].0 as Real, self.h[k]);
                 rel[k] - r >= a * h && rel[k] + r <= (a + 1.0) * h
             });
-            let c = self.index(wrap(range[0].0, 0), wrap(range[1].0, 1), wrap(range[2].0, 2));
+            let c = self.index(
+                wrap(range[0].0, 0),
+                wrap(range[1].0, 1),
+                wrap(range[2].0, 2),
+            );
             if inside {
                 f(c, vol_full);
                 return;
@@ -175,7 +196,8 @@ impl Grid {
         if simple {
             // Per cut axis: the plane's distance from the centre (radii), and the cells on the
             // centre's side and the far side.
-            let (mut u, mut near, mut far, mut axis) = ([0.0; 3], [0i64; 3], [0i64; 3], [0usize; 3]);
+            let (mut u, mut near, mut far, mut axis) =
+                ([0.0; 3], [0i64; 3], [0i64; 3], [0usize; 3]);
             let mut m = 0;
             for k in 0..3 {
                 let (a, b) = range[k];
@@ -190,17 +212,27 @@ impl Grid {
             for (mask, &vm) in v.iter().enumerate().take(1 << m) {
                 let mut ijk = [range[0].0, range[1].0, range[2].0];
                 for j in 0..m {
-                    ijk[axis[j]] = if mask & (1 << j) != 0 { far[j] } else { near[j] };
+                    ijk[axis[j]] = if mask & (1 << j) != 0 {
+                        far[j]
+                    } else {
+                        near[j]
+                    };
                 }
                 if vm > 0.0 {
-                    f(self.index(wrap(ijk[0], 0), wrap(ijk[1], 1), wrap(ijk[2], 2)), vm * r3);
+                    f(
+                        self.index(wrap(ijk[0], 0), wrap(ijk[1], 1), wrap(ijk[2], 2)),
+                        vm * r3,
+                    );
                 }
             }
             return;
         }
         let bounds = |i: i64, k: usize| -> (Real, Real) {
             let h = self.h[k];
-            ((i as Real * h - rel[k]) * inv, ((i + 1) as Real * h - rel[k]) * inv)
+            (
+                (i as Real * h - rel[k]) * inv,
+                ((i + 1) as Real * h - rel[k]) * inv,
+            )
         };
         for iz in range[2].0..=range[2].1 {
             let (z0, z1) = bounds(iz, 2);

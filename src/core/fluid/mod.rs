@@ -59,7 +59,14 @@ pub enum Face {
 
 impl Face {
     /// All faces, in index order.
-    pub const ALL: [Face; 6] = [Face::XLow, Face::XHigh, Face::YLow, Face::YHigh, Face::ZLow, Face::ZHigh];
+    pub const ALL: [Face; 6] = [
+        Face::XLow,
+        Face::XHigh,
+        Face::YLow,
+        Face::YHigh,
+        Face::ZLow,
+        Face::ZHigh,
+    ];
 
     /// Face index: 2 × axis + (1 for the high face).
     pub fn index(self) -> usize {
@@ -79,7 +86,11 @@ impl Face {
     /// Parse a face name, case-insensitive: `x-low` / `xlow` / `xmin`, `x-high` / `xhigh` /
     /// `xmax`, and so on.
     pub fn parse(s: &str) -> Option<Face> {
-        let t: String = s.to_ascii_lowercase().chars().filter(|c| !matches!(c, '-' | '_' | ' ')).collect();
+        let t: String = s
+            .to_ascii_lowercase()
+            .chars()
+            .filter(|c| !matches!(c, '-' | '_' | ' '))
+            .collect();
         Some(match t.as_str() {
             "xlow" | "xmin" => Face::XLow,
             "xhigh" | "xmax" => Face::XHigh,
@@ -119,7 +130,13 @@ pub struct GradientSettings {
 impl GradientSettings {
     /// Drag from `gradient` with the default local porosity.
     pub fn new(gradient: Vec3) -> Self {
-        GradientSettings { gradient, porosity: Porosity::Local, cells: None, region: None, interval: 1 }
+        GradientSettings {
+            gradient,
+            porosity: Porosity::Local,
+            cells: None,
+            region: None,
+            interval: 1,
+        }
     }
 }
 
@@ -311,7 +328,11 @@ impl Fluid {
     pub fn heap_bytes(&self) -> usize {
         self.force.capacity() * 24
             + self.cells.heap_bytes()
-            + self.scratch.iter().map(|v| v.capacity() * std::mem::size_of::<Piece>()).sum::<usize>()
+            + self
+                .scratch
+                .iter()
+                .map(|v| v.capacity() * std::mem::size_of::<Piece>())
+                .sum::<usize>()
     }
 
     /// One cell's fields.
@@ -337,7 +358,13 @@ impl Fluid {
     /// Bring the forces up to date for `step` (called at the start of every step): recomputed
     /// when `interval` steps have passed since the last update, when balls were added or
     /// deleted, or when `now`. Returns whether it recomputed.
-    pub fn prepare(&mut self, balls: &Balls, gravity: Vec3, step: u64, now: bool) -> CoreResult<bool> {
+    pub fn prepare(
+        &mut self,
+        balls: &Balls,
+        gravity: Vec3,
+        step: u64,
+        now: bool,
+    ) -> CoreResult<bool> {
         let due = now
             || self.force.len() != balls.len()
             || match self.last_update {
@@ -356,7 +383,9 @@ impl Fluid {
             return Err(CoreError::Unstable {
                 step: step + 1,
                 ball_id: balls.id[i],
-                message: "the fluid force is not finite (check the fluid settings and the porosity)".into(),
+                message:
+                    "the fluid force is not finite (check the fluid settings and the porosity)"
+                        .into(),
             });
         }
         self.last_update = Some(step);
@@ -367,19 +396,28 @@ impl Fluid {
 
     /// Split every ball among the cells (scratch) and sum solid volume, Σ V/d and Σ V v.
     fn split(&mut self, balls: &Balls) {
-        let Some(grid) = self.grid.as_ref() else { return };
+        let Some(grid) = self.grid.as_ref() else {
+            return;
+        };
         let n = balls.len();
         let nch = n.div_ceil(CHUNK);
         self.scratch.resize_with(nch, Vec::new);
         self.scratch.truncate(nch);
-        self.scratch.par_iter_mut().enumerate().for_each(|(c, list)| {
-            list.clear();
-            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                grid.pieces(&balls.pos[i], balls.radius[i], |cell, vol| {
-                    list.push(Piece { ball: i as u32, cell: cell as u32, vol })
-                });
-            }
-        });
+        self.scratch
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, list)| {
+                list.clear();
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    grid.pieces(&balls.pos[i], balls.radius[i], |cell, vol| {
+                        list.push(Piece {
+                            ball: i as u32,
+                            cell: cell as u32,
+                            vol,
+                        })
+                    });
+                }
+            });
         let cl = &mut self.cells;
         let nc = grid.len();
         let mut inv_d = vec![0.0; nc];
@@ -411,13 +449,17 @@ impl Fluid {
     fn apply_coefficients(&mut self, n: usize, coef: &[Vec3]) {
         self.force.resize(n, Vec3::zeros());
         let scratch = &self.scratch;
-        self.force.par_chunks_mut(CHUNK).zip(scratch.par_iter()).enumerate().for_each(|(c, (fc, list))| {
-            fc.iter_mut().for_each(|f| *f = Vec3::zeros());
-            let base = c * CHUNK;
-            for p in list {
-                fc[p.ball as usize - base] += coef[p.cell as usize] * p.vol;
-            }
-        });
+        self.force
+            .par_chunks_mut(CHUNK)
+            .zip(scratch.par_iter())
+            .enumerate()
+            .for_each(|(c, (fc, list))| {
+                fc.iter_mut().for_each(|f| *f = Vec3::zeros());
+                let base = c * CHUNK;
+                for p in list {
+                    fc[p.ball as usize - base] += coef[p.cell as usize] * p.vol;
+                }
+            });
     }
 
     fn update_gradient(&mut self, balls: &Balls, g: &GradientSettings) {
@@ -427,11 +469,14 @@ impl Fluid {
                 let k = -g.gradient / (1.0 - por);
                 self.force.resize(n, Vec3::zeros());
                 let r = &balls.radius;
-                self.force.par_chunks_mut(CHUNK).enumerate().for_each(|(c, fc)| {
-                    for (l, f) in fc.iter_mut().enumerate() {
-                        *f = k * super::balls::volume(r[c * CHUNK + l]);
-                    }
-                });
+                self.force
+                    .par_chunks_mut(CHUNK)
+                    .enumerate()
+                    .for_each(|(c, fc)| {
+                        for (l, f) in fc.iter_mut().enumerate() {
+                            *f = k * super::balls::volume(r[c * CHUNK + l]);
+                        }
+                    });
             }
             Porosity::Local => {
                 self.split(balls);
@@ -441,7 +486,13 @@ impl Fluid {
                 let coef: Vec<Vec3> = cl
                     .solid
                     .iter()
-                    .map(|&s| if s > 0.0 { -g.gradient * (vc / s) } else { Vec3::zeros() })
+                    .map(|&s| {
+                        if s > 0.0 {
+                            -g.gradient * (vc / s)
+                        } else {
+                            Vec3::zeros()
+                        }
+                    })
                     .collect();
                 for c in 0..grid.len() {
                     cl.gradient[c] = g.gradient;
@@ -476,7 +527,13 @@ impl Fluid {
         for (f, p) in [s.inlet, s.outlet].into_iter().flatten() {
             dirichlet.push((f.index(), p));
         }
-        let inp = flow::CellInput { porosity: &por, phi: &phi, diameter: &cl.diameter, vbar: &cl.vbar, has_solid: &has };
+        let inp = flow::CellInput {
+            porosity: &por,
+            phi: &phi,
+            diameter: &cl.diameter,
+            vbar: &cl.vbar,
+            has_solid: &has,
+        };
         let prm = flow::FlowParams {
             mu: s.viscosity,
             rho: s.density,
@@ -503,7 +560,9 @@ impl Fluid {
             })
             .collect();
         if coef.iter().any(|v| !finite(v)) {
-            return Err(CoreError::State("the fluid solve produced non-finite values".into()));
+            return Err(CoreError::State(
+                "the fluid solve produced non-finite values".into(),
+            ));
         }
         self.apply_coefficients(balls.len(), &coef);
         Ok(())
@@ -516,7 +575,9 @@ impl Fluid {
             Mode::Gradient(g) => {
                 let p = match g.porosity {
                     Porosity::Fixed(n) => format!("porosity {n}"),
-                    Porosity::Local => format!("local porosity, updated every {} steps", g.interval),
+                    Porosity::Local => {
+                        format!("local porosity, updated every {} steps", g.interval)
+                    }
                 };
                 s += &format!(
                     "fluid gradient ({:.6e}, {:.6e}, {:.6e}) Pa/m, {p}\n",
@@ -597,7 +658,11 @@ const AXES: [&str; 3] = ["x", "y", "z"];
 impl World {
     /// The box and periodicity of a fluid grid: `region`, or the domain, or (when `fallback`)
     /// the balls' bounding box.
-    fn fluid_box(&self, region: Option<(Vec3, Vec3)>, fallback: bool) -> CoreResult<(Vec3, Vec3, [bool; 3])> {
+    fn fluid_box(
+        &self,
+        region: Option<(Vec3, Vec3)>,
+        fallback: bool,
+    ) -> CoreResult<(Vec3, Vec3, [bool; 3])> {
         let d = &self.domain;
         let (lo, hi) = match region {
             Some((lo, hi)) => {
@@ -633,11 +698,15 @@ impl World {
         let mut periodic = [false; 3];
         for k in 0..3 {
             if d.bounded && d.condition[k] == Condition::Periodic {
-                let same = (lo[k] - d.lo[k]).abs() <= 1e-12 * d.length(k) && (hi[k] - d.hi[k]).abs() <= 1e-12 * d.length(k);
+                let same = (lo[k] - d.lo[k]).abs() <= 1e-12 * d.length(k)
+                    && (hi[k] - d.hi[k]).abs() <= 1e-12 * d.length(k);
                 if !same {
                     return Err(CoreError::invalid(
                         "box",
-                        format!("axis {} is periodic: the fluid grid must span the domain on it", AXES[k]),
+                        format!(
+                            "axis {} is periodic: the fluid grid must span the domain on it",
+                            AXES[k]
+                        ),
                     ));
                 }
                 periodic[k] = true;
@@ -676,7 +745,10 @@ impl World {
         let (grid, cells) = match s.porosity {
             Porosity::Fixed(n) => {
                 if !(n.is_finite() && n > 0.0 && n < 1.0) {
-                    return Err(CoreError::invalid("porosity", format!("expected 0 < n < 1, got {n}")));
+                    return Err(CoreError::invalid(
+                        "porosity",
+                        format!("expected 0 < n < 1, got {n}"),
+                    ));
                 }
                 (None, Cells::default())
             }
@@ -721,16 +793,25 @@ impl World {
     /// Switch on the coarse-grid fluid scheme (eq. 3.20–3.32). Replaces any fluid that was on.
     pub fn fluid_grid(&mut self, s: GridSettings) -> CoreResult<()> {
         if !(s.viscosity.is_finite() && s.viscosity > 0.0) {
-            return Err(CoreError::invalid("viscosity", format!("expected a finite value > 0 Pa s, got {}", s.viscosity)));
+            return Err(CoreError::invalid(
+                "viscosity",
+                format!("expected a finite value > 0 Pa s, got {}", s.viscosity),
+            ));
         }
         if !(s.density.is_finite() && s.density > 0.0) {
-            return Err(CoreError::invalid("density", format!("expected a finite value > 0 kg/m^3, got {}", s.density)));
+            return Err(CoreError::invalid(
+                "density",
+                format!("expected a finite value > 0 kg/m^3, got {}", s.density),
+            ));
         }
         if s.interval == 0 {
             return Err(CoreError::invalid("interval", "at least 1 step"));
         }
         if s.max_iterations == 0 || !(s.tolerance.is_finite() && s.tolerance > 0.0) {
-            return Err(CoreError::invalid("tolerance", "iterations >= 1 and tolerance > 0"));
+            return Err(CoreError::invalid(
+                "tolerance",
+                "iterations >= 1 and tolerance > 0",
+            ));
         }
         let (lo, hi, periodic) = self.fluid_box(s.region, false)?;
         let grid = Grid::new(lo, hi, s.cells, periodic)?;
@@ -738,7 +819,10 @@ impl World {
         for (what, b) in [("inlet", s.inlet), ("outlet", s.outlet)] {
             if let Some((f, p)) = b {
                 if !p.is_finite() {
-                    return Err(CoreError::invalid(what, format!("pressure must be finite, got {p}")));
+                    return Err(CoreError::invalid(
+                        what,
+                        format!("pressure must be finite, got {p}"),
+                    ));
                 }
                 if periodic[f.axis()] {
                     return Err(CoreError::invalid(
@@ -750,7 +834,10 @@ impl World {
         }
         if let (Some((a, _)), Some((b, _))) = (s.inlet, s.outlet) {
             if a == b {
-                return Err(CoreError::invalid("outlet", format!("inlet and outlet are both on {}", a.name())));
+                return Err(CoreError::invalid(
+                    "outlet",
+                    format!("inlet and outlet are both on {}", a.name()),
+                ));
             }
         }
         let n = grid.len();
@@ -785,6 +872,9 @@ impl World {
 
     /// Fluid force on ball `i` (dense index) as last computed, N (zero without fluid).
     pub fn fluid_force(&self, i: usize) -> Vec3 {
-        self.fluid.as_ref().and_then(|f| f.force.get(i).copied()).unwrap_or_else(Vec3::zeros)
+        self.fluid
+            .as_ref()
+            .and_then(|f| f.force.get(i).copied())
+            .unwrap_or_else(Vec3::zeros)
     }
 }

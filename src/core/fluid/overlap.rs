@@ -81,7 +81,9 @@ fn quarter_arc(s: Real, b: Real, c: Real) -> Real {
 /// Area of the disc of radius `s` inside {y ≥ b, z ≥ c}, b² + c² < s² (2D divergence theorem).
 #[inline]
 fn quarter_area(s: Real, b: Real, c: Real, phi: Real) -> Real {
-    0.5 * (s * s * phi - b * ((s * s - b * b).max(0.0).sqrt() - c) - c * ((s * s - c * c).max(0.0).sqrt() - b))
+    0.5 * (s * s * phi
+        - b * ((s * s - b * b).max(0.0).sqrt() - c)
+        - c * ((s * s - c * c).max(0.0).sqrt() - b))
 }
 
 /// Unit ball: volume of {x ≥ a, y ≥ b, z ≥ c}. Arguments ≤ −1 mean "no constraint".
@@ -109,10 +111,20 @@ pub fn corner(a: Real, b: Real, c: Real) -> Real {
             0.0
         };
     }
-    let (sa, sb, sc) = ((1.0 - a * a).sqrt(), (1.0 - b * b).sqrt(), (1.0 - c * c).sqrt());
+    let (sa, sb, sc) = (
+        (1.0 - a * a).sqrt(),
+        (1.0 - b * b).sqrt(),
+        (1.0 - c * c).sqrt(),
+    );
     let ang = |p: Real, q: Real, sp: Real, sq: Real| (p * q / (sp * sq)).clamp(-1.0, 1.0).acos();
-    let (phi_x, phi_y, phi_z) = (quarter_arc(sa, b, c), quarter_arc(sb, a, c), quarter_arc(sc, a, b));
-    let s = ang(a, b, sa, sb) + ang(b, c, sb, sc) + ang(a, c, sa, sc) - PI - (a * phi_x + b * phi_y + c * phi_z);
+    let (phi_x, phi_y, phi_z) = (
+        quarter_arc(sa, b, c),
+        quarter_arc(sb, a, c),
+        quarter_arc(sc, a, b),
+    );
+    let s = ang(a, b, sa, sb) + ang(b, c, sb, sc) + ang(a, c, sa, sc)
+        - PI
+        - (a * phi_x + b * phi_y + c * phi_z);
     let a_x = quarter_area(sa, b, c, phi_x);
     let a_y = quarter_area(sb, a, c, phi_y);
     let a_z = quarter_area(sc, a, b, phi_z);
@@ -185,7 +197,11 @@ pub fn plane_pieces(u: &[Real]) -> [Real; 8] {
         let mut s = 0.0;
         for (a, &ga) in g.iter().enumerate().take(1 << m) {
             if a & b == b {
-                s += if (a ^ b).count_ones() % 2 == 0 { ga } else { -ga };
+                s += if (a ^ b).count_ones() % 2 == 0 {
+                    ga
+                } else {
+                    -ga
+                };
             }
         }
         *vb = s.max(0.0);
@@ -196,8 +212,16 @@ pub fn plane_pieces(u: &[Real]) -> [Real; 8] {
 /// Volume of the sphere (centre `p`, radius `r`) inside the box `[lo, hi]`, m³.
 pub fn sphere_box_volume(p: [Real; 3], r: Real, lo: [Real; 3], hi: [Real; 3]) -> Real {
     let inv = 1.0 / r;
-    let l = [(lo[0] - p[0]) * inv, (lo[1] - p[1]) * inv, (lo[2] - p[2]) * inv];
-    let h = [(hi[0] - p[0]) * inv, (hi[1] - p[1]) * inv, (hi[2] - p[2]) * inv];
+    let l = [
+        (lo[0] - p[0]) * inv,
+        (lo[1] - p[1]) * inv,
+        (lo[2] - p[2]) * inv,
+    ];
+    let h = [
+        (hi[0] - p[0]) * inv,
+        (hi[1] - p[1]) * inv,
+        (hi[2] - p[2]) * inv,
+    ];
     unit_ball_in_box(l, h) * r * r * r
 }
 
@@ -240,7 +264,12 @@ mod tests {
         assert!((corner(-2.0, 0.0, 0.0) - ball / 4.0).abs() < 1e-14);
         assert!((cap(0.0) - ball / 2.0).abs() < 1e-14);
         // Octants around an off-centre point sum to the ball.
-        for &(a, b, c) in &[(0.3, -0.2, 0.5), (0.7, 0.6, -0.1), (-0.9, 0.05, 0.3), (0.55, 0.55, 0.55)] {
+        for &(a, b, c) in &[
+            (0.3, -0.2, 0.5),
+            (0.7, 0.6, -0.1),
+            (-0.9, 0.05, 0.3),
+            (0.55, 0.55, 0.55),
+        ] {
             let mut s = 0.0;
             for sx in [-1.0, 1.0] {
                 for sy in [-1.0, 1.0] {
@@ -249,7 +278,10 @@ mod tests {
                     }
                 }
             }
-            assert!((s / ball - 1.0).abs() < 1e-13, "octants of ({a},{b},{c}) sum to {s}");
+            assert!(
+                (s / ball - 1.0).abs() < 1e-13,
+                "octants of ({a},{b},{c}) sum to {s}"
+            );
         }
     }
 
@@ -271,7 +303,11 @@ mod tests {
                 }
             }
             let exact = unit_ball_in_box(lo, hi);
-            assert!((v[b] - exact).abs() < 1e-14, "piece {b}: {} vs box {exact}", v[b]);
+            assert!(
+                (v[b] - exact).abs() < 1e-14,
+                "piece {b}: {} vs box {exact}",
+                v[b]
+            );
             total += v[b];
         }
         assert!((total / (4.0 / 3.0 * PI) - 1.0).abs() < 1e-14);
@@ -290,7 +326,10 @@ mod tests {
         for (lo, hi) in cases {
             let exact = unit_ball_in_box(lo, hi);
             let num = numeric(lo, hi, 1200);
-            assert!((exact - num).abs() < 2e-5, "box {lo:?} {hi:?}: exact {exact} numeric {num}");
+            assert!(
+                (exact - num).abs() < 2e-5,
+                "box {lo:?} {hi:?}: exact {exact} numeric {num}"
+            );
         }
     }
 }
