@@ -1,4 +1,4 @@
-//! `ballast bench fluid`: the extra cost per step of each fluid mode on a pack (issue 5:
+//! `ballast bench fluid`: the extra cost per step of each fluid mode on a pack (targets:
 //! gradient mode under 5 % of a step; grid mode, 20³ cells updated every 10 steps, under 25 %).
 //!
 //! The pack is a settled bed read from a LAMMPS data file (`--bed`, as written by

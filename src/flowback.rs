@@ -1,4 +1,4 @@
-//! Rhai helpers the flowback study needs beyond the model API (issue 7): plain files, JSON
+//! Rhai helpers the flowback study needs beyond the model API: plain files, JSON
 //! results, parallel runs of `ballast` itself (Monte-Carlo seeds), and an x–y line chart (the
 //! Canon et al. 2003 force-versus-width plot). The study itself is Rhai on the public API:
 //! `stdlib/flowback.rhai`, `scripts/asgian1995/`, `scripts/canon2003/`.

@@ -1,5 +1,5 @@
 // flowback: the fracture-slot test of Asgian, Cundall & Brady (1995) as one subroutine
-// (PHYSICS.md section 9; docs/flowback.md has the study it drives).
+// (docs/physics.md section 9; docs/flowback.md has the study it drives).
 //
 //   import "units" as u;
 //   import "flowback" as fb;
@@ -445,7 +445,7 @@ fn write_csv(file, s, g) {
     write_text(file, t);
 }
 
-/// Stage 5: pictures (like the seed's Figures 3.1 and 3.4), CSV, results.json.
+/// Stage 5: pictures (stress with force chains, velocities), CSV, results.json.
 fn report(p, g, pk, fl, seconds) {
     let out = get(p, "out");
     let mid = 0.5 * g.depth;

@@ -1,5 +1,5 @@
 // packing: Gaussian packs at a target porosity in a box or in a slot between two walls
-// (PFC's generate + radius-expansion workflow, PHYSICS.md section 7).
+// (PFC's generate + radius-expansion workflow, docs/physics.md section 7.1).
 //
 //   import "packing" as pk;
 //   // A slot between two walls `bottom` (z = 0) and `top` (z = width), periodic along x and

@@ -1,4 +1,4 @@
-//! The flowback study end to end on reduced slots (issue 7's CI test): the shipped case
+//! The flowback study end to end on reduced slots (the CI test of the study): the shipped case
 //! scripts of Asgian et al. (1995) Table 3.1 run with `--set quick=true` (a slot 16 d_p long and
 //! 4 d_p deep instead of 50 x 6, windows of 4000 steps, at most 4 of them; see
 //! `flowback::apply`), through the binary, as a user would. Each run takes a few seconds.
@@ -221,7 +221,7 @@ fn the_drag_of_case_3c_is_asgians_and_the_verdict_follows_the_criterion() {
     );
     // The drag carries only the loose grains in front of the arch: a handful.
     assert!(num(&r, "produced") <= 8.0, "{}", num(&r, "produced"));
-    // Asgian et al.: d = 0.023 in, 75 psi/ft, n = 0.5 -> 7.9e-5 lbf = 3.54e-4 N (PHYSICS.md section 8).
+    // Asgian et al.: d = 0.023 in, 75 psi/ft, n = 0.5 -> 7.9e-5 lbf = 3.54e-4 N (docs/physics.md section 8.2).
     let drag = num(&r, "drag_force");
     assert!((drag / 3.54e-4 - 1.0).abs() < 0.005, "drag {drag} N");
     assert!((num(&r, "gradient_psi_ft") - 75.0).abs() < 1e-9);

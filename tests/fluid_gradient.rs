@@ -1,4 +1,4 @@
-//! Pressure-gradient drag (PHYSICS.md §8, eq. 3.26): Asgian et al.'s number, the force balance
+//! Pressure-gradient drag (docs/physics.md §8.2, eq. 3.26): Asgian et al.'s number, the force balance
 //! on a fixed pack, coupling into the step (with local damping), update interval, sanity errors.
 use ballast::core::balls::fix;
 use ballast::core::fluid::{GradientSettings, GridSettings, Porosity};

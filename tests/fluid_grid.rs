@@ -1,4 +1,4 @@
-//! The coarse-grid fluid scheme (PHYSICS.md §8, eq. 3.20–3.32): Ergun's pressure drop through a
+//! The coarse-grid fluid scheme (docs/physics.md §8.1, eq. 3.20–3.32): Ergun's pressure drop through a
 //! fixed bed, the Schiller–Naumann terminal velocity of a sand grain, hydrostatics (buoyancy),
 //! the β branch at n = 0.8, two-way coupling, determinism and continuation.
 use ballast::core::balls::{fix, volume};

@@ -1,4 +1,4 @@
-//! The Fuente–Felippa nonlinear elastic gap law (PHYSICS.md §3.5): f = p0/2 at d = d0, p0 at
+//! The Fuente–Felippa nonlinear elastic gap law (docs/physics.md §3.5): f = p0/2 at d = d0, p0 at
 //! contact, zero beyond d_T; pairs are found across gaps wider than the Verlet skin; the
 //! tangential force is linear with the Coulomb limit.
 use ballast::core::balls::fix;

@@ -5,6 +5,7 @@ use ballast::core::rng::Rng;
 use ballast::core::*;
 use ballast::io::fields::mean_stress;
 use ballast::plot::balls::{plot_balls, render_balls, CHAIN_RED};
+use ballast::plot::canvas::text_width;
 use ballast::plot::colormap::Rgba;
 use ballast::plot::{BallsOptions, ColorBy, Format, View};
 use std::path::PathBuf;
@@ -385,8 +386,8 @@ fn settled_slot_renders_every_colouring() {
 /// thick and in a lattice 8 balls deep, under 1.5 % of the pixels differ by more than 24 of
 /// 255 (blends of anti-aliased rims), under 0.01 % by more than 128 (thick force lines between
 /// two hidden balls poking out at a pinch), and the mean difference is under 1 of 255. Only
-/// the plot area counts: the caption gives the number of contact lines drawn, which culling
-/// changes by design.
+/// the plot area is compared; the caption's contact count is the same with and without
+/// culling, which only paints fewer lines.
 #[test]
 fn culling_hidden_balls_keeps_the_picture() {
     // A settled slot 3 balls thick (little hidden), and a lattice 8 balls deep (most hidden).
@@ -412,12 +413,15 @@ fn culling_hidden_balls_keeps_the_picture() {
             (fc.width, fc.height, fc.balls),
             (ff.width, ff.height, ff.balls)
         );
+        // The count is the model's; only the painting leaves hidden lines out.
+        assert_eq!(fc.contacts, ff.contacts);
+        assert_eq!(ff.contacts_drawn, ff.contacts);
         if hides {
             assert!(
-                4 * fc.contacts < 3 * ff.contacts,
+                4 * fc.contacts_drawn < 3 * ff.contacts_drawn,
                 "{name}: {} of {} contact lines drawn",
-                fc.contacts,
-                ff.contacts
+                fc.contacts_drawn,
+                ff.contacts_drawn
             );
         }
         std::fs::write(gallery_dir().join(format!("cull-{name}.png")), &culled).unwrap();
@@ -428,8 +432,8 @@ fn culling_hidden_balls_keeps_the_picture() {
         let mean = diff.iter().map(|&d| d as f64).sum::<f64>() / n;
         println!(
             "{name}: {} of {} contact lines drawn; pixels differing > 24: {:.3} %, > 128: {:.4} %, mean {mean:.3}",
-            fc.contacts,
-            ff.contacts,
+            fc.contacts_drawn,
+            ff.contacts_drawn,
             100.0 * over(24),
             100.0 * over(128)
         );
@@ -547,4 +551,357 @@ fn render_100k_timing() {
             t.elapsed().as_secs_f64()
         );
     }
+}
+
+/// The loaded contacts whose two balls (or ball, for a wall) have their centre in `slice` along
+/// y (all of them without a slice): what a picture of view xz must count.
+fn loaded_contacts_in_view(w: &World, slice: Option<(f64, f64)>) -> usize {
+    let inside = |i: usize| slice.is_none_or(|(lo, hi)| (lo..=hi).contains(&w.balls.pos[i].y));
+    w.contacts()
+        .iter()
+        .filter(|c| {
+            c.force_normal > 0.0
+                && inside(c.ball1)
+                && match c.other {
+                    ballast::core::world::Other::Ball(j) => inside(j),
+                    ballast::core::world::Other::Wall(_) => true,
+                }
+        })
+        .count()
+}
+
+#[test]
+fn header_fits_small_pictures_and_counts_do_not_depend_on_size() {
+    let w = lattice(12, 6, 12);
+    let all = loaded_contacts_in_view(&w, None);
+    assert!(all > 100, "{all} loaded contacts");
+    let slice = Some((0.0035, 0.0065));
+    let in_slice = loaded_contacts_in_view(&w, slice);
+    assert!(in_slice > 10 && in_slice < all, "{in_slice} of {all}");
+    for (slice, want) in [(None, all), (slice, in_slice)] {
+        let mut frames = Vec::new();
+        for width in [400, 800, 1600] {
+            let opts = BallsOptions {
+                forces: true,
+                bonds: true,
+                velocity: true,
+                slice,
+                width,
+                ..BallsOptions::default()
+            };
+            let (_, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+            // Every line of the title and subtitle ends inside the picture.
+            for (line, size) in &frame.header {
+                let right = frame.header_x + text_width(line, *size);
+                assert!(
+                    right <= width as f32,
+                    "{width} px: `{line}` ends at {right} px"
+                );
+            }
+            assert!(frame
+                .header
+                .iter()
+                .all(|(_, size)| frame.plot.y > 1.3 * size));
+            frames.push(frame);
+        }
+        // The number of contacts and the force scale are those of the model, at any size
+        // (hidden balls are culled from the drawing, not from the count).
+        for f in &frames {
+            assert_eq!(f.contacts, want, "{} px, slice {slice:?}", f.width);
+            assert_eq!(f.force_max, frames[0].force_max);
+        }
+        // At 400 px the subtitle does not fit on one line: it is wrapped, not cut.
+        let sub: Vec<&String> = frames[0]
+            .header
+            .iter()
+            .filter(|(_, s)| *s < 10.0)
+            .map(|(l, _)| l)
+            .collect();
+        let one_line = sub.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(" ");
+        assert!(
+            sub.len() >= 2 && text_width(&one_line, 22.0 * 0.35) > 400.0,
+            "{sub:?}"
+        );
+    }
+}
+
+#[test]
+fn slice_draws_no_force_line_to_a_ball_outside_it() {
+    // Ball 0 in the slice |y| <= R/2; ball 1 touching it from outside the slice (y = 1.5 R),
+    // offset in x so that its line would show beyond ball 0's rim; a wall contact in view.
+    let mut w = World::new();
+    w.set_contact_model(
+        LawKind::Linear,
+        Material {
+            kn: KN,
+            ks: KN,
+            ..Material::default()
+        },
+        None,
+    )
+    .unwrap();
+    w.add_ball(vec3(0.0, 0.0, 0.0), R, 2650.0, 0).unwrap();
+    w.add_ball(vec3(1.2 * R, 1.5 * R, 0.0), R, 2650.0, 0)
+        .unwrap();
+    w.add_ball(vec3(6.0 * R, 0.0, 0.0), R, 2650.0, 0).unwrap();
+    w.add_ball(vec3(6.0 * R + 1.9 * R, 0.0, 0.0), R, 2650.0, 0)
+        .unwrap();
+    w.ensure_neighbors().unwrap();
+    assert_eq!(w.contacts().len(), 2);
+    let opts = BallsOptions {
+        forces: true,
+        slice: Some((-0.5 * R, 0.5 * R)),
+        force_width: Some(6.0),
+        ..BallsOptions::default()
+    };
+    let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    assert_eq!(frame.balls, 3);
+    assert_eq!(
+        frame.contacts, 1,
+        "only the pair with both centres in the slice"
+    );
+    let img = Pixmap::decode_png(&bytes).unwrap();
+    // Just beyond ball 0's rim, toward the out-of-slice ball: background, no red line.
+    let (x, y) = frame.to_px(1.1 * R, 0.0);
+    let c = px(&img, x, y);
+    assert!(
+        close(c, Rgba(255, 255, 255, 255), 3),
+        "{c:?} beyond the rim"
+    );
+    // Between the two balls of the pair in view, the line is there.
+    let (x, y) = frame.to_px(6.95 * R, 0.0);
+    let c = px(&img, x, y);
+    assert!(c.0 > 150 && c.1 < 120, "{c:?} on the in-slice contact");
+}
+
+#[test]
+fn no_contacts_are_said_as_such() {
+    let mut w = World::new();
+    w.add_ball(vec3(0.0, 0.0, 0.0), R, 2650.0, 0).unwrap();
+    let (_, frame) = render_balls(
+        &w,
+        &BallsOptions {
+            forces: true,
+            ..BallsOptions::default()
+        },
+        Format::Png,
+    )
+    .unwrap();
+    let text: String = frame
+        .header
+        .iter()
+        .map(|(l, _)| l.as_str())
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(text.contains("no loaded contacts in view"), "{text}");
+    assert!(!text.contains("line width"), "{text}");
+    assert_eq!(frame.contacts, 0);
+}
+
+#[test]
+fn arrows_and_speed_colour_bar_share_one_scale() {
+    // Ball 0 moves in the view plane at 0.3 m/s, ball 1 across it (along y) at 0.5 m/s.
+    let mut w = World::new();
+    w.add_ball(vec3(0.0, 0.0, 0.0), R, 2650.0, 0).unwrap();
+    w.add_ball(vec3(5.0 * R, 0.0, 0.0), R, 2650.0, 0).unwrap();
+    w.balls.vel[0] = vec3(0.3, 0.0, 0.0);
+    w.balls.vel[1] = vec3(0.0, 0.5, 0.0);
+    let opts = BallsOptions {
+        color_by: ColorBy::Velocity,
+        velocity: true,
+        arrow_length: Some(60.0),
+        ..BallsOptions::default()
+    };
+    let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    let scale = frame.scale.unwrap();
+    assert_eq!(scale.hi, 0.5);
+    assert_eq!(
+        frame.arrow_speed, scale.hi,
+        "an arrow of the reference length is the bar's top"
+    );
+    let text: String = frame
+        .header
+        .iter()
+        .map(|(l, _)| l.as_str())
+        .collect::<Vec<_>>()
+        .join(" ");
+    let label = format!(
+        "arrow 60 px = {} in the view plane",
+        ballast::plot::colormap::si(0.5, "m/s")
+    );
+    assert!(text.contains(&label), "{text}");
+    // Ball 0's arrow is 0.3 / 0.5 of 60 px = 36 px long: ink along +x from its centre up to
+    // there, none 6 px beyond its tip.
+    let img = Pixmap::decode_png(&bytes).unwrap();
+    let (x, y) = frame.to_px(0.0, 0.0);
+    let dark = |c: Rgba| c.0 < 90 && c.1 < 90 && c.2 < 90;
+    assert!(dark(px(&img, x + 30.0, y)), "{:?}", px(&img, x + 30.0, y));
+    assert!(!dark(px(&img, x + 42.0, y)), "{:?}", px(&img, x + 42.0, y));
+    // Without the speed colouring the longest in-plane arrow sets the scale.
+    let opts = BallsOptions {
+        color_by: ColorBy::Radius,
+        velocity: true,
+        ..BallsOptions::default()
+    };
+    let (_, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    assert_eq!(frame.arrow_speed, 0.3);
+}
+
+#[test]
+fn wall_labels_sit_on_a_box_over_the_balls() {
+    // A wall edge-on through a row of balls: its name is drawn over them on a light box.
+    let mut w = World::new();
+    for k in 0..9 {
+        w.add_ball(vec3(k as f64 * 2.0 * R, 0.0, 0.0), R, 2650.0, 0)
+            .unwrap();
+    }
+    w.add_wall(Wall::new(
+        "middle",
+        WallShape::Plane,
+        vec3(8.0 * R, 0.0, 0.0),
+        vec3(1.0, 0.0, 0.0),
+    ))
+    .unwrap();
+    let opts = BallsOptions {
+        color_by: ColorBy::Group,
+        ..BallsOptions::default()
+    };
+    let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    let img = Pixmap::decode_png(&bytes).unwrap();
+    let (name, r) = frame
+        .wall_labels
+        .first()
+        .expect("the wall's name is drawn")
+        .clone();
+    assert_eq!(name, "middle");
+    let ball = ballast::plot::colormap::Colormap::category(0);
+    let (mut n, mut ball_px) = (0, 0);
+    for j in (r.y.ceil() as i32 + 1)..(r.y + r.h).floor() as i32 - 1 {
+        for i in (r.x.ceil() as i32 + 1)..(r.x + r.w).floor() as i32 - 1 {
+            n += 1;
+            if close(px(&img, i as f32, j as f32), ball, 25) {
+                ball_px += 1;
+            }
+        }
+    }
+    assert!(n > 50, "label box of {n} px");
+    assert_eq!(
+        ball_px, 0,
+        "{ball_px} of {n} label pixels show the ball under it"
+    );
+    // And the box does lie over a ball.
+    let (bx, by) = frame.to_px(8.0 * R, 0.0);
+    assert!(
+        r.x < bx + R as f32 * frame.px_per_m && r.x + r.w > bx - R as f32 * frame.px_per_m,
+        "{r:?} vs ball at {bx},{by}"
+    );
+}
+
+#[test]
+fn periodic_images_wrap_inside_the_outlined_domain() {
+    let l = 0.01;
+    let mut w = World::new();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(l, l, l),
+        [Condition::Periodic, Condition::Open, Condition::Open],
+    )
+    .unwrap();
+    // Crosses x = 0 by half its radius.
+    let r = 0.001;
+    w.add_ball(vec3(0.5 * r, 0.5 * l, 0.5 * l), r, 2650.0, 0)
+        .unwrap();
+    w.add_ball(vec3(0.5 * l, 0.5 * l, 0.5 * l), r, 2650.0, 0)
+        .unwrap();
+    let opts = BallsOptions {
+        color_by: ColorBy::Group,
+        ..BallsOptions::default()
+    };
+    let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+    assert_eq!(frame.images, 1);
+    let d = frame.domain_outline.expect("the domain is outlined");
+    let (x0, _) = frame.to_px(0.0, 0.0);
+    let (x1, _) = frame.to_px(l, 0.0);
+    assert!(
+        (d.x - x0).abs() < 0.01 && (d.x + d.w - x1).abs() < 0.01,
+        "{d:?}"
+    );
+    // The periodic axis shows the domain (plus the margin), not the balls' extent.
+    assert!(frame.h.lo < 0.0 && frame.h.lo > -0.05 * l && frame.h.hi > l && frame.h.hi < 1.05 * l);
+    let img = Pixmap::decode_png(&bytes).unwrap();
+    let ball = ballast::plot::colormap::Colormap::category(0);
+    let z = frame.v.px(0.5 * l);
+    // Beyond x = 0 nothing; the part that crossed shows at the far side, inside x = l.
+    let outside = px(&img, frame.h.px(-0.3 * r), z);
+    assert!(!close(outside, ball, 25), "{outside:?} beyond the domain");
+    let image = px(&img, frame.h.px(l - 0.3 * r), z);
+    assert!(close(image, ball, 25), "{image:?} where the image is");
+    let inside = px(&img, frame.h.px(0.3 * r), z);
+    assert!(close(inside, ball, 25), "{inside:?} inside the ball");
+}
+
+#[test]
+fn one_signed_stress_starts_white_two_signed_is_centred_on_zero() {
+    use ballast::core::bond::{BondKind, BondParams, BondTarget};
+    use ballast::plot::colormap::Colormap;
+    // A compressed pair, a lone ball, and a contact-bonded pair pulled apart (tension).
+    let mut w = World::new();
+    w.set_contact_model(
+        LawKind::Linear,
+        Material {
+            kn: KN,
+            ks: KN,
+            ..Material::default()
+        },
+        None,
+    )
+    .unwrap();
+    let p = [
+        vec3(0.0, 0.0, 0.0),
+        vec3(2.0 * R - 2e-4, 0.0, 0.0),
+        vec3(5.0 * R, 0.0, 0.0),
+        vec3(8.0 * R, 0.0, 0.0),
+        vec3(10.0 * R, 0.0, 0.0),
+    ];
+    for q in &p {
+        w.add_ball(*q, R, 2650.0, 0).unwrap();
+    }
+    w.ensure_neighbors().unwrap();
+    let compressed_only = mean_stress(&w);
+    let (_, frame) = render_balls(&w, &BallsOptions::default(), Format::Png).unwrap();
+    let sc = frame.scale.unwrap();
+    assert_eq!((sc.lo, sc.map), (0.0, Colormap::Stress));
+    assert!(
+        sc.color(compressed_only[2]).brightness() > 0.95,
+        "an unloaded ball is white"
+    );
+    // Bond the touching pair (3, 4) and pull ball 4 by 0.1 mm: the bond is in tension.
+    w.install_bonds(
+        BondParams::contact(BondKind::Contact, 1e9, 1e9),
+        &BondTarget::default(),
+    )
+    .unwrap();
+    w.balls.pos[4] = vec3(10.0 * R + 1e-4, 0.0, 0.0);
+    w.ensure_neighbors().unwrap();
+    let s = mean_stress(&w);
+    assert!(s[3] < 0.0 && s[4] < 0.0 && s[0] > 0.0, "{s:?}");
+    let (bytes, frame) = render_balls(&w, &BallsOptions::default(), Format::Png).unwrap();
+    let sc = frame.scale.unwrap();
+    assert_eq!(sc.map, Colormap::StressSigned);
+    assert_eq!(sc.lo, -sc.hi);
+    assert_eq!(sc.hi, s.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+    // The lone ball is white on the picture, the compressed pair blue, the pulled pair red.
+    let img = Pixmap::decode_png(&bytes).unwrap();
+    let at = |i: usize| {
+        let (x, y) = frame.to_px(w.balls.pos[i].x, 0.0);
+        px(&img, x, y - 0.5 * R as f32 * frame.px_per_m)
+    };
+    let lone = at(2);
+    assert!(
+        close(lone, Rgba(247, 247, 247, 255), 3),
+        "lone ball {lone:?}"
+    );
+    let (c, t) = (at(0), at(3));
+    assert!(c.2 > c.0 + 40, "compressed ball {c:?} is blue");
+    assert!(t.0 > t.2 + 40, "ball in tension {t:?} is red");
 }

@@ -162,10 +162,11 @@ fn intact_bonds_solid_broken_bonds_dashed() {
     // No broken-colour pixels along the intact bond.
     assert!(a.iter().all(|c| !close(*c, BOND_BROKEN, 40)));
 
-    // The legend samples both styles: both colours appear in the plot's top-left corner.
-    let corner: Vec<Rgba> = (0..(12.0 * 22.0) as u32)
-        .flat_map(|dx| (0..(4.0 * 22.0) as u32).map(move |dy| (dx, dy)))
-        .map(|(dx, dy)| px(&img, frame.plot.x + dx as f32, frame.plot.y + dy as f32))
+    // The legend samples both styles: both colours appear in it.
+    let l = frame.bond_legend.expect("a legend");
+    let corner: Vec<Rgba> = (0..l.w as u32)
+        .flat_map(|dx| (0..l.h as u32).map(move |dy| (dx, dy)))
+        .map(|(dx, dy)| px(&img, l.x + dx as f32, l.y + dy as f32))
         .collect();
     assert!(corner.iter().any(|c| close(*c, BOND_INTACT, 3)));
     assert!(corner.iter().any(|c| close(*c, BOND_BROKEN, 3)));
@@ -393,4 +394,106 @@ fn shaken_block_front_layer() {
         over(24) < 0.015 && over(128) < 1e-4,
         "the culled picture differs"
     );
+}
+
+#[test]
+fn bond_legend_lies_outside_the_plot() {
+    let (w, _) = intact_and_broken();
+    for width in [400, 1600] {
+        let opts = BallsOptions {
+            bonds: true,
+            width,
+            ..BallsOptions::default()
+        };
+        let (bytes, frame) = render_balls(&w, &opts, Format::Png).unwrap();
+        let l = frame.bond_legend.expect("a legend");
+        let p = frame.plot;
+        let overlap_x = l.x < p.x + p.w && l.x + l.w > p.x;
+        let overlap_y = l.y < p.y + p.h && l.y + l.h > p.y;
+        assert!(
+            !(overlap_x && overlap_y),
+            "{width} px: legend {l:?} over the plot {p:?}"
+        );
+        assert!(
+            l.y + l.h <= frame.height as f32 && l.x + l.w <= width as f32,
+            "{width} px: legend {l:?} cut"
+        );
+        if width == 1600 {
+            // Its samples are drawn: both bond colours appear inside it.
+            let img = Pixmap::decode_png(&bytes).unwrap();
+            let (mut intact, mut broken) = (false, false);
+            for j in l.y as u32..(l.y + l.h) as u32 {
+                for i in l.x as u32..(l.x + l.w) as u32 {
+                    let c = px(&img, i as f32, j as f32);
+                    intact |= close(c, BOND_INTACT, 3);
+                    broken |= close(c, BOND_BROKEN, 3);
+                }
+            }
+            assert!(intact && broken);
+        }
+    }
+}
+
+/// Mean stress of the balls of a bonded beam (two rows of balls, parallel bonds) clamped at
+/// one end and loaded at the other: the bond forces are in the per-ball stress. Bending puts the
+/// top row in tension and the bottom row in compression near the clamp; the axial bond force
+/// there is set by the moment, N ≈ F L / (2R) shared with the bonds' own bending moment.
+#[test]
+fn bonded_cantilever_stress_has_the_bond_forces() {
+    use ballast::io::fields::mean_stress;
+    let n = 10;
+    let mut w = World::new();
+    let mut rows = [Vec::new(), Vec::new()];
+    for (k, z) in [R, -R].into_iter().enumerate() {
+        for i in 0..n {
+            let id = w
+                .add_ball(vec3(2.0 * R * i as f64, 0.0, z), R, 2650.0, 0)
+                .unwrap();
+            rows[k].push(w.balls.index(id).unwrap());
+        }
+    }
+    let mat = Material {
+        kn: 1e6,
+        ks: 1e6,
+        friction: 0.5,
+        ..Material::default()
+    };
+    w.set_contact_model(LawKind::Linear, mat, None).unwrap();
+    w.install_bonds(
+        BondParams::parallel(1e12, 1e12, 1e12, 1e12, 1.0),
+        &BondTarget::default(),
+    )
+    .unwrap();
+    for k in 0..2 {
+        w.balls.fixity[rows[k][0]] = fix::VEL | fix::SPIN;
+    }
+    let f = 1e-2;
+    for k in 0..2 {
+        w.balls
+            .set_applied(rows[k][n - 1], vec3(0.0, 0.0, -0.5 * f));
+        for &i in &rows[k] {
+            w.balls.damp[i] = 0.7;
+        }
+    }
+    w.set_timestep(Timestep::Auto {
+        safety: 0.5,
+        interval: 1,
+    })
+    .unwrap();
+    w.cycle(20000, |_| false).unwrap();
+    let s = mean_stress(&w);
+    // Near the clamp (second column): the moment F (L − x), carried by the two rows' axial bond
+    // forces ±N at z = ±R and by the bonds' bending.
+    let (top, bottom) = (s[rows[0][1]], s[rows[1][1]]);
+    let v = 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    let moment = f * 2.0 * R * (n - 2) as f64;
+    let n_axial = moment / (2.0 * R);
+    // A ball between two axial bonds of force ~N, branch R each: |σ_m| ~ 2 N R / (3 V).
+    let scale = 2.0 * n_axial * R / (3.0 * v);
+    println!("top {top:.4e} Pa, bottom {bottom:.4e} Pa, scale {scale:.4e} Pa");
+    assert!(
+        top < -0.1 * scale && bottom > 0.1 * scale,
+        "top {top} (tension < 0), bottom {bottom}, scale {scale}"
+    );
+    assert!(top.abs() < 2.0 * scale && bottom.abs() < 2.0 * scale);
 }

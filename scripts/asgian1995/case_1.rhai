@@ -1,4 +1,4 @@
-// Asgian, Cundall & Brady (1995), Table 3.1, case 1 (PHYSICS.md section 9).
+// Asgian, Cundall & Brady (1995), Table 3.1, case 1 (docs/physics.md section 9.1).
 //   w_f / d_p = 7.5, d_p = 0.023 in, E_f / E_p = 0.6, closure 940 psi, gradient none;
 //   paper: 2647 grains (917-948 of them in the fracture), UNSTABLE.
 // The slot, the stages and the verdict criterion: stdlib/flowback.rhai (`help stdlib`).

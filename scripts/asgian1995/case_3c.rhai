@@ -1,4 +1,4 @@
-// Asgian, Cundall & Brady (1995), Table 3.1, case 3c (PHYSICS.md section 9).
+// Asgian, Cundall & Brady (1995), Table 3.1, case 3c (docs/physics.md section 9.1).
 //   w_f / d_p = 5.5, d_p = 0.023 in, E_f / E_p = 0.6, closure 940 psi, gradient 75 psi/ft;
 //   paper: 1826 grains (917-948 of them in the fracture), STABLE.
 //   paper: mean contact force 0.478 lbf, drag 7.9e-5 lbf (0.016 % of it).

@@ -124,7 +124,7 @@ for c in all_cases {
                     w: w, produced_per_area: prod / (w * p0.y_ratio) };
 }
 
-// Trends that must hold whatever the verdicts (issue 7): wider is less stable at the same
+// Trends that must hold whatever the verdicts: wider is less stable at the same
 // stress (cases 3, 2, 1 at 940 psi), and at 5.5 d_p a larger gradient is less stable (3, 3c, 3b, 3a).
 // "Less stable": a smaller fraction of stable seeds, or at equal fractions more closure.
 let trends = "";

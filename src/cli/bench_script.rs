@@ -1,4 +1,4 @@
-//! `ballast bench script`: the cost of the Rhai bridge (issue 3's benchmark), printed as a
+//! `ballast bench script`: the cost of the Rhai bridge, printed as a
 //! table. Targets: a callback called every step with an empty body < 5 µs per call; a Rhai
 //! loop reading `pos` of every ball < 1 µs per ball; a bulk read of all positions into a Rhai
 //! array < 50 ns per ball.

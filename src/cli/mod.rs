@@ -1,7 +1,7 @@
 //! The command line: `ballast` (the REPL), `ballast run FILE...`, `ballast check FILE...`,
 //! `ballast help [TOPIC]`, `ballast bench ...`, `ballast --version`.
 //!
-//! Exit codes (SPEC.md §1): 0 success; 1 a model or runtime error (a bad value, a missing
+//! Exit codes: 0 success; 1 a model or runtime error (a bad value, a missing
 //! wall, a refused step, an interrupt); 2 a usage, parse or script error.
 
 pub mod bench_script;

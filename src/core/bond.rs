@@ -1,5 +1,5 @@
 //! Bonds between balls: the cohesion of the brittle law, PFC contact bonds and PFC parallel
-//! bonds (PHYSICS.md §3.4, §3.6; docs/bonds.md).
+//! bonds (docs/physics.md §3.6, docs/bonds.md).
 //!
 //! # Storage
 //! Bonds are sparse: one [`Bond`] record per bonded pair, in one vector sorted by the pair's

@@ -1,5 +1,5 @@
 //! Clumps (PFC super-particles): rigid groups of overlapping spheres moving as one body
-//! (PHYSICS.md §7; docs/bonds.md).
+//! (docs/physics.md §7.3; docs/bonds.md).
 //!
 //! # Model
 //! A clump's spheres stay ordinary balls, so detection and contacts are unchanged; contacts

@@ -57,7 +57,7 @@ pub struct Wall {
     pub servo: Option<Servo>,
 }
 
-/// Servo control of a wall (SPEC §4). Each step, after the force pass, the wall's velocity
+/// Servo control of a wall (docs/physics.md §7.2). Each step, after the force pass, the wall's velocity
 /// component along its normal n (which points into the pack) is set to
 /// v_n = G (σ_target − σ_measured), G = α A / (k_n,total Δt), |v_n| ≤ `velocity_max`:
 /// v_n > 0 advances the wall into the pack while the pack pushes back less than the target,

@@ -87,9 +87,9 @@ impl std::fmt::Debug for Runtime {
 
 /// Default density of new balls, kg/m³ (quartz sand).
 pub const DEFAULT_DENSITY: Real = 2650.0;
-/// Default local damping of new balls. PFC's default is 0.7 for quasi-static packing; ballast
-/// starts at 0 so dynamic tests (impacts, restitution) are undamped unless asked for; the
-/// packing workflows set 0.7 explicitly.
+/// Default local damping of new balls, dimensionless: 0, as in PFC 5 and later, so impacts and
+/// dynamic tests are undamped unless asked for; quasi-static workflows set 0.7 (PFC's
+/// recommended value) explicitly.
 pub const DEFAULT_LOCAL_DAMPING: Real = 0.0;
 
 /// The model.
@@ -967,7 +967,7 @@ impl World {
         };
     }
 
-    /// Servo (SPEC §4): v = G (σ_target − σ_measured) along the wall's normal (which points into
+    /// Servo (docs/physics.md §7.2): v = G (σ_target − σ_measured) along the wall's normal (which points into
     /// the pack), G = α A / (k_n,total Δt), |v| ≤ v_max; with no contacts, v = v_max: the wall
     /// advances while the pack pushes back less than the target and retreats when it pushes more.
     fn servo_control(&mut self) {

@@ -113,7 +113,7 @@ impl ExecError {
         self
     }
 
-    /// The process exit code for this error (SPEC.md §1).
+    /// The process exit code for this error (see the exit codes in [`crate::cli`]).
     pub fn exit_code(&self) -> i32 {
         match self.kind {
             ErrorKind::Parse | ErrorKind::Script => 2,

@@ -91,7 +91,7 @@ pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let frame = plot::balls::plot_balls(&m.world, &o, &path).map_err(|e| io_err(cx, fspan, e))?;
     drop(m);
     cx.print(format!(
-        "plot: {} balls, {} contact lines -> {} ({}x{} px)",
+        "plot: {} balls, {} contacts -> {} ({}x{} px)",
         frame.balls, frame.contacts, file, frame.width, frame.height
     ));
     Ok(())

@@ -1,7 +1,7 @@
 //! The lexer: source text to [`Item`]s (one per command, continuation lines merged, or one per
 //! `define ... end` block of Rhai), each token carrying its position.
 //!
-//! Rules (SPEC.md §2):
+//! Rules:
 //! - Words are runs of characters other than white space and `( ) , = ; ' " [ ] @ &`. A word
 //!   that reads as a number (`12`, `-2.5`, `.5`, `1e-3`, `+4.`) is a [`TokenKind::Number`].
 //! - `( ) , =` are separators and come out as their own tokens (the parser skips them except

@@ -664,7 +664,7 @@ stiffness of the wall's contacts. Without contacts the wall approaches at veloci
 keeps its last velocity set by `wall attribute`, zero by default).";
 
 const FLUID_GRADIENT_DETAILS: &str = "\
-Each ball i gets the body force (Asgian et al. 1995, PHYSICS.md eq. 3.26)
+Each ball i gets the body force (Asgian et al. 1995; docs/physics.md eq. 3.26)
   f_i = -grad p / (1 - n) * (pi/6) d_i^3        [N; grad p in Pa/m, d_i in m]
 with n the given porosity, or with `local` the porosity of the fluid cells the ball overlaps (a
 ball cut by cell faces takes each part's volume with its cell's porosity, so the drag on the balls
@@ -674,7 +674,7 @@ submerged density, or `fluid grid`, for that).";
 
 const FLUID_GRID_DETAILS: &str = "\
 A fixed grid of NX x NY x NZ box cells over the domain (or `box`), solved every I steps for an
-incompressible fluid in a saturated, confined domain (Tsuji et al.; PHYSICS.md eq. 3.20-3.32):
+incompressible fluid in a saturated, confined domain (Tsuji et al.; docs/physics.md section 8.1):
   porosity   n = 1 - (ball volume in the cell) / (cell volume)        (3.21, exact volumes)
   momentum   n (grad p - rho_f g) = beta (v - u)                       (steady, slow flow)
   continuity div(n u + (1 - n) v) = 0                                  (fluid plus grains)
@@ -729,7 +729,7 @@ pub static COMMANDS: &[CommandSpec] = &[
         .pos(&[kw("gravity", Kind::Vec3, "m/s^2", "(0,0,0)", "gravity vector").meta("gx gy gz").req()]),
     cmd("model", "timestep", "choose the timestep: automatic (critical timestep times a safety factor) or fixed")
         .kws(&[
-            flag("auto", "critical timestep (PHYSICS.md 3.19), recomputed as stiffnesses change, times `safety`")
+            flag("auto", "critical timestep (docs/physics.md eq. 3.19), recomputed as stiffnesses change, times `safety`")
                 .sub(&[
                     kw("safety", Kind::Real, "-", "0.8", "safety factor on the critical timestep").meta("S"),
                     kw(
@@ -747,7 +747,7 @@ pub static COMMANDS: &[CommandSpec] = &[
         .rules(&[ExactlyOne(&["auto", "fix"])]),
     cmd("model", "damping", "set the model-wide damping")
         .kws(&[
-            kw("local", Kind::Real, "-", "0", "local non-viscous damping coefficient alpha (PFC default 0.7)").meta("A"),
+            kw("local", Kind::Real, "-", "0", "local damping coefficient alpha of every ball that exists now (new balls get 0; use 0.7 for quasi-static work)").meta("A"),
             kw("viscous", Kind::Real, "1/s", "0", "global viscous damping: a force -C m v on each ball").meta("C"),
         ])
         .rules(&[AtLeastOne(&["local", "viscous"])]),
@@ -807,7 +807,7 @@ pub static COMMANDS: &[CommandSpec] = &[
         .aliases(&["initialize"])
         .kws(&[
             kw("density", Kind::Real, "kg/m^3", "", "density (must be > 0 to cycle)").meta("D"),
-            kw("damp", Kind::Real, "-", "0", "local damping coefficient alpha of the ball").meta("A"),
+            kw("damp", Kind::Real, "-", "0", "local damping coefficient alpha of the ball (0 for new balls; 0.7 for quasi-static work)").meta("A"),
             kw("velocity", Kind::Vec3, "m/s", "(0,0,0)", "velocity"),
             kw("spin", Kind::Vec3, "rad/s", "(0,0,0)", "angular velocity"),
             kw("radius", Kind::Real, "m", "", "set the radius, or `radius multiply M`")
@@ -884,7 +884,7 @@ pub static COMMANDS: &[CommandSpec] = &[
     cmd("contact", "model", "choose the contact law for ball-ball and ball-wall contacts (those in the range)")
         .details("linear: Hooke with Coulomb slip (PFC \"linear\"); hertz: simplified Hertz-Mindlin (3.14-3.17); \
                   brittle: linear with breakable cohesion on every existing contact; nonlinear: the \
-                  Fuente-Felippa gap law. See PHYSICS.md section 3.")
+                  Fuente-Felippa gap law. Equations: docs/physics.md section 3.")
         .kws(&[
             flag("linear", "linear spring-dashpot with Coulomb slip").sub(LINEAR_SUBS).rules(&[Excludes("restitution", "damp-normal")]),
             flag("hertz", "simplified Hertz-Mindlin").sub(HERTZ_SUBS).rules(&[Excludes("restitution", "damp-normal")]),
@@ -954,7 +954,7 @@ pub static COMMANDS: &[CommandSpec] = &[
         ]),
     cmd("clump", "list", "print the clumps: mass, centre of mass, velocity, spin, principal moments"),
     // ---------------------------------------------------------------- fluid
-    cmd("fluid", "gradient", "apply a steady fluid pressure gradient as drag on every ball (PHYSICS.md 3.26)")
+    cmd("fluid", "gradient", "apply a steady fluid pressure gradient as drag on every ball (docs/physics.md eq. 3.26)")
         .details(FLUID_GRADIENT_DETAILS)
         .pos(&[kw("gradient", Kind::Vec3, "Pa/m", "", "pressure gradient grad p (the drag pushes balls down it)").meta("(gx,gy,gz)").req()])
         .kws(&[
@@ -970,7 +970,7 @@ pub static COMMANDS: &[CommandSpec] = &[
             BOX.doc_box("box of the porosity grid (local)").dflt("model domain, else the balls' bounding box"),
             kw("interval", Kind::Int, "-", "1", "steps between porosity updates (local)").meta("I"),
         ]),
-    cmd("fluid", "grid", "solve the fluid on a coarse grid of cells over the domain (PHYSICS.md 3.20-3.32)")
+    cmd("fluid", "grid", "solve the fluid on a coarse grid of cells over the domain (docs/physics.md section 8.1)")
         .details(FLUID_GRID_DETAILS)
         .kws(&[
             kw("cells", Kind::Ints { min: 3, max: 3 }, "-", "", "cells along x, y, z (no cell smaller than a ball)").meta("NX NY NZ").req(),
@@ -1018,11 +1018,11 @@ pub static COMMANDS: &[CommandSpec] = &[
                 Kind::Word(&["stress", "velocity", "radius", "displacement", "group", "none"]),
                 "-",
                 "stress",
-                "field that colours the balls (stress: darker = more compressed)",
+                "field that colours the balls (stress: darker blue = more compressed, white = unloaded; red = tension when present)",
             ),
             flag("forces", "draw contact forces as lines of width proportional to the force"),
             flag("bonds", "draw bonds as thin lines between centres: intact solid green, broken dashed magenta"),
-            flag("velocity", "draw velocity arrows"),
+            flag("velocity", "draw arrows of the velocity in the view plane (scale in the subtitle; with color-by velocity the colour bar's)"),
             kw("view", Kind::Word(&["xz", "xy", "yz"]), "-", "xz", "projection plane (horizontal axis first)"),
             kw("slice", Kind::Reals { min: 2, max: 2 }, "m", "", "show only balls whose centre lies between LO and HI along the axis normal to the view")
                 .meta("LO HI"),

@@ -180,8 +180,11 @@ pub struct Frame {
     pub scale: Option<Scale>,
     /// Balls drawn.
     pub balls: usize,
-    /// Contact lines drawn.
+    /// Loaded contacts in view (both balls in view, or the ball of a wall contact), whatever
+    /// the picture's size.
     pub contacts: usize,
+    /// Contact lines painted: `contacts` less those hidden behind nearer balls (PNG culling).
+    pub contacts_drawn: usize,
     /// Line width per newton of normal force, px/N.
     pub force_px_per_n: f32,
     /// Largest normal force among the drawn contacts, N.
@@ -194,6 +197,23 @@ pub struct Frame {
     pub bond_width: f32,
     /// Where the colour bar is, px (low values at the bottom or left).
     pub colorbar: Option<Rect>,
+    /// Length of the reference arrow, px.
+    pub arrow_px: f32,
+    /// Speed in the view plane that an arrow of `arrow_px` shows, m/s (0: no arrows); the
+    /// colour bar's top when the balls are coloured by speed.
+    pub arrow_speed: Real,
+    /// The title's and subtitle's lines as drawn, with their text size, px.
+    pub header: Vec<(String, f32)>,
+    /// Left edge of the header lines, px.
+    pub header_x: f32,
+    /// Each wall name drawn and the box behind it, px.
+    pub wall_labels: Vec<(String, Rect)>,
+    /// Where the bond legend is, px (outside the plot).
+    pub bond_legend: Option<Rect>,
+    /// The domain's outline, px (None when no extent is set).
+    pub domain_outline: Option<Rect>,
+    /// Periodic images drawn (copies of balls that cross a periodic boundary in the view).
+    pub images: usize,
 }
 
 impl Frame {
@@ -257,7 +277,6 @@ fn field(world: &World, opts: &BallsOptions) -> IoResult<Option<Field>> {
     }))
 }
 
-/// Draw the picture on any canvas of the frame's size; see [`layout`] for the frame.
 /// Which selected balls (`sel` order) are hidden behind nearer ones, on a pixel coverage mask
 /// filled nearest first: a ball is hidden when every pixel of its disc (less the half-pixel
 /// anti-aliased rim) is already covered by the discs of nearer balls (the same, outline
@@ -318,105 +337,66 @@ fn hidden_balls(pos_px: &[(f32, f32)], r_px: &[f32], depth: &[Real], plot: &Rect
     hidden
 }
 
-fn draw(
+/// A contact line in model coordinates: from the owner's centre to the other centre (its
+/// nearest image) or the wall contact point.
+struct LineM {
+    a: usize,
+    other: Option<usize>,
+    end: crate::core::Vec3,
+    f: Real,
+    depth: Real,
+}
+
+/// What a picture shows, independent of its size in pixels: the contact lines among the balls
+/// in view with their force scale, the bond counts and the arrow scale.
+struct Scene {
+    lines: Vec<LineM>,
+    fmax: Real,
+    bonds: usize,
+    bonds_broken: usize,
+    /// Speed drawn by an arrow of the reference length, m/s (0: no arrows).
+    vref: Real,
+}
+
+fn scene(
     world: &World,
     opts: &BallsOptions,
-    c: &mut dyn Canvas,
-    frame: &mut Frame,
     sel: &[usize],
-    field: Option<&Field>,
-    cull: bool,
-) {
-    let s = Sizes::for_width(frame.width);
+    slot: &[u32],
+    scale: Option<&Scale>,
+) -> Scene {
     let b = &world.balls;
     let (ha, va, da, near) = opts.view.axes();
-    let plot = frame.plot;
-    c.rect(plot, Some(WHITE), None);
-    c.clip(Some(plot));
-
-    // Colours.
-    let scale = frame.scale;
-    let color_of = |i: usize| -> Rgba {
-        match (opts.color_by, field, scale) {
-            (ColorBy::Group, _, _) => Colormap::category(b.group[i] as usize),
-            (_, Some(f), Some(sc)) => sc.color(f.values[i]),
-            _ => UNIFORM,
-        }
-    };
-    let chain_color = if opts.color_by == ColorBy::Stress {
-        CHAIN_RED
-    } else {
-        Rgba(20, 20, 20, 235)
-    };
-
-    let radii_px: Vec<f32> = sel
-        .iter()
-        .map(|&i| b.radius[i] as f32 * frame.px_per_m)
-        .collect();
-    let median_r = {
-        let mut r = radii_px.clone();
-        r.sort_by(f32::total_cmp);
-        r.get(r.len() / 2).copied().unwrap_or(4.0)
-    };
-
-    // Raster pictures leave out what nearer balls hide (most of a thick pack seen through).
-    let hidden = if cull {
-        let pos_px: Vec<(f32, f32)> = sel
-            .iter()
-            .map(|&i| frame.to_px(b.pos[i][ha], b.pos[i][va]))
-            .collect();
-        let depth: Vec<Real> = sel.iter().map(|&i| near * b.pos[i][da]).collect();
-        hidden_balls(&pos_px, &radii_px, &depth, &plot)
-    } else {
-        vec![false; sel.len()]
-    };
-
-    // Contacts among the selected balls: slot in `sel` of each ball (u32::MAX: not selected).
-    let mut slot = vec![u32::MAX; b.len()];
-    for (k, &i) in sel.iter().enumerate() {
-        slot[i] = k as u32;
-    }
-    let is_hidden = |i: usize| slot[i] != u32::MAX && hidden[slot[i] as usize];
-    struct Line {
-        a: (f32, f32),
-        b: (f32, f32),
-        f: Real,
-        depth: Real,
-    }
-    let mut lines: Vec<Line> = Vec::new();
+    let mut lines = Vec::new();
     if opts.forces {
         for ct in world.contacts() {
             let a = ct.ball1;
-            if slot[a] == u32::MAX {
+            if slot[a] == u32::MAX || ct.force_normal <= 0.0 {
                 continue;
             }
-            let (end, depth) = match ct.other {
+            let (other, end, depth) = match ct.other {
                 Other::Ball(j) => {
-                    if slot[j] == u32::MAX || (is_hidden(a) && is_hidden(j)) {
+                    // Both balls must be in view (in a slice, both centres inside it).
+                    if slot[j] == u32::MAX {
                         continue;
                     }
                     let dist = b.radius[a] + b.radius[j] - ct.overlap;
                     (
+                        Some(j),
                         b.pos[a] - ct.normal * dist,
                         (near * b.pos[a][da]).max(near * b.pos[j][da]),
                     )
                 }
-                Other::Wall(_) => {
-                    if is_hidden(a) {
-                        continue;
-                    }
-                    (
-                        b.pos[a] - ct.normal * (b.radius[a] - ct.overlap),
-                        near * b.pos[a][da],
-                    )
-                }
+                Other::Wall(_) => (
+                    None,
+                    b.pos[a] - ct.normal * (b.radius[a] - ct.overlap),
+                    near * b.pos[a][da],
+                ),
             };
-            if ct.force_normal <= 0.0 {
-                continue;
-            }
-            lines.push(Line {
-                a: frame.to_px(b.pos[a][ha], b.pos[a][va]),
-                b: frame.to_px(end[ha], end[va]),
+            lines.push(LineM {
+                a,
+                other,
+                end,
                 f: ct.force_normal,
                 depth,
             });
@@ -425,230 +405,49 @@ fn draw(
     let fmax = opts
         .force_max
         .unwrap_or_else(|| lines.iter().map(|l| l.f).fold(0.0, Real::max));
-    let wmax = opts
-        .force_width
-        .unwrap_or((0.8 * median_r).clamp(1.5, 16.0));
-    frame.force_max = fmax;
-    frame.force_px_per_n = if fmax > 0.0 { wmax / fmax as f32 } else { 0.0 };
-    frame.contacts = lines.len();
-
-    // Bonds among the selected balls (broken ones too: they show where the model cracked).
-    struct BondLine {
-        a: (f32, f32),
-        b: (f32, f32),
-        broken: bool,
-        depth: Real,
-    }
-    let mut bond_lines: Vec<BondLine> = Vec::new();
+    let (mut bonds, mut bonds_broken) = (0, 0);
     if opts.bonds {
-        // `segments` is in the order of `list`, which gives the dense indices. Unlike contact
-        // lines, a bond between two hidden balls is drawn: it runs centre to centre, so it
-        // can show outside the two discs (between balls pulled apart, or beside the point
-        // where two discs touch); nearer balls drawn later still cover the rest of it.
-        let segs = world.bonds.segments(b, &world.domain);
-        for (bd, sg) in world.bonds.list.iter().zip(&segs) {
-            let (i, j) = (bd.a as usize, bd.b as usize);
-            if slot[i] == u32::MAX || slot[j] == u32::MAX {
-                continue;
+        for bd in &world.bonds.list {
+            if slot[bd.a as usize] != u32::MAX && slot[bd.b as usize] != u32::MAX {
+                if bd.intact() {
+                    bonds += 1;
+                } else {
+                    bonds_broken += 1;
+                }
             }
-            bond_lines.push(BondLine {
-                a: frame.to_px(sg.from[ha], sg.from[va]),
-                b: frame.to_px(sg.to[ha], sg.to[va]),
-                broken: sg.broken.is_some(),
-                depth: (near * b.pos[i][da]).max(near * b.pos[j][da]),
-            });
         }
     }
-    let bond_w = (0.1 * median_r).clamp(1.2, 3.5);
-    frame.bond_width = bond_w;
-    frame.bonds_broken = bond_lines.iter().filter(|l| l.broken).count();
-    frame.bonds = bond_lines.len() - frame.bonds_broken;
-
-    // Velocity arrows.
-    let vmax = if opts.velocity {
+    // Arrows show the speed in the view plane. When the balls are coloured by speed, an arrow
+    // of the reference length is the colour bar's top speed, so the two scales agree.
+    let vref = if !opts.velocity {
+        0.0
+    } else if let (ColorBy::Velocity, Some(sc)) = (opts.color_by, scale) {
+        sc.hi
+    } else {
         sel.iter()
             .map(|&i| (b.vel[i][ha].powi(2) + b.vel[i][va].powi(2)).sqrt())
             .fold(0.0, Real::max)
-    } else {
-        0.0
     };
-    let alen = opts
-        .arrow_length
-        .unwrap_or((3.0 * median_r).clamp(10.0, 80.0));
+    Scene {
+        lines,
+        fmax,
+        bonds,
+        bonds_broken,
+        vref,
+    }
+}
 
-    // Painter's order: (depth, kind, index); kind 0 ball, 1 its arrow, 2 contact line, 3 bond.
-    let mut order: Vec<(Real, u8, u32)> = Vec::with_capacity(
-        sel.len() * if opts.velocity { 2 } else { 1 } + lines.len() + bond_lines.len(),
-    );
-    for (k, &i) in sel.iter().enumerate() {
-        if hidden[k] {
-            continue;
-        }
-        let d = near * b.pos[i][da];
-        order.push((d, 0, k as u32));
-        if opts.velocity {
-            order.push((d, 1, k as u32));
-        }
-    }
-    for (k, l) in lines.iter().enumerate() {
-        order.push((l.depth, 2, k as u32));
-    }
-    for (k, l) in bond_lines.iter().enumerate() {
-        order.push((l.depth, 3, k as u32));
-    }
-    order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
-
-    for &(_, kind, k) in &order {
-        let k = k as usize;
-        match kind {
-            0 => {
-                let i = sel[k];
-                let (x, y) = frame.to_px(b.pos[i][ha], b.pos[i][va]);
-                let r = radii_px[k];
-                let fill = color_of(i);
-                let ring = fill.mix(Rgba(0, 0, 0, 255), 0.45);
-                let outline = if r >= 3.0 {
-                    Some((ring, (0.07 * r).clamp(0.6, 2.0)))
-                } else {
-                    None
-                };
-                c.disc(x, y, r, fill, outline);
-            }
-            1 => {
-                let i = sel[k];
-                let (vh, vv) = (b.vel[i][ha], b.vel[i][va]);
-                let v = (vh * vh + vv * vv).sqrt();
-                if vmax <= 0.0 || v <= 0.0 {
-                    continue;
-                }
-                let len = alen * (v / vmax) as f32;
-                if len < 1.5 {
-                    continue;
-                }
-                let (x, y) = frame.to_px(b.pos[i][ha], b.pos[i][va]);
-                let (ux, uy) = ((vh / v) as f32, -(vv / v) as f32);
-                arrow(c, x, y, ux, uy, len, (0.1 * median_r).clamp(1.0, 3.0), INK);
-            }
-            2 => {
-                let l = &lines[k];
-                let w = frame.force_px_per_n * l.f as f32;
-                if w >= 0.05 {
-                    c.line(l.a.0, l.a.1, l.b.0, l.b.1, w, chain_color);
-                }
-            }
-            _ => {
-                let l = &bond_lines[k];
-                if l.broken {
-                    dashed(c, l.a, l.b, bond_w, BOND_BROKEN);
-                } else {
-                    c.line(l.a.0, l.a.1, l.b.0, l.b.1, bond_w, BOND_INTACT);
-                }
-            }
-        }
-    }
-
-    // Walls (over the balls: they bound the view).
-    if opts.walls {
-        for w in 0..world.walls.len() {
-            let wall = &world.walls[w];
-            if wall.normal[da].abs() > 0.99 {
-                continue; // seen face-on: it would cover the whole view
-            }
-            let poly: Vec<(f32, f32)> = wall_outline(world, w)
-                .iter()
-                .map(|p| frame.to_px(p[ha], p[va]))
-                .collect();
-            let area = polygon_area(&poly);
-            let wc = Rgba(70, 70, 70, 255);
-            if area.abs() < 4.0 {
-                // Edge-on: the two farthest-apart corners, clipped to the plot.
-                let (p, q) = farthest_pair(&poly);
-                let Some((p, q)) = clip_segment(p, q, &plot) else {
-                    continue;
-                };
-                c.line(p.0, p.1, q.0, q.1, 2.5 * s.line, wc);
-                // The name beside the segment's middle, inside the plot.
-                let (mx, my) = (0.5 * (p.0 + q.0), 0.5 * (p.1 + q.1));
-                let vertical = (q.1 - p.1).abs() > (q.0 - p.0).abs();
-                let ts = 0.85 * s.tick;
-                let (lx, ly) = if vertical {
-                    let x = if mx - plot.x < 0.5 * plot.w {
-                        mx + 1.1 * ts
-                    } else {
-                        mx - 0.5 * ts
-                    };
-                    (x, my)
-                } else {
-                    let y = if my - plot.y > 0.5 * plot.h {
-                        my - 0.5 * ts
-                    } else {
-                        my + 1.2 * ts
-                    };
-                    (mx, y)
-                };
-                c.text(
-                    lx,
-                    ly,
-                    ts,
-                    Align::Middle,
-                    vertical,
-                    &wall.name,
-                    Rgba(90, 90, 90, 255),
-                );
-            } else {
-                c.polygon(
-                    &poly,
-                    Some(Rgba(120, 120, 120, 40)),
-                    Some((wc, 1.5 * s.line)),
-                );
-            }
-        }
-    }
-    if opts.bonds {
-        bond_legend(c, plot.x + 0.6 * s.label, plot.y + 0.6 * s.label, frame, &s);
-    }
-    c.clip(None);
-
-    // Frame, axes, colour bar, title.
+/// Title and subtitle of a picture; `wmax` is the width of the widest force line, px.
+fn header(
+    world: &World,
+    opts: &BallsOptions,
+    scene: &Scene,
+    balls: usize,
+    wmax: f32,
+    alen: f32,
+) -> (String, String) {
     let names = ["x", "y", "z"];
-    draw_axes(
-        c,
-        plot,
-        &frame.h,
-        &frame.v,
-        (names[ha], "m"),
-        (names[va], "m"),
-        &s,
-        false,
-    );
-    let legend_x = plot.x + plot.w + 1.2 * s.label;
-    match (field, frame.scale) {
-        (Some(f), Some(sc)) => {
-            let r = colorbar_rect(frame, &s);
-            frame.colorbar = Some(r);
-            draw_colorbar(c, r, &sc, f.name, f.unit, &s);
-        }
-        _ if opts.color_by == ColorBy::Group => {
-            let mut present: Vec<u16> = sel.iter().map(|&i| b.group[i]).collect();
-            present.sort_unstable();
-            present.dedup();
-            let items: Vec<(String, Rgba)> = present
-                .iter()
-                .map(|&g| {
-                    (
-                        world
-                            .groups
-                            .get(g as usize)
-                            .cloned()
-                            .unwrap_or_else(|| g.to_string()),
-                        Colormap::category(g as usize),
-                    )
-                })
-                .collect();
-            draw_legend(c, legend_x, plot.y, &items, false, &s);
-        }
-        _ => {}
-    }
+    let (_, _, da, _) = opts.view.axes();
     let what = match opts.color_by {
         ColorBy::Stress => "Mean stress",
         ColorBy::Velocity => "Speed",
@@ -679,45 +478,560 @@ fn draw(
         "t = {}, step {}, {} balls shown",
         si(world.time, "s"),
         world.step,
-        frame.balls
+        balls
     );
     if opts.forces {
-        sub.push_str(&format!(
-            ", {} contacts; line width {:.0} px = {} normal force",
-            frame.contacts,
-            wmax,
-            si(fmax, "N")
-        ));
+        if scene.lines.is_empty() {
+            sub.push_str(", no loaded contacts in view");
+        } else {
+            let n = scene.lines.len();
+            sub.push_str(&format!(
+                ", {n} contact{}; line width {wmax:.0} px = {} normal force",
+                if n == 1 { "" } else { "s" },
+                si(scene.fmax, "N")
+            ));
+        }
     }
     if opts.bonds {
         sub.push_str(&format!(
             "; bonds: {} intact, {} broken",
-            frame.bonds, frame.bonds_broken
+            scene.bonds, scene.bonds_broken
         ));
     }
-    if opts.velocity && vmax > 0.0 {
-        sub.push_str(&format!("; longest arrow {}", si(vmax, "m/s")));
+    if opts.velocity && scene.vref > 0.0 {
+        sub.push_str(&format!(
+            "; arrow {alen:.0} px = {} in the view plane",
+            si(scene.vref, "m/s")
+        ));
     }
-    c.text(
-        plot.x,
-        1.25 * s.title,
-        s.title,
-        Align::Start,
-        false,
-        &title,
-        INK,
-    );
-    c.text(
-        plot.x,
-        1.25 * s.title + 1.3 * s.label,
-        s.label,
-        Align::Start,
-        false,
-        &sub,
-        Rgba(80, 80, 80, 255),
-    );
+    (title, sub)
 }
 
+/// `text` broken at spaces into lines no wider than `width` px at `size` px (a word longer
+/// than the width gets a line of its own).
+fn wrap(text: &str, size: f32, width: f32) -> Vec<String> {
+    let mut lines: Vec<String> = Vec::new();
+    let mut cur = String::new();
+    for word in text.split(' ') {
+        let cand = if cur.is_empty() {
+            word.to_string()
+        } else {
+            format!("{cur} {word}")
+        };
+        if !cur.is_empty() && text_width(&cand, size) > width {
+            lines.push(std::mem::replace(&mut cur, word.to_string()));
+        } else {
+            cur = cand;
+        }
+    }
+    lines.push(cur);
+    lines
+}
+
+/// The header's lines with their text size: the title's, then the subtitle's.
+fn header_lines(title: &str, sub: &str, s: &Sizes, width: f32) -> Vec<(String, f32)> {
+    let mut v: Vec<(String, f32)> = wrap(title, s.title, width)
+        .into_iter()
+        .map(|l| (l, s.title))
+        .collect();
+    v.extend(wrap(sub, s.label, width).into_iter().map(|l| (l, s.label)));
+    v
+}
+
+/// Height the header takes above the plot, px.
+fn header_height(lines: &[(String, f32)], s: &Sizes) -> f32 {
+    let body: f32 = lines.iter().map(|(_, size)| 1.3 * size).sum();
+    body + 0.6 * s.title + 1.2 * s.label
+}
+
+/// Pixel offsets at which a ball at (h, v) of radius r (m) is drawn again on the other side of
+/// the periodic axes of the view it crosses (its periodic images), the original first.
+fn image_offsets(
+    world: &World,
+    axes: (usize, usize),
+    h: Real,
+    v: Real,
+    r: Real,
+    ppm: f32,
+) -> Vec<(f32, f32)> {
+    let d = &world.domain;
+    let shift = |k: usize, x: Real| -> Vec<Real> {
+        if !(d.bounded && d.periodic(k)) {
+            return vec![0.0];
+        }
+        let len = d.hi[k] - d.lo[k];
+        let mut s = vec![0.0];
+        if x - r < d.lo[k] {
+            s.push(len);
+        }
+        if x + r > d.hi[k] {
+            s.push(-len);
+        }
+        s
+    };
+    let (sh, sv) = (shift(axes.0, h), shift(axes.1, v));
+    let mut out = Vec::with_capacity(sh.len() * sv.len());
+    for &a in &sh {
+        for &b in &sv {
+            // The vertical pixel axis points down.
+            out.push((a as f32 * ppm, -(b as f32) * ppm));
+        }
+    }
+    out
+}
+
+/// The domain's rectangle in the view, px (None when no extent is set).
+fn domain_rect(world: &World, frame: &Frame, ha: usize, va: usize) -> Option<Rect> {
+    let d = &world.domain;
+    if !d.bounded {
+        return None;
+    }
+    let (x0, y1) = frame.to_px(d.lo[ha], d.lo[va]);
+    let (x1, y0) = frame.to_px(d.hi[ha], d.hi[va]);
+    Some(Rect {
+        x: x0,
+        y: y0,
+        w: x1 - x0,
+        h: y1 - y0,
+    })
+}
+
+fn intersect(a: Rect, b: Rect) -> Rect {
+    let (x0, y0) = (a.x.max(b.x), a.y.max(b.y));
+    let (x1, y1) = ((a.x + a.w).min(b.x + b.w), (a.y + a.h).min(b.y + b.h));
+    Rect {
+        x: x0,
+        y: y0,
+        w: (x1 - x0).max(0.0),
+        h: (y1 - y0).max(0.0),
+    }
+}
+
+/// Draw the picture on any canvas of the frame's size; see [`layout`] for the frame.
+#[allow(clippy::too_many_arguments)]
+fn draw(
+    world: &World,
+    opts: &BallsOptions,
+    c: &mut dyn Canvas,
+    frame: &mut Frame,
+    sel: &[usize],
+    slot: &[u32],
+    scene: &Scene,
+    field: Option<&Field>,
+    cull: bool,
+) {
+    let s = Sizes::for_width(frame.width);
+    let b = &world.balls;
+    let (ha, va, da, near) = opts.view.axes();
+    let plot = frame.plot;
+    c.rect(plot, Some(WHITE), None);
+    // On a periodic axis nothing is drawn beyond the domain: what crosses the boundary shows
+    // again on the other side, as its periodic image.
+    let dom = domain_rect(world, frame, ha, va);
+    let mut inner = plot;
+    if let Some(d) = dom {
+        let p = &world.domain;
+        if p.periodic(ha) {
+            inner = intersect(
+                inner,
+                Rect {
+                    x: d.x,
+                    y: inner.y,
+                    w: d.w,
+                    h: inner.h,
+                },
+            );
+        }
+        if p.periodic(va) {
+            inner = intersect(
+                inner,
+                Rect {
+                    x: inner.x,
+                    y: d.y,
+                    w: inner.w,
+                    h: d.h,
+                },
+            );
+        }
+    }
+    c.clip(Some(inner));
+
+    // Colours.
+    let scale = frame.scale;
+    let color_of = |i: usize| -> Rgba {
+        match (opts.color_by, field, scale) {
+            (ColorBy::Group, _, _) => Colormap::category(b.group[i] as usize),
+            (_, Some(f), Some(sc)) => sc.color(f.values[i]),
+            _ => UNIFORM,
+        }
+    };
+    let chain_color = if opts.color_by == ColorBy::Stress {
+        CHAIN_RED
+    } else {
+        Rgba(20, 20, 20, 235)
+    };
+
+    let radii_px: Vec<f32> = sel
+        .iter()
+        .map(|&i| b.radius[i] as f32 * frame.px_per_m)
+        .collect();
+    let median_r = median_radius_px(&radii_px);
+    let offsets: Vec<Vec<(f32, f32)>> = sel
+        .iter()
+        .map(|&i| {
+            image_offsets(
+                world,
+                (ha, va),
+                b.pos[i][ha],
+                b.pos[i][va],
+                b.radius[i],
+                frame.px_per_m,
+            )
+        })
+        .collect();
+    frame.images = offsets.iter().map(|o| o.len() - 1).sum();
+
+    // Raster pictures leave out what nearer balls hide (most of a thick pack seen through);
+    // a ball with periodic images is always drawn.
+    let mut hidden = if cull {
+        let pos_px: Vec<(f32, f32)> = sel
+            .iter()
+            .map(|&i| frame.to_px(b.pos[i][ha], b.pos[i][va]))
+            .collect();
+        let depth: Vec<Real> = sel.iter().map(|&i| near * b.pos[i][da]).collect();
+        hidden_balls(&pos_px, &radii_px, &depth, &plot)
+    } else {
+        vec![false; sel.len()]
+    };
+    for (h, o) in hidden.iter_mut().zip(&offsets) {
+        *h &= o.len() == 1;
+    }
+    let is_hidden = |i: usize| slot[i] != u32::MAX && hidden[slot[i] as usize];
+
+    let wmax = opts
+        .force_width
+        .unwrap_or((0.8 * median_r).clamp(1.5, 16.0));
+    frame.force_max = scene.fmax;
+    frame.force_px_per_n = if scene.fmax > 0.0 {
+        wmax / scene.fmax as f32
+    } else {
+        0.0
+    };
+    frame.contacts = scene.lines.len();
+
+    // Bonds among the selected balls (broken ones too: they show where the model cracked).
+    struct BondLine {
+        a: (f32, f32),
+        b: (f32, f32),
+        broken: bool,
+        depth: Real,
+    }
+    let mut bond_lines: Vec<BondLine> = Vec::new();
+    if opts.bonds {
+        // `segments` is in the order of `list`, which gives the dense indices. Unlike contact
+        // lines, a bond between two hidden balls is drawn: it runs centre to centre, so it
+        // can show outside the two discs (between balls pulled apart, or beside the point
+        // where two discs touch); nearer balls drawn later still cover the rest of it.
+        let segs = world.bonds.segments(b, &world.domain);
+        for (bd, sg) in world.bonds.list.iter().zip(&segs) {
+            let (i, j) = (bd.a as usize, bd.b as usize);
+            if slot[i] == u32::MAX || slot[j] == u32::MAX {
+                continue;
+            }
+            bond_lines.push(BondLine {
+                a: frame.to_px(sg.from[ha], sg.from[va]),
+                b: frame.to_px(sg.to[ha], sg.to[va]),
+                broken: sg.broken.is_some(),
+                depth: (near * b.pos[i][da]).max(near * b.pos[j][da]),
+            });
+        }
+    }
+    let bond_w = (0.1 * median_r).clamp(1.2, 3.5);
+    frame.bond_width = bond_w;
+    frame.bonds = scene.bonds;
+    frame.bonds_broken = scene.bonds_broken;
+
+    let alen = arrow_length(opts, median_r);
+    frame.arrow_px = alen;
+    frame.arrow_speed = scene.vref;
+
+    // Painter's order: (depth, kind, index); kind 0 ball, 1 its arrow, 2 contact line, 3 bond.
+    let mut order: Vec<(Real, u8, u32)> = Vec::with_capacity(
+        sel.len() * if opts.velocity { 2 } else { 1 } + scene.lines.len() + bond_lines.len(),
+    );
+    for (k, &i) in sel.iter().enumerate() {
+        if hidden[k] {
+            continue;
+        }
+        let d = near * b.pos[i][da];
+        order.push((d, 0, k as u32));
+        if opts.velocity {
+            order.push((d, 1, k as u32));
+        }
+    }
+    for (k, l) in scene.lines.iter().enumerate() {
+        let covered = match l.other {
+            Some(j) => is_hidden(l.a) && is_hidden(j),
+            None => is_hidden(l.a),
+        };
+        if !covered {
+            order.push((l.depth, 2, k as u32));
+            frame.contacts_drawn += 1;
+        }
+    }
+    for (k, l) in bond_lines.iter().enumerate() {
+        order.push((l.depth, 3, k as u32));
+    }
+    order.sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.cmp(&y.2)));
+
+    for &(_, kind, k) in &order {
+        let k = k as usize;
+        match kind {
+            0 => {
+                let i = sel[k];
+                let (x, y) = frame.to_px(b.pos[i][ha], b.pos[i][va]);
+                let r = radii_px[k];
+                let fill = color_of(i);
+                let ring = fill.mix(Rgba(0, 0, 0, 255), 0.45);
+                let outline = if r >= 3.0 {
+                    Some((ring, (0.07 * r).clamp(0.6, 2.0)))
+                } else {
+                    None
+                };
+                for &(dx, dy) in &offsets[k] {
+                    c.disc(x + dx, y + dy, r, fill, outline);
+                }
+            }
+            1 => {
+                let i = sel[k];
+                let (vh, vv) = (b.vel[i][ha], b.vel[i][va]);
+                let v = (vh * vh + vv * vv).sqrt();
+                if scene.vref <= 0.0 || v <= 0.0 {
+                    continue;
+                }
+                let len = alen * (v / scene.vref) as f32;
+                if len < 1.5 {
+                    continue;
+                }
+                let (x, y) = frame.to_px(b.pos[i][ha], b.pos[i][va]);
+                let (ux, uy) = ((vh / v) as f32, -(vv / v) as f32);
+                arrow(c, x, y, ux, uy, len, (0.1 * median_r).clamp(1.0, 3.0), INK);
+            }
+            2 => {
+                let l = &scene.lines[k];
+                let w = frame.force_px_per_n * l.f as f32;
+                if w >= 0.05 {
+                    let p = frame.to_px(b.pos[l.a][ha], b.pos[l.a][va]);
+                    let q = frame.to_px(l.end[ha], l.end[va]);
+                    // A line to a periodic image is drawn from both sides of the boundary.
+                    let back =
+                        image_offsets(world, (ha, va), l.end[ha], l.end[va], 0.0, frame.px_per_m);
+                    c.line(p.0, p.1, q.0, q.1, w, chain_color);
+                    for &(dx, dy) in back.iter().skip(1) {
+                        c.line(p.0 + dx, p.1 + dy, q.0 + dx, q.1 + dy, w, chain_color);
+                    }
+                }
+            }
+            _ => {
+                let l = &bond_lines[k];
+                if l.broken {
+                    dashed(c, l.a, l.b, bond_w, BOND_BROKEN);
+                } else {
+                    c.line(l.a.0, l.a.1, l.b.0, l.b.1, bond_w, BOND_INTACT);
+                }
+            }
+        }
+    }
+    c.clip(Some(plot));
+
+    // The domain's outline, where it is in view.
+    if let Some(d) = dom {
+        c.rect(d, None, Some((Rgba(110, 110, 110, 255), s.line)));
+        frame.domain_outline = Some(d);
+    }
+
+    // Walls (over the balls: they bound the view), their names on a light box so that balls
+    // never hide them.
+    let mut labels: Vec<(String, f32, f32, bool)> = Vec::new();
+    let ts = 0.85 * s.tick;
+    if opts.walls {
+        for w in 0..world.walls.len() {
+            let wall = &world.walls[w];
+            if wall.normal[da].abs() > 0.99 {
+                continue; // seen face-on: it would cover the whole view
+            }
+            let poly: Vec<(f32, f32)> = wall_outline(world, w)
+                .iter()
+                .map(|p| frame.to_px(p[ha], p[va]))
+                .collect();
+            let area = polygon_area(&poly);
+            let wc = Rgba(70, 70, 70, 255);
+            if area.abs() < 4.0 {
+                // Edge-on: the two farthest-apart corners, clipped to the plot.
+                let (p, q) = farthest_pair(&poly);
+                let Some((p, q)) = clip_segment(p, q, &plot) else {
+                    continue;
+                };
+                c.line(p.0, p.1, q.0, q.1, 2.5 * s.line, wc);
+                // The name beside the segment's middle, inside the plot.
+                let (mx, my) = (0.5 * (p.0 + q.0), 0.5 * (p.1 + q.1));
+                let vertical = (q.1 - p.1).abs() > (q.0 - p.0).abs();
+                let (lx, ly) = if vertical {
+                    let x = if mx - plot.x < 0.5 * plot.w {
+                        mx + 1.3 * ts
+                    } else {
+                        mx - 0.5 * ts
+                    };
+                    (x, my)
+                } else {
+                    let y = if my - plot.y > 0.5 * plot.h {
+                        my - 0.5 * ts
+                    } else {
+                        my + 1.3 * ts
+                    };
+                    (mx, y)
+                };
+                labels.push((wall.name.clone(), lx, ly, vertical));
+            } else {
+                c.polygon(
+                    &poly,
+                    Some(Rgba(120, 120, 120, 40)),
+                    Some((wc, 1.5 * s.line)),
+                );
+                let n = poly.len() as f32;
+                let (cx, cy) = poly
+                    .iter()
+                    .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+                labels.push((wall.name.clone(), cx, cy + 0.36 * ts, false));
+            }
+        }
+    }
+    for (name, lx, ly, vertical) in labels {
+        let tw = text_width(&name, ts);
+        let (pad, asc, desc) = (0.25 * ts, 0.85 * ts, 0.3 * ts);
+        let r = if vertical {
+            Rect {
+                x: lx - asc - pad,
+                y: ly - 0.5 * tw - pad,
+                w: asc + desc + 2.0 * pad,
+                h: tw + 2.0 * pad,
+            }
+        } else {
+            Rect {
+                x: lx - 0.5 * tw - pad,
+                y: ly - asc - pad,
+                w: tw + 2.0 * pad,
+                h: asc + desc + 2.0 * pad,
+            }
+        };
+        c.rect(
+            r,
+            Some(Rgba(255, 255, 255, 235)),
+            Some((Rgba(150, 150, 150, 255), 0.6 * s.line)),
+        );
+        c.text(
+            lx,
+            ly,
+            ts,
+            Align::Middle,
+            vertical,
+            &name,
+            Rgba(60, 60, 60, 255),
+        );
+        frame.wall_labels.push((name, r));
+    }
+    c.clip(None);
+
+    // Frame, axes, colour bar, legends, title.
+    let names = ["x", "y", "z"];
+    draw_axes(
+        c,
+        plot,
+        &frame.h,
+        &frame.v,
+        (names[ha], "m"),
+        (names[va], "m"),
+        &s,
+        false,
+    );
+    let legend_x = plot.x + plot.w + 1.2 * s.label;
+    match (field, frame.scale) {
+        (Some(f), Some(sc)) => {
+            let r = colorbar_rect(frame, &s);
+            frame.colorbar = Some(r);
+            let name = if sc.map == Colormap::StressSigned {
+                "mean stress (tension < 0)"
+            } else {
+                f.name
+            };
+            draw_colorbar(c, r, &sc, name, f.unit, &s);
+        }
+        _ if opts.color_by == ColorBy::Group => {
+            let mut present: Vec<u16> = sel.iter().map(|&i| b.group[i]).collect();
+            present.sort_unstable();
+            present.dedup();
+            let items: Vec<(String, Rgba)> = present
+                .iter()
+                .map(|&g| {
+                    (
+                        world
+                            .groups
+                            .get(g as usize)
+                            .cloned()
+                            .unwrap_or_else(|| g.to_string()),
+                        Colormap::category(g as usize),
+                    )
+                })
+                .collect();
+            draw_legend(c, legend_x, plot.y, &items, false, &s);
+        }
+        _ => {}
+    }
+    if opts.bonds {
+        // Under the axes, outside the plot, so that it covers no ball.
+        let below = frame.colorbar.map_or(0.0, |r| {
+            if r.y > plot.y + plot.h {
+                r.y + r.h + 2.6 * s.label - (plot.y + plot.h)
+            } else {
+                0.0
+            }
+        });
+        let y = plot.y + plot.h + below.max(4.4 * s.label);
+        frame.bond_legend = Some(bond_legend(c, plot.x, y, frame, &s));
+    }
+    let (title, sub) = header(world, opts, scene, frame.balls, wmax, alen);
+    let x0 = header_x(&s);
+    frame.header = header_lines(&title, &sub, &s, frame.width as f32 - x0 - 0.5 * s.label);
+    frame.header_x = x0;
+    let mut y = 0.3 * s.title;
+    for (line, size) in &frame.header {
+        y += 1.3 * size;
+        let col = if *size == s.title {
+            INK
+        } else {
+            Rgba(80, 80, 80, 255)
+        };
+        c.text(x0, y, *size, Align::Start, false, line, col);
+    }
+}
+
+/// Left edge of the title and subtitle, px.
+fn header_x(s: &Sizes) -> f32 {
+    1.2 * s.label
+}
+
+/// Median ball radius in px (4 when there is no ball).
+fn median_radius_px(radii_px: &[f32]) -> f32 {
+    let mut r = radii_px.to_vec();
+    r.sort_by(f32::total_cmp);
+    r.get(r.len() / 2).copied().unwrap_or(4.0)
+}
+
+/// Length of the reference arrow, px.
+fn arrow_length(opts: &BallsOptions, median_r: f32) -> f32 {
+    opts.arrow_length
+        .unwrap_or((3.0 * median_r).clamp(10.0, 80.0))
+}
 fn arrow(c: &mut dyn Canvas, x: f32, y: f32, ux: f32, uy: f32, len: f32, w: f32, col: Rgba) {
     let head = (0.35 * len).min(5.0 * w).max(2.5 * w);
     let (tx, ty) = (x + ux * len, y + uy * len);
@@ -762,8 +1076,9 @@ fn dashed(c: &mut dyn Canvas, p: (f32, f32), q: (f32, f32), w: f32, col: Rgba) {
     }
 }
 
-/// The bond legend in the plot's corner at (x, y): a solid and a dashed sample with counts.
-fn bond_legend(c: &mut dyn Canvas, x: f32, y: f32, frame: &Frame, s: &Sizes) {
+/// The bond legend with its top-left corner at (x, y): a solid and a dashed sample with
+/// counts, side by side. Returns where it is.
+fn bond_legend(c: &mut dyn Canvas, x: f32, y: f32, frame: &Frame, s: &Sizes) -> Rect {
     let items = [
         (format!("intact bond ({})", frame.bonds), false, BOND_INTACT),
         (
@@ -772,23 +1087,23 @@ fn bond_legend(c: &mut dyn Canvas, x: f32, y: f32, frame: &Frame, s: &Sizes) {
             BOND_BROKEN,
         ),
     ];
-    let row = 1.35 * s.label;
     let sample = 3.0 * s.label;
-    let w = items
+    let item_w: Vec<f32> = items
         .iter()
-        .map(|(n, _, _)| text_width(n, s.label))
-        .fold(0.0, f32::max)
-        + sample
-        + 1.4 * s.label;
-    let h = row * items.len() as f32 + 0.5 * s.label;
+        .map(|(n, _, _)| 0.4 * s.label + sample + 0.6 * s.label + text_width(n, s.label))
+        .collect();
+    let w = item_w.iter().sum::<f32>() + 1.0 * s.label;
+    let h = 1.8 * s.label;
+    let r = Rect { x, y, w, h };
     c.rect(
-        Rect { x, y, w, h },
+        r,
         Some(Rgba(255, 255, 255, 230)),
         Some((Rgba(160, 160, 160, 255), s.line * 0.7)),
     );
-    for (k, (name, broken, col)) in items.iter().enumerate() {
-        let cy = y + 0.25 * s.label + row * (k as f32 + 0.5);
-        let (p, q) = ((x + 0.4 * s.label, cy), (x + 0.4 * s.label + sample, cy));
+    let cy = y + 0.5 * h;
+    let mut x0 = x;
+    for ((name, broken, col), iw) in items.iter().zip(&item_w) {
+        let (p, q) = ((x0 + 0.4 * s.label, cy), (x0 + 0.4 * s.label + sample, cy));
         if *broken {
             dashed(c, p, q, frame.bond_width, *col);
         } else {
@@ -803,7 +1118,9 @@ fn bond_legend(c: &mut dyn Canvas, x: f32, y: f32, frame: &Frame, s: &Sizes) {
             name,
             INK,
         );
+        x0 += iw + 0.5 * s.label;
     }
+    r
 }
 
 fn polygon_area(p: &[(f32, f32)]) -> f32 {
@@ -880,12 +1197,12 @@ fn colorbar_rect(frame: &Frame, s: &Sizes) -> Rect {
     }
 }
 
-/// Pick the balls in view and lay out the picture.
+/// Pick the balls in view, gather what they show and lay out the picture.
 fn layout(
     world: &World,
     opts: &BallsOptions,
     field: Option<&Field>,
-) -> IoResult<(Frame, Vec<usize>)> {
+) -> IoResult<(Frame, Vec<usize>, Vec<u32>, Scene)> {
     if opts.width < 200 || opts.width > 20000 {
         return Err(IoError::Invalid(format!(
             "picture width {} px: expected 200 to 20000",
@@ -914,7 +1231,13 @@ fn layout(
             None => true,
         })
         .collect();
-    // Extent: the balls in view, else the scene box.
+    // Slot in `sel` of each ball (u32::MAX: not in view).
+    let mut slot = vec![u32::MAX; b.len()];
+    for (k, &i) in sel.iter().enumerate() {
+        slot[i] = k as u32;
+    }
+    // Extent: the balls in view, else the scene box; a periodic axis shows the domain exactly
+    // (what crosses it is drawn again on the other side).
     let (mut h0, mut h1, mut v0, mut v1) = (
         Real::INFINITY,
         Real::NEG_INFINITY,
@@ -935,10 +1258,36 @@ fn layout(
         ));
         (h0, h1, v0, v1) = (lo[ha], hi[ha], lo[va], hi[va]);
     }
+    let d = &world.domain;
+    if d.bounded && d.periodic(ha) {
+        (h0, h1) = (d.lo[ha], d.hi[ha]);
+    }
+    if d.bounded && d.periodic(va) {
+        (v0, v1) = (d.lo[va], d.hi[va]);
+    }
     let pad = 0.03 * (h1 - h0).max(v1 - v0).max(1e-12);
     let (h0, h1, v0, v1) = (h0 - pad, h1 + pad, v0 - pad, v1 + pad);
     let s = Sizes::for_width(opts.width);
     let has_bar = field.is_some() || opts.color_by == ColorBy::Group;
+    let scale = field.map(|f| color_scale(f, &sel, opts));
+    let scene = scene(world, opts, &sel, &slot, scale.as_ref());
+    // The header as it will be drawn, with the widest possible force-line and arrow labels, so
+    // that the space above the plot holds every line.
+    let (title, sub) = header(
+        world,
+        opts,
+        &scene,
+        sel.len(),
+        opts.force_width.unwrap_or(16.0),
+        opts.arrow_length.unwrap_or(80.0),
+    );
+    let lines = header_lines(
+        &title,
+        &sub,
+        &s,
+        opts.width as f32 - header_x(&s) - 0.5 * s.label,
+    );
+    let legend = if opts.bonds { 2.6 * s.label } else { 0.0 };
     let (left, right, top, bottom) = (
         5.8 * s.label,
         if has_bar {
@@ -946,8 +1295,8 @@ fn layout(
         } else {
             2.0 * s.label
         },
-        3.9 * s.title,
-        4.2 * s.label,
+        header_height(&lines, &s),
+        4.2 * s.label + legend,
     );
     let w = opts.width as f32;
     let avail_w = (w - left - right).max(50.0);
@@ -978,31 +1327,6 @@ fn layout(
         w: pw,
         h: ph,
     };
-    let scale = match field {
-        Some(f) => {
-            let vals = sel.iter().map(|&i| f.values[i]).filter(|v| v.is_finite());
-            let (lo, hi) = vals.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-            let (mut lo, mut hi) = match opts.range {
-                Some(r) => r,
-                None if !lo.is_finite() => (0.0, 1.0),
-                None => match opts.color_by {
-                    ColorBy::Radius => (lo, hi),
-                    _ => (lo.min(0.0), hi),
-                },
-            };
-            if !(hi > lo) {
-                (lo, hi) = if lo == 0.0 {
-                    (0.0, 1.0)
-                } else {
-                    (lo - lo.abs() * 0.5, hi + hi.abs() * 0.5)
-                };
-            }
-            Some(Scale { lo, hi, map: f.map })
-        }
-        None => None,
-    };
     let frame = Frame {
         width: opts.width,
         height,
@@ -1023,16 +1347,59 @@ fn layout(
         scale,
         balls: sel.len(),
         contacts: 0,
+        contacts_drawn: 0,
         force_px_per_n: 0.0,
         force_max: 0.0,
         bonds: 0,
         bonds_broken: 0,
         bond_width: 0.0,
         colorbar: None,
+        arrow_px: 0.0,
+        arrow_speed: 0.0,
+        header: Vec::new(),
+        header_x: 0.0,
+        wall_labels: Vec::new(),
+        bond_legend: None,
+        domain_outline: None,
+        images: 0,
     };
-    Ok((frame, sel))
+    Ok((frame, sel, slot, scene))
 }
 
+/// The colour scale of a field over the balls in view. Stress is one-signed from 0 (white: no
+/// load) while every ball is compressed; with tension somewhere it is symmetric about 0 on a
+/// two-sided map, so an unloaded ball stays white either way.
+fn color_scale(f: &Field, sel: &[usize], opts: &BallsOptions) -> Scale {
+    let vals = sel.iter().map(|&i| f.values[i]).filter(|v| v.is_finite());
+    let (lo, hi) = vals.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
+        (a.min(v), b.max(v))
+    });
+    let (mut lo, mut hi) = match opts.range {
+        Some(r) => r,
+        None if !lo.is_finite() => (0.0, 1.0),
+        None => match opts.color_by {
+            ColorBy::Radius => (lo, hi),
+            ColorBy::Stress if lo < 0.0 => {
+                let m = lo.abs().max(hi.abs());
+                (-m, m)
+            }
+            _ => (lo.min(0.0), hi),
+        },
+    };
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
+        (lo, hi) = if lo == 0.0 {
+            (0.0, 1.0)
+        } else {
+            (lo - lo.abs() * 0.5, hi + hi.abs() * 0.5)
+        };
+    }
+    let map = if opts.color_by == ColorBy::Stress && lo < 0.0 {
+        Colormap::StressSigned
+    } else {
+        f.map
+    };
+    Scale { lo, hi, map }
+}
 /// Render a ball picture in `format`: the file's bytes and the frame.
 pub fn render_balls(
     world: &World,
@@ -1047,13 +1414,23 @@ pub fn render_balls(
         }
     }
     let f = field(world, opts)?;
-    let (mut frame, sel) = layout(world, opts, f.as_ref())?;
+    let (mut frame, sel, slot, scene) = layout(world, opts, f.as_ref())?;
     match format {
         Format::Png => {
             let mut c = Raster::new(frame.width, frame.height, Rgba(250, 250, 250, 255))
                 .ok_or_else(|| IoError::Invalid("picture too large".into()))?;
             let t0 = std::time::Instant::now();
-            draw(world, opts, &mut c, &mut frame, &sel, f.as_ref(), opts.cull);
+            draw(
+                world,
+                opts,
+                &mut c,
+                &mut frame,
+                &sel,
+                &slot,
+                &scene,
+                f.as_ref(),
+                opts.cull,
+            );
             let t1 = std::time::Instant::now();
             let png = c.png().map_err(IoError::Invalid)?;
             if std::env::var("BALLAST_PLOT_TIMING").is_ok() {
@@ -1067,7 +1444,17 @@ pub fn render_balls(
         }
         Format::Svg => {
             let mut c = Svg::new(frame.width, frame.height, Rgba(250, 250, 250, 255));
-            draw(world, opts, &mut c, &mut frame, &sel, f.as_ref(), false);
+            draw(
+                world,
+                opts,
+                &mut c,
+                &mut frame,
+                &sel,
+                &slot,
+                &scene,
+                f.as_ref(),
+                false,
+            );
             Ok((c.finish().into_bytes(), frame))
         }
     }

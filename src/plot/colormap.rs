@@ -45,7 +45,7 @@ pub const WHITE: Rgba = Rgba(255, 255, 255, 255);
 /// A sequential or categorical colour map.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Colormap {
-    /// Light to dark blue: mean stress (darker = more compressed, as the seed's figures).
+    /// Light to dark blue: mean stress (darker = more compressed, as in PFC's stress plots).
     Stress,
     /// Light yellow to dark red: speed (darker = faster).
     Speed,
@@ -57,6 +57,8 @@ pub enum Colormap {
     Greys,
     /// Blue–white–red, for signed fields (pressure differences).
     Diverging,
+    /// Red (tension) through white (0) to blue (compression): mean stress of both signs.
+    StressSigned,
     /// Ten distinct colours (Tableau 10): groups.
     Categorical,
 }
@@ -80,6 +82,9 @@ const GREYS: &[u32] = &[
 const DIVERGING: &[u32] = &[
     0x2166ac, 0x67a9cf, 0xd1e5f0, 0xf7f7f7, 0xfddbc7, 0xef8a62, 0xb2182b,
 ];
+const STRESS_SIGNED: &[u32] = &[
+    0xb2182b, 0xef8a62, 0xfddbc7, 0xf7f7f7, 0xd1e5f0, 0x67a9cf, 0x2166ac,
+];
 const TAB10: &[u32] = &[
     0x1f77b4, 0xff7f0e, 0x2ca02c, 0xd62728, 0x9467bd, 0x8c564b, 0xe377c2, 0x7f7f7f, 0xbcbd22,
     0x17becf,
@@ -94,6 +99,7 @@ impl Colormap {
             Colormap::Displacement => DISPLACEMENT,
             Colormap::Greys => GREYS,
             Colormap::Diverging => DIVERGING,
+            Colormap::StressSigned => STRESS_SIGNED,
             Colormap::Categorical => TAB10,
         }
     }

@@ -1,4 +1,4 @@
-//! Pictures: ball fields (stress, velocity, force chains) like the seed's Figures 3.1 and 3.4,
+//! Pictures: ball fields (stress, velocity, force chains) as PFC users know them,
 //! history line charts, fluid-grid maps. PNG or SVG by the file extension, drawn without
 //! system fonts or a display (the font is embedded).
 //!

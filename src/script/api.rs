@@ -1,4 +1,4 @@
-//! The Rhai API (SPEC.md §3): `vec3`, handles for balls, walls and contacts, model
+//! The Rhai API: `vec3`, handles for balls, walls and contacts, model
 //! functions, bulk functions, `command()`, callbacks. Every function that touches the model
 //! borrows it for its own duration only and returns a Rhai error (with the script position
 //! Rhai adds) instead of panicking: a handle to a deleted ball, an unknown wall, a bad value.

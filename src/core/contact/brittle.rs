@@ -1,5 +1,5 @@
 //! Brittle (cohesive) law (Oñate & Rojek 2004, "Combination of discrete element and finite
-//! element methods for dynamic analysis of geomechanics problems", CMAME 193; PHYSICS.md §3.4).
+//! element methods for dynamic analysis of geomechanics problems", CMAME 193; docs/physics.md §3.4).
 //!
 //! Linear elastic with cohesion: every ball–ball contact present (touching) when the law is
 //! installed gets a cohesive bond ([`crate::core::bond::BondKind::Cohesion`]). While it holds,

@@ -1,4 +1,4 @@
-//! Simplified Hertz-Mindlin (PHYSICS.md §3.3, eq. 3.14–3.17; Mindlin & Deresiewicz 1953).
+//! Simplified Hertz-Mindlin (docs/physics.md §3.3, eq. 3.14–3.17; Mindlin & Deresiewicz 1953).
 //!
 //! Normal: f_n = 4/3 E* √R* u_n^{3/2}, tangent stiffness k_n = 2 E* √(R* u_n), which for two
 //! equal spheres is eq. 3.16, k_n = [3 r G² f_n / (1−ν)²]^{1/3} with r = 2R*.

@@ -1,4 +1,4 @@
-//! PFC's linear model: Hooke springs with Coulomb slip (PHYSICS.md §3.1–3.2).
+//! PFC's linear model: Hooke springs with Coulomb slip (docs/physics.md §3.1–3.2).
 //!
 //! f_n = k_n u_n (+ dashpot, no tension), Δf_t = −k_t v_t Δt, |f_t| ≤ μ f_n.
 //! Reference: Cundall & Strack (1979), Géotechnique 29(1); Itasca PFC3D manual, linear model.

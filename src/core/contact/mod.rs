@@ -13,7 +13,7 @@
 //! - Hertz: 1/E* = (1−ν_A²)/E_A + (1−ν_B²)/E_B and 1/G* = (2−ν_A)/G_A + (2−ν_B)/G_B with
 //!   E = 2G(1+ν); a rigid wall drops its term (Chung & Ooi's rigid plane);
 //! - friction: the smaller coefficient (a coefficient of 0 means *no* Coulomb limit, i.e. pure
-//!   Hooke / pure Mindlin, as SPEC §2 defines it);
+//!   Hooke / pure Mindlin, as PFC's linear model has it);
 //! - damping ratios: the mean of the two; a rigid wall takes the ball's.
 //! - nonlinear law (p0, d0, d_T): the mean of the two; a rigid wall takes the ball's.
 

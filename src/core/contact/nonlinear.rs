@@ -1,5 +1,5 @@
 //! Nonlinear elastic gap law (Fuente & Felippa 1991, "Ephemeral penalty functions for
-//! contact-impact dynamics", Finite Elem. Anal. Des. 9; the seed's eq. 3.18, PHYSICS.md §3.5).
+//! contact-impact dynamics", Finite Elem. Anal. Des. 9; docs/physics.md §3.5, eq. 3.18).
 //!
 //! With the gap d = −u_n (d > 0: apart, d < 0: overlapping) the normal force is
 //!

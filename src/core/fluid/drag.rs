@@ -1,4 +1,4 @@
-//! Fluid–particle friction coefficient β (PHYSICS.md §8, eq. 3.28–3.31; Bouillard et al. 1989,
+//! Fluid–particle friction coefficient β (docs/physics.md §8.1, eq. 3.28–3.31; Bouillard et al. 1989,
 //! the Ergun / Wen–Yu pair that Tsuji et al. used).
 //!
 //! β is the interaction force per unit volume of mixture per unit relative velocity,

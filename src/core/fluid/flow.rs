@@ -1,5 +1,5 @@
 //! Steady, slow-flow solution of the volume-averaged equations on the grid (Tsuji et al.;
-//! PHYSICS.md §8), for an incompressible fluid in a saturated, confined, rectangular domain.
+//! docs/physics.md §8.1), for an incompressible fluid in a saturated, confined, rectangular domain.
 //!
 //! Per cell, with porosity n, mean particle velocity v̄, interstitial fluid velocity u and
 //! G = ∇p − ρ_f g:

@@ -1,4 +1,4 @@
-//! Fluid coupling (PHYSICS.md §8, seed §3.2.7 and §3.3.4): the fluid acts on every ball as a
+//! Fluid coupling (docs/physics.md §8): the fluid acts on every ball as a
 //! body force, computed at the start of a step from the current state and added in the force
 //! pass like an applied force (so local damping sees it).
 //!
