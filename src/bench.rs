@@ -277,7 +277,7 @@ pub struct Timing {
 /// Step `w` for `steps` steps and time it.
 pub fn time_steps(w: &mut World, steps: u64) -> Result<Timing, crate::core::CoreError> {
     let before = w.stage_seconds();
-    let rebuilds = w.neighbors.rebuilds;
+    let rebuilds = w.neighbors().rebuilds;
     let t0 = Instant::now();
     w.cycle(steps, |_| false)?;
     let seconds = t0.elapsed().as_secs_f64();
@@ -291,7 +291,7 @@ pub fn time_steps(w: &mut World, steps: u64) -> Result<Timing, crate::core::Core
             after[1] - before[1],
             after[2] - before[2],
         ],
-        rebuilds: w.neighbors.rebuilds - rebuilds,
+        rebuilds: w.neighbors().rebuilds - rebuilds,
     })
 }
 

@@ -34,7 +34,12 @@ fn fingerprint(s: &Session) -> String {
     let w = &s.model().world;
     format!(
         "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
-        w.bonds.list, w.bonds.params, w.clumps.list, w.law, w.materials, w.balls.pos
+        w.bonds.list,
+        w.bonds.params,
+        w.clumps.list,
+        w.law,
+        w.materials(),
+        w.balls.pos
     )
 }
 
@@ -53,7 +58,7 @@ fn laws_and_bonds_from_commands() {
     {
         let w = &s.model().world;
         assert_eq!(w.law, LawKind::Nonlinear);
-        let m = &w.materials[0];
+        let m = &w.materials()[0];
         assert_eq!(
             (m.p0, m.d0, m.d_t, m.ks, m.friction),
             (2.0, 1e-4, 1e-3, 1e5, 0.4)
@@ -79,10 +84,10 @@ fn laws_and_bonds_from_commands() {
         assert_eq!(w.law, LawKind::Brittle);
         assert_eq!(
             (
-                w.materials[0].kn,
-                w.materials[0].ks,
-                w.materials[0].tension,
-                w.materials[0].cohesion
+                w.materials()[0].kn,
+                w.materials()[0].ks,
+                w.materials()[0].tension,
+                w.materials()[0].cohesion
             ),
             (1e6, 1e6, 5.0, 2.0)
         );

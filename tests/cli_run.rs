@@ -419,3 +419,59 @@ fn closed_pipe_ends_quietly() {
         assert!(!stderr.contains("panicked"), "stderr: {stderr}");
     }
 }
+
+/// A callback that steps the model (`cycle()` from a command file's `define`, `solve()` from
+/// a Rhai file) ends the run with a positioned error naming the callback and exit code 1, not
+/// a stack overflow; so does a solve whose criteria are not met.
+#[test]
+fn stepping_inside_a_callback_and_unmet_solve_exit_cleanly() {
+    let d = tmp("reentrant");
+    std::fs::write(
+        d.join("cb.dem"),
+        "model new\nball create position (0,0,0) radius 0.1\ndefine\n  fn cb() { cycle(5); }\nend\ncallback add cb every 2\nmodel cycle 10\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("cb.rhai"),
+        "command(\"ball create position (0,0,0) radius 0.1\");\nfn again() { solve(#{cycles: 10}); }\ncallback(Fn(\"again\"), 3);\ncycle(10);\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("solve.dem"),
+        "model new\nball create position (0,0,0) radius 0.1\nmodel solve cycles 50\n",
+    )
+    .unwrap();
+    for (file, what, line) in [
+        ("cb.dem", "`cycle` inside callback `cb`", "cb.dem:4:"),
+        ("cb.rhai", "`solve` inside callback `again`", "cb.rhai:2:"),
+    ] {
+        let o = ballast(&["run", file], &d);
+        let (out, err) = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{file}: {out}\n{err}");
+        assert!(
+            err.contains(what) && err.contains("cannot step the model"),
+            "{file}: {err}"
+        );
+        assert!(
+            err.contains(line),
+            "{file}: the error is positioned in the callback: {err}"
+        );
+        assert!(
+            !err.contains("overflow") && !err.contains("panicked"),
+            "{file}: {err}"
+        );
+    }
+    let o = ballast(&["run", "solve.dem"], &d);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}\n{err}");
+    assert!(
+        out.contains("warning: solve: no contact carries a force"),
+        "{out}"
+    );
+    assert!(
+        err.contains(
+            "solve.dem:3:1: error: solve: stopped at a limit after 50 steps, criteria not met"
+        ),
+        "{err}"
+    );
+}

@@ -102,7 +102,7 @@ fn run(threads: Option<usize>) -> (Vec<u64>, Vec<u64>, u64) {
         "too few contacts: {}",
         w.stats.contacts
     );
-    (mid, snapshot(&w), w.neighbors.rebuilds)
+    (mid, snapshot(&w), w.neighbors().rebuilds)
 }
 
 #[test]

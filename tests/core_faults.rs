@@ -11,7 +11,7 @@ fn state(w: &World) -> Vec<u64> {
             out.extend([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]);
         }
     }
-    for c in &w.neighbors.chunks {
+    for c in &w.neighbors().chunks {
         out.extend(c.other.iter().map(|&o| o as u64));
         for h in &c.hist {
             out.extend([h.x.to_bits(), h.y.to_bits(), h.z.to_bits()]);

@@ -42,7 +42,7 @@ fn fingerprint(s: &Session) -> String {
             .iter()
             .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
             .collect::<Vec<_>>(),
-        w.materials,
+        w.materials(),
         w.gravity,
         w.timestep,
         (w.step, w.time, w.seed)
@@ -132,10 +132,25 @@ fn model_commands() {
     let e = fails(&mut s, "model cycle -3");
     assert_eq!((e.error.line, e.error.col), (1, 13), "{e}");
 
-    let out = ok(&mut s, "model solve cycles 20 ratio 1e-3");
-    assert!(out.contains("stopped at a limit after 20 steps"), "{out}");
-    let out = ok(&mut s, "model solve time 1e-3");
-    assert!(out.contains("after 10 steps"), "{out}");
+    // A solve stopped by a limit before its criteria hold is an error (exit code 1) that keeps
+    // its steps; a lone ball has no contact, so the ratio criterion is hopeless and said so.
+    let e = fails(&mut s, "model solve cycles 20 ratio 1e-3");
+    assert_eq!(e.kind, ErrorKind::Model);
+    assert!(
+        e.to_string()
+            .contains("stopped at a limit after 20 steps, criteria not met"),
+        "{e}"
+    );
+    assert!(e.to_string().contains("the 20 steps taken are kept"), "{e}");
+    let out = s.take_output();
+    assert!(
+        out.contains("warning: solve: no contact carries a force (unbalanced ratio inf)"),
+        "{out}"
+    );
+    assert_eq!(s.model().world.step, 39);
+    let e = fails(&mut s, "model solve time 1e-3");
+    assert!(e.to_string().contains("after 10 steps"), "{e}");
+    s.take_output();
     let e = fails(&mut s, "model solve servo 0.01");
     assert!(
         e.error.message.contains("no wall is servo-controlled"),
@@ -171,7 +186,7 @@ fn ball_commands_and_ranges() {
          ball create position (3,0,0) radius 0.1 group small",
     );
     assert_eq!(s.model().world.balls.len(), 4);
-    assert_eq!(s.model().world.groups, ["default", "big", "small"]);
+    assert_eq!(s.model().world.groups(), ["default", "big", "small"]);
     ok(
         &mut s,
         "ball attribute density 1000 damp 0.3 velocity (1,2,3) spin (0,0,1) force-applied (0,0,-1)",
@@ -252,7 +267,7 @@ fn bad_ball_values_change_nothing() {
         assert_eq!(fingerprint(&s), before, "{text} changed the model");
     }
     // A group is not created by a failing command.
-    assert_eq!(s.model().world.groups.len(), 1);
+    assert_eq!(s.model().world.groups().len(), 1);
 }
 
 #[test]
@@ -397,7 +412,7 @@ fn contact_commands() {
     {
         let w = &s.model().world;
         assert_eq!(w.law, LawKind::Linear);
-        let m = &w.materials[0];
+        let m = &w.materials()[0];
         assert_eq!(
             (m.kn, m.ks, m.friction, m.damp_normal, m.damp_shear),
             (1e6, 2e5, 0.4, 0.1, 0.2)
@@ -405,8 +420,8 @@ fn contact_commands() {
     }
     ok(&mut s, "contact model linear kn 1e6 restitution 0.5");
     let beta = ballast::core::contact::damping_ratio_for_restitution(LawKind::Linear, 0.5).unwrap();
-    assert_eq!(s.model().world.materials[0].damp_normal, beta);
-    assert_eq!(s.model().world.materials[0].ks, 1e6, "ks defaults to kn");
+    assert_eq!(s.model().world.materials()[0].damp_normal, beta);
+    assert_eq!(s.model().world.materials()[0].ks, 1e6, "ks defaults to kn");
     ok(
         &mut s,
         "contact mod hertz shear 2e10 poisson 0.25 friction 0.5 rest 0.8",
@@ -416,7 +431,7 @@ fn contact_commands() {
         assert_eq!(w.law, LawKind::Hertz);
         let beta =
             ballast::core::contact::damping_ratio_for_restitution(LawKind::Hertz, 0.8).unwrap();
-        let m = &w.materials[0];
+        let m = &w.materials()[0];
         assert_eq!(
             (m.shear_modulus, m.poisson, m.friction, m.damp_normal),
             (2e10, 0.25, 0.5, beta)
@@ -424,8 +439,8 @@ fn contact_commands() {
     }
     ok(&mut s, "ball create position (0,0,0) radius 1 group sand");
     ok(&mut s, "contact model hertz shear 1e9 range group sand");
-    assert_eq!(s.model().world.materials[1].shear_modulus, 1e9);
-    assert_eq!(s.model().world.materials[0].shear_modulus, 2e10);
+    assert_eq!(s.model().world.materials()[1].shear_modulus, 1e9);
+    assert_eq!(s.model().world.materials()[0].shear_modulus, 2e10);
     let before = fingerprint(&s);
     let e = fails(&mut s, "contact model hertz shear 1e9 poisson 0.7");
     assert!(e.error.message.contains("poisson"), "{e}");
@@ -442,10 +457,15 @@ fn contact_commands() {
     assert!(e.error.message.contains("tension"), "{e}");
     assert_eq!(fingerprint(&s), before);
     ok(&mut s, "contact property friction 0.1 range group sand");
-    assert_eq!(s.model().world.materials[1].friction, 0.1);
-    assert_eq!(s.model().world.materials[0].friction, 0.5);
+    assert_eq!(s.model().world.materials()[1].friction, 0.1);
+    assert_eq!(s.model().world.materials()[0].friction, 0.5);
     ok(&mut s, "contact prop fric 0.2");
-    assert!(s.model().world.materials.iter().all(|m| m.friction == 0.2));
+    assert!(s
+        .model()
+        .world
+        .materials()
+        .iter()
+        .all(|m| m.friction == 0.2));
     let e = fails(&mut s, "contact property friction -1");
     assert_eq!((e.error.line, e.error.col), (1, 27), "{e}");
 }
@@ -632,4 +652,104 @@ fn a_refused_step_leaves_the_model_as_before_it() {
     assert_eq!(e.exit_code(), 1);
     assert!(e.error.message.contains("step 1"), "{e}");
     assert_eq!(fingerprint(&s), before);
+}
+
+/// A solve whose criteria hold ends normally, with no warning when a contact carries force
+/// from the first step (a ball resting on a floor).
+#[test]
+fn solve_met_prints_and_succeeds() {
+    let mut s = session();
+    ok(
+        &mut s,
+        "model gravity 0 0 -9.81\nwall create plane name floor position (0,0,0) normal (0,0,1)\n\
+         ball create position (0,0,0.0999) radius 0.1\nmodel damping local 0.7",
+    );
+    let out = ok(&mut s, "model solve ratio 1e-3 cycles 100000");
+    assert!(out.starts_with("solve: criteria met after"), "{out}");
+    assert!(!out.contains("warning"), "{out}");
+}
+
+/// `ball expand` that fails in a later round (the balls outgrow the periodic cell) leaves the
+/// model as it was: radii, positions, contacts, time and step.
+#[test]
+fn failed_expand_changes_nothing() {
+    let mut s = session();
+    ok(
+        &mut s,
+        "model domain extent 0 0.01 0 0.01 0 0.01 condition periodic\n\
+         ball create position (0.0025,0.005,0.005) radius 0.0022\n\
+         ball create position (0.0075,0.005,0.005) radius 0.0022\nmodel cycle 3",
+    );
+    let before = fingerprint(&s);
+    let contacts = s.model().world.contacts().len();
+    let e = fails(&mut s, "ball expand porosity 0.2");
+    assert!(e.to_string().contains("periodic axis"), "{e}");
+    assert_eq!(fingerprint(&s), before, "a failed expand changed the model");
+    assert_eq!(s.model().world.contacts().len(), contacts);
+    // The model still steps as before.
+    ok(&mut s, "model cycle 2");
+    assert_eq!(s.model().world.step, 5);
+}
+
+/// `model new` removes the callbacks (functions and globals stay): the old model's callback
+/// never fires in the new model.
+#[test]
+fn model_new_clears_callbacks() {
+    let mut s = session();
+    ok(
+        &mut s,
+        "define\n  let hits = 0;\n  fn count() { hits += 1; }\nend\ncallback add count every 1\n\
+         ball create position (0,0,0) radius 0.1\nmodel cycle 4",
+    );
+    assert_eq!(s.eval("hits").unwrap().as_int().unwrap(), 4);
+    ok(
+        &mut s,
+        "model new\nball create position (0,0,0) radius 0.1\nmodel cycle 3",
+    );
+    assert_eq!(
+        s.eval("hits").unwrap().as_int().unwrap(),
+        4,
+        "the old callback fired in the new model"
+    );
+    let e = fails(&mut s, "callback remove count");
+    assert!(
+        e.to_string().contains("not a callback (there are none)"),
+        "{e}"
+    );
+    // The function is kept and can be added again.
+    ok(&mut s, "callback add count\nmodel cycle 2");
+    assert_eq!(s.eval("hits").unwrap().as_int().unwrap(), 6);
+}
+
+/// A callback cannot step the model: Rhai's `cycle()` and `solve()` and a `model cycle`
+/// command inside a callback stop the cycle with an error naming the callback, after the
+/// steps before it; nothing recurses.
+#[test]
+fn callback_cannot_step_the_model() {
+    for (body, what) in [
+        ("cycle(5);", "`cycle`"),
+        ("solve();", "`solve`"),
+        ("command(\"model cycle 3\");", "`cycle`"),
+    ] {
+        let mut s = session();
+        ok(
+            &mut s,
+            &format!("define\n  fn cb() {{ {body} }}\nend\ncallback add cb every 2\nball create position (0,0,0) radius 0.1"),
+        );
+        let e = fails(&mut s, "model cycle 10");
+        let msg = e.to_string();
+        assert!(
+            msg.contains(&format!("{what} inside callback `cb`")),
+            "{body}: {msg}"
+        );
+        assert!(msg.contains("cannot step the model"), "{body}: {msg}");
+        assert_eq!(
+            s.model().world.step,
+            2,
+            "{body}: the cycle stops after the step the callback followed"
+        );
+        // Stepping from the top level works again afterwards.
+        ok(&mut s, "callback remove cb\nmodel cycle 1");
+        assert_eq!(s.model().world.step, 3);
+    }
 }

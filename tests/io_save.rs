@@ -245,3 +245,188 @@ fn crash_half_way_leaves_previous_file_intact() {
     assert_eq!(save::load(&p).unwrap().world.balls.len(), 12);
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+/// A model with every saved part in use: periodic axes, walls and a servo, contact history,
+/// contact bonds, a clump, a measurement region, the pressure-gradient drag on a grid,
+/// histories, a callback and globals.
+const RICH: &str = r#"
+model seed 7
+model domain extent 0 0.03 0 0.03 -0.01 0.08 condition periodic periodic stop
+contact model linear kn 1e4 ks 5e3 friction 0.5 damp-normal 0.1
+model gravity 0 0 -9.81
+wall create plane name floor position (0,0,0) normal (0,0,1)
+wall create plane name lid position (0,0,0.06) normal (0,0,-1)
+ball generate number 60 radius 0.0025 0.003 box 0 0.03 0 0.03 0 0.05
+ball attribute damp 0.3
+clump template name pair spheres 0 0 0 0.002 0.002 0 0 0.002
+clump create template pair position (0.015,0.015,0.055)
+wall servo name lid stress 50 velocity-max 0.05
+measure create name core box 0 0.03 0 0.03 0 0.02
+fluid gradient (0,0,-100) cells 2 2 2
+define
+  let count = 0;
+  fn tick() { count += 1; }
+end
+callback add tick every 3
+history add name z wall.position-z name lid every 5
+history add name ratio unbalanced every 5
+model cycle 300
+contact bond normal-strength 10 shear-strength 6
+model cycle 20
+"#;
+
+/// Random byte changes and truncations of a valid save, with the header length and both
+/// CRC-32s recomputed so that only the content checks stand between the bytes and the core:
+/// each file is refused as "damaged save" or restores into a model that cycles (or whose
+/// step is refused by the core's own checks); none panics.
+#[test]
+fn fuzzed_saves_are_refused_or_cycle_cleanly() {
+    use ballast::script::{Session, SessionOptions};
+    use std::panic::{catch_unwind, AssertUnwindSafe};
+    let d = tmpdir("fuzz");
+    let good = d.join("good.sav");
+    let mut s = Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    });
+    s.run_commands("setup.dem", RICH)
+        .unwrap_or_else(|e| panic!("{e}"));
+    s.run_commands("save.dem", &format!("model save \"{}\"", good.display()))
+        .unwrap();
+    let bytes = std::fs::read(&good).unwrap();
+    let payload_len = bytes.len() - HEADER_LEN;
+    // xorshift64*: the cases are the same on every run. BALLAST_FUZZ_CASES=N and
+    // BALLAST_FUZZ_SEED=S run a longer or another series.
+    let env = |k: &str, d: u64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(d)
+    };
+    let cases = env("BALLAST_FUZZ_CASES", 300);
+    let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ env("BALLAST_FUZZ_SEED", 0);
+    let mut next = move |m: usize| {
+        state ^= state >> 12;
+        state ^= state << 25;
+        state ^= state >> 27;
+        (state.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as usize % m.max(1)
+    };
+    let path = d.join("fuzz.sav");
+    let (mut refused, mut cycled, mut step_refused) = (0, 0, 0);
+    let mut panics = Vec::new();
+    for case in 0..cases {
+        let mut b = bytes.clone();
+        if case % 5 == 4 {
+            b.truncate(HEADER_LEN + next(payload_len));
+        } else {
+            for _ in 0..1 + next(4) {
+                let at = HEADER_LEN + next(payload_len);
+                b[at] = match next(3) {
+                    0 => b[at] ^ (1 << next(8)),
+                    1 => next(256) as u8,
+                    _ => [0x00, 0xff, 0x7f, 0x80][next(4)],
+                };
+            }
+        }
+        let len = (b.len() - HEADER_LEN) as u64;
+        b[16..24].copy_from_slice(&len.to_le_bytes());
+        let crc = crc32fast::hash(&b[HEADER_LEN..]);
+        b[24..28].copy_from_slice(&crc.to_le_bytes());
+        let head = crc32fast::hash(&b[..28]);
+        b[28..32].copy_from_slice(&head.to_le_bytes());
+        std::fs::write(&path, &b).unwrap();
+        let run = catch_unwind(AssertUnwindSafe(|| {
+            let mut s = Session::new(SessionOptions {
+                capture: true,
+                ..Default::default()
+            });
+            if let Err(e) =
+                s.run_commands("r.dem", &format!("model restore \"{}\"", path.display()))
+            {
+                return Err(e.to_string());
+            }
+            Ok(s.run_commands("c.dem", "model cycle 30").err())
+        }));
+        match run {
+            Err(_) => panics.push(case),
+            Ok(Err(msg)) => {
+                assert!(
+                    msg.contains("damaged save"),
+                    "case {case}: refused with another message: {msg}"
+                );
+                refused += 1;
+            }
+            Ok(Ok(None)) => cycled += 1,
+            Ok(Ok(Some(e))) => {
+                // A state the core takes but cannot step (a radius grown past the periodic
+                // cell, a velocity that blows up): the step refusal, exit code 1; or a changed
+                // Rhai source that compiles but fails in the callback: a Rhai error.
+                use ballast::exec::ErrorKind;
+                assert!(
+                    matches!(e.kind, ErrorKind::Model | ErrorKind::Script),
+                    "case {case}: {e}"
+                );
+                step_refused += 1;
+            }
+        }
+    }
+    assert!(panics.is_empty(), "cases that panicked: {panics:?}");
+    eprintln!("fuzzed saves: {refused} refused as damaged, {cycled} cycled, {step_refused} refused a step");
+    // The cases exercise both sides.
+    assert!(
+        refused >= cases / 6 && cycled >= cases / 15,
+        "{refused} refused, {cycled} cycled"
+    );
+}
+
+/// A save whose checksums hold but whose content breaks an invariant of the core (as a damaged
+/// disk block with recomputed checksums, or a crafted file, would) is refused with what is
+/// wrong, before anything uses it.
+#[test]
+fn damaged_contents_are_refused_with_what() {
+    let p = Path::new("m.sav");
+    type Damage = fn(&mut World);
+    let cases: [(Damage, &str); 7] = [
+        (
+            |w| w.balls.vel[3].x = f64::NAN,
+            "ball 3: velocity not finite",
+        ),
+        (|w| w.balls.radius[2] = -1.0, "ball 2: radius -1 m"),
+        (|w| w.balls.mass[4] = f64::INFINITY, "ball 4: mass inf kg"),
+        (|w| w.balls.group[1] = 7, "ball 1: group 7 of 1"),
+        (
+            |w| drop(w.balls.pos.pop()),
+            "ball arrays of different lengths",
+        ),
+        (
+            |w| w.walls[0].normal = vec3(0.0, 0.0, 0.0),
+            "wall 'floor': ",
+        ),
+        (
+            |w| {
+                w.timestep = Timestep::Auto {
+                    safety: 0.8,
+                    interval: 0,
+                }
+            },
+            "timestep rule: ",
+        ),
+    ];
+    for (damage, what) in cases {
+        let mut w = small_world(10);
+        damage(&mut w);
+        let bytes = save::encode(&w, &SessionState::default()).unwrap();
+        let e = save::decode(&bytes, p).unwrap_err().to_string();
+        assert!(
+            e.starts_with("m.sav: damaged save: ") && e.contains(what),
+            "{what}: {e}"
+        );
+    }
+    // Undamaged, the same world restores and steps on.
+    let bytes = save::encode(&small_world(10), &SessionState::default()).unwrap();
+    save::decode(&bytes, p)
+        .unwrap()
+        .world
+        .cycle(5, |_| false)
+        .unwrap();
+}

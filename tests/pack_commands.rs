@@ -35,7 +35,7 @@ fn fingerprint(s: &Session) -> String {
             .iter()
             .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
             .collect::<Vec<_>>(),
-        w.groups,
+        w.groups(),
         w.measures,
         w.rng,
         (w.step, w.time, w.seed)
@@ -65,7 +65,7 @@ fn generate_reports_and_reproduces() {
         "ball generate number 2 radius 1e-4 box 0.1 0.2 0.1 0.2 0.1 0.2 group grains",
     );
     let m = c.model();
-    assert_eq!(m.world.groups.last().map(String::as_str), Some("grains"));
+    assert_eq!(m.world.groups().last().map(String::as_str), Some("grains"));
 }
 
 #[test]

@@ -340,3 +340,71 @@ fn distribute_reaches_the_nominal_porosity_then_relaxes() {
     // Damping restored.
     assert!(w.balls.damp.iter().all(|&d| d == 0.0));
 }
+
+/// A generate whose memory estimate exceeds what the process may allocate (here an address
+/// space capped at 3 GB with `ulimit -v`) is refused up front with the estimate, and changes
+/// nothing: the balls made before are all there, the random sequence is untouched, and the
+/// run goes on. Nothing near the estimate is allocated.
+#[cfg(target_os = "linux")]
+#[test]
+fn generate_beyond_memory_is_refused_with_the_estimate() {
+    let d = std::env::temp_dir().join(format!("ballast-gen-mem-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    // One more ball, from the random sequence as the refused generate left it.
+    let next = "ball generate number 1 radius 0.001 box 0 0.1 0 0.1 0 0.1\ndefine\n  print(`balls ${ball_count()} ${positions()[100]}`);\nend\n";
+    std::fs::write(
+        d.join("big.dem"),
+        "model seed 3\nball generate number 100 radius 0.001 box 0 0.1 0 0.1 0 0.1\n\
+         define\n  try { command(\"ball generate number 20000000 radius 0.001 box 0 1 0 1 0 1\"); }\n\
+           catch (e) { print(`refused: ${e}`); }\nend\n{NEXT}"
+            .replace("{NEXT}", next),
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("small.dem"),
+        "model seed 3\nball generate number 100 radius 0.001 box 0 0.1 0 0.1 0 0.1\n{NEXT}"
+            .replace("{NEXT}", next),
+    )
+    .unwrap();
+    let run = |file: &str| {
+        let o = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "ulimit -v 3000000 && exec \"{}\" run {file}",
+                env!("CARGO_BIN_EXE_ballast")
+            ))
+            .current_dir(&d)
+            .env("BALLAST_PROGRESS", "off")
+            .output()
+            .unwrap();
+        let out = String::from_utf8_lossy(&o.stdout).into_owned();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{file}: {out}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        out
+    };
+    let out = run("big.dem");
+    let refused = out
+        .lines()
+        .find(|l| l.starts_with("refused: "))
+        .unwrap_or_else(|| panic!("{out}"));
+    // 20e6 balls at 564 bytes each.
+    assert!(
+        refused.contains("generating 20000000 balls needs about 11.3 GB of memory, but only"),
+        "{refused}"
+    );
+    assert!(
+        refused.contains("(the address-space limit (ulimit -v))"),
+        "{refused}"
+    );
+    let last = |o: &str| o.lines().last().unwrap_or_default().to_string();
+    assert_eq!(
+        last(&out),
+        last(&run("small.dem")),
+        "the refused generate changed the model"
+    );
+    assert!(last(&out).starts_with("balls 101 "), "{out}");
+}

@@ -90,7 +90,7 @@ fn state_bits(f: &SaveFile) -> Vec<u64> {
         w.time.to_bits(),
         w.dt.to_bits(),
         w.step,
-        w.neighbors.rebuilds,
+        w.neighbors().rebuilds,
     ]);
     out
 }

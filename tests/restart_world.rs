@@ -129,7 +129,7 @@ fn snapshot(w: &World, h: &Histories) -> Vec<u64> {
         w.time.to_bits(),
         w.dt.to_bits(),
         w.step,
-        w.neighbors.rebuilds,
+        w.neighbors().rebuilds,
         w.stats.contacts,
     ]);
     for hist in &h.list {
@@ -191,9 +191,9 @@ fn save_restore_in_new_process_is_bit_identical() {
     run(&mut a, &mut ha, 2000);
     let expected = snapshot(&a, &ha);
     assert!(
-        a.neighbors.rebuilds >= 4,
+        a.neighbors().rebuilds >= 4,
         "the run must cross neighbour rebuilds (got {})",
-        a.neighbors.rebuilds
+        a.neighbors().rebuilds
     );
     assert!(
         a.stats.contacts > 500,

@@ -87,23 +87,35 @@ impl Balls {
     }
 
     /// Make room for `additional` more balls without over-allocating (memory is a benchmarked
-    /// figure; doubling growth would leave up to half of each array unused).
+    /// figure; doubling growth would leave up to half of each array unused). Panics when the
+    /// memory is not there: [`Balls::try_reserve_exact`] reports it instead.
     pub fn reserve_exact(&mut self, additional: usize) {
-        self.id.reserve_exact(additional);
-        self.pos.reserve_exact(additional);
-        self.vel.reserve_exact(additional);
-        self.spin.reserve_exact(additional);
-        self.force.reserve_exact(additional);
-        self.torque.reserve_exact(additional);
-        self.radius.reserve_exact(additional);
-        self.mass.reserve_exact(additional);
-        self.damp.reserve_exact(additional);
-        self.fixity.reserve_exact(additional);
-        self.group.reserve_exact(additional);
-        self.index_of_id.reserve_exact(additional);
+        self.try_reserve_exact(additional)
+            .expect("memory for the ball arrays");
+    }
+
+    /// [`Balls::reserve_exact`], with an allocation failure returned as an error (some arrays
+    /// may then have grown; no ball has changed).
+    pub fn try_reserve_exact(
+        &mut self,
+        additional: usize,
+    ) -> Result<(), std::collections::TryReserveError> {
+        self.id.try_reserve_exact(additional)?;
+        self.pos.try_reserve_exact(additional)?;
+        self.vel.try_reserve_exact(additional)?;
+        self.spin.try_reserve_exact(additional)?;
+        self.force.try_reserve_exact(additional)?;
+        self.torque.try_reserve_exact(additional)?;
+        self.radius.try_reserve_exact(additional)?;
+        self.mass.try_reserve_exact(additional)?;
+        self.damp.try_reserve_exact(additional)?;
+        self.fixity.try_reserve_exact(additional)?;
+        self.group.try_reserve_exact(additional)?;
+        self.index_of_id.try_reserve_exact(additional)?;
         if !self.force_applied.is_empty() {
-            self.force_applied.reserve_exact(additional);
+            self.force_applied.try_reserve_exact(additional)?;
         }
+        Ok(())
     }
 
     /// Append a ball; returns its stable id.
@@ -125,6 +137,76 @@ impl Balls {
         self.fixity.push(0);
         self.group.push(spec.group);
         id
+    }
+
+    /// Check restored arrays: one entry per ball in each (the applied forces: none or one
+    /// per ball), ids unique and matching the id → index table, finite state, radii and masses
+    /// finite and > 0, damping in [0, 1), groups below `groups`. `Err` says what is wrong.
+    pub fn check(&self, groups: usize) -> Result<(), String> {
+        let n = self.len();
+        let lens = [
+            self.pos.len(),
+            self.vel.len(),
+            self.spin.len(),
+            self.force.len(),
+            self.torque.len(),
+            self.radius.len(),
+            self.mass.len(),
+            self.damp.len(),
+            self.fixity.len(),
+            self.group.len(),
+        ];
+        if lens.iter().any(|&l| l != n)
+            || !(self.force_applied.is_empty() || self.force_applied.len() == n)
+        {
+            return Err(format!("ball arrays of different lengths ({n} ids)"));
+        }
+        if self.index_of_id.len() > u32::MAX as usize {
+            return Err("too many ball ids".into());
+        }
+        let mut live = 0usize;
+        for (id, &i) in self.index_of_id.iter().enumerate() {
+            if i != NO_INDEX {
+                live += 1;
+                if i as usize >= n || self.id[i as usize] as usize != id {
+                    return Err(format!("ball id {id} indexes no ball of that id"));
+                }
+            }
+        }
+        if live != n {
+            return Err(format!("{n} balls but {live} live ids (an id used twice)"));
+        }
+        let vec_ok = |v: &[Vec3]| v.iter().position(|x| !x.iter().all(|c| c.is_finite()));
+        for (name, v) in [
+            ("position", &self.pos),
+            ("velocity", &self.vel),
+            ("spin", &self.spin),
+            ("force", &self.force),
+            ("moment", &self.torque),
+            ("applied force", &self.force_applied),
+        ] {
+            if let Some(i) = vec_ok(v) {
+                return Err(format!("ball {}: {name} not finite", self.id[i]));
+            }
+        }
+        for i in 0..n {
+            let (r, m, d) = (self.radius[i], self.mass[i], self.damp[i]);
+            let why = if !(r.is_finite() && r > 0.0) {
+                format!("radius {r} m")
+            } else if !(m.is_finite() && m > 0.0) {
+                format!("mass {m} kg")
+            } else if !(d.is_finite() && (0.0..1.0).contains(&d)) {
+                format!("local damping {d}")
+            } else if self.group[i] as usize >= groups {
+                format!("group {} of {groups}", self.group[i])
+            } else if self.fixity[i] & !(fix::VEL | fix::SPIN) != 0 {
+                format!("fixity bits {:#x}", self.fixity[i])
+            } else {
+                continue;
+            };
+            return Err(format!("ball {}: {why}", self.id[i]));
+        }
+        Ok(())
     }
 
     /// Dense index of a ball id, if it exists.

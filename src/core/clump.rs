@@ -817,10 +817,23 @@ impl World {
         let r_old = self.balls.radius.iter().cloned().fold(0.0, Real::max);
         let reach = r_max_t + r_max_t.max(r_old);
         let n_old = self.balls.len();
-        let n_new = spec.number * t.spheres.len();
+        let what = format!(
+            "generating {} clumps of {} spheres",
+            spec.number,
+            t.spheres.len()
+        );
+        let n_new = spec
+            .number
+            .checked_mul(t.spheres.len())
+            .ok_or_else(|| CoreError::invalid("number", format!("{what}: too many")))?;
+        // Refused before anything changes when the spheres cannot fit in memory.
+        super::budget::check_balls(&what, n_new as u64)?;
+        let oom = |e| super::budget::reserve_error(&what, e);
+        let mut pos: Vec<Vec3> = Vec::new();
+        let mut rad: Vec<Real> = Vec::new();
+        pos.try_reserve_exact(n_old + n_new).map_err(oom)?;
+        rad.try_reserve_exact(n_old + n_new).map_err(oom)?;
         let mut grid = CellGrid::new(self, spec.lo, spec.hi, reach, n_old + n_new);
-        let mut pos: Vec<Vec3> = Vec::with_capacity(n_old + n_new);
-        let mut rad: Vec<Real> = Vec::with_capacity(n_old + n_new);
         for i in 0..n_old {
             grid.insert(i, &self.balls.pos[i]);
             pos.push(self.balls.pos[i]);
@@ -880,6 +893,9 @@ impl World {
             }
             break;
         }
+        self.balls
+            .try_reserve_exact(placements.len() * t.spheres.len())
+            .map_err(oom)?;
         let mut ids = Vec::with_capacity(placements.len());
         for (p, rot, s) in placements {
             let cs = ClumpSpec {

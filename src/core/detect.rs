@@ -377,6 +377,75 @@ impl Neighbors {
         Ok(())
     }
 
+    /// Check restored lists against what the force pass and the rebuild rely on without
+    /// bounds checks: one chunk per [`CHUNK`] balls of `built_for`, a ball's pairs in
+    /// `off[l]..off[l+1]` (non-decreasing, ending at `other.len()` = `hist.len()`), each pair's
+    /// other entity a later ball below `built_for` (and below `balls`) or a wall below `walls`,
+    /// strictly increasing within a ball, finite history. `Err` says what is wrong.
+    pub fn check(&self, balls: usize, walls: usize) -> Result<(), String> {
+        for (name, v) in [
+            ("skin", self.skin),
+            ("drift", self.drift),
+            ("extra range", self.extra),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!(
+                    "contact lists: {name} {v} is not a finite length >= 0"
+                ));
+            }
+        }
+        let n = self.built_for;
+        if n > balls {
+            return Err(format!(
+                "contact lists built for {n} balls, the model has {balls}"
+            ));
+        }
+        if self.chunks.len() != n.div_ceil(CHUNK) {
+            return Err(format!(
+                "contact lists: {} chunks for {n} balls",
+                self.chunks.len()
+            ));
+        }
+        for (c, chunk) in self.chunks.iter().enumerate() {
+            let base = c * CHUNK;
+            let owners = (n - base).min(CHUNK);
+            let bad = |what: String| Err(format!("contact lists, chunk {c}: {what}"));
+            if chunk.off.len() != owners + 1 || chunk.off[0] != 0 {
+                return bad(format!("{} offsets for {owners} balls", chunk.off.len()));
+            }
+            if chunk.off[owners] as usize != chunk.other.len()
+                || chunk.hist.len() != chunk.other.len()
+            {
+                return bad("offsets, pairs and history of different lengths".into());
+            }
+            for l in 0..owners {
+                let (lo, hi) = (chunk.off[l], chunk.off[l + 1]);
+                if hi < lo || hi as usize > chunk.other.len() {
+                    return bad(format!("offsets out of order at ball {}", base + l));
+                }
+                let mut prev: Option<u32> = None;
+                for &o in &chunk.other[lo as usize..hi as usize] {
+                    let ok = if o & WALL_BIT != 0 {
+                        ((o & !WALL_BIT) as usize) < walls
+                    } else {
+                        (o as usize) > base + l && (o as usize) < n
+                    };
+                    if !ok || prev.is_some_and(|p| p >= o) {
+                        return bad(format!(
+                            "pair ({}, {o:#x}) names no valid ball or wall, or is out of order",
+                            base + l
+                        ));
+                    }
+                    prev = Some(o);
+                }
+            }
+            if chunk.hist.iter().any(|h| !h.iter().all(|x| x.is_finite())) {
+                return bad("tangential history not finite".into());
+            }
+        }
+        Ok(())
+    }
+
     /// Rebuild what serde skips (the foreign adjacency and the history scratch) from the
     /// owned lists, after a restore: the lists are then exactly as before the save.
     pub fn rebuild_derived(&mut self) {

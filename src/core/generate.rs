@@ -685,16 +685,23 @@ impl World {
             None => default_tries(spec.number),
         };
 
-        let radii: Vec<Real> = (0..spec.number)
-            .map(|_| spec.radius.sample(&mut self.rng))
-            .collect();
+        // Refused before anything changes (the generator's state included) when the balls
+        // cannot fit in memory; the big arrays are reserved fallibly.
+        let what = format!("generating {} balls", spec.number);
+        super::budget::check_balls(&what, spec.number as u64)?;
+        let n_old = self.balls.len();
+        let oom = |e| super::budget::reserve_error(&what, e);
+        let mut radii: Vec<Real> = Vec::new();
+        let mut pos: Vec<Vec3> = Vec::new();
+        let mut rad: Vec<Real> = Vec::new();
+        radii.try_reserve_exact(spec.number).map_err(oom)?;
+        pos.try_reserve_exact(n_old + spec.number).map_err(oom)?;
+        rad.try_reserve_exact(n_old + spec.number).map_err(oom)?;
+        radii.extend((0..spec.number).map(|_| spec.radius.sample(&mut self.rng)));
         let r_new = radii.iter().cloned().fold(0.0, Real::max);
         let r_old = self.balls.radius.iter().cloned().fold(0.0, Real::max);
         let reach = r_new + r_new.max(r_old);
-        let n_old = self.balls.len();
         let mut grid = CellGrid::new(self, lo, hi, reach, n_old + spec.number);
-        let mut pos: Vec<Vec3> = Vec::with_capacity(n_old + spec.number);
-        let mut rad: Vec<Real> = Vec::with_capacity(n_old + spec.number);
         for i in 0..n_old {
             grid.insert(i, &self.balls.pos[i]);
             pos.push(self.balls.pos[i]);
@@ -737,6 +744,7 @@ impl World {
             break;
         }
         let first = self.balls.next_id();
+        self.balls.try_reserve_exact(placed).map_err(oom)?;
         for i in n_old..pos.len() {
             self.add_ball(pos[i], rad[i], spec.density, spec.group)?;
         }
@@ -773,7 +781,13 @@ impl World {
                 "the box would need more than 50,000,000 balls",
             ));
         }
+        // At most this many balls (E[r^3] >= mean^3): refused up front when they cannot fit.
+        let most = (target / mean_v).ceil() as usize;
+        let what = format!("distributing up to {most} balls");
+        super::budget::check_balls(&what, most as u64)?;
+        let oom = |e| super::budget::reserve_error(&what, e);
         let mut radii = Vec::new();
+        radii.try_reserve_exact(most).map_err(oom)?;
         let mut solid = 0.0;
         while solid < target {
             let r = spec.radius.sample(&mut self.rng);
@@ -788,6 +802,7 @@ impl World {
             radii.push(r);
         }
         let first = self.balls.next_id();
+        self.balls.try_reserve_exact(radii.len()).map_err(oom)?;
         let positions: Vec<Vec3> = radii
             .iter()
             .map(|&r| draw_position(&mut self.rng, &pl, r))
@@ -891,7 +906,7 @@ impl World {
     /// `ball expand`: scale the radii of the balls whose centre is in the box by
     /// m = ((1 − P)/(1 − n))^(1/3) (n the porosity measured in the box, overlaps subtracted),
     /// at most `max_growth` per increment, relaxing after each, until |n − P| ≤ tolerance / 2
-    /// (or `max_rounds`). Radii change at constant density.
+    /// (or `max_rounds`). Radii change at constant density. On an error nothing has changed.
     pub fn expand(&mut self, spec: &ExpandSpec) -> CoreResult<ExpandReport> {
         self.expand_observed(spec, &mut |_, _, _| {})
     }
@@ -899,6 +914,15 @@ impl World {
     /// [`World::expand`], calling `round(rounds, relaxation steps, porosity)` after each
     /// increment (for a progress display).
     pub fn expand_observed(
+        &mut self,
+        spec: &ExpandSpec,
+        round: &mut dyn FnMut(usize, u64, Real),
+    ) -> CoreResult<ExpandReport> {
+        // Rounds of growth and relaxation: a failure in a later one must not keep the earlier.
+        self.all_or_nothing(|w| w.expand_rounds(spec, round))
+    }
+
+    fn expand_rounds(
         &mut self,
         spec: &ExpandSpec,
         round: &mut dyn FnMut(usize, u64, Real),

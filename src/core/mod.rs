@@ -2,6 +2,7 @@
 
 pub mod balls;
 pub mod bond;
+pub mod budget;
 pub mod clump;
 pub mod contact;
 pub mod detect;
@@ -11,6 +12,7 @@ pub mod fluid;
 pub mod generate;
 pub mod math;
 pub mod measure;
+pub mod restore;
 pub mod rng;
 pub mod step;
 pub mod walls;

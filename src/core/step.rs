@@ -591,6 +591,11 @@ pub fn force_pass<L: ContactLaw>(
         Vec::new()
     };
     let nchunks = n.div_ceil(CHUNK);
+    // The pair loops below index without bounds checks through lists built for `n` balls.
+    assert!(
+        nb.built_for == n && chunks.len() == nchunks,
+        "contact lists out of step with the ball count"
+    );
     // Bonds, per owner chunk (`None` where a chunk has none: the pair loop never looks).
     let bond_chunks: Vec<Option<BondChunk>> = if !bonds.is_empty() {
         bonds.prepare(n);
@@ -614,6 +619,12 @@ pub fn force_pass<L: ContactLaw>(
         let chunk = &chunks[c];
         let base = c * CHUNK;
         let end = (base + CHUNK).min(n);
+        // A pair's owner, computed from `off` in `select`, is below the chunk's ball count.
+        assert!(
+            chunk.off.len() == end - base + 1
+                && chunk.off[end - base] as usize == chunk.other.len(),
+            "contact list offsets out of step with the chunk"
+        );
         scratch.select::<L>(ctx, chunk, base, next, bond_c.is_some());
         if own.is_none() {
             scratch.zero_sums(end - base);

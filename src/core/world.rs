@@ -103,10 +103,11 @@ pub struct World {
     pub domain: Domain,
     /// The contact law of every contact.
     pub law: LawKind,
-    /// Group names; a ball's group is an index here. Group 0 is "default".
-    pub groups: Vec<String>,
+    /// Group names; a ball's group is an index here. Group 0 is "default". One material per
+    /// group: set through [`World::group_id`] and the contact-model setters only.
+    pub(in crate::core) groups: Vec<String>,
     /// Contact material of each group.
-    pub materials: Vec<Material>,
+    pub(in crate::core) materials: Vec<Material>,
     /// Gravity, m/s².
     pub gravity: Vec3,
     /// Timestep rule.
@@ -134,8 +135,9 @@ pub struct World {
     pub rng: Rng,
     /// Seed the generator was last set from.
     pub seed: u64,
-    /// Contact lists and their tangential history.
-    pub neighbors: Neighbors,
+    /// Contact lists and their tangential history. The force pass indexes through them
+    /// without bounds checks: only the core builds them (read them with [`World::neighbors`]).
+    pub(in crate::core) neighbors: Neighbors,
     /// Statistics of the last force pass.
     pub stats: StepStats,
     /// Fluid coupling, when on (see [`super::fluid`]).
@@ -241,6 +243,17 @@ impl World {
 
     /// Set the timestep rule.
     pub fn set_timestep(&mut self, t: Timestep) -> CoreResult<()> {
+        World::check_timestep(t)?;
+        self.timestep = t;
+        self.dt_window_steps = 0;
+        if let Timestep::Fixed(dt) = t {
+            self.dt = dt;
+        }
+        Ok(())
+    }
+
+    /// The rules [`World::set_timestep`] applies.
+    pub(crate) fn check_timestep(t: Timestep) -> CoreResult<()> {
         match t {
             Timestep::Auto { safety, interval } => {
                 if !(safety > 0.0 && safety <= 1.0) {
@@ -257,16 +270,22 @@ impl World {
                 positive("timestep", dt)?;
             }
         }
-        self.timestep = t;
-        self.dt_window_steps = 0;
-        if let Timestep::Fixed(dt) = t {
-            self.dt = dt;
-        }
         Ok(())
     }
 
     /// Set the domain box and per-axis conditions.
     pub fn set_domain(&mut self, lo: Vec3, hi: Vec3, condition: [Condition; 3]) -> CoreResult<()> {
+        World::check_extent(lo, hi)?;
+        self.domain.lo = lo;
+        self.domain.hi = hi;
+        self.domain.condition = condition;
+        self.domain.bounded = true;
+        self.neighbors.dirty = true;
+        Ok(())
+    }
+
+    /// The rules [`World::set_domain`] applies to an extent.
+    pub(crate) fn check_extent(lo: Vec3, hi: Vec3) -> CoreResult<()> {
         for k in 0..3 {
             finite_value("domain extent", lo[k])?;
             finite_value("domain extent", hi[k])?;
@@ -282,11 +301,6 @@ impl World {
                 ));
             }
         }
-        self.domain.lo = lo;
-        self.domain.hi = hi;
-        self.domain.condition = condition;
-        self.domain.bounded = true;
-        self.neighbors.dirty = true;
         Ok(())
     }
 
@@ -313,6 +327,49 @@ impl World {
         self.materials.push(base);
         self.runtime.tables_dirty = true;
         Ok((self.groups.len() - 1) as u16)
+    }
+
+    /// Group names, by index; group 0 is "default".
+    pub fn groups(&self) -> &[String] {
+        &self.groups
+    }
+
+    /// Contact material of each group, by index.
+    pub fn materials(&self) -> &[Material] {
+        &self.materials
+    }
+
+    /// The contact lists (read-only; the core rebuilds them).
+    pub fn neighbors(&self) -> &Neighbors {
+        &self.neighbors
+    }
+
+    /// Mark the contact lists stale after balls or walls were moved directly: they are rebuilt
+    /// before the next force pass.
+    pub fn invalidate_neighbors(&mut self) {
+        self.neighbors.dirty = true;
+    }
+
+    /// Remove the last group, created by [`World::group_id`] for an operation that then
+    /// failed. Refused (false) for group 0 or a group a ball belongs to.
+    pub fn drop_last_group(&mut self) -> bool {
+        let g = self.groups.len() - 1;
+        if g == 0 || self.balls.group.iter().any(|&b| b as usize == g) {
+            return false;
+        }
+        self.groups.pop();
+        self.materials.pop();
+        self.runtime.tables_dirty = true;
+        true
+    }
+
+    /// Rebuild what a save does not hold (derived contact-list arrays, parameter tables) after
+    /// [`World::check_restored`] passed, so that stepping continues exactly as the saved model
+    /// would have. `neighbors_dirty`: whether the lists were stale when saved.
+    pub fn prepare_restored(&mut self, neighbors_dirty: bool) {
+        self.neighbors.rebuild_derived();
+        self.neighbors.dirty = neighbors_dirty || self.neighbors.built_for != self.balls.len();
+        self.invalidate_tables();
     }
 
     /// Index of an existing group.
@@ -402,6 +459,24 @@ impl World {
         }
         self.runtime.tables_dirty = true;
         Ok(())
+    }
+
+    /// Run `f` on the model; when it fails, put the model back exactly as it was before (the
+    /// thread pool kept), so that a failing operation of several steps changes nothing. Costs
+    /// one copy of the model.
+    pub fn all_or_nothing<T>(
+        &mut self,
+        f: impl FnOnce(&mut World) -> CoreResult<T>,
+    ) -> CoreResult<T> {
+        let saved = self.clone();
+        let r = f(self);
+        if r.is_err() {
+            let runtime = std::mem::take(&mut self.runtime);
+            *self = saved;
+            self.runtime = runtime;
+            self.runtime.tables_dirty = true;
+        }
+        r
     }
 
     /// Mark derived tables stale (after editing `materials` or wall materials directly).
@@ -546,7 +621,17 @@ impl World {
                 wall.name
             )));
         }
-        if !finite(&wall.point) || !finite(&wall.normal) || wall.normal.norm() < 0.999 {
+        World::check_wall(&wall)?;
+        self.walls.push(wall);
+        self.neighbors.dirty = true;
+        self.runtime.tables_dirty = true;
+        Ok(self.walls.len() - 1)
+    }
+
+    /// The rules [`World::add_wall`] applies to a wall's geometry and material.
+    pub(crate) fn check_wall(wall: &Wall) -> CoreResult<()> {
+        if !finite(&wall.point) || !finite(&wall.normal) || (wall.normal.norm() - 1.0).abs() > 1e-3
+        {
             return Err(CoreError::invalid(
                 "wall",
                 "position and normal must be finite, normal non-zero",
@@ -562,10 +647,7 @@ impl World {
         if let Some(mu) = wall.friction {
             non_negative("friction", mu)?;
         }
-        self.walls.push(wall);
-        self.neighbors.dirty = true;
-        self.runtime.tables_dirty = true;
-        Ok(self.walls.len() - 1)
+        Ok(())
     }
 
     /// Index of the wall called `name` (case-insensitive).
@@ -652,9 +734,9 @@ impl World {
                 name: w.to_string(),
             });
         }
-        match target {
-            ServoTarget::Stress(s) => {
-                non_negative("stress", s)?;
+        World::check_servo(target, gain, velocity_max)?;
+        if let ServoTarget::Stress(_) = target {
+            {
                 if self.wall_area(w).is_none() {
                     return Err(CoreError::State(format!(
                         "wall '{}' has no loaded area: give the domain extent or an area",
@@ -662,17 +744,27 @@ impl World {
                     )));
                 }
             }
-            ServoTarget::Force(f) => {
-                non_negative("force", f)?;
-            }
         }
-        positive("gain", gain)?;
-        positive("velocity-max", velocity_max)?;
         self.walls[w].servo = Some(super::walls::Servo {
             target,
             gain,
             velocity_max,
         });
+        Ok(())
+    }
+
+    /// The rules [`World::set_servo`] applies to its values.
+    pub(crate) fn check_servo(
+        target: ServoTarget,
+        gain: Real,
+        velocity_max: Real,
+    ) -> CoreResult<()> {
+        match target {
+            ServoTarget::Stress(s) => non_negative("stress", s)?,
+            ServoTarget::Force(f) => non_negative("force", f)?,
+        };
+        positive("gain", gain)?;
+        positive("velocity-max", velocity_max)?;
         Ok(())
     }
 

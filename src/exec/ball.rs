@@ -219,7 +219,7 @@ pub(super) fn list(cmd: &Command, cx: &mut Cx) -> ExecResult {
                 fmt_vec(&b.pos[i]),
                 b.radius[i],
                 fmt_vec(&b.vel[i]),
-                w.groups
+                w.groups()
                     .get(b.group[i] as usize)
                     .map(String::as_str)
                     .unwrap_or("?")

@@ -72,7 +72,7 @@ pub(super) fn model(cmd: &Command, cx: &mut Cx) -> ExecResult {
     };
     let mut m = cx.model.borrow_mut();
     let group = range_group(&m.world, cmd, cx)?;
-    let base = m.world.materials[group.unwrap_or(0) as usize].clone();
+    let base = m.world.materials()[group.unwrap_or(0) as usize].clone();
     let mat = material_from(law, a, &base, cx)?;
     m.world
         .set_contact_model(law, mat, group)

@@ -194,7 +194,11 @@ pub trait Host: Substitute {
     fn interrupt_probe(&self) -> Option<InterruptProbe> {
         None
     }
-    /// Called by `model new`.
+    /// The callback (or other function called between steps) running now, for messages.
+    fn running_hook(&self) -> Option<String> {
+        None
+    }
+    /// Called by `model new`: the host forgets what belongs to the old model (its callbacks).
     fn model_cleared(&mut self) {}
     /// The host's part of a save file (callbacks, globals, function sources), with notes on
     /// what could not be saved.

@@ -3,6 +3,35 @@
 use super::{fmt_vec, Cx, ErrorKind, ExecError, ExecResult, Model};
 use crate::core::{vec3, Condition, CoreError, LawKind, Real, Timestep, World};
 use crate::lang::{Command, Span};
+use std::cell::Cell;
+
+thread_local! {
+    /// True while a `cycle`/`solve` runs on this thread.
+    static CYCLING: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Marks a cycle in progress; cleared on drop (also when the cycle ends with an error).
+struct CyclingGuard;
+
+impl CyclingGuard {
+    /// `None` when a cycle is already running on this thread: a callback (or another hook
+    /// called between steps) that stepped again would nest cycles without end.
+    fn enter() -> Option<CyclingGuard> {
+        CYCLING.with(|c| {
+            if c.replace(true) {
+                None
+            } else {
+                Some(CyclingGuard)
+            }
+        })
+    }
+}
+
+impl Drop for CyclingGuard {
+    fn drop(&mut self) {
+        CYCLING.with(|c| c.set(false));
+    }
+}
 
 pub(super) fn new(_cmd: &Command, cx: &mut Cx) -> ExecResult {
     {
@@ -177,6 +206,20 @@ fn cycle_steps_shown(
     label: &str,
     mut stop: impl FnMut(&World) -> bool,
 ) -> ExecResult<u64> {
+    let Some(_cycling) = CyclingGuard::enter() else {
+        let inside = match cx.host.running_hook() {
+            Some(name) => format!("callback `{name}`"),
+            None => "a between-steps hook".to_string(),
+        };
+        return Err(cx.err(
+            span,
+            format!(
+                "`{label}` inside {inside}: a callback runs between two steps of a cycle and cannot step the model \
+                 itself (`cycle`, `solve`, `model cycle`, `model solve`); set a global in the callback and cycle \
+                 after the running cycle returns"
+            ),
+        ));
+    };
     check_cycle_ready(&cx.model.borrow().world, cx, span)?;
     let solving = label == "solve";
     let mut progress =
@@ -328,17 +371,35 @@ pub fn solve(cx: &mut Cx, spec: &SolveSpec, span: Span) -> ExecResult<SolveOutco
     };
     let t0 = cx.model.borrow().world.time;
     let met = |w: &World| criteria.met(w);
+    let wants_ratio = spec.ratio.is_some() || spec.servo.is_none();
     let mut converged = false;
-    let steps = {
-        let converged = &mut converged;
-        cycle_steps_shown(cx, spec.cycles, 0, span, "solve", |w| {
+    let mut stopped = false;
+    let mut steps = 0;
+    // The first step alone, to warn at once when no contact carries a force (the ratio is
+    // then infinite); the rest continue the same sequence of steps.
+    for (k, limit) in [(0, spec.cycles.min(1)), (1, spec.cycles.saturating_sub(1))] {
+        if stopped || limit == 0 {
+            break;
+        }
+        let (converged, stopped) = (&mut converged, &mut stopped);
+        steps += cycle_steps_shown(cx, limit, 0, span, "solve", |w| {
             if met(w) {
                 *converged = true;
-                return true;
             }
-            spec.time.is_some_and(|t| w.time - t0 >= t)
-        })?
-    };
+            *stopped = *converged || spec.time.is_some_and(|t| w.time - t0 >= t);
+            *stopped
+        })?;
+        if k == 0
+            && !*stopped
+            && wants_ratio
+            && cx.model.borrow().world.unbalanced_ratio().is_infinite()
+        {
+            cx.print(
+                "warning: solve: no contact carries a force (unbalanced ratio inf): the ratio criterion cannot \
+                 be met until balls touch",
+            );
+        }
+    }
     let w = &cx.model.borrow().world;
     Ok(SolveOutcome {
         steps,
@@ -386,20 +447,25 @@ pub(super) fn solve_cmd(cmd: &Command, cx: &mut Cx) -> ExecResult {
         ));
     }
     let out = solve(cx, &spec, cmd.span)?;
-    let mut msg = if out.converged {
-        format!("solve: criteria met after {} steps", out.steps)
-    } else {
-        format!(
-            "solve: stopped at a limit after {} steps, criteria not met",
-            out.steps
-        )
-    };
-    msg.push_str(&format!(" (unbalanced ratio {:.3e}", out.ratio));
+    let mut values = format!("unbalanced ratio {:.3e}", out.ratio);
     if spec.servo.is_some() {
-        msg.push_str(&format!(", servo error {:.3e}", out.servo_error));
+        values.push_str(&format!(", servo error {:.3e}", out.servo_error));
     }
-    msg.push(')');
-    cx.print(msg);
+    if !out.converged {
+        return Err(cx
+            .err(
+                cmd.span,
+                format!(
+                    "solve: stopped at a limit after {} steps, criteria not met ({values})",
+                    out.steps
+                ),
+            )
+            .note(format!("the {} steps taken are kept", out.steps)));
+    }
+    cx.print(format!(
+        "solve: criteria met after {} steps ({values})",
+        out.steps
+    ));
     Ok(())
 }
 

@@ -412,9 +412,12 @@ pub(super) fn model_restore(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (file, span) = file_arg(cmd, "file");
     let path = PathBuf::from(file);
     let f = load_any(&path).map_err(|e| io_err(cx, span, e))?;
-    cx.host
-        .restore_state(&f.session.host)
-        .map_err(|e| cx.err(span, format!("{file}: cannot restore the Rhai state: {e}")))?;
+    cx.host.restore_state(&f.session.host).map_err(|e| {
+        cx.err(
+            span,
+            format!("{file}: damaged save: the Rhai state cannot be restored: {e}"),
+        )
+    })?;
     let mut m = cx.model.borrow_mut();
     let threads = m.world.threads();
     let mut world = f.world;

@@ -89,9 +89,7 @@ pub(super) fn group_of(cmd: &Command, world: &mut World, cx: &Cx) -> ExecResult<
 /// Undo a group created by [`group_of`] (it is the last one).
 pub(super) fn drop_group(world: &mut World, created: bool) {
     if created {
-        world.groups.pop();
-        world.materials.pop();
-        world.invalidate_tables();
+        world.drop_last_group();
     }
 }
 

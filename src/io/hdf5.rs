@@ -91,7 +91,7 @@ fn write_snapshot(g: &h5::Group, world: &World) -> h5::Result<()> {
     let contacts = world.contacts();
 
     let bg = g.create_group("balls")?;
-    attr_str(&bg, "group_names", &world.groups.join(","))?;
+    attr_str(&bg, "group_names", &world.groups().join(","))?;
     column(&bg, "id", &b.id, "-")?;
     column(&bg, "group", &b.group, "-")?;
     vectors(&bg, "position", &b.pos, "m")?;

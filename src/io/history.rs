@@ -349,6 +349,31 @@ impl Histories {
         Ok(())
     }
 
+    /// Check restored histories: names unique, `every` at least 1, axes 0..3, one step, time
+    /// and value per sample. `Err` says what is wrong.
+    pub fn check(&self) -> Result<(), String> {
+        for (k, h) in self.list.iter().enumerate() {
+            let axis = match &h.quantity {
+                Quantity::BallPos(_, a) | Quantity::BallVel(_, a) | Quantity::BallSpin(_, a) => *a,
+                Quantity::WallPos(_, a) | Quantity::WallVel(_, a) | Quantity::WallForce(_, a) => *a,
+                _ => 0,
+            };
+            let dup = self.list[..k]
+                .iter()
+                .any(|o| o.name.eq_ignore_ascii_case(&h.name));
+            if h.name.is_empty()
+                || dup
+                || h.every == 0
+                || axis >= 3
+                || h.steps.len() != h.values.len()
+                || h.times.len() != h.values.len()
+            {
+                return Err(format!("history '{}' is inconsistent", h.name));
+            }
+        }
+        Ok(())
+    }
+
     /// A history by name (case-insensitive).
     pub fn get(&self, name: &str) -> Option<&History> {
         self.list.iter().find(|h| h.name.eq_ignore_ascii_case(name))

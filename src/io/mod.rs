@@ -64,6 +64,15 @@ pub enum IoError {
         /// Which checksum failed.
         what: &'static str,
     },
+    /// The data passed the checksums but does not decode, or decodes to a model that breaks
+    /// the core's invariants (a damaged or crafted file).
+    #[error("{path}: damaged save: {what}")]
+    Damaged {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        what: String,
+    },
     /// The data could not be encoded or decoded.
     #[error("{path}: {message}")]
     Format {

@@ -15,7 +15,10 @@
 //! The payload is a [`SaveFile`] encoded with `postcard` (serde; floats as their exact bits).
 //! A file of another version, a truncated file or one whose checksums do not match is refused
 //! with an error that says which, before anything is decoded, so the model in memory is never
-//! touched by a bad file.
+//! touched by a bad file. A file that passes its checksums but does not decode, or decodes to
+//! a state that breaks an invariant of the core ([`World::check_restored`]: array lengths,
+//! contact-list indices, ids, finite and positive values, ...), is refused as
+//! `FILE: damaged save: WHAT`.
 //!
 //! Writes are atomic ([`write_atomic`]): the bytes go to a temporary file in the same
 //! directory, which is flushed to disk and then renamed over the target, so a crash leaves
@@ -162,7 +165,7 @@ pub fn encode(world: &World, session: &SessionState) -> IoResult<Vec<u8>> {
     let payload = postcard::to_stdvec(&SaveRef {
         ballast_version: env!("CARGO_PKG_VERSION"),
         world,
-        neighbors_dirty: world.neighbors.dirty,
+        neighbors_dirty: world.neighbors().dirty,
         session,
     })
     .map_err(|e| IoError::Format {
@@ -226,20 +229,33 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
             what: "data",
         });
     }
-    let mut file: SaveFile = postcard::from_bytes(payload).map_err(|e| IoError::Format {
-        path: p(),
-        message: format!("cannot decode the saved model: {e}"),
-    })?;
-    prepare_restored(&mut file.world, file.neighbors_dirty);
+    let damaged = |what: String| IoError::Damaged { path: p(), what };
+    let mut file: SaveFile = postcard::from_bytes(payload)
+        .map_err(|e| damaged(format!("cannot decode the saved model: {e}")))?;
+    // The checksums show the file is as written, not that a ballast wrote it: check what the
+    // core and the executor rely on before anything uses it.
+    file.world.check_restored().map_err(damaged)?;
+    file.session.check().map_err(damaged)?;
+    file.world.prepare_restored(file.neighbors_dirty);
     Ok(file)
 }
 
-/// Rebuild what serde skips so that stepping the restored world continues exactly as the
-/// saved one would have: derived contact-list arrays, parameter tables.
-pub fn prepare_restored(world: &mut World, neighbors_dirty: bool) {
-    world.neighbors.rebuild_derived();
-    world.neighbors.dirty = neighbors_dirty;
-    world.invalidate_tables();
+impl SessionState {
+    /// Check restored session state (histories, periodic exports, the displacement
+    /// reference). `Err` says what is wrong.
+    pub fn check(&self) -> Result<(), String> {
+        let o = &self.output;
+        o.histories.check()?;
+        if let Some(r) = &o.reference {
+            if r.iter().any(|(_, p)| !p.iter().all(|x| x.is_finite())) {
+                return Err("displacement reference not finite".into());
+            }
+        }
+        if self.host.callbacks.iter().any(|c| c.every == 0) {
+            return Err("a callback called every 0 steps".into());
+        }
+        Ok(())
+    }
 }
 
 /// Save the model and session to `path`, atomically.

@@ -702,12 +702,22 @@ gradient, centre, beta}, fluid_field(\"porosity\"|\"pressure\"|\"speed\") -> arr
 equations and every keyword with its unit and default.";
 
 /// Extra text for `help NOUN`, after its list of commands.
-pub const NOUN_DETAILS: &[(&str, &str)] = &[("fluid", FLUID_DETAILS)];
+pub const NOUN_DETAILS: &[(&str, &str)] =
+    &[("fluid", FLUID_DETAILS), ("callback", CALLBACK_DETAILS)];
+
+/// How callbacks run (`help callback`, `help callback add`).
+const CALLBACK_DETAILS: &str = "Callbacks run after a step has completed, in the order they were added. A callback cannot \
+                  step the model itself: `cycle()`, `solve()` or `command(\"model cycle N\")` inside a callback \
+                  (or inside a function it calls) stops the running cycle with an error naming the callback, \
+                  the steps taken before kept. To cycle in stages, set a global in the callback and cycle \
+                  again after the running cycle returns. `model new` removes every callback.";
 
 /// Every command, in help order.
 pub static COMMANDS: &[CommandSpec] = &[
     // ---------------------------------------------------------------- model
-    cmd("model", "new", "clear the model: balls, walls, contacts, histories, fluid (the random seed is kept)"),
+    cmd("model", "new", "clear the model: balls, walls, contacts, histories, fluid, callbacks (the random seed is kept)")
+        .details("Rhai functions and globals are kept; the callbacks are removed, so the old model's \
+                  callbacks never fire in the new one (`callback add` them again)."),
     cmd("model", "domain", "set the domain box and its per-axis boundary conditions")
         .details("Balls leaving a `destroy` axis are deleted and counted as produced; `periodic` wraps them \
                   to the other side; `stop` keeps them in the domain (they are still subject to walls).")
@@ -757,7 +767,10 @@ pub static COMMANDS: &[CommandSpec] = &[
         .kws(&[kw("calm", Kind::Int, "-", "0", "zero all velocities every I steps (0: never)").meta("I")]),
     cmd("model", "solve", "cycle until the mean unbalanced-force ratio is below R, servos hold their target within TOL, or a limit")
         .details("Criteria given together must all hold; `cycles` and `time` are limits that stop the solve in any case. \
-                  With no criterion, `ratio` takes its default.")
+                  With no criterion, `ratio` takes its default. A solve stopped by a limit before its criteria \
+                  are met is an error (exit code 1; the steps taken are kept). While no contact carries a force \
+                  the unbalanced ratio is infinite and a `ratio` criterion cannot be met: the solve warns after \
+                  its first step.")
         .kws(&[
             kw("ratio", Kind::Real, "-", "1e-5", "mean unbalanced-force ratio to reach").meta("R"),
             kw("cycles", Kind::Int, "-", "1000000", "most steps").meta("N"),
@@ -780,7 +793,10 @@ pub static COMMANDS: &[CommandSpec] = &[
         ]),
     cmd("ball", "generate", "place N random non-overlapping balls in a box; reports how many were placed")
         .details("Positions are uniform in the box, each ball fully inside it; a ball that overlaps one already \
-                  placed is drawn again, up to `tries` times in all. Fewer than N placed is reported, not an error.")
+                  placed is drawn again, up to `tries` times in all. Fewer than N placed is reported, not an error. \
+                  N balls need about 564 bytes each while placed and stepped: a generate that cannot fit in \
+                  the memory available (system, cgroup limit or `ulimit -v`) is refused up front with the \
+                  estimate, and changes nothing.")
         .kws(&[
             kw("number", Kind::Int, "-", "", "number of balls").meta("N").req(),
             RADII,
@@ -1068,6 +1084,7 @@ pub static COMMANDS: &[CommandSpec] = &[
     cmd("program", "call", "run a command file")
         .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE.dem").req()]),
     cmd("callback", "add", "call a Rhai function (no argument) between steps")
+        .details(CALLBACK_DETAILS)
         .pos(&[kw("function", Kind::Str, "-", "", "function name").meta("FUNCTION").req()])
         .kws(&[kw("every", Kind::Int, "-", "1", "steps between calls").meta("N")]),
     cmd("callback", "remove", "stop calling a Rhai function")

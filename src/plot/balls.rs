@@ -637,7 +637,7 @@ fn draw(
                 .map(|&g| {
                     (
                         world
-                            .groups
+                            .groups()
                             .get(g as usize)
                             .cloned()
                             .unwrap_or_else(|| g.to_string()),

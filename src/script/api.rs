@@ -468,7 +468,7 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
     ball_get!(engine, sh, "stress", |w, i| ball_stress(w, i));
     ball_get!(engine, sh, "fixity", |w, i| w.balls.fixity[i] as INT);
     ball_get!(engine, sh, "group", |w, i| ImmutableString::from(
-        w.groups
+        w.groups()
             .get(w.balls.group[i] as usize)
             .map(String::as_str)
             .unwrap_or("default")
@@ -609,7 +609,7 @@ fn register_wall(engine: &mut Engine, sh: &Rc<Shared>) {
                     1 => w.walls[k].spin = v,
                     _ => {
                         w.walls[k].point = v;
-                        w.neighbors.dirty = true;
+                        w.invalidate_neighbors();
                     }
                 }
                 Ok(())
@@ -997,7 +997,7 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
     engine.register_fn("set_positions", move |a: Array| {
         set_all(&s, "set_positions", a, |w, i, v| {
             w.balls.pos[i] = v;
-            w.neighbors.dirty = true;
+            w.invalidate_neighbors();
         })
     });
     let s = sh.clone();

@@ -84,7 +84,7 @@ function and callback can read it and assign it.
   so do top-level `import \"m\" as x;` statements.
 - `@name` and `[expr]` see globals, not the locals of a running function: inside a function,
   build the command text instead: command(`ball create position (0,0,0) radius ${r}`).
-- `model new` keeps globals, functions and callbacks.";
+- `model new` keeps globals and functions, and removes the callbacks.";
 
 /// `help repl`.
 pub const REPL_HELP: &str = "\
@@ -202,6 +202,8 @@ pub struct Shared {
     /// short by Ctrl-C or the time limit in its first [`CALLBACK_GRACE`], so a short one
     /// always completes and the cycle stops at the step boundary after it.
     callback_since: Cell<Option<Instant>>,
+    /// The callback running now (for messages; None outside callbacks).
+    running_callback: RefCell<Option<String>>,
 }
 
 /// How long a callback runs before Ctrl-C or `--max-seconds` may stop it part-way.
@@ -286,6 +288,7 @@ impl Session {
             deadline: Cell::new(None),
             last_kind: Cell::new(None),
             callback_since: Cell::new(None),
+            running_callback: RefCell::new(None),
         });
         let mut engine = Engine::new();
         // The limits of Rhai's release build, in every build (a dev build of Rhai would allow
@@ -1053,6 +1056,15 @@ impl Host for SessionHost<'_> {
         Ok(())
     }
 
+    fn running_hook(&self) -> Option<String> {
+        self.sh.running_callback.borrow().clone()
+    }
+
+    fn model_cleared(&mut self) {
+        // The old model's callbacks would fire in the new one; functions and globals stay.
+        self.sh.st.borrow_mut().callbacks.clear();
+    }
+
     fn between_steps(&mut self, _model: &RefCell<Model>, step: u64) -> ExecResult {
         let due: Vec<(String, FnPtr)> = {
             let st = self.sh.st.borrow();
@@ -1074,7 +1086,9 @@ impl Host for SessionHost<'_> {
             self.sh
                 .callback_since
                 .set(Some(outer.unwrap_or_else(Instant::now)));
+            let outer_name = self.sh.running_callback.replace(Some(name.clone()));
             let r = self.call_fnptr(&f);
+            self.sh.running_callback.replace(outer_name);
             self.sh.callback_since.set(outer);
             if let Err(e) = r {
                 let origin = self.sh.st.borrow().fn_origin.get(f.fn_name()).copied();

@@ -145,9 +145,7 @@ fn group_of(w: &mut World, m: &Map, what: &str) -> R<(u16, bool)> {
 
 fn drop_group(w: &mut World, created: bool) {
     if created {
-        w.groups.pop();
-        w.materials.pop();
-        w.invalidate_tables();
+        w.drop_last_group();
     }
 }
 

@@ -146,16 +146,17 @@ impl Grid {
             let (h, n) = (self.h[k], self.n[k] as i64);
             let mut a = floor_int((x - r) / h);
             let mut b = floor_int((x + r) / h);
-            simple &= b - a <= 1 && (self.periodic[k] && n > 1 || (a >= 0 && b < n));
+            // Saturating: a ball far outside the grid gives coordinates near the i64 limits.
+            simple &= b.saturating_sub(a) <= 1 && (self.periodic[k] && n > 1 || (a >= 0 && b < n));
             if !self.periodic[k] {
                 a = a.max(0);
                 b = b.min(n - 1);
                 if a > b {
                     return;
                 }
-            } else if b - a + 1 > n {
+            } else if b.saturating_sub(a).saturating_add(1) > n {
                 // A ball longer than a periodic grid: count each image once per cell span.
-                b = a + n - 1;
+                b = a.saturating_add(n - 1);
             }
             range[k] = (a, b);
             rel[k] = x;
@@ -231,7 +232,7 @@ impl Grid {
             let h = self.h[k];
             (
                 (i as Real * h - rel[k]) * inv,
-                ((i + 1) as Real * h - rel[k]) * inv,
+                ((i as Real + 1.0) * h - rel[k]) * inv,
             )
         };
         for iz in range[2].0..=range[2].1 {
@@ -256,7 +257,7 @@ impl Grid {
 fn floor_int(x: Real) -> i64 {
     let t = x as i64;
     if (t as Real) > x {
-        t - 1
+        t.saturating_sub(1)
     } else {
         t
     }

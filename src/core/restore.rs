@@ -1,0 +1,331 @@
+//! Checks of a model read back from a save file. A file can pass its checksums and still hold
+//! a state no command could make (a damaged disk block with recomputed checksums, a crafted
+//! file); the force pass indexes its arrays without bounds checks, so every invariant it and
+//! the rest of the core rely on is checked here, with the same rules the setters apply.
+
+use super::bond::BondSet;
+use super::clump::Clumps;
+use super::fluid::{Fluid, Mode, Porosity};
+use super::math::{finite, Real, Vec3};
+use super::measure::Region;
+use super::walls::WallShape;
+use super::world::World;
+
+/// `Err(what)` unless every component is finite.
+fn finite_vec(what: &str, v: &Vec3) -> Result<(), String> {
+    if finite(v) {
+        Ok(())
+    } else {
+        Err(format!("{what} not finite"))
+    }
+}
+
+/// `Err(what)` unless `x` is finite and at least `min`.
+fn at_least(what: &str, x: Real, min: Real) -> Result<(), String> {
+    if x.is_finite() && x >= min {
+        Ok(())
+    } else {
+        Err(format!("{what} {x} (expected a finite value >= {min})"))
+    }
+}
+
+impl World {
+    /// Check a restored model against every invariant the core relies on (see the module
+    /// documentation). `Err` says what is wrong, for a "damaged save" message.
+    pub fn check_restored(&self) -> Result<(), String> {
+        let groups = self.groups.len();
+        if groups == 0 || groups != self.materials.len() || groups > u16::MAX as usize {
+            return Err(format!(
+                "{groups} groups with {} materials",
+                self.materials.len()
+            ));
+        }
+        for (g, m) in self.materials.iter().enumerate() {
+            m.validate()
+                .map_err(|e| format!("material of group {g}: {e}"))?;
+        }
+        self.balls.check(groups)?;
+        let n = self.balls.len();
+        for (k, w) in self.walls.iter().enumerate() {
+            let dup = self.walls[..k]
+                .iter()
+                .any(|o| o.name.eq_ignore_ascii_case(&w.name));
+            if dup {
+                return Err(format!("two walls named '{}'", w.name));
+            }
+            let at = |e: String| format!("wall '{}': {e}", w.name);
+            World::check_wall(w).map_err(|e| at(e.to_string()))?;
+            finite_vec("velocity", &w.vel).map_err(at)?;
+            finite_vec("spin", &w.spin).map_err(at)?;
+            finite_vec("force", &w.force).map_err(at)?;
+            at_least("stiffness sum", w.stiffness_sum, 0.0).map_err(at)?;
+            if let WallShape::Rect { u, v, .. } = &w.shape {
+                if !(finite(u)
+                    && finite(v)
+                    && (u.norm() - 1.0).abs() < 1e-6
+                    && (v.norm() - 1.0).abs() < 1e-6)
+                {
+                    return Err(at("rectangle axes not unit vectors".into()));
+                }
+            }
+            if let Some(a) = w.area {
+                at_least("area", a, Real::MIN_POSITIVE).map_err(at)?;
+            }
+            if let Some(s) = &w.servo {
+                World::check_servo(s.target, s.gain, s.velocity_max)
+                    .map_err(|e| at(e.to_string()))?;
+            }
+        }
+        let d = &self.domain;
+        World::check_extent(d.lo, d.hi).map_err(|e| format!("domain: {e}"))?;
+        if !d.bounded
+            && d.condition
+                .iter()
+                .any(|c| *c != super::domain::Condition::Open)
+        {
+            return Err("domain: boundary conditions without an extent".into());
+        }
+        finite_vec("gravity", &self.gravity)?;
+        World::check_timestep(self.timestep).map_err(|e| format!("timestep rule: {e}"))?;
+        for (what, x) in [
+            ("timestep", self.dt),
+            ("last timestep", self.dt_last),
+            ("viscous damping", self.viscous_damping),
+            ("skin", self.skin_fraction),
+        ] {
+            at_least(what, x, 0.0)?;
+        }
+        if self.dt_window_min.is_nan() || self.dt_window_min < 0.0 {
+            return Err(format!("critical timestep window {}", self.dt_window_min));
+        }
+        if !self.time.is_finite() {
+            return Err(format!("model time {}", self.time));
+        }
+        self.neighbors.check(n, self.walls.len())?;
+        self.bonds.check(n)?;
+        self.clumps.check(self)?;
+        for (k, m) in self.measures.iter().enumerate() {
+            if m.name.is_empty()
+                || self.measures[..k]
+                    .iter()
+                    .any(|o| o.name.eq_ignore_ascii_case(&m.name))
+            {
+                return Err(format!(
+                    "measurement region '{}' unnamed or named twice",
+                    m.name
+                ));
+            }
+            let ok = match &m.region {
+                Region::Sphere { center, radius } => Region::sphere(*center, *radius).is_ok(),
+                Region::Box { lo, hi } => Region::cuboid(*lo, *hi).is_ok(),
+            };
+            if !ok {
+                return Err(format!("measurement region '{}': bad shape", m.name));
+            }
+        }
+        if let Some(f) = &self.fluid {
+            f.check(n).map_err(|e| format!("fluid: {e}"))?;
+        }
+        Ok(())
+    }
+}
+
+impl BondSet {
+    /// Check restored bonds: pairs of existing balls (dense indices a < b < `balls`), sorted,
+    /// each naming valid parameters of its kind, with finite loads.
+    fn check(&self, balls: usize) -> Result<(), String> {
+        for (k, p) in self.params.iter().enumerate() {
+            p.validate()
+                .map_err(|e| format!("bond parameters {k}: {e}"))?;
+        }
+        if self.params.len() > u16::MAX as usize + 1 {
+            return Err("too many bond parameter sets".into());
+        }
+        let mut prev: Option<(u32, u32)> = None;
+        for b in &self.list {
+            let at = |what: &str| Err(format!("bond ({}, {}): {what}", b.a, b.b));
+            if !(b.a < b.b && (b.b as usize) < balls) {
+                return at("names no pair of balls");
+            }
+            if prev.is_some_and(|p| p >= (b.a, b.b)) {
+                return at("out of order or twice");
+            }
+            prev = Some((b.a, b.b));
+            match self.params.get(b.param as usize) {
+                Some(p) if p.kind == b.kind => {}
+                _ => return at("parameters missing or of another kind"),
+            }
+            if !(b.rest.is_finite()
+                && b.force_n.is_finite()
+                && b.moment_t.is_finite()
+                && finite(&b.force_s)
+                && finite(&b.moment_b))
+            {
+                return at("load not finite");
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Clumps {
+    /// Check restored clumps: ids increasing and below `next_id`, members existing balls of
+    /// one clump only, finite rigid-body state, positive mass.
+    fn check(&self, w: &World) -> Result<(), String> {
+        let mut owner = vec![false; w.balls.len()];
+        let mut prev: Option<u32> = None;
+        for c in &self.list {
+            let at = |what: &str| Err(format!("clump {}: {what}", c.id));
+            if prev.is_some_and(|p| p >= c.id) || c.id >= self.next_id {
+                return at("id out of order");
+            }
+            prev = Some(c.id);
+            if c.members.is_empty() || c.members.len() != c.offsets.len() {
+                return at("members and offsets differ");
+            }
+            for &id in &c.members {
+                match w.balls.index(id) {
+                    Some(i) if !owner[i] => owner[i] = true,
+                    _ => return at("a member is no ball, or in two clumps"),
+                }
+            }
+            let vecs = [
+                c.inertia,
+                c.pos,
+                c.vel,
+                c.ang_mom,
+                c.spin,
+                c.ball_moment,
+                c.force,
+                c.torque,
+            ];
+            let q = c.orient.quaternion();
+            if !(vecs.iter().all(finite)
+                && c.offsets.iter().all(finite)
+                && q.coords.iter().all(|x| x.is_finite()))
+            {
+                return at("state not finite");
+            }
+            if (q.norm() - 1.0).abs() > 1e-6 || c.inertia.iter().any(|&x| x < 0.0) {
+                return at("orientation or inertia invalid");
+            }
+            let scalars_ok = [c.density, c.volume, c.mass]
+                .iter()
+                .all(|x| x.is_finite() && *x > 0.0)
+                && c.ball_mass.is_finite()
+                && c.damp.is_finite()
+                && (0.0..1.0).contains(&c.damp);
+            if !scalars_ok {
+                return at("mass, volume, density or damping invalid");
+            }
+        }
+        for t in &self.templates {
+            let ok = !t.spheres.is_empty()
+                && t.spheres
+                    .iter()
+                    .all(|(p, r)| finite(p) && r.is_finite() && *r > 0.0);
+            if !ok {
+                return Err(format!("clump template '{}': bad spheres", t.name));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Fluid {
+    /// Check a restored fluid: settings as the commands accept them, a grid whose cells match
+    /// its settings and whose per-cell arrays have one entry per cell, finite fields.
+    fn check(&self, balls: usize) -> Result<(), String> {
+        let flow = matches!(self.mode, Mode::Grid(_));
+        let (interval, cells) = match &self.mode {
+            Mode::Gradient(g) => {
+                finite_vec("gradient", &g.gradient)?;
+                if let Porosity::Fixed(p) = g.porosity {
+                    if !(p > 0.0 && p < 1.0) {
+                        return Err(format!("porosity {p}"));
+                    }
+                    if self.grid.is_some() {
+                        return Err("a grid with a fixed porosity".into());
+                    }
+                }
+                (g.interval, None)
+            }
+            Mode::Grid(g) => {
+                let ok = g.viscosity.is_finite()
+                    && g.viscosity > 0.0
+                    && g.density.is_finite()
+                    && g.density > 0.0
+                    && g.max_iterations > 0
+                    && g.tolerance.is_finite()
+                    && g.tolerance > 0.0
+                    && [g.inlet, g.outlet]
+                        .iter()
+                        .flatten()
+                        .all(|(_, p)| p.is_finite());
+                if !ok {
+                    return Err("grid settings out of range".into());
+                }
+                (g.interval, Some(g.cells))
+            }
+        };
+        if interval == 0 {
+            return Err("update interval 0".into());
+        }
+        let ncell = match &self.grid {
+            Some(g) => {
+                let fresh = super::fluid::grid::Grid::new(g.lo, g.hi, g.n, g.periodic)
+                    .map_err(|e| e.to_string())?;
+                if fresh.h != g.h || cells.is_some_and(|c| c != g.n) {
+                    return Err("grid cells out of step with its settings".into());
+                }
+                g.len()
+            }
+            None if flow
+                || matches!(&self.mode, Mode::Gradient(g) if g.porosity == Porosity::Local) =>
+            {
+                return Err("no grid".into())
+            }
+            None => 0,
+        };
+        let cl = &self.cells;
+        let m = if flow { ncell } else { 0 };
+        let lens_ok = [
+            cl.solid.len(),
+            cl.porosity.len(),
+            cl.diameter.len(),
+            cl.vbar.len(),
+            cl.pressure.len(),
+            cl.gradient.len(),
+        ]
+        .iter()
+        .all(|&l| l == ncell)
+            && cl.velocity.len() == m
+            && cl.beta.len() == m;
+        if !lens_ok {
+            return Err(format!("per-cell arrays do not match the {ncell} cells"));
+        }
+        let reals = cl
+            .solid
+            .iter()
+            .chain(&cl.porosity)
+            .chain(&cl.diameter)
+            .chain(&cl.pressure)
+            .chain(&cl.beta);
+        let vecs = cl
+            .vbar
+            .iter()
+            .chain(&cl.gradient)
+            .chain(&cl.velocity)
+            .chain(&self.force);
+        if !(reals.into_iter().all(|x| x.is_finite()) && vecs.into_iter().all(finite)) {
+            return Err("fields not finite".into());
+        }
+        if !(self.force.is_empty() || self.force.len() == balls) {
+            return Err(format!(
+                "{} fluid forces for {balls} balls",
+                self.force.len()
+            ));
+        }
+        Ok(())
+    }
+}
