@@ -194,7 +194,11 @@ pub trait Host: Substitute {
     fn interrupt_probe(&self) -> Option<InterruptProbe> {
         None
     }
-    /// Called by `model new`.
+    /// The callback (or other function called between steps) running now, for messages.
+    fn running_hook(&self) -> Option<String> {
+        None
+    }
+    /// Called by `model new`: the host forgets what belongs to the old model (its callbacks).
     fn model_cleared(&mut self) {}
     /// The host's part of a save file (callbacks, globals, function sources), with notes on
     /// what could not be saved.
@@ -421,13 +425,15 @@ pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u
                 Some(gid) => group = Some(gid),
                 None => return Err(cx.err(el.span, format!("no ball group is named '{g}'"))),
             },
-            _ => return Err(cx.err(
-                el.span,
-                format!(
+            _ => {
+                return Err(cx.err(
+                    el.span,
+                    format!(
                     "`{}` takes only `range group G` (contact properties are set per ball group)",
                     cmd.full_name()
                 ),
-            )),
+                ))
+            }
         }
     }
     Ok(group)

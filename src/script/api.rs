@@ -339,10 +339,12 @@ fn fix_bits(what: &str) -> R<u8> {
         "velocity-z" => fix::VZ,
         "spin" => fix::SPIN,
         "all" => fix::VEL | fix::SPIN,
-        other => return Err(format!(
+        other => {
+            return Err(format!(
             "unknown fixity '{other}' (velocity, velocity-x, velocity-y, velocity-z, spin, all)"
         )
-        .into()),
+            .into())
+        }
     })
 }
 
@@ -468,7 +470,7 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
     ball_get!(engine, sh, "stress", |w, i| ball_stress(w, i));
     ball_get!(engine, sh, "fixity", |w, i| w.balls.fixity[i] as INT);
     ball_get!(engine, sh, "group", |w, i| ImmutableString::from(
-        w.groups
+        w.groups()
             .get(w.balls.group[i] as usize)
             .map(String::as_str)
             .unwrap_or("default")
@@ -609,7 +611,7 @@ fn register_wall(engine: &mut Engine, sh: &Rc<Shared>) {
                     1 => w.walls[k].spin = v,
                     _ => {
                         w.walls[k].point = v;
-                        w.neighbors.dirty = true;
+                        w.invalidate_neighbors();
                     }
                 }
                 Ok(())
@@ -997,7 +999,7 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
     engine.register_fn("set_positions", move |a: Array| {
         set_all(&s, "set_positions", a, |w, i, v| {
             w.balls.pos[i] = v;
-            w.neighbors.dirty = true;
+            w.invalidate_neighbors();
         })
     });
     let s = sh.clone();
