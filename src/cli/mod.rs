@@ -21,6 +21,8 @@ usage:
   ballast check FILE... [--lib DIR]...                    parse, compile and resolve imports without running
   ballast help [TOPIC]                                    help on commands (`help ball generate`), `help rhai`, `help globals`
   ballast bench settle|script|fluid|pack [OPTIONS]             benchmark workloads
+  ballast sweep list|run|slurm|task|status|merge FILE [OPTIONS]
+                                                          parameter sweeps, here or as a Slurm job array
   ballast --version";
 
 /// Options shared by `run` and the REPL.
@@ -313,6 +315,7 @@ fn main_inner(args: &[String], peak: &dyn Fn() -> usize) -> i32 {
             0
         }
         Some("bench") => bench(&args[1..], peak),
+        Some("sweep") => crate::sweep::main(&args[1..]),
         Some(a) if a.starts_with("--") => repl::run(args),
         Some(a) => {
             let hint = if std::path::Path::new(a).exists() {
