@@ -225,3 +225,83 @@ fn stop_face_holds_the_ball() {
     assert_eq!(w.balls.vel[i].y, 0.3);
     assert!((p.y - 0.08).abs() < 1e-12, "y {}", p.y);
 }
+
+/// A ball leaving through an edge (two destroy faces at once) or a corner (three) is one
+/// produced ball, credited to the face its centre overshoots most; an exact tie goes to the
+/// first face in the order x-, x+, y-, y+, z-, z+.
+#[test]
+fn destroy_edge_and_corner_count_once() {
+    // One step of 1e-3 s takes each ball from just inside to outside its faces.
+    let leave = |start: Vec3, vel: Vec3| -> [u64; 6] {
+        let mut w = World::new();
+        w.set_domain(
+            vec3(0.0, 0.0, 0.0),
+            vec3(0.1, 0.1, 0.1),
+            [Condition::Destroy; 3],
+        )
+        .unwrap();
+        // A radius above the 6 mm a ball moves in the step (the step check refuses more).
+        let id = w.add_ball(start, 0.008, 2650.0, 0).unwrap();
+        let i = w.balls.index(id).unwrap();
+        w.balls.vel[i] = vel;
+        w.set_timestep(Timestep::Fixed(1e-3)).unwrap();
+        w.step().unwrap();
+        assert_eq!(w.balls.len(), 0, "the ball is deleted");
+        assert_eq!(
+            w.produced(),
+            1,
+            "one ball, one produced: {:?}",
+            w.domain.produced
+        );
+        w.domain.produced
+    };
+    // Edge x+/z-: overshoots 0.002 m in x, 0.003 m in z → z-.
+    assert_eq!(
+        leave(vec3(0.099, 0.05, 0.001), vec3(3.0, 0.0, -4.0)),
+        [0, 0, 0, 0, 1, 0]
+    );
+    // Corner x-/y+/z+: overshoots 0.001, 0.004, 0.002 m → y+.
+    assert_eq!(
+        leave(vec3(0.001, 0.099, 0.099), vec3(-2.0, 5.0, 3.0)),
+        [0, 0, 0, 1, 0, 0]
+    );
+    // Corner with equal overshoots in x and y (0.25 m/s·1e-3 s past 0.0995): tie → x+.
+    assert_eq!(
+        leave(vec3(0.0995, 0.0995, 0.05), vec3(1.0, 1.0, 0.0)),
+        [0, 1, 0, 0, 0, 0]
+    );
+}
+
+/// The displacement field (`plot balls color-by displacement`) of a ball that crossed a
+/// periodic face is the distance it moved (minimum image), not the box length less that.
+#[test]
+fn displacement_across_periodic_face_is_the_move() {
+    use ballast::io::fields::{displacement, reference_positions};
+    let mut w = World::new();
+    w.set_domain(
+        vec3(0.0, 0.0, 0.0),
+        vec3(0.01, 0.01, 0.01),
+        [Condition::Periodic, Condition::Open, Condition::Periodic],
+    )
+    .unwrap();
+    let id = w
+        .add_ball(vec3(0.01 - 5e-6, 0.005, 5e-6), 0.001, 2650.0, 0)
+        .unwrap();
+    let reference = reference_positions(&w);
+    let i = w.balls.index(id).unwrap();
+    // 20 µm in +x (across x+) and 12 µm in -z (across z-), one step of 1e-3 s.
+    w.balls.vel[i] = vec3(0.02, 0.0, -0.012);
+    w.set_timestep(Timestep::Fixed(1e-3)).unwrap();
+    w.step().unwrap();
+    let p = w.balls.pos[i];
+    assert!(
+        p.x < 1e-4 && p.z > 0.0099,
+        "the ball wrapped on both axes: {p:?}"
+    );
+    let d = displacement(&w, &reference)[i];
+    let truth = (20e-6f64.powi(2) + 12e-6f64.powi(2)).sqrt();
+    assert!(
+        (d - truth).abs() < 1e-12,
+        "displacement {d} m, moved {truth} m"
+    );
+}

@@ -152,10 +152,11 @@ fn other_version_and_foreign_files_are_refused() {
     let msg = save::decode(&bytes, Path::new("old.sav"))
         .unwrap_err()
         .to_string();
-    assert!(
-        msg.contains("save format version 2") && msg.contains("reads version 1"),
-        "{msg}"
+    let (theirs, ours) = (
+        format!("save format version {}", FORMAT_VERSION + 1),
+        format!("reads version {FORMAT_VERSION}"),
     );
+    assert!(msg.contains(&theirs) && msg.contains(&ours), "{msg}");
     let msg = save::decode(
         b"ball create position (0,0,0) radius 1\n",
         Path::new("x.dem"),

@@ -25,7 +25,9 @@ pub struct Domain {
     pub hi: Vec3,
     /// Condition per axis (x, y, z).
     pub condition: [Condition; 3],
-    /// Balls produced (deleted at a destroy face), per face: [x-, x+, y-, y+, z-, z+].
+    /// Balls produced (deleted at a destroy face), per face: [x-, x+, y-, y+, z-, z+]. A ball
+    /// that leaves through an edge or corner counts once, at the face its centre overshoots
+    /// most (ties: the first face in this order).
     pub produced: [u64; 6],
     /// Whether an extent was set at all.
     pub bounded: bool,

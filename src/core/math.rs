@@ -35,3 +35,22 @@ pub fn rotate(v: &Vec3, theta: &Vec3) -> Vec3 {
 pub type Quat = nalgebra::UnitQuaternion<Real>;
 /// A 3×3 matrix (inertia tensors, kg·m²).
 pub type Mat3 = nalgebra::Matrix3<Real>;
+
+/// A number as users read it: formats like the `Real` inside (`{}`, `{:e}`, with width and
+/// precision) except that −0 prints as 0, so a listing, a CSV cell or a vector never shows a
+/// sign that carries no information.
+#[derive(Clone, Copy, Debug)]
+pub struct Shown(pub Real);
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // x + 0 is +0 for x = −0 and x itself otherwise (NaN and infinities included).
+        std::fmt::Display::fmt(&(self.0 + 0.0), f)
+    }
+}
+
+impl std::fmt::LowerExp for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        std::fmt::LowerExp::fmt(&(self.0 + 0.0), f)
+    }
+}

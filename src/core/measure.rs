@@ -677,7 +677,11 @@ impl World {
     /// Touching contacts after bringing the contact lists up to date (a measurement right
     /// after generation or a radius change sees the new contacts).
     pub fn contacts_now(&mut self) -> CoreResult<Vec<ContactInfo>> {
-        self.ensure_neighbors()?;
+        // Right after a step the lists hold every pair that acted in it, with its force; a
+        // rebuild for the drift alone would only trade those forces for re-evaluated ones.
+        if self.neighbors.dirty || !self.has_applied_forces() {
+            self.ensure_neighbors()?;
+        }
         Ok(self.contacts())
     }
 

@@ -20,6 +20,6 @@ pub use balls::Balls;
 pub use contact::{LawKind, Material};
 pub use domain::Condition;
 pub use error::{CoreError, CoreResult};
-pub use math::{vec3, Real, Vec3};
+pub use math::{vec3, Real, Shown, Vec3};
 pub use walls::{Servo, ServoTarget, Wall, WallShape};
 pub use world::{SolveCriteria, SolveReport, SolveStop, Timestep, World};

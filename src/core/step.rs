@@ -256,6 +256,7 @@ impl ChunkScratch {
         chunk: &PairChunk,
         base: usize,
         next: &mut [Vec3],
+        applied: &mut [Vec3],
         keep_all: bool,
     ) {
         // Ball l's pairs end at off[l + 1], so pair k's owner is the number of balls whose
@@ -281,10 +282,14 @@ impl ChunkScratch {
             self.live[n] = k as u32;
             n += keep as usize;
             next[k] = Vec3::zeros();
+            applied[k] = NO_CONTACT;
         }
         self.live.truncate(n);
     }
 }
+
+/// The entry of [`force_pass`]'s per-pair applied forces for a pair that did not act.
+pub const NO_CONTACT: Vec3 = Vec3::new(Real::NAN, Real::NAN, Real::NAN);
 
 /// Geometry and force of a ball–ball pair in canonical order (a = owner, lower index).
 /// Returns the force on a and the torques on a and b; updates `h`. `None`: not touching.
@@ -557,7 +562,9 @@ impl Sink<'_> {
     }
 }
 
-/// The force pass over all balls. Writes `force`, `torque` and the next history; returns sums.
+/// The force pass over all balls. Writes `force`, `torque`, the next history and, in
+/// `applied` (reshaped to the pair lists), the force each acting pair applied to its owner (N;
+/// [`NO_CONTACT`] for a pair that did not act); returns sums.
 ///
 /// Each ball's force (and moment, and stiffness) is the sum of two parts, each in a fixed
 /// order: what its own chunk computes — body forces, then the chunk's contacts in pair order —
@@ -579,11 +586,16 @@ pub fn force_pass<L: ContactLaw>(
     want_dt: bool,
     bonds: &mut BondSet,
     reactions: &mut ReactionBuffers,
+    applied: &mut Vec<Vec<Vec3>>,
 ) -> PassSums {
     ctx.check_lengths(force.len());
     let n = force.len();
     let nwalls = ctx.walls.len();
     let chunks = &nb.chunks;
+    applied.resize_with(chunks.len(), Vec::new);
+    for (a, chunk) in applied.iter_mut().zip(chunks) {
+        a.resize(chunk.other.len(), NO_CONTACT);
+    }
     // Per-ball stiffness sums (only for the automatic timestep).
     let mut stiff: Vec<(Real, Real)> = if want_dt {
         vec![(0.0, 0.0); n]
@@ -602,6 +614,7 @@ pub fn force_pass<L: ContactLaw>(
     // stiffness with the automatic timestep) or, where `None`, in the scratch's sums.
     let pass_a = |c: usize,
                   next: &mut [Vec3],
+                  applied: &mut [Vec3],
                   mut bond_c: Option<BondChunk>,
                   scratch: &mut ChunkScratch,
                   own: Option<(&mut [Vec3], &mut [Vec3], Option<&mut [(Real, Real)]>)>,
@@ -614,7 +627,7 @@ pub fn force_pass<L: ContactLaw>(
         let chunk = &chunks[c];
         let base = c * CHUNK;
         let end = (base + CHUNK).min(n);
-        scratch.select::<L>(ctx, chunk, base, next, bond_c.is_some());
+        scratch.select::<L>(ctx, chunk, base, next, applied, bond_c.is_some());
         if own.is_none() {
             scratch.zero_sums(end - base);
         }
@@ -662,6 +675,7 @@ pub fn force_pass<L: ContactLaw>(
                 && owner.len() > chunk.other.len()
                 && chunk.hist.len() == chunk.other.len()
                 && next.len() == chunk.other.len()
+                && applied.len() == chunk.other.len()
         );
         // Unchecked indexing in this loop (it is most of the pass's work): `live` holds pair
         // indices k < other.len(), a pair's owner l = owner[k] < balls (off[balls] = other.len()),
@@ -735,6 +749,7 @@ pub fn force_pass<L: ContactLaw>(
                     at!(own_k, l).1 += out.kt;
                 }
                 sums.add_contact(&out);
+                at!(applied, k) = out.force;
             }
             at!(next, k) = h;
         }
@@ -819,13 +834,19 @@ pub fn force_pass<L: ContactLaw>(
         torque.fill(Vec3::zeros());
         let mut stiff_all = want_dt.then_some(&mut stiff[..]);
         let (mut sums_a, mut sums_b) = (Vec::with_capacity(nchunks), Vec::with_capacity(nchunks));
-        for (c, (next, bond_c)) in nb.hist_next.iter_mut().zip(bond_chunks).enumerate() {
+        for (c, ((next, applied), bond_c)) in nb
+            .hist_next
+            .iter_mut()
+            .zip(applied.iter_mut())
+            .zip(bond_chunks)
+            .enumerate()
+        {
             let sink = &mut Sink::Direct {
                 force,
                 torque,
                 stiff: stiff_all.as_deref_mut(),
             };
-            sums_a.push(pass_a(c, next, bond_c, &mut scratch, None, sink));
+            sums_a.push(pass_a(c, next, applied, bond_c, &mut scratch, None, sink));
             let range = c * CHUNK..((c + 1) * CHUNK).min(n);
             let (fc, tc) = (&mut force[range.clone()], &mut torque[range.clone()]);
             for l in 0..fc.len() {
@@ -853,26 +874,29 @@ pub fn force_pass<L: ContactLaw>(
         let sums_a: Vec<PassSums> = force
             .par_chunks_mut(CHUNK)
             .zip(torque.par_chunks_mut(CHUNK))
-            .zip(nb.hist_next.par_iter_mut())
+            .zip(nb.hist_next.par_iter_mut().zip(applied.par_iter_mut()))
             .zip(stiff_slices.into_par_iter())
             .zip(bond_chunks.into_par_iter())
             .zip(reactions.0.par_iter_mut())
             .enumerate()
-            .map(|(c, (((((fc, tc), next), stiff_c), bond_c), outgoing))| {
-                let mut scratch = SCRATCH.take();
-                outgoing.clear();
-                let own = Some((fc, tc, stiff_c));
-                let sums = pass_a(
-                    c,
-                    next,
-                    bond_c,
-                    &mut scratch,
-                    own,
-                    &mut Sink::Record(outgoing, want_dt),
-                );
-                SCRATCH.set(scratch);
-                sums
-            })
+            .map(
+                |(c, (((((fc, tc), (next, applied)), stiff_c), bond_c), outgoing))| {
+                    let mut scratch = SCRATCH.take();
+                    outgoing.clear();
+                    let own = Some((fc, tc, stiff_c));
+                    let sums = pass_a(
+                        c,
+                        next,
+                        applied,
+                        bond_c,
+                        &mut scratch,
+                        own,
+                        &mut Sink::Record(outgoing, want_dt),
+                    );
+                    SCRATCH.set(scratch);
+                    sums
+                },
+            )
             .collect();
         let stiff_chunks: Vec<Option<&[(Real, Real)]>> = if want_dt {
             stiff.chunks(CHUNK).map(Some).collect()
@@ -951,7 +975,7 @@ fn sign(x: Real) -> Real {
 pub struct IntegrateSums {
     /// Largest ball speed after the step, m/s.
     pub max_speed: Real,
-    /// Balls that left through a destroy face: (index, face 0..6).
+    /// Balls that left through a destroy face: (index, face 0..6), each ball once.
     pub destroyed: Vec<(usize, usize)>,
 }
 
@@ -1010,6 +1034,9 @@ pub fn integrate(
                     }
                 }
                 *p += *v * dt;
+                // A ball leaving through an edge or corner of destroy faces is one produced
+                // ball, credited to the face it overshoots most (ties: the first in face order).
+                let mut exit: Option<(usize, Real)> = None;
                 for &k in &bounded {
                     let (lo, hi) = (domain.lo[k], domain.hi[k]);
                     let x = p[k];
@@ -1027,11 +1054,17 @@ pub fn integrate(
                             p[k] = y;
                         }
                         Condition::Destroy => {
-                            let i = c * CHUNK + l;
-                            if x < lo {
-                                out.destroyed.push((i, 2 * k));
+                            let face = if x < lo {
+                                Some((2 * k, lo - x))
                             } else if x > hi {
-                                out.destroyed.push((i, 2 * k + 1));
+                                Some((2 * k + 1, x - hi))
+                            } else {
+                                None
+                            };
+                            if let Some((f, over)) = face {
+                                if exit.is_none_or(|(_, best)| over > best) {
+                                    exit = Some((f, over));
+                                }
                             }
                         }
                         Condition::Stop => {
@@ -1039,6 +1072,9 @@ pub fn integrate(
                             v[k] = 0.0;
                         }
                     }
+                }
+                if let Some((face, _)) = exit {
+                    out.destroyed.push((c * CHUNK + l, face));
                 }
                 let speed2 = v.norm_squared();
                 if speed2 > max_speed2 {

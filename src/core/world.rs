@@ -5,13 +5,14 @@ use super::balls::{BallSpec, Balls};
 use super::bond::{BondKind, BondParams, BondSet, BondTarget};
 use super::clump::Clumps;
 use super::contact::{
-    Brittle, ContactLaw, HertzMindlin, LawKind, Linear, Material, Nonlinear, PairParams,
+    evaluate, Brittle, ContactLaw, ContactOut, HertzMindlin, LawKind, Linear, Material, Nonlinear,
+    PairParams,
 };
 use super::detect::{BallView, Neighbors, WALL_BIT};
 use super::domain::{Condition, Domain};
 use super::error::{finite_value, non_negative, positive, CoreError, CoreResult};
 use super::fluid::Fluid;
-use super::math::{finite, Real, Vec3};
+use super::math::{finite, Real, Shown, Vec3};
 use super::rng::Rng;
 use super::step::{force_pass, integrate, ForceCtx, PassSums, ReactionBuffers};
 use super::walls::{ServoTarget, Wall, WallShape};
@@ -38,6 +39,23 @@ pub enum Timestep {
 
 fn one_step() -> u64 {
     1
+}
+
+/// Mass (kg) of a ball of radius `radius` (m) and density `density` (kg/m³), refusing a
+/// radius or density that is not finite and positive, or a product that overflows to infinity
+/// or underflows to zero (the step divides by the mass).
+fn ball_mass(radius: Real, density: Real) -> CoreResult<Real> {
+    positive("radius", radius)?;
+    positive("density", density)?;
+    let mass = density * super::balls::volume(radius);
+    if mass.is_finite() && mass > 0.0 {
+        Ok(mass)
+    } else {
+        Err(CoreError::invalid(
+            "radius",
+            format!("radius {radius} m with density {density} kg/m^3 gives a mass of {mass} kg; expected a finite mass > 0"),
+        ))
+    }
 }
 
 /// Statistics of the last force pass.
@@ -83,6 +101,19 @@ impl std::fmt::Debug for Runtime {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(f, "Runtime(threads={})", self.threads)
     }
+}
+
+/// The force each pair applied to its owner in the last force pass, so that the contacts
+/// reported are the forces applied. Saved with the model: a restored model reports what the
+/// saved one did.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct AppliedForces {
+    /// Per chunk of the pair lists, per pair, N ([`super::step::NO_CONTACT`] where the pair did
+    /// not act).
+    forces: Vec<Vec<Vec3>>,
+    /// (step count, neighbour rebuilds) for which `forces` holds: the lists it was written for
+    /// are current then. `None` after a refused step or a change of the lists.
+    at: Option<(u64, u64)>,
 }
 
 /// Default density of new balls, kg/m³ (quartz sand).
@@ -150,6 +181,9 @@ pub struct World {
     /// Clumps and clump templates (see [`super::clump`]).
     #[serde(default)]
     pub clumps: Clumps,
+    /// The forces the contacts applied in the last step (what [`World::contacts`] reports).
+    #[serde(default)]
+    applied: AppliedForces,
     #[serde(skip)]
     runtime: Runtime,
 }
@@ -194,6 +228,7 @@ impl World {
             measures: Vec::new(),
             bonds: BondSet::default(),
             clumps: Clumps::default(),
+            applied: AppliedForces::default(),
             runtime: Runtime {
                 tables_dirty: true,
                 ..Default::default()
@@ -422,13 +457,32 @@ impl World {
         if !finite(&pos) {
             return Err(CoreError::invalid("position", "components must be finite"));
         }
-        positive("radius", radius)?;
-        positive("density", density)?;
+        ball_mass(radius, density)?;
         if group as usize >= self.groups.len() {
             return Err(CoreError::NotFound {
                 kind: "group",
                 name: group.to_string(),
             });
+        }
+        if self.domain.bounded {
+            let (lo, hi) = (self.domain.lo, self.domain.hi);
+            if (0..3).any(|k| !(pos[k] >= lo[k] && pos[k] <= hi[k])) {
+                return Err(CoreError::invalid(
+                    "position",
+                    format!(
+                        "({}, {}, {}) m is outside the domain [{}, {}] x [{}, {}] x [{}, {}] m",
+                        Shown(pos.x),
+                        Shown(pos.y),
+                        Shown(pos.z),
+                        Shown(lo.x),
+                        Shown(hi.x),
+                        Shown(lo.y),
+                        Shown(hi.y),
+                        Shown(lo.z),
+                        Shown(hi.z)
+                    ),
+                ));
+            }
         }
         self.neighbors.dirty = true;
         Ok(self.balls.push(&BallSpec {
@@ -461,6 +515,8 @@ impl World {
                 .collect()
         };
         let map = self.balls.retain(&keep);
+        // The pair lists are renumbered below: the applied forces no longer line up with them.
+        self.applied.at = None;
         if let Some(f) = self.fluid.as_mut() {
             f.retain(&keep);
         }
@@ -472,10 +528,9 @@ impl World {
     /// Set a ball's radius (index), m; keeps its density.
     pub fn set_radius(&mut self, i: usize, r: Real) -> CoreResult<()> {
         self.check_index(i)?;
-        positive("radius", r)?;
-        let density = self.balls.density(i);
+        let mass = ball_mass(r, self.balls.density(i))?;
         self.balls.radius[i] = r;
-        self.balls.mass[i] = density * super::balls::volume(r);
+        self.balls.mass[i] = mass;
         self.neighbors.dirty = true;
         Ok(())
     }
@@ -483,8 +538,7 @@ impl World {
     /// Set a ball's density (index), kg/m³.
     pub fn set_density(&mut self, i: usize, rho: Real) -> CoreResult<()> {
         self.check_index(i)?;
-        positive("density", rho)?;
-        self.balls.mass[i] = rho * super::balls::volume(self.balls.radius[i]);
+        self.balls.mass[i] = ball_mass(self.balls.radius[i], rho)?;
         Ok(())
     }
 
@@ -803,56 +857,62 @@ impl World {
         result
     }
 
+    /// One force pass with timestep `dt` (s); `want_dt`: also the critical timestep.
+    fn run_force_pass(&mut self, dt: Real, want_dt: bool) -> PassSums {
+        let ctx = ForceCtx {
+            pos: &self.balls.pos,
+            vel: &self.balls.vel,
+            spin: &self.balls.spin,
+            radius: &self.balls.radius,
+            mass: &self.balls.mass,
+            damp: &self.balls.damp,
+            applied: &self.balls.force_applied,
+            fluid: self.fluid.as_ref().map(|f| f.forces()),
+            fixity: &self.balls.fixity,
+            group: &self.balls.group,
+            walls: &self.walls,
+            pair_table: &self.runtime.pair_table,
+            wall_table: &self.runtime.wall_table,
+            groups: self.groups.len(),
+            periodic: self.domain.periodic_lengths(),
+            domain: &self.domain,
+            gravity: self.gravity,
+            viscous: self.viscous_damping,
+            dt,
+            k_ref: &self.runtime.k_ref,
+        };
+        let (f, t) = (&mut self.balls.force, &mut self.balls.torque);
+        let (nb, bonds) = (&mut self.neighbors, &mut self.bonds);
+        let (rx, ap) = (&mut self.runtime.reactions, &mut self.applied.forces);
+        match self.law {
+            LawKind::Linear => force_pass::<Linear>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
+            LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
+            LawKind::Brittle => force_pass::<Brittle>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
+            LawKind::Nonlinear => force_pass::<Nonlinear>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
+        }
+    }
+
     fn step_inner(&mut self, want_dt: bool) -> CoreResult<()> {
         let dt = self.dt;
         if let Some(fl) = self.fluid.as_mut() {
             fl.prepare(&self.balls, self.gravity, self.step, false)?;
         }
         let t0 = std::time::Instant::now();
-        let sums = {
-            let ctx = ForceCtx {
-                pos: &self.balls.pos,
-                vel: &self.balls.vel,
-                spin: &self.balls.spin,
-                radius: &self.balls.radius,
-                mass: &self.balls.mass,
-                damp: &self.balls.damp,
-                applied: &self.balls.force_applied,
-                fluid: self.fluid.as_ref().map(|f| f.forces()),
-                fixity: &self.balls.fixity,
-                group: &self.balls.group,
-                walls: &self.walls,
-                pair_table: &self.runtime.pair_table,
-                wall_table: &self.runtime.wall_table,
-                groups: self.groups.len(),
-                periodic: self.domain.periodic_lengths(),
-                domain: &self.domain,
-                gravity: self.gravity,
-                viscous: self.viscous_damping,
-                dt,
-                k_ref: &self.runtime.k_ref,
-            };
-            let (f, t) = (&mut self.balls.force, &mut self.balls.torque);
-            let (nb, bonds, rx) = (
-                &mut self.neighbors,
-                &mut self.bonds,
-                &mut self.runtime.reactions,
-            );
-            match self.law {
-                LawKind::Linear => force_pass::<Linear>(&ctx, nb, f, t, want_dt, bonds, rx),
-                LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, nb, f, t, want_dt, bonds, rx),
-                LawKind::Brittle => force_pass::<Brittle>(&ctx, nb, f, t, want_dt, bonds, rx),
-                LawKind::Nonlinear => force_pass::<Nonlinear>(&ctx, nb, f, t, want_dt, bonds, rx),
+        self.applied.at = None;
+        let mut sums = self.run_force_pass(dt, want_dt);
+        if let Some((i, why)) = sums.bad.take() {
+            let mut dt_crit = sums.dt_crit;
+            if !want_dt {
+                // A fixed timestep skips the stiffness sums; the message needs the critical
+                // timestep, so run the (uncommitted) pass again with them.
+                dt_crit = self.run_force_pass(dt, true).dt_crit;
             }
-        };
-        if let Some((i, why)) = &sums.bad {
             return Err(CoreError::Unstable {
                 step: self.step + 1,
-                ball_id: self.balls.id[*i],
+                ball_id: self.balls.id[i],
                 message: format!(
                     "{why}; the timestep {dt:.3e} s is likely too large for the contact stiffness \
-                     (critical {:.3e} s) or the overlap too big; the step was not taken",
-                    sums.dt_crit
+                     (critical {dt_crit:.3e} s) or the overlap too big; the step was not taken"
                 ),
             });
         }
@@ -902,6 +962,7 @@ impl World {
         self.neighbors.drift += (out.max_speed.max(clump_speed) + wall_speed) * dt;
         self.time += dt;
         self.step += 1;
+        self.applied.at = Some((self.step, self.neighbors.rebuilds));
         if !out.destroyed.is_empty() {
             let mut idx = Vec::with_capacity(out.destroyed.len());
             for &(i, face) in &out.destroyed {
@@ -1176,11 +1237,17 @@ impl World {
         self.domain.produced_total()
     }
 
-    /// Touching contacts (and, for the nonlinear law, pairs within its range; for bonds,
-    /// every intact bonded pair), recomputed from the current geometry and stored history.
+    /// The contacts with the forces the balls feel. After a step: the pairs that acted in
+    /// that step's force pass, each with the force it applied (dashpots and the dashpot mode's
+    /// cut included), so that a ball's contact forces sum to what moved it; the geometry
+    /// (normal, point, overlap) is the current one. Before any step, or once the pair lists
+    /// changed (balls deleted, lists rebuilt), the touching pairs (and, for the nonlinear law,
+    /// pairs within its range; for bonds, every intact bonded pair) with the force the law
+    /// gives at the current positions and velocities from the stored history.
     pub fn contacts(&self) -> Vec<ContactInfo> {
         let mut out = Vec::new();
         let periodic = self.domain.periodic_lengths();
+        let applied = self.applied_forces();
         for (c, chunk) in self.neighbors.chunks.iter().enumerate() {
             for l in 0..chunk.off.len().saturating_sub(1) {
                 let a = c * super::detect::CHUNK + l;
@@ -1188,11 +1255,37 @@ impl World {
                     continue;
                 }
                 for k in chunk.range(l) {
-                    self.push_pair_contact(a, chunk.other[k], chunk.hist[k], &periodic, &mut out);
+                    let f = applied.map(|ap| ap[c][k]);
+                    self.push_pair_contact(
+                        a,
+                        chunk.other[k],
+                        chunk.hist[k],
+                        f,
+                        &periodic,
+                        &mut out,
+                    );
                 }
             }
         }
         out
+    }
+
+    /// True when [`World::contacts`] reports the forces of the last step (they belong to the
+    /// current pair lists).
+    pub fn has_applied_forces(&self) -> bool {
+        self.applied_forces().is_some()
+    }
+
+    /// The per-pair forces of the last force pass, when they belong to the current lists.
+    fn applied_forces(&self) -> Option<&[Vec<Vec3>]> {
+        let ap = &self.applied.forces;
+        let current = self.applied.at == Some((self.step, self.neighbors.rebuilds))
+            && ap.len() == self.neighbors.chunks.len()
+            && ap
+                .iter()
+                .zip(&self.neighbors.chunks)
+                .all(|(a, c)| a.len() == c.other.len());
+        current.then_some(&ap[..])
     }
 
     /// The contacts of ball `i` (dense index) alone, as [`World::contacts`] lists them (ball1
@@ -1203,11 +1296,20 @@ impl World {
             return out;
         }
         let periodic = self.domain.periodic_lengths();
+        let applied = self.applied_forces();
         let (c, l) = (i / super::detect::CHUNK, i % super::detect::CHUNK);
         if let Some(chunk) = self.neighbors.chunks.get(c) {
             if l + 1 < chunk.off.len() {
                 for k in chunk.range(l) {
-                    self.push_pair_contact(i, chunk.other[k], chunk.hist[k], &periodic, &mut out);
+                    let f = applied.map(|ap| ap[c][k]);
+                    self.push_pair_contact(
+                        i,
+                        chunk.other[k],
+                        chunk.hist[k],
+                        f,
+                        &periodic,
+                        &mut out,
+                    );
                 }
             }
         }
@@ -1219,10 +1321,12 @@ impl World {
             for (k, &o) in chunk.other.iter().enumerate() {
                 if o as usize == i {
                     let l = chunk.off.partition_point(|&x| x as usize <= k) - 1;
+                    let f = applied.map(|ap| ap[c][k]);
                     self.push_pair_contact(
                         c * super::detect::CHUNK + l,
                         o,
                         chunk.hist[k],
+                        f,
                         &periodic,
                         &mut out,
                     );
@@ -1233,15 +1337,21 @@ impl World {
     }
 
     /// The contact of owner `a` with candidate `o` (a ball index or `WALL_BIT | wall`) and
-    /// stored history `h`, appended to `out` when the pair interacts now.
+    /// stored history `h`, appended to `out` when the pair interacts. `applied`: the force the
+    /// pair applied to `a` in the last pass (`Some(NO_CONTACT)`: it did not act), or `None` to
+    /// evaluate the law now.
     fn push_pair_contact(
         &self,
         a: usize,
         o: u32,
         h: Vec3,
+        applied: Option<Vec3>,
         periodic: &[Option<Real>; 3],
         out: &mut Vec<ContactInfo>,
     ) {
+        if applied.is_some_and(|f| f.x.is_nan()) {
+            return;
+        }
         let b = &self.balls;
         let range = |p: &PairParams| {
             if self.law == LawKind::Nonlinear {
@@ -1256,17 +1366,15 @@ impl World {
             let Some(wall) = self.walls.get(w) else {
                 return;
             };
-            let reach = b.radius[a] + range(&PairParams::mix(mat_a, wall.material.as_ref()));
+            // A pair that acted is listed whatever its distance now.
+            let reach = match applied {
+                Some(_) => Real::INFINITY,
+                None => b.radius[a] + range(&PairParams::mix(mat_a, wall.material.as_ref())),
+            };
             if let Some((_, n, dist)) = wall.closest(&b.pos[a], reach) {
                 let un = b.radius[a] - dist;
-                out.push(self.contact_info(
-                    a,
-                    Other::Wall(w),
-                    n,
-                    un,
-                    b.pos[a] - n * (b.radius[a] - 0.5 * un),
-                    h,
-                ));
+                let point = b.pos[a] - n * (b.radius[a] - 0.5 * un);
+                out.push(self.contact_info(a, Other::Wall(w), n, un, point, h, applied));
             }
             return;
         }
@@ -1277,15 +1385,14 @@ impl World {
         let d = self.domain.separation(&b.pos[a], &b.pos[j], periodic);
         let dist = d.norm();
         let un = b.radius[a] + b.radius[j] - dist;
-        let bonded = self.bonds.intact_bond(a, j).is_some();
-        if (bonded
+        let acts = applied.is_some()
+            || self.bonds.intact_bond(a, j).is_some()
             || un
                 > -range(&PairParams::mix(
                     mat_a,
                     Some(&self.materials[b.group[j] as usize]),
-                )))
-            && dist > 0.0
-        {
+                ));
+        if acts && dist > 0.0 {
             let n = d / dist;
             out.push(self.contact_info(
                 a,
@@ -1294,10 +1401,12 @@ impl World {
                 un,
                 b.pos[a] - n * (b.radius[a] - 0.5 * un),
                 h,
+                applied,
             ));
         }
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn contact_info(
         &self,
         a: usize,
@@ -1306,46 +1415,81 @@ impl World {
         un: Real,
         point: Vec3,
         h: Vec3,
+        applied: Option<Vec3>,
     ) -> ContactInfo {
-        let mat_a = &self.materials[self.balls.group[a] as usize];
-        let (p, r_eff) = match other {
+        let bond = match other {
+            Other::Ball(j) => self.bonds.intact_bond(a, j),
+            Other::Wall(_) => None,
+        };
+        if let Some(f) = applied {
+            let f_n = f.dot(&n);
+            let (force_normal, force_shear) = (f_n, f - n * f_n);
+            return ContactInfo {
+                ball1: a,
+                other,
+                point,
+                normal: n,
+                overlap: un,
+                force_normal,
+                force_shear,
+                bond: bond.map(|b| b.kind),
+            };
+        }
+        let b = &self.balls;
+        let mat_a = &self.materials[b.group[a] as usize];
+        let (ra, ma) = (b.radius[a], b.mass[a]);
+        let (p, r_eff, m_eff, vrel, vn) = match other {
             Other::Ball(j) => {
-                let rj = self.balls.radius[j];
-                let ra = self.balls.radius[a];
+                let (rj, mj) = (b.radius[j], b.mass[j]);
+                let (la, lj) = (ra - 0.5 * un, rj - 0.5 * un);
+                let dv = b.vel[a] - b.vel[j];
+                let vrel = dv - b.spin[a].cross(&n) * la - b.spin[j].cross(&n) * lj;
+                let p = PairParams::mix(mat_a, Some(&self.materials[b.group[j] as usize]));
                 (
-                    PairParams::mix(mat_a, Some(&self.materials[self.balls.group[j] as usize])),
+                    p,
                     ra * rj / (ra + rj),
+                    ma * mj / (ma + mj),
+                    vrel,
+                    dv.dot(&n),
                 )
             }
-            Other::Wall(w) => (
-                PairParams::mix(mat_a, self.walls[w].material.as_ref()),
-                self.balls.radius[a],
-            ),
+            Other::Wall(w) => {
+                let wall = &self.walls[w];
+                let lever = ra - 0.5 * un;
+                let dv = b.vel[a] - wall.velocity_at(&point);
+                let vrel = dv - b.spin[a].cross(&n) * lever;
+                (
+                    PairParams::mix(mat_a, wall.material.as_ref()),
+                    ra,
+                    ma,
+                    vrel,
+                    dv.dot(&n),
+                )
+            }
         };
-        let touching = un > 0.0;
-        let mut fn_el = match self.law {
-            LawKind::Linear | LawKind::Brittle => p.kn * un.max(0.0),
-            LawKind::Hertz => 4.0 / 3.0 * p.e_star * (r_eff * un.max(0.0)).sqrt() * un.max(0.0),
-            LawKind::Nonlinear => Nonlinear::normal(&p, un, r_eff).0,
-        };
-        let mut shear = if touching || self.law == LawKind::Nonlinear {
-            h
+        let (mut force_normal, mut force_shear) = if un > 0.0 || self.law == LawKind::Nonlinear {
+            // The force pass's kernel with no time increment: the stored history is not advanced.
+            let mut h = h;
+            let eval = match self.law {
+                LawKind::Linear => evaluate::<Linear>,
+                LawKind::Hertz => evaluate::<HertzMindlin>,
+                LawKind::Brittle => evaluate::<Brittle>,
+                LawKind::Nonlinear => evaluate::<Nonlinear>,
+            };
+            let out: ContactOut = eval(&p, un, r_eff, m_eff, &n, &vrel, vn, &mut h, 0.0);
+            (out.normal_force, out.force - n * out.normal_force)
         } else {
-            Vec3::zeros()
+            (0.0, Vec3::zeros())
         };
-        let mut bond = None;
-        if let Other::Ball(j) = other {
-            if let Some(bd) = self.bonds.intact_bond(a, j) {
-                bond = Some(bd.kind);
-                match bd.kind {
-                    BondKind::Cohesion | BondKind::Contact => {
-                        fn_el = p.kn * (un - bd.rest);
-                        shear = h;
-                    }
-                    BondKind::Parallel => {
-                        fn_el += bd.force_n;
-                        shear += bd.force_s;
-                    }
+        if let Some(bd) = bond {
+            match bd.kind {
+                BondKind::Cohesion | BondKind::Contact => {
+                    force_normal = p.kn * (un - bd.rest);
+                    force_shear = h;
+                }
+                BondKind::Parallel => {
+                    force_normal += bd.force_n;
+                    force_shear += bd.force_s;
                 }
             }
         }
@@ -1355,9 +1499,9 @@ impl World {
             point,
             normal: n,
             overlap: un,
-            force_normal: fn_el,
-            force_shear: shear,
-            bond,
+            force_normal,
+            force_shear,
+            bond: bond.map(|b| b.kind),
         }
     }
 
@@ -1368,6 +1512,12 @@ impl World {
             + self.fluid.as_ref().map_or(0, |f| f.heap_bytes())
             + self.bonds.heap_bytes()
             + self.clumps.heap_bytes()
+            + self
+                .applied
+                .forces
+                .iter()
+                .map(|f| f.capacity() * std::mem::size_of::<Vec3>())
+                .sum::<usize>()
     }
 }
 
@@ -1467,10 +1617,11 @@ pub struct ContactInfo {
     pub normal: Vec3,
     /// Overlap, m.
     pub overlap: Real,
-    /// Elastic normal force at the current overlap (compression positive; a bond in tension
-    /// gives a negative value; includes a parallel bond's normal force), N.
+    /// Normal force on ball1, dashpot included (compression positive; negative for a bond in
+    /// tension or a full-mode dashpot pulling; includes a parallel bond's normal force), N.
     pub force_normal: Real,
-    /// Tangential force on ball1 (the stored history, plus a parallel bond's shear force), N.
+    /// Tangential force on ball1 (elastic history and shear dashpot, capped by friction, plus
+    /// a parallel bond's shear force), N.
     pub force_shear: Vec3,
     /// The intact bond of the pair, if any.
     pub bond: Option<BondKind>,

@@ -2,7 +2,7 @@
 
 use super::{range_group, Cx, ExecResult};
 use crate::core::bond::{BondKind, BondParams, BondTarget};
-use crate::core::contact::damping_ratio_for_restitution;
+use crate::core::contact::{damping_ratio_for_restitution_in, DashpotMode};
 use crate::core::{LawKind, Material};
 use crate::lang::{Arg, Command};
 
@@ -36,10 +36,14 @@ fn material_from(law: LawKind, a: &Arg, base: &Material, cx: &Cx) -> ExecResult<
     m.friction = get("friction").unwrap_or(0.0);
     m.damp_normal = get("damp-normal").unwrap_or(0.0);
     m.damp_shear = get("damp-shear").unwrap_or(0.0);
+    m.dashpot_mode = match a.get("dashpot-mode").and_then(|s| s.value.as_word()) {
+        Some("full") => DashpotMode::Full,
+        _ => DashpotMode::NoTension,
+    };
     if let Some(e) = a.get("restitution") {
         let ev = e.value.as_real().unwrap_or(f64::NAN);
-        m.damp_normal =
-            damping_ratio_for_restitution(law, ev).map_err(|err| cx.core(e.value_span, err))?;
+        m.damp_normal = damping_ratio_for_restitution_in(law, m.dashpot_mode, ev)
+            .map_err(|err| cx.core(e.value_span, err))?;
     }
     if let Err(err) = m.validate() {
         // Point at the keyword the message names, when it is there.

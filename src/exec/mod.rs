@@ -460,5 +460,11 @@ pub fn int_arg_at_least(
 
 /// Formats a vector for listings.
 pub fn fmt_vec(v: &crate::core::Vec3) -> String {
-    format!("({:.6e}, {:.6e}, {:.6e})", v.x, v.y, v.z)
+    use crate::core::math::Shown;
+    format!(
+        "({:.6e}, {:.6e}, {:.6e})",
+        Shown(v.x),
+        Shown(v.y),
+        Shown(v.z)
+    )
 }

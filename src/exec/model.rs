@@ -1,6 +1,7 @@
 //! `model ...` commands, and the stepping loops shared with Rhai's `cycle` and `solve`.
 
 use super::{fmt_vec, Cx, ErrorKind, ExecError, ExecResult, Model};
+use crate::core::math::Shown;
 use crate::core::{vec3, Condition, CoreError, LawKind, Real, Timestep, World};
 use crate::lang::{Command, Span};
 
@@ -443,12 +444,12 @@ pub fn summary(w: &World) -> String {
         };
         format!(
             "[{}, {}] x [{}, {}] x [{}, {}] m, conditions {} {} {}",
-            w.domain.lo.x,
-            w.domain.hi.x,
-            w.domain.lo.y,
-            w.domain.hi.y,
-            w.domain.lo.z,
-            w.domain.hi.z,
+            Shown(w.domain.lo.x),
+            Shown(w.domain.hi.x),
+            Shown(w.domain.lo.y),
+            Shown(w.domain.hi.y),
+            Shown(w.domain.lo.z),
+            Shown(w.domain.hi.z),
             c(w.domain.condition[0]),
             c(w.domain.condition[1]),
             c(w.domain.condition[2])
@@ -467,17 +468,17 @@ pub fn summary(w: &World) -> String {
          kinetic    {:.6e} J\nunbalanced {:.6e}\nseed       {}\nthreads    {}",
         w.balls.len(),
         w.walls.len(),
-        w.stats.contacts,
+        w.contacts().len(),
         w.produced(),
-        w.time,
+        Shown(w.time),
         w.step,
-        w.dt,
+        Shown(w.dt),
         ts,
         law,
         fmt_vec(&w.gravity),
         domain,
-        w.kinetic_energy(),
-        w.unbalanced_ratio(),
+        Shown(w.kinetic_energy()),
+        Shown(w.unbalanced_ratio()),
         w.seed,
         threads
     )

@@ -33,12 +33,21 @@ pub fn speed(world: &World) -> Vec<Real> {
 
 /// Displacement magnitude of each ball from a reference (ball id, position); balls absent
 /// from the reference get 0. m.
+///
+/// Positions wrap at periodic faces, so along a periodic axis the displacement is the minimum
+/// image of the position change (the one the contacts use): a ball that crossed the boundary
+/// by a few µm shows those µm, not the box length. It needs no per-ball state; the cost is
+/// that a displacement of more than half the period along that axis is folded back.
 pub fn displacement(world: &World, reference: &[(u32, [f64; 3])]) -> Vec<Real> {
     let b = &world.balls;
+    let periodic = world.domain.periodic_lengths();
     let mut out = vec![0.0; b.len()];
     for &(id, p) in reference {
         if let Some(i) = b.index(id) {
-            out[i] = (b.pos[i] - Vec3::new(p[0], p[1], p[2])).norm();
+            out[i] = world
+                .domain
+                .separation(&b.pos[i], &Vec3::new(p[0], p[1], p[2]), &periodic)
+                .norm();
         }
     }
     out

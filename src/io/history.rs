@@ -6,6 +6,7 @@
 //! [`Histories::sample`].
 
 use super::{IoError, IoResult};
+use crate::core::math::Shown;
 use crate::core::{Real, World};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -428,11 +429,11 @@ impl Histories {
         out.push('\n');
         let mut cursor = vec![0usize; chosen.len()];
         for (step, time) in steps {
-            let _ = write!(out, "{step},{time:e}");
+            let _ = write!(out, "{step},{:e}", Shown(time));
             for (k, h) in chosen.iter().enumerate() {
                 out.push(',');
                 if cursor[k] < h.steps.len() && h.steps[cursor[k]] == step {
-                    let _ = write!(out, "{:e}", h.values[cursor[k]]);
+                    let _ = write!(out, "{:e}", Shown(h.values[cursor[k]]));
                     cursor[k] += 1;
                 }
             }

@@ -1,6 +1,6 @@
 //! Save files: the whole model, restartable bit for bit.
 //!
-//! # Format (version 1)
+//! # Format (version 2)
 //! A 32-byte header, then the payload:
 //!
 //! | bytes  | content                                                         |
@@ -34,7 +34,7 @@ use std::path::{Path, PathBuf};
 /// Magic bytes at the start of every save file.
 pub const MAGIC: [u8; 8] = *b"BALLAST\x1a";
 /// The save format this build writes and reads.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Header length, bytes.
 pub const HEADER_LEN: usize = 32;
 

@@ -592,6 +592,7 @@ mod tests {
             [
                 "damp-normal",
                 "damp-shear",
+                "dashpot-mode",
                 "friction",
                 "ks",
                 "range",

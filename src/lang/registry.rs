@@ -514,12 +514,22 @@ const DAMP_SHEAR: KeywordSpec = kw(
     "shear dashpot, as a fraction of critical damping",
 )
 .meta("B");
+const DASHPOT_MODE: KeywordSpec = kw(
+    "dashpot-mode",
+    Kind::Word(&["full", "no-tension"]),
+    "-",
+    "no-tension",
+    "what the normal dashpot may do (PFC dashpot mode 0 full, 1 no tension): `full` lets the total \
+     normal force k un - c vn turn tensile while the balls separate, until the overlap ends; `no-tension` \
+     cuts it at zero, so a rebounding ball leaves with no force on it once the dashpot would pull",
+).meta("M");
 const RESTITUTION: KeywordSpec = kw(
     "restitution",
     Kind::Real,
     "-",
     "",
-    "coefficient of restitution e in (0,1]: sets the normal dashpot from e instead of `damp-normal`",
+    "coefficient of restitution e in (0,1]: sets the normal dashpot from e instead of `damp-normal` \
+     (for the chosen `dashpot-mode`)",
 ).meta("E");
 
 const LINEAR_SUBS: &[KeywordSpec] = &[
@@ -544,6 +554,7 @@ const LINEAR_SUBS: &[KeywordSpec] = &[
     .meta("MU"),
     DAMP_NORMAL,
     DAMP_SHEAR,
+    DASHPOT_MODE,
     RESTITUTION,
 ];
 
@@ -568,6 +579,7 @@ const HERTZ_SUBS: &[KeywordSpec] = &[
     .meta("MU"),
     DAMP_NORMAL,
     DAMP_SHEAR,
+    DASHPOT_MODE,
     RESTITUTION,
 ];
 
@@ -610,6 +622,7 @@ const BRITTLE_SUBS: &[KeywordSpec] = &[
     .meta("C"),
     DAMP_NORMAL,
     DAMP_SHEAR,
+    DASHPOT_MODE,
 ];
 
 const NONLINEAR_SUBS: &[KeywordSpec] = &[
@@ -709,7 +722,9 @@ pub static COMMANDS: &[CommandSpec] = &[
     // ---------------------------------------------------------------- model
     cmd("model", "new", "clear the model: balls, walls, contacts, histories, fluid (the random seed is kept)"),
     cmd("model", "domain", "set the domain box and its per-axis boundary conditions")
-        .details("Balls leaving a `destroy` axis are deleted and counted as produced; `periodic` wraps them \
+        .details("Balls leaving a `destroy` axis are deleted and counted as produced, once each: a ball \
+                  leaving through an edge or corner is credited to the face its centre overshoots most \
+                  (ties: x before y before z, low before high); `periodic` wraps them \
                   to the other side; `stop` keeps them in the domain (they are still subject to walls).")
         .kws(&[
             kw("extent", Kind::Reals { min: 6, max: 6 }, "m", "", "domain bounds").meta("xl xu yl yu zl zu").req(),
@@ -1048,7 +1063,10 @@ pub static COMMANDS: &[CommandSpec] = &[
             kw("size", Kind::Reals { min: 1, max: 1 }, "px", "1600", "picture width").meta("W"),
             kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req(),
         ]),
-    cmd("plot", "reference", "record the current ball positions as the reference of `plot balls color-by displacement`"),
+    cmd("plot", "reference", "record the current ball positions as the reference of `plot balls color-by displacement`")
+        .details("The displacement along a periodic axis is the minimum image of the position change: a ball \
+                  that crossed the boundary shows the distance it moved; a move of more than half the period \
+                  folds back."),
     // ---------------------------------------------------------------- export
     cmd("export", "vtk", "write balls, contacts, walls and bonds as VTK files (.vtp, with a .pvd series) for ParaView")
         .pos(&[kw("prefix", Kind::Str, "-", "", "file name prefix").meta("PREFIX").req()])

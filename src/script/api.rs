@@ -10,6 +10,7 @@
 
 use super::{add_callback, SessionHost, Shared};
 use crate::core::balls::fix;
+use crate::core::math::Shown;
 use crate::core::world::Other;
 use crate::core::{vec3, Real, ServoTarget, Vec3, World};
 use crate::exec::{self, Cx, SolveSpec};
@@ -137,7 +138,7 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("balls", "balls()", "array of handles of every ball"),
     ("ball", "ball(id)", "handle of the ball with this id (error if none)"),
     ("balls_in", "balls_in(#{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]})", "handles of the balls whose centre lies inside"),
-    ("contacts", "contacts()", "array of the touching contacts (values, taken now)"),
+    ("contacts", "contacts()", "array of the contacts of the last step with the forces they applied, dashpots included (values, taken now)"),
     ("wall", "wall(name)", "handle of the wall of this name (error if none)"),
     ("walls", "walls()", "array of handles of every wall"),
     ("servo", "servo(wall_name, stress, #{gain, vmax})", "servo a wall to a normal stress, Pa, as `wall servo`"),
@@ -424,7 +425,7 @@ fn register_vec3(engine: &mut Engine) {
             _ => Err(format!("vec3 index {i} out of range (0, 1, 2)").into()),
         }
     });
-    let show = |a: &mut Vec3R| format!("vec3({}, {}, {})", a.x, a.y, a.z);
+    let show = |a: &mut Vec3R| format!("vec3({}, {}, {})", Shown(a.x), Shown(a.y), Shown(a.z));
     engine.register_fn("to_string", show);
     engine.register_fn("to_debug", show);
 }

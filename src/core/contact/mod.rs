@@ -15,6 +15,8 @@
 //! - friction: the smaller coefficient (a coefficient of 0 means *no* Coulomb limit, i.e. pure
 //!   Hooke / pure Mindlin, as SPEC §2 defines it);
 //! - damping ratios: the mean of the two; a rigid wall takes the ball's.
+//! - dashpot mode: full when either side asks for it (walls never do, so a wall contact takes
+//!   the ball's mode).
 //! - nonlinear law (p0, d0, d_T): the mean of the two; a rigid wall takes the ball's.
 
 mod brittle;
@@ -56,6 +58,28 @@ impl LawKind {
     }
 }
 
+/// What the normal dashpot may do to the total normal force (PFC's dashpot mode).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DashpotMode {
+    /// PFC mode 0: the dashpot acts in full, so while the balls separate the total normal force
+    /// k u_n − c_n v_n may turn tensile (an attraction) until the overlap ends.
+    Full,
+    /// PFC mode 1: no tension, the total normal force is cut at zero; a rebounding ball leaves
+    /// the contact with no force on it once the dashpot would pull.
+    #[default]
+    NoTension,
+}
+
+impl DashpotMode {
+    /// The mode's keyword (`dashpot-mode full|no-tension`).
+    pub fn name(self) -> &'static str {
+        match self {
+            DashpotMode::Full => "full",
+            DashpotMode::NoTension => "no-tension",
+        }
+    }
+}
+
 /// Contact properties of one ball group or one wall. Only the fields of the active law are used.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Material {
@@ -73,6 +97,9 @@ pub struct Material {
     pub damp_normal: Real,
     /// Shear dashpot as a fraction of critical damping, dimensionless.
     pub damp_shear: Real,
+    /// What the normal dashpot may do to the total normal force.
+    #[serde(default)]
+    pub dashpot_mode: DashpotMode,
     /// Brittle: tensile strength of the cohesion, N.
     #[serde(default = "default_tension")]
     pub tension: Real,
@@ -113,6 +140,7 @@ impl Default for Material {
             friction: 0.5,
             damp_normal: 0.0,
             damp_shear: 0.0,
+            dashpot_mode: DashpotMode::NoTension,
             tension: default_tension(),
             cohesion: 0.0,
             p0: default_p0(),
@@ -177,6 +205,9 @@ pub struct PairParams {
     pub beta_n: Real,
     /// Shear critical damping ratio.
     pub beta_s: Real,
+    /// Smallest total normal force the dashpot may leave, N: 0 in no-tension mode, −∞ in full
+    /// mode (one `max` in the kernel either way).
+    pub fn_floor: Real,
     /// Nonlinear law: peak normal force p0, N.
     pub p0: Real,
     /// Nonlinear law: half-force gap d0, m.
@@ -209,6 +240,7 @@ impl PairParams {
         };
         let inv_e = |m: &Material| (1.0 - m.poisson * m.poisson) / m.young();
         let inv_g = |m: &Material| (2.0 - m.poisson) / m.shear_modulus;
+        let floor = |full: bool| if full { Real::NEG_INFINITY } else { 0.0 };
         let p = match b {
             None => PairParams {
                 kn: a.kn,
@@ -218,6 +250,7 @@ impl PairParams {
                 friction: mu(a),
                 beta_n: a.damp_normal,
                 beta_s: a.damp_shear,
+                fn_floor: floor(a.dashpot_mode == DashpotMode::Full),
                 p0: a.p0,
                 d0: a.d0,
                 d_t: a.d_t,
@@ -231,6 +264,9 @@ impl PairParams {
                 friction: mu(a).min(mu(b)),
                 beta_n: 0.5 * (a.damp_normal + b.damp_normal),
                 beta_s: 0.5 * (a.damp_shear + b.damp_shear),
+                fn_floor: floor(
+                    a.dashpot_mode == DashpotMode::Full || b.dashpot_mode == DashpotMode::Full,
+                ),
                 p0: 0.5 * (a.p0 + b.p0),
                 d0: 0.5 * (a.d0 + b.d0),
                 d_t: 0.5 * (a.d_t + b.d_t),
@@ -251,7 +287,7 @@ pub trait ContactLaw: Send + Sync {
     /// effective radius `r_eff` (m).
     fn normal(p: &PairParams, un: Real, r_eff: Real) -> (Real, Real);
     /// Tangential stiffness (N/m) given the overlap, the normal force `fn_el` (N) that sets the
-    /// Coulomb limit (elastic plus dashpot, after the no-tension cut) and the magnitude of the
+    /// Coulomb limit (elastic plus dashpot, after the dashpot mode's cut) and the magnitude of the
     /// tangential history `ht` (N).
     fn shear_stiffness(p: &PairParams, un: Real, r_eff: Real, fn_el: Real, ht: Real) -> Real;
     /// Normal dashpot coefficient c_n = 2β_n √(m* k_n), N·s/m, for tangent stiffness `kn`
@@ -288,7 +324,8 @@ pub trait ContactLaw: Send + Sync {
 pub struct ContactOut {
     /// Total force on entity a, N.
     pub force: Vec3,
-    /// Normal force (≥ 0, compression; negative only for a bonded contact in tension), N.
+    /// Normal force (compression positive; negative only for a bonded contact in tension or a
+    /// full-mode dashpot pulling), N.
     pub normal_force: Real,
     /// Tangent normal stiffness, N/m (for the critical timestep and servo gain).
     pub kn: Real,
@@ -296,9 +333,9 @@ pub struct ContactOut {
     pub kt: Real,
 }
 
-/// Normal force with dashpot and no-tension cut (N), and the tangent normal stiffness (N/m).
-/// `vn`: normal relative velocity (m/s), negative while approaching. Both sides of a contact
-/// call this with the same arguments, so their forces agree to the bit.
+/// Normal force with dashpot, cut at the dashpot mode's floor (N), and the tangent normal
+/// stiffness (N/m). `vn`: normal relative velocity (m/s), negative while approaching. Both
+/// sides of a contact call this with the same arguments, so their forces agree to the bit.
 #[inline(always)]
 pub fn normal_force<L: ContactLaw>(
     p: &PairParams,
@@ -309,7 +346,7 @@ pub fn normal_force<L: ContactLaw>(
 ) -> (Real, Real) {
     let (fn_el, kn) = L::normal(p, un, r_eff);
     let damp_n = L::dashpot_normal(p, kn, m_eff);
-    ((fn_el - damp_n * vn).max(0.0), kn)
+    ((fn_el - damp_n * vn).max(p.fn_floor), kn)
 }
 
 /// Keep the tangential history `h` (N) in the contact plane of the current (unit) normal `n`
@@ -339,9 +376,10 @@ pub fn rotate_history(h: &mut Vec3, n: &Vec3) {
     }
 }
 
-/// The shared kernel: normal dashpot and no-tension cut, tangential history rotated into the
-/// current contact plane, incremented, damped and capped at μ f_n (the LAMMPS/PFC scheme:
-/// when sliding, the stored elastic force is reset to what the cap allows).
+/// The shared kernel: normal dashpot and the dashpot mode's cut, tangential history rotated
+/// into the current contact plane, incremented, damped and capped at μ max(f_n, 0) (the
+/// LAMMPS/PFC scheme: when sliding, the stored elastic force is reset to what the cap allows;
+/// a full-mode dashpot pulling leaves no friction).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate<L: ContactLaw>(
@@ -362,7 +400,7 @@ pub fn evaluate<L: ContactLaw>(
     *h -= vt * (kt * dt);
     let damp_t = L::dashpot_shear(p, kt, m_eff);
     let mut ft = *h - vt * damp_t;
-    let limit = p.friction * fn_total;
+    let limit = p.friction * fn_total.max(0.0);
     let ft2 = ft.norm_squared();
     if ft2 > limit * limit {
         ft *= limit / ft2.sqrt();
@@ -378,13 +416,27 @@ pub fn evaluate<L: ContactLaw>(
 
 /// Damping ratio β (fraction of critical) that gives restitution coefficient `e` for a normal
 /// impact under `law`, with the no-tension cut (the contact ends when the force reaches zero).
+/// See [`damping_ratio_for_restitution_in`] for either dashpot mode.
+pub fn damping_ratio_for_restitution(law: LawKind, e: Real) -> CoreResult<Real> {
+    damping_ratio_for_restitution_in(law, DashpotMode::NoTension, e)
+}
+
+/// Damping ratio β (fraction of critical) that gives restitution coefficient `e` for a normal
+/// impact under `law` with dashpot mode `mode`.
+///
+/// Full mode, linear: the contact lasts until the overlap ends, half a damped period, and
+/// e = exp(−βπ/√(1−β²)) (inverted in closed form).
 ///
 /// Linear: the overlap obeys x'' + 2βω x' + ω² x = 0, x(t) = v₀/ω_d e^(−βωt) sin(ω_d t);
 /// the force k x + c x' first vanishes at ω_d t* = π − atan2(2β√(1−β²), 1−2β²) and
 /// e = −x'(t*)/v₀. Hertz: c = 2β √(m* k_n(x)) with the tangent stiffness, which makes e
 /// independent of the impact velocity (Tsuji et al. 1992); e(β) is integrated numerically in
 /// dimensionless form. Both are inverted by bisection to 1e-12.
-pub fn damping_ratio_for_restitution(law: LawKind, e: Real) -> CoreResult<Real> {
+pub fn damping_ratio_for_restitution_in(
+    law: LawKind,
+    mode: DashpotMode,
+    e: Real,
+) -> CoreResult<Real> {
     if !(e.is_finite() && e > 0.0 && e <= 1.0) {
         return Err(CoreError::invalid(
             "restitution",
@@ -394,9 +446,14 @@ pub fn damping_ratio_for_restitution(law: LawKind, e: Real) -> CoreResult<Real> 
     if e == 1.0 {
         return Ok(0.0);
     }
+    let full = mode == DashpotMode::Full;
+    if full && law != LawKind::Hertz {
+        let l = e.ln();
+        return Ok(-l / (std::f64::consts::PI * std::f64::consts::PI + l * l).sqrt());
+    }
     let f = |beta: Real| match law {
         LawKind::Linear | LawKind::Brittle => restitution_linear(beta),
-        LawKind::Hertz => restitution_hertz(beta),
+        LawKind::Hertz => restitution_hertz_in(beta, full),
         LawKind::Nonlinear => restitution_linear(beta),
     };
     // e(β) decreases monotonically from 1 at β = 0.
@@ -433,10 +490,22 @@ pub fn restitution_linear(beta: Real) -> Real {
     -(decay * (s.cos() - beta / wd * s.sin()))
 }
 
+/// Restitution of a linear spring-dashpot with damping ratio `beta` in full mode (the contact
+/// ends with the overlap): e = exp(−βπ/√(1−β²)).
+pub fn restitution_linear_full(beta: Real) -> Real {
+    (-beta * std::f64::consts::PI / (1.0 - beta * beta).sqrt()).exp()
+}
+
 /// Restitution of a Hertz contact with damping c = 2β√(m* k_n(x)), no tension, integrated
 /// in dimensionless form x'' = −x^{3/2} − 2β √(3/2) x^{1/4} x' (RK4, 20,000 steps per
 /// contact duration).
 pub fn restitution_hertz(beta: Real) -> Real {
+    restitution_hertz_in(beta, false)
+}
+
+/// [`restitution_hertz`] in either dashpot mode (`full`: the force may turn tensile, the
+/// contact ends with the overlap).
+pub fn restitution_hertz_in(beta: Real, full: bool) -> Real {
     if beta <= 0.0 {
         return 1.0;
     }
@@ -445,7 +514,11 @@ pub fn restitution_hertz(beta: Real) -> Real {
     let acc = |x: Real, v: Real| {
         let xp = x.max(0.0);
         let f = xp.powf(1.5) + c * xp.powf(0.25) * v;
-        -f.max(0.0)
+        if full {
+            -f
+        } else {
+            -f.max(0.0)
+        }
     };
     let (mut x, mut v) = (0.0f64, 1.0f64);
     let h = 3.3 / 20000.0; // undamped duration is about 3.22 in these units
@@ -457,7 +530,7 @@ pub fn restitution_hertz(beta: Real) -> Real {
         x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
         v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
         // Contact over once the ball moves apart with zero force (x<=0, or force cut).
-        if v < 0.0 && (x <= 0.0 || x.powf(1.5) + c * x.powf(0.25) * v <= 0.0) {
+        if v < 0.0 && (x <= 0.0 || (!full && x.powf(1.5) + c * x.powf(0.25) * v <= 0.0)) {
             return -v;
         }
     }
