@@ -441,6 +441,11 @@ pub const FLOWBACK_FUNCTIONS: &[(&str, &str, &str)] = &[
     ),
     ("cpu_count", "cpu_count() -> int", "logical CPUs available"),
     (
+        "temp_dir",
+        "temp_dir() -> string",
+        "the system's folder for temporary files",
+    ),
+    (
         "run_jobs",
         "run_jobs([#{args, log}], parallel) -> [#{rc, seconds, log}]",
         "run ballast once per job, `parallel` at a time",

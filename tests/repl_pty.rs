@@ -96,7 +96,7 @@ fn repl_as_a_user() {
     p.send_line("model cycle 2000000000").unwrap();
     std::thread::sleep(std::time::Duration::from_millis(1500));
     p.send_control('c').unwrap();
-    expect(&mut p, "interrupted at step");
+    expect(&mut p, "interrupted (Ctrl-C) at step");
     expect(&mut p, "the model is intact");
     fresh(&mut p, "Ctrl-C");
     // The model is consistent: the callback ran once per step taken, the ball is there.

@@ -1,8 +1,10 @@
 //! The command line: `ballast` (the REPL), `ballast run FILE...`, `ballast check FILE...`,
 //! `ballast help [TOPIC]`, `ballast bench ...`, `ballast --version`.
 //!
-//! Exit codes (SPEC.md §1): 0 success; 1 a model or runtime error (a bad value, a missing
-//! wall, a refused step, an interrupt); 2 a usage, parse or script error.
+//! Exit codes: 0 success; 1 a model or runtime error (a bad value: a number the command cannot
+//! take, negative, fractional or non-finite; a missing wall, a refused step, an interrupt);
+//! 2 a usage, parse or script error (a misspelt word, a missing value, a word where a number
+//! belongs).
 
 pub mod bench_script;
 pub mod repl;
@@ -215,10 +217,7 @@ pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), St
                 .to_string(),
         )
     };
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("rhai"))
-    {
+    if crate::exec::is_rhai_file(path) {
         return compile(&text, 1);
     }
     let script = lex(&name, &text).map_err(|e| e.to_string())?;

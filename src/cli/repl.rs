@@ -2,10 +2,8 @@
 //! set of globals and functions (see `help repl`).
 
 use super::{install_interrupt_handler, parse_run_args, session_from, RunOptions, USAGE};
-use crate::lang::{needs_more_input, registry::NOUNS};
-use crate::script::{
-    clear_interrupt, Session, BALL_PROPERTIES, CONTACT_PROPERTIES, RHAI_FUNCTIONS, WALL_PROPERTIES,
-};
+use crate::lang::{near_noun, needs_more_input, registry::NOUNS};
+use crate::script::{clear_interrupt, members_of, Session, RHAI_FUNCTIONS};
 use rustyline::completion::Completer;
 use rustyline::error::ReadlineError;
 use rustyline::highlight::Highlighter;
@@ -77,7 +75,7 @@ pub fn is_command(line: &str, names: &[String]) -> bool {
     }
     let rest = t[end..].trim_start();
     if let Some(c) = rest.chars().next() {
-        if "=+-*/.([{;!<>%&|^?:,".contains(c) && !rest.starts_with(';') {
+        if "=+-*/.([{;!<>%&|^?:,".contains(c) && !rest.starts_with(';') && !rest.starts_with("//") {
             return false;
         }
     } else if names.iter().any(|n| n == word) {
@@ -89,8 +87,19 @@ pub fn is_command(line: &str, names: &[String]) -> bool {
     if exact {
         return true;
     }
+    if names.iter().any(|n| n == word) {
+        return false;
+    }
     let matches = NOUNS.iter().filter(|n| n.name.starts_with(&lw)).count();
-    matches == 1 && !names.iter().any(|n| n == word)
+    if matches == 1 {
+        return true;
+    }
+    // `WORD WORD ...` where WORD is a typo of a noun (`blal create ...`): Rhai lines rarely
+    // start with two bare words, so the command parser's "did you mean" helps more than a
+    // Rhai syntax error.
+    rest.starts_with(|c: char| c.is_alphanumeric() || c == '_')
+        && !RHAI_KEYWORDS.contains(&lw.as_str())
+        && near_noun(&lw).is_some()
 }
 
 /// True when Rhai text has unclosed `( [ {` (strings and comments skipped).
@@ -140,13 +149,16 @@ pub fn rhai_incomplete(text: &str) -> bool {
 pub struct ReplHelper {
     /// Globals and functions of the session (refreshed after each input).
     pub names: Rc<RefCell<Vec<String>>>,
+    /// Globals and the Rhai type of their value (`b` -> `Ball`), for completion after `b.`
+    /// (refreshed after each input).
+    pub types: Rc<RefCell<Vec<(String, String)>>>,
 }
 
 impl ReplHelper {
     /// Candidates for `line` up to the cursor: (start byte, words).
     pub fn candidates(&self, line: &str) -> (usize, Vec<String>) {
         let names = self.names.borrow();
-        if is_command(line, &names) || line.trim().is_empty() && false {
+        if is_command(line, &names) {
             return crate::lang::complete(line);
         }
         // Rhai: the word before the cursor.
@@ -160,17 +172,38 @@ impl ReplHelper {
         let word = &line[start..];
         let after_dot = line[..start].ends_with('.');
         let mut out: Vec<String> = if after_dot {
-            BALL_PROPERTIES
+            // The members of the value's type when the word before the dot is a global;
+            // else those of every handle type.
+            let before = &line[..start - 1];
+            let var_start = before
+                .char_indices()
+                .rev()
+                .take_while(|(_, c)| c.is_alphanumeric() || *c == '_')
+                .last()
+                .map(|(i, _)| i)
+                .unwrap_or(before.len());
+            let var = &before[var_start..];
+            let typed = self
+                .types
+                .borrow()
                 .iter()
-                .chain(WALL_PROPERTIES)
-                .chain(CONTACT_PROPERTIES)
-                .chain(["x", "y", "z", "fix", "free", "exists"].iter())
+                .find(|(n, _)| n == var)
+                .and_then(|(_, t)| members_of(t));
+            let members = typed.unwrap_or_else(|| {
+                ["Ball", "Wall", "Contact", "Clump", "vec3"]
+                    .iter()
+                    .flat_map(|t| members_of(t).unwrap_or_default())
+                    .collect()
+            });
+            members
+                .into_iter()
                 .filter(|p| p.starts_with(word))
                 .map(|p| p.to_string())
                 .collect()
         } else {
             let mut v: Vec<String> = RHAI_FUNCTIONS
                 .iter()
+                .chain(crate::flowback::FLOWBACK_FUNCTIONS)
                 .map(|(n, _, _)| *n)
                 .chain(RHAI_KEYWORDS.iter().copied())
                 .filter(|p| p.starts_with(word))
@@ -205,7 +238,15 @@ impl Completer for ReplHelper {
         pos: usize,
         _ctx: &Context<'_>,
     ) -> rustyline::Result<(usize, Vec<String>)> {
-        Ok(self.candidates(&line[..pos]))
+        let (start, mut words) = self.candidates(&line[..pos]);
+        // A unique command word is followed by a space, ready for the next word.
+        if words.len() == 1
+            && is_command(&line[..pos], &self.names.borrow())
+            && !line[pos..].starts_with(' ')
+        {
+            words[0].push(' ');
+        }
+        Ok((start, words))
     }
 }
 
@@ -290,6 +331,11 @@ impl Repl {
         }
     }
 
+    /// Globals and the Rhai type names of their values (for completion after `NAME.`).
+    pub fn types(&self) -> Vec<(String, String)> {
+        self.session.global_types()
+    }
+
     /// Globals and function names (for completion and command detection).
     pub fn names(&self) -> Vec<String> {
         let mut v = self.session.global_names();
@@ -303,9 +349,19 @@ impl Repl {
     }
 
     /// Appends one input: commands as typed, Rhai inside `define ... end`, the value shown
-    /// (if any) as a `; => VALUE` comment (a replay does not echo values), a failed input
-    /// commented out below its error.
-    fn journal(&mut self, text: &str, ok: bool, is_cmd: bool, err: &str, shown: Option<&str>) {
+    /// (if any) as a `; => VALUE` comment (a replay does not echo values). A failed input that
+    /// ran (a cycle stopped by Ctrl-C or a callback error, a Rhai error part-way) follows its
+    /// error and a `program failed` line saying where an interrupt stopped it, so the replay
+    /// does the same and goes on; one that changed nothing (a refused command, Rhai that did
+    /// not compile) is commented out below its error.
+    fn journal(&mut self, text: &str, is_cmd: bool, result: Result<Option<&str>, (&str, bool)>) {
+        let ran = match result {
+            Ok(_) => true,
+            // A failed command changes nothing, unless it had stepped or ran other inputs.
+            Err((_, changed)) if is_cmd => changed,
+            Err(_) => self.session.engine().compile(text).is_ok(),
+        };
+        let stop = self.session.stop_seen();
         let Some(f) = self.journal.as_mut() else {
             return;
         };
@@ -314,24 +370,35 @@ impl Repl {
         } else {
             format!("define\n{text}\nend")
         };
-        let _ = if ok {
-            let mut s = format!("{body}\n");
-            if let Some(v) = shown {
-                for l in v.lines() {
+        let mut s = String::new();
+        match result {
+            Ok(shown) => {
+                s.push_str(&format!("{body}\n"));
+                for l in shown.unwrap_or("").lines() {
                     s.push_str(&format!("; => {l}\n"));
                 }
             }
-            write!(f, "{s}")
-        } else {
-            let mut s = String::new();
-            for l in err.lines().take(1) {
-                s.push_str(&format!("; error: {}\n", l));
+            Err((err, _)) => {
+                for l in err.lines().take(1) {
+                    s.push_str(&format!("; error: {l}\n"));
+                }
+                if ran {
+                    s.push_str("program failed");
+                    if let Some(p) = stop {
+                        if let Some(step) = p.step {
+                            s.push_str(&format!(" step {step}"));
+                        }
+                        s.push_str(&format!(" operations {}", p.operations));
+                    }
+                    s.push_str(&format!("\n{body}\n"));
+                } else {
+                    for l in body.lines() {
+                        s.push_str(&format!("; {l}\n"));
+                    }
+                }
             }
-            for l in body.lines() {
-                s.push_str(&format!("; {l}\n"));
-            }
-            write!(f, "{s}")
-        };
+        }
+        let _ = write!(f, "{s}");
         let _ = f.flush();
     }
 
@@ -345,9 +412,11 @@ impl Repl {
             return Outcome::Quit;
         }
         clear_interrupt();
+        self.session.begin_input();
         self.count += 1;
         let names = self.names();
         let is_cmd = is_command(text, &names);
+        let step_before = self.session.model().world.step;
         let r = if is_cmd {
             self.session.run_commands("<repl>", text).map(|_| None)
         } else {
@@ -362,12 +431,18 @@ impl Repl {
         };
         match r {
             Ok(v) => {
-                self.journal(text, true, is_cmd, "", v.as_deref());
+                self.journal(text, is_cmd, Ok(v.as_deref()));
                 Outcome::Ok(v)
             }
             Err(e) => {
                 let s = e.to_string();
-                self.journal(text, false, is_cmd, &s, None);
+                // Steps taken, an interrupt, or an error inside a called file, a `define`
+                // block or a callback: the input ran in part.
+                let changed = self.session.model().world.step != step_before
+                    || self.session.stop_seen().is_some()
+                    || !e.notes.is_empty()
+                    || e.kind == crate::exec::ErrorKind::Script;
+                self.journal(text, is_cmd, Err((&s, changed)));
                 Outcome::Error(s)
             }
         }
@@ -415,8 +490,10 @@ pub fn run(args: &[String]) -> i32 {
             return 1;
         }
     };
+    let types = Rc::new(RefCell::new(repl.types()));
     rl.set_helper(Some(ReplHelper {
         names: names.clone(),
+        types: types.clone(),
     }));
     let hist = history_path();
     if let Some(h) = &hist {
@@ -447,6 +524,7 @@ pub fn run(args: &[String]) -> i32 {
                     Outcome::Quit => break,
                 }
                 *names.borrow_mut() = repl.names();
+                *types.borrow_mut() = repl.types();
                 let _ = std::io::stdout().flush();
             }
             Err(ReadlineError::Interrupted) => {
@@ -460,4 +538,70 @@ pub fn run(args: &[String]) -> i32 {
         }
     }
     0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_misspelt_noun_is_a_command() {
+        let names = vec!["bal".to_string(), "x".to_string()];
+        assert!(is_command(
+            "blal create position (0,0,0) radius 0.1",
+            &names
+        ));
+        assert!(is_command("modle cycle 10", &names));
+        assert!(is_command("model cycle 10 // settle", &names));
+        // Rhai stays Rhai: keywords, assignments, calls, a global of that name.
+        for rhai in [
+            "let x = 1;",
+            "bal.pos",
+            "x = 2",
+            "print(x)",
+            "bal create",
+            "for b in balls() { }",
+            "balls()",
+            "blal",
+        ] {
+            assert!(!is_command(rhai, &names), "{rhai}");
+        }
+    }
+
+    #[test]
+    fn completion_after_a_dot_offers_the_type_s_members() {
+        let h = ReplHelper {
+            names: Rc::new(RefCell::new(vec!["b".into(), "w".into()])),
+            types: Rc::new(RefCell::new(vec![
+                ("b".into(), "Ball".into()),
+                ("w".into(), "Wall".into()),
+            ])),
+        };
+        let (_, c) = h.candidates("b.st");
+        assert_eq!(c, ["stress", "stress_tensor"]);
+        let (_, c) = h.candidates("b.f");
+        assert_eq!(
+            c,
+            [
+                "fix",
+                "fixity",
+                "force",
+                "force_applied",
+                "force_fluid",
+                "free"
+            ]
+        );
+        assert!(
+            !h.candidates("b.").1.contains(&"ball1".to_string()),
+            "contact properties offered for a ball"
+        );
+        assert_eq!(h.candidates("w.st").1, ["stiffness", "stress"]);
+        assert_eq!(h.candidates("w.a").1, ["area"]);
+        // An unknown variable gets every handle's members.
+        assert!(h.candidates("c.ball").1.contains(&"ball1".to_string()));
+        assert!(h
+            .candidates("write_t")
+            .1
+            .contains(&"write_text".to_string()));
+    }
 }

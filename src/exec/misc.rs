@@ -51,6 +51,14 @@ pub fn resolve_path(name: &str, from: &Script) -> PathBuf {
     p.to_path_buf()
 }
 
+/// True for a file that runs as Rhai (`.rhai`, any case): the rule of `ballast run`.
+pub fn is_rhai_file(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("rhai"))
+}
+
+/// `script call` and `program call`: either runs a `.rhai` file as Rhai and any other file as
+/// commands, as `ballast run` does, so a file runs the same whichever is used.
 pub(super) fn script_call(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let a = cmd.get("file").expect("required");
     let name = a.value.as_str().unwrap_or("").to_string();
@@ -61,31 +69,28 @@ pub(super) fn script_call(cmd: &Command, cx: &mut Cx) -> ExecResult {
             format!("files call each other more than {MAX_CALL_DEPTH} levels deep"),
         ));
     };
-    cx.host
-        .script_call(&path.to_string_lossy(), cx.script, a.value_span)
-}
-
-pub(super) fn program_call(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let a = cmd.get("file").expect("required");
-    let name = a.value.as_str().unwrap_or("").to_string();
-    let path = resolve_path(&name, cx.script);
+    if is_rhai_file(&path) {
+        return cx
+            .host
+            .script_call(&path.to_string_lossy(), cx.script, a.value_span);
+    }
     let text = std::fs::read_to_string(&path).map_err(|e| {
         cx.err(
             a.value_span,
             format!("cannot read '{}': {e}", path.display()),
         )
     })?;
-    let Some(_g) = DepthGuard::enter() else {
-        return Err(cx.err(
-            a.value_span,
-            format!("files call each other more than {MAX_CALL_DEPTH} levels deep"),
-        ));
-    };
     let script =
         lex(&path.to_string_lossy(), &text).map_err(|e| ExecError::new(ErrorKind::Parse, e))?;
     let here = format!("{}:{}:{}", cx.script.file, a.span.line, a.span.col);
     run_script(&script, cx.model, cx.host)
         .map_err(|e| e.note(format!("in the file called at {here}")))
+}
+
+/// `program failed` is read by [`run_script`] before the input it announces; met anywhere else
+/// (twice in a row, through `command()`), it announces nothing.
+pub(super) fn program_failed(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    Err(cx.err(cmd.span, "`program failed` stands in a command file just before the input that failed (a REPL journal writes it)"))
 }
 
 pub(super) fn callback_add(cmd: &Command, cx: &mut Cx) -> ExecResult {

@@ -35,14 +35,13 @@ mod output;
 mod pack;
 mod wall;
 
-pub use misc::{resolve_path, DepthGuard, MAX_CALL_DEPTH};
+pub use misc::{is_rhai_file, resolve_path, DepthGuard, MAX_CALL_DEPTH};
 pub use model::{cycle_steps, servo_error, solve, summary, SolveOutcome, SolveSpec};
 pub use output::after_step as output_after_step;
 
 use crate::core::{CoreError, World};
 use crate::lang::{
-    lex, parse_command, Arg, Command, DefineBlock, Item, LangError, RangeFilter, Script, Span,
-    Substitute,
+    lex, Arg, Command, DefineBlock, Item, LangError, RangeFilter, Script, Span, Substitute,
 };
 use std::cell::RefCell;
 use std::fmt;
@@ -113,7 +112,21 @@ impl ExecError {
         self
     }
 
-    /// The process exit code for this error (SPEC.md §1).
+    /// A command that did not parse: kind [`ErrorKind::Parse`], or [`ErrorKind::Model`] for a
+    /// bad value (`1.5` where a count is wanted fails as `-5` does).
+    pub fn parse(f: crate::lang::ParseFailure) -> ExecError {
+        ExecError::new(
+            if f.bad_value {
+                ErrorKind::Model
+            } else {
+                ErrorKind::Parse
+            },
+            f.error,
+        )
+    }
+
+    /// The process exit code for this error: 1 for a model or runtime error (a bad value, a
+    /// missing object, a refused step, an interrupt), 2 for a usage, parse or script error.
     pub fn exit_code(&self) -> i32 {
         match self.kind {
             ErrorKind::Parse | ErrorKind::Script => 2,
@@ -125,8 +138,16 @@ impl ExecError {
 impl fmt::Display for ExecError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}", self.error)?;
-        for n in &self.notes {
+        // A recursion adds one note per level: show a run of equal notes once.
+        let mut i = 0;
+        while i < self.notes.len() {
+            let n = &self.notes[i];
+            let run = self.notes[i..].iter().take_while(|m| *m == n).count();
             write!(f, "\nnote: {n}")?;
+            if run > 1 {
+                write!(f, " (... {} more)", run - 1)?;
+            }
+            i += run;
         }
         Ok(())
     }
@@ -144,6 +165,9 @@ pub struct InterruptProbe {
     pub flag: &'static std::sync::atomic::AtomicBool,
     /// When the time limit runs out.
     pub deadline: Option<std::time::Instant>,
+    /// The step at which a replayed journal stops this cycle, as the interrupt did when the
+    /// journal was written (`program failed step N`).
+    pub stop_step: Option<u64>,
 }
 
 impl InterruptProbe {
@@ -154,6 +178,24 @@ impl InterruptProbe {
                 .deadline
                 .is_some_and(|t| std::time::Instant::now() >= t)
     }
+
+    /// [`InterruptProbe::hit`], or the model has reached the replay's stop step; `step` is
+    /// the model's step count.
+    pub fn hit_at(&self, step: u64) -> bool {
+        self.hit() || self.stop_step.is_some_and(|s| step >= s)
+    }
+}
+
+/// Where an interrupted input stopped, so that a replay stops at the same point: the Rhai
+/// operation count since the input began (`operations`), and for a stop between two steps
+/// of a cycle the model's step count then (`step`); without `step` the stop fell between
+/// two Rhai operations.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct StopPoint {
+    /// Model step count, for a stop at a step boundary.
+    pub step: Option<u64>,
+    /// Rhai operations run since the input began.
+    pub operations: u64,
 }
 
 /// Steps after step `step` before the next multiple of `every` (which is due); `u64::MAX`
@@ -209,6 +251,20 @@ pub trait Host: Substitute {
     /// Rhai functions: `history add name h myfunction`).
     fn call_number(&mut self, function: &str) -> Result<f64, String> {
         Err(format!("cannot call the Rhai function `{function}` here"))
+    }
+    /// What stopped a cycle when [`Host::interrupted`] said so ("interrupted (Ctrl-C)", the
+    /// time limit, ...).
+    fn interrupt_cause(&self) -> String {
+        "interrupted".to_string()
+    }
+    /// `program failed`: the next input failed when the journal was written; stop it at `stop`
+    /// (where the interrupt stopped it then) if given. Starts the operation count of
+    /// [`StopPoint`] afresh.
+    fn plan_stop(&mut self, _stop: Option<StopPoint>) {}
+    /// Where the first interrupt of this input was noticed, if any (cleared by
+    /// [`Host::plan_stop`] and by the REPL before each input).
+    fn stop_seen(&self) -> Option<StopPoint> {
+        None
     }
     /// Help the host adds to the command language's (`help rhai`, and the list of topics for
     /// a bare `help`); `None` to use [`crate::lang::help_text`] alone.
@@ -290,7 +346,8 @@ pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
         ("fluid", "off") => Some(fluid::off),
         ("fluid", "list") => Some(fluid::list),
         ("script", "call") => Some(misc::script_call),
-        ("program", "call") => Some(misc::program_call),
+        ("program", "call") => Some(misc::script_call),
+        ("program", "failed") => Some(misc::program_failed),
         ("callback", "add") => Some(misc::callback_add),
         ("callback", "remove") => Some(misc::callback_remove),
         ("model", "save") => Some(output::model_save),
@@ -327,31 +384,78 @@ pub fn not_available(cmd: &Command, cx: &Cx) -> ExecError {
 /// Runs every item of a lexed script in order: commands are parsed just before they run (so
 /// `@x` sees what the items before defined), `define` blocks go to the host. Stops at the
 /// first error; what ran before it stays done.
+///
+/// `program failed [step N] [operations N]` (which a REPL journal writes) says that the next
+/// item failed when the journal was written: it runs, stopped where the interrupt stopped it
+/// then, and its error is expected, so the replay goes on; its success is an error (the
+/// replay has diverged).
 pub fn run_script(script: &Script, model: &RefCell<Model>, host: &mut dyn Host) -> ExecResult {
+    let mut expect_failure: Option<Span> = None;
     for item in &script.items {
-        if host.interrupted() {
-            let span = match item {
-                Item::Command(t) => t[0].span,
-                Item::Define(d) => d.span,
-            };
-            return Err(ExecError::new(
-                ErrorKind::Interrupted,
-                script.error(span, "interrupted before this command"),
-            ));
+        let span = match item {
+            Item::Command(t) => t[0].span,
+            Item::Define(d) => d.span,
+        };
+        let mut planned = false;
+        let r = (|| {
+            if host.interrupted() {
+                return Err(ExecError::new(
+                    ErrorKind::Interrupted,
+                    script.error(span, "interrupted before this command"),
+                ));
+            }
+            match item {
+                Item::Define(block) => host.define(script, block),
+                Item::Command(tokens) => {
+                    let cmd = crate::lang::parse_command_classified(script, tokens, host)
+                        .map_err(ExecError::parse)?;
+                    if (cmd.noun, cmd.verb) == ("program", "failed") && expect_failure.is_none() {
+                        let operations = cmd.int("operations").unwrap_or(0).max(0) as u64;
+                        let step = cmd.int("step").map(|s| s.max(0) as u64);
+                        let stop = (step.is_some() || cmd.get("operations").is_some())
+                            .then_some(StopPoint { step, operations });
+                        host.plan_stop(stop);
+                        expect_failure = Some(cmd.span);
+                        planned = true;
+                        return Ok(());
+                    }
+                    let mut cx = Cx {
+                        model,
+                        host,
+                        script,
+                    };
+                    execute(&cmd, &mut cx)
+                }
+            }
+        })();
+        if planned {
+            continue;
         }
-        match item {
-            Item::Define(block) => host.define(script, block)?,
-            Item::Command(tokens) => {
-                let cmd = parse_command(script, tokens, host)
-                    .map_err(|e| ExecError::new(ErrorKind::Parse, e))?;
-                let mut cx = Cx {
-                    model,
-                    host,
-                    script,
-                };
-                execute(&cmd, &mut cx)?;
+        match expect_failure.take() {
+            None => r?,
+            Some(at) => {
+                host.plan_stop(None);
+                if r.is_ok() {
+                    return Err(ExecError::new(
+                        ErrorKind::Model,
+                        script.error(
+                            span,
+                            format!("this input failed when the journal was written (`program failed` on line {}) but succeeds here: the replay has diverged", at.line),
+                        ),
+                    ));
+                }
             }
         }
+    }
+    if let Some(at) = expect_failure {
+        host.plan_stop(None);
+        return Err(ExecError::new(
+            ErrorKind::Parse,
+            script.error(
+                at,
+                "`program failed` must be followed by the input that failed",
+            ),
+        ));
     }
     Ok(())
 }

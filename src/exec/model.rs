@@ -187,7 +187,7 @@ fn cycle_steps_shown(
         // threads: a lone step hands over to them and back (about 14 % of a step at one thread).
         if !solving {
             if let Some(probe) = cx.host.interrupt_probe() {
-                let quiet = {
+                let (quiet, step) = {
                     let m = cx.model.borrow();
                     let step = m.world.step;
                     let calm_quiet = if calm > 0 {
@@ -196,17 +196,20 @@ fn cycle_steps_shown(
                         u64::MAX
                     };
                     let output_quiet = super::output::quiet_steps(&m.output, step);
-                    cx.host
-                        .quiet_steps(step)
-                        .min(output_quiet)
-                        .min(calm_quiet)
-                        .min(n - taken - 1)
-                        .min(BATCH_STEPS)
+                    (
+                        cx.host
+                            .quiet_steps(step)
+                            .min(output_quiet)
+                            .min(calm_quiet)
+                            .min(n - taken - 1)
+                            .min(BATCH_STEPS),
+                        step,
+                    )
                 };
-                if quiet > 0 && !probe.hit() {
+                if quiet > 0 && !probe.hit_at(step) {
                     let mut m = cx.model.borrow_mut();
                     let before = m.world.step;
-                    let r = m.world.cycle(quiet, move |_| probe.hit());
+                    let r = m.world.cycle(quiet, move |w| probe.hit_at(w.step));
                     taken += m.world.step - before;
                     drop(m);
                     if let Err(e) = r {
@@ -221,7 +224,13 @@ fn cycle_steps_shown(
             let step = cx.model.borrow().world.step;
             return Err(ExecError::new(
                 ErrorKind::Interrupted,
-                cx.script.error(span, format!("interrupted at step {step} after {taken} of {n} steps; the model is intact")),
+                cx.script.error(
+                    span,
+                    format!(
+                        "{} at step {step} after {taken} of {n} steps; the model is intact",
+                        cx.host.interrupt_cause()
+                    ),
+                ),
             ));
         }
         let step = {

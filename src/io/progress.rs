@@ -6,9 +6,36 @@
 //! `BALLAST_PROGRESS_EVERY=S` sets the seconds between plain lines (and caps the initial delay
 //! at S), for logs that want more or fewer lines.
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use std::io::{IsTerminal, Write};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
+
+/// The bars on screen (innermost last), so that output printed meanwhile can hide them.
+static SHOWN: Mutex<Vec<(u64, ProgressBar)>> = Mutex::new(Vec::new());
+static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+
+/// Runs `f` (which prints) with the progress bar on screen hidden, then redraws it, so that
+/// the printed lines do not leave copies of the bar in the scrollback.
+pub fn suspend<R>(f: impl FnOnce() -> R) -> R {
+    let bar = SHOWN
+        .lock()
+        .ok()
+        .and_then(|v| v.last().map(|(_, b)| b.clone()));
+    match bar {
+        Some(b) => b.suspend(f),
+        None => f(),
+    }
+}
+
+/// A rate as the bar and the plain line show it: a whole number per second (`111054/s`).
+pub fn rate_text(per_sec: f64) -> String {
+    if per_sec.is_finite() {
+        format!("{per_sec:.0}/s")
+    } else {
+        "-/s".to_string()
+    }
+}
 
 /// How progress is shown.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,6 +86,8 @@ pub struct Progress {
     done: u64,
     message: String,
     bar: Option<ProgressBar>,
+    /// Tells this bar apart in the list of bars on screen.
+    id: u64,
 }
 
 impl Progress {
@@ -95,6 +124,7 @@ impl Progress {
             done: 0,
             message: String::new(),
             bar: None,
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
 
@@ -124,9 +154,13 @@ impl Progress {
         }
         match self.mode {
             Mode::Bar => {
-                let bar = self
-                    .bar
-                    .get_or_insert_with(|| make_bar(&self.label, self.total, self.unit));
+                let bar = self.bar.get_or_insert_with(|| {
+                    let b = make_bar(&self.label, self.total, self.unit);
+                    if let Ok(mut v) = SHOWN.lock() {
+                        v.push((self.id, b.clone()));
+                    }
+                    b
+                });
                 bar.set_position(done);
                 if !self.message.is_empty() {
                     bar.set_message(self.message.clone());
@@ -181,18 +215,23 @@ impl Progress {
 
     /// Close the bar (or print nothing more in plain mode).
     pub fn finish(mut self) {
+        self.close();
+        let _ = std::io::stderr().flush();
+    }
+
+    fn close(&mut self) {
         if let Some(bar) = self.bar.take() {
+            if let Ok(mut v) = SHOWN.lock() {
+                v.retain(|(id, _)| *id != self.id);
+            }
             bar.finish_and_clear();
         }
-        let _ = std::io::stderr().flush();
     }
 }
 
 impl Drop for Progress {
     fn drop(&mut self) {
-        if let Some(bar) = self.bar.take() {
-            bar.finish_and_clear();
-        }
+        self.close();
     }
 }
 
@@ -203,12 +242,16 @@ fn make_bar(label: &str, total: Option<u64>, unit: &str) -> ProgressBar {
     };
     let template = match total {
         Some(_) => format!(
-            "{label} [{{bar:30.cyan/blue}}] {{pos}}/{{len}} {unit} {{per_sec}} ETA {{eta}} {{msg}}"
+            "{label} [{{bar:30.cyan/blue}}] {{pos}}/{{len}} {unit} {{rate}} ETA {{eta}} {{msg}}"
         ),
-        None => format!("{label} {{spinner}} {{pos}} {unit} {{per_sec}} {{elapsed}} {{msg}}"),
+        None => format!("{label} {{spinner}} {{pos}} {unit} {{rate}} {{elapsed}} {{msg}}"),
     };
     if let Ok(style) = ProgressStyle::with_template(&template) {
-        bar.set_style(style.progress_chars("=> "));
+        // indicatif's own `{per_sec}` shows `111,054.2295/s`.
+        let rate = |s: &ProgressState, w: &mut dyn std::fmt::Write| {
+            let _ = w.write_str(&rate_text(s.per_sec()));
+        };
+        bar.set_style(style.with_key("rate", rate).progress_chars("=> "));
     }
     bar
 }
@@ -220,5 +263,31 @@ fn human(secs: f64) -> String {
         format!("{:.0} min", secs / 60.0)
     } else {
         format!("{:.1} h", secs / 3600.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rates_are_whole_numbers() {
+        assert_eq!(rate_text(111_054.229_5), "111054/s");
+        assert_eq!(rate_text(0.4), "0/s");
+        assert_eq!(rate_text(f64::INFINITY), "-/s");
+    }
+
+    #[test]
+    fn printing_suspends_the_bar_on_screen() {
+        let mut p = Progress::with_mode("cycle", Some(10), "steps", Mode::Bar);
+        p.start -= Progress::DELAY * 2;
+        p.next_check = Instant::now() - Duration::from_millis(1);
+        p.set(3);
+        let on_screen = |id: u64| SHOWN.lock().unwrap().iter().any(|(i, _)| *i == id);
+        assert!(on_screen(p.id), "the bar is registered once shown");
+        assert_eq!(suspend(|| 7), 7);
+        let id = p.id;
+        p.finish();
+        assert!(!on_screen(id), "a finished bar is forgotten");
     }
 }

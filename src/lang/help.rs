@@ -19,9 +19,9 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
     if words.is_empty() {
         return Ok(overview());
     }
-    if words.len() > 2 {
+    if words.len() > 3 {
         return Err(format!(
-            "help takes at most two words (NOUN VERB), got `{}`",
+            "help takes at most three words (NOUN VERB KEYWORD), got `{}`",
             words.join(" ")
         ));
     }
@@ -64,6 +64,20 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
         _ => return Err(format!("`help {}` takes no second word", words[0])),
     };
     let verbs: Vec<&'static CommandSpec> = commands_of(noun).collect();
+    if words.len() == 3 {
+        let cands = verbs.iter().flat_map(|c| {
+            let c = *c;
+            std::iter::once((c.verb, c.verb, c))
+                .chain(c.aliases.iter().map(move |a| (*a, c.verb, c)))
+        });
+        return match resolve(words[1], cands) {
+            Match::One(c) => keyword_help(c, words[2]),
+            _ => Err(format!(
+                "`help {noun} {}`: no such command (see `help {noun}`)",
+                words[1]
+            )),
+        };
+    }
     if words.len() == 1 {
         if verbs.len() == 1 {
             return Ok(command_help(verbs[0]));
@@ -106,7 +120,8 @@ fn quote(names: &[&str]) -> String {
 fn overview() -> String {
     let mut s = String::from(
         "Commands are NOUN VERB keywords... [range ...]; any unique prefix will do (`ball gen num 100`).\n\
-         `help NOUN VERB` documents one command, `help syntax` the language, `help range` the range phrase.\n",
+         `help NOUN VERB` documents one command (`help NOUN VERB KEYWORD` one of its keywords or laws),\n\
+         `help syntax` the language, `help range` the range phrase.\n",
     );
     let w = COMMANDS
         .iter()
@@ -426,6 +441,73 @@ pub fn command_help(spec: &CommandSpec) -> String {
     s
 }
 
+/// Every keyword of `ks` and of their sub-keywords, depth first.
+fn all_keywords(ks: &'static [KeywordSpec], out: &mut Vec<&'static KeywordSpec>) {
+    for k in ks {
+        out.push(k);
+        all_keywords(k.sub, out);
+    }
+}
+
+/// `help NOUN VERB WORD`: one keyword of a command (`help contact model brittle`), with its
+/// sub-keywords and rules, or the keyword that takes WORD as a choice (`help plot balls
+/// velocity`).
+fn keyword_help(spec: &'static CommandSpec, word: &str) -> Result<String, String> {
+    let mut ks = Vec::new();
+    all_keywords(spec.positional, &mut ks);
+    all_keywords(spec.keywords, &mut ks);
+    let name = spec.full_name();
+    let show = |k: &'static KeywordSpec, what: String| {
+        let mut s = format!("{name} {what}: {}\n\n", k.doc);
+        let mut rows = Vec::new();
+        rows_of(std::slice::from_ref(k), 0, &mut rows);
+        s.push_str(&table(&rows));
+        let mut rules = Vec::new();
+        collect_rules(std::slice::from_ref(k), &mut rules);
+        if !rules.is_empty() {
+            s.push('\n');
+            for r in rules {
+                s.push_str(&format!("  {r}\n"));
+            }
+        }
+        s.push_str(&format!("\n  (all of `{name}`: `help {name}`)\n"));
+        s
+    };
+    match resolve(word, ks.iter().map(|k| (k.name, k.name, *k))) {
+        Match::One(k) => return Ok(show(k, k.name.to_string())),
+        Match::Ambiguous(c) => {
+            return Err(format!(
+                "ambiguous keyword `{word}` for `{name}`: could be {}",
+                quote(&c)
+            ))
+        }
+        Match::None => {}
+    }
+    let choices = ks
+        .iter()
+        .flat_map(|k| k.kind.choices().iter().map(move |c| (*c, *c, *k)));
+    match resolve(word, choices) {
+        Match::One(k) => {
+            let c = k
+                .kind
+                .choices()
+                .iter()
+                .find(|c| abbreviates(word, c))
+                .copied()
+                .unwrap_or(word);
+            Ok(show(k, format!("{} {c}", k.name)))
+        }
+        Match::Ambiguous(c) => Err(format!(
+            "ambiguous word `{word}` for `{name}`: could be {}",
+            quote(&c)
+        )),
+        Match::None => Err(match suggest(word, ks.iter().map(|k| k.name)) {
+            Some(s) => format!("`{name}` has no keyword `{word}`; did you mean `{s}`?"),
+            None => format!("`{name}` has no keyword `{word}` (see `help {name}`)"),
+        }),
+    }
+}
+
 fn range_help() -> String {
     let mut s = String::from(
         "range: ends a command and selects the objects it applies to; several elements intersect.\n\n  \
@@ -445,7 +527,8 @@ fn syntax_help() -> String {
   - Case does not matter; any unique prefix of a command or keyword is accepted\n\
     (`ball gen num 100`, `mo cyc 10`); hyphenated words by a prefix of each part (`vel-x`).\n\
   - Separators: spaces and `( ) , =`. Vectors are `(x,y,z)` or three numbers.\n\
-  - `;` starts a comment; `&` at the end of a line continues the command on the next line.\n\
+  - `;` starts a comment, and so does `//` where a token could start (not inside a string\n\
+    or a word such as `out//a.csv`); `&` at the end of a line continues the command.\n\
   - Strings in single or double quotes; a bare word or number also serves as a name.\n\
   - `@name` is the value of a Rhai variable; `[expr]` the value of a Rhai expression.\n\
     Either may give a whole vector.\n\
@@ -557,6 +640,34 @@ mod tests {
         assert!(help_text(Some("wall servo"))
             .unwrap()
             .contains("advances the wall"));
+    }
+
+    #[test]
+    fn help_on_one_keyword() {
+        let b = help_text(Some("contact model brittle")).unwrap();
+        assert!(
+            b.starts_with("contact model brittle: linear elastic with breakable cohesion"),
+            "{b}"
+        );
+        assert!(b.contains("tension") && b.contains("N     required"), "{b}");
+        assert!(!b.contains("hertz"), "other laws are left out: {b}");
+        // Abbreviations, and a choice word names the keyword that takes it.
+        assert!(help_text(Some("co mo brit"))
+            .unwrap()
+            .starts_with("contact model brittle: "));
+        let v = help_text(Some("plot balls displacement")).unwrap();
+        assert!(
+            v.starts_with("plot balls color-by displacement: field that colours the balls"),
+            "{v}"
+        );
+        assert_eq!(
+            help_text(Some("contact model britle")).unwrap_err(),
+            "`contact model` has no keyword `britle`; did you mean `brittle`?"
+        );
+        assert_eq!(
+            help_text(Some("a b c d")).unwrap_err(),
+            "help takes at most three words (NOUN VERB KEYWORD), got `a b c d`"
+        );
     }
 
     #[test]

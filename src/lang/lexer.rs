@@ -9,7 +9,9 @@
 //! - `'text'` and `"text"` are strings (no escapes; they end on their line).
 //! - `@name` is a variable substitution, `[ ... ]` an expression substitution whose raw text is
 //!   kept (brackets nest; quotes inside are Rhai's: `"…"` with `\` escapes, `'c'`, `` `…` ``).
-//! - `;` starts a comment to the end of the line (not inside strings or `[ ]`).
+//! - `;` starts a comment to the end of the line (not inside strings or `[ ]`), and so does
+//!   `//` where a token could start (after white space or a separator), as in Rhai: a prompt
+//!   mixes the two languages. `//` inside a word (`out//a.csv`) or a string stays text.
 //! - `&` as the last thing on a line (a comment may follow) continues the command on the next
 //!   line; blank and comment-only lines in between are skipped.
 //! - A line holding only `define` (a comment may follow) opens a block of Rhai that ends at a
@@ -260,7 +262,7 @@ fn block_marker(line: &str) -> Option<Marker> {
         .iter()
         .position(|c| !c.is_whitespace())
         .map(|k| end + k);
-    let rest_is_comment = rest.map(|k| chars[k] == ';').unwrap_or(true);
+    let rest_is_comment = rest.map(|k| comment_at(&chars, k)).unwrap_or(true);
     match word.as_str() {
         "define" => Some(Marker::Define {
             col: start + 1,
@@ -277,6 +279,11 @@ fn block_marker(line: &str) -> Option<Marker> {
 
 fn is_end_line(line: &str) -> bool {
     matches!(block_marker(line), Some(Marker::End { .. }))
+}
+
+/// True when a comment (`;` or `//`) starts at `chars[k]`, a position where a token could start.
+fn comment_at(chars: &[char], k: usize) -> bool {
+    chars[k] == ';' || (chars[k] == '/' && chars.get(k + 1) == Some(&'/'))
 }
 
 /// True for characters that may appear in a word.
@@ -384,14 +391,14 @@ impl LineLexer {
             let start = self.pos;
             match c {
                 c if c.is_whitespace() => self.pos += 1,
-                ';' => return Ok(false),
+                _ if comment_at(&self.chars, start) => return Ok(false),
                 '&' => {
                     let rest = self.chars[start + 1..]
                         .iter()
                         .position(|c| !c.is_whitespace());
                     match rest {
                         None => return Ok(true),
-                        Some(k) if self.chars[start + 1 + k] == ';' => return Ok(true),
+                        Some(k) if comment_at(&self.chars, start + 1 + k) => return Ok(true),
                         Some(_) => {
                             return Err((
                                 self.span(start, start + 1),
@@ -608,6 +615,43 @@ mod tests {
         assert_eq!(t[4].span, Span::new(3, 2, 3));
         assert!(lex("t", "a & b").is_err());
         assert_eq!(texts("[a && b]"), ["[a && b]"]);
+    }
+
+    #[test]
+    fn slash_slash_comments() {
+        assert_eq!(texts("model cycle 10 // settle"), ["model", "cycle", "10"]);
+        assert_eq!(
+            texts("ball create position (0,0,0)// here"),
+            ["ball", "create", "position", "(", "0", ",", "0", ",", "0", ")"]
+        );
+        assert!(lex("t", "//only a comment\n  // and another")
+            .unwrap()
+            .items
+            .is_empty());
+        // Text, not a comment: inside a string, a word or an expression.
+        assert_eq!(
+            texts("model save 'a//b.sav' out//c.csv [x // y]"),
+            ["model", "save", "'a//b.sav'", "out//c.csv", "[x // y]"]
+        );
+        assert_eq!(texts("a / b"), ["a", "/", "b"]);
+        let s = lex(
+            "t",
+            "ball gen & // more below
+  num 5
+define // setup
+ let x = 1;
+end // of setup",
+        )
+        .unwrap();
+        assert_eq!(s.items.len(), 2);
+        let Item::Command(t) = &s.items[0] else {
+            panic!()
+        };
+        assert_eq!(
+            t.iter().map(|t| t.text.as_str()).collect::<Vec<_>>(),
+            ["ball", "gen", "num", "5"]
+        );
+        assert!(matches!(&s.items[1], Item::Define(d) if d.source == " let x = 1;\n"));
     }
 
     #[test]

@@ -268,8 +268,30 @@ pub fn parse_command(
     tokens: &[Token],
     subst: &mut dyn Substitute,
 ) -> Result<Command, LangError> {
+    parse_command_classified(script, tokens, subst).map_err(|f| f.error)
+}
+
+/// Why a command did not parse: the error, and whether it is a bad value.
+#[derive(Debug)]
+pub struct ParseFailure {
+    /// The positioned error.
+    pub error: LangError,
+    /// A number of the right form that the command cannot take (a fraction where a count is
+    /// wanted, a non-finite value): a bad value (exit code 1), not a syntax error (2).
+    pub bad_value: bool,
+}
+
+/// [`parse_command`], telling a bad value from a syntax error.
+pub fn parse_command_classified(
+    script: &Script,
+    tokens: &[Token],
+    subst: &mut dyn Substitute,
+) -> Result<Command, ParseFailure> {
     let mut p = Parser::new(script, tokens, Some(subst), false);
-    p.run().map_err(|s| s.into_error(script))
+    p.run().map_err(|s| ParseFailure {
+        bad_value: matches!(s, Stop::BadValue(_)),
+        error: s.into_error(script),
+    })
 }
 
 /// Checks the tokens of one command without evaluating substitutions (each may stand for any
@@ -405,6 +427,11 @@ pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
     d[n][m]
 }
 
+/// The command noun `word` is a likely typo of (`blal` -> `ball`), if any.
+pub fn near_noun(word: &str) -> Option<&'static str> {
+    suggest(word, NOUNS.iter().map(|n| n.name))
+}
+
 /// The candidate nearest to `word`, when near enough to be a likely typo.
 pub(crate) fn suggest(
     word: &str,
@@ -453,13 +480,22 @@ pub(crate) enum Expect {
 
 pub(crate) enum Stop {
     Error(LangError),
+    /// A number of the right form that the command cannot take ([`ParseFailure::bad_value`]).
+    BadValue(LangError),
     Complete(Expect),
 }
 
 impl Stop {
+    fn bad_value(self) -> Stop {
+        match self {
+            Stop::Error(e) => Stop::BadValue(e),
+            s => s,
+        }
+    }
+
     fn into_error(self, script: &Script) -> LangError {
         match self {
-            Stop::Error(e) => e,
+            Stop::Error(e) | Stop::BadValue(e) => e,
             // Not reachable outside completion mode; kept total rather than panicking.
             Stop::Complete(_) => script.error(Span::new(1, 1, 1), "incomplete command"),
         }
@@ -1243,7 +1279,18 @@ impl<'a, 's> Parser<'a, 's> {
     }
 
     fn wrong<T>(&self, c: &Ctx, tok: &Token) -> PResult<T> {
-        self.err(
+        if is_non_finite_word(tok) {
+            return self.bad_value(
+                tok.span,
+                format!(
+                    "{} expects {}: `{}` is not a number (values must be finite)",
+                    c.what,
+                    expects(c.spec),
+                    tok.text
+                ),
+            );
+        }
+        let e = self.err(
             tok.span,
             format!(
                 "{} expects {}, found {}",
@@ -1251,7 +1298,16 @@ impl<'a, 's> Parser<'a, 's> {
                 expects(c.spec),
                 describe_token(tok)
             ),
-        )
+        );
+        // A number of the wrong form (`1.5` for a count) is a bad value, as `-5` is.
+        if matches!(tok.kind, TokenKind::Number { .. }) {
+            return e.map_err(Stop::bad_value);
+        }
+        e
+    }
+
+    fn bad_value<T>(&self, span: Span, msg: impl Into<String>) -> PResult<T> {
+        Err(Stop::BadValue(self.script.error(span, msg)))
     }
 
     fn wrong_subst<T>(&self, c: &Ctx, tok: &Token, sc: &Sc) -> PResult<T> {
@@ -1310,7 +1366,7 @@ impl<'a, 's> Parser<'a, 's> {
         if v.is_finite() {
             Ok(v)
         } else {
-            self.err(
+            self.bad_value(
                 tok.span,
                 format!(
                     "{} expects a finite number, but `{}` gave {v}",
@@ -1642,6 +1698,7 @@ impl<'a, 's> Parser<'a, 's> {
                         None if self.completing => {
                             return Err(Stop::Complete(Expect::Choices(&[])))
                         }
+                        Some(t) if is_non_finite_word(t) => return self.wrong(c, t),
                         _ => {
                             let last = self.toks[self.pos - 1].span;
                             return arity(self, first_tok.span.to(last), vals.len());
@@ -1801,6 +1858,13 @@ pub(crate) fn expects(k: &KeywordSpec) -> String {
     } else {
         format!("{d}{meta}")
     }
+}
+
+/// True for a word that spells a non-finite number (`nan`, `inf`, `-infinity`): the lexer
+/// reads only finite literals as numbers.
+fn is_non_finite_word(t: &Token) -> bool {
+    let w = t.text.trim_start_matches(['+', '-']).to_ascii_lowercase();
+    t.kind == TokenKind::Word && matches!(w.as_str(), "nan" | "inf" | "infinity")
 }
 
 fn describe_token(t: &Token) -> String {

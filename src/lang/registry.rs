@@ -651,7 +651,8 @@ at a destroy boundary), `ball-count`, `ball.pos.x|y|z`, `ball.vel.x|y|z` (with `
 `wall.position-x|y|z`, `wall.force-x|y|z`, `wall.stress` (with `name W`),
 `bond-breaks`, `bond-breaks-tension`, `bond-breaks-shear` (bonds broken so far), `bond-count` (intact),
 `measure.porosity`, `measure.coordination`, `measure.stress-xx|yy|zz|xy|xz|yz` (with `name M`),
-or the name of a Rhai function of no argument that returns a number.";
+or the name of a Rhai function of no argument that returns a number: one of yours or one of
+ballast's (`kinetic_energy`, `bond_count`, ...; see `help rhai`).";
 
 const SERVO_DETAILS: &str = "\
 Each step the wall moves along its normal n (which points into the model) with speed
@@ -1063,17 +1064,22 @@ pub static COMMANDS: &[CommandSpec] = &[
             kw("every", Kind::Int, "-", "0", "also append a snapshot every N steps while cycling (0: once, now)").meta("N"),
         ]),
     // ---------------------------------------------------------------- files, callbacks, help
-    cmd("script", "call", "run a Rhai file in the model's global scope")
+    cmd("script", "call", "run a Rhai file in the model's global scope (a file not ending in .rhai runs as commands, as with `program call`)")
         .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE.rhai").req()]),
-    cmd("program", "call", "run a command file")
+    cmd("program", "call", "run a command file (a .rhai file runs as Rhai, as with `script call`)")
         .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE.dem").req()]),
+    cmd("program", "failed", "in a REPL journal: the next input failed when it was typed; the replay runs it, stops it where the interrupt did, and goes on after its error")
+        .kws(&[
+            kw("step", Kind::Int, "-", "", "the model's step count where an interrupt stopped a cycle").meta("N"),
+            kw("operations", Kind::Int, "-", "", "Rhai operations the input had run when the interrupt stopped it").meta("N"),
+        ]),
     cmd("callback", "add", "call a Rhai function (no argument) between steps")
         .pos(&[kw("function", Kind::Str, "-", "", "function name").meta("FUNCTION").req()])
         .kws(&[kw("every", Kind::Int, "-", "1", "steps between calls").meta("N")]),
     cmd("callback", "remove", "stop calling a Rhai function")
         .pos(&[kw("function", Kind::Str, "-", "", "function name").meta("FUNCTION").req()]),
-    cmd("help", "", "help on the commands: `help`, `help NOUN`, `help NOUN VERB`, `help range`, `help syntax`")
-        .pos(&[kw("topic", Kind::Strs { min: 0, max: 2 }, "-", "", "command or topic").meta("[TOPIC]")]),
+    cmd("help", "", "help on the commands: `help`, `help NOUN`, `help NOUN VERB`, `help NOUN VERB KEYWORD`, `help range`, `help syntax`")
+        .pos(&[kw("topic", Kind::Strs { min: 0, max: 3 }, "-", "", "command or topic").meta("[TOPIC]")]),
 ];
 
 const FIXITIES: [KeywordSpec; 5] = [

@@ -77,7 +77,7 @@ pub struct ContactV {
     bond: Option<&'static str>,
 }
 
-/// Ball properties, for help and completion.
+/// Ball properties, for help and completion (a test checks that every registered one is here).
 pub const BALL_PROPERTIES: &[&str] = &[
     "id",
     "pos",
@@ -90,11 +90,14 @@ pub const BALL_PROPERTIES: &[&str] = &[
     "force",
     "force_applied",
     "stress",
+    "stress_tensor",
     "group",
     "contacts",
     "fixity",
     "force_fluid",
 ];
+/// Ball methods, for help and completion.
+pub const BALL_METHODS: &[&str] = &["fix", "free", "exists"];
 /// Wall properties, for help and completion.
 pub const WALL_PROPERTIES: &[&str] = &[
     "name",
@@ -106,7 +109,30 @@ pub const WALL_PROPERTIES: &[&str] = &[
     "stress",
     "contact_count",
     "servo",
+    "stiffness",
+    "area",
 ];
+/// Clump properties, for help and completion.
+pub const CLUMP_PROPERTIES: &[&str] = &[
+    "id", "pos", "vel", "spin", "mass", "volume", "density", "damp", "force", "torque", "inertia",
+    "balls",
+];
+/// vec3 properties and methods, for help and completion.
+pub const VEC3_MEMBERS: &[&str] = &["x", "y", "z", "to_array"];
+
+/// The properties and methods a value of the Rhai type `type_name` offers after a `.` (for
+/// completion); `None` for a type without any of ballast's.
+pub fn members_of(type_name: &str) -> Option<Vec<&'static str>> {
+    let (props, methods): (&[&str], &[&str]) = match type_name {
+        "Ball" => (BALL_PROPERTIES, BALL_METHODS),
+        "Wall" => (WALL_PROPERTIES, &[]),
+        "Contact" => (CONTACT_PROPERTIES, &[]),
+        "Clump" => (CLUMP_PROPERTIES, &[]),
+        "vec3" => (VEC3_MEMBERS, &[]),
+        _ => return None,
+    };
+    Some(props.iter().chain(methods).copied().collect())
+}
 /// Contact properties, for help and completion.
 pub const CONTACT_PROPERTIES: &[&str] = &[
     "ball1",
@@ -208,18 +234,31 @@ pub fn api_help() -> String {
     for (_, sig, doc) in RHAI_FUNCTIONS {
         s.push_str(&format!("  {sig:<w$}  {doc}\n"));
     }
+    s.push_str("\nFiles and jobs (for studies that drive many runs):\n");
+    for (_, sig, doc) in crate::flowback::FLOWBACK_FUNCTIONS {
+        s.push_str(&format!("  {sig:<w$}  {doc}\n"));
+    }
     s.push_str(&format!(
         "\nBall handles (b = ball(3), for b in balls()):\n  properties: {}\n  settable: pos, vel, spin, radius, density, damp, force_applied, group\n  \
-         methods: b.fix(), b.free(), b.fix(\"velocity-z\"), b.free(\"spin\")\n  \
+         methods: b.fix(), b.free(), b.fix(\"velocity-z\"), b.free(\"spin\"), b.exists()\n  \
          a handle to a deleted ball is an error. `force` is the resultant of the last step (contacts, gravity,\n  \
          damping, applied); `stress` the mean stress, Pa (compression positive); `contacts` an array of contacts.\n\
-         Wall handles (w = wall(\"top\")): {}; settable: vel, spin, pos\n\
-         Contacts (for c in contacts()): {}\n  ball2 is a Ball or a Wall; force is the force on ball1, N.\n\n\
+         `stress_tensor` the ball's mean stress tensor [[xx,xy,xz],[yx,yy,yz],[zx,zy,zz]], Pa.\n\
+         Wall handles (w = wall(\"top\")): {}; settable: vel, spin, pos\n  \
+         `stiffness` the summed normal stiffness of its contacts, N/m; `area` its area, m^2 (() if unbounded).\n\
+         Clump handles (k = clump(1), for k in clumps()): {}; settable: pos, vel, spin, damp\n  \
+         `balls` the member balls' handles; `inertia` the world-frame inertia tensor, kg m^2.\n\
+         Contacts (for c in contacts()): {}\n  ball2 is a Ball or a Wall; force is the force on ball1, N.\n\
+         vec3 values: {}; (and v[0], v[1], v[2]); a + b, a - b, a * s, s * a, a / s; a == b, a != b.\n\
+         Every value above also has to_string() and to_debug() (what print and the REPL show); handles\n  \
+         compare with == and != (the same ball, wall or clump).\n\n\
          Example:\n  define\n    let n = 0;\n    fn tick() {{ n += 1; if ball_count() > 0 {{ print(ball(0).pos.z); }} }}\n  end\n  \
          callback add tick every 100\n",
         BALL_PROPERTIES.join(", "),
         WALL_PROPERTIES.join(", "),
-        CONTACT_PROPERTIES.join(", ")
+        CLUMP_PROPERTIES.join(", "),
+        CONTACT_PROPERTIES.join(", "),
+        VEC3_MEMBERS.join(", ")
     ));
     s
 }

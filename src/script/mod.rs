@@ -45,11 +45,12 @@ mod pack;
 mod stdlib;
 
 pub use api::{
-    api_help, Vec3R, BALL_PROPERTIES, CONTACT_PROPERTIES, RHAI_FUNCTIONS, WALL_PROPERTIES,
+    api_help, members_of, Vec3R, BALL_METHODS, BALL_PROPERTIES, CLUMP_PROPERTIES,
+    CONTACT_PROPERTIES, RHAI_FUNCTIONS, VEC3_MEMBERS, WALL_PROPERTIES,
 };
 pub use stdlib::{stdlib_help, stdlib_module_names, stdlib_source, LibResolver};
 
-use crate::exec::{self, ErrorKind, ExecError, ExecResult, Host, Model};
+use crate::exec::{self, ErrorKind, ExecError, ExecResult, Host, Model, StopPoint};
 use crate::lang::{lex, DefineBlock, LangError, Script, Span, Substitute, Value};
 use rhai::{Dynamic, Engine, EvalAltResult, FnPtr, Position, Scope, Stmt, AST};
 use std::cell::{Cell, Ref, RefCell, RefMut};
@@ -95,11 +96,17 @@ The REPL
   globals and functions.
 - `define` opens a multi-line Rhai block closed by a line `end`; a Rhai line with unbalanced
   braces, brackets or parentheses, and a command ending with `&`, continue on the next line.
-- Tab completes commands, keywords, Rhai functions, globals and ball/wall properties.
+- Tab completes commands, keywords, Rhai functions, globals, and after `b.` the properties
+  of the value of `b` (a ball, wall, contact, clump or vec3).
 - Ctrl-C during a `model cycle`, `solve` or a script stops it at a step boundary, the model
   intact; Ctrl-C at the prompt clears the line; Ctrl-D or `quit` leaves.
+- A line `WORD WORD ...` whose first word is a near miss of a command noun (`blal create`)
+  is read as a command, for its `did you mean` error.
 - History is kept in ~/.ballast_history; every input is appended to the journal
-  (`--journal FILE`, default ./ballast-journal.dem), which `ballast run` can replay.";
+  (`--journal FILE`, default ./ballast-journal.dem), which `ballast run` replays bit for bit:
+  an input that failed after it ran (a cycle stopped by Ctrl-C or a callback error) follows
+  a line `program failed [step N] [operations N]`, so the replay stops it at the same point
+  and goes on; one that changed nothing is commented out.";
 
 /// Set by Ctrl-C (the CLI installs the handler): long commands and scripts stop at the next
 /// step boundary or Rhai operation.
@@ -202,6 +209,14 @@ pub struct Shared {
     /// short by Ctrl-C or the time limit in its first [`CALLBACK_GRACE`], so a short one
     /// always completes and the cycle stops at the step boundary after it.
     callback_since: Cell<Option<Instant>>,
+    /// Rhai operations run since the current input began (counted by the progress hook).
+    ops: Cell<u64>,
+    /// Where a replay stops the current input (`program failed`), and whether it got there:
+    /// once reached the stop stays, as the Ctrl-C flag does.
+    planned: Cell<Option<StopPoint>>,
+    planned_hit: Cell<bool>,
+    /// Where the current input's first interrupt was noticed, for the REPL's journal.
+    seen: Cell<Option<StopPoint>>,
 }
 
 /// How long a callback runs before Ctrl-C or `--max-seconds` may stop it part-way.
@@ -211,12 +226,12 @@ impl Shared {
     /// Print a line to the session's output.
     pub fn print(&self, text: &str) {
         match &mut *self.out.borrow_mut() {
-            Output::Stdout => {
+            Output::Stdout => crate::io::progress::suspend(|| {
                 use std::io::Write;
                 let mut o = std::io::stdout().lock();
                 let _ = writeln!(o, "{text}");
                 let _ = o.flush();
-            }
+            }),
             Output::Capture(s) => {
                 s.push_str(text);
                 s.push('\n');
@@ -224,22 +239,74 @@ impl Shared {
         }
     }
 
+    /// The check between two steps (and before each command).
     fn interrupted(&self) -> bool {
-        self.interrupt_probe().hit()
+        let step = self.model.try_borrow().ok().map(|m| m.world.step);
+        if self.planned_hit.get() || step.is_some_and(|s| self.planned_stop(Some(s))) {
+            return true;
+        }
+        let hit = self.interrupt_probe().hit();
+        if hit {
+            self.note_stop(step);
+        }
+        hit
     }
 
-    /// Ctrl-C and the `--max-seconds` deadline, as a check any thread can make.
+    /// Ctrl-C, the `--max-seconds` deadline and a replay's stop step, as a check any thread
+    /// can make.
     fn interrupt_probe(&self) -> crate::exec::InterruptProbe {
+        let stop_step = match self.planned.get() {
+            _ if self.planned_hit.get() => Some(0),
+            Some(StopPoint {
+                step: Some(s),
+                operations,
+            }) if operations == self.ops.get() => Some(s),
+            _ => None,
+        };
         crate::exec::InterruptProbe {
             flag: &INTERRUPT,
             deadline: self.deadline.get().map(|(t, _)| t),
+            stop_step,
         }
     }
 
+    /// True once the replay's planned stop is reached: at the check between two steps when
+    /// the model is at step `at_step`, or (`None`) at the check before a Rhai operation.
+    fn planned_stop(&self, at_step: Option<u64>) -> bool {
+        if self.planned_hit.get() {
+            return true;
+        }
+        let Some(p) = self.planned.get() else {
+            return false;
+        };
+        let hit = p.operations == self.ops.get()
+            && match (p.step, at_step) {
+                (Some(s), Some(now)) => now >= s,
+                (None, None) => true,
+                _ => false,
+            };
+        self.planned_hit.set(hit);
+        hit
+    }
+
+    /// Records where the first interrupt of this input was noticed.
+    fn note_stop(&self, step: Option<u64>) {
+        if self.seen.get().is_none() {
+            self.seen.set(Some(StopPoint {
+                step,
+                operations: self.ops.get(),
+            }));
+        }
+    }
+
+    /// What stopped the current input: Ctrl-C, the time limit or a replay's planned stop.
     fn interrupt_message(&self) -> String {
+        if self.planned_hit.get() {
+            return "stopped where the journal says (`program failed`)".to_string();
+        }
         match self.deadline.get() {
             Some((t, s)) if Instant::now() >= t && !INTERRUPT.load(Ordering::Relaxed) => {
-                format!("stopped: the --max-seconds limit ({s} s) was reached")
+                format!("stopped by the --max-seconds limit ({s} s)")
             }
             _ => "interrupted (Ctrl-C)".to_string(),
         }
@@ -286,6 +353,10 @@ impl Session {
             deadline: Cell::new(None),
             last_kind: Cell::new(None),
             callback_since: Cell::new(None),
+            ops: Cell::new(0),
+            planned: Cell::new(None),
+            planned_hit: Cell::new(false),
+            seen: Cell::new(None),
         });
         let mut engine = Engine::new();
         // The limits of Rhai's release build, in every build (a dev build of Rhai would allow
@@ -319,17 +390,23 @@ impl Session {
         {
             let sh2 = sh.clone();
             engine.on_progress(move |ops| {
+                sh2.ops.set(sh2.ops.get() + 1);
+                if sh2.planned_stop(None) {
+                    return Some("interrupted".into());
+                }
                 let in_grace = || {
                     sh2.callback_since
                         .get()
                         .is_some_and(|t| t.elapsed() < CALLBACK_GRACE)
                 };
                 if INTERRUPT.load(Ordering::Relaxed) && !in_grace() {
+                    sh2.note_stop(None);
                     return Some("interrupted".into());
                 }
                 if ops & 0x3ff == 0 {
                     if let Some((t, _)) = sh2.deadline.get() {
                         if Instant::now() >= t && !in_grace() {
+                            sh2.note_stop(None);
                             return Some("deadline".into());
                         }
                     }
@@ -393,6 +470,18 @@ impl Session {
             .set(seconds.map(|s| (Instant::now() + Duration::from_secs_f64(s.max(0.0)), s)));
     }
 
+    /// Starts an input of the REPL: the count of Rhai operations and the record of where an
+    /// interrupt stopped it ([`Session::stop_seen`]) start afresh.
+    pub fn begin_input(&self) {
+        let mut host = self.host();
+        host.plan_stop(None);
+    }
+
+    /// Where the first interrupt of the current input was noticed, if any.
+    pub fn stop_seen(&self) -> Option<StopPoint> {
+        self.sh.seen.get()
+    }
+
     /// Text printed so far (captured sessions only), emptied.
     pub fn take_output(&self) -> String {
         match &mut *self.sh.out.borrow_mut() {
@@ -440,10 +529,7 @@ impl Session {
                 ),
             )
         })?;
-        if path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("rhai"))
-        {
+        if crate::exec::is_rhai_file(path) {
             self.run_rhai(&name, &text).map(|_| ())
         } else {
             self.run_commands(&name, &text)
@@ -462,6 +548,23 @@ impl Session {
             .borrow()
             .get(name)
             .map(|v| v.flatten_clone())
+    }
+
+    /// Each global's name and the Rhai type name of its value (`Ball`, `vec3`, `i64`), in
+    /// definition order; no value is copied.
+    pub fn global_types(&self) -> Vec<(String, String)> {
+        let g = self.sh.globals.borrow();
+        g.names
+            .iter()
+            .filter_map(|n| {
+                g.get(n).map(|v| {
+                    (
+                        n.clone(),
+                        self.engine.map_type_name(v.type_name()).to_string(),
+                    )
+                })
+            })
+            .collect()
     }
 
     /// Names of the global variables, in definition order.
@@ -974,6 +1077,21 @@ impl Host for SessionHost<'_> {
         Some(self.sh.interrupt_probe())
     }
 
+    fn interrupt_cause(&self) -> String {
+        self.sh.interrupt_message()
+    }
+
+    fn plan_stop(&mut self, stop: Option<StopPoint>) {
+        self.sh.planned.set(stop);
+        self.sh.planned_hit.set(false);
+        self.sh.ops.set(0);
+        self.sh.seen.set(None);
+    }
+
+    fn stop_seen(&self) -> Option<StopPoint> {
+        self.sh.seen.get()
+    }
+
     fn quiet_steps(&self, step: u64) -> u64 {
         let Ok(st) = self.sh.st.try_borrow() else {
             return 0;
@@ -1110,20 +1228,14 @@ impl Host for SessionHost<'_> {
     }
 
     fn call_number(&mut self, function: &str) -> Result<f64, String> {
-        let exists = self
-            .sh
-            .st
-            .borrow()
-            .lib
-            .iter_functions()
-            .any(|f| f.name == function && f.params.is_empty());
-        if !exists {
-            return Err(format!("no Rhai function `{function}()` of no argument"));
-        }
+        // A script function or a registered one (`kinetic_energy`, `ball_count`, ...).
         let f = FnPtr::new(function).map_err(|e| e.to_string())?;
-        let v = self
-            .call_fnptr(&f)
-            .map_err(|e| format!("in `{function}()`: {}", rhai_message_nopos(&e)))?;
+        let v = self.call_fnptr(&f).map_err(|e| match *e {
+            EvalAltResult::ErrorFunctionNotFound(..) => {
+                format!("no Rhai function `{function}()` of no argument")
+            }
+            e => format!("in `{function}()`: {}", rhai_message_nopos(&e)),
+        })?;
         api::as_f64(&v)
             .ok_or_else(|| format!("`{function}()` returned a {}, not a number", v.type_name()))
     }
