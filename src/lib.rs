@@ -16,3 +16,4 @@ pub mod lang;
 pub mod memory;
 pub mod plot;
 pub mod script;
+pub mod view;

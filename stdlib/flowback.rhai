@@ -445,7 +445,8 @@ fn write_csv(file, s, g) {
     write_text(file, t);
 }
 
-/// Stage 5: pictures (like the seed's Figures 3.1 and 3.4), CSV, results.json.
+/// Stage 5: pictures (like the seed's Figures 3.1 and 3.4), a 3D page (view.html), CSV,
+/// results.json.
 fn report(p, g, pk, fl, seconds) {
     let out = get(p, "out");
     let mid = 0.5 * g.depth;
@@ -459,6 +460,9 @@ fn report(p, g, pk, fl, seconds) {
         files.stress = `${out}/stress.png`;
         files.velocity = `${out}/velocity.png`;
         files.curves = `${out}/production.png`;
+        files.view = `${out}/view.html`;
+        // The final state in 3D for a browser (rotate, slice, click a grain), beside the pictures.
+        export_html(files.view, #{ color_by: "stress", forces: true, walls: true });
         command(`plot balls color-by stress forces view xz ${slice} title "case ${p.label}: mean stress and contact forces after flowback" file ${files.stress}`);
         command(`plot balls color-by velocity velocity view xz ${slice} title "case ${p.label}: grain velocities after flowback" file ${files.velocity}`);
         let tms = [];

@@ -144,6 +144,13 @@ fn check_outputs(out: &Path, r: &Map, w_ratio: f64) {
     for f in ["packed.png", "stress.png", "velocity.png", "production.png"] {
         assert_png(&out.join(f));
     }
+    // The 3D page of the final state, coloured by mean stress, with the force chains.
+    let view =
+        std::fs::read_to_string(out.join("view.html")).expect("view.html beside the pictures");
+    assert!(
+        view.contains("\"name\":\"mean stress\"") && !view.contains("\"chains\":\"\""),
+        "view.html has the stress bar and force chains"
+    );
 }
 
 #[test]

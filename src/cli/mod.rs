@@ -16,8 +16,9 @@ use std::path::PathBuf;
 pub const USAGE: &str = "\
 usage:
   ballast [--journal FILE] [--lib DIR] [--threads N]      the interactive REPL
-  ballast run FILE... [--threads N] [--set NAME=VALUE]... [--lib DIR]... [--max-seconds S]
+  ballast run FILE... [--threads N] [--set NAME=VALUE]... [--lib DIR]... [--max-seconds S] [--view [PORT]]
                                                           run command files (.dem) and Rhai files (.rhai), in order, in one model
+                                                          (--view: watch it in a browser at http://127.0.0.1:PORT/, default 8080)
   ballast check FILE... [--lib DIR]...                    parse, compile and resolve imports without running
   ballast help [TOPIC]                                    help on commands (`help ball generate`), `help rhai`, `help globals`
   ballast bench settle|script|fluid|pack [OPTIONS]             benchmark workloads
@@ -38,6 +39,8 @@ pub struct RunOptions {
     pub max_seconds: Option<f64>,
     /// REPL journal file.
     pub journal: Option<PathBuf>,
+    /// `--view [PORT]`: serve the live view on 127.0.0.1:PORT.
+    pub view: Option<u16>,
 }
 
 /// Parses the options after `run` (or of the REPL).
@@ -96,6 +99,22 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
                 o.max_seconds = Some(s);
             }
             "--journal" => o.journal = Some(PathBuf::from(take(&mut i, "--journal")?)),
+            "--view" => {
+                // The port is optional: a following number is it, anything else is a file.
+                let next = inline.clone().or_else(|| {
+                    args.get(i + 1)
+                        .filter(|v| v.parse::<u16>().is_ok())
+                        .cloned()
+                });
+                if next.is_some() && inline.is_none() {
+                    i += 1;
+                }
+                let v = next.unwrap_or_else(|| "8080".into());
+                o.view =
+                    Some(v.parse().map_err(|_| {
+                        format!("--view: expected a TCP port, 0 to 65535, got '{v}'")
+                    })?);
+            }
             f if f.starts_with("--") => return Err(format!("unknown option '{f}'")),
             _ => o.files.push(PathBuf::from(a)),
         }
@@ -159,9 +178,22 @@ pub fn run(args: &[String]) -> i32 {
         }
     };
     install_interrupt_handler();
+    if let Some(port) = o.view {
+        // The same command as the REPL's `view start`.
+        if let Err(e) = s.run_commands("<--view>", &format!("view start port {port}")) {
+            return report(&e);
+        }
+    }
     for f in &o.files {
         if let Err(e) = s.run_file(f) {
             return report(&e);
+        }
+    }
+    if o.view.is_some() && !crate::script::INTERRUPT.load(std::sync::atomic::Ordering::SeqCst) {
+        // The page stays up on the final state until Ctrl-C or its stop button.
+        println!("view: the run is over; the page shows its last state until Ctrl-C (or its stop button)");
+        while !crate::script::INTERRUPT.load(std::sync::atomic::Ordering::SeqCst) {
+            std::thread::sleep(std::time::Duration::from_millis(100));
         }
     }
     0

@@ -394,6 +394,10 @@ pub fn run(args: &[String]) -> i32 {
         eprintln!("error: to run files use `ballast run FILE...`\n{USAGE}");
         return 2;
     }
+    if o.view.is_some() {
+        eprintln!("error: --view is an option of `ballast run`; in the REPL, `view start [port P]` serves the live view");
+        return 2;
+    }
     let session = match session_from(&o) {
         Ok(s) => s,
         Err(e) => {

@@ -38,6 +38,7 @@ mod wall;
 pub use misc::{resolve_path, DepthGuard, MAX_CALL_DEPTH};
 pub use model::{cycle_steps, servo_error, solve, summary, SolveOutcome, SolveSpec};
 pub use output::after_step as output_after_step;
+pub use output::{export_html_spec, live_tick, start_live};
 
 use crate::core::{CoreError, World};
 use crate::lang::{
@@ -55,6 +56,10 @@ pub struct Model {
     pub world: World,
     /// Histories, periodic exports, the displacement reference ([`crate::io::save::OutputState`]).
     pub output: crate::io::save::OutputState,
+    /// `export html` pages written while cycling (not saved: a restored model starts none).
+    pub html: Vec<crate::view::HtmlSeries>,
+    /// The live view's server (`view start`, `ballast run --view`), kept by `model new`.
+    pub live: Option<std::sync::Arc<crate::view::server::Live>>,
 }
 
 impl Model {
@@ -63,6 +68,8 @@ impl Model {
         Model {
             world: World::new(),
             output: Default::default(),
+            html: Vec::new(),
+            live: None,
         }
     }
 
@@ -304,6 +311,9 @@ pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
         ("plot", "reference") => Some(output::plot_reference),
         ("export", "vtk") => Some(output::export_vtk),
         ("export", "hdf5") => Some(output::export_hdf5),
+        ("export", "html") => Some(output::export_html),
+        ("view", "start") => Some(output::view_start),
+        ("view", "stop") => Some(output::view_stop),
         ("help", _) => Some(misc::help),
         _ => None,
     };
@@ -421,13 +431,15 @@ pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u
                 Some(gid) => group = Some(gid),
                 None => return Err(cx.err(el.span, format!("no ball group is named '{g}'"))),
             },
-            _ => return Err(cx.err(
-                el.span,
-                format!(
+            _ => {
+                return Err(cx.err(
+                    el.span,
+                    format!(
                     "`{}` takes only `range group G` (contact properties are set per ball group)",
                     cmd.full_name()
                 ),
-            )),
+                ))
+            }
         }
     }
     Ok(group)

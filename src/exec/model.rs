@@ -15,6 +15,7 @@ pub(super) fn new(_cmd: &Command, cx: &mut Cx) -> ExecResult {
             // The pool is scratch: rebuild it with the same size (cannot fail: it worked before).
             let _ = fresh.world.set_threads(threads);
         }
+        fresh.live = m.live.take();
         *m = fresh;
     }
     cx.host.model_cleared();
@@ -195,7 +196,7 @@ fn cycle_steps_shown(
                     } else {
                         u64::MAX
                     };
-                    let output_quiet = super::output::quiet_steps(&m.output, step);
+                    let output_quiet = super::output::quiet_steps(&m, step);
                     cx.host
                         .quiet_steps(step)
                         .min(output_quiet)
@@ -209,7 +210,9 @@ fn cycle_steps_shown(
                     let r = m.world.cycle(quiet, move |_| probe.hit());
                     taken += m.world.step - before;
                     drop(m);
+                    super::output::live_tick(cx.model, false, true);
                     if let Err(e) = r {
+                        super::output::live_tick(cx.model, true, false);
                         return Err(step_error(cx, span, e, taken));
                     }
                     progress.set_with(taken, String::new);
@@ -218,6 +221,7 @@ fn cycle_steps_shown(
             }
         }
         if cx.host.interrupted() {
+            super::output::live_tick(cx.model, true, false);
             let step = cx.model.borrow().world.step;
             return Err(ExecError::new(
                 ErrorKind::Interrupted,
@@ -241,6 +245,7 @@ fn cycle_steps_shown(
         taken += 1;
         cx.host.between_steps(cx.model, step)?;
         super::output::after_step(cx, span)?;
+        super::output::live_tick(cx.model, false, true);
         progress.set_with(taken, || {
             if solving {
                 format!("ratio {:.3e}", cx.model.borrow().world.unbalanced_ratio())
@@ -253,6 +258,7 @@ fn cycle_steps_shown(
         }
     }
     progress.finish();
+    super::output::live_tick(cx.model, true, false);
     Ok(taken)
 }
 

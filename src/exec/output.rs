@@ -10,6 +10,8 @@ use crate::io::vtk::{self, Encoding};
 use crate::io::IoError;
 use crate::lang::{ArgValue, Command, Span};
 use crate::plot::{self, BallsOptions, ChartOptions, ColorBy, View};
+use crate::view::{self, server, HtmlSeries, HtmlSpec};
+use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -340,6 +342,194 @@ pub(super) fn export_hdf5(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
 }
 
+/// `export html FILE [color-by F] [forces] [walls] [series] [every N] [range ...]`.
+pub(super) fn export_html(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let (file, span) = file_arg(cmd, "file");
+    let mut spec = HtmlSpec::new(file);
+    if let Some(a) = cmd.get("color-by") {
+        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("stress");
+        spec.color_by = ColorBy::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
+    }
+    spec.forces = cmd.has("forces");
+    spec.walls = cmd.has("walls");
+    spec.series = cmd.has("series");
+    spec.every = super::int_at_least(cmd, "every", 0, 0, cx)?;
+    if !cmd.range.is_empty() {
+        let m = cx.model.borrow();
+        let sel = super::select_balls(&m.world, cmd, cx)?;
+        spec.ids = Some(sel.iter().map(|&i| m.world.balls.id[i]).collect());
+    }
+    export_html_spec(cx, spec, span)
+}
+
+/// Write the page `spec` describes and, with `every > 0`, keep writing it while cycling (a
+/// `series` gains a frame each time; otherwise the file shows the latest state). Exporting
+/// to a file again replaces its spec; a `series` exported again keeps its frames and adds
+/// one. Errors are reported at `span` and leave the model's exports as they were.
+pub fn export_html_spec(cx: &mut Cx, spec: HtmlSpec, span: Span) -> ExecResult {
+    let file = spec.file.display().to_string();
+    let ext = spec
+        .file
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if !matches!(ext.as_deref(), Some("html" | "htm")) {
+        return Err(cx.err(
+            span,
+            format!("'{file}': an HTML view is written to a .html file"),
+        ));
+    }
+    let mut m = cx.model.borrow_mut();
+    let Model {
+        world,
+        output,
+        html,
+        ..
+    } = &mut *m;
+    let k = html.iter().position(|s| s.spec.file == spec.file);
+    let frames = match k {
+        Some(k) if spec.series && html[k].spec.series => html[k].frames.clone(),
+        _ => Vec::new(),
+    };
+    let mut series = HtmlSeries { spec, frames };
+    let size = view::add_frame(world, &mut series, output.reference.as_deref())
+        .map_err(|e| io_err(cx, span, e))?;
+    let (n, frames, every) = (series.frames.len(), world.balls.len(), series.spec.every);
+    let n_balls = series.spec.ids.as_ref().map_or(frames, Vec::len);
+    let keep = series.spec.series || every > 0;
+    match (k, keep) {
+        (Some(k), true) => html[k] = series,
+        (Some(k), false) => {
+            html.remove(k);
+        }
+        (None, true) => html.push(series),
+        (None, false) => {}
+    }
+    drop(m);
+    let every_text = if every > 0 {
+        format!(", then every {every} steps")
+    } else {
+        String::new()
+    };
+    let size = if size >= 1 << 20 {
+        format!("{:.1} MB", size as f64 / (1u64 << 20) as f64)
+    } else {
+        format!("{:.1} kB", size as f64 / 1024.0)
+    };
+    cx.print(format!(
+        "export: {n_balls} balls, {n} frame{} -> {file} ({size}){every_text}",
+        if n == 1 { "" } else { "s" }
+    ));
+    Ok(())
+}
+
+/// `view start [port P] [every N] [interval T] [color-by F] [forces]`.
+pub(super) fn view_start(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let mut o = server::LiveOptions::default();
+    if let Some(a) = cmd.get("port") {
+        let v = a.value.as_int().unwrap_or(-1);
+        if !(0..=65535).contains(&v) {
+            return Err(cx.err(
+                a.value_span,
+                format!("`port` is a TCP port, 0 to 65535 (0: any free port), got {v}"),
+            ));
+        }
+        o.port = v as u16;
+    }
+    o.every = super::int_at_least(cmd, "every", 1, 1, cx)?;
+    if let Some(a) = cmd.get("interval") {
+        let v = a.value.as_real().unwrap_or(-1.0);
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(cx.err(
+                a.value_span,
+                format!("`interval` is the least time between snapshots, s, >= 0; got {v}"),
+            ));
+        }
+        o.interval = v;
+    }
+    if let Some(a) = cmd.get("color-by") {
+        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("stress");
+        o.spec.color_by = ColorBy::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
+    }
+    o.spec.forces = cmd.has("forces");
+    o.spec.walls = true;
+    let Some(probe) = cx.host.interrupt_probe() else {
+        return Err(cx.err(
+            cmd.span,
+            "this session cannot be interrupted, so the live view's stop button could not work",
+        ));
+    };
+    let url = start_live(cx.model, o, probe.flag).map_err(|e| cx.err(cmd.span, e))?;
+    cx.print(format!(
+        "view: {url} (127.0.0.1 only; from another machine: ssh -L PORT:127.0.0.1:PORT this-host)"
+    ));
+    Ok(())
+}
+
+/// `view stop`.
+pub(super) fn view_stop(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let live = cx.model.borrow_mut().live.take();
+    match live {
+        Some(l) => {
+            let url = l.url();
+            drop(l);
+            cx.print(format!("view: stopped serving {url}"));
+            Ok(())
+        }
+        None => Err(cx.err(
+            cmd.span,
+            "no live view is running (`view start` starts one)",
+        )),
+    }
+}
+
+/// Start the live view of `model` (replacing a running one) and offer its first snapshot;
+/// its stop button sets `interrupt`. Returns the page's address.
+pub fn start_live(
+    model: &RefCell<Model>,
+    opts: server::LiveOptions,
+    interrupt: &'static std::sync::atomic::AtomicBool,
+) -> Result<String, String> {
+    {
+        let m = model.borrow();
+        if opts.spec.color_by == ColorBy::Displacement && m.output.reference.is_none() {
+            return Err(
+                "color-by displacement needs reference positions: run `plot reference` first"
+                    .into(),
+            );
+        }
+    }
+    // The old server goes first, so that its port is free again.
+    let old = model.borrow_mut().live.take();
+    drop(old);
+    let live = server::Live::start(opts, interrupt)?;
+    let url = live.url();
+    model.borrow_mut().live = Some(std::sync::Arc::new(live));
+    live_tick(model, true, false);
+    Ok(url)
+}
+
+/// Offer the live view a snapshot when one is due (`force`: now); `running` says a cycle is
+/// under way. Never waits for the server. Costs one branch without a live view.
+pub fn live_tick(model: &RefCell<Model>, force: bool, running: bool) {
+    let m = model.borrow();
+    let Some(live) = &m.live else { return };
+    if !live.due(m.world.step, force) {
+        return;
+    }
+    // A snapshot that cannot be taken (a displacement reference gone with `model new`) is
+    // skipped: the page keeps the last one.
+    if let Ok(s) = server::Snapshot::capture(
+        &m.world,
+        &m.output.histories,
+        m.output.reference.as_deref(),
+        &live.options().spec,
+        running,
+    ) {
+        live.offer(s);
+    }
+}
+
 // ------------------------------------------------------------------------------ save/restore
 
 fn is_h5(path: &Path) -> bool {
@@ -434,14 +624,18 @@ pub(super) fn model_restore(cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 // ------------------------------------------------------------------------------ per step
 
-/// Steps after step `step` with no history, VTK or HDF5 output due (`u64::MAX`: none ever).
-pub fn quiet_steps(o: &save::OutputState, step: u64) -> u64 {
+/// Steps after step `step` with no history, VTK, HDF5 or HTML output due (`u64::MAX`: none
+/// ever).
+pub fn quiet_steps(m: &Model, step: u64) -> u64 {
+    let o = &m.output;
     let everies = o.histories.list.iter().map(|h| h.every);
+    let html = m.html.iter().map(|s| s.spec.every);
     let series = o
         .vtk
         .iter()
         .map(|s| s.every)
         .chain(o.hdf5.iter().map(|(_, e)| *e))
+        .chain(html)
         .filter(|&e| e > 0);
     everies
         .chain(series)
@@ -460,7 +654,10 @@ pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
         let o = &m.output;
         let due = o.histories.due(step)
             || o.vtk.iter().any(|s| s.every > 0 && step % s.every == 0)
-            || o.hdf5.iter().any(|(_, e)| *e > 0 && step % e == 0);
+            || o.hdf5.iter().any(|(_, e)| *e > 0 && step % e == 0)
+            || m.html
+                .iter()
+                .any(|s| s.spec.every > 0 && step % s.spec.every == 0);
         if !due {
             return Ok(());
         }
@@ -475,7 +672,12 @@ pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
         vals.insert(f, v);
     }
     let mut m = cx.model.borrow_mut();
-    let Model { world, output, .. } = &mut *m;
+    let Model {
+        world,
+        output,
+        html,
+        ..
+    } = &mut *m;
     let step = world.step;
     let r = output.histories.sample(world, &mut |q| match q {
         Quantity::Script(f) => vals.get(f).map(|v| Ok(*v)),
@@ -490,6 +692,11 @@ pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
                 Encoding::Base64
             };
             r = vtk::export(world, s, enc).map(|_| ());
+        }
+    }
+    for s in html.iter_mut() {
+        if r.is_ok() && s.spec.every > 0 && step % s.spec.every == 0 {
+            r = view::add_frame(world, s, output.reference.as_deref()).map(|_| ());
         }
     }
     #[cfg(feature = "hdf5")]

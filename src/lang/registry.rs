@@ -385,7 +385,12 @@ pub static NOUNS: &[NounSpec] = &[
     NounSpec {
         name: "export",
         aliases: &[],
-        doc: "files for other programs: VTK for ParaView, HDF5",
+        doc: "files for other programs: VTK for ParaView, HDF5, a web page",
+    },
+    NounSpec {
+        name: "view",
+        aliases: &[],
+        doc: "the live view: the model in a web browser while it cycles",
     },
     NounSpec {
         name: "script",
@@ -1062,6 +1067,45 @@ pub static COMMANDS: &[CommandSpec] = &[
             flag("append", "add the snapshot to the file as a new group /snapshots/NNNNNN (a time series) instead of replacing it"),
             kw("every", Kind::Int, "-", "0", "also append a snapshot every N steps while cycling (0: once, now)").meta("N"),
         ]),
+    cmd("export", "html", "write a self-contained web page of the balls in 3D (rotate, slice, colour bar; opens with no network)")
+        .details("The page draws with WebGL2: drag to rotate, right-drag to pan, wheel to zoom, click a ball for its id, \
+                  radius, velocity and force. `series` with `every N` adds a frame every N steps (a time slider); \
+                  `every N` alone keeps the file at the latest state. A range chooses the balls when the command runs.")
+        .pos(&[kw("file", Kind::Str, "-", "", "output file").meta("FILE.html").req()])
+        .kws(&[
+            kw(
+                "color-by",
+                Kind::Word(&["stress", "velocity", "radius", "displacement", "group", "none"]),
+                "-",
+                "stress",
+                "field that colours the balls, with a colour bar in its unit (as `plot balls`)",
+            ),
+            flag("forces", "draw contact force chains: red lines between centres, from faint to opaque with the normal force"),
+            flag("walls", "draw the walls (the domain's box is drawn when it is bounded)"),
+            flag("series", "keep every frame written (a time slider) instead of the latest only"),
+            kw("every", Kind::Int, "-", "0", "also write a frame every N steps while cycling (0: once, now)").meta("N"),
+        ])
+        .range(),
+    // ---------------------------------------------------------------- view
+    cmd("view", "start", "serve the live view on 127.0.0.1: the model in a browser, updated while it cycles, with a stop button")
+        .details("A snapshot of the balls is taken between steps at most every N steps and T seconds and handed to the \
+                  server without waiting, so a slow or absent browser never slows the cycle. The page shows the step, time, \
+                  unbalanced ratio and the histories; its stop button interrupts the cycle as Ctrl-C does. Only this machine \
+                  can connect: from another one, `ssh -L 8080:127.0.0.1:8080 HOST` and open http://127.0.0.1:8080/.")
+        .kws(&[
+            kw("port", Kind::Int, "-", "8080", "TCP port on 127.0.0.1 (0: any free port; the address is printed)").meta("P"),
+            kw("every", Kind::Int, "-", "1", "least steps between snapshots").meta("N"),
+            kw("interval", Kind::Real, "s", "1", "least time between snapshots").meta("T"),
+            kw(
+                "color-by",
+                Kind::Word(&["stress", "velocity", "radius", "displacement", "group", "none"]),
+                "-",
+                "stress",
+                "field that colours the balls",
+            ),
+            flag("forces", "draw contact force chains"),
+        ]),
+    cmd("view", "stop", "stop serving the live view"),
     // ---------------------------------------------------------------- files, callbacks, help
     cmd("script", "call", "run a Rhai file in the model's global scope")
         .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE.rhai").req()]),

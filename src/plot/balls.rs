@@ -212,14 +212,20 @@ pub const BOND_INTACT: Rgba = Rgba(0, 150, 70, 255);
 /// Colour of broken bonds (dashed lines).
 pub const BOND_BROKEN: Rgba = Rgba(230, 0, 160, 255);
 
-struct Field {
-    values: Vec<Real>,
-    name: &'static str,
-    unit: &'static str,
-    map: Colormap,
+/// A per-ball field with its name, SI unit and colour map.
+pub(crate) struct Field {
+    /// One value per ball (dense index order), in `unit`.
+    pub values: Vec<Real>,
+    /// What it is, for the colour bar.
+    pub name: &'static str,
+    /// SI unit.
+    pub unit: &'static str,
+    /// Colour map.
+    pub map: Colormap,
 }
 
-fn field(world: &World, opts: &BallsOptions) -> IoResult<Option<Field>> {
+/// The field `opts.color_by` names (`None` for group and uniform colouring).
+pub(crate) fn field(world: &World, opts: &BallsOptions) -> IoResult<Option<Field>> {
     Ok(Some(match opts.color_by {
         ColorBy::Stress => Field {
             values: mean_stress(world),
@@ -978,31 +984,14 @@ fn layout(
         w: pw,
         h: ph,
     };
-    let scale = match field {
-        Some(f) => {
-            let vals = sel.iter().map(|&i| f.values[i]).filter(|v| v.is_finite());
-            let (lo, hi) = vals.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
-                (a.min(v), b.max(v))
-            });
-            let (mut lo, mut hi) = match opts.range {
-                Some(r) => r,
-                None if !lo.is_finite() => (0.0, 1.0),
-                None => match opts.color_by {
-                    ColorBy::Radius => (lo, hi),
-                    _ => (lo.min(0.0), hi),
-                },
-            };
-            if !(hi > lo) {
-                (lo, hi) = if lo == 0.0 {
-                    (0.0, 1.0)
-                } else {
-                    (lo - lo.abs() * 0.5, hi + hi.abs() * 0.5)
-                };
-            }
-            Some(Scale { lo, hi, map: f.map })
-        }
-        None => None,
-    };
+    let scale = field.map(|f| {
+        field_scale(
+            f,
+            opts.color_by,
+            sel.iter().map(|&i| f.values[i]),
+            opts.range,
+        )
+    });
     let frame = Frame {
         width: opts.width,
         height,
@@ -1031,6 +1020,41 @@ fn layout(
         colorbar: None,
     };
     Ok((frame, sel))
+}
+
+/// The colour scale of `field` over `values` (those of the balls in view): `range` when
+/// given, else the finite values' range (from 0 unless colouring by radius), widened when flat.
+pub(crate) fn field_scale(
+    field: &Field,
+    color_by: ColorBy,
+    values: impl Iterator<Item = Real>,
+    range: Option<(Real, Real)>,
+) -> Scale {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    let (mut lo, mut hi) = match range {
+        Some(r) => r,
+        None if !lo.is_finite() => (0.0, 1.0),
+        None => match color_by {
+            ColorBy::Radius => (lo, hi),
+            _ => (lo.min(0.0), hi),
+        },
+    };
+    if !(hi > lo) {
+        (lo, hi) = if lo == 0.0 {
+            (0.0, 1.0)
+        } else {
+            (lo - lo.abs() * 0.5, hi + hi.abs() * 0.5)
+        };
+    }
+    Scale {
+        lo,
+        hi,
+        map: field.map,
+    }
 }
 
 /// Render a ball picture in `format`: the file's bytes and the frame.

@@ -185,6 +185,7 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("restore", "restore(file)", "restore a saved state, as `model restore`"),
     ("export_vtk", "export_vtk(prefix [, every])", "VTK files for ParaView, as `export vtk`"),
     ("export_hdf5", "export_hdf5(file)", "HDF5 snapshot (feature `hdf5`), as `export hdf5`"),
+    ("export_html", "export_html(file [, #{color_by, forces, walls, series, every, group}])", "self-contained 3D web page of the balls, as `export html`"),
     ("vec3", "vec3(x, y, z)", "a vector: .x .y .z, + - * /, dot, cross, norm, normalize"),
     ("dot", "dot(a, b)", "dot product of two vec3"),
     ("cross", "cross(a, b)", "cross product of two vec3"),
@@ -339,15 +340,17 @@ fn fix_bits(what: &str) -> R<u8> {
         "velocity-z" => fix::VZ,
         "spin" => fix::SPIN,
         "all" => fix::VEL | fix::SPIN,
-        other => return Err(format!(
+        other => {
+            return Err(format!(
             "unknown fixity '{other}' (velocity, velocity-x, velocity-y, velocity-z, spin, all)"
         )
-        .into()),
+            .into())
+        }
     })
 }
 
 /// Runs executor code from inside a native function.
-fn with_cx<T>(
+pub(super) fn with_cx<T>(
     ctx: &NativeCallContext,
     sh: &Rc<Shared>,
     name: &str,

@@ -328,8 +328,70 @@ fn plot_balls_command(file: &str, o: &Map) -> R<String> {
     Ok(c)
 }
 
+/// The typed spec of `export_html(file, #{...})`: the options of `export html` as map keys
+/// (`color_by`, `forces`, `walls`, `series`, `every`, and `group` for a range of one group).
+fn html_spec(file: &str, o: &Map, sh: &Shared) -> R<crate::view::HtmlSpec> {
+    let mut spec = crate::view::HtmlSpec::new(file);
+    let flag = |v: &Dynamic, k: &str| -> R<bool> {
+        v.as_bool().map_err(|_| {
+            format!(
+                "export_html: `{k}` must be true or false, got a {}",
+                v.type_name()
+            )
+            .into()
+        })
+    };
+    for (k, v) in o.iter() {
+        match k.as_str().replace('-', "_").as_str() {
+            "color_by" | "colour_by" | "color" => {
+                let w = v.clone().into_string().map_err(|_| "export_html: `color_by` must be a string")?;
+                spec.color_by = crate::plot::ColorBy::parse(&w).map_err(|e| format!("export_html: {e}"))?;
+            }
+            "forces" => spec.forces = flag(v, "forces")?,
+            "walls" => spec.walls = flag(v, "walls")?,
+            "series" => spec.series = flag(v, "series")?,
+            "every" => {
+                let n = v.as_int().map_err(|_| "export_html: `every` must be an integer (steps)")?;
+                if n < 0 {
+                    return Err(format!("export_html: `every` must be >= 0, got {n}").into());
+                }
+                spec.every = n as u64;
+            }
+            "group" => {
+                let g = v.clone().into_string().map_err(|_| "export_html: `group` must be a string")?;
+                let m = sh.model.try_borrow().map_err(|_| "the model is busy")?;
+                let w = &m.world;
+                let gid = w.find_group(&g).ok_or_else(|| format!("export_html: no ball group is named '{g}'"))?;
+                spec.ids = Some((0..w.balls.len()).filter(|&i| w.balls.group[i] == gid).map(|i| w.balls.id[i]).collect());
+            }
+            other => return Err(format!("export_html: unknown option `{other}` (color_by, forces, walls, series, every, group)").into()),
+        }
+    }
+    Ok(spec)
+}
+
 /// Registers the output functions.
 pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
+    let s = sh.clone();
+    engine.register_fn(
+        "export_html",
+        move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
+            let spec = html_spec(file, &o, &s)?;
+            super::api::with_cx(&ctx, &s, "export_html", |cx| {
+                exec::export_html_spec(cx, spec, crate::lang::Span::new(1, 1, 1))
+            })
+        },
+    );
+    let s = sh.clone();
+    engine.register_fn(
+        "export_html",
+        move |ctx: NativeCallContext, file: &str| -> R<()> {
+            let spec = html_spec(file, &Map::new(), &s)?;
+            super::api::with_cx(&ctx, &s, "export_html", |cx| {
+                exec::export_html_spec(cx, spec, crate::lang::Span::new(1, 1, 1))
+            })
+        },
+    );
     let s = sh.clone();
     engine.register_fn(
         "plot_balls",

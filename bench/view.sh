@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# The web view's figures: the size of an `export html` page and its frame time in headless
+# Chromium (software GL, SwiftShader) at 1e4 and 1e5 balls, and the live view's cost to the
+# cycle at 1e5 balls.
+#
+#   bench/view.sh [BALLAST] [CHROMIUM]     (defaults: target/release/ballast, /usr/bin/chromium)
+#   PART=pages or PART=live bench/view.sh  (one half only)
+#
+# The live view's cost is measured per snapshot: the same cycle with a snapshot after every
+# 50 steps (`view start interval 0 every 50`) and without the view; the difference per
+# snapshot, over one second, is the overhead of the default of one snapshot a second or less.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+BALLAST=${1:-target/release/ballast}
+CHROMIUM=${2:-/usr/bin/chromium}
+BALLAST=$(realpath "$BALLAST")
+T=$(mktemp -d)
+trap 'rm -rf "$T"' EXIT
+
+pack() { # N: balls falling in a box of solid fraction about 0.25, settled a little
+    local n=$1 side
+    side=$(python3 -c "print((($n) * 4.19e-9 / 0.25) ** (1/3))")
+    cat <<EOF
+model new
+model seed 7
+model domain extent 0 $side 0 $side 0 $side
+contact model linear kn 1e4 friction 0.5 damp-normal 0.2
+wall create plane name floor position (0,0,0) normal (0,0,1)
+ball generate number $n radius 0.0009 0.0011 box 0 $side 0 $side 0 $side
+ball attribute density 2650
+model gravity 0 0 -9.81
+model timestep fix 1e-5
+EOF
+}
+
+PART=${PART:-all}
+for n in 10000 100000; do
+    [ "$PART" = live ] && break
+    { pack $n; echo "model cycle 200"; echo "export html $T/view_$n.html color-by stress forces walls"; } > "$T/page_$n.dem"
+    (cd "$T" && "$BALLAST" run "page_$n.dem" >/dev/null)
+    size=$(stat -c %s "$T/view_$n.html")
+    out=$("$CHROMIUM" --headless --no-sandbox --use-gl=angle --use-angle=swiftshader --enable-unsafe-swiftshader \
+        --disable-background-networking --disable-component-update --disable-sync --no-first-run \
+        --user-data-dir="$T/profile" --window-size=1280,800 --dump-dom "file://$T/view_$n.html#bench=20" 2>/dev/null)
+    frame=$(grep -o 'id="bench-result">frame [0-9.]* ms' <<<"$out" | grep -o '[0-9.]* ms')
+    chains=$(grep -o 'id="chain-note">[^<]*' <<<"$out" | cut -d'>' -f2 || true)
+    echo "page: $n balls, $(python3 -c "print(f'{$size/1048576:.2f}')") MB, frame $frame (1280x800, SwiftShader; ${chains:-no force chains})"
+done
+
+[ "$PART" = pages ] && exit 0
+n=100000
+steps=2000
+{ pack $n; echo "model cycle 100"; } > "$T/base.dem"
+cycle() { # extra command before the timed cycle -> seconds of the cycle alone
+    cat "$T/base.dem" > "$T/cyc.dem"
+    printf '%s\n' "$1" 'define' '  let t0 = timestamp();' 'end' "model cycle $steps" 'define' \
+        '  print("cycle " + t0.elapsed);' 'end' >> "$T/cyc.dem"
+    (cd "$T" && "$BALLAST" run cyc.dem --threads 1 | grep -o 'cycle [0-9.e-]*' | cut -d' ' -f2)
+}
+best() { python3 -c "import sys; print(min(float(x) for x in sys.argv[1:]))" "$@"; }
+# Alternated, the fastest of three each, so that a load changing meanwhile hits both alike.
+p=(); l=()
+for k in 1 2 3; do
+    p+=("$(cycle "")")
+    l+=("$(cycle "view start port 0 interval 0 every 50")")
+done
+plain=$(best "${p[@]}")
+live=$(best "${l[@]}")
+python3 - "$plain" "$live" "$steps" <<EOF
+import sys
+plain, live, steps = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
+snaps = steps // 50
+per = (live - plain) / snaps
+print(f"live view, {$n} balls, 1 thread: step {plain / steps * 1e3:.2f} ms; {snaps} snapshots cost {live - plain:.3f} s, "
+      f"{per * 1e3:.1f} ms each: {per * 100:.2f} % of the cycle at one snapshot a second")
+EOF

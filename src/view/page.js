@@ -1,0 +1,600 @@
+// ballast model view: WebGL2 instanced sphere impostors, lines for force chains, walls and
+// the domain box; orbit/pan/zoom, slice, picking, frame slider (series) and live polling.
+"use strict";
+(function () {
+  const DATA = JSON.parse(document.getElementById("ballast-data").textContent);
+  const $ = (id) => document.getElementById(id);
+  const hash = new URLSearchParams(location.hash.slice(1));
+
+  function b64(s) {
+    const bin = atob(s || "");
+    const out = new Uint8Array(bin.length);
+    for (let i = 0; i < bin.length; i++) out[i] = bin.charCodeAt(i);
+    return out;
+  }
+  const f32 = (s) => new Float32Array(b64(s).buffer);
+  const u32 = (s) => new Uint32Array(b64(s).buffer);
+
+  // A frame as typed arrays (decoded once).
+  function decode(f) {
+    if (!f) return null;
+    return {
+      step: f.step, time: f.time, n: f.n,
+      ids: u32(f.ids), pos: f32(f.pos), radius: f32(f.radius), vel: f32(f.vel), force: f32(f.force),
+      value: f32(f.value), color: b64(f.color), chains: u32(f.chains), chainForce: f32(f.chainForce),
+      bar: f.bar, legend: f.legend, walls: f.walls, box: f.box, domain: f.domain,
+    };
+  }
+  let frames = DATA.frames.map(decode);
+  let cur = frames.length ? frames.length - 1 : -1;
+  const frame = () => (cur >= 0 ? frames[cur] : null);
+
+  // ------------------------------------------------------------------ numbers and DOM
+  function si(v, unit) {
+    if (!isFinite(v)) return String(v) + " " + unit;
+    const a = Math.abs(v);
+    const pre = [[1e9, "G"], [1e6, "M"], [1e3, "k"], [1, ""], [1e-3, "m"], [1e-6, "\u00b5"], [1e-9, "n"]];
+    if (a === 0 || unit === "" || unit === "-") return sig(v) + (unit && unit !== "-" ? " " + unit : "");
+    for (const [f, p] of pre) {
+      if (a >= f * 0.9999) {
+        if (unit === "m" && f > 1) return sig(v) + " m";
+        return sig(v / f) + " " + p + unit;
+      }
+    }
+    return v.toExponential(2) + " " + unit;
+  }
+  function sig(v) {
+    const a = Math.abs(v);
+    if (a === 0) return "0";
+    if (a >= 1e6 || a < 1e-3) return v.toExponential(2);
+    return String(Number(v.toPrecision(3)));
+  }
+  function stateText(f, extra) {
+    if (!f) return "no balls yet";
+    return "step " + f.step + ", t = " + si(f.time, "s") + ", " + f.n + " balls" + (extra || "");
+  }
+
+  function showBar(f) {
+    const ramp = $("bar-ramp"), body = $("bar-body");
+    body.querySelectorAll(".tick").forEach((e) => e.remove());
+    $("legend").textContent = "";
+    if (!f) return;
+    if (f.bar) {
+      const b = f.bar;
+      $("bar-title").textContent = b.name + (b.unit && b.unit !== "-" ? " (" + b.unit + ")" : "");
+      body.style.display = "";
+      ramp.style.background = "linear-gradient(to top, " + b.stops.join(", ") + ")";
+      const span = b.hi - b.lo;
+      for (const [v, label] of b.ticks) {
+        const t = span > 0 ? (v - b.lo) / span : 0;
+        if (t < -1e-9 || t > 1 + 1e-9) continue;
+        const d = document.createElement("div");
+        d.className = "tick";
+        d.style.top = (100 * (1 - t)).toFixed(2) + "%";
+        d.textContent = label;
+        body.appendChild(d);
+      }
+    } else {
+      $("bar-title").textContent = f.legend.length ? "groups" : "balls";
+      body.style.display = "none";
+      for (const [name, css] of f.legend) {
+        const row = document.createElement("div");
+        const sw = document.createElement("span");
+        sw.className = "swatch";
+        sw.style.background = css;
+        row.appendChild(sw);
+        row.appendChild(document.createTextNode(name));
+        $("legend").appendChild(row);
+      }
+    }
+    let fmax = 0;
+    for (let i = 0; i < f.chainForce.length; i++) fmax = Math.max(fmax, f.chainForce[i]);
+    $("chain-note").textContent = f.chainForce.length ? "force chains: " + f.chainForce.length + ", largest " + si(fmax, "N") : "";
+  }
+
+  // ------------------------------------------------------------------ WebGL
+  const canvas = $("gl");
+  let gl = null;
+  try {
+    gl = canvas.getContext("webgl2", { antialias: true, preserveDrawingBuffer: true });
+  } catch (e) {
+    gl = null;
+  }
+  function noGL() {
+    $("nogl").style.display = "block";
+    document.body.setAttribute("data-webgl", "none");
+  }
+
+  const SPHERE_VS = `#version 300 es
+  layout(location=0) in vec2 corner;
+  layout(location=1) in vec3 center;
+  layout(location=2) in float radius;
+  layout(location=3) in vec3 color;
+  uniform mat4 view, proj;
+  uniform vec3 sliceN; uniform float sliceLo, sliceHi;
+  out vec3 vQuad; out vec3 vCenter; out float vRad; out vec3 vColor;
+  void main() {
+    float s = dot(center, sliceN);
+    if (s < sliceLo || s > sliceHi) { gl_Position = vec4(2.0, 2.0, 2.0, 1.0); return; }
+    vec4 c = view * vec4(center, 1.0);
+    vCenter = c.xyz; vRad = radius; vColor = color;
+    // A camera-facing quad a little larger than the sphere: seen at an angle a off the axis
+    // its outline stretches to 1/cos(a) radii, 1.2 in the corners of a 2:1 window (fov 0.6
+    // rad). The fragment shader intersects the exact sphere.
+    vQuad = c.xyz + vec3(corner * radius * 1.25, 0.0);
+    gl_Position = proj * vec4(vQuad, 1.0);
+  }`;
+  const SPHERE_FS = `#version 300 es
+  precision highp float;
+  in vec3 vQuad; in vec3 vCenter; in float vRad; in vec3 vColor;
+  uniform mat4 proj; uniform bool ortho;
+  out vec4 outColor;
+  void main() {
+    vec3 ro = ortho ? vec3(vQuad.xy, 0.0) : vec3(0.0);
+    vec3 rd = ortho ? vec3(0.0, 0.0, -1.0) : normalize(vQuad);
+    vec3 oc = ro - vCenter;
+    float b = dot(oc, rd);
+    float h = b * b - (dot(oc, oc) - vRad * vRad);
+    if (h < 0.0) discard;
+    vec3 hit = ro + (-b - sqrt(h)) * rd;
+    vec3 n = (hit - vCenter) / vRad;
+    float light = 0.45 + 0.55 * max(dot(n, -rd), 0.0);
+    outColor = vec4(vColor * light, 1.0);
+    vec4 clip = proj * vec4(hit, 1.0);
+    gl_FragDepth = 0.5 * clip.z / clip.w + 0.5;
+  }`;
+  const LINE_VS = `#version 300 es
+  layout(location=0) in vec3 p;
+  layout(location=1) in vec4 color;
+  uniform mat4 view, proj;
+  out vec4 vColor;
+  void main() { vColor = color; gl_Position = proj * view * vec4(p, 1.0); }`;
+  const LINE_FS = `#version 300 es
+  precision mediump float;
+  in vec4 vColor; out vec4 outColor;
+  void main() { outColor = vColor; }`;
+
+  function program(vs, fs) {
+    const mk = (type, src) => {
+      const s = gl.createShader(type);
+      gl.shaderSource(s, src);
+      gl.compileShader(s);
+      if (!gl.getShaderParameter(s, gl.COMPILE_STATUS)) throw new Error(gl.getShaderInfoLog(s));
+      return s;
+    };
+    const p = gl.createProgram();
+    gl.attachShader(p, mk(gl.VERTEX_SHADER, vs));
+    gl.attachShader(p, mk(gl.FRAGMENT_SHADER, fs));
+    gl.linkProgram(p);
+    if (!gl.getProgramParameter(p, gl.LINK_STATUS)) throw new Error(gl.getProgramInfoLog(p));
+    const u = {};
+    const n = gl.getProgramParameter(p, gl.ACTIVE_UNIFORMS);
+    for (let i = 0; i < n; i++) {
+      const name = gl.getActiveUniform(p, i).name;
+      u[name] = gl.getUniformLocation(p, name);
+    }
+    return { p, u };
+  }
+
+  let sphereProg, lineProg, sphereVao, lineVao, bufs = {}, lineCounts = { chains: 0, walls: 0, box: 0 };
+  function setupGL() {
+    sphereProg = program(SPHERE_VS, SPHERE_FS);
+    lineProg = program(LINE_VS, LINE_FS);
+    sphereVao = gl.createVertexArray();
+    gl.bindVertexArray(sphereVao);
+    bufs.corner = gl.createBuffer();
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.corner);
+    gl.bufferData(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 1, -1, -1, 1, 1, 1]), gl.STATIC_DRAW);
+    gl.enableVertexAttribArray(0);
+    gl.vertexAttribPointer(0, 2, gl.FLOAT, false, 0, 0);
+    const inst = (loc, size, type, norm) => {
+      const b = gl.createBuffer();
+      gl.bindBuffer(gl.ARRAY_BUFFER, b);
+      gl.enableVertexAttribArray(loc);
+      gl.vertexAttribPointer(loc, size, type, norm, 0, 0);
+      gl.vertexAttribDivisor(loc, 1);
+      return b;
+    };
+    bufs.pos = inst(1, 3, gl.FLOAT, false);
+    bufs.radius = inst(2, 1, gl.FLOAT, false);
+    bufs.color = inst(3, 3, gl.UNSIGNED_BYTE, true);
+    lineVao = gl.createVertexArray();
+    gl.bindVertexArray(lineVao);
+    bufs.lineP = gl.createBuffer();
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.lineP);
+    gl.enableVertexAttribArray(0);
+    gl.vertexAttribPointer(0, 3, gl.FLOAT, false, 0, 0);
+    bufs.lineC = gl.createBuffer();
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.lineC);
+    gl.enableVertexAttribArray(1);
+    gl.vertexAttribPointer(1, 4, gl.UNSIGNED_BYTE, true, 0, 0);
+    gl.bindVertexArray(null);
+  }
+
+  // Upload a frame: ball instances, then one line buffer (chains, walls, box in that order).
+  function upload(f) {
+    if (!gl || !f) return;
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.pos);
+    gl.bufferData(gl.ARRAY_BUFFER, f.pos, gl.DYNAMIC_DRAW);
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.radius);
+    gl.bufferData(gl.ARRAY_BUFFER, f.radius, gl.DYNAMIC_DRAW);
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.color);
+    gl.bufferData(gl.ARRAY_BUFFER, f.color, gl.DYNAMIC_DRAW);
+    const P = [], C = [];
+    let fmax = 0;
+    for (let k = 0; k < f.chainForce.length; k++) fmax = Math.max(fmax, f.chainForce[k]);
+    for (let k = 0; k < f.chainForce.length; k++) {
+      const a = f.chains[2 * k], b = f.chains[2 * k + 1];
+      P.push(f.pos[3 * a], f.pos[3 * a + 1], f.pos[3 * a + 2], f.pos[3 * b], f.pos[3 * b + 1], f.pos[3 * b + 2]);
+      // Red, from faint to opaque with the force: the strong chains stand out.
+      const t = fmax > 0 ? f.chainForce[k] / fmax : 0;
+      const c = [200, 30, 30, Math.round(255 * Math.min(1, 0.06 + 1.2 * t))];
+      C.push(...c, ...c);
+    }
+    lineCounts.chains = P.length / 3;
+    for (const w of f.walls) {
+      const n = w.length / 3;
+      for (let i = 0; i < n; i++) {
+        const j = (i + 1) % n;
+        P.push(w[3 * i], w[3 * i + 1], w[3 * i + 2], w[3 * j], w[3 * j + 1], w[3 * j + 2]);
+        C.push(40, 90, 160, 255, 40, 90, 160, 255);
+      }
+    }
+    lineCounts.walls = P.length / 3 - lineCounts.chains;
+    if (f.box && f.domain) {
+      const [x0, y0, z0, x1, y1, z1] = f.box;
+      const c = [[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0], [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]];
+      const edges = [0, 1, 1, 2, 2, 3, 3, 0, 4, 5, 5, 6, 6, 7, 7, 4, 0, 4, 1, 5, 2, 6, 3, 7];
+      for (const e of edges) {
+        P.push(...c[e]);
+        C.push(90, 90, 90, 255);
+      }
+    }
+    lineCounts.box = P.length / 3 - lineCounts.chains - lineCounts.walls;
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.lineP);
+    gl.bufferData(gl.ARRAY_BUFFER, new Float32Array(P), gl.DYNAMIC_DRAW);
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.lineC);
+    gl.bufferData(gl.ARRAY_BUFFER, new Uint8Array(C), gl.DYNAMIC_DRAW);
+  }
+
+  // ------------------------------------------------------------------ camera
+  const cam = { target: [0, 0, 0], radius: 1, az: 0, el: 0, dist: 3, ortho: false, fov: 0.6 };
+  const sub = (a, b) => [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+  const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+  const norm = (a) => {
+    const l = Math.hypot(a[0], a[1], a[2]) || 1;
+    return [a[0] / l, a[1] / l, a[2] / l];
+  };
+  // Unit vector from the target to the eye; az = el = 0 looks along +y (x right, z up).
+  function eyeDir() {
+    return [Math.sin(cam.az) * Math.cos(cam.el), -Math.cos(cam.az) * Math.cos(cam.el), Math.sin(cam.el)];
+  }
+  function basis() {
+    const d = eyeDir();
+    const fwd = [-d[0], -d[1], -d[2]];
+    let right = cross(fwd, [0, 0, 1]);
+    if (Math.hypot(...right) < 1e-6) right = [Math.cos(cam.az), Math.sin(cam.az), 0];
+    right = norm(right);
+    const up = cross(right, fwd);
+    return { d, fwd, right, up };
+  }
+  function viewMatrix() {
+    const { d, fwd, right, up } = basis();
+    const eye = [cam.target[0] + d[0] * cam.dist, cam.target[1] + d[1] * cam.dist, cam.target[2] + d[2] * cam.dist];
+    // Column-major.
+    return [right[0], up[0], -fwd[0], 0, right[1], up[1], -fwd[1], 0, right[2], up[2], -fwd[2], 0,
+      -dot(right, eye), -dot(up, eye), dot(fwd, eye), 1];
+  }
+  function projMatrix(aspect) {
+    const near = Math.max(cam.dist - 2 * cam.radius, cam.radius * 1e-3), far = cam.dist + 2 * cam.radius;
+    if (cam.ortho) {
+      const h = halfHeight(), w = h * aspect;
+      return [1 / w, 0, 0, 0, 0, 1 / h, 0, 0, 0, 0, -2 / (far - near), 0, 0, 0, -(far + near) / (far - near), 1];
+    }
+    const f = 1 / Math.tan(cam.fov / 2);
+    return [f / aspect, 0, 0, 0, 0, f, 0, 0, 0, 0, (far + near) / (near - far), -1, 0, 0, (2 * far * near) / (near - far), 0];
+  }
+  // Half the height seen at the target's distance (the ortho scale matches the perspective).
+  const halfHeight = () => cam.dist * Math.tan(cam.fov / 2);
+
+  function fit(f) {
+    if (!f || !f.box) return;
+    const [x0, y0, z0, x1, y1, z1] = f.box;
+    cam.target = [(x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2];
+    cam.radius = Math.max(0.5 * Math.hypot(x1 - x0, y1 - y0, z1 - z0), 1e-9);
+    const aspect = canvas.clientWidth / Math.max(canvas.clientHeight, 1);
+    const fovMin = aspect < 1 ? 2 * Math.atan(Math.tan(cam.fov / 2) * aspect) : cam.fov;
+    cam.dist = (cam.radius / Math.sin(fovMin / 2)) * 1.02;
+  }
+  function setView(name) {
+    const v = { xz: [0, 0], xy: [0, Math.PI / 2 - 1e-4], yz: [Math.PI / 2, 0], iso: [-0.6, 0.45] }[name] || [0, 0];
+    cam.az = v[0];
+    cam.el = v[1];
+  }
+
+  // ------------------------------------------------------------------ drawing
+  let sliceAxis = -1;
+  function sliceRange(f) {
+    if (sliceAxis < 0 || !f || !f.box) return [-1e30, 1e30];
+    const lo = f.box[sliceAxis], hi = f.box[sliceAxis + 3];
+    const pos = lo + (hi - lo) * ($("slice-pos").value / 1000);
+    const width = (hi - lo) * ($("slice-width").value / 1000);
+    return [pos - width, pos];
+  }
+  function draw() {
+    if (!gl) return;
+    const dpr = window.devicePixelRatio || 1;
+    const w = Math.round(canvas.clientWidth * dpr), h = Math.round(canvas.clientHeight * dpr);
+    if (canvas.width !== w || canvas.height !== h) {
+      canvas.width = w;
+      canvas.height = h;
+    }
+    gl.viewport(0, 0, w, h);
+    gl.clearColor(0.957, 0.957, 0.957, 1);
+    gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+    const f = frame();
+    if (!f) return;
+    const V = viewMatrix(), P = projMatrix(w / Math.max(h, 1));
+    gl.enable(gl.DEPTH_TEST);
+    gl.useProgram(sphereProg.p);
+    gl.uniformMatrix4fv(sphereProg.u.view, false, V);
+    gl.uniformMatrix4fv(sphereProg.u.proj, false, P);
+    gl.uniform1i(sphereProg.u.ortho, cam.ortho ? 1 : 0);
+    const n = [0, 0, 0];
+    if (sliceAxis >= 0) n[sliceAxis] = 1;
+    const [lo, hi] = sliceRange(f);
+    gl.uniform3fv(sphereProg.u.sliceN, n);
+    gl.uniform1f(sphereProg.u.sliceLo, sliceAxis >= 0 ? lo : -1e30);
+    gl.uniform1f(sphereProg.u.sliceHi, sliceAxis >= 0 ? hi : 1e30);
+    gl.bindVertexArray(sphereVao);
+    if ($("show-balls").checked) gl.drawArraysInstanced(gl.TRIANGLE_STRIP, 0, 4, f.n);
+    gl.useProgram(lineProg.p);
+    gl.uniformMatrix4fv(lineProg.u.view, false, V);
+    gl.uniformMatrix4fv(lineProg.u.proj, false, P);
+    gl.bindVertexArray(lineVao);
+    gl.enable(gl.BLEND);
+    gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
+    if ($("show-chains").checked && lineCounts.chains) {
+      // Chains are drawn over the balls: they join centres, inside the spheres.
+      gl.disable(gl.DEPTH_TEST);
+      gl.drawArrays(gl.LINES, 0, lineCounts.chains);
+      gl.enable(gl.DEPTH_TEST);
+    }
+    if ($("show-walls").checked) gl.drawArrays(gl.LINES, lineCounts.chains, lineCounts.walls + lineCounts.box);
+    gl.disable(gl.BLEND);
+    gl.bindVertexArray(null);
+  }
+  let pending = false;
+  function redraw() {
+    if (pending) return;
+    pending = true;
+    requestAnimationFrame(() => {
+      pending = false;
+      draw();
+    });
+  }
+
+  // ------------------------------------------------------------------ picking
+  function pick(px, py) {
+    const f = frame();
+    if (!f) return -1;
+    const rect = canvas.getBoundingClientRect();
+    const nx = (2 * (px - rect.left)) / rect.width - 1, ny = 1 - (2 * (py - rect.top)) / rect.height;
+    const { d, fwd, right, up } = basis();
+    const eye = [cam.target[0] + d[0] * cam.dist, cam.target[1] + d[1] * cam.dist, cam.target[2] + d[2] * cam.dist];
+    const hh = halfHeight(), hw = hh * (rect.width / rect.height);
+    let ro, rd;
+    if (cam.ortho) {
+      ro = [0, 1, 2].map((k) => eye[k] + right[k] * nx * hw + up[k] * ny * hh);
+      rd = fwd;
+    } else {
+      ro = eye;
+      rd = norm([0, 1, 2].map((k) => fwd[k] * cam.dist + right[k] * nx * hw + up[k] * ny * hh));
+    }
+    const [lo, hi] = sliceRange(f);
+    let best = -1, bestT = Infinity;
+    for (let i = 0; i < f.n; i++) {
+      const c = [f.pos[3 * i], f.pos[3 * i + 1], f.pos[3 * i + 2]];
+      if (sliceAxis >= 0 && (c[sliceAxis] < lo || c[sliceAxis] > hi)) continue;
+      const oc = sub(ro, c), r = f.radius[i];
+      const b = dot(oc, rd), h = b * b - (dot(oc, oc) - r * r);
+      if (h < 0) continue;
+      const t = -b - Math.sqrt(h);
+      if (t > 0 && t < bestT) {
+        bestT = t;
+        best = i;
+      }
+    }
+    return best;
+  }
+  function showInfo(i) {
+    const f = frame(), box = $("info");
+    if (!f || i < 0) {
+      box.style.display = "none";
+      return;
+    }
+    const v = (a) => [a[3 * i], a[3 * i + 1], a[3 * i + 2]];
+    const vec = (a, unit) => "(" + v(a).map((x) => sig(x)).join(", ") + ") " + unit + "  |" + si(Math.hypot(...v(a)), unit) + "|";
+    let s = "ball " + f.ids[i] + "\nradius   " + si(f.radius[i], "m") + "\nposition " + vec(f.pos, "m") + "\nvelocity " + vec(f.vel, "m/s") + "\nforce    " + vec(f.force, "N");
+    if (f.bar && f.value.length) {
+      const unit = { "mean stress": "Pa", speed: "m/s", radius: "m", displacement: "m" }[f.bar.name] || "";
+      s += "\n" + f.bar.name + " " + si(f.value[i], unit);
+    }
+    box.textContent = s;
+    box.style.display = "block";
+    box.setAttribute("data-ball", String(f.ids[i]));
+  }
+
+  // ------------------------------------------------------------------ interaction
+  let drag = null;
+  canvas.addEventListener("contextmenu", (e) => e.preventDefault());
+  canvas.addEventListener("pointerdown", (e) => {
+    drag = { x: e.clientX, y: e.clientY, x0: e.clientX, y0: e.clientY, pan: e.button === 2 || e.shiftKey };
+    canvas.setPointerCapture(e.pointerId);
+  });
+  canvas.addEventListener("pointermove", (e) => {
+    if (!drag) return;
+    const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
+    drag.x = e.clientX;
+    drag.y = e.clientY;
+    if (drag.pan) {
+      const { right, up } = basis();
+      const s = (2 * halfHeight()) / canvas.clientHeight;
+      for (let k = 0; k < 3; k++) cam.target[k] += (-dx * right[k] + dy * up[k]) * s;
+    } else {
+      cam.az -= dx * 0.008;
+      cam.el = Math.max(-1.55, Math.min(1.55, cam.el + dy * 0.008));
+    }
+    redraw();
+  });
+  canvas.addEventListener("pointerup", (e) => {
+    if (drag && Math.hypot(e.clientX - drag.x0, e.clientY - drag.y0) < 4) showInfo(pick(e.clientX, e.clientY));
+    drag = null;
+  });
+  canvas.addEventListener("wheel", (e) => {
+    e.preventDefault();
+    cam.dist *= Math.exp(e.deltaY * 0.001);
+    cam.dist = Math.max(cam.dist, cam.radius * 0.05);
+    redraw();
+  }, { passive: false });
+  window.addEventListener("resize", redraw);
+  $("view").addEventListener("change", (e) => {
+    setView(e.target.value);
+    fit(frame());
+    redraw();
+  });
+  $("ortho").addEventListener("change", (e) => {
+    cam.ortho = e.target.checked;
+    redraw();
+  });
+  for (const id of ["show-balls", "show-chains", "show-walls", "slice-pos", "slice-width"]) $(id).addEventListener("input", redraw);
+  $("slice-axis").addEventListener("change", (e) => {
+    sliceAxis = Number(e.target.value);
+    redraw();
+  });
+  function setFrame(k) {
+    cur = k;
+    const f = frame();
+    upload(f);
+    showBar(f);
+    $("state").textContent = stateText(f);
+    $("frame-label").textContent = f ? "step " + f.step + ", t = " + si(f.time, "s") : "";
+    redraw();
+  }
+  $("frame").addEventListener("input", (e) => setFrame(Number(e.target.value)));
+
+  // ------------------------------------------------------------------ live view
+  function chart(h) {
+    const wrap = document.createElement("div");
+    const last = h.v.length ? h.v[h.v.length - 1] : NaN;
+    wrap.textContent = h.name + ": " + si(last, h.unit);
+    const c = document.createElement("canvas");
+    wrap.appendChild(c);
+    const W = (c.width = 300), H = (c.height = 54);
+    const ctx = c.getContext("2d");
+    if (h.v.length > 1) {
+      const t0 = h.t[0], t1 = h.t[h.t.length - 1] || 1;
+      let lo = Infinity, hi = -Infinity;
+      for (const v of h.v) if (v !== null) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
+      if (!(hi > lo)) { hi = lo + 1; lo -= 1; }
+      ctx.strokeStyle = "#1f77b4";
+      ctx.lineWidth = 1.5;
+      ctx.beginPath();
+      h.v.forEach((v, k) => {
+        const x = ((h.t[k] - t0) / (t1 - t0 || 1)) * (W - 4) + 2, y = H - 3 - ((v - lo) / (hi - lo)) * (H - 6);
+        k ? ctx.lineTo(x, y) : ctx.moveTo(x, y);
+      });
+      ctx.stroke();
+    }
+    return wrap;
+  }
+  let version = -1, stopped = false;
+  async function poll() {
+    try {
+      const st = await (await fetch("status", { cache: "no-store" })).json();
+      if (st.version > 0 && st.version !== version) {
+        version = st.version;
+        const fr = await (await fetch("frame", { cache: "no-store" })).json();
+        const first = frames.length === 0;
+        frames = [decode(fr)];
+        if (first) fit(frames[0]);
+        setFrame(0);
+      }
+      const ratio = st.ratio === null || st.ratio === undefined ? "" : ", ratio " + sig(st.ratio);
+      const stepEl = $("state");
+      stepEl.textContent = "step " + (st.step === undefined ? "-" : st.step) + ", t = " + si(st.time || 0, "s") + ratio;
+      stepEl.setAttribute("data-step", String(st.step === undefined ? -1 : st.step));
+      $("run-state").textContent = st.running ? "cycling" : stopped ? "stop requested" : "idle";
+      const charts = $("charts");
+      charts.textContent = "";
+      for (const h of st.histories || []) charts.appendChild(chart(h));
+      if (hash.has("test-stop") && !stopped && st.running && st.step > 0) $("stop").click();
+    } catch (e) {
+      $("run-state").textContent = "connection lost: the run has ended or its view was stopped (" + e.message + ")";
+    }
+    setTimeout(poll, 250);
+  }
+  $("stop").addEventListener("click", async () => {
+    stopped = true;
+    document.body.setAttribute("data-stop", "sent");
+    try {
+      await fetch("stop", { method: "POST" });
+      $("run-state").textContent = "stop requested";
+    } catch (e) {
+      $("run-state").textContent = "stop failed: " + e.message;
+    }
+  });
+
+  // ------------------------------------------------------------------ start
+  if (gl) {
+    try {
+      setupGL();
+    } catch (e) {
+      gl = null;
+      $("nogl").textContent = "WebGL2 failed to start: " + e.message;
+    }
+  }
+  if (!gl) noGL();
+  if (hash.has("ortho")) {
+    cam.ortho = true;
+    $("ortho").checked = true;
+  }
+  if (hash.has("view")) {
+    $("view").value = hash.get("view");
+    setView(hash.get("view"));
+  }
+  if (frames.length > 1) {
+    $("series").style.display = "block";
+    $("frame").max = String(frames.length - 1);
+    $("frame").value = String(cur);
+  }
+  fit(frame());
+  setFrame(cur);
+  if (DATA.live) {
+    $("live").style.display = "block";
+    poll();
+  }
+  if (gl) {
+    draw();
+    document.body.setAttribute("data-webgl", "2");
+  }
+  // `#bench=N`: draw N frames, waiting for each, and write the mean time per frame.
+  if (gl && hash.has("bench")) {
+    const n = Number(hash.get("bench")) || 20;
+    const px = new Uint8Array(4);
+    draw();
+    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    const t0 = performance.now();
+    for (let k = 0; k < n; k++) {
+      cam.az += 0.01;
+      draw();
+      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    }
+    const ms = (performance.now() - t0) / n;
+    const d = document.createElement("div");
+    d.id = "bench-result";
+    d.textContent = "frame " + ms.toFixed(2) + " ms";
+    $("top").appendChild(d);
+  }
+})();
