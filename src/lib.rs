@@ -17,3 +17,4 @@ pub mod memory;
 pub mod plot;
 pub mod script;
 pub mod sweep;
+pub mod view;

@@ -45,6 +45,7 @@ pub(super) fn new(_cmd: &Command, cx: &mut Cx) -> ExecResult {
             // The pool is scratch: rebuild it with the same size (cannot fail: it worked before).
             let _ = fresh.world.set_threads(threads);
         }
+        fresh.live = m.live.take();
         *m = fresh;
     }
     cx.host.model_cleared();
@@ -239,7 +240,7 @@ fn cycle_steps_shown(
                     } else {
                         u64::MAX
                     };
-                    let output_quiet = super::output::quiet_steps(&m.output, step);
+                    let output_quiet = super::output::quiet_steps(&m, step);
                     (
                         cx.host
                             .quiet_steps(step)
@@ -256,7 +257,9 @@ fn cycle_steps_shown(
                     let r = m.world.cycle(quiet, move |w| probe.hit_at(w.step));
                     taken += m.world.step - before;
                     drop(m);
+                    super::output::live_tick(cx.model, false, true);
                     if let Err(e) = r {
+                        super::output::live_tick(cx.model, true, false);
                         return Err(step_error(cx, span, e, taken));
                     }
                     progress.set_with(taken, String::new);
@@ -265,6 +268,7 @@ fn cycle_steps_shown(
             }
         }
         if cx.host.interrupted() {
+            super::output::live_tick(cx.model, true, false);
             let step = cx.model.borrow().world.step;
             return Err(ExecError::new(
                 ErrorKind::Interrupted,
@@ -294,6 +298,7 @@ fn cycle_steps_shown(
         taken += 1;
         cx.host.between_steps(cx.model, step)?;
         super::output::after_step(cx, span)?;
+        super::output::live_tick(cx.model, false, true);
         progress.set_with(taken, || {
             if solving {
                 format!("ratio {:.3e}", cx.model.borrow().world.unbalanced_ratio())
@@ -306,6 +311,7 @@ fn cycle_steps_shown(
         }
     }
     progress.finish();
+    super::output::live_tick(cx.model, true, false);
     Ok(taken)
 }
 

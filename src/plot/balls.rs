@@ -232,14 +232,20 @@ pub const BOND_INTACT: Rgba = Rgba(0, 150, 70, 255);
 /// Colour of broken bonds (dashed lines).
 pub const BOND_BROKEN: Rgba = Rgba(230, 0, 160, 255);
 
-struct Field {
-    values: Vec<Real>,
-    name: &'static str,
-    unit: &'static str,
-    map: Colormap,
+/// A per-ball field with its name, SI unit and colour map.
+pub(crate) struct Field {
+    /// One value per ball (dense index order), in `unit`.
+    pub values: Vec<Real>,
+    /// What it is, for the colour bar.
+    pub name: &'static str,
+    /// SI unit.
+    pub unit: &'static str,
+    /// Colour map.
+    pub map: Colormap,
 }
 
-fn field(world: &World, opts: &BallsOptions) -> IoResult<Option<Field>> {
+/// The field `opts.color_by` names (`None` for group and uniform colouring).
+pub(crate) fn field(world: &World, opts: &BallsOptions) -> IoResult<Option<Field>> {
     Ok(Some(match opts.color_by {
         ColorBy::Stress => Field {
             values: mean_stress(world),
@@ -1269,7 +1275,14 @@ fn layout(
     let (h0, h1, v0, v1) = (h0 - pad, h1 + pad, v0 - pad, v1 + pad);
     let s = Sizes::for_width(opts.width);
     let has_bar = field.is_some() || opts.color_by == ColorBy::Group;
-    let scale = field.map(|f| color_scale(f, &sel, opts));
+    let scale = field.map(|f| {
+        field_scale(
+            f,
+            opts.color_by,
+            sel.iter().map(|&i| f.values[i]),
+            opts.range,
+        )
+    });
     let scene = scene(world, opts, &sel, &slot, scale.as_ref());
     // The header as it will be drawn, with the widest possible force-line and arrow labels, so
     // that the space above the plot holds every line.
@@ -1366,18 +1379,25 @@ fn layout(
     Ok((frame, sel, slot, scene))
 }
 
-/// The colour scale of a field over the balls in view. Stress is one-signed from 0 (white: no
-/// load) while every ball is compressed; with tension somewhere it is symmetric about 0 on a
-/// two-sided map, so an unloaded ball stays white either way.
-fn color_scale(f: &Field, sel: &[usize], opts: &BallsOptions) -> Scale {
-    let vals = sel.iter().map(|&i| f.values[i]).filter(|v| v.is_finite());
-    let (lo, hi) = vals.fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    let (mut lo, mut hi) = match opts.range {
+/// The colour scale of `field` over `values` (those of the balls in view): `range` when given,
+/// else the finite values' range (from 0 unless colouring by radius), widened when flat. Stress
+/// is one-signed from 0 (white: no load) while every ball is compressed; with tension somewhere
+/// it is symmetric about 0 on a two-sided map, so an unloaded ball stays white either way.
+pub(crate) fn field_scale(
+    field: &Field,
+    color_by: ColorBy,
+    values: impl Iterator<Item = Real>,
+    range: Option<(Real, Real)>,
+) -> Scale {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    let (mut lo, mut hi) = match range {
         Some(r) => r,
         None if !lo.is_finite() => (0.0, 1.0),
-        None => match opts.color_by {
+        None => match color_by {
             ColorBy::Radius => (lo, hi),
             ColorBy::Stress if lo < 0.0 => {
                 let m = lo.abs().max(hi.abs());
@@ -1393,13 +1413,14 @@ fn color_scale(f: &Field, sel: &[usize], opts: &BallsOptions) -> Scale {
             (lo - lo.abs() * 0.5, hi + hi.abs() * 0.5)
         };
     }
-    let map = if opts.color_by == ColorBy::Stress && lo < 0.0 {
+    let map = if color_by == ColorBy::Stress && lo < 0.0 {
         Colormap::StressSigned
     } else {
-        f.map
+        field.map
     };
     Scale { lo, hi, map }
 }
+
 /// Render a ball picture in `format`: the file's bytes and the frame.
 pub fn render_balls(
     world: &World,
