@@ -256,7 +256,7 @@ fn dashpot_mode_keyword() {
     s.run_commands("t.dem", "contact model linear kn 1e5 damp-normal 0.3")
         .unwrap();
     assert_eq!(
-        s.model().world.materials[0].dashpot_mode,
+        s.model().world.materials()[0].dashpot_mode,
         DashpotMode::NoTension
     );
     s.run_commands(
@@ -264,7 +264,7 @@ fn dashpot_mode_keyword() {
         "contact model linear kn 1e5 restitution 0.5 dashpot-mode full",
     )
     .unwrap();
-    let m = s.model().world.materials[0].clone();
+    let m = s.model().world.materials()[0].clone();
     assert_eq!(m.dashpot_mode, DashpotMode::Full);
     let e = (-m.damp_normal * PI / (1.0 - m.damp_normal * m.damp_normal).sqrt()).exp();
     assert!((e - 0.5).abs() < 1e-12, "β {} gives e {e}", m.damp_normal);
@@ -277,7 +277,7 @@ fn dashpot_mode_keyword() {
         "{err}"
     );
     assert_eq!(
-        s.model().world.materials[0].dashpot_mode,
+        s.model().world.materials()[0].dashpot_mode,
         DashpotMode::Full,
         "the failed command changed nothing"
     );
