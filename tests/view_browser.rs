@@ -348,7 +348,8 @@ fn live_page_follows_the_cycle_and_its_stop_button_interrupts_it() {
     assert!(page_step > 0, "the page's step counter is {page_step}");
     let err = wait_interrupted(child, Duration::from_secs(10));
     assert!(
-        err.contains("interrupted at step") && err.contains("the model is intact"),
+        err.contains("interrupted (the live view's stop button) at step")
+            && err.contains("the model is intact"),
         "{err}"
     );
 }
@@ -384,5 +385,8 @@ fn view_start_in_a_command_file_serves_and_stop_endpoint_interrupts() {
     assert!(frame.contains("\"n\":200"), "the frame has the 200 balls");
     http(&url, "POST", "/stop");
     let err = wait_interrupted(child, Duration::from_secs(10));
-    assert!(err.contains("interrupted at step"), "{err}");
+    assert!(
+        err.contains("interrupted (the live view's stop button) at step"),
+        "{err}"
+    );
 }

@@ -120,6 +120,7 @@ pub fn request_interrupt() {
 /// Clears a pending interrupt (the REPL does before each input).
 pub fn clear_interrupt() {
     INTERRUPT.store(false, Ordering::SeqCst);
+    crate::view::server::STOP_REQUESTED.store(false, Ordering::SeqCst);
 }
 
 /// Where printed text goes.
@@ -309,6 +310,9 @@ impl Shared {
         match self.deadline.get() {
             Some((t, s)) if Instant::now() >= t && !INTERRUPT.load(Ordering::Relaxed) => {
                 format!("stopped by the --max-seconds limit ({s} s)")
+            }
+            _ if crate::view::server::STOP_REQUESTED.load(Ordering::Relaxed) => {
+                "interrupted (the live view's stop button)".to_string()
             }
             _ => "interrupted (Ctrl-C)".to_string(),
         }

@@ -23,6 +23,10 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
+/// Set with the interrupt flag by the page's stop button (`POST /stop`), so the message of the
+/// stopped cycle can say where the stop came from; cleared with the interrupt flag.
+pub static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+
 /// How a live view is set up.
 #[derive(Clone, Debug)]
 pub struct LiveOptions {
@@ -286,6 +290,7 @@ fn serve(server: &tiny_http::Server, shared: &Shared) {
             (false, "/status") => (200, "application/json", enc.status.as_bytes().to_vec()),
             (false, "/frame") => (200, "application/json", enc.frame.as_bytes().to_vec()),
             (true, "/stop") => {
+                STOP_REQUESTED.store(true, Ordering::SeqCst);
                 shared.interrupt.store(true, Ordering::SeqCst);
                 (
                     200,
