@@ -973,22 +973,7 @@ fn draw(
             draw_colorbar(c, r, &sc, name, f.unit, &s);
         }
         _ if opts.color_by == ColorBy::Group => {
-            let mut present: Vec<u16> = sel.iter().map(|&i| b.group[i]).collect();
-            present.sort_unstable();
-            present.dedup();
-            let items: Vec<(String, Rgba)> = present
-                .iter()
-                .map(|&g| {
-                    (
-                        world
-                            .groups()
-                            .get(g as usize)
-                            .cloned()
-                            .unwrap_or_else(|| g.to_string()),
-                        Colormap::category(g as usize),
-                    )
-                })
-                .collect();
+            let items = group_legend(world, sel.iter().map(|&i| b.group[i]));
             draw_legend(c, legend_x, plot.y, &items, false, &s);
         }
         _ => {}
@@ -1419,6 +1404,27 @@ pub(crate) fn field_scale(
         field.map
     };
     Scale { lo, hi, map }
+}
+
+/// The legend of colour by group: each group present in `groups` once, in index order, with
+/// its name and colour (shared by the pictures and the web page).
+pub(crate) fn group_legend(
+    world: &World,
+    groups: impl Iterator<Item = u16>,
+) -> Vec<(String, Rgba)> {
+    let mut present: Vec<u16> = groups.collect();
+    present.sort_unstable();
+    present.dedup();
+    present
+        .iter()
+        .map(|&g| {
+            let name = world.groups().get(g as usize).cloned();
+            (
+                name.unwrap_or_else(|| g.to_string()),
+                Colormap::category(g as usize),
+            )
+        })
+        .collect()
 }
 
 /// Render a ball picture in `format`: the file's bytes and the frame.

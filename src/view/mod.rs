@@ -18,7 +18,7 @@ use crate::core::World;
 use crate::io::fields::{scene_box, wall_outline};
 use crate::io::vtk::base64_into;
 use crate::io::{IoError, IoResult};
-use crate::plot::balls::{field, field_scale};
+use crate::plot::balls::{field, field_scale, group_legend};
 use crate::plot::colormap::{format_ticks, si_prefix, ticks, Colormap, Rgba};
 use crate::plot::{BallsOptions, ColorBy};
 use std::fmt::Write as _;
@@ -205,21 +205,7 @@ impl Frame {
                     };
                     f.color.extend([c.0, c.1, c.2]);
                 }
-                present.sort_unstable();
-                present.dedup();
-                f.legend = present
-                    .iter()
-                    .map(|&g| {
-                        (
-                            world
-                                .groups()
-                                .get(g as usize)
-                                .cloned()
-                                .unwrap_or_else(|| g.to_string()),
-                            Colormap::category(g as usize),
-                        )
-                    })
-                    .collect();
+                f.legend = group_legend(world, present.into_iter());
             }
         }
         if spec.forces {
