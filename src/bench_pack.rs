@@ -64,7 +64,8 @@ pub fn parse_pack_args(args: &[String]) -> Result<PackOptions, String> {
     }
     if o.n == 0
         || !(o.porosity > 0.0 && o.porosity < 1.0)
-        || !(o.stress >= 0.0)
+        || o.stress.is_nan()
+        || o.stress < 0.0
         || o.servo_cycles == 0
     {
         return Err(

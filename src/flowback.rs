@@ -235,14 +235,14 @@ fn draw_xy(c: &mut dyn Canvas, m: &Map, series: &[Series], width: u32, height: u
             y1 = y1.max(se.hi.get(k).copied().unwrap_or(y).max(y));
         }
     }
-    if !(x1 > x0) {
+    if x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
         (x0, x1) = if x0.is_finite() {
             (x0 - 0.5, x0 + 0.5)
         } else {
             (0.0, 1.0)
         };
     }
-    if !(y1 > y0) {
+    if y1.partial_cmp(&y0) != Some(std::cmp::Ordering::Greater) {
         (y0, y1) = if y0.is_finite() {
             (
                 y0 - 0.5 * y0.abs().max(1e-30),
@@ -275,8 +275,7 @@ fn draw_xy(c: &mut dyn Canvas, m: &Map, series: &[Series], width: u32, height: u
     };
     c.rect(plot, Some(WHITE), None);
     c.text(
-        left,
-        1.3 * s.title,
+        (left, 1.3 * s.title),
         s.title,
         Align::Start,
         false,

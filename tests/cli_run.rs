@@ -300,6 +300,7 @@ fn snapshot(dir: &Path, out: &mut std::collections::BTreeMap<PathBuf, std::time:
 /// - `quick=true` selects a short version (CI-sized: seconds to a minute);
 /// - a quick run creates no file under `scripts/` or `docs/` and rewrites no output there
 ///   (pictures, data); its outputs go to a temporary folder.
+///
 /// Files under a `lib/` folder are libraries, not scripts.
 #[test]
 fn every_shipped_script_runs() {

@@ -129,8 +129,9 @@ fn fit_acceleration(t: &[f64], s: &[f64]) -> f64 {
         for r in 0..3 {
             if r != col {
                 let f = m[r][col] / m[col][col];
-                for c in 0..4 {
-                    m[r][c] -= f * m[col][c];
+                let pivot_row = m[col];
+                for (x, p) in m[r].iter_mut().zip(pivot_row) {
+                    *x -= f * p;
                 }
             }
         }

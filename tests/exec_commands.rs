@@ -610,28 +610,25 @@ fn files_callbacks_help_and_unwired_commands() {
         ),
     ] {
         let before = fingerprint(&s);
-        match s.run_commands("t.dem", &text) {
-            Err(e) => {
-                assert_eq!(
-                    (e.error.file.as_str(), e.error.line),
-                    ("t.dem", 1),
-                    "{text}: {e}"
-                );
-                assert!(e.to_string().contains("t.dem:1:"), "{text}: {e}");
-                assert!(
-                    matches!(e.kind, ErrorKind::Parse | ErrorKind::Model),
-                    "{text}: {e}"
-                );
-                if e.error.message.contains("is not available yet") {
-                    assert!(e.error.message.contains(name), "{text}: {e}");
-                }
-                assert_eq!(
-                    fingerprint(&s),
-                    before,
-                    "{text} failed but changed the model: {e}"
-                );
+        if let Err(e) = s.run_commands("t.dem", &text) {
+            assert_eq!(
+                (e.error.file.as_str(), e.error.line),
+                ("t.dem", 1),
+                "{text}: {e}"
+            );
+            assert!(e.to_string().contains("t.dem:1:"), "{text}: {e}");
+            assert!(
+                matches!(e.kind, ErrorKind::Parse | ErrorKind::Model),
+                "{text}: {e}"
+            );
+            if e.error.message.contains("is not available yet") {
+                assert!(e.error.message.contains(name), "{text}: {e}");
             }
-            Ok(()) => {}
+            assert_eq!(
+                fingerprint(&s),
+                before,
+                "{text} failed but changed the model: {e}"
+            );
         }
         s.take_output();
     }

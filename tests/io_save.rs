@@ -396,7 +396,9 @@ fn damaged_contents_are_refused_with_what() {
         (|w| w.balls.mass[4] = f64::INFINITY, "ball 4: mass inf kg"),
         (|w| w.balls.group[1] = 7, "ball 1: group 7 of 1"),
         (
-            |w| drop(w.balls.pos.pop()),
+            |w| {
+                w.balls.pos.pop();
+            },
             "ball arrays of different lengths",
         ),
         (

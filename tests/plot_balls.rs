@@ -100,19 +100,18 @@ fn known_pack_pixels_colours_and_force_widths() {
     let r_px = R as f32 * frame.px_per_m;
     assert!(r_px > 20.0, "balls too small to test: {r_px} px");
 
-    for i in 0..w.balls.len() {
-        let p = w.balls.pos[i];
+    for (i, (p, &si)) in w.balls.pos.iter().zip(&s).enumerate() {
         let (x, y) = frame.to_px(p.x, p.z);
         // Half a radius above the centre: inside the ball, clear of the force line.
         let got = px(&img, x, y - 0.5 * r_px);
-        let want = scale.color(s[i]);
+        let want = scale.color(si);
         assert!(
             close(got, want, 2),
             "ball {i} at ({x}, {y}): {got:?}, expected {want:?}"
         );
         // The same colour on the colour bar at that stress (low at the bottom, or the left of a
         // horizontal bar).
-        let t = ((s[i] - scale.lo) / (scale.hi - scale.lo)) as f32;
+        let t = ((si - scale.lo) / (scale.hi - scale.lo)) as f32;
         let on_bar = if bar.h >= bar.w {
             px(
                 &img,

@@ -464,14 +464,13 @@ fn bonded_cantilever_stress_has_the_bond_forces() {
         &BondTarget::default(),
     )
     .unwrap();
-    for k in 0..2 {
-        w.balls.fixity[rows[k][0]] = fix::VEL | fix::SPIN;
+    for row in &rows[..2] {
+        w.balls.fixity[row[0]] = fix::VEL | fix::SPIN;
     }
     let f = 1e-2;
-    for k in 0..2 {
-        w.balls
-            .set_applied(rows[k][n - 1], vec3(0.0, 0.0, -0.5 * f));
-        for &i in &rows[k] {
+    for row in &rows[..2] {
+        w.balls.set_applied(row[n - 1], vec3(0.0, 0.0, -0.5 * f));
+        for &i in row {
             w.balls.damp[i] = 0.7;
         }
     }

@@ -93,7 +93,7 @@ plot history z clock file "{}"
             "z {z} vs {exact} at t {t}"
         );
         assert_eq!(r[3].parse::<f64>().unwrap(), t);
-        if step % 200 == 0 {
+        if step.is_multiple_of(200) {
             assert_eq!(
                 r[4].parse::<f64>().unwrap(),
                 2.0 * z,

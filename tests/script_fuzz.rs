@@ -142,13 +142,17 @@ fn generate(rng: &mut Rng) -> String {
     let n = 1 + rng.next() % 12;
     let mut s = String::new();
     for _ in 0..n {
-        let w = if rng.next() % 2 == 0 {
+        let w = if rng.next().is_multiple_of(2) {
             rng.pick(&words)
         } else {
             rng.pick(&frags)
         };
         s.push_str(w);
-        s.push(if rng.next() % 5 == 0 { '\n' } else { ' ' });
+        s.push(if rng.next().is_multiple_of(5) {
+            '\n'
+        } else {
+            ' '
+        });
     }
     s
 }

@@ -215,6 +215,8 @@ fn colour_bar_shows_the_fields_range_with_its_unit_and_no_webgl_gives_a_message(
 }
 
 /// Spawn `ballast run FILE [--view 0]` and read the page's address from its first line.
+// The child goes back to the caller, which stops it and waits for it.
+#[allow(clippy::zombie_processes)]
 fn spawn_live(dir: &Path, args: &[&str]) -> (Child, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_ballast"))
         .args(args)

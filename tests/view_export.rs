@@ -151,7 +151,7 @@ fn series_gains_a_frame_every_n_steps_and_the_rhai_twin_writes_the_same_page() {
     // The same spec through Rhai, on a copy of the model: the same file.
     let mut t = session();
     ok(&mut t, PACK);
-    t.run_rhai("t.rhai", &format!("export_html({:?}, #{{color_by: \"group\", series: true, every: 10, group: \"sand\"}});", f2.display().to_string()))
+    let _ = t.run_rhai("t.rhai", &format!("export_html({:?}, #{{color_by: \"group\", series: true, every: 10, group: \"sand\"}});", f2.display().to_string()))
         .unwrap();
     ok(&mut t, "model cycle 30");
     let other = std::fs::read_to_string(&f2).unwrap();

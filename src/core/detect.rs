@@ -197,7 +197,7 @@ impl Grid {
     fn neighbourhood(&self, p: &Vec3, out: &mut Vec<usize>) {
         out.clear();
         let mut axis: [[Option<usize>; 3]; 3] = [[None; 3]; 3];
-        for k in 0..3 {
+        for (k, ax) in axis.iter_mut().enumerate() {
             let c = self.coord(p, k) as isize;
             let d = self.dims[k] as isize;
             for (s, off) in [-1isize, 0, 1].iter().enumerate() {
@@ -208,8 +208,8 @@ impl Grid {
                     continue;
                 }
                 let q = q as usize;
-                if !axis[k][..s].contains(&Some(q)) {
-                    axis[k][s] = Some(q);
+                if !ax[..s].contains(&Some(q)) {
+                    ax[s] = Some(q);
                 }
             }
         }

@@ -870,10 +870,10 @@ impl World {
             steps += 1;
             if spec.fire {
                 fire.mix(self);
-            } else if spec.calm > 0 && steps % spec.calm == 0 {
+            } else if spec.calm > 0 && steps.is_multiple_of(spec.calm) {
                 self.calm();
             }
-            if steps % check_every == 0 || steps == spec.max_steps {
+            if steps.is_multiple_of(check_every) || steps == spec.max_steps {
                 (mean, max) = overlap_stats(self)?;
                 if mean <= spec.overlap {
                     return Ok(RelaxReport {
@@ -977,7 +977,7 @@ impl World {
                 steps += self.relax(&relax)?.steps;
             }
             n = super::measure::porosity(self, &region);
-            round(rounds as usize, steps as u64, n);
+            round(rounds as usize, steps, n);
         }
         Ok(ExpandReport {
             porosity_start: n0,

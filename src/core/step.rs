@@ -56,7 +56,16 @@ pub struct ForceCtx<'a> {
     pub dt: Real,
     /// Reference stiffness of a ball with no contact, per group (for the automatic timestep).
     pub k_ref: &'a [Real],
+    /// Sum each ball's contact stiffness, for the automatic timestep.
+    pub want_dt: bool,
 }
+
+/// A chunk's own sums of force, moment and (with the automatic timestep) stiffness.
+type OwnSums<'a> = Option<(
+    &'a mut [Vec3],
+    &'a mut [Vec3],
+    Option<&'a mut [(Real, Real)]>,
+)>;
 
 impl ForceCtx<'_> {
     /// Check once per pass what the unchecked accessors below rely on: every per-ball array
@@ -583,12 +592,12 @@ pub fn force_pass<L: ContactLaw>(
     nb: &mut Neighbors,
     force: &mut [Vec3],
     torque: &mut [Vec3],
-    want_dt: bool,
     bonds: &mut BondSet,
     reactions: &mut ReactionBuffers,
     applied: &mut Vec<Vec<Vec3>>,
 ) -> PassSums {
     ctx.check_lengths(force.len());
+    let want_dt = ctx.want_dt;
     let n = force.len();
     let nwalls = ctx.walls.len();
     let chunks = &nb.chunks;
@@ -622,7 +631,7 @@ pub fn force_pass<L: ContactLaw>(
                   applied: &mut [Vec3],
                   mut bond_c: Option<BondChunk>,
                   scratch: &mut ChunkScratch,
-                  own: Option<(&mut [Vec3], &mut [Vec3], Option<&mut [(Real, Real)]>)>,
+                  own: OwnSums,
                   sink: &mut Sink|
      -> PassSums {
         let mut sums = PassSums::new(nwalls);

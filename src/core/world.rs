@@ -972,15 +972,16 @@ impl World {
             viscous: self.viscous_damping,
             dt,
             k_ref: &self.runtime.k_ref,
+            want_dt,
         };
         let (f, t) = (&mut self.balls.force, &mut self.balls.torque);
         let (nb, bonds) = (&mut self.neighbors, &mut self.bonds);
         let (rx, ap) = (&mut self.runtime.reactions, &mut self.applied.forces);
         match self.law {
-            LawKind::Linear => force_pass::<Linear>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
-            LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
-            LawKind::Brittle => force_pass::<Brittle>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
-            LawKind::Nonlinear => force_pass::<Nonlinear>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
+            LawKind::Linear => force_pass::<Linear>(&ctx, nb, f, t, bonds, rx, ap),
+            LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, nb, f, t, bonds, rx, ap),
+            LawKind::Brittle => force_pass::<Brittle>(&ctx, nb, f, t, bonds, rx, ap),
+            LawKind::Nonlinear => force_pass::<Nonlinear>(&ctx, nb, f, t, bonds, rx, ap),
         }
     }
 

@@ -24,7 +24,7 @@ fn span_for(cmd: &Command, e: &CoreError) -> Span {
 /// The spheres of `spheres X Y Z R ...`.
 fn spheres_of(a: &Arg, cx: &Cx) -> ExecResult<Vec<(Vec3, Real)>> {
     let v = a.value.as_reals().unwrap_or_default();
-    if v.len() % 4 != 0 {
+    if !v.len().is_multiple_of(4) {
         return Err(cx.err(
             a.value_span,
             format!(

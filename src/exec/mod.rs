@@ -97,8 +97,9 @@ pub enum ErrorKind {
 pub struct ExecError {
     /// What failed.
     pub kind: ErrorKind,
-    /// Message and position (rendered `FILE:LINE:COL: error: message`, line, caret).
-    pub error: LangError,
+    /// Message and position (rendered `FILE:LINE:COL: error: message`, line, caret); boxed
+    /// so that every `Result` of the executor stays small.
+    pub error: Box<LangError>,
     /// Extra lines printed after the caret (`note: ...`).
     pub notes: Vec<String>,
 }
@@ -108,7 +109,7 @@ impl ExecError {
     pub fn new(kind: ErrorKind, error: LangError) -> Self {
         ExecError {
             kind,
-            error,
+            error: Box::new(error),
             notes: Vec::new(),
         }
     }

@@ -52,7 +52,7 @@ pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
     if let Some(a) = cmd.get("slice") {
         let v = a.value.as_reals().unwrap_or_default();
-        if v.len() != 2 || !(v[0] < v[1]) {
+        if v.len() != 2 || v[0].partial_cmp(&v[1]) != Some(std::cmp::Ordering::Less) {
             return Err(cx.err(
                 a.value_span,
                 "`slice` takes LO HI with LO < HI (m, along the axis normal to the view)",
@@ -62,7 +62,7 @@ pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
     if let Some(a) = cmd.get("limits") {
         let v = a.value.as_reals().unwrap_or_default();
-        if v.len() != 2 || !(v[0] < v[1]) {
+        if v.len() != 2 || v[0].partial_cmp(&v[1]) != Some(std::cmp::Ordering::Less) {
             return Err(cx.err(
                 a.value_span,
                 "`limits` takes LO HI with LO < HI (the colour scale, in the field's SI unit)",
@@ -656,11 +656,15 @@ pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
         let step = m.world.step;
         let o = &m.output;
         let due = o.histories.due(step)
-            || o.vtk.iter().any(|s| s.every > 0 && step % s.every == 0)
-            || o.hdf5.iter().any(|(_, e)| *e > 0 && step % e == 0)
+            || o.vtk
+                .iter()
+                .any(|s| s.every > 0 && step.is_multiple_of(s.every))
+            || o.hdf5
+                .iter()
+                .any(|(_, e)| *e > 0 && step.is_multiple_of(*e))
             || m.html
                 .iter()
-                .any(|s| s.spec.every > 0 && step % s.spec.every == 0);
+                .any(|s| s.spec.every > 0 && step.is_multiple_of(s.spec.every));
         if !due {
             return Ok(());
         }

@@ -85,7 +85,7 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
             ));
         };
         for a in 0..3 {
-            if !(e[2 * a + 1] > e[2 * a]) {
+            if e[2 * a + 1].partial_cmp(&e[2 * a]) != Some(std::cmp::Ordering::Greater) {
                 return Err(cx.err(
                     ext.value_span,
                     format!(

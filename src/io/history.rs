@@ -393,7 +393,8 @@ impl Histories {
         let mut out: Vec<String> = Vec::new();
         for h in &self.list {
             if let Quantity::Script(f) = &h.quantity {
-                if step % h.every == 0 && h.steps.last() != Some(&step) && !out.contains(f) {
+                if step.is_multiple_of(h.every) && h.steps.last() != Some(&step) && !out.contains(f)
+                {
                     out.push(f.clone());
                 }
             }
@@ -405,7 +406,7 @@ impl Histories {
     pub fn due(&self, step: u64) -> bool {
         self.list
             .iter()
-            .any(|h| step % h.every == 0 && h.steps.last() != Some(&step))
+            .any(|h| step.is_multiple_of(h.every) && h.steps.last() != Some(&step))
     }
 
     /// Record every history due at the world's current step (call after each step). All
@@ -421,7 +422,7 @@ impl Histories {
         }
         let mut vals = Vec::new();
         for (k, h) in self.list.iter().enumerate() {
-            if step % h.every == 0 && h.steps.last() != Some(&step) {
+            if step.is_multiple_of(h.every) && h.steps.last() != Some(&step) {
                 let v = eval(&h.quantity, world, resolve)
                     .map_err(|e| IoError::Invalid(format!("history '{}': {e}", h.name)))?;
                 vals.push((k, v));

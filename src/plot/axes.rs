@@ -97,8 +97,7 @@ pub fn draw_axes(
         let p = x.px(v * fx);
         c.line(p, plot.y + plot.h, p, plot.y + plot.h + tl, s.line, INK);
         c.text(
-            p,
-            plot.y + plot.h + tl + 1.05 * s.tick,
+            (p, plot.y + plot.h + tl + 1.05 * s.tick),
             s.tick,
             Align::Middle,
             false,
@@ -111,8 +110,7 @@ pub fn draw_axes(
         let p = y.px(v * fy);
         c.line(plot.x - tl, p, plot.x, p, s.line, INK);
         c.text(
-            plot.x - tl - 0.3 * s.tick,
-            p + 0.36 * s.tick,
+            (plot.x - tl - 0.3 * s.tick, p + 0.36 * s.tick),
             s.tick,
             Align::End,
             false,
@@ -132,8 +130,7 @@ pub fn draw_axes(
     // An empty name draws no axis title (the unit still scales the ticks).
     if !xlabel.0.is_empty() {
         c.text(
-            plot.x + 0.5 * plot.w,
-            plot.y + plot.h + tl + 2.5 * s.tick,
+            (plot.x + 0.5 * plot.w, plot.y + plot.h + tl + 2.5 * s.tick),
             s.label,
             Align::Middle,
             false,
@@ -142,8 +139,7 @@ pub fn draw_axes(
         );
     }
     c.text(
-        plot.x - tl - widest - 0.75 * s.label,
-        plot.y + 0.5 * plot.h,
+        (plot.x - tl - widest - 0.75 * s.label, plot.y + 0.5 * plot.h),
         s.label,
         Align::Middle,
         true,
@@ -211,8 +207,7 @@ pub fn draw_colorbar(
         if vertical {
             c.line(r.x + r.w, p, r.x + r.w + tl, p, s.line, INK);
             c.text(
-                r.x + r.w + tl + 0.25 * s.tick,
-                p + 0.36 * s.tick,
+                (r.x + r.w + tl + 0.25 * s.tick, p + 0.36 * s.tick),
                 s.tick,
                 Align::Start,
                 false,
@@ -223,8 +218,7 @@ pub fn draw_colorbar(
         } else {
             c.line(p, r.y + r.h, p, r.y + r.h + tl, s.line, INK);
             c.text(
-                p,
-                r.y + r.h + tl + 1.0 * s.tick,
+                (p, r.y + r.h + tl + 1.0 * s.tick),
                 s.tick,
                 Align::Middle,
                 false,
@@ -240,8 +234,10 @@ pub fn draw_colorbar(
     };
     if vertical {
         c.text(
-            r.x + r.w + tl + widest + 0.6 * s.tick + 0.8 * s.label,
-            r.y + 0.5 * r.h,
+            (
+                r.x + r.w + tl + widest + 0.6 * s.tick + 0.8 * s.label,
+                r.y + 0.5 * r.h,
+            ),
             s.label,
             Align::Middle,
             true,
@@ -250,8 +246,7 @@ pub fn draw_colorbar(
         );
     } else {
         c.text(
-            r.x + 0.5 * r.w,
-            r.y + r.h + tl + 2.3 * s.tick,
+            (r.x + 0.5 * r.w, r.y + r.h + tl + 2.3 * s.tick),
             s.label,
             Align::Middle,
             false,
@@ -307,8 +302,7 @@ pub fn draw_legend(
             );
         }
         c.text(
-            x + 2.5 * s.label,
-            cy + 0.36 * s.label,
+            (x + 2.5 * s.label, cy + 0.36 * s.label),
             s.label,
             Align::Start,
             false,

@@ -821,7 +821,14 @@ fn draw(
                 }
                 let (x, y) = frame.to_px(b.pos[i][ha], b.pos[i][va]);
                 let (ux, uy) = ((vh / v) as f32, -(vv / v) as f32);
-                arrow(c, x, y, ux, uy, len, (0.1 * median_r).clamp(1.0, 3.0), INK);
+                arrow(
+                    c,
+                    (x, y),
+                    (ux, uy),
+                    len,
+                    (0.1 * median_r).clamp(1.0, 3.0),
+                    INK,
+                );
             }
             2 => {
                 let l = &scene.lines[k];
@@ -936,8 +943,7 @@ fn draw(
             Some((Rgba(150, 150, 150, 255), 0.6 * s.line)),
         );
         c.text(
-            lx,
-            ly,
+            (lx, ly),
             ts,
             Align::Middle,
             vertical,
@@ -1002,7 +1008,7 @@ fn draw(
         } else {
             Rgba(80, 80, 80, 255)
         };
-        c.text(x0, y, *size, Align::Start, false, line, col);
+        c.text((x0, y), *size, Align::Start, false, line, col);
     }
 }
 
@@ -1023,7 +1029,15 @@ fn arrow_length(opts: &BallsOptions, median_r: f32) -> f32 {
     opts.arrow_length
         .unwrap_or((3.0 * median_r).clamp(10.0, 80.0))
 }
-fn arrow(c: &mut dyn Canvas, x: f32, y: f32, ux: f32, uy: f32, len: f32, w: f32, col: Rgba) {
+/// An arrow from `(x, y)` along the unit vector `(ux, uy)`, `len` px long, `w` px wide.
+fn arrow(
+    c: &mut dyn Canvas,
+    (x, y): (f32, f32),
+    (ux, uy): (f32, f32),
+    len: f32,
+    w: f32,
+    col: Rgba,
+) {
     let head = (0.35 * len).min(5.0 * w).max(2.5 * w);
     let (tx, ty) = (x + ux * len, y + uy * len);
     let (bx, by) = (tx - ux * head, ty - uy * head);
@@ -1101,8 +1115,7 @@ fn bond_legend(c: &mut dyn Canvas, x: f32, y: f32, frame: &Frame, s: &Sizes) -> 
             c.line(p.0, p.1, q.0, q.1, frame.bond_width, *col);
         }
         c.text(
-            q.0 + 0.6 * s.label,
-            cy + 0.36 * s.label,
+            (q.0 + 0.6 * s.label, cy + 0.36 * s.label),
             s.label,
             Align::Start,
             false,
@@ -1158,12 +1171,10 @@ fn clip_segment(p: (f32, f32), q: (f32, f32), r: &Rect) -> Option<((f32, f32), (
             }
         }
     }
-    (t0 <= t1).then(|| {
-        (
-            (p.0 + t0 * dx, p.1 + t0 * dy),
-            (p.0 + t1 * dx, p.1 + t1 * dy),
-        )
-    })
+    (t0 <= t1).then_some((
+        (p.0 + t0 * dx, p.1 + t0 * dy),
+        (p.0 + t1 * dx, p.1 + t1 * dy),
+    ))
 }
 
 fn colorbar_rect(frame: &Frame, s: &Sizes) -> Rect {

@@ -45,11 +45,10 @@ pub trait Canvas {
     fn polygon(&mut self, pts: &[(f32, f32)], fill: Option<Rgba>, stroke: Option<(Rgba, f32)>);
     /// A filled and/or outlined rectangle.
     fn rect(&mut self, r: Rect, fill: Option<Rgba>, stroke: Option<(Rgba, f32)>);
-    /// Text at baseline (x, y), `size` px em, rotated by −90° (reading upwards) when `vertical`.
+    /// Text at baseline `at` = (x, y), `size` px em, rotated by −90° (reading upwards) when `vertical`.
     fn text(
         &mut self,
-        x: f32,
-        y: f32,
+        at: (f32, f32),
         size: f32,
         align: Align,
         vertical: bool,
@@ -330,8 +329,7 @@ impl Canvas for Raster {
 
     fn text(
         &mut self,
-        x: f32,
-        y: f32,
+        (x, y): (f32, f32),
         size: f32,
         align: Align,
         vertical: bool,
@@ -545,8 +543,7 @@ impl Canvas for Svg {
 
     fn text(
         &mut self,
-        x: f32,
-        y: f32,
+        (x, y): (f32, f32),
         size: f32,
         align: Align,
         vertical: bool,

@@ -82,7 +82,7 @@ fn draw(c: &mut dyn Canvas, hist: &[&History], opts: &ChartOptions, width: u32, 
             x1 = x1.max(x);
         }
     }
-    if !(x1 > x0) {
+    if x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
         (x0, x1) = if x0.is_finite() {
             (x0 - 0.5, x0 + 0.5)
         } else {
@@ -99,8 +99,7 @@ fn draw(c: &mut dyn Canvas, hist: &[&History], opts: &ChartOptions, width: u32, 
         format!("History: {}", names.join(", "))
     });
     c.text(
-        left,
-        1.3 * s.title,
+        (left, 1.3 * s.title),
         s.title,
         Align::Start,
         false,
@@ -125,7 +124,7 @@ fn draw(c: &mut dyn Canvas, hist: &[&History], opts: &ChartOptions, width: u32, 
                 }
             }
         }
-        if !(y1 > y0) {
+        if y1.partial_cmp(&y0) != Some(std::cmp::Ordering::Greater) {
             (y0, y1) = if y0.is_finite() {
                 (
                     y0 - 0.5 * y0.abs().max(1e-30),

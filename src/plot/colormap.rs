@@ -182,7 +182,7 @@ pub fn si_prefix(max_abs: f64, unit: &str) -> (f64, String) {
         unit,
         "Pa" | "m" | "N" | "m/s" | "J" | "s" | "kg" | "N/m" | "Pa/m"
     );
-    if !prefixable || !(max_abs.is_finite() && max_abs > 0.0) {
+    if !(prefixable && max_abs.is_finite() && max_abs > 0.0) {
         return (1.0, unit.to_string());
     }
     let table: &[(f64, &str)] = &[

@@ -224,8 +224,7 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
         }
     );
     c.text(
-        plot.x,
-        1.25 * s.title,
+        (plot.x, 1.25 * s.title),
         s.title,
         Align::Start,
         false,
@@ -239,8 +238,7 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
         world.balls.len()
     );
     c.text(
-        plot.x,
-        1.25 * s.title + 1.3 * s.label,
+        (plot.x, 1.25 * s.title + 1.3 * s.label),
         s.label,
         Align::Start,
         false,

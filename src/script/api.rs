@@ -720,7 +720,7 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
                 "time" => spec.time = Some(num(v, "time")?),
                 "cycles" => {
                     let c = num(v, "cycles")?;
-                    if !(c >= 1.0) {
+                    if c.is_nan() || c < 1.0 {
                         return Err(format!("solve: cycles must be >= 1, got {c}").into());
                     }
                     spec.cycles = c as u64

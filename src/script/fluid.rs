@@ -245,7 +245,10 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     });
     let s = sh.clone();
     engine.register_fn("fluid_off", move || -> R<()> {
-        write(&s, |w| Ok(w.fluid_off()))
+        write(&s, |w| {
+            w.fluid_off();
+            Ok(())
+        })
     });
     let s = sh.clone();
     engine.register_fn("fluid_update", move || -> R<()> {

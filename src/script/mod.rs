@@ -749,11 +749,9 @@ impl<'e> SessionHost<'e> {
         }
         let mut slots: Vec<Option<(String, Dynamic)>> = entries.into_iter().map(Some).collect();
         let mut mine = Vec::with_capacity(layout.len());
-        for c in &chosen {
-            if let Some(i) = c {
-                if let Some(e) = slots[*i].take() {
-                    mine.push(e);
-                }
+        for i in chosen.iter().flatten() {
+            if let Some(e) = slots[*i].take() {
+                mine.push(e);
             }
         }
         let mut g = self.sh.globals.borrow_mut();
@@ -1198,7 +1196,7 @@ impl Host for SessionHost<'_> {
             let every = st
                 .callbacks
                 .iter()
-                .filter(|c| step % c.every == 0)
+                .filter(|c| step.is_multiple_of(c.every))
                 .map(|c| (c.name.clone(), c.f.clone()));
             breaks.into_iter().chain(every).collect()
         };

@@ -346,10 +346,10 @@ impl Anderson {
         let df = |j: usize, c: usize| self.fs[j + 1][c] - self.fs[j][c];
         let mut a = nalgebra::DMatrix::<Real>::zeros(m, m);
         let mut rhs = nalgebra::DVector::<Real>::zeros(m);
-        for c in 0..n {
+        for (c, &last_c) in last.iter().enumerate().take(n) {
             for i in 0..m {
                 let di = df(i, c);
-                rhs[i] += di * last[c];
+                rhs[i] += di * last_c;
                 for j in 0..=i {
                     a[(i, j)] += di * df(j, c);
                 }
@@ -372,13 +372,13 @@ impl Anderson {
         if gamma.iter().any(|v| !v.is_finite()) {
             return;
         }
-        for c in 0..n {
-            let mut v = g[c];
+        for (c, gc) in g.iter_mut().enumerate().take(n) {
+            let mut v = *gc;
             for j in 0..m {
                 let dx = self.xs[j + 1][c] - self.xs[j][c];
                 v -= gamma[j] * (dx + df(j, c));
             }
-            g[c] = v;
+            *gc = v;
         }
     }
 }
@@ -454,19 +454,19 @@ impl Stencil {
     fn assemble(&mut self, nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real]) {
         self.extra_lo.clear();
         self.extra_hi.clear();
-        for c in 0..d_bc.len() {
-            let mut diag = d_bc[c];
+        for (c, &d_c) in d_bc.iter().enumerate() {
+            let mut diag = d_c;
             let mut idx = [0u32; 6];
             let mut off = [0.0; 6];
             let mut used = 0;
-            for ax in 0..3 {
+            for (ax, t_ax) in t.iter().enumerate() {
                 // The face's transmissibility is stored at its −axis cell.
                 let faces = [(nb.up[ax][c], c), (nb.dn[ax][c], nb.dn[ax][c] as usize)];
                 for (e, owner) in faces {
                     if e == NONE || e as usize == c {
                         continue;
                     }
-                    let tf = t[ax][owner];
+                    let tf = t_ax[owner];
                     diag += tf;
                     match idx[..used].iter().position(|&j| j == e) {
                         Some(k) => off[k] -= tf,
@@ -735,8 +735,8 @@ impl Cg {
         self.factor();
         let bnorm = b.iter().map(|v| v * v).sum::<Real>().sqrt();
         self.a.apply(x, &mut self.q);
-        for c in 0..n {
-            self.r[c] = b[c] - self.q[c];
+        for ((r, &b), &q) in self.r.iter_mut().zip(b).zip(&self.q) {
+            *r = b - q;
         }
         // Scale for an all-zero right-hand side: the size of A x.
         let ref_norm = if bnorm > 0.0 {
@@ -768,8 +768,8 @@ impl Cg {
             }
             let alpha = rz / pq;
             let mut rr = 0.0;
-            for c in 0..n {
-                x[c] += alpha * self.p[c];
+            for (c, xc) in x.iter_mut().enumerate().take(n) {
+                *xc += alpha * self.p[c];
                 self.r[c] -= alpha * self.q[c];
                 rr += self.r[c] * self.r[c];
             }
@@ -813,10 +813,10 @@ mod tests {
         let nc = grid.len();
         let mut state = seed;
         let mut t = [vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]];
-        for ax in 0..3 {
-            for c in 0..nc {
-                if nb.up[ax][c] != NONE {
-                    t[ax][c] = 0.5 + 1.5 * rnd(&mut state);
+        for (t_ax, up) in t.iter_mut().zip(&nb.up) {
+            for (t_c, &e) in t_ax.iter_mut().zip(up).take(nc) {
+                if e != NONE {
+                    *t_c = 0.5 + 1.5 * rnd(&mut state);
                 }
             }
         }
@@ -835,11 +835,11 @@ mod tests {
     /// A x straight from the faces, independent of the stencil's storage.
     fn faces_apply(nb: &Neighbours, t: &[Vec<Real>; 3], d_bc: &[Real], x: &[Real]) -> Vec<Real> {
         let mut y: Vec<Real> = d_bc.iter().zip(x).map(|(d, x)| d * x).collect();
-        for ax in 0..3 {
+        for (t_ax, up) in t.iter().zip(&nb.up) {
             for c in 0..x.len() {
-                let e = nb.up[ax][c];
+                let e = up[c];
                 if e != NONE && e as usize != c {
-                    let f = t[ax][c] * (x[c] - x[e as usize]);
+                    let f = t_ax[c] * (x[c] - x[e as usize]);
                     y[c] += f;
                     y[e as usize] -= f;
                 }

@@ -315,8 +315,8 @@ impl Fluid {
             return;
         }
         let mut j = 0;
-        for i in 0..keep.len() {
-            if keep[i] {
+        for (i, &k) in keep.iter().enumerate() {
+            if k {
                 self.force[j] = self.force[i];
                 j += 1;
             }
@@ -718,7 +718,7 @@ impl World {
     /// Refuse cells smaller than the largest ball (on axes with more than one cell).
     fn check_cells(&self, grid: &Grid) -> CoreResult<()> {
         let (dmax, _) = diameters(&self.balls);
-        for k in 0..3 {
+        for (k, axis) in AXES.iter().enumerate() {
             if grid.n[k] > 1 && grid.h[k] < dmax {
                 let most = ((grid.hi[k] - grid.lo[k]) / dmax).floor().max(1.0);
                 return Err(CoreError::invalid(
@@ -726,7 +726,7 @@ impl World {
                     format!(
                         "the grid is finer than a ball: cells are {:.4e} m along {}, the largest ball is {:.4e} m across \
                          (use at most {most} cells on that axis)",
-                        grid.h[k], AXES[k], dmax
+                        grid.h[k], axis, dmax
                     ),
                 ));
             }

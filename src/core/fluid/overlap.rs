@@ -292,7 +292,7 @@ mod tests {
         let u: Vec<Real> = t.iter().map(|x: &Real| x.abs()).collect();
         let v = plane_pieces(&u);
         let mut total = 0.0;
-        for b in 0..8 {
+        for (b, &piece) in v.iter().enumerate() {
             let (mut lo, mut hi) = ([-5.0; 3], [5.0; 3]);
             for k in 0..3 {
                 let far = b & (1 << k) != 0;
@@ -304,11 +304,10 @@ mod tests {
             }
             let exact = unit_ball_in_box(lo, hi);
             assert!(
-                (v[b] - exact).abs() < 1e-14,
-                "piece {b}: {} vs box {exact}",
-                v[b]
+                (piece - exact).abs() < 1e-14,
+                "piece {b}: {piece} vs box {exact}"
             );
-            total += v[b];
+            total += piece;
         }
         assert!((total / (4.0 / 3.0 * PI) - 1.0).abs() < 1e-14);
     }
