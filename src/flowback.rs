@@ -26,6 +26,8 @@ use crate::plot::Format;
 use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, INT};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 type R<T> = Result<T, Box<EvalAltResult>>;
@@ -109,7 +111,8 @@ fn start(exe: &Path, args: &[String], log: &str) -> std::io::Result<Child> {
         .spawn()
 }
 
-fn run_jobs(jobs: Array, parallel: INT) -> R<Array> {
+/// Runs the jobs; a set `stop` (the session's stop flag) kills the running ones.
+fn run_jobs(jobs: Array, parallel: INT, stop: &AtomicBool) -> R<Array> {
     let exe = std::env::current_exe()
         .map_err(|e| format!("run_jobs: cannot find the ballast executable: {e}"))?;
     let parallel = parallel.max(1) as usize;
@@ -160,7 +163,7 @@ fn run_jobs(jobs: Array, parallel: INT) -> R<Array> {
                 k += 1;
             }
         }
-        if crate::script::INTERRUPT.load(std::sync::atomic::Ordering::Relaxed) {
+        if stop.load(Ordering::Relaxed) {
             for (_, c, _) in running.iter_mut() {
                 let _ = c.kill();
             }
@@ -456,8 +459,8 @@ pub const FLOWBACK_FUNCTIONS: &[(&str, &str, &str)] = &[
     ),
 ];
 
-/// Registers the functions on a session's engine.
-pub fn register(engine: &mut Engine) {
+/// Registers the functions on a session's engine; `stop` is the session's stop flag.
+pub fn register(engine: &mut Engine, stop: Arc<AtomicBool>) {
     engine.register_fn("write_text", |p: &str, t: &str| write_text(p, t));
     engine.register_fn("append_text", |p: &str, t: &str| append_text(p, t));
     engine.register_fn("read_text", |p: &str| read_text(p));
@@ -480,8 +483,8 @@ pub fn register(engine: &mut Engine) {
     engine.register_fn("temp_dir", || -> String {
         std::env::temp_dir().to_string_lossy().into_owned()
     });
-    engine.register_fn("run_jobs", |jobs: Array, parallel: INT| {
-        run_jobs(jobs, parallel)
+    engine.register_fn("run_jobs", move |jobs: Array, parallel: INT| {
+        run_jobs(jobs, parallel, &stop)
     });
     engine.register_fn("plot_xy", |f: &str, m: Map| plot_xy(f, m));
 }

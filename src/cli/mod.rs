@@ -13,6 +13,8 @@ use crate::exec::ExecError;
 use crate::lang::{lex, Item};
 use crate::script::{parse_set_value, Session, SessionOptions};
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex, Once, Weak};
 
 /// Usage text.
 pub const USAGE: &str = "\
@@ -37,7 +39,7 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// `--set NAME=VALUE` globals.
     pub sets: Vec<(String, String)>,
-    /// `--lib DIR`s.
+    /// `--lib DIR`s, then the directories of `BALLAST_LIB`.
     pub lib_dirs: Vec<PathBuf>,
     /// Wall-clock limit, s.
     pub max_seconds: Option<f64>,
@@ -124,16 +126,41 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
         }
         i += 1;
     }
+    o.lib_dirs.extend(env_lib_dirs());
     Ok(o)
 }
 
-/// Installs the Ctrl-C handler (once): it sets [`crate::script::INTERRUPT`], so running
-/// commands stop at the next step boundary.
-pub fn install_interrupt_handler() {
-    use std::sync::Once;
+/// The library directories of `BALLAST_LIB` (`:`-separated), searched after each `--lib DIR`.
+/// The CLI reads the variable and passes the list on, so a library [`Session`] sees only the
+/// directories it is given.
+pub fn env_lib_dirs() -> Vec<PathBuf> {
+    std::env::var("BALLAST_LIB")
+        .map(|v| {
+            v.split(':')
+                .filter(|s| !s.is_empty())
+                .map(PathBuf::from)
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Has Ctrl-C set `flag` (a session's or a sweep's stop flag), so that what runs stops at
+/// the next step boundary. The process's one handler (installed on the first call) sets
+/// every flag registered and still alive.
+pub fn stop_on_ctrl_c(flag: &Arc<AtomicBool>) {
+    static FLAGS: Mutex<Vec<Weak<AtomicBool>>> = Mutex::new(Vec::new());
     static ONCE: Once = Once::new();
+    let mut flags = FLAGS.lock().unwrap_or_else(|e| e.into_inner());
+    flags.retain(|f| f.strong_count() > 0);
+    flags.push(Arc::downgrade(flag));
+    drop(flags);
     ONCE.call_once(|| {
-        let _ = ctrlc::set_handler(crate::script::request_interrupt);
+        let _ = ctrlc::set_handler(|| {
+            let flags = FLAGS.lock().unwrap_or_else(|e| e.into_inner());
+            for f in flags.iter().filter_map(Weak::upgrade) {
+                f.store(true, Ordering::SeqCst);
+            }
+        });
     });
 }
 
@@ -181,7 +208,7 @@ pub fn run(args: &[String]) -> i32 {
             return 2;
         }
     };
-    install_interrupt_handler();
+    stop_on_ctrl_c(&s.interrupt_flag());
     if let Some(port) = o.view {
         // The same command as the REPL's `view start`.
         if let Err(e) = s.run_commands("<--view>", &format!("view start port {port}")) {
@@ -193,10 +220,10 @@ pub fn run(args: &[String]) -> i32 {
             return report(&e);
         }
     }
-    if o.view.is_some() && !crate::script::INTERRUPT.load(std::sync::atomic::Ordering::SeqCst) {
+    if o.view.is_some() && !s.interrupt_pending() {
         // The page stays up on the final state until Ctrl-C or its stop button.
         println!("view: the run is over; the page shows its last state until Ctrl-C (or its stop button)");
-        while !crate::script::INTERRUPT.load(std::sync::atomic::Ordering::SeqCst) {
+        while !s.interrupt_pending() {
             std::thread::sleep(std::time::Duration::from_millis(100));
         }
     }
@@ -205,7 +232,7 @@ pub fn run(args: &[String]) -> i32 {
 
 /// Checks one file without running it: the commands are parsed (substitutions stand for any
 /// value), the Rhai of `define` blocks and `.rhai` files is compiled and its `import`s are
-/// resolved (`lib_dirs`, `BALLAST_LIB`, the stdlib). Returns the rendered error.
+/// resolved (`lib_dirs`, then the stdlib). Returns the rendered error.
 pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), String> {
     let name = path.to_string_lossy().to_string();
     let text =

@@ -1,9 +1,9 @@
 //! The REPL (`ballast` with no argument): commands and Rhai on one prompt, one model, one
 //! set of globals and functions (see `help repl`).
 
-use super::{install_interrupt_handler, parse_run_args, session_from, RunOptions, USAGE};
+use super::{parse_run_args, session_from, stop_on_ctrl_c, RunOptions, USAGE};
 use crate::lang::{near_noun, needs_more_input, registry::NOUNS};
-use crate::script::{clear_interrupt, members_of, Session, RHAI_FUNCTIONS};
+use crate::script::{members_of, Session, RHAI_FUNCTIONS};
 use rustyline::completion::Completer;
 use rustyline::error::ReadlineError;
 use rustyline::highlight::Highlighter;
@@ -411,7 +411,7 @@ impl Repl {
         if matches!(t, "quit" | "exit" | "quit()" | "exit()") {
             return Outcome::Quit;
         }
-        clear_interrupt();
+        self.session.clear_interrupt();
         self.session.begin_input();
         self.count += 1;
         let names = self.names();
@@ -480,7 +480,7 @@ pub fn run(args: &[String]) -> i32 {
             return 2;
         }
     };
-    install_interrupt_handler();
+    stop_on_ctrl_c(&session.interrupt_flag());
     let journal = o
         .journal
         .clone()

@@ -167,10 +167,10 @@ impl std::error::Error for ExecError {}
 pub type ExecResult<T = ()> = Result<T, ExecError>;
 
 /// Ctrl-C and a time limit, checked from any thread.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct InterruptProbe {
-    /// Set by the Ctrl-C handler.
-    pub flag: &'static std::sync::atomic::AtomicBool,
+    /// The session's stop flag: set by the Ctrl-C handler or a live view's stop button.
+    pub flag: std::sync::Arc<std::sync::atomic::AtomicBool>,
     /// When the time limit runs out.
     pub deadline: Option<std::time::Instant>,
     /// The step at which a replayed journal stops this cycle, as the interrupt did when the

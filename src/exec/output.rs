@@ -488,7 +488,7 @@ pub(super) fn view_stop(cmd: &Command, cx: &mut Cx) -> ExecResult {
 pub fn start_live(
     model: &RefCell<Model>,
     opts: server::LiveOptions,
-    interrupt: &'static std::sync::atomic::AtomicBool,
+    interrupt: std::sync::Arc<std::sync::atomic::AtomicBool>,
 ) -> Result<String, String> {
     {
         let m = model.borrow();

@@ -58,6 +58,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// `help globals`.
@@ -107,21 +108,6 @@ The REPL
   an input that failed after it ran (a cycle stopped by Ctrl-C or a callback error) follows
   a line `program failed [step N] [operations N]`, so the replay stops it at the same point
   and goes on; one that changed nothing is commented out.";
-
-/// Set by Ctrl-C (the CLI installs the handler): long commands and scripts stop at the next
-/// step boundary or Rhai operation.
-pub static INTERRUPT: AtomicBool = AtomicBool::new(false);
-
-/// Requests an interrupt (what the Ctrl-C handler does).
-pub fn request_interrupt() {
-    INTERRUPT.store(true, Ordering::SeqCst);
-}
-
-/// Clears a pending interrupt (the REPL does before each input).
-pub fn clear_interrupt() {
-    INTERRUPT.store(false, Ordering::SeqCst);
-    crate::view::server::STOP_REQUESTED.store(false, Ordering::SeqCst);
-}
 
 /// Where printed text goes.
 enum Output {
@@ -199,6 +185,9 @@ struct State {
 pub struct Shared {
     /// The model.
     pub model: RefCell<Model>,
+    /// This session's stop flag, set by Ctrl-C (the CLI's handler) or a live view's stop
+    /// button: long commands and scripts stop at the next step boundary or Rhai operation.
+    interrupt: Arc<AtomicBool>,
     globals: RefCell<Globals>,
     st: RefCell<State>,
     out: RefCell<Output>,
@@ -267,7 +256,7 @@ impl Shared {
             _ => None,
         };
         crate::exec::InterruptProbe {
-            flag: &INTERRUPT,
+            flag: self.interrupt.clone(),
             deadline: self.deadline.get().map(|(t, _)| t),
             stop_step,
         }
@@ -308,10 +297,14 @@ impl Shared {
             return "stopped where the journal says (`program failed`)".to_string();
         }
         match self.deadline.get() {
-            Some((t, s)) if Instant::now() >= t && !INTERRUPT.load(Ordering::Relaxed) => {
+            Some((t, s)) if Instant::now() >= t && !self.interrupt.load(Ordering::Relaxed) => {
                 format!("stopped by the --max-seconds limit ({s} s)")
             }
-            _ if crate::view::server::STOP_REQUESTED.load(Ordering::Relaxed) => {
+            _ if self
+                .model
+                .try_borrow()
+                .is_ok_and(|m| m.live.as_ref().is_some_and(|l| l.stop_requested())) =>
+            {
                 "interrupted (the live view's stop button)".to_string()
             }
             _ => "interrupted (Ctrl-C)".to_string(),
@@ -322,8 +315,8 @@ impl Shared {
 /// Options of a [`Session`].
 #[derive(Clone, Debug, Default)]
 pub struct SessionOptions {
-    /// Directories searched for `import "name"` before the embedded stdlib (`--lib`, then
-    /// `BALLAST_LIB`).
+    /// Directories searched for `import "name"` before the embedded stdlib, in order (the CLI
+    /// passes `--lib`, then `BALLAST_LIB`'s directories).
     pub lib_dirs: Vec<PathBuf>,
     /// Keep printed output in memory ([`Session::take_output`]) instead of writing stdout.
     pub capture: bool,
@@ -340,6 +333,7 @@ impl Session {
     pub fn new(opts: SessionOptions) -> Session {
         let sh = Rc::new(Shared {
             model: RefCell::new(Model::new()),
+            interrupt: Arc::new(AtomicBool::new(false)),
             globals: RefCell::new(Globals::default()),
             st: RefCell::new(State {
                 lib: AST::empty(),
@@ -406,7 +400,7 @@ impl Session {
                         .get()
                         .is_some_and(|t| t.elapsed() < CALLBACK_GRACE)
                 };
-                if INTERRUPT.load(Ordering::Relaxed) && !in_grace() {
+                if sh2.interrupt.load(Ordering::Relaxed) && !in_grace() {
                     sh2.note_stop(None);
                     return Some("interrupted".into());
                 }
@@ -438,7 +432,7 @@ impl Session {
         pack::register(&mut engine, &sh);
         bonds::register(&mut engine, &sh);
         output::register(&mut engine, &sh);
-        crate::flowback::register(&mut engine);
+        crate::flowback::register(&mut engine, sh.interrupt.clone());
         Session { engine, sh }
     }
 
@@ -475,6 +469,34 @@ impl Session {
         self.sh
             .deadline
             .set(seconds.map(|s| (Instant::now() + Duration::from_secs_f64(s.max(0.0)), s)));
+    }
+
+    /// This session's stop flag: setting it (from any thread: the CLI's Ctrl-C handler, a
+    /// test) stops the running command or script at the next step boundary or Rhai
+    /// operation, the model intact. Other sessions of the process are not affected.
+    pub fn interrupt_flag(&self) -> Arc<AtomicBool> {
+        self.sh.interrupt.clone()
+    }
+
+    /// Asks the running or next command or script to stop (what Ctrl-C does).
+    pub fn request_interrupt(&self) {
+        self.sh.interrupt.store(true, Ordering::SeqCst);
+    }
+
+    /// True while a stop is pending (set and not yet cleared).
+    pub fn interrupt_pending(&self) -> bool {
+        self.sh.interrupt.load(Ordering::SeqCst)
+    }
+
+    /// Clears a pending stop, and a press of the live view's stop button (the REPL does
+    /// before each input).
+    pub fn clear_interrupt(&self) {
+        self.sh.interrupt.store(false, Ordering::SeqCst);
+        if let Ok(m) = self.sh.model.try_borrow() {
+            if let Some(l) = &m.live {
+                l.clear_stop();
+            }
+        }
     }
 
     /// Starts an input of the REPL: the count of Rhai operations and the record of where an

@@ -57,11 +57,9 @@ pub struct LibResolver {
 }
 
 impl LibResolver {
-    /// A resolver searching `dirs`, then `BALLAST_LIB`, then the stdlib.
-    pub fn new(mut dirs: Vec<PathBuf>) -> Self {
-        if let Ok(v) = std::env::var("BALLAST_LIB") {
-            dirs.extend(v.split(':').filter(|s| !s.is_empty()).map(PathBuf::from));
-        }
+    /// A resolver searching `dirs` (the CLI passes `--lib DIR`s, then `BALLAST_LIB`'s), then
+    /// the stdlib.
+    pub fn new(dirs: Vec<PathBuf>) -> Self {
         LibResolver {
             dirs,
             cache: RefCell::new(HashMap::new()),

@@ -1019,12 +1019,14 @@ pub fn main(args: &[String]) -> i32 {
             if workers == 0 {
                 return usage("--workers: at least 1".into());
             }
-            crate::cli::install_interrupt_handler();
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            crate::cli::stop_on_ctrl_c(&stop);
             run_local(
                 &sweep,
                 &LocalOptions {
                     workers,
                     retry_failed: a.has("--retry-failed"),
+                    stop,
                 },
             )
         }
@@ -1049,7 +1051,8 @@ pub fn main(args: &[String]) -> i32 {
                 );
                 return 2;
             }
-            crate::cli::install_interrupt_handler();
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            crate::cli::stop_on_ctrl_c(&stop);
             let mut code = 0;
             for i in range {
                 let t = &sweep.tasks[i];
@@ -1058,7 +1061,7 @@ pub fn main(args: &[String]) -> i32 {
                     println!("task {i}: already done ({})", t.dir.display());
                     continue;
                 }
-                code = code.max(run_task(t));
+                code = code.max(run_task(t, &stop));
             }
             code
         }

@@ -4,7 +4,8 @@
 use super::{state, State, Sweep, Task, DONE, FAILED, LOG, RESULTS};
 use crate::io::progress::Progress;
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Options of `sweep run`.
@@ -14,6 +15,8 @@ pub struct LocalOptions {
     pub workers: usize,
     /// Rerun only the tasks whose last run failed (the others are left as they are).
     pub retry_failed: bool,
+    /// Set (by Ctrl-C) to stop the sweep: the running tasks are asked to stop.
+    pub stop: Arc<AtomicBool>,
 }
 
 /// Starts a task's process: the markers and an old results.json removed first, so nothing of
@@ -170,12 +173,9 @@ fn finish(t: &Task, status: std::io::Result<ExitStatus>, seconds: f64) -> Outcom
     outcome
 }
 
-fn interrupted() -> bool {
-    crate::script::INTERRUPT.load(Ordering::Relaxed)
-}
-
-/// `sweep task`: runs one task here and waits for it. Returns 0 when it is done, 1 otherwise.
-pub fn run_task(t: &Task) -> i32 {
+/// `sweep task`: runs one task here and waits for it; a set `stop` (Ctrl-C) stops it. Returns
+/// 0 when it is done, 1 otherwise.
+pub fn run_task(t: &Task, stop: &AtomicBool) -> i32 {
     let t0 = Instant::now();
     let mut c = match spawn(t) {
         Ok(c) => c,
@@ -190,7 +190,7 @@ pub fn run_task(t: &Task) -> i32 {
         }
     };
     let status = loop {
-        if interrupted() {
+        if stop.load(Ordering::Relaxed) {
             let mut r = vec![(t, c, t0)];
             if stop_all(&mut r) == 1 {
                 println!(
@@ -275,7 +275,7 @@ pub fn run_local(s: &Sweep, o: &LocalOptions) -> i32 {
     let mut running: Vec<(&Task, Child, Instant)> = Vec::new();
     let (mut next, mut done, mut failed) = (0, 0, Vec::new());
     while next < todo.len() || !running.is_empty() {
-        if interrupted() {
+        if o.stop.load(Ordering::Relaxed) {
             let n = running.len();
             let ended = stop_all(&mut running);
             done += ended;

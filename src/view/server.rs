@@ -23,10 +23,6 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Instant;
 
-/// Set with the interrupt flag by the page's stop button (`POST /stop`), so the message of the
-/// stopped cycle can say where the stop came from; cleared with the interrupt flag.
-pub static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
-
 /// How a live view is set up.
 #[derive(Clone, Debug)]
 pub struct LiveOptions {
@@ -111,8 +107,11 @@ impl Snapshot {
 struct Shared {
     /// The latest snapshot offered and not yet taken by the server.
     slot: Mutex<Option<Snapshot>>,
-    /// Set by `POST /stop`.
-    interrupt: &'static AtomicBool,
+    /// The session's stop flag, set by `POST /stop`.
+    interrupt: Arc<AtomicBool>,
+    /// Set with `interrupt` by `POST /stop`, so the message of the stopped cycle can say
+    /// where the stop came from; cleared with the session's stop flag.
+    stop_requested: AtomicBool,
 }
 
 /// A running live view. Dropping it stops the server.
@@ -134,7 +133,7 @@ impl std::fmt::Debug for Live {
 
 impl Live {
     /// Bind 127.0.0.1:`opts.port` and serve; `POST /stop` sets `interrupt`.
-    pub fn start(opts: LiveOptions, interrupt: &'static AtomicBool) -> Result<Live, String> {
+    pub fn start(opts: LiveOptions, interrupt: Arc<AtomicBool>) -> Result<Live, String> {
         let server = tiny_http::Server::http(("127.0.0.1", opts.port)).map_err(|e| {
             format!(
                 "cannot listen on 127.0.0.1:{}: {e} (choose another port)",
@@ -149,6 +148,7 @@ impl Live {
         let shared = Arc::new(Shared {
             slot: Mutex::new(None),
             interrupt,
+            stop_requested: AtomicBool::new(false),
         });
         let (s2, sh2) = (server.clone(), shared.clone());
         let thread = std::thread::Builder::new()
@@ -164,6 +164,16 @@ impl Live {
             last_step: AtomicU64::new(u64::MAX),
             last_time: Mutex::new(None),
         })
+    }
+
+    /// True once the page's stop button was pressed (since the last [`Live::clear_stop`]).
+    pub fn stop_requested(&self) -> bool {
+        self.shared.stop_requested.load(Ordering::Relaxed)
+    }
+
+    /// Forgets a press of the stop button (with the session's stop flag, before an input).
+    pub fn clear_stop(&self) {
+        self.shared.stop_requested.store(false, Ordering::SeqCst);
     }
 
     /// Where it listens.
@@ -290,7 +300,7 @@ fn serve(server: &tiny_http::Server, shared: &Shared) {
             (false, "/status") => (200, "application/json", enc.status.as_bytes().to_vec()),
             (false, "/frame") => (200, "application/json", enc.frame.as_bytes().to_vec()),
             (true, "/stop") => {
-                STOP_REQUESTED.store(true, Ordering::SeqCst);
+                shared.stop_requested.store(true, Ordering::SeqCst);
                 shared.interrupt.store(true, Ordering::SeqCst);
                 (
                     200,

@@ -1,4 +1,4 @@
-// A quick sweep task for the tests (tests/sweep_local.rs, tests/sweep_slurm.rs).
+// A quick sweep task for the tests (tests/it/sweep_local.rs, tests/it/sweep_slurm.rs).
 // A ball dropped from `h + seed` mm on a plane for 2000 steps of 1e-5 s
 // (free fall until it lands: z = h - g t^2 / 2), `delay` seconds of waiting first, a line
 // appended to `counter` once its results are written, and a deliberate error when

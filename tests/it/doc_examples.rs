@@ -18,15 +18,14 @@
 //! A ` ```dem ` or ` ```rhai ` block that is a template (it needs values or files the reader
 //! supplies) is marked ` ```dem no-run ` / ` ```rhai no-run `. A fence with no language is an
 //! error, so every new block is either run or explicitly skipped. Each block runs in a fresh
-//! session in its own temporary directory (files it writes land there); keep examples small
-//! enough to run in about a second in a test build.
+//! session in its own temporary directory (files it writes land there: the working directory,
+//! so the tests that run blocks do so alone in a child process); keep examples small enough to
+//! run in about a second in a test build.
 
+use crate::common::alone;
 use ballast::cli::repl::{input_incomplete, Outcome, Repl};
 use ballast::script::{Session, SessionOptions};
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-
-static CWD: Mutex<()> = Mutex::new(());
 
 /// One fenced block: where it starts, its info string and its lines.
 struct Block {
@@ -124,9 +123,8 @@ fn run_block(b: &Block, dir: &Path) -> Result<bool, String> {
             ..Default::default()
         })
     };
-    // Files the examples write go to `dir` (the tests share the process's working directory,
-    // hence the lock).
-    let _cwd = CWD.lock().unwrap_or_else(|e| e.into_inner());
+    // Files the examples write go to `dir`: the process's working directory, which is why
+    // the callers run alone in a child process.
     std::env::set_current_dir(dir).unwrap();
     // Blank lines in front keep each line's number in the document, so an error reads
     // `docs/packing.md:12:5`.
@@ -167,7 +165,7 @@ fn run_block(b: &Block, dir: &Path) -> Result<bool, String> {
             Ok(true)
         }
         _ => Err(format!(
-            "fence language `{}`: expected dem, rhai, text or sh (see tests/doc_examples.rs)",
+            "fence language `{}`: expected dem, rhai, text or sh (see tests/it/doc_examples.rs)",
             b.info
         )),
     }
@@ -175,6 +173,9 @@ fn run_block(b: &Block, dir: &Path) -> Result<bool, String> {
 
 #[test]
 fn every_runnable_doc_block_runs() {
+    if !alone("doc_examples::every_runnable_doc_block_runs") {
+        return;
+    }
     let base = std::env::temp_dir().join(format!("ballast-doc-examples-{}", std::process::id()));
     let mut failures = Vec::new();
     let mut ran = 0;
@@ -211,6 +212,9 @@ fn every_runnable_doc_block_runs() {
 
 #[test]
 fn the_marking_convention_is_enforced() {
+    if !alone("doc_examples::the_marking_convention_is_enforced") {
+        return;
+    }
     let d = std::env::temp_dir().join(format!("ballast-doc-conv-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     let mk = |info: &str, body: &[&str]| Block {

@@ -11,7 +11,7 @@ use ballast::plot::{BallsOptions, ColorBy, Format, View};
 use std::path::PathBuf;
 use tiny_skia::Pixmap;
 
-mod common;
+use crate::common;
 
 const R: f64 = 0.01;
 const KN: f64 = 1e6;
@@ -481,7 +481,7 @@ fn lattice(nx: usize, ny: usize, nz: usize) -> World {
 }
 
 /// Timing of a 100,000-ball picture (not a timed assertion: prints the numbers).
-/// `cargo test --release --test plot_balls -- --ignored --nocapture render_100k_timing`
+/// `cargo test --release --test it -- --ignored --nocapture plot_balls::render_100k_timing`
 #[test]
 #[ignore]
 fn render_100k_timing() {

@@ -94,6 +94,8 @@ fn round_trips() {
 
 #[test]
 fn user_library_first_then_env_then_stdlib() {
+    // The directories as the CLI passes them: each `--lib DIR`, then those of `BALLAST_LIB`
+    // (read by the CLI: tests/it/cli_run.rs checks the variable).
     let base = std::env::temp_dir().join(format!("ballast-lib-{}", std::process::id()));
     let (a, b) = (base.join("a"), base.join("b"));
     std::fs::create_dir_all(&a).unwrap();
@@ -101,8 +103,7 @@ fn user_library_first_then_env_then_stdlib() {
     // A user `units` shadows the stdlib one.
     std::fs::write(a.join("units.rhai"), "fn psi(x) { 42.0 }").unwrap();
     std::fs::write(b.join("envmod_ballast_test.rhai"), "fn answer() { 7 }").unwrap();
-    std::env::set_var("BALLAST_LIB", b.display().to_string());
-    let mut s = session(vec![a.clone()]);
+    let mut s = session(vec![a.clone(), b.clone()]);
     assert_eq!(eval(&mut s, "import \"units\" as u; u::psi(1.0)"), 42.0);
     assert_eq!(
         eval(&mut s, "import \"envmod_ballast_test\" as m; m::answer()"),
@@ -123,6 +124,5 @@ fn user_library_first_then_env_then_stdlib() {
     std::fs::write(a.join("broken.rhai"), "fn f( {").unwrap();
     let e = s.run_rhai("t.rhai", "import \"broken\" as b;").unwrap_err();
     assert!(e.to_string().contains("broken.rhai"), "{e}");
-    std::env::remove_var("BALLAST_LIB");
     std::fs::remove_dir_all(&base).ok();
 }

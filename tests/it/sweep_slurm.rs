@@ -3,7 +3,7 @@
 //! definition here: the merged tables must be equal byte for byte (every number to the bit).
 //!
 //! Needs a cluster (`ci/slurm-up.sh` makes a single-node one on this machine), so it is
-//! ignored by default: `cargo test --test sweep_slurm -- --ignored` (.ci/run does).
+//! ignored by default: `cargo test --test it -- --ignored sweep_slurm::` (.ci/run does).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -30,13 +30,13 @@ fn text(o: &Output) -> String {
 fn study(root: &Path, name: &str) -> PathBuf {
     let d = root.join(name);
     std::fs::create_dir_all(&d).unwrap();
-    std::fs::write(d.join("task.rhai"), include_str!("sweep_data/task.rhai")).unwrap();
+    std::fs::write(d.join("task.rhai"), include_str!("../sweep_data/task.rhai")).unwrap();
     std::fs::write(d.join("sweep.rhai"), r#"#{ script: "task.rhai", out: "out", name: "ballast-ci", grid: #{ h: [0.1, 0.25] }, seeds: 2 }"#).unwrap();
     d
 }
 
 #[test]
-#[ignore = "needs a Slurm cluster: ci/slurm-up.sh, then cargo test --test sweep_slurm -- --ignored"]
+#[ignore = "needs a Slurm cluster: ci/slurm-up.sh, then cargo test --test it -- --ignored sweep_slurm::"]
 fn a_job_array_merges_to_the_same_tables_as_a_local_run() {
     let root = std::env::temp_dir().join(format!("ballast-sweep-slurm-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&root);

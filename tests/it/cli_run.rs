@@ -31,6 +31,44 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// `BALLAST_LIB` (`:`-separated) is searched after `--lib`, before the stdlib.
+#[test]
+fn ballast_lib_directories_follow_lib_and_precede_the_stdlib() {
+    let d = tmp("ballast-lib");
+    let (a, b, c) = (d.join("a"), d.join("b"), d.join("c"));
+    for x in [&a, &b, &c] {
+        std::fs::create_dir_all(x).unwrap();
+    }
+    std::fs::write(a.join("pick.rhai"), "fn who() { \"lib\" }").unwrap();
+    std::fs::write(b.join("pick.rhai"), "fn who() { \"env\" }").unwrap();
+    std::fs::write(c.join("only_env.rhai"), "fn who() { \"env2\" }").unwrap();
+    // A user `units` in BALLAST_LIB shadows the stdlib's.
+    std::fs::write(c.join("units.rhai"), "fn psi(x) { 42.0 }").unwrap();
+    std::fs::write(
+        d.join("t.rhai"),
+        "import \"pick\" as p; import \"only_env\" as o; import \"units\" as u;\n\
+         print(`${p::who()} ${o::who()} ${u::psi(1.0)}`);\n",
+    )
+    .unwrap();
+    let env = format!("{}::{}", b.display(), c.display());
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_ballast"))
+            .args(args)
+            .current_dir(&d)
+            .env("BALLAST_LIB", &env)
+            .output()
+            .unwrap()
+    };
+    let lib = a.display().to_string();
+    let (out, err) = text(&run(&["run", "--lib", &lib, "t.rhai"]));
+    assert_eq!(out, "lib env2 42.0\n", "{err}");
+    let (out, err) = text(&run(&["run", "t.rhai"]));
+    assert_eq!(out, "env env2 42.0\n", "{err}");
+    let o = run(&["check", "t.rhai"]);
+    assert!(o.status.success(), "{:?}", text(&o));
+    std::fs::remove_dir_all(&d).ok();
+}
+
 #[test]
 fn exit_codes_and_error_format() {
     let d = tmp("codes");

@@ -62,7 +62,7 @@ fn pack() -> World {
 
 /// libhdf5 opens files without close-on-exec: an `h5dump` started by one test would inherit
 /// (and keep locked) a file another test has open, so the tests take turns.
-static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+use crate::common::HDF5_TURN as SERIAL;
 
 fn dir(tag: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("ballast-h5-{tag}-{}", std::process::id()));

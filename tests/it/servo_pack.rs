@@ -51,14 +51,7 @@ pub fn slot_pack(seed: u64) -> World {
     };
     let rep = w.distribute(&spec).unwrap();
     assert!(rep.relax.unwrap().converged);
-    let e = 24.1e9;
-    let nu = 0.2;
-    let hertz = Material {
-        shear_modulus: e / (2.0 * (1.0 + nu)),
-        poisson: nu,
-        friction: 35f64.to_radians().tan(),
-        ..Material::default()
-    };
+    let hertz = crate::common::elastic(24.1e9, 0.2, 35f64.to_radians().tan());
     w.set_contact_model(LawKind::Hertz, hertz, None).unwrap();
     for i in 0..w.balls.len() {
         w.set_local_damping(i, 0.7).unwrap();

@@ -166,7 +166,7 @@ fn in_child(input: &Path, output: &Path) {
     let out = std::process::Command::new(exe)
         .args([
             "--exact",
-            "restart_child",
+            "restart_world::restart_child",
             "--nocapture",
             "--test-threads",
             "1",

@@ -1,11 +1,9 @@
 //! The REPL's journal replays what happened, bit for bit: a cycle stopped by Ctrl-C, a Rhai
 //! loop stopped by Ctrl-C (inside a cycle or between two Rhai operations), a cycle stopped by a
 //! callback error, and a Rhai error part-way through an input.
-//!
-//! One test in this binary: Ctrl-C is a process-wide flag.
 
 use ballast::cli::repl::{Outcome, Repl};
-use ballast::script::{request_interrupt, Session, SessionOptions};
+use ballast::script::{Session, SessionOptions};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -18,9 +16,10 @@ fn tmp(name: &str) -> PathBuf {
 
 /// Runs `input`, pressing Ctrl-C after `after`; returns the error.
 fn interrupted(r: &mut Repl, input: &str, after: Duration) -> String {
+    let stop = r.session.interrupt_flag();
     let t = std::thread::spawn(move || {
         std::thread::sleep(after);
-        request_interrupt();
+        stop.store(true, std::sync::atomic::Ordering::SeqCst);
     });
     let out = r.handle(input);
     t.join().unwrap();
@@ -166,7 +165,6 @@ fn interrupted_and_failed_inputs_replay_bit_for_bit() {
         "a parse error is commented out:\n{journal}"
     );
 
-    ballast::script::clear_interrupt();
     // The replay, as `ballast run` does it, ends in the same state bit for bit.
     let mut s2 = Session::new(SessionOptions {
         capture: true,
@@ -196,4 +194,32 @@ fn interrupted_and_failed_inputs_replay_bit_for_bit() {
         String::from_utf8_lossy(&o.stderr)
     );
     std::fs::remove_dir_all(d).unwrap();
+}
+
+/// Each session has its own stop flag: Ctrl-C of one (its flag set, as the CLI's handler does)
+/// stops that session's cycle and leaves another session of the same process running.
+#[test]
+fn interrupting_one_session_leaves_another_running() {
+    let setup = "model domain extent -1 1 -1 1 -1 1\nmodel timestep fix 1e-4\n\
+                 ball create position (0,0,0) radius 0.05\nball attribute density 2650\n\
+                 contact model linear kn 1e5\n";
+    let session = || {
+        let mut s = Session::new(SessionOptions {
+            capture: true,
+            ..Default::default()
+        });
+        s.run_commands("setup.dem", setup).unwrap();
+        s
+    };
+    let (mut stopped, mut running) = (session(), session());
+    stopped.request_interrupt();
+    running.run_commands("c.dem", "model cycle 50").unwrap();
+    assert_eq!(running.model().world.step, 50);
+    let e = stopped.run_commands("c.dem", "model cycle 50").unwrap_err();
+    assert!(e.to_string().contains("interrupted"), "{e}");
+    assert!(stopped.model().world.step < 50);
+    // Cleared, the stopped session runs again.
+    stopped.clear_interrupt();
+    stopped.run_commands("c.dem", "model cycle 50").unwrap();
+    assert_eq!(stopped.model().world.step, 50);
 }

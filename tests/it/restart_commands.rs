@@ -47,6 +47,10 @@ fn ballast(d: &Path, file: &str, text: &str) {
     // at CARGO_BIN_EXE_ballast (a target directory shared between builds).
     let bin = std::env::var("BALLAST_TEST_BIN")
         .unwrap_or_else(|_| env!("CARGO_BIN_EXE_ballast").to_string());
+    // The child would inherit (and keep locked) an HDF5 file a test of io_hdf5 has open.
+    let _turn = crate::common::HDF5_TURN
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
     let out = Command::new(bin)
         .args(["run", file])
         .current_dir(d)

@@ -1,15 +1,10 @@
 //! Chung & Ooi (2011) benchmark tests against the core API.
+use crate::common::{elastic, impact, rigid_floor};
 use ballast::core::*;
 
+/// Glass: E = 48 GPa, ν = 0.2, no friction.
 fn glass() -> Material {
-    let e = 4.8e10;
-    let nu = 0.2;
-    Material {
-        shear_modulus: e / (2.0 * (1.0 + nu)),
-        poisson: nu,
-        friction: 0.0,
-        ..Material::default()
-    }
+    elastic(4.8e10, 0.2, 0.0)
 }
 
 #[test]
@@ -24,21 +19,10 @@ fn test1_glass_head_on() {
     w.balls.vel[ib] = vec3(-10.0, 0.0, 0.0);
     let dt = 40.34e-6 / 2000.0;
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
-    let (mut fmax, mut dmax, mut t_start, mut t_end) = (0.0f64, 0.0f64, None, None);
-    for _ in 0..20000 {
-        w.step().unwrap();
-        let d = 2.0 * r - (w.balls.pos[ib] - w.balls.pos[ia]).norm();
-        let f = w.balls.force[ia].norm();
-        if f > 0.0 && t_start.is_none() {
-            t_start = Some(w.time - dt);
-        }
-        if f == 0.0 && t_start.is_some() && t_end.is_none() {
-            t_end = Some(w.time - dt);
-        }
-        fmax = fmax.max(f);
-        dmax = dmax.max(d);
-    }
-    let tc = t_end.unwrap() - t_start.unwrap();
+    let hit = impact(&mut w, ia, 20000, dt, |w| {
+        2.0 * r - (w.balls.pos[ib] - w.balls.pos[ia]).norm()
+    });
+    let (fmax, dmax, tc) = (hit.fmax, hit.dmax, hit.tc);
     println!("Fmax {fmax} dmax {dmax} tc {tc} v {:?}", w.balls.vel[ia]);
     assert!((fmax / 10.697e3 - 1.0).abs() < 0.005, "Fmax {fmax}");
     assert!((dmax / 274.11e-6 - 1.0).abs() < 0.005, "dmax {dmax}");
@@ -48,26 +32,6 @@ fn test1_glass_head_on() {
         "rebound {:?}",
         w.balls.vel[ia]
     );
-}
-
-/// Elastic material from Young's modulus and Poisson's ratio.
-fn elastic(e: f64, nu: f64, friction: f64) -> Material {
-    Material {
-        shear_modulus: e / (2.0 * (1.0 + nu)),
-        poisson: nu,
-        friction,
-        ..Material::default()
-    }
-}
-
-fn rigid_floor(w: &mut World) {
-    w.add_wall(Wall::new(
-        "floor",
-        WallShape::Plane,
-        vec3(0.0, 0.0, 0.0),
-        vec3(0.0, 0.0, 1.0),
-    ))
-    .unwrap();
 }
 
 /// Test 2: Al alloy sphere, normal impact on a rigid plane (Hertz, E* = E/(1−ν²), R* = R).
@@ -83,21 +47,8 @@ fn test2_al_sphere_on_rigid_plane() {
     w.balls.vel[i] = vec3(0.0, 0.0, -v0);
     let dt = 731.7e-6 / 4000.0;
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
-    let (mut fmax, mut dmax, mut t_start, mut t_end) = (0.0f64, 0.0f64, None, None);
-    for _ in 0..6000 {
-        w.step().unwrap();
-        let d = r - w.balls.pos[i].z;
-        let f = w.balls.force[i].norm();
-        if f > 0.0 && t_start.is_none() {
-            t_start = Some(w.time - dt);
-        }
-        if f == 0.0 && t_start.is_some() && t_end.is_none() {
-            t_end = Some(w.time - dt);
-        }
-        fmax = fmax.max(f);
-        dmax = dmax.max(d);
-    }
-    let tc = t_end.unwrap() - t_start.unwrap();
+    let hit = impact(&mut w, i, 6000, dt, |w| r - w.balls.pos[i].z);
+    let (fmax, dmax, tc) = (hit.fmax, hit.dmax, hit.tc);
     let e = w.balls.vel[i].z / v0;
     println!("test2: Fmax {fmax:.6e} dmax {dmax:.6e} tc {tc:.6e} e {e}");
     assert!((fmax / 11.370e3 - 1.0).abs() < 0.005, "Fmax {fmax}");

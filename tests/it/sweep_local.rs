@@ -33,7 +33,7 @@ fn tmp(name: &str) -> PathBuf {
 }
 
 /// The task script: a ball dropped from `h + seed` mm (see the file).
-const TASK: &str = include_str!("sweep_data/task.rhai");
+const TASK: &str = include_str!("../sweep_data/task.rhai");
 
 fn setup(d: &Path, def: &str) {
     std::fs::write(d.join("task.rhai"), TASK).unwrap();

@@ -11,7 +11,7 @@ use ballast::plot::{BallsOptions, ColorBy, Format, View};
 use ballast::script::{Session, SessionOptions};
 use tiny_skia::Pixmap;
 
-mod common;
+use crate::common;
 
 const R: f64 = 1e-3;
 
@@ -285,7 +285,7 @@ fn command_and_rhai_draw_the_same_picture() {
 }
 
 /// A parallel-bonded block of 11 × 3 × 11 balls, shaken until about a quarter of its bonds
-/// break (as in tests/bond_parallel.rs), seen through its front layer: the picture counts the
+/// break (as in tests/it/bond_parallel.rs), seen through its front layer: the picture counts the
 /// bonds whose two balls are in the slice, intact and broken, as the bond set does. Written
 /// to target/tmp/plot-gallery/bonded-block.png for a person to look at.
 #[test]
@@ -361,7 +361,7 @@ fn shaken_block_front_layer() {
     );
 
     // The whole block seen through: culling hidden balls keeps the picture and every bond
-    // (same thresholds as the culling test of tests/plot_balls.rs).
+    // (same thresholds as the culling test of tests/it/plot_balls.rs).
     let opts = BallsOptions {
         bonds: true,
         width: 1200,

@@ -216,7 +216,7 @@ fn crash_half_way_leaves_previous_file_intact() {
     let status = std::process::Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
-            "crash_child",
+            "io_save::crash_child",
             "--nocapture",
             "--test-threads",
             "1",
