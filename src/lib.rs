@@ -5,15 +5,12 @@
 #![warn(missing_docs)]
 
 pub mod bench;
-pub mod bench_fluid;
-pub mod bench_pack;
 pub mod cli;
 pub mod core;
 pub mod exec;
 pub mod flowback;
 pub mod io;
 pub mod lang;
-pub mod memory;
 pub mod plot;
 pub mod script;
 pub mod sweep;

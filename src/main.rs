@@ -1,7 +1,7 @@
 //! The `ballast` binary: thin; the library does the work.
 
 #[global_allocator]
-static GLOBAL: ballast::memory::PeakAlloc = ballast::memory::PeakAlloc;
+static GLOBAL: ballast::bench::memory::PeakAlloc = ballast::bench::memory::PeakAlloc;
 
 fn main() {
     // Rust ignores SIGPIPE, so printing to a closed pipe (`ballast bench settle | head`)
@@ -11,6 +11,6 @@ fn main() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let code = ballast::cli::main(&args, &ballast::memory::peak_bytes);
+    let code = ballast::cli::main(&args, &ballast::bench::memory::peak_bytes);
     std::process::exit(code);
 }

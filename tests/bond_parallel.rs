@@ -165,7 +165,7 @@ fn shaken_block(threads: usize) -> World {
             }
         }
     }
-    assert!(w.balls.len() > detect::CHUNK);
+    assert!(w.balls.len() > 2 * detect::chunk_len(w.balls.len()));
     let mat = Material {
         kn: 1e5,
         ks: 5e4,

@@ -264,3 +264,31 @@ fn test7_head_on_with_matched_spins() {
         w.balls.vel[ia]
     );
 }
+
+/// The cube root of the Hertz–Mindlin tangential stiffness is within one ulp of the platform's
+/// (both are within an ulp of the exact root) over the law's range [0, 1] and the whole range
+/// of doubles, and exact for zeros, infinities, NaN and signs.
+#[test]
+fn hertz_cube_root_within_one_ulp() {
+    use ballast::core::math::cbrt;
+    let ulps = |a: f64, b: f64| (a.to_bits() as i64 - b.to_bits() as i64).unsigned_abs();
+    let mut rng = rng::Rng::new(7);
+    let mut worst = 0;
+    for k in 0..200_000 {
+        let x = if k % 2 == 0 {
+            rng.range(0.0, 1.0)
+        } else {
+            10f64.powf(rng.range(-307.0, 307.0)) * if k % 4 == 1 { -1.0 } else { 1.0 }
+        };
+        worst = worst.max(ulps(cbrt(x), x.cbrt()));
+    }
+    assert!(worst <= 1, "{worst} ulps from f64::cbrt");
+    for x in [1e-310, 5e-324, -2.5e-320, 8.0, -27.0, 1.0, 0.125] {
+        assert!(ulps(cbrt(x), x.cbrt()) <= 1, "cbrt({x:e})");
+    }
+    assert_eq!(cbrt(0.0).to_bits(), 0.0f64.to_bits());
+    assert_eq!(cbrt(-0.0).to_bits(), (-0.0f64).to_bits());
+    assert_eq!(cbrt(f64::INFINITY), f64::INFINITY);
+    assert_eq!(cbrt(f64::NEG_INFINITY), f64::NEG_INFINITY);
+    assert!(cbrt(f64::NAN).is_nan());
+}

@@ -31,9 +31,15 @@ fn snapshot(w: &World) -> Vec<u64> {
     out
 }
 
-/// More than two chunks (`detect::CHUNK` = 1024 balls) of frictional balls with a Gaussian
-/// spread of radii, raining into a box; a ball in each of two chunks deleted half way.
-fn run(threads: Option<usize>) -> (Vec<u64>, Vec<u64>, u64) {
+/// Many chunks (`detect::chunk_len`) of frictional balls with a Gaussian spread of radii,
+/// `12 x 12 x nz` of them raining into a box; the balls `delete` deleted half way.
+/// Returns the snapshots before the deletion and at the end, the neighbour rebuilds, and the
+/// number of chunks of the contact lists at both times.
+fn run(
+    threads: Option<usize>,
+    nz: usize,
+    delete: &[usize],
+) -> (Vec<u64>, Vec<u64>, u64, [usize; 2]) {
     let mut w = World::new();
     if let Some(n) = threads {
         w.set_threads(n).unwrap();
@@ -60,7 +66,7 @@ fn run(threads: Option<usize>) -> (Vec<u64>, Vec<u64>, u64) {
         w.add_wall(wall).unwrap();
     }
     let mut rng = Rng::new(42);
-    let (nx, ny, nz) = (12, 12, 18);
+    let (nx, ny) = (12, 12);
     let pitch = side / nx as f64;
     for k in 0..nz {
         for j in 0..ny {
@@ -87,7 +93,7 @@ fn run(threads: Option<usize>) -> (Vec<u64>, Vec<u64>, u64) {
             }
         }
     }
-    assert!(w.balls.len() > 2 * detect::CHUNK);
+    assert!(w.balls.len() > 2 * detect::chunk_len(w.balls.len()));
     w.set_timestep(Timestep::Auto {
         safety: 0.5,
         interval: 1,
@@ -95,19 +101,25 @@ fn run(threads: Option<usize>) -> (Vec<u64>, Vec<u64>, u64) {
     .unwrap();
     w.cycle(800, |_| false).unwrap();
     let mid = snapshot(&w);
-    w.delete_balls(&[500, 1800]);
+    let chunks_mid = w.neighbors().chunks.len();
+    w.delete_balls(delete);
     w.cycle(800, |_| false).unwrap();
     assert!(
         w.stats.contacts > 1000,
         "too few contacts: {}",
         w.stats.contacts
     );
-    (mid, snapshot(&w), w.neighbors().rebuilds)
+    (
+        mid,
+        snapshot(&w),
+        w.neighbors().rebuilds,
+        [chunks_mid, w.neighbors().chunks.len()],
+    )
 }
 
 #[test]
 fn bit_identical_for_any_thread_count() {
-    let (mid1, end1, rebuilds) = run(Some(1));
+    let (mid1, end1, rebuilds, _) = run(Some(1), 18, &[500, 1800]);
     println!(
         "determinism: {rebuilds} neighbour rebuilds, {} words compared",
         end1.len()
@@ -117,8 +129,51 @@ fn bit_identical_for_any_thread_count() {
         "the run must cross neighbour rebuilds (got {rebuilds})"
     );
     for threads in [Some(2), Some(4), None] {
-        let (mid, end, rb) = run(threads);
+        let (mid, end, rb, _) = run(threads, 18, &[500, 1800]);
         assert_eq!(rb, rebuilds, "threads {threads:?}: different rebuilds");
+        assert!(
+            mid == mid1,
+            "threads {threads:?}: differs before the deletion"
+        );
+        assert!(
+            end == end1,
+            "threads {threads:?}: differs after the deletion"
+        );
+    }
+}
+
+/// The chunk size follows the ball count alone: 1,761 grains (a flowback slot) make 14 chunks
+/// of 128, so two threads share them evenly; large models keep chunks of 1024.
+#[test]
+fn chunk_size_follows_the_ball_count() {
+    for (n, size) in [
+        (0, 64),
+        (64, 64),
+        (1_000, 64),
+        (1_761, 128),
+        (2_592, 256),
+        (10_000, 1024),
+        (100_000, 1024),
+    ] {
+        assert_eq!(detect::chunk_len(n), size, "{n} balls");
+    }
+    assert_eq!(1761usize.div_ceil(detect::chunk_len(1761)), 14);
+}
+
+/// A deletion that changes the chunk size (1,152 balls in 9 chunks of 128, then 1,022 in 16
+/// of 64) keeps the results bit-identical for any thread count, and the lists take the new
+/// size.
+#[test]
+fn bit_identical_across_a_change_of_chunk_size() {
+    let delete: Vec<usize> = (0..130).map(|k| 3 + 8 * k).collect();
+    let (mid1, end1, _, chunks) = run(Some(1), 8, &delete);
+    assert_eq!(
+        chunks,
+        [9, 16],
+        "chunks of the contact lists before and after"
+    );
+    for threads in [Some(2), Some(3), Some(4)] {
+        let (mid, end, _, _) = run(threads, 8, &delete);
         assert!(
             mid == mid1,
             "threads {threads:?}: differs before the deletion"

@@ -6,7 +6,6 @@
 //! 2 a usage, parse or script error (a misspelt word, a missing value, a word where a number
 //! belongs).
 
-pub mod bench_script;
 pub mod repl;
 
 use crate::exec::ExecError;
@@ -23,7 +22,7 @@ usage:
                                                           (--view: watch it in a browser at http://127.0.0.1:PORT/, default 8080)
   ballast check FILE... [--lib DIR]...                    parse, compile and resolve imports without running
   ballast help [TOPIC]                                    help on commands (`help ball generate`), `help rhai`, `help globals`
-  ballast bench settle|script|fluid|pack [OPTIONS]             benchmark workloads
+  ballast bench settle|flowback|script|fluid|pack [OPTIONS]    benchmark workloads
   ballast sweep list|run|slurm|task|status|merge FILE [OPTIONS]
                                                           parameter sweeps, here or as a Slurm job array
   ballast --version";
@@ -345,7 +344,7 @@ fn main_inner(args: &[String], peak: &dyn Fn() -> usize) -> i32 {
             println!("ballast {}", env!("CARGO_PKG_VERSION"));
             0
         }
-        Some("bench") => bench(&args[1..], peak),
+        Some("bench") => crate::bench::main(&args[1..], peak),
         Some("sweep") => crate::sweep::main(&args[1..]),
         Some(a) if a.starts_with("--") => repl::run(args),
         Some(a) => {
@@ -355,61 +354,6 @@ fn main_inner(args: &[String], peak: &dyn Fn() -> usize) -> i32 {
                 String::new()
             };
             eprintln!("error: unknown command '{a}'{hint}\n{USAGE}");
-            2
-        }
-    }
-}
-
-fn bench(args: &[String], peak: &dyn Fn() -> usize) -> i32 {
-    match args.first().map(String::as_str) {
-        Some("settle") => {
-            let opts = match crate::bench::parse_settle_args(&args[1..]) {
-                Ok(o) => o,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return 2;
-                }
-            };
-            if let Err(e) = crate::bench::run_settle(&opts, peak) {
-                eprintln!("error: {e}");
-                return 1;
-            }
-            0
-        }
-        Some("script") => bench_script::main(&args[1..]),
-        Some("pack") => match crate::bench_pack::parse_pack_args(&args[1..]) {
-            Ok(o) => match crate::bench_pack::run_pack(&o) {
-                Ok(_) => 0,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    1
-                }
-            },
-            Err(e) => {
-                eprintln!("error: {e}");
-                2
-            }
-        },
-        Some("fluid") => match crate::bench_fluid::parse_fluid_args(&args[1..]) {
-            Ok(o) => match crate::bench_fluid::run_fluid(&o) {
-                Ok(()) => 0,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    1
-                }
-            },
-            Err(e) => {
-                eprintln!("error: {e}");
-                2
-            }
-        },
-        _ => {
-            eprintln!(
-                "usage: ballast bench settle [--n N] [--settle S] [--steps S] [--threads T[,T..]] [--lammps-data FILE]\n       \
-                 ballast bench script [--balls N] [--steps S]\n       \
-                 ballast bench pack [--n N] [--porosity P] [--stress S] [--threads T] [--seed S] [--servo-cycles N]\n       \
-                 ballast bench fluid [--n N] [--steps S] [--threads T[,T..]] [--cells C] [--interval I] [--bed FILE [--tile K]]"
-            );
             2
         }
     }

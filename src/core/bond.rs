@@ -34,7 +34,7 @@
 
 use super::balls::Balls;
 use super::contact::LawKind;
-use super::detect::{CHUNK, WALL_BIT};
+use super::detect::WALL_BIT;
 use super::error::{non_negative, positive, CoreError, CoreResult};
 use super::math::{Real, Vec3, PI};
 use super::world::World;
@@ -470,19 +470,20 @@ impl BondSet {
             .filter(|bd| bd.intact())
     }
 
-    /// Size the scratch to the list and compute the chunk offsets for `n` balls.
-    pub fn prepare(&mut self, n: usize) {
+    /// Size the scratch to the list and compute the offsets of chunks of `size` balls for `n`
+    /// balls.
+    pub fn prepare(&mut self, n: usize, size: usize) {
         let nb = self.list.len();
         if self.work.next.len() != nb {
             self.work.next = self.list.clone();
             self.work.out = vec![BondOut::default(); nb];
         }
-        let nchunks = n.div_ceil(CHUNK);
+        let nchunks = n.div_ceil(size);
         self.work.chunk_off.clear();
         self.work.chunk_off.push(0);
         let mut k = 0usize;
         for c in 0..nchunks {
-            let end = ((c + 1) * CHUNK) as u32;
+            let end = ((c + 1) * size) as u32;
             while k < nb && self.list[k].a < end {
                 k += 1;
             }
@@ -664,9 +665,10 @@ impl World {
         let b = &self.balls;
         let members = self.clumps.member_pairs(b);
         let mut fresh: Vec<(u32, u32, Real)> = Vec::new();
+        let size = self.neighbors.chunk();
         for (c, chunk) in self.neighbors.chunks.iter().enumerate() {
             for l in 0..chunk.off.len().saturating_sub(1) {
-                let a = c * CHUNK + l;
+                let a = c * size + l;
                 if a >= b.len() {
                     continue;
                 }

@@ -1,7 +1,7 @@
 //! Contact detection: a cell grid plus a Verlet skin.
 //!
 //! Candidate pairs (centre distance < R_i + R_j + skin, minimum image on periodic axes) are
-//! stored once, by their *owner* — the ball of lower index — in chunks of [`CHUNK`] balls, so a
+//! stored once, by their *owner* — the ball of lower index — in chunks of [`chunk_len`] balls, so a
 //! rebuild can replace one chunk at a time (peak memory: one extra chunk) and the force pass
 //! can write each pair's new history from exactly one thread. Queries of one ball's contacts
 //! find the pairs it does not own through [`Neighbors::foreign`], built on demand. Ball–wall candidates are owned by the ball, with the wall
@@ -15,8 +15,20 @@ use super::walls::Wall;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-/// Balls per chunk. Fixed, so results never depend on the thread count.
+/// Most balls per chunk: the chunk of every model from 16,384 balls on (and the fixed block of
+/// the fluid's per-ball reductions).
 pub const CHUNK: usize = 1024;
+/// Fewest balls per chunk.
+pub const MIN_CHUNK: usize = 64;
+
+/// Balls per chunk of the contact lists and the force pass for a model of `n` balls: the
+/// power of two from [`MIN_CHUNK`] to [`CHUNK`] that makes at least 16 chunks where it can,
+/// so that small models (a 1,800-grain slot: 14 chunks of 128) keep two to eight threads busy,
+/// while large ones keep the long chunks that send few reactions across. A function of `n`
+/// alone: the force sums, and so the results, never depend on the thread count.
+pub fn chunk_len(n: usize) -> usize {
+    n.div_ceil(16).next_power_of_two().clamp(MIN_CHUNK, CHUNK)
+}
 /// Tag of a wall index in a pair's `other` field.
 pub const WALL_BIT: u32 = 1 << 31;
 
@@ -40,10 +52,15 @@ impl PairChunk {
 }
 
 /// Candidate pairs and their history.
-#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Neighbors {
     /// Owned pairs, chunked by owner.
     pub chunks: Vec<PairChunk>,
+    /// Balls per chunk of `chunks`: [`chunk_len`] of the ball count they were built for (or
+    /// [`CHUNK`], lists saved before the size varied). Not saved: [`Neighbors::saved_chunk`]
+    /// reads it from the lists.
+    #[serde(skip, default = "full_chunk")]
+    pub(in crate::core) chunk: usize,
     /// Scratch: next history, same shape as `chunks[c].hist` (swapped after a good step).
     #[serde(skip)]
     pub hist_next: Vec<Vec<Vec3>>,
@@ -74,6 +91,41 @@ pub struct Neighbors {
     /// Pairs (owner, other) never candidates (spheres of one clump), sorted.
     #[serde(skip)]
     pub excluded: Vec<(u32, u32)>,
+}
+
+fn full_chunk() -> usize {
+    CHUNK
+}
+
+impl Default for Neighbors {
+    fn default() -> Self {
+        Neighbors {
+            chunks: Vec::new(),
+            chunk: chunk_len(0),
+            hist_next: Vec::new(),
+            foreign_cache: Default::default(),
+            skin: 0.0,
+            drift: 0.0,
+            dirty: false,
+            built_for: 0,
+            rebuilds: 0,
+            extra: 0.0,
+            forced: Vec::new(),
+            excluded: Vec::new(),
+        }
+    }
+}
+
+/// The old sorted list of ball `i` (others, histories) in `old`, chunks of `size` balls of
+/// which `old[0]` is chunk number `first`; empty where it has none.
+fn old_pairs(old: &[PairChunk], first: usize, size: usize, i: usize) -> (&[u32], &[Vec3]) {
+    match (i / size).checked_sub(first).and_then(|c| old.get(c)) {
+        Some(o) if i % size + 1 < o.off.len() => {
+            let r = o.range(i % size);
+            (&o.other[r.clone()], &o.hist[r])
+        }
+        _ => (&[], &[]),
+    }
 }
 
 /// The entries of a sorted pair list whose owner is `i`.
@@ -224,6 +276,13 @@ impl Grid {
 }
 
 impl Neighbors {
+    /// Balls per chunk of the current lists (ball `i` is local ball `i % chunk()` of chunk
+    /// `i / chunk()`).
+    #[inline]
+    pub fn chunk(&self) -> usize {
+        self.chunk
+    }
+
     /// Number of owned pairs (candidates, touching or not).
     pub fn pair_count(&self) -> usize {
         self.chunks.iter().map(|c| c.other.len()).sum()
@@ -272,13 +331,16 @@ impl Neighbors {
         } else {
             None
         };
-        let nchunks = n.div_ceil(CHUNK);
-        let same_layout = self.chunks.len() == nchunks && self.built_for == n;
+        let size = chunk_len(n);
+        let old_size = self.chunk;
+        let nchunks = n.div_ceil(size);
+        let same_layout = self.chunks.len() == nchunks && self.built_for == n && old_size == size;
         let (forced, excluded) = (&self.forced, &self.excluded);
         let has_edits = !forced.is_empty() || !excluded.is_empty();
-        let build_chunk = |c: usize, old: Option<&PairChunk>| -> PairChunk {
-            let lo = c * CHUNK;
-            let hi = (lo + CHUNK).min(n);
+        // Chunk c's lists; the old ones are `old`, of which `old[0]` is old chunk `first`.
+        let build_chunk = |c: usize, old: &[PairChunk], first: usize| -> PairChunk {
+            let lo = c * size;
+            let hi = (lo + size).min(n);
             let mut out = PairChunk {
                 off: Vec::with_capacity(hi - lo + 1),
                 ..Default::default()
@@ -324,13 +386,7 @@ impl Neighbors {
                     }
                 }
                 // Merge with the old sorted list of ball i to carry the history.
-                let (old_other, old_hist): (&[u32], &[Vec3]) = match old {
-                    Some(o) if i - lo + 1 < o.off.len() => {
-                        let r = o.range(i - lo);
-                        (&o.other[r.clone()], &o.hist[r])
-                    }
-                    _ => (&[], &[]),
-                };
+                let (old_other, old_hist) = old_pairs(old, first, old_size, i);
                 let mut k = 0;
                 for &j in &cand {
                     while k < old_other.len() && old_other[k] < j {
@@ -356,17 +412,16 @@ impl Neighbors {
                 .par_iter_mut()
                 .enumerate()
                 .for_each(|(c, chunk)| {
-                    let fresh = build_chunk(c, Some(chunk));
+                    let fresh = build_chunk(c, std::slice::from_ref(chunk), c);
                     *chunk = fresh;
                 });
         } else {
             let old = std::mem::take(&mut self.chunks);
-            let old_ref = &old;
-            let lookup = |c: usize| -> Option<&PairChunk> { old_ref.get(c) };
             self.chunks = (0..nchunks)
                 .into_par_iter()
-                .map(|c| build_chunk(c, lookup(c)))
+                .map(|c| build_chunk(c, &old, 0))
                 .collect();
+            self.chunk = size;
         }
         self.alloc_scratch();
         self.skin = skin;
@@ -378,7 +433,8 @@ impl Neighbors {
     }
 
     /// Check restored lists against what the force pass and the rebuild rely on without
-    /// bounds checks: one chunk per [`CHUNK`] balls of `built_for`, a ball's pairs in
+    /// bounds checks: one chunk per [`chunk_len`]`(built_for)` balls (or [`CHUNK`], as saves
+    /// written before the size varied hold), a ball's pairs in
     /// `off[l]..off[l+1]` (non-decreasing, ending at `other.len()` = `hist.len()`), each pair's
     /// other entity a later ball below `built_for` (and below `balls`) or a wall below `walls`,
     /// strictly increasing within a ball, finite history. `Err` says what is wrong.
@@ -400,15 +456,18 @@ impl Neighbors {
                 "contact lists built for {n} balls, the model has {balls}"
             ));
         }
-        if self.chunks.len() != n.div_ceil(CHUNK) {
+        let size = self.saved_chunk();
+        if self.chunks.len() != n.div_ceil(size) {
             return Err(format!(
-                "contact lists: {} chunks for {n} balls",
-                self.chunks.len()
+                "contact lists: {} chunks for {n} balls (expected {} or {})",
+                self.chunks.len(),
+                n.div_ceil(chunk_len(n)),
+                n.div_ceil(CHUNK)
             ));
         }
         for (c, chunk) in self.chunks.iter().enumerate() {
-            let base = c * CHUNK;
-            let owners = (n - base).min(CHUNK);
+            let base = c * size;
+            let owners = (n - base).min(size);
             let bad = |what: String| Err(format!("contact lists, chunk {c}: {what}"));
             if chunk.off.len() != owners + 1 || chunk.off[0] != 0 {
                 return bad(format!("{} offsets for {owners} balls", chunk.off.len()));
@@ -449,7 +508,21 @@ impl Neighbors {
     /// Rebuild what serde skips (the foreign adjacency and the history scratch) from the
     /// owned lists, after a restore: the lists are then exactly as before the save.
     pub fn rebuild_derived(&mut self) {
+        self.chunk = self.saved_chunk();
         self.alloc_scratch();
+    }
+
+    /// The chunk size of lists read back from a save: [`chunk_len`] of the ball count where the
+    /// number of chunks fits it, else [`CHUNK`] (lists saved before the size varied). Above 64
+    /// balls the two never give the same number of chunks: where `chunk_len(n)` is 64 there
+    /// are at least 2 against 1, and where it is 128 to 512 at least 9 against at most 8.
+    fn saved_chunk(&self) -> usize {
+        let size = chunk_len(self.built_for);
+        if self.chunks.len() == self.built_for.div_ceil(size) {
+            size
+        } else {
+            CHUNK
+        }
     }
 
     /// The non-owner adjacency of the current lists (built once per rebuild, on first use).
@@ -471,7 +544,7 @@ impl Neighbors {
             let mut pairs = vec![(0u32, 0u32); off[n] as usize];
             for (c, chunk) in self.chunks.iter().enumerate() {
                 for l in 0..chunk.off.len().saturating_sub(1) {
-                    let owner = (c * CHUNK + l) as u32;
+                    let owner = (c * self.chunk + l) as u32;
                     for k in chunk.range(l) {
                         let o = chunk.other[k];
                         if o & WALL_BIT == 0 && (o as usize) < n {
@@ -504,15 +577,17 @@ impl Neighbors {
         let n_new = map
             .map(|m| m.iter().filter(|&&x| x != u32::MAX).count())
             .unwrap_or(n_old);
-        let mut chunks: Vec<PairChunk> = (0..n_new.div_ceil(CHUNK))
+        let (old_size, size) = (self.chunk, chunk_len(n_new));
+        let mut chunks: Vec<PairChunk> = (0..n_new.div_ceil(size))
             .map(|_| PairChunk {
                 off: vec![0],
                 ..Default::default()
             })
             .collect();
+        // Balls keep their order, so each new chunk receives its balls in turn.
         for (c, chunk) in old.iter().enumerate() {
             for l in 0..chunk.off.len().saturating_sub(1) {
-                let i_old = c * CHUNK + l;
+                let i_old = c * old_size + l;
                 let i_new = match map {
                     Some(m) => m[i_old],
                     None => i_old as u32,
@@ -520,7 +595,7 @@ impl Neighbors {
                 if i_new == u32::MAX {
                     continue;
                 }
-                let dst = &mut chunks[i_new as usize / CHUNK];
+                let dst = &mut chunks[i_new as usize / size];
                 for k in chunk.range(l) {
                     let o = chunk.other[k];
                     let o_new = if o & WALL_BIT != 0 {
@@ -547,6 +622,7 @@ impl Neighbors {
             }
         }
         self.chunks = chunks;
+        self.chunk = size;
         self.built_for = n_new;
         self.alloc_scratch();
         self.dirty = true;

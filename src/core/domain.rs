@@ -63,7 +63,12 @@ impl Domain {
         let mut d = a - b;
         for k in 0..3 {
             if let Some(len) = periodic[k] {
-                d[k] -= len * (d[k] / len).round();
+                // round(q) is 0 below one half: skip the libm call for the near pairs (the
+                // force pass's), with the same result.
+                let q = d[k] / len;
+                if q.abs() >= 0.5 {
+                    d[k] -= len * q.round();
+                }
             }
         }
         d

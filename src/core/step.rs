@@ -8,7 +8,7 @@
 use super::balls::fix;
 use super::bond::{parallel_step, BondChunk, BondKind, BondOut, BondSet, BreakMode};
 use super::contact::{evaluate, evaluate_cohesive, ContactLaw, ContactOut, PairParams};
-use super::detect::{Neighbors, PairChunk, CHUNK, WALL_BIT};
+use super::detect::{chunk_len, Neighbors, PairChunk, CHUNK, WALL_BIT};
 use super::domain::Domain;
 use super::math::{finite, Real, Vec3};
 use super::walls::Wall;
@@ -474,9 +474,10 @@ impl Outgoing {
         self.used = 0;
     }
 
+    /// Record `r` (and its stiffnesses `k`) for the chunk of `size` balls that holds its ball.
     #[inline(always)]
-    fn push(&mut self, r: Reaction, k: Option<(Real, Real)>) {
-        let target = r.ball as usize / CHUNK;
+    fn push(&mut self, r: Reaction, k: Option<(Real, Real)>, size: usize) {
+        let target = r.ball as usize / size;
         let found = self.lists[..self.used]
             .iter()
             .rposition(|list| list.target == target);
@@ -509,7 +510,7 @@ impl Outgoing {
 #[derive(Default)]
 pub struct ReactionBuffers(Vec<Outgoing>);
 
-// Chunk-local ball indices are u16.
+// Chunk-local ball indices are u16 (a chunk has at most `CHUNK` balls).
 const _: () = assert!(CHUNK <= u16::MAX as usize);
 
 thread_local! {
@@ -529,8 +530,8 @@ enum Sink<'s> {
         stiff: Option<&'s mut [(Real, Real)]>,
     },
     /// Several threads: recorded for pass B of the receiving chunk (with the stiffnesses when
-    /// the flag, the automatic timestep, is set).
-    Record(&'s mut Outgoing, bool),
+    /// the flag, the automatic timestep, is set; chunks of the given number of balls).
+    Record(&'s mut Outgoing, bool, usize),
 }
 
 impl Sink<'_> {
@@ -550,13 +551,14 @@ impl Sink<'_> {
                     s[j].1 += k.1;
                 }
             }
-            Sink::Record(out, want_k) => out.push(
+            Sink::Record(out, want_k, size) => out.push(
                 Reaction {
                     ball,
                     force,
                     torque,
                 },
                 want_k.then_some(k),
+                *size,
             ),
         }
     }
@@ -602,7 +604,9 @@ pub fn force_pass<L: ContactLaw>(
     } else {
         Vec::new()
     };
-    let nchunks = n.div_ceil(CHUNK);
+    // Balls per chunk: a function of the ball count alone (see `chunk_len`).
+    let size = nb.chunk();
+    let nchunks = n.div_ceil(size);
     // The pair loops below index without bounds checks through lists built for `n` balls.
     assert!(
         nb.built_for == n && chunks.len() == nchunks,
@@ -610,7 +614,7 @@ pub fn force_pass<L: ContactLaw>(
     );
     // Bonds, per owner chunk (`None` where a chunk has none: the pair loop never looks).
     let bond_chunks: Vec<Option<BondChunk>> = if !bonds.is_empty() {
-        bonds.prepare(n);
+        bonds.prepare(n, size);
         bonds.chunks(nchunks)
     } else {
         (0..nchunks).map(|_| None).collect()
@@ -630,8 +634,8 @@ pub fn force_pass<L: ContactLaw>(
             bc.start();
         }
         let chunk = &chunks[c];
-        let base = c * CHUNK;
-        let end = (base + CHUNK).min(n);
+        let base = c * size;
+        let end = (base + size).min(n);
         // A pair's owner, computed from `off` in `select`, is below the chunk's ball count.
         assert!(
             chunk.off.len() == end - base + 1
@@ -774,7 +778,7 @@ pub fn force_pass<L: ContactLaw>(
     let finish =
         |c: usize, fc: &mut [Vec3], tc: &mut [Vec3], k_sum: Option<&[(Real, Real)]>| -> PassSums {
             let mut sums = PassSums::new(0);
-            let base = c * CHUNK;
+            let base = c * size;
             for l in 0..fc.len() {
                 let i = base + l;
                 let m = ctx.mass_at(i);
@@ -858,7 +862,7 @@ pub fn force_pass<L: ContactLaw>(
                 stiff: stiff_all.as_deref_mut(),
             };
             sums_a.push(pass_a(c, next, applied, bond_c, &mut scratch, None, sink));
-            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+            let range = c * size..((c + 1) * size).min(n);
             let (fc, tc) = (&mut force[range.clone()], &mut torque[range.clone()]);
             for l in 0..fc.len() {
                 fc[l] = scratch.force[l] + fc[l];
@@ -878,13 +882,13 @@ pub fn force_pass<L: ContactLaw>(
     } else {
         reactions.0.resize_with(nchunks, Outgoing::default);
         let stiff_slices: Vec<Option<&mut [(Real, Real)]>> = if want_dt {
-            stiff.chunks_mut(CHUNK).map(Some).collect()
+            stiff.chunks_mut(size).map(Some).collect()
         } else {
             (0..nchunks).map(|_| None).collect()
         };
         let sums_a: Vec<PassSums> = force
-            .par_chunks_mut(CHUNK)
-            .zip(torque.par_chunks_mut(CHUNK))
+            .par_chunks_mut(size)
+            .zip(torque.par_chunks_mut(size))
             .zip(nb.hist_next.par_iter_mut().zip(applied.par_iter_mut()))
             .zip(stiff_slices.into_par_iter())
             .zip(bond_chunks.into_par_iter())
@@ -902,7 +906,7 @@ pub fn force_pass<L: ContactLaw>(
                         bond_c,
                         &mut scratch,
                         own,
-                        &mut Sink::Record(outgoing, want_dt),
+                        &mut Sink::Record(outgoing, want_dt, size),
                     );
                     SCRATCH.set(scratch);
                     sums
@@ -910,21 +914,21 @@ pub fn force_pass<L: ContactLaw>(
             )
             .collect();
         let stiff_chunks: Vec<Option<&[(Real, Real)]>> = if want_dt {
-            stiff.chunks(CHUNK).map(Some).collect()
+            stiff.chunks(size).map(Some).collect()
         } else {
             (0..nchunks).map(|_| None).collect()
         };
         let sources = &reactions.0;
         let sums_b = force
-            .par_chunks_mut(CHUNK)
-            .zip(torque.par_chunks_mut(CHUNK))
+            .par_chunks_mut(size)
+            .zip(torque.par_chunks_mut(size))
             .zip(stiff_chunks.into_par_iter())
             .enumerate()
             .map(|(c, ((fc, tc), stiff_c))| {
                 // The scratch sums now collect the reactions from earlier chunks.
                 let mut ext = SCRATCH.take();
                 ext.zero_sums(fc.len());
-                let base = c * CHUNK;
+                let base = c * size;
                 for source in &sources[..c] {
                     let (reactions, stiff) = source.for_chunk(c);
                     for r in reactions {
@@ -1011,14 +1015,17 @@ pub fn integrate(
     let bounded: Vec<usize> = (0..3)
         .filter(|&k| domain.condition[k] != Condition::Open)
         .collect();
-    pos.par_chunks_mut(CHUNK)
-        .zip(vel.par_chunks_mut(CHUNK))
-        .zip(spin.par_chunks_mut(CHUNK))
+    // Any block size gives the same result (a maximum and the destroyed balls in index order):
+    // the force pass's, so small models use every thread here too.
+    let size = chunk_len(pos.len());
+    pos.par_chunks_mut(size)
+        .zip(vel.par_chunks_mut(size))
+        .zip(spin.par_chunks_mut(size))
         .enumerate()
         .map(|(c, ((pc, vc), wc))| {
             let mut out = IntegrateSums::default();
             let mut max_speed2: Real = 0.0;
-            let range = c * CHUNK..c * CHUNK + pc.len();
+            let range = c * size..c * size + pc.len();
             let ball = pc
                 .iter_mut()
                 .zip(vc.iter_mut())
@@ -1085,7 +1092,7 @@ pub fn integrate(
                     }
                 }
                 if let Some((face, _)) = exit {
-                    out.destroyed.push((c * CHUNK + l, face));
+                    out.destroyed.push((c * size + l, face));
                 }
                 let speed2 = v.norm_squared();
                 if speed2 > max_speed2 {

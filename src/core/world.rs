@@ -1340,9 +1340,10 @@ impl World {
         let mut out = Vec::new();
         let periodic = self.domain.periodic_lengths();
         let applied = self.applied_forces();
+        let size = self.neighbors.chunk();
         for (c, chunk) in self.neighbors.chunks.iter().enumerate() {
             for l in 0..chunk.off.len().saturating_sub(1) {
-                let a = c * super::detect::CHUNK + l;
+                let a = c * size + l;
                 if a >= self.balls.len() {
                     continue;
                 }
@@ -1389,7 +1390,8 @@ impl World {
         }
         let periodic = self.domain.periodic_lengths();
         let applied = self.applied_forces();
-        let (c, l) = (i / super::detect::CHUNK, i % super::detect::CHUNK);
+        let size = self.neighbors.chunk();
+        let (c, l) = (i / size, i % size);
         if let Some(chunk) = self.neighbors.chunks.get(c) {
             if l + 1 < chunk.off.len() {
                 for k in chunk.range(l) {
@@ -1407,21 +1409,14 @@ impl World {
         }
         // Pairs where i is the other ball: owners have lower indices (a scan of their lists).
         for (c, chunk) in self.neighbors.chunks.iter().enumerate() {
-            if c * super::detect::CHUNK >= i {
+            if c * size >= i {
                 break;
             }
             for (k, &o) in chunk.other.iter().enumerate() {
                 if o as usize == i {
                     let l = chunk.off.partition_point(|&x| x as usize <= k) - 1;
                     let f = applied.map(|ap| ap[c][k]);
-                    self.push_pair_contact(
-                        c * super::detect::CHUNK + l,
-                        o,
-                        chunk.hist[k],
-                        f,
-                        &periodic,
-                        &mut out,
-                    );
+                    self.push_pair_contact(c * size + l, o, chunk.hist[k], f, &periodic, &mut out);
                 }
             }
         }

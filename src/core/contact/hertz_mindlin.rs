@@ -7,7 +7,7 @@
 //! Verified against Chung & Ooi (2011), Granular Matter 13, tests 1–4.
 
 use super::{ContactLaw, PairParams};
-use crate::core::math::Real;
+use crate::core::math::{cbrt, Real};
 
 /// Hertz normal, Mindlin–Deresiewicz tangential.
 pub struct HertzMindlin;
@@ -23,7 +23,7 @@ impl ContactLaw for HertzMindlin {
         let k0 = 8.0 * p.g_star * (r_eff * un).sqrt();
         let limit = p.friction * fn_el;
         if limit.is_finite() && limit > 0.0 {
-            k0 * (1.0 - ht / limit).max(0.0).cbrt()
+            k0 * cbrt((1.0 - ht / limit).max(0.0))
         } else {
             k0
         }

@@ -9,7 +9,7 @@
 //! is the wall-clock time per step minus that of the plain steps (timed before and after,
 //! averaged), and also the fluid's own update time per step.
 
-use crate::bench::{read_lammps_data, settle_world, tile_bed, time_steps, D};
+use super::settle::{box_side, read_lammps_data, settle_world, tile_bed, time_steps, D, RHO};
 use crate::core::fluid::{Face, GradientSettings, GridSettings, Porosity};
 use crate::core::{vec3, Real, Vec3, World};
 
@@ -51,30 +51,28 @@ impl Default for FluidBenchOptions {
 
 /// Parse the options after `ballast bench fluid`.
 pub fn parse_fluid_args(args: &[String]) -> Result<FluidBenchOptions, String> {
+    let a = super::Args::parse(
+        args,
+        &[
+            "--n",
+            "--steps",
+            "--threads",
+            "--cells",
+            "--interval",
+            "--warmup",
+            "--bed",
+            "--tile",
+        ],
+    )?;
     let mut o = FluidBenchOptions::default();
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let mut val = |name: &str| {
-            it.next()
-                .cloned()
-                .ok_or_else(|| format!("{name} needs a value"))
-        };
-        match a.as_str() {
-            "--n" => o.n = val("--n")?.parse().map_err(|e| format!("--n: {e}"))?,
-            "--steps" => o.steps = val("--steps")?.parse().map_err(|e| format!("--steps: {e}"))?,
-            "--cells" => o.cells = val("--cells")?.parse().map_err(|e| format!("--cells: {e}"))?,
-            "--interval" => o.interval = val("--interval")?.parse().map_err(|e| format!("--interval: {e}"))?,
-            "--warmup" => o.warmup = val("--warmup")?.parse().map_err(|e| format!("--warmup: {e}"))?,
-            "--bed" => o.bed = Some(val("--bed")?),
-            "--tile" => o.tile = val("--tile")?.parse().map_err(|e| format!("--tile: {e}"))?,
-            "--threads" => o.threads = crate::bench::parse_thread_list(&val("--threads")?)?,
-            other => {
-                return Err(format!(
-                    "unknown option '{other}' (expected --n, --steps, --threads, --cells, --interval, --warmup, --bed, --tile)"
-                ))
-            }
-        }
-    }
+    a.set("--n", &mut o.n)?;
+    a.set("--steps", &mut o.steps)?;
+    a.set("--cells", &mut o.cells)?;
+    a.set("--interval", &mut o.interval)?;
+    a.set("--warmup", &mut o.warmup)?;
+    o.bed = a.get("--bed")?;
+    a.set("--tile", &mut o.tile)?;
+    a.threads(&mut o.threads)?;
     if o.n == 0 || o.steps == 0 || o.cells == 0 || o.interval == 0 || o.tile == 0 {
         return Err("--n, --steps, --cells, --interval and --tile must be >= 1".into());
     }
@@ -85,7 +83,7 @@ pub fn parse_fluid_args(args: &[String]) -> Result<FluidBenchOptions, String> {
 /// settle-N box, without gravity.
 fn lattice_pack(n: usize) -> World {
     let mut w = settle_world(0, 1);
-    let l = crate::bench::box_side(n);
+    let l = box_side(n);
     let a = 0.999 * D;
     let per_row = ((l - D) / a).floor() as usize + 1;
     w.balls.reserve_exact(n);
@@ -101,8 +99,7 @@ fn lattice_pack(n: usize) -> World {
                     0.5 * D + ky as Real * a,
                     0.4995 * D + kz as Real * a,
                 );
-                w.add_ball(p, 0.5 * D, crate::bench::RHO, 0)
-                    .expect("valid ball");
+                w.add_ball(p, 0.5 * D, RHO, 0).expect("valid ball");
                 placed += 1;
             }
         }

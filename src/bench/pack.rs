@@ -42,26 +42,24 @@ impl Default for PackOptions {
 
 /// Parse `--n N --porosity P --stress S --threads T --seed S --servo-cycles N`.
 pub fn parse_pack_args(args: &[String]) -> Result<PackOptions, String> {
+    let a = super::Args::parse(
+        args,
+        &[
+            "--n",
+            "--porosity",
+            "--stress",
+            "--threads",
+            "--seed",
+            "--servo-cycles",
+        ],
+    )?;
     let mut o = PackOptions::default();
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let mut val = |name: &str| {
-            it.next()
-                .cloned()
-                .ok_or_else(|| format!("{name} needs a value"))
-        };
-        match a.as_str() {
-            "--n" => o.n = val("--n")?.parse().map_err(|e| format!("--n: {e}"))?,
-            "--porosity" => o.porosity = val("--porosity")?.parse().map_err(|e| format!("--porosity: {e}"))?,
-            "--stress" => o.stress = val("--stress")?.parse().map_err(|e| format!("--stress: {e}"))?,
-            "--threads" => o.threads = val("--threads")?.parse().map_err(|e| format!("--threads: {e}"))?,
-            "--seed" => o.seed = val("--seed")?.parse().map_err(|e| format!("--seed: {e}"))?,
-            "--servo-cycles" => o.servo_cycles = val("--servo-cycles")?.parse().map_err(|e| format!("--servo-cycles: {e}"))?,
-            other => {
-                return Err(format!("unknown option '{other}' (expected --n, --porosity, --stress, --threads, --seed, --servo-cycles)"))
-            }
-        }
-    }
+    a.set("--n", &mut o.n)?;
+    a.set("--porosity", &mut o.porosity)?;
+    a.set("--stress", &mut o.stress)?;
+    a.set("--threads", &mut o.threads)?;
+    a.set("--seed", &mut o.seed)?;
+    a.set("--servo-cycles", &mut o.servo_cycles)?;
     if o.n == 0
         || !(o.porosity > 0.0 && o.porosity < 1.0)
         || !(o.stress >= 0.0)

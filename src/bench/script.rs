@@ -186,35 +186,25 @@ pub fn table(figs: &[Figure]) -> String {
     s
 }
 
-/// `ballast bench script [--balls N] [--steps S] [--repeats R]`.
-pub fn main(args: &[String]) -> i32 {
+/// Parse `ballast bench script [--balls N] [--steps S] [--repeats R]`.
+pub fn parse_args(args: &[String]) -> Result<ScriptBenchOptions, String> {
+    let a = super::Args::parse(args, &["--balls", "--steps", "--repeats"])?;
     let mut o = ScriptBenchOptions::default();
-    let mut i = 0;
-    while i < args.len() {
-        let v = args.get(i + 1).and_then(|v| v.parse::<u64>().ok());
-        match (args[i].as_str(), v) {
-            ("--balls", Some(v)) if v > 0 => o.balls = v as usize,
-            ("--steps", Some(v)) if v > 0 => o.steps = v,
-            ("--repeats", Some(v)) if v > 0 => o.repeats = v as usize,
-            _ => {
-                eprintln!("usage: ballast bench script [--balls N] [--steps S] [--repeats R]");
-                return 2;
-            }
-        }
-        i += 2;
+    a.set("--balls", &mut o.balls)?;
+    a.set("--steps", &mut o.steps)?;
+    a.set("--repeats", &mut o.repeats)?;
+    if o.balls == 0 || o.steps == 0 || o.repeats == 0 {
+        return Err("--balls, --steps and --repeats must be >= 1".into());
     }
+    Ok(o)
+}
+
+/// Runs `ballast bench script` and prints its table.
+pub fn run(o: &ScriptBenchOptions) -> Result<(), String> {
     println!(
         "ballast bench script: {} balls, {} steps, best of {} runs",
         o.balls, o.steps, o.repeats
     );
-    match measure(&o) {
-        Ok(f) => {
-            print!("{}", table(&f));
-            0
-        }
-        Err(e) => {
-            eprintln!("error: {e}");
-            1
-        }
-    }
+    print!("{}", table(&measure(o)?));
+    Ok(())
 }

@@ -1,6 +1,5 @@
-//! Benchmark workloads behind `ballast bench` (speed and memory are measured here, never in
-//! tests). `settle`: the settle-N workload of the core issue, and a LAMMPS data-file writer so
-//! the same settled bed can be stepped by LAMMPS side by side.
+//! `ballast bench settle`: the settle-N workload, and a LAMMPS data-file writer so the same
+//! settled bed can be stepped by LAMMPS side by side.
 
 use crate::core::contact::damping_ratio_for_restitution;
 use crate::core::{vec3, LawKind, Material, Real, Timestep, Wall, WallShape, World};
@@ -298,7 +297,7 @@ pub fn time_steps(w: &mut World, steps: u64) -> Result<Timing, crate::core::Core
 /// Run `ballast bench settle`; prints its report. `peak_bytes` reads the process's peak heap.
 pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Result<(), String> {
     // Count from before the model exists, so the live heap includes all of it.
-    crate::memory::start_counting();
+    super::memory::start_counting();
     let mut w = match &opts.bed {
         Some(path) => read_lammps_data(path)?,
         None => settle_world(opts.n, opts.seed),
@@ -307,7 +306,7 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
         w.skin_fraction = skin;
     }
     // Peak memory of the model's own run: reading a bed's text is not the model.
-    crate::memory::reset_peak();
+    super::memory::reset_peak();
     let n = w.balls.len();
     println!(
         "settle-{n}: box {:.4} m square, d = {D} m, kn = {KN} N/m, dt = {DT} s",
@@ -350,7 +349,7 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     let n = w.balls.len();
     if opts.tile > 1 {
         // The tiled model is the one measured; building it is not.
-        crate::memory::reset_peak();
+        super::memory::reset_peak();
     }
     if let Some(path) = &opts.lammps_data {
         write_lammps_data(&w, path).map_err(|e| format!("{path}: {e}"))?;
@@ -400,49 +399,32 @@ pub fn vm_hwm() -> Option<usize> {
     Some(kb * 1024)
 }
 
-/// A `--threads` list such as `1,2`: thread counts, each at least 1.
-pub fn parse_thread_list(s: &str) -> Result<Vec<usize>, String> {
-    let threads: Vec<usize> = s
-        .split(',')
-        .map(|t| {
-            t.trim()
-                .parse::<usize>()
-                .map_err(|e| format!("--threads: {e}"))
-        })
-        .collect::<Result<_, _>>()?;
-    if threads.is_empty() || threads.contains(&0) {
-        return Err("--threads: give counts >= 1, e.g. 1,2".into());
-    }
-    Ok(threads)
-}
-
 /// Parse `ballast bench settle` arguments.
 pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
+    let a = super::Args::parse(
+        args,
+        &[
+            "--n",
+            "--steps",
+            "--settle",
+            "--threads",
+            "--seed",
+            "--lammps-data",
+            "--bed",
+            "--skin",
+            "--tile",
+        ],
+    )?;
     let mut o = SettleOptions::default();
-    let mut settle_given = false;
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        let mut val = |name: &str| {
-            it.next()
-                .cloned()
-                .ok_or_else(|| format!("{name} needs a value"))
-        };
-        match a.as_str() {
-            "--n" => o.n = val("--n")?.parse().map_err(|e| format!("--n: {e}"))?,
-            "--steps" => o.steps = val("--steps")?.parse().map_err(|e| format!("--steps: {e}"))?,
-            "--settle" => {
-                o.settle_steps = val("--settle")?.parse().map_err(|e| format!("--settle: {e}"))?;
-                settle_given = true;
-            }
-            "--seed" => o.seed = val("--seed")?.parse().map_err(|e| format!("--seed: {e}"))?,
-            "--threads" => o.threads = parse_thread_list(&val("--threads")?)?,
-            "--lammps-data" => o.lammps_data = Some(val("--lammps-data")?),
-            "--bed" => o.bed = Some(val("--bed")?),
-            "--tile" => o.tile = val("--tile")?.parse().map_err(|e| format!("--tile: {e}"))?,
-            "--skin" => o.skin = Some(val("--skin")?.parse().map_err(|e| format!("--skin: {e}"))?),
-            other => return Err(format!("unknown option '{other}' (expected --n, --steps, --settle, --threads, --seed, --lammps-data, --bed, --skin, --tile)")),
-        }
-    }
+    a.set("--n", &mut o.n)?;
+    a.set("--steps", &mut o.steps)?;
+    let settle_given = a.set("--settle", &mut o.settle_steps)?;
+    a.set("--seed", &mut o.seed)?;
+    a.threads(&mut o.threads)?;
+    o.lammps_data = a.get("--lammps-data")?;
+    o.bed = a.get("--bed")?;
+    a.set("--tile", &mut o.tile)?;
+    o.skin = a.get("--skin")?;
     if o.n == 0 || o.tile == 0 {
         return Err("--n and --tile must be >= 1".into());
     }

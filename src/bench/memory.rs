@@ -14,26 +14,48 @@ static COUNTING: AtomicBool = AtomicBool::new(false);
 static LIVE: AtomicIsize = AtomicIsize::new(0);
 static PEAK: AtomicIsize = AtomicIsize::new(0);
 
-// SAFETY: forwards to the system allocator unchanged; only counts.
+/// Count `delta` bytes more in use (fewer where negative), and a new peak if it is one.
+#[inline]
+fn count(delta: isize) {
+    if COUNTING.load(Ordering::Relaxed) {
+        let live = LIVE.fetch_add(delta, Ordering::Relaxed) + delta;
+        // A plain load first: the read-modify-write only when this is a new peak, so small
+        // short-lived allocations (Rhai values) pay one atomic add, not two.
+        if delta > 0 && live > PEAK.load(Ordering::Relaxed) {
+            PEAK.fetch_max(live, Ordering::Relaxed);
+        }
+    }
+}
+
+// SAFETY: forwards every call to the system allocator unchanged; only counts. `realloc` and
+// `alloc_zeroed` are forwarded too, so growing a vector can extend it in place and a zeroed
+// block can come from fresh zero pages, as without counting.
 unsafe impl GlobalAlloc for PeakAlloc {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
         let p = unsafe { System.alloc(layout) };
-        if !p.is_null() && COUNTING.load(Ordering::Relaxed) {
-            let size = layout.size() as isize;
-            let live = LIVE.fetch_add(size, Ordering::Relaxed) + size;
-            // A plain load first: the read-modify-write only when this is a new peak, so small
-            // short-lived allocations (Rhai values) pay one atomic add, not two.
-            if live > PEAK.load(Ordering::Relaxed) {
-                PEAK.fetch_max(live, Ordering::Relaxed);
-            }
+        if !p.is_null() {
+            count(layout.size() as isize);
+        }
+        p
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        let p = unsafe { System.alloc_zeroed(layout) };
+        if !p.is_null() {
+            count(layout.size() as isize);
+        }
+        p
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let p = unsafe { System.realloc(ptr, layout, new_size) };
+        // On failure the old block stays as it was.
+        if !p.is_null() {
+            count(new_size as isize - layout.size() as isize);
         }
         p
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) };
-        if COUNTING.load(Ordering::Relaxed) {
-            LIVE.fetch_sub(layout.size() as isize, Ordering::Relaxed);
-        }
+        count(-(layout.size() as isize));
     }
 }
 
