@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The web view's figures: the size of an `export html` page and its frame time in headless
-# Chromium (software GL, SwiftShader) at 1e4 and 1e5 balls, and the live view's cost to the
-# cycle at 1e5 balls.
+# The web view's figures: the size of an `export html` page and its frame times in headless
+# Chromium (software GL, SwiftShader) at 1e4 and 1e5 balls (the exact still picture, and a
+# frame while the view turns), and the live view's cost to the cycle at 1e5 balls.
 #
 #   bench/view.sh [BALLAST] [CHROMIUM]     (defaults: target/release/ballast, /usr/bin/chromium)
 #   PART=pages or PART=live bench/view.sh  (one half only)
@@ -42,9 +42,11 @@ for n in 10000 100000; do
     out=$("$CHROMIUM" --headless --no-sandbox --use-gl=angle --use-angle=swiftshader --enable-unsafe-swiftshader \
         --disable-background-networking --disable-component-update --disable-sync --no-first-run \
         --user-data-dir="$T/profile" --window-size=1280,800 --dump-dom "file://$T/view_$n.html#bench=20" 2>/dev/null)
-    frame=$(grep -o 'id="bench-result">frame [0-9.]* ms' <<<"$out" | grep -o '[0-9.]* ms')
+    # "frame A ms; moving B ms at S %; load C ms": the exact (still) frame, a frame while the
+    # view turns (drawn at S % of the window per side), and the page's start.
+    res=$(grep -o 'id="bench-result">[^<]*' <<<"$out" | cut -d'>' -f2)
     chains=$(grep -o 'id="chain-note">[^<]*' <<<"$out" | cut -d'>' -f2 || true)
-    echo "page: $n balls, $(python3 -c "print(f'{$size/1048576:.2f}')") MB, frame $frame (1280x800, SwiftShader; ${chains:-no force chains})"
+    echo "page: $n balls, $(python3 -c "print(f'{$size/1048576:.2f}')") MB, $res (1280x800, SwiftShader; ${chains:-no force chains})"
 done
 
 [ "$PART" = pages ] && exit 0

@@ -6,6 +6,8 @@ use rexpect::session::PtySession;
 use std::process::Command;
 
 const PROMPT: &str = "ballast> ";
+/// The prompt of the continuation lines of an unfinished input.
+const CONTINUATION: &str = "    ...> ";
 
 fn start(dir: &std::path::Path) -> PtySession {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_ballast"));
@@ -52,18 +54,32 @@ fn repl_as_a_user() {
     let mut p = start(&dir);
     line(&mut p, "model timestep fix 1e-6");
     line(&mut p, "ball create position (0,0,0) radius 0.01");
-    // A multi-line define: nothing runs before `end`.
+    // A multi-line define, typed ahead without waiting for prompts: nothing runs before
+    // `end`, each line after the first shows the continuation prompt, and every line runs.
     p.send_line("define").unwrap();
     p.send_line("  let n = 0;").unwrap();
     p.send_line("  fn tick() { n += 1; }").unwrap();
     p.send_line("  print(\"defined \" + n);").unwrap();
     p.send_line("end").unwrap();
+    for text in [
+        "  let n = 0;",
+        "  fn tick() { n += 1; }",
+        "  print(\"defined \" + n);",
+        "end",
+    ] {
+        expect(&mut p, CONTINUATION);
+        expect(&mut p, text);
+    }
     expect(&mut p, "defined 0");
     fresh(&mut p, "the define block");
     // Multi-line Rhai with an open brace; the function persists.
     p.send_line("fn sq(x) {").unwrap();
     p.send_line("  x * x").unwrap();
     p.send_line("} sq(11)").unwrap();
+    expect(&mut p, CONTINUATION);
+    expect(&mut p, "  x * x");
+    expect(&mut p, CONTINUATION);
+    expect(&mut p, "} sq(11)");
     expect(&mut p, "=> 121");
     fresh(&mut p, "the multi-line function");
     p.send_line("sq(12)").unwrap();

@@ -212,6 +212,35 @@ fn colour_bar_shows_the_fields_range_with_its_unit_and_no_webgl_gives_a_message(
         dom.contains("id=\"bar-title\">radius (mm)<"),
         "the colour bar is still there"
     );
+    // Another per-ball field: masses 1000 kg/m³ · 4/3 π r³ = 4.19, 33.5 and 113.1 kg, a bar
+    // over that range in kg with round ticks inside it (20 ... 100).
+    let mass = THREE.replace(
+        "export html three.html color-by radius",
+        "ball attribute density 1000\nexport html mass.html color-by mass",
+    );
+    std::fs::write(d.join("mass.dem"), mass).unwrap();
+    assert!(ballast(&["run", "mass.dem"], &d).status.success());
+    let dom = browse(
+        &chrome,
+        &d,
+        &file_url(&d.join("mass.html")),
+        &["--dump-dom"],
+    );
+    assert!(
+        dom.contains("id=\"bar-title\">mass (kg)<"),
+        "mass bar title"
+    );
+    // A tick at v sits at (1 − (v − lo)/(hi − lo)) of the bar's height from its top.
+    let (lo, hi) = (
+        4000.0 / 3.0 * std::f64::consts::PI * 1e-3,
+        4000.0 / 3.0 * std::f64::consts::PI * 27e-3,
+    );
+    for v in [20.0, 100.0] {
+        let top = 100.0 * (1.0 - (v - lo) / (hi - lo));
+        let tick = format!("top: {top:.2}%;\">{v}<");
+        assert!(dom.contains(&tick), "tick {tick} missing");
+    }
+    assert!(!dom.contains(">120<"), "no tick beyond the largest mass");
 }
 
 /// Spawn `ballast run FILE [--view 0]` and read the page's address from its first line.

@@ -258,3 +258,126 @@ fn the_live_view_leaves_the_results_bit_identical() {
     };
     assert_eq!(run(false), run(true));
 }
+
+/// The colour bar of the first frame: (name, unit, si unit, lo, hi) as the page holds them.
+fn bar_of(page: &str) -> (String, String, String, f64, f64) {
+    let at = page.find("\"bar\":{").expect("a colour bar");
+    let b = &page[at..];
+    let text = |k: &str| {
+        let p = format!("\"{k}\":\"");
+        let r = &b[b.find(&p).unwrap() + p.len()..];
+        r[..r.find('"').unwrap()].to_string()
+    };
+    let num = |k: &str| {
+        let p = format!("\"{k}\":");
+        let r = &b[b.find(&p).unwrap() + p.len()..];
+        r[..r.find([',', '}']).unwrap()].parse::<f64>().unwrap()
+    };
+    (text("name"), text("unit"), text("si"), num("lo"), num("hi"))
+}
+
+#[test]
+fn any_ball_field_colours_the_page_with_its_range_and_unit() {
+    let d = tmp("fields");
+    let mut s = session();
+    // Three balls in a row along x, each touching the next (overlap 1 mm): coordination 1, 2, 1.
+    // Radii 10, 20, 10 mm at density 2500: masses 2500·4/3·π·r³ = 10.47 g and 83.78 g.
+    ok(
+        &mut s,
+        "model domain extent -1 1 -1 1 -1 1\n\
+         contact model linear kn 1e5\n\
+         ball create position (0,0,0) radius 0.01\n\
+         ball create position (0.029,0,0) radius 0.02\n\
+         ball create position (0.058,0,0) radius 0.01\n\
+         ball attribute density 2500\n\
+         ball attribute velocity (0,0,-0.3) range position-x -0.01 0.01\n\
+         ball attribute velocity (0,0,0.2) range position-x 0.05 0.07\n\
+         model cycle 1\n",
+    );
+    let page_of = |s: &mut Session, field: &str| {
+        let f = d.join(format!("{field}.html"));
+        ok(
+            s,
+            &format!("export html '{}' color-by {field}", f.display()),
+        );
+        std::fs::read_to_string(&f).unwrap()
+    };
+    let p = page_of(&mut s, "coordination");
+    assert_eq!(f32s(&arrays(&p, "value")[0]), [1.0, 2.0, 1.0]);
+    let (name, unit, si, lo, hi) = bar_of(&p);
+    assert_eq!(
+        (name.as_str(), unit.as_str(), si.as_str()),
+        ("contacts", "-", "-")
+    );
+    assert_eq!((lo, hi), (0.0, 2.0), "a count, from 0");
+
+    let p = page_of(&mut s, "mass");
+    let m = |r: f64| 2500.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let v = f32s(&arrays(&p, "value")[0]);
+    for (got, r) in v.iter().zip([0.01, 0.02, 0.01]) {
+        assert!((*got as f64 / m(r) - 1.0).abs() < 1e-6, "{got} vs {}", m(r));
+    }
+    let (name, unit, si, lo, hi) = bar_of(&p);
+    assert_eq!(
+        (name.as_str(), unit.as_str(), si.as_str()),
+        ("mass", "g", "kg")
+    );
+    // Over the values' range, in grams (1e-6 relative: the bar's numbers are printed in full).
+    assert!((lo / (m(0.01) * 1e3) - 1.0).abs() < 1e-9, "{lo}");
+    assert!((hi / (m(0.02) * 1e3) - 1.0).abs() < 1e-9, "{hi}");
+
+    // A signed component: symmetric about 0 on the two-sided map, in m/s.
+    let p = page_of(&mut s, "velocity-z");
+    let (name, unit, _, lo, hi) = bar_of(&p);
+    assert_eq!((name.as_str(), unit.as_str()), ("velocity z", "m/s"));
+    let vz = s.model().world.balls.vel[0].z;
+    assert!(
+        vz < -0.29 && (lo + vz.abs()).abs() < 1e-12 && (hi - vz.abs()).abs() < 1e-12,
+        "{lo} {hi} {vz}"
+    );
+
+    // The same field through Rhai; a wrong one is refused with the valid names, writing nothing.
+    let f = d.join("r.html");
+    s.run_rhai(
+        "t.rhai",
+        &format!(
+            "export_html({:?}, #{{color_by: \"coordination\"}});",
+            f.display().to_string()
+        ),
+    )
+    .unwrap();
+    assert_eq!(bar_of(&std::fs::read_to_string(&f).unwrap()).4, 2.0);
+    let bad = d.join("bad.html");
+    let e = s
+        .run_rhai(
+            "t.rhai",
+            &format!(
+                "export_html({:?}, #{{color_by: \"spinn\"}});",
+                bad.display().to_string()
+            ),
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("unknown color-by 'spinn'") && e.contains("coordination, radius, mass"),
+        "{e}"
+    );
+    let e = s
+        .run_commands(
+            "t.dem",
+            &format!("export html '{}' color-by spinn", bad.display()),
+        )
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("t.dem:1:") && e.contains("force-applied"), "{e}");
+    assert!(!bad.exists());
+    // `help export html` lists every field with its unit.
+    let h = ballast::lang::help_text(Some("export html")).unwrap();
+    for line in [
+        "  spin           rad/s",
+        "  coordination   -",
+        "  density        kg/m³",
+    ] {
+        assert!(h.contains(line), "{line} missing from:\n{h}");
+    }
+}

@@ -10,11 +10,68 @@ use rustyline::highlight::Highlighter;
 use rustyline::hint::Hinter;
 use rustyline::history::DefaultHistory;
 use rustyline::validate::{ValidationContext, ValidationResult, Validator};
-use rustyline::{Context, Editor, Helper};
+use rustyline::{
+    Cmd, ConditionalEventHandler, Context, Editor, Event, EventContext, EventHandler, Helper,
+    KeyCode, KeyEvent, Modifiers, RepeatCount,
+};
+use std::borrow::Cow;
 use std::cell::RefCell;
 use std::io::Write;
 use std::path::PathBuf;
 use std::rc::Rc;
+use std::sync::{Arc, Mutex};
+
+/// The prompt of a new input.
+pub const PROMPT: &str = "ballast> ";
+
+/// The prompt of each further line of an unfinished input (as wide as [`PROMPT`]).
+///
+/// rustyline draws a prompt before the first line of a multi-line buffer only, so Enter on an
+/// unfinished input inserts a newline and this text into the buffer itself ([`ContinueLine`]):
+/// the terminal shows it, the cursor arithmetic stays right, and every line typed ahead lands
+/// in the same buffer. [`strip_prompts`] takes it out again before the input runs.
+pub const CONTINUATION: &str = "    ...> ";
+
+/// `text` without the continuation prompts at the starts of its second and later lines.
+pub fn strip_prompts(text: &str) -> Cow<'_, str> {
+    if !text.contains(CONTINUATION) {
+        return Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len());
+    for (k, l) in text.split('\n').enumerate() {
+        if k > 0 {
+            out.push('\n');
+            out.push_str(l.strip_prefix(CONTINUATION).unwrap_or(l));
+        } else {
+            out.push_str(l);
+        }
+    }
+    Cow::Owned(out)
+}
+
+/// Enter: on an unfinished input with the cursor at its end, a new line opened by the
+/// continuation prompt; otherwise rustyline's own Enter (accept, or a bare newline in the
+/// middle of an unfinished input).
+pub struct ContinueLine {
+    /// Globals and functions of the session, as [`ReplHelper::names`] (shared with the editor's
+    /// key handler, which must be `Send`).
+    pub names: Arc<Mutex<Vec<String>>>,
+}
+
+impl ContinueLine {
+    /// The command for Enter on `line` with the cursor at byte `pos`.
+    pub fn on_enter(&self, line: &str, pos: usize) -> Option<Cmd> {
+        let names = self.names.lock().ok()?;
+        (pos == line.len() && input_incomplete(&strip_prompts(line), &names))
+            .then(|| Cmd::Insert(1, format!("\n{CONTINUATION}")))
+    }
+}
+
+impl ConditionalEventHandler for ContinueLine {
+    fn handle(&self, _: &Event, _: RepeatCount, _: bool, ctx: &EventContext) -> Option<Cmd> {
+        self.on_enter(ctx.line(), ctx.pos())
+    }
+}
 
 /// Default journal file, in the working directory.
 pub const DEFAULT_JOURNAL: &str = "ballast-journal.dem";
@@ -258,11 +315,13 @@ impl Highlighter for ReplHelper {}
 
 impl Validator for ReplHelper {
     fn validate(&self, ctx: &mut ValidationContext) -> rustyline::Result<ValidationResult> {
-        Ok(if input_incomplete(ctx.input(), &self.names.borrow()) {
-            ValidationResult::Incomplete
-        } else {
-            ValidationResult::Valid(None)
-        })
+        Ok(
+            if input_incomplete(&strip_prompts(ctx.input()), &self.names.borrow()) {
+                ValidationResult::Incomplete
+            } else {
+                ValidationResult::Valid(None)
+            },
+        )
     }
 }
 
@@ -499,6 +558,20 @@ pub fn run(args: &[String]) -> i32 {
         names: names.clone(),
         types: types.clone(),
     }));
+    // Enter is `\r` from a terminal, `\n` (Ctrl-J) from a pipe or a test's pseudo-terminal.
+    let shared_names = Arc::new(Mutex::new(repl.names()));
+    for key in [
+        KeyEvent(KeyCode::Enter, Modifiers::NONE),
+        KeyEvent::ctrl('J'),
+        KeyEvent::ctrl('M'),
+    ] {
+        rl.bind_sequence(
+            key,
+            EventHandler::Conditional(Box::new(ContinueLine {
+                names: shared_names.clone(),
+            })),
+        );
+    }
     let hist = history_path();
     if let Some(h) = &hist {
         let _ = rl.load_history(h);
@@ -508,15 +581,16 @@ pub fn run(args: &[String]) -> i32 {
         env!("CARGO_PKG_VERSION")
     );
     loop {
-        match rl.readline("ballast> ") {
+        match rl.readline(PROMPT) {
             Ok(line) => {
                 if !line.trim().is_empty() {
+                    // With its prompts, so a recalled block looks as it was typed.
                     let _ = rl.add_history_entry(line.as_str());
                     if let Some(h) = &hist {
                         let _ = rl.save_history(h);
                     }
                 }
-                match repl.handle(&line) {
+                match repl.handle(&strip_prompts(&line)) {
                     Outcome::Ok(Some(v)) => println!("=> {v}"),
                     Outcome::Ok(None) => {}
                     Outcome::Error(e) => {
@@ -528,6 +602,9 @@ pub fn run(args: &[String]) -> i32 {
                     Outcome::Quit => break,
                 }
                 *names.borrow_mut() = repl.names();
+                if let Ok(mut n) = shared_names.lock() {
+                    *n = repl.names();
+                }
                 *types.borrow_mut() = repl.types();
                 let _ = std::io::stdout().flush();
             }
@@ -570,6 +647,31 @@ mod tests {
         ] {
             assert!(!is_command(rhai, &names), "{rhai}");
         }
+    }
+
+    #[test]
+    fn enter_opens_a_continuation_line_while_the_input_is_unfinished() {
+        let h = ContinueLine {
+            names: Arc::new(Mutex::new(Vec::new())),
+        };
+        let cont = Some(Cmd::Insert(1, format!("\n{CONTINUATION}")));
+        let block = format!("define\n{CONTINUATION}  let n = 0;");
+        assert_eq!(h.on_enter("define", 6), cont);
+        assert_eq!(h.on_enter(&block, block.len()), cont);
+        assert_eq!(h.on_enter("fn sq(x) {", 10), cont);
+        assert_eq!(h.on_enter("ball create radius 0.1 &", 24), cont);
+        let done = format!("{block}\n{CONTINUATION}end");
+        assert_eq!(h.on_enter(&done, done.len()), None, "a closed block runs");
+        assert_eq!(h.on_enter("model cycle 10", 14), None);
+        // The cursor inside the text: rustyline's own Enter.
+        assert_eq!(h.on_enter("define", 3), None);
+        assert_eq!(
+            strip_prompts(&done),
+            "define\n  let n = 0;\nend",
+            "the prompts are not part of the input"
+        );
+        // A pasted block has no prompts; an indented line keeps its indentation.
+        assert_eq!(strip_prompts("define\n  x\nend"), "define\n  x\nend");
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! Per-ball fields derived for output: mean stress, speed, displacement.
+//! Per-ball fields derived for output: mean stress, speed, coordination, displacement.
 //!
 //! The mean stress is the trace of the measurement module's per-ball stress tensor
 //! ([`crate::core::measure::ball_stresses`]), so pictures, VTK, HDF5 and Rhai's `b.stress`
@@ -29,6 +29,18 @@ pub fn ball_stress_with(world: &World, contacts: &[ContactInfo]) -> Vec<Real> {
 /// Speed of each ball, m/s.
 pub fn speed(world: &World) -> Vec<Real> {
     world.balls.vel.iter().map(|v| v.norm()).collect()
+}
+
+/// Coordination number of each ball: its touching contacts, with balls and walls.
+pub fn coordination(world: &World) -> Vec<u32> {
+    let mut n = vec![0u32; world.balls.len()];
+    for c in world.contacts() {
+        n[c.ball1] += 1;
+        if let crate::core::world::Other::Ball(j) = c.other {
+            n[j] += 1;
+        }
+    }
+    n
 }
 
 /// Displacement magnitude of each ball from a reference (ball id, position); balls absent

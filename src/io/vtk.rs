@@ -30,7 +30,7 @@
 //!
 //! Arrays are Float64 (exact) or Int64, binary (base64, the default) or ASCII.
 
-use super::fields::{mean_stress, wall_outline};
+use super::fields::{coordination, mean_stress, wall_outline};
 use super::save::{write_atomic, VtkSeriesState};
 use super::{IoError, IoResult};
 use crate::core::bond::{parallel_stresses, BondKind, BreakMode};
@@ -215,13 +215,7 @@ pub fn balls_vtp(world: &World, enc: Encoding) -> String {
     let b = &world.balls;
     let n = b.len();
     let stress = mean_stress(world);
-    let mut coord = vec![0i64; n];
-    for c in world.contacts() {
-        coord[c.ball1] += 1;
-        if let Other::Ball(j) = c.other {
-            coord[j] += 1;
-        }
-    }
+    let coord: Vec<i64> = coordination(world).into_iter().map(i64::from).collect();
     let mut x = Xml::new(enc);
     x.field_data(world.time, world.step);
     let _ = writeln!(x.s, "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">");

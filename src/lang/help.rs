@@ -682,7 +682,7 @@ mod tests {
             completions("model domain extent 0 1 0 1 0 1 condition "),
             CONDITIONS_SORTED
         );
-        assert_eq!(completions("plot balls color-by s"), ["stress"]);
+        assert_eq!(completions("plot balls color-by s"), ["spin", "stress"]);
         assert_eq!(
             completions("ball fix vel"),
             ["velocity", "velocity-x", "velocity-y", "velocity-z"]

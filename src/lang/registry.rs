@@ -333,6 +333,7 @@ impl CommandSpec {
     }
 }
 
+use crate::plot::balls::COLOR_BY_NAMES;
 use Constraint::*;
 
 /// The nouns, in help order.
@@ -1049,21 +1050,23 @@ pub static COMMANDS: &[CommandSpec] = &[
     cmd("history", "list", "print the histories: names, quantities, sample counts"),
     // ---------------------------------------------------------------- plot
     cmd("plot", "balls", "picture of the balls: coloured field, force chains, velocity arrows")
+        .details(crate::color_by_help!())
         .kws(&[
             kw(
                 "color-by",
-                Kind::Word(&["stress", "velocity", "radius", "displacement", "group", "none"]),
+                Kind::Word(COLOR_BY_NAMES),
                 "-",
                 "stress",
-                "field that colours the balls (stress: darker blue = more compressed, white = unloaded; red = tension when present)",
-            ),
+                "field that colours the balls, with a colour bar in its unit (listed above; stress: darker blue = more compressed, white = unloaded, red = tension)",
+            )
+            .meta("FIELD"),
             flag("forces", "draw contact forces as lines of width proportional to the force"),
             flag("bonds", "draw bonds as thin lines between centres: intact solid green, broken dashed magenta"),
             flag("velocity", "draw arrows of the velocity in the view plane (scale in the subtitle; with color-by velocity the colour bar's)"),
             kw("view", Kind::Word(&["xz", "xy", "yz"]), "-", "xz", "projection plane (horizontal axis first)"),
             kw("slice", Kind::Reals { min: 2, max: 2 }, "m", "", "show only balls whose centre lies between LO and HI along the axis normal to the view")
                 .meta("LO HI"),
-            kw("limits", Kind::Reals { min: 2, max: 2 }, "-", "the field's range in view", "colour scale from LO (lightest) to HI (darkest), in the field's unit (Pa, m/s, m)")
+            kw("limits", Kind::Reals { min: 2, max: 2 }, "-", "the field's range in view", "colour scale from LO to HI, in the field's SI unit (Pa, m/s, N, ...; listed above)")
                 .meta("LO HI"),
             kw("size", Kind::Reals { min: 1, max: 2 }, "px", "1600", "picture width [and height]; the height follows the model's shape when not given")
                 .meta("W [H]"),
@@ -1103,18 +1106,23 @@ pub static COMMANDS: &[CommandSpec] = &[
             kw("every", Kind::Int, "-", "0", "also append a snapshot every N steps while cycling (0: once, now)").meta("N"),
         ]),
     cmd("export", "html", "write a self-contained web page of the balls in 3D (rotate, slice, colour bar; opens with no network)")
-        .details("The page draws with WebGL2: drag to rotate, right-drag to pan, wheel to zoom, click a ball for its id, \
-                  radius, velocity and force. `series` with `every N` adds a frame every N steps (a time slider); \
-                  `every N` alone keeps the file at the latest state. A range chooses the balls when the command runs.")
+        .details(concat!(
+            "The page draws with WebGL2: drag to rotate, right-drag to pan, wheel to zoom, click a ball for its id, \
+             radius, velocity, force and the colouring field's value. `series` with `every N` adds a frame every N \
+             steps (a time slider); `every N` alone keeps the file at the latest state. A range chooses the balls \
+             when the command runs.\n\n",
+            crate::color_by_help!()
+        ))
         .pos(&[kw("file", Kind::Str, "-", "", "output file").meta("FILE.html").req()])
         .kws(&[
             kw(
                 "color-by",
-                Kind::Word(&["stress", "velocity", "radius", "displacement", "group", "none"]),
+                Kind::Word(COLOR_BY_NAMES),
                 "-",
                 "stress",
-                "field that colours the balls, with a colour bar in its unit (as `plot balls`)",
-            ),
+                "field that colours the balls, with a colour bar in its unit (listed above; as `plot balls`)",
+            )
+            .meta("FIELD"),
             flag("forces", "draw contact force chains: red lines between centres, from faint to opaque with the normal force"),
             flag("walls", "draw the walls (the domain's box is drawn when it is bounded)"),
             flag("series", "keep every frame written (a time slider) instead of the latest only"),
@@ -1133,11 +1141,12 @@ pub static COMMANDS: &[CommandSpec] = &[
             kw("interval", Kind::Real, "s", "1", "least time between snapshots").meta("T"),
             kw(
                 "color-by",
-                Kind::Word(&["stress", "velocity", "radius", "displacement", "group", "none"]),
+                Kind::Word(COLOR_BY_NAMES),
                 "-",
                 "stress",
-                "field that colours the balls",
-            ),
+                "field that colours the balls (the fields of `help export html`)",
+            )
+            .meta("FIELD"),
             flag("forces", "draw contact force chains"),
         ]),
     cmd("view", "stop", "stop serving the live view"),

@@ -178,9 +178,14 @@ pub fn ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
 /// An SI prefix for values up to `max_abs` in `unit`: (factor to divide by, prefixed unit).
 /// Units without a prefixable base (`-`, `""`, counts) keep factor 1.
 pub fn si_prefix(max_abs: f64, unit: &str) -> (f64, String) {
+    // Masses take their prefix on the gram (mg, not µkg).
+    if unit == "kg" {
+        let (f, u) = si_prefix(max_abs * 1e3, "g");
+        return (f * 1e-3, u);
+    }
     let prefixable = matches!(
         unit,
-        "Pa" | "m" | "N" | "m/s" | "J" | "s" | "kg" | "N/m" | "Pa/m"
+        "Pa" | "m" | "N" | "m/s" | "J" | "s" | "g" | "N/m" | "Pa/m"
     );
     if !prefixable || !(max_abs.is_finite() && max_abs > 0.0) {
         return (1.0, unit.to_string());

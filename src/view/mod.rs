@@ -77,6 +77,8 @@ pub struct Bar {
     pub name: String,
     /// Unit with SI prefix (`kPa`), as the values below are scaled.
     pub unit: String,
+    /// The field's SI unit (`Pa`), as the frame's per-ball values are.
+    pub si: String,
     /// Low end, in `unit`.
     pub lo: f64,
     /// High end, in `unit`.
@@ -135,6 +137,7 @@ pub fn bar(scale: &crate::plot::colormap::Scale, name: &str, unit: &str) -> Bar 
     Bar {
         name: name.to_string(),
         unit: u,
+        si: unit.to_string(),
         lo: scale.lo / f,
         hi: scale.hi / f,
         ticks: tv.into_iter().zip(labels).collect(),
@@ -186,13 +189,13 @@ impl Frame {
         }
         match &fld {
             Some(fd) => {
-                let scale = field_scale(fd, spec.color_by, sel.iter().map(|&i| fd.values[i]), None);
+                let scale = field_scale(fd, sel.iter().map(|&i| fd.values[i]), None);
                 for &i in &sel {
                     let c = scale.color(fd.values[i]);
                     f.color.extend([c.0, c.1, c.2]);
                     f.value.push(fd.values[i] as f32);
                 }
-                f.bar = Some(bar(&scale, fd.name, fd.unit));
+                f.bar = Some(bar(&scale, fd.def.name, fd.def.unit));
             }
             None => {
                 let mut present = Vec::new();
@@ -277,9 +280,10 @@ impl Frame {
             Some(b) => {
                 let _ = write!(
                     out,
-                    "{{\"name\":{},\"unit\":{},\"lo\":{},\"hi\":{},\"ticks\":[",
+                    "{{\"name\":{},\"unit\":{},\"si\":{},\"lo\":{},\"hi\":{},\"ticks\":[",
                     json_str(&b.name),
                     json_str(&b.unit),
+                    json_str(&b.si),
                     num(b.lo),
                     num(b.hi)
                 );

@@ -2,6 +2,7 @@
 // the domain box; orbit/pan/zoom, slice, picking, frame slider (series) and live polling.
 "use strict";
 (function () {
+  const t0 = performance.now();
   const DATA = JSON.parse(document.getElementById("ballast-data").textContent);
   const $ = (id) => document.getElementById(id);
   const hash = new URLSearchParams(location.hash.slice(1));
@@ -30,11 +31,14 @@
   const frame = () => (cur >= 0 ? frames[cur] : null);
 
   // ------------------------------------------------------------------ numbers and DOM
+  // The picture code's SI prefixes: only these units take one; masses take it on the gram.
+  const PREFIXABLE = ["Pa", "m", "N", "m/s", "J", "s", "g", "N/m", "Pa/m"];
   function si(v, unit) {
     if (!isFinite(v)) return String(v) + " " + unit;
+    if (unit === "kg") return si(v * 1e3, "g");
     const a = Math.abs(v);
     const pre = [[1e9, "G"], [1e6, "M"], [1e3, "k"], [1, ""], [1e-3, "m"], [1e-6, "\u00b5"], [1e-9, "n"]];
-    if (a === 0 || unit === "" || unit === "-") return sig(v) + (unit && unit !== "-" ? " " + unit : "");
+    if (a === 0 || !PREFIXABLE.includes(unit)) return sig(v) + (unit && unit !== "-" ? " " + unit : "");
     for (const [f, p] of pre) {
       if (a >= f * 0.9999) {
         if (unit === "m" && f > 1) return sig(v) + " m";
@@ -105,27 +109,46 @@
     document.body.setAttribute("data-webgl", "none");
   }
 
+  // Sphere impostors. The quad of each ball faces the ray to its centre and just covers its
+  // silhouette (the cone of half-angle asin(r/d) cuts that plane in a circle of radius
+  // r d / sqrt(d^2 - r^2)), so few fragments are discarded; the fragment shader intersects the
+  // exact sphere. `flat` (drawn while the view moves): the quad sits at the depth of the
+  // sphere's nearest point and the shader writes no depth, so the depth test runs before the
+  // shader and hidden balls (drawn after nearer ones) cost no shading.
   const SPHERE_VS = `#version 300 es
-  layout(location=0) in vec2 corner;
   layout(location=1) in vec3 center;
   layout(location=2) in float radius;
   layout(location=3) in vec3 color;
   uniform mat4 view, proj;
+  uniform bool ortho, flatDepth;
   uniform vec3 sliceN; uniform float sliceLo, sliceHi;
   out vec3 vQuad; out vec3 vCenter; out float vRad; out vec3 vColor;
   void main() {
     float s = dot(center, sliceN);
     if (s < sliceLo || s > sliceHi) { gl_Position = vec4(2.0, 2.0, 2.0, 1.0); return; }
+    vec2 corner = vec2((gl_VertexID & 1) == 1 ? 1.0 : -1.0, (gl_VertexID & 2) == 2 ? 1.0 : -1.0);
     vec4 c = view * vec4(center, 1.0);
     vCenter = c.xyz; vRad = radius; vColor = color;
-    // A camera-facing quad a little larger than the sphere: seen at an angle a off the axis
-    // its outline stretches to 1/cos(a) radii, 1.2 in the corners of a 2:1 window (fov 0.6
-    // rad). The fragment shader intersects the exact sphere.
-    vQuad = c.xyz + vec3(corner * radius * 1.25, 0.0);
+    vec3 near;
+    if (ortho) {
+      vQuad = c.xyz + vec3(corner * radius, 0.0);
+      near = c.xyz + vec3(0.0, 0.0, radius);
+    } else {
+      float d = length(c.xyz);
+      vec3 w = c.xyz / max(d, 1e-30);
+      vec3 u = normalize(cross(w, vec3(0.0, 1.0, 0.0)));
+      vec3 v = cross(u, w);
+      float h = radius * d * inversesqrt(max(d * d - radius * radius, 1e-6 * d * d));
+      vQuad = c.xyz + (corner.x * u + corner.y * v) * h;
+      near = c.xyz * (1.0 - radius / max(d, radius));
+    }
     gl_Position = proj * vec4(vQuad, 1.0);
+    if (flatDepth) {
+      vec4 n = proj * vec4(near, 1.0);
+      gl_Position.z = clamp(n.z / n.w, -1.0, 1.0) * gl_Position.w;
+    }
   }`;
-  const SPHERE_FS = `#version 300 es
-  precision highp float;
+  const SPHERE_FS_BODY = `
   in vec3 vQuad; in vec3 vCenter; in float vRad; in vec3 vColor;
   uniform mat4 proj; uniform bool ortho;
   out vec4 outColor;
@@ -140,9 +163,54 @@
     vec3 n = (hit - vCenter) / vRad;
     float light = 0.45 + 0.55 * max(dot(n, -rd), 0.0);
     outColor = vec4(vColor * light, 1.0);
-    vec4 clip = proj * vec4(hit, 1.0);
-    gl_FragDepth = 0.5 * clip.z / clip.w + 0.5;
+    DEPTH
   }`;
+  const SPHERE_FS = "#version 300 es\n  precision highp float;" + SPHERE_FS_BODY.replace("DEPTH",
+    "vec4 clip = proj * vec4(hit, 1.0);\n    gl_FragDepth = 0.5 * clip.z / clip.w + 0.5;");
+  const SPHERE_FS_FLAT = "#version 300 es\n  precision highp float;" + SPHERE_FS_BODY.replace("DEPTH", "");
+  // A moving view's balls: one point sprite each (a quarter of the vertices), a shaded disc at
+  // the depth of the sphere's nearest point.
+  const POINT_VS = `#version 300 es
+  layout(location=1) in vec3 center;
+  layout(location=2) in float radius;
+  layout(location=3) in vec3 color;
+  uniform mat4 view, proj;
+  uniform bool ortho;
+  uniform float pxPerUnit;
+  uniform vec3 sliceN; uniform float sliceLo, sliceHi;
+  out vec3 vColor;
+  void main() {
+    float s = dot(center, sliceN);
+    if (s < sliceLo || s > sliceHi) { gl_Position = vec4(2.0, 2.0, 2.0, 1.0); gl_PointSize = 1.0; return; }
+    vec4 c = view * vec4(center, 1.0);
+    vColor = color;
+    vec3 near = ortho ? c.xyz + vec3(0.0, 0.0, radius) : c.xyz * (1.0 - radius / max(length(c.xyz), radius));
+    vec4 n = proj * vec4(near, 1.0);
+    gl_Position = proj * c;
+    gl_Position.z = clamp(n.z / n.w, -1.0, 1.0) * gl_Position.w;
+    gl_PointSize = max(1.0, 2.0 * radius * proj[1][1] * pxPerUnit / gl_Position.w);
+  }`;
+  const POINT_FS = `#version 300 es
+  precision mediump float;
+  in vec3 vColor; out vec4 outColor;
+  void main() {
+    vec2 q = 2.0 * gl_PointCoord - 1.0;
+    float r2 = dot(q, q);
+    if (r2 > 1.0) discard;
+    outColor = vec4(vColor * (0.45 + 0.55 * sqrt(1.0 - r2)), 1.0);
+  }`;
+  // The reduced-resolution picture of a moving view, stretched over the canvas.
+  const BLIT_VS = `#version 300 es
+  out vec2 uv;
+  void main() {
+    vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
+    uv = 0.5 * p + 0.5;
+    gl_Position = vec4(p, 0.0, 1.0);
+  }`;
+  const BLIT_FS = `#version 300 es
+  precision mediump float;
+  in vec2 uv; uniform sampler2D img; out vec4 outColor;
+  void main() { outColor = texture(img, uv); }`;
   const LINE_VS = `#version 300 es
   layout(location=0) in vec3 p;
   layout(location=1) in vec4 color;
@@ -176,28 +244,40 @@
     return { p, u };
   }
 
-  let sphereProg, lineProg, sphereVao, lineVao, bufs = {}, lineCounts = { chains: 0, walls: 0, box: 0 };
+  let sphereProg, flatProg, pointProg, maxPoint = 1, pointVao, blitProg, lineProg, sphereVao, lineVao, bufs = {}, lineCounts = { chains: 0, walls: 0, box: 0 };
   function setupGL() {
     sphereProg = program(SPHERE_VS, SPHERE_FS);
+    flatProg = program(SPHERE_VS, SPHERE_FS_FLAT);
+    pointProg = program(POINT_VS, POINT_FS);
+    maxPoint = gl.getParameter(gl.ALIASED_POINT_SIZE_RANGE)[1];
+    blitProg = program(BLIT_VS, BLIT_FS);
     lineProg = program(LINE_VS, LINE_FS);
     sphereVao = gl.createVertexArray();
     gl.bindVertexArray(sphereVao);
-    bufs.corner = gl.createBuffer();
-    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.corner);
-    gl.bufferData(gl.ARRAY_BUFFER, new Float32Array([-1, -1, 1, -1, -1, 1, 1, 1]), gl.STATIC_DRAW);
-    gl.enableVertexAttribArray(0);
-    gl.vertexAttribPointer(0, 2, gl.FLOAT, false, 0, 0);
-    const inst = (loc, size, type, norm) => {
+    // Four vertices a ball, each with the ball's attributes, and two triangles of indices:
+    // software GL (SwiftShader) runs an instanced draw instance by instance, a hundred times
+    // slower than one draw of the same vertices.
+    const attr = (loc, size, type, norm) => {
       const b = gl.createBuffer();
       gl.bindBuffer(gl.ARRAY_BUFFER, b);
       gl.enableVertexAttribArray(loc);
       gl.vertexAttribPointer(loc, size, type, norm, 0, 0);
-      gl.vertexAttribDivisor(loc, 1);
       return b;
     };
-    bufs.pos = inst(1, 3, gl.FLOAT, false);
-    bufs.radius = inst(2, 1, gl.FLOAT, false);
-    bufs.color = inst(3, 3, gl.UNSIGNED_BYTE, true);
+    bufs.pos = attr(1, 3, gl.FLOAT, false);
+    bufs.radius = attr(2, 1, gl.FLOAT, false);
+    bufs.color = attr(3, 3, gl.UNSIGNED_BYTE, true);
+    bufs.index = gl.createBuffer();
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, bufs.index);
+    // The same arrays as points: every fourth vertex.
+    pointVao = gl.createVertexArray();
+    gl.bindVertexArray(pointVao);
+    for (const [loc, b, size, type, norm, bytes] of [[1, bufs.pos, 3, gl.FLOAT, false, 12], [2, bufs.radius, 1, gl.FLOAT, false, 4],
+      [3, bufs.color, 3, gl.UNSIGNED_BYTE, true, 3]]) {
+      gl.bindBuffer(gl.ARRAY_BUFFER, b);
+      gl.enableVertexAttribArray(loc);
+      gl.vertexAttribPointer(loc, size, type, norm, 4 * bytes, 0);
+    }
     lineVao = gl.createVertexArray();
     gl.bindVertexArray(lineVao);
     bufs.lineP = gl.createBuffer();
@@ -212,14 +292,39 @@
   }
 
   // Upload a frame: ball instances, then one line buffer (chains, walls, box in that order).
+  // The balls' vertex arrays, ball `order(k)` of `f` as the k-th (four vertices each).
+  let indexBalls = 0;
+  function uploadBalls(n, order, f) {
+    const pos = new Float32Array(12 * n), rad = new Float32Array(4 * n), col = new Uint8Array(12 * n);
+    const p = f.pos, r = f.radius, c = f.color;
+    for (let k = 0; k < n; k++) {
+      const i = order(k);
+      for (let v = 0; v < 4; v++) {
+        const o = 4 * k + v;
+        pos[3 * o] = p[3 * i]; pos[3 * o + 1] = p[3 * i + 1]; pos[3 * o + 2] = p[3 * i + 2];
+        rad[o] = r[i];
+        col[3 * o] = c[3 * i]; col[3 * o + 1] = c[3 * i + 1]; col[3 * o + 2] = c[3 * i + 2];
+      }
+    }
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.pos);
+    gl.bufferData(gl.ARRAY_BUFFER, pos, gl.DYNAMIC_DRAW);
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.radius);
+    gl.bufferData(gl.ARRAY_BUFFER, rad, gl.DYNAMIC_DRAW);
+    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.color);
+    gl.bufferData(gl.ARRAY_BUFFER, col, gl.DYNAMIC_DRAW);
+    if (n > indexBalls) {
+      const idx = new Uint32Array(6 * n);
+      for (let k = 0; k < n; k++) idx.set([4 * k, 4 * k + 1, 4 * k + 2, 4 * k + 2, 4 * k + 1, 4 * k + 3], 6 * k);
+      gl.bindVertexArray(sphereVao);
+      gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, idx, gl.STATIC_DRAW);
+      gl.bindVertexArray(null);
+      indexBalls = n;
+    }
+  }
   function upload(f) {
     if (!gl || !f) return;
-    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.pos);
-    gl.bufferData(gl.ARRAY_BUFFER, f.pos, gl.DYNAMIC_DRAW);
-    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.radius);
-    gl.bufferData(gl.ARRAY_BUFFER, f.radius, gl.DYNAMIC_DRAW);
-    gl.bindBuffer(gl.ARRAY_BUFFER, bufs.color);
-    gl.bufferData(gl.ARRAY_BUFFER, f.color, gl.DYNAMIC_DRAW);
+    sortedFor = null;
+    uploadBalls(f.n, (i) => i, f);
     const P = [], C = [];
     let fmax = 0;
     for (let k = 0; k < f.chainForce.length; k++) fmax = Math.max(fmax, f.chainForce[k]);
@@ -322,7 +427,63 @@
     const width = (hi - lo) * ($("slice-width").value / 1000);
     return [pos - width, pos];
   }
-  function draw() {
+  // While the view moves (drag, wheel), frames are drawn flat-depth into a smaller picture
+  // (`moveScale` of the canvas per side, adapted to keep a frame near MOVE_MS) with the balls
+  // nearest first; the exact picture is drawn when the view rests.
+  const MOVE_MS = 60;
+  let moveScale = 0.5, moving = false, restTimer = 0, sortedFor = null;
+  const fbo = { fb: null, tex: null, depth: null, w: 0, h: 0 };
+  function moveTarget(w, h) {
+    if (fbo.fb && fbo.w === w && fbo.h === h) return;
+    if (!fbo.fb) {
+      fbo.fb = gl.createFramebuffer();
+      fbo.tex = gl.createTexture();
+      fbo.depth = gl.createRenderbuffer();
+    }
+    fbo.w = w;
+    fbo.h = h;
+    gl.bindTexture(gl.TEXTURE_2D, fbo.tex);
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA8, w, h, 0, gl.RGBA, gl.UNSIGNED_BYTE, null);
+    for (const [k, v] of [[gl.TEXTURE_MIN_FILTER, gl.LINEAR], [gl.TEXTURE_MAG_FILTER, gl.LINEAR],
+      [gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE], [gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE]]) gl.texParameteri(gl.TEXTURE_2D, k, v);
+    gl.bindRenderbuffer(gl.RENDERBUFFER, fbo.depth);
+    gl.renderbufferStorage(gl.RENDERBUFFER, gl.DEPTH_COMPONENT24, w, h);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, fbo.fb);
+    gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, fbo.tex, 0);
+    gl.framebufferRenderbuffer(gl.FRAMEBUFFER, gl.DEPTH_ATTACHMENT, gl.RENDERBUFFER, fbo.depth);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+  }
+  // Upload the balls nearest the eye first (a counting sort on the depth along the view), so
+  // that the flat-depth pass rejects hidden balls' fragments before shading them. The exact
+  // pass does not depend on the order.
+  function sortBalls(f) {
+    // Sorted again once the view has turned by 0.2 rad: near enough to front to back.
+    const { fwd } = basis();
+    if (sortedFor && sortedFor.f === f && dot(sortedFor.fwd, fwd) > Math.cos(0.2)) return;
+    sortedFor = { f, fwd };
+    const n = f.n, p = f.pos, B = 4096;
+    const depth = new Float32Array(n);
+    let lo = Infinity, hi = -Infinity;
+    for (let i = 0; i < n; i++) {
+      const d = p[3 * i] * fwd[0] + p[3 * i + 1] * fwd[1] + p[3 * i + 2] * fwd[2];
+      depth[i] = d;
+      if (d < lo) lo = d;
+      if (d > hi) hi = d;
+    }
+    const k = (B - 1) / Math.max(hi - lo, 1e-30), count = new Uint32Array(B + 1);
+    const bucket = new Uint16Array(n);
+    for (let i = 0; i < n; i++) count[(bucket[i] = ((depth[i] - lo) * k) | 0) + 1]++;
+    for (let j = 0; j < B; j++) count[j + 1] += count[j];
+    const order = new Uint32Array(n);
+    for (let i = 0; i < n; i++) order[count[bucket[i]]++] = i;
+    uploadBalls(n, (k) => order[k], f);
+  }
+  // A moving frame took `ms`: shrink or grow the moving picture to stay near MOVE_MS.
+  function adapt(ms) {
+    if (ms > 1.3 * MOVE_MS) moveScale = Math.max(0.15, moveScale * Math.sqrt(MOVE_MS / ms));
+    else if (ms < 0.5 * MOVE_MS) moveScale = Math.min(1, moveScale * 1.15);
+  }
+  function draw(fast) {
     if (!gl) return;
     const dpr = window.devicePixelRatio || 1;
     const w = Math.round(canvas.clientWidth * dpr), h = Math.round(canvas.clientHeight * dpr);
@@ -330,25 +491,61 @@
       canvas.width = w;
       canvas.height = h;
     }
-    gl.viewport(0, 0, w, h);
+    const f = frame();
+    fast = fast && !!f;
+    const sw = Math.max(1, Math.round(w * moveScale)), sh = Math.max(1, Math.round(h * moveScale));
+    if (fast) {
+      moveTarget(sw, sh);
+      sortBalls(f);
+      gl.bindFramebuffer(gl.FRAMEBUFFER, fbo.fb);
+      gl.viewport(0, 0, sw, sh);
+    } else {
+      gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+      gl.viewport(0, 0, w, h);
+    }
     gl.clearColor(0.957, 0.957, 0.957, 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
-    const f = frame();
-    if (!f) return;
-    const V = viewMatrix(), P = projMatrix(w / Math.max(h, 1));
+    if (f) scene(f, fast ? flatProg : sphereProg, w / Math.max(h, 1), fast, sh);
+    if (fast) {
+      gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+      gl.viewport(0, 0, w, h);
+      gl.disable(gl.DEPTH_TEST);
+      gl.useProgram(blitProg.p);
+      gl.activeTexture(gl.TEXTURE0);
+      gl.bindTexture(gl.TEXTURE_2D, fbo.tex);
+      gl.uniform1i(blitProg.u.img, 0);
+      gl.drawArrays(gl.TRIANGLES, 0, 3);
+    }
+  }
+  function scene(f, prog, aspect, fast, heightPx) {
+    const V = viewMatrix(), P = projMatrix(aspect);
+    // Points while moving, unless the largest ball would be wider than a point can be.
+    let rmax = 0;
+    if (fast) {
+      if (f.rmax === undefined) f.rmax = f.radius.reduce((a, b) => Math.max(a, b), 0);
+      rmax = f.rmax;
+    }
+    const near = Math.max(cam.dist - cam.radius, cam.radius * 1e-3);
+    const points = fast && 2 * rmax * P[5] * (heightPx / 2) / (cam.ortho ? 1 : near) < maxPoint;
+    if (points) prog = pointProg;
     gl.enable(gl.DEPTH_TEST);
-    gl.useProgram(sphereProg.p);
-    gl.uniformMatrix4fv(sphereProg.u.view, false, V);
-    gl.uniformMatrix4fv(sphereProg.u.proj, false, P);
-    gl.uniform1i(sphereProg.u.ortho, cam.ortho ? 1 : 0);
+    gl.useProgram(prog.p);
+    gl.uniformMatrix4fv(prog.u.view, false, V);
+    gl.uniformMatrix4fv(prog.u.proj, false, P);
+    gl.uniform1i(prog.u.ortho, cam.ortho ? 1 : 0);
+    if (prog.u.flatDepth) gl.uniform1i(prog.u.flatDepth, fast ? 1 : 0);
+    if (prog.u.pxPerUnit) gl.uniform1f(prog.u.pxPerUnit, heightPx / 2);
     const n = [0, 0, 0];
     if (sliceAxis >= 0) n[sliceAxis] = 1;
     const [lo, hi] = sliceRange(f);
-    gl.uniform3fv(sphereProg.u.sliceN, n);
-    gl.uniform1f(sphereProg.u.sliceLo, sliceAxis >= 0 ? lo : -1e30);
-    gl.uniform1f(sphereProg.u.sliceHi, sliceAxis >= 0 ? hi : 1e30);
-    gl.bindVertexArray(sphereVao);
-    if ($("show-balls").checked) gl.drawArraysInstanced(gl.TRIANGLE_STRIP, 0, 4, f.n);
+    gl.uniform3fv(prog.u.sliceN, n);
+    gl.uniform1f(prog.u.sliceLo, sliceAxis >= 0 ? lo : -1e30);
+    gl.uniform1f(prog.u.sliceHi, sliceAxis >= 0 ? hi : 1e30);
+    gl.bindVertexArray(points ? pointVao : sphereVao);
+    if ($("show-balls").checked) {
+      if (points) gl.drawArrays(gl.POINTS, 0, f.n);
+      else gl.drawElements(gl.TRIANGLES, 6 * f.n, gl.UNSIGNED_INT, 0);
+    }
     gl.useProgram(lineProg.p);
     gl.uniformMatrix4fv(lineProg.u.view, false, V);
     gl.uniformMatrix4fv(lineProg.u.proj, false, P);
@@ -365,13 +562,32 @@
     gl.disable(gl.BLEND);
     gl.bindVertexArray(null);
   }
-  let pending = false;
+  let pending = false, lastMoveFrame = 0;
   function redraw() {
     if (pending) return;
     pending = true;
     requestAnimationFrame(() => {
       pending = false;
-      draw();
+      draw(false);
+    });
+  }
+  // A frame of the moving view now, and the exact frame once it has rested for 180 ms.
+  function redrawMoving() {
+    moving = true;
+    clearTimeout(restTimer);
+    restTimer = setTimeout(() => {
+      moving = false;
+      redraw();
+    }, 180);
+    if (pending) return;
+    pending = true;
+    requestAnimationFrame((t) => {
+      pending = false;
+      if (!moving) return;
+      // Frames in a row: their spacing is what a moving frame costs.
+      if (lastMoveFrame && t - lastMoveFrame < 500) adapt(t - lastMoveFrame);
+      lastMoveFrame = t;
+      draw(true);
     });
   }
 
@@ -418,8 +634,7 @@
     const vec = (a, unit) => "(" + v(a).map((x) => sig(x)).join(", ") + ") " + unit + "  |" + si(Math.hypot(...v(a)), unit) + "|";
     let s = "ball " + f.ids[i] + "\nradius   " + si(f.radius[i], "m") + "\nposition " + vec(f.pos, "m") + "\nvelocity " + vec(f.vel, "m/s") + "\nforce    " + vec(f.force, "N");
     if (f.bar && f.value.length) {
-      const unit = { "mean stress": "Pa", speed: "m/s", radius: "m", displacement: "m" }[f.bar.name] || "";
-      s += "\n" + f.bar.name + " " + si(f.value[i], unit);
+      s += "\n" + f.bar.name + " " + si(f.value[i], f.bar.si);
     }
     box.textContent = s;
     box.style.display = "block";
@@ -446,7 +661,7 @@
       cam.az -= dx * 0.008;
       cam.el = Math.max(-1.55, Math.min(1.55, cam.el + dy * 0.008));
     }
-    redraw();
+    redrawMoving();
   });
   canvas.addEventListener("pointerup", (e) => {
     if (drag && Math.hypot(e.clientX - drag.x0, e.clientY - drag.y0) < 4) showInfo(pick(e.clientX, e.clientY));
@@ -456,7 +671,7 @@
     e.preventDefault();
     cam.dist *= Math.exp(e.deltaY * 0.001);
     cam.dist = Math.max(cam.dist, cam.radius * 0.05);
-    redraw();
+    redrawMoving();
   }, { passive: false });
   window.addEventListener("resize", redraw);
   $("view").addEventListener("change", (e) => {
@@ -576,25 +791,36 @@
     poll();
   }
   if (gl) {
-    draw();
+    draw(false);
     document.body.setAttribute("data-webgl", "2");
   }
-  // `#bench=N`: draw N frames, waiting for each, and write the mean time per frame.
+  // From the script's start to the first frame queued: parsing, decoding, upload.
+  const loadMs = performance.now() - t0;
+  // `#bench=N`: draw N exact frames turning the view, waiting for each (a one-pixel read), and
+  // N frames of a moving view (after N more to settle its resolution); write the mean times.
   if (gl && hash.has("bench")) {
     const n = Number(hash.get("bench")) || 20;
     const px = new Uint8Array(4);
-    draw();
-    gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
-    const t0 = performance.now();
-    for (let k = 0; k < n; k++) {
+    const timed = (fast) => {
+      const t = performance.now();
       cam.az += 0.01;
-      draw();
+      draw(fast);
       gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
-    }
-    const ms = (performance.now() - t0) / n;
+      return performance.now() - t;
+    };
+    timed(false);
+    let still = 0;
+    for (let k = 0; k < n; k++) still += timed(false);
+    // `#bench=N&scale=S`: the moving frames at S of the canvas per side, not adapted.
+    const fixed = Number(hash.get("scale"));
+    if (fixed > 0) moveScale = Math.min(1, fixed);
+    else for (let k = 0; k < n; k++) adapt(timed(true));
+    let move = 0;
+    for (let k = 0; k < n; k++) move += timed(true);
     const d = document.createElement("div");
     d.id = "bench-result";
-    d.textContent = "frame " + ms.toFixed(2) + " ms";
+    d.textContent = "frame " + (still / n).toFixed(2) + " ms; moving " + (move / n).toFixed(2) +
+      " ms at " + Math.round(moveScale * 100) + " %; load " + loadMs.toFixed(0) + " ms";
     $("top").appendChild(d);
   }
 })();
