@@ -199,18 +199,6 @@
     if (r2 > 1.0) discard;
     outColor = vec4(vColor * (0.45 + 0.55 * sqrt(1.0 - r2)), 1.0);
   }`;
-  // The reduced-resolution picture of a moving view, stretched over the canvas.
-  const BLIT_VS = `#version 300 es
-  out vec2 uv;
-  void main() {
-    vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
-    uv = 0.5 * p + 0.5;
-    gl_Position = vec4(p, 0.0, 1.0);
-  }`;
-  const BLIT_FS = `#version 300 es
-  precision mediump float;
-  in vec2 uv; uniform sampler2D img; out vec4 outColor;
-  void main() { outColor = texture(img, uv); }`;
   const LINE_VS = `#version 300 es
   layout(location=0) in vec3 p;
   layout(location=1) in vec4 color;
@@ -244,13 +232,12 @@
     return { p, u };
   }
 
-  let sphereProg, flatProg, pointProg, maxPoint = 1, pointVao, blitProg, lineProg, sphereVao, lineVao, bufs = {}, lineCounts = { chains: 0, walls: 0, box: 0 };
+  let sphereProg, flatProg, pointProg, maxPoint = 1, pointVao, lineProg, sphereVao, lineVao, bufs = {}, lineCounts = { chains: 0, walls: 0, box: 0 };
   function setupGL() {
     sphereProg = program(SPHERE_VS, SPHERE_FS);
     flatProg = program(SPHERE_VS, SPHERE_FS_FLAT);
     pointProg = program(POINT_VS, POINT_FS);
     maxPoint = gl.getParameter(gl.ALIASED_POINT_SIZE_RANGE)[1];
-    blitProg = program(BLIT_VS, BLIT_FS);
     lineProg = program(LINE_VS, LINE_FS);
     sphereVao = gl.createVertexArray();
     gl.bindVertexArray(sphereVao);
@@ -427,32 +414,11 @@
     const width = (hi - lo) * ($("slice-width").value / 1000);
     return [pos - width, pos];
   }
-  // While the view moves (drag, wheel), frames are drawn flat-depth into a smaller picture
-  // (`moveScale` of the canvas per side, adapted to keep a frame near MOVE_MS) with the balls
-  // nearest first; the exact picture is drawn when the view rests.
+  // While the view moves (drag, wheel), frames are drawn flat-depth into a smaller canvas
+  // (`moveScale` of the window per side, adapted to keep a frame near MOVE_MS) with the balls
+  // nearest first; the exact picture is drawn at full size when the view rests.
   const MOVE_MS = 60;
   let moveScale = 0.5, moving = false, restTimer = 0, sortedFor = null;
-  const fbo = { fb: null, tex: null, depth: null, w: 0, h: 0 };
-  function moveTarget(w, h) {
-    if (fbo.fb && fbo.w === w && fbo.h === h) return;
-    if (!fbo.fb) {
-      fbo.fb = gl.createFramebuffer();
-      fbo.tex = gl.createTexture();
-      fbo.depth = gl.createRenderbuffer();
-    }
-    fbo.w = w;
-    fbo.h = h;
-    gl.bindTexture(gl.TEXTURE_2D, fbo.tex);
-    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA8, w, h, 0, gl.RGBA, gl.UNSIGNED_BYTE, null);
-    for (const [k, v] of [[gl.TEXTURE_MIN_FILTER, gl.LINEAR], [gl.TEXTURE_MAG_FILTER, gl.LINEAR],
-      [gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE], [gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE]]) gl.texParameteri(gl.TEXTURE_2D, k, v);
-    gl.bindRenderbuffer(gl.RENDERBUFFER, fbo.depth);
-    gl.renderbufferStorage(gl.RENDERBUFFER, gl.DEPTH_COMPONENT24, w, h);
-    gl.bindFramebuffer(gl.FRAMEBUFFER, fbo.fb);
-    gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, fbo.tex, 0);
-    gl.framebufferRenderbuffer(gl.FRAMEBUFFER, gl.DEPTH_ATTACHMENT, gl.RENDERBUFFER, fbo.depth);
-    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
-  }
   // Upload the balls nearest the eye first (a counting sort on the depth along the view), so
   // that the flat-depth pass rejects hidden balls' fragments before shading them. The exact
   // pass does not depend on the order.
@@ -478,44 +444,30 @@
     for (let i = 0; i < n; i++) order[count[bucket[i]]++] = i;
     uploadBalls(n, (k) => order[k], f);
   }
-  // A moving frame took `ms`: shrink or grow the moving picture to stay near MOVE_MS.
+  // A moving frame took `ms`: step the moving picture's size down or up to stay near MOVE_MS
+  // (a few sizes only: each change reallocates the canvas).
+  const SCALES = [0.15, 0.2, 0.25, 0.35, 0.5, 0.7, 1];
   function adapt(ms) {
-    if (ms > 1.3 * MOVE_MS) moveScale = Math.max(0.15, moveScale * Math.sqrt(MOVE_MS / ms));
-    else if (ms < 0.5 * MOVE_MS) moveScale = Math.min(1, moveScale * 1.15);
+    const k = SCALES.indexOf(moveScale);
+    if (ms > 1.3 * MOVE_MS && k > 0) moveScale = SCALES[k - 1];
+    else if (ms < 0.4 * MOVE_MS && k < SCALES.length - 1) moveScale = SCALES[k + 1];
   }
   function draw(fast) {
     if (!gl) return;
-    const dpr = window.devicePixelRatio || 1;
-    const w = Math.round(canvas.clientWidth * dpr), h = Math.round(canvas.clientHeight * dpr);
+    const f = frame();
+    fast = fast && !!f;
+    // A moving view draws into a smaller canvas that the browser stretches over the window.
+    const dpr = (window.devicePixelRatio || 1) * (fast ? moveScale : 1);
+    const w = Math.max(1, Math.round(canvas.clientWidth * dpr)), h = Math.max(1, Math.round(canvas.clientHeight * dpr));
     if (canvas.width !== w || canvas.height !== h) {
       canvas.width = w;
       canvas.height = h;
     }
-    const f = frame();
-    fast = fast && !!f;
-    const sw = Math.max(1, Math.round(w * moveScale)), sh = Math.max(1, Math.round(h * moveScale));
-    if (fast) {
-      moveTarget(sw, sh);
-      sortBalls(f);
-      gl.bindFramebuffer(gl.FRAMEBUFFER, fbo.fb);
-      gl.viewport(0, 0, sw, sh);
-    } else {
-      gl.bindFramebuffer(gl.FRAMEBUFFER, null);
-      gl.viewport(0, 0, w, h);
-    }
+    if (fast) sortBalls(f);
+    gl.viewport(0, 0, w, h);
     gl.clearColor(0.957, 0.957, 0.957, 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
-    if (f) scene(f, fast ? flatProg : sphereProg, w / Math.max(h, 1), fast, sh);
-    if (fast) {
-      gl.bindFramebuffer(gl.FRAMEBUFFER, null);
-      gl.viewport(0, 0, w, h);
-      gl.disable(gl.DEPTH_TEST);
-      gl.useProgram(blitProg.p);
-      gl.activeTexture(gl.TEXTURE0);
-      gl.bindTexture(gl.TEXTURE_2D, fbo.tex);
-      gl.uniform1i(blitProg.u.img, 0);
-      gl.drawArrays(gl.TRIANGLES, 0, 3);
-    }
+    if (f) scene(f, fast ? flatProg : sphereProg, w / Math.max(h, 1), fast, h);
   }
   function scene(f, prog, aspect, fast, heightPx) {
     const V = viewMatrix(), P = projMatrix(aspect);
@@ -813,7 +765,7 @@
     for (let k = 0; k < n; k++) still += timed(false);
     // `#bench=N&scale=S`: the moving frames at S of the canvas per side, not adapted.
     const fixed = Number(hash.get("scale"));
-    if (fixed > 0) moveScale = Math.min(1, fixed);
+    if (fixed > 0) moveScale = SCALES.find((x) => x >= fixed) || 1;
     else for (let k = 0; k < n; k++) adapt(timed(true));
     let move = 0;
     for (let k = 0; k < n; k++) move += timed(true);
