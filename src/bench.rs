@@ -29,6 +29,8 @@ pub struct SettleOptions {
     /// Replicate the settled bed K × K side by side before timing (N → K² N, L → K L): how
     /// large settled beds are made without settling 1e6 spheres.
     pub tile: usize,
+    /// Rolling friction μ_r of the spheres (`None`: no rolling resistance), EPSD2 model.
+    pub rolling_friction: Option<Real>,
 }
 
 impl Default for SettleOptions {
@@ -43,6 +45,7 @@ impl Default for SettleOptions {
             bed: None,
             skin: None,
             tile: 1,
+            rolling_friction: None,
         }
     }
 }
@@ -306,6 +309,12 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     if let Some(skin) = opts.skin {
         w.skin_fraction = skin;
     }
+    if let Some(mu_r) = opts.rolling_friction {
+        let mut mat = w.materials()[0].clone();
+        mat.rolling.friction = mu_r;
+        w.set_contact_model(LawKind::Linear, mat, None)
+            .map_err(|e| format!("--rolling-friction: {e}"))?;
+    }
     // Peak memory of the model's own run: reading a bed's text is not the model.
     crate::memory::reset_peak();
     let n = w.balls.len();
@@ -440,7 +449,11 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
             "--bed" => o.bed = Some(val("--bed")?),
             "--tile" => o.tile = val("--tile")?.parse().map_err(|e| format!("--tile: {e}"))?,
             "--skin" => o.skin = Some(val("--skin")?.parse().map_err(|e| format!("--skin: {e}"))?),
-            other => return Err(format!("unknown option '{other}' (expected --n, --steps, --settle, --threads, --seed, --lammps-data, --bed, --skin, --tile)")),
+            "--rolling-friction" => {
+                let v = val("--rolling-friction")?;
+                o.rolling_friction = Some(v.parse().map_err(|e| format!("--rolling-friction: {e}"))?);
+            }
+            other => return Err(format!("unknown option '{other}' (expected --n, --steps, --settle, --threads, --seed, --lammps-data, --bed, --skin, --tile, --rolling-friction)")),
         }
     }
     if o.n == 0 || o.tile == 0 {

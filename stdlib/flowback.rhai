@@ -82,6 +82,7 @@ fn defaults() {
         e_p: 3.5e6 * psi,            // Young's modulus of the grains, Pa
         nu: 0.2,                     // Poisson's ratio
         phi: 35.0,                   // friction angle, degrees (friction = tan phi)
+        rolling_friction: 0.0,       // rolling friction mu_r of grains and faces (docs/contact.md); 0: the paper's spheres
         density: 2650.0,             // grain density, kg/m^3
         ef_ratio: 0.6,               // E_f / E_p of the fracture walls
         segments: 1,                 // the top wall as this many plates along x, each servo-
@@ -267,7 +268,7 @@ fn setup(p, g) {
     } else {
         command(`model domain extent ${-g.xd} ${g.len + g.dp} 0 ${g.depth} ${-g.dp} ${ztop} condition destroy periodic stop`);
     }
-    command(`contact model hertz shear ${g.g_p} poisson ${g.nu} friction ${f(get(p, "pack_friction"))}`);
+    command(`contact model hertz shear ${g.g_p} poisson ${g.nu} friction ${f(get(p, "pack_friction"))} rolling-friction ${f(get(p, "rolling_friction"))}`);
     let ext = `extent 0 ${g.len} 0 ${g.depth} ${-g.dp} ${ztop}`;
     let wallmat = `shear ${g.g_f} poisson ${g.nu} friction ${g.mu}`;
     command(`wall create plane name bottom position (${0.5 * g.len},${0.5 * g.depth},0) normal (0,0,1) ${ext} ${wallmat}`);

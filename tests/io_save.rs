@@ -3,7 +3,7 @@
 use ballast::core::*;
 use ballast::io::save::{
     self, CallbackSpec, Fault, GlobalVar, HostState, SessionState, Value, FORMAT_VERSION,
-    HEADER_LEN,
+    HEADER_LEN, OLDEST_VERSION,
 };
 use ballast::io::IoError;
 use std::path::{Path, PathBuf};
@@ -154,7 +154,7 @@ fn other_version_and_foreign_files_are_refused() {
         .to_string();
     let (theirs, ours) = (
         format!("save format version {}", FORMAT_VERSION + 1),
-        format!("reads version {FORMAT_VERSION}"),
+        format!("reads versions {OLDEST_VERSION} to {FORMAT_VERSION}"),
     );
     assert!(msg.contains(&theirs) && msg.contains(&ours), "{msg}");
     let msg = save::decode(

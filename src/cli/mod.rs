@@ -405,7 +405,7 @@ fn bench(args: &[String], peak: &dyn Fn() -> usize) -> i32 {
         },
         _ => {
             eprintln!(
-                "usage: ballast bench settle [--n N] [--settle S] [--steps S] [--threads T[,T..]] [--lammps-data FILE]\n       \
+                "usage: ballast bench settle [--n N] [--settle S] [--steps S] [--threads T[,T..]] [--lammps-data FILE] [--rolling-friction MU_R]\n       \
                  ballast bench script [--balls N] [--steps S]\n       \
                  ballast bench pack [--n N] [--porosity P] [--stress S] [--threads T] [--seed S] [--servo-cycles N]\n       \
                  ballast bench fluid [--n N] [--steps S] [--threads T[,T..]] [--cells C] [--interval I] [--bed FILE [--tile K]]"

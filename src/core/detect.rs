@@ -29,6 +29,10 @@ pub struct PairChunk {
     pub other: Vec<u32>,
     /// Tangential history (elastic tangential force on the owner), N.
     pub hist: Vec<Vec3>,
+    /// Rolling-resistance moment on the owner, N·m: one per pair while the model has rolling
+    /// resistance, else empty (a save holds it in its own section).
+    #[serde(skip)]
+    pub roll: Vec<Vec3>,
 }
 
 impl PairChunk {
@@ -47,6 +51,10 @@ pub struct Neighbors {
     /// Scratch: next history, same shape as `chunks[c].hist` (swapped after a good step).
     #[serde(skip)]
     pub hist_next: Vec<Vec<Vec3>>,
+    /// Scratch: next rolling moment, shaped as `chunks[c].roll` (sized by
+    /// [`Neighbors::prepare_rolling`]).
+    #[serde(skip)]
+    pub roll_next: Vec<Vec<Vec3>>,
     /// For each ball, the pairs it belongs to as the non-owner, built on first use (queries
     /// of one ball's contacts; the force pass does not need it).
     #[serde(skip)]
@@ -233,9 +241,11 @@ impl Neighbors {
     pub fn heap_bytes(&self) -> usize {
         let mut b = 0;
         for c in &self.chunks {
-            b += c.off.capacity() * 4 + c.other.capacity() * 4 + c.hist.capacity() * 24;
+            b += c.off.capacity() * 4
+                + c.other.capacity() * 4
+                + (c.hist.capacity() + c.roll.capacity()) * 24;
         }
-        for h in &self.hist_next {
+        for h in self.hist_next.iter().chain(&self.roll_next) {
             b += h.capacity() * 24;
         }
 
@@ -275,6 +285,8 @@ impl Neighbors {
         let nchunks = n.div_ceil(CHUNK);
         let same_layout = self.chunks.len() == nchunks && self.built_for == n;
         let (forced, excluded) = (&self.forced, &self.excluded);
+        // Rolling moments travel with the history while the model has them.
+        let carry_roll = self.has_rolling();
         let has_edits = !forced.is_empty() || !excluded.is_empty();
         let build_chunk = |c: usize, old: Option<&PairChunk>| -> PairChunk {
             let lo = c * CHUNK;
@@ -324,30 +336,42 @@ impl Neighbors {
                     }
                 }
                 // Merge with the old sorted list of ball i to carry the history.
-                let (old_other, old_hist): (&[u32], &[Vec3]) = match old {
+                let (old_other, old_hist, old_roll): (&[u32], &[Vec3], &[Vec3]) = match old {
                     Some(o) if i - lo + 1 < o.off.len() => {
                         let r = o.range(i - lo);
-                        (&o.other[r.clone()], &o.hist[r])
+                        let roll = if o.roll.len() == o.other.len() {
+                            &o.roll[r.clone()]
+                        } else {
+                            &[]
+                        };
+                        (&o.other[r.clone()], &o.hist[r], roll)
                     }
-                    _ => (&[], &[]),
+                    _ => (&[], &[], &[]),
                 };
                 let mut k = 0;
                 for &j in &cand {
                     while k < old_other.len() && old_other[k] < j {
                         k += 1;
                     }
-                    let h = if k < old_other.len() && old_other[k] == j {
-                        old_hist[k]
-                    } else {
-                        Vec3::zeros()
-                    };
+                    let kept = k < old_other.len() && old_other[k] == j;
+                    let h = if kept { old_hist[k] } else { Vec3::zeros() };
                     out.other.push(j);
                     out.hist.push(h);
+                    if carry_roll {
+                        out.roll.push(
+                            old_roll
+                                .get(k)
+                                .filter(|_| kept)
+                                .copied()
+                                .unwrap_or_default(),
+                        );
+                    }
                 }
                 out.off.push(out.other.len() as u32);
             }
             out.other.shrink_to_fit();
             out.hist.shrink_to_fit();
+            out.roll.shrink_to_fit();
             out
         };
         if same_layout {
@@ -486,9 +510,79 @@ impl Neighbors {
         })
     }
 
+    /// Whether any chunk holds rolling moments.
+    pub fn has_rolling(&self) -> bool {
+        self.chunks.iter().any(|c| !c.roll.is_empty())
+    }
+
+    /// Give every pair a rolling moment (zero where it had none) and size the scratch for the
+    /// next ones: before a force pass with rolling resistance. Cheap once sized.
+    pub fn prepare_rolling(&mut self) {
+        self.roll_next.resize_with(self.chunks.len(), Vec::new);
+        for (c, next) in self.chunks.iter_mut().zip(&mut self.roll_next) {
+            if c.roll.len() != c.other.len() {
+                c.roll.clear();
+                c.roll.resize(c.other.len(), Vec3::zeros());
+            }
+            next.resize(c.other.len(), Vec3::zeros());
+        }
+    }
+
+    /// Drop every rolling moment (the model no longer has rolling resistance).
+    pub fn clear_rolling(&mut self) {
+        for c in &mut self.chunks {
+            c.roll = Vec::new();
+        }
+        self.roll_next = Vec::new();
+    }
+
+    /// The rolling moments of every chunk, for a save (empty when there are none).
+    pub fn rolling_moments(&self) -> Vec<Vec<Vec3>> {
+        if self.has_rolling() {
+            self.chunks.iter().map(|c| c.roll.clone()).collect()
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// Restore the rolling moments of a save: none, or one list per chunk of the chunk's
+    /// pair count, finite. `Err` says what is wrong; nothing changes then.
+    pub fn restore_rolling(&mut self, moments: Vec<Vec<Vec3>>) -> Result<(), String> {
+        if moments.is_empty() {
+            self.clear_rolling();
+            return Ok(());
+        }
+        if moments.len() != self.chunks.len() {
+            return Err(format!(
+                "rolling moments for {} chunks, the contact lists have {}",
+                moments.len(),
+                self.chunks.len()
+            ));
+        }
+        for (c, (m, chunk)) in moments.iter().zip(&self.chunks).enumerate() {
+            if m.len() != chunk.other.len() {
+                return Err(format!(
+                    "contact lists, chunk {c}: {} rolling moments for {} pairs",
+                    m.len(),
+                    chunk.other.len()
+                ));
+            }
+            if m.iter().any(|v| !v.iter().all(|x| x.is_finite())) {
+                return Err(format!(
+                    "contact lists, chunk {c}: rolling moment not finite"
+                ));
+            }
+        }
+        for (chunk, m) in self.chunks.iter_mut().zip(moments) {
+            chunk.roll = m;
+        }
+        Ok(())
+    }
+
     /// Size the per-pair scratch buffers to the owned lists.
     fn alloc_scratch(&mut self) {
         self.foreign_cache = std::sync::OnceLock::new();
+        self.roll_next = Vec::new();
         self.hist_next = self
             .chunks
             .iter()
@@ -499,6 +593,7 @@ impl Neighbors {
     /// Renumber after balls were deleted (`map`: old index → new, `u32::MAX` deleted) and/or
     /// walls deleted (`wall_map`: old wall index → new, `u32::MAX` deleted). Keeps history.
     pub fn remap(&mut self, map: Option<&[u32]>, wall_map: Option<&[u32]>) {
+        let carry_roll = self.has_rolling();
         let old = std::mem::take(&mut self.chunks);
         let n_old = map.map(|m| m.len()).unwrap_or(self.built_for);
         let n_new = map
@@ -542,6 +637,10 @@ impl Neighbors {
                     }
                     dst.other.push(o_new);
                     dst.hist.push(chunk.hist[k]);
+                    if carry_roll {
+                        dst.roll
+                            .push(chunk.roll.get(k).copied().unwrap_or_default());
+                    }
                 }
                 dst.off.push(dst.other.len() as u32);
             }

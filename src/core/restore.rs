@@ -5,6 +5,7 @@
 
 use super::bond::BondSet;
 use super::clump::Clumps;
+use super::contact::Rolling;
 use super::fluid::{Fluid, Mode, Porosity};
 use super::math::{finite, Real, Vec3};
 use super::measure::Region;
@@ -326,6 +327,50 @@ impl Fluid {
                 self.force.len()
             ));
         }
+        Ok(())
+    }
+}
+
+/// Rolling resistance as a save holds it, in a section of its own after the model's main
+/// encoding (files written before rolling resistance existed have no such section and load
+/// with none).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RollingState {
+    /// Rolling properties of each group's material, in group order.
+    pub materials: Vec<Rolling>,
+    /// Rolling moment of every pair, N·m, per chunk of the contact lists (empty: none).
+    pub moments: Vec<Vec<Vec3>>,
+}
+
+impl World {
+    /// The model's rolling resistance, for a save.
+    pub fn rolling_state(&self) -> RollingState {
+        RollingState {
+            materials: self.materials.iter().map(|m| m.rolling).collect(),
+            moments: self.neighbors.rolling_moments(),
+        }
+    }
+
+    /// Put back the rolling resistance of a save, after [`World::check_restored`] passed: one
+    /// valid set of properties per group, and no moments or one finite moment per pair. `Err`
+    /// says what is wrong; nothing changes then.
+    pub fn restore_rolling(&mut self, state: RollingState) -> Result<(), String> {
+        if state.materials.len() != self.materials.len() {
+            return Err(format!(
+                "rolling properties for {} groups, the model has {}",
+                state.materials.len(),
+                self.materials.len()
+            ));
+        }
+        for (g, r) in state.materials.iter().enumerate() {
+            r.validate()
+                .map_err(|e| format!("rolling properties of group {g}: {e}"))?;
+        }
+        self.neighbors.restore_rolling(state.moments)?;
+        for (m, r) in self.materials.iter_mut().zip(state.materials) {
+            m.rolling = r;
+        }
+        self.invalidate_tables();
         Ok(())
     }
 }

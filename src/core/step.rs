@@ -7,6 +7,7 @@
 
 use super::balls::fix;
 use super::bond::{parallel_step, BondChunk, BondKind, BondOut, BondSet, BreakMode};
+use super::contact::rolling::{contact_inertia, rolling_moment};
 use super::contact::{evaluate, evaluate_cohesive, ContactLaw, ContactOut, PairParams};
 use super::detect::{Neighbors, PairChunk, CHUNK, WALL_BIT};
 use super::domain::Domain;
@@ -292,17 +293,20 @@ impl ChunkScratch {
 pub const NO_CONTACT: Vec3 = Vec3::new(Real::NAN, Real::NAN, Real::NAN);
 
 /// Geometry and force of a ball–ball pair in canonical order (a = owner, lower index).
-/// Returns the force on a and the torques on a and b; updates `h`. `None`: not touching.
+/// Returns the force on a and the torques on a and b; updates `h` and, with `ROLL` (the model
+/// has rolling resistance), the rolling moment `m`. `None`: not touching.
 #[inline(always)]
-fn ball_pair<L: ContactLaw>(
+fn ball_pair<L: ContactLaw, const ROLL: bool>(
     ctx: &ForceCtx,
     a: usize,
     b: usize,
     h: &mut Vec3,
+    m: &mut Vec3,
 ) -> Option<(ContactOut, Vec3, Vec3)> {
     let (d, dist2, reach) = reach_test::<L>(ctx, a, b);
     if dist2 >= reach * reach {
         *h = Vec3::zeros();
+        *m = Vec3::zeros();
         return None;
     }
     let (ra, rb) = (ctx.radius_at(a), ctx.radius_at(b));
@@ -310,18 +314,39 @@ fn ball_pair<L: ContactLaw>(
     let dv = ctx.vel_at(a) - ctx.vel_at(b);
     let vrel = dv - ctx.spin_at(a).cross(&n) * la - ctx.spin_at(b).cross(&n) * lb;
     let (p, r_eff, m_eff) = pair_params(ctx, a, b);
-    let out = evaluate::<L>(p, un, r_eff, m_eff, &n, &vrel, dv.dot(&n), h, ctx.dt);
+    let mut out = evaluate::<L>(p, un, r_eff, m_eff, &n, &vrel, dv.dot(&n), h, ctx.dt);
     let nxf = n.cross(&out.force);
-    Some((out, nxf * (-la), nxf * (-lb)))
+    let (mut ta, mut tb) = (nxf * (-la), nxf * (-lb));
+    if ROLL {
+        let w_rel = ctx.spin_at(a) - ctx.spin_at(b);
+        let i_r = || {
+            let ia = contact_inertia(ctx.mass_at(a), ra);
+            let ib = contact_inertia(ctx.mass_at(b), rb);
+            ia * ib / (ia + ib)
+        };
+        let fn_ = out.normal_force;
+        let (mr, kr) = rolling_moment(
+            &p.rolling, r_eff, out.kn, out.kt, fn_, &n, &w_rel, i_r, m, ctx.dt,
+        );
+        ta += mr;
+        tb -= mr;
+        // For the timestep: k_r as a tangential stiffness at the smaller lever (conservative
+        // for the larger ball, which shares this entry).
+        let r = ra.min(rb);
+        out.kt += kr / (r * r);
+    }
+    Some((out, ta, tb))
 }
 
-/// Ball–wall contact: force and torque on the ball; updates `h`.
+/// Ball–wall contact: force and torque on the ball; updates `h` and, with `ROLL`, the rolling
+/// moment `m`.
 #[inline(always)]
-fn wall_pair<L: ContactLaw>(
+fn wall_pair<L: ContactLaw, const ROLL: bool>(
     ctx: &ForceCtx,
     i: usize,
     w: usize,
     h: &mut Vec3,
+    m: &mut Vec3,
 ) -> Option<(ContactOut, Vec3)> {
     let wall = &ctx.walls[w];
     let r = ctx.radius_at(i);
@@ -330,6 +355,7 @@ fn wall_pair<L: ContactLaw>(
     let reach = if L::GAP { r + L::range(p) } else { r };
     let Some((_q, n, dist)) = wall.closest(&x, reach) else {
         *h = Vec3::zeros();
+        *m = Vec3::zeros();
         return None;
     };
     let un = r - dist;
@@ -337,8 +363,19 @@ fn wall_pair<L: ContactLaw>(
     let c = x - n * lever;
     let dv = ctx.vel_at(i) - wall.velocity_at(&c);
     let vrel = dv - ctx.spin_at(i).cross(&n) * lever;
-    let out = evaluate::<L>(p, un, r, ctx.mass_at(i), &n, &vrel, dv.dot(&n), h, ctx.dt);
-    Some((out, n.cross(&out.force) * (-lever)))
+    let mut out = evaluate::<L>(p, un, r, ctx.mass_at(i), &n, &vrel, dv.dot(&n), h, ctx.dt);
+    let mut t = n.cross(&out.force) * (-lever);
+    if ROLL {
+        let w_rel = ctx.spin_at(i) - wall.spin;
+        let i_r = || contact_inertia(ctx.mass_at(i), r);
+        let fn_ = out.normal_force;
+        let (mr, kr) = rolling_moment(
+            &p.rolling, r, out.kn, out.kt, fn_, &n, &w_rel, i_r, m, ctx.dt,
+        );
+        t += mr;
+        out.kt += kr / (r * r);
+    }
+    Some((out, t))
 }
 
 /// A bonded ball–ball pair (a = owner) evaluated in full by the owner: the contact law (a
@@ -578,7 +615,10 @@ impl Sink<'_> {
 /// pass A (parallel over chunks) records those reactions; pass B (parallel over chunks) sums
 /// the ones for its chunk, then finishes. Either way the sums are the same, so the result does
 /// not depend on the thread count.
-pub fn force_pass<L: ContactLaw>(
+///
+/// `ROLL`: the model has rolling resistance (each pair's moment in `roll`, see
+/// [`super::contact::rolling`]); without it the pass has no trace of it.
+pub fn force_pass<L: ContactLaw, const ROLL: bool>(
     ctx: &ForceCtx,
     nb: &mut Neighbors,
     force: &mut [Vec3],
@@ -590,6 +630,11 @@ pub fn force_pass<L: ContactLaw>(
 ) -> PassSums {
     ctx.check_lengths(force.len());
     let n = force.len();
+    // One rolling scratch per chunk for the zips below (empty without rolling resistance).
+    if ROLL {
+        nb.prepare_rolling();
+    }
+    nb.roll_next.resize_with(nb.chunks.len(), Vec::new);
     let nwalls = ctx.walls.len();
     let chunks = &nb.chunks;
     applied.resize_with(chunks.len(), Vec::new);
@@ -619,6 +664,7 @@ pub fn force_pass<L: ContactLaw>(
     // stiffness with the automatic timestep) or, where `None`, in the scratch's sums.
     let pass_a = |c: usize,
                   next: &mut [Vec3],
+                  roll_next: &mut [Vec3],
                   applied: &mut [Vec3],
                   mut bond_c: Option<BondChunk>,
                   scratch: &mut ChunkScratch,
@@ -639,6 +685,10 @@ pub fn force_pass<L: ContactLaw>(
             "contact list offsets out of step with the chunk"
         );
         scratch.select::<L>(ctx, chunk, base, next, applied, bond_c.is_some());
+        if ROLL {
+            assert!(chunk.roll.len() == chunk.other.len() && roll_next.len() == chunk.other.len());
+            roll_next.fill(Vec3::zeros());
+        }
         if own.is_none() {
             scratch.zero_sums(end - base);
         }
@@ -709,9 +759,15 @@ pub fn force_pass<L: ContactLaw>(
             let i = base + l;
             let o = get!(chunk.other, k);
             let mut h = get!(chunk.hist, k);
+            // Checked above: `roll` is as long as `other` with rolling resistance.
+            let mut m = if ROLL {
+                get!(chunk.roll, k)
+            } else {
+                Vec3::zeros()
+            };
             let out = if o & WALL_BIT != 0 {
                 let w = (o & !WALL_BIT) as usize;
-                wall_pair::<L>(ctx, i, w, &mut h).map(|(out, ti)| {
+                wall_pair::<L, ROLL>(ctx, i, w, &mut h, &mut m).map(|(out, ti)| {
                     sums.wall_force[w] -= out.force;
                     sums.wall_k[w] += out.kn;
                     sums.wall_count[w] += 1;
@@ -726,6 +782,8 @@ pub fn force_pass<L: ContactLaw>(
                     .and_then(|bc| bc.find(i as u32, o).map(|bk| (bc, bk)))
                 {
                     Some((bc, bk)) => {
+                        // A bonded pair carries no rolling moment (a parallel bond has its own).
+                        m = Vec3::zeros();
                         let (out, ta, res, broke) = bonded_pair::<L>(ctx, i, j, &mut h, bc, bk);
                         bc.out[bk] = res;
                         if broke.is_some() {
@@ -733,7 +791,7 @@ pub fn force_pass<L: ContactLaw>(
                         }
                         Some((out, ta, -res.force, res.torque_b, (res.kn, res.kt_b)))
                     }
-                    None => ball_pair::<L>(ctx, i, j, &mut h)
+                    None => ball_pair::<L, ROLL>(ctx, i, j, &mut h, &mut m)
                         .map(|(out, ta, tb)| (out, ta, -out.force, tb, (out.kn, out.kt))),
                 };
                 pair.map(|(out, ta, fb, tb, kb)| {
@@ -763,6 +821,9 @@ pub fn force_pass<L: ContactLaw>(
                 at!(applied, k) = out.force;
             }
             at!(next, k) = h;
+            if ROLL {
+                at!(roll_next, k) = m;
+            }
         }
         if let Some(bc) = bond_c.as_ref() {
             sums.bond_breaks += bc.breaks;
@@ -845,9 +906,10 @@ pub fn force_pass<L: ContactLaw>(
         torque.fill(Vec3::zeros());
         let mut stiff_all = want_dt.then_some(&mut stiff[..]);
         let (mut sums_a, mut sums_b) = (Vec::with_capacity(nchunks), Vec::with_capacity(nchunks));
-        for (c, ((next, applied), bond_c)) in nb
+        for (c, (((next, roll_next), applied), bond_c)) in nb
             .hist_next
             .iter_mut()
+            .zip(nb.roll_next.iter_mut())
             .zip(applied.iter_mut())
             .zip(bond_chunks)
             .enumerate()
@@ -857,7 +919,16 @@ pub fn force_pass<L: ContactLaw>(
                 torque,
                 stiff: stiff_all.as_deref_mut(),
             };
-            sums_a.push(pass_a(c, next, applied, bond_c, &mut scratch, None, sink));
+            sums_a.push(pass_a(
+                c,
+                next,
+                roll_next,
+                applied,
+                bond_c,
+                &mut scratch,
+                None,
+                sink,
+            ));
             let range = c * CHUNK..((c + 1) * CHUNK).min(n);
             let (fc, tc) = (&mut force[range.clone()], &mut torque[range.clone()]);
             for l in 0..fc.len() {
@@ -885,19 +956,23 @@ pub fn force_pass<L: ContactLaw>(
         let sums_a: Vec<PassSums> = force
             .par_chunks_mut(CHUNK)
             .zip(torque.par_chunks_mut(CHUNK))
-            .zip(nb.hist_next.par_iter_mut().zip(applied.par_iter_mut()))
+            .zip(
+                (nb.hist_next.par_iter_mut().zip(nb.roll_next.par_iter_mut()))
+                    .zip(applied.par_iter_mut()),
+            )
             .zip(stiff_slices.into_par_iter())
             .zip(bond_chunks.into_par_iter())
             .zip(reactions.0.par_iter_mut())
             .enumerate()
             .map(
-                |(c, (((((fc, tc), (next, applied)), stiff_c), bond_c), outgoing))| {
+                |(c, (((((fc, tc), ((next, roll_next), applied)), stiff_c), bond_c), outgoing))| {
                     let mut scratch = SCRATCH.take();
                     outgoing.clear();
                     let own = Some((fc, tc, stiff_c));
                     let sums = pass_a(
                         c,
                         next,
+                        roll_next,
                         applied,
                         bond_c,
                         &mut scratch,

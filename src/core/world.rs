@@ -6,7 +6,7 @@ use super::bond::{BondKind, BondParams, BondSet, BondTarget};
 use super::clump::Clumps;
 use super::contact::{
     evaluate, Brittle, ContactLaw, ContactOut, HertzMindlin, LawKind, Linear, Material, Nonlinear,
-    PairParams,
+    PairParams, RollingPair,
 };
 use super::detect::{BallView, Neighbors, WALL_BIT};
 use super::domain::{Condition, Domain};
@@ -82,6 +82,8 @@ struct Runtime {
     pair_table: Vec<PairParams>,
     wall_table: Vec<PairParams>,
     k_ref: Vec<Real>,
+    /// Some material has rolling resistance: the force pass keeps a moment per pair.
+    rolling: bool,
     /// Pass A's cross-chunk reaction lists, reused from step to step.
     reactions: ReactionBuffers,
     /// Seconds spent in neighbour rebuilds, force passes and integration.
@@ -840,6 +842,7 @@ impl World {
         for a in 0..g {
             for w in &self.walls {
                 let mut p = PairParams::mix(&self.materials[a], w.material.as_ref());
+                p.rolling = RollingPair::mix(&self.materials[a].rolling, None);
                 if let Some(mu) = w.friction {
                     let mu = if mu > 0.0 { mu } else { Real::INFINITY };
                     p.friction = p.friction.min(mu);
@@ -869,6 +872,10 @@ impl World {
         self.runtime.pair_table = pair;
         self.runtime.wall_table = wall;
         self.runtime.k_ref = k_ref;
+        self.runtime.rolling = self.materials.iter().any(|m| m.rolling.friction > 0.0);
+        if !self.runtime.rolling {
+            self.neighbors.clear_rolling();
+        }
         self.runtime.tables_dirty = false;
     }
 
@@ -976,11 +983,21 @@ impl World {
         let (f, t) = (&mut self.balls.force, &mut self.balls.torque);
         let (nb, bonds) = (&mut self.neighbors, &mut self.bonds);
         let (rx, ap) = (&mut self.runtime.reactions, &mut self.applied.forces);
+        let roll = self.runtime.rolling;
+        macro_rules! pass {
+            ($law:ty) => {
+                if roll {
+                    force_pass::<$law, true>(&ctx, nb, f, t, want_dt, bonds, rx, ap)
+                } else {
+                    force_pass::<$law, false>(&ctx, nb, f, t, want_dt, bonds, rx, ap)
+                }
+            };
+        }
         match self.law {
-            LawKind::Linear => force_pass::<Linear>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
-            LawKind::Hertz => force_pass::<HertzMindlin>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
-            LawKind::Brittle => force_pass::<Brittle>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
-            LawKind::Nonlinear => force_pass::<Nonlinear>(&ctx, nb, f, t, want_dt, bonds, rx, ap),
+            LawKind::Linear => pass!(Linear),
+            LawKind::Hertz => pass!(HertzMindlin),
+            LawKind::Brittle => pass!(Brittle),
+            LawKind::Nonlinear => pass!(Nonlinear),
         }
     }
 
@@ -1016,6 +1033,12 @@ impl World {
             .zip(self.neighbors.hist_next.iter_mut())
         {
             std::mem::swap(&mut chunk.hist, next);
+        }
+        if self.runtime.rolling {
+            let nb = &mut self.neighbors;
+            for (chunk, next) in nb.chunks.iter_mut().zip(nb.roll_next.iter_mut()) {
+                std::mem::swap(&mut chunk.roll, next);
+            }
         }
         self.bonds
             .commit(&self.balls, self.step + 1, self.time + dt, sums.bond_breaks);
@@ -1348,14 +1371,7 @@ impl World {
                 }
                 for k in chunk.range(l) {
                     let f = applied.map(|ap| ap[c][k]);
-                    self.push_pair_contact(
-                        a,
-                        chunk.other[k],
-                        chunk.hist[k],
-                        f,
-                        &periodic,
-                        &mut out,
-                    );
+                    self.push_pair_contact(a, chunk, k, f, &periodic, &mut out);
                 }
             }
         }
@@ -1394,14 +1410,7 @@ impl World {
             if l + 1 < chunk.off.len() {
                 for k in chunk.range(l) {
                     let f = applied.map(|ap| ap[c][k]);
-                    self.push_pair_contact(
-                        i,
-                        chunk.other[k],
-                        chunk.hist[k],
-                        f,
-                        &periodic,
-                        &mut out,
-                    );
+                    self.push_pair_contact(i, chunk, k, f, &periodic, &mut out);
                 }
             }
         }
@@ -1414,29 +1423,23 @@ impl World {
                 if o as usize == i {
                     let l = chunk.off.partition_point(|&x| x as usize <= k) - 1;
                     let f = applied.map(|ap| ap[c][k]);
-                    self.push_pair_contact(
-                        c * super::detect::CHUNK + l,
-                        o,
-                        chunk.hist[k],
-                        f,
-                        &periodic,
-                        &mut out,
-                    );
+                    let a = c * super::detect::CHUNK + l;
+                    self.push_pair_contact(a, chunk, k, f, &periodic, &mut out);
                 }
             }
         }
         out
     }
 
-    /// The contact of owner `a` with candidate `o` (a ball index or `WALL_BIT | wall`) and
-    /// stored history `h`, appended to `out` when the pair interacts. `applied`: the force the
-    /// pair applied to `a` in the last pass (`Some(NO_CONTACT)`: it did not act), or `None` to
-    /// evaluate the law now.
+    /// The contact of owner `a` with its pair `k` of `chunk` (the other side a ball index or
+    /// `WALL_BIT | wall`, with the stored history and rolling moment), appended to `out` when
+    /// the pair interacts. `applied`: the force the pair applied to `a` in the last pass
+    /// (`Some(NO_CONTACT)`: it did not act), or `None` to evaluate the law now.
     fn push_pair_contact(
         &self,
         a: usize,
-        o: u32,
-        h: Vec3,
+        chunk: &super::detect::PairChunk,
+        k: usize,
         applied: Option<Vec3>,
         periodic: &[Option<Real>; 3],
         out: &mut Vec<ContactInfo>,
@@ -1444,6 +1447,8 @@ impl World {
         if applied.is_some_and(|f| f.x.is_nan()) {
             return;
         }
+        let (o, h) = (chunk.other[k], chunk.hist[k]);
+        let roll = chunk.roll.get(k).copied().unwrap_or_default();
         let b = &self.balls;
         let range = |p: &PairParams| {
             if self.law == LawKind::Nonlinear {
@@ -1466,7 +1471,9 @@ impl World {
             if let Some((_, n, dist)) = wall.closest(&b.pos[a], reach) {
                 let un = b.radius[a] - dist;
                 let point = b.pos[a] - n * (b.radius[a] - 0.5 * un);
-                out.push(self.contact_info(a, Other::Wall(w), n, un, point, h, applied));
+                let mut c = self.contact_info(a, Other::Wall(w), n, un, point, h, applied);
+                c.rolling_moment = roll;
+                out.push(c);
             }
             return;
         }
@@ -1486,15 +1493,10 @@ impl World {
                 ));
         if acts && dist > 0.0 {
             let n = d / dist;
-            out.push(self.contact_info(
-                a,
-                Other::Ball(j),
-                n,
-                un,
-                b.pos[a] - n * (b.radius[a] - 0.5 * un),
-                h,
-                applied,
-            ));
+            let point = b.pos[a] - n * (b.radius[a] - 0.5 * un);
+            let mut c = self.contact_info(a, Other::Ball(j), n, un, point, h, applied);
+            c.rolling_moment = roll;
+            out.push(c);
         }
     }
 
@@ -1524,6 +1526,7 @@ impl World {
                 overlap: un,
                 force_normal,
                 force_shear,
+                rolling_moment: Vec3::zeros(),
                 bond: bond.map(|b| b.kind),
             };
         }
@@ -1593,6 +1596,7 @@ impl World {
             overlap: un,
             force_normal,
             force_shear,
+            rolling_moment: Vec3::zeros(),
             bond: bond.map(|b| b.kind),
         }
     }
@@ -1715,6 +1719,10 @@ pub struct ContactInfo {
     /// Tangential force on ball1 (elastic history and shear dashpot, capped by friction, plus
     /// a parallel bond's shear force), N.
     pub force_shear: Vec3,
+    /// Rolling-resistance moment on ball1 (the other side gets its opposite), N·m: the stored
+    /// spring moment, capped at μ_r R* |F_n| (a type C damper's part is not included); zero
+    /// without rolling resistance and for a bonded pair.
+    pub rolling_moment: Vec3,
     /// The intact bond of the pair, if any.
     pub bond: Option<BondKind>,
 }

@@ -2,7 +2,7 @@
 
 use super::{range_group, Cx, ExecResult};
 use crate::core::bond::{BondKind, BondParams, BondTarget};
-use crate::core::contact::{damping_ratio_for_restitution_in, DashpotMode};
+use crate::core::contact::{damping_ratio_for_restitution_in, DashpotMode, Rolling, RollingModel};
 use crate::core::{LawKind, Material};
 use crate::lang::{Arg, Command};
 
@@ -40,20 +40,32 @@ fn material_from(law: LawKind, a: &Arg, base: &Material, cx: &Cx) -> ExecResult<
         Some("full") => DashpotMode::Full,
         _ => DashpotMode::NoTension,
     };
+    m.rolling = Rolling {
+        friction: get("rolling-friction").unwrap_or(0.0),
+        // The parser admits only the registry's words.
+        model: a
+            .get("rolling-model")
+            .and_then(|s| s.value.as_word())
+            .and_then(RollingModel::from_name)
+            .unwrap_or_default(),
+        damping: get("rolling-damping").unwrap_or(0.0),
+    };
     if let Some(e) = a.get("restitution") {
         let ev = e.value.as_real().unwrap_or(f64::NAN);
         m.damp_normal = damping_ratio_for_restitution_in(law, m.dashpot_mode, ev)
             .map_err(|err| cx.core(e.value_span, err))?;
     }
     if let Err(err) = m.validate() {
-        // Point at the keyword the message names, when it is there.
+        // Point at the keyword the message names, when it is there (the longest name that
+        // matches: `rolling-friction` before `friction`).
+        let msg = err.to_string();
         let span = a
             .sub
             .iter()
-            .find(|s| {
-                err.to_string().contains(s.name)
-                    || (s.name == "shear" && err.to_string().contains("shear modulus"))
+            .filter(|s| {
+                msg.contains(s.name) || (s.name == "shear" && msg.contains("shear modulus"))
             })
+            .max_by_key(|s| s.name.len())
             .map(|s| s.value_span)
             .unwrap_or(a.span);
         return Err(cx.core(span, err));

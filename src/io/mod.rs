@@ -35,14 +35,16 @@ pub enum IoError {
         path: PathBuf,
     },
     /// A save file of another format version.
-    #[error("{path}: save format version {found}, this ballast ({ballast}) reads version {expected} only")]
+    #[error("{path}: save format version {found}, this ballast ({ballast}) reads versions {oldest} to {expected}")]
     Version {
         /// The file.
         path: PathBuf,
         /// Version found in the file.
         found: u32,
-        /// Version this build reads.
+        /// Newest version this build reads (the one it writes).
         expected: u32,
+        /// Oldest version this build reads.
+        oldest: u32,
         /// This build's version string.
         ballast: &'static str,
     },

@@ -1,6 +1,6 @@
 //! Save files: the whole model, restartable bit for bit.
 //!
-//! # Format (version 2)
+//! # Format (version 3)
 //! A 32-byte header, then the payload:
 //!
 //! | bytes  | content                                                         |
@@ -12,7 +12,10 @@
 //! | 24..28 | CRC-32 (IEEE) of the payload                                    |
 //! | 28..32 | CRC-32 of bytes 0..28                                           |
 //!
-//! The payload is a [`SaveFile`] encoded with `postcard` (serde; floats as their exact bits).
+//! The payload is a [`SaveFile`] encoded with `postcard` (serde; floats as their exact bits),
+//! followed by the rolling-resistance section ([`RollingState`]: each group's rolling properties
+//! and every pair's rolling moment), also `postcard`. Version 2 files, which end after the
+//! [`SaveFile`], still load: with no rolling resistance and zero moments.
 //! A file of another version, a truncated file or one whose checksums do not match is refused
 //! with an error that says which, before anything is decoded, so the model in memory is never
 //! touched by a bad file. A file that passes its checksums but does not decode, or decodes to
@@ -29,6 +32,7 @@
 
 use super::history::Histories;
 use super::{IoError, IoResult};
+use crate::core::restore::RollingState;
 use crate::core::World;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -37,7 +41,9 @@ use std::path::{Path, PathBuf};
 /// Magic bytes at the start of every save file.
 pub const MAGIC: [u8; 8] = *b"BALLAST\x1a";
 /// The save format this build writes and reads.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
+/// The oldest save format this build reads (version 2: no rolling-resistance section).
+pub const OLDEST_VERSION: u32 = 2;
 /// Header length, bytes.
 pub const HEADER_LEN: usize = 32;
 
@@ -162,16 +168,18 @@ pub fn encode(world: &World, session: &SessionState) -> IoResult<Vec<u8>> {
         neighbors_dirty: bool,
         session: &'a SessionState,
     }
-    let payload = postcard::to_stdvec(&SaveRef {
+    let cannot = |e: postcard::Error| IoError::Format {
+        path: PathBuf::new(),
+        message: format!("cannot encode the model: {e}"),
+    };
+    let mut payload = postcard::to_stdvec(&SaveRef {
         ballast_version: env!("CARGO_PKG_VERSION"),
         world,
         neighbors_dirty: world.neighbors().dirty,
         session,
     })
-    .map_err(|e| IoError::Format {
-        path: PathBuf::new(),
-        message: format!("cannot encode the model: {e}"),
-    })?;
+    .map_err(cannot)?;
+    payload.extend(postcard::to_stdvec(&world.rolling_state()).map_err(cannot)?);
     let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
     out.extend_from_slice(&MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -205,11 +213,12 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
         });
     }
     let version = u32_at(8);
-    if version != FORMAT_VERSION {
+    if !(OLDEST_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(IoError::Version {
             path: p(),
             found: version,
             expected: FORMAT_VERSION,
+            oldest: OLDEST_VERSION,
             ballast: env!("CARGO_PKG_VERSION"),
         });
     }
@@ -230,11 +239,26 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
         });
     }
     let damaged = |what: String| IoError::Damaged { path: p(), what };
-    let mut file: SaveFile = postcard::from_bytes(payload)
+    let (mut file, rest): (SaveFile, &[u8]) = postcard::take_from_bytes(payload)
         .map_err(|e| damaged(format!("cannot decode the saved model: {e}")))?;
+    let (rolling, rest) = if version >= 3 {
+        postcard::take_from_bytes::<RollingState>(rest)
+            .map_err(|e| damaged(format!("cannot decode the rolling-resistance section: {e}")))?
+    } else {
+        (RollingState::default(), rest)
+    };
+    if !rest.is_empty() {
+        return Err(damaged(format!(
+            "{} bytes after the end of the saved model",
+            rest.len()
+        )));
+    }
     // The checksums show the file is as written, not that a ballast wrote it: check what the
     // core and the executor rely on before anything uses it.
     file.world.check_restored().map_err(damaged)?;
+    if version >= 3 {
+        file.world.restore_rolling(rolling).map_err(damaged)?;
+    }
     file.session.check().map_err(damaged)?;
     file.world.prepare_restored(file.neighbors_dirty);
     Ok(file)

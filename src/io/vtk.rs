@@ -14,7 +14,8 @@
 //! - contacts: one line per touching contact, from the first ball's centre to the other ball's
 //!   centre (its periodic image across a periodic boundary) or to the contact point on a wall;
 //!   cell data `force_normal` [N], `force_shear` [N], `force` [N] (on the first ball), `normal`,
-//!   `overlap` [m], `ball1` (id), `ball2` (id, or −1 − wall index for a wall).
+//!   `overlap` [m], `rolling_moment` [N·m, on the first ball], `ball1` (id), `ball2` (id, or
+//!   −1 − wall index for a wall).
 //! - walls: one polygon per wall (an infinite plane clipped to the domain), cell data `wall`
 //!   (index), `force` [N], `normal_stress` [Pa], `velocity` [m/s]; the wall names are in the
 //!   file's `wall_names` comment and in order of `wall`.
@@ -294,6 +295,8 @@ pub fn contacts_vtp(world: &World, enc: Encoding) -> String {
     x.vec_array("force", &force);
     x.vec_array("normal", &normal);
     x.array("overlap", 1, Data::F64(&overlap));
+    let rolling: Vec<Vec3> = contacts.iter().map(|c| c.rolling_moment).collect();
+    x.vec_array("rolling_moment", &rolling);
     x.array("ball1", 1, Data::I64(&id1));
     x.array("ball2", 1, Data::I64(&id2));
     x.s.push_str("</CellData>\n");

@@ -537,6 +537,39 @@ const RESTITUTION: KeywordSpec = kw(
      (for the chosen `dashpot-mode`)",
 ).meta("E");
 
+const ROLLING_FRICTION: KeywordSpec = kw(
+    "rolling-friction",
+    Kind::Real,
+    "-",
+    "0",
+    "rolling friction coefficient mu_r: the rolling moment M is capped at mu_r R* |Fn| \
+     (R* = R1 R2/(R1+R2), R for a wall); 0 = no rolling resistance. See docs/contact.md",
+)
+.meta("MU_R");
+const ROLLING_MODEL: KeywordSpec = kw(
+    "rolling-model",
+    Kind::Word(&["epsd2", "typec"]),
+    "-",
+    "epsd2",
+    "rolling stiffness: `epsd2` kr = ks R*^2, no damper (PFC rrlinear, LIGGGHTS epsd2); `typec` \
+     kr = 2.25 kn mu_r^2 R*^2 with the damper of `rolling-damping` (Ai et al. 2011 type C, LIGGGHTS epsd)",
+)
+.meta("M");
+const ROLLING_DAMPING: KeywordSpec = kw(
+    "rolling-damping",
+    Kind::Real,
+    "-",
+    "0",
+    "type C rolling damper eta_r in [0,1]: a moment -eta_r 2 sqrt(I_r kr) w_r below the cap, off at \
+     it (I_r: the pair's reduced inertia about the contact point, 7/5 m R^2 per ball)",
+)
+.meta("ETA_R");
+/// Rules of the rolling keywords, on every law.
+const ROLLING_RULES: [Constraint; 2] = [
+    Requires("rolling-model", "rolling-friction"),
+    Requires("rolling-damping", "rolling-friction"),
+];
+
 const LINEAR_SUBS: &[KeywordSpec] = &[
     kw("kn", Kind::Real, "N/m", "", "normal stiffness")
         .meta("K")
@@ -561,6 +594,9 @@ const LINEAR_SUBS: &[KeywordSpec] = &[
     DAMP_SHEAR,
     DASHPOT_MODE,
     RESTITUTION,
+    ROLLING_FRICTION,
+    ROLLING_MODEL,
+    ROLLING_DAMPING,
 ];
 
 const HERTZ_SUBS: &[KeywordSpec] = &[
@@ -586,6 +622,9 @@ const HERTZ_SUBS: &[KeywordSpec] = &[
     DAMP_SHEAR,
     DASHPOT_MODE,
     RESTITUTION,
+    ROLLING_FRICTION,
+    ROLLING_MODEL,
+    ROLLING_DAMPING,
 ];
 
 const BRITTLE_SUBS: &[KeywordSpec] = &[
@@ -628,6 +667,9 @@ const BRITTLE_SUBS: &[KeywordSpec] = &[
     DAMP_NORMAL,
     DAMP_SHEAR,
     DASHPOT_MODE,
+    ROLLING_FRICTION,
+    ROLLING_MODEL,
+    ROLLING_DAMPING,
 ];
 
 const NONLINEAR_SUBS: &[KeywordSpec] = &[
@@ -661,6 +703,9 @@ const NONLINEAR_SUBS: &[KeywordSpec] = &[
         "friction coefficient mu = tan(phi)",
     )
     .meta("MU"),
+    ROLLING_FRICTION,
+    ROLLING_MODEL,
+    ROLLING_DAMPING,
 ];
 
 const HISTORY_QUANTITY_DETAILS: &str = "\
@@ -921,12 +966,19 @@ pub static COMMANDS: &[CommandSpec] = &[
     cmd("contact", "model", "choose the contact law for ball-ball and ball-wall contacts (those in the range)")
         .details("linear: Hooke with Coulomb slip (PFC \"linear\"); hertz: simplified Hertz-Mindlin (3.14-3.17); \
                   brittle: linear with breakable cohesion on every existing contact; nonlinear: the \
-                  Fuente-Felippa gap law. Equations: docs/physics.md section 3.")
+                  Fuente-Felippa gap law. Equations: docs/physics.md section 3. Any law takes rolling resistance \
+                  (`rolling-friction`, `rolling-model`, `rolling-damping`): a moment at each ball-ball and ball-wall \
+                  contact, M <- M - kr w_r dt capped at mu_r R* |Fn|, with w_r the relative rotation rate in the \
+                  contact plane (docs/contact.md).")
         .kws(&[
-            flag("linear", "linear spring-dashpot with Coulomb slip").sub(LINEAR_SUBS).rules(&[Excludes("restitution", "damp-normal")]),
-            flag("hertz", "simplified Hertz-Mindlin").sub(HERTZ_SUBS).rules(&[Excludes("restitution", "damp-normal")]),
-            flag("brittle", "linear elastic with breakable cohesion (Onate and Rojek 2004)").sub(BRITTLE_SUBS),
-            flag("nonlinear", "nonlinear elastic gap law (Fuente and Felippa 1991)").sub(NONLINEAR_SUBS),
+            flag("linear", "linear spring-dashpot with Coulomb slip").sub(LINEAR_SUBS)
+                .rules(&[Excludes("restitution", "damp-normal"), ROLLING_RULES[0], ROLLING_RULES[1]]),
+            flag("hertz", "simplified Hertz-Mindlin").sub(HERTZ_SUBS)
+                .rules(&[Excludes("restitution", "damp-normal"), ROLLING_RULES[0], ROLLING_RULES[1]]),
+            flag("brittle", "linear elastic with breakable cohesion (Onate and Rojek 2004)").sub(BRITTLE_SUBS)
+                .rules(&ROLLING_RULES),
+            flag("nonlinear", "nonlinear elastic gap law (Fuente and Felippa 1991)").sub(NONLINEAR_SUBS)
+                .rules(&ROLLING_RULES),
         ])
         .rules(&[ExactlyOne(&["linear", "hertz", "brittle", "nonlinear"])])
         .range(),

@@ -74,6 +74,8 @@ pub struct ContactV {
     force_normal: f64,
     force_shear: Vec3R,
     force: Vec3R,
+    /// Rolling-resistance moment on ball1, N·m.
+    rolling_moment: Vec3R,
     /// Kind of the pair's intact bond (`cohesion`, `contact`, `parallel`), if any.
     bond: Option<&'static str>,
 }
@@ -144,6 +146,7 @@ pub const CONTACT_PROPERTIES: &[&str] = &[
     "force_normal",
     "force_shear",
     "force",
+    "rolling_moment",
     "bonded",
     "bond",
 ];
@@ -250,7 +253,8 @@ pub fn api_help() -> String {
          `stiffness` the summed normal stiffness of its contacts, N/m; `area` its area, m^2 (() if unbounded).\n\
          Clump handles (k = clump(1), for k in clumps()): {}; settable: pos, vel, spin, damp\n  \
          `balls` the member balls' handles; `inertia` the world-frame inertia tensor, kg m^2.\n\
-         Contacts (for c in contacts()): {}\n  ball2 is a Ball or a Wall; force is the force on ball1, N.\n\
+         Contacts (for c in contacts()): {}\n  ball2 is a Ball or a Wall; force is the force on ball1, N;\n  \
+         rolling_moment the rolling-resistance moment on ball1, N m (zero without rolling-friction).\n\
          vec3 values: {}; (and v[0], v[1], v[2]); a + b, a - b, a * s, s * a, a / s; a == b, a != b.\n\
          Every value above also has to_string() and to_debug() (what print and the REPL show); handles\n  \
          compare with == and != (the same ball, wall or clump).\n\n\
@@ -361,6 +365,7 @@ fn contact_values(w: &World) -> Vec<ContactV> {
             force_normal: c.force_normal,
             force_shear: v3r(&c.force_shear),
             force: v3r(&c.force()),
+            rolling_moment: v3r(&c.rolling_moment),
             bond: c.bond.map(|k| k.name()),
         })
         .collect()
@@ -675,6 +680,7 @@ fn register_contact(engine: &mut Engine) {
     engine.register_get("force_normal", |c: &mut ContactV| c.force_normal);
     engine.register_get("force_shear", |c: &mut ContactV| c.force_shear);
     engine.register_get("force", |c: &mut ContactV| c.force);
+    engine.register_get("rolling_moment", |c: &mut ContactV| c.rolling_moment);
     engine.register_get("bonded", |c: &mut ContactV| c.bond.is_some());
     engine.register_get("bond", |c: &mut ContactV| {
         c.bond

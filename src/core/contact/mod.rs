@@ -18,16 +18,23 @@
 //! - dashpot mode: full when either side asks for it (walls never do, so a wall contact takes
 //!   the ball's mode).
 //! - nonlinear law (p0, d0, d_T): the mean of the two; a rigid wall takes the ball's.
+//! - rolling resistance (μ_r, model, η_r): see [`rolling`]; a wall contact takes the ball's.
+//!
+//! Rolling resistance is not a law but a moment added to any law's contacts, in its own file
+//! ([`rolling`]): its properties are a field of [`Material`], its mixed parameters a field of
+//! [`PairParams`], and the force pass adds its moment where a model has it.
 
 mod brittle;
 mod hertz_mindlin;
 mod linear;
 mod nonlinear;
+pub mod rolling;
 
 pub use brittle::{evaluate_cohesive, Brittle};
 pub use hertz_mindlin::HertzMindlin;
 pub use linear::Linear;
 pub use nonlinear::Nonlinear;
+pub use rolling::{Rolling, RollingModel, RollingPair};
 
 use super::error::{non_negative, positive, CoreError, CoreResult};
 use super::math::{Real, Vec3};
@@ -115,6 +122,10 @@ pub struct Material {
     /// Nonlinear: gap d_T beyond which the normal force is zero, m.
     #[serde(default = "default_dt")]
     pub d_t: Real,
+    /// Rolling resistance (μ_r 0: none). Saved in the save file's own rolling section, so that
+    /// files written before it existed decode unchanged.
+    #[serde(skip)]
+    pub rolling: Rolling,
 }
 
 fn default_tension() -> Real {
@@ -146,6 +157,7 @@ impl Default for Material {
             p0: default_p0(),
             d0: default_d0(),
             d_t: default_dt(),
+            rolling: Rolling::default(),
         }
     }
 }
@@ -179,6 +191,7 @@ impl Material {
         positive("p0", self.p0)?;
         positive("d0", self.d0)?;
         non_negative("dt", self.d_t)?;
+        self.rolling.validate()?;
         Ok(())
     }
 
@@ -219,6 +232,8 @@ pub struct PairParams {
     pub dash_n_linear: Real,
     /// 2 β_s √k_s, kg^½/s: the same for the shear dashpot.
     pub dash_s_linear: Real,
+    /// Rolling resistance of the pair (μ_r 0: none).
+    pub rolling: RollingPair,
 }
 
 impl PairParams {
@@ -254,6 +269,7 @@ impl PairParams {
                 p0: a.p0,
                 d0: a.d0,
                 d_t: a.d_t,
+                rolling: RollingPair::mix(&a.rolling, None),
                 ..Default::default()
             },
             Some(b) => PairParams {
@@ -270,6 +286,7 @@ impl PairParams {
                 p0: 0.5 * (a.p0 + b.p0),
                 d0: 0.5 * (a.d0 + b.d0),
                 d_t: 0.5 * (a.d_t + b.d_t),
+                rolling: RollingPair::mix(&a.rolling, Some(&b.rolling)),
                 ..Default::default()
             },
         };
