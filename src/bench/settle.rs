@@ -28,6 +28,8 @@ pub struct SettleOptions {
     /// Replicate the settled bed K × K side by side before timing (N → K² N, L → K L): how
     /// large settled beds are made without settling 1e6 spheres.
     pub tile: usize,
+    /// Rolling friction μ_r of the spheres (`None`: no rolling resistance), EPSD2 model.
+    pub rolling_friction: Option<Real>,
 }
 
 impl Default for SettleOptions {
@@ -42,6 +44,7 @@ impl Default for SettleOptions {
             bed: None,
             skin: None,
             tile: 1,
+            rolling_friction: None,
         }
     }
 }
@@ -305,6 +308,12 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     if let Some(skin) = opts.skin {
         w.skin_fraction = skin;
     }
+    if let Some(mu_r) = opts.rolling_friction {
+        let mut mat = w.materials()[0].clone();
+        mat.rolling.friction = mu_r;
+        w.set_contact_model(LawKind::Linear, mat, None)
+            .map_err(|e| format!("--rolling-friction: {e}"))?;
+    }
     // Peak memory of the model's own run: reading a bed's text is not the model.
     super::memory::reset_peak();
     let n = w.balls.len();
@@ -413,6 +422,7 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
             "--bed",
             "--skin",
             "--tile",
+            "--rolling-friction",
         ],
     )?;
     let mut o = SettleOptions::default();
@@ -425,6 +435,7 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
     o.bed = a.get("--bed")?;
     a.set("--tile", &mut o.tile)?;
     o.skin = a.get("--skin")?;
+    o.rolling_friction = a.get("--rolling-friction")?;
     if o.n == 0 || o.tile == 0 {
         return Err("--n and --tile must be >= 1".into());
     }

@@ -54,6 +54,7 @@ mod repl_pty;
 mod report_messages;
 mod restart_commands;
 mod restart_world;
+mod rolling_resistance;
 mod script_api;
 mod script_fuzz;
 mod servo_pack;
