@@ -51,6 +51,17 @@
 // The numbers are parameters (defaults above); r.windows holds per-window production,
 // closure and KE so a user can judge the call, and r.series the sampled curves.
 //
+// GRAIN FACES (faces = "grains"): each fracture face is one hexagonal layer of fixed-size grains
+//   of diameter face_d (default d_p), centres on the nominal face (z = 0 and z = w_f), modulus
+//   E_f = ef_ratio E_p, friction tan phi: rows along y at spacing face_d (so the periodic depth
+//   y_ratio d_p must be a whole number of face_d), rows face_d sqrt(3)/2 apart along x, every
+//   other row shifted face_d/2, from x = face_d/2 to L - face_d/2 (clear of the face and tip
+//   walls). The bottom layer is fixed (`ball fix velocity spin`); the top layer is a rigid group
+//   (`ball servo name top`) servo-controlled to the closure stress over the slot area L x depth.
+//   w_f is measured between the layers' centre planes; the grain count is sized on the clear
+//   width w_f - face_d. `use_grain_faces(p)` sets the model the paper's counts point to
+//   (docs/flowback.md): grain faces and a depth of 8 d_p.
+//
 // Run-length tricks (all options, effects in docs/flowback.md):
 //   density_scale  multiplies the grain density: the critical timestep grows as sqrt(s), and so
 //                  does every time scale of the motion (all forces are contact forces or the drag,
@@ -84,6 +95,12 @@ fn defaults() {
         phi: 35.0,                   // friction angle, degrees (friction = tan phi)
         density: 2650.0,             // grain density, kg/m^3
         ef_ratio: 0.6,               // E_f / E_p of the fracture walls
+        faces: "planes",             // fracture faces: "planes" (two rigid smooth walls) or "grains"
+                                     // (a hexagonal layer of grains each; see GRAIN FACES below)
+        face_d: (),                  // diameter of the face grains, m; () = d_p
+        consolidate_open: true,      // true: the wellbore face is opened before the consolidation at
+                                     // the closure stress, so the arch forms under it (the paper's
+                                     // Fig. 3.4 shows it at t = 0); false: opened after it
         segments: 1,                 // the top wall as this many plates along x, each servo-
                                      // controlled on its own (1 = one rigid wall, as in the paper)
         // loads
@@ -206,8 +223,11 @@ fn geometry(p) {
     let c = get(p, "cutoff");
     let s = f(get(p, "radius_std"));
     let vmean = PI() / 6.0 * dp * dp * dp * mean_cube(s, f(c[0]), f(c[1]));
-    let por = if get(p, "porosity") == () { 0.377 + 0.185 / w } else { f(p.porosity) };
-    let n = if get(p, "number") == () { ((1.0 - por) * len * depth * wf / vmean).round().to_int() } else { p.number };
+    let fd = face_diameter(p);
+    // Grain faces intrude half a face grain each: the grains fill the clear width w_f - face_d.
+    let clear = if grain_faces(p) { w - fd / dp } else { w };
+    let por = if get(p, "porosity") == () { 0.377 + 0.185 / clear } else { f(p.porosity) };
+    let n = if get(p, "number") == () { ((1.0 - por) * len * depth * clear * dp / vmean).round().to_int() } else { p.number };
     let h0 = n.to_float() * vmean / ((1.0 - f(get(p, "gen_porosity"))) * len * depth);
     if h0 < 1.2 * wf { h0 = 1.2 * wf; }
     let nu = f(get(p, "nu"));
@@ -217,7 +237,7 @@ fn geometry(p) {
         g_p: g_p, g_f: f(get(p, "ef_ratio")) * g_p, nu: nu,
         mu: (f(get(p, "phi")) * PI() / 180.0).tan(),
         area: len * depth, xd: f(get(p, "face_gap")) * dp,
-        rlo: 0.5 * dp * (1.0 - s), rhi: 0.5 * dp * (1.0 + s),
+        rlo: 0.5 * dp * (1.0 - s), rhi: 0.5 * dp * (1.0 + s), face_d: fd,
     }
 }
 
@@ -232,6 +252,7 @@ fn tops(p) {
 
 /// Mean height of the top wall's plates, m.
 fn top_z(p) {
+    if grain_faces(p) { return rigid_group("top").position.z; }
     let t = tops(p);
     let z = 0.0;
     for w in t { z += wall(w).pos.z; }
@@ -240,6 +261,7 @@ fn top_z(p) {
 
 /// Mean servo stress on the top wall's plates, Pa.
 fn top_stress(p) {
+    if grain_faces(p) { return rigid_group("top").stress; }
     let t = tops(p);
     let s = 0.0;
     for w in t { s += wall(w).stress; }
@@ -248,6 +270,7 @@ fn top_stress(p) {
 
 /// Servo every plate of the top wall to the closure stress over its own area.
 fn servo_tops(p, g, vmax) {
+    if grain_faces(p) { return servo_face(p, g, vmax); }
     let t = tops(p);
     for w in t {
         command(`wall servo name ${w} stress ${f(get(p, "closure"))} gain ${f(get(p, "gain"))} velocity-max ${vmax} area ${g.area / t.len().to_float()}`);
@@ -270,12 +293,16 @@ fn setup(p, g) {
     command(`contact model hertz shear ${g.g_p} poisson ${g.nu} friction ${f(get(p, "pack_friction"))}`);
     let ext = `extent 0 ${g.len} 0 ${g.depth} ${-g.dp} ${ztop}`;
     let wallmat = `shear ${g.g_f} poisson ${g.nu} friction ${g.mu}`;
-    command(`wall create plane name bottom position (${0.5 * g.len},${0.5 * g.depth},0) normal (0,0,1) ${ext} ${wallmat}`);
-    let t = tops(p);
-    let seg = g.len / t.len().to_float();
-    for k in 0..t.len() {
-        let x0 = k.to_float() * seg;
-        command(`wall create plane name ${t[k]} position (${x0 + 0.5 * seg},${0.5 * g.depth},${g.h0}) normal (0,0,-1) extent ${x0} ${x0 + seg} 0 ${g.depth} ${-g.dp} ${ztop} ${wallmat}`);
+    if grain_faces(p) {
+        build_faces(p, g);
+    } else {
+        command(`wall create plane name bottom position (${0.5 * g.len},${0.5 * g.depth},0) normal (0,0,1) ${ext} ${wallmat}`);
+        let t = tops(p);
+        let seg = g.len / t.len().to_float();
+        for k in 0..t.len() {
+            let x0 = k.to_float() * seg;
+            command(`wall create plane name ${t[k]} position (${x0 + 0.5 * seg},${0.5 * g.depth},${g.h0}) normal (0,0,-1) extent ${x0} ${x0 + seg} 0 ${g.depth} ${-g.dp} ${ztop} ${wallmat}`);
+        }
     }
     if periodic { return; }
     let grainmat = `shear ${g.g_p} poisson ${g.nu} friction ${g.mu}`;
@@ -288,13 +315,16 @@ fn pack(p, g) {
     let t0 = timestamp();
     let tries = 4000 * g.number;
     command(`ball generate number ${g.number} radius ${g.rlo} ${g.rhi} gauss cutoff ${p.cutoff[0]} ${p.cutoff[1]} box 0 ${g.len} 0 ${g.depth} 0 ${g.h0} tries ${tries}`);
-    let placed = ball_count();
+    let placed = ball_count() - face_count(p, g);
     if placed < g.number { say(p, `warning: placed ${placed} of ${g.number} grains`); }
     command(`ball attribute density ${f(get(p, "density")) * f(get(p, "density_scale"))} damp ${f(get(p, "damp_pack"))}`);
     let sigma = f(get(p, "closure"));
     servo_tops(p, g, f(get(p, "vmax_pack")));
     let r1 = solve(#{ servo: 0.02, ratio: 1e-3, cycles: get(p, "pack_cycles") });
     command(`contact property friction ${g.mu}`);
+    if get(p, "consolidate_open") && !("periodic_x" in p && p.periodic_x) {
+        command("wall delete name face");
+    }
     let r2 = solve(#{ servo: 0.01, ratio: 1e-4, cycles: get(p, "pack_cycles") });
     let z0 = top_z(p);
     let por = porosity(#{ box: [0.0, g.len, 0.0, g.depth, 0.0, z0] });
@@ -305,6 +335,7 @@ fn pack(p, g) {
         width: z0, w_ratio: z0 / g.dp, porosity: por,
         mean_force: cb.mean, max_force: ca.max, mean_force_all: ca.mean, contacts: ca.count,
         stress: top_stress(p), seconds: t0.elapsed, dt: timestep(),
+        in_slot: ball_count() - face_count(p, g), face_grains: face_count(p, g),
     };
     say(p, `packed ${placed} grains in ${rep.steps} steps (${fmt(rep.seconds, 3)} s): w_f = ${fmt(rep.w_ratio, 4)} d_p, porosity ${fmt(por, 4)}, mean grain contact force ${fmt(cb.mean, 4)} N`);
     rep
@@ -312,7 +343,7 @@ fn pack(p, g) {
 
 /// Stage 3: open the wellbore face and (with a gradient) switch the drag on.
 fn open_face(p, g, z0) {
-    command("wall delete name face");
+    if !get(p, "consolidate_open") { command("wall delete name face"); }
     command(`ball attribute damp ${f(get(p, "damp_flow"))}`);
     if get(p, "fix_spin") { command("ball attribute spin (0,0,0)"); command("ball fix spin"); }
     servo_tops(p, g, f(get(p, "vmax_flow")));
@@ -392,7 +423,7 @@ fn flow(p, g, z0) {
     let every = get(p, "sample");
     let per = get(p, "window") / every;
     if per < 1 { per = 1; }
-    let series = #{ time: [0.0], produced: [0], closure: [0.0], ke: [pack_ke()], grains: [ball_count()] };
+    let series = #{ time: [0.0], produced: [0], closure: [0.0], ke: [pack_ke()], grains: [ball_count() - face_count(p, g)] };
     let windows = [];
     let base = produced_faces()["x-low"];
     let verdict = #{ verdict: "", reason: "" };
@@ -409,7 +440,7 @@ fn flow(p, g, z0) {
             series.produced.push(produced_faces()["x-low"] - base);
             series.closure.push((z0 - top_z(p)) / g.dp);
             series.ke.push(e);
-            series.grains.push(ball_count());
+            series.grains.push(ball_count() - face_count(p, g));
         }
         let pr = series.produced[series.produced.len() - 1];
         let cl = series.closure[series.closure.len() - 1];
@@ -477,7 +508,8 @@ fn report(p, g, pk, fl, seconds) {
         grains: pk.grains, w_ratio: pk.w_ratio, porosity: pk.porosity,
         closure_psi: get(p, "closure") / 6894.757293168361,
         gradient_psi_ft: get(p, "gradient") * 0.3048 / 6894.757293168361,
-        ef_ratio: get(p, "ef_ratio"), dp: g.dp,
+        ef_ratio: get(p, "ef_ratio"), dp: g.dp, faces: faces_kind(p), face_grains: pk.face_grains,
+        in_slot_at_open: pk.in_slot,
         produced: fl.windows[fl.windows.len() - 1].produced_total,
         closure_dp: fl.windows[fl.windows.len() - 1].closure_total,
         mean_force_packed: pk.mean_force, max_force_packed: pk.max_force,
@@ -491,6 +523,96 @@ fn report(p, g, pk, fl, seconds) {
     };
     write_text(files.json, r.to_json());
     r
+}
+
+// ---- grain faces (faces = "grains"; GRAIN FACES in the module docs) ----------------------
+
+/// "planes" or "grains" (a parameter map from an older defaults() has no `faces`: planes).
+fn faces_kind(p) {
+    if !("faces" in p) { return "planes"; }
+    let k = p.faces;
+    if k != "planes" && k != "grains" { throw `flowback: faces must be "planes" or "grains", got '${k}'`; }
+    k
+}
+
+/// True when the fracture faces are layers of grains.
+fn grain_faces(p) { faces_kind(p) == "grains" }
+
+/// Diameter of the face grains, m (default d_p).
+fn face_diameter(p) {
+    if "face_d" in p && p.face_d != () { f(p.face_d) } else { f(get(p, "dp")) }
+}
+
+/// The parameters with the model the paper's counts point to (docs/flowback.md): fracture
+/// faces made of grains, and a periodic depth of 8 d_p (the footnote's 917-948 face grains =
+/// 2 L D / (0.866 d_p^2) give L D = 400 d_p^2, D = 8 d_p for L = 50 d_p).
+fn use_grain_faces(p) {
+    p.faces = "grains";
+    p.y_ratio = 8.0;
+    p
+}
+
+/// Row positions of one hexagonal face layer: #{ys: per row's y offsets, xs: row x, n}.
+fn face_rows(g) {
+    let fd = g.face_d;
+    let per = g.depth / fd;
+    let ny = per.round().to_int();
+    if ny < 1 || (per - ny.to_float()).abs() > 1e-6 {
+        throw `flowback: with grain faces the depth (y_ratio d_p = ${g.depth} m) must be a whole number of face_d (${fd} m), got ${fmt(per, 6)}`;
+    }
+    let dx = 0.5 * fd * 3.0.sqrt();
+    let xs = [];
+    let x = 0.5 * fd;
+    while x <= g.len - 0.5 * fd + 1e-9 * fd { xs.push(x); x += dx; }
+    #{ xs: xs, ny: ny, n: xs.len() * ny }
+}
+
+/// Number of face grains (both layers; 0 with planes).
+fn face_count(p, g) {
+    if grain_faces(p) { 2 * face_rows(g).n } else { 0 }
+}
+
+/// One hexagonal layer of face grains at height z in ball group `grp`.
+fn face_layer(g, rows, z, grp) {
+    let fd = g.face_d;
+    for k in 0..rows.xs.len() {
+        let shift = if k % 2 == 1 { 0.5 * fd } else { 0.0 };
+        for j in 0..rows.ny {
+            let y = (j.to_float() + 0.5) * fd + shift;
+            if y >= g.depth { y -= g.depth; }
+            command(`ball create position (${rows.xs[k]},${y},${z}) radius ${0.5 * fd} group ${grp}`);
+        }
+    }
+}
+
+/// Stage 1 with grain faces: the bottom layer at z = 0, fixed; the top layer above the loose
+/// box (z = h0 + face_d/2), moved later by the servo; both with E_f and tan phi.
+fn build_faces(p, g) {
+    let rows = face_rows(g);
+    face_layer(g, rows, 0.0, "face_bottom");
+    face_layer(g, rows, g.h0 + 0.5 * g.face_d, "face_top");
+    for grp in ["face_bottom", "face_top"] {
+        command(`contact model hertz shear ${g.g_f} poisson ${g.nu} friction ${g.mu} range group ${grp}`);
+    }
+    command("ball fix velocity spin range group face_bottom");
+}
+
+/// The top layer's servo: the closure stress over the slot area L x depth, downward.
+fn servo_face(p, g, vmax) {
+    let sigma = f(get(p, "closure"));
+    let common = `ball servo name top stress ${sigma} gain ${f(get(p, "gain"))} velocity-max ${vmax}`;
+    if (try_rigid("top")) {
+        command(common);
+    } else {
+        command(`${common} direction (0,0,-1) area ${g.area} range group face_top`);
+    }
+}
+
+/// True when the rigid group `name` exists.
+private fn try_rigid(name) {
+    let ok = true;
+    try { rigid_group(name); } catch { ok = false; }
+    ok
 }
 
 /// The repository root as a prefix ("", "../" or "../../") when the working directory is the
@@ -568,7 +690,7 @@ fn parse_opts(text, opts) {
 fn run(p) {
     let t0 = timestamp();
     let g = geometry(p);
-    say(p, `slot ${get(p, "w_ratio")} d_p x ${p.l_ratio} d_p x ${p.y_ratio} d_p, ${g.number} grains, closure ${fmt(p.closure / 6894.757293168361, 4)} psi, gradient ${fmt(p.gradient * 0.3048 / 6894.757293168361, 4)} psi/ft, seed ${p.seed}`);
+    say(p, `slot ${get(p, "w_ratio")} d_p x ${p.l_ratio} d_p x ${p.y_ratio} d_p (${faces_kind(p)} faces), ${g.number} grains, closure ${fmt(p.closure / 6894.757293168361, 4)} psi, gradient ${fmt(p.gradient * 0.3048 / 6894.757293168361, 4)} psi/ft, seed ${p.seed}`);
     setup(p, g);
     let pk = pack(p, g);
     if get(p, "pictures") {

@@ -21,6 +21,9 @@ pub mod fix {
     pub const WZ: u8 = 32;
     /// All spin components.
     pub const SPIN: u8 = WX | WY | WZ;
+    /// Every velocity and spin component: the ball moves only as its velocity is set, never
+    /// pairs with another such ball, and costs no integration at rest.
+    pub const ALL: u8 = VEL | SPIN;
 }
 
 /// Sentinel in the id → index table for a deleted ball.

@@ -100,6 +100,9 @@ pub struct BallView<'a> {
     pub pos: &'a [Vec3],
     /// Radii, m.
     pub radius: &'a [Real],
+    /// Fixity bits (empty: none fixed). Two balls fixed in every component never pair: neither
+    /// can respond to a force between them (a fixed face of grains has no internal contacts).
+    pub fixity: &'a [u8],
 }
 
 /// A uniform grid of cells over the balls (or the periodic domain).
@@ -276,6 +279,7 @@ impl Neighbors {
         let same_layout = self.chunks.len() == nchunks && self.built_for == n;
         let (forced, excluded) = (&self.forced, &self.excluded);
         let has_edits = !forced.is_empty() || !excluded.is_empty();
+        let is_fixed = |i: usize| balls.fixity.get(i) == Some(&super::balls::fix::ALL);
         let build_chunk = |c: usize, old: Option<&PairChunk>| -> PairChunk {
             let lo = c * CHUNK;
             let hi = (lo + CHUNK).min(n);
@@ -291,11 +295,12 @@ impl Neighbors {
                 cand.clear();
                 let xi = balls.pos[i];
                 let ri = balls.radius[i];
+                let fixed_i = is_fixed(i);
                 grid.neighbourhood(&xi, &mut cells);
                 for &cell in &cells {
                     let s = grid.start[cell] as usize..grid.start[cell + 1] as usize;
                     for &j in &grid.balls[s] {
-                        if (j as usize) <= i {
+                        if (j as usize) <= i || (fixed_i && is_fixed(j as usize)) {
                             continue;
                         }
                         let reach = ri + balls.radius[j as usize] + pad;

@@ -13,6 +13,7 @@ pub mod generate;
 pub mod math;
 pub mod measure;
 pub mod restore;
+pub mod rigid;
 pub mod rng;
 pub mod step;
 pub mod walls;

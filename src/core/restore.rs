@@ -104,6 +104,7 @@ impl World {
         self.neighbors.check(n, self.walls.len())?;
         self.bonds.check(n)?;
         self.clumps.check(self)?;
+        self.check_rigid()?;
         for (k, m) in self.measures.iter().enumerate() {
             if m.name.is_empty()
                 || self.measures[..k]

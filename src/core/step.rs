@@ -56,6 +56,10 @@ pub struct ForceCtx<'a> {
     pub dt: Real,
     /// Reference stiffness of a ball with no contact, per group (for the automatic timestep).
     pub k_ref: &'a [Real],
+    /// Rigid group of each ball plus one (0: none); empty when the model has no rigid group.
+    pub rigid: &'a [u32],
+    /// Number of rigid groups.
+    pub rigid_groups: usize,
 }
 
 impl ForceCtx<'_> {
@@ -125,6 +129,10 @@ pub struct PassSums {
     pub bad: Option<(usize, String)>,
     /// Bonds broken in this pass.
     pub bond_breaks: u64,
+    /// Resultant contact force on each rigid group's balls, N.
+    pub rigid_force: Vec<Vec3>,
+    /// Summed normal stiffness of each rigid group's contacts, N/m (with the stiffness sums).
+    pub rigid_k: Vec<Real>,
 }
 
 impl PassSums {
@@ -136,6 +144,15 @@ impl PassSums {
             dt_crit: Real::INFINITY,
             ..Default::default()
         }
+    }
+    /// Add a ball's contact force to rigid group `g`'s resultant.
+    #[inline(never)]
+    fn add_rigid(&mut self, ctx: &ForceCtx, g: usize, f: Vec3) {
+        if self.rigid_force.len() < ctx.rigid_groups {
+            self.rigid_force.resize(ctx.rigid_groups, Vec3::zeros());
+            self.rigid_k.resize(ctx.rigid_groups, 0.0);
+        }
+        self.rigid_force[g] += f;
     }
     /// Count one touching contact in the force statistics.
     #[inline(always)]
@@ -163,6 +180,19 @@ impl PassSums {
         self.bond_breaks += o.bond_breaks;
         self
     }
+}
+
+/// Body forces on ball `i`: gravity, the applied force and the fluid's force, N.
+#[inline(always)]
+fn body_force(ctx: &ForceCtx, i: usize) -> Vec3 {
+    let mut f = ctx.gravity * ctx.mass_at(i);
+    if let Some(applied) = ctx.applied.get(i) {
+        f += applied;
+    }
+    if let Some(fl) = ctx.fluid {
+        f += fl[i];
+    }
+    f
 }
 
 #[inline(always)]
@@ -669,14 +699,7 @@ pub fn force_pass<L: ContactLaw>(
             None => (&mut force[..], &mut torque[..], &mut stiff[..]),
         };
         for (l, f) in own_f.iter_mut().enumerate() {
-            let i = base + l;
-            *f = ctx.gravity * ctx.mass_at(i);
-            if let Some(applied) = ctx.applied.get(i) {
-                *f += applied;
-            }
-            if let Some(fl) = ctx.fluid {
-                *f += fl[i];
-            }
+            *f = body_force(ctx, base + l);
         }
         let balls = end - base;
         assert!(
@@ -786,6 +809,16 @@ pub fn force_pass<L: ContactLaw>(
                 if fixity & fix::VEL != fix::VEL {
                     sums.unbalanced_sum += f.norm();
                     sums.free_balls += 1;
+                }
+                // A rigid group's resultant: its balls' contact forces (the group has no
+                // internal pairs: its balls are all fixed), before damping.
+                if let Some(&g) = ctx.rigid.get(i) {
+                    if g > 0 {
+                        sums.add_rigid(ctx, g as usize - 1, f - body_force(ctx, i));
+                        if let Some(k) = k_sum {
+                            sums.rigid_k[g as usize - 1] += k[l].0;
+                        }
+                    }
                 }
                 // Global viscous damping (mass proportional), then PFC local damping:
                 // each component reduced by α |F_k| sign(v_k).
@@ -966,6 +999,14 @@ pub fn force_pass<L: ContactLaw>(
         if total.bad.is_none() {
             total.bad = b.bad;
         }
+        if total.rigid_force.len() < b.rigid_force.len() {
+            total.rigid_force.resize(b.rigid_force.len(), Vec3::zeros());
+            total.rigid_k.resize(b.rigid_force.len(), 0.0);
+        }
+        for (g, (f, k)) in b.rigid_force.iter().zip(&b.rigid_k).enumerate() {
+            total.rigid_force[g] += f;
+            total.rigid_k[g] += k;
+        }
     }
     total
 }
@@ -1029,6 +1070,10 @@ pub fn integrate(
                 .zip(&radius[range.clone()])
                 .zip(&fixity[range]);
             for (l, (((((((p, v), w), f), t), &m), &r), &fx)) in ball.enumerate() {
+                if fx == fix::ALL && *v == Vec3::zeros() {
+                    // Fixed and at rest (a fixed face): nothing moves.
+                    continue;
+                }
                 let dt_m = kick / m;
                 let dt_i = kick / (0.4 * m * r * r);
                 if fx == 0 {

@@ -75,6 +75,36 @@ pub struct Servo {
     pub velocity_max: Real,
 }
 
+impl Servo {
+    /// The target, Pa or N.
+    pub fn target_value(&self) -> Real {
+        match self.target {
+            ServoTarget::Stress(s) => s,
+            ServoTarget::Force(f) => f,
+        }
+    }
+
+    /// The servo law shared by walls and rigid groups of balls: the speed (m/s) along the
+    /// controlled direction, v = G (target − measured), G = α A / (k_n,total Δt), capped at
+    /// `velocity_max`; with no contact stiffness, the cap towards the target (zero when met).
+    /// `measured` is in the target's unit (Pa or N), `area` the loaded area (m², 1 for a
+    /// force target), `stiffness_sum` the summed normal stiffness of the contacts (N/m).
+    pub fn speed(&self, measured: Real, area: Real, stiffness_sum: Real, dt: Real) -> Real {
+        let target = self.target_value();
+        if stiffness_sum > 0.0 && dt > 0.0 {
+            let gain = self.gain * area / (stiffness_sum * dt);
+            (gain * (target - measured)).clamp(-self.velocity_max, self.velocity_max)
+        } else if target > measured {
+            // No contact: approach at the cap (a zero target with no load stays put).
+            self.velocity_max
+        } else if target < measured {
+            -self.velocity_max
+        } else {
+            0.0
+        }
+    }
+}
+
 /// What a servo holds.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 pub enum ServoTarget {

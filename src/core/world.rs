@@ -13,6 +13,7 @@ use super::domain::{Condition, Domain};
 use super::error::{finite_value, non_negative, positive, CoreError, CoreResult};
 use super::fluid::Fluid;
 use super::math::{finite, Real, Shown, Vec3};
+use super::rigid::RigidGroup;
 use super::rng::Rng;
 use super::step::{force_pass, integrate, ForceCtx, PassSums, ReactionBuffers};
 use super::walls::{ServoTarget, Wall, WallShape};
@@ -86,6 +87,8 @@ struct Runtime {
     reactions: ReactionBuffers,
     /// Seconds spent in neighbour rebuilds, force passes and integration.
     stage_seconds: [f64; 3],
+    /// Rigid group of each ball plus one, for the force pass (see [`World::rigid_map`]).
+    rigid_of: Vec<u32>,
 }
 
 impl Clone for Runtime {
@@ -186,6 +189,10 @@ pub struct World {
     /// The forces the contacts applied in the last step (what [`World::contacts`] reports).
     #[serde(default)]
     applied: AppliedForces,
+    /// Rigid groups of balls under a servo (see [`super::rigid`]). Saved after the rest of the
+    /// model (the save format's trailer), so a save without any still reads.
+    #[serde(skip)]
+    pub rigid: Vec<RigidGroup>,
     #[serde(skip)]
     runtime: Runtime,
 }
@@ -231,6 +238,7 @@ impl World {
             bonds: BondSet::default(),
             clumps: Clumps::default(),
             applied: AppliedForces::default(),
+            rigid: Vec::new(),
             runtime: Runtime {
                 tables_dirty: true,
                 ..Default::default()
@@ -641,6 +649,18 @@ impl World {
         Ok(())
     }
 
+    /// Set a ball's fixity bits (see [`super::balls::fix`]). Fixing or freeing every component
+    /// changes which pairs exist (two balls fixed in every component never pair): the contact
+    /// lists are then rebuilt before the next force pass.
+    pub fn set_fixity(&mut self, i: usize, bits: u8) {
+        let all = super::balls::fix::ALL;
+        let old = self.balls.fixity[i];
+        if (old == all) != (bits == all) {
+            self.neighbors.dirty = true;
+        }
+        self.balls.fixity[i] = bits;
+    }
+
     /// An error unless `i` is the dense index of a ball.
     pub fn check_index(&self, i: usize) -> CoreResult<()> {
         if i < self.balls.len() {
@@ -916,6 +936,7 @@ impl World {
         let view = BallView {
             pos: &self.balls.pos,
             radius: &self.balls.radius,
+            fixity: &self.balls.fixity,
         };
         let (nb, walls, domain) = (&mut self.neighbors, &self.walls, &self.domain);
         match self.runtime.pool.as_ref() {
@@ -939,7 +960,11 @@ impl World {
                 Timestep::Auto { safety, .. } => safety * self.estimate_critical_dt(),
             };
         }
-        let want_dt = matches!(self.timestep, Timestep::Auto { .. });
+        // A rigid group's servo needs its contacts' stiffness, summed with the timestep's.
+        let want_dt = matches!(self.timestep, Timestep::Auto { .. }) || !self.rigid.is_empty();
+        let mut rigid_of = std::mem::take(&mut self.runtime.rigid_of);
+        self.rigid_map(&mut rigid_of);
+        self.runtime.rigid_of = rigid_of;
         let pool = self.runtime.pool.take();
         let result = match pool.as_ref() {
             Some(p) => p.install(|| self.step_inner(want_dt)),
@@ -972,6 +997,8 @@ impl World {
             viscous: self.viscous_damping,
             dt,
             k_ref: &self.runtime.k_ref,
+            rigid: &self.runtime.rigid_of,
+            rigid_groups: self.rigid.len(),
         };
         let (f, t) = (&mut self.balls.force, &mut self.balls.torque);
         let (nb, bonds) = (&mut self.neighbors, &mut self.bonds);
@@ -1021,6 +1048,9 @@ impl World {
             .commit(&self.balls, self.step + 1, self.time + dt, sums.bond_breaks);
         self.record(&sums);
         self.servo_control();
+        if !self.rigid.is_empty() {
+            self.rigid_servo_control(&sums.rigid_force, &sums.rigid_k);
+        }
         let t1 = std::time::Instant::now();
         self.runtime.stage_seconds[1] += (t1 - t0).as_secs_f64();
         // Velocities live at half steps: with a timestep that changes from one step to the next,
@@ -1129,19 +1159,9 @@ impl World {
             let Some(servo) = self.walls[w].servo.clone() else {
                 continue;
             };
-            let (measured, target, area) = self.servo_reading(w, &servo.target);
+            let (measured, _, area) = self.servo_reading(w, &servo.target);
             let wall = &self.walls[w];
-            let speed = if wall.stiffness_sum > 0.0 && dt > 0.0 {
-                let gain = servo.gain * area / (wall.stiffness_sum * dt);
-                (gain * (target - measured)).clamp(-servo.velocity_max, servo.velocity_max)
-            } else if target > measured {
-                // No contact: approach at the cap (a zero target with no load stays put).
-                servo.velocity_max
-            } else if target < measured {
-                -servo.velocity_max
-            } else {
-                0.0
-            };
+            let speed = servo.speed(measured, area, wall.stiffness_sum, dt);
             // Only the normal component is servoed; a tangential velocity set by the user stays.
             let n = wall.normal;
             let v = wall.vel;
@@ -1184,6 +1204,10 @@ impl World {
             let Some(servo) = &wall.servo else { continue };
             let (m, t, _) = self.servo_reading(w, &servo.target);
             let e = if t > 0.0 { (m - t).abs() / t } else { m.abs() };
+            worst = Some(worst.map_or(e, |x: Real| x.max(e)));
+        }
+        for g in &self.rigid {
+            let e = g.servo_error();
             worst = Some(worst.map_or(e, |x: Real| x.max(e)));
         }
         worst
@@ -1262,9 +1286,9 @@ impl World {
         }
         if let Some(t) = c.servo {
             positive("servo tolerance", t)?;
-            if self.walls.iter().all(|w| w.servo.is_none()) {
+            if self.walls.iter().all(|w| w.servo.is_none()) && self.rigid.is_empty() {
                 return Err(CoreError::State(
-                    "`solve servo`: no wall has an active servo".into(),
+                    "`solve servo`: no wall or rigid group has an active servo".into(),
                 ));
             }
         }

@@ -3,7 +3,8 @@
 use super::{fmt_vec, select_balls, Cx, ExecResult};
 use crate::core::balls::fix;
 use crate::core::world::DEFAULT_DENSITY;
-use crate::core::{vec3, Vec3, World};
+use crate::core::rigid::RigidServoSpec;
+use crate::core::{vec3, Real, ServoTarget, Vec3, World};
 use crate::lang::Command;
 
 fn v3(a: [f64; 3]) -> Vec3 {
@@ -170,7 +171,8 @@ pub(super) fn fix(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut m = cx.model.borrow_mut();
     let sel = select_balls(&m.world, cmd, cx)?;
     for i in sel {
-        m.world.balls.fixity[i] |= bits;
+        let b = m.world.balls.fixity[i] | bits;
+        m.world.set_fixity(i, b);
     }
     Ok(())
 }
@@ -180,7 +182,8 @@ pub(super) fn free(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut m = cx.model.borrow_mut();
     let sel = select_balls(&m.world, cmd, cx)?;
     for i in sel {
-        m.world.balls.fixity[i] &= !bits;
+        let b = m.world.balls.fixity[i] & !bits;
+        m.world.set_fixity(i, b);
     }
     Ok(())
 }
@@ -232,6 +235,90 @@ pub(super) fn list(cmd: &Command, cx: &mut Cx) -> ExecResult {
             ));
         }
         s
+    };
+    cx.print(text);
+    Ok(())
+}
+
+/// `ball servo`: a rigid group of balls under a servo (create, change, or `off`).
+pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let name_arg = cmd.get("name").expect("required");
+    let name = name_arg.value.as_str().unwrap_or("").to_string();
+    if cmd.has("off") {
+        let r = cx.model.borrow_mut().world.clear_rigid_servo(&name);
+        return r.map_err(|e| cx.core(name_arg.value_span, e));
+    }
+    let positive = |key: &str| -> ExecResult<Option<Real>> {
+        match cmd.get(key) {
+            None => Ok(None),
+            Some(a) => {
+                let v = a.value.as_real().unwrap_or(f64::NAN);
+                if v.is_finite() && v > 0.0 {
+                    Ok(Some(v))
+                } else {
+                    Err(cx.err(a.value_span, format!("`{key}` must be > 0, got {v}")))
+                }
+            }
+        }
+    };
+    let mut spec = RigidServoSpec {
+        gain: positive("gain")?,
+        velocity_max: positive("velocity-max")?,
+        area: positive("area")?,
+        ..Default::default()
+    };
+    let mut span = name_arg.value_span;
+    if let Some(a) = cmd.get("direction") {
+        let d = v3(a.value.as_vec3().unwrap_or([f64::NAN; 3]));
+        if !(d.x.is_finite() && d.y.is_finite() && d.z.is_finite()) || d.norm() == 0.0 {
+            return Err(cx.err(a.value_span, "`direction` must be a non-zero, finite vector"));
+        }
+        spec.direction = Some(d);
+    }
+    for (key, make) in [
+        ("stress", ServoTarget::Stress as fn(Real) -> ServoTarget),
+        ("force", ServoTarget::Force),
+    ] {
+        if let Some(a) = cmd.get(key) {
+            spec.target = Some(make(a.value.as_real().unwrap_or(f64::NAN)));
+            span = a.value_span;
+        }
+    }
+    let text = {
+        let mut m = cx.model.borrow_mut();
+        if !cmd.range.is_empty() {
+            spec.balls = Some(select_balls(&m.world, cmd, cx)?);
+        } else if m.world.rigid_index(&name).is_none() {
+            return Err(cx.err(
+                cmd.span,
+                format!(
+                    "`ball servo`: '{name}' is a new rigid group: give its balls with `range` \
+                     (a group, ids or a box)"
+                ),
+            ));
+        }
+        m.world
+            .set_rigid_servo(&name, spec)
+            .map_err(|e| cx.core(span, e))?;
+        let w = &m.world;
+        let k = w.rigid_index(&name).expect("just set");
+        let g = &w.rigid[k];
+        let target = match g.servo.target {
+            ServoTarget::Stress(t) => format!("stress {t:.4e} Pa"),
+            ServoTarget::Force(f) => format!("force {f:.4e} N"),
+        };
+        let stress = g
+            .stress()
+            .map_or("-".into(), |s| format!("{:.4e} Pa", s + 0.0));
+        format!(
+            "rigid group {}: {} ball(s), direction {}, target {target}\n  stress {stress}  \
+             position {}  velocity {}",
+            g.name,
+            g.members.len(),
+            fmt_vec(&g.direction),
+            fmt_vec(&w.rigid_position(k)),
+            fmt_vec(&g.vel)
+        )
     };
     cx.print(text);
     Ok(())

@@ -336,6 +336,7 @@ pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
         ("ball", "attribute") => Some(ball::attribute),
         ("ball", "fix") => Some(ball::fix),
         ("ball", "free") => Some(ball::free),
+        ("ball", "servo") => Some(ball::servo),
         ("ball", "delete") => Some(ball::delete),
         ("ball", "list") => Some(ball::list),
         ("wall", "create") => Some(wall::create),

@@ -455,11 +455,12 @@ pub(super) fn solve_cmd(cmd: &Command, cx: &mut Cx) -> ExecResult {
             .walls
             .iter()
             .any(|w| w.servo.is_some())
+        && cx.model.borrow().world.rigid.is_empty()
     {
         let a = cmd.get("servo").expect("given");
         return Err(cx.err(
             a.span,
-            "`servo` was given but no wall is servo-controlled (see `wall servo`)",
+            "`servo` was given but no wall is servo-controlled and no rigid group exists (see `wall servo`, `ball servo`)",
         ));
     }
     let out = solve(cx, &spec, cmd.span)?;

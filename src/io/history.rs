@@ -59,6 +59,14 @@ pub enum Quantity {
     BondBreaks(Option<crate::core::bond::BreakMode>),
     /// Intact bonds.
     BondCount,
+    /// A rigid group's normal stress (normal force / area), Pa, compression positive.
+    RigidStress(String),
+    /// A rigid group's mean ball centre, component, m.
+    RigidPos(String, usize),
+    /// A rigid group's velocity, component, m/s.
+    RigidVel(String, usize),
+    /// The resultant contact force on a rigid group, component, N.
+    RigidForce(String, usize),
 }
 
 const AXES: [&str; 3] = ["x", "y", "z"];
@@ -126,6 +134,19 @@ impl Quantity {
                     _ => return Err(unknown(text)),
                 }
             }
+            ["rigid", what] => {
+                let (w, k) = match what.rsplit_once('-') {
+                    Some((w, ax)) if axis_of(ax).is_some() => (w, axis_of(ax)),
+                    _ => (*what, None),
+                };
+                match (w, k) {
+                    ("stress", None) => Quantity::RigidStress(need_name("P")?),
+                    ("position" | "pos", Some(k)) => Quantity::RigidPos(need_name("P")?, k),
+                    ("velocity" | "vel", Some(k)) => Quantity::RigidVel(need_name("P")?, k),
+                    ("force", Some(k)) => Quantity::RigidForce(need_name("P")?, k),
+                    _ => return Err(unknown(text)),
+                }
+            }
             ["measure", what] => Quantity::Measure(need_name("M")?, what.to_string()),
             [f] if is_identifier(text) && !f.is_empty() => Quantity::Script(text.to_string()),
             _ => return Err(unknown(text)),
@@ -145,11 +166,17 @@ impl Quantity {
             | Quantity::BondBreaks(_)
             | Quantity::BondCount => "-",
             Quantity::KineticEnergy => "J",
-            Quantity::MeanContactForce | Quantity::MaxContactForce | Quantity::WallForce(..) => "N",
-            Quantity::BallPos(..) | Quantity::WallPos(..) => "m",
-            Quantity::BallVel(..) | Quantity::BallSpeed(_) | Quantity::WallVel(..) => "m/s",
+            Quantity::MeanContactForce
+            | Quantity::MaxContactForce
+            | Quantity::WallForce(..)
+            | Quantity::RigidForce(..) => "N",
+            Quantity::BallPos(..) | Quantity::WallPos(..) | Quantity::RigidPos(..) => "m",
+            Quantity::BallVel(..)
+            | Quantity::BallSpeed(_)
+            | Quantity::WallVel(..)
+            | Quantity::RigidVel(..) => "m/s",
             Quantity::BallSpin(..) => "rad/s",
-            Quantity::WallStress(_) => "Pa",
+            Quantity::WallStress(_) | Quantity::RigidStress(_) => "Pa",
             Quantity::Measure(_, what) => {
                 if what.starts_with("stress") {
                     "Pa"
@@ -187,6 +214,10 @@ impl Quantity {
             Quantity::BondBreaks(None) => "bonds broken".into(),
             Quantity::BondBreaks(Some(m)) => format!("bonds broken in {}", m.name()),
             Quantity::BondCount => "intact bonds".into(),
+            Quantity::RigidStress(g) => format!("rigid group {g} stress"),
+            Quantity::RigidPos(g, k) => format!("rigid group {g} position {}", AXES[*k]),
+            Quantity::RigidVel(g, k) => format!("rigid group {g} velocity {}", AXES[*k]),
+            Quantity::RigidForce(g, k) => format!("rigid group {g} force {}", AXES[*k]),
         }
     }
 
@@ -209,6 +240,11 @@ impl Quantity {
         let wall = |name: &str| {
             w.wall_index(name)
                 .ok_or_else(|| IoError::Invalid(format!("history: no wall named '{name}'")))
+        };
+        let rigid = |name: &str| {
+            w.rigid_index(name).ok_or_else(|| {
+                IoError::Invalid(format!("history: no rigid group named '{name}' (see `ball servo`)"))
+            })
         };
         let v = match self {
             Quantity::Time => Ok(w.time),
@@ -241,6 +277,11 @@ impl Quantity {
             // NaN where the wall has no loaded area (an infinite plane in an unbounded domain).
             Quantity::WallStress(n) => wall(n).map(|i| w.wall_stress(i).unwrap_or(Real::NAN)),
             Quantity::Measure(name, what) => measure_value(w, name, what),
+            // NaN where the group has no area (a force target given without one).
+            Quantity::RigidStress(n) => rigid(n).map(|k| w.rigid[k].stress().unwrap_or(Real::NAN)),
+            Quantity::RigidPos(n, k) => rigid(n).map(|g| w.rigid_position(g)[*k]),
+            Quantity::RigidVel(n, k) => rigid(n).map(|g| w.rigid[g].vel[*k]),
+            Quantity::RigidForce(n, k) => rigid(n).map(|g| w.rigid[g].force[*k]),
             Quantity::Script(_) => return None,
         };
         Some(v)
@@ -258,6 +299,7 @@ fn unknown(text: &str) -> IoError {
     IoError::Invalid(format!(
         "unknown history quantity '{text}' (expected time, step, unbalanced, produced, ball-count, \
          ball.pos.x|y|z, ball.vel.x|y|z, wall.stress, wall.position-x|y|z, wall.force-x|y|z, \
+         rigid.stress, rigid.position-x|y|z, rigid.velocity-x|y|z, rigid.force-x|y|z, \
          measure.porosity|coordination|stress-xx..., or a Rhai function name)"
     ))
 }
@@ -357,6 +399,9 @@ impl Histories {
             let axis = match &h.quantity {
                 Quantity::BallPos(_, a) | Quantity::BallVel(_, a) | Quantity::BallSpin(_, a) => *a,
                 Quantity::WallPos(_, a) | Quantity::WallVel(_, a) | Quantity::WallForce(_, a) => *a,
+                Quantity::RigidPos(_, a) | Quantity::RigidVel(_, a) | Quantity::RigidForce(_, a) => {
+                    *a
+                }
                 _ => 0,
             };
             let dup = self.list[..k]

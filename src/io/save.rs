@@ -1,6 +1,6 @@
 //! Save files: the whole model, restartable bit for bit.
 //!
-//! # Format (version 2)
+//! # Format (version 3)
 //! A 32-byte header, then the payload:
 //!
 //! | bytes  | content                                                         |
@@ -12,7 +12,9 @@
 //! | 24..28 | CRC-32 (IEEE) of the payload                                    |
 //! | 28..32 | CRC-32 of bytes 0..28                                           |
 //!
-//! The payload is a [`SaveFile`] encoded with `postcard` (serde; floats as their exact bits).
+//! The payload is a [`SaveFile`] encoded with `postcard` (serde; floats as their exact bits):
+//! the model, then the session, then the model's rigid groups (version 3; a version 2 file
+//! ends before them and reads as a model without any).
 //! A file of another version, a truncated file or one whose checksums do not match is refused
 //! with an error that says which, before anything is decoded, so the model in memory is never
 //! touched by a bad file. A file that passes its checksums but does not decode, or decodes to
@@ -37,7 +39,9 @@ use std::path::{Path, PathBuf};
 /// Magic bytes at the start of every save file.
 pub const MAGIC: [u8; 8] = *b"BALLAST\x1a";
 /// The save format this build writes and reads.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
+/// The oldest save format this build still reads.
+pub const OLDEST_VERSION: u32 = 2;
 /// Header length, bytes.
 pub const HEADER_LEN: usize = 32;
 
@@ -161,12 +165,14 @@ pub fn encode(world: &World, session: &SessionState) -> IoResult<Vec<u8>> {
         world: &'a World,
         neighbors_dirty: bool,
         session: &'a SessionState,
+        rigid: &'a [crate::core::rigid::RigidGroup],
     }
     let payload = postcard::to_stdvec(&SaveRef {
         ballast_version: env!("CARGO_PKG_VERSION"),
         world,
         neighbors_dirty: world.neighbors().dirty,
         session,
+        rigid: &world.rigid,
     })
     .map_err(|e| IoError::Format {
         path: PathBuf::new(),
@@ -205,7 +211,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
         });
     }
     let version = u32_at(8);
-    if version != FORMAT_VERSION {
+    if !(OLDEST_VERSION..=FORMAT_VERSION).contains(&version) {
         return Err(IoError::Version {
             path: p(),
             found: version,
@@ -230,8 +236,22 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
         });
     }
     let damaged = |what: String| IoError::Damaged { path: p(), what };
-    let mut file: SaveFile = postcard::from_bytes(payload)
-        .map_err(|e| damaged(format!("cannot decode the saved model: {e}")))?;
+    let decode_err = |e: postcard::Error| damaged(format!("cannot decode the saved model: {e}"));
+    let (mut file, rest): (SaveFile, &[u8]) =
+        postcard::take_from_bytes(payload).map_err(decode_err)?;
+    let rest = if version >= 3 {
+        let (rigid, rest) = postcard::take_from_bytes(rest).map_err(decode_err)?;
+        file.world.rigid = rigid;
+        rest
+    } else {
+        rest
+    };
+    if !rest.is_empty() {
+        return Err(damaged(format!(
+            "{} bytes after the end of the saved model",
+            rest.len()
+        )));
+    }
     // The checksums show the file is as written, not that a ballast wrote it: check what the
     // core and the executor rely on before anything uses it.
     file.world.check_restored().map_err(damaged)?;

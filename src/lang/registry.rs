@@ -667,6 +667,8 @@ const HISTORY_QUANTITY_DETAILS: &str = "\
 Quantities: `time`, `step`, `unbalanced` (mean unbalanced-force ratio), `produced` (balls deleted
 at a destroy boundary), `ball-count`, `ball.pos.x|y|z`, `ball.vel.x|y|z` (with `id N`),
 `wall.position-x|y|z`, `wall.force-x|y|z`, `wall.stress` (with `name W`),
+`rigid.stress`, `rigid.position-x|y|z`, `rigid.velocity-x|y|z`, `rigid.force-x|y|z` (a `ball
+servo` group, with `name P`),
 `bond-breaks`, `bond-breaks-tension`, `bond-breaks-shear` (bonds broken so far), `bond-count` (intact),
 `measure.porosity`, `measure.coordination`, `measure.stress-xx|yy|zz|xy|xz|yz` (with `name M`),
 or the name of a Rhai function of no argument that returns a number: one of yours or one of
@@ -681,6 +683,19 @@ the wall's loaded area (`area`, or its extent inside the domain) and kn_total th
 stiffness of the wall's contacts. Without contacts the wall approaches at velocity-max.
 `force F` servos on the normal force F (N) instead of a stress; `off` stops the servo (the wall
 keeps its last velocity set by `wall attribute`, zero by default).";
+
+const BALL_SERVO_DETAILS: &str = "\
+The balls in the range (a new group needs one) become one rigid body: each is fixed in every
+velocity and spin component, and each step all get the same velocity along the unit direction n,
+  v = G (sigma_target - sigma_measured),   G = alpha A / (kn_total dt),   |v| <= velocity-max,
+the law of `wall servo`: sigma_measured = -(resultant contact force on the group) . n / A, and
+kn_total the summed normal stiffness of the group's contacts. The group does not rotate, and its
+relative positions never change. Balls fixed in every component (a group's, or those of `ball
+fix velocity spin`) never touch each other and cost no integration at rest: a fixed face of
+grains costs only its contacts with moving balls. Given again, the command changes the group's
+values (a range replaces its balls); without a target it prints the group's state. `off` dissolves
+the group: its balls stay fixed, at rest. History: `rigid.stress`, `rigid.position-x|y|z` (mean
+centre), `rigid.velocity-x|y|z`, `rigid.force-x|y|z` with `name P`.";
 
 const FLUID_GRADIENT_DETAILS: &str = "\
 Each ball i gets the body force (Asgian et al. 1995; docs/physics.md eq. 3.26)
@@ -862,6 +877,20 @@ pub static COMMANDS: &[CommandSpec] = &[
     cmd("ball", "free", "free velocity components or spin")
         .kws(&FIXITIES)
         .rules(&[AtLeastOne(&["velocity", "velocity-x", "velocity-y", "velocity-z", "spin"])])
+        .range(),
+    cmd("ball", "servo", "move a set of balls as one rigid body servo-controlled to a target stress or force, or stop it")
+        .details(BALL_SERVO_DETAILS)
+        .kws(&[
+            kw("name", Kind::Str, "-", "", "the rigid group's name").req(),
+            kw("stress", Kind::Real, "Pa", "", "target stress: contact force against `direction` / area (compression positive)").meta("S"),
+            kw("force", Kind::Real, "N", "", "target force against `direction` (compression positive)").meta("F"),
+            flag("off", "stop the servo and dissolve the group (its balls stay fixed, at rest)"),
+            kw("direction", Kind::Vec3, "-", "", "direction the group advances along, into the model (normalised; required for a new group)"),
+            kw("gain", Kind::Real, "-", "0.5", "gain factor alpha of G = alpha A / (kn_total dt)").meta("ALPHA"),
+            kw("velocity-max", Kind::Real, "m/s", "0.1", "cap on the group's speed").meta("V"),
+            kw("area", Kind::Real, "m^2", "", "loaded area A (required with `stress`)").meta("A"),
+        ])
+        .rules(&[AtMostOne(&["stress", "force", "off"])])
         .range(),
     cmd("ball", "delete", "delete balls (all of them without a range)").range(),
     cmd("ball", "list", "print balls (all of them without a range)").range(),

@@ -168,6 +168,9 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("wall", "wall(name)", "handle of the wall of this name (error if none)"),
     ("walls", "walls()", "array of handles of every wall"),
     ("servo", "servo(wall_name, stress, #{gain, vmax})", "servo a wall to a normal stress, Pa, as `wall servo`"),
+    ("ball_servo", "ball_servo(name, stress or (), #{balls, direction, area, force, gain, vmax})", "a rigid group of balls under a servo, as `ball servo`: balls (a group name or an array of ids), direction (vec3), area (m^2), stress (Pa) or force (N); a given group keeps what is left out"),
+    ("ball_servo_off", "ball_servo_off(name)", "stop a rigid group's servo and dissolve it (its balls stay fixed, at rest)"),
+    ("rigid_group", "rigid_group(name) -> #{stress, normal_force, force, position, velocity, direction, stiffness, target, balls}", "a rigid group now: stress (Pa, () without an area), forces (N), mean ball centre (m), velocity (m/s), stiffness (N/m), ball ids"),
     ("generate", "generate(#{number, radius, gauss, cutoff, box, tries, group, seed}) -> #{placed, requested, attempts, porosity, first_id}", "random non-overlapping balls, as `ball generate`; radius: R or [RLO, RHI]; gauss: true (mean (RLO+RHI)/2, std (RHI-RLO)/2); cutoff: [LO, HI] x mean (implies gauss); seed: set the model seed first"),
     ("distribute", "distribute(#{porosity, radius, gauss, cutoff, box, group, seed}) -> #{placed, porosity, nominal_porosity, relax_steps, overlap}", "overlapping placement to a porosity, then relaxation, as `ball distribute`"),
     ("expand", "expand(P) or expand(#{porosity, box, tolerance, growth, relax}) -> #{porosity, factor, rounds, steps, converged}", "radius expansion to porosity P, as `ball expand`"),
@@ -417,6 +420,104 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     register_contact(engine);
     register_model(engine, sh);
     register_bulk(engine, sh);
+    register_rigid(engine, sh);
+}
+
+/// Dense indices of the balls an option names: a ball group's name, or an array of ball ids
+/// or ball handles.
+fn balls_of(w: &World, d: &Dynamic) -> R<Vec<usize>> {
+    if let Ok(name) = d.clone().into_string() {
+        let g = w
+            .find_group(&name)
+            .ok_or_else(|| format!("ball_servo: no ball group is named '{name}'"))?;
+        return Ok((0..w.balls.len()).filter(|&i| w.balls.group[i] == g).collect());
+    }
+    let a = d.as_array_ref().map_err(|t| {
+        format!("ball_servo: `balls` must be a group name or an array of ball ids, got {t}")
+    })?;
+    a.iter()
+        .map(|x| {
+            let id = match x.clone().try_cast::<BallRef>() {
+                Some(b) => b.id,
+                None => {
+                    let id = x.as_int().map_err(|t| {
+                        format!("ball_servo: `balls` holds a {t}, expected ball ids")
+                    })?;
+                    u32::try_from(id).map_err(|_| format!("ball_servo: no ball has id {id}"))?
+                }
+            };
+            ball_index(w, id)
+        })
+        .collect()
+}
+
+/// `ball_servo`, `ball_servo_off`, `rigid_group`: rigid groups of balls under a servo.
+fn register_rigid(engine: &mut Engine, sh: &Rc<Shared>) {
+    let s = sh.clone();
+    engine.register_fn(
+        "ball_servo",
+        move |name: &str, stress: Dynamic, opts: Map| -> R<()> {
+            let mut spec = crate::core::rigid::RigidServoSpec::default();
+            if !stress.is_unit() {
+                spec.target = Some(ServoTarget::Stress(num(&stress, "stress")?));
+            }
+            write(&s, |w| {
+                for (k, v) in &opts {
+                    match k.as_str() {
+                        "balls" => spec.balls = Some(balls_of(w, v)?),
+                        "direction" => spec.direction = Some(to_vec3(v, "direction")?),
+                        "area" => spec.area = Some(num(v, "area")?),
+                        "force" => spec.target = Some(ServoTarget::Force(num(v, "force")?)),
+                        "gain" => spec.gain = Some(num(v, "gain")?),
+                        "vmax" | "velocity_max" => spec.velocity_max = Some(num(v, "vmax")?),
+                        other => {
+                            return Err(format!(
+                                "ball_servo: unknown option `{other}` (balls, direction, area, \
+                                 force, gain, vmax)"
+                            )
+                            .into())
+                        }
+                    }
+                }
+                w.set_rigid_servo(name, spec)
+                    .map_err(|e| format!("ball_servo: {e}").into())
+            })
+        },
+    );
+    let s = sh.clone();
+    engine.register_fn("ball_servo_off", move |name: &str| -> R<()> {
+        write(&s, |w| {
+            w.clear_rigid_servo(name)
+                .map_err(|e| format!("ball_servo_off: {e}").into())
+        })
+    });
+    let s = sh.clone();
+    engine.register_fn("rigid_group", move |name: &str| -> R<Map> {
+        read(&s, |w| {
+            let k = w
+                .rigid_index(name)
+                .ok_or_else(|| format!("rigid_group: no rigid group is named '{name}'"))?;
+            let g = &w.rigid[k];
+            let mut m = Map::new();
+            m.insert("stress".into(), g.stress().map_or(Dynamic::UNIT, Dynamic::from));
+            m.insert("normal_force".into(), g.normal_force().into());
+            m.insert("force".into(), Dynamic::from(v3r(&g.force)));
+            m.insert("position".into(), Dynamic::from(v3r(&w.rigid_position(k))));
+            m.insert("velocity".into(), Dynamic::from(v3r(&g.vel)));
+            m.insert("direction".into(), Dynamic::from(v3r(&g.direction)));
+            m.insert("stiffness".into(), g.stiffness_sum.into());
+            m.insert("target".into(), g.servo.target_value().into());
+            m.insert(
+                "balls".into(),
+                g.members
+                    .iter()
+                    .map(|&id| Dynamic::from(id as INT))
+                    .collect::<Array>()
+                    .into(),
+            );
+            Ok(m)
+        })
+    });
 }
 
 fn register_vec3(engine: &mut Engine) {
@@ -572,11 +673,8 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
             write(&s, |w| {
                 let i = ball_index(w, b.id)?;
                 let bits = fix::VEL | fix::SPIN;
-                if free {
-                    w.balls.fixity[i] &= !bits
-                } else {
-                    w.balls.fixity[i] |= bits
-                }
+                let old = w.balls.fixity[i];
+                w.set_fixity(i, if free { old & !bits } else { old | bits });
                 Ok(())
             })
         });
@@ -585,11 +683,8 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
             let bits = fix_bits(what)?;
             write(&s, |w| {
                 let i = ball_index(w, b.id)?;
-                if free {
-                    w.balls.fixity[i] &= !bits
-                } else {
-                    w.balls.fixity[i] |= bits
-                }
+                let old = w.balls.fixity[i];
+                w.set_fixity(i, if free { old & !bits } else { old | bits });
                 Ok(())
             })
         });
