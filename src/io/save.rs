@@ -12,10 +12,11 @@
 //! | 24..28 | CRC-32 (IEEE) of the payload                                    |
 //! | 28..32 | CRC-32 of bytes 0..28                                           |
 //!
-//! The payload is a [`SaveFile`] encoded with `postcard` (serde; floats as their exact bits),
-//! followed by the rolling-resistance section ([`RollingState`]: each group's rolling properties
-//! and every pair's rolling moment), also `postcard`. Version 2 files, which end after the
-//! [`SaveFile`], still load: with no rolling resistance and zero moments.
+//! The payload is a [`SaveFile`] encoded with `postcard` (serde; floats as their exact bits):
+//! the model, then the session, then the model's rigid groups, then the rolling-resistance
+//! section ([`RollingState`]: each group's rolling properties and every pair's rolling moment).
+//! Version 2 files end after the session and still load: with no rigid groups, no rolling
+//! resistance and zero moments.
 //! A file of another version, a truncated file or one whose checksums do not match is refused
 //! with an error that says which, before anything is decoded, so the model in memory is never
 //! touched by a bad file. A file that passes its checksums but does not decode, or decodes to
@@ -42,7 +43,7 @@ use std::path::{Path, PathBuf};
 pub const MAGIC: [u8; 8] = *b"BALLAST\x1a";
 /// The save format this build writes and reads.
 pub const FORMAT_VERSION: u32 = 3;
-/// The oldest save format this build reads (version 2: no rolling-resistance section).
+/// The oldest save format this build reads (version 2: no rigid groups, no rolling section).
 pub const OLDEST_VERSION: u32 = 2;
 /// Header length, bytes.
 pub const HEADER_LEN: usize = 32;
@@ -167,6 +168,7 @@ pub fn encode(world: &World, session: &SessionState) -> IoResult<Vec<u8>> {
         world: &'a World,
         neighbors_dirty: bool,
         session: &'a SessionState,
+        rigid: &'a [crate::core::rigid::RigidGroup],
     }
     let cannot = |e: postcard::Error| IoError::Format {
         path: PathBuf::new(),
@@ -177,6 +179,7 @@ pub fn encode(world: &World, session: &SessionState) -> IoResult<Vec<u8>> {
         world,
         neighbors_dirty: world.neighbors().dirty,
         session,
+        rigid: &world.rigid,
     })
     .map_err(cannot)?;
     payload.extend(postcard::to_stdvec(&world.rolling_state()).map_err(cannot)?);
@@ -239,9 +242,12 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
         });
     }
     let damaged = |what: String| IoError::Damaged { path: p(), what };
-    let (mut file, rest): (SaveFile, &[u8]) = postcard::take_from_bytes(payload)
-        .map_err(|e| damaged(format!("cannot decode the saved model: {e}")))?;
+    let decode_err = |e: postcard::Error| damaged(format!("cannot decode the saved model: {e}"));
+    let (mut file, rest): (SaveFile, &[u8]) =
+        postcard::take_from_bytes(payload).map_err(decode_err)?;
     let (rolling, rest) = if version >= 3 {
+        let (rigid, rest) = postcard::take_from_bytes(rest).map_err(decode_err)?;
+        file.world.rigid = rigid;
         postcard::take_from_bytes::<RollingState>(rest)
             .map_err(|e| damaged(format!("cannot decode the rolling-resistance section: {e}")))?
     } else {

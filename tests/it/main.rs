@@ -9,6 +9,7 @@
 
 mod common;
 
+mod ball_servo;
 mod bond_commands;
 mod bond_contact;
 mod bond_parallel;
