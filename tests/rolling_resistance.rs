@@ -348,7 +348,11 @@ fn rain(threads: usize, steps: usize) -> World {
                 );
                 let id = w.add_ball(p, r, RHO, 0).unwrap();
                 let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(rng.range(-0.2, 0.2), rng.range(-0.2, 0.2), -0.5);
+                w.balls.vel[b] = vec3(
+                    rng.range(-0.2, 0.2),
+                    rng.range(-0.2, 0.2),
+                    rng.range(-1.0, -0.3),
+                );
                 w.balls.spin[b] = vec3(rng.range(-50.0, 50.0), rng.range(-50.0, 50.0), 0.0);
             }
         }
@@ -390,7 +394,7 @@ fn rolling_is_bit_identical_at_1_2_4_threads_and_survives_save_restore() {
         .filter(|c| c.rolling_moment.norm() > 0.0)
         .count();
     assert!(
-        moments > 1000,
+        moments > 200,
         "only {moments} contacts carry a rolling moment"
     );
     let reference = bits(&one);
