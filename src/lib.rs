@@ -10,7 +10,6 @@ pub mod bench_pack;
 pub mod cli;
 pub mod core;
 pub mod exec;
-pub mod flowback;
 pub mod io;
 pub mod lang;
 pub mod memory;

@@ -3,7 +3,7 @@
 //   paper: 1826 grains (917-948 of them in the fracture), STABLE.
 // The slot, the stages and the verdict criterion: stdlib/flowback.rhai (`help stdlib`).
 //
-//   ballast run scripts/asgian1995/case_3.rhai --threads 1 [--set seed=2] [--set out=DIR]
+//   ballast run --allow-files scripts/asgian1995/case_3.rhai --threads 1 [--set seed=2] [--set out=DIR]
 //                                                [--set quick=true] [--set max_windows=N]
 //                                                [--set params="name=value,..."]
 // Results: OUT/results.json, OUT/history.csv, OUT/*.png (OUT = out/asgian1995/3/seedN at the

@@ -4,7 +4,7 @@
 //   paper: mean contact force 0.478 lbf, drag 7.9e-5 lbf (0.016 % of it).
 // The slot, the stages and the verdict criterion: stdlib/flowback.rhai (`help stdlib`).
 //
-//   ballast run scripts/asgian1995/case_3c.rhai --threads 1 [--set seed=2] [--set out=DIR]
+//   ballast run --allow-files scripts/asgian1995/case_3c.rhai --threads 1 [--set seed=2] [--set out=DIR]
 //                                                [--set quick=true] [--set max_windows=N]
 //                                                [--set params="name=value,..."]
 // Results: OUT/results.json, OUT/history.csv, OUT/*.png (OUT = out/asgian1995/3c/seedN at the

@@ -4,7 +4,7 @@
 // 0.75-1.25 of the mean (a normal law of standard deviation 0.6 x mean, cut off there, as
 // Canon et al. describe it). Result: contact forces normalized by closure x d_mean^2.
 //
-//   ballast run scripts/canon2003/width.rhai --threads 1 --set w_ratio=7 [--set seed=2] [--set out=DIR]
+//   ballast run --allow-files scripts/canon2003/width.rhai --threads 1 --set w_ratio=7 [--set seed=2] [--set out=DIR]
 import "units" as u;
 import "flowback" as fb;
 

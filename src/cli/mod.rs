@@ -19,10 +19,14 @@ use std::sync::{Arc, Mutex, Once, Weak};
 /// Usage text.
 pub const USAGE: &str = "\
 usage:
-  ballast [--journal FILE] [--lib DIR] [--threads N]      the interactive REPL
+  ballast [--journal FILE] [--lib DIR] [--threads N] [--allow-files] [--allow-jobs]
+                                                          the interactive REPL
   ballast run FILE... [--threads N] [--set NAME=VALUE]... [--lib DIR]... [--max-seconds S] [--view [PORT]]
+              [--allow-files] [--allow-jobs]
                                                           run command files (.dem) and Rhai files (.rhai), in order, in one model
-                                                          (--view: watch it in a browser at http://127.0.0.1:PORT/, default 8080)
+                                                          (--view: watch it in a browser at http://127.0.0.1:PORT/, default 8080;
+                                                          --allow-files: scripts may change files, write_text, copy_file, ...;
+                                                          --allow-jobs: scripts may start processes, run_jobs)
   ballast check FILE... [--lib DIR]...                    parse, compile and resolve imports without running
   ballast help [TOPIC]                                    help on commands (`help ball generate`), `help rhai`, `help globals`
   ballast bench settle|script|fluid|pack [OPTIONS]             benchmark workloads
@@ -47,6 +51,10 @@ pub struct RunOptions {
     pub journal: Option<PathBuf>,
     /// `--view [PORT]`: serve the live view on 127.0.0.1:PORT.
     pub view: Option<u16>,
+    /// `--allow-files`: scripts may change files (`write_text`, `copy_file`, ...).
+    pub allow_files: bool,
+    /// `--allow-jobs`: scripts may start processes (`run_jobs`).
+    pub allow_jobs: bool,
 }
 
 /// Parses the options after `run` (or of the REPL).
@@ -105,6 +113,11 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
                 o.max_seconds = Some(s);
             }
             "--journal" => o.journal = Some(PathBuf::from(take(&mut i, "--journal")?)),
+            "--allow-files" | "--allow-jobs" if inline.is_some() => {
+                return Err(format!("{flag} takes no value"))
+            }
+            "--allow-files" => o.allow_files = true,
+            "--allow-jobs" => o.allow_jobs = true,
             "--view" => {
                 // The port is optional: a following number is it, anything else is a file.
                 let next = inline.clone().or_else(|| {
@@ -169,6 +182,8 @@ pub fn session_from(o: &RunOptions) -> Result<Session, String> {
     let s = Session::new(SessionOptions {
         lib_dirs: o.lib_dirs.clone(),
         capture: false,
+        allow_files: o.allow_files,
+        allow_jobs: o.allow_jobs,
     });
     if let Some(n) = o.threads {
         s.model_mut()
@@ -241,6 +256,7 @@ pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), St
     let session = Session::new(SessionOptions {
         lib_dirs: lib_dirs.to_vec(),
         capture: true,
+        ..Default::default()
     });
     let lines: Vec<&str> = text.split('\n').map(|l| l.trim_end_matches('\r')).collect();
     let compile = |source: &str, first_line: usize| -> Result<(), String> {

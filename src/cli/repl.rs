@@ -203,7 +203,7 @@ impl ReplHelper {
         } else {
             let mut v: Vec<String> = RHAI_FUNCTIONS
                 .iter()
-                .chain(crate::flowback::FLOWBACK_FUNCTIONS)
+                .chain(crate::script::SYS_FUNCTIONS)
                 .map(|(n, _, _)| *n)
                 .chain(RHAI_KEYWORDS.iter().copied())
                 .filter(|p| p.starts_with(word))

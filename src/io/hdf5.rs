@@ -26,7 +26,8 @@
 //! one snapshot above, for reading the saved state with HDF5 tools. The write is atomic.
 
 use super::fields::ball_stress_with;
-use super::save::{self, replace_atomic, ReplaceError, SaveFile, SessionState};
+use super::save::{self, SaveFile, SessionState};
+use super::{replace_atomic, ReplaceError};
 use super::{IoError, IoResult};
 use crate::core::world::Other;
 use crate::core::{Vec3, World};

@@ -471,7 +471,7 @@ impl Histories {
     /// Write [`Histories::to_csv`] to `path` (atomically).
     pub fn export_csv(&self, path: &Path, names: &[&str]) -> IoResult<()> {
         let text = self.to_csv(names)?;
-        super::save::write_atomic(path, text.as_bytes())
+        super::write_atomic(path, text.as_bytes())
     }
 
     /// The histories named (all when empty), or an error naming the unknown one.

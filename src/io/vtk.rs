@@ -31,7 +31,8 @@
 //! Arrays are Float64 (exact) or Int64, binary (base64, the default) or ASCII.
 
 use super::fields::{mean_stress, wall_outline};
-use super::save::{write_atomic, VtkSeriesState};
+use super::save::VtkSeriesState;
+use super::write_atomic;
 use super::{IoError, IoResult};
 use crate::core::bond::{parallel_stresses, BondKind, BreakMode};
 use crate::core::world::Other;

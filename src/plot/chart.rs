@@ -1,5 +1,6 @@
-//! History line charts (`plot history H... file F`): one panel per unit, stacked over a shared
-//! time (or step) axis, each with its own y axis, units and legend.
+//! Line charts. History charts (`plot history H... file F`): one panel per unit, stacked over
+//! a shared time (or step) axis, each with its own y axis, units and legend. x–y charts
+//! ([`plot_xy`], Rhai's `plot_xy`): lines with markers and optional error bars.
 
 use super::axes::{draw_axes, draw_legend, Axis, Sizes, INK};
 use super::canvas::{Align, Canvas, Raster, Rect, Svg};
@@ -284,5 +285,228 @@ pub fn plot_history(
 ) -> IoResult<()> {
     let format = Format::from_path(path)?;
     let bytes = render_history(histories, names, opts, format)?;
+    write_picture(path, &bytes)
+}
+
+/// One line of an x–y chart, with optional error bars.
+#[derive(Clone, Debug, Default)]
+pub struct XySeries {
+    /// Legend entry.
+    pub name: String,
+    /// Abscissae, in the unit of the x axis.
+    pub x: Vec<f64>,
+    /// Ordinates, in the unit of the y axis (as many as `x`).
+    pub y: Vec<f64>,
+    /// Bottom of each point's error bar, in the unit of the y axis (empty: no bars).
+    pub lo: Vec<f64>,
+    /// Top of each point's error bar, in the unit of the y axis (empty: no bars).
+    pub hi: Vec<f64>,
+}
+
+/// An x–y line chart with markers (Rhai's `plot_xy`), e.g. force against slot width.
+#[derive(Clone, Debug)]
+pub struct XyChart {
+    /// Title above the plot.
+    pub title: String,
+    /// Name of the x quantity.
+    pub xlabel: String,
+    /// Unit of the x quantity (`-`: none).
+    pub xunit: String,
+    /// Name of the y quantity.
+    pub ylabel: String,
+    /// Unit of the y quantity (`-`: none).
+    pub yunit: String,
+    /// Bottom of the y axis, in its unit (`None`: from the data).
+    pub ymin: Option<f64>,
+    /// Picture width, px.
+    pub width: u32,
+    /// Picture height, px.
+    pub height: u32,
+    /// The lines, each in its own colour.
+    pub series: Vec<XySeries>,
+}
+
+impl Default for XyChart {
+    fn default() -> Self {
+        XyChart {
+            title: String::new(),
+            xlabel: "x".into(),
+            xunit: "-".into(),
+            ylabel: "y".into(),
+            yunit: "-".into(),
+            ymin: None,
+            width: 1600,
+            height: 1000,
+            series: Vec::new(),
+        }
+    }
+}
+
+fn draw_xy(c: &mut dyn Canvas, chart: &XyChart) {
+    let (width, height, series) = (chart.width, chart.height, &chart.series);
+    let s = Sizes::for_width(width);
+    let (left, right, top, bottom) = (7.5 * s.label, 2.0 * s.label, 3.2 * s.title, 4.6 * s.label);
+    let plot = Rect {
+        x: left,
+        y: top,
+        w: width as f32 - left - right,
+        h: height as f32 - top - bottom,
+    };
+    let (mut x0, mut x1, mut y0, mut y1) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for se in series {
+        for (k, (&x, &y)) in se.x.iter().zip(&se.y).enumerate() {
+            if !(x.is_finite() && y.is_finite()) {
+                continue;
+            }
+            x0 = x0.min(x);
+            x1 = x1.max(x);
+            y0 = y0.min(se.lo.get(k).copied().unwrap_or(y).min(y));
+            y1 = y1.max(se.hi.get(k).copied().unwrap_or(y).max(y));
+        }
+    }
+    if x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
+        (x0, x1) = if x0.is_finite() {
+            (x0 - 0.5, x0 + 0.5)
+        } else {
+            (0.0, 1.0)
+        };
+    }
+    if y1.partial_cmp(&y0) != Some(std::cmp::Ordering::Greater) {
+        (y0, y1) = if y0.is_finite() {
+            (
+                y0 - 0.5 * y0.abs().max(1e-30),
+                y1 + 0.5 * y1.abs().max(1e-30),
+            )
+        } else {
+            (0.0, 1.0)
+        };
+    }
+    let (px, py) = (0.04 * (x1 - x0), 0.06 * (y1 - y0));
+    let xa = Axis {
+        lo: x0 - px,
+        hi: x1 + px,
+        p0: plot.x,
+        p1: plot.x + plot.w,
+    };
+    let ya = Axis {
+        lo: chart.ymin.unwrap_or(y0 - py),
+        hi: y1 + py,
+        p0: plot.y + plot.h,
+        p1: plot.y,
+    };
+    c.rect(plot, Some(WHITE), None);
+    c.text(
+        (left, 1.3 * s.title),
+        s.title,
+        Align::Start,
+        false,
+        &chart.title,
+        INK,
+    );
+    c.clip(Some(plot));
+    let mut items = Vec::new();
+    for (k, se) in series.iter().enumerate() {
+        let col = Colormap::category(k);
+        let pts: Vec<(f32, f32)> =
+            se.x.iter()
+                .zip(&se.y)
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(&x, &y)| (xa.px(x), ya.px(y)))
+                .collect();
+        for (j, (&x, _)) in se.x.iter().zip(&se.y).enumerate() {
+            if let (Some(&l), Some(&h)) = (se.lo.get(j), se.hi.get(j)) {
+                if l.is_finite() && h.is_finite() {
+                    let p = xa.px(x);
+                    c.line(p, ya.px(l), p, ya.px(h), 1.6 * s.line, col);
+                    c.line(
+                        p - 0.3 * s.label,
+                        ya.px(l),
+                        p + 0.3 * s.label,
+                        ya.px(l),
+                        1.6 * s.line,
+                        col,
+                    );
+                    c.line(
+                        p - 0.3 * s.label,
+                        ya.px(h),
+                        p + 0.3 * s.label,
+                        ya.px(h),
+                        1.6 * s.line,
+                        col,
+                    );
+                }
+            }
+        }
+        c.polyline(&pts, 2.2 * s.line, col);
+        for &(a, b) in &pts {
+            c.disc(a, b, 0.32 * s.label, col, Some((INK, 1.0)));
+        }
+        items.push((se.name.clone(), col));
+    }
+    c.clip(None);
+    draw_axes(
+        c,
+        plot,
+        &xa,
+        &ya,
+        (&chart.xlabel, &chart.xunit),
+        (&chart.ylabel, &chart.yunit),
+        &s,
+        true,
+    );
+    let lw = items
+        .iter()
+        .map(|(n, _)| super::canvas::text_width(n, s.label))
+        .fold(0.0, f32::max)
+        + 3.6 * s.label;
+    draw_legend(
+        c,
+        plot.x + plot.w - lw - 0.5 * s.label,
+        plot.y + 0.5 * s.label,
+        &items,
+        true,
+        &s,
+    );
+}
+
+/// Render an x–y chart. Its size is clamped to 200–8000 × 150–8000 px.
+pub fn render_xy(chart: &XyChart, format: Format) -> IoResult<Vec<u8>> {
+    if let Some(se) = chart.series.iter().find(|se| se.x.len() != se.y.len()) {
+        return Err(IoError::Invalid(format!(
+            "series '{}' has {} x and {} y values",
+            se.name,
+            se.x.len(),
+            se.y.len()
+        )));
+    }
+    let chart = XyChart {
+        width: chart.width.clamp(200, 8000),
+        height: chart.height.clamp(150, 8000),
+        ..chart.clone()
+    };
+    match format {
+        Format::Png => {
+            let mut c = Raster::new(chart.width, chart.height, Rgba(250, 250, 250, 255))
+                .ok_or_else(|| IoError::Invalid("picture too large".into()))?;
+            draw_xy(&mut c, &chart);
+            c.png().map_err(IoError::Invalid)
+        }
+        Format::Svg => {
+            let mut c = Svg::new(chart.width, chart.height, Rgba(250, 250, 250, 255));
+            draw_xy(&mut c, &chart);
+            Ok(c.finish().into_bytes())
+        }
+    }
+}
+
+/// Write an x–y chart to `path` (PNG or SVG by extension; folders created).
+pub fn plot_xy(chart: &XyChart, path: &Path) -> IoResult<()> {
+    let format = Format::from_path(path)?;
+    let bytes = render_xy(chart, format)?;
     write_picture(path, &bytes)
 }

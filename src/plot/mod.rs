@@ -56,5 +56,5 @@ pub(crate) fn write_picture(path: &Path, bytes: &[u8]) -> IoResult<()> {
             std::fs::create_dir_all(dir).map_err(|e| IoError::os(dir, e))?;
         }
     }
-    crate::io::save::write_atomic(path, bytes)
+    crate::io::write_atomic(path, bytes)
 }

@@ -236,8 +236,8 @@ pub fn api_help() -> String {
     for (_, sig, doc) in RHAI_FUNCTIONS {
         s.push_str(&format!("  {sig:<w$}  {doc}\n"));
     }
-    s.push_str("\nFiles and jobs (for studies that drive many runs):\n");
-    for (_, sig, doc) in crate::flowback::FLOWBACK_FUNCTIONS {
+    s.push_str("\nFiles and jobs (for studies that drive many runs; changing files needs --allow-files, jobs --allow-jobs):\n");
+    for (_, sig, doc) in super::SYS_FUNCTIONS {
         s.push_str(&format!("  {sig:<w$}  {doc}\n"));
     }
     s.push_str(&format!(

@@ -43,12 +43,14 @@ mod fluid;
 mod output;
 mod pack;
 mod stdlib;
+mod sys;
 
 pub use api::{
     api_help, members_of, Vec3R, BALL_METHODS, BALL_PROPERTIES, CLUMP_PROPERTIES,
     CONTACT_PROPERTIES, RHAI_FUNCTIONS, VEC3_MEMBERS, WALL_PROPERTIES,
 };
 pub use stdlib::{stdlib_help, stdlib_module_names, stdlib_source, LibResolver};
+pub use sys::SYS_FUNCTIONS;
 
 use crate::exec::{self, ErrorKind, ExecError, ExecResult, Host, Model, StopPoint};
 use crate::lang::{lex, DefineBlock, LangError, Script, Span, Substitute, Value};
@@ -320,6 +322,11 @@ pub struct SessionOptions {
     pub lib_dirs: Vec<PathBuf>,
     /// Keep printed output in memory ([`Session::take_output`]) instead of writing stdout.
     pub capture: bool,
+    /// Let scripts change files (`write_text`, `append_text`, `make_dir`, `copy_file`):
+    /// `--allow-files`.
+    pub allow_files: bool,
+    /// Let scripts start processes (`run_jobs`): `--allow-jobs`.
+    pub allow_jobs: bool,
 }
 
 /// A scripting session: one model, one Rhai engine, one set of globals and functions.
@@ -432,7 +439,14 @@ impl Session {
         pack::register(&mut engine, &sh);
         bonds::register(&mut engine, &sh);
         output::register(&mut engine, &sh);
-        crate::flowback::register(&mut engine, sh.interrupt.clone());
+        sys::register(
+            &mut engine,
+            sys::Allowed {
+                files: opts.allow_files,
+                jobs: opts.allow_jobs,
+            },
+            sh.interrupt.clone(),
+        );
         Session { engine, sh }
     }
 

@@ -344,7 +344,7 @@ pub fn merge(s: &Sweep) -> Result<i32, String> {
         ("merged.json", &js),
     ] {
         let p = s.out.join(name);
-        crate::io::save::write_atomic(&p, text.as_bytes())
+        crate::io::write_atomic(&p, text.as_bytes())
             .map_err(|e| format!("{}: {e}", p.display()))?;
     }
     println!(
@@ -367,7 +367,12 @@ pub fn merge(s: &Sweep) -> Result<i32, String> {
     if let Some(r) = &s.report {
         let exe = std::env::current_exe()
             .map_err(|e| format!("cannot find the ballast executable: {e}"))?;
-        let mut args = vec!["run".to_string(), r.to_string_lossy().into_owned()];
+        // A report writes its tables and figures from Rhai: it may change files.
+        let mut args = vec![
+            "run".to_string(),
+            "--allow-files".to_string(),
+            r.to_string_lossy().into_owned(),
+        ];
         for (n, v) in s.sets.iter().map(|(n, v)| (n.clone(), v.clone())).chain([
             (
                 "merged".to_string(),

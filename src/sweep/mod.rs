@@ -703,8 +703,9 @@ impl Sweep {
             if let Some(j) = seen.insert(dir_t.clone(), index) {
                 return Err(at("folder", format!("tasks {j} and {index} would both write to '{}': make `folder` name every swept parameter", dir_t.display())));
             }
+            // A task writes its results.json from Rhai: it may change files.
             let command = |script: &Path, out: &Path| {
-                let mut args = vec!["run".to_string()];
+                let mut args = vec!["run".to_string(), "--allow-files".to_string()];
                 args.extend(extra_args.iter().cloned());
                 args.push(script.to_string_lossy().into_owned());
                 args.extend(["--threads".to_string(), "1".to_string()]);

@@ -167,7 +167,7 @@ fn finish(t: &Task, status: std::io::Result<ExitStatus>, seconds: f64) -> Outcom
             Outcome::Failed(w),
         ),
     };
-    if let Err(e) = crate::io::save::write_atomic(&t.dir.join(file), body.as_bytes()) {
+    if let Err(e) = crate::io::write_atomic(&t.dir.join(file), body.as_bytes()) {
         return Outcome::Failed(format!("cannot write {file}: {e}"));
     }
     outcome

@@ -146,9 +146,7 @@ pub fn main(s: &Sweep, o: &SlurmOptions) -> i32 {
     let path = s.out.join("sweep.sbatch");
     if let Err(e) = std::fs::create_dir_all(s.out.join("slurm"))
         .map_err(|e| e.to_string())
-        .and_then(|_| {
-            crate::io::save::write_atomic(&path, text.as_bytes()).map_err(|e| e.to_string())
-        })
+        .and_then(|_| crate::io::write_atomic(&path, text.as_bytes()).map_err(|e| e.to_string()))
     {
         eprintln!("error: cannot write {}: {e}", path.display());
         return 1;
@@ -184,9 +182,7 @@ pub fn main(s: &Sweep, o: &SlurmOptions) -> i32 {
         eprintln!("error: sbatch answered '{}', not a job id", reply.trim());
         return 1;
     }
-    if let Err(e) =
-        crate::io::save::write_atomic(&s.out.join(JOB_FILE), format!("{id}\n").as_bytes())
-    {
+    if let Err(e) = crate::io::write_atomic(&s.out.join(JOB_FILE), format!("{id}\n").as_bytes()) {
         eprintln!(
             "warning: cannot record the job id in {}: {e}",
             s.out.join(JOB_FILE).display()

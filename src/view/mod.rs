@@ -422,7 +422,7 @@ pub fn write(series: &HtmlSeries) -> IoResult<u64> {
             std::fs::create_dir_all(dir).map_err(|e| IoError::os(dir, e))?;
         }
     }
-    crate::io::save::write_atomic(path, text.as_bytes())?;
+    crate::io::write_atomic(path, text.as_bytes())?;
     Ok(text.len() as u64)
 }
 

@@ -333,7 +333,8 @@ fn snapshot(dir: &Path, out: &mut std::collections::BTreeMap<PathBuf, std::time:
 }
 
 /// Every script under `scripts/` runs and exits 0. The contract for a shipped script:
-/// - it is run as `ballast run NAME --set quick=true --max-seconds 600` from its own directory
+/// - it is run as `ballast run NAME --allow-files --set quick=true --max-seconds 600` from its
+///   own directory
 ///   (so it finds what it needs relative to itself or by walking up to the repository);
 /// - `quick=true` selects a short version (CI-sized: seconds to a minute);
 /// - a quick run creates no file under `scripts/` or `docs/` and rewrites no output there
@@ -358,7 +359,15 @@ fn every_shipped_script_runs() {
         let name = p.file_name().unwrap().to_str().unwrap();
         let t = std::time::Instant::now();
         let o = ballast(
-            &["run", name, "--set", "quick=true", "--max-seconds", "600"],
+            &[
+                "run",
+                name,
+                "--allow-files",
+                "--set",
+                "quick=true",
+                "--max-seconds",
+                "600",
+            ],
             dir,
         );
         eprintln!("{}: {:.1} s", p.display(), t.elapsed().as_secs_f64());

@@ -30,6 +30,7 @@ fn run_case_seeded(case: &str, params: Option<&str>, seed: u64) -> (PathBuf, Map
         Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scripts/asgian1995/case_{case}.rhai"));
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_ballast"));
     cmd.arg("run")
+        .arg("--allow-files")
         .arg(&script)
         .args([
             "--threads",

@@ -11,7 +11,6 @@ fn registrations() -> Vec<(String, String, Option<&'static str>)> {
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
-    files.push(root.join("src/flowback.rs"));
     files.sort();
     let mut out = Vec::new();
     for f in files {

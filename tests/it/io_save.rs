@@ -2,10 +2,9 @@
 //! foreign and other-version files are refused with a clear error.
 use ballast::core::*;
 use ballast::io::save::{
-    self, CallbackSpec, Fault, GlobalVar, HostState, SessionState, Value, FORMAT_VERSION,
-    HEADER_LEN,
+    self, CallbackSpec, GlobalVar, HostState, SessionState, Value, FORMAT_VERSION, HEADER_LEN,
 };
-use ballast::io::IoError;
+use ballast::io::{Fault, IoError};
 use std::path::{Path, PathBuf};
 
 fn small_world(n: usize) -> World {
@@ -178,8 +177,8 @@ fn failed_write_leaves_previous_file_intact() {
     save::save(&p, &old, &SessionState::default()).unwrap();
     let before = std::fs::read(&p).unwrap();
     let bytes = save::encode(&small_world(40), &session()).unwrap();
-    let err =
-        save::write_atomic_with_fault(&p, &bytes, Fault::ErrorAfter(bytes.len() / 2)).unwrap_err();
+    let err = ballast::io::write_atomic_with_fault(&p, &bytes, Fault::ErrorAfter(bytes.len() / 2))
+        .unwrap_err();
     assert!(err.to_string().contains("no space left"), "{err}");
     assert_eq!(
         std::fs::read(&p).unwrap(),
@@ -202,8 +201,11 @@ fn crash_child() {
         return;
     };
     let bytes = save::encode(&small_world(40), &session()).unwrap();
-    let _ =
-        save::write_atomic_with_fault(Path::new(&path), &bytes, Fault::AbortAfter(bytes.len() / 2));
+    let _ = ballast::io::write_atomic_with_fault(
+        Path::new(&path),
+        &bytes,
+        Fault::AbortAfter(bytes.len() / 2),
+    );
     unreachable!("the child should have aborted");
 }
 

@@ -2,7 +2,7 @@
 //! gets the bytes), a device or FIFO is written in place and its errors are reported.
 #![cfg(unix)]
 
-use ballast::io::save::write_atomic;
+use ballast::io::write_atomic;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

@@ -56,6 +56,7 @@ mod restart_commands;
 mod restart_world;
 mod script_api;
 mod script_fuzz;
+mod script_sys;
 mod servo_pack;
 mod stdlib_pack;
 mod stdlib_units;

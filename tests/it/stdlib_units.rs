@@ -14,6 +14,7 @@ fn session(dirs: Vec<std::path::PathBuf>) -> Session {
     Session::new(SessionOptions {
         capture: true,
         lib_dirs: dirs,
+        ..Default::default()
     })
 }
 

@@ -1,28 +1,32 @@
-//! Rhai helpers the flowback study needs beyond the model API: plain files, JSON
-//! results, parallel runs of `ballast` itself (Monte-Carlo seeds), and an x–y line chart (the
-//! Canon et al. 2003 force-versus-width plot). The study itself is Rhai on the public API:
-//! `stdlib/flowback.rhai`, `scripts/asgian1995/`, `scripts/canon2003/`.
+//! Rhai functions beyond the model: plain files, JSON, parallel runs of `ballast` itself
+//! (Monte-Carlo seeds) and an x–y line chart. The flowback study (`stdlib/flowback.rhai`,
+//! `scripts/asgian1995/`, `scripts/canon2003/`) is written with them on the public API.
+//!
+//! Scripting is sandboxed by default: a function that changes the file system needs
+//! `--allow-files` ([`SessionOptions::allow_files`](super::SessionOptions)), one that starts
+//! processes `--allow-jobs`; refused, it raises an error naming the flag. Reading
+//! (`read_text`, `file_exists`) is always allowed, as the commands read files too
+//! (`script call`, `model restore`); so is `plot_xy`, a picture as `plot` writes.
 //!
 //! Functions (all raise a Rhai error, never panic):
 //! - `write_text(path, text)`: write a file atomically (parent folders created);
-//!   `append_text(path, text)`; `read_text(path)`; `file_exists(path)`; `make_dir(path)`;
-//!   `copy_file(from, to)`.
+//!   `append_text(path, text)`; `make_dir(path)`; `copy_file(from, to)` (`--allow-files`);
+//!   `read_text(path)`; `file_exists(path)`.
 //! - `parse_json(text)`: a JSON object to a map (`map.to_json()` is Rhai's own inverse).
 //! - `cpu_count()`: logical CPUs available to this process.
 //! - `temp_dir()`: the system's folder for temporary files (where reduced `quick=true` runs
 //!   write, so a test run leaves nothing in the source tree).
-//! - `run_jobs(jobs, parallel)`: run `ballast` (this very executable) once per job, at most
-//!   `parallel` at a time; a job is `#{args: ["run", "case.rhai", "--set", "seed=2"], log: "x.log"}`
-//!   (stdout and stderr go to `log`). Returns one map per job, in order:
-//!   `#{rc, seconds, log}` (`rc` -1 when the process could not start).
+//! - `run_jobs(jobs, parallel)` (`--allow-jobs`): run `ballast` (this very executable) once
+//!   per job, at most `parallel` at a time; a job is
+//!   `#{args: ["run", "case.rhai", "--set", "seed=2"], log: "x.log"}` (stdout and stderr go to
+//!   `log`). Returns one map per job, in order: `#{rc, seconds, log}` (`rc` -1 when the
+//!   process could not start). The session's stop flag (Ctrl-C) kills the running jobs.
 //! - `plot_xy(file, #{title, xlabel, xunit, ylabel, yunit, series: [#{name, x, y, lo, hi}], ...})`:
 //!   a line chart with markers (PNG or SVG by extension); `lo`/`hi` (optional) draw a band of
-//!   error bars per point; `ymin` (optional) fixes the bottom of the y axis.
+//!   error bars per point; `ymin` (optional) fixes the bottom of the y axis; `width`,
+//!   `height` in px.
 
-use crate::plot::axes::{draw_axes, draw_legend, Axis, Sizes, INK};
-use crate::plot::canvas::{Align, Canvas, Raster, Rect, Svg};
-use crate::plot::colormap::{Colormap, Rgba, WHITE};
-use crate::plot::Format;
+use crate::plot::chart::{XyChart, XySeries};
 use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, INT};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -32,8 +36,30 @@ use std::time::Instant;
 
 type R<T> = Result<T, Box<EvalAltResult>>;
 
-fn err<T>(msg: String) -> R<T> {
-    Err(msg.into())
+/// What a session's scripts may do beyond the model and the files its commands write.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Allowed {
+    /// Change the file system (`write_text`, `append_text`, `make_dir`, `copy_file`).
+    pub files: bool,
+    /// Start processes (`run_jobs`).
+    pub jobs: bool,
+}
+
+/// The error of a function the session does not allow.
+fn refuse<T>(function: &str, what: &str, flag: &str) -> R<T> {
+    Err(format!(
+        "{function}: {what} from a script is off; allow it with `{flag}` \
+         (`ballast run {flag} FILE...`, or `ballast {flag}` for the REPL)"
+    )
+    .into())
+}
+
+fn need_files(allowed: Allowed, function: &str) -> R<()> {
+    if allowed.files {
+        Ok(())
+    } else {
+        refuse(function, "changing files", "--allow-files")
+    }
 }
 
 fn ensure_parent(path: &Path) -> R<()> {
@@ -47,10 +73,10 @@ fn ensure_parent(path: &Path) -> R<()> {
 }
 
 /// Write `text` to `path` atomically (a temporary file renamed over it).
-pub fn write_text(path: &str, text: &str) -> R<()> {
+fn write_text(path: &str, text: &str) -> R<()> {
     let p = Path::new(path);
     ensure_parent(p)?;
-    crate::io::save::write_atomic(p, text.as_bytes()).map_err(|e| format!("write_text: {e}").into())
+    crate::io::write_atomic(p, text.as_bytes()).map_err(|e| format!("write_text: {e}").into())
 }
 
 fn append_text(path: &str, text: &str) -> R<()> {
@@ -166,8 +192,9 @@ fn run_jobs(jobs: Array, parallel: INT, stop: &AtomicBool) -> R<Array> {
         if stop.load(Ordering::Relaxed) {
             for (_, c, _) in running.iter_mut() {
                 let _ = c.kill();
+                let _ = c.wait();
             }
-            return err("run_jobs: interrupted; the running jobs were stopped".into());
+            return Err("run_jobs: interrupted; the running jobs were stopped".into());
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
     }
@@ -198,162 +225,22 @@ fn floats(d: Option<&Dynamic>, what: &str) -> R<Vec<f64>> {
         .collect()
 }
 
-struct Series {
-    name: String,
-    x: Vec<f64>,
-    y: Vec<f64>,
-    lo: Vec<f64>,
-    hi: Vec<f64>,
-}
-
 fn text(m: &Map, k: &str, def: &str) -> String {
     m.get(k)
         .map(|v| v.to_string())
         .unwrap_or_else(|| def.to_string())
 }
 
-fn draw_xy(c: &mut dyn Canvas, m: &Map, series: &[Series], width: u32, height: u32) {
-    let s = Sizes::for_width(width);
-    let (left, right, top, bottom) = (7.5 * s.label, 2.0 * s.label, 3.2 * s.title, 4.6 * s.label);
-    let plot = Rect {
-        x: left,
-        y: top,
-        w: width as f32 - left - right,
-        h: height as f32 - top - bottom,
-    };
-    let (mut x0, mut x1, mut y0, mut y1) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
-    for se in series {
-        for (k, (&x, &y)) in se.x.iter().zip(&se.y).enumerate() {
-            if !(x.is_finite() && y.is_finite()) {
-                continue;
-            }
-            x0 = x0.min(x);
-            x1 = x1.max(x);
-            y0 = y0.min(se.lo.get(k).copied().unwrap_or(y).min(y));
-            y1 = y1.max(se.hi.get(k).copied().unwrap_or(y).max(y));
-        }
-    }
-    if x1.partial_cmp(&x0) != Some(std::cmp::Ordering::Greater) {
-        (x0, x1) = if x0.is_finite() {
-            (x0 - 0.5, x0 + 0.5)
-        } else {
-            (0.0, 1.0)
-        };
-    }
-    if y1.partial_cmp(&y0) != Some(std::cmp::Ordering::Greater) {
-        (y0, y1) = if y0.is_finite() {
-            (
-                y0 - 0.5 * y0.abs().max(1e-30),
-                y1 + 0.5 * y1.abs().max(1e-30),
-            )
-        } else {
-            (0.0, 1.0)
-        };
-    }
-    let (px, py) = (0.04 * (x1 - x0), 0.06 * (y1 - y0));
-    let mut ylo = y0 - py;
-    if let Some(v) = m.get("ymin").and_then(|v| {
-        v.as_float()
-            .ok()
-            .or_else(|| v.as_int().ok().map(|i| i as f64))
-    }) {
-        ylo = v;
-    }
-    let xa = Axis {
-        lo: x0 - px,
-        hi: x1 + px,
-        p0: plot.x,
-        p1: plot.x + plot.w,
-    };
-    let ya = Axis {
-        lo: ylo,
-        hi: y1 + py,
-        p0: plot.y + plot.h,
-        p1: plot.y,
-    };
-    c.rect(plot, Some(WHITE), None);
-    c.text(
-        (left, 1.3 * s.title),
-        s.title,
-        Align::Start,
-        false,
-        &text(m, "title", ""),
-        INK,
-    );
-    c.clip(Some(plot));
-    let mut items = Vec::new();
-    for (k, se) in series.iter().enumerate() {
-        let col = Colormap::category(k);
-        let pts: Vec<(f32, f32)> =
-            se.x.iter()
-                .zip(&se.y)
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .map(|(&x, &y)| (xa.px(x), ya.px(y)))
-                .collect();
-        for (j, (&x, _)) in se.x.iter().zip(&se.y).enumerate() {
-            if let (Some(&l), Some(&h)) = (se.lo.get(j), se.hi.get(j)) {
-                if l.is_finite() && h.is_finite() {
-                    let p = xa.px(x);
-                    c.line(p, ya.px(l), p, ya.px(h), 1.6 * s.line, col);
-                    c.line(
-                        p - 0.3 * s.label,
-                        ya.px(l),
-                        p + 0.3 * s.label,
-                        ya.px(l),
-                        1.6 * s.line,
-                        col,
-                    );
-                    c.line(
-                        p - 0.3 * s.label,
-                        ya.px(h),
-                        p + 0.3 * s.label,
-                        ya.px(h),
-                        1.6 * s.line,
-                        col,
-                    );
-                }
-            }
-        }
-        c.polyline(&pts, 2.2 * s.line, col);
-        for &(a, b) in &pts {
-            c.disc(a, b, 0.32 * s.label, col, Some((INK, 1.0)));
-        }
-        items.push((se.name.clone(), col));
-    }
-    c.clip(None);
-    draw_axes(
-        c,
-        plot,
-        &xa,
-        &ya,
-        (&text(m, "xlabel", "x"), &text(m, "xunit", "-")),
-        (&text(m, "ylabel", "y"), &text(m, "yunit", "-")),
-        &s,
-        true,
-    );
-    let lw = items
-        .iter()
-        .map(|(n, _)| crate::plot::canvas::text_width(n, s.label))
-        .fold(0.0, f32::max)
-        + 3.6 * s.label;
-    draw_legend(
-        c,
-        plot.x + plot.w - lw - 0.5 * s.label,
-        plot.y + 0.5 * s.label,
-        &items,
-        true,
-        &s,
-    );
+/// A picture size from the map (px), clamped into `lo..=hi`.
+fn size(m: &Map, k: &str, def: INT, lo: INT, hi: INT) -> u32 {
+    m.get(k)
+        .and_then(|v| v.as_int().ok())
+        .unwrap_or(def)
+        .clamp(lo, hi) as u32
 }
 
+/// `plot_xy(file, map)`: the map read into an [`XyChart`].
 fn plot_xy(file: &str, m: Map) -> R<()> {
-    let path = Path::new(file);
-    let format = Format::from_path(path).map_err(|e| format!("plot_xy: {e}"))?;
     let list = m
         .get("series")
         .and_then(|s| s.clone().try_cast::<Array>())
@@ -364,61 +251,44 @@ fn plot_xy(file: &str, m: Map) -> R<()> {
             .clone()
             .try_cast::<Map>()
             .ok_or_else(|| format!("plot_xy: series {k} must be a map"))?;
-        let se = Series {
+        series.push(XySeries {
             name: text(&sm, "name", &format!("series {k}")),
             x: floats(sm.get("x"), "x")?,
             y: floats(sm.get("y"), "y")?,
             lo: floats(sm.get("lo"), "lo")?,
             hi: floats(sm.get("hi"), "hi")?,
-        };
-        if se.x.len() != se.y.len() {
-            return err(format!(
-                "plot_xy: series '{}' has {} x and {} y values",
-                se.name,
-                se.x.len(),
-                se.y.len()
-            ));
-        }
-        series.push(se);
+        });
     }
-    let width = m
-        .get("width")
-        .and_then(|v| v.as_int().ok())
-        .unwrap_or(1600)
-        .clamp(200, 8000) as u32;
-    let height = m
-        .get("height")
-        .and_then(|v| v.as_int().ok())
-        .unwrap_or(1000)
-        .clamp(150, 8000) as u32;
-    let bytes = match format {
-        Format::Png => {
-            let mut c = Raster::new(width, height, Rgba(250, 250, 250, 255))
-                .ok_or("plot_xy: picture too large")?;
-            draw_xy(&mut c, &m, &series, width, height);
-            c.png().map_err(|e| format!("plot_xy: {e}"))?
-        }
-        Format::Svg => {
-            let mut c = Svg::new(width, height, Rgba(250, 250, 250, 255));
-            draw_xy(&mut c, &m, &series, width, height);
-            c.finish().into_bytes()
-        }
+    let d = XyChart::default();
+    let chart = XyChart {
+        title: text(&m, "title", &d.title),
+        xlabel: text(&m, "xlabel", &d.xlabel),
+        xunit: text(&m, "xunit", &d.xunit),
+        ylabel: text(&m, "ylabel", &d.ylabel),
+        yunit: text(&m, "yunit", &d.yunit),
+        ymin: m.get("ymin").and_then(|v| {
+            v.as_float()
+                .ok()
+                .or_else(|| v.as_int().ok().map(|i| i as f64))
+        }),
+        width: size(&m, "width", d.width as INT, 200, 8000),
+        height: size(&m, "height", d.height as INT, 150, 8000),
+        series,
     };
-    ensure_parent(path)?;
-    crate::io::save::write_atomic(path, &bytes).map_err(|e| format!("plot_xy: {e}").into())
+    crate::plot::chart::plot_xy(&chart, Path::new(file)).map_err(|e| format!("plot_xy: {e}").into())
 }
 
-/// Names, signatures and docs, for `help rhai`.
-pub const FLOWBACK_FUNCTIONS: &[(&str, &str, &str)] = &[
+/// Names, signatures and docs, for `help rhai` and completion.
+pub const SYS_FUNCTIONS: &[(&str, &str, &str)] = &[
     (
         "write_text",
         "write_text(path, text)",
-        "write a text file atomically (folders created)",
+        "write a text file atomically (folders created; needs --allow-files)",
     ),
     (
         "append_text",
         "append_text(path, text)",
-        "append to a text file",
+        "append to a text file (needs --allow-files)",
     ),
     ("read_text", "read_text(path) -> string", "read a text file"),
     (
@@ -429,12 +299,12 @@ pub const FLOWBACK_FUNCTIONS: &[(&str, &str, &str)] = &[
     (
         "make_dir",
         "make_dir(path)",
-        "create a folder and its parents",
+        "create a folder and its parents (needs --allow-files)",
     ),
     (
         "copy_file",
         "copy_file(from, to)",
-        "copy a file (folders created)",
+        "copy a file (folders created; needs --allow-files)",
     ),
     (
         "parse_json",
@@ -450,7 +320,7 @@ pub const FLOWBACK_FUNCTIONS: &[(&str, &str, &str)] = &[
     (
         "run_jobs",
         "run_jobs([#{args, log}], parallel) -> [#{rc, seconds, log}]",
-        "run ballast once per job, `parallel` at a time",
+        "run ballast once per job, `parallel` at a time (needs --allow-jobs)",
     ),
     (
         "plot_xy",
@@ -459,16 +329,25 @@ pub const FLOWBACK_FUNCTIONS: &[(&str, &str, &str)] = &[
     ),
 ];
 
-/// Registers the functions on a session's engine; `stop` is the session's stop flag.
-pub fn register(engine: &mut Engine, stop: Arc<AtomicBool>) {
-    engine.register_fn("write_text", |p: &str, t: &str| write_text(p, t));
-    engine.register_fn("append_text", |p: &str, t: &str| append_text(p, t));
+/// Registers the functions on a session's engine: `allowed` says which may change files or
+/// start processes, `stop` is the session's stop flag.
+pub fn register(engine: &mut Engine, allowed: Allowed, stop: Arc<AtomicBool>) {
+    engine.register_fn("write_text", move |p: &str, t: &str| {
+        need_files(allowed, "write_text")?;
+        write_text(p, t)
+    });
+    engine.register_fn("append_text", move |p: &str, t: &str| {
+        need_files(allowed, "append_text")?;
+        append_text(p, t)
+    });
     engine.register_fn("read_text", |p: &str| read_text(p));
     engine.register_fn("file_exists", |p: &str| Path::new(p).exists());
-    engine.register_fn("make_dir", |p: &str| -> R<()> {
+    engine.register_fn("make_dir", move |p: &str| -> R<()> {
+        need_files(allowed, "make_dir")?;
         std::fs::create_dir_all(p).map_err(|e| format!("make_dir: {p}: {e}").into())
     });
-    engine.register_fn("copy_file", |from: &str, to: &str| -> R<()> {
+    engine.register_fn("copy_file", move |from: &str, to: &str| -> R<()> {
+        need_files(allowed, "copy_file")?;
         ensure_parent(Path::new(to))?;
         std::fs::copy(from, to)
             .map(|_| ())
@@ -484,6 +363,9 @@ pub fn register(engine: &mut Engine, stop: Arc<AtomicBool>) {
         std::env::temp_dir().to_string_lossy().into_owned()
     });
     engine.register_fn("run_jobs", move |jobs: Array, parallel: INT| {
+        if !allowed.jobs {
+            return refuse("run_jobs", "starting processes", "--allow-jobs");
+        }
         run_jobs(jobs, parallel, &stop)
     });
     engine.register_fn("plot_xy", |f: &str, m: Map| plot_xy(f, m));
