@@ -151,8 +151,10 @@ if curves.len() > 0 {
 
 // Canon et al. (2003).
 let canon_text = "The Canon sweep has not been merged yet (`ballast sweep run scripts/canon2003/sweep.rhai`, then `ballast sweep merge scripts/canon2003/sweep.rhai`).\n";
-if file_exists(`${canon_root}/summary.json`) {
-    let s = fb::load(`${canon_root}/summary.json`);
+// A summary of no runs (a quick report before any sweep) counts as not merged.
+let canon_summary = if file_exists(`${canon_root}/summary.json`) { fb::load(`${canon_root}/summary.json`) } else { #{runs: 0} };
+if canon_summary.runs > 0 {
+    let s = canon_summary;
     copy_file(`${canon_root}/canon_forces.png`, `${figdir}/canon_forces.png`);
     if file_exists(`${canon_root}/canon_mean.png`) { copy_file(`${canon_root}/canon_mean.png`, `${figdir}/canon_mean.png`); }
     for w in [3.0, 7.0, 20.0] {

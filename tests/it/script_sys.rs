@@ -163,7 +163,8 @@ fn ballast_run_takes_allow_files() {
     };
     let o = run(&["run", "w.rhai"]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "{err}");
+    // A script error: exit code 2.
+    assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
         err.contains("w.rhai:2:1:") && err.contains("ballast run --allow-files FILE"),
         "{err}"
