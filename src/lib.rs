@@ -8,7 +8,6 @@ pub mod bench;
 pub mod cli;
 pub mod core;
 pub mod exec;
-pub mod flowback;
 pub mod io;
 pub mod lang;
 pub mod plot;

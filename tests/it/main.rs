@@ -58,6 +58,7 @@ mod restart_world;
 mod rolling_resistance;
 mod script_api;
 mod script_fuzz;
+mod script_sys;
 mod servo_pack;
 mod stdlib_pack;
 mod stdlib_units;
