@@ -326,26 +326,30 @@ fn any_ball_field_colours_the_page_with_its_range_and_unit() {
     assert!((lo / (m(0.01) * 1e3) - 1.0).abs() < 1e-9, "{lo}");
     assert!((hi / (m(0.02) * 1e3) - 1.0).abs() < 1e-9, "{hi}");
 
-    // A signed component: symmetric about 0 on the two-sided map, in m/s.
+    // A signed component: symmetric about 0 on the two-sided map; 0.3 m/s reads 300 mm/s.
     let p = page_of(&mut s, "velocity-z");
-    let (name, unit, _, lo, hi) = bar_of(&p);
-    assert_eq!((name.as_str(), unit.as_str()), ("velocity z", "m/s"));
-    let vz = s.model().world.balls.vel[0].z;
+    let (name, unit, si, lo, hi) = bar_of(&p);
+    assert_eq!(
+        (name.as_str(), unit.as_str(), si.as_str()),
+        ("velocity z", "mm/s", "m/s")
+    );
+    let vz = s.model().world.balls.vel[0].z * 1e3;
     assert!(
-        vz < -0.29 && (lo + vz.abs()).abs() < 1e-12 && (hi - vz.abs()).abs() < 1e-12,
+        vz < -299.0 && (lo + vz.abs()).abs() < 1e-9 && (hi - vz.abs()).abs() < 1e-9,
         "{lo} {hi} {vz}"
     );
 
     // The same field through Rhai; a wrong one is refused with the valid names, writing nothing.
     let f = d.join("r.html");
-    s.run_rhai(
-        "t.rhai",
-        &format!(
-            "export_html({:?}, #{{color_by: \"coordination\"}});",
-            f.display().to_string()
-        ),
-    )
-    .unwrap();
+    let _ = s
+        .run_rhai(
+            "t.rhai",
+            &format!(
+                "export_html({:?}, #{{color_by: \"coordination\"}});",
+                f.display().to_string()
+            ),
+        )
+        .unwrap();
     assert_eq!(bar_of(&std::fs::read_to_string(&f).unwrap()).4, 2.0);
     let bad = d.join("bad.html");
     let e = s

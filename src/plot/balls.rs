@@ -1688,7 +1688,8 @@ mod tests {
         assert_eq!(u, "mg");
         assert!((1.1e-5 / f - 11.0).abs() < 1e-9);
         assert_eq!(si_prefix(2.0, "kg").1, "kg");
-        assert_eq!(si_prefix(3e-4, "kg").1, "g");
+        assert_eq!(si_prefix(3e-3, "kg").1, "g");
+        assert_eq!(si_prefix(3e-4, "kg").1, "mg", "0.3 g reads 300 mg");
         assert_eq!(si_prefix(5.0, "rad/s"), (1.0, "rad/s".to_string()));
     }
 }

@@ -95,7 +95,8 @@ The REPL
   prefix of one) is a command; anything else is Rhai. Both share one model and one set of
   globals and functions.
 - `define` opens a multi-line Rhai block closed by a line `end`; a Rhai line with unbalanced
-  braces, brackets or parentheses, and a command ending with `&`, continue on the next line.
+  braces, brackets or parentheses, and a command ending with `&`, continue on the next line,
+  which starts with the continuation prompt `    ...> ` (not part of the input).
 - Tab completes commands, keywords, Rhai functions, globals, and after `b.` the properties
   of the value of `b` (a ball, wall, contact, clump or vec3).
 - Ctrl-C during a `model cycle`, `solve` or a script stops it at a step boundary, the model
