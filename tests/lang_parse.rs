@@ -183,7 +183,7 @@ fn typos_get_suggestions() {
         err("ball gen num 5 rad 1 cutoff 1 2"),
         "in.dem:1:22: error: `cutoff` must follow `gauss` in `ball generate`"
     );
-    assert_eq!(err("plot balls color-by strss file a.png"), "in.dem:1:21: error: `color-by` expects one of stress|velocity|radius|displacement|group|none, found `strss`; did you mean `stress`?");
+    assert_eq!(err("plot balls color-by strss file a.png"), "in.dem:1:21: error: `color-by` expects one of stress, velocity, vx, vy, vz, spin, force, force-applied, force-fluid, coordination, radius, mass, density, damp, position-x, position-y, position-z, displacement, group, none, found `strss`; did you mean `stress`?");
     assert_eq!(
         err("ball delete range grup a"),
         "in.dem:1:19: error: unknown range element `grup`; did you mean `group`?"

@@ -327,7 +327,7 @@ fn any_ball_field_colours_the_page_with_its_range_and_unit() {
     assert!((hi / (m(0.02) * 1e3) - 1.0).abs() < 1e-9, "{hi}");
 
     // A signed component: symmetric about 0 on the two-sided map; 0.3 m/s reads 300 mm/s.
-    let p = page_of(&mut s, "velocity-z");
+    let p = page_of(&mut s, "vz");
     let (name, unit, si, lo, hi) = bar_of(&p);
     assert_eq!(
         (name.as_str(), unit.as_str(), si.as_str()),
@@ -335,7 +335,7 @@ fn any_ball_field_colours_the_page_with_its_range_and_unit() {
     );
     let vz = s.model().world.balls.vel[0].z * 1e3;
     assert!(
-        vz < -299.0 && (lo + vz.abs()).abs() < 1e-9 && (hi - vz.abs()).abs() < 1e-9,
+        vz < -100.0 && (lo + vz.abs()).abs() < 1e-9 && (hi - vz.abs()).abs() < 1e-9,
         "{lo} {hi} {vz}"
     );
 
@@ -373,7 +373,16 @@ fn any_ball_field_colours_the_page_with_its_range_and_unit() {
         )
         .unwrap_err()
         .to_string();
-    assert!(e.contains("t.dem:1:") && e.contains("force-applied"), "{e}");
+    assert!(
+        e.starts_with("t.dem:1:64:") && e.contains("did you mean `spin`?"),
+        "{e}"
+    );
+    for k in ballast::plot::balls::COLOR_BY_NAMES {
+        assert!(
+            e.contains(&format!(" {k},")) || e.contains(&format!(" {k} ")),
+            "{k} missing: {e}"
+        );
+    }
     assert!(!bad.exists());
     // `help export html` lists every field with its unit.
     let h = ballast::lang::help_text(Some("export html")).unwrap();

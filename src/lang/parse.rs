@@ -1827,7 +1827,7 @@ impl<'a, 's> Parser<'a, 's> {
                     format!(
                         "{} expects one of {}, found `{text}`{hint}",
                         c.what,
-                        choices.join("|")
+                        crate::lang::registry::choice_list(choices)
                     ),
                 )
             }

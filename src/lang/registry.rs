@@ -84,7 +84,7 @@ impl Kind {
             Kind::Int => "an integer".into(),
             Kind::Vec3 => "a vector (x,y,z)".into(),
             Kind::Str => "a string".into(),
-            Kind::Word(c) => format!("one of {}", c.join("|")),
+            Kind::Word(c) => format!("one of {}", choice_list(c)),
             Kind::Reals { min, max } => count(*min, *max, "real", "reals"),
             Kind::Ints { min, max } => count(*min, *max, "integer", "integers"),
             Kind::Words { choices, min, max } => {
@@ -334,6 +334,12 @@ impl CommandSpec {
 }
 
 use crate::plot::balls::COLOR_BY_NAMES;
+
+/// Choice words as messages and `help` list them: `a|b|c`, or spaced (`a, b, ...`) when there
+/// are many, so that a message does not cut the list as one over-long word.
+pub fn choice_list(c: &[&str]) -> String {
+    c.join(if c.len() > 8 { ", " } else { "|" })
+}
 use Constraint::*;
 
 /// The nouns, in help order.

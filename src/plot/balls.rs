@@ -111,9 +111,9 @@ const fn fd(
 pub const FIELDS: &[FieldDef] = &[
     fd("stress", ColorBy::Stress, "mean stress", "Mean stress", "Pa", Colormap::Stress, Span::FromZero),
     fd("velocity", ColorBy::Velocity, "speed", "Speed", "m/s", Colormap::Speed, Span::FromZero),
-    fd("velocity-x", ColorBy::VelocityAxis(0), "velocity x", "Velocity x", "m/s", Colormap::Diverging, Span::Symmetric),
-    fd("velocity-y", ColorBy::VelocityAxis(1), "velocity y", "Velocity y", "m/s", Colormap::Diverging, Span::Symmetric),
-    fd("velocity-z", ColorBy::VelocityAxis(2), "velocity z", "Velocity z", "m/s", Colormap::Diverging, Span::Symmetric),
+    fd("vx", ColorBy::VelocityAxis(0), "velocity x", "Velocity x", "m/s", Colormap::Diverging, Span::Symmetric),
+    fd("vy", ColorBy::VelocityAxis(1), "velocity y", "Velocity y", "m/s", Colormap::Diverging, Span::Symmetric),
+    fd("vz", ColorBy::VelocityAxis(2), "velocity z", "Velocity z", "m/s", Colormap::Diverging, Span::Symmetric),
     fd("spin", ColorBy::Spin, "angular speed", "Angular speed", "rad/s", Colormap::Speed, Span::FromZero),
     fd("force", ColorBy::Force, "resultant force", "Resultant force", "N", Colormap::Viridis, Span::FromZero),
     fd("force-applied", ColorBy::ForceApplied, "applied force", "Applied force", "N", Colormap::Viridis, Span::FromZero),
@@ -134,9 +134,9 @@ pub const FIELDS: &[FieldDef] = &[
 pub const COLOR_BY_NAMES: &[&str] = &[
     "stress",
     "velocity",
-    "velocity-x",
-    "velocity-y",
-    "velocity-z",
+    "vx",
+    "vy",
+    "vz",
     "spin",
     "force",
     "force-applied",
@@ -163,7 +163,7 @@ macro_rules! color_by_help {
         "color-by FIELD, one of (unit; colour scale from 0, over the values' range, or symmetric about 0):
   stress         Pa     mean stress, compression positive (white: unloaded; red: tension)
   velocity       m/s    speed (also `speed`)
-  velocity-x     m/s    velocity component, blue < 0 < red; also velocity-y, velocity-z
+  vx             m/s    velocity component, blue < 0 < red; also vy, vz
   spin           rad/s  angular speed
   force          N      resultant force of the last step
   force-applied  N      applied force (user loads)

@@ -1,4 +1,4 @@
-// ballast model view: WebGL2 instanced sphere impostors, lines for force chains, walls and
+// ballast model view: WebGL2 sphere impostors (one quad a ball), lines for force chains, walls and
 // the domain box; orbit/pan/zoom, slice, picking, frame slider (series) and live polling.
 "use strict";
 (function () {
