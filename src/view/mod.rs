@@ -2,9 +2,9 @@
 //! inside, no network), and the live view ([`server`]) serves the same page on the loopback
 //! interface while the model cycles.
 //!
-//! The page draws with plain WebGL2 (sphere impostors, one quad a ball, and lines): a few hundred lines
-//! of JavaScript kept in this directory and embedded in the binary, instead of a 600 kB
-//! vendored library. Ball arrays travel as little-endian binary (Float32, Uint32, Uint8) in
+//! The page draws with plain WebGL2 (sphere impostors, one quad a ball, and lines): a few
+//! hundred lines of JavaScript kept in this directory and embedded in the binary, instead of a
+//! 600 kB vendored library. Ball arrays travel as little-endian binary (Float32, Uint32, Uint8) in
 //! base64, so 100,000 balls are about 4 MB of page and decode in milliseconds.
 //!
 //! Colours, the colour bar's ticks and its unit prefix are computed here with the picture
