@@ -99,9 +99,10 @@ fn defaults() {
         faces: "planes",             // fracture faces: "planes" (two rigid smooth walls) or "grains"
                                      // (a hexagonal layer of grains each; see GRAIN FACES below)
         face_d: (),                  // diameter of the face grains, m; () = d_p
-        consolidate_open: true,      // true: the wellbore face is opened before the consolidation at
+        consolidate_open: false,     // true: the wellbore face is opened before the consolidation at
                                      // the closure stress, so the arch forms under it (the paper's
-                                     // Fig. 3.4 shows it at t = 0); false: opened after it
+                                     // Fig. 3.4 shows it at t = 0); false: opened after it (the
+                                     // study's tables are measured so)
         segments: 1,                 // the top wall as this many plates along x, each servo-
                                      // controlled on its own (1 = one rigid wall, as in the paper)
         // loads

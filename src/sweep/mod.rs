@@ -718,10 +718,14 @@ impl Sweep {
                 args
             };
             let args = command(&script, &dir_t);
+            // The key names the task, not the permissions it runs with.
             let key = command(
                 &normalize(Path::new(&script_rel)),
                 &normalize(&Path::new(&out_t).join(&folder)),
             )
+            .into_iter()
+            .filter(|a| a != "--allow-files")
+            .collect::<Vec<_>>()
             .join(" ");
             tasks.push(Task {
                 index,
