@@ -73,8 +73,11 @@ fn platen_on_columns_reaches_stress_and_closed_form_displacement() {
     let area = (m as f64 * SPACING).powi(2);
     let f_col = 1.0; // N per column
     let sigma = f_col * (m * m) as f64 / area;
-    w.set_rigid_servo("platen", servo_spec(platen.clone(), ServoTarget::Stress(sigma), Some(area)))
-        .unwrap();
+    w.set_rigid_servo(
+        "platen",
+        servo_spec(platen.clone(), ServoTarget::Stress(sigma), Some(area)),
+    )
+    .unwrap();
     let before = relative(&w, &platen);
     let rep = w
         .solve(
@@ -158,8 +161,11 @@ fn free_group_moves_as_one_at_the_cap_along_its_direction() {
 fn fixed_grains_make_no_pairs_with_each_other() {
     let (mut w, platen) = columns(2, 0.0);
     // Make the platen a fixed face too: fixed grains in contact with fixed grains.
-    w.set_rigid_servo("top", servo_spec(platen.clone(), ServoTarget::Force(0.0), None))
-        .unwrap();
+    w.set_rigid_servo(
+        "top",
+        servo_spec(platen.clone(), ServoTarget::Force(0.0), None),
+    )
+    .unwrap();
     // A fixed row overlapping the bottom grains: would pair if fixed grains paired.
     w.add_ball(vec3(-0.6 * D, 0.0, 0.0), 0.5 * D, 2650.0, 0)
         .unwrap();
@@ -219,8 +225,13 @@ fn platen_pack(threads: usize) -> World {
         let n = (l / D).round() as usize;
         for a in 0..n {
             for b in 0..n {
-                w.add_ball(vec3((a as f64 + 0.5) * D, (b as f64 + 0.5) * D, z), r, 2650.0, 0)
-                    .unwrap();
+                w.add_ball(
+                    vec3((a as f64 + 0.5) * D, (b as f64 + 0.5) * D, z),
+                    r,
+                    2650.0,
+                    0,
+                )
+                .unwrap();
                 out.push(w.balls.len() - 1);
             }
         }
@@ -254,7 +265,11 @@ fn platen_pack(threads: usize) -> World {
 fn bit_identical_at_1_2_4_threads() {
     let run = |threads: usize| {
         let mut w = platen_pack(threads);
-        assert!(w.balls.len() > 2 * ballast::core::detect::CHUNK, "{}", w.balls.len());
+        assert!(
+            w.balls.len() > 2 * ballast::core::detect::CHUNK,
+            "{}",
+            w.balls.len()
+        );
         w.cycle(300, |_| false).unwrap();
         let g = &w.rigid[0];
         (
@@ -269,7 +284,11 @@ fn bit_identical_at_1_2_4_threads() {
     for t in [2, 4] {
         let other = run(t);
         assert!(one.0 == other.0, "positions differ at {t} threads");
-        assert_eq!((one.1, one.2, one.3), (other.1, other.2, other.3), "{t} threads");
+        assert_eq!(
+            (one.1, one.2, one.3),
+            (other.1, other.2, other.3),
+            "{t} threads"
+        );
     }
 }
 
@@ -279,8 +298,11 @@ fn bit_identical_at_1_2_4_threads() {
 fn save_restore_is_bit_identical_and_checked() {
     let (mut w, platen) = columns(2, 0.05 * D);
     let area = (2.0 * SPACING).powi(2);
-    w.set_rigid_servo("platen", servo_spec(platen, ServoTarget::Stress(1e6), Some(area)))
-        .unwrap();
+    w.set_rigid_servo(
+        "platen",
+        servo_spec(platen, ServoTarget::Stress(1e6), Some(area)),
+    )
+    .unwrap();
     w.cycle(400, |_| false).unwrap();
     let bytes = save::encode(&w, &SessionState::default()).unwrap();
     w.cycle(400, |_| false).unwrap();
@@ -293,12 +315,19 @@ fn save_restore_is_bit_identical_and_checked() {
     let mut bad = w.clone();
     bad.rigid[0].direction = Vec3::zeros();
     let bytes = save::encode(&bad, &SessionState::default()).unwrap();
-    let e = save::decode(&bytes, Path::new("bad.bsave")).unwrap_err().to_string();
-    assert!(e.contains("damaged save") && e.contains("rigid group 'platen'"), "{e}");
+    let e = save::decode(&bytes, Path::new("bad.bsave"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("damaged save") && e.contains("rigid group 'platen'"),
+        "{e}"
+    );
     let mut bad = w.clone();
     bad.rigid[0].area = None;
     let bytes = save::encode(&bad, &SessionState::default()).unwrap();
-    let e = save::decode(&bytes, Path::new("bad.bsave")).unwrap_err().to_string();
+    let e = save::decode(&bytes, Path::new("bad.bsave"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("area"), "{e}");
 }
 
@@ -338,22 +367,37 @@ model timestep fixed 1e-6
     s.run_commands("t.dem", setup).unwrap();
     s.take_output();
     let e = s
-        .run_commands("t.dem", "ball servo name p stress 1e5 direction (0,0,1) area 1e-6")
+        .run_commands(
+            "t.dem",
+            "ball servo name p stress 1e5 direction (0,0,1) area 1e-6",
+        )
         .unwrap_err()
         .to_string();
-    assert!(e.contains("t.dem:1:1") && e.contains("give its balls with `range`"), "{e}");
+    assert!(
+        e.contains("t.dem:1:1") && e.contains("give its balls with `range`"),
+        "{e}"
+    );
     let e = s
-        .run_commands("t.dem", "ball servo name p stress 1e5 direction (0,0,1) range group face")
+        .run_commands(
+            "t.dem",
+            "ball servo name p stress 1e5 direction (0,0,1) range group face",
+        )
         .unwrap_err()
         .to_string();
     assert!(e.contains("t.dem:1:26") && e.contains("area"), "{e}");
     let e = s
-        .run_commands("t.dem", "ball servo name p stress 1e5 direction (0,0,0) area 1 range group face")
+        .run_commands(
+            "t.dem",
+            "ball servo name p stress 1e5 direction (0,0,0) area 1 range group face",
+        )
         .unwrap_err()
         .to_string();
     assert!(e.contains("t.dem:1:40") && e.contains("non-zero"), "{e}");
     let e = s
-        .run_commands("t.dem", "ball servo name p stress -1 direction (0,0,1) area 1 range group face")
+        .run_commands(
+            "t.dem",
+            "ball servo name p stress -1 direction (0,0,1) area 1 range group face",
+        )
         .unwrap_err()
         .to_string();
     assert!(e.contains("t.dem:1:26") && e.contains("stress"), "{e}");
@@ -371,13 +415,19 @@ model timestep fixed 1e-6
     )
     .unwrap();
     let out = s.take_output();
-    assert!(out.contains("rigid group p: 2 ball(s), direction (0, 0, 1.000000e0)"), "{out}");
+    assert!(
+        out.contains("rigid group p: 2 ball(s), direction (0, 0, 1.000000e0)"),
+        "{out}"
+    );
     let w = &s.model().world;
     // No contact: up at the cap, 0.01 m/s for 100 steps of 1e-6 s.
     let z = w.rigid_position(0).z;
     assert!((z - 1e-6).abs() < 1e-15, "{z}");
     let e = s
-        .run_commands("t.dem", "history add name q quantity rigid.stress name nope")
+        .run_commands(
+            "t.dem",
+            "history add name q quantity rigid.stress name nope",
+        )
         .unwrap_err()
         .to_string();
     assert!(e.contains("no rigid group named 'nope'"), "{e}");
