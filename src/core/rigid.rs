@@ -122,7 +122,9 @@ pub struct RigidServoSpec {
 impl World {
     /// Index of the rigid group named `name` (case-insensitive).
     pub fn rigid_index(&self, name: &str) -> Option<usize> {
-        self.rigid.iter().position(|g| g.name.eq_ignore_ascii_case(name))
+        self.rigid
+            .iter()
+            .position(|g| g.name.eq_ignore_ascii_case(name))
     }
 
     /// Create or change the rigid group `name` under a servo. A new group needs its balls, a
@@ -131,47 +133,47 @@ impl World {
     pub fn set_rigid_servo(&mut self, name: &str, spec: RigidServoSpec) -> CoreResult<()> {
         let existing = self.rigid_index(name);
         let old = existing.map(|k| self.rigid[k].clone());
-        let missing = |what: &str| {
-            CoreError::State(format!("a new rigid group '{name}' needs {what}"))
-        };
+        let missing =
+            |what: &str| CoreError::State(format!("a new rigid group '{name}' needs {what}"));
         if name.is_empty() {
             return Err(CoreError::invalid("name", "must not be empty"));
         }
-        let members = match &spec.balls {
-            Some(sel) => {
-                let mut ids = Vec::with_capacity(sel.len());
-                for &i in sel {
-                    self.check_index(i)?;
-                    let id = self.balls.id[i];
-                    if self.clumps.clump_of_ball(id).is_some() {
+        let members =
+            match &spec.balls {
+                Some(sel) => {
+                    let mut ids = Vec::with_capacity(sel.len());
+                    for &i in sel {
+                        self.check_index(i)?;
+                        let id = self.balls.id[i];
+                        if self.clumps.clump_of_ball(id).is_some() {
+                            return Err(CoreError::State(format!(
+                                "ball {id} belongs to a clump: a rigid group takes single balls"
+                            )));
+                        }
+                        if let Some((_, g)) = self.rigid.iter().enumerate().find(|(k, g)| {
+                            Some(*k) != existing && g.members.binary_search(&id).is_ok()
+                        }) {
+                            return Err(CoreError::State(format!(
+                                "ball {id} already belongs to the rigid group '{}'",
+                                g.name
+                            )));
+                        }
+                        ids.push(id);
+                    }
+                    ids.sort_unstable();
+                    ids.dedup();
+                    if ids.is_empty() {
                         return Err(CoreError::State(format!(
-                            "ball {id} belongs to a clump: a rigid group takes single balls"
+                            "rigid group '{name}': the selection holds no ball"
                         )));
                     }
-                    if let Some((_, g)) = self.rigid.iter().enumerate().find(|(k, g)| {
-                        Some(*k) != existing && g.members.binary_search(&id).is_ok()
-                    }) {
-                        return Err(CoreError::State(format!(
-                            "ball {id} already belongs to the rigid group '{}'",
-                            g.name
-                        )));
-                    }
-                    ids.push(id);
+                    ids
                 }
-                ids.sort_unstable();
-                ids.dedup();
-                if ids.is_empty() {
-                    return Err(CoreError::State(format!(
-                        "rigid group '{name}': the selection holds no ball"
-                    )));
-                }
-                ids
-            }
-            None => match &old {
-                Some(g) => g.members.clone(),
-                None => return Err(missing("its balls (a range)")),
-            },
-        };
+                None => match &old {
+                    Some(g) => g.members.clone(),
+                    None => return Err(missing("its balls (a range)")),
+                },
+            };
         let direction = match (spec.direction, &old) {
             (Some(d), _) => {
                 let n = d.norm();

@@ -2,8 +2,8 @@
 
 use super::{fmt_vec, select_balls, Cx, ExecResult};
 use crate::core::balls::fix;
-use crate::core::world::DEFAULT_DENSITY;
 use crate::core::rigid::RigidServoSpec;
+use crate::core::world::DEFAULT_DENSITY;
 use crate::core::{vec3, Real, ServoTarget, Vec3, World};
 use crate::lang::Command;
 
@@ -271,7 +271,10 @@ pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
     if let Some(a) = cmd.get("direction") {
         let d = v3(a.value.as_vec3().unwrap_or([f64::NAN; 3]));
         if !(d.x.is_finite() && d.y.is_finite() && d.z.is_finite()) || d.norm() == 0.0 {
-            return Err(cx.err(a.value_span, "`direction` must be a non-zero, finite vector"));
+            return Err(cx.err(
+                a.value_span,
+                "`direction` must be a non-zero, finite vector",
+            ));
         }
         spec.direction = Some(d);
     }

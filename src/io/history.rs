@@ -243,7 +243,9 @@ impl Quantity {
         };
         let rigid = |name: &str| {
             w.rigid_index(name).ok_or_else(|| {
-                IoError::Invalid(format!("history: no rigid group named '{name}' (see `ball servo`)"))
+                IoError::Invalid(format!(
+                    "history: no rigid group named '{name}' (see `ball servo`)"
+                ))
             })
         };
         let v = match self {
@@ -399,9 +401,9 @@ impl Histories {
             let axis = match &h.quantity {
                 Quantity::BallPos(_, a) | Quantity::BallVel(_, a) | Quantity::BallSpin(_, a) => *a,
                 Quantity::WallPos(_, a) | Quantity::WallVel(_, a) | Quantity::WallForce(_, a) => *a,
-                Quantity::RigidPos(_, a) | Quantity::RigidVel(_, a) | Quantity::RigidForce(_, a) => {
-                    *a
-                }
+                Quantity::RigidPos(_, a)
+                | Quantity::RigidVel(_, a)
+                | Quantity::RigidForce(_, a) => *a,
                 _ => 0,
             };
             let dup = self.list[..k]

@@ -430,7 +430,9 @@ fn balls_of(w: &World, d: &Dynamic) -> R<Vec<usize>> {
         let g = w
             .find_group(&name)
             .ok_or_else(|| format!("ball_servo: no ball group is named '{name}'"))?;
-        return Ok((0..w.balls.len()).filter(|&i| w.balls.group[i] == g).collect());
+        return Ok((0..w.balls.len())
+            .filter(|&i| w.balls.group[i] == g)
+            .collect());
     }
     let a = d.as_array_ref().map_err(|t| {
         format!("ball_servo: `balls` must be a group name or an array of ball ids, got {t}")
@@ -499,7 +501,10 @@ fn register_rigid(engine: &mut Engine, sh: &Rc<Shared>) {
                 .ok_or_else(|| format!("rigid_group: no rigid group is named '{name}'"))?;
             let g = &w.rigid[k];
             let mut m = Map::new();
-            m.insert("stress".into(), g.stress().map_or(Dynamic::UNIT, Dynamic::from));
+            m.insert(
+                "stress".into(),
+                g.stress().map_or(Dynamic::UNIT, Dynamic::from),
+            );
             m.insert("normal_force".into(), g.normal_force().into());
             m.insert("force".into(), Dynamic::from(v3r(&g.force)));
             m.insert("position".into(), Dynamic::from(v3r(&w.rigid_position(k))));
