@@ -362,7 +362,7 @@ fn command_language_and_errors() {
 ball create position (0,0,0) radius 5e-4 group face
 ball create position (1e-3,0,0) radius 5e-4 group face
 ball create position (0,0,2e-3) radius 5e-4
-model timestep fixed 1e-6
+model timestep fix 1e-6
 ";
     s.run_commands("t.dem", setup).unwrap();
     s.take_output();
@@ -392,7 +392,7 @@ model timestep fixed 1e-6
         )
         .unwrap_err()
         .to_string();
-    assert!(e.contains("t.dem:1:40") && e.contains("non-zero"), "{e}");
+    assert!(e.contains("t.dem:1:41") && e.contains("non-zero"), "{e}");
     let e = s
         .run_commands(
             "t.dem",
@@ -409,25 +409,24 @@ model timestep fixed 1e-6
     s.run_commands(
         "t.dem",
         "ball servo name p stress 1e5 direction (0,0,1) area 1e-6 velocity-max 0.01 range group face\n\
-         history add name sz quantity rigid.position-z name p every 1\n\
-         history add name ss quantity rigid.stress name p every 1\n\
+         history add name sz rigid.position-z name p every 1\n\
+         history add name ss rigid.stress name p every 1\n\
          model cycle 100",
     )
     .unwrap();
     let out = s.take_output();
     assert!(
-        out.contains("rigid group p: 2 ball(s), direction (0, 0, 1.000000e0)"),
+        out.contains("rigid group p: 2 ball(s), direction (0.000000e0, 0.000000e0, 1.000000e0)"),
         "{out}"
     );
-    let w = &s.model().world;
-    // No contact: up at the cap, 0.01 m/s for 100 steps of 1e-6 s.
-    let z = w.rigid_position(0).z;
-    assert!((z - 1e-6).abs() < 1e-15, "{z}");
+    {
+        let w = &s.model().world;
+        // No contact: up at the cap, 0.01 m/s for 100 steps of 1e-6 s.
+        let z = w.rigid_position(0).z;
+        assert!((z - 1e-6).abs() < 1e-15, "{z}");
+    }
     let e = s
-        .run_commands(
-            "t.dem",
-            "history add name q quantity rigid.stress name nope",
-        )
+        .run_commands("t.dem", "history add name q rigid.stress name nope")
         .unwrap_err()
         .to_string();
     assert!(e.contains("no rigid group named 'nope'"), "{e}");
