@@ -196,7 +196,7 @@ fn bonded_model_is_deterministic_across_threads() {
         a.bonds.intact_count(),
         a.bonds.events.len()
     );
-    // About a quarter of the bonds break (932 of 3630 when written): both paths are exercised.
+    // About a quarter of the bonds break (811 of 3630): both paths are exercised.
     assert!(
         a.bonds.events.len() > 100,
         "many bonds should break in this test"

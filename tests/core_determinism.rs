@@ -104,8 +104,9 @@ fn run(
     let chunks_mid = w.neighbors().chunks.len();
     w.delete_balls(delete);
     w.cycle(800, |_| false).unwrap();
+    // Enough touching pairs that contacts cross chunks (about a third of the balls' count).
     assert!(
-        w.stats.contacts > 1000,
+        3 * w.stats.contacts as usize > w.balls.len(),
         "too few contacts: {}",
         w.stats.contacts
     );
