@@ -127,12 +127,7 @@ impl Default for Neighbors {
 
 /// The old sorted list of ball `i` (others, histories, rolling moments) in `old`, chunks of `size` balls of
 /// which `old[0]` is chunk number `first`; empty where it has none.
-fn old_pairs(
-    old: &[PairChunk],
-    first: usize,
-    size: usize,
-    i: usize,
-) -> (&[u32], &[Vec3], &[Vec3]) {
+fn old_pairs(old: &[PairChunk], first: usize, size: usize, i: usize) -> (&[u32], &[Vec3], &[Vec3]) {
     match (i / size).checked_sub(first).and_then(|c| old.get(c)) {
         Some(o) if i % size + 1 < o.off.len() => {
             let r = o.range(i % size);
