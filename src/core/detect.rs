@@ -166,9 +166,6 @@ pub struct BallView<'a> {
     pub pos: &'a [Vec3],
     /// Radii, m.
     pub radius: &'a [Real],
-    /// Fixity bits (empty: none fixed). Two balls fixed in every component never pair: neither
-    /// can respond to a force between them (a fixed face of grains has no internal contacts).
-    pub fixity: &'a [u8],
 }
 
 /// A uniform grid of cells over the balls (or the periodic domain).
@@ -358,7 +355,6 @@ impl Neighbors {
         // Rolling moments travel with the history while the model has them.
         let carry_roll = self.has_rolling();
         let has_edits = !forced.is_empty() || !excluded.is_empty();
-        let is_fixed = |i: usize| balls.fixity.get(i) == Some(&super::balls::fix::ALL);
         // Chunk c's lists; the old ones are `old`, of which `old[0]` is old chunk `first`.
         let build_chunk = |c: usize, old: &[PairChunk], first: usize| -> PairChunk {
             let lo = c * size;
@@ -375,12 +371,11 @@ impl Neighbors {
                 cand.clear();
                 let xi = balls.pos[i];
                 let ri = balls.radius[i];
-                let fixed_i = is_fixed(i);
                 grid.neighbourhood(&xi, &mut cells);
                 for &cell in &cells {
                     let s = grid.start[cell] as usize..grid.start[cell + 1] as usize;
                     for &j in &grid.balls[s] {
-                        if (j as usize) <= i || (fixed_i && is_fixed(j as usize)) {
+                        if (j as usize) <= i {
                             continue;
                         }
                         let reach = ri + balls.radius[j as usize] + pad;

@@ -3,9 +3,9 @@
 //! same servo law as a wall's ([`Servo::speed`]) from the group's resultant contact force.
 //!
 //! The balls of a group are fixed in every component ([`fix::ALL`]): they are not integrated,
-//! every one gets the group's velocity, so their relative positions never change, and two of
-//! them never pair (the group has no internal contacts, so the sum of its balls' contact
-//! forces is the force of the rest of the model on it).
+//! every one gets the group's velocity, so their relative positions never change. Contacts
+//! between two of its balls are internal: equal and opposite, they cancel in the group's
+//! resultant, which is the force of the rest of the model on it.
 
 use super::balls::fix;
 use super::error::{CoreError, CoreResult};

@@ -652,8 +652,8 @@ impl World {
     }
 
     /// Set a ball's fixity bits (see [`super::balls::fix`]). Fixing or freeing every component
-    /// changes which pairs exist (two balls fixed in every component never pair): the contact
-    /// lists are then rebuilt before the next force pass.
+    /// changes whether the ball is integrated at rest: the contact lists are then rebuilt
+    /// before the next force pass.
     pub fn set_fixity(&mut self, i: usize, bits: u8) {
         let all = super::balls::fix::ALL;
         let old = self.balls.fixity[i];
@@ -943,7 +943,6 @@ impl World {
         let view = BallView {
             pos: &self.balls.pos,
             radius: &self.balls.radius,
-            fixity: &self.balls.fixity,
         };
         let (nb, walls, domain) = (&mut self.neighbors, &self.walls, &self.domain);
         match self.runtime.pool.as_ref() {

@@ -708,6 +708,9 @@ mod tests {
                 "ks",
                 "range",
                 "restitution",
+                "rolling-damping",
+                "rolling-friction",
+                "rolling-model",
             ]
             .iter()
             .map(|s| s.to_string())

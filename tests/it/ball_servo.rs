@@ -155,48 +155,6 @@ fn free_group_moves_as_one_at_the_cap_along_its_direction() {
     assert!(w.rigid.is_empty());
 }
 
-/// Two balls fixed in every component never pair; freeing one brings its pairs back at the
-/// next step (the lists are rebuilt), so it is pushed out of the fixed balls it overlaps.
-#[test]
-fn fixed_grains_make_no_pairs_with_each_other() {
-    let (mut w, platen) = columns(2, 0.0);
-    // Make the platen a fixed face too: fixed grains in contact with fixed grains.
-    w.set_rigid_servo(
-        "top",
-        servo_spec(platen.clone(), ServoTarget::Force(0.0), None),
-    )
-    .unwrap();
-    // A fixed row overlapping the bottom grains: would pair if fixed grains paired.
-    w.add_ball(vec3(-0.6 * D, 0.0, 0.0), 0.5 * D, 2650.0, 0)
-        .unwrap();
-    let extra = w.balls.len() - 1;
-    w.set_fixity(extra, ballast::core::balls::fix::ALL);
-    w.cycle(1, |_| false).unwrap();
-    let fixed = |w: &World, i: usize| w.balls.fixity[i] == ballast::core::balls::fix::ALL;
-    let nb = w.neighbors();
-    let mut pairs = 0;
-    for (c, chunk) in nb.chunks.iter().enumerate() {
-        for l in 0..chunk.off.len() - 1 {
-            let i = c * ballast::core::detect::CHUNK + l;
-            for &j in &chunk.other[chunk.range(l)] {
-                if j & ballast::core::detect::WALL_BIT == 0 {
-                    pairs += 1;
-                    assert!(
-                        !(fixed(&w, i) && fixed(&w, j as usize)),
-                        "pair of fixed balls {i}, {j}"
-                    );
-                }
-            }
-        }
-    }
-    // Each free grain pairs with its bottom and platen grain.
-    assert_eq!(pairs, 2 * 4, "pairs {pairs}");
-    // The extra ball overlaps bottom grain 0 by 0.4 D: freed, it is pushed along -x at once.
-    w.set_fixity(extra, 0);
-    w.cycle(1, |_| false).unwrap();
-    assert!(w.balls.vel[extra].x < 0.0, "{}", w.balls.vel[extra]);
-}
-
 /// A pack between a fixed face of grains and a servo-controlled platen of grains (two chunks
 /// of balls and more, so the cross-chunk sums run): every position and the platen's stress are
 /// bit-identical at 1, 2 and 4 threads.
