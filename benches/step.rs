@@ -12,7 +12,7 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(4000);
     for threads in [1, 2] {
-        let mut w = ballast::bench::settle_world(n, 1);
+        let mut w = ballast::bench::settle::settle_world(n, 1);
         w.set_threads(threads).expect("thread pool");
         w.cycle(5000, |_| false).expect("settling steps");
         let steps: u64 = 2000;

@@ -30,10 +30,10 @@ pub fn cbrt(x: Real) -> Real {
     const B1: u32 = 715_094_163;
     const B2: u32 = 696_219_795;
     // |1/cbrt(x) - p(x)| < 2^-23.5.
-    const P0: Real = 1.875_951_824_271_770_1;
+    const P0: Real = 1.875_951_824_271_77;
     const P1: Real = -1.884_979_795_433_771_7;
     const P2: Real = 1.621_429_720_105_354_5;
-    const P3: Real = -0.758_397_934_778_766_05;
+    const P3: Real = -0.758_397_934_778_766;
     const P4: Real = 0.145_996_192_886_612_45;
     let mut bits = x.to_bits();
     let mut hx = (bits >> 32) as u32 & 0x7fff_ffff;
