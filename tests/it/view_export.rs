@@ -366,15 +366,12 @@ fn any_ball_field_colours_the_page_with_its_range_and_unit() {
         e.contains("unknown color-by 'spinn'") && e.contains("coordination, radius, mass"),
         "{e}"
     );
-    let e = s
-        .run_commands(
-            "t.dem",
-            &format!("export html '{}' color-by spinn", bad.display()),
-        )
-        .unwrap_err()
-        .to_string();
+    let line = format!("export html '{}' color-by spinn", bad.display());
+    let e = s.run_commands("t.dem", &line).unwrap_err().to_string();
+    // The column of `spinn` depends on the temporary folder's name.
+    let col = line.find("spinn").unwrap() + 1;
     assert!(
-        e.starts_with("t.dem:1:64:") && e.contains("did you mean `spin`?"),
+        e.starts_with(&format!("t.dem:1:{col}:")) && e.contains("did you mean `spin`?"),
         "{e}"
     );
     for k in ballast::plot::balls::COLOR_BY_NAMES {
