@@ -651,15 +651,9 @@ impl World {
         Ok(())
     }
 
-    /// Set a ball's fixity bits (see [`super::balls::fix`]). Fixing or freeing every component
-    /// changes whether the ball is integrated at rest: the contact lists are then rebuilt
-    /// before the next force pass.
+    /// Set a ball's fixity bits (see [`super::balls::fix`]). Fixity does not change which pairs
+    /// exist, so the contact lists stay as they are.
     pub fn set_fixity(&mut self, i: usize, bits: u8) {
-        let all = super::balls::fix::ALL;
-        let old = self.balls.fixity[i];
-        if (old == all) != (bits == all) {
-            self.neighbors.dirty = true;
-        }
         self.balls.fixity[i] = bits;
     }
 
