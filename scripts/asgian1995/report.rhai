@@ -6,6 +6,8 @@
 //   --set merged=SWEEP_OUT/merged.json --set sweep_out=SWEEP_OUT (and the definition's --set)
 //       [--set docs=FILE]   where the report goes (default docs/flowback.md; with quick=true
 //                           SWEEP_OUT/flowback.md)
+// or alone, from the runs kept beside the report (docs/flowback/runs/):
+//   ballast run --allow-files scripts/asgian1995/report.rhai
 // from the template scripts/asgian1995/flowback.md.in; its pictures go to FOLDER/flowback/.
 import "flowback" as fb;
 
@@ -23,12 +25,10 @@ let top = fb::repo_root();
 let root = if is_def_var("sweep_out") { sweep_out } else if quick { top + "out/quick/asgian1995" } else { top + "out/asgian1995" };
 let canon_root = if quick { top + "out/quick/canon2003" } else { top + "out/canon2003" };
 let merged_file = if is_def_var("merged") { merged } else { `${root}/merged.json` };
-// The check of every shipped script runs this with quick=true before any sweep: an empty report.
-if !file_exists(merged_file) && !quick {
-    throw "asgian1995 report: no merged results at " + merged_file + ": run `ballast sweep merge scripts/asgian1995/run_all.rhai` first";
-}
+// Without merged results (the check of every shipped script runs this with quick=true before any
+// sweep; or a rerun of the report alone) the kept runs below are the report's whole input.
 let m = if file_exists(merged_file) { fb::load(merged_file) } else {
-    print(`asgian1995 report: nothing merged yet at ${merged_file} (ballast sweep run / merge scripts/asgian1995/run_all.rhai --set quick=true)`);
+    print(`asgian1995 report: nothing merged at ${merged_file}; the report is made from the kept runs`);
     #{ tasks: [], missing: [], failed: [] }
 };
 let docs = if is_def_var("docs") { docs } else if quick { `${root}/flowback.md` } else { `${top}docs/flowback.md` };
@@ -38,22 +38,55 @@ sets += `${if extra != "" { " --set params=\"" + extra + "\"" } else { "" }}${if
 let cmd = `ballast sweep run scripts/asgian1995/run_all.rhai${sets}${NL}    ballast sweep merge scripts/asgian1995/run_all.rhai${sets}`;
 
 // ---------------------------------------------------------------------------------------------
-// Collect.
-let by_case = #{};
-let runs = 0;
-let run_seconds = 0.0;
+// Collect. Every run's results are kept under FOLDER/flowback/runs/VARIANT/CASE/seedN.json
+// (index.json: each variant's parameters), so the report is regenerated from the kept runs of
+// every variant, whichever sweep invocation ran them; a run merged now replaces its kept file.
+let default_variant = "planes";   // run_all.rhai's first variant: stdlib flowback's default model
+let runs_dir = `${figdir}/runs`;
+let index_file = `${runs_dir}/index.json`;
+let index = if file_exists(index_file) { fb::load(index_file) } else { #{} };
 for t in m.tasks {
-    let c = `${t.params.case_id}`;
-    if !(c in by_case) { by_case[c] = []; }
-    by_case[c].push(t.results);
-    runs += 1;
-    run_seconds += t.results.seconds;
+    let v = if "variant" in t.params { t.params.variant } else { default_variant };
+    index[v] = if "params" in t.params { t.params.params } else { "" };
+    make_dir(`${runs_dir}/${v}/${t.params.case_id}`);
+    write_text(`${runs_dir}/${v}/${t.params.case_id}/seed${t.params.seed}.json`, t.results.to_json());
 }
 for i in m.missing + m.failed { print(`asgian1995 report: task ${i} has no results (ballast sweep status scripts/asgian1995/run_all.rhai)`); }
+if index.len() > 0 { make_dir(runs_dir); write_text(index_file, index.to_json()); }
+// variant -> case -> [results], seeds in order.
+let by_variant = #{};
+for v in index.keys() {
+    let cs = #{};
+    for c in all_cases {
+        let rs = [];
+        for s in 1..=50 {
+            let f = `${runs_dir}/${v}/${c}/seed${s}.json`;
+            if file_exists(f) { rs.push(fb::load(f)); }
+        }
+        if rs.len() > 0 { cs[c] = rs; }
+    }
+    by_variant[v] = cs;
+}
+let by_case = if default_variant in by_variant { by_variant[default_variant] } else { #{} };
+let runs = 0;
+let run_seconds = 0.0;
+for c in by_case.keys() { for r in by_case[c] { runs += 1; run_seconds += r.seconds; } }
 let lbf = 4.4482216152605;
 
 fn mean_of(a) { if a.len() == 0 { return 0.0; } let s = 0.0; for x in a { s += x; } s / a.len().to_float() }
 fn ok(b) { if b { "yes" } else { "**no**" } }
+
+/// One case's verdict over its seeds: the majority (a tie is "split"), and the means the trends use.
+fn verdict_of(rs) {
+    let n = rs.len();
+    let stable = rs.filter(|r| r.verdict == "stable").len();
+    let ours = if 2 * stable > n { "stable" } else if 2 * stable == n { "split" } else { "unstable" };
+    let prod = mean_of(rs.map(|r| r.produced.to_float()));
+    let w = mean_of(rs.map(|r| r.w_ratio));
+    #{ stable: stable, runs: n, frac: stable.to_float() / n.to_float(), ours: ours, paper: rs[0].params.paper.verdict,
+       produced: prod, closure: mean_of(rs.map(|r| r.closure_dp)), w: w,
+       produced_per_area: prod / (w * rs[0].params.y_ratio) }
+}
 
 let table = "| case | w_f/d_p (ours) | d_p (in) | E_f/E_p | closure (psi) | grad p (psi/ft) | grains paper / ours | paper | ours: stable seeds | ours (majority) | match | produced | closure (d_p) | reasons |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
 let runtimes = "| case | seeds | steps per run (pack + flow) | wall time per run (s) | of which flow (s) |\n|---|---|---|---|---|\n";
@@ -61,34 +94,25 @@ let summary = #{};
 for c in all_cases {
     if !(c in by_case) { continue; }
     let rs = by_case[c];
-    let n = rs.len();
-    let stable = rs.filter(|r| r.verdict == "stable").len();
-    let frac = stable.to_float() / n.to_float();
-    let ours = if 2 * stable > n { "stable" } else if 2 * stable == n { "split" } else { "unstable" };
-    let paper = rs[0].params.paper.verdict;
+    let v = verdict_of(rs);
     let reasons = [];
     for r in rs { reasons.push(`${r.seed}: ${r.reason}`); }
-    let prod = mean_of(rs.map(|r| r.produced.to_float()));
-    let clos = mean_of(rs.map(|r| r.closure_dp));
-    let w = mean_of(rs.map(|r| r.w_ratio));
     let gr = mean_of(rs.map(|r| r.grains.to_float()));
     let p0 = rs[0].params;
-    table += `| ${c} | ${fb::fmt(w, 3)} (${p0.w_ratio}) | ${fb::fmt(p0.dp / 0.0254, 3)} | ${p0.ef_ratio} | ${fb::fmt(rs[0].closure_psi, 4)} | ${if rs[0].gradient_psi_ft > 0.0 { fb::fmt(rs[0].gradient_psi_ft, 3) } else { "-" }} | ${p0.paper.grains} / ${fb::fmt(gr, 4)} | ${paper} | ${stable} of ${n} | ${ours} | ${ok(ours == paper)} | ${fb::fmt(prod, 3)} | ${fb::fmt(clos, 3)} | ${join(reasons, "; ")} |${NL}`;
+    table += `| ${c} | ${fb::fmt(v.w, 3)} (${p0.w_ratio}) | ${fb::fmt(p0.dp / 0.0254, 3)} | ${p0.ef_ratio} | ${fb::fmt(rs[0].closure_psi, 4)} | ${if rs[0].gradient_psi_ft > 0.0 { fb::fmt(rs[0].gradient_psi_ft, 3) } else { "-" }} | ${p0.paper.grains} / ${fb::fmt(gr, 4)} | ${v.paper} | ${v.stable} of ${v.runs} | ${v.ours} | ${ok(v.ours == v.paper)} | ${fb::fmt(v.produced, 3)} | ${fb::fmt(v.closure, 3)} | ${join(reasons, "; ")} |${NL}`;
     let st = mean_of(rs.map(|r| (r.steps_pack + r.steps_flow).to_float()));
     let sp = mean_of(rs.map(|r| r.steps_pack.to_float()));
-    runtimes += `| ${c} | ${n} | ${fb::fmt(st, 3)} (${fb::fmt(sp, 3)} + ${fb::fmt(st - sp, 3)}) | ${fb::fmt(mean_of(rs.map(|r| r.seconds)), 3)} | ${fb::fmt(mean_of(rs.map(|r| r.seconds_flow)), 3)} |${NL}`;
-    summary[c] = #{ stable: stable, runs: n, frac: frac, ours: ours, paper: paper, produced: prod, closure: clos,
-                    w: w, produced_per_area: prod / (w * p0.y_ratio) };
+    runtimes += `| ${c} | ${v.runs} | ${fb::fmt(st, 3)} (${fb::fmt(sp, 3)} + ${fb::fmt(st - sp, 3)}) | ${fb::fmt(mean_of(rs.map(|r| r.seconds)), 3)} | ${fb::fmt(mean_of(rs.map(|r| r.seconds_flow)), 3)} |${NL}`;
+    summary[c] = v;
 }
 
 // Trends that must hold whatever the verdicts: wider is less stable at the same
 // stress (cases 3, 2, 1 at 940 psi), and at 5.5 d_p a larger gradient is less stable (3, 3c, 3b, 3a).
 // "Less stable": a smaller fraction of stable seeds, or at equal fractions more closure.
-let trends = "";
-fn chain(summary, ids, label) {
-    let t = "";
+/// #{holds: true/false/() (() = fewer than two cases run), text}
+fn chain(summary, ids) {
     let present = ids.filter(|i| i in summary);
-    if present.len() < 2 { return `- ${label}: not enough cases run.${NL}`; }
+    if present.len() < 2 { return #{ holds: (), text: "not enough cases run" }; }
     let okall = true;
     let parts = [];
     for i in 0..present.len() {
@@ -99,10 +123,46 @@ fn chain(summary, ids, label) {
             if !(s.frac <= a.frac && (s.frac < a.frac || s.closure >= a.closure || s.produced_per_area >= a.produced_per_area)) { okall = false; }
         }
     }
-    `- ${label}: ${if okall { "holds" } else { "**does not hold**" }} (${join(parts, " -> ")}).${NL}`
+    #{ holds: okall, text: join(parts, " -> ") }
 }
-trends += chain(summary, ["3", "2", "1"], "wider slots are less stable at 940 psi (5.5 -> 6.5 -> 7.5 d_p)");
-trends += chain(summary, ["3", "3c", "3b", "3a"], "at 5.5 d_p a larger gradient is less stable (0 -> 75 -> 100 -> 150 psi/ft)");
+let width_ids = ["3", "2", "1"];
+let gradient_ids = ["3", "3c", "3b", "3a"];
+fn trend_line(t, label) {
+    if t.holds == () { return `- ${label}: ${t.text}.` + "\n"; }
+    `- ${label}: ${if t.holds { "holds" } else { "**does not hold**" }} (${t.text}).` + "\n"
+}
+let trends = trend_line(chain(summary, width_ids), "wider slots are less stable at 940 psi (5.5 -> 6.5 -> 7.5 d_p)");
+trends += trend_line(chain(summary, gradient_ids), "at 5.5 d_p a larger gradient is less stable (0 -> 75 -> 100 -> 150 psi/ft)");
+
+// The variant table: every variant with kept runs, case by case (stable seeds of N, majority,
+// match), the matches and both trends by the same rule.
+fn trend_cell(t) { if t.holds == () { "-" } else if t.holds { "holds" } else { "**no**" } }
+let variants_table = "| variant | parameters |";
+for c in all_cases { variants_table += ` ${c} |`; }
+variants_table += " matches | width trend | gradient trend |\n|---|---|";
+for c in all_cases { variants_table += "---|"; }
+variants_table += "---|---|---|\n";
+let vnames = by_variant.keys();
+vnames.sort();
+if vnames.contains(default_variant) { vnames.retain(|x| x != default_variant); vnames.insert(0, default_variant); }
+for vn in vnames {
+    let cs = by_variant[vn];
+    let sm = #{};
+    let row = `| ${vn}${if vn == default_variant { " (default)" } else { "" }} | ``${index[vn]}`` |`;
+    let matched = 0;
+    let judged = 0;
+    for c in all_cases {
+        if !(c in cs) { row += " - |"; continue; }
+        let v = verdict_of(cs[c]);
+        sm[c] = v;
+        judged += 1;
+        if v.ours == v.paper { matched += 1; }
+        row += ` ${v.stable}/${v.runs} ${if v.ours == v.paper { v.ours } else { "**" + v.ours + "**" }} |`;
+    }
+    row += ` ${matched} of ${judged} | ${trend_cell(chain(sm, width_ids))} | ${trend_cell(chain(sm, gradient_ids))} |${NL}`;
+    variants_table += row;
+}
+if vnames.len() == 0 { variants_table = "No runs kept yet.\n"; }
 
 // Case 3c forces beside the paper's.
 let forces = "";
@@ -127,9 +187,12 @@ let ccurves = [];
 for c in all_cases {
     if !(c in by_case) { continue; }
     let r = by_case[c][0];
+    // A run kept from an earlier merge may have no pictures on this machine: its copies stay.
     if "stress" in r.files && file_exists(r.files.stress) {
         copy_file(r.files.stress, `${figdir}/case_${c}_stress.png`);
         copy_file(r.files.velocity, `${figdir}/case_${c}_velocity.png`);
+    }
+    if file_exists(`${figdir}/case_${c}_stress.png`) {
         figures += `### Case ${c} (seed ${r.seed}): ${r.verdict}, paper: ${r.params.paper.verdict}${NL}${NL}`;
         figures += `![case ${c} velocities](flowback/case_${c}_velocity.png)${NL}${NL}![case ${c} stress and force chains](flowback/case_${c}_stress.png)${NL}${NL}`;
     }
@@ -185,6 +248,7 @@ let template = read_text(fb::locate("scripts/asgian1995/flowback.md.in"));
 let text = template;
 text.replace("{{TABLE}}", table);
 text.replace("{{TRENDS}}", trends);
+text.replace("{{VARIANTS}}", variants_table);
 text.replace("{{FORCES}}", forces);
 text.replace("{{RUNTIMES}}", runtimes);
 text.replace("{{CANON}}", canon_text);
