@@ -6,7 +6,9 @@
 # Each pair is run REPS times (default 3), alternating, so a noisy machine hits both alike;
 # the summary at the end gives both medians and the median of the paired ratios (each ballast
 # run against the LAMMPS run right after it, which saw the same machine).
-# usage: bench/settle_table.sh [STEPS] [REPS]      (needs: apt-get install -y lammps)
+# usage: [LAW=hertz] bench/settle_table.sh [STEPS] [REPS]      (needs: apt-get install -y lammps)
+# LAW=hertz runs the Hertz-Mindlin variant (ballast --law hertz, LAMMPS gran/hertz/history with
+# the coefficients derived in lammps/settled.in) on the same beds; the default is linear.
 set -euo pipefail
 STEPS=${1:-2000}
 REPS=${2:-3}
@@ -19,18 +21,23 @@ bed() { # N SETTLE
 }
 bed 1000 100000; bed 10000 100000; bed 25000 100000
 [ -s "$DIR/bed100000.data" ] || "$BIN" bench settle --bed "$DIR/bed25000.data" --tile 2 --steps 1 --lammps-data "$DIR/bed100000.data" >&2
-LMP_WALL="-var gamman_wall 36581.52692401456"
+LAW=${LAW:-linear}
+case $LAW in
+  linear) LMP_LAW="-var gamman_wall 36581.52692401456" ;;
+  hertz) LMP_LAW="-var law hertz" ;;
+  *) echo "settle_table.sh: LAW must be linear or hertz, not $LAW" >&2; exit 2 ;;
+esac
 RUNS=$(mktemp)
 for n in 10000 100000; do
   s=$STEPS; [ $n -ge 100000 ] && s=$((STEPS / 4))
   for t in 1 2; do
     for r in $(seq "$REPS"); do
-      "$BIN" bench settle --bed "$DIR/bed$n.data" --steps $s --threads $t | grep -E '^(ballast|memory)' | tee -a "$RUNS"
-      "$HERE/lammps/run.sh" "$DIR/bed$n.data" $s $t $LMP_WALL | grep particle_steps | tee -a "$RUNS"
+      "$BIN" bench settle --bed "$DIR/bed$n.data" --steps $s --threads $t --law "$LAW" | grep -E '^(ballast|memory)' | tee -a "$RUNS"
+      "$HERE/lammps/run.sh" "$DIR/bed$n.data" $s $t $LMP_LAW | grep particle_steps | tee -a "$RUNS"
     done
   done
 done
-echo "# summary: particle-steps/s, medians over $REPS alternated runs"
+echo "# summary ($LAW law): particle-steps/s, medians over $REPS alternated runs"
 echo "# N threads ballast LAMMPS ratio_of_medians median_paired_ratio"
 awk '
 function med(s,   a, i, j, t, m) {

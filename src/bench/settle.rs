@@ -30,6 +30,8 @@ pub struct SettleOptions {
     pub tile: usize,
     /// Rolling friction μ_r of the spheres (`None`: no rolling resistance), EPSD2 model.
     pub rolling_friction: Option<Real>,
+    /// The contact law: linear (kn = [`KN`]) or Hertz–Mindlin ([`HERTZ_G`], [`HERTZ_NU`]).
+    pub law: LawKind,
 }
 
 impl Default for SettleOptions {
@@ -45,6 +47,7 @@ impl Default for SettleOptions {
             skin: None,
             tile: 1,
             rolling_friction: None,
+            law: LawKind::Linear,
         }
     }
 }
@@ -57,6 +60,40 @@ pub const RHO: Real = 2650.0;
 pub const KN: Real = 1e4;
 /// Fixed timestep, s (0.1 √(m/kn)).
 pub const DT: Real = 1.178e-6;
+/// Shear modulus of the Hertz variant's spheres, Pa (E = 5 GPa with ν = 0.3): chosen so that the
+/// tangent normal stiffness 2 E* √(R* u) at the settled bed's overlaps (~1e-8 m) is about
+/// [`KN`], so the same [`DT`] holds.
+pub const HERTZ_G: Real = 5e9 / 2.6;
+/// Poisson's ratio of the Hertz variant.
+pub const HERTZ_NU: Real = 0.3;
+
+/// The settle workload's material for `law`: friction 0.5, normal dashpot for restitution 0.5.
+pub fn settle_material(law: LawKind) -> Result<Material, String> {
+    let beta = damping_ratio_for_restitution(law, 0.5).map_err(|e| e.to_string())?;
+    let elastic = match law {
+        LawKind::Linear => Material {
+            kn: KN,
+            ks: 2.0 / 7.0 * KN,
+            ..Material::default()
+        },
+        LawKind::Hertz => Material {
+            shear_modulus: HERTZ_G,
+            poisson: HERTZ_NU,
+            ..Material::default()
+        },
+        other => {
+            return Err(format!(
+                "--law: the settle workload has linear and hertz, not {}",
+                other.name()
+            ))
+        }
+    };
+    Ok(Material {
+        friction: 0.5,
+        damp_normal: beta,
+        ..elastic
+    })
+}
 
 /// Side of the square box for `n` spheres, m: 20 d √(n / 10,000).
 pub fn box_side(n: usize) -> Real {
@@ -69,14 +106,7 @@ pub fn settle_world(n: usize, seed: u64) -> World {
     w.set_seed(seed);
     let l = box_side(n);
     w.balls.reserve_exact(n);
-    let beta = damping_ratio_for_restitution(LawKind::Linear, 0.5).expect("valid e");
-    let mat = Material {
-        kn: KN,
-        ks: 2.0 / 7.0 * KN,
-        friction: 0.5,
-        damp_normal: beta,
-        ..Material::default()
-    };
+    let mat = settle_material(LawKind::Linear).expect("valid material");
     w.set_contact_model(LawKind::Linear, mat, None)
         .expect("valid material");
     w.set_gravity(vec3(0.0, 0.0, -9.81)).expect("finite");
@@ -308,18 +338,24 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     if let Some(skin) = opts.skin {
         w.skin_fraction = skin;
     }
-    if let Some(mu_r) = opts.rolling_friction {
-        let mut mat = w.materials()[0].clone();
-        mat.rolling.friction = mu_r;
-        w.set_contact_model(LawKind::Linear, mat, None)
-            .map_err(|e| format!("--rolling-friction: {e}"))?;
+    if opts.rolling_friction.is_some() || opts.law != LawKind::Linear {
+        let mut mat = settle_material(opts.law)?;
+        if let Some(mu_r) = opts.rolling_friction {
+            mat.rolling.friction = mu_r;
+        }
+        w.set_contact_model(opts.law, mat, None)
+            .map_err(|e| format!("--law/--rolling-friction: {e}"))?;
     }
     // Peak memory of the model's own run: reading a bed's text is not the model.
     super::memory::reset_peak();
     let n = w.balls.len();
     println!(
-        "settle-{n}: box {:.4} m square, d = {D} m, kn = {KN} N/m, dt = {DT} s",
-        box_side(n)
+        "settle-{n}: box {:.4} m square, d = {D} m, {} law, dt = {DT} s",
+        box_side(n),
+        match opts.law {
+            LawKind::Hertz => format!("hertz (G = {HERTZ_G:.4e} Pa, nu = {HERTZ_NU})"),
+            _ => format!("linear (kn = {KN} N/m)"),
+        }
     );
     w.set_threads(opts.threads[0]).map_err(|e| e.to_string())?;
     let settle_steps = if opts.bed.is_some() {
@@ -423,6 +459,7 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
             "--skin",
             "--tile",
             "--rolling-friction",
+            "--law",
         ],
     )?;
     let mut o = SettleOptions::default();
@@ -436,6 +473,13 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
     a.set("--tile", &mut o.tile)?;
     o.skin = a.get("--skin")?;
     o.rolling_friction = a.get("--rolling-friction")?;
+    if let Some(law) = a.get::<String>("--law")? {
+        o.law = match law.as_str() {
+            "linear" => LawKind::Linear,
+            "hertz" => LawKind::Hertz,
+            _ => return Err(format!("--law: expected linear or hertz, got '{law}'")),
+        };
+    }
     if o.n == 0 || o.tile == 0 {
         return Err("--n and --tile must be >= 1".into());
     }
@@ -444,4 +488,31 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
         o.settle_steps = 100_000;
     }
     Ok(o)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(a: &[&str]) -> Vec<String> {
+        a.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn law_option_picks_hertz_and_refuses_others() {
+        assert_eq!(parse_settle_args(&args(&[])).unwrap().law, LawKind::Linear);
+        let o = parse_settle_args(&args(&["--law", "hertz"])).unwrap();
+        assert_eq!(o.law, LawKind::Hertz);
+        let e = parse_settle_args(&args(&["--law", "brittle"])).unwrap_err();
+        assert!(e.contains("--law: expected linear or hertz"), "{e}");
+        // The Hertz material: G and nu as documented, the dashpot for e = 0.5.
+        let m = settle_material(LawKind::Hertz).unwrap();
+        assert_eq!(
+            (m.shear_modulus, m.poisson, m.friction),
+            (HERTZ_G, HERTZ_NU, 0.5)
+        );
+        let beta = damping_ratio_for_restitution(LawKind::Hertz, 0.5).unwrap();
+        // bench/lammps/settled.in uses 0.2330 for its dashpot: keep the two within 1e-3.
+        assert!((beta - 0.2330).abs() < 1e-3, "{beta}");
+    }
 }
