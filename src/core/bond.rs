@@ -33,11 +33,8 @@
 //!   τ ≥ τ_c, and its force and moment vanish at once.
 
 use super::balls::Balls;
-use super::contact::LawKind;
-use super::detect::WALL_BIT;
-use super::error::{non_negative, positive, CoreError, CoreResult};
+use super::error::{non_negative, positive, CoreResult};
 use super::math::{Real, Vec3, PI};
-use super::world::World;
 use serde::{Deserialize, Serialize};
 
 /// What kind of bond a record is.
@@ -187,7 +184,7 @@ pub struct Bond {
 }
 
 impl Bond {
-    fn new(a: u32, b: u32, param: u16, kind: BondKind, rest: Real) -> Bond {
+    pub(crate) fn new(a: u32, b: u32, param: u16, kind: BondKind, rest: Real) -> Bond {
         Bond {
             a,
             b,
@@ -637,109 +634,4 @@ pub struct BondTarget {
 
 /// Relative tolerance on "touching" at installation: pairs with u_n ≥ −1e-9 (R_a + R_b) count
 /// (balls placed exactly tangent, as in a lattice).
-const TOUCH_TOL: Real = 1e-9;
-
-impl World {
-    /// Install bonds of `params` on the ball–ball pairs that touch (or are closer than
-    /// `target.gap`) now. A pair keeps at most one record: an intact bond of any kind is
-    /// replaced (a parallel bond starts unloaded), a broken one stays broken (pairs never
-    /// re-bond). Members of the same clump are not bonded. Returns the number of bonds made.
-    pub fn install_bonds(&mut self, params: BondParams, target: &BondTarget) -> CoreResult<usize> {
-        params.validate()?;
-        non_negative("gap", target.gap)?;
-        if params.kind == BondKind::Contact
-            && !matches!(self.law, LawKind::Linear | LawKind::Brittle)
-        {
-            return Err(CoreError::State(format!(
-                "contact bonds act with the linear contact law in tension; the model uses the {} law \
-                 (install `contact model linear ...` first, or use `contact parallel-bond`)",
-                self.law.name()
-            )));
-        }
-        if self.bonds.params.len() >= u16::MAX as usize {
-            return Err(CoreError::State("too many bond installs".into()));
-        }
-        // Candidates within the gap.
-        self.ensure_neighbors_reach(target.gap)?;
-        let periodic = self.domain.periodic_lengths();
-        let b = &self.balls;
-        let members = self.clumps.member_pairs(b);
-        let mut fresh: Vec<(u32, u32, Real)> = Vec::new();
-        let size = self.neighbors.chunk();
-        for (c, chunk) in self.neighbors.chunks.iter().enumerate() {
-            for l in 0..chunk.off.len().saturating_sub(1) {
-                let a = c * size + l;
-                if a >= b.len() {
-                    continue;
-                }
-                if target.group.is_some_and(|g| b.group[a] != g) {
-                    continue;
-                }
-                for k in chunk.range(l) {
-                    let o = chunk.other[k];
-                    if o & WALL_BIT != 0 {
-                        continue;
-                    }
-                    let j = o as usize;
-                    if j >= b.len() || target.group.is_some_and(|g| b.group[j] != g) {
-                        continue;
-                    }
-                    let sum = b.radius[a] + b.radius[j];
-                    let dist = self
-                        .domain
-                        .separation(&b.pos[a], &b.pos[j], &periodic)
-                        .norm();
-                    let un = sum - dist;
-                    if un >= -target.gap - TOUCH_TOL * sum
-                        && members.binary_search(&(a as u32, j as u32)).is_err()
-                    {
-                        fresh.push((a as u32, j as u32, un.min(0.0)));
-                    }
-                }
-            }
-        }
-        let param = self.bonds.params.len() as u16;
-        let kind = params.kind;
-        self.bonds.params.push(params);
-        // Merge the sorted fresh pairs into the sorted list.
-        let old = std::mem::take(&mut self.bonds.list);
-        let mut merged = Vec::with_capacity(old.len() + fresh.len());
-        let mut made = 0usize;
-        let mut it = old.into_iter().peekable();
-        for (a, j, un) in fresh {
-            while let Some(bd) = it.peek() {
-                if (bd.a, bd.b) < (a, j) {
-                    merged.push(it.next().expect("peeked"));
-                } else {
-                    break;
-                }
-            }
-            let rest = if kind == BondKind::Parallel { 0.0 } else { un };
-            match it.peek() {
-                Some(bd) if (bd.a, bd.b) == (a, j) => {
-                    let bd = it.next().expect("peeked");
-                    if bd.intact() {
-                        merged.push(Bond::new(a, j, param, kind, rest));
-                        made += 1;
-                    } else {
-                        merged.push(bd);
-                    }
-                }
-                _ => {
-                    merged.push(Bond::new(a, j, param, kind, rest));
-                    made += 1;
-                }
-            }
-        }
-        merged.extend(it);
-        self.bonds.list = merged;
-        self.bonds.work = BondWork::default();
-        self.neighbors.dirty = true;
-        Ok(made)
-    }
-
-    /// Breakages so far (all kinds and modes).
-    pub fn bond_breaks(&self) -> u64 {
-        self.bonds.broken_total()
-    }
-}
+pub(crate) const TOUCH_TOL: Real = 1e-9;

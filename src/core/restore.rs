@@ -73,7 +73,7 @@ impl World {
                 at_least("area", a, Real::MIN_POSITIVE).map_err(at)?;
             }
             if let Some(s) = &w.servo {
-                World::check_servo(s.target, s.gain, s.velocity_max)
+                crate::core::walls::check_servo(s.target, s.gain, s.velocity_max)
                     .map_err(|e| at(e.to_string()))?;
             }
         }

@@ -5,7 +5,7 @@
 //! its owner, and the reductions over balls (wall forces, statistics) are per fixed-size chunk,
 //! folded in chunk order. Nothing depends on the number of threads.
 
-use super::balls::fix;
+use super::balls::{fix, Balls};
 use super::bond::{parallel_step, BondChunk, BondKind, BondOut, BondSet, BreakMode};
 use super::contact::rolling::{contact_inertia, rolling_moment};
 use super::contact::{evaluate, evaluate_cohesive, ContactLaw, ContactOut, PairParams};
@@ -640,80 +640,53 @@ impl Sink<'_> {
     }
 }
 
-/// The force pass over all balls. Writes `force`, `torque`, the next history and, in
-/// `applied` (reshaped to the pair lists), the force each acting pair applied to its owner (N;
-/// [`NO_CONTACT`] for a pair that did not act); returns sums.
-///
-/// Each ball's force (and moment, and stiffness) is the sum of two parts, each in a fixed
-/// order: what its own chunk computes — body forces, then the chunk's contacts in pair order —
-/// and the reactions from contacts owned by balls of earlier chunks, summed from zero in
-/// chunk order, then pair order. The contact law runs once per contact, in its owner's chunk,
-/// which also writes the pair's new history.
-///
-/// On one thread, chunk by chunk: pass A sends reactions on later chunks straight into their
-/// balls' arrays (zeroed first); then the chunk adds its own part and finishes its balls
-/// (damping and the step check), as every reaction to them has arrived. On several threads,
-/// pass A (parallel over chunks) records those reactions; pass B (parallel over chunks) sums
-/// the ones for its chunk, then finishes. Either way the sums are the same, so the result does
-/// not depend on the thread count.
-///
-/// `ROLL`: the model has rolling resistance (each pair's moment in `roll`, see
-/// [`super::contact::rolling`]); without it the pass has no trace of it.
-pub fn force_pass<L: ContactLaw, const ROLL: bool>(
-    ctx: &ForceCtx,
-    nb: &mut Neighbors,
-    force: &mut [Vec3],
-    torque: &mut [Vec3],
-    bonds: &mut BondSet,
-    reactions: &mut ReactionBuffers,
-    applied: &mut Vec<Vec<Vec3>>,
-) -> PassSums {
-    ctx.check_lengths(force.len());
-    let want_dt = ctx.want_dt;
-    let n = force.len();
-    // One rolling scratch per chunk for the zips below (empty without rolling resistance).
-    if ROLL {
-        nb.prepare_rolling();
-    }
-    nb.roll_next.resize_with(nb.chunks.len(), Vec::new);
-    let nwalls = ctx.walls.len();
-    let chunks = &nb.chunks;
-    applied.resize_with(chunks.len(), Vec::new);
-    for (a, chunk) in applied.iter_mut().zip(chunks) {
-        a.resize(chunk.other.len(), NO_CONTACT);
-    }
-    // Per-ball stiffness sums (only for the automatic timestep).
-    let mut stiff: Vec<(Real, Real)> = if want_dt {
-        vec![(0.0, 0.0); n]
-    } else {
-        Vec::new()
-    };
-    // Balls per chunk: a function of the ball count alone (see `chunk_len`).
-    let size = nb.chunk();
-    let nchunks = n.div_ceil(size);
-    // The pair loops below index without bounds checks through lists built for `n` balls.
-    assert!(
-        nb.built_for == n && chunks.len() == nchunks,
-        "contact lists out of step with the ball count"
-    );
-    // Bonds, per owner chunk (`None` where a chunk has none: the pair loop never looks).
-    let bond_chunks: Vec<Option<BondChunk>> = if !bonds.is_empty() {
-        bonds.prepare(n, size);
-        bonds.chunks(nchunks)
-    } else {
-        (0..nchunks).map(|_| None).collect()
-    };
-    // Pass A of chunk c: its own part of its balls' sums, left in `own` (force, moment, and
-    // stiffness with the automatic timestep) or, where `None`, in the scratch's sums.
-    let pass_a = |c: usize,
-                  next: &mut [Vec3],
-                  roll_next: &mut [Vec3],
-                  applied: &mut [Vec3],
-                  mut bond_c: Option<BondChunk>,
-                  scratch: &mut ChunkScratch,
-                  own: OwnSums,
-                  sink: &mut Sink|
-     -> PassSums {
+/// What every chunk of one force pass shares: the context, the pair lists and the chunking.
+/// Pass A and the finish of a chunk are its methods, so that [`force_pass`] reads as the
+/// outline of the two orders (one thread, several threads).
+#[derive(Clone, Copy)]
+struct ChunkPass<'p> {
+    ctx: &'p ForceCtx<'p>,
+    chunks: &'p [PairChunk],
+    /// Balls per chunk.
+    size: usize,
+    /// Balls in the model.
+    n: usize,
+}
+
+/// One chunk's per-pair outputs of pass A: next tangential history (N), next rolling moment
+/// (N·m; empty without rolling resistance) and the force applied to the owner (N).
+struct ChunkSlots<'s> {
+    next: &'s mut [Vec3],
+    roll_next: &'s mut [Vec3],
+    applied: &'s mut [Vec3],
+}
+
+impl ChunkPass<'_> {
+    /// Pass A of chunk c: its own part of its balls' sums, left in `own` (force, moment, and
+    /// stiffness with the automatic timestep) or, where `None`, in the scratch's sums.
+    /// Reactions on balls of later chunks go to `sink`.
+    fn pass_a<L: ContactLaw, const ROLL: bool>(
+        &self,
+        c: usize,
+        slots: ChunkSlots,
+        mut bond_c: Option<BondChunk>,
+        scratch: &mut ChunkScratch,
+        own: OwnSums,
+        sink: &mut Sink,
+    ) -> PassSums {
+        let ChunkPass {
+            ctx,
+            chunks,
+            size,
+            n,
+        } = *self;
+        let (nwalls, want_dt) = (ctx.walls.len(), ctx.want_dt);
+        let ChunkSlots {
+            next,
+            roll_next,
+            applied,
+        } = slots;
+
         let mut sums = PassSums::new(nwalls);
         if let Some(bc) = bond_c.as_mut() {
             bc.start();
@@ -865,87 +838,165 @@ pub fn force_pass<L: ContactLaw, const ROLL: bool>(
             sums.bond_breaks += bc.breaks;
         }
         sums
-    };
-    // Damping and the step check of chunk c's balls, given their summed force, moment and
-    // stiffness (`None` without the automatic timestep).
-    let finish =
-        |c: usize, fc: &mut [Vec3], tc: &mut [Vec3], k_sum: Option<&[(Real, Real)]>| -> PassSums {
-            let mut sums = PassSums::new(0);
-            let base = c * size;
-            for l in 0..fc.len() {
-                let i = base + l;
-                let m = ctx.mass_at(i);
-                let mut f = fc[l];
-                let mut t = tc[l];
-                let fixity = ctx.fixity[i];
-                let v = ctx.vel_at(i);
-                let w = ctx.spin_at(i);
-                if fixity & fix::VEL != fix::VEL {
-                    sums.unbalanced_sum += f.norm();
-                    sums.free_balls += 1;
-                }
-                // A rigid group's resultant: its balls' contact forces (the group has no
-                // internal pairs: its balls are all fixed), before damping.
-                if let Some(&g) = ctx.rigid.get(i) {
-                    if g > 0 {
-                        sums.add_rigid(ctx, g as usize - 1, f - body_force(ctx, i));
-                        if let Some(k) = k_sum {
-                            sums.rigid_k[g as usize - 1] += k[l].0;
-                        }
-                    }
-                }
-                // Global viscous damping (mass proportional), then PFC local damping:
-                // each component reduced by α |F_k| sign(v_k).
-                if ctx.viscous > 0.0 {
-                    f -= v * (ctx.viscous * m);
-                }
-                let alpha = ctx.damp[i];
-                if alpha > 0.0 {
-                    // Only free components: a fixed one does not move, and its force is what
-                    // the model reports as the reaction (a grip's load, a wall-like ball).
-                    for k in 0..3 {
-                        if fixity & (fix::VX << k) == 0 {
-                            f[k] -= alpha * f[k].abs() * sign(v[k]);
-                        }
-                        if fixity & (fix::WX << k) == 0 {
-                            t[k] -= alpha * t[k].abs() * sign(w[k]);
-                        }
-                    }
-                }
-                // Refuse a step that would make this ball non-finite or jump its radius.
-                if sums.bad.is_none() {
-                    let v_new = v + f * (ctx.dt / m);
-                    let r = ctx.radius_at(i);
-                    if !finite(&f) || !finite(&t) {
-                        sums.bad = Some((i, "non-finite force or moment".into()));
-                    } else if v_new.norm_squared() * (ctx.dt * ctx.dt) > r * r {
-                        sums.bad = Some((
-                            i,
-                            format!(
-                                "would move {:.3e} m in one step, more than its radius {:.3e} m",
-                                v_new.norm() * ctx.dt,
-                                r
-                            ),
-                        ));
-                    }
-                }
-                if let Some(k_sum) = k_sum {
-                    let (k_n, k_t) = k_sum[l];
-                    let k_ref = ctx.k_ref[ctx.group_at(i) as usize];
-                    let kt = k_n.max(k_ref);
-                    let r = ctx.radius_at(i);
-                    let inertia = 0.4 * m * r * r;
-                    let mut dt = (m / kt).sqrt();
-                    if k_t > 0.0 {
-                        dt = dt.min((inertia / (k_t * r * r)).sqrt());
-                    }
-                    sums.dt_crit = sums.dt_crit.min(dt);
-                }
-                fc[l] = f;
-                tc[l] = t;
+    }
+
+    /// Damping and the step check of chunk c's balls, given their summed force, moment and
+    /// stiffness (`None` without the automatic timestep).
+    fn finish(
+        &self,
+        c: usize,
+        fc: &mut [Vec3],
+        tc: &mut [Vec3],
+        k_sum: Option<&[(Real, Real)]>,
+    ) -> PassSums {
+        let (ctx, size) = (self.ctx, self.size);
+        let mut sums = PassSums::new(0);
+        let base = c * size;
+        for l in 0..fc.len() {
+            let i = base + l;
+            let m = ctx.mass_at(i);
+            let mut f = fc[l];
+            let mut t = tc[l];
+            let fixity = ctx.fixity[i];
+            let v = ctx.vel_at(i);
+            let w = ctx.spin_at(i);
+            if fixity & fix::VEL != fix::VEL {
+                sums.unbalanced_sum += f.norm();
+                sums.free_balls += 1;
             }
-            sums
-        };
+            // A rigid group's resultant: its balls' contact forces (the group has no
+            // internal pairs: its balls are all fixed), before damping.
+            if let Some(&g) = ctx.rigid.get(i) {
+                if g > 0 {
+                    sums.add_rigid(ctx, g as usize - 1, f - body_force(ctx, i));
+                    if let Some(k) = k_sum {
+                        sums.rigid_k[g as usize - 1] += k[l].0;
+                    }
+                }
+            }
+            // Global viscous damping (mass proportional), then PFC local damping:
+            // each component reduced by α |F_k| sign(v_k).
+            if ctx.viscous > 0.0 {
+                f -= v * (ctx.viscous * m);
+            }
+            let alpha = ctx.damp[i];
+            if alpha > 0.0 {
+                // Only free components: a fixed one does not move, and its force is what
+                // the model reports as the reaction (a grip's load, a wall-like ball).
+                for k in 0..3 {
+                    if fixity & (fix::VX << k) == 0 {
+                        f[k] -= alpha * f[k].abs() * sign(v[k]);
+                    }
+                    if fixity & (fix::WX << k) == 0 {
+                        t[k] -= alpha * t[k].abs() * sign(w[k]);
+                    }
+                }
+            }
+            // Refuse a step that would make this ball non-finite or jump its radius.
+            if sums.bad.is_none() {
+                let v_new = v + f * (ctx.dt / m);
+                let r = ctx.radius_at(i);
+                if !finite(&f) || !finite(&t) {
+                    sums.bad = Some((i, "non-finite force or moment".into()));
+                } else if v_new.norm_squared() * (ctx.dt * ctx.dt) > r * r {
+                    sums.bad = Some((
+                        i,
+                        format!(
+                            "would move {:.3e} m in one step, more than its radius {:.3e} m",
+                            v_new.norm() * ctx.dt,
+                            r
+                        ),
+                    ));
+                }
+            }
+            if let Some(k_sum) = k_sum {
+                let (k_n, k_t) = k_sum[l];
+                let k_ref = ctx.k_ref[ctx.group_at(i) as usize];
+                let kt = k_n.max(k_ref);
+                let r = ctx.radius_at(i);
+                let inertia = 0.4 * m * r * r;
+                let mut dt = (m / kt).sqrt();
+                if k_t > 0.0 {
+                    dt = dt.min((inertia / (k_t * r * r)).sqrt());
+                }
+                sums.dt_crit = sums.dt_crit.min(dt);
+            }
+            fc[l] = f;
+            tc[l] = t;
+        }
+        sums
+    }
+}
+
+/// The force pass over all balls. Writes `force`, `torque`, the next history and, in
+/// `applied` (reshaped to the pair lists), the force each acting pair applied to its owner (N;
+/// [`NO_CONTACT`] for a pair that did not act); returns sums.
+///
+/// Each ball's force (and moment, and stiffness) is the sum of two parts, each in a fixed
+/// order: what its own chunk computes — body forces, then the chunk's contacts in pair order —
+/// and the reactions from contacts owned by balls of earlier chunks, summed from zero in
+/// chunk order, then pair order. The contact law runs once per contact, in its owner's chunk,
+/// which also writes the pair's new history.
+///
+/// On one thread, chunk by chunk: pass A sends reactions on later chunks straight into their
+/// balls' arrays (zeroed first); then the chunk adds its own part and finishes its balls
+/// (damping and the step check), as every reaction to them has arrived. On several threads,
+/// pass A (parallel over chunks) records those reactions; pass B (parallel over chunks) sums
+/// the ones for its chunk, then finishes. Either way the sums are the same, so the result does
+/// not depend on the thread count.
+///
+/// `ROLL`: the model has rolling resistance (each pair's moment in `roll`, see
+/// [`super::contact::rolling`]); without it the pass has no trace of it.
+pub fn force_pass<L: ContactLaw, const ROLL: bool>(
+    ctx: &ForceCtx,
+    nb: &mut Neighbors,
+    force: &mut [Vec3],
+    torque: &mut [Vec3],
+    bonds: &mut BondSet,
+    reactions: &mut ReactionBuffers,
+    applied: &mut Vec<Vec<Vec3>>,
+) -> PassSums {
+    ctx.check_lengths(force.len());
+    let want_dt = ctx.want_dt;
+    let n = force.len();
+    // One rolling scratch per chunk for the zips below (empty without rolling resistance).
+    if ROLL {
+        nb.prepare_rolling();
+    }
+    nb.roll_next.resize_with(nb.chunks.len(), Vec::new);
+    let nwalls = ctx.walls.len();
+    let chunks = &nb.chunks;
+    applied.resize_with(chunks.len(), Vec::new);
+    for (a, chunk) in applied.iter_mut().zip(chunks) {
+        a.resize(chunk.other.len(), NO_CONTACT);
+    }
+    // Per-ball stiffness sums (only for the automatic timestep).
+    let mut stiff: Vec<(Real, Real)> = if want_dt {
+        vec![(0.0, 0.0); n]
+    } else {
+        Vec::new()
+    };
+    // Balls per chunk: a function of the ball count alone (see `chunk_len`).
+    let size = nb.chunk();
+    let nchunks = n.div_ceil(size);
+    // The pair loops below index without bounds checks through lists built for `n` balls.
+    assert!(
+        nb.built_for == n && chunks.len() == nchunks,
+        "contact lists out of step with the ball count"
+    );
+    // Bonds, per owner chunk (`None` where a chunk has none: the pair loop never looks).
+    let bond_chunks: Vec<Option<BondChunk>> = if !bonds.is_empty() {
+        bonds.prepare(n, size);
+        bonds.chunks(nchunks)
+    } else {
+        (0..nchunks).map(|_| None).collect()
+    };
+    let pass = ChunkPass {
+        ctx,
+        chunks,
+        size,
+        n,
+    };
     let (sums_a, sums_b): (Vec<PassSums>, Vec<PassSums>) = if rayon::current_num_threads() == 1 {
         let mut scratch = SCRATCH.take();
         force.fill(Vec3::zeros());
@@ -965,16 +1016,12 @@ pub fn force_pass<L: ContactLaw, const ROLL: bool>(
                 torque,
                 stiff: stiff_all.as_deref_mut(),
             };
-            sums_a.push(pass_a(
-                c,
+            let slots = ChunkSlots {
                 next,
                 roll_next,
                 applied,
-                bond_c,
-                &mut scratch,
-                None,
-                sink,
-            ));
+            };
+            sums_a.push(pass.pass_a::<L, ROLL>(c, slots, bond_c, &mut scratch, None, sink));
             let range = c * size..((c + 1) * size).min(n);
             let (fc, tc) = (&mut force[range.clone()], &mut torque[range.clone()]);
             for l in 0..fc.len() {
@@ -988,7 +1035,7 @@ pub fn force_pass<L: ContactLaw, const ROLL: bool>(
                 }
                 &*kc
             });
-            sums_b.push(finish(c, fc, tc, k_sum));
+            sums_b.push(pass.finish(c, fc, tc, k_sum));
         }
         SCRATCH.set(scratch);
         (sums_a, sums_b)
@@ -1015,16 +1062,13 @@ pub fn force_pass<L: ContactLaw, const ROLL: bool>(
                     let mut scratch = SCRATCH.take();
                     outgoing.clear();
                     let own = Some((fc, tc, stiff_c));
-                    let sums = pass_a(
-                        c,
+                    let slots = ChunkSlots {
                         next,
                         roll_next,
                         applied,
-                        bond_c,
-                        &mut scratch,
-                        own,
-                        &mut Sink::Record(outgoing, want_dt, size),
-                    );
+                    };
+                    let sink = &mut Sink::Record(outgoing, want_dt, size);
+                    let sums = pass.pass_a::<L, ROLL>(c, slots, bond_c, &mut scratch, own, sink);
                     SCRATCH.set(scratch);
                     sums
                 },
@@ -1069,7 +1113,7 @@ pub fn force_pass<L: ContactLaw, const ROLL: bool>(
                     }
                     &ext.stiff[..]
                 });
-                let sums = finish(c, fc, tc, k_sum);
+                let sums = pass.finish(c, fc, tc, k_sum);
                 SCRATCH.set(ext);
                 sums
             })
@@ -1119,22 +1163,55 @@ pub struct IntegrateSums {
     pub destroyed: Vec<(usize, usize)>,
 }
 
+/// The per-ball arrays integration reads and writes, all of one length (the ball count).
+pub struct Kinematics<'a> {
+    /// Centres, m.
+    pub pos: &'a mut [Vec3],
+    /// Velocities, m/s.
+    pub vel: &'a mut [Vec3],
+    /// Spins, rad/s.
+    pub spin: &'a mut [Vec3],
+    /// Resultant forces, N.
+    pub force: &'a [Vec3],
+    /// Resultant moments, N·m.
+    pub torque: &'a [Vec3],
+    /// Masses, kg.
+    pub mass: &'a [Real],
+    /// Radii, m.
+    pub radius: &'a [Real],
+    /// Fixity bits.
+    pub fixity: &'a [u8],
+}
+
+impl<'a> Kinematics<'a> {
+    /// The view of every ball.
+    pub fn of(b: &'a mut Balls) -> Self {
+        Kinematics {
+            pos: &mut b.pos,
+            vel: &mut b.vel,
+            spin: &mut b.spin,
+            force: &b.force,
+            torque: &b.torque,
+            mass: &b.mass,
+            radius: &b.radius,
+            fixity: &b.fixity,
+        }
+    }
+}
+
 /// Central-difference update of velocities and spins (over `kick`, s: the time between the
 /// half steps) and positions (over `dt`, s); domain conditions.
-#[allow(clippy::too_many_arguments)]
-pub fn integrate(
-    pos: &mut [Vec3],
-    vel: &mut [Vec3],
-    spin: &mut [Vec3],
-    force: &[Vec3],
-    torque: &[Vec3],
-    mass: &[Real],
-    radius: &[Real],
-    fixity: &[u8],
-    domain: &Domain,
-    kick: Real,
-    dt: Real,
-) -> IntegrateSums {
+pub fn integrate(balls: Kinematics, domain: &Domain, kick: Real, dt: Real) -> IntegrateSums {
+    let Kinematics {
+        pos,
+        vel,
+        spin,
+        force,
+        torque,
+        mass,
+        radius,
+        fixity,
+    } = balls;
     use super::domain::Condition;
     // Most models have no boundary condition on any axis: skip the per-axis checks then.
     let bounded: Vec<usize> = (0..3)

@@ -1,6 +1,7 @@
 //! Planar walls: infinite half-space planes and finite rectangles, named, moved kinematically.
 
 use super::contact::Material;
+use super::error::{non_negative, positive, CoreResult};
 use super::math::{rotate, Real, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -198,4 +199,16 @@ impl Wall {
         // Balls push against the normal (the normal points into the pack).
         -self.force.dot(&self.normal)
     }
+}
+
+/// The rules a servo's values must meet: a target ≥ 0 (Pa or N), a gain > 0, a speed cap
+/// > 0 (m/s).
+pub(crate) fn check_servo(target: ServoTarget, gain: Real, velocity_max: Real) -> CoreResult<()> {
+    match target {
+        ServoTarget::Stress(s) => non_negative("stress", s)?,
+        ServoTarget::Force(f) => non_negative("force", f)?,
+    };
+    positive("gain", gain)?;
+    positive("velocity-max", velocity_max)?;
+    Ok(())
 }

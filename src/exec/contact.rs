@@ -2,88 +2,41 @@
 
 use super::{range_group, Cx, ExecResult};
 use crate::core::bond::{BondKind, BondParams, BondTarget};
-use crate::core::contact::{damping_ratio_for_restitution_in, DashpotMode, Rolling, RollingModel};
-use crate::core::{LawKind, Material};
+use crate::core::contact::{ParamValue, LAWS, LAW_KEYWORDS};
+use crate::core::{CoreError, LawKind, Material};
 use crate::lang::{Arg, Command};
 
-/// Builds the material of `contact model linear|hertz ...` from the law keyword's
-/// sub-arguments, on top of `base` (the current material, so unrelated fields are kept).
+/// Builds the material of `contact model LAW ...` from the law keyword's sub-arguments, on top
+/// of `base` (the current material, so unrelated fields are kept); the defaults, and which
+/// keyword sets which field, are the core's law table. An error points at the keyword it names.
 fn material_from(law: LawKind, a: &Arg, base: &Material, cx: &Cx) -> ExecResult<Material> {
-    let mut m = base.clone();
-    let get = |n: &str| a.get(n).and_then(|s| s.value.as_real());
-    match law {
-        LawKind::Linear => {
-            m.kn = get("kn").unwrap_or(f64::NAN);
-            m.ks = get("ks").unwrap_or(m.kn);
-        }
-        LawKind::Hertz => {
-            m.shear_modulus = get("shear").unwrap_or(f64::NAN);
-            m.poisson = get("poisson").unwrap_or(0.2);
-        }
-        LawKind::Brittle => {
-            m.kn = get("kn").unwrap_or(f64::NAN);
-            m.ks = get("ks").unwrap_or(m.kn);
-            m.tension = get("tension").unwrap_or(f64::NAN);
-            m.cohesion = get("cohesion").unwrap_or(0.0);
-        }
-        LawKind::Nonlinear => {
-            m.p0 = get("p0").unwrap_or(f64::NAN);
-            m.d0 = get("d0").unwrap_or(f64::NAN);
-            m.d_t = get("dt").unwrap_or(f64::NAN);
-            m.ks = get("ks").unwrap_or(0.0);
-        }
-    }
-    m.friction = get("friction").unwrap_or(0.0);
-    m.damp_normal = get("damp-normal").unwrap_or(0.0);
-    m.damp_shear = get("damp-shear").unwrap_or(0.0);
-    m.dashpot_mode = match a.get("dashpot-mode").and_then(|s| s.value.as_word()) {
-        Some("full") => DashpotMode::Full,
-        _ => DashpotMode::NoTension,
+    let given = |name: &str| {
+        a.get(name).map(|s| match s.value.as_word() {
+            Some(w) => ParamValue::Word(w),
+            None => ParamValue::Real(s.value.as_real().unwrap_or(f64::NAN)),
+        })
     };
-    m.rolling = Rolling {
-        friction: get("rolling-friction").unwrap_or(0.0),
-        // The parser admits only the registry's words.
-        model: a
-            .get("rolling-model")
-            .and_then(|s| s.value.as_word())
-            .and_then(RollingModel::from_name)
-            .unwrap_or_default(),
-        damping: get("rolling-damping").unwrap_or(0.0),
-    };
-    if let Some(e) = a.get("restitution") {
-        let ev = e.value.as_real().unwrap_or(f64::NAN);
-        m.damp_normal = damping_ratio_for_restitution_in(law, m.dashpot_mode, ev)
-            .map_err(|err| cx.core(e.value_span, err))?;
-    }
-    if let Err(err) = m.validate() {
-        // Point at the keyword the message names, when it is there (the longest name that
-        // matches: `rolling-friction` before `friction`).
-        let msg = err.to_string();
-        let span = a
-            .sub
-            .iter()
-            .filter(|s| {
-                msg.contains(s.name) || (s.name == "shear" && msg.contains("shear modulus"))
-            })
-            .max_by_key(|s| s.name.len())
-            .map(|s| s.value_span)
-            .unwrap_or(a.span);
-        return Err(cx.core(span, err));
-    }
-    Ok(m)
+    law.spec().material(base, given).map_err(|err| {
+        let span = match &err {
+            CoreError::InvalidParameter { name, .. } => a.get(name).map(|s| s.value_span),
+            _ => None,
+        };
+        cx.core(span.unwrap_or(a.span), err)
+    })
 }
 
 pub(super) fn model(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let laws = [
-        LawKind::Linear,
-        LawKind::Hertz,
-        LawKind::Brittle,
-        LawKind::Nonlinear,
-    ];
-    let Some((law, a)) = laws.iter().find_map(|&l| cmd.get(l.name()).map(|a| (l, a))) else {
+    let Some((law, a)) = LAWS
+        .iter()
+        .find_map(|l| cmd.get(l.keyword).map(|a| (l.kind, a)))
+    else {
         return Err(cx.err(
             cmd.span,
-            "`contact model` needs one law: linear, hertz, brittle or nonlinear",
+            format!(
+                "`contact model` needs one law: {} or {}",
+                LAW_KEYWORDS[..LAW_KEYWORDS.len() - 1].join(", "),
+                LAW_KEYWORDS[LAW_KEYWORDS.len() - 1]
+            ),
         ));
     };
     let mut m = cx.model.borrow_mut();

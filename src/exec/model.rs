@@ -2,7 +2,7 @@
 
 use super::{fmt_vec, Cx, ErrorKind, ExecError, ExecResult, Model};
 use crate::core::math::Shown;
-use crate::core::{vec3, Condition, CoreError, LawKind, Real, Timestep, World};
+use crate::core::{vec3, Condition, CoreError, Real, Timestep, World};
 use crate::lang::{Command, Span};
 use std::cell::Cell;
 
@@ -501,12 +501,7 @@ pub(super) fn threads(cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 /// The `model list` summary.
 pub fn summary(w: &World) -> String {
-    let law = match w.law {
-        LawKind::Linear => "linear".to_string(),
-        LawKind::Hertz => "hertz".to_string(),
-        #[allow(unreachable_patterns)]
-        other => format!("{other:?}").to_lowercase(),
-    };
+    let law = w.law.name();
     let ts = match w.timestep {
         Timestep::Auto {
             safety,

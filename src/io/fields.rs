@@ -4,7 +4,8 @@
 //! ([`crate::core::measure::ball_stresses`]), so pictures, VTK, HDF5 and Rhai's `b.stress`
 //! agree.
 
-use crate::core::measure::{ball_stresses, mean_stress as trace_mean};
+use crate::core::measure::mean_stress as trace_mean;
+use crate::core::world::ball_stresses;
 use crate::core::world::ContactInfo;
 use crate::core::{Real, Vec3, World};
 

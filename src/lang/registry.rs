@@ -510,210 +510,74 @@ const WALL_ELASTIC_RULES: &[Constraint] = &[
     Excludes("ks", "poisson"),
 ];
 
-const DAMP_NORMAL: KeywordSpec = kw(
-    "damp-normal",
-    Kind::Real,
-    "-",
-    "0",
-    "normal dashpot, as a fraction of critical damping",
-)
-.meta("B");
-const DAMP_SHEAR: KeywordSpec = kw(
-    "damp-shear",
-    Kind::Real,
-    "-",
-    "0",
-    "shear dashpot, as a fraction of critical damping",
-)
-.meta("B");
-const DASHPOT_MODE: KeywordSpec = kw(
-    "dashpot-mode",
-    Kind::Word(&["full", "no-tension"]),
-    "-",
-    "no-tension",
-    "what the normal dashpot may do (PFC dashpot mode 0 full, 1 no tension): `full` lets the total \
-     normal force k un - c vn turn tensile while the balls separate, until the overlap ends; `no-tension` \
-     cuts it at zero, so a rebounding ball leaves with no force on it once the dashpot would pull",
-).meta("M");
-const RESTITUTION: KeywordSpec = kw(
-    "restitution",
-    Kind::Real,
-    "-",
-    "",
-    "coefficient of restitution e in (0,1]: sets the normal dashpot from e instead of `damp-normal` \
-     (for the chosen `dashpot-mode`)",
-).meta("E");
+// ---------------------------------------------------------------- contact laws
+// The keywords of `contact model LAW` are the core's law table (`LAWS`): one row per law, each
+// parameter with its unit, default and help. Only the grammar's rules are written here.
 
-const ROLLING_FRICTION: KeywordSpec = kw(
-    "rolling-friction",
-    Kind::Real,
-    "-",
-    "0",
-    "rolling friction coefficient mu_r: the rolling moment M is capped at mu_r R* |Fn| \
-     (R* = R1 R2/(R1+R2), R for a wall); 0 = no rolling resistance. See docs/contact.md",
-)
-.meta("MU_R");
-const ROLLING_MODEL: KeywordSpec = kw(
-    "rolling-model",
-    Kind::Word(&["epsd2", "typec"]),
-    "-",
-    "epsd2",
-    "rolling stiffness: `epsd2` kr = ks R*^2, no damper (PFC rrlinear, LIGGGHTS epsd2); `typec` \
-     kr = 2.25 kn mu_r^2 R*^2 with the damper of `rolling-damping` (Ai et al. 2011 type C, LIGGGHTS epsd)",
-)
-.meta("M");
-const ROLLING_DAMPING: KeywordSpec = kw(
-    "rolling-damping",
-    Kind::Real,
-    "-",
-    "0",
-    "type C rolling damper eta_r in [0,1]: a moment -eta_r 2 sqrt(I_r kr) w_r below the cap, off at \
-     it (I_r: the pair's reduced inertia about the contact point, 7/5 m R^2 per ball)",
-)
-.meta("ETA_R");
+use crate::core::contact::{LawKind, LawParam, ParamKind, LAWS, LAW_KEYWORDS};
+
+/// A law parameter as a keyword.
+const fn law_keyword(p: &LawParam) -> KeywordSpec {
+    let kind = match p.kind {
+        ParamKind::Real => Kind::Real,
+        ParamKind::Word(words) => Kind::Word(words),
+    };
+    let k = kw(p.name, kind, p.unit, p.default, p.doc).meta(p.meta);
+    if p.required {
+        k.req()
+    } else {
+        k
+    }
+}
+
+/// The keywords of every parameter of a law.
+const fn law_keywords<const N: usize>(params: &[LawParam]) -> [KeywordSpec; N] {
+    assert!(params.len() == N);
+    let mut out = [flag("", ""); N];
+    let mut i = 0;
+    while i < N {
+        out[i] = law_keyword(&params[i]);
+        i += 1;
+    }
+    out
+}
+
+/// The parameters of law `$kind` as keywords.
+macro_rules! law_subs {
+    ($kind:ident) => {
+        law_keywords::<{ LAWS[LawKind::$kind as usize].params.len() }>(
+            LAWS[LawKind::$kind as usize].params,
+        )
+    };
+}
+const LINEAR_SUBS: [KeywordSpec; LAWS[LawKind::Linear as usize].params.len()] = law_subs!(Linear);
+const HERTZ_SUBS: [KeywordSpec; LAWS[LawKind::Hertz as usize].params.len()] = law_subs!(Hertz);
+const BRITTLE_SUBS: [KeywordSpec; LAWS[LawKind::Brittle as usize].params.len()] =
+    law_subs!(Brittle);
+const NONLINEAR_SUBS: [KeywordSpec; LAWS[LawKind::Nonlinear as usize].params.len()] =
+    law_subs!(Nonlinear);
+
 /// Rules of the rolling keywords, on every law.
 const ROLLING_RULES: [Constraint; 2] = [
     Requires("rolling-model", "rolling-friction"),
     Requires("rolling-damping", "rolling-friction"),
 ];
-
-const LINEAR_SUBS: &[KeywordSpec] = &[
-    kw("kn", Kind::Real, "N/m", "", "normal stiffness")
-        .meta("K")
-        .req(),
-    kw(
-        "ks",
-        Kind::Real,
-        "N/m",
-        "kn",
-        "shear stiffness (default: equal to kn)",
-    )
-    .meta("K"),
-    kw(
-        "friction",
-        Kind::Real,
-        "-",
-        "0",
-        "Coulomb friction coefficient mu = tan(phi); 0 = pure Hooke",
-    )
-    .meta("MU"),
-    DAMP_NORMAL,
-    DAMP_SHEAR,
-    DASHPOT_MODE,
-    RESTITUTION,
-    ROLLING_FRICTION,
-    ROLLING_MODEL,
-    ROLLING_DAMPING,
+/// Rules of a law with a normal dashpot: `restitution` sets `damp-normal`.
+const DASHPOT_RULES: [Constraint; 3] = [
+    Excludes("restitution", "damp-normal"),
+    ROLLING_RULES[0],
+    ROLLING_RULES[1],
 ];
 
-const HERTZ_SUBS: &[KeywordSpec] = &[
-    kw(
-        "shear",
-        Kind::Real,
-        "Pa",
-        "",
-        "shear modulus G of the grains",
-    )
-    .meta("G")
-    .req(),
-    kw("poisson", Kind::Real, "-", "0.2", "Poisson's ratio nu").meta("NU"),
-    kw(
-        "friction",
-        Kind::Real,
-        "-",
-        "0",
-        "friction coefficient mu = tan(phi)",
-    )
-    .meta("MU"),
-    DAMP_NORMAL,
-    DAMP_SHEAR,
-    DASHPOT_MODE,
-    RESTITUTION,
-    ROLLING_FRICTION,
-    ROLLING_MODEL,
-    ROLLING_DAMPING,
-];
-
-const BRITTLE_SUBS: &[KeywordSpec] = &[
-    kw("kn", Kind::Real, "N/m", "", "normal stiffness")
-        .meta("K")
-        .req(),
-    kw(
-        "ks",
-        Kind::Real,
-        "N/m",
-        "kn",
-        "shear stiffness (default: equal to kn)",
-    )
-    .meta("K"),
-    kw(
-        "friction",
-        Kind::Real,
-        "-",
-        "0",
-        "friction coefficient once the cohesion is broken",
-    )
-    .meta("MU"),
-    kw(
-        "tension",
-        Kind::Real,
-        "N",
-        "",
-        "tensile strength of the cohesion",
-    )
-    .meta("T")
-    .req(),
-    kw(
-        "cohesion",
-        Kind::Real,
-        "N",
-        "0",
-        "shear strength of the cohesion",
-    )
-    .meta("C"),
-    DAMP_NORMAL,
-    DAMP_SHEAR,
-    DASHPOT_MODE,
-    ROLLING_FRICTION,
-    ROLLING_MODEL,
-    ROLLING_DAMPING,
-];
-
-const NONLINEAR_SUBS: &[KeywordSpec] = &[
-    kw("p0", Kind::Real, "N", "", "peak normal force")
-        .meta("P")
-        .req(),
-    kw(
-        "d0",
-        Kind::Real,
-        "m",
-        "",
-        "gap at which the normal force is p0/2",
-    )
-    .meta("D")
-    .req(),
-    kw(
-        "dt",
-        Kind::Real,
-        "m",
-        "",
-        "gap beyond which the normal force is zero",
-    )
-    .meta("D")
-    .req(),
-    kw("ks", Kind::Real, "N/m", "0", "shear stiffness").meta("K"),
-    kw(
-        "friction",
-        Kind::Real,
-        "-",
-        "0",
-        "friction coefficient mu = tan(phi)",
-    )
-    .meta("MU"),
-    ROLLING_FRICTION,
-    ROLLING_MODEL,
-    ROLLING_DAMPING,
-];
+/// The `contact model` keyword of a law, with its parameters and rules.
+const fn law_flag(
+    kind: LawKind,
+    sub: &'static [KeywordSpec],
+    rules: &'static [Constraint],
+) -> KeywordSpec {
+    let law = &LAWS[kind as usize];
+    flag(law.keyword, law.doc).sub(sub).rules(rules)
+}
 
 const HISTORY_QUANTITY_DETAILS: &str = "\
 Quantities: `time`, `step`, `unbalanced` (mean unbalanced-force ratio), `produced` (balls deleted
@@ -1007,16 +871,12 @@ pub static COMMANDS: &[CommandSpec] = &[
                   contact, M <- M - kr w_r dt capped at mu_r R* |Fn|, with w_r the relative rotation rate in the \
                   contact plane (docs/contact.md).")
         .kws(&[
-            flag("linear", "linear spring-dashpot with Coulomb slip").sub(LINEAR_SUBS)
-                .rules(&[Excludes("restitution", "damp-normal"), ROLLING_RULES[0], ROLLING_RULES[1]]),
-            flag("hertz", "simplified Hertz-Mindlin").sub(HERTZ_SUBS)
-                .rules(&[Excludes("restitution", "damp-normal"), ROLLING_RULES[0], ROLLING_RULES[1]]),
-            flag("brittle", "linear elastic with breakable cohesion (Onate and Rojek 2004)").sub(BRITTLE_SUBS)
-                .rules(&ROLLING_RULES),
-            flag("nonlinear", "nonlinear elastic gap law (Fuente and Felippa 1991)").sub(NONLINEAR_SUBS)
-                .rules(&ROLLING_RULES),
+            law_flag(LawKind::Linear, &LINEAR_SUBS, &DASHPOT_RULES),
+            law_flag(LawKind::Hertz, &HERTZ_SUBS, &DASHPOT_RULES),
+            law_flag(LawKind::Brittle, &BRITTLE_SUBS, &ROLLING_RULES),
+            law_flag(LawKind::Nonlinear, &NONLINEAR_SUBS, &ROLLING_RULES),
         ])
-        .rules(&[ExactlyOne(&["linear", "hertz", "brittle", "nonlinear"])])
+        .rules(&[ExactlyOne(&LAW_KEYWORDS)])
         .range(),
     cmd("contact", "property", "change a property of existing contacts")
         .kws(&[kw("friction", Kind::Real, "-", "", "friction coefficient mu").meta("MU").req()])

@@ -12,23 +12,32 @@
 //! A PFC contact bond ([`crate::core::bond::BondKind::Contact`]) is the same mechanism
 //! installed by `contact bond` on the linear law, so both use [`evaluate_cohesive`].
 
-use super::{rotate_history, ContactLaw, ContactOut, PairParams};
+use super::linear::{KN, KS};
+use super::{
+    rolling, rotate_history, ContactLaw, ContactOut, LawParam, PairParams, DAMP_NORMAL, DAMP_SHEAR,
+    DASHPOT_MODE, FRICTION,
+};
 use crate::core::bond::BreakMode;
 use crate::core::math::{Real, Vec3};
 
-/// The brittle law: the linear kernel; cohesion lives in the bonds.
-pub struct Brittle;
+/// The brittle law's contacts are the linear law's (its dashpots included); the cohesion lives
+/// in the bonds.
+pub type Brittle = super::Linear;
 
-impl ContactLaw for Brittle {
-    #[inline(always)]
-    fn normal(p: &PairParams, un: Real, _r_eff: Real) -> (Real, Real) {
-        (p.kn * un, p.kn)
-    }
-    #[inline(always)]
-    fn shear_stiffness(p: &PairParams, _un: Real, _r: Real, _fn_el: Real, _ht: Real) -> Real {
-        p.ks
-    }
-}
+/// The keywords of `contact model brittle`.
+pub(super) const PARAMS: &[LawParam] = &[
+    KN,
+    KS,
+    FRICTION.doc("friction coefficient once the cohesion is broken"),
+    LawParam::real("tension", "N", "", "T", "tensile strength of the cohesion").req(),
+    LawParam::real("cohesion", "N", "0", "C", "shear strength of the cohesion"),
+    DAMP_NORMAL,
+    DAMP_SHEAR,
+    DASHPOT_MODE,
+    rolling::PARAMS[0],
+    rolling::PARAMS[1],
+    rolling::PARAMS[2],
+];
 
 /// A cohesive (bonded) contact: like [`super::evaluate`] without the no-tension cut and without
 /// slip, with the breakage test. `rest` is the overlap at which the bond was made (≤ 0 for a

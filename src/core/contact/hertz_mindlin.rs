@@ -6,8 +6,25 @@
 //! eq. 3.17, k_t = 2(1−ν)/(2−ν) (1 − f_t/(f_n tan φ))^{1/3} k_n. Slip at |f_t| = μ f_n.
 //! Verified against Chung & Ooi (2011), Granular Matter 13, tests 1–4.
 
-use super::{ContactLaw, PairParams};
+use super::{
+    restitution_hertz_in, rolling, ContactLaw, LawParam, PairParams, DAMP_NORMAL, DAMP_SHEAR,
+    DASHPOT_MODE, FRICTION, RESTITUTION,
+};
 use crate::core::math::{cbrt, Real};
+
+/// The keywords of `contact model hertz`.
+pub(super) const PARAMS: &[LawParam] = &[
+    LawParam::real("shear", "Pa", "", "G", "shear modulus G of the grains").req(),
+    LawParam::real("poisson", "-", "0.2", "NU", "Poisson's ratio nu"),
+    FRICTION,
+    DAMP_NORMAL,
+    DAMP_SHEAR,
+    DASHPOT_MODE,
+    RESTITUTION,
+    rolling::PARAMS[0],
+    rolling::PARAMS[1],
+    rolling::PARAMS[2],
+];
 
 /// Hertz normal, Mindlin–Deresiewicz tangential.
 pub struct HertzMindlin;
@@ -27,5 +44,18 @@ impl ContactLaw for HertzMindlin {
         } else {
             k0
         }
+    }
+    /// The tangent stiffness of a ball–ball contact of the group at an overlap of 1 % of the
+    /// radius of its smallest ball (1 mm for a group without balls).
+    fn k_ref(p: &PairParams, r_min: Real) -> Real {
+        let r = if r_min.is_finite() { r_min } else { 1e-3 };
+        2.0 * p.e_star * (0.5 * r * 0.01 * r).sqrt()
+    }
+    /// The dashpot follows the tangent stiffness (Tsuji et al. 1992), see [`restitution_hertz_in`].
+    fn restitution(beta: Real, full: bool) -> Real {
+        restitution_hertz_in(beta, full)
+    }
+    fn damping_for_restitution(_e: Real, _full: bool) -> Option<Real> {
+        None
     }
 }

@@ -3,8 +3,36 @@
 //! f_n = k_n u_n (+ dashpot, no tension), Δf_t = −k_t v_t Δt, |f_t| ≤ μ f_n.
 //! Reference: Cundall & Strack (1979), Géotechnique 29(1); Itasca PFC3D manual, linear model.
 
-use super::{ContactLaw, PairParams};
+use super::{
+    rolling, ContactLaw, LawParam, PairParams, DAMP_NORMAL, DAMP_SHEAR, DASHPOT_MODE, FRICTION,
+    RESTITUTION,
+};
 use crate::core::math::Real;
+
+/// Normal stiffness (also the brittle law's).
+pub(super) const KN: LawParam = LawParam::real("kn", "N/m", "", "K", "normal stiffness").req();
+/// Shear stiffness, by default k_n (also the brittle law's).
+pub(super) const KS: LawParam = LawParam::real(
+    "ks",
+    "N/m",
+    "kn",
+    "K",
+    "shear stiffness (default: equal to kn)",
+);
+
+/// The keywords of `contact model linear`.
+pub(super) const PARAMS: &[LawParam] = &[
+    KN,
+    KS,
+    FRICTION.doc("Coulomb friction coefficient mu = tan(phi); 0 = pure Hooke"),
+    DAMP_NORMAL,
+    DAMP_SHEAR,
+    DASHPOT_MODE,
+    RESTITUTION,
+    rolling::PARAMS[0],
+    rolling::PARAMS[1],
+    rolling::PARAMS[2],
+];
 
 /// Linear spring-dashpot with slip.
 pub struct Linear;

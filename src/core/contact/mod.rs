@@ -1,6 +1,25 @@
 //! Contact laws: a trait as the contract, an enum as the dispatch (hoisted out of the
-//! per-contact loop), and one shared kernel for what all laws do alike (dashpots, tangential
-//! history, Coulomb limit).
+//! per-contact loop), one shared kernel for what all laws do alike (dashpots, tangential
+//! history, Coulomb limit), and one table ([`LAWS`]) of every law's keyword and parameters,
+//! which the command registry, the executor and [`Material::default`] read.
+//!
+//! # To add a contact law
+//!
+//! 1. Write `src/core/contact/NAME.rs`: a unit struct implementing [`ContactLaw`] (`normal`:
+//!    the elastic normal force and tangent stiffness; `shear_stiffness`; the dashpots if the
+//!    stiffness is not constant; `GAP`, `range` and `range_of` for a law that acts across a
+//!    gap; `k_ref` if its reference stiffness is not `k_n`; `restitution` if its dashpot does
+//!    not give the linear law's), with its equations and references in the module doc, and
+//!    `pub(super) const PARAMS: &[LawParam]`, its keywords (name, unit, default, help).
+//! 2. Here: `mod NAME;`, a [`LawKind`] variant, its row in [`LAWS`] (in `LawKind` order), its
+//!    arm in [`with_law!`], and any new [`Material`] field (unit in its doc, its keyword in
+//!    [`Material::param`], its check in [`Material::validate`], its mixing in
+//!    [`PairParams::mix`]).
+//! 3. Test it against a closed form in `tests/it/law_NAME.rs`; write its equations in
+//!    docs/physics.md §3 and its use in docs/contact.md.
+//!
+//! The world, the force pass, the contact listing, the `contact model` command, `help` and
+//! completion follow from the trait, the row and the macro.
 //!
 //! Conventions for every law: `n` is the unit normal from entity b to entity a, `un > 0` the
 //! overlap (m), `vrel` the velocity of a relative to b at the contact point (m/s). The
@@ -22,7 +41,8 @@
 //!
 //! Rolling resistance is not a law but a moment added to any law's contacts, in its own file
 //! ([`rolling`]): its properties are a field of [`Material`], its mixed parameters a field of
-//! [`PairParams`], and the force pass adds its moment where a model has it.
+//! [`PairParams`], its keywords rows of every law's parameters ([`rolling::PARAMS`]), and the
+//! force pass adds its moment where a model has it.
 
 mod brittle;
 mod hertz_mindlin;
@@ -56,12 +76,266 @@ pub enum LawKind {
 impl LawKind {
     /// The law's keyword (`contact model NAME`).
     pub fn name(self) -> &'static str {
-        match self {
-            LawKind::Linear => "linear",
-            LawKind::Hertz => "hertz",
-            LawKind::Brittle => "brittle",
-            LawKind::Nonlinear => "nonlinear",
+        self.spec().keyword
+    }
+
+    /// The law's row of [`LAWS`].
+    pub fn spec(self) -> &'static LawSpec {
+        &LAWS[self as usize]
+    }
+
+    /// The law of keyword `name`.
+    pub fn from_name(name: &str) -> Option<LawKind> {
+        LAWS.iter().find(|l| l.keyword == name).map(|l| l.kind)
+    }
+}
+
+/// Run `$body` with `$L` the [`ContactLaw`] type of the [`LawKind`] `$kind`: the one match
+/// from a law's kind to its code (monomorphised, so the body runs at full speed).
+macro_rules! with_law {
+    ($kind:expr, $L:ident => $body:expr) => {
+        match $kind {
+            $crate::core::contact::LawKind::Linear => {
+                type $L = $crate::core::contact::Linear;
+                $body
+            }
+            $crate::core::contact::LawKind::Hertz => {
+                type $L = $crate::core::contact::HertzMindlin;
+                $body
+            }
+            $crate::core::contact::LawKind::Brittle => {
+                type $L = $crate::core::contact::Brittle;
+                $body
+            }
+            $crate::core::contact::LawKind::Nonlinear => {
+                type $L = $crate::core::contact::Nonlinear;
+                $body
+            }
         }
+    };
+}
+pub(crate) use with_law;
+
+/// The type of a law parameter's value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParamKind {
+    /// A real number.
+    Real,
+    /// One word out of a list.
+    Word(&'static [&'static str]),
+}
+
+/// One keyword of a law's scope (`contact model NAME KEYWORD VALUE ...`): the schema the command
+/// registry, `help` and the executor read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawParam {
+    /// The keyword, which is also the parameter's name in [`Material::param`] and in errors.
+    pub name: &'static str,
+    /// Its value's type.
+    pub kind: ParamKind,
+    /// SI unit, `-` when dimensionless.
+    pub unit: &'static str,
+    /// Default as text: a number, a word, the name of an earlier parameter whose value it takes
+    /// (`ks` defaults to `kn`), or "" (required, or not set unless given).
+    pub default: &'static str,
+    /// Must be given.
+    pub required: bool,
+    /// Placeholder in syntax lines (`K`, `MU`).
+    pub meta: &'static str,
+    /// One-line help.
+    pub doc: &'static str,
+}
+
+impl LawParam {
+    /// A real parameter.
+    pub(crate) const fn real(
+        name: &'static str,
+        unit: &'static str,
+        default: &'static str,
+        meta: &'static str,
+        doc: &'static str,
+    ) -> LawParam {
+        LawParam {
+            name,
+            kind: ParamKind::Real,
+            unit,
+            default,
+            required: false,
+            meta,
+            doc,
+        }
+    }
+
+    /// The same parameter, required.
+    pub(crate) const fn req(mut self) -> LawParam {
+        self.required = true;
+        self
+    }
+
+    /// The same parameter with another help line (the law's own wording).
+    pub(crate) const fn doc(mut self, doc: &'static str) -> LawParam {
+        self.doc = doc;
+        self
+    }
+
+    /// The default as a number, when it is one.
+    pub fn default_real(&self) -> Option<Real> {
+        self.default.trim().parse().ok()
+    }
+}
+
+/// A value given for a law parameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ParamValue<'a> {
+    /// A number.
+    Real(Real),
+    /// A word.
+    Word(&'a str),
+}
+
+/// One contact law: its kind, keyword, help and parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LawSpec {
+    /// The law.
+    pub kind: LawKind,
+    /// Its keyword (`contact model NAME`).
+    pub keyword: &'static str,
+    /// One-line help.
+    pub doc: &'static str,
+    /// Its keywords, in help order (a parameter defaulting to another comes after it).
+    pub params: &'static [LawParam],
+}
+
+/// Every contact law, in [`LawKind`] order: one row per law.
+pub const LAWS: [LawSpec; 4] = [
+    LawSpec {
+        kind: LawKind::Linear,
+        keyword: "linear",
+        doc: "linear spring-dashpot with Coulomb slip",
+        params: linear::PARAMS,
+    },
+    LawSpec {
+        kind: LawKind::Hertz,
+        keyword: "hertz",
+        doc: "simplified Hertz-Mindlin",
+        params: hertz_mindlin::PARAMS,
+    },
+    LawSpec {
+        kind: LawKind::Brittle,
+        keyword: "brittle",
+        doc: "linear elastic with breakable cohesion (Onate and Rojek 2004)",
+        params: brittle::PARAMS,
+    },
+    LawSpec {
+        kind: LawKind::Nonlinear,
+        keyword: "nonlinear",
+        doc: "nonlinear elastic gap law (Fuente and Felippa 1991)",
+        params: nonlinear::PARAMS,
+    },
+];
+
+/// The keywords of [`LAWS`], in order.
+pub const LAW_KEYWORDS: [&str; LAWS.len()] = {
+    let mut k = [""; LAWS.len()];
+    let mut i = 0;
+    while i < LAWS.len() {
+        k[i] = LAWS[i].keyword;
+        i += 1;
+    }
+    k
+};
+
+/// Friction: the same keyword on every law (each law words its help).
+pub(crate) const FRICTION: LawParam = LawParam::real(
+    "friction",
+    "-",
+    "0",
+    "MU",
+    "friction coefficient mu = tan(phi)",
+);
+/// Normal dashpot ratio.
+pub(crate) const DAMP_NORMAL: LawParam = LawParam::real(
+    "damp-normal",
+    "-",
+    "0",
+    "B",
+    "normal dashpot, as a fraction of critical damping",
+);
+/// Shear dashpot ratio.
+pub(crate) const DAMP_SHEAR: LawParam = LawParam::real(
+    "damp-shear",
+    "-",
+    "0",
+    "B",
+    "shear dashpot, as a fraction of critical damping",
+);
+/// The dashpot mode.
+pub(crate) const DASHPOT_MODE: LawParam = LawParam {
+    name: "dashpot-mode",
+    kind: ParamKind::Word(&DashpotMode::NAMES),
+    unit: "-",
+    default: "no-tension",
+    required: false,
+    meta: "M",
+    doc: "what the normal dashpot may do (PFC dashpot mode 0 full, 1 no tension): `full` lets the total \
+     normal force k un - c vn turn tensile while the balls separate, until the overlap ends; `no-tension` \
+     cuts it at zero, so a rebounding ball leaves with no force on it once the dashpot would pull",
+};
+/// The restitution coefficient, which sets `damp-normal`.
+pub(crate) const RESTITUTION: LawParam = LawParam::real(
+    "restitution",
+    "-",
+    "",
+    "E",
+    "coefficient of restitution e in (0,1]: sets the normal dashpot from e instead of `damp-normal` \
+     (for the chosen `dashpot-mode`)",
+);
+/// The dashpot parameters, which every law's kernel applies: a law that does not list them
+/// gets their defaults.
+const DASHPOTS: [LawParam; 3] = [DAMP_NORMAL, DAMP_SHEAR, DASHPOT_MODE];
+
+impl LawSpec {
+    /// The material of this law: `base` (fields this law does not use are kept), each of its
+    /// parameters set to the value `given` returns for its keyword or else to its default, and
+    /// `restitution`, when given, turned into `damp-normal`. An error names the parameter by
+    /// its keyword ([`CoreError::InvalidParameter`]); nothing is changed then.
+    pub fn material<'a>(
+        &self,
+        base: &Material,
+        given: impl Fn(&str) -> Option<ParamValue<'a>>,
+    ) -> CoreResult<Material> {
+        let mut m = base.clone();
+        let listed = |name: &str| self.params.iter().any(|p| p.name == name);
+        let defaults = DASHPOTS.iter().filter(|p| !listed(p.name));
+        let mut restitution = None;
+        for p in self.params.iter().chain(defaults) {
+            let value = match given(p.name) {
+                Some(v) => v,
+                None if p.default.is_empty() && !p.required => continue,
+                None => match p.kind {
+                    ParamKind::Word(_) => ParamValue::Word(p.default),
+                    ParamKind::Real => ParamValue::Real(match p.default_real() {
+                        Some(x) => x,
+                        None if p.required => Real::NAN,
+                        // The value of the parameter it names, set earlier.
+                        None => m.param(p.default).map_or(Real::NAN, |x| *x),
+                    }),
+                },
+            };
+            if p.name == RESTITUTION.name {
+                restitution = Some(value);
+                continue;
+            }
+            m.set_param(p.name, value)?;
+        }
+        if let Some(e) = restitution {
+            let ParamValue::Real(e) = e else {
+                return Err(CoreError::invalid(RESTITUTION.name, "expected a number"));
+            };
+            m.damp_normal = damping_ratio_for_restitution_in(self.kind, m.dashpot_mode, e)?;
+        }
+        m.validate()?;
+        Ok(m)
     }
 }
 
@@ -78,12 +352,19 @@ pub enum DashpotMode {
 }
 
 impl DashpotMode {
+    /// Every mode, in keyword order.
+    pub const ALL: [DashpotMode; 2] = [DashpotMode::Full, DashpotMode::NoTension];
+    /// The modes' keywords, in [`DashpotMode::ALL`] order.
+    pub const NAMES: [&'static str; 2] = ["full", "no-tension"];
+
     /// The mode's keyword (`dashpot-mode full|no-tension`).
     pub fn name(self) -> &'static str {
-        match self {
-            DashpotMode::Full => "full",
-            DashpotMode::NoTension => "no-tension",
-        }
+        DashpotMode::NAMES[self as usize]
+    }
+
+    /// The mode of keyword `name`.
+    pub fn from_name(name: &str) -> Option<DashpotMode> {
+        DashpotMode::ALL.into_iter().find(|m| m.name() == name)
     }
 }
 
@@ -141,33 +422,95 @@ fn default_dt() -> Real {
     1e-3
 }
 
+/// The table's numeric default of parameter `name`, from the first law that gives one.
+fn table_default(name: &str) -> Real {
+    LAWS.iter()
+        .flat_map(|l| l.params)
+        .filter(|p| p.name == name)
+        .find_map(|p| p.default_real())
+        .unwrap_or_else(|| panic!("no law gives `{name}` a numeric default"))
+}
+
 impl Default for Material {
+    /// The material of a model before any `contact model`: the defaults of [`LAWS`], and for
+    /// the parameters a law requires (stiffnesses, moduli, strengths) values that pass
+    /// [`Material::validate`].
     fn default() -> Self {
         Material {
             kn: 1e6,
             ks: 1e6,
             shear_modulus: 1e9,
-            poisson: 0.25,
-            friction: 0.5,
-            damp_normal: 0.0,
-            damp_shear: 0.0,
+            poisson: table_default("poisson"),
+            friction: table_default("friction"),
+            damp_normal: table_default("damp-normal"),
+            damp_shear: table_default("damp-shear"),
             dashpot_mode: DashpotMode::NoTension,
             tension: default_tension(),
-            cohesion: 0.0,
+            cohesion: table_default("cohesion"),
             p0: default_p0(),
             d0: default_d0(),
             d_t: default_dt(),
-            rolling: Rolling::default(),
+            rolling: Rolling {
+                friction: table_default("rolling-friction"),
+                model: RollingModel::default(),
+                damping: table_default("rolling-damping"),
+            },
         }
     }
 }
 
 impl Material {
-    /// Check every field against its valid range.
+    /// The real field of law parameter `name` (a keyword of [`LAWS`]).
+    pub fn param(&mut self, name: &str) -> Option<&mut Real> {
+        Some(match name {
+            "kn" => &mut self.kn,
+            "ks" => &mut self.ks,
+            "shear" => &mut self.shear_modulus,
+            "poisson" => &mut self.poisson,
+            "friction" => &mut self.friction,
+            "damp-normal" => &mut self.damp_normal,
+            "damp-shear" => &mut self.damp_shear,
+            "tension" => &mut self.tension,
+            "cohesion" => &mut self.cohesion,
+            "p0" => &mut self.p0,
+            "d0" => &mut self.d0,
+            "dt" => &mut self.d_t,
+            "rolling-friction" => &mut self.rolling.friction,
+            "rolling-damping" => &mut self.rolling.damping,
+            _ => return None,
+        })
+    }
+
+    /// Set law parameter `name` (a keyword of [`LAWS`]; the value is checked by
+    /// [`Material::validate`]).
+    pub fn set_param(&mut self, name: &str, value: ParamValue) -> CoreResult<()> {
+        let bad = |what: &str| Err(CoreError::invalid(name, format!("expected {what}")));
+        match (name, value) {
+            ("dashpot-mode", ParamValue::Word(w)) => match DashpotMode::from_name(w) {
+                Some(mode) => self.dashpot_mode = mode,
+                None => return bad("full or no-tension"),
+            },
+            ("rolling-model", ParamValue::Word(w)) => match RollingModel::from_name(w) {
+                Some(model) => self.rolling.model = model,
+                None => return bad("epsd2 or typec"),
+            },
+            ("dashpot-mode" | "rolling-model", ParamValue::Real(_)) => return bad("a word"),
+            (_, ParamValue::Real(x)) => match self.param(name) {
+                Some(field) => *field = x,
+                None => {
+                    return Err(CoreError::invalid(name, "no such contact law parameter"));
+                }
+            },
+            (_, ParamValue::Word(_)) => return bad("a number"),
+        }
+        Ok(())
+    }
+
+    /// Check every field against its valid range; an error names the field by its keyword.
     pub fn validate(&self) -> CoreResult<()> {
         positive("kn", self.kn)?;
         non_negative("ks", self.ks)?;
-        positive("shear modulus", self.shear_modulus)?;
+        positive("shear", self.shear_modulus)?;
         if !(self.poisson > -1.0 && self.poisson < 0.5) {
             return Err(CoreError::invalid(
                 "poisson",
@@ -334,6 +677,36 @@ pub trait ContactLaw: Send + Sync {
     fn range(_p: &PairParams) -> Real {
         0.0
     }
+    /// Largest gap across which the law acts for any pair of `materials`, m: what the
+    /// contact detection adds to its cutoff.
+    fn range_of(_materials: &[Material]) -> Real {
+        0.0
+    }
+    /// Reference stiffness of a ball with no contact (N/m), for the automatic timestep:
+    /// `p` the group's own ball–ball parameters, `r_min` the radius of its smallest ball (m;
+    /// infinite for a group without balls). Linear laws: k_n.
+    fn k_ref(p: &PairParams, _r_min: Real) -> Real {
+        p.kn
+    }
+    /// Restitution of a normal impact with damping ratio `beta` (no tension unless `full`),
+    /// which [`damping_ratio_for_restitution_in`] inverts. The linear spring-dashpot's unless
+    /// the law says otherwise.
+    fn restitution(beta: Real, full: bool) -> Real {
+        if full {
+            restitution_linear_full(beta)
+        } else {
+            restitution_linear(beta)
+        }
+    }
+    /// The damping ratio that gives restitution `e`, where a closed form exists: the linear
+    /// spring-dashpot in full mode, e = exp(−βπ/√(1−β²)). `None`: found by bisection on
+    /// [`ContactLaw::restitution`].
+    fn damping_for_restitution(e: Real, full: bool) -> Option<Real> {
+        full.then(|| {
+            let l = e.ln();
+            -l / (std::f64::consts::PI * std::f64::consts::PI + l * l).sqrt()
+        })
+    }
 }
 
 /// What a contact evaluation produces.
@@ -464,15 +837,10 @@ pub fn damping_ratio_for_restitution_in(
         return Ok(0.0);
     }
     let full = mode == DashpotMode::Full;
-    if full && law != LawKind::Hertz {
-        let l = e.ln();
-        return Ok(-l / (std::f64::consts::PI * std::f64::consts::PI + l * l).sqrt());
+    if let Some(beta) = with_law!(law, L => L::damping_for_restitution(e, full)) {
+        return Ok(beta);
     }
-    let f = |beta: Real| match law {
-        LawKind::Linear | LawKind::Brittle => restitution_linear(beta),
-        LawKind::Hertz => restitution_hertz_in(beta, full),
-        LawKind::Nonlinear => restitution_linear(beta),
-    };
+    let f = |beta: Real| with_law!(law, L => L::restitution(beta, full));
     // e(β) decreases monotonically from 1 at β = 0.
     let (mut lo, mut hi) = (0.0, 0.999);
     if f(hi) > e {
@@ -557,16 +925,94 @@ pub fn restitution_hertz_in(beta: Real, full: bool) -> Real {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The table is in `LawKind` order, and every parameter names a field of `Material`.
+    #[test]
+    fn law_table_rows_match_kinds_and_fields() {
+        for (i, law) in LAWS.iter().enumerate() {
+            assert_eq!(law.kind as usize, i, "{} out of order", law.keyword);
+            assert_eq!(LawKind::from_name(law.keyword), Some(law.kind));
+            for p in law.params {
+                let mut m = Material::default();
+                let known = match p.kind {
+                    ParamKind::Word(w) => m.set_param(p.name, ParamValue::Word(w[0])).is_ok(),
+                    ParamKind::Real => p.name == RESTITUTION.name || m.param(p.name).is_some(),
+                };
+                assert!(known, "{} {}: no field", law.keyword, p.name);
+            }
+        }
+    }
+
+    /// `Material::default` holds the table's defaults (and valid values where a law requires
+    /// the parameter).
+    #[test]
+    fn default_material_has_the_table_defaults() {
+        let m = Material::default();
+        m.validate().unwrap();
+        assert_eq!(m.friction, 0.0);
+        assert_eq!(m.poisson, 0.2);
+        assert_eq!((m.damp_normal, m.damp_shear, m.cohesion), (0.0, 0.0, 0.0));
+        assert_eq!(m.dashpot_mode, DashpotMode::NoTension);
+        assert_eq!(m.rolling, Rolling::default());
+    }
+
+    /// A law's material from its keywords: defaults filled in (`ks` follows `kn`), fields of
+    /// other laws kept, restitution turned into damp-normal, errors naming the keyword.
+    #[test]
+    fn law_material_from_keywords() {
+        let base = Material {
+            shear_modulus: 7e9,
+            damp_normal: 0.3,
+            ..Material::default()
+        };
+        let linear = LawKind::Linear.spec();
+        let m = linear
+            .material(&base, |n| (n == "kn").then_some(ParamValue::Real(2e7)))
+            .unwrap();
+        assert_eq!(
+            (m.kn, m.ks, m.friction, m.damp_normal),
+            (2e7, 2e7, 0.0, 0.0)
+        );
+        assert_eq!(m.shear_modulus, 7e9);
+        let e = 0.5;
+        let m = linear
+            .material(&base, |n| match n {
+                "kn" => Some(ParamValue::Real(1e6)),
+                "restitution" => Some(ParamValue::Real(e)),
+                "dashpot-mode" => Some(ParamValue::Word("full")),
+                _ => None,
+            })
+            .unwrap();
+        assert_eq!(m.dashpot_mode, DashpotMode::Full);
+        assert!((restitution_linear_full(m.damp_normal) - e).abs() < 1e-12);
+        // The nonlinear law has no dashpot keywords: it gets their defaults.
+        let m = LawKind::Nonlinear
+            .spec()
+            .material(&base, |n| match n {
+                "p0" | "d0" | "dt" => Some(ParamValue::Real(1e-3)),
+                _ => None,
+            })
+            .unwrap();
+        assert_eq!((m.ks, m.damp_normal), (0.0, 0.0));
+        let err = LawKind::Hertz
+            .spec()
+            .material(&base, |n| (n == "shear").then_some(ParamValue::Real(-1.0)))
+            .unwrap_err();
+        assert!(
+            matches!(&err, CoreError::InvalidParameter { name, .. } if name == "shear"),
+            "{err}"
+        );
+        let err = linear.material(&base, |_| None).unwrap_err();
+        assert!(matches!(&err, CoreError::InvalidParameter { name, .. } if name == "kn"));
+    }
     #[test]
     fn restitution_maps_invert() {
         for law in [LawKind::Linear, LawKind::Hertz] {
             for e in [0.2, 0.5, 0.8, 0.98] {
                 let b = damping_ratio_for_restitution(law, e).unwrap();
                 let back = match law {
-                    LawKind::Linear | LawKind::Brittle | LawKind::Nonlinear => {
-                        restitution_linear(b)
-                    }
                     LawKind::Hertz => restitution_hertz(b),
+                    _ => restitution_linear(b),
                 };
                 assert!((back - e).abs() < 1e-9, "{law:?} {e} -> {b} -> {back}");
             }

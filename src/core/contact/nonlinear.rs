@@ -17,8 +17,27 @@
 //! The stiffness reported for the critical timestep and the servo gain is the largest tangent
 //! stiffness of the curve, max |df_n/dd| = (3√3/8) p0/d0 (at d = d0/√3), a constant.
 
-use super::{ContactLaw, PairParams};
+use super::{rolling, ContactLaw, LawParam, Material, PairParams, FRICTION};
 use crate::core::math::Real;
+
+/// The keywords of `contact model nonlinear`.
+pub(super) const PARAMS: &[LawParam] = &[
+    LawParam::real("p0", "N", "", "P", "peak normal force").req(),
+    LawParam::real("d0", "m", "", "D", "gap at which the normal force is p0/2").req(),
+    LawParam::real(
+        "dt",
+        "m",
+        "",
+        "D",
+        "gap beyond which the normal force is zero",
+    )
+    .req(),
+    LawParam::real("ks", "N/m", "0", "K", "shear stiffness"),
+    FRICTION,
+    rolling::PARAMS[0],
+    rolling::PARAMS[1],
+    rolling::PARAMS[2],
+];
 
 /// Fuente–Felippa nonlinear elastic normal force, linear tangential with slip.
 pub struct Nonlinear;
@@ -56,5 +75,11 @@ impl ContactLaw for Nonlinear {
     #[inline(always)]
     fn range(p: &PairParams) -> Real {
         p.d_t
+    }
+    fn range_of(materials: &[Material]) -> Real {
+        materials.iter().map(|m| m.d_t).fold(0.0, Real::max)
+    }
+    fn k_ref(p: &PairParams, _r_min: Real) -> Real {
+        Self::max_stiffness(p)
     }
 }

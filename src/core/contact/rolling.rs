@@ -36,7 +36,7 @@
 //! (2012), Powder Technol. 217:409–417; Itasca PFC, rolling resistance linear model
 //! (`rrlinear`); LIGGGHTS `gran rolling_friction epsd2` and `epsd`.
 
-use super::rotate_history;
+use super::{rotate_history, LawParam, ParamKind};
 use crate::core::error::{CoreError, CoreResult};
 use crate::core::math::{Real, Vec3};
 use serde::{Deserialize, Serialize};
@@ -55,12 +55,12 @@ impl RollingModel {
     /// Every model, in keyword order.
     pub const ALL: [RollingModel; 2] = [RollingModel::Epsd2, RollingModel::TypeC];
 
+    /// The models' keywords, in [`RollingModel::ALL`] order.
+    pub const NAMES: [&'static str; 2] = ["epsd2", "typec"];
+
     /// The model's keyword (`rolling-model epsd2|typec`).
     pub fn name(self) -> &'static str {
-        match self {
-            RollingModel::Epsd2 => "epsd2",
-            RollingModel::TypeC => "typec",
-        }
+        RollingModel::NAMES[self as usize]
     }
 
     /// The model of keyword `name`.
@@ -70,6 +70,36 @@ impl RollingModel {
             .find(|m| m.name().eq_ignore_ascii_case(name))
     }
 }
+
+/// The rolling keywords, rows of every law's parameters ([`super::LAWS`]).
+pub const PARAMS: [LawParam; 3] = [
+    LawParam::real(
+        "rolling-friction",
+        "-",
+        "0",
+        "MU_R",
+        "rolling friction coefficient mu_r: the rolling moment M is capped at mu_r R* |Fn| \
+         (R* = R1 R2/(R1+R2), R for a wall); 0 = no rolling resistance. See docs/contact.md",
+    ),
+    LawParam {
+        name: "rolling-model",
+        kind: ParamKind::Word(&RollingModel::NAMES),
+        unit: "-",
+        default: "epsd2",
+        required: false,
+        meta: "M",
+        doc: "rolling stiffness: `epsd2` kr = ks R*^2, no damper (PFC rrlinear, LIGGGHTS epsd2); `typec` \
+              kr = 2.25 kn mu_r^2 R*^2 with the damper of `rolling-damping` (Ai et al. 2011 type C, LIGGGHTS epsd)",
+    },
+    LawParam::real(
+        "rolling-damping",
+        "-",
+        "0",
+        "ETA_R",
+        "type C rolling damper eta_r in [0,1]: a moment -eta_r 2 sqrt(I_r kr) w_r below the cap, off at \
+         it (I_r: the pair's reduced inertia about the contact point, 7/5 m R^2 per ball)",
+    ),
+];
 
 /// Rolling-resistance properties of one ball group.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]

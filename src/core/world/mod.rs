@@ -1,12 +1,20 @@
 //! The model: balls, walls, domain, contact laws and time. Everything here is the state a save
 //! holds; scratch (the contact grid, parameter tables, the thread pool) lives beside it.
 
+mod bond;
+mod clump;
+mod fluid;
+mod generate;
+mod measure;
+mod rigid;
+
+pub use measure::{average_stress, ball_stresses, coordination, force_stats, porosity};
+
 use super::balls::{BallSpec, Balls};
 use super::bond::{BondKind, BondParams, BondSet, BondTarget};
 use super::clump::Clumps;
 use super::contact::{
-    evaluate, Brittle, ContactLaw, ContactOut, HertzMindlin, LawKind, Linear, Material, Nonlinear,
-    PairParams, RollingPair,
+    evaluate, with_law, ContactLaw, ContactOut, LawKind, Material, PairParams, RollingPair,
 };
 use super::detect::{BallView, Neighbors, WALL_BIT};
 use super::domain::{Condition, Domain};
@@ -15,8 +23,8 @@ use super::fluid::Fluid;
 use super::math::{finite, Real, Shown, Vec3};
 use super::rigid::RigidGroup;
 use super::rng::Rng;
-use super::step::{force_pass, integrate, ForceCtx, PassSums, ReactionBuffers};
-use super::walls::{ServoTarget, Wall, WallShape};
+use super::step::{force_pass, integrate, ForceCtx, Kinematics, PassSums, ReactionBuffers};
+use super::walls::{check_servo, ServoTarget, Wall, WallShape};
 use serde::{Deserialize, Serialize};
 
 /// How the timestep is chosen.
@@ -804,7 +812,7 @@ impl World {
                 name: w.to_string(),
             });
         }
-        World::check_servo(target, gain, velocity_max)?;
+        check_servo(target, gain, velocity_max)?;
         if let ServoTarget::Stress(_) = target {
             {
                 if self.wall_area(w).is_none() {
@@ -820,21 +828,6 @@ impl World {
             gain,
             velocity_max,
         });
-        Ok(())
-    }
-
-    /// The rules [`World::set_servo`] applies to its values.
-    pub(crate) fn check_servo(
-        target: ServoTarget,
-        gain: Real,
-        velocity_max: Real,
-    ) -> CoreResult<()> {
-        match target {
-            ServoTarget::Stress(s) => non_negative("stress", s)?,
-            ServoTarget::Force(f) => non_negative("force", f)?,
-        };
-        positive("gain", gain)?;
-        positive("velocity-max", velocity_max)?;
         Ok(())
     }
 
@@ -864,25 +857,15 @@ impl World {
                 wall.push(p);
             }
         }
-        // Stiffness of a ball with no contact, for the automatic timestep: linear kn; Hertz
-        // the tangent stiffness of a ball–ball contact at an overlap of 1 % of the radius of
-        // the group's smallest ball (taken from the balls present).
-        let mut k_ref = vec![0.0; g];
+        // Stiffness of a ball with no contact, for the automatic timestep, per group (from its
+        // smallest ball present, for a law whose stiffness depends on the radius).
         let mut r_min = vec![Real::INFINITY; g];
         for (i, &gr) in self.balls.group.iter().enumerate() {
             r_min[gr as usize] = r_min[gr as usize].min(self.balls.radius[i]);
         }
-        for a in 0..g {
-            let p = &pair[a * g + a];
-            k_ref[a] = match self.law {
-                LawKind::Linear | LawKind::Brittle => p.kn,
-                LawKind::Hertz => {
-                    let r = if r_min[a].is_finite() { r_min[a] } else { 1e-3 };
-                    2.0 * p.e_star * (0.5 * r * 0.01 * r).sqrt()
-                }
-                LawKind::Nonlinear => Nonlinear::max_stiffness(p),
-            };
-        }
+        let k_ref = (0..g)
+            .map(|a| with_law!(self.law, L => L::k_ref(&pair[a * g + a], r_min[a])))
+            .collect();
         self.runtime.pair_table = pair;
         self.runtime.wall_table = wall;
         self.runtime.k_ref = k_ref;
@@ -902,11 +885,7 @@ impl World {
     /// (bond installs across a gap). The law's own range (the nonlinear law's d_T) is always
     /// included.
     pub(crate) fn ensure_neighbors_reach(&mut self, gap: Real) -> CoreResult<()> {
-        let law_range = if self.law == LawKind::Nonlinear {
-            self.materials.iter().map(|m| m.d_t).fold(0.0, Real::max)
-        } else {
-            0.0
-        };
+        let law_range = with_law!(self.law, L => L::range_of(&self.materials));
         let extra = law_range.max(gap);
         if !self.neighbors.dirty
             && self.neighbors.built_for == self.balls.len()
@@ -1005,29 +984,42 @@ impl World {
         let (nb, bonds) = (&mut self.neighbors, &mut self.bonds);
         let (rx, ap) = (&mut self.runtime.reactions, &mut self.applied.forces);
         let roll = self.runtime.rolling;
-        macro_rules! pass {
-            ($law:ty) => {
-                if roll {
-                    force_pass::<$law, true>(&ctx, nb, f, t, bonds, rx, ap)
-                } else {
-                    force_pass::<$law, false>(&ctx, nb, f, t, bonds, rx, ap)
-                }
-            };
-        }
-        match self.law {
-            LawKind::Linear => pass!(Linear),
-            LawKind::Hertz => pass!(HertzMindlin),
-            LawKind::Brittle => pass!(Brittle),
-            LawKind::Nonlinear => pass!(Nonlinear),
-        }
+        with_law!(self.law, L => if roll {
+            force_pass::<L, true>(&ctx, nb, f, t, bonds, rx, ap)
+        } else {
+            force_pass::<L, false>(&ctx, nb, f, t, bonds, rx, ap)
+        })
     }
 
+    /// The stages of a step, in order: prepare the fluid, forces, commit, servo, integrate,
+    /// destroy, retime. Only the first two may fail, and they change nothing the model keeps.
     fn step_inner(&mut self, want_dt: bool) -> CoreResult<()> {
         let dt = self.dt;
+        self.prepare_fluid()?;
+        let t0 = std::time::Instant::now();
+        let sums = self.forces(dt, want_dt)?;
+        self.commit(&sums, dt);
+        self.servo(&sums);
+        let t1 = std::time::Instant::now();
+        self.runtime.stage_seconds[1] += (t1 - t0).as_secs_f64();
+        let destroyed = self.integrate(dt);
+        self.runtime.stage_seconds[2] += t1.elapsed().as_secs_f64();
+        self.destroy(&destroyed);
+        self.retime(&sums);
+        Ok(())
+    }
+
+    /// Stage 1: the fluid's drag on each ball, for this step.
+    fn prepare_fluid(&mut self) -> CoreResult<()> {
         if let Some(fl) = self.fluid.as_mut() {
             fl.prepare(&self.balls, self.gravity, self.step, false)?;
         }
-        let t0 = std::time::Instant::now();
+        Ok(())
+    }
+
+    /// Stage 2: the force pass with timestep `dt` (s), refused (an error, nothing committed)
+    /// where a ball would turn non-finite or jump more than its radius.
+    fn forces(&mut self, dt: Real, want_dt: bool) -> CoreResult<PassSums> {
         self.applied.at = None;
         let mut sums = self.run_force_pass(dt, want_dt);
         if let Some((i, why)) = sums.bad.take() {
@@ -1046,7 +1038,12 @@ impl World {
                 ),
             });
         }
-        // Commit: the new history becomes current.
+        Ok(sums)
+    }
+
+    /// Stage 3: the pass's new contact histories and bond states become current; the walls
+    /// and statistics take the pass's sums.
+    fn commit(&mut self, sums: &PassSums, dt: Real) {
         for (chunk, next) in self
             .neighbors
             .chunks
@@ -1063,13 +1060,20 @@ impl World {
         }
         self.bonds
             .commit(&self.balls, self.step + 1, self.time + dt, sums.bond_breaks);
-        self.record(&sums);
+        self.record(sums);
+    }
+
+    /// Stage 4: servoed walls and rigid groups set their velocities from what they measured.
+    fn servo(&mut self, sums: &PassSums) {
         self.servo_control();
         if !self.rigid.is_empty() {
             self.rigid_servo_control(&sums.rigid_force, &sums.rigid_k);
         }
-        let t1 = std::time::Instant::now();
-        self.runtime.stage_seconds[1] += (t1 - t0).as_secs_f64();
+    }
+
+    /// Stage 5: balls, clumps and walls move over `dt` (s); time and step advance. Returns the
+    /// balls that left through a destroy face (index, face).
+    fn integrate(&mut self, dt: Real) -> Vec<(usize, usize)> {
         // Velocities live at half steps: with a timestep that changes from one step to the next,
         // the kick between the half steps t − Δt_last/2 and t + Δt/2 spans their mean.
         let kick = if self.dt_last > 0.0 {
@@ -1077,22 +1081,9 @@ impl World {
         } else {
             dt
         };
-        let out = integrate(
-            &mut self.balls.pos,
-            &mut self.balls.vel,
-            &mut self.balls.spin,
-            &self.balls.force,
-            &self.balls.torque,
-            &self.balls.mass,
-            &self.balls.radius,
-            &self.balls.fixity,
-            &self.domain,
-            kick,
-            dt,
-        );
+        let out = integrate(Kinematics::of(&mut self.balls), &self.domain, kick, dt);
         let clump_speed = self.integrate_clumps(kick, dt);
         self.dt_last = dt;
-        self.runtime.stage_seconds[2] += t1.elapsed().as_secs_f64();
         let mut wall_speed: Real = 0.0;
         for w in self.walls.iter_mut() {
             w.advance(dt);
@@ -1102,31 +1093,43 @@ impl World {
         self.time += dt;
         self.step += 1;
         self.applied.at = Some((self.step, self.neighbors.rebuilds));
-        if !out.destroyed.is_empty() {
-            let mut idx = Vec::with_capacity(out.destroyed.len());
-            for &(i, face) in &out.destroyed {
-                self.domain.produced[face] += 1;
-                idx.push(i);
-            }
-            if !self.clumps.is_empty() {
-                // A clump leaves whole: its other spheres go with the first that crosses.
-                let mut extra = Vec::new();
-                for &i in &idx {
-                    if let Some(k) = self.clumps.clump_of_ball(self.balls.id[i]) {
-                        extra.extend(
-                            self.clumps.list[k]
-                                .members
-                                .iter()
-                                .filter_map(|&id| self.balls.index(id)),
-                        );
-                    }
-                }
-                idx.extend(extra);
-                idx.sort_unstable();
-                idx.dedup();
-            }
-            self.delete_balls(&idx);
+        out.destroyed
+    }
+
+    /// Stage 6: the balls past a destroy face are deleted (a clump with all its spheres) and
+    /// counted per face.
+    fn destroy(&mut self, destroyed: &[(usize, usize)]) {
+        if destroyed.is_empty() {
+            return;
         }
+        let mut idx = Vec::with_capacity(destroyed.len());
+        for &(i, face) in destroyed {
+            self.domain.produced[face] += 1;
+            idx.push(i);
+        }
+        if !self.clumps.is_empty() {
+            // A clump leaves whole: its other spheres go with the first that crosses.
+            let mut extra = Vec::new();
+            for &i in &idx {
+                if let Some(k) = self.clumps.clump_of_ball(self.balls.id[i]) {
+                    extra.extend(
+                        self.clumps.list[k]
+                            .members
+                            .iter()
+                            .filter_map(|&id| self.balls.index(id)),
+                    );
+                }
+            }
+            idx.extend(extra);
+            idx.sort_unstable();
+            idx.dedup();
+        }
+        self.delete_balls(&idx);
+    }
+
+    /// Stage 7: the automatic timestep of the next step, from the smallest critical timestep
+    /// of the steps since it was last set.
+    fn retime(&mut self, sums: &PassSums) {
         if let Timestep::Auto { safety, interval } = self.timestep {
             if sums.dt_crit.is_finite() {
                 self.dt_window_min = if self.dt_window_steps == 0 {
@@ -1141,7 +1144,6 @@ impl World {
                 }
             }
         }
-        Ok(())
     }
 
     fn record(&mut self, s: &PassSums) {
@@ -1378,6 +1380,11 @@ impl World {
     /// pairs within its range; for bonds, every intact bonded pair) with the force the law
     /// gives at the current positions and velocities from the stored history.
     pub fn contacts(&self) -> Vec<ContactInfo> {
+        with_law!(self.law, L => self.contacts_of::<L>())
+    }
+
+    /// [`World::contacts`] under law `L` (the model's).
+    fn contacts_of<L: ContactLaw>(&self) -> Vec<ContactInfo> {
         let mut out = Vec::new();
         let periodic = self.domain.periodic_lengths();
         let applied = self.applied_forces();
@@ -1390,7 +1397,7 @@ impl World {
                 }
                 for k in chunk.range(l) {
                     let f = applied.map(|ap| ap[c][k]);
-                    self.push_pair_contact(a, chunk, k, f, &periodic, &mut out);
+                    self.push_pair_contact::<L>(a, chunk, k, f, &periodic, &mut out);
                 }
             }
         }
@@ -1418,6 +1425,11 @@ impl World {
     /// The contacts of ball `i` (dense index) alone, as [`World::contacts`] lists them (ball1
     /// is the pair's owner, so `i` may be either side); cost proportional to its pairs.
     pub fn ball_contacts(&self, i: usize) -> Vec<ContactInfo> {
+        with_law!(self.law, L => self.ball_contacts_of::<L>(i))
+    }
+
+    /// [`World::ball_contacts`] under law `L` (the model's).
+    fn ball_contacts_of<L: ContactLaw>(&self, i: usize) -> Vec<ContactInfo> {
         let mut out = Vec::new();
         if i >= self.balls.len() || self.neighbors.built_for != self.balls.len() {
             return out;
@@ -1430,7 +1442,7 @@ impl World {
             if l + 1 < chunk.off.len() {
                 for k in chunk.range(l) {
                     let f = applied.map(|ap| ap[c][k]);
-                    self.push_pair_contact(i, chunk, k, f, &periodic, &mut out);
+                    self.push_pair_contact::<L>(i, chunk, k, f, &periodic, &mut out);
                 }
             }
         }
@@ -1443,7 +1455,7 @@ impl World {
                 if o as usize == i {
                     let l = chunk.off.partition_point(|&x| x as usize <= k) - 1;
                     let f = applied.map(|ap| ap[c][k]);
-                    self.push_pair_contact(c * size + l, chunk, k, f, &periodic, &mut out);
+                    self.push_pair_contact::<L>(c * size + l, chunk, k, f, &periodic, &mut out);
                 }
             }
         }
@@ -1453,8 +1465,8 @@ impl World {
     /// The contact of owner `a` with its pair `k` of `chunk` (the other side a ball index or
     /// `WALL_BIT | wall`, with the stored history and rolling moment), appended to `out` when
     /// the pair interacts. `applied`: the force the pair applied to `a` in the last pass
-    /// (`Some(NO_CONTACT)`: it did not act), or `None` to evaluate the law now.
-    fn push_pair_contact(
+    /// (`Some(NO_CONTACT)`: it did not act), or `None` to evaluate law `L` now.
+    fn push_pair_contact<L: ContactLaw>(
         &self,
         a: usize,
         chunk: &super::detect::PairChunk,
@@ -1469,13 +1481,7 @@ impl World {
         let (o, h) = (chunk.other[k], chunk.hist[k]);
         let roll = chunk.roll.get(k).copied().unwrap_or_default();
         let b = &self.balls;
-        let range = |p: &PairParams| {
-            if self.law == LawKind::Nonlinear {
-                Nonlinear::range(p)
-            } else {
-                0.0
-            }
-        };
+        let range = |p: &PairParams| if L::GAP { L::range(p) } else { 0.0 };
         let mat_a = &self.materials[b.group[a] as usize];
         if o & WALL_BIT != 0 {
             let w = (o & !WALL_BIT) as usize;
@@ -1490,7 +1496,7 @@ impl World {
             if let Some((_, n, dist)) = wall.closest(&b.pos[a], reach) {
                 let un = b.radius[a] - dist;
                 let point = b.pos[a] - n * (b.radius[a] - 0.5 * un);
-                let mut c = self.contact_info(a, Other::Wall(w), n, un, point, h, applied);
+                let mut c = self.contact_info::<L>(a, Other::Wall(w), n, un, point, h, applied);
                 c.rolling_moment = roll;
                 out.push(c);
             }
@@ -1513,14 +1519,16 @@ impl World {
         if acts && dist > 0.0 {
             let n = d / dist;
             let point = b.pos[a] - n * (b.radius[a] - 0.5 * un);
-            let mut c = self.contact_info(a, Other::Ball(j), n, un, point, h, applied);
+            let mut c = self.contact_info::<L>(a, Other::Ball(j), n, un, point, h, applied);
             c.rolling_moment = roll;
             out.push(c);
         }
     }
 
+    /// The contact of owner `a` with `other` at normal `n`, overlap `un` (m) and `point`, with
+    /// stored history `h` (N): the force it `applied` in the last pass, or law `L`'s now.
     #[allow(clippy::too_many_arguments)]
-    fn contact_info(
+    fn contact_info<L: ContactLaw>(
         &self,
         a: usize,
         other: Other,
@@ -1581,16 +1589,10 @@ impl World {
                 )
             }
         };
-        let (mut force_normal, mut force_shear) = if un > 0.0 || self.law == LawKind::Nonlinear {
+        let (mut force_normal, mut force_shear) = if un > 0.0 || L::GAP {
             // The force pass's kernel with no time increment: the stored history is not advanced.
             let mut h = h;
-            let eval = match self.law {
-                LawKind::Linear => evaluate::<Linear>,
-                LawKind::Hertz => evaluate::<HertzMindlin>,
-                LawKind::Brittle => evaluate::<Brittle>,
-                LawKind::Nonlinear => evaluate::<Nonlinear>,
-            };
-            let out: ContactOut = eval(&p, un, r_eff, m_eff, &n, &vrel, vn, &mut h, 0.0);
+            let out: ContactOut = evaluate::<L>(&p, un, r_eff, m_eff, &n, &vrel, vn, &mut h, 0.0);
             (out.normal_force, out.force - n * out.normal_force)
         } else {
             (0.0, Vec3::zeros())
@@ -1598,7 +1600,8 @@ impl World {
         if let Some(bd) = bond {
             match bd.kind {
                 BondKind::Cohesion | BondKind::Contact => {
-                    force_normal = p.kn * (un - bd.rest);
+                    // The law's elastic force from the overlap at bonding (no slip, no cut).
+                    force_normal = L::normal(&p, un - bd.rest, r_eff).0;
                     force_shear = h;
                 }
                 BondKind::Parallel => {
@@ -1750,5 +1753,85 @@ impl ContactInfo {
     /// Total force on ball1, N.
     pub fn force(&self) -> Vec3 {
         self.normal * self.force_normal + self.force_shear
+    }
+}
+
+#[cfg(test)]
+mod layering {
+    use std::collections::{BTreeMap, BTreeSet};
+    use std::path::Path;
+
+    /// The core modules a source file names in its paths (`super::X`, `crate::core::X`).
+    fn named_modules(src: &str, own_parent_is_core: bool) -> BTreeSet<String> {
+        let mut out = BTreeSet::new();
+        let code: String = src
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("//"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let mut prefixes = vec!["crate::core::"];
+        prefixes.push(if own_parent_is_core {
+            "super::"
+        } else {
+            "super::super::"
+        });
+        for prefix in prefixes {
+            for (at, _) in code.match_indices(prefix) {
+                let rest = &code[at + prefix.len()..];
+                let name: String = rest
+                    .chars()
+                    .take_while(|c| c.is_ascii_alphanumeric() || *c == '_')
+                    .collect();
+                if !name.is_empty() {
+                    out.insert(name);
+                }
+            }
+        }
+        out
+    }
+
+    /// No import loop in the core: a module that `World` (src/core/world/) uses does not use
+    /// `World` back (the modules above it, such as `restore`, may).
+    #[test]
+    fn modules_world_uses_do_not_use_world() {
+        let core = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/core");
+        let mut deps: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+        let mut world = BTreeSet::new();
+        for entry in std::fs::read_dir(&core).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_stem().unwrap().to_string_lossy().to_string();
+            let files: Vec<_> = if path.is_dir() {
+                std::fs::read_dir(&path)
+                    .unwrap()
+                    .map(|e| e.unwrap().path())
+                    .filter(|p| p.extension().is_some_and(|x| x == "rs"))
+                    .collect()
+            } else {
+                vec![path.clone()]
+            };
+            for file in files {
+                let src = std::fs::read_to_string(&file).unwrap();
+                // In a directory module only its mod.rs has the core as parent.
+                let top = !path.is_dir() || file.file_name().unwrap() == "mod.rs";
+                let used = named_modules(&src, top);
+                if name == "world" {
+                    world.extend(used);
+                } else {
+                    deps.entry(name.clone()).or_default().extend(used);
+                }
+            }
+        }
+        assert!(
+            world.contains("balls") && world.contains("step"),
+            "{world:?}"
+        );
+        for m in &world {
+            if let Some(d) = deps.get(m) {
+                assert!(
+                    !d.contains("world"),
+                    "core::{m} is used by World and uses world"
+                );
+            }
+        }
     }
 }
