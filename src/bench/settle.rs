@@ -306,7 +306,8 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
         None => settle_world(opts.n, opts.seed),
     };
     if let Some(skin) = opts.skin {
-        w.skin_fraction = skin;
+        w.set_skin_fraction(skin)
+            .map_err(|e| format!("--skin: {e}"))?;
     }
     if let Some(mu_r) = opts.rolling_friction {
         let mut mat = w.materials()[0].clone();

@@ -430,6 +430,7 @@ pub(crate) fn sign(x: Real) -> Real {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::core::math::PI;
 
     #[test]
     fn sphere_mass_properties() {

@@ -375,3 +375,60 @@ impl World {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::world::Timestep;
+
+    /// A restored timestep rule that `World::set_timestep` would refuse is refused, as is
+    /// a restored negative timestep (the fields are the core's own: only a save reaches them).
+    #[test]
+    fn restored_timestep_state_is_checked() {
+        let mut w = World::new();
+        assert!(w.check_restored().is_ok());
+        w.timestep = Timestep::Auto {
+            safety: 0.8,
+            interval: 0,
+        };
+        let e = w.check_restored().unwrap_err();
+        assert!(e.starts_with("timestep rule: "), "{e}");
+        let mut w = World::new();
+        w.dt = -1.0;
+        let e = w.check_restored().unwrap_err();
+        assert!(e.contains("timestep"), "{e}");
+    }
+
+    /// Restored contact lists the force pass could not index safely are refused with what is
+    /// wrong: a pair naming a ball beyond the lists' ball count, offsets out of order, an
+    /// offset table of the wrong length.
+    #[test]
+    fn restored_contact_lists_are_checked() {
+        let mut w = World::new();
+        for k in 0..4 {
+            w.add_ball(
+                crate::core::vec3(0.0, 0.0, 1.9e-3 * k as f64),
+                1e-3,
+                2650.0,
+                0,
+            )
+            .unwrap();
+        }
+        w.ensure_neighbors().unwrap();
+        assert!(w.neighbors.chunks[0].other.len() >= 3);
+        w.check_restored().unwrap();
+        let damaged = |f: fn(&mut World)| {
+            let mut d = w.clone();
+            f(&mut d);
+            d.check_restored().unwrap_err()
+        };
+        let e = damaged(|d| *d.neighbors.chunks[0].other.last_mut().unwrap() = 4);
+        assert!(e.contains("names no valid ball"), "{e}");
+        let e = damaged(|d| d.neighbors.chunks[0].off.swap(1, 2));
+        assert!(e.contains("out of order"), "{e}");
+        let e = damaged(|d| {
+            d.neighbors.chunks[0].off.pop();
+        });
+        assert!(e.contains("offsets for 4 balls"), "{e}");
+    }
+}

@@ -501,8 +501,8 @@ pub(super) fn threads(cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 /// The `model list` summary.
 pub fn summary(w: &World) -> String {
-    let law = w.law.name();
-    let ts = match w.timestep {
+    let law = w.law().name();
+    let ts = match w.timestep() {
         Timestep::Auto {
             safety,
             interval: 1,
@@ -549,10 +549,10 @@ pub fn summary(w: &World) -> String {
         w.produced(),
         Shown(w.time),
         w.step,
-        Shown(w.dt),
+        Shown(w.dt()),
         ts,
         law,
-        fmt_vec(&w.gravity),
+        fmt_vec(&w.gravity()),
         domain,
         Shown(w.kinetic_energy()),
         Shown(w.unbalanced_ratio()),

@@ -251,7 +251,7 @@ impl Quantity {
         let v = match self {
             Quantity::Time => Ok(w.time),
             Quantity::Step => Ok(w.step as Real),
-            Quantity::Timestep => Ok(w.dt),
+            Quantity::Timestep => Ok(w.dt()),
             Quantity::Unbalanced => Ok(w.unbalanced_ratio()),
             Quantity::Produced => Ok(w.produced() as Real),
             Quantity::BallCount => Ok(w.balls.len() as Real),

@@ -876,7 +876,7 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
         read(&s, |w| Ok(w.step as INT))
     });
     let s = sh.clone();
-    engine.register_fn("timestep", move || -> R<FLOAT> { read(&s, |w| Ok(w.dt)) });
+    engine.register_fn("timestep", move || -> R<FLOAT> { read(&s, |w| Ok(w.dt())) });
     let s = sh.clone();
     engine.register_fn("ball_count", move || -> R<INT> {
         read(&s, |w| Ok(w.balls.len() as INT))
@@ -895,7 +895,7 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
     });
     let s = sh.clone();
     engine.register_fn("gravity", move || -> R<Vec3R> {
-        read(&s, |w| Ok(v3r(&w.gravity)))
+        read(&s, |w| Ok(v3r(&w.gravity())))
     });
 
     let s = sh.clone();

@@ -37,7 +37,7 @@ fn fingerprint(s: &Session) -> String {
         w.bonds.list,
         w.bonds.params,
         w.clumps.list,
-        w.law,
+        w.law(),
         w.materials(),
         w.balls.pos
     )
@@ -57,7 +57,7 @@ fn laws_and_bonds_from_commands() {
     );
     {
         let w = &s.model().world;
-        assert_eq!(w.law, LawKind::Nonlinear);
+        assert_eq!(w.law(), LawKind::Nonlinear);
         let m = &w.materials()[0];
         assert_eq!(
             (m.p0, m.d0, m.d_t, m.ks, m.friction),
@@ -81,7 +81,7 @@ fn laws_and_bonds_from_commands() {
     );
     {
         let w = &s.model().world;
-        assert_eq!(w.law, LawKind::Brittle);
+        assert_eq!(w.law(), LawKind::Brittle);
         assert_eq!(
             (
                 w.materials()[0].kn,

@@ -96,7 +96,7 @@ fn reported_forces_sum_to_each_balls_contact_force() {
                 .map(|c| c.force().norm())
                 .fold(1e-3, f64::max);
             for (i, s) in sums.iter().enumerate() {
-                let contact_force = w.balls.force[i] - w.gravity * w.balls.mass[i];
+                let contact_force = w.balls.force[i] - w.gravity() * w.balls.mass[i];
                 assert!(
                     (s - contact_force).norm() <= 1e-12 * scale,
                     "{threads} threads, step {step}, ball {i}: reported {s:?}, applied {contact_force:?}"

@@ -26,7 +26,7 @@ fn snapshot(w: &World) -> Vec<u64> {
         w.stats.max_contact_force.to_bits(),
         w.stats.mean_unbalanced_force.to_bits(),
         w.time.to_bits(),
-        w.dt.to_bits(),
+        w.dt().to_bits(),
     ]);
     out
 }

@@ -58,7 +58,7 @@ fn interval_is_parsed_checked_and_listed() {
     s.run_commands("t.dem", "model timestep auto safety 0.5 interval 100")
         .unwrap();
     assert_eq!(
-        s.model().world.timestep,
+        s.model().world.timestep(),
         Timestep::Auto {
             safety: 0.5,
             interval: 100
@@ -70,7 +70,7 @@ fn interval_is_parsed_checked_and_listed() {
         .to_string();
     assert!(e.contains("t.dem:1:") && e.contains("interval"), "{e}");
     assert_eq!(
-        s.model().world.timestep,
+        s.model().world.timestep(),
         Timestep::Auto {
             safety: 0.5,
             interval: 100

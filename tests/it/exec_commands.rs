@@ -43,8 +43,8 @@ fn fingerprint(s: &Session) -> String {
             .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
             .collect::<Vec<_>>(),
         w.materials(),
-        w.gravity,
-        w.timestep,
+        w.gravity(),
+        w.timestep(),
         (w.step, w.time, w.seed)
     )
 }
@@ -83,14 +83,14 @@ fn model_commands() {
     ok(&mut s, "model random 7"); // alias
     assert_eq!(s.model().world.seed, 7);
     ok(&mut s, "model gravity (0,0,-9.81)");
-    assert_eq!(s.model().world.gravity.z, -9.81);
+    assert_eq!(s.model().world.gravity().z, -9.81);
     ok(&mut s, "model grav 1 2 3");
-    assert_eq!(s.model().world.gravity.x, 1.0);
+    assert_eq!(s.model().world.gravity().x, 1.0);
     ok(&mut s, "model timestep fix 1e-6");
-    assert_eq!(s.model().world.timestep, Timestep::Fixed(1e-6));
+    assert_eq!(s.model().world.timestep(), Timestep::Fixed(1e-6));
     ok(&mut s, "model timestep auto safety 0.5");
     assert_eq!(
-        s.model().world.timestep,
+        s.model().world.timestep(),
         Timestep::Auto {
             safety: 0.5,
             interval: 1
@@ -98,7 +98,7 @@ fn model_commands() {
     );
     ok(&mut s, "model ti au");
     assert_eq!(
-        s.model().world.timestep,
+        s.model().world.timestep(),
         Timestep::Auto {
             safety: 0.8,
             interval: 1
@@ -112,7 +112,7 @@ fn model_commands() {
     ok(&mut s, "ball create position (0,0,0) radius 0.1");
     ok(&mut s, "model damping local 0.7 viscous 0.5");
     assert_eq!(s.model().world.balls.damp[0], 0.7);
-    assert_eq!(s.model().world.viscous_damping, 0.5);
+    assert_eq!(s.model().world.viscous_damping(), 0.5);
     let e = fails(&mut s, "model damping local 1.5");
     assert!(e.error.message.contains("0 <= alpha < 1"), "{e}");
 
@@ -411,7 +411,7 @@ fn contact_commands() {
     );
     {
         let w = &s.model().world;
-        assert_eq!(w.law, LawKind::Linear);
+        assert_eq!(w.law(), LawKind::Linear);
         let m = &w.materials()[0];
         assert_eq!(
             (m.kn, m.ks, m.friction, m.damp_normal, m.damp_shear),
@@ -428,7 +428,7 @@ fn contact_commands() {
     );
     {
         let w = &s.model().world;
-        assert_eq!(w.law, LawKind::Hertz);
+        assert_eq!(w.law(), LawKind::Hertz);
         let beta =
             ballast::core::contact::damping_ratio_for_restitution(LawKind::Hertz, 0.8).unwrap();
         let m = &w.materials()[0];

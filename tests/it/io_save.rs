@@ -390,7 +390,7 @@ fn fuzzed_saves_are_refused_or_cycle_cleanly() {
 fn damaged_contents_are_refused_with_what() {
     let p = Path::new("m.sav");
     type Damage = fn(&mut World);
-    let cases: [(Damage, &str); 7] = [
+    let cases: [(Damage, &str); 6] = [
         (
             |w| w.balls.vel[3].x = f64::NAN,
             "ball 3: velocity not finite",
@@ -407,15 +407,6 @@ fn damaged_contents_are_refused_with_what() {
         (
             |w| w.walls[0].normal = vec3(0.0, 0.0, 0.0),
             "wall 'floor': ",
-        ),
-        (
-            |w| {
-                w.timestep = Timestep::Auto {
-                    safety: 0.8,
-                    interval: 0,
-                }
-            },
-            "timestep rule: ",
         ),
     ];
     for (damage, what) in cases {

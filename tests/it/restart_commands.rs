@@ -92,7 +92,7 @@ fn state_bits(f: &SaveFile) -> Vec<u64> {
     }
     out.extend([
         w.time.to_bits(),
-        w.dt.to_bits(),
+        w.dt().to_bits(),
         w.step,
         w.neighbors().rebuilds,
     ]);

@@ -127,7 +127,7 @@ fn snapshot(w: &World, h: &Histories) -> Vec<u64> {
     }
     out.extend([
         w.time.to_bits(),
-        w.dt.to_bits(),
+        w.dt().to_bits(),
         w.step,
         w.neighbors().rebuilds,
         w.stats.contacts,

@@ -250,7 +250,7 @@ fn command_from_rhai_and_error_kinds() {
         &mut s,
         "command(\"model gravity 0 0 -1\\nmodel timestep fix 1e-3\");",
     );
-    assert_eq!(s.model().world.gravity.z, -1.0);
+    assert_eq!(s.model().world.gravity().z, -1.0);
     // A command's model error inside Rhai: positioned at the call, kind Model (exit code 1).
     let e = s
         .run_rhai(

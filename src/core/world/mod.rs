@@ -146,35 +146,35 @@ pub struct World {
     /// The domain.
     pub domain: Domain,
     /// The contact law of every contact.
-    pub law: LawKind,
+    pub(in crate::core) law: LawKind,
     /// Group names; a ball's group is an index here. Group 0 is "default". One material per
     /// group: set through [`World::group_id`] and the contact-model setters only.
     pub(in crate::core) groups: Vec<String>,
     /// Contact material of each group.
     pub(in crate::core) materials: Vec<Material>,
     /// Gravity, m/s².
-    pub gravity: Vec3,
+    pub(in crate::core) gravity: Vec3,
     /// Timestep rule.
-    pub timestep: Timestep,
+    pub(in crate::core) timestep: Timestep,
     /// Timestep of the next step, s.
-    pub dt: Real,
+    pub(in crate::core) dt: Real,
     /// Timestep of the last step taken, s (0 before the first).
     #[serde(default)]
-    pub dt_last: Real,
+    pub(in crate::core) dt_last: Real,
     /// Smallest critical timestep since the automatic timestep was last re-evaluated, s.
     #[serde(default)]
-    pub dt_window_min: Real,
+    pub(in crate::core) dt_window_min: Real,
     /// Steps since the automatic timestep was last re-evaluated.
     #[serde(default)]
-    pub dt_window_steps: u64,
+    pub(in crate::core) dt_window_steps: u64,
     /// Model time, s.
     pub time: Real,
     /// Steps taken.
     pub step: u64,
     /// Global viscous damping coefficient c (force −c m v), 1/s.
-    pub viscous_damping: Real,
+    pub(in crate::core) viscous_damping: Real,
     /// Verlet skin as a fraction of the mean ball diameter, dimensionless.
-    pub skin_fraction: Real,
+    pub(in crate::core) skin_fraction: Real,
     /// Random generator.
     pub rng: Rng,
     /// Seed the generator was last set from.
@@ -277,6 +277,49 @@ impl World {
     /// Threads in use (0: rayon's default).
     pub fn threads(&self) -> usize {
         self.runtime.threads
+    }
+
+    /// The contact law of every contact (set with [`World::set_contact_model`]).
+    pub fn law(&self) -> LawKind {
+        self.law
+    }
+
+    /// Gravity, m/s² (set with [`World::set_gravity`]).
+    pub fn gravity(&self) -> Vec3 {
+        self.gravity
+    }
+
+    /// The timestep rule (set with [`World::set_timestep`]).
+    pub fn timestep(&self) -> Timestep {
+        self.timestep
+    }
+
+    /// Timestep of the next step, s (0 before the automatic timestep is first evaluated).
+    pub fn dt(&self) -> Real {
+        self.dt
+    }
+
+    /// Timestep of the last step taken, s (0 before the first).
+    pub fn dt_last(&self) -> Real {
+        self.dt_last
+    }
+
+    /// Global viscous damping coefficient c (force −c m v), 1/s.
+    pub fn viscous_damping(&self) -> Real {
+        self.viscous_damping
+    }
+
+    /// Verlet skin as a fraction of the mean ball diameter, dimensionless.
+    pub fn skin_fraction(&self) -> Real {
+        self.skin_fraction
+    }
+
+    /// Set the Verlet skin as a fraction of the mean ball diameter (finite, ≥ 0); the contact
+    /// lists are rebuilt with it before the next step.
+    pub fn set_skin_fraction(&mut self, f: Real) -> CoreResult<()> {
+        self.skin_fraction = non_negative("skin", f)?;
+        self.neighbors.dirty = true;
+        Ok(())
     }
 
     /// Set the random seed.
