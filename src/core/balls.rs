@@ -26,6 +26,13 @@ pub mod fix {
     pub const ALL: u8 = VEL | SPIN;
 }
 
+/// Default density of new balls, kg/m³ (quartz sand).
+pub const DEFAULT_DENSITY: Real = 2650.0;
+/// Default local damping of new balls, dimensionless: 0, as in PFC 5 and later, so impacts and
+/// dynamic tests are undamped unless asked for; quasi-static workflows set 0.7 (PFC's
+/// recommended value) explicitly.
+pub const DEFAULT_LOCAL_DAMPING: Real = 0.0;
+
 /// Sentinel in the id → index table for a deleted ball.
 const NO_INDEX: u32 = u32::MAX;
 

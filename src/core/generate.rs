@@ -233,7 +233,7 @@ impl GenerateSpec {
             bounds: Some((lo, hi)),
             tries: None,
             group: 0,
-            density: super::world::DEFAULT_DENSITY,
+            density: super::balls::DEFAULT_DENSITY,
         }
     }
 }

@@ -8,6 +8,7 @@ mod generate;
 mod measure;
 mod rigid;
 
+pub use super::balls::{DEFAULT_DENSITY, DEFAULT_LOCAL_DAMPING};
 pub use measure::{average_stress, ball_stresses, coordination, force_stats, porosity};
 
 use super::balls::{BallSpec, Balls};
@@ -128,13 +129,6 @@ pub struct AppliedForces {
     /// are current then. `None` after a refused step or a change of the lists.
     at: Option<(u64, u64)>,
 }
-
-/// Default density of new balls, kg/m³ (quartz sand).
-pub const DEFAULT_DENSITY: Real = 2650.0;
-/// Default local damping of new balls, dimensionless: 0, as in PFC 5 and later, so impacts and
-/// dynamic tests are undamped unless asked for; quasi-static workflows set 0.7 (PFC's
-/// recommended value) explicitly.
-pub const DEFAULT_LOCAL_DAMPING: Real = 0.0;
 
 /// The model.
 #[derive(Clone, Debug, Serialize, Deserialize)]
