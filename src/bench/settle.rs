@@ -336,7 +336,8 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
         None => settle_world(opts.n, opts.seed),
     };
     if let Some(skin) = opts.skin {
-        w.skin_fraction = skin;
+        w.set_skin_fraction(skin)
+            .map_err(|e| format!("--skin: {e}"))?;
     }
     if opts.rolling_friction.is_some() || opts.law != LawKind::Linear {
         let mut mat = settle_material(opts.law)?;
