@@ -3,7 +3,7 @@
 
 use super::{parse_run_args, session_from, stop_on_ctrl_c, RunOptions, USAGE};
 use crate::lang::{near_noun, needs_more_input, registry::NOUNS};
-use crate::script::{members_of, Session, RHAI_FUNCTIONS};
+use crate::script::{members_of, Session};
 use rustyline::completion::Completer;
 use rustyline::error::ReadlineError;
 use rustyline::highlight::Highlighter;
@@ -209,6 +209,8 @@ pub struct ReplHelper {
     /// Globals and the Rhai type of their value (`b` -> `Ball`), for completion after `b.`
     /// (refreshed after each input).
     pub types: Rc<RefCell<Vec<(String, String)>>>,
+    /// The functions the session's engine has registered ([`crate::script::function_names`]).
+    pub functions: Vec<String>,
 }
 
 impl ReplHelper {
@@ -258,10 +260,10 @@ impl ReplHelper {
                 .map(|p| p.to_string())
                 .collect()
         } else {
-            let mut v: Vec<String> = RHAI_FUNCTIONS
+            let mut v: Vec<String> = self
+                .functions
                 .iter()
-                .chain(crate::script::SYS_FUNCTIONS)
-                .map(|(n, _, _)| *n)
+                .map(String::as_str)
                 .chain(RHAI_KEYWORDS.iter().copied())
                 .filter(|p| p.starts_with(word))
                 .map(|p| p.to_string())
@@ -554,9 +556,11 @@ pub fn run(args: &[String]) -> i32 {
         }
     };
     let types = Rc::new(RefCell::new(repl.types()));
+    let functions = crate::script::function_names(repl.session.engine());
     rl.set_helper(Some(ReplHelper {
         names: names.clone(),
         types: types.clone(),
+        functions,
     }));
     // Enter is `\r` from a terminal, `\n` (Ctrl-J) from a pipe or a test's pseudo-terminal.
     let shared_names = Arc::new(Mutex::new(repl.names()));
@@ -682,6 +686,9 @@ mod tests {
                 ("b".into(), "Ball".into()),
                 ("w".into(), "Wall".into()),
             ])),
+            functions: crate::script::function_names(
+                Session::new(crate::script::SessionOptions::default()).engine(),
+            ),
         };
         let (_, c) = h.candidates("b.st");
         assert_eq!(c, ["stress", "stress_tensor"]);

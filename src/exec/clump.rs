@@ -1,10 +1,9 @@
 //! `clump template|create|generate|list`: the command side of [`crate::core::clump`].
 
 use super::pack::{box_of, count, drop_group, group_of};
-use super::{fmt_vec, Cx, ExecResult};
+use super::{fmt_vec, real_or_registry, registry_default, Cx, ExecResult};
 use crate::core::clump::{ClumpGenerateSpec, ClumpSpec};
 use crate::core::math::finite;
-use crate::core::world::DEFAULT_DENSITY;
 use crate::core::{vec3, CoreError, Real, Vec3, World};
 use crate::lang::{Arg, Command, Span};
 
@@ -97,7 +96,7 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let position = vector(cmd, "position", cx)?.expect("required");
     let rotation = vector(cmd, "rotation", cx)?.unwrap_or_else(Vec3::zeros);
     let (vel, spin) = (vector(cmd, "velocity", cx)?, vector(cmd, "spin", cx)?);
-    let damp = cmd.real_or_default("damp").unwrap_or(0.0);
+    let damp = real_or_registry(cmd, "damp", cx)?;
     if !(damp.is_finite() && (0.0..1.0).contains(&damp)) {
         let span = cmd.get("damp").map(|a| a.value_span).unwrap_or(cmd.span);
         return Err(cx.err(span, format!("`damp` must be in [0, 1), got {damp}")));
@@ -117,8 +116,8 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
         props,
         position,
         rotation,
-        scale: cmd.real_or_default("scale").unwrap_or(1.0),
-        density: cmd.real_or_default("density").unwrap_or(DEFAULT_DENSITY),
+        scale: real_or_registry(cmd, "scale", cx)?,
+        density: real_or_registry(cmd, "density", cx)?,
         group,
     };
     let id = match w.add_clump(&spec) {
@@ -148,8 +147,14 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let number = count(cmd, "number", cx)?.expect("required") as usize;
-    let tries = count(cmd, "tries", cx)?.unwrap_or(20_000);
-    let scale = cmd.reals("scale").unwrap_or_else(|| vec![1.0]);
+    let tries = match count(cmd, "tries", cx)? {
+        Some(t) => t,
+        None => registry_default(cmd, &["tries"], cx)? as u64,
+    };
+    let scale = match cmd.reals("scale") {
+        Some(s) => s,
+        None => vec![registry_default(cmd, &["scale"], cx)?],
+    };
     let scale = (scale[0], *scale.get(1).unwrap_or(&scale[0]));
     let mut m = cx.model.borrow_mut();
     let w = &mut m.world;
@@ -172,7 +177,7 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
         hi,
         scale,
         tries,
-        density: cmd.real_or_default("density").unwrap_or(DEFAULT_DENSITY),
+        density: real_or_registry(cmd, "density", cx)?,
         group,
     };
     match w.generate_clumps(&spec) {

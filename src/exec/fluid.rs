@@ -53,7 +53,7 @@ fn box_of(a: &Arg, cx: &Cx) -> ExecResult<(Vec3, Vec3)> {
 }
 
 fn interval_of(cmd: &Command, cx: &Cx) -> ExecResult<u64> {
-    super::int_at_least(cmd, "interval", 1, 1, cx)
+    super::int_at_least(cmd, "interval", 1, cx)
 }
 
 fn boundary(a: &Arg, cx: &Cx) -> ExecResult<(Face, f64)> {

@@ -96,7 +96,7 @@ pub(super) fn program_failed(cmd: &Command, cx: &mut Cx) -> ExecResult {
 pub(super) fn callback_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let f = cmd.get("function").expect("required");
     let name = f.value.as_str().unwrap_or("").to_string();
-    let every = super::int_at_least(cmd, "every", 1, 1, cx)?;
+    let every = super::int_at_least(cmd, "every", 1, cx)?;
     cx.host
         .callback_add(&name, every)
         .map_err(|m| cx.err(f.value_span, m))

@@ -1,20 +1,22 @@
 //! The executor: parsed commands ([`crate::lang::Command`]) to [`World`] calls.
 //!
-//! One module per noun (`model`, `ball`, `wall`, `contact`, and `misc` for files, callbacks and
-//! help). Every handler has the signature [`Handler`] and is reached from [`execute`], a `match`
-//! on `(noun, verb)`; a command of the registry that no handler serves fails with
-//! "`NOUN VERB` is not available yet", never silently.
+//! A module per area: `model` (domain, timestep, cycling), `ball`, `wall`, `contact`, `clump`,
+//! `pack` (generation, expansion, measurement regions), `fluid`, `output` (saves, histories,
+//! plots, exports, the live view) and `misc` (files, callbacks, help). Every handler has the
+//! signature [`Handler`] and is named by its row of [`HANDLERS`], which [`execute`] looks up
+//! by `(noun, verb)`; a test keeps that table and the registry's commands the same set.
 //!
-//! # Adding a command (for the engineers of later issues)
+//! # Adding a command
 //! 1. Declare it in [`crate::lang::registry::COMMANDS`] (keywords with unit, default, doc):
 //!    the parser, `help` and tab completion follow from that alone.
 //! 2. Write `fn my_verb(cmd: &Command, cx: &mut Cx) -> ExecResult` in the noun's module here
-//!    (or a new module), reading values with `cmd.real("kw")`, `cmd.vec3("kw")`,
-//!    `cmd.real_or_default("kw")`, ranges with [`select_balls`]; report bad values with
+//!    (or a new module), reading values with `cmd.real("kw")`, `cmd.vec3("kw")`, defaults
+//!    with [`real_or_registry`] and [`int_at_least`] (never a literal: the registry's default
+//!    is the one `help` shows), ranges with [`select_balls`]; report bad values with
 //!    [`Cx::err`] at `arg.value_span` so they print like parse errors.
-//! 3. Add its arm to [`execute`].
-//! 4. Per-step work that is not Rhai (histories, periodic exports, fluid updates) goes into
-//!    [`Model::after_step`]; state that is not part of [`World`] goes into [`Model`].
+//! 3. Add its row to [`HANDLERS`].
+//! 4. Per-step work that is not Rhai (histories, periodic exports) goes into
+//!    [`output_after_step`]; state that is not part of [`World`] goes into [`Model`].
 //!
 //! # Nothing lost
 //! A handler validates every value before it changes anything. When a command makes several
@@ -48,7 +50,7 @@ use std::cell::RefCell;
 use std::fmt;
 
 /// The model as the executor sees it: the [`World`] plus what lives beside it and is not
-/// Rhai (later issues add histories, measurement regions, fluid settings here).
+/// Rhai (histories, periodic exports, the live view).
 #[derive(Clone, Debug, Default)]
 pub struct Model {
     /// The physics state.
@@ -70,12 +72,6 @@ impl Model {
             html: Vec::new(),
             live: None,
         }
-    }
-
-    /// Called after every step taken by `model cycle`/`model solve` (and Rhai's `cycle`),
-    /// before the Rhai callbacks: per-step Rust work of other modules goes here.
-    pub fn after_step(&mut self) -> Result<(), String> {
-        Ok(())
     }
 }
 
@@ -315,72 +311,84 @@ impl Cx<'_> {
 /// A command handler.
 pub type Handler = fn(&Command, &mut Cx) -> ExecResult;
 
+/// The handler of every command, by canonical `(noun, verb)` as in
+/// [`crate::lang::registry::COMMANDS`] (`help` has the verb ""). A test checks that the two
+/// tables name the same commands, so a command cannot be registered without a handler or
+/// handled without being registered (and so unknown to the parser, `help` and completion).
+pub static HANDLERS: &[(&str, &str, Handler)] = &[
+    ("model", "new", model::new),
+    ("model", "domain", model::domain),
+    ("model", "seed", model::seed),
+    ("model", "gravity", model::gravity),
+    ("model", "timestep", model::timestep),
+    ("model", "damping", model::damping),
+    ("model", "cycle", model::cycle),
+    ("model", "solve", model::solve_cmd),
+    ("model", "threads", model::threads),
+    ("model", "list", model::list),
+    ("ball", "create", ball::create),
+    ("ball", "generate", pack::generate),
+    ("ball", "distribute", pack::distribute),
+    ("ball", "expand", pack::expand),
+    ("measure", "create", pack::measure_create),
+    ("measure", "list", pack::measure_list),
+    ("ball", "attribute", ball::attribute),
+    ("ball", "fix", ball::fix),
+    ("ball", "free", ball::free),
+    ("ball", "servo", ball::servo),
+    ("ball", "delete", ball::delete),
+    ("ball", "list", ball::list),
+    ("wall", "create", wall::create),
+    ("wall", "delete", wall::delete),
+    ("wall", "list", wall::list),
+    ("wall", "generate", wall::generate),
+    ("wall", "attribute", wall::attribute),
+    ("wall", "servo", wall::servo),
+    ("contact", "model", contact::model),
+    ("contact", "property", contact::property),
+    ("contact", "bond", contact::bond),
+    ("contact", "parallel-bond", contact::parallel_bond),
+    ("clump", "template", clump::template),
+    ("clump", "create", clump::create),
+    ("clump", "generate", clump::generate),
+    ("clump", "list", clump::list),
+    ("fluid", "gradient", fluid::gradient),
+    ("fluid", "grid", fluid::grid),
+    ("fluid", "off", fluid::off),
+    ("fluid", "list", fluid::list),
+    ("script", "call", misc::script_call),
+    ("program", "call", misc::script_call),
+    ("program", "failed", misc::program_failed),
+    ("callback", "add", misc::callback_add),
+    ("callback", "remove", misc::callback_remove),
+    ("model", "save", output::model_save),
+    ("model", "restore", output::model_restore),
+    ("history", "add", output::history_add),
+    ("history", "export", output::history_export),
+    ("history", "list", output::history_list),
+    ("plot", "balls", output::plot_balls),
+    ("plot", "history", output::plot_history),
+    ("plot", "fluid", output::plot_fluid),
+    ("plot", "reference", output::plot_reference),
+    ("export", "vtk", output::export_vtk),
+    ("export", "hdf5", output::export_hdf5),
+    ("export", "html", output::export_html),
+    ("view", "start", output::view_start),
+    ("view", "stop", output::view_stop),
+    ("help", "", misc::help),
+];
+
+/// The handler of the command `noun verb` (canonical names).
+pub fn handler(noun: &str, verb: &str) -> Option<Handler> {
+    HANDLERS
+        .iter()
+        .find(|(n, v, _)| *n == noun && *v == verb)
+        .map(|(_, _, h)| *h)
+}
+
 /// Runs one parsed command.
 pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let h: Option<Handler> = match (cmd.noun, cmd.verb) {
-        ("model", "new") => Some(model::new),
-        ("model", "domain") => Some(model::domain),
-        ("model", "seed") => Some(model::seed),
-        ("model", "gravity") => Some(model::gravity),
-        ("model", "timestep") => Some(model::timestep),
-        ("model", "damping") => Some(model::damping),
-        ("model", "cycle") => Some(model::cycle),
-        ("model", "solve") => Some(model::solve_cmd),
-        ("model", "threads") => Some(model::threads),
-        ("model", "list") => Some(model::list),
-        ("ball", "create") => Some(ball::create),
-        ("ball", "generate") => Some(pack::generate),
-        ("ball", "distribute") => Some(pack::distribute),
-        ("ball", "expand") => Some(pack::expand),
-        ("measure", "create") => Some(pack::measure_create),
-        ("measure", "list") => Some(pack::measure_list),
-        ("ball", "attribute") => Some(ball::attribute),
-        ("ball", "fix") => Some(ball::fix),
-        ("ball", "free") => Some(ball::free),
-        ("ball", "servo") => Some(ball::servo),
-        ("ball", "delete") => Some(ball::delete),
-        ("ball", "list") => Some(ball::list),
-        ("wall", "create") => Some(wall::create),
-        ("wall", "delete") => Some(wall::delete),
-        ("wall", "list") => Some(wall::list),
-        ("wall", "generate") => Some(wall::generate),
-        ("wall", "attribute") => Some(wall::attribute),
-        ("wall", "servo") => Some(wall::servo),
-        ("contact", "model") => Some(contact::model),
-        ("contact", "property") => Some(contact::property),
-        ("contact", "bond") => Some(contact::bond),
-        ("contact", "parallel-bond") => Some(contact::parallel_bond),
-        ("clump", "template") => Some(clump::template),
-        ("clump", "create") => Some(clump::create),
-        ("clump", "generate") => Some(clump::generate),
-        ("clump", "list") => Some(clump::list),
-        ("fluid", "gradient") => Some(fluid::gradient),
-        ("fluid", "grid") => Some(fluid::grid),
-        ("fluid", "off") => Some(fluid::off),
-        ("fluid", "list") => Some(fluid::list),
-        ("script", "call") => Some(misc::script_call),
-        ("program", "call") => Some(misc::script_call),
-        ("program", "failed") => Some(misc::program_failed),
-        ("callback", "add") => Some(misc::callback_add),
-        ("callback", "remove") => Some(misc::callback_remove),
-        ("model", "save") => Some(output::model_save),
-        ("model", "restore") => Some(output::model_restore),
-        ("history", "add") => Some(output::history_add),
-        ("history", "export") => Some(output::history_export),
-        ("history", "list") => Some(output::history_list),
-        ("plot", "balls") => Some(output::plot_balls),
-        ("plot", "history") => Some(output::plot_history),
-        ("plot", "fluid") => Some(output::plot_fluid),
-        ("plot", "reference") => Some(output::plot_reference),
-        ("export", "vtk") => Some(output::export_vtk),
-        ("export", "hdf5") => Some(output::export_hdf5),
-        ("export", "html") => Some(output::export_html),
-        ("view", "start") => Some(output::view_start),
-        ("view", "stop") => Some(output::view_stop),
-        ("help", _) => Some(misc::help),
-        _ => None,
-    };
-    match h {
+    match handler(cmd.noun, cmd.verb) {
         Some(h) => h(cmd, cx),
         None => Err(not_available(cmd, cx)),
     }
@@ -555,9 +563,42 @@ pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u
     Ok(group)
 }
 
-/// The integer keyword `name`, checked to be at least `min`; `default` when it is absent.
-pub fn int_at_least(cmd: &Command, name: &str, min: i64, default: u64, cx: &Cx) -> ExecResult<u64> {
+/// The integer keyword `name`, checked to be at least `min`; the registry's default when it
+/// is absent.
+pub fn int_at_least(cmd: &Command, name: &str, min: i64, cx: &Cx) -> ExecResult<u64> {
+    let default = match cmd.get(name) {
+        Some(_) => 0,
+        None => registry_default(cmd, &[name], cx)? as u64,
+    };
     int_arg_at_least(cmd.get(name), name, min, default, cx)
+}
+
+/// The real keyword `name`, or the registry's default when it is absent.
+pub fn real_or_registry(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<f64> {
+    match cmd.real(name) {
+        Some(v) => Ok(v),
+        None => registry_default(cmd, &[name], cx),
+    }
+}
+
+/// The default the registry documents for the keyword at `path` of `cmd` (`["damp"]`, or
+/// `["auto", "safety"]` for a sub-keyword), as a number: the one source of the defaults the
+/// executor applies, so `help` cannot show another value than an omitted keyword gets.
+pub fn registry_default(cmd: &Command, path: &[&str], cx: &Cx) -> ExecResult<f64> {
+    let mut kw = path.first().and_then(|n| cmd.spec.find_param(n));
+    for n in path.iter().skip(1) {
+        kw = kw.and_then(|k| k.find_sub(n));
+    }
+    kw.and_then(|k| k.default_real()).ok_or_else(|| {
+        cx.err(
+            cmd.span,
+            format!(
+                "internal error: the registry gives `{}` no numeric default for `{}`",
+                cmd.full_name(),
+                path.join(" ")
+            ),
+        )
+    })
 }
 
 /// [`int_at_least`] for an argument already looked up (a flag's sub-keyword, say).

@@ -114,8 +114,12 @@ pub(super) fn timestep(cmd: &Command, cx: &mut Cx) -> ExecResult {
     } else {
         let a = cmd.get("auto").expect("exactly one");
         let s = a.get("safety");
-        let safety = s.and_then(|s| s.value.as_real()).unwrap_or(0.8);
-        let interval = super::int_arg_at_least(a.get("interval"), "interval", 1, 1, cx)?;
+        let safety = match s.and_then(|s| s.value.as_real()) {
+            Some(v) => v,
+            None => super::registry_default(cmd, &["auto", "safety"], cx)?,
+        };
+        let interval = super::registry_default(cmd, &["auto", "interval"], cx)? as u64;
+        let interval = super::int_arg_at_least(a.get("interval"), "interval", 1, interval, cx)?;
         let span = s.map(|s| s.value_span).unwrap_or(a.span);
         (Timestep::Auto { safety, interval }, span)
     };
@@ -292,7 +296,6 @@ fn cycle_steps_shown(
                 b.vel.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
                 b.spin.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
             }
-            m.after_step().map_err(|e| cx.err(span, e))?;
             m.world.step
         };
         taken += 1;
@@ -330,7 +333,7 @@ pub(super) fn cycle(cmd: &Command, cx: &mut Cx) -> ExecResult {
             format!("the number of steps must be >= 0, got {n}"),
         ));
     }
-    let calm = super::int_at_least(cmd, "calm", 0, 0, cx)?;
+    let calm = super::int_at_least(cmd, "calm", 0, cx)?;
     cycle_steps(cx, n as u64, calm, cmd.span, |_| false)?;
     Ok(())
 }

@@ -211,7 +211,7 @@ pub(super) fn history_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
         .get("name")
         .and_then(|a| a.value.as_str())
         .map(str::to_string);
-    let every = super::int_at_least(cmd, "every", 1, 10, cx)?;
+    let every = super::int_at_least(cmd, "every", 1, cx)?;
     let q =
         Quantity::parse(&text, id, wname.as_deref()).map_err(|e| io_err(cx, qa.value_span, e))?;
     let mut script_value = None;
@@ -274,7 +274,7 @@ pub(super) fn export_vtk(cmd: &Command, cx: &mut Cx) -> ExecResult {
     if prefix.is_empty() {
         return Err(cx.err(span, "empty file prefix"));
     }
-    let every = super::int_at_least(cmd, "every", 0, 0, cx)?;
+    let every = super::int_at_least(cmd, "every", 0, cx)?;
     let ascii = cmd.has("ascii");
     let mut m = cx.model.borrow_mut();
     let Model { world, output, .. } = &mut *m;
@@ -318,7 +318,7 @@ pub(super) fn export_hdf5(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (file, span) = file_arg(cmd, "file");
     #[cfg(feature = "hdf5")]
     {
-        let every = super::int_at_least(cmd, "every", 0, 0, cx)?;
+        let every = super::int_at_least(cmd, "every", 0, cx)?;
         let append = cmd.has("append") || every > 0;
         let mut m = cx.model.borrow_mut();
         let Model { world, output, .. } = &mut *m;
@@ -353,7 +353,7 @@ pub(super) fn export_html(cmd: &Command, cx: &mut Cx) -> ExecResult {
     spec.forces = cmd.has("forces");
     spec.walls = cmd.has("walls");
     spec.series = cmd.has("series");
-    spec.every = super::int_at_least(cmd, "every", 0, 0, cx)?;
+    spec.every = super::int_at_least(cmd, "every", 0, cx)?;
     if !cmd.range.is_empty() {
         let m = cx.model.borrow();
         let sel = super::select_balls(&m.world, cmd, cx)?;
@@ -436,7 +436,7 @@ pub(super) fn view_start(cmd: &Command, cx: &mut Cx) -> ExecResult {
         }
         o.port = v as u16;
     }
-    o.every = super::int_at_least(cmd, "every", 1, 1, cx)?;
+    o.every = super::int_at_least(cmd, "every", 1, cx)?;
     if let Some(a) = cmd.get("interval") {
         let v = a.value.as_real().unwrap_or(-1.0);
         if !(v.is_finite() && v >= 0.0) {

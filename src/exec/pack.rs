@@ -97,7 +97,7 @@ pub(super) fn count(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<Option<u64
     if cmd.get(name).is_none() {
         return Ok(None);
     }
-    super::int_at_least(cmd, name, 1, 0, cx).map(Some)
+    super::int_at_least(cmd, name, 1, cx).map(Some)
 }
 
 pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {

@@ -31,7 +31,10 @@ fn wall_material(cmd: &Command, cx: &Cx) -> ExecResult<(Option<Material>, Option
     if let Some(g) = cmd.get("shear") {
         let m = Material {
             shear_modulus: g.value.as_real().unwrap_or(f64::NAN),
-            poisson: cmd.real("poisson").unwrap_or(0.2),
+            poisson: match cmd.real("poisson") {
+                Some(v) => v,
+                None => super::registry_default(cmd, &["poisson"], cx)?,
+            },
             ..Material::default()
         };
         m.validate().map_err(|e| cx.core(g.value_span, e))?;
@@ -305,17 +308,12 @@ pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
         let r = cx.model.borrow_mut().world.clear_servo(w);
         return r.map_err(|e| cx.core(name.value_span, e));
     }
-    let spec = cmd.spec;
-    let def = |k: &str| {
-        spec.find_keyword(k)
-            .and_then(|k| k.default_real())
-            .unwrap_or(0.5)
-    };
-    let (gain, _) = positive(cx, cmd.get("gain"), def("gain"), "gain")?;
+    let def = |k: &str| super::registry_default(cmd, &[k], cx);
+    let (gain, _) = positive(cx, cmd.get("gain"), def("gain")?, "gain")?;
     let (vmax, _) = positive(
         cx,
         cmd.get("velocity-max"),
-        def("velocity-max"),
+        def("velocity-max")?,
         "velocity-max",
     )?;
     let area = match cmd.get("area") {

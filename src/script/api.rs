@@ -120,6 +120,8 @@ pub const CLUMP_PROPERTIES: &[&str] = &[
     "id", "pos", "vel", "spin", "mass", "volume", "density", "damp", "force", "torque", "inertia",
     "balls",
 ];
+/// Clump methods, for help and completion.
+pub const CLUMP_METHODS: &[&str] = &["exists"];
 /// vec3 properties and methods, for help and completion.
 pub const VEC3_MEMBERS: &[&str] = &["x", "y", "z", "to_array"];
 
@@ -130,7 +132,7 @@ pub fn members_of(type_name: &str) -> Option<Vec<&'static str>> {
         "Ball" => (BALL_PROPERTIES, BALL_METHODS),
         "Wall" => (WALL_PROPERTIES, &[]),
         "Contact" => (CONTACT_PROPERTIES, &[]),
-        "Clump" => (CLUMP_PROPERTIES, &[]),
+        "Clump" => (CLUMP_PROPERTIES, CLUMP_METHODS),
         "vec3" => (VEC3_MEMBERS, &[]),
         _ => return None,
     };
@@ -255,10 +257,11 @@ pub fn api_help() -> String {
          Wall handles (w = wall(\"top\")): {}; settable: vel, spin, pos\n  \
          `stiffness` the summed normal stiffness of its contacts, N/m; `area` its area, m^2 (() if unbounded).\n\
          Clump handles (k = clump(1), for k in clumps()): {}; settable: pos, vel, spin, damp\n  \
-         `balls` the member balls' handles; `inertia` the world-frame inertia tensor, kg m^2.\n\
+         methods: k.exists(); `balls` the member balls' handles; `inertia` the world-frame inertia tensor, kg m^2.\n\
          Contacts (for c in contacts()): {}\n  ball2 is a Ball or a Wall; force is the force on ball1, N;\n  \
          rolling_moment the rolling-resistance moment on ball1, N m (zero without rolling-friction).\n\
-         vec3 values: {}; (and v[0], v[1], v[2]); a + b, a - b, a * s, s * a, a / s; a == b, a != b.\n\
+         vec3 values: {}; settable: x, y, z\n  \
+         (and v[0], v[1], v[2]); a + b, a - b, a * s, s * a, a / s; a == b, a != b.\n\
          Every value above also has to_string() and to_debug() (what print and the REPL show); handles\n  \
          compare with == and != (the same ball, wall or clump).\n\n\
          Example:\n  define\n    let n = 0;\n    fn tick() {{ n += 1; if ball_count() > 0 {{ print(ball(0).pos.z); }} }}\n  end\n  \

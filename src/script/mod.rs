@@ -42,13 +42,15 @@ mod bonds;
 mod fluid;
 mod output;
 mod pack;
+mod registered;
 mod stdlib;
 mod sys;
 
 pub use api::{
-    api_help, members_of, Vec3R, BALL_METHODS, BALL_PROPERTIES, CLUMP_PROPERTIES,
+    api_help, members_of, Vec3R, BALL_METHODS, BALL_PROPERTIES, CLUMP_METHODS, CLUMP_PROPERTIES,
     CONTACT_PROPERTIES, RHAI_FUNCTIONS, VEC3_MEMBERS, WALL_PROPERTIES,
 };
+pub use registered::{function_names, registered, Registered};
 pub use stdlib::{stdlib_help, stdlib_module_names, stdlib_source, LibResolver};
 pub use sys::SYS_FUNCTIONS;
 

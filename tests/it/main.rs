@@ -50,6 +50,7 @@ mod pack_generate;
 mod plot_balls;
 mod plot_bonds;
 mod plot_history;
+mod registry_lists;
 mod repl_journal;
 mod repl_pty;
 mod report_messages;
