@@ -37,7 +37,7 @@ impl Default for FlowbackOptions {
 }
 
 /// Parse `ballast bench flowback [--windows W] [--threads T[,T..]] [--repeats R] [--seed S]`.
-pub fn parse_args(args: &[String]) -> Result<FlowbackOptions, String> {
+pub fn parse_args(args: &[String]) -> Result<FlowbackOptions, crate::cli::CliError> {
     let a = super::Args::parse(args, &["--windows", "--threads", "--repeats", "--seed"])?;
     let mut o = FlowbackOptions::default();
     a.set("--windows", &mut o.windows)?;
@@ -45,7 +45,9 @@ pub fn parse_args(args: &[String]) -> Result<FlowbackOptions, String> {
     a.set("--repeats", &mut o.repeats)?;
     a.set("--seed", &mut o.seed)?;
     if o.windows == 0 || o.repeats == 0 || o.windows > i64::MAX as u64 || o.seed > i64::MAX as u64 {
-        return Err("--windows and --repeats must be >= 1, --seed >= 0".into());
+        return Err(crate::cli::CliError::Usage(
+            "--windows and --repeats must be >= 1, --seed >= 0".into(),
+        ));
     }
     Ok(o)
 }

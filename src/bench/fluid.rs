@@ -50,7 +50,7 @@ impl Default for FluidBenchOptions {
 }
 
 /// Parse the options after `ballast bench fluid`.
-pub fn parse_fluid_args(args: &[String]) -> Result<FluidBenchOptions, String> {
+pub fn parse_fluid_args(args: &[String]) -> Result<FluidBenchOptions, crate::cli::CliError> {
     let a = super::Args::parse(
         args,
         &[
@@ -74,7 +74,9 @@ pub fn parse_fluid_args(args: &[String]) -> Result<FluidBenchOptions, String> {
     a.set("--tile", &mut o.tile)?;
     a.threads(&mut o.threads)?;
     if o.n == 0 || o.steps == 0 || o.cells == 0 || o.interval == 0 || o.tile == 0 {
-        return Err("--n, --steps, --cells, --interval and --tile must be >= 1".into());
+        return Err(crate::cli::CliError::Usage(
+            "--n, --steps, --cells, --interval and --tile must be >= 1".into(),
+        ));
     }
     Ok(o)
 }

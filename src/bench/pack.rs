@@ -41,7 +41,7 @@ impl Default for PackOptions {
 }
 
 /// Parse `--n N --porosity P --stress S --threads T --seed S --servo-cycles N`.
-pub fn parse_pack_args(args: &[String]) -> Result<PackOptions, String> {
+pub fn parse_pack_args(args: &[String]) -> Result<PackOptions, crate::cli::CliError> {
     let a = super::Args::parse(
         args,
         &[
@@ -66,9 +66,9 @@ pub fn parse_pack_args(args: &[String]) -> Result<PackOptions, String> {
         || o.stress < 0.0
         || o.servo_cycles == 0
     {
-        return Err(
+        return Err(crate::cli::CliError::Usage(
             "--n and --servo-cycles must be >= 1, --porosity in (0, 1), --stress >= 0".into(),
-        );
+        ));
     }
     Ok(o)
 }

@@ -187,14 +187,16 @@ pub fn table(figs: &[Figure]) -> String {
 }
 
 /// Parse `ballast bench script [--balls N] [--steps S] [--repeats R]`.
-pub fn parse_args(args: &[String]) -> Result<ScriptBenchOptions, String> {
+pub fn parse_args(args: &[String]) -> Result<ScriptBenchOptions, crate::cli::CliError> {
     let a = super::Args::parse(args, &["--balls", "--steps", "--repeats"])?;
     let mut o = ScriptBenchOptions::default();
     a.set("--balls", &mut o.balls)?;
     a.set("--steps", &mut o.steps)?;
     a.set("--repeats", &mut o.repeats)?;
     if o.balls == 0 || o.steps == 0 || o.repeats == 0 {
-        return Err("--balls, --steps and --repeats must be >= 1".into());
+        return Err(crate::cli::CliError::Usage(
+            "--balls, --steps and --repeats must be >= 1".into(),
+        ));
     }
     Ok(o)
 }

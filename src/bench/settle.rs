@@ -409,7 +409,7 @@ pub fn vm_hwm() -> Option<usize> {
 }
 
 /// Parse `ballast bench settle` arguments.
-pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
+pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, crate::cli::CliError> {
     let a = super::Args::parse(
         args,
         &[
@@ -437,7 +437,9 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, String> {
     o.skin = a.get("--skin")?;
     o.rolling_friction = a.get("--rolling-friction")?;
     if o.n == 0 || o.tile == 0 {
-        return Err("--n and --tile must be >= 1".into());
+        return Err(crate::cli::CliError::Usage(
+            "--n and --tile must be >= 1".into(),
+        ));
     }
     if !settle_given {
         // About 1e5 steps settle the bed at any N (it is ~22 d deep); fewer for quick looks.

@@ -6,9 +6,12 @@
 //! 2 a usage, parse or script error (a misspelt word, a missing value, a word where a number
 //! belongs).
 
+mod error;
 pub mod repl;
 
-use crate::exec::ExecError;
+pub use error::CliError;
+
+use crate::exec::{ErrorKind, ExecError};
 use crate::lang::{lex, Item};
 use crate::script::{parse_set_value, Session, SessionOptions};
 use std::path::PathBuf;
@@ -57,14 +60,15 @@ pub struct RunOptions {
 }
 
 /// Parses the options after `run` (or of the REPL).
-pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
+pub fn parse_run_args(args: &[String]) -> Result<RunOptions, CliError> {
+    let usage = |m: String| CliError::Usage(m);
     let mut o = RunOptions::default();
     let mut i = 0;
-    let value = |i: &mut usize, name: &str| -> Result<String, String> {
+    let value = |i: &mut usize, name: &str| -> Result<String, CliError> {
         *i += 1;
         args.get(*i)
             .cloned()
-            .ok_or_else(|| format!("{name} needs a value"))
+            .ok_or_else(|| usage(format!("{name} needs a value")))
     };
     while i < args.len() {
         let a = &args[i];
@@ -72,7 +76,7 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
             Some((f, v)) if f.starts_with("--") => (f.to_string(), Some(v.to_string())),
             _ => (a.clone(), None),
         };
-        let take = |i: &mut usize, name: &str| -> Result<String, String> {
+        let take = |i: &mut usize, name: &str| -> Result<String, CliError> {
             match &inline {
                 Some(v) => Ok(v.clone()),
                 None => value(i, name),
@@ -81,22 +85,23 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
         match flag.as_str() {
             "--threads" => {
                 let v = take(&mut i, "--threads")?;
-                o.threads =
-                    Some(v.parse().map_err(|_| {
-                        format!("--threads: expected a number of threads, got '{v}'")
-                    })?);
+                o.threads = Some(v.parse().map_err(|_| {
+                    usage(format!(
+                        "--threads: expected a number of threads, got '{v}'"
+                    ))
+                })?);
             }
             "--set" => {
                 let v = take(&mut i, "--set")?;
                 let (n, val) = v
                     .split_once('=')
-                    .ok_or_else(|| format!("--set: expected NAME=VALUE, got '{v}'"))?;
+                    .ok_or_else(|| usage(format!("--set: expected NAME=VALUE, got '{v}'")))?;
                 let n = n.trim();
                 if n.is_empty()
                     || !n.chars().all(|c| c.is_alphanumeric() || c == '_')
                     || n.chars().next().is_some_and(|c| c.is_ascii_digit())
                 {
-                    return Err(format!("--set: '{n}' is not a variable name"));
+                    return Err(usage(format!("--set: '{n}' is not a variable name")));
                 }
                 o.sets.push((n.to_string(), val.to_string()));
             }
@@ -105,15 +110,17 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
                 let v = take(&mut i, "--max-seconds")?;
                 let s: f64 = v
                     .parse()
-                    .map_err(|_| format!("--max-seconds: expected seconds, got '{v}'"))?;
+                    .map_err(|_| usage(format!("--max-seconds: expected seconds, got '{v}'")))?;
                 if !(s.is_finite() && s >= 0.0) {
-                    return Err(format!("--max-seconds: expected seconds >= 0, got '{v}'"));
+                    return Err(usage(format!(
+                        "--max-seconds: expected seconds >= 0, got '{v}'"
+                    )));
                 }
                 o.max_seconds = Some(s);
             }
             "--journal" => o.journal = Some(PathBuf::from(take(&mut i, "--journal")?)),
             "--allow-files" | "--allow-jobs" if inline.is_some() => {
-                return Err(format!("{flag} takes no value"))
+                return Err(usage(format!("{flag} takes no value")))
             }
             "--allow-files" => o.allow_files = true,
             "--allow-jobs" => o.allow_jobs = true,
@@ -128,12 +135,13 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, String> {
                     i += 1;
                 }
                 let v = next.unwrap_or_else(|| "8080".into());
-                o.view =
-                    Some(v.parse().map_err(|_| {
-                        format!("--view: expected a TCP port, 0 to 65535, got '{v}'")
-                    })?);
+                o.view = Some(v.parse().map_err(|_| {
+                    usage(format!(
+                        "--view: expected a TCP port, 0 to 65535, got '{v}'"
+                    ))
+                })?);
             }
-            f if f.starts_with("--") => return Err(format!("unknown option '{f}'")),
+            f if f.starts_with("--") => return Err(usage(format!("unknown option '{f}'"))),
             _ => o.files.push(PathBuf::from(a)),
         }
         i += 1;
@@ -177,7 +185,7 @@ pub fn stop_on_ctrl_c(flag: &Arc<AtomicBool>) {
 }
 
 /// A session set up from the options (threads, `--set`, libraries, time limit).
-pub fn session_from(o: &RunOptions) -> Result<Session, String> {
+pub fn session_from(o: &RunOptions) -> Result<Session, CliError> {
     let s = Session::new(SessionOptions {
         lib_dirs: o.lib_dirs.clone(),
         capture: false,
@@ -188,7 +196,7 @@ pub fn session_from(o: &RunOptions) -> Result<Session, String> {
         s.model_mut()
             .world
             .set_threads(n)
-            .map_err(|e| format!("--threads: {e}"))?;
+            .map_err(|e| CliError::Usage(format!("--threads: {e}")))?;
     }
     for (n, v) in &o.sets {
         s.set_global(n, parse_set_value(v));
@@ -197,42 +205,38 @@ pub fn session_from(o: &RunOptions) -> Result<Session, String> {
     Ok(s)
 }
 
-fn report(e: &ExecError) -> i32 {
-    eprintln!("{e}");
+/// Prints `e` (a usage error with the usage text after it) and returns its exit code.
+pub fn report(e: &CliError) -> i32 {
+    match e {
+        CliError::Usage(_) => eprintln!("{}\n{USAGE}", e.report()),
+        _ => eprintln!("{}", e.report()),
+    }
     e.exit_code()
 }
 
 /// `ballast run`: returns the exit code.
 pub fn run(args: &[String]) -> i32 {
-    let o = match parse_run_args(args) {
-        Ok(o) => o,
-        Err(e) => {
-            eprintln!("error: {e}\n{USAGE}");
-            return 2;
-        }
-    };
-    if o.files.is_empty() {
-        eprintln!("error: `ballast run` needs at least one file\n{USAGE}");
-        return 2;
+    match run_files(args) {
+        Ok(()) => 0,
+        Err(e) => report(&e),
     }
-    let mut s = match session_from(&o) {
-        Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return 2;
-        }
-    };
+}
+
+fn run_files(args: &[String]) -> Result<(), CliError> {
+    let o = parse_run_args(args)?;
+    if o.files.is_empty() {
+        return Err(CliError::Usage(
+            "`ballast run` needs at least one file".into(),
+        ));
+    }
+    let mut s = session_from(&o)?;
     stop_on_ctrl_c(&s.interrupt_flag());
     if let Some(port) = o.view {
         // The same command as the REPL's `view start`.
-        if let Err(e) = s.run_commands("<--view>", &format!("view start port {port}")) {
-            return report(&e);
-        }
+        s.run_commands("<--view>", &format!("view start port {port}"))?;
     }
     for f in &o.files {
-        if let Err(e) = s.run_file(f) {
-            return report(&e);
-        }
+        s.run_file(f)?;
     }
     if o.view.is_some() && !s.interrupt_pending() {
         // The page stays up on the final state until Ctrl-C or its stop button.
@@ -241,16 +245,18 @@ pub fn run(args: &[String]) -> i32 {
             std::thread::sleep(std::time::Duration::from_millis(100));
         }
     }
-    0
+    Ok(())
 }
 
 /// Checks one file without running it: the commands are parsed (substitutions stand for any
 /// value), the Rhai of `define` blocks and `.rhai` files is compiled and its `import`s are
-/// resolved (`lib_dirs`, then the stdlib). Returns the rendered error.
-pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), String> {
+/// resolved (`lib_dirs`, then the stdlib). A file that does not check fails with a
+/// [`CliError::Run`] of kind [`ErrorKind::Parse`], positioned.
+pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), CliError> {
     let name = path.to_string_lossy().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| format!("error: cannot read '{name}': {e}"))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::Io(format!("cannot read '{name}': {e}")))?;
+    let parse = |e: crate::lang::LangError| CliError::Run(ExecError::new(ErrorKind::Parse, e));
     // A session's engine knows every ballast function, which a module's top level may call.
     let session = Session::new(SessionOptions {
         lib_dirs: lib_dirs.to_vec(),
@@ -258,7 +264,7 @@ pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), St
         ..Default::default()
     });
     let lines: Vec<&str> = text.split('\n').map(|l| l.trim_end_matches('\r')).collect();
-    let compile = |source: &str, first_line: usize| -> Result<(), String> {
+    let compile = |source: &str, first_line: usize| -> Result<(), CliError> {
         let e = match session
             .engine()
             .compile_into_self_contained(&rhai::Scope::new(), source)
@@ -288,16 +294,18 @@ pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), St
             }
         }
         let src = lines.get(line - 1).copied().unwrap_or("");
-        Err(
-            crate::lang::LangError::new(&name, crate::lang::Span::new(line, col, 1), src, message)
-                .to_string(),
-        )
+        Err(parse(crate::lang::LangError::new(
+            &name,
+            crate::lang::Span::new(line, col, 1),
+            src,
+            message,
+        )))
     };
     if crate::exec::is_rhai_file(path) {
         return compile(&text, 1);
     }
-    let script = lex(&name, &text).map_err(|e| e.to_string())?;
-    crate::lang::check_script(&script).map_err(|e| e.to_string())?;
+    let script = lex(&name, &text).map_err(parse)?;
+    crate::lang::check_script(&script).map_err(parse)?;
     for item in &script.items {
         if let Item::Define(b) = item {
             compile(&b.source, b.first_line)?;
@@ -310,23 +318,14 @@ pub fn check_file(path: &std::path::Path, lib_dirs: &[PathBuf]) -> Result<(), St
 pub fn check(args: &[String]) -> i32 {
     let o = match parse_run_args(args) {
         Ok(o) if !o.files.is_empty() => o,
-        Ok(_) => {
-            eprintln!("error: `ballast check` needs a file\n{USAGE}");
-            return 2;
-        }
-        Err(e) => {
-            eprintln!("error: {e}\n{USAGE}");
-            return 2;
-        }
+        Ok(_) => return report(&CliError::Usage("`ballast check` needs a file".into())),
+        Err(e) => return report(&e),
     };
     let mut code = 0;
     for f in &o.files {
         match check_file(f, &o.lib_dirs) {
             Ok(()) => println!("{}: ok", f.display()),
-            Err(e) => {
-                eprintln!("{e}");
-                code = 2;
-            }
+            Err(e) => code = code.max(report(&e)),
         }
     }
     code
@@ -343,11 +342,9 @@ pub fn help(args: &[String]) -> i32 {
         capture: true,
         ..Default::default()
     });
-    let mut host = s.host();
-    let text = crate::exec::Host::help(&host, topic.as_deref())
+    let text = crate::exec::Host::help(&s.host(), topic.as_deref())
         .map(Ok)
         .unwrap_or_else(|| crate::lang::help_text(topic.as_deref()));
-    let _ = &mut host;
     match text {
         Ok(t) => {
             println!("{t}");

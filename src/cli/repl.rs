@@ -521,10 +521,7 @@ fn history_path() -> Option<PathBuf> {
 pub fn run(args: &[String]) -> i32 {
     let o: RunOptions = match parse_run_args(args) {
         Ok(o) => o,
-        Err(e) => {
-            eprintln!("error: {e}\n{USAGE}");
-            return 2;
-        }
+        Err(e) => return super::report(&e),
     };
     if !o.files.is_empty() {
         eprintln!("error: to run files use `ballast run FILE...`\n{USAGE}");
@@ -536,10 +533,7 @@ pub fn run(args: &[String]) -> i32 {
     }
     let session = match session_from(&o) {
         Ok(s) => s,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return 2;
-        }
+        Err(e) => return super::report(&e),
     };
     stop_on_ctrl_c(&session.interrupt_flag());
     let journal = o

@@ -99,7 +99,7 @@ pub(super) fn callback_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let every = super::int_at_least(cmd, "every", 1, cx)?;
     cx.host
         .callback_add(&name, every)
-        .map_err(|m| cx.err(f.value_span, m))
+        .map_err(|e| cx.host_error(f.value_span, e))
 }
 
 pub(super) fn callback_remove(cmd: &Command, cx: &mut Cx) -> ExecResult {
@@ -107,7 +107,7 @@ pub(super) fn callback_remove(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let name = f.value.as_str().unwrap_or("").to_string();
     cx.host
         .callback_remove(&name)
-        .map_err(|m| cx.err(f.value_span, m))
+        .map_err(|e| cx.host_error(f.value_span, e))
 }
 
 pub(super) fn help(cmd: &Command, cx: &mut Cx) -> ExecResult {

@@ -88,6 +88,17 @@ pub enum ErrorKind {
     Interrupted,
 }
 
+impl ErrorKind {
+    /// The process exit code: 1 for a model or runtime error (a bad value, a missing object, a
+    /// refused step, an interrupt), 2 for a usage, parse or script error.
+    pub fn exit_code(self) -> i32 {
+        match self {
+            ErrorKind::Parse | ErrorKind::Script => 2,
+            ErrorKind::Model | ErrorKind::Interrupted => 1,
+        }
+    }
+}
+
 /// An error of a command or a script, positioned in its source.
 #[derive(Clone, Debug)]
 pub struct ExecError {
@@ -129,13 +140,9 @@ impl ExecError {
         )
     }
 
-    /// The process exit code for this error: 1 for a model or runtime error (a bad value, a
-    /// missing object, a refused step, an interrupt), 2 for a usage, parse or script error.
+    /// The process exit code for this error ([`ErrorKind::exit_code`]).
     pub fn exit_code(&self) -> i32 {
-        match self.kind {
-            ErrorKind::Parse | ErrorKind::Script => 2,
-            ErrorKind::Model | ErrorKind::Interrupted => 1,
-        }
+        self.kind.exit_code()
     }
 }
 
@@ -211,6 +218,56 @@ pub fn quiet_until_multiple(step: u64, every: u64) -> u64 {
     every - 1 - step % every
 }
 
+/// Why a [`Host`] call failed. The message (its `Display`) is what the user reads; the variant
+/// is what a caller (the executor, the REPL, a test) decides on, and it gives the
+/// [`ErrorKind`], so the exit code, of the command that met it.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum HostError {
+    /// No such function, callback or variable.
+    #[error("{0}")]
+    NotFound(String),
+    /// A value of the wrong type or shape: a function that returns no number, a saved state
+    /// that does not compile or convert.
+    #[error("{0}")]
+    BadArgument(String),
+    /// A file could not be read or written.
+    #[error("{0}")]
+    Io(String),
+    /// Not allowed here: this host cannot do it, or the session's options forbid it.
+    #[error("{0}")]
+    Refused(String),
+    /// Stopped by Ctrl-C or the time limit.
+    #[error("{0}")]
+    Interrupted(String),
+    /// The Rhai function called raised an error.
+    #[error("{0}")]
+    Script(String),
+    /// A command the host ran failed, with its own position.
+    #[error("{0}")]
+    Exec(ExecError),
+}
+
+impl HostError {
+    /// The kind of the [`ExecError`] this becomes: a script or an interrupt stays one, a
+    /// command keeps its own, anything else is the model saying no.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            HostError::Script(_) => ErrorKind::Script,
+            HostError::Interrupted(_) => ErrorKind::Interrupted,
+            HostError::Exec(e) => e.kind,
+            HostError::NotFound(_)
+            | HostError::BadArgument(_)
+            | HostError::Io(_)
+            | HostError::Refused(_) => ErrorKind::Model,
+        }
+    }
+
+    /// The exit code of a command that failed with this error.
+    pub fn exit_code(&self) -> i32 {
+        self.kind().exit_code()
+    }
+}
+
 /// The scripting side, as the executor needs it (implemented by [`crate::script`]).
 /// Implementations are re-entrant: a callback may run a command that runs a callback.
 pub trait Host: Substitute {
@@ -224,9 +281,9 @@ pub trait Host: Substitute {
     /// Run a Rhai file (`script call`); `at` is where the command stands, for errors.
     fn script_call(&mut self, path: &str, script: &Script, at: Span) -> ExecResult;
     /// Register a Rhai function (of no argument) to call every `every` steps.
-    fn callback_add(&mut self, function: &str, every: u64) -> Result<(), String>;
+    fn callback_add(&mut self, function: &str, every: u64) -> Result<(), HostError>;
     /// Stop calling a Rhai function.
-    fn callback_remove(&mut self, function: &str) -> Result<(), String>;
+    fn callback_remove(&mut self, function: &str) -> Result<(), HostError>;
     /// Called after each step of `cycle`/`solve`, with the model not borrowed: runs the
     /// callbacks that are due at step `step`.
     fn between_steps(&mut self, model: &RefCell<Model>, step: u64) -> ExecResult;
@@ -248,17 +305,19 @@ pub trait Host: Substitute {
     fn model_cleared(&mut self) {}
     /// The host's part of a save file (callbacks, globals, function sources), with notes on
     /// what could not be saved.
-    fn save_state(&mut self) -> Result<(crate::io::save::HostState, Vec<String>), String> {
+    fn save_state(&mut self) -> Result<(crate::io::save::HostState, Vec<String>), HostError> {
         Ok(Default::default())
     }
     /// Replace the host's state by a saved one (`model restore`); on error nothing changed.
-    fn restore_state(&mut self, _state: &crate::io::save::HostState) -> Result<(), String> {
+    fn restore_state(&mut self, _state: &crate::io::save::HostState) -> Result<(), HostError> {
         Ok(())
     }
     /// The value of a Rhai function of no argument that returns a number (for histories of
     /// Rhai functions: `history add name h myfunction`).
-    fn call_number(&mut self, function: &str) -> Result<f64, String> {
-        Err(format!("cannot call the Rhai function `{function}` here"))
+    fn call_number(&mut self, function: &str) -> Result<f64, HostError> {
+        Err(HostError::Refused(format!(
+            "cannot call the Rhai function `{function}` here"
+        )))
     }
     /// What stopped a cycle when [`Host::interrupted`] said so ("interrupted (Ctrl-C)", the
     /// time limit, ...).
@@ -295,6 +354,14 @@ impl Cx<'_> {
     /// A model error at `span` of the current source.
     pub fn err(&self, span: Span, message: impl Into<String>) -> ExecError {
         ExecError::new(ErrorKind::Model, self.script.error(span, message))
+    }
+
+    /// A host error at `span`, of the kind the error gives (a command's own error as it is).
+    pub fn host_error(&self, span: Span, e: HostError) -> ExecError {
+        match e {
+            HostError::Exec(e) => e,
+            e => ExecError::new(e.kind(), self.script.error(span, e.to_string())),
+        }
     }
 
     /// A core error at `span`.

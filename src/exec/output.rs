@@ -546,7 +546,7 @@ fn is_h5(path: &Path) -> bool {
 pub(super) fn model_save(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (file, span) = file_arg(cmd, "file");
     let path = PathBuf::from(file);
-    let (host, warnings) = cx.host.save_state().map_err(|e| cx.err(span, e))?;
+    let (host, warnings) = cx.host.save_state().map_err(|e| cx.host_error(span, e))?;
     let m = cx.model.borrow();
     let session = SessionState {
         output: m.output.clone(),

@@ -432,15 +432,13 @@ pub fn near_noun(word: &str) -> Option<&'static str> {
     suggest(word, NOUNS.iter().map(|n| n.name))
 }
 
-/// The candidate nearest to `word`, when near enough to be a likely typo.
-pub(crate) fn suggest(
-    word: &str,
-    cands: impl IntoIterator<Item = &'static str>,
-) -> Option<&'static str> {
+/// The candidate nearest to `word`, when near enough to be a likely typo (the commands'
+/// words, and the script layer's names of functions and globals).
+pub(crate) fn suggest<'a>(word: &str, cands: impl IntoIterator<Item = &'a str>) -> Option<&'a str> {
     let w = word.to_lowercase();
     let n = w.chars().count();
     let limit = ((n + 1) / 3).max(1);
-    let mut best: Option<(usize, &'static str)> = None;
+    let mut best: Option<(usize, &'a str)> = None;
     for c in cands {
         let mut d = edit_distance(&w, c);
         if n >= 4 && c.chars().count() > n {

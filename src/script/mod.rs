@@ -54,7 +54,7 @@ pub use registered::{function_names, registered, Registered};
 pub use stdlib::{stdlib_help, stdlib_module_names, stdlib_source, LibResolver};
 pub use sys::SYS_FUNCTIONS;
 
-use crate::exec::{self, ErrorKind, ExecError, ExecResult, Host, Model, StopPoint};
+use crate::exec::{self, ErrorKind, ExecError, ExecResult, Host, HostError, Model, StopPoint};
 use crate::lang::{lex, DefineBlock, LangError, Script, Span, Substitute, Value};
 use rhai::{Dynamic, Engine, EvalAltResult, FnPtr, Position, Scope, Stmt, AST};
 use std::cell::{Cell, Ref, RefCell, RefMut};
@@ -990,20 +990,6 @@ impl<'e> SessionHost<'e> {
     }
 }
 
-/// The name nearest to `word` (edit distance), when near enough to be a likely typo.
-pub fn nearest<'a>(word: &str, cands: impl IntoIterator<Item = &'a str>) -> Option<String> {
-    let n = word.chars().count();
-    let limit = n.div_ceil(3).max(1);
-    let mut best: Option<(usize, &str)> = None;
-    for c in cands {
-        let d = crate::lang::parse::edit_distance(word, c);
-        if d <= limit && best.is_none_or(|(bd, _)| d < bd) {
-            best = Some((d, c));
-        }
-    }
-    best.map(|(_, c)| c.to_string())
-}
-
 fn push_entry(scope: &mut Scope<'static>, n: String, v: Dynamic) {
     if v.is_read_only() {
         scope.push_constant_dynamic(n, v);
@@ -1093,7 +1079,7 @@ impl Substitute for SessionHost<'_> {
         match g.get(name) {
             Some(v) => to_value(v),
             None => {
-                let near = nearest(name, g.names.iter().map(String::as_str));
+                let near = crate::lang::parse::suggest(name, g.names.iter().map(String::as_str));
                 Err(match near {
                     Some(n) => format!("no global variable named `{name}`; did you mean `{n}`?"),
                     None => format!("no global variable named `{name}` (define it at the top level of a `define` block)"),
@@ -1175,7 +1161,7 @@ impl Host for SessionHost<'_> {
             .map_err(|e| e.note(format!("in the file called at {here}")))
     }
 
-    fn callback_add(&mut self, function: &str, every: u64) -> Result<(), String> {
+    fn callback_add(&mut self, function: &str, every: u64) -> Result<(), HostError> {
         let exists = self
             .sh
             .st
@@ -1186,31 +1172,31 @@ impl Host for SessionHost<'_> {
         if !exists {
             let st = self.sh.st.borrow();
             let names: Vec<&str> = st.lib.iter_functions().map(|f| f.name).collect();
-            let near = nearest(function, names.iter().copied());
-            return Err(match near {
+            let near = crate::lang::parse::suggest(function, names.iter().copied());
+            return Err(HostError::NotFound(match near {
                 Some(n) => format!("no Rhai function `{function}()` of no argument; did you mean `{n}`?"),
                 None => format!("no Rhai function `{function}()` of no argument (define it in a `define` block first)"),
-            });
+            }));
         }
-        let f = FnPtr::new(function).map_err(|e| e.to_string())?;
+        let f = FnPtr::new(function).map_err(|e| HostError::BadArgument(e.to_string()))?;
         add_callback(&self.sh, function.to_string(), f, every);
         Ok(())
     }
 
-    fn callback_remove(&mut self, function: &str) -> Result<(), String> {
+    fn callback_remove(&mut self, function: &str) -> Result<(), HostError> {
         let mut st = self.sh.st.borrow_mut();
         let before = st.callbacks.len();
         st.callbacks.retain(|c| c.name != function);
         if st.callbacks.len() == before {
             let names: Vec<String> = st.callbacks.iter().map(|c| c.name.clone()).collect();
-            return Err(if names.is_empty() {
+            return Err(HostError::NotFound(if names.is_empty() {
                 format!("`{function}` is not a callback (there are none)")
             } else {
                 format!(
                     "`{function}` is not a callback (callbacks: {})",
                     names.join(", ")
                 )
-            });
+            }));
         }
         Ok(())
     }
@@ -1274,25 +1260,33 @@ impl Host for SessionHost<'_> {
         Ok(())
     }
 
-    fn save_state(&mut self) -> Result<(crate::io::save::HostState, Vec<String>), String> {
-        output::save_state(self)
+    fn save_state(&mut self) -> Result<(crate::io::save::HostState, Vec<String>), HostError> {
+        output::save_state(self).map_err(HostError::BadArgument)
     }
 
-    fn restore_state(&mut self, state: &crate::io::save::HostState) -> Result<(), String> {
-        output::restore_state(self, state)
+    fn restore_state(&mut self, state: &crate::io::save::HostState) -> Result<(), HostError> {
+        // What fails here is the saved state itself: a source, a value or a callback.
+        output::restore_state(self, state).map_err(HostError::BadArgument)
     }
 
-    fn call_number(&mut self, function: &str) -> Result<f64, String> {
+    fn call_number(&mut self, function: &str) -> Result<f64, HostError> {
         // A script function or a registered one (`kinetic_energy`, `ball_count`, ...).
-        let f = FnPtr::new(function).map_err(|e| e.to_string())?;
+        let f = FnPtr::new(function).map_err(|e| HostError::BadArgument(e.to_string()))?;
         let v = self.call_fnptr(&f).map_err(|e| match *e {
             EvalAltResult::ErrorFunctionNotFound(..) => {
-                format!("no Rhai function `{function}()` of no argument")
+                HostError::NotFound(format!("no Rhai function `{function}()` of no argument"))
             }
-            e => format!("in `{function}()`: {}", rhai_message_nopos(&e)),
+            EvalAltResult::ErrorTerminated(..) => {
+                HostError::Interrupted(format!("in `{function}()`: {}", rhai_message_nopos(&e)))
+            }
+            e => HostError::Script(format!("in `{function}()`: {}", rhai_message_nopos(&e))),
         })?;
-        api::as_f64(&v)
-            .ok_or_else(|| format!("`{function}()` returned a {}, not a number", v.type_name()))
+        api::as_f64(&v).ok_or_else(|| {
+            HostError::BadArgument(format!(
+                "`{function}()` returned a {}, not a number",
+                v.type_name()
+            ))
+        })
     }
 
     fn help(&self, topic: Option<&str>) -> Option<String> {
@@ -1308,6 +1302,18 @@ impl Host for SessionHost<'_> {
             Some(t) if t == "stdlib" || t == "import" || t == "units" => Some(stdlib_help()),
             Some(t) if t == "repl" => Some(REPL_HELP.to_string()),
             _ => None,
+        }
+    }
+}
+
+/// A host error raised in Rhai (`callback()`, `remove_callback()`): an interrupt stays one.
+impl From<HostError> for Box<EvalAltResult> {
+    fn from(e: HostError) -> Self {
+        match e {
+            HostError::Interrupted(m) => {
+                EvalAltResult::ErrorTerminated(m.into(), Position::NONE).into()
+            }
+            e => e.to_string().into(),
         }
     }
 }

@@ -3,7 +3,7 @@
 //! "nothing lost" rule (a failing command changes nothing).
 
 use ballast::core::{Condition, LawKind, ServoTarget, Timestep, WallShape};
-use ballast::exec::ErrorKind;
+use ballast::exec::{ErrorKind, Host, HostError};
 use ballast::script::{Session, SessionOptions};
 
 fn session() -> Session {
@@ -553,7 +553,14 @@ fn files_callbacks_help_and_unwired_commands() {
     let e = fails(&mut s, "callback add tik");
     assert!(e.error.message.contains("did you mean `tick`"), "{e}");
     let e = fails(&mut s, "callback remove tick");
-    assert!(e.error.message.contains("not a callback"), "{e}");
+    assert_eq!((e.kind, e.exit_code()), (ErrorKind::Model, 1), "{e}");
+    assert!(
+        matches!(
+            s.host().callback_remove("tick"),
+            Err(HostError::NotFound(_))
+        ),
+        "removing a callback that is not one"
+    );
     let e = fails(&mut s, "callback add tick every 0");
     assert_eq!((e.error.line, e.error.col), (1, 25), "{e}");
 
@@ -709,10 +716,11 @@ fn model_new_clears_callbacks() {
         "the old callback fired in the new model"
     );
     let e = fails(&mut s, "callback remove count");
-    assert!(
-        e.to_string().contains("not a callback (there are none)"),
-        "{e}"
-    );
+    assert_eq!(e.kind, ErrorKind::Model, "{e}");
+    match s.host().callback_remove("count") {
+        Err(HostError::NotFound(m)) => assert!(m.contains("there are none"), "{m}"),
+        other => panic!("expected NotFound, got {other:?}"),
+    }
     // The function is kept and can be added again.
     ok(&mut s, "callback add count\nmodel cycle 2");
     assert_eq!(s.eval("hits").unwrap().as_int().unwrap(), 6);

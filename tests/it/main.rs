@@ -27,6 +27,7 @@ mod core_packing;
 mod core_timestep;
 mod core_walls;
 mod doc_examples;
+mod error_kinds;
 mod exec_commands;
 mod flowback_reduced;
 mod fluid_commands;

@@ -235,7 +235,11 @@ fn view_flag_takes_an_optional_port() {
     let o = parse_run_args(&args(&["--view=0", "case.dem"])).unwrap();
     assert_eq!(o.view, Some(0));
     let e = parse_run_args(&args(&["--view=80800", "case.dem"])).unwrap_err();
-    assert!(e.contains("--view") && e.contains("0 to 65535"), "{e}");
+    assert!(
+        matches!(&e, ballast::cli::CliError::Usage(m) if m.contains("--view") && m.contains("0 to 65535")),
+        "{e}"
+    );
+    assert_eq!(e.exit_code(), 2);
     assert_eq!(parse_run_args(&args(&["case.dem"])).unwrap().view, None);
 }
 
