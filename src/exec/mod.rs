@@ -1,20 +1,22 @@
 //! The executor: parsed commands ([`crate::lang::Command`]) to [`World`] calls.
 //!
-//! One module per noun (`model`, `ball`, `wall`, `contact`, and `misc` for files, callbacks and
-//! help). Every handler has the signature [`Handler`] and is reached from [`execute`], a `match`
-//! on `(noun, verb)`; a command of the registry that no handler serves fails with
-//! "`NOUN VERB` is not available yet", never silently.
+//! A module per area: `model` (domain, timestep, cycling), `ball`, `wall`, `contact`, `clump`,
+//! `pack` (generation, expansion, measurement regions), `fluid`, `output` (saves, histories,
+//! plots, exports, the live view) and `misc` (files, callbacks, help). Every handler has the
+//! signature [`Handler`] and is named by its row of [`HANDLERS`], which [`execute`] looks up
+//! by `(noun, verb)`; a test keeps that table and the registry's commands the same set.
 //!
-//! # Adding a command (for the engineers of later issues)
+//! # Adding a command
 //! 1. Declare it in [`crate::lang::registry::COMMANDS`] (keywords with unit, default, doc):
 //!    the parser, `help` and tab completion follow from that alone.
 //! 2. Write `fn my_verb(cmd: &Command, cx: &mut Cx) -> ExecResult` in the noun's module here
-//!    (or a new module), reading values with `cmd.real("kw")`, `cmd.vec3("kw")`,
-//!    `cmd.real_or_default("kw")`, ranges with [`select_balls`]; report bad values with
+//!    (or a new module), reading values with `cmd.real("kw")`, `cmd.vec3("kw")`, defaults
+//!    with [`real_or_registry`] and [`int_at_least`] (never a literal: the registry's default
+//!    is the one `help` shows), ranges with [`select_balls`]; report bad values with
 //!    [`Cx::err`] at `arg.value_span` so they print like parse errors.
-//! 3. Add its arm to [`execute`].
-//! 4. Per-step work that is not Rhai (histories, periodic exports, fluid updates) goes into
-//!    [`Model::after_step`]; state that is not part of [`World`] goes into [`Model`].
+//! 3. Add its row to [`HANDLERS`].
+//! 4. Per-step work that is not Rhai (histories, periodic exports) goes into
+//!    [`output_after_step`]; state that is not part of [`World`] goes into [`Model`].
 //!
 //! # Nothing lost
 //! A handler validates every value before it changes anything. When a command makes several
@@ -48,7 +50,7 @@ use std::cell::RefCell;
 use std::fmt;
 
 /// The model as the executor sees it: the [`World`] plus what lives beside it and is not
-/// Rhai (later issues add histories, measurement regions, fluid settings here).
+/// Rhai (histories, periodic exports, the live view).
 #[derive(Clone, Debug, Default)]
 pub struct Model {
     /// The physics state.
@@ -71,12 +73,6 @@ impl Model {
             live: None,
         }
     }
-
-    /// Called after every step taken by `model cycle`/`model solve` (and Rhai's `cycle`),
-    /// before the Rhai callbacks: per-step Rust work of other modules goes here.
-    pub fn after_step(&mut self) -> Result<(), String> {
-        Ok(())
-    }
 }
 
 /// What kind of failure an [`ExecError`] is; it decides the exit code.
@@ -90,6 +86,17 @@ pub enum ErrorKind {
     Model,
     /// Stopped by Ctrl-C or a time limit (exit code 1).
     Interrupted,
+}
+
+impl ErrorKind {
+    /// The process exit code: 1 for a model or runtime error (a bad value, a missing object, a
+    /// refused step, an interrupt), 2 for a usage, parse or script error.
+    pub fn exit_code(self) -> i32 {
+        match self {
+            ErrorKind::Parse | ErrorKind::Script => 2,
+            ErrorKind::Model | ErrorKind::Interrupted => 1,
+        }
+    }
 }
 
 /// An error of a command or a script, positioned in its source.
@@ -133,13 +140,9 @@ impl ExecError {
         )
     }
 
-    /// The process exit code for this error: 1 for a model or runtime error (a bad value, a
-    /// missing object, a refused step, an interrupt), 2 for a usage, parse or script error.
+    /// The process exit code for this error ([`ErrorKind::exit_code`]).
     pub fn exit_code(&self) -> i32 {
-        match self.kind {
-            ErrorKind::Parse | ErrorKind::Script => 2,
-            ErrorKind::Model | ErrorKind::Interrupted => 1,
-        }
+        self.kind.exit_code()
     }
 }
 
@@ -215,6 +218,56 @@ pub fn quiet_until_multiple(step: u64, every: u64) -> u64 {
     every - 1 - step % every
 }
 
+/// Why a [`Host`] call failed. The message (its `Display`) is what the user reads; the variant
+/// is what a caller (the executor, the REPL, a test) decides on, and it gives the
+/// [`ErrorKind`], so the exit code, of the command that met it.
+#[derive(Clone, Debug, thiserror::Error)]
+pub enum HostError {
+    /// No such function, callback or variable.
+    #[error("{0}")]
+    NotFound(String),
+    /// A value of the wrong type or shape: a function that returns no number, a saved state
+    /// that does not compile or convert.
+    #[error("{0}")]
+    BadArgument(String),
+    /// A file could not be read or written.
+    #[error("{0}")]
+    Io(String),
+    /// Not allowed here: this host cannot do it, or the session's options forbid it.
+    #[error("{0}")]
+    Refused(String),
+    /// Stopped by Ctrl-C or the time limit.
+    #[error("{0}")]
+    Interrupted(String),
+    /// The Rhai function called raised an error.
+    #[error("{0}")]
+    Script(String),
+    /// A command the host ran failed, with its own position.
+    #[error("{0}")]
+    Exec(ExecError),
+}
+
+impl HostError {
+    /// The kind of the [`ExecError`] this becomes: a script or an interrupt stays one, a
+    /// command keeps its own, anything else is the model saying no.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            HostError::Script(_) => ErrorKind::Script,
+            HostError::Interrupted(_) => ErrorKind::Interrupted,
+            HostError::Exec(e) => e.kind,
+            HostError::NotFound(_)
+            | HostError::BadArgument(_)
+            | HostError::Io(_)
+            | HostError::Refused(_) => ErrorKind::Model,
+        }
+    }
+
+    /// The exit code of a command that failed with this error.
+    pub fn exit_code(&self) -> i32 {
+        self.kind().exit_code()
+    }
+}
+
 /// The scripting side, as the executor needs it (implemented by [`crate::script`]).
 /// Implementations are re-entrant: a callback may run a command that runs a callback.
 pub trait Host: Substitute {
@@ -228,9 +281,9 @@ pub trait Host: Substitute {
     /// Run a Rhai file (`script call`); `at` is where the command stands, for errors.
     fn script_call(&mut self, path: &str, script: &Script, at: Span) -> ExecResult;
     /// Register a Rhai function (of no argument) to call every `every` steps.
-    fn callback_add(&mut self, function: &str, every: u64) -> Result<(), String>;
+    fn callback_add(&mut self, function: &str, every: u64) -> Result<(), HostError>;
     /// Stop calling a Rhai function.
-    fn callback_remove(&mut self, function: &str) -> Result<(), String>;
+    fn callback_remove(&mut self, function: &str) -> Result<(), HostError>;
     /// Called after each step of `cycle`/`solve`, with the model not borrowed: runs the
     /// callbacks that are due at step `step`.
     fn between_steps(&mut self, model: &RefCell<Model>, step: u64) -> ExecResult;
@@ -252,17 +305,19 @@ pub trait Host: Substitute {
     fn model_cleared(&mut self) {}
     /// The host's part of a save file (callbacks, globals, function sources), with notes on
     /// what could not be saved.
-    fn save_state(&mut self) -> Result<(crate::io::save::HostState, Vec<String>), String> {
+    fn save_state(&mut self) -> Result<(crate::io::save::HostState, Vec<String>), HostError> {
         Ok(Default::default())
     }
     /// Replace the host's state by a saved one (`model restore`); on error nothing changed.
-    fn restore_state(&mut self, _state: &crate::io::save::HostState) -> Result<(), String> {
+    fn restore_state(&mut self, _state: &crate::io::save::HostState) -> Result<(), HostError> {
         Ok(())
     }
     /// The value of a Rhai function of no argument that returns a number (for histories of
     /// Rhai functions: `history add name h myfunction`).
-    fn call_number(&mut self, function: &str) -> Result<f64, String> {
-        Err(format!("cannot call the Rhai function `{function}` here"))
+    fn call_number(&mut self, function: &str) -> Result<f64, HostError> {
+        Err(HostError::Refused(format!(
+            "cannot call the Rhai function `{function}` here"
+        )))
     }
     /// What stopped a cycle when [`Host::interrupted`] said so ("interrupted (Ctrl-C)", the
     /// time limit, ...).
@@ -301,6 +356,14 @@ impl Cx<'_> {
         ExecError::new(ErrorKind::Model, self.script.error(span, message))
     }
 
+    /// A host error at `span`, of the kind the error gives (a command's own error as it is).
+    pub fn host_error(&self, span: Span, e: HostError) -> ExecError {
+        match e {
+            HostError::Exec(e) => e,
+            e => ExecError::new(e.kind(), self.script.error(span, e.to_string())),
+        }
+    }
+
     /// A core error at `span`.
     pub fn core(&self, span: Span, e: CoreError) -> ExecError {
         self.err(span, e.to_string())
@@ -315,72 +378,84 @@ impl Cx<'_> {
 /// A command handler.
 pub type Handler = fn(&Command, &mut Cx) -> ExecResult;
 
+/// The handler of every command, by canonical `(noun, verb)` as in
+/// [`crate::lang::registry::COMMANDS`] (`help` has the verb ""). A test checks that the two
+/// tables name the same commands, so a command cannot be registered without a handler or
+/// handled without being registered (and so unknown to the parser, `help` and completion).
+pub static HANDLERS: &[(&str, &str, Handler)] = &[
+    ("model", "new", model::new),
+    ("model", "domain", model::domain),
+    ("model", "seed", model::seed),
+    ("model", "gravity", model::gravity),
+    ("model", "timestep", model::timestep),
+    ("model", "damping", model::damping),
+    ("model", "cycle", model::cycle),
+    ("model", "solve", model::solve_cmd),
+    ("model", "threads", model::threads),
+    ("model", "list", model::list),
+    ("ball", "create", ball::create),
+    ("ball", "generate", pack::generate),
+    ("ball", "distribute", pack::distribute),
+    ("ball", "expand", pack::expand),
+    ("measure", "create", pack::measure_create),
+    ("measure", "list", pack::measure_list),
+    ("ball", "attribute", ball::attribute),
+    ("ball", "fix", ball::fix),
+    ("ball", "free", ball::free),
+    ("ball", "servo", ball::servo),
+    ("ball", "delete", ball::delete),
+    ("ball", "list", ball::list),
+    ("wall", "create", wall::create),
+    ("wall", "delete", wall::delete),
+    ("wall", "list", wall::list),
+    ("wall", "generate", wall::generate),
+    ("wall", "attribute", wall::attribute),
+    ("wall", "servo", wall::servo),
+    ("contact", "model", contact::model),
+    ("contact", "property", contact::property),
+    ("contact", "bond", contact::bond),
+    ("contact", "parallel-bond", contact::parallel_bond),
+    ("clump", "template", clump::template),
+    ("clump", "create", clump::create),
+    ("clump", "generate", clump::generate),
+    ("clump", "list", clump::list),
+    ("fluid", "gradient", fluid::gradient),
+    ("fluid", "grid", fluid::grid),
+    ("fluid", "off", fluid::off),
+    ("fluid", "list", fluid::list),
+    ("script", "call", misc::script_call),
+    ("program", "call", misc::script_call),
+    ("program", "failed", misc::program_failed),
+    ("callback", "add", misc::callback_add),
+    ("callback", "remove", misc::callback_remove),
+    ("model", "save", output::model_save),
+    ("model", "restore", output::model_restore),
+    ("history", "add", output::history_add),
+    ("history", "export", output::history_export),
+    ("history", "list", output::history_list),
+    ("plot", "balls", output::plot_balls),
+    ("plot", "history", output::plot_history),
+    ("plot", "fluid", output::plot_fluid),
+    ("plot", "reference", output::plot_reference),
+    ("export", "vtk", output::export_vtk),
+    ("export", "hdf5", output::export_hdf5),
+    ("export", "html", output::export_html),
+    ("view", "start", output::view_start),
+    ("view", "stop", output::view_stop),
+    ("help", "", misc::help),
+];
+
+/// The handler of the command `noun verb` (canonical names).
+pub fn handler(noun: &str, verb: &str) -> Option<Handler> {
+    HANDLERS
+        .iter()
+        .find(|(n, v, _)| *n == noun && *v == verb)
+        .map(|(_, _, h)| *h)
+}
+
 /// Runs one parsed command.
 pub fn execute(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let h: Option<Handler> = match (cmd.noun, cmd.verb) {
-        ("model", "new") => Some(model::new),
-        ("model", "domain") => Some(model::domain),
-        ("model", "seed") => Some(model::seed),
-        ("model", "gravity") => Some(model::gravity),
-        ("model", "timestep") => Some(model::timestep),
-        ("model", "damping") => Some(model::damping),
-        ("model", "cycle") => Some(model::cycle),
-        ("model", "solve") => Some(model::solve_cmd),
-        ("model", "threads") => Some(model::threads),
-        ("model", "list") => Some(model::list),
-        ("ball", "create") => Some(ball::create),
-        ("ball", "generate") => Some(pack::generate),
-        ("ball", "distribute") => Some(pack::distribute),
-        ("ball", "expand") => Some(pack::expand),
-        ("measure", "create") => Some(pack::measure_create),
-        ("measure", "list") => Some(pack::measure_list),
-        ("ball", "attribute") => Some(ball::attribute),
-        ("ball", "fix") => Some(ball::fix),
-        ("ball", "free") => Some(ball::free),
-        ("ball", "servo") => Some(ball::servo),
-        ("ball", "delete") => Some(ball::delete),
-        ("ball", "list") => Some(ball::list),
-        ("wall", "create") => Some(wall::create),
-        ("wall", "delete") => Some(wall::delete),
-        ("wall", "list") => Some(wall::list),
-        ("wall", "generate") => Some(wall::generate),
-        ("wall", "attribute") => Some(wall::attribute),
-        ("wall", "servo") => Some(wall::servo),
-        ("contact", "model") => Some(contact::model),
-        ("contact", "property") => Some(contact::property),
-        ("contact", "bond") => Some(contact::bond),
-        ("contact", "parallel-bond") => Some(contact::parallel_bond),
-        ("clump", "template") => Some(clump::template),
-        ("clump", "create") => Some(clump::create),
-        ("clump", "generate") => Some(clump::generate),
-        ("clump", "list") => Some(clump::list),
-        ("fluid", "gradient") => Some(fluid::gradient),
-        ("fluid", "grid") => Some(fluid::grid),
-        ("fluid", "off") => Some(fluid::off),
-        ("fluid", "list") => Some(fluid::list),
-        ("script", "call") => Some(misc::script_call),
-        ("program", "call") => Some(misc::script_call),
-        ("program", "failed") => Some(misc::program_failed),
-        ("callback", "add") => Some(misc::callback_add),
-        ("callback", "remove") => Some(misc::callback_remove),
-        ("model", "save") => Some(output::model_save),
-        ("model", "restore") => Some(output::model_restore),
-        ("history", "add") => Some(output::history_add),
-        ("history", "export") => Some(output::history_export),
-        ("history", "list") => Some(output::history_list),
-        ("plot", "balls") => Some(output::plot_balls),
-        ("plot", "history") => Some(output::plot_history),
-        ("plot", "fluid") => Some(output::plot_fluid),
-        ("plot", "reference") => Some(output::plot_reference),
-        ("export", "vtk") => Some(output::export_vtk),
-        ("export", "hdf5") => Some(output::export_hdf5),
-        ("export", "html") => Some(output::export_html),
-        ("view", "start") => Some(output::view_start),
-        ("view", "stop") => Some(output::view_stop),
-        ("help", _) => Some(misc::help),
-        _ => None,
-    };
-    match h {
+    match handler(cmd.noun, cmd.verb) {
         Some(h) => h(cmd, cx),
         None => Err(not_available(cmd, cx)),
     }
@@ -555,9 +630,42 @@ pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u
     Ok(group)
 }
 
-/// The integer keyword `name`, checked to be at least `min`; `default` when it is absent.
-pub fn int_at_least(cmd: &Command, name: &str, min: i64, default: u64, cx: &Cx) -> ExecResult<u64> {
+/// The integer keyword `name`, checked to be at least `min`; the registry's default when it
+/// is absent.
+pub fn int_at_least(cmd: &Command, name: &str, min: i64, cx: &Cx) -> ExecResult<u64> {
+    let default = match cmd.get(name) {
+        Some(_) => 0,
+        None => registry_default(cmd, &[name], cx)? as u64,
+    };
     int_arg_at_least(cmd.get(name), name, min, default, cx)
+}
+
+/// The real keyword `name`, or the registry's default when it is absent.
+pub fn real_or_registry(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<f64> {
+    match cmd.real(name) {
+        Some(v) => Ok(v),
+        None => registry_default(cmd, &[name], cx),
+    }
+}
+
+/// The default the registry documents for the keyword at `path` of `cmd` (`["damp"]`, or
+/// `["auto", "safety"]` for a sub-keyword), as a number: the one source of the defaults the
+/// executor applies, so `help` cannot show another value than an omitted keyword gets.
+pub fn registry_default(cmd: &Command, path: &[&str], cx: &Cx) -> ExecResult<f64> {
+    let mut kw = path.first().and_then(|n| cmd.spec.find_param(n));
+    for n in path.iter().skip(1) {
+        kw = kw.and_then(|k| k.find_sub(n));
+    }
+    kw.and_then(|k| k.default_real()).ok_or_else(|| {
+        cx.err(
+            cmd.span,
+            format!(
+                "internal error: the registry gives `{}` no numeric default for `{}`",
+                cmd.full_name(),
+                path.join(" ")
+            ),
+        )
+    })
 }
 
 /// [`int_at_least`] for an argument already looked up (a flag's sub-keyword, say).
