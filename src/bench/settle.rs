@@ -478,7 +478,11 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, crate::cli::C
         o.law = match law.as_str() {
             "linear" => LawKind::Linear,
             "hertz" => LawKind::Hertz,
-            _ => return Err(format!("--law: expected linear or hertz, got '{law}'")),
+            _ => {
+                return Err(crate::cli::CliError::Usage(format!(
+                    "--law: expected linear or hertz, got '{law}'"
+                )))
+            }
         };
     }
     if o.n == 0 || o.tile == 0 {
@@ -507,7 +511,11 @@ mod tests {
         let o = parse_settle_args(&args(&["--law", "hertz"])).unwrap();
         assert_eq!(o.law, LawKind::Hertz);
         let e = parse_settle_args(&args(&["--law", "brittle"])).unwrap_err();
-        assert!(e.contains("--law: expected linear or hertz"), "{e}");
+        assert!(matches!(e, crate::cli::CliError::Usage(_)), "{e}");
+        assert!(
+            e.to_string().contains("--law: expected linear or hertz"),
+            "{e}"
+        );
         // The Hertz material: G and nu as documented, the dashpot for e = 0.5.
         let m = settle_material(LawKind::Hertz).unwrap();
         assert_eq!(
