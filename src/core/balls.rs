@@ -33,6 +33,53 @@ pub const DEFAULT_DENSITY: Real = 2650.0;
 /// recommended value) explicitly.
 pub const DEFAULT_LOCAL_DAMPING: Real = 0.0;
 
+/// One per-ball array of [`Balls`]: read and written element by element like a slice
+/// (`balls.pos[i] = p`, `balls.vel.iter()`), but its length changes only through `Balls`' own
+/// methods, so every array keeps the ball count the force pass's unchecked indexing relies on.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct Column<T>(Vec<T>);
+
+impl<T> std::ops::Deref for Column<T> {
+    type Target = [T];
+    fn deref(&self) -> &[T] {
+        &self.0
+    }
+}
+
+impl<T> std::ops::DerefMut for Column<T> {
+    fn deref_mut(&mut self) -> &mut [T] {
+        &mut self.0
+    }
+}
+
+impl<'a, T> IntoIterator for &'a Column<T> {
+    type Item = &'a T;
+    type IntoIter = std::slice::Iter<'a, T>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.iter()
+    }
+}
+
+impl<'a, T> IntoIterator for &'a mut Column<T> {
+    type Item = &'a mut T;
+    type IntoIter = std::slice::IterMut<'a, T>;
+    fn into_iter(self) -> Self::IntoIter {
+        self.0.iter_mut()
+    }
+}
+
+impl<T> Column<T> {
+    /// The array itself, to grow or shrink it: the core's own, inside `Balls`' methods.
+    pub(in crate::core) fn vec(&mut self) -> &mut Vec<T> {
+        &mut self.0
+    }
+    /// The capacity, for the memory report.
+    pub fn capacity(&self) -> usize {
+        self.0.capacity()
+    }
+}
+
 /// Sentinel in the id → index table for a deleted ball.
 const NO_INDEX: u32 = u32::MAX;
 
@@ -41,30 +88,30 @@ const NO_INDEX: u32 = u32::MAX;
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Balls {
     /// Stable id of each ball.
-    pub id: Vec<u32>,
+    pub id: Column<u32>,
     /// Centre position, m.
-    pub pos: Vec<Vec3>,
+    pub pos: Column<Vec3>,
     /// Translational velocity, m/s (at the half step of the leapfrog scheme).
-    pub vel: Vec<Vec3>,
+    pub vel: Column<Vec3>,
     /// Angular velocity, rad/s.
-    pub spin: Vec<Vec3>,
+    pub spin: Column<Vec3>,
     /// Resultant force from the last force pass (contacts, body forces, damping), N.
-    pub force: Vec<Vec3>,
+    pub force: Column<Vec3>,
     /// Resultant moment from the last force pass, N·m.
-    pub torque: Vec<Vec3>,
+    pub torque: Column<Vec3>,
     /// Radius, m.
-    pub radius: Vec<Real>,
+    pub radius: Column<Real>,
     /// Mass, kg (density × volume; kept rather than density so the hot loop divides once).
-    pub mass: Vec<Real>,
+    pub mass: Column<Real>,
     /// Local non-viscous damping coefficient α, dimensionless in [0, 1).
-    pub damp: Vec<Real>,
+    pub damp: Column<Real>,
     /// Externally applied force (user loads), N. Empty until a ball gets one (memory:
     /// most models never apply any); read it with [`Balls::applied`].
-    pub force_applied: Vec<Vec3>,
+    pub force_applied: Column<Vec3>,
     /// Fixity bits, see [`fix`].
-    pub fixity: Vec<u8>,
+    pub fixity: Column<u8>,
     /// Group index into the world's group names.
-    pub group: Vec<u16>,
+    pub group: Column<u16>,
     /// id → index table (`u32::MAX` for deleted ids).
     index_of_id: Vec<u32>,
 }
@@ -110,20 +157,20 @@ impl Balls {
         &mut self,
         additional: usize,
     ) -> Result<(), std::collections::TryReserveError> {
-        self.id.try_reserve_exact(additional)?;
-        self.pos.try_reserve_exact(additional)?;
-        self.vel.try_reserve_exact(additional)?;
-        self.spin.try_reserve_exact(additional)?;
-        self.force.try_reserve_exact(additional)?;
-        self.torque.try_reserve_exact(additional)?;
-        self.radius.try_reserve_exact(additional)?;
-        self.mass.try_reserve_exact(additional)?;
-        self.damp.try_reserve_exact(additional)?;
-        self.fixity.try_reserve_exact(additional)?;
-        self.group.try_reserve_exact(additional)?;
+        self.id.0.try_reserve_exact(additional)?;
+        self.pos.0.try_reserve_exact(additional)?;
+        self.vel.0.try_reserve_exact(additional)?;
+        self.spin.0.try_reserve_exact(additional)?;
+        self.force.0.try_reserve_exact(additional)?;
+        self.torque.0.try_reserve_exact(additional)?;
+        self.radius.0.try_reserve_exact(additional)?;
+        self.mass.0.try_reserve_exact(additional)?;
+        self.damp.0.try_reserve_exact(additional)?;
+        self.fixity.0.try_reserve_exact(additional)?;
+        self.group.0.try_reserve_exact(additional)?;
         self.index_of_id.try_reserve_exact(additional)?;
         if !self.force_applied.is_empty() {
-            self.force_applied.try_reserve_exact(additional)?;
+            self.force_applied.0.try_reserve_exact(additional)?;
         }
         Ok(())
     }
@@ -132,20 +179,20 @@ impl Balls {
     pub fn push(&mut self, spec: &BallSpec) -> u32 {
         let id = self.index_of_id.len() as u32;
         self.index_of_id.push(self.id.len() as u32);
-        self.id.push(id);
-        self.pos.push(spec.pos);
-        self.vel.push(Vec3::zeros());
-        self.spin.push(Vec3::zeros());
-        self.force.push(Vec3::zeros());
-        self.torque.push(Vec3::zeros());
-        self.radius.push(spec.radius);
-        self.mass.push(spec.density * volume(spec.radius));
-        self.damp.push(spec.damp);
+        self.id.0.push(id);
+        self.pos.0.push(spec.pos);
+        self.vel.0.push(Vec3::zeros());
+        self.spin.0.push(Vec3::zeros());
+        self.force.0.push(Vec3::zeros());
+        self.torque.0.push(Vec3::zeros());
+        self.radius.0.push(spec.radius);
+        self.mass.0.push(spec.density * volume(spec.radius));
+        self.damp.0.push(spec.damp);
         if !self.force_applied.is_empty() {
-            self.force_applied.push(Vec3::zeros());
+            self.force_applied.0.push(Vec3::zeros());
         }
-        self.fixity.push(0);
-        self.group.push(spec.group);
+        self.fixity.0.push(0);
+        self.group.0.push(spec.group);
         id
     }
 
@@ -248,7 +295,7 @@ impl Balls {
             if f == Vec3::zeros() {
                 return;
             }
-            self.force_applied = vec![Vec3::zeros(); self.len()];
+            self.force_applied = Column(vec![Vec3::zeros(); self.len()]);
         }
         self.force_applied[i] = f;
     }
@@ -289,20 +336,20 @@ impl Balls {
             let old = self.index_of_id[id as usize] as usize;
             self.index_of_id[id as usize] = map[old];
         }
-        compact(&mut self.id, keep);
-        compact(&mut self.pos, keep);
-        compact(&mut self.vel, keep);
-        compact(&mut self.spin, keep);
-        compact(&mut self.force, keep);
-        compact(&mut self.torque, keep);
-        compact(&mut self.radius, keep);
-        compact(&mut self.mass, keep);
-        compact(&mut self.damp, keep);
+        compact(&mut self.id.0, keep);
+        compact(&mut self.pos.0, keep);
+        compact(&mut self.vel.0, keep);
+        compact(&mut self.spin.0, keep);
+        compact(&mut self.force.0, keep);
+        compact(&mut self.torque.0, keep);
+        compact(&mut self.radius.0, keep);
+        compact(&mut self.mass.0, keep);
+        compact(&mut self.damp.0, keep);
         if !self.force_applied.is_empty() {
-            compact(&mut self.force_applied, keep);
+            compact(&mut self.force_applied.0, keep);
         }
-        compact(&mut self.fixity, keep);
-        compact(&mut self.group, keep);
+        compact(&mut self.fixity.0, keep);
+        compact(&mut self.group.0, keep);
         map
     }
 
@@ -328,4 +375,37 @@ impl Balls {
 #[inline]
 pub fn volume(r: Real) -> Real {
     4.0 / 3.0 * PI * r * r * r
+}
+
+#[cfg(test)]
+mod column_tests {
+    use super::*;
+
+    fn two() -> Balls {
+        let mut b = Balls::default();
+        for x in [0.0, 1.0] {
+            b.push(&BallSpec {
+                pos: Vec3::new(x, 0.0, 0.0),
+                radius: 0.1,
+                density: DEFAULT_DENSITY,
+                group: 0,
+                damp: 0.0,
+            });
+        }
+        b
+    }
+
+    /// Outside the core the arrays are slices (no push or pop): only the core's own methods
+    /// change the ball count, so a restored file is the one way to unequal lengths, and
+    /// `check` refuses it.
+    #[test]
+    fn unequal_arrays_are_refused_by_check() {
+        let mut b = two();
+        assert!(b.check(1).is_ok());
+        b.pos[1] = Vec3::new(2.0, 0.0, 0.0); // element writes stay allowed
+        assert_eq!(b.pos.len(), 2);
+        b.pos.vec().pop();
+        let e = b.check(1).unwrap_err();
+        assert!(e.contains("ball arrays of different lengths"), "{e}");
+    }
 }

@@ -408,10 +408,10 @@ pub(crate) fn field(world: &World, opts: &BallsOptions) -> IoResult<Option<Field
         ColorBy::ForceApplied => per(&|i| b.applied(i).norm()),
         ColorBy::ForceFluid => per(&|i| world.fluid_force(i).norm()),
         ColorBy::Coordination => coordination(world).into_iter().map(Real::from).collect(),
-        ColorBy::Radius => b.radius.clone(),
-        ColorBy::Mass => b.mass.clone(),
+        ColorBy::Radius => b.radius.to_vec(),
+        ColorBy::Mass => b.mass.to_vec(),
         ColorBy::Density => per(&|i| b.density(i)),
-        ColorBy::Damp => b.damp.clone(),
+        ColorBy::Damp => b.damp.to_vec(),
         ColorBy::PositionAxis(a) => per(&|i| b.pos[i][a]),
         ColorBy::Displacement => {
             let r = opts.reference.as_ref().ok_or_else(|| {

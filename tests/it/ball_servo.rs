@@ -231,7 +231,7 @@ fn bit_identical_at_1_2_4_threads() {
         w.cycle(300, |_| false).unwrap();
         let g = &w.rigid[0];
         (
-            w.balls.pos.clone(),
+            w.balls.pos.to_vec(),
             g.force,
             g.stress().unwrap().to_bits(),
             g.vel,

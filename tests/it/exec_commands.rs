@@ -230,7 +230,7 @@ fn ball_commands_and_ranges() {
     assert!(e.error.message.contains("selects walls"), "{e}");
     let out = ok(&mut s, "ball delete range id 0 1");
     assert!(out.contains("2 ball(s) deleted"), "{out}");
-    assert_eq!(s.model().world.balls.id, [2, 3]);
+    assert_eq!(*s.model().world.balls.id, [2, 3]);
     ok(&mut s, "ball delete");
     assert_eq!(s.model().world.balls.len(), 0);
 }

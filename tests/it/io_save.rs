@@ -390,7 +390,9 @@ fn fuzzed_saves_are_refused_or_cycle_cleanly() {
 fn damaged_contents_are_refused_with_what() {
     let p = Path::new("m.sav");
     type Damage = fn(&mut World);
-    let cases: [(Damage, &str); 6] = [
+    // (Arrays of unequal length cannot be made through the public API any more: the core's
+    // unit test `balls::column_tests::unequal_arrays_are_refused_by_check` covers that check.)
+    let cases: [(Damage, &str); 5] = [
         (
             |w| w.balls.vel[3].x = f64::NAN,
             "ball 3: velocity not finite",
@@ -398,12 +400,6 @@ fn damaged_contents_are_refused_with_what() {
         (|w| w.balls.radius[2] = -1.0, "ball 2: radius -1 m"),
         (|w| w.balls.mass[4] = f64::INFINITY, "ball 4: mass inf kg"),
         (|w| w.balls.group[1] = 7, "ball 1: group 7 of 1"),
-        (
-            |w| {
-                w.balls.pos.pop();
-            },
-            "ball arrays of different lengths",
-        ),
         (
             |w| w.walls[0].normal = vec3(0.0, 0.0, 0.0),
             "wall 'floor': ",

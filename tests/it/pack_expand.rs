@@ -67,7 +67,7 @@ fn expansion_reaches_040_then_037_in_a_periodic_box() {
 #[test]
 fn expansion_with_friction_and_a_sub_box() {
     let mut w = loose_periodic_pack(8, 600, 0.5);
-    let before = w.balls.radius.clone();
+    let before = w.balls.radius.to_vec();
     let mut spec = ExpandSpec::new(0.40);
     spec.bounds = Some((w.domain.lo, w.domain.hi));
     let rep = w.expand(&spec).unwrap();
@@ -80,7 +80,7 @@ fn expansion_with_friction_and_a_sub_box() {
     // A box with no ball: an error, nothing changed.
     let mut bad = ExpandSpec::new(0.4);
     bad.bounds = Some((vec3(-1.0, -1.0, -1.0), vec3(-0.9, -0.9, -0.9)));
-    let radii = w.balls.radius.clone();
+    let radii = w.balls.radius.to_vec();
     assert!(w.expand(&bad).is_err());
-    assert_eq!(radii, w.balls.radius);
+    assert_eq!(radii, *w.balls.radius);
 }

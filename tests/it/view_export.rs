@@ -79,7 +79,7 @@ fn page_holds_the_models_balls_and_needs_no_network() {
         .chunks(4)
         .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
-    assert_eq!(ids, b.id);
+    assert_eq!(ids, *b.id);
     for i in 0..b.len() {
         for k in 0..3 {
             // Single precision: within half an ulp of f32 at 1 m.
