@@ -382,8 +382,9 @@ pub struct ClumpGenerateSpec {
     pub tries: u64,
     /// Density, kg/m³.
     pub density: Real,
-    /// Group of the spheres.
-    pub group: u16,
+    /// Group of the spheres by name (`None`: the default group); a new name is created, and
+    /// dropped again when the operation fails.
+    pub group: Option<String>,
 }
 
 /// What `clump generate` did.
@@ -777,6 +778,16 @@ impl World {
     /// mass), random orientations and scales, none of whose spheres overlaps an existing ball
     /// or another new sphere, every sphere inside the box.
     pub fn generate_clumps(&mut self, spec: &ClumpGenerateSpec) -> CoreResult<ClumpGenerateReport> {
+        self.in_group(spec.group.as_deref(), None, |w, group| {
+            w.generate_clumps_in(spec, group)
+        })
+    }
+
+    fn generate_clumps_in(
+        &mut self,
+        spec: &ClumpGenerateSpec,
+        group: u16,
+    ) -> CoreResult<ClumpGenerateReport> {
         let t = self
             .clumps
             .templates
@@ -905,7 +916,7 @@ impl World {
                 rotation: rot,
                 scale: s,
                 density: spec.density,
-                group: spec.group,
+                group,
             };
             ids.push(self.add_clump(&cs)?);
         }

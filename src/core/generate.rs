@@ -218,10 +218,14 @@ pub struct GenerateSpec {
     pub bounds: Option<(Vec3, Vec3)>,
     /// Most placement attempts in all; `None`: [`default_tries`].
     pub tries: Option<u64>,
-    /// Group of the new balls.
-    pub group: u16,
+    /// Group of the new balls by name (`None`: the default group); a new name is created,
+    /// and dropped again when the operation fails.
+    pub group: Option<String>,
     /// Density of the new balls, kg/m³.
     pub density: Real,
+    /// Restart the random stream from this seed first (`None`: continue the stream); a
+    /// failed operation puts the old seed and stream back.
+    pub seed: Option<u64>,
 }
 
 impl GenerateSpec {
@@ -232,8 +236,9 @@ impl GenerateSpec {
             radius,
             bounds: Some((lo, hi)),
             tries: None,
-            group: 0,
+            group: None,
             density: super::world::DEFAULT_DENSITY,
+            seed: None,
         }
     }
 }
@@ -286,10 +291,12 @@ pub struct DistributeSpec {
     pub radius: RadiusLaw,
     /// Box to fill; `None`: the model domain.
     pub bounds: Option<(Vec3, Vec3)>,
-    /// Group of the new balls.
-    pub group: u16,
+    /// Group of the new balls by name (`None`: the default group), as [`GenerateSpec::group`].
+    pub group: Option<String>,
     /// Density, kg/m³.
     pub density: Real,
+    /// Seed of the random stream, as [`GenerateSpec::seed`].
+    pub seed: Option<u64>,
     /// Relaxation after placement (`None`: none).
     pub relax: Option<RelaxSpec>,
 }
@@ -662,6 +669,17 @@ impl World {
         spec: &GenerateSpec,
         placed_so_far: &mut dyn FnMut(usize),
     ) -> CoreResult<GenerateReport> {
+        self.in_group(spec.group.as_deref(), spec.seed, |w, group| {
+            w.generate_in(spec, group, placed_so_far)
+        })
+    }
+
+    fn generate_in(
+        &mut self,
+        spec: &GenerateSpec,
+        group: u16,
+        placed_so_far: &mut dyn FnMut(usize),
+    ) -> CoreResult<GenerateReport> {
         if spec.number == 0 {
             return Err(CoreError::invalid("number", "expected at least 1 ball"));
         }
@@ -675,7 +693,7 @@ impl World {
             ));
         }
         spec.radius.validate()?;
-        check_group_density(self, spec.group, spec.density)?;
+        check_group_density(self, group, spec.density)?;
         let (lo, hi) = resolve_box(self, spec.bounds)?;
         let pl = placement(self, lo, hi);
         check_fits(&pl, spec.radius.min_radius())?;
@@ -746,7 +764,7 @@ impl World {
         let first = self.balls.next_id();
         self.balls.try_reserve_exact(placed).map_err(oom)?;
         for i in n_old..pos.len() {
-            self.add_ball(pos[i], rad[i], spec.density, spec.group)?;
+            self.add_ball(pos[i], rad[i], spec.density, group)?;
         }
         let porosity = super::measure::porosity(self, &super::measure::Region::Box { lo, hi });
         Ok(GenerateReport {
@@ -762,10 +780,18 @@ impl World {
     /// `ball distribute`: balls at uniform random positions, overlaps allowed, until the
     /// porosity counted without overlaps (1 − Σ V_ball / V_box) reaches the target (the last
     /// ball is kept when that brings the count closer), then [`World::relax`].
+    /// A failed distribute drops the group it created only when no ball joined it (a
+    /// refused relaxation step keeps the balls placed so far).
     pub fn distribute(&mut self, spec: &DistributeSpec) -> CoreResult<DistributeReport> {
+        self.in_group(spec.group.as_deref(), spec.seed, |w, group| {
+            w.distribute_in(spec, group)
+        })
+    }
+
+    fn distribute_in(&mut self, spec: &DistributeSpec, group: u16) -> CoreResult<DistributeReport> {
         check_porosity(spec.porosity)?;
         spec.radius.validate()?;
-        check_group_density(self, spec.group, spec.density)?;
+        check_group_density(self, group, spec.density)?;
         let (lo, hi) = resolve_box(self, spec.bounds)?;
         let pl = placement(self, lo, hi);
         check_fits(&pl, spec.radius.min_radius())?;
@@ -808,7 +834,7 @@ impl World {
             .map(|&r| draw_position(&mut self.rng, &pl, r))
             .collect();
         for (p, &r) in positions.iter().zip(&radii) {
-            self.add_ball(*p, r, spec.density, spec.group)?;
+            self.add_ball(*p, r, spec.density, group)?;
         }
         let ids = first..self.balls.next_id();
         let relax = match &spec.relax {

@@ -395,6 +395,42 @@ impl World {
         self.neighbors.dirty = true;
     }
 
+    /// Run `op` with the index of the group named `group` (`None`: the default group; a new
+    /// name is created) and, with `seed`, the random stream restarted from that seed. When
+    /// `op` fails, a group created here is dropped again (unless balls joined it) and the old
+    /// seed and stream are put back, so that an operation which changes nothing on failure
+    /// leaves no group or seed behind either. Every operation that adds balls to a named group
+    /// goes through here.
+    pub fn in_group<T>(
+        &mut self,
+        group: Option<&str>,
+        seed: Option<u64>,
+        op: impl FnOnce(&mut World, u16) -> CoreResult<T>,
+    ) -> CoreResult<T> {
+        let (g, created) = match group {
+            None => (0, false),
+            Some(name) => {
+                let created = self.find_group(name).is_none();
+                (self.group_id(name)?, created)
+            }
+        };
+        let saved = seed.map(|s| {
+            let old = (self.seed, self.rng.clone());
+            self.set_seed(s);
+            old
+        });
+        let r = op(self, g);
+        if r.is_err() {
+            if created {
+                self.drop_last_group();
+            }
+            if let Some((s, rng)) = saved {
+                (self.seed, self.rng) = (s, rng);
+            }
+        }
+        r
+    }
+
     /// Remove the last group, created by [`World::group_id`] for an operation that then
     /// failed. Refused (false) for group 0 or a group a ball belongs to.
     pub fn drop_last_group(&mut self) -> bool {

@@ -1,6 +1,6 @@
 //! `clump template|create|generate|list`: the command side of [`crate::core::clump`].
 
-use super::pack::{box_of, count, drop_group, group_of};
+use super::pack::{box_of, count, group_name};
 use super::{fmt_vec, Cx, ExecResult};
 use crate::core::clump::{ClumpGenerateSpec, ClumpSpec};
 use crate::core::math::finite;
@@ -111,23 +111,21 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
             (t.spheres.clone(), Some(t.props.clone()))
         }
     };
-    let (group, created) = group_of(cmd, w, cx)?;
-    let spec = ClumpSpec {
+    let mut spec = ClumpSpec {
         spheres,
         props,
         position,
         rotation,
         scale: cmd.real_or_default("scale").unwrap_or(1.0),
         density: cmd.real_or_default("density").unwrap_or(DEFAULT_DENSITY),
-        group,
+        group: 0,
     };
-    let id = match w.add_clump(&spec) {
-        Ok(id) => id,
-        Err(e) => {
-            drop_group(w, created);
-            return Err(cx.core(span_for(cmd, &e), e));
-        }
-    };
+    let id = w
+        .in_group(group_name(cmd).as_deref(), None, |w, group| {
+            spec.group = group;
+            w.add_clump(&spec)
+        })
+        .map_err(|e| cx.core(span_for(cmd, &e), e))?;
     // Inputs were checked above, so these cannot fail.
     let k = w.clumps.index(id).expect("just made");
     w.set_clump_motion(k, vel, spin)
@@ -164,7 +162,6 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
             ))
         }
     };
-    let (group, created) = group_of(cmd, w, cx)?;
     let spec = ClumpGenerateSpec {
         template,
         number,
@@ -173,7 +170,7 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
         scale,
         tries,
         density: cmd.real_or_default("density").unwrap_or(DEFAULT_DENSITY),
-        group,
+        group: group_name(cmd),
     };
     match w.generate_clumps(&spec) {
         Ok(rep) => {
@@ -189,10 +186,7 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
             ));
             Ok(())
         }
-        Err(e) => {
-            drop_group(w, created);
-            Err(cx.core(span_for(cmd, &e), e))
-        }
+        Err(e) => Err(cx.core(span_for(cmd, &e), e)),
     }
 }
 

@@ -33,12 +33,15 @@ mod misc;
 mod model;
 mod output;
 mod pack;
+mod spec;
 mod wall;
 
 pub use misc::{is_rhai_file, resolve_path, DepthGuard, MAX_CALL_DEPTH};
 pub use model::{cycle_steps, servo_error, solve, summary, SolveOutcome, SolveSpec};
 pub use output::after_step as output_after_step;
 pub use output::{export_html_spec, live_tick, start_live};
+pub use pack::{distribute_run, expand_run, generate_run};
+pub use spec::{at_least, call_at, command_at, At, OptionError};
 
 use crate::core::{CoreError, World};
 use crate::lang::{

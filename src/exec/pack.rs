@@ -2,40 +2,21 @@
 //! command side of [`crate::core::generate`] and [`crate::core::measure`].
 
 use super::{Cx, ExecResult};
-use crate::core::generate::{DistributeSpec, ExpandSpec, GenerateSpec, RadiusLaw, RelaxSpec};
+use super::spec::{command_at, At};
+use crate::core::generate::{
+    DistributeReport, DistributeSpec, ExpandReport, ExpandSpec, GenerateReport, GenerateSpec,
+    RadiusLaw, RelaxSpec,
+};
 use crate::core::measure::{Measurement, Region, Tensor};
 use crate::core::world::DEFAULT_DENSITY;
-use crate::core::{vec3, CoreError, Vec3, World};
+use crate::core::{vec3, Vec3};
 use crate::io::progress::Progress;
-use crate::lang::{Command, Span};
+use crate::lang::Command;
 
 pub(super) fn box_of(cmd: &Command) -> Option<(Vec3, Vec3)> {
     cmd.reals("box")
         .filter(|e| e.len() == 6)
         .map(|e| (vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5])))
-}
-
-/// The span a core error about parameter `name` belongs to.
-fn span_for(cmd: &Command, e: &CoreError) -> Span {
-    let name = match e {
-        CoreError::InvalidParameter { name, .. } => name.as_str(),
-        _ => "",
-    };
-    let arg = match name {
-        "radius" | "mean radius" | "standard deviation" => cmd.get("radius"),
-        "cutoff" => cmd
-            .get("gauss")
-            .and_then(|g| g.get("cutoff"))
-            .or(cmd.get("gauss")),
-        "box" => cmd.get("box"),
-        "number" => cmd.get("number"),
-        "tries" => cmd.get("tries"),
-        "porosity" => cmd.get("porosity"),
-        "density" => cmd.get("density"),
-        "position" => cmd.get("position"),
-        _ => None,
-    };
-    arg.map(|a| a.value_span).unwrap_or(cmd.span)
 }
 
 /// The radius law of `radius RLO [RHI] [gauss [cutoff LO HI]]`.
@@ -64,33 +45,12 @@ fn radius_law(cmd: &Command, cx: &Cx) -> ExecResult<RadiusLaw> {
         }
         None => RadiusLaw::uniform(lo, hi),
     };
-    law.map_err(|e| cx.core(span_for(cmd, &e), e))
+    law.map_err(|e| cx.core_at(&command_at(cmd), e))
 }
 
-/// The group of `group G` (created when new; `created` says so, to undo on failure).
-pub(super) fn group_of(cmd: &Command, world: &mut World, cx: &Cx) -> ExecResult<(u16, bool)> {
-    match cmd.get("group") {
-        Some(g) => {
-            let name = g.value.as_str().unwrap_or("default").to_string();
-            match world.find_group(&name) {
-                Some(id) => Ok((id, false)),
-                None => Ok((
-                    world
-                        .group_id(&name)
-                        .map_err(|e| cx.core(g.value_span, e))?,
-                    true,
-                )),
-            }
-        }
-        None => Ok((0, false)),
-    }
-}
-
-/// Undo a group created by [`group_of`] (it is the last one).
-pub(super) fn drop_group(world: &mut World, created: bool) {
-    if created {
-        world.drop_last_group();
-    }
+/// The group of `group G`, for a spec (the core creates it, and drops it on failure).
+pub(super) fn group_name(cmd: &Command) -> Option<String> {
+    cmd.str("group").map(str::to_string)
 }
 
 pub(super) fn count(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<Option<u64>> {
@@ -100,106 +60,119 @@ pub(super) fn count(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<Option<u64
     super::int_at_least(cmd, name, 1, 0, cx).map(Some)
 }
 
-pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let law = radius_law(cmd, cx)?;
-    let number = count(cmd, "number", cx)?.expect("required") as usize;
-    let tries = count(cmd, "tries", cx)?;
-    let mut m = cx.model.borrow_mut();
-    let w = &mut m.world;
-    let (group, created) = group_of(cmd, w, cx)?;
-    let spec = GenerateSpec {
-        number,
-        radius: law,
-        bounds: box_of(cmd),
-        tries,
-        group,
-        density: DEFAULT_DENSITY,
-    };
-    let mut progress = Progress::new("generate", Some(number as u64), "balls");
-    let r = w.generate_observed(&spec, &mut |placed| progress.set(placed as u64));
-    progress.finish();
-    match r {
-        Ok(rep) => {
-            drop(m);
-            cx.print(rep.message());
-            Ok(())
-        }
-        Err(e) => {
-            drop_group(w, created);
-            Err(cx.core(span_for(cmd, &e), e))
-        }
+/// `seed S` (an integer >= 0).
+fn seed(cmd: &Command, cx: &Cx) -> ExecResult<Option<u64>> {
+    if cmd.get("seed").is_none() {
+        return Ok(None);
     }
+    super::int_at_least(cmd, "seed", 0, 0, cx).map(Some)
+}
+
+pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let spec = GenerateSpec {
+        number: count(cmd, "number", cx)?.expect("required") as usize,
+        radius: radius_law(cmd, cx)?,
+        bounds: box_of(cmd),
+        tries: count(cmd, "tries", cx)?,
+        group: group_name(cmd),
+        density: cmd.real("density").unwrap_or(DEFAULT_DENSITY),
+        seed: seed(cmd, cx)?,
+    };
+    generate_run(cx, &spec, &command_at(cmd)).map(|_| ())
+}
+
+/// Run `ball generate` / Rhai `generate`: place the balls with a progress display and print
+/// the report. A refusal changes nothing (no group, no seed, no ball).
+pub fn generate_run(cx: &mut Cx, spec: &GenerateSpec, at: At) -> ExecResult<GenerateReport> {
+    let mut progress = Progress::new("generate", Some(spec.number as u64), "balls");
+    let r = cx
+        .model
+        .borrow_mut()
+        .world
+        .generate_observed(spec, &mut |placed| progress.set(placed as u64));
+    progress.finish();
+    let rep = r.map_err(|e| cx.core_at(at, e))?;
+    cx.print(rep.message());
+    Ok(rep)
 }
 
 pub(super) fn distribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let law = radius_law(cmd, cx)?;
-    let porosity = cmd.real("porosity").unwrap_or(f64::NAN);
-    let mut m = cx.model.borrow_mut();
-    let w = &mut m.world;
-    let (group, created) = group_of(cmd, w, cx)?;
     let spec = DistributeSpec {
-        porosity,
-        radius: law,
+        porosity: cmd.real("porosity").unwrap_or(f64::NAN),
+        radius: radius_law(cmd, cx)?,
         bounds: box_of(cmd),
-        group,
-        density: DEFAULT_DENSITY,
+        group: group_name(cmd),
+        density: cmd.real("density").unwrap_or(DEFAULT_DENSITY),
+        seed: seed(cmd, cx)?,
         relax: Some(RelaxSpec::default()),
     };
-    // The relaxation steps the model: a refused step leaves the balls placed so far.
-    match w.distribute(&spec) {
-        Ok(rep) => {
-            drop(m);
-            let relax = rep
-                .relax
-                .as_ref()
-                .map(|r| {
-                    format!(
-                        "; relaxed {} steps, mean overlap {:.2e} of the smaller radius{}",
-                        r.steps,
-                        r.overlap,
-                        if r.converged {
-                            ""
-                        } else {
-                            " (warning: not below the target 5e-3)"
-                        }
-                    )
-                })
-                .unwrap_or_default();
-            cx.print(format!(
-                "distributed {} balls: porosity {:.4} without overlaps, {:.4} measured{relax}",
-                rep.placed, rep.nominal_porosity, rep.porosity
-            ));
-            Ok(())
-        }
-        Err(e) => {
-            drop_group(w, created);
-            Err(cx.core(span_for(cmd, &e), e))
-        }
-    }
+    distribute_run(cx, &spec, &command_at(cmd)).map(|_| ())
+}
+
+/// Run `ball distribute` / Rhai `distribute` and print the report. The relaxation steps the
+/// model: a refused step leaves the balls placed so far.
+pub fn distribute_run(
+    cx: &mut Cx,
+    spec: &DistributeSpec,
+    at: At,
+) -> ExecResult<DistributeReport> {
+    let r = cx.model.borrow_mut().world.distribute(spec);
+    let rep = r.map_err(|e| cx.core_at(at, e))?;
+    let relax = rep
+        .relax
+        .as_ref()
+        .map(|r| {
+            format!(
+                "; relaxed {} steps, mean overlap {:.2e} of the smaller radius{}",
+                r.steps,
+                r.overlap,
+                if r.converged {
+                    ""
+                } else {
+                    " (warning: not below the target 5e-3)"
+                }
+            )
+        })
+        .unwrap_or_default();
+    cx.print(format!(
+        "distributed {} balls: porosity {:.4} without overlaps, {:.4} measured{relax}",
+        rep.placed, rep.nominal_porosity, rep.porosity
+    ));
+    Ok(rep)
 }
 
 pub(super) fn expand(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut spec = ExpandSpec::new(cmd.real("porosity").unwrap_or(f64::NAN));
     spec.bounds = box_of(cmd);
+    if let Some(t) = cmd.real("tolerance") {
+        spec.tolerance = t;
+    }
+    if let Some(g) = cmd.real("growth") {
+        spec.max_growth = g;
+    }
+    if cmd.get("relax").is_some() {
+        spec.relax_steps = super::int_at_least(cmd, "relax", 0, 0, cx)?;
+    }
+    expand_run(cx, &spec, &command_at(cmd)).map(|_| ())
+}
+
+/// Run `ball expand` / Rhai `expand` with a progress display and print the report.
+pub fn expand_run(cx: &mut Cx, spec: &ExpandSpec, at: At) -> ExecResult<ExpandReport> {
     let target = spec.porosity;
     let mut progress = Progress::new("expand", None, "rounds");
     let r = cx
         .model
         .borrow_mut()
         .world
-        .expand_observed(&spec, &mut |rounds, steps, n| {
+        .expand_observed(spec, &mut |rounds, steps, n| {
             progress.set_with(rounds as u64, || {
                 format!("porosity {n:.4} (target {target}), {steps} relaxation steps")
             })
         });
     progress.finish();
-    match r {
-        Ok(rep) => {
-            cx.print(rep.message());
-            Ok(())
-        }
-        Err(e) => Err(cx.core(span_for(cmd, &e), e)),
-    }
+    let rep = r.map_err(|e| cx.core_at(at, e))?;
+    cx.print(rep.message());
+    Ok(rep)
 }
 
 pub(super) fn measure_create(cmd: &Command, cx: &mut Cx) -> ExecResult {

@@ -444,6 +444,24 @@ const GROUP: KeywordSpec = kw(
     "group name given to the new balls",
 );
 
+const DENSITY_NEW: KeywordSpec = kw(
+    "density",
+    Kind::Real,
+    "kg/m^3",
+    "2650",
+    "density of the new balls",
+)
+.meta("D");
+
+const SEED: KeywordSpec = kw(
+    "seed",
+    Kind::Int,
+    "-",
+    "",
+    "restart the random stream from seed S first (default: continue the model's stream)",
+)
+.meta("S");
+
 const GAUSS: KeywordSpec = flag(
     "gauss",
     "radii from a normal law: mean (RLO+RHI)/2, standard deviation (RHI-RLO)/2",
@@ -892,6 +910,8 @@ pub static COMMANDS: &[CommandSpec] = &[
             BOX.doc_box("box to fill").dflt("model domain"),
             kw("tries", Kind::Int, "-", "20000", "most placement attempts in all").meta("T"),
             GROUP,
+            DENSITY_NEW,
+            SEED,
         ]),
     cmd("ball", "distribute", "place balls, overlaps allowed, up to a target porosity, then relax them")
         .kws(&[
@@ -900,12 +920,17 @@ pub static COMMANDS: &[CommandSpec] = &[
             GAUSS,
             BOX.doc_box("box to fill").dflt("model domain"),
             GROUP,
+            DENSITY_NEW,
+            SEED,
         ]),
     cmd("ball", "expand", "grow all radii to a target porosity, in steps with relaxation")
         .details("The radius factor is m = ((1-P)/(1-n))^(1/3), n the current porosity in the box.")
         .kws(&[
             kw("porosity", Kind::Real, "-", "", "target porosity in (0,1)").meta("P").req(),
             BOX.doc_box("box in which the porosity is measured").dflt("model domain"),
+            kw("tolerance", Kind::Real, "-", "0.005", "accepted |n - P| at the end").meta("TOL"),
+            kw("growth", Kind::Real, "-", "0.02", "largest relative radius change per increment").meta("G"),
+            kw("relax", Kind::Int, "-", "200", "relaxation steps after each increment").meta("N"),
         ]),
     cmd("ball", "attribute", "set per-ball attributes")
         .aliases(&["initialize"])

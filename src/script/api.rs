@@ -8,6 +8,8 @@
 //! run executor code, and list it in [`RHAI_FUNCTIONS`] (name, signature, doc) so `help rhai`
 //! and tab completion know it.
 
+pub use super::convert::as_f64;
+use super::convert::{finite_vec3, num, to_vec3, v3r};
 use super::{add_callback, SessionHost, Shared};
 use crate::core::balls::fix;
 use crate::core::math::Shown;
@@ -38,14 +40,6 @@ pub struct Vec3R {
 impl Vec3R {
     fn v(self) -> Vec3 {
         vec3(self.x, self.y, self.z)
-    }
-}
-
-fn v3r(v: &Vec3) -> Vec3R {
-    Vec3R {
-        x: v.x,
-        y: v.y,
-        z: v.z,
     }
 }
 
@@ -270,45 +264,6 @@ pub fn api_help() -> String {
         VEC3_MEMBERS.join(", ")
     ));
     s
-}
-
-/// A number from a Rhai value (int or float).
-pub fn as_f64(d: &Dynamic) -> Option<f64> {
-    if let Ok(f) = d.as_float() {
-        return Some(f);
-    }
-    d.as_int().ok().map(|i| i as f64)
-}
-
-fn num(d: &Dynamic, what: &str) -> R<f64> {
-    as_f64(d).ok_or_else(|| format!("{what} must be a number, got {}", d.type_name()).into())
-}
-
-/// A vector from a `vec3` or an array of three numbers.
-fn to_vec3(d: &Dynamic, what: &str) -> R<Vec3> {
-    if let Some(v) = d.clone().try_cast::<Vec3R>() {
-        return Ok(v.v());
-    }
-    if let Ok(a) = d.as_array_ref() {
-        if a.len() == 3 {
-            if let (Some(x), Some(y), Some(z)) = (as_f64(&a[0]), as_f64(&a[1]), as_f64(&a[2])) {
-                return Ok(vec3(x, y, z));
-            }
-        }
-    }
-    Err(format!(
-        "{what} must be a vec3 or an array of 3 numbers, got {}",
-        d.type_name()
-    )
-    .into())
-}
-
-fn finite_vec(v: Vec3, what: &str) -> R<Vec3> {
-    if v.x.is_finite() && v.y.is_finite() && v.z.is_finite() {
-        Ok(v)
-    } else {
-        Err(format!("{what} must be finite").into())
-    }
 }
 
 /// The error of a Rhai call made while the model is borrowed (inside a step).
@@ -643,19 +598,19 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
         a
     });
     ball_set!(engine, sh, "pos", |w, i, v| {
-        let p = finite_vec(to_vec3(&v, "pos")?, "pos")?;
+        let p = finite_vec3(&v, "pos")?;
         w.set_position(i, p).map_err(|e| e.to_string().into())
     });
     ball_set!(engine, sh, "vel", |w, i, v| {
-        w.balls.vel[i] = finite_vec(to_vec3(&v, "vel")?, "vel")?;
+        w.balls.vel[i] = finite_vec3(&v, "vel")?;
         Ok(())
     });
     ball_set!(engine, sh, "spin", |w, i, v| {
-        w.balls.spin[i] = finite_vec(to_vec3(&v, "spin")?, "spin")?;
+        w.balls.spin[i] = finite_vec3(&v, "spin")?;
         Ok(())
     });
     ball_set!(engine, sh, "force_applied", |w, i, v| {
-        let f = finite_vec(to_vec3(&v, "force_applied")?, "force_applied")?;
+        let f = finite_vec3(&v, "force_applied")?;
         w.balls.set_applied(i, f);
         Ok(())
     });
@@ -749,7 +704,7 @@ fn register_wall(engine: &mut Engine, sh: &Rc<Shared>) {
     for (prop, which) in [("vel", 0), ("spin", 1), ("pos", 2)] {
         let s = sh.clone();
         engine.register_set(prop, move |h: &mut WallRef, v: Dynamic| -> R<()> {
-            let v = finite_vec(to_vec3(&v, prop)?, prop)?;
+            let v = finite_vec3(&v, prop)?;
             write(&s, |w| {
                 let k = wall_index(w, &h.name)?;
                 match which {
@@ -1078,7 +1033,7 @@ fn set_all(sh: &Shared, what: &str, a: Array, f: impl Fn(&mut World, usize, Vec3
         }
         let vals = a
             .iter()
-            .map(|d| to_vec3(d, what).and_then(|v| finite_vec(v, what)))
+            .map(|d| finite_vec3(d, what))
             .collect::<R<Vec<Vec3>>>()?;
         for (i, v) in vals.into_iter().enumerate() {
             f(w, i, v);

@@ -4,10 +4,11 @@
 //! `c.damp`, `c.balls`; setters `pos`, `vel`, `spin`, `damp`). The docs of these functions are
 //! listed in [`super::api::RHAI_FUNCTIONS`].
 
-use super::api::{BallRef, Vec3R};
+use super::api::BallRef;
+use super::convert::{finite_vec3, num, v3r};
 use super::Shared;
 use crate::core::bond::BreakEvent;
-use crate::core::{vec3, Vec3, World};
+use crate::core::World;
 use rhai::{Array, Dynamic, Engine, FnPtr, Map, AST, INT};
 use std::rc::Rc;
 
@@ -31,22 +32,6 @@ fn clump_index(w: &World, id: u32) -> R<usize> {
             format!("no clump has id {id}").into()
         }
     })
-}
-
-fn v3r(v: &Vec3) -> Vec3R {
-    Vec3R {
-        x: v.x,
-        y: v.y,
-        z: v.z,
-    }
-}
-
-fn vector(d: &Dynamic, what: &str) -> R<Vec3> {
-    match d.clone().try_cast::<Vec3R>() {
-        Some(v) if v.x.is_finite() && v.y.is_finite() && v.z.is_finite() => Ok(vec3(v.x, v.y, v.z)),
-        Some(_) => Err(format!("{what} must have finite components").into()),
-        None => Err(format!("{what} must be a vec3, got {}", d.type_name()).into()),
-    }
 }
 
 /// A breakage as a Rhai map: `#{step, time, ball1, ball2, kind, mode, point}` (balls as handles).
@@ -182,14 +167,11 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
             write(&s, |w| {
                 let k = clump_index(w, h.id)?;
                 let r = match name {
-                    "pos" => w.set_clump_position(k, vector(&v, name)?),
-                    "vel" => w.set_clump_motion(k, Some(vector(&v, name)?), None),
-                    "spin" => w.set_clump_motion(k, None, Some(vector(&v, name)?)),
+                    "pos" => w.set_clump_position(k, finite_vec3(&v, name)?),
+                    "vel" => w.set_clump_motion(k, Some(finite_vec3(&v, name)?), None),
+                    "spin" => w.set_clump_motion(k, None, Some(finite_vec3(&v, name)?)),
                     _ => {
-                        let a = super::api::as_f64(&v).ok_or_else(|| {
-                            format!("damp must be a number, got {}", v.type_name())
-                        })?;
-                        w.set_clump_damping(k, a)
+                        w.set_clump_damping(k, num(&v, name)?)
                     }
                 };
                 r.map_err(|e| e.to_string().into())

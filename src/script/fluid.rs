@@ -2,61 +2,18 @@
 //! `fluid_update`, the per-cell readers `fluid_cells`, `fluid_cell`, `fluid_field`, and the ball
 //! property `force_fluid`.
 
-use super::api::{as_f64, BallRef, Vec3R};
+use super::api::BallRef;
+use super::convert::{box_of, check_keys, int, num, numbers, to_vec3, v3r};
 use super::Shared;
 use crate::core::fluid::{CellInfo, Face, GradientSettings, GridSettings, Porosity};
-use crate::core::{vec3, Vec3};
+use crate::core::Vec3;
 use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, INT};
 use std::rc::Rc;
 
 use super::api::{read, write, R};
 
 fn vr(v: &Vec3) -> Dynamic {
-    Dynamic::from(Vec3R {
-        x: v.x,
-        y: v.y,
-        z: v.z,
-    })
-}
-
-fn to_vec3(d: &Dynamic, what: &str) -> R<Vec3> {
-    if let Some(v) = d.clone().try_cast::<Vec3R>() {
-        return Ok(vec3(v.x, v.y, v.z));
-    }
-    if let Ok(a) = d.as_array_ref() {
-        if a.len() == 3 {
-            if let (Some(x), Some(y), Some(z)) = (as_f64(&a[0]), as_f64(&a[1]), as_f64(&a[2])) {
-                return Ok(vec3(x, y, z));
-            }
-        }
-    }
-    Err(format!(
-        "{what} must be a vec3 or an array of 3 numbers, got {}",
-        d.type_name()
-    )
-    .into())
-}
-
-fn num(d: &Dynamic, what: &str) -> R<f64> {
-    as_f64(d).ok_or_else(|| format!("{what} must be a number, got {}", d.type_name()).into())
-}
-
-fn int(d: &Dynamic, what: &str) -> R<i64> {
-    match (d.as_int(), as_f64(d)) {
-        (Ok(i), _) => Ok(i),
-        (_, Some(f)) if f.fract() == 0.0 && f.abs() < 9e15 => Ok(f as i64),
-        _ => Err(format!("{what} must be an integer, got {}", d.type_name()).into()),
-    }
-}
-
-fn numbers(d: &Dynamic, n: usize, what: &str) -> R<Vec<f64>> {
-    let a = d
-        .as_array_ref()
-        .map_err(|t| format!("{what} must be an array of {n} numbers, got {t}"))?;
-    if a.len() != n {
-        return Err(format!("{what} must have {n} numbers, got {}", a.len()).into());
-    }
-    a.iter().map(|x| num(x, what)).collect()
+    Dynamic::from(v3r(v))
 }
 
 fn cells(d: &Dynamic) -> R<[usize; 3]> {
@@ -65,11 +22,6 @@ fn cells(d: &Dynamic) -> R<[usize; 3]> {
         return Err(format!("cells must be three integers >= 1, got {v:?}").into());
     }
     Ok([v[0] as usize, v[1] as usize, v[2] as usize])
-}
-
-fn region(d: &Dynamic) -> R<(Vec3, Vec3)> {
-    let e = numbers(d, 6, "box")?;
-    Ok((vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5])))
 }
 
 fn face_pressure(d: &Dynamic, what: &str) -> R<(Face, f64)> {
@@ -95,19 +47,6 @@ fn interval(d: &Dynamic) -> R<u64> {
         return Err(format!("interval must be >= 1, got {i}").into());
     }
     Ok(i as u64)
-}
-
-fn check_keys(m: &Map, allowed: &[&str], what: &str) -> R<()> {
-    for k in m.keys() {
-        if !allowed.contains(&k.as_str()) {
-            return Err(format!(
-                "{what}: unknown key '{k}' (expected {})",
-                allowed.join(", ")
-            )
-            .into());
-        }
-    }
-    Ok(())
 }
 
 fn porosity(d: &Dynamic) -> R<Porosity> {
@@ -138,7 +77,7 @@ fn gradient_settings(g: Vec3, opts: Option<&Dynamic>) -> R<GradientSettings> {
                 s.cells = Some(cells(c)?);
             }
             if let Some(b) = m.get("box") {
-                s.region = Some(region(b)?);
+                s.region = Some(box_of(b, "box")?);
             }
             if let Some(i) = m.get("interval") {
                 s.interval = interval(i)?;
@@ -184,7 +123,7 @@ fn grid_settings(m: &Map) -> R<GridSettings> {
         s.interval = interval(d)?;
     }
     if let Some(d) = m.get("box") {
-        s.region = Some(region(d)?);
+        s.region = Some(box_of(d, "box")?);
     }
     if let Some(d) = m.get("tolerance") {
         s.tolerance = num(d, "tolerance")?;

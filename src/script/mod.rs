@@ -39,6 +39,7 @@
 
 mod api;
 mod bonds;
+mod convert;
 mod fluid;
 mod output;
 mod pack;

@@ -4,64 +4,27 @@
 //! (`servo(name, stress, #{gain, vmax})` and `b.stress` are in [`super::api`]; the docs of these
 //! functions are listed in [`super::api::RHAI_FUNCTIONS`].)
 
-use super::api::{as_f64, BallRef, WallRef};
+use super::api::{BallRef, WallRef};
+use super::api::with_cx;
+use super::convert::{box_of, check_keys, flag, int, num, numbers, reals, text};
+use crate::exec::{self, at_least, call_at};
 use super::Shared;
 use crate::core::generate::{DistributeSpec, ExpandSpec, GenerateSpec, RadiusLaw, RelaxSpec};
 use crate::core::measure::{mean_stress, ContactFilter, Measurement, Region, Tensor};
 use crate::core::world::DEFAULT_DENSITY;
-use crate::core::{vec3, Vec3, World};
-use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, FLOAT, INT};
+use crate::core::vec3;
+use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, NativeCallContext, FLOAT, INT};
 use std::rc::Rc;
 
 use super::api::{read, write, R};
 
-fn num(d: &Dynamic, what: &str) -> R<f64> {
-    as_f64(d).ok_or_else(|| format!("{what} must be a number, got {}", d.type_name()).into())
-}
-
-fn numbers(d: &Dynamic, n: usize, what: &str) -> R<Vec<f64>> {
-    if n == 1 {
-        if let Some(x) = as_f64(d) {
-            return Ok(vec![x]);
-        }
-    }
-    let a = d
-        .as_array_ref()
-        .map_err(|t| format!("{what} must be an array of {n} numbers, got {t}"))?;
-    if a.len() != n {
-        return Err(format!("{what} must have {n} numbers, got {}", a.len()).into());
-    }
-    a.iter().map(|x| num(x, what)).collect()
-}
-
-fn int(d: &Dynamic, what: &str) -> R<i64> {
-    match (d.as_int(), as_f64(d)) {
-        (Ok(i), _) => Ok(i),
-        (_, Some(f)) if f.fract() == 0.0 && f.abs() < 9e15 => Ok(f as i64),
-        _ => Err(format!("{what} must be an integer, got {}", d.type_name()).into()),
-    }
-}
-
-fn check_keys(m: &Map, allowed: &[&str], what: &str) -> R<()> {
-    for k in m.keys() {
-        if !allowed.contains(&k.as_str()) {
-            return Err(format!(
-                "{what}: unknown key '{k}' (expected {})",
-                allowed.join(", ")
-            )
-            .into());
-        }
-    }
-    Ok(())
+/// A core refusal with the message the command gives (Rhai adds the position).
+fn plain(e: crate::core::CoreError) -> Box<EvalAltResult> {
+    e.to_string().into()
 }
 
 fn core<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> Box<EvalAltResult> + '_ {
     move |e| format!("{what}: {e}").into()
-}
-
-fn box_of(d: &Dynamic) -> R<(Vec3, Vec3)> {
-    let e = numbers(d, 6, "box")?;
-    Ok((vec3(e[0], e[2], e[4]), vec3(e[1], e[3], e[5])))
 }
 
 /// A region from `#{box: [...]}` or `#{sphere: [x, y, z, r]}`.
@@ -69,7 +32,7 @@ fn region_of(m: &Map, what: &str) -> R<Option<Region>> {
     match (m.get("box"), m.get("sphere")) {
         (Some(_), Some(_)) => Err(format!("{what}: give `box` or `sphere`, not both").into()),
         (Some(b), None) => {
-            let (lo, hi) = box_of(b)?;
+            let (lo, hi) = box_of(b, "box")?;
             Ok(Some(Region::cuboid(lo, hi).map_err(core(what))?))
         }
         (None, Some(s)) => {
@@ -87,21 +50,15 @@ fn law_of(m: &Map, what: &str) -> R<RadiusLaw> {
     let r = m
         .get("radius")
         .ok_or_else(|| format!("{what}: `radius` is required (R or [RLO, RHI])"))?;
-    let (lo, hi) = match as_f64(r) {
-        Some(x) => (x, x),
-        None => {
-            let a = r
-                .as_array_ref()
-                .map_err(|_| format!("{what}: radius must be R or [RLO, RHI]"))?;
-            match a.len() {
-                1 => (num(&a[0], "radius")?, num(&a[0], "radius")?),
-                2 => (num(&a[0], "radius")?, num(&a[1], "radius")?),
-                n => {
-                    return Err(
-                        format!("{what}: radius must be R or [RLO, RHI], got {n} numbers").into(),
-                    )
-                }
-            }
+    let (lo, hi) = match reals(r, "radius")?.as_slice() {
+        [x] => (*x, *x),
+        [lo, hi] => (*lo, *hi),
+        v => {
+            return Err(format!(
+                "{what}: `radius` must be R or [RLO, RHI], got {} numbers",
+                v.len()
+            )
+            .into())
         }
     };
     let cutoff = match m.get("cutoff") {
@@ -112,41 +69,21 @@ fn law_of(m: &Map, what: &str) -> R<RadiusLaw> {
         None => None,
     };
     let gauss = match m.get("gauss") {
-        Some(g) => g
-            .as_bool()
-            .map_err(|t| format!("{what}: gauss must be true or false, got {t}"))?,
+        Some(g) => flag(g, "gauss")?,
         None => cutoff.is_some(),
     };
     if gauss {
-        RadiusLaw::gauss(lo, hi, cutoff).map_err(core(what))
+        RadiusLaw::gauss(lo, hi, cutoff).map_err(plain)
     } else if cutoff.is_some() {
         Err(format!("{what}: `cutoff` applies to a Gaussian law (gauss: true)").into())
     } else {
-        RadiusLaw::uniform(lo, hi).map_err(core(what))
+        RadiusLaw::uniform(lo, hi).map_err(plain)
     }
 }
 
-/// Group index (created when new) and whether it was created.
-fn group_of(w: &mut World, m: &Map, what: &str) -> R<(u16, bool)> {
-    match m.get("group") {
-        None => Ok((0, false)),
-        Some(g) => {
-            let name = g
-                .clone()
-                .into_string()
-                .map_err(|t| format!("{what}: group must be a string, got {t}"))?;
-            match w.find_group(&name) {
-                Some(id) => Ok((id, false)),
-                None => Ok((w.group_id(&name).map_err(core(what))?, true)),
-            }
-        }
-    }
-}
-
-fn drop_group(w: &mut World, created: bool) {
-    if created {
-        w.drop_last_group();
-    }
+/// The group name of `group` (the core creates a new one, and drops it on failure).
+fn group_of(m: &Map) -> R<Option<String>> {
+    m.get("group").map(|g| text(g, "group")).transpose()
 }
 
 fn seed_of(m: &Map) -> R<Option<u64>> {
@@ -154,10 +91,7 @@ fn seed_of(m: &Map) -> R<Option<u64>> {
         None => Ok(None),
         Some(s) => {
             let v = int(s, "seed")?;
-            if v < 0 {
-                return Err(format!("seed must be >= 0, got {v}").into());
-            }
-            Ok(Some(v as u64))
+            at_least("seed", v, 0).map(Some).map_err(|e| e.message.into())
         }
     }
 }
@@ -180,7 +114,14 @@ fn measurement_map(m: &Measurement) -> Map {
     out
 }
 
-fn generate(sh: &Shared, m: Map) -> R<Map> {
+/// A count option of at least `min`, with the command's message.
+fn count(m: &Map, key: &'static str, min: i64) -> R<Option<u64>> {
+    m.get(key)
+        .map(|v| at_least(key, int(v, key)?, min).map_err(|e| e.message.into()))
+        .transpose()
+}
+
+fn generate(ctx: &NativeCallContext, sh: &Rc<Shared>, m: Map) -> R<Map> {
     const WHAT: &str = "generate";
     check_keys(
         &m,
@@ -189,66 +130,33 @@ fn generate(sh: &Shared, m: Map) -> R<Map> {
         ],
         WHAT,
     )?;
-    let number = int(
-        m.get("number").ok_or("generate: `number` is required")?,
-        "number",
-    )?;
-    if number < 1 {
-        return Err(format!("generate: number must be >= 1, got {number}").into());
+    if !m.contains_key("number") {
+        return Err("generate: `number` is required".into());
     }
-    let law = law_of(&m, WHAT)?;
-    let bounds = m.get("box").map(box_of).transpose()?;
-    let tries = match m.get("tries") {
-        Some(t) => {
-            let v = int(t, "tries")?;
-            if v < 1 {
-                return Err(format!("generate: tries must be >= 1, got {v}").into());
-            }
-            Some(v as u64)
-        }
-        None => None,
+    let spec = GenerateSpec {
+        number: count(&m, "number", 1)?.expect("present") as usize,
+        radius: law_of(&m, WHAT)?,
+        bounds: m.get("box").map(|b| box_of(b, "box")).transpose()?,
+        tries: count(&m, "tries", 1)?,
+        group: group_of(&m)?,
+        density: m
+            .get("density")
+            .map(|d| num(d, "density"))
+            .transpose()?
+            .unwrap_or(DEFAULT_DENSITY),
+        seed: seed_of(&m)?,
     };
-    let density = m
-        .get("density")
-        .map(|d| num(d, "density"))
-        .transpose()?
-        .unwrap_or(DEFAULT_DENSITY);
-    let seed = seed_of(&m)?;
-    write(sh, |w| {
-        let (group, created) = group_of(w, &m, WHAT)?;
-        let saved = (w.seed, w.rng.clone());
-        if let Some(s) = seed {
-            w.set_seed(s);
-        }
-        let spec = GenerateSpec {
-            number: number as usize,
-            radius: law,
-            bounds,
-            tries,
-            group,
-            density,
-        };
-        match w.generate(&spec) {
-            Ok(rep) => {
-                sh.print(&rep.message());
-                let mut out = Map::new();
-                out.insert("placed".into(), (rep.placed as INT).into());
-                out.insert("requested".into(), (rep.requested as INT).into());
-                out.insert("attempts".into(), (rep.attempts as INT).into());
-                out.insert("porosity".into(), rep.porosity.into());
-                out.insert("first_id".into(), (rep.ids.start as INT).into());
-                Ok(out)
-            }
-            Err(e) => {
-                drop_group(w, created);
-                (w.seed, w.rng) = saved;
-                Err(core(WHAT)(e))
-            }
-        }
-    })
+    let rep = with_cx(ctx, sh, WHAT, |cx| exec::generate_run(cx, &spec, &call_at))?;
+    let mut out = Map::new();
+    out.insert("placed".into(), (rep.placed as INT).into());
+    out.insert("requested".into(), (rep.requested as INT).into());
+    out.insert("attempts".into(), (rep.attempts as INT).into());
+    out.insert("porosity".into(), rep.porosity.into());
+    out.insert("first_id".into(), (rep.ids.start as INT).into());
+    Ok(out)
 }
 
-fn distribute(sh: &Shared, m: Map) -> R<Map> {
+fn distribute(ctx: &NativeCallContext, sh: &Rc<Shared>, m: Map) -> R<Map> {
     const WHAT: &str = "distribute";
     check_keys(
         &m,
@@ -257,57 +165,38 @@ fn distribute(sh: &Shared, m: Map) -> R<Map> {
         ],
         WHAT,
     )?;
-    let porosity = num(
-        m.get("porosity")
-            .ok_or("distribute: `porosity` is required")?,
-        "porosity",
-    )?;
-    let law = law_of(&m, WHAT)?;
-    let bounds = m.get("box").map(box_of).transpose()?;
-    let density = m
-        .get("density")
-        .map(|d| num(d, "density"))
-        .transpose()?
-        .unwrap_or(DEFAULT_DENSITY);
-    let seed = seed_of(&m)?;
-    write(sh, |w| {
-        let (group, created) = group_of(w, &m, WHAT)?;
-        let saved = (w.seed, w.rng.clone());
-        if let Some(s) = seed {
-            w.set_seed(s);
-        }
-        let spec = DistributeSpec {
-            porosity,
-            radius: law,
-            bounds,
-            group,
-            density,
-            relax: Some(RelaxSpec::default()),
-        };
-        match w.distribute(&spec) {
-            Ok(rep) => {
-                let mut out = Map::new();
-                out.insert("placed".into(), (rep.placed as INT).into());
-                out.insert("porosity".into(), rep.porosity.into());
-                out.insert("nominal_porosity".into(), rep.nominal_porosity.into());
-                let (steps, overlap) = rep
-                    .relax
-                    .map(|r| (r.steps as INT, r.overlap))
-                    .unwrap_or((0, 0.0));
-                out.insert("relax_steps".into(), steps.into());
-                out.insert("overlap".into(), overlap.into());
-                Ok(out)
-            }
-            Err(e) => {
-                drop_group(w, created);
-                (w.seed, w.rng) = saved;
-                Err(core(WHAT)(e))
-            }
-        }
-    })
+    let spec = DistributeSpec {
+        porosity: num(
+            m.get("porosity")
+                .ok_or("distribute: `porosity` is required")?,
+            "porosity",
+        )?,
+        radius: law_of(&m, WHAT)?,
+        bounds: m.get("box").map(|b| box_of(b, "box")).transpose()?,
+        group: group_of(&m)?,
+        density: m
+            .get("density")
+            .map(|d| num(d, "density"))
+            .transpose()?
+            .unwrap_or(DEFAULT_DENSITY),
+        seed: seed_of(&m)?,
+        relax: Some(RelaxSpec::default()),
+    };
+    let rep = with_cx(ctx, sh, WHAT, |cx| exec::distribute_run(cx, &spec, &call_at))?;
+    let mut out = Map::new();
+    out.insert("placed".into(), (rep.placed as INT).into());
+    out.insert("porosity".into(), rep.porosity.into());
+    out.insert("nominal_porosity".into(), rep.nominal_porosity.into());
+    let (steps, overlap) = rep
+        .relax
+        .map(|r| (r.steps as INT, r.overlap))
+        .unwrap_or((0, 0.0));
+    out.insert("relax_steps".into(), steps.into());
+    out.insert("overlap".into(), overlap.into());
+    Ok(out)
 }
 
-fn expand(sh: &Shared, m: Map) -> R<Map> {
+fn expand(ctx: &NativeCallContext, sh: &Rc<Shared>, m: Map) -> R<Map> {
     const WHAT: &str = "expand";
     check_keys(
         &m,
@@ -318,22 +207,17 @@ fn expand(sh: &Shared, m: Map) -> R<Map> {
         m.get("porosity").ok_or("expand: `porosity` is required")?,
         "porosity",
     )?);
-    spec.bounds = m.get("box").map(box_of).transpose()?;
+    spec.bounds = m.get("box").map(|b| box_of(b, "box")).transpose()?;
     if let Some(t) = m.get("tolerance") {
         spec.tolerance = num(t, "tolerance")?;
     }
     if let Some(g) = m.get("growth") {
         spec.max_growth = num(g, "growth")?;
     }
-    if let Some(r) = m.get("relax") {
-        let v = int(r, "relax")?;
-        if v < 0 {
-            return Err(format!("expand: relax must be >= 0 steps, got {v}").into());
-        }
-        spec.relax_steps = v as u64;
+    if let Some(r) = count(&m, "relax", 0)? {
+        spec.relax_steps = r;
     }
-    let rep = write(sh, |w| w.expand(&spec).map_err(core(WHAT)))?;
-    sh.print(&rep.message());
+    let rep = with_cx(ctx, sh, WHAT, |cx| exec::expand_run(cx, &spec, &call_at))?;
     let mut out = Map::new();
     out.insert("porosity".into(), rep.porosity.into());
     out.insert("porosity_start".into(), rep.porosity_start.into());
@@ -351,19 +235,11 @@ fn stats(sh: &Shared, m: Map) -> R<Map> {
         &["box", "sphere", "balls_only", "walls_only", "group", "bins"],
         WHAT,
     )?;
-    let flag = |k: &str| -> R<bool> {
-        m.get(k)
-            .map(|v| {
-                v.as_bool()
-                    .map_err(|t| format!("{WHAT}: {k} must be true or false, got {t}").into())
-            })
-            .transpose()
-            .map(|b| b.unwrap_or(false))
-    };
+    let on = |k: &str| -> R<bool> { Ok(m.get(k).map(|v| flag(v, k)).transpose()?.unwrap_or(false)) };
     let mut filter = ContactFilter {
         region: region_of(&m, WHAT)?,
-        balls_only: flag("balls_only")?,
-        walls_only: flag("walls_only")?,
+        balls_only: on("balls_only")?,
+        walls_only: on("walls_only")?,
         group: None,
     };
     let bins = match m.get("bins") {
@@ -412,16 +288,22 @@ fn stats(sh: &Shared, m: Map) -> R<Map> {
 /// Registers the functions and properties.
 pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
-    engine.register_fn("generate", move |m: Map| generate(&s, m));
+    engine.register_fn("generate", move |ctx: NativeCallContext, m: Map| {
+        generate(&ctx, &s, m)
+    });
     let s = sh.clone();
-    engine.register_fn("distribute", move |m: Map| distribute(&s, m));
+    engine.register_fn("distribute", move |ctx: NativeCallContext, m: Map| {
+        distribute(&ctx, &s, m)
+    });
     let s = sh.clone();
-    engine.register_fn("expand", move |m: Map| expand(&s, m));
+    engine.register_fn("expand", move |ctx: NativeCallContext, m: Map| {
+        expand(&ctx, &s, m)
+    });
     let s = sh.clone();
-    engine.register_fn("expand", move |p: Dynamic| {
+    engine.register_fn("expand", move |ctx: NativeCallContext, p: Dynamic| {
         let mut m = Map::new();
         m.insert("porosity".into(), p);
-        expand(&s, m)
+        expand(&ctx, &s, m)
     });
     let s = sh.clone();
     engine.register_fn("porosity", move || -> R<FLOAT> {
