@@ -1,20 +1,25 @@
 //! The executor: parsed commands ([`crate::lang::Command`]) to [`World`] calls.
 //!
-//! One module per noun (`model`, `ball`, `wall`, `contact`, and `misc` for files, callbacks and
-//! help). Every handler has the signature [`Handler`] and is reached from [`execute`], a `match`
+//! One module per noun (`model`, `ball`, `wall`, `contact`, `clump`, `fluid`, `pack` for
+//! packings and measurements, `output` for pictures, histories, exports and save files, and
+//! `misc` for files, callbacks and help; `spec` holds what the command and Rhai share). Every handler has the signature [`Handler`] and is reached from [`execute`], a `match`
 //! on `(noun, verb)`; a command of the registry that no handler serves fails with
 //! "`NOUN VERB` is not available yet", never silently.
 //!
-//! # Adding a command (for the engineers of later issues)
+//! # Adding a command
+//! An operation is a typed spec (in the core for model operations, here for output), checked
+//! once by the spec or its run function, and run by one `pub fn NAME_run(cx, &spec, at)`;
+//! the handler `fn verb(cmd: &Command, cx: &mut Cx) -> ExecResult` only fills the spec from
+//! the `Command` and calls the run function with [`command_at`], and the Rhai twin fills the
+//! same spec and calls the same function (see docs/architecture.md, "How to add a command").
 //! 1. Declare it in [`crate::lang::registry::COMMANDS`] (keywords with unit, default, doc):
 //!    the parser, `help` and tab completion follow from that alone.
-//! 2. Write `fn my_verb(cmd: &Command, cx: &mut Cx) -> ExecResult` in the noun's module here
-//!    (or a new module), reading values with `cmd.real("kw")`, `cmd.vec3("kw")`,
-//!    `cmd.real_or_default("kw")`, ranges with [`select_balls`]; report bad values with
-//!    [`Cx::err`] at `arg.value_span` so they print like parse errors.
-//! 3. Add its arm to [`execute`].
+//! 2. Write the spec, its run function and the handler in the noun's module here; report a
+//!    refused option as an [`OptionError`] naming its keyword ([`Cx::refused`]), a core
+//!    error with [`Cx::core_at`].
+//! 3. Add its arm to [`execute`], and `pub use` the spec and the run function below.
 //! 4. Per-step work that is not Rhai (histories, periodic exports, fluid updates) goes into
-//!    [`Model::after_step`]; state that is not part of [`World`] goes into [`Model`].
+//!    [`output_after_step`]; state that is not part of [`World`] goes into [`Model`].
 //!
 //! # Nothing lost
 //! A handler validates every value before it changes anything. When a command makes several
@@ -39,9 +44,14 @@ mod wall;
 pub use misc::{is_rhai_file, resolve_path, DepthGuard, MAX_CALL_DEPTH};
 pub use model::{cycle_steps, servo_error, solve, summary, SolveOutcome, SolveSpec};
 pub use output::after_step as output_after_step;
-pub use output::{export_html_spec, live_tick, start_live};
+pub use output::{
+    export_hdf5_run, export_html_spec, export_vtk_run, history_add_run, live_tick,
+    model_restore_run, model_save_run, plot_balls_run, plot_fluid_run, plot_history_run,
+    start_live, Hdf5Spec, HistorySpec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec, VtkSpec,
+};
 pub use pack::{distribute_run, expand_run, generate_run};
 pub use spec::{at_least, call_at, command_at, At, OptionError};
+pub use wall::{wall_servo_run, WallServoSpec};
 
 use crate::core::{CoreError, World};
 use crate::lang::{

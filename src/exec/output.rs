@@ -3,6 +3,7 @@
 //! exports ([`after_step`]). The drawing and file formats are in [`crate::plot`] and
 //! [`crate::io`]; this module reads the command, checks it, and reports.
 
+use super::spec::{at_least, command_at, At, OptionError};
 use super::{Cx, ExecResult, Model};
 use crate::io::history::Quantity;
 use crate::io::save::{self, SessionState, VtkSeriesState};
@@ -34,67 +35,135 @@ fn size_of(path: &Path) -> String {
 
 // ------------------------------------------------------------------------------ plot
 
+/// The picture size of `size W [H]`, pixels (200 to 20000 each).
+fn pixel_size(v: &[f64]) -> Result<(u32, Option<u32>), OptionError> {
+    let ok = |x: f64| x.fract() == 0.0 && (200.0..=20000.0).contains(&x);
+    if v.is_empty() || v.len() > 2 || !v.iter().all(|&x| ok(x)) {
+        return Err(OptionError::new(
+            "size",
+            "`size` takes the width [and height] in pixels, 200 to 20000",
+        ));
+    }
+    Ok((v[0] as u32, v.get(1).map(|&h| h as u32)))
+}
+
+/// `LO HI` with LO < HI.
+fn interval(key: &'static str, v: &[f64], what: &str) -> Result<(f64, f64), OptionError> {
+    if v.len() != 2 || v[0].partial_cmp(&v[1]) != Some(std::cmp::Ordering::Less) {
+        return Err(OptionError::new(
+            key,
+            format!("`{key}` takes LO HI with LO < HI ({what})"),
+        ));
+    }
+    Ok((v[0], v[1]))
+}
+
+fn view_of(w: &str) -> Result<View, OptionError> {
+    View::parse(w).map_err(|e| OptionError::new("view", e.to_string()))
+}
+
+fn color_of(w: &str) -> Result<ColorBy, OptionError> {
+    ColorBy::parse(w).map_err(|e| OptionError::new("color-by", e.to_string()))
+}
+
+/// `plot balls` and Rhai `plot_balls`: the options as given, checked by
+/// [`PlotBallsSpec::options`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlotBallsSpec {
+    /// The picture file (`.png`, `.svg`).
+    pub file: String,
+    /// The field that colours the balls (`stress`, `velocity`, `displacement`, ...).
+    pub color_by: Option<String>,
+    /// Draw the contact forces.
+    pub forces: bool,
+    /// Draw the bonds.
+    pub bonds: bool,
+    /// Draw velocity arrows.
+    pub velocity: bool,
+    /// The projection (`xz`, `xy`, `yz`, ...).
+    pub view: Option<String>,
+    /// LO HI of the slice along the axis normal to the view, m.
+    pub slice: Option<Vec<f64>>,
+    /// LO HI of the colour scale, in the field's SI unit.
+    pub limits: Option<Vec<f64>>,
+    /// Width [and height], pixels.
+    pub size: Option<Vec<f64>>,
+    /// The title.
+    pub title: Option<String>,
+}
+
+impl PlotBallsSpec {
+    /// The drawing options, or the first refused option.
+    pub fn options(&self) -> Result<BallsOptions, OptionError> {
+        let mut o = BallsOptions::default();
+        if let Some(w) = &self.color_by {
+            o.color_by = color_of(w)?;
+        }
+        o.forces = self.forces;
+        o.bonds = self.bonds;
+        o.velocity = self.velocity;
+        if let Some(w) = &self.view {
+            o.view = view_of(w)?;
+        }
+        if let Some(v) = &self.slice {
+            o.slice = Some(interval(
+                "slice",
+                v,
+                "m, along the axis normal to the view",
+            )?);
+        }
+        if let Some(v) = &self.limits {
+            o.range = Some(interval(
+                "limits",
+                v,
+                "the colour scale, in the field's SI unit",
+            )?);
+        }
+        if let Some(v) = &self.size {
+            (o.width, o.height) = pixel_size(v)?;
+        }
+        o.title = self.title.clone();
+        Ok(o)
+    }
+}
+
+/// A word or string keyword's text.
+fn word(cmd: &Command, name: &str) -> Option<String> {
+    cmd.word(name).or(cmd.str(name)).map(str::to_string)
+}
+
 /// `plot balls [color-by F] [forces] [bonds] [velocity] [view V] [slice LO HI] [size W [H]]
 /// [limits LO HI] [title T] file F`.
 pub(super) fn plot_balls(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let (file, fspan) = file_arg(cmd, "file");
-    let mut o = BallsOptions::default();
-    if let Some(a) = cmd.get("color-by") {
-        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("stress");
-        o.color_by = ColorBy::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
-    }
-    o.forces = cmd.has("forces");
-    o.bonds = cmd.has("bonds");
-    o.velocity = cmd.has("velocity");
-    if let Some(a) = cmd.get("view") {
-        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("xz");
-        o.view = View::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
-    }
-    if let Some(a) = cmd.get("slice") {
-        let v = a.value.as_reals().unwrap_or_default();
-        if v.len() != 2 || v[0].partial_cmp(&v[1]) != Some(std::cmp::Ordering::Less) {
-            return Err(cx.err(
-                a.value_span,
-                "`slice` takes LO HI with LO < HI (m, along the axis normal to the view)",
-            ));
-        }
-        o.slice = Some((v[0], v[1]));
-    }
-    if let Some(a) = cmd.get("limits") {
-        let v = a.value.as_reals().unwrap_or_default();
-        if v.len() != 2 || v[0].partial_cmp(&v[1]) != Some(std::cmp::Ordering::Less) {
-            return Err(cx.err(
-                a.value_span,
-                "`limits` takes LO HI with LO < HI (the colour scale, in the field's SI unit)",
-            ));
-        }
-        o.range = Some((v[0], v[1]));
-    }
-    if let Some(a) = cmd.get("size") {
-        let v = a.value.as_reals().unwrap_or_default();
-        let ok = |x: f64| x.fract() == 0.0 && (200.0..=20000.0).contains(&x);
-        if v.is_empty() || !v.iter().all(|&x| ok(x)) {
-            return Err(cx.err(
-                a.value_span,
-                "`size` takes the width [and height] in pixels, 200 to 20000",
-            ));
-        }
-        o.width = v[0] as u32;
-        o.height = v.get(1).map(|&h| h as u32);
-    }
-    if let Some(t) = cmd.str("title") {
-        o.title = Some(t.to_string());
-    }
+    let spec = PlotBallsSpec {
+        file: file_arg(cmd, "file").0.to_string(),
+        color_by: word(cmd, "color-by"),
+        forces: cmd.has("forces"),
+        bonds: cmd.has("bonds"),
+        velocity: cmd.has("velocity"),
+        view: word(cmd, "view"),
+        slice: cmd.reals("slice"),
+        limits: cmd.reals("limits"),
+        size: cmd.reals("size"),
+        title: cmd.str("title").map(str::to_string),
+    };
+    plot_balls_run(cx, &spec, &command_at(cmd))
+}
+
+/// Draw the picture `spec` describes and report it.
+pub fn plot_balls_run(cx: &mut Cx, spec: &PlotBallsSpec, at: At) -> ExecResult {
+    let mut o = spec.options().map_err(|e| cx.refused(at, e))?;
     if o.color_by == ColorBy::Displacement {
         o.reference = cx.model.borrow().output.reference.clone();
     }
-    let path = PathBuf::from(file);
+    let path = PathBuf::from(&spec.file);
     let m = cx.model.borrow();
-    let frame = plot::balls::plot_balls(&m.world, &o, &path).map_err(|e| io_err(cx, fspan, e))?;
+    let frame =
+        plot::balls::plot_balls(&m.world, &o, &path).map_err(|e| io_err(cx, at("file"), e))?;
     drop(m);
     cx.print(format!(
         "plot: {} balls, {} contacts -> {} ({}x{} px)",
-        frame.balls, frame.contacts, file, frame.width, frame.height
+        frame.balls, frame.contacts, spec.file, frame.width, frame.height
     ));
     Ok(())
 }
@@ -110,117 +179,223 @@ pub(super) fn plot_reference(_cmd: &Command, cx: &mut Cx) -> ExecResult {
     Ok(())
 }
 
-/// `plot history H... file F`.
-pub(super) fn plot_history(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let (file, fspan) = file_arg(cmd, "file");
-    let names: Vec<String> = match cmd.get("histories").map(|a| &a.value) {
-        Some(ArgValue::Strs(v)) => v.clone(),
-        Some(ArgValue::Str(s)) => vec![s.clone()],
-        _ => vec![],
-    };
-    let span = cmd
-        .get("histories")
-        .map(|a| a.value_span)
-        .unwrap_or(cmd.span);
-    let refs: Vec<&str> = names.iter().map(String::as_str).collect();
-    let mut o = ChartOptions::default();
-    if let Some(a) = cmd.get("size") {
-        let v = a.value.as_reals().unwrap_or_default();
-        if v.is_empty()
-            || !v
-                .iter()
-                .all(|&x| x.fract() == 0.0 && (200.0..=20000.0).contains(&x))
-        {
-            return Err(cx.err(
-                a.value_span,
-                "`size` takes the width [and height] in pixels, 200 to 20000",
+/// `plot history` and Rhai `plot_history`: a chart of histories.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlotHistorySpec {
+    /// The picture file.
+    pub file: String,
+    /// The histories drawn (at least one).
+    pub names: Vec<String>,
+    /// Width [and height], pixels.
+    pub size: Option<Vec<f64>>,
+    /// The title.
+    pub title: Option<String>,
+    /// Steps, not time, along x.
+    pub step: bool,
+}
+
+impl PlotHistorySpec {
+    /// The chart options, or the first refused option.
+    pub fn options(&self) -> Result<ChartOptions, OptionError> {
+        if self.names.is_empty() {
+            return Err(OptionError::new(
+                "histories",
+                "give at least one history name",
             ));
         }
-        o.width = v[0] as u32;
-        o.height = v.get(1).map(|&h| h as u32);
+        let mut o = ChartOptions::default();
+        if let Some(v) = &self.size {
+            (o.width, o.height) = pixel_size(v)?;
+        }
+        o.title = self.title.clone();
+        o.x_time = !self.step;
+        Ok(o)
     }
-    if let Some(t) = cmd.str("title") {
-        o.title = Some(t.to_string());
-    }
-    if cmd.has("step") {
-        o.x_time = false;
-    }
+}
+
+/// `plot history H... [size W [H]] [title T] [step] file F`.
+pub(super) fn plot_history(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let spec = PlotHistorySpec {
+        file: file_arg(cmd, "file").0.to_string(),
+        names: match cmd.get("histories").map(|a| &a.value) {
+            Some(ArgValue::Strs(v)) => v.clone(),
+            Some(ArgValue::Str(s)) => vec![s.clone()],
+            _ => vec![],
+        },
+        size: cmd.reals("size"),
+        title: cmd.str("title").map(str::to_string),
+        step: cmd.has("step"),
+    };
+    plot_history_run(cx, &spec, &command_at(cmd))
+}
+
+/// Draw the chart `spec` describes and report it.
+pub fn plot_history_run(cx: &mut Cx, spec: &PlotHistorySpec, at: At) -> ExecResult {
+    let o = spec.options().map_err(|e| cx.refused(at, e))?;
+    let refs: Vec<&str> = spec.names.iter().map(String::as_str).collect();
     let m = cx.model.borrow();
     let h = &m.output.histories;
-    h.choose(&refs).map_err(|e| io_err(cx, span, e))?;
-    plot::chart::plot_history(h, &refs, &o, Path::new(file)).map_err(|e| io_err(cx, fspan, e))?;
+    h.choose(&refs)
+        .map_err(|e| io_err(cx, at("histories"), e))?;
+    plot::chart::plot_history(h, &refs, &o, Path::new(&spec.file))
+        .map_err(|e| io_err(cx, at("file"), e))?;
     drop(m);
-    cx.print(format!("plot: history chart -> {file}"));
+    cx.print(format!("plot: history chart -> {}", spec.file));
     Ok(())
 }
 
-/// `plot fluid pressure|porosity file F`.
-pub(super) fn plot_fluid(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let (file, fspan) = file_arg(cmd, "file");
-    let field = cmd
-        .word("field")
-        .or(cmd.str("field"))
-        .unwrap_or("pressure")
-        .to_string();
-    let mut o = plot::fluid::FluidOptions::default();
-    if let Some(a) = cmd.get("view") {
-        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("xz");
-        o.view = View::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
-    }
-    if let Some(a) = cmd.get("size") {
-        let v = a.value.as_reals().unwrap_or_default();
-        if v.is_empty()
-            || !v
-                .iter()
-                .all(|&x| x.fract() == 0.0 && (200.0..=20000.0).contains(&x))
-        {
-            return Err(cx.err(
-                a.value_span,
-                "`size` takes the width [and height] in pixels, 200 to 20000",
-            ));
+/// `plot fluid` and Rhai `plot_fluid`: a map of a fluid field.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PlotFluidSpec {
+    /// The picture file.
+    pub file: String,
+    /// `pressure` (Pa) or `porosity` (-); `None`: pressure.
+    pub field: Option<String>,
+    /// The projection.
+    pub view: Option<String>,
+    /// Width, pixels.
+    pub size: Option<Vec<f64>>,
+}
+
+impl PlotFluidSpec {
+    /// The drawing options, or the first refused option.
+    pub fn options(&self) -> Result<plot::fluid::FluidOptions, OptionError> {
+        let mut o = plot::fluid::FluidOptions::default();
+        if let Some(w) = &self.view {
+            o.view = view_of(w)?;
         }
-        o.width = v[0] as u32;
+        if let Some(v) = &self.size {
+            o.width = pixel_size(v)?.0;
+        }
+        o.field = plot::fluid::FluidField::parse(self.field.as_deref().unwrap_or("pressure"))
+            .map_err(|e| OptionError::new("field", e.to_string()))?;
+        Ok(o)
     }
-    o.field = plot::fluid::FluidField::parse(&field).map_err(|e| io_err(cx, cmd.span, e))?;
+}
+
+/// `plot fluid pressure|porosity [view V] [size W] file F`.
+pub(super) fn plot_fluid(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let spec = PlotFluidSpec {
+        file: file_arg(cmd, "file").0.to_string(),
+        field: word(cmd, "field"),
+        view: word(cmd, "view"),
+        size: cmd.reals("size"),
+    };
+    plot_fluid_run(cx, &spec, &command_at(cmd))
+}
+
+/// Draw the map `spec` describes and report it.
+pub fn plot_fluid_run(cx: &mut Cx, spec: &PlotFluidSpec, at: At) -> ExecResult {
+    let o = spec.options().map_err(|e| cx.refused(at, e))?;
     let m = cx.model.borrow();
-    plot::fluid::plot_fluid(&m.world, &o, Path::new(file)).map_err(|e| io_err(cx, fspan, e))?;
+    plot::fluid::plot_fluid(&m.world, &o, Path::new(&spec.file))
+        .map_err(|e| io_err(cx, at("file"), e))?;
     drop(m);
-    cx.print(format!("plot: fluid {field} map -> {file}"));
+    cx.print(format!(
+        "plot: fluid {} map -> {}",
+        spec.field.as_deref().unwrap_or("pressure"),
+        spec.file
+    ));
     Ok(())
 }
 
 // ------------------------------------------------------------------------------ history
 
+/// `history add` and Rhai `history`: record a quantity every few steps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HistorySpec {
+    /// The history's name.
+    pub name: String,
+    /// The quantity (`time`, `ball.pos.z`, `wall.stress`, ... or a Rhai function's name).
+    pub quantity: String,
+    /// The ball of a `ball.*` quantity (its id).
+    pub id: Option<i64>,
+    /// The wall or measurement region of a `wall.*` or `measure.*` quantity.
+    pub object: Option<String>,
+    /// Steps between samples (>= 1).
+    pub every: i64,
+}
+
+impl HistorySpec {
+    /// The history `name` of a quantity phrase as written after `history add name H`:
+    /// `QUANTITY [id N | name W]` (`ball.pos.z id 3`, `wall.stress name top`).
+    pub fn from_phrase(name: &str, phrase: &str, every: i64) -> Result<HistorySpec, OptionError> {
+        let mut words = phrase.split_whitespace();
+        let mut spec = HistorySpec {
+            name: name.to_string(),
+            quantity: words.next().unwrap_or("").to_string(),
+            id: None,
+            object: None,
+            every,
+        };
+        while let Some(k) = words.next() {
+            let v = words.next();
+            match (k.to_ascii_lowercase().as_str(), v) {
+                ("id", Some(v)) => {
+                    spec.id = Some(v.parse().map_err(|_| {
+                        OptionError::new("id", format!("`id` must be an integer, got '{v}'"))
+                    })?)
+                }
+                ("name", Some(v)) => {
+                    spec.object = Some(v.trim_matches(|c| c == '"' || c == '\'').to_string())
+                }
+                _ => {
+                    return Err(OptionError::new(
+                        "quantity",
+                        format!(
+                        "history quantity '{phrase}': after the quantity come `id N` or `name W`"
+                    ),
+                    ))
+                }
+            }
+        }
+        Ok(spec)
+    }
+}
+
 /// `history add name H QUANTITY [id N | name W] [every N]`.
 pub(super) fn history_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let na = cmd.get("name").expect("required");
-    let name = na.value.as_str().unwrap_or("").to_string();
     let qa = cmd.get("quantity").expect("required");
-    let text = qa.value.as_str().unwrap_or("").to_string();
-    let id = match qa.get("id") {
-        Some(a) => {
-            let v = a.value.as_int().unwrap_or(-1);
-            if !(0..=u32::MAX as i64).contains(&v) {
-                return Err(cx.err(a.value_span, format!("ball id must be >= 0, got {v}")));
-            }
-            Some(v as u32)
-        }
-        None => None,
+    let spec = HistorySpec {
+        name: cmd.str("name").unwrap_or("").to_string(),
+        quantity: qa.value.as_str().unwrap_or("").to_string(),
+        id: qa.get("id").map(|a| a.value.as_int().unwrap_or(-1)),
+        object: qa
+            .get("name")
+            .and_then(|a| a.value.as_str())
+            .map(str::to_string),
+        every: cmd
+            .get("every")
+            .map_or(10, |a| a.value.as_int().unwrap_or(0)),
     };
-    let wname = qa
-        .get("name")
-        .and_then(|a| a.value.as_str())
-        .map(str::to_string);
-    let every = super::int_at_least(cmd, "every", 1, 10, cx)?;
-    let q =
-        Quantity::parse(&text, id, wname.as_deref()).map_err(|e| io_err(cx, qa.value_span, e))?;
+    let at = |key: &str| match key {
+        "id" => qa.get("id").map_or(qa.value_span, |a| a.value_span),
+        "quantity" => qa.value_span,
+        k => command_at(cmd)(k),
+    };
+    history_add_run(cx, &spec, &at)
+}
+
+/// Add the history `spec` describes (a Rhai function quantity is called once now, to check
+/// it returns a number).
+pub fn history_add_run(cx: &mut Cx, spec: &HistorySpec, at: At) -> ExecResult {
+    let id = match spec.id {
+        Some(v) if !(0..=u32::MAX as i64).contains(&v) => {
+            return Err(cx.err(at("id"), format!("ball id must be >= 0, got {v}")))
+        }
+        v => v.map(|v| v as u32),
+    };
+    let every = at_least("every", spec.every, 1).map_err(|e| cx.refused(at, e))?;
+    let text = &spec.quantity;
+    let q = Quantity::parse(text, id, spec.object.as_deref())
+        .map_err(|e| io_err(cx, at("quantity"), e))?;
     let mut script_value = None;
     if let Quantity::Script(f) = &q {
         match cx.host.call_number(f) {
             Ok(v) => script_value = Some(v),
             Err(e) => {
                 return Err(cx.err(
-                    qa.value_span,
+                    at("quantity"),
                     format!(
                         "history quantity '{text}' is not a built-in quantity, and calling it as a Rhai function failed: {e} \
                          (see `help history add` for the quantities)"
@@ -233,9 +408,9 @@ pub(super) fn history_add(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let Model { world, output, .. } = &mut *m;
     let r = output
         .histories
-        .add(&name, q, every, world, &mut |_| script_value.map(Ok));
+        .add(&spec.name, q, every, world, &mut |_| script_value.map(Ok));
     drop(m);
-    r.map_err(|e| io_err(cx, na.value_span, e))?;
+    r.map_err(|e| io_err(cx, at("name"), e))?;
     Ok(())
 }
 
@@ -268,14 +443,37 @@ pub(super) fn history_list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 // ------------------------------------------------------------------------------ export
 
+/// `export vtk` and Rhai `export_vtk`: ParaView files of the balls and walls.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct VtkSpec {
+    /// The file prefix (`PREFIX.pvd`, `PREFIX_balls_N.vtu`, ...).
+    pub prefix: String,
+    /// Also write every this many steps while cycling (0: now only).
+    pub every: i64,
+    /// ASCII rather than base64 data.
+    pub ascii: bool,
+}
+
 /// `export vtk PREFIX [every N] [ascii]`: write now; with `every N > 0` also every N steps.
 pub(super) fn export_vtk(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let (prefix, span) = file_arg(cmd, "prefix");
+    let spec = VtkSpec {
+        prefix: file_arg(cmd, "prefix").0.to_string(),
+        every: cmd
+            .get("every")
+            .map_or(0, |a| a.value.as_int().unwrap_or(-1)),
+        ascii: cmd.has("ascii"),
+    };
+    export_vtk_run(cx, &spec, &command_at(cmd))
+}
+
+/// Write the files `spec` describes (and keep the series when `every > 0`).
+pub fn export_vtk_run(cx: &mut Cx, spec: &VtkSpec, at: At) -> ExecResult {
+    let prefix = spec.prefix.as_str();
     if prefix.is_empty() {
-        return Err(cx.err(span, "empty file prefix"));
+        return Err(cx.err(at("prefix"), "empty file prefix"));
     }
-    let every = super::int_at_least(cmd, "every", 0, 0, cx)?;
-    let ascii = cmd.has("ascii");
+    let every = at_least("every", spec.every, 0).map_err(|e| cx.refused(at, e))?;
+    let ascii = spec.ascii;
     let mut m = cx.model.borrow_mut();
     let Model { world, output, .. } = &mut *m;
     let k = match output.vtk.iter().position(|s| s.prefix == prefix) {
@@ -299,7 +497,7 @@ pub(super) fn export_vtk(cmd: &Command, cx: &mut Cx) -> ExecResult {
     };
     let files = vtk::export(world, &mut output.vtk[k], enc);
     drop(m);
-    let files = files.map_err(|e| io_err(cx, span, e))?;
+    let files = files.map_err(|e| io_err(cx, at("prefix"), e))?;
     let every_text = if every > 0 {
         format!(", then every {every} steps")
     } else {
@@ -313,13 +511,36 @@ pub(super) fn export_vtk(cmd: &Command, cx: &mut Cx) -> ExecResult {
     Ok(())
 }
 
+/// `export hdf5` and Rhai `export_hdf5`: an HDF5 snapshot of the balls.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Hdf5Spec {
+    /// The file.
+    pub file: String,
+    /// Add a snapshot to the file rather than replace it.
+    pub append: bool,
+    /// Also append every this many steps while cycling (0: now only).
+    pub every: i64,
+}
+
 /// `export hdf5 FILE [append] [every N]`.
 pub(super) fn export_hdf5(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let (file, span) = file_arg(cmd, "file");
+    let spec = Hdf5Spec {
+        file: file_arg(cmd, "file").0.to_string(),
+        append: cmd.has("append"),
+        every: cmd
+            .get("every")
+            .map_or(0, |a| a.value.as_int().unwrap_or(-1)),
+    };
+    export_hdf5_run(cx, &spec, &command_at(cmd))
+}
+
+/// Write the snapshot `spec` describes (and keep appending when `every > 0`).
+pub fn export_hdf5_run(cx: &mut Cx, spec: &Hdf5Spec, at: At) -> ExecResult {
+    let file = spec.file.as_str();
+    let every = at_least("every", spec.every, 0).map_err(|e| cx.refused(at, e))?;
     #[cfg(feature = "hdf5")]
     {
-        let every = super::int_at_least(cmd, "every", 0, 0, cx)?;
-        let append = cmd.has("append") || every > 0;
+        let append = spec.append || every > 0;
         let mut m = cx.model.borrow_mut();
         let Model { world, output, .. } = &mut *m;
         let r = crate::io::hdf5::export(world, Path::new(file), append);
@@ -328,15 +549,15 @@ pub(super) fn export_hdf5(cmd: &Command, cx: &mut Cx) -> ExecResult {
             output.hdf5.push((file.to_string(), every));
         }
         drop(m);
-        let n = r.map_err(|e| io_err(cx, span, e))?;
+        let n = r.map_err(|e| io_err(cx, at("file"), e))?;
         cx.print(format!("export: HDF5 snapshot {n} -> {file}"));
         Ok(())
     }
     #[cfg(not(feature = "hdf5"))]
     {
-        let _ = cmd;
+        let _ = every;
         Err(cx.err(
-            span,
+            at("file"),
             format!("cannot write '{file}': this ballast was built without HDF5 (build with `cargo build --features hdf5`, which needs libhdf5)"),
         ))
     }
@@ -544,7 +765,12 @@ fn is_h5(path: &Path) -> bool {
 
 /// `model save FILE`: the world, histories, exports, Rhai globals, functions and callbacks.
 pub(super) fn model_save(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let (file, span) = file_arg(cmd, "file");
+    model_save_run(cx, file_arg(cmd, "file").0, &command_at(cmd))
+}
+
+/// Save the session to `file` (Rhai `save`): `.h5`/`.hdf5` as HDF5, else ballast's format.
+pub fn model_save_run(cx: &mut Cx, file: &str, at: At) -> ExecResult {
+    let span = at("file");
     let path = PathBuf::from(file);
     let (host, warnings) = cx.host.save_state().map_err(|e| cx.err(span, e))?;
     let m = cx.model.borrow();
@@ -596,10 +822,15 @@ fn load_any(path: &Path) -> Result<save::SaveFile, IoError> {
     save::load(path)
 }
 
-/// `model restore FILE`: all or nothing: a file that cannot be read leaves the model, the
-/// histories and the Rhai state as they were.
+/// `model restore FILE`.
 pub(super) fn model_restore(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let (file, span) = file_arg(cmd, "file");
+    model_restore_run(cx, file_arg(cmd, "file").0, &command_at(cmd))
+}
+
+/// Restore the session saved in `file` (Rhai `restore`): all or nothing: a file that cannot
+/// be read leaves the model, the histories and the Rhai state as they were.
+pub fn model_restore_run(cx: &mut Cx, file: &str, at: At) -> ExecResult {
+    let span = at("file");
     let path = PathBuf::from(file);
     let f = load_any(&path).map_err(|e| io_err(cx, span, e))?;
     cx.host.restore_state(&f.session.host).map_err(|e| {

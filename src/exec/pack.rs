@@ -1,8 +1,8 @@
 //! `ball generate`, `ball distribute`, `ball expand`, `measure create`, `measure list`: the
 //! command side of [`crate::core::generate`] and [`crate::core::measure`].
 
-use super::{Cx, ExecResult};
 use super::spec::{command_at, At};
+use super::{Cx, ExecResult};
 use crate::core::generate::{
     DistributeReport, DistributeSpec, ExpandReport, ExpandSpec, GenerateReport, GenerateSpec,
     RadiusLaw, RelaxSpec,
@@ -111,11 +111,7 @@ pub(super) fn distribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 /// Run `ball distribute` / Rhai `distribute` and print the report. The relaxation steps the
 /// model: a refused step leaves the balls placed so far.
-pub fn distribute_run(
-    cx: &mut Cx,
-    spec: &DistributeSpec,
-    at: At,
-) -> ExecResult<DistributeReport> {
+pub fn distribute_run(cx: &mut Cx, spec: &DistributeSpec, at: At) -> ExecResult<DistributeReport> {
     let r = cx.model.borrow_mut().world.distribute(spec);
     let rep = r.map_err(|e| cx.core_at(at, e))?;
     let relax = rep

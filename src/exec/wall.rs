@@ -1,5 +1,6 @@
 //! `wall ...` commands.
 
+use super::spec::{command_at, At, OptionError};
 use super::{fmt_vec, Cx, ExecResult};
 use crate::core::{vec3, Material, Real, ServoTarget, Vec3, Wall, WallShape};
 use crate::lang::{Arg, Command, Span};
@@ -118,7 +119,11 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
 }
 
 fn wall_by_name(cx: &Cx, a: &Arg) -> ExecResult<usize> {
-    let name = a.value.as_str().unwrap_or("");
+    wall_named(cx, a.value.as_str().unwrap_or(""), a.value_span)
+}
+
+/// The index of the wall `name`, else an error at `span` listing the walls.
+fn wall_named(cx: &Cx, name: &str, span: Span) -> ExecResult<usize> {
     let m = cx.model.borrow();
     m.world.wall_index(name).ok_or_else(|| {
         let names: Vec<String> = m.world.walls.iter().map(|w| w.name.clone()).collect();
@@ -127,7 +132,7 @@ fn wall_by_name(cx: &Cx, a: &Arg) -> ExecResult<usize> {
         } else {
             format!("walls: {}", names.join(", "))
         };
-        cx.err(a.value_span, format!("no wall is named '{name}' ({known})"))
+        cx.err(span, format!("no wall is named '{name}' ({known})"))
     })
 }
 
@@ -283,56 +288,82 @@ pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
     Ok(())
 }
 
-fn positive(cx: &Cx, a: Option<&Arg>, default: Real, what: &str) -> ExecResult<(Real, Span)> {
-    match a {
-        None => Ok((default, Span::default())),
-        Some(a) => {
-            let v = a.value.as_real().unwrap_or(f64::NAN);
-            if v.is_finite() && v > 0.0 {
-                Ok((v, a.value_span))
-            } else {
-                Err(cx.err(a.value_span, format!("`{what}` must be > 0, got {v}")))
-            }
-        }
+/// `wall servo` and Rhai `servo`/`servo_off`: servo-control a wall, or stop it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WallServoSpec {
+    /// The wall's name.
+    pub wall: String,
+    /// The target normal stress (Pa) or force (N), compression positive; `None`: stop the
+    /// servo (and the wall's normal velocity).
+    pub target: Option<ServoTarget>,
+    /// Gain factor alpha (-); `None`: the registry's default.
+    pub gain: Option<Real>,
+    /// Cap on the wall speed, m/s; `None`: the registry's default.
+    pub velocity_max: Option<Real>,
+    /// Loaded area, m²; `None`: the wall's extent inside the domain.
+    pub area: Option<Real>,
+}
+
+/// `v` when finite and > 0: `` `key` must be > 0, got v ``.
+fn positive(key: &'static str, v: Real) -> Result<Real, OptionError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(OptionError::new(
+            key,
+            format!("`{key}` must be > 0, got {v}"),
+        ))
     }
 }
 
 pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let name = cmd.get("name").expect("required");
-    let w = wall_by_name(cx, name)?;
-    if cmd.has("off") {
-        // Stops the servo and its (normal) velocity; a tangential velocity stays.
-        let r = cx.model.borrow_mut().world.clear_servo(w);
-        return r.map_err(|e| cx.core(name.value_span, e));
-    }
-    let spec = cmd.spec;
-    let def = |k: &str| {
-        spec.find_keyword(k)
-            .and_then(|k| k.default_real())
-            .unwrap_or(0.5)
-    };
-    let (gain, _) = positive(cx, cmd.get("gain"), def("gain"), "gain")?;
-    let (vmax, _) = positive(
-        cx,
-        cmd.get("velocity-max"),
-        def("velocity-max"),
-        "velocity-max",
-    )?;
-    let area = match cmd.get("area") {
-        Some(a) => Some(positive(cx, Some(a), 1.0, "area")?.0),
-        None => None,
-    };
-    let (target, span) = if let Some(a) = cmd.get("stress") {
-        (
-            ServoTarget::Stress(a.value.as_real().unwrap_or(f64::NAN)),
-            a.value_span,
-        )
+    let target = if cmd.has("off") {
+        None
+    } else if let Some(a) = cmd.get("stress") {
+        Some(ServoTarget::Stress(a.value.as_real().unwrap_or(f64::NAN)))
     } else {
         let a = cmd.get("force").expect("exactly one of stress/force/off");
-        (
-            ServoTarget::Force(a.value.as_real().unwrap_or(f64::NAN)),
-            a.value_span,
-        )
+        Some(ServoTarget::Force(a.value.as_real().unwrap_or(f64::NAN)))
+    };
+    let spec = WallServoSpec {
+        wall: cmd.str("name").unwrap_or("").to_string(),
+        target,
+        gain: cmd.real("gain"),
+        velocity_max: cmd.real("velocity-max"),
+        area: cmd.real("area"),
+    };
+    let at = |key: &str| match key {
+        "target" => cmd
+            .get("stress")
+            .or(cmd.get("force"))
+            .map_or(cmd.span, |a| a.value_span),
+        k => command_at(cmd)(k),
+    };
+    wall_servo_run(cx, &spec, &at)
+}
+
+/// Start, change or stop the servo `spec` describes; a refusal changes nothing.
+pub fn wall_servo_run(cx: &mut Cx, spec: &WallServoSpec, at: At) -> ExecResult {
+    let w = wall_named(cx, &spec.wall, at("name"))?;
+    let Some(target) = spec.target else {
+        // Stops the servo and its (normal) velocity; a tangential velocity stays.
+        let r = cx.model.borrow_mut().world.clear_servo(w);
+        return r.map_err(|e| cx.core(at("name"), e));
+    };
+    let def = |k: &str| {
+        crate::lang::registry::find_command("wall", "servo")
+            .and_then(|c| c.find_keyword(k))
+            .and_then(|k| k.default_real())
+            .expect("wall servo's defaults are in the registry")
+    };
+    let checked = |key: &'static str, v: Option<Real>, d: &str| -> ExecResult<Real> {
+        positive(key, v.unwrap_or_else(|| def(d))).map_err(|e| cx.refused(at, e))
+    };
+    let gain = checked("gain", spec.gain, "gain")?;
+    let vmax = checked("velocity-max", spec.velocity_max, "velocity-max")?;
+    let area = match spec.area {
+        Some(a) => Some(positive("area", a).map_err(|e| cx.refused(at, e))?),
+        None => None,
     };
     let mut m = cx.model.borrow_mut();
     let old_area = m.world.walls[w].area;
@@ -341,7 +372,7 @@ pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
     if let Err(e) = m.world.set_servo(w, target, gain, vmax) {
         m.world.walls[w].area = old_area;
-        return Err(cx.core(span, e));
+        return Err(cx.core(at("target"), e));
     }
     Ok(())
 }

@@ -3,19 +3,20 @@
 //! borrows it for its own duration only and returns a Rhai error (with the script position
 //! Rhai adds) instead of panicking: a handle to a deleted ball, an unknown wall, a bad value.
 //!
-//! To add a function for a later issue: register it in [`register`] (or a new `fn
-//! register_xxx` called from there), with `sh.model` for the model and [`SessionHost`] to
-//! run executor code, and list it in [`RHAI_FUNCTIONS`] (name, signature, doc) so `help rhai`
-//! and tab completion know it.
+//! To add a function: register it in [`register`] (or a new `fn register_xxx` called from
+//! there). The twin of a command converts its arguments with `super::convert`, fills the
+//! command's spec and calls the executor's run function through [`with_cx`] (never command
+//! text); a reader uses [`read`]/[`write`]. List it in [`RHAI_FUNCTIONS`] (name, signature,
+//! doc) so `help rhai` and tab completion know it.
 
 pub use super::convert::as_f64;
-use super::convert::{finite_vec3, num, to_vec3, v3r};
+use super::convert::{check_keys, finite_vec3, num, to_vec3, v3r};
 use super::{add_callback, SessionHost, Shared};
 use crate::core::balls::fix;
 use crate::core::math::Shown;
 use crate::core::world::Other;
 use crate::core::{vec3, Real, ServoTarget, Vec3, World};
-use crate::exec::{self, Cx, SolveSpec};
+use crate::exec::{self, call_at, Cx, SolveSpec, WallServoSpec};
 use crate::lang::{lex, Span};
 use rhai::{
     Array, Dynamic, Engine, EvalAltResult, FnPtr, ImmutableString, Map, NativeCallContext, FLOAT,
@@ -164,12 +165,13 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("contacts", "contacts()", "array of the contacts of the last step with the forces they applied, dashpots included (values, taken now)"),
     ("wall", "wall(name)", "handle of the wall of this name (error if none)"),
     ("walls", "walls()", "array of handles of every wall"),
-    ("servo", "servo(wall_name, stress, #{gain, vmax})", "servo a wall to a normal stress, Pa, as `wall servo`"),
+    ("servo", "servo(wall_name, stress [, #{gain, vmax, area}]) or servo(wall_name, (), #{force, ...})", "servo a wall to a normal stress, Pa (or a force, N), as `wall servo`; vmax m/s, area m^2"),
+    ("servo_off", "servo_off(wall_name)", "stop a wall's servo and its normal velocity, as `wall servo name W off`"),
     ("ball_servo", "ball_servo(name, stress or (), #{balls, direction, area, force, gain, vmax})", "a rigid group of balls under a servo, as `ball servo`: balls (a group name or an array of ids), direction (vec3), area (m^2), stress (Pa) or force (N); a given group keeps what is left out"),
     ("ball_servo_off", "ball_servo_off(name)", "stop a rigid group's servo and dissolve it (its balls stay fixed, at rest)"),
     ("rigid_group", "rigid_group(name) -> #{stress, normal_force, force, position, velocity, direction, stiffness, target, balls}", "a rigid group now: stress (Pa, () without an area), forces (N), mean ball centre (m), velocity (m/s), stiffness (N/m), ball ids"),
-    ("generate", "generate(#{number, radius, gauss, cutoff, box, tries, group, seed}) -> #{placed, requested, attempts, porosity, first_id}", "random non-overlapping balls, as `ball generate`; radius: R or [RLO, RHI]; gauss: true (mean (RLO+RHI)/2, std (RHI-RLO)/2); cutoff: [LO, HI] x mean (implies gauss); seed: set the model seed first"),
-    ("distribute", "distribute(#{porosity, radius, gauss, cutoff, box, group, seed}) -> #{placed, porosity, nominal_porosity, relax_steps, overlap}", "overlapping placement to a porosity, then relaxation, as `ball distribute`"),
+    ("generate", "generate(#{number, radius, gauss, cutoff, box, tries, group, density, seed}) -> #{placed, requested, attempts, porosity, first_id}", "random non-overlapping balls, as `ball generate`; radius: R or [RLO, RHI]; gauss: true (mean (RLO+RHI)/2, std (RHI-RLO)/2); cutoff: [LO, HI] x mean (implies gauss); density kg/m^3 (2650); seed: restart the random stream from it first; shows progress like the command"),
+    ("distribute", "distribute(#{porosity, radius, gauss, cutoff, box, group, density, seed}) -> #{placed, porosity, nominal_porosity, relax_steps, overlap}", "overlapping placement to a porosity, then relaxation, as `ball distribute`"),
     ("expand", "expand(P) or expand(#{porosity, box, tolerance, growth, relax}) -> #{porosity, factor, rounds, steps, converged}", "radius expansion to porosity P, as `ball expand`"),
     ("porosity", "porosity() or porosity(#{box: [xl,xu,yl,yu,zl,zu]} or #{sphere: [x,y,z,r]})", "porosity of the domain or a region (exact volumes, overlaps subtracted)"),
     ("measure", "measure(name or #{box}/#{sphere}) -> #{porosity, coordination, stress, mean_stress, balls, contacts, volume}", "a measurement region now; stress: 3x3 array, Pa, compression positive (Love-Weber)"),
@@ -205,13 +207,14 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("fluid_cell", "fluid_cell(i, j, k) or fluid_cell(index)", "#{porosity, pressure, gradient, velocity, ball_velocity, beta, centre}"),
     ("fluid_field", "fluid_field(name) -> array", "per cell (index i + nx (j + ny k)): porosity, pressure, speed, velocity-x|y|z, gradient-x|y|z, beta, solid"),
     ("plot_balls", "plot_balls(file [, #{color_by, forces, bonds, velocity, view, slice, limits, size, title}])", "ball picture, PNG or SVG by extension, as `plot balls`"),
-    ("plot_history", "plot_history(file, name or [names])", "line chart of histories, as `plot history`"),
+    ("plot_history", "plot_history(file, name or [names] [, #{size, title, step}])", "line chart of histories, as `plot history`"),
+    ("plot_fluid", "plot_fluid(file [, #{field, view, size}])", "map of the fluid pressure or porosity, as `plot fluid`"),
     ("history", "history(name, quantity or Fn(\"f\") [, every])", "record a quantity (\"wall.stress name top\") or a function every N steps (default 10), as `history add`"),
     ("history_values", "history_values(name) -> array", "the values recorded by a history"),
     ("save", "save(file)", "save the whole state (model, histories, globals, functions, callbacks), as `model save`"),
     ("restore", "restore(file)", "restore a saved state, as `model restore`"),
-    ("export_vtk", "export_vtk(prefix [, every])", "VTK files for ParaView, as `export vtk`"),
-    ("export_hdf5", "export_hdf5(file)", "HDF5 snapshot (feature `hdf5`), as `export hdf5`"),
+    ("export_vtk", "export_vtk(prefix [, every or #{every, ascii}])", "VTK files for ParaView, as `export vtk`"),
+    ("export_hdf5", "export_hdf5(file [, #{append, every}])", "HDF5 snapshot (feature `hdf5`), as `export hdf5`"),
     ("export_html", "export_html(file [, #{color_by, forces, walls, series, every, group}])", "self-contained 3D web page of the balls, as `export html`"),
     ("vec3", "vec3(x, y, z)", "a vector: .x .y .z, + - * /, dot, cross, norm, normalize"),
     ("dot", "dot(a, b)", "dot product of two vec3"),
@@ -360,7 +363,9 @@ pub(super) fn with_cx<T>(
     f: impl FnOnce(&mut Cx) -> exec::ExecResult<T>,
 ) -> R<T> {
     let mut host = SessionHost::new(ctx.engine(), sh.clone());
-    let script = lex(&format!("<{name}>"), "").expect("empty source lexes");
+    // An empty source: errors name the function (`<name>`), Rhai adds the position.
+    let file = format!("<{name}>");
+    let script = lex(&file, "").expect("empty source lexes");
     let r = {
         let mut cx = Cx {
             model: &sh.model,
@@ -954,31 +959,70 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
                 .collect())
         })
     });
-    let servo_fn = move |s: &Rc<Shared>, name: &str, stress: Dynamic, opts: Map| -> R<()> {
-        let stress = num(&stress, "stress")?;
-        let mut gain = 0.5;
-        let mut vmax = 0.1;
-        for (k, v) in &opts {
-            match k.as_str() {
-                "gain" => gain = num(v, "gain")?,
-                "vmax" | "velocity_max" => vmax = num(v, "vmax")?,
-                other => return Err(format!("servo: unknown option `{other}` (gain, vmax)").into()),
+    // `servo(name, stress, #{gain, vmax, area})`, or `#{force: F, ...}` with `()` for the
+    // stress: the keywords of `wall servo`.
+    let servo_fn = move |ctx: &NativeCallContext,
+                         s: &Rc<Shared>,
+                         name: &str,
+                         stress: Dynamic,
+                         opts: Map|
+          -> R<()> {
+        check_keys(
+            &opts,
+            &["gain", "vmax", "velocity_max", "area", "force"],
+            "servo",
+        )?;
+        let get = |k: &str| opts.get(k).map(|v| num(v, k)).transpose();
+        let target = match (stress.is_unit(), get("force")?) {
+            (true, Some(f)) => ServoTarget::Force(f),
+            (false, None) => ServoTarget::Stress(num(&stress, "stress")?),
+            _ => {
+                return Err(
+                    "servo: give the stress, or () and #{force: F}, not both nor neither".into(),
+                )
             }
-        }
-        write(s, |w| {
-            let k = wall_index(w, name)?;
-            w.set_servo(k, ServoTarget::Stress(stress), gain, vmax)
-                .map_err(|e| e.to_string().into())
+        };
+        let spec = WallServoSpec {
+            wall: name.to_string(),
+            target: Some(target),
+            gain: get("gain")?,
+            velocity_max: get("vmax")?.or(get("velocity_max")?),
+            area: get("area")?,
+        };
+        with_cx(ctx, s, "servo", |cx| {
+            exec::wall_servo_run(cx, &spec, &call_at)
         })
     };
     let s = sh.clone();
-    engine.register_fn("servo", move |name: &str, stress: Dynamic, opts: Map| {
-        servo_fn(&s, name, stress, opts)
-    });
+    engine.register_fn(
+        "servo",
+        move |ctx: NativeCallContext, name: &str, stress: Dynamic, opts: Map| {
+            servo_fn(&ctx, &s, name, stress, opts)
+        },
+    );
     let s = sh.clone();
-    engine.register_fn("servo", move |name: &str, stress: Dynamic| {
-        servo_fn(&s, name, stress, Map::new())
-    });
+    engine.register_fn(
+        "servo",
+        move |ctx: NativeCallContext, name: &str, stress: Dynamic| {
+            servo_fn(&ctx, &s, name, stress, Map::new())
+        },
+    );
+    let s = sh.clone();
+    engine.register_fn(
+        "servo_off",
+        move |ctx: NativeCallContext, name: &str| -> R<()> {
+            let spec = WallServoSpec {
+                wall: name.to_string(),
+                target: None,
+                gain: None,
+                velocity_max: None,
+                area: None,
+            };
+            with_cx(&ctx, &s, "servo_off", |cx| {
+                exec::wall_servo_run(cx, &spec, &call_at)
+            })
+        },
+    );
 
     let s = sh.clone();
     engine.register_fn("callback", move |f: FnPtr, every: INT| -> R<()> {

@@ -170,9 +170,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
                     "pos" => w.set_clump_position(k, finite_vec3(&v, name)?),
                     "vel" => w.set_clump_motion(k, Some(finite_vec3(&v, name)?), None),
                     "spin" => w.set_clump_motion(k, None, Some(finite_vec3(&v, name)?)),
-                    _ => {
-                        w.set_clump_damping(k, num(&v, name)?)
-                    }
+                    _ => w.set_clump_damping(k, num(&v, name)?),
                 };
                 r.map_err(|e| e.to_string().into())
             })

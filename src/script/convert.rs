@@ -132,11 +132,6 @@ pub fn check_keys(m: &Map, allowed: &[&str], what: &str) -> R<()> {
     Ok(())
 }
 
-/// The command keyword of a map key: `color_by` is `color-by`.
-pub fn keyword(key: &str) -> String {
-    key.replace('_', "-")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -146,13 +141,21 @@ mod tests {
     fn one_message_style() {
         let s = Dynamic::from("x".to_string());
         let e = num(&s, "radius").unwrap_err().to_string();
-        assert!(e.starts_with("`radius` must be a number, got string"), "{e}");
+        assert!(
+            e.starts_with("`radius` must be a number, got string"),
+            "{e}"
+        );
         let e = int(&Dynamic::from(1.5), "number").unwrap_err().to_string();
         assert!(e.starts_with("`number` must be an integer, got f64"), "{e}");
         assert_eq!(int(&Dynamic::from(3.0), "number").unwrap(), 3);
         let a: Array = vec![Dynamic::from(1_i64), Dynamic::from(2.5)];
-        assert_eq!(reals(&Dynamic::from(a.clone()), "slice").unwrap(), [1.0, 2.5]);
-        let e = numbers(&Dynamic::from(a), 6, "box").unwrap_err().to_string();
+        assert_eq!(
+            reals(&Dynamic::from(a.clone()), "slice").unwrap(),
+            [1.0, 2.5]
+        );
+        let e = numbers(&Dynamic::from(a), 6, "box")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("`box` must have 6 numbers, got 2"), "{e}");
         let e = finite_vec3(
             &Dynamic::from(Vec3R {

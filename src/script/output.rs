@@ -3,13 +3,18 @@
 //! - [`save_state`] / [`restore_state`]: the Rhai globals (as plain [`Value`]s), the sources of
 //!   the persistent functions (re-compiled on restore: their functions and top-level imports
 //!   come back, their statements are not run again), and the callbacks.
-//! - Rhai functions `plot_balls`, `plot_history`, `history`, `save`, `restore`, `export_vtk`,
-//!   `export_hdf5`: each builds the equivalent command and runs it through the executor, so
-//!   the command language and Rhai share one implementation and one set of checks.
+//! - Rhai functions `plot_balls`, `plot_history`, `plot_fluid`, `history`, `save`, `restore`,
+//!   `export_vtk`, `export_hdf5`, `export_html`: each fills the typed spec of its command
+//!   ([`exec::PlotBallsSpec`], ...) from its arguments and runs it with the executor function
+//!   the command runs, so both share one implementation and one set of checks.
 
-use super::api::{BallRef, Vec3R, WallRef};
+use super::api::{with_cx, BallRef, Vec3R, WallRef};
+use super::convert::{check_keys, flag, int, reals, text};
 use super::{Callback, Globals, SessionHost, Shared};
-use crate::exec;
+use crate::exec::{
+    self, at_least, call_at, Hdf5Spec, HistorySpec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec,
+    VtkSpec,
+};
 use crate::io::save::{CallbackSpec, GlobalVar, HostState, Value};
 use rhai::{
     Array, Blob, Dynamic, Engine, EvalAltResult, FnPtr, ImmutableString, Map, NativeCallContext,
@@ -237,134 +242,140 @@ pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), String
     Ok(())
 }
 
-/// Quote a file name or title for command text.
-fn quote(s: &str) -> R<String> {
-    if !s.contains('"') {
-        Ok(format!("\"{s}\""))
-    } else if !s.contains('\'') {
-        Ok(format!("'{s}'"))
-    } else {
-        Err(format!("a name with both kinds of quotes cannot be used: {s}").into())
-    }
-}
-
-fn num(d: &Dynamic, what: &str) -> R<f64> {
-    super::api::as_f64(d)
-        .ok_or_else(|| format!("`{what}` must be a number, got {}", d.type_name()).into())
-}
-
-fn nums(d: &Dynamic, what: &str, n: &[usize]) -> R<Vec<f64>> {
-    let v: Vec<f64> = if let Ok(a) = d.as_array_ref() {
-        a.iter().map(|x| num(x, what)).collect::<R<Vec<f64>>>()?
-    } else {
-        vec![num(d, what)?]
+/// The spec of `plot_balls(file, #{...})`: the keywords of `plot balls` as map keys
+/// (`color_by` for `color-by`; `arrows` and `range`, `width` are older names of `velocity`,
+/// `limits` and `size`).
+fn plot_balls_spec(file: &str, o: &Map) -> R<PlotBallsSpec> {
+    let mut spec = PlotBallsSpec {
+        file: file.to_string(),
+        ..Default::default()
     };
-    if !n.contains(&v.len()) {
-        return Err(format!(
-            "`{what}` takes {} numbers, got {}",
-            n.iter()
-                .map(|k| k.to_string())
-                .collect::<Vec<_>>()
-                .join(" or "),
-            v.len()
-        )
-        .into());
-    }
-    Ok(v)
-}
-
-fn run(ctx: &NativeCallContext, sh: &Rc<Shared>, name: &str, text: &str) -> R<()> {
-    let mut host = SessionHost::new(ctx.engine(), sh.clone());
-    exec::run_source(&format!("<{name}>"), text, &sh.model, &mut host).map_err(|e| host.to_rhai(e))
-}
-
-/// The command text of `plot_balls(file, #{...})`.
-fn plot_balls_command(file: &str, o: &Map) -> R<String> {
-    let mut c = String::from("plot balls");
     for (k, v) in o.iter() {
         match k.as_str().replace('_', "-").as_str() {
-            "color-by" | "color" | "colour-by" => c.push_str(&format!(" color-by {}", v.clone().into_string().map_err(|_| "`color_by` must be a string")?)),
-            "view" => c.push_str(&format!(" view {}", v.clone().into_string().map_err(|_| "`view` must be a string")?)),
-            "forces" => {
-                if v.as_bool().map_err(|_| "`forces` must be true or false")? {
-                    c.push_str(" forces")
-                }
-            }
-            "bonds" => {
-                if v.as_bool().map_err(|_| "`bonds` must be true or false")? {
-                    c.push_str(" bonds")
-                }
-            }
-            "velocity" | "arrows" => {
-                if v.as_bool().map_err(|_| "`velocity` must be true or false")? {
-                    c.push_str(" velocity")
-                }
-            }
-            "slice" => {
-                let s = nums(v, "slice", &[2])?;
-                c.push_str(&format!(" slice {:?} {:?}", s[0], s[1]));
-            }
-            "limits" | "range" => {
-                let s = nums(v, "limits", &[2])?;
-                c.push_str(&format!(" limits {:?} {:?}", s[0], s[1]));
-            }
-            "size" | "width" => {
-                let s = nums(v, "size", &[1, 2])?;
-                c.push_str(" size");
-                for x in s {
-                    c.push_str(&format!(" {}", x.round() as i64));
-                }
-            }
-            "title" => c.push_str(&format!(" title {}", quote(&v.to_string())?)),
-            other => {
-                return Err(format!(
-                    "plot_balls: unknown option `{other}` (color_by, forces, bonds, velocity, view, slice, limits, size, title)"
-                )
-                .into())
-            }
+            "color-by" | "color" | "colour-by" => spec.color_by = Some(text(v, "color_by")?),
+            "view" => spec.view = Some(text(v, "view")?),
+            "forces" => spec.forces = flag(v, "forces")?,
+            "bonds" => spec.bonds = flag(v, "bonds")?,
+            "velocity" | "arrows" => spec.velocity = flag(v, "velocity")?,
+            "slice" => spec.slice = Some(reals(v, "slice")?),
+            "limits" | "range" => spec.limits = Some(reals(v, "limits")?),
+            "size" | "width" => spec.size = Some(reals(v, "size")?),
+            "title" => spec.title = Some(v.to_string()),
+            _ => check_keys(
+                &Map::from_iter([(k.clone(), Dynamic::UNIT)]),
+                &[
+                    "color_by", "forces", "bonds", "velocity", "view", "slice", "limits", "size",
+                    "title",
+                ],
+                "plot_balls",
+            )?,
         }
     }
-    c.push_str(&format!(" file {}", quote(file)?));
-    Ok(c)
+    Ok(spec)
+}
+
+/// The spec of `plot_history(file, names, #{size, title, step})`.
+fn plot_history_spec(file: &str, names: Array, o: &Map) -> R<PlotHistorySpec> {
+    check_keys(o, &["size", "title", "step"], "plot_history")?;
+    Ok(PlotHistorySpec {
+        file: file.to_string(),
+        names: names
+            .iter()
+            .map(|n| text(n, "names"))
+            .collect::<R<Vec<_>>>()?,
+        size: o.get("size").map(|v| reals(v, "size")).transpose()?,
+        title: o.get("title").map(|v| v.to_string()),
+        step: o
+            .get("step")
+            .map(|v| flag(v, "step"))
+            .transpose()?
+            .unwrap_or(false),
+    })
+}
+
+/// The spec of `plot_fluid(file, #{field, view, size})`.
+fn plot_fluid_spec(file: &str, o: &Map) -> R<PlotFluidSpec> {
+    check_keys(o, &["field", "view", "size"], "plot_fluid")?;
+    Ok(PlotFluidSpec {
+        file: file.to_string(),
+        field: o.get("field").map(|v| text(v, "field")).transpose()?,
+        view: o.get("view").map(|v| text(v, "view")).transpose()?,
+        size: o.get("size").map(|v| reals(v, "size")).transpose()?,
+    })
+}
+
+/// The spec of `export_vtk(prefix, #{every, ascii})`.
+fn vtk_spec(prefix: &str, o: &Map) -> R<VtkSpec> {
+    check_keys(o, &["every", "ascii"], "export_vtk")?;
+    Ok(VtkSpec {
+        prefix: prefix.to_string(),
+        every: o
+            .get("every")
+            .map(|v| int(v, "every"))
+            .transpose()?
+            .unwrap_or(0),
+        ascii: o
+            .get("ascii")
+            .map(|v| flag(v, "ascii"))
+            .transpose()?
+            .unwrap_or(false),
+    })
+}
+
+/// The spec of `export_hdf5(file, #{append, every})`.
+fn hdf5_spec(file: &str, o: &Map) -> R<Hdf5Spec> {
+    check_keys(o, &["append", "every"], "export_hdf5")?;
+    Ok(Hdf5Spec {
+        file: file.to_string(),
+        append: o
+            .get("append")
+            .map(|v| flag(v, "append"))
+            .transpose()?
+            .unwrap_or(false),
+        every: o
+            .get("every")
+            .map(|v| int(v, "every"))
+            .transpose()?
+            .unwrap_or(0),
+    })
 }
 
 /// The typed spec of `export_html(file, #{...})`: the options of `export html` as map keys
 /// (`color_by`, `forces`, `walls`, `series`, `every`, and `group` for a range of one group).
 fn html_spec(file: &str, o: &Map, sh: &Shared) -> R<crate::view::HtmlSpec> {
     let mut spec = crate::view::HtmlSpec::new(file);
-    let flag = |v: &Dynamic, k: &str| -> R<bool> {
-        v.as_bool().map_err(|_| {
-            format!(
-                "export_html: `{k}` must be true or false, got a {}",
-                v.type_name()
-            )
-            .into()
-        })
-    };
     for (k, v) in o.iter() {
         match k.as_str().replace('-', "_").as_str() {
             "color_by" | "colour_by" | "color" => {
-                let w = v.clone().into_string().map_err(|_| "export_html: `color_by` must be a string")?;
-                spec.color_by = crate::plot::ColorBy::parse(&w).map_err(|e| format!("export_html: {e}"))?;
+                spec.color_by = crate::plot::ColorBy::parse(&text(v, "color_by")?)
+                    .map_err(|e| e.to_string())?;
             }
             "forces" => spec.forces = flag(v, "forces")?,
             "walls" => spec.walls = flag(v, "walls")?,
             "series" => spec.series = flag(v, "series")?,
             "every" => {
-                let n = v.as_int().map_err(|_| "export_html: `every` must be an integer (steps)")?;
-                if n < 0 {
-                    return Err(format!("export_html: `every` must be >= 0, got {n}").into());
-                }
-                spec.every = n as u64;
+                spec.every =
+                    at_least("every", int(v, "every")?, 0).map_err(|e| e.message.clone())?
             }
             "group" => {
-                let g = v.clone().into_string().map_err(|_| "export_html: `group` must be a string")?;
-                let m = sh.model.try_borrow().map_err(|_| "the model is busy")?;
+                let g = text(v, "group")?;
+                let m = sh.model.try_borrow().map_err(|_| super::api::busy())?;
                 let w = &m.world;
-                let gid = w.find_group(&g).ok_or_else(|| format!("export_html: no ball group is named '{g}'"))?;
-                spec.ids = Some((0..w.balls.len()).filter(|&i| w.balls.group[i] == gid).map(|i| w.balls.id[i]).collect());
+                let gid = w
+                    .find_group(&g)
+                    .ok_or_else(|| format!("export_html: no ball group is named '{g}'"))?;
+                spec.ids = Some(
+                    (0..w.balls.len())
+                        .filter(|&i| w.balls.group[i] == gid)
+                        .map(|i| w.balls.id[i])
+                        .collect(),
+                );
             }
-            other => return Err(format!("export_html: unknown option `{other}` (color_by, forces, walls, series, every, group)").into()),
+            _ => check_keys(
+                &Map::from_iter([(k.clone(), Dynamic::UNIT)]),
+                &["color_by", "forces", "walls", "series", "every", "group"],
+                "export_html",
+            )?,
         }
     }
     Ok(spec)
@@ -377,8 +388,8 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
         "export_html",
         move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
             let spec = html_spec(file, &o, &s)?;
-            super::api::with_cx(&ctx, &s, "export_html", |cx| {
-                exec::export_html_spec(cx, spec, crate::lang::Span::new(1, 1, 1))
+            with_cx(&ctx, &s, "export_html", |cx| {
+                exec::export_html_spec(cx, spec, call_at("file"))
             })
         },
     );
@@ -387,76 +398,75 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
         "export_html",
         move |ctx: NativeCallContext, file: &str| -> R<()> {
             let spec = html_spec(file, &Map::new(), &s)?;
-            super::api::with_cx(&ctx, &s, "export_html", |cx| {
-                exec::export_html_spec(cx, spec, crate::lang::Span::new(1, 1, 1))
+            with_cx(&ctx, &s, "export_html", |cx| {
+                exec::export_html_spec(cx, spec, call_at("file"))
             })
         },
     );
     let s = sh.clone();
+    let plot_balls = move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
+        let spec = plot_balls_spec(file, &o)?;
+        with_cx(&ctx, &s, "plot_balls", |cx| {
+            exec::plot_balls_run(cx, &spec, &call_at)
+        })
+    };
+    engine.register_fn("plot_balls", plot_balls.clone());
     engine.register_fn(
         "plot_balls",
-        move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
-            let text = plot_balls_command(file, &o)?;
-            run(&ctx, &s, "plot_balls", &text)
-        },
+        move |ctx: NativeCallContext, file: &str| -> R<()> { plot_balls(ctx, file, Map::new()) },
     );
     let s = sh.clone();
-    engine.register_fn(
-        "plot_balls",
-        move |ctx: NativeCallContext, file: &str| -> R<()> {
-            let text = plot_balls_command(file, &Map::new())?;
-            run(&ctx, &s, "plot_balls", &text)
-        },
-    );
-    let s = sh.clone();
+    let plot_history = move |ctx: NativeCallContext, file: &str, names: Array, o: Map| -> R<()> {
+        let spec = plot_history_spec(file, names, &o)?;
+        with_cx(&ctx, &s, "plot_history", |cx| {
+            exec::plot_history_run(cx, &spec, &call_at)
+        })
+    };
+    let p = plot_history.clone();
     engine.register_fn(
         "plot_history",
-        move |ctx: NativeCallContext, file: &str, names: Array| -> R<()> {
-            if names.is_empty() {
-                return Err("plot_history: give at least one history name".into());
-            }
-            let mut c = String::from("plot history");
-            for n in names {
-                c.push(' ');
-                c.push_str(&quote(
-                    &n.into_string()
-                        .map_err(|_| "plot_history: history names are strings")?,
-                )?);
-            }
-            c.push_str(&format!(" file {}", quote(file)?));
-            run(&ctx, &s, "plot_history", &c)
-        },
+        move |ctx: NativeCallContext, file: &str, names: Array| p(ctx, file, names, Map::new()),
     );
-    let s = sh.clone();
+    let p = plot_history.clone();
     engine.register_fn(
         "plot_history",
-        move |ctx: NativeCallContext, file: &str, name: &str| -> R<()> {
-            run(
-                &ctx,
-                &s,
-                "plot_history",
-                &format!("plot history {} file {}", quote(name)?, quote(file)?),
-            )
+        move |ctx: NativeCallContext, file: &str, name: &str, o: Map| {
+            p(ctx, file, vec![Dynamic::from(name.to_string())], o)
         },
+    );
+    let p = plot_history.clone();
+    engine.register_fn(
+        "plot_history",
+        move |ctx: NativeCallContext, file: &str, name: &str| {
+            p(ctx, file, vec![Dynamic::from(name.to_string())], Map::new())
+        },
+    );
+    engine.register_fn("plot_history", plot_history);
+    let s = sh.clone();
+    let plot_fluid = move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
+        let spec = plot_fluid_spec(file, &o)?;
+        with_cx(&ctx, &s, "plot_fluid", |cx| {
+            exec::plot_fluid_run(cx, &spec, &call_at)
+        })
+    };
+    engine.register_fn("plot_fluid", plot_fluid.clone());
+    engine.register_fn(
+        "plot_fluid",
+        move |ctx: NativeCallContext, file: &str| -> R<()> { plot_fluid(ctx, file, Map::new()) },
     );
     let s = sh.clone();
     let history = move |ctx: NativeCallContext, name: &str, what: Dynamic, every: INT| -> R<()> {
-        let q = if let Some(f) = what.clone().try_cast::<FnPtr>() {
+        let phrase = if let Some(f) = what.clone().try_cast::<FnPtr>() {
             f.fn_name().to_string()
         } else if what.is_string() {
             what.into_string().unwrap_or_default()
         } else {
             return Err("history(name, quantity, every): the quantity is a string (\"wall.stress name top\") or a function pointer (Fn(\"f\"))".into());
         };
-        if every < 1 {
-            return Err(format!("history: `every` must be >= 1, got {every}").into());
-        }
-        run(
-            &ctx,
-            &s,
-            "history",
-            &format!("history add name {} {q} every {every}", quote(name)?),
-        )
+        let spec = HistorySpec::from_phrase(name, &phrase, every).map_err(|e| e.message)?;
+        with_cx(&ctx, &s, "history", |cx| {
+            exec::history_add_run(cx, &spec, &call_at)
+        })
     };
     engine.register_fn("history", history.clone());
     engine.register_fn(
@@ -465,56 +475,56 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     );
     let s = sh.clone();
     engine.register_fn("save", move |ctx: NativeCallContext, file: &str| -> R<()> {
-        run(&ctx, &s, "save", &format!("model save {}", quote(file)?))
+        with_cx(&ctx, &s, "save", |cx| {
+            exec::model_save_run(cx, file, &call_at)
+        })
     });
     let s = sh.clone();
     engine.register_fn(
         "restore",
         move |ctx: NativeCallContext, file: &str| -> R<()> {
-            run(
-                &ctx,
-                &s,
-                "restore",
-                &format!("model restore {}", quote(file)?),
-            )
+            with_cx(&ctx, &s, "restore", |cx| {
+                exec::model_restore_run(cx, file, &call_at)
+            })
         },
     );
     let s = sh.clone();
+    let export_vtk = move |ctx: NativeCallContext, prefix: &str, o: Map| -> R<()> {
+        let spec = vtk_spec(prefix, &o)?;
+        with_cx(&ctx, &s, "export_vtk", |cx| {
+            exec::export_vtk_run(cx, &spec, &call_at)
+        })
+    };
+    let e = export_vtk.clone();
     engine.register_fn(
         "export_vtk",
-        move |ctx: NativeCallContext, prefix: &str| -> R<()> {
-            run(
-                &ctx,
-                &s,
-                "export_vtk",
-                &format!("export vtk {}", quote(prefix)?),
-            )
-        },
+        move |ctx: NativeCallContext, prefix: &str| -> R<()> { e(ctx, prefix, Map::new()) },
     );
-    let s = sh.clone();
+    let e = export_vtk.clone();
     engine.register_fn(
         "export_vtk",
         move |ctx: NativeCallContext, prefix: &str, every: INT| -> R<()> {
-            run(
-                &ctx,
-                &s,
-                "export_vtk",
-                &format!("export vtk {} every {every}", quote(prefix)?),
+            e(
+                ctx,
+                prefix,
+                Map::from_iter([("every".into(), Dynamic::from(every))]),
             )
         },
     );
+    engine.register_fn("export_vtk", export_vtk);
     let s = sh.clone();
+    let export_hdf5 = move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
+        let spec = hdf5_spec(file, &o)?;
+        with_cx(&ctx, &s, "export_hdf5", |cx| {
+            exec::export_hdf5_run(cx, &spec, &call_at)
+        })
+    };
+    let e = export_hdf5.clone();
     engine.register_fn(
         "export_hdf5",
-        move |ctx: NativeCallContext, file: &str| -> R<()> {
-            run(
-                &ctx,
-                &s,
-                "export_hdf5",
-                &format!("export hdf5 {}", quote(file)?),
-            )
-        },
+        move |ctx: NativeCallContext, file: &str| -> R<()> { e(ctx, file, Map::new()) },
     );
+    engine.register_fn("export_hdf5", export_hdf5);
     let s = sh.clone();
     engine.register_fn("history_values", move |name: &str| -> R<Array> {
         let m = s.model.try_borrow().map_err(|_| "the model is busy")?;

@@ -4,15 +4,15 @@
 //! (`servo(name, stress, #{gain, vmax})` and `b.stress` are in [`super::api`]; the docs of these
 //! functions are listed in [`super::api::RHAI_FUNCTIONS`].)
 
-use super::api::{BallRef, WallRef};
 use super::api::with_cx;
+use super::api::{BallRef, WallRef};
 use super::convert::{box_of, check_keys, flag, int, num, numbers, reals, text};
-use crate::exec::{self, at_least, call_at};
 use super::Shared;
 use crate::core::generate::{DistributeSpec, ExpandSpec, GenerateSpec, RadiusLaw, RelaxSpec};
 use crate::core::measure::{mean_stress, ContactFilter, Measurement, Region, Tensor};
-use crate::core::world::DEFAULT_DENSITY;
 use crate::core::vec3;
+use crate::core::world::DEFAULT_DENSITY;
+use crate::exec::{self, at_least, call_at};
 use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, NativeCallContext, FLOAT, INT};
 use std::rc::Rc;
 
@@ -91,7 +91,9 @@ fn seed_of(m: &Map) -> R<Option<u64>> {
         None => Ok(None),
         Some(s) => {
             let v = int(s, "seed")?;
-            at_least("seed", v, 0).map(Some).map_err(|e| e.message.into())
+            at_least("seed", v, 0)
+                .map(Some)
+                .map_err(|e| e.message.into())
         }
     }
 }
@@ -182,7 +184,9 @@ fn distribute(ctx: &NativeCallContext, sh: &Rc<Shared>, m: Map) -> R<Map> {
         seed: seed_of(&m)?,
         relax: Some(RelaxSpec::default()),
     };
-    let rep = with_cx(ctx, sh, WHAT, |cx| exec::distribute_run(cx, &spec, &call_at))?;
+    let rep = with_cx(ctx, sh, WHAT, |cx| {
+        exec::distribute_run(cx, &spec, &call_at)
+    })?;
     let mut out = Map::new();
     out.insert("placed".into(), (rep.placed as INT).into());
     out.insert("porosity".into(), rep.porosity.into());
@@ -235,7 +239,8 @@ fn stats(sh: &Shared, m: Map) -> R<Map> {
         &["box", "sphere", "balls_only", "walls_only", "group", "bins"],
         WHAT,
     )?;
-    let on = |k: &str| -> R<bool> { Ok(m.get(k).map(|v| flag(v, k)).transpose()?.unwrap_or(false)) };
+    let on =
+        |k: &str| -> R<bool> { Ok(m.get(k).map(|v| flag(v, k)).transpose()?.unwrap_or(false)) };
     let mut filter = ContactFilter {
         region: region_of(&m, WHAT)?,
         balls_only: on("balls_only")?,

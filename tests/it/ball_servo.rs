@@ -203,8 +203,9 @@ fn platen_pack(threads: usize) -> World {
         porosity: 0.45,
         radius: RadiusLaw::gauss(0.9 * r, 1.1 * r, Some((0.75, 1.25))).unwrap(),
         bounds: Some((vec3(0.0, 0.0, D), vec3(l, l, h - D))),
-        group: 0,
+        group: None,
         density: 2650.0,
+        seed: None,
         relax: Some(RelaxSpec::default()),
     };
     w.distribute(&spec).unwrap();

@@ -294,7 +294,7 @@ fn clump_generate_places_without_overlaps() {
             scale: (0.8, 1.2),
             tries: 100_000,
             density: RHO,
-            group: 0,
+            group: None,
         })
         .unwrap();
     assert_eq!(rep.placed, 60);

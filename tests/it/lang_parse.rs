@@ -194,7 +194,7 @@ fn typos_get_suggestions() {
     );
     assert_eq!(
         err("ball gen num 5 rad 1 zzzzzzzz"),
-        "in.dem:1:22: error: unknown keyword `zzzzzzzz` for `ball generate`; expected one of: number, radius, gauss, box, tries, group"
+        "in.dem:1:22: error: unknown keyword `zzzzzzzz` for `ball generate`; expected one of: number, radius, gauss, box, tries, group, density, seed"
     );
 }
 

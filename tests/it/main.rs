@@ -33,6 +33,7 @@ mod fluid_commands;
 mod fluid_gradient;
 mod fluid_grid;
 mod fluid_overlap;
+mod front_ends;
 mod help_rhai;
 mod io_hdf5;
 mod io_progress;

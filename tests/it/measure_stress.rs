@@ -206,8 +206,9 @@ fn a_slab_of_a_random_pack_agrees_with_the_wall() {
         porosity: 0.42,
         radius: RadiusLaw::gauss(0.9 * r, 1.1 * r, Some((0.75, 1.25))).unwrap(),
         bounds: Some((vec3(0.0, 0.0, 0.0), vec3(l, l, h))),
-        group: 0,
+        group: None,
         density: 2650.0,
+        seed: None,
         relax: Some(RelaxSpec::default()),
     };
     let rep = w.distribute(&spec).unwrap();

@@ -284,8 +284,9 @@ fn bad_input_is_a_clear_error_and_changes_nothing() {
             porosity: p,
             radius: law.clone(),
             bounds: Some((Vec3::zeros(), vec3(0.01, 0.01, 0.01))),
-            group: 0,
+            group: None,
             density: 2650.0,
+            seed: None,
             relax: None,
         };
         let e = w.distribute(&d).unwrap_err();
@@ -319,8 +320,9 @@ fn distribute_reaches_the_nominal_porosity_then_relaxes() {
         porosity: 0.40,
         radius: RadiusLaw::gauss(0.9 * r, 1.1 * r, Some((0.75, 1.25))).unwrap(),
         bounds: None,
-        group: 0,
+        group: None,
         density: 2650.0,
+        seed: None,
         relax: Some(RelaxSpec {
             max_steps: 20_000,
             overlap: 0.002,

@@ -45,8 +45,9 @@ pub fn slot_pack(seed: u64) -> World {
         porosity: 0.40,
         radius: RadiusLaw::gauss(0.9 * r, 1.1 * r, Some((0.75, 1.25))).unwrap(),
         bounds: Some((vec3(0.0, 0.0, 0.0), vec3(l, l, h))),
-        group: 0,
+        group: None,
         density: 2650.0,
+        seed: None,
         relax: Some(RelaxSpec::default()),
     };
     let rep = w.distribute(&spec).unwrap();
