@@ -41,8 +41,9 @@ mod pack;
 mod spec;
 mod wall;
 
+pub use fluid::{cells, check_gradient, check_grid, fluid_gradient_run, fluid_grid_run};
 pub use misc::{is_rhai_file, resolve_path, DepthGuard, MAX_CALL_DEPTH};
-pub use model::{cycle_steps, servo_error, solve, summary, SolveOutcome, SolveSpec};
+pub use model::{cycle_steps, servo_error, solve, solve_run, summary, SolveOutcome, SolveSpec};
 pub use output::after_step as output_after_step;
 pub use output::{
     export_hdf5_run, export_html_spec, export_vtk_run, history_add_run, live_tick,

@@ -1,5 +1,6 @@
 //! `model ...` commands, and the stepping loops shared with Rhai's `cycle` and `solve`.
 
+use super::spec::{at_least, command_at, At, OptionError};
 use super::{fmt_vec, Cx, ErrorKind, ExecError, ExecResult, Model};
 use crate::core::math::Shown;
 use crate::core::{vec3, Condition, CoreError, LawKind, Real, Timestep, World};
@@ -425,45 +426,54 @@ pub fn solve(cx: &mut Cx, spec: &SolveSpec, span: Span) -> ExecResult<SolveOutco
     })
 }
 
-pub(super) fn solve_cmd(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let mut spec = SolveSpec::default();
-    for (name, slot) in [
-        ("ratio", &mut spec.ratio),
-        ("servo", &mut spec.servo),
-        ("time", &mut spec.time),
-    ] {
-        if let Some(a) = cmd.get(name) {
-            let v = a.value.as_real().unwrap_or(0.0);
-            if !(v.is_finite() && v > 0.0) {
-                return Err(cx.err(a.value_span, format!("`{name}` must be > 0, got {v}")));
+impl SolveSpec {
+    /// Refuses a criterion that is not finite and > 0, and `servo` with nothing
+    /// servo-controlled in `w`.
+    pub fn check(&self, w: &World) -> Result<(), OptionError> {
+        for (key, v) in [
+            ("ratio", self.ratio),
+            ("servo", self.servo),
+            ("time", self.time),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(OptionError::new(
+                        key,
+                        format!("`{key}` must be > 0, got {v}"),
+                    ));
+                }
             }
-            *slot = Some(v);
         }
-    }
-    if let Some(a) = cmd.get("cycles") {
-        let v = a.value.as_int().unwrap_or(0);
-        if v <= 0 {
-            return Err(cx.err(a.value_span, format!("`cycles` must be > 0, got {v}")));
+        if self.servo.is_some() && !w.walls.iter().any(|w| w.servo.is_some()) && w.rigid.is_empty()
+        {
+            return Err(OptionError::new(
+                "servo",
+                "`servo` was given but no wall is servo-controlled and no rigid group exists (see `wall servo`, `ball servo`)",
+            ));
         }
-        spec.cycles = v as u64;
+        Ok(())
     }
-    if spec.servo.is_some()
-        && !cx
-            .model
-            .borrow()
-            .world
-            .walls
-            .iter()
-            .any(|w| w.servo.is_some())
-        && cx.model.borrow().world.rigid.is_empty()
-    {
-        let a = cmd.get("servo").expect("given");
-        return Err(cx.err(
-            a.span,
-            "`servo` was given but no wall is servo-controlled and no rigid group exists (see `wall servo`, `ball servo`)",
-        ));
-    }
-    let out = solve(cx, &spec, cmd.span)?;
+}
+
+/// [`solve`] after [`SolveSpec::check`], as `model solve` and Rhai `solve` run it.
+pub fn solve_run(cx: &mut Cx, spec: &SolveSpec, at: At) -> ExecResult<SolveOutcome> {
+    let r = spec.check(&cx.model.borrow().world);
+    r.map_err(|e| cx.refused(at, e))?;
+    solve(cx, spec, at(""))
+}
+
+pub(super) fn solve_cmd(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let spec = SolveSpec {
+        ratio: cmd.real("ratio"),
+        servo: cmd.real("servo"),
+        time: cmd.real("time"),
+        cycles: match cmd.get("cycles") {
+            Some(a) => at_least("cycles", a.value.as_int().unwrap_or(0), 1)
+                .map_err(|e| cx.refused(&command_at(cmd), e))?,
+            None => SolveSpec::default().cycles,
+        },
+    };
+    let out = solve_run(cx, &spec, &command_at(cmd))?;
     let mut values = format!("unbalanced ratio {:.3e}", out.ratio);
     if spec.servo.is_some() {
         values.push_str(&format!(", servo error {:.3e}", out.servo_error));

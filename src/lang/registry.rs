@@ -1130,6 +1130,8 @@ pub static COMMANDS: &[CommandSpec] = &[
             kw("outlet", Kind::Seq(&[Kind::Word(FACES), Kind::Real]), "Pa", "", "fixed pressure P on another face").meta("FACE P"),
             kw("interval", Kind::Int, "-", "1", "steps between fluid updates").meta("I"),
             BOX.doc_box("box of the grid").dflt("model domain"),
+            kw("tolerance", Kind::Real, "-", "1e-6", "relative change of the fluid velocity that ends the Picard loop").meta("TOL"),
+            kw("iterations", Kind::Int, "-", "50", "Picard iterations per update at most").meta("N"),
         ]),
     cmd("fluid", "off", "switch the fluid coupling off"),
     cmd("fluid", "list", "print the fluid settings and, for a grid, pressure and porosity statistics"),

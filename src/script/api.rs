@@ -10,13 +10,13 @@
 //! doc) so `help rhai` and tab completion know it.
 
 pub use super::convert::as_f64;
-use super::convert::{check_keys, finite_vec3, num, to_vec3, v3r};
+use super::convert::{check_keys, finite_vec3, int, num, to_vec3, v3r};
 use super::{add_callback, SessionHost, Shared};
 use crate::core::balls::fix;
 use crate::core::math::Shown;
 use crate::core::world::Other;
 use crate::core::{vec3, Real, ServoTarget, Vec3, World};
-use crate::exec::{self, call_at, Cx, SolveSpec, WallServoSpec};
+use crate::exec::{self, at_least, call_at, Cx, SolveSpec, WallServoSpec};
 use crate::lang::{lex, Span};
 use rhai::{
     Array, Dynamic, Engine, EvalAltResult, FnPtr, ImmutableString, Map, NativeCallContext, FLOAT,
@@ -778,41 +778,18 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
         .map(|k| k as INT)
     });
     let solve_fn = move |ctx: &NativeCallContext, s: &Rc<Shared>, opts: Map| -> R<Map> {
-        let mut spec = SolveSpec::default();
-        for (k, v) in &opts {
-            match k.as_str() {
-                "ratio" => spec.ratio = Some(num(v, "ratio")?),
-                "servo" => spec.servo = Some(num(v, "servo")?),
-                "time" => spec.time = Some(num(v, "time")?),
-                "cycles" => {
-                    let c = num(v, "cycles")?;
-                    if c.is_nan() || c < 1.0 {
-                        return Err(format!("solve: cycles must be >= 1, got {c}").into());
-                    }
-                    spec.cycles = c as u64
-                }
-                other => {
-                    return Err(format!(
-                        "solve: unknown option `{other}` (ratio, cycles, time, servo)"
-                    )
-                    .into())
-                }
-            }
-        }
-        for (name, v) in [
-            ("ratio", spec.ratio),
-            ("servo", spec.servo),
-            ("time", spec.time),
-        ] {
-            if let Some(v) = v {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(format!("solve: {name} must be > 0, got {v}").into());
-                }
-            }
-        }
-        let out = with_cx(ctx, s, "solve", |cx| {
-            exec::solve(cx, &spec, Span::new(1, 1, 1))
-        })?;
+        check_keys(&opts, &["ratio", "cycles", "time", "servo"], "solve")?;
+        let get = |k: &str| opts.get(k).map(|v| num(v, k)).transpose();
+        let spec = SolveSpec {
+            ratio: get("ratio")?,
+            servo: get("servo")?,
+            time: get("time")?,
+            cycles: match opts.get("cycles") {
+                Some(v) => at_least("cycles", int(v, "cycles")?, 1).map_err(|e| e.message)?,
+                None => SolveSpec::default().cycles,
+            },
+        };
+        let out = with_cx(ctx, s, "solve", |cx| exec::solve_run(cx, &spec, &call_at))?;
         let mut m = Map::new();
         m.insert("steps".into(), (out.steps as INT).into());
         m.insert("converged".into(), out.converged.into());

@@ -114,22 +114,24 @@ pub fn v3r(v: &Vec3) -> Vec3R {
     }
 }
 
-/// Refuses a key of `m` that is not in `allowed`: `` what: unknown option `k` ``, with the
-/// nearest allowed key and the whole list.
+/// Refuses a key of `m` that is not in `allowed` (see [`unknown_key`]).
 pub fn check_keys(m: &Map, allowed: &[&str], what: &str) -> R<()> {
-    for k in m.keys() {
-        if !allowed.contains(&k.as_str()) {
-            let hint = super::nearest(k, allowed.iter().copied())
-                .map(|n| format!("; did you mean `{n}`?"))
-                .unwrap_or_default();
-            return Err(format!(
-                "{what}: unknown option `{k}`{hint} (options: {})",
-                allowed.join(", ")
-            )
-            .into());
-        }
+    match m.keys().find(|k| !allowed.contains(&k.as_str())) {
+        Some(k) => Err(unknown_key(k, allowed, what)),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// `` what: unknown option `k` ``, with the nearest allowed key and the whole list.
+pub fn unknown_key(k: &str, allowed: &[&str], what: &str) -> Box<rhai::EvalAltResult> {
+    let hint = super::nearest(k, allowed.iter().copied())
+        .map(|n| format!("; did you mean `{n}`?"))
+        .unwrap_or_default();
+    format!(
+        "{what}: unknown option `{k}`{hint} (options: {})",
+        allowed.join(", ")
+    )
+    .into()
 }
 
 #[cfg(test)]

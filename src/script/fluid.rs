@@ -2,12 +2,14 @@
 //! `fluid_update`, the per-cell readers `fluid_cells`, `fluid_cell`, `fluid_field`, and the ball
 //! property `force_fluid`.
 
+use super::api::with_cx;
 use super::api::BallRef;
-use super::convert::{box_of, check_keys, int, num, numbers, to_vec3, v3r};
+use super::convert::{box_of, check_keys, int, num, to_vec3, v3r};
 use super::Shared;
 use crate::core::fluid::{CellInfo, Face, GradientSettings, GridSettings, Porosity};
 use crate::core::Vec3;
-use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, INT};
+use crate::exec::{self, at_least, call_at};
+use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, NativeCallContext, INT};
 use std::rc::Rc;
 
 use super::api::{read, write, R};
@@ -17,11 +19,13 @@ fn vr(v: &Vec3) -> Dynamic {
 }
 
 fn cells(d: &Dynamic) -> R<[usize; 3]> {
-    let v = numbers(d, 3, "cells")?;
-    if v.iter().any(|&x| !(x >= 1.0 && x.fract() == 0.0)) {
-        return Err(format!("cells must be three integers >= 1, got {v:?}").into());
-    }
-    Ok([v[0] as usize, v[1] as usize, v[2] as usize])
+    let v = d
+        .as_array_ref()
+        .map_err(|t| format!("`cells` must be an array of 3 integers, got {t}"))?
+        .iter()
+        .map(|x| int(x, "cells"))
+        .collect::<R<Vec<i64>>>()?;
+    exec::cells(&v).map_err(|e| e.message.into())
 }
 
 fn face_pressure(d: &Dynamic, what: &str) -> R<(Face, f64)> {
@@ -42,11 +46,7 @@ fn face_pressure(d: &Dynamic, what: &str) -> R<(Face, f64)> {
 }
 
 fn interval(d: &Dynamic) -> R<u64> {
-    let i = int(d, "interval")?;
-    if i < 1 {
-        return Err(format!("interval must be >= 1, got {i}").into());
-    }
-    Ok(i as u64)
+    at_least("interval", int(d, "interval")?, 1).map_err(|e| e.message.into())
 }
 
 fn porosity(d: &Dynamic) -> R<Porosity> {
@@ -129,11 +129,8 @@ fn grid_settings(m: &Map) -> R<GridSettings> {
         s.tolerance = num(d, "tolerance")?;
     }
     if let Some(d) = m.get("iterations") {
-        let i = int(d, "iterations")?;
-        if i < 1 {
-            return Err("iterations must be >= 1".into());
-        }
-        s.max_iterations = i as usize;
+        s.max_iterations = at_least("iterations", int(d, "iterations")?, 1)
+            .map_err(|e| e.message.clone())? as usize;
     }
     Ok(s)
 }
@@ -161,27 +158,35 @@ fn no_grid() -> Box<EvalAltResult> {
 /// Registers the fluid functions.
 pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
-    engine.register_fn("pressure_gradient", move |g: Dynamic| -> R<()> {
-        let st = gradient_settings(to_vec3(&g, "pressure_gradient")?, None)?;
-        write(&s, |w| {
-            w.fluid_gradient(st).map_err(|e| e.to_string().into())
-        })
-    });
-    let s = sh.clone();
     engine.register_fn(
         "pressure_gradient",
-        move |g: Dynamic, o: Dynamic| -> R<()> {
-            let st = gradient_settings(to_vec3(&g, "pressure_gradient")?, Some(&o))?;
-            write(&s, |w| {
-                w.fluid_gradient(st).map_err(|e| e.to_string().into())
+        move |ctx: NativeCallContext, g: Dynamic| -> R<()> {
+            let st = gradient_settings(to_vec3(&g, "pressure_gradient")?, None)?;
+            with_cx(&ctx, &s, "pressure_gradient", |cx| {
+                exec::fluid_gradient_run(cx, st, &call_at)
             })
         },
     );
     let s = sh.clone();
-    engine.register_fn("fluid_grid", move |m: Map| -> R<()> {
-        let st = grid_settings(&m)?;
-        write(&s, |w| w.fluid_grid(st).map_err(|e| e.to_string().into()))
-    });
+    engine.register_fn(
+        "pressure_gradient",
+        move |ctx: NativeCallContext, g: Dynamic, o: Dynamic| -> R<()> {
+            let st = gradient_settings(to_vec3(&g, "pressure_gradient")?, Some(&o))?;
+            with_cx(&ctx, &s, "pressure_gradient", |cx| {
+                exec::fluid_gradient_run(cx, st, &call_at)
+            })
+        },
+    );
+    let s = sh.clone();
+    engine.register_fn(
+        "fluid_grid",
+        move |ctx: NativeCallContext, m: Map| -> R<()> {
+            let st = grid_settings(&m)?;
+            with_cx(&ctx, &s, "fluid_grid", |cx| {
+                exec::fluid_grid_run(cx, st, &call_at)
+            })
+        },
+    );
     let s = sh.clone();
     engine.register_fn("fluid_off", move || -> R<()> {
         write(&s, |w| {

@@ -9,7 +9,7 @@
 //!   the command runs, so both share one implementation and one set of checks.
 
 use super::api::{with_cx, BallRef, Vec3R, WallRef};
-use super::convert::{check_keys, flag, int, reals, text};
+use super::convert::{check_keys, flag, int, reals, text, unknown_key};
 use super::{Callback, Globals, SessionHost, Shared};
 use crate::exec::{
     self, at_least, call_at, Hdf5Spec, HistorySpec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec,
@@ -261,14 +261,16 @@ fn plot_balls_spec(file: &str, o: &Map) -> R<PlotBallsSpec> {
             "limits" | "range" => spec.limits = Some(reals(v, "limits")?),
             "size" | "width" => spec.size = Some(reals(v, "size")?),
             "title" => spec.title = Some(v.to_string()),
-            _ => check_keys(
-                &Map::from_iter([(k.clone(), Dynamic::UNIT)]),
-                &[
-                    "color_by", "forces", "bonds", "velocity", "view", "slice", "limits", "size",
-                    "title",
-                ],
-                "plot_balls",
-            )?,
+            _ => {
+                return Err(unknown_key(
+                    k,
+                    &[
+                        "color_by", "forces", "bonds", "velocity", "view", "slice", "limits",
+                        "size", "title",
+                    ],
+                    "plot_balls",
+                ))
+            }
         }
     }
     Ok(spec)
@@ -371,11 +373,13 @@ fn html_spec(file: &str, o: &Map, sh: &Shared) -> R<crate::view::HtmlSpec> {
                         .collect(),
                 );
             }
-            _ => check_keys(
-                &Map::from_iter([(k.clone(), Dynamic::UNIT)]),
-                &["color_by", "forces", "walls", "series", "every", "group"],
-                "export_html",
-            )?,
+            _ => {
+                return Err(unknown_key(
+                    k,
+                    &["color_by", "forces", "walls", "series", "every", "group"],
+                    "export_html",
+                ))
+            }
         }
     }
     Ok(spec)

@@ -279,6 +279,18 @@ fn a_refused_output_option_gives_the_same_message_and_writes_nothing() {
             "`every` must be >= 1, got 0",
         ),
         (
+            "model solve ratio -1".to_string(),
+            "solve(#{ratio: -1});".to_string(),
+            19,
+            "`ratio` must be > 0, got -1",
+        ),
+        (
+            "model solve servo 0.01".to_string(),
+            "solve(#{servo: 0.01});".to_string(),
+            19,
+            "`servo` was given but no wall is servo-controlled and no rigid group exists (see `wall servo`, `ball servo`)",
+        ),
+        (
             "wall servo name floor stress 1e3 gain -1".to_string(),
             "servo(\"floor\", 1e3, #{gain: -1});".to_string(),
             39,
@@ -301,6 +313,7 @@ fn a_refused_output_option_gives_the_same_message_and_writes_nothing() {
         assert!(m.output.histories.list.is_empty());
         assert!(m.output.vtk.is_empty());
         assert!(m.world.walls[0].servo.is_none());
+        assert_eq!(m.world.step, 0);
     }
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -370,4 +383,57 @@ fn no_rhai_function_builds_command_text() {
     }
     // `command(text)` in api.rs and `Session::run_commands` in mod.rs.
     assert_eq!(calls, 2);
+}
+
+#[test]
+fn fluid_coupling_is_the_same_from_both_fronts() {
+    let (mut a, mut b) = (session(), session());
+    for s in [&mut a, &mut b] {
+        cmd(
+            s,
+            "ball generate number 30 radius 0.001 box 0 0.02 0 0.02 0 0.02 seed 5",
+        );
+    }
+    cmd(
+        &mut a,
+        "fluid grid cells 2 2 2 viscosity 1e-3 density 1000 inlet z-low 1e3 outlet z-high 0 \
+         tolerance 1e-5 iterations 20 interval 2\nmodel cycle 10",
+    );
+    rhai(
+        &mut b,
+        "fluid_grid(#{cells: [2, 2, 2], viscosity: 1e-3, density: 1000, inlet: [\"z-low\", 1e3], \
+         outlet: [\"z-high\", 0], tolerance: 1e-5, iterations: 20, interval: 2}); cycle(10);",
+    );
+    assert!(a.model().world.fluid.is_some());
+    assert_eq!(state(&a), state(&b));
+    cmd(&mut a, "fluid gradient (0,0,-1e4) porosity 0.4\nmodel cycle 5");
+    rhai(&mut b, "pressure_gradient(vec3(0, 0, -1e4), 0.4); cycle(5);");
+    assert_eq!(state(&a), state(&b));
+    let before = state(&a);
+    for (c, r, col, msg) in [
+        (
+            "fluid grid cells 2 2 0 viscosity 1e-3 density 1000",
+            "fluid_grid(#{cells: [2, 2, 0], viscosity: 1e-3, density: 1000});",
+            18,
+            "`cells` takes three integers >= 1, got [2, 2, 0]",
+        ),
+        (
+            "fluid grid cells 2 2 2 viscosity -1 density 1000",
+            "fluid_grid(#{cells: [2, 2, 2], viscosity: -1, density: 1000});",
+            34,
+            "the viscosity must be > 0 Pa s, got -1",
+        ),
+        (
+            "fluid gradient (0,0,1) porosity 1.5",
+            "pressure_gradient(vec3(0, 0, 1), 1.5);",
+            33,
+            "the porosity must satisfy 0 < n < 1, got 1.5",
+        ),
+    ] {
+        let ce = a.run_commands("t.dem", c).unwrap_err();
+        let re = b.run_rhai("t.rhai", r).unwrap_err();
+        assert_eq!(same_error(ce, re, col), msg, "{c}");
+    }
+    assert_eq!(state(&a), before);
+    assert_eq!(state(&b), before);
 }

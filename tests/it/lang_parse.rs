@@ -625,7 +625,7 @@ fn the_asgian_example_parses() {
 fn help_and_completion_read_the_registry() {
     let h = help_text(Some("ball gen")).unwrap();
     assert!(h.contains("  ball generate number N radius RLO [RHI] [gauss [cutoff LO HI]] [box xl xu yl yu zl zu]"), "{h}");
-    assert!(h.contains("  tries     T: an integer               -     20000         most placement attempts in all"), "{h}");
+    assert!(h.contains("  tries     T: an integer               -       20000         most placement attempts in all"), "{h}");
     let all = help_text(None).unwrap();
     for c in COMMANDS {
         assert!(all.contains(&c.full_name()));
