@@ -139,15 +139,20 @@ mod tests {
     use super::*;
     use rhai::Array;
 
+    /// The message of a refusal, as a script's error shows it.
+    fn msg<T: std::fmt::Debug>(r: R<T>) -> String {
+        super::super::rhai_message_nopos(&r.unwrap_err())
+    }
+
     #[test]
     fn one_message_style() {
         let s = Dynamic::from("x".to_string());
-        let e = num(&s, "radius").unwrap_err().to_string();
+        let e = msg(num(&s, "radius"));
         assert!(
             e.starts_with("`radius` must be a number, got string"),
             "{e}"
         );
-        let e = int(&Dynamic::from(1.5), "number").unwrap_err().to_string();
+        let e = msg(int(&Dynamic::from(1.5), "number"));
         assert!(e.starts_with("`number` must be an integer, got f64"), "{e}");
         assert_eq!(int(&Dynamic::from(3.0), "number").unwrap(), 3);
         let a: Array = vec![Dynamic::from(1_i64), Dynamic::from(2.5)];
@@ -155,26 +160,20 @@ mod tests {
             reals(&Dynamic::from(a.clone()), "slice").unwrap(),
             [1.0, 2.5]
         );
-        let e = numbers(&Dynamic::from(a), 6, "box")
-            .unwrap_err()
-            .to_string();
+        let e = msg(numbers(&Dynamic::from(a), 6, "box"));
         assert!(e.starts_with("`box` must have 6 numbers, got 2"), "{e}");
-        let e = finite_vec3(
+        let e = msg(finite_vec3(
             &Dynamic::from(Vec3R {
                 x: f64::NAN,
                 y: 0.0,
                 z: 0.0,
             }),
             "vel",
-        )
-        .unwrap_err()
-        .to_string();
+        ));
         assert!(e.starts_with("`vel` must have finite components"), "{e}");
         let mut m = Map::new();
         m.insert("radus".into(), Dynamic::from(1.0));
-        let e = check_keys(&m, &["radius", "number"], "generate")
-            .unwrap_err()
-            .to_string();
+        let e = msg(check_keys(&m, &["radius", "number"], "generate"));
         assert!(
             e.starts_with(
                 "generate: unknown option `radus`; did you mean `radius`? (options: radius, number)"

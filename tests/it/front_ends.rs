@@ -406,8 +406,14 @@ fn fluid_coupling_is_the_same_from_both_fronts() {
     );
     assert!(a.model().world.fluid.is_some());
     assert_eq!(state(&a), state(&b));
-    cmd(&mut a, "fluid gradient (0,0,-1e4) porosity 0.4\nmodel cycle 5");
-    rhai(&mut b, "pressure_gradient(vec3(0, 0, -1e4), 0.4); cycle(5);");
+    cmd(
+        &mut a,
+        "fluid gradient (0,0,-1e4) porosity 0.4\nmodel cycle 5",
+    );
+    rhai(
+        &mut b,
+        "pressure_gradient(vec3(0, 0, -1e4), 0.4); cycle(5);",
+    );
     assert_eq!(state(&a), state(&b));
     let before = state(&a);
     for (c, r, col, msg) in [
