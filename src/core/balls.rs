@@ -70,10 +70,6 @@ impl<'a, T> IntoIterator for &'a mut Column<T> {
 }
 
 impl<T> Column<T> {
-    /// The array itself, to grow or shrink it: the core's own, inside `Balls`' methods.
-    pub(in crate::core) fn vec(&mut self) -> &mut Vec<T> {
-        &mut self.0
-    }
     /// The capacity, for the memory report.
     pub fn capacity(&self) -> usize {
         self.0.capacity()
@@ -404,7 +400,7 @@ mod column_tests {
         assert!(b.check(1).is_ok());
         b.pos[1] = Vec3::new(2.0, 0.0, 0.0); // element writes stay allowed
         assert_eq!(b.pos.len(), 2);
-        b.pos.vec().pop();
+        b.pos.0.pop();
         let e = b.check(1).unwrap_err();
         assert!(e.contains("ball arrays of different lengths"), "{e}");
     }

@@ -379,8 +379,9 @@ pub struct ClumpGenerateSpec {
     pub tries: u64,
     /// Density, kg/m³.
     pub density: Real,
-    /// Group of the spheres.
-    pub group: u16,
+    /// Group of the spheres by name (`None`: the default group); a new name is created, and
+    /// dropped again when the operation fails.
+    pub group: Option<String>,
 }
 
 /// What `clump generate` did.

@@ -218,10 +218,14 @@ pub struct GenerateSpec {
     pub bounds: Option<(Vec3, Vec3)>,
     /// Most placement attempts in all; `None`: [`default_tries`].
     pub tries: Option<u64>,
-    /// Group of the new balls.
-    pub group: u16,
+    /// Group of the new balls by name (`None`: the default group); a new name is created,
+    /// and dropped again when the operation fails.
+    pub group: Option<String>,
     /// Density of the new balls, kg/m³.
     pub density: Real,
+    /// Restart the random stream from this seed first (`None`: continue the stream); a
+    /// failed operation puts the old seed and stream back.
+    pub seed: Option<u64>,
 }
 
 impl GenerateSpec {
@@ -232,8 +236,9 @@ impl GenerateSpec {
             radius,
             bounds: Some((lo, hi)),
             tries: None,
-            group: 0,
+            group: None,
             density: super::balls::DEFAULT_DENSITY,
+            seed: None,
         }
     }
 }
@@ -286,10 +291,12 @@ pub struct DistributeSpec {
     pub radius: RadiusLaw,
     /// Box to fill; `None`: the model domain.
     pub bounds: Option<(Vec3, Vec3)>,
-    /// Group of the new balls.
-    pub group: u16,
+    /// Group of the new balls by name (`None`: the default group), as [`GenerateSpec::group`].
+    pub group: Option<String>,
     /// Density, kg/m³.
     pub density: Real,
+    /// Seed of the random stream, as [`GenerateSpec::seed`].
+    pub seed: Option<u64>,
     /// Relaxation after placement (`None`: none).
     pub relax: Option<RelaxSpec>,
 }

@@ -1,6 +1,6 @@
 //! `clump template|create|generate|list`: the command side of [`crate::core::clump`].
 
-use super::pack::{box_of, count, drop_group, group_of};
+use super::pack::{box_of, count, group_name};
 use super::{fmt_vec, real_or_registry, registry_default, Cx, ExecResult};
 use crate::core::clump::{ClumpGenerateSpec, ClumpSpec};
 use crate::core::math::finite;
@@ -110,23 +110,21 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
             (t.spheres.clone(), Some(t.props.clone()))
         }
     };
-    let (group, created) = group_of(cmd, w, cx)?;
-    let spec = ClumpSpec {
+    let mut spec = ClumpSpec {
         spheres,
         props,
         position,
         rotation,
         scale: real_or_registry(cmd, "scale", cx)?,
         density: real_or_registry(cmd, "density", cx)?,
-        group,
+        group: 0,
     };
-    let id = match w.add_clump(&spec) {
-        Ok(id) => id,
-        Err(e) => {
-            drop_group(w, created);
-            return Err(cx.core(span_for(cmd, &e), e));
-        }
-    };
+    let id = w
+        .in_group(group_name(cmd).as_deref(), None, |w, group| {
+            spec.group = group;
+            w.add_clump(&spec)
+        })
+        .map_err(|e| cx.core(span_for(cmd, &e), e))?;
     // Inputs were checked above, so these cannot fail.
     let k = w.clumps.index(id).expect("just made");
     w.set_clump_motion(k, vel, spin)
@@ -169,7 +167,6 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
             ))
         }
     };
-    let (group, created) = group_of(cmd, w, cx)?;
     let spec = ClumpGenerateSpec {
         template,
         number,
@@ -178,7 +175,7 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
         scale,
         tries,
         density: real_or_registry(cmd, "density", cx)?,
-        group,
+        group: group_name(cmd),
     };
     match w.generate_clumps(&spec) {
         Ok(rep) => {
@@ -194,10 +191,7 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
             ));
             Ok(())
         }
-        Err(e) => {
-            drop_group(w, created);
-            Err(cx.core(span_for(cmd, &e), e))
-        }
+        Err(e) => Err(cx.core(span_for(cmd, &e), e)),
     }
 }
 

@@ -2,20 +2,25 @@
 //!
 //! A module per area: `model` (domain, timestep, cycling), `ball`, `wall`, `contact`, `clump`,
 //! `pack` (generation, expansion, measurement regions), `fluid`, `output` (saves, histories,
-//! plots, exports, the live view) and `misc` (files, callbacks, help). Every handler has the
-//! signature [`Handler`] and is named by its row of [`HANDLERS`], which [`execute`] looks up
-//! by `(noun, verb)`; a test keeps that table and the registry's commands the same set.
+//! plots, exports, the live view), `misc` (files, callbacks, help) and `spec` (what the command
+//! and Rhai share). Every handler has the signature [`Handler`] and is named by its row of
+//! [`HANDLERS`], which [`execute`] looks up by `(noun, verb)`; a test keeps that table and the
+//! registry's commands the same set.
 //!
 //! # Adding a command
+//! An operation is a typed spec (in the core for model operations, here for output), checked
+//! once by the spec or its run function, and run by one `pub fn NAME_run(cx, &spec, at)`;
+//! the handler `fn verb(cmd: &Command, cx: &mut Cx) -> ExecResult` only fills the spec from
+//! the `Command` and calls the run function with [`command_at`], and the Rhai twin fills the
+//! same spec and calls the same function (see docs/architecture.md, "How to add a command").
 //! 1. Declare it in [`crate::lang::registry::COMMANDS`] (keywords with unit, default, doc):
 //!    the parser, `help` and tab completion follow from that alone.
-//! 2. Write `fn my_verb(cmd: &Command, cx: &mut Cx) -> ExecResult` in the noun's module here
-//!    (or a new module), reading values with `cmd.real("kw")`, `cmd.vec3("kw")`, defaults
-//!    with [`real_or_registry`] and [`int_at_least`] (never a literal: the registry's default
-//!    is the one `help` shows), ranges with [`select_balls`]; report bad values with
-//!    [`Cx::err`] at `arg.value_span` so they print like parse errors.
-//! 3. Add its row to [`HANDLERS`].
-//! 4. Per-step work that is not Rhai (histories, periodic exports) goes into
+//! 2. Write the spec, its run function and the handler in the noun's module here, reading
+//!    defaults with [`real_or_registry`] and [`int_at_least`] (never a literal: the registry's
+//!    default is the one `help` shows); report a refused option as an [`OptionError`] naming
+//!    its keyword ([`Cx::refused`]), a core error with [`Cx::core_at`].
+//! 3. Add its row to [`HANDLERS`], and `pub use` the spec and the run function below.
+//! 4. Per-step work that is not Rhai (histories, periodic exports, fluid updates) goes into
 //!    [`output_after_step`]; state that is not part of [`World`] goes into [`Model`].
 //!
 //! # Nothing lost
@@ -35,12 +40,21 @@ mod misc;
 mod model;
 mod output;
 mod pack;
+mod spec;
 mod wall;
 
+pub use fluid::{cells, check_gradient, check_grid, fluid_gradient_run, fluid_grid_run};
 pub use misc::{is_rhai_file, resolve_path, DepthGuard, MAX_CALL_DEPTH};
-pub use model::{cycle_steps, servo_error, solve, summary, SolveOutcome, SolveSpec};
+pub use model::{cycle_steps, servo_error, solve, solve_run, summary, SolveOutcome, SolveSpec};
 pub use output::after_step as output_after_step;
-pub use output::{export_html_spec, live_tick, start_live};
+pub use output::{
+    export_hdf5_run, export_html_spec, export_vtk_run, history_add_run, live_tick,
+    model_restore_run, model_save_run, plot_balls_run, plot_fluid_run, plot_history_run,
+    start_live, Hdf5Spec, HistorySpec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec, VtkSpec,
+};
+pub use pack::{distribute_run, expand_run, generate_run};
+pub use spec::{at_least, call_at, command_at, At, OptionError};
+pub use wall::{wall_servo_run, WallServoSpec};
 
 use crate::core::{CoreError, World};
 use crate::lang::{

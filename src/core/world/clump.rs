@@ -385,6 +385,16 @@ impl World {
     /// mass), random orientations and scales, none of whose spheres overlaps an existing ball
     /// or another new sphere, every sphere inside the box.
     pub fn generate_clumps(&mut self, spec: &ClumpGenerateSpec) -> CoreResult<ClumpGenerateReport> {
+        self.in_group(spec.group.as_deref(), None, |w, group| {
+            w.generate_clumps_in(spec, group)
+        })
+    }
+
+    fn generate_clumps_in(
+        &mut self,
+        spec: &ClumpGenerateSpec,
+        group: u16,
+    ) -> CoreResult<ClumpGenerateReport> {
         let t = self
             .clumps
             .templates
@@ -513,7 +523,7 @@ impl World {
                 rotation: rot,
                 scale: s,
                 density: spec.density,
-                group: spec.group,
+                group,
             };
             ids.push(self.add_clump(&cs)?);
         }
