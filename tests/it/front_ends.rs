@@ -300,7 +300,7 @@ fn a_refused_output_option_gives_the_same_message_and_writes_nothing() {
         let ce = a.run_commands("t.dem", &c).unwrap_err();
         let re = b.run_rhai("t.rhai", &r).unwrap_err();
         let col = if col == 0 {
-            c.find("-1").unwrap() + 1
+            c.rfind("-1").unwrap() + 1
         } else {
             col
         };
