@@ -199,6 +199,19 @@
     if (r2 > 1.0) discard;
     outColor = vec4(vColor * (0.45 + 0.55 * sqrt(1.0 - r2)), 1.0);
   }`;
+  // A moving view's picture, drawn without multisampling (each pixel is its centre's ball, as
+  // the search for hidden balls assumes), copied onto the canvas of the same size.
+  const COPY_VS = `#version 300 es
+  out vec2 uv;
+  void main() {
+    vec2 p = vec2(float((gl_VertexID & 1) << 2) - 1.0, float((gl_VertexID & 2) << 1) - 1.0);
+    uv = 0.5 * p + 0.5;
+    gl_Position = vec4(p, 0.0, 1.0);
+  }`;
+  const COPY_FS = `#version 300 es
+  precision mediump float;
+  in vec2 uv; uniform sampler2D img; out vec4 outColor;
+  void main() { outColor = texture(img, uv); }`;
   const LINE_VS = `#version 300 es
   layout(location=0) in vec3 p;
   layout(location=1) in vec4 color;
@@ -232,11 +245,12 @@
     return { p, u };
   }
 
-  let sphereProg, flatProg, pointProg, maxPoint = 1, pointVao, lineProg, sphereVao, lineVao, bufs = {}, lineCounts = { chains: 0, walls: 0, box: 0 };
+  let sphereProg, flatProg, pointProg, copyProg, maxPoint = 1, pointVao, lineProg, sphereVao, lineVao, bufs = {}, lineCounts = { chains: 0, walls: 0, box: 0, moving: 0 };
   function setupGL() {
     sphereProg = program(SPHERE_VS, SPHERE_FS);
     flatProg = program(SPHERE_VS, SPHERE_FS_FLAT);
     pointProg = program(POINT_VS, POINT_FS);
+    copyProg = program(COPY_VS, COPY_FS);
     maxPoint = gl.getParameter(gl.ALIASED_POINT_SIZE_RANGE)[1];
     lineProg = program(LINE_VS, LINE_FS);
     sphereVao = gl.createVertexArray();
@@ -254,11 +268,12 @@
     bufs.pos = attr(1, 3, gl.FLOAT, false);
     bufs.radius = attr(2, 1, gl.FLOAT, false);
     bufs.color = attr(3, 3, gl.UNSIGNED_BYTE, true);
-    bufs.index = gl.createBuffer();
-    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, bufs.index);
-    // The same arrays as points: every fourth vertex.
+    // The balls drawn (those not hidden), as two triangles each.
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, gl.createBuffer());
+    // The same arrays as points: every fourth vertex, the balls drawn by index.
     pointVao = gl.createVertexArray();
     gl.bindVertexArray(pointVao);
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, gl.createBuffer());
     for (const [loc, b, size, type, norm, bytes] of [[1, bufs.pos, 3, gl.FLOAT, false, 12], [2, bufs.radius, 1, gl.FLOAT, false, 4],
       [3, bufs.color, 3, gl.UNSIGNED_BYTE, true, 3]]) {
       gl.bindBuffer(gl.ARRAY_BUFFER, b);
@@ -275,43 +290,35 @@
     gl.bindBuffer(gl.ARRAY_BUFFER, bufs.lineC);
     gl.enableVertexAttribArray(1);
     gl.vertexAttribPointer(1, 4, gl.UNSIGNED_BYTE, true, 0, 0);
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, gl.createBuffer());
     gl.bindVertexArray(null);
   }
 
-  // Upload a frame: ball instances, then one line buffer (chains, walls, box in that order).
-  // The balls' vertex arrays, ball `order(k)` of `f` as the k-th (four vertices each).
-  let indexBalls = 0;
-  function uploadBalls(n, order, f) {
-    const pos = new Float32Array(12 * n), rad = new Float32Array(4 * n), col = new Uint8Array(12 * n);
+  // Upload a frame: the balls' vertex arrays (four vertices a ball, ball i as vertices 4i to
+  // 4i + 3), then one line buffer (chains, walls, box in that order) and the chains a moving
+  // view draws (the MOVE_CHAINS strongest, in the same order).
+  function uploadBalls(f) {
+    const n = f.n, pos = new Float32Array(12 * n), rad = new Float32Array(4 * n), col = new Uint8Array(12 * n);
     const p = f.pos, r = f.radius, c = f.color;
-    for (let k = 0; k < n; k++) {
-      const i = order(k);
+    for (let i = 0; i < n; i++) {
       for (let v = 0; v < 4; v++) {
-        const o = 4 * k + v;
+        const o = 4 * i + v;
         pos[3 * o] = p[3 * i]; pos[3 * o + 1] = p[3 * i + 1]; pos[3 * o + 2] = p[3 * i + 2];
         rad[o] = r[i];
         col[3 * o] = c[3 * i]; col[3 * o + 1] = c[3 * i + 1]; col[3 * o + 2] = c[3 * i + 2];
       }
     }
     gl.bindBuffer(gl.ARRAY_BUFFER, bufs.pos);
-    gl.bufferData(gl.ARRAY_BUFFER, pos, gl.DYNAMIC_DRAW);
+    gl.bufferData(gl.ARRAY_BUFFER, pos, gl.STATIC_DRAW);
     gl.bindBuffer(gl.ARRAY_BUFFER, bufs.radius);
-    gl.bufferData(gl.ARRAY_BUFFER, rad, gl.DYNAMIC_DRAW);
+    gl.bufferData(gl.ARRAY_BUFFER, rad, gl.STATIC_DRAW);
     gl.bindBuffer(gl.ARRAY_BUFFER, bufs.color);
-    gl.bufferData(gl.ARRAY_BUFFER, col, gl.DYNAMIC_DRAW);
-    if (n > indexBalls) {
-      const idx = new Uint32Array(6 * n);
-      for (let k = 0; k < n; k++) idx.set([4 * k, 4 * k + 1, 4 * k + 2, 4 * k + 2, 4 * k + 1, 4 * k + 3], 6 * k);
-      gl.bindVertexArray(sphereVao);
-      gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, idx, gl.STATIC_DRAW);
-      gl.bindVertexArray(null);
-      indexBalls = n;
-    }
+    gl.bufferData(gl.ARRAY_BUFFER, col, gl.STATIC_DRAW);
+    shown = null;
   }
   function upload(f) {
     if (!gl || !f) return;
-    sortedFor = null;
-    uploadBalls(f.n, (i) => i, f);
+    uploadBalls(f);
     const P = [], C = [];
     let fmax = 0;
     for (let k = 0; k < f.chainForce.length; k++) fmax = Math.max(fmax, f.chainForce[k]);
@@ -324,6 +331,15 @@
       C.push(...c, ...c);
     }
     lineCounts.chains = P.length / 3;
+    const nc = f.chainForce.length;
+    let strong = Array.from(f.chainForce.keys());
+    if (nc > MOVE_CHAINS) strong = strong.sort((x, y) => f.chainForce[y] - f.chainForce[x] || x - y).slice(0, MOVE_CHAINS).sort((x, y) => x - y);
+    const li = new Uint32Array(2 * strong.length);
+    strong.forEach((k, j) => { li[2 * j] = 2 * k; li[2 * j + 1] = 2 * k + 1; });
+    lineCounts.moving = li.length;
+    gl.bindVertexArray(lineVao);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, li, gl.STATIC_DRAW);
+    gl.bindVertexArray(null);
     for (const w of f.walls) {
       const n = w.length / 3;
       for (let i = 0; i < n; i++) {
@@ -359,14 +375,14 @@
     return [a[0] / l, a[1] / l, a[2] / l];
   };
   // Unit vector from the target to the eye; az = el = 0 looks along +y (x right, z up).
-  function eyeDir() {
-    return [Math.sin(cam.az) * Math.cos(cam.el), -Math.cos(cam.az) * Math.cos(cam.el), Math.sin(cam.el)];
+  function eyeDir(az = cam.az, el = cam.el) {
+    return [Math.sin(az) * Math.cos(el), -Math.cos(az) * Math.cos(el), Math.sin(el)];
   }
-  function basis() {
-    const d = eyeDir();
+  function basis(az = cam.az, el = cam.el) {
+    const d = eyeDir(az, el);
     const fwd = [-d[0], -d[1], -d[2]];
     let right = cross(fwd, [0, 0, 1]);
-    if (Math.hypot(...right) < 1e-6) right = [Math.cos(cam.az), Math.sin(cam.az), 0];
+    if (Math.hypot(...right) < 1e-6) right = [Math.cos(az), Math.sin(az), 0];
     right = norm(right);
     const up = cross(right, fwd);
     return { d, fwd, right, up };
@@ -378,8 +394,9 @@
     return [right[0], up[0], -fwd[0], 0, right[1], up[1], -fwd[1], 0, right[2], up[2], -fwd[2], 0,
       -dot(right, eye), -dot(up, eye), dot(fwd, eye), 1];
   }
+  const nearPlane = () => Math.max(cam.dist - 2 * cam.radius, cam.radius * 1e-3);
   function projMatrix(aspect) {
-    const near = Math.max(cam.dist - 2 * cam.radius, cam.radius * 1e-3), far = cam.dist + 2 * cam.radius;
+    const near = nearPlane(), far = cam.dist + 2 * cam.radius;
     if (cam.ortho) {
       const h = halfHeight(), w = h * aspect;
       return [1 / w, 0, 0, 0, 0, 1 / h, 0, 0, 0, 0, -2 / (far - near), 0, 0, 0, -(far + near) / (far - near), 1];
@@ -415,34 +432,197 @@
     return [pos - width, pos];
   }
   // While the view moves (drag, wheel), frames are drawn flat-depth into a smaller canvas
-  // (`moveScale` of the window per side, adapted to keep a frame near MOVE_MS) with the balls
-  // nearest first; the exact picture is drawn at full size when the view rests.
-  const MOVE_MS = 60;
-  let moveScale = 0.5, moving = false, restTimer = 0, sortedFor = null;
-  // Upload the balls nearest the eye first (a counting sort on the depth along the view), so
-  // that the flat-depth pass rejects hidden balls' fragments before shading them. The exact
-  // pass does not depend on the order.
-  function sortBalls(f) {
-    // Sorted again once the view has turned by 0.2 rad: near enough to front to back.
-    const { fwd } = basis();
-    if (sortedFor && sortedFor.f === f && dot(sortedFor.fwd, fwd) > Math.cos(0.2)) return;
-    sortedFor = { f, fwd };
-    const n = f.n, p = f.pos, B = 4096;
-    const depth = new Float32Array(n);
-    let lo = Infinity, hi = -Infinity;
-    for (let i = 0; i < n; i++) {
-      const d = p[3 * i] * fwd[0] + p[3 * i + 1] * fwd[1] + p[3 * i + 2] * fwd[2];
-      depth[i] = d;
-      if (d < lo) lo = d;
-      if (d > hi) hi = d;
+  // (`moveScale` of the window per side, adapted to keep a frame near MOVE_MS), with at most
+  // MOVE_CHAINS force chains (the strongest); the exact picture is drawn at full size when the
+  // view rests.
+  const MOVE_MS = 60, MOVE_CHAINS = 20000;
+  let moveScale = 0.5, moving = false, restTimer = 0;
+
+  // ------------------------------------------------------------------ hidden balls
+  // Software GL pays for every ball it is given, hidden or not, so each frame draws only the
+  // balls its view can show, nearest first. They are found on the CPU by rasterizing the balls'
+  // outlines nearest first into a coarse grid over the image plane: a ball is kept when some
+  // cell its outline touches is not already covered by nearer balls.
+  //
+  // The exact picture keeps every ball with a visible pixel: a ball covers the cells inside its
+  // outline with the distance of its centre (no point of its front is farther), and a cell hides
+  // a ball whose front (its centre's distance less its radius) lies beyond that. The outline of
+  // a sphere in perspective is bounded exactly (inside: radius r/d about the image of the
+  // centre; outside: the root below), so the picture is the one of all the balls.
+  //
+  // A moving view's grid is its pixels and its balls are flat discs at the depth of their
+  // nearest point (as the point sprites): the first ball to cover a pixel's centre wins it, and
+  // a ball that wins no pixel is not drawn (fewer balls than pixels are drawn).
+  const CULL_CELLS = 1 << 20, CULL_BUCKETS = 1 << 16;
+  let scratch = null;
+  function cullScratch(n, cells) {
+    if (!scratch || scratch.n < n) {
+      scratch = {
+        n, X: new Float32Array(n), Y: new Float32Array(n), rin: new Float32Array(n), rout: new Float32Array(n),
+        front: new Float64Array(n), back: new Float64Array(n), state: new Uint8Array(n), key: new Uint32Array(n),
+        order: new Uint32Array(n), count: new Uint32Array(CULL_BUCKETS + 1), raster: new Float64Array(0),
+      };
     }
-    const k = (B - 1) / Math.max(hi - lo, 1e-30), count = new Uint32Array(B + 1);
-    const bucket = new Uint16Array(n);
-    for (let i = 0; i < n; i++) count[(bucket[i] = ((depth[i] - lo) * k) | 0) + 1]++;
-    for (let j = 0; j < B; j++) count[j + 1] += count[j];
-    const order = new Uint32Array(n);
-    for (let i = 0; i < n; i++) order[count[bucket[i]]++] = i;
-    uploadBalls(n, (k) => order[k], f);
+    if (scratch.raster.length < cells) scratch.raster = new Float64Array(cells);
+    return scratch;
+  }
+  // The current view of `f` in an image plane of half-size `x1` by `y1` (perspective: the
+  // plane at unit distance; ortho: metres): each ball's image (X, Y), inner and outer radius
+  // of its outline, the distance of its front and (exact) of its centre; balls tested in
+  // `order`, nearest first (returns their number); `flat`: a moving view's discs (depth of the
+  // nearest point), `sprite`: drawn as points (radius r/z); `state` 0: not shown (outside the slice,
+  // the view or before the near plane), 1: tested, 2: shown untested (cut by the near plane,
+  // or on a face of the slice where rounding decides).
+  function project(f, x1, y1, flat, sprite, cells) {
+    const n = f.n, p = f.pos, rad = f.radius, S = cullScratch(n, cells);
+    const { X, Y, rin, rout, front, back, state, key, order, count } = S;
+    const { d, fwd, right, up } = basis();
+    const [ex, ey, ez] = [0, 1, 2].map((k) => cam.target[k] + d[k] * cam.dist);
+    const [rx, ry, rz] = right, [ux, uy, uz] = up, [fx, fy, fz] = fwd;
+    const near = nearPlane(), ortho = cam.ortho;
+    const [slo, shi] = sliceRange(f), axis = sliceAxis;
+    const tol = 1e-6 * (Math.abs(slo) + Math.abs(shi) + cam.radius);
+    let fmin = Infinity, fmax = -Infinity;
+    for (let i = 0; i < n; i++) {
+      let st = 1;
+      if (axis >= 0) {
+        const s = p[3 * i + axis];
+        st = s < slo - tol || s > shi + tol ? 0 : s < slo + tol || s > shi - tol ? 2 : 1;
+      }
+      const dx = p[3 * i] - ex, dy = p[3 * i + 1] - ey, dz = p[3 * i + 2] - ez, r = rad[i];
+      const x = dx * rx + dy * ry + dz * rz, y = dx * ux + dy * uy + dz * uz, z = dx * fx + dy * fy + dz * fz;
+      if (z + r <= near) st = 0;
+      else if (z - r <= near && st) st = 2;
+      state[i] = st;
+      if (st !== 1) continue;
+      let cx, cy, ri, ro, fr, bk;
+      if (ortho) {
+        cx = x; cy = y; ri = ro = r; fr = z - r; bk = flat ? fr : z;
+      } else {
+        cx = x / z; cy = y / z;
+        const dd = Math.sqrt(x * x + y * y + z * z);
+        if (sprite) {
+          ri = ro = r / z;
+        } else {
+          // The ray through image point C + e meets the sphere for |e| <= r/d and misses it
+          // for |e| beyond the root of (z² − r²) e² − 2 r² |C| e − r² (1 + |C|²).
+          const c2 = cx * cx + cy * cy, c = Math.sqrt(c2), q = z * z - r * r;
+          ri = r / dd;
+          ro = (r * r * c + r * Math.sqrt(r * r * c2 + q * (c2 + 1))) / q;
+        }
+        // A flat disc lies at the depth of the sphere's nearest point.
+        if (flat) fr = bk = z * (1 - r / dd);
+        else {
+          fr = dd - r;
+          bk = dd;
+        }
+      }
+      if (cx + ro < -x1 || cx - ro > x1 || cy + ro < -y1 || cy - ro > y1) {
+        state[i] = 0;
+        continue;
+      }
+      X[i] = cx; Y[i] = cy; rin[i] = ri; rout[i] = ro; front[i] = fr; back[i] = bk;
+      if (fr < fmin) fmin = fr;
+      if (fr > fmax) fmax = fr;
+    }
+    // Nearest first: a counting sort on the distance of the front.
+    count.fill(0);
+    const kf = (CULL_BUCKETS - 1) / Math.max(fmax - fmin, 1e-300);
+    let m = 0;
+    for (let i = 0; i < n; i++) {
+      if (state[i] !== 1) continue;
+      count[(key[i] = ((front[i] - fmin) * kf) | 0) + 1]++;
+      m++;
+    }
+    for (let j = 0; j < CULL_BUCKETS; j++) count[j + 1] += count[j];
+    for (let i = 0; i < n; i++) if (state[i] === 1) order[count[key[i]]++] = i;
+    return m;
+  }
+  // The balls of `f` the current view shows, nearest first (indices into the frame), through a
+  // grid of W x H cells over the image plane (half-size x1 by y1); `flat`: a moving view's
+  // discs (`sprite`: points), the grid its pixels.
+  function cullPass(f, x1, y1, W, H, flat, sprite) {
+    const m = project(f, x1, y1, flat, sprite, W * H), S = scratch, n = f.n;
+    const { X, Y, rin, rout, front, back, state, order, raster } = S;
+    const cell = (2 * y1) / H, half = flat ? 0 : Math.SQRT1_2;
+    raster.fill(Infinity, 0, W * H);
+    const out = new Uint32Array(n);
+    let o = 0;
+    // Cell (i, j) spans [i, i + 1] x [j, j + 1] in cell units: a disc of radius ro about the
+    // image touches the cells whose centre lies within ro + √½ and covers those within
+    // ri − √½ (a flat disc: those whose centre it covers, as a sprite does). Covering is
+    // harmless for a ball found hidden: its cells are all nearer.
+    for (let k = 0; k < m; k++) {
+      const i = order[k];
+      const cx = (X[i] + x1) / cell, cy = (Y[i] + y1) / cell, fr = front[i], bk = back[i];
+      let ro = rout[i] / cell, ri = rin[i] / cell;
+      // A point is at least a pixel wide; a pixel's centre within a tenth of a pixel of an
+      // outline is left to the next ball as well (the GPU's rounding decides it).
+      if (sprite) ro = ri = Math.max(ro, 0.5);
+      ro += half + (flat ? 0.1 : 0);
+      ri -= half + (flat ? 0.1 : 0);
+      const ro2 = ro * ro, ri2 = ri > 0 ? ri * ri : -1;
+      const ja = Math.max(0, Math.ceil(cy - ro - 0.5)), jb = Math.min(H - 1, Math.floor(cy + ro - 0.5));
+      let seen = false;
+      for (let j = ja; j <= jb; j++) {
+        const dy = j + 0.5 - cy, row = j * W, wo = Math.sqrt(Math.max(ro2 - dy * dy, 0));
+        const ia = Math.max(0, Math.ceil(cx - wo - 0.5)), ib = Math.min(W - 1, Math.floor(cx + wo - 0.5));
+        if (dy * dy <= ri2) {
+          const wi = Math.sqrt(ri2 - dy * dy);
+          const ca = Math.max(ia, Math.ceil(cx - wi - 0.5)), cb = Math.min(ib, Math.floor(cx + wi - 0.5));
+          for (let ii = ia; ii <= ib; ii++) {
+            const v = raster[row + ii];
+            if (v >= fr) seen = true;
+            if (ii >= ca && ii <= cb && v > bk) raster[row + ii] = bk;
+          }
+        } else if (!seen) {
+          for (let ii = ia; ii <= ib; ii++) {
+            if (raster[row + ii] >= fr) {
+              seen = true;
+              break;
+            }
+          }
+        }
+      }
+      if (seen) out[o++] = i;
+    }
+    for (let i = 0; i < n; i++) if (state[i] === 2) out[o++] = i;
+    return out.subarray(0, o);
+  }
+  // The balls a frame draws (uploaded as indices to the points or the quads), computed again
+  // when the camera, the slice or the frame changed. The exact picture's grid has cells of
+  // about a third of a typical ball's image (finer finds more hidden balls and costs more),
+  // no finer than a pixel.
+  let shown = null, cullOn = true;
+  function shownBalls(f, fast, w, h, points) {
+    const key = [fast, points, cam.ortho, w, h, sliceAxis, ...sliceRange(f), cam.fov, cam.az, cam.el, cam.dist, ...cam.target].join(";");
+    if (shown && shown.f === f && shown.key === key) return shown;
+    const t0 = performance.now();
+    const t = cam.ortho ? halfHeight() : Math.tan(cam.fov / 2), x1 = (t * w) / h, y1 = t;
+    let W = w, H = h;
+    if (!fast) {
+      if (f.rmean === undefined) f.rmean = f.radius.reduce((a, b) => a + b, 0) / Math.max(f.n, 1);
+      const typ = (cam.ortho ? f.rmean : f.rmean / cam.dist) / 3;
+      const cell = Math.max(typ, (2 * y1) / h, Math.sqrt((4 * x1 * y1) / CULL_CELLS) * 1.001);
+      H = Math.max(1, Math.ceil((2 * y1) / cell));
+      W = Math.max(1, Math.ceil((2 * x1) / cell));
+    }
+    const balls = cullOn ? cullPass(f, (y1 * W) / H, y1, W, H, fast, points) : Uint32Array.from(f.radius.keys());
+    if (points) {
+      gl.bindVertexArray(pointVao);
+      gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, balls, gl.STREAM_DRAW);
+    } else {
+      const quads = new Uint32Array(6 * balls.length);
+      for (let k = 0; k < balls.length; k++) {
+        const b = 4 * balls[k], o = 6 * k;
+        quads[o] = b; quads[o + 1] = b + 1; quads[o + 2] = b + 2; quads[o + 3] = b + 2; quads[o + 4] = b + 1; quads[o + 5] = b + 3;
+      }
+      gl.bindVertexArray(sphereVao);
+      gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, quads, gl.STREAM_DRAW);
+    }
+    gl.bindVertexArray(null);
+    shown = { f, key, count: balls.length, ms: performance.now() - t0 };
+    return shown;
   }
   // A moving frame took `ms`: step the moving picture's size down or up to stay near MOVE_MS
   // (a few sizes only: each change reallocates the canvas).
@@ -451,6 +631,27 @@
     const k = SCALES.indexOf(moveScale);
     if (ms > 1.3 * MOVE_MS && k > 0) moveScale = SCALES[k - 1];
     else if (ms < 0.4 * MOVE_MS && k < SCALES.length - 1) moveScale = SCALES[k + 1];
+  }
+  const target = { fb: null, tex: null, depth: null, w: 0, h: 0 };
+  function moveTarget(w, h) {
+    if (target.fb && target.w === w && target.h === h) return;
+    if (!target.fb) {
+      target.fb = gl.createFramebuffer();
+      target.tex = gl.createTexture();
+      target.depth = gl.createRenderbuffer();
+    }
+    target.w = w;
+    target.h = h;
+    gl.bindTexture(gl.TEXTURE_2D, target.tex);
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA8, w, h, 0, gl.RGBA, gl.UNSIGNED_BYTE, null);
+    for (const [k, v] of [[gl.TEXTURE_MIN_FILTER, gl.NEAREST], [gl.TEXTURE_MAG_FILTER, gl.NEAREST],
+      [gl.TEXTURE_WRAP_S, gl.CLAMP_TO_EDGE], [gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE]]) gl.texParameteri(gl.TEXTURE_2D, k, v);
+    gl.bindRenderbuffer(gl.RENDERBUFFER, target.depth);
+    gl.renderbufferStorage(gl.RENDERBUFFER, gl.DEPTH_COMPONENT24, w, h);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, target.fb);
+    gl.framebufferTexture2D(gl.FRAMEBUFFER, gl.COLOR_ATTACHMENT0, gl.TEXTURE_2D, target.tex, 0);
+    gl.framebufferRenderbuffer(gl.FRAMEBUFFER, gl.DEPTH_ATTACHMENT, gl.RENDERBUFFER, target.depth);
+    gl.bindFramebuffer(gl.FRAMEBUFFER, null);
   }
   function draw(fast) {
     if (!gl) return;
@@ -463,13 +664,26 @@
       canvas.width = w;
       canvas.height = h;
     }
-    if (fast) sortBalls(f);
+    if (fast) {
+      moveTarget(w, h);
+      gl.bindFramebuffer(gl.FRAMEBUFFER, target.fb);
+    }
     gl.viewport(0, 0, w, h);
     gl.clearColor(0.957, 0.957, 0.957, 1);
     gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
-    if (f) scene(f, fast ? flatProg : sphereProg, w / Math.max(h, 1), fast, h);
+    if (f) scene(f, fast ? flatProg : sphereProg, w, h, fast);
+    if (fast) {
+      gl.bindFramebuffer(gl.FRAMEBUFFER, null);
+      gl.disable(gl.DEPTH_TEST);
+      gl.useProgram(copyProg.p);
+      gl.activeTexture(gl.TEXTURE0);
+      gl.bindTexture(gl.TEXTURE_2D, target.tex);
+      gl.uniform1i(copyProg.u.img, 0);
+      gl.drawArrays(gl.TRIANGLES, 0, 3);
+    }
   }
-  function scene(f, prog, aspect, fast, heightPx) {
+  function scene(f, prog, w, heightPx, fast) {
+    const aspect = w / heightPx;
     const V = viewMatrix(), P = projMatrix(aspect);
     // Points while moving, unless the largest ball would be wider than a point can be.
     let rmax = 0;
@@ -493,10 +707,11 @@
     gl.uniform3fv(prog.u.sliceN, n);
     gl.uniform1f(prog.u.sliceLo, sliceAxis >= 0 ? lo : -1e30);
     gl.uniform1f(prog.u.sliceHi, sliceAxis >= 0 ? hi : 1e30);
-    gl.bindVertexArray(points ? pointVao : sphereVao);
     if ($("show-balls").checked) {
-      if (points) gl.drawArrays(gl.POINTS, 0, f.n);
-      else gl.drawElements(gl.TRIANGLES, 6 * f.n, gl.UNSIGNED_INT, 0);
+      const m = shownBalls(f, fast, w, heightPx, points).count;
+      gl.bindVertexArray(points ? pointVao : sphereVao);
+      if (points) gl.drawElements(gl.POINTS, m, gl.UNSIGNED_INT, 0);
+      else gl.drawElements(gl.TRIANGLES, 6 * m, gl.UNSIGNED_INT, 0);
     }
     gl.useProgram(lineProg.p);
     gl.uniformMatrix4fv(lineProg.u.view, false, V);
@@ -507,7 +722,8 @@
     if ($("show-chains").checked && lineCounts.chains) {
       // Chains are drawn over the balls: they join centres, inside the spheres.
       gl.disable(gl.DEPTH_TEST);
-      gl.drawArrays(gl.LINES, 0, lineCounts.chains);
+      if (fast) gl.drawElements(gl.LINES, lineCounts.moving, gl.UNSIGNED_INT, 0);
+      else gl.drawArrays(gl.LINES, 0, lineCounts.chains);
       gl.enable(gl.DEPTH_TEST);
     }
     if ($("show-walls").checked) gl.drawArrays(gl.LINES, lineCounts.chains, lineCounts.walls + lineCounts.box);
@@ -748,31 +964,86 @@
   }
   // From the script's start to the first frame queued: parsing, decoding, upload.
   const loadMs = performance.now() - t0;
-  // `#bench=N`: draw N exact frames turning the view, waiting for each (a one-pixel read), and
-  // N frames of a moving view (after N more to settle its resolution); write the mean times.
-  if (gl && hash.has("bench")) {
-    const n = Number(hash.get("bench")) || 20;
-    const px = new Uint8Array(4);
-    const timed = (fast) => {
-      const t = performance.now();
-      cam.az += 0.01;
-      draw(fast);
-      gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, px);
-      return performance.now() - t;
-    };
-    timed(false);
-    let still = 0;
-    for (let k = 0; k < n; k++) still += timed(false);
-    // `#bench=N&scale=S`: the moving frames at S of the canvas per side, not adapted.
-    const fixed = Number(hash.get("scale"));
-    if (fixed > 0) moveScale = SCALES.find((x) => x >= fixed) || 1;
-    else for (let k = 0; k < n; k++) adapt(timed(true));
-    let move = 0;
-    for (let k = 0; k < n; k++) move += timed(true);
-    const d = document.createElement("div");
-    d.id = "bench-result";
-    d.textContent = "frame " + (still / n).toFixed(2) + " ms; moving " + (move / n).toFixed(2) +
-      " ms at " + Math.round(moveScale * 100) + " %; load " + loadMs.toFixed(0) + " ms";
-    $("top").appendChild(d);
+  // `#bench` (for bench/view.sh and the tests): `ballastBench.frames(moving, n)` draws n
+  // frames, one an animation frame, turning the view a little each time as a drag does, and
+  // resolves with the mean time from frame to frame (ms), the moving picture's scale, the balls
+  // drawn and the mean time spent finding them (ms); `picture(moving)` draws a frame and
+  // returns its pixels' checksum, `cull(false)` draws every ball, `check()` compares the
+  // pictures drawn with and without hidden balls in a few views (`#cullcheck` writes its
+  // result into the page); `load` is the page's start (ms).
+  if (gl && (hash.has("bench") || hash.has("cullcheck"))) {
+    const bench = (window.ballastBench = {
+      load: loadMs,
+      cull(on) {
+        cullOn = !!on;
+        shown = null;
+      },
+      picture(fast) {
+        draw(!!fast);
+        const w = canvas.width, h = canvas.height, px = new Uint8Array(4 * w * h);
+        gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+        let sum = 0, bg = 0;
+        for (let i = 0; i < px.length; i += 4) {
+          sum = (Math.imul(sum, 31) + ((px[i] << 16) | (px[i + 1] << 8) | px[i + 2])) | 0;
+          if (px[i] === 244 && px[i + 1] === 244 && px[i + 2] === 244) bg++;
+        }
+        return { w, h, sum, background: bg, drawn: shown ? shown.count : 0 };
+      },
+      check() {
+        const f = frame(), saved = { ...cam, target: cam.target.slice() }, out = [];
+        const views = [["xz", false, -1, 1], ["iso", false, -1, 1], ["iso", true, -1, 1], ["iso", false, 0, 1], ["iso", false, -1, 0.45]];
+        for (const [name, ortho, axis, zoom] of views) {
+          setView(name);
+          cam.ortho = ortho;
+          cam.dist = saved.dist * zoom;
+          sliceAxis = axis;
+          $("slice-pos").value = axis >= 0 ? "500" : "1000";
+          const row = [name + (ortho ? " ortho" : "") + (axis >= 0 ? " slice" : "") + (zoom < 1 ? " near" : "")];
+          for (const fast of [false, true]) {
+            bench.cull(true);
+            const a = bench.picture(fast);
+            bench.cull(false);
+            const b = bench.picture(fast);
+            row.push((fast ? "moving " : "still ") + (a.sum === b.sum ? "same" : "differs") + " " + a.drawn + "/" + f.n);
+          }
+          out.push(row.join(" "));
+        }
+        bench.cull(true);
+        Object.assign(cam, saved);
+        sliceAxis = -1;
+        $("slice-pos").value = "1000";
+        draw(false);
+        return out.join("; ");
+      },
+      frames(fast, n) {
+        return new Promise((done) => {
+          const t = [];
+          let cullMs = 0, last = null;
+          const tick = (now) => {
+            t.push(now);
+            if (t.length > n) {
+              // Wait for the GPU to finish the last frame (a one-pixel read).
+              gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+              t[n] = performance.now();
+              done({ ms: (t[n] - t[0]) / n, scale: fast ? moveScale : 1, drawn: last ? last.count : 0, cullMs: cullMs / n });
+              return;
+            }
+            cam.az += 0.01;
+            draw(fast);
+            if (shown && shown !== last) cullMs += shown.ms;
+            last = shown;
+            if (fast) adapt(t.length > 1 ? now - t[t.length - 2] : MOVE_MS);
+            requestAnimationFrame(tick);
+          };
+          requestAnimationFrame(tick);
+        });
+      },
+    });
+    if (hash.has("cullcheck")) {
+      const d = document.createElement("div");
+      d.id = "cull-check";
+      d.textContent = bench.check();
+      $("top").appendChild(d);
+    }
   }
 })();
