@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The web view's figures: the size of an `export html` page and its frame times in headless
 # Chromium (software GL, SwiftShader) at 1e4 and 1e5 balls (the exact still picture, and a
-# frame while the view turns), and the live view's cost to the cycle at 1e5 balls.
+# frame while the view turns; wall and CPU time, see bench/view_frames.py), and the live
+# view's cost to the cycle at 1e5 balls.
 #
 #   bench/view.sh [BALLAST] [CHROMIUM]     (defaults: target/release/ballast, /usr/bin/chromium)
 #   PART=pages or PART=live bench/view.sh  (one half only)
@@ -39,14 +40,18 @@ for n in 10000 100000; do
     { pack $n; echo "model cycle 200"; echo "export html $T/view_$n.html color-by stress forces walls"; } > "$T/page_$n.dem"
     (cd "$T" && "$BALLAST" run "page_$n.dem" >/dev/null)
     size=$(stat -c %s "$T/view_$n.html")
-    out=$("$CHROMIUM" --headless --no-sandbox --use-gl=angle --use-angle=swiftshader --enable-unsafe-swiftshader \
-        --disable-background-networking --disable-component-update --disable-sync --no-first-run \
-        --user-data-dir="$T/profile" --window-size=1280,800 --dump-dom "file://$T/view_$n.html#bench=20" 2>/dev/null)
-    # "frame A ms; moving B ms at S %; load C ms": the exact (still) frame, a frame while the
-    # view turns (drawn at S % of the window per side), and the page's start.
-    res=$(grep -o 'id="bench-result">[^<]*' <<<"$out" | cut -d'>' -f2)
-    chains=$(grep -o 'id="chain-note">[^<]*' <<<"$out" | cut -d'>' -f2 || true)
-    echo "page: $n balls, $(python3 -c "print(f'{$size/1048576:.2f}')") MB, $res (1280x800, SwiftShader; ${chains:-no force chains})"
+    # Per frame: wall time and the CPU time of all of Chromium's processes (a loaded machine
+    # inflates the first, not the second), exact frames and frames while the view turns.
+    res=$(CHROMIUM="$CHROMIUM" python3 bench/view_frames.py "$T/view_$n.html" 5 40)
+    python3 - "$n" "$size" "$res" <<'PY'
+import json, sys
+n, size, r = int(sys.argv[1]), int(sys.argv[2]), json.loads(sys.argv[3])
+s, m = r["still"], r["moving"]
+print(f"page: {n} balls, {size / 1048576:.2f} MB, start {r['load_ms']} ms; still frame {s['wall_ms']:.0f} ms "
+      f"(CPU {s['cpu_ms']:.0f} ms, {s['drawn']} balls drawn, {s['cullMs']:.0f} ms finding them); moving frame "
+      f"{m['wall_ms']:.0f} ms (CPU {m['cpu_ms']:.0f} ms, at {m['scale'] * 100:.0f} %, {m['drawn']} balls drawn, "
+      f"{m['cullMs']:.0f} ms finding them) (1280x800, SwiftShader)")
+PY
 done
 
 [ "$PART" = pages ] && exit 0

@@ -62,6 +62,7 @@ class Browser:
         self.out = os.fdopen(w1, "wb", buffering=0)
         self.inp = os.fdopen(r2, "rb", buffering=0)
         self.buf = b""
+        self.size = (w, h)
         self.n = 0
         self.session = None
 
@@ -90,6 +91,8 @@ class Browser:
         t = self.send("Target.createTarget", {"url": "about:blank"}, session=False)["targetId"]
         self.session = self.send("Target.attachToTarget", {"targetId": t, "flatten": True},
                                  session=False)["sessionId"]
+        self.send("Emulation.setDeviceMetricsOverride", {"width": self.size[0], "height": self.size[1],
+                                                         "deviceScaleFactor": 1, "mobile": False})
         self.send("Page.enable")
         self.send("Runtime.enable")
         self.send("Page.navigate", {"url": url})

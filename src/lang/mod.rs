@@ -27,6 +27,7 @@
 //! with [`Script::error`] at the argument's [`Arg::value_span`], so they print like parse errors.
 
 mod error;
+pub mod fields;
 pub mod help;
 pub mod lexer;
 pub mod parse;

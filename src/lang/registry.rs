@@ -333,7 +333,7 @@ impl CommandSpec {
     }
 }
 
-use crate::plot::balls::COLOR_BY_NAMES;
+use super::fields::COLOR_BY_NAMES;
 
 /// Choice words as messages and `help` list them: `a|b|c`, or spaced (`a, b, ...`) when there
 /// are many, so that a message does not cut the list as one over-long word.

@@ -14,195 +14,18 @@ use super::colormap::{si, si_range, Colormap, Rgba, Scale, WHITE};
 use super::{write_picture, Format};
 use crate::core::world::Other;
 use crate::core::{Real, World};
-use crate::io::fields::{coordination, displacement, mean_stress, scene_box, speed, wall_outline};
+use crate::io::fields::{
+    ball_stress_with, coordination, displacement, mean_stress, scene_box, speed, wall_outline,
+};
 use crate::io::{IoError, IoResult};
 use std::path::Path;
 
-/// What colours the balls: a per-ball field of [`FIELDS`], the group, or nothing.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ColorBy {
-    /// Mean stress, Pa (darker = more compressed).
-    Stress,
-    /// Speed, m/s.
-    Velocity,
-    /// One velocity component (0: x, 1: y, 2: z), m/s.
-    VelocityAxis(usize),
-    /// Angular speed |ω|, rad/s.
-    Spin,
-    /// Magnitude of the resultant force of the last step, N.
-    Force,
-    /// Magnitude of the applied force (user loads), N.
-    ForceApplied,
-    /// Magnitude of the fluid force, N.
-    ForceFluid,
-    /// Number of touching contacts (balls and walls), dimensionless.
-    Coordination,
-    /// Radius, m.
-    Radius,
-    /// Mass, kg.
-    Mass,
-    /// Density, kg/m³.
-    Density,
-    /// Local damping coefficient, dimensionless.
-    Damp,
-    /// One coordinate of the centre (0: x, 1: y, 2: z), m.
-    PositionAxis(usize),
-    /// Displacement from the reference positions, m.
-    Displacement,
-    /// Group (one colour per group, with a legend).
-    Group,
-    /// One neutral colour.
-    Uniform,
-}
-
-/// How a field's colour scale is chosen when no limits are given.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Span {
-    /// From 0 to the largest value (magnitudes, counts).
-    FromZero,
-    /// The values' range (sizes, coordinates).
-    Data,
-    /// Symmetric about 0 (signed components), on a two-sided map.
-    Symmetric,
-}
-
-/// A per-ball field that colours balls: the one definition read by `plot balls`, `export html`,
-/// the live view, `help` and the parser.
-#[derive(Clone, Copy, Debug)]
-pub struct FieldDef {
-    /// Keyword after `color-by`.
-    pub key: &'static str,
-    /// The field.
-    pub color_by: ColorBy,
-    /// What it is (the colour bar's label).
-    pub name: &'static str,
-    /// Picture title.
-    pub title: &'static str,
-    /// SI unit (`-`: dimensionless).
-    pub unit: &'static str,
-    /// Colour map.
-    pub map: Colormap,
-    /// Default colour scale.
-    pub span: Span,
-}
-
-const fn fd(
-    key: &'static str,
-    color_by: ColorBy,
-    name: &'static str,
-    title: &'static str,
-    unit: &'static str,
-    map: Colormap,
-    span: Span,
-) -> FieldDef {
-    FieldDef {
-        key,
-        color_by,
-        name,
-        title,
-        unit,
-        map,
-        span,
-    }
-}
-
-/// Every per-ball field a picture or page can be coloured by, in `help` order.
-#[rustfmt::skip]
-pub const FIELDS: &[FieldDef] = &[
-    fd("stress", ColorBy::Stress, "mean stress", "Mean stress", "Pa", Colormap::Stress, Span::FromZero),
-    fd("velocity", ColorBy::Velocity, "speed", "Speed", "m/s", Colormap::Speed, Span::FromZero),
-    fd("vx", ColorBy::VelocityAxis(0), "velocity x", "Velocity x", "m/s", Colormap::Diverging, Span::Symmetric),
-    fd("vy", ColorBy::VelocityAxis(1), "velocity y", "Velocity y", "m/s", Colormap::Diverging, Span::Symmetric),
-    fd("vz", ColorBy::VelocityAxis(2), "velocity z", "Velocity z", "m/s", Colormap::Diverging, Span::Symmetric),
-    fd("spin", ColorBy::Spin, "angular speed", "Angular speed", "rad/s", Colormap::Speed, Span::FromZero),
-    fd("force", ColorBy::Force, "resultant force", "Resultant force", "N", Colormap::Viridis, Span::FromZero),
-    fd("force-applied", ColorBy::ForceApplied, "applied force", "Applied force", "N", Colormap::Viridis, Span::FromZero),
-    fd("force-fluid", ColorBy::ForceFluid, "fluid force", "Fluid force", "N", Colormap::Viridis, Span::FromZero),
-    fd("coordination", ColorBy::Coordination, "contacts", "Coordination number", "-", Colormap::Viridis, Span::FromZero),
-    fd("radius", ColorBy::Radius, "radius", "Radius", "m", Colormap::Viridis, Span::Data),
-    fd("mass", ColorBy::Mass, "mass", "Mass", "kg", Colormap::Viridis, Span::Data),
-    fd("density", ColorBy::Density, "density", "Density", "kg/m³", Colormap::Viridis, Span::Data),
-    fd("damp", ColorBy::Damp, "local damping", "Local damping", "-", Colormap::Viridis, Span::Data),
-    fd("position-x", ColorBy::PositionAxis(0), "x", "Position x", "m", Colormap::Viridis, Span::Data),
-    fd("position-y", ColorBy::PositionAxis(1), "y", "Position y", "m", Colormap::Viridis, Span::Data),
-    fd("position-z", ColorBy::PositionAxis(2), "z", "Position z", "m", Colormap::Viridis, Span::Data),
-    fd("displacement", ColorBy::Displacement, "displacement", "Displacement", "m", Colormap::Displacement, Span::FromZero),
-];
-
-/// The words `color-by` takes: [`FIELDS`]' keys, then `group` and `none` (the registry's
-/// choice list; a test keeps it equal to the table).
-pub const COLOR_BY_NAMES: &[&str] = &[
-    "stress",
-    "velocity",
-    "vx",
-    "vy",
-    "vz",
-    "spin",
-    "force",
-    "force-applied",
-    "force-fluid",
-    "coordination",
-    "radius",
-    "mass",
-    "density",
-    "damp",
-    "position-x",
-    "position-y",
-    "position-z",
-    "displacement",
-    "group",
-    "none",
-];
-
-/// The `color-by` words with their units and meaning, as `help` shows them below a command
-/// (a literal, so the registry can join it to a command's text; a test keeps it equal to
-/// [`FIELDS`]).
-#[macro_export]
-macro_rules! color_by_help {
-    () => {
-        "color-by FIELD, one of (unit; colour scale from 0, over the values' range, or symmetric about 0):
-  stress         Pa     mean stress, compression positive (white: unloaded; red: tension)
-  velocity       m/s    speed (also `speed`)
-  vx             m/s    velocity component, blue < 0 < red; also vy, vz
-  spin           rad/s  angular speed
-  force          N      resultant force of the last step
-  force-applied  N      applied force (user loads)
-  force-fluid    N      fluid force (0 without a fluid grid)
-  coordination   -      touching contacts (balls and walls)
-  radius         m      radius (over the values' range)
-  mass           kg     mass (over the values' range)
-  density        kg/m³  density (over the values' range)
-  damp           -      local damping coefficient (over the values' range)
-  position-x     m      centre coordinate (over the values' range); also position-y, position-z
-  displacement   m      distance from the reference positions of `plot reference`
-  group          -      one colour per group, with a legend
-  none           -      one neutral colour"
-    };
-}
+pub use crate::lang::fields::{ColorBy, FieldDef, Span, COLOR_BY_NAMES, FIELDS};
 
 impl ColorBy {
-    /// From a keyword: a key of [`FIELDS`], `speed` (velocity), `group`, `none` (or `uniform`).
+    /// [`ColorBy::from_key`] with the error as an [`IoError`].
     pub fn parse(s: &str) -> IoResult<ColorBy> {
-        let w = s.to_ascii_lowercase();
-        Ok(match w.as_str() {
-            "speed" => ColorBy::Velocity,
-            "group" => ColorBy::Group,
-            "none" | "uniform" => ColorBy::Uniform,
-            _ => match FIELDS.iter().find(|f| f.key == w) {
-                Some(f) => f.color_by,
-                None => {
-                    return Err(IoError::Invalid(format!(
-                        "unknown color-by '{s}' (expected one of: {})",
-                        COLOR_BY_NAMES.join(", ")
-                    )))
-                }
-            },
-        })
-    }
-
-    /// Its entry of [`FIELDS`] (`None` for group and uniform colouring).
-    pub fn def(self) -> Option<&'static FieldDef> {
-        FIELDS.iter().find(|f| f.color_by == self)
+        ColorBy::from_key(s).map_err(IoError::Invalid)
     }
 }
 
@@ -394,13 +217,26 @@ pub(crate) struct Field {
 
 /// The field `opts.color_by` names (`None` for group and uniform colouring).
 pub(crate) fn field(world: &World, opts: &BallsOptions) -> IoResult<Option<Field>> {
+    field_with(world, opts, None)
+}
+
+/// [`field`], given the contacts of [`World::contacts`] when the caller has them (the stress
+/// field reads them; listed here otherwise).
+pub(crate) fn field_with(
+    world: &World,
+    opts: &BallsOptions,
+    contacts: Option<&[crate::core::world::ContactInfo]>,
+) -> IoResult<Option<Field>> {
     let Some(def) = opts.color_by.def() else {
         return Ok(None);
     };
     let b = &world.balls;
     let per = |f: &dyn Fn(usize) -> Real| (0..b.len()).map(f).collect::<Vec<Real>>();
     let values = match opts.color_by {
-        ColorBy::Stress => mean_stress(world),
+        ColorBy::Stress => match contacts {
+            Some(c) => ball_stress_with(world, c),
+            None => mean_stress(world),
+        },
         ColorBy::Velocity => speed(world),
         ColorBy::VelocityAxis(a) => per(&|i| b.vel[i][a]),
         ColorBy::Spin => per(&|i| b.spin[i].norm()),
@@ -1412,7 +1248,7 @@ fn layout(
     let (h0, h1, v0, v1) = (h0 - pad, h1 + pad, v0 - pad, v1 + pad);
     let s = Sizes::for_width(opts.width);
     let has_bar = field.is_some() || opts.color_by == ColorBy::Group;
-    let scale = field.map(|f| field_scale(f, sel.iter().map(|&i| f.values[i]), opts.range));
+    let scale = field.map(|f| field_scale(f.def, sel.iter().map(|&i| f.values[i]), opts.range));
     let scene = scene(world, opts, &sel, &slot, scale.as_ref());
     // The header as it will be drawn, with the widest possible force-line and arrow labels, so
     // that the space above the plot holds every line.
@@ -1509,16 +1345,16 @@ fn layout(
     Ok((frame, sel, slot, scene))
 }
 
-/// The colour scale of `field` over `values` (those of the balls in view): `range` when given,
+/// The colour scale of the field `def` over `values` (those of the balls in view): `range` when given,
 /// else the finite values' range as the field's [`Span`] says, widened when flat. Stress
 /// is one-signed from 0 (white: no load) while every ball is compressed; with tension somewhere
 /// it is symmetric about 0 on a two-sided map, so an unloaded ball stays white either way.
 pub(crate) fn field_scale(
-    field: &Field,
+    def: &FieldDef,
     values: impl Iterator<Item = Real>,
     range: Option<(Real, Real)>,
 ) -> Scale {
-    let color_by = field.def.color_by;
+    let color_by = def.color_by;
     let (lo, hi) = values
         .filter(|v| v.is_finite())
         .fold((Real::INFINITY, Real::NEG_INFINITY), |(a, b), v| {
@@ -1527,7 +1363,7 @@ pub(crate) fn field_scale(
     let (mut lo, mut hi) = match range {
         Some(r) => r,
         None if !lo.is_finite() => (0.0, 1.0),
-        None => match field.def.span {
+        None => match def.span {
             Span::Data => (lo, hi),
             Span::Symmetric => {
                 let m = lo.abs().max(hi.abs());
@@ -1550,7 +1386,7 @@ pub(crate) fn field_scale(
     let map = if color_by == ColorBy::Stress && lo < 0.0 {
         Colormap::StressSigned
     } else {
-        field.def.map
+        def.map
     };
     Scale { lo, hi, map }
 }
@@ -1647,50 +1483,6 @@ pub fn plot_balls(world: &World, opts: &BallsOptions, path: &Path) -> IoResult<F
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_color_by_words_and_help_are_the_field_table() {
-        let keys: Vec<&str> = FIELDS
-            .iter()
-            .map(|f| f.key)
-            .chain(["group", "none"])
-            .collect();
-        assert_eq!(keys, COLOR_BY_NAMES);
-        for f in FIELDS {
-            assert_eq!(ColorBy::parse(f.key).unwrap(), f.color_by);
-            assert_eq!(
-                f.color_by.def().map(|d| d.key),
-                Some(f.key),
-                "one entry each"
-            );
-        }
-        let help: &str = crate::color_by_help!();
-        for f in FIELDS {
-            // Components are listed once, with their siblings named.
-            let listed = help.lines().any(|l| {
-                let w: Vec<&str> = l.split_whitespace().collect();
-                w.len() > 2 && w[0] == f.key && w[1] == f.unit
-            });
-            assert!(
-                listed
-                    || help.contains(&format!("also {}", f.key))
-                    || help.contains(&format!(", {}", f.key)),
-                "help lists {} [{}]",
-                f.key,
-                f.unit
-            );
-        }
-    }
-
-    #[test]
-    fn a_wrong_field_names_the_valid_ones() {
-        let e = ColorBy::parse("spinn").unwrap_err().to_string();
-        assert!(e.contains("unknown color-by 'spinn'"), "{e}");
-        for k in COLOR_BY_NAMES {
-            assert!(e.contains(k), "{k} missing from: {e}");
-        }
-        assert_eq!(ColorBy::parse("SPEED").unwrap(), ColorBy::Velocity);
-    }
 
     #[test]
     fn masses_take_their_prefix_on_the_gram() {

@@ -42,26 +42,7 @@ pub const BLACK: Rgba = Rgba(0, 0, 0, 255);
 /// White.
 pub const WHITE: Rgba = Rgba(255, 255, 255, 255);
 
-/// A sequential or categorical colour map.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Colormap {
-    /// Light to dark blue: mean stress (darker = more compressed, as in PFC's stress plots).
-    Stress,
-    /// Light yellow to dark red: speed (darker = faster).
-    Speed,
-    /// Viridis: radius.
-    Viridis,
-    /// Light yellow to dark green: displacement (darker = farther).
-    Displacement,
-    /// Light to dark grey.
-    Greys,
-    /// Blue–white–red, for signed fields (pressure differences).
-    Diverging,
-    /// Red (tension) through white (0) to blue (compression): mean stress of both signs.
-    StressSigned,
-    /// Ten distinct colours (Tableau 10): groups.
-    Categorical,
-}
+pub use crate::lang::fields::Colormap;
 
 const STRESS: &[u32] = &[
     0xf7fbff, 0xdeebf7, 0xc6dbef, 0x9ecae1, 0x6baed6, 0x4292c6, 0x2171b5, 0x08519c, 0x08306b,

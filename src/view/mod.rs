@@ -14,11 +14,13 @@
 pub mod server;
 
 use crate::core::world::Other;
+use crate::core::Real;
 use crate::core::World;
 use crate::io::fields::{scene_box, wall_outline};
 use crate::io::vtk::base64_into;
 use crate::io::{IoError, IoResult};
-use crate::plot::balls::{field, field_scale, group_legend};
+use crate::lang::fields::FieldDef;
+use crate::plot::balls::{field_scale, field_with, group_legend};
 use crate::plot::colormap::{format_ticks, si_prefix, ticks, Colormap, Rgba};
 use crate::plot::{BallsOptions, ColorBy};
 use std::fmt::Write as _;
@@ -150,6 +152,40 @@ pub fn bar(scale: &crate::plot::colormap::Scale, name: &str, unit: &str) -> Bar 
 /// Colour of balls when nothing colours them (as `plot balls color-by none`).
 const UNIFORM: Rgba = Rgba(200, 200, 200, 255);
 
+/// A frame copied from the model, its colours still to be computed from the field's values
+/// (the live view's stepping thread copies, its server thread colours and encodes).
+#[derive(Clone, Debug)]
+pub struct RawFrame {
+    /// The frame, without `value`, `color` and `bar` when a field colours it.
+    frame: Frame,
+    /// The colouring field's values of the frame's balls (in its SI unit), and the field.
+    field: Option<(Vec<Real>, &'static FieldDef)>,
+}
+
+impl RawFrame {
+    /// Step number of the state.
+    pub fn step(&self) -> u64 {
+        self.frame.step
+    }
+
+    /// The frame with its colours, colour bar and values.
+    pub fn finish(self) -> Frame {
+        let mut f = self.frame;
+        if let Some((values, def)) = self.field {
+            let scale = field_scale(def, values.iter().copied(), None);
+            f.color.reserve(3 * values.len());
+            f.value.reserve(values.len());
+            for &v in &values {
+                let c = scale.color(v);
+                f.color.extend([c.0, c.1, c.2]);
+                f.value.push(v as f32);
+            }
+            f.bar = Some(bar(&scale, def.name, def.unit));
+        }
+        f
+    }
+}
+
 impl Frame {
     /// The state of `world` as `spec` shows it; `reference` is the displacement reference
     /// (`plot reference`), needed for `color-by displacement`.
@@ -158,6 +194,15 @@ impl Frame {
         spec: &HtmlSpec,
         reference: Option<&[(u32, [f64; 3])]>,
     ) -> IoResult<Frame> {
+        Ok(Frame::copy(world, spec, reference)?.finish())
+    }
+
+    /// What [`Frame::capture`] reads from the model, the colours left to [`RawFrame::finish`].
+    pub fn copy(
+        world: &World,
+        spec: &HtmlSpec,
+        reference: Option<&[(u32, [f64; 3])]>,
+    ) -> IoResult<RawFrame> {
         let b = &world.balls;
         let sel: Vec<usize> = match &spec.ids {
             None => (0..b.len()).collect(),
@@ -172,7 +217,9 @@ impl Frame {
             reference: reference.map(<[_]>::to_vec),
             ..BallsOptions::default()
         };
-        let fld = field(world, &opts)?;
+        // One list of contacts for the stress field and the force chains.
+        let contacts = (spec.color_by == ColorBy::Stress || spec.forces).then(|| world.contacts());
+        let fld = field_with(world, &opts, contacts.as_deref())?;
         let mut f = Frame {
             step: world.step,
             time: world.time,
@@ -180,6 +227,12 @@ impl Frame {
             ..Frame::default()
         };
         let v3 = |v: &crate::core::Vec3| [v.x as f32, v.y as f32, v.z as f32];
+        let n = sel.len();
+        f.ids.reserve(n);
+        f.pos.reserve(3 * n);
+        f.radius.reserve(n);
+        f.vel.reserve(3 * n);
+        f.force.reserve(3 * n);
         for &i in &sel {
             f.ids.push(b.id[i]);
             f.pos.extend(v3(&b.pos[i]));
@@ -187,16 +240,8 @@ impl Frame {
             f.vel.extend(v3(&b.vel[i]));
             f.force.extend(v3(&b.force[i]));
         }
-        match &fld {
-            Some(fd) => {
-                let scale = field_scale(fd, sel.iter().map(|&i| fd.values[i]), None);
-                for &i in &sel {
-                    let c = scale.color(fd.values[i]);
-                    f.color.extend([c.0, c.1, c.2]);
-                    f.value.push(fd.values[i] as f32);
-                }
-                f.bar = Some(bar(&scale, fd.def.name, fd.def.unit));
-            }
+        let field = match fld {
+            Some(fd) => Some((sel.iter().map(|&i| fd.values[i]).collect(), fd.def)),
             None => {
                 let mut present = Vec::new();
                 for &i in &sel {
@@ -209,15 +254,16 @@ impl Frame {
                     f.color.extend([c.0, c.1, c.2]);
                 }
                 f.legend = group_legend(world, present.into_iter());
+                None
             }
-        }
-        if spec.forces {
+        };
+        if let Some(contacts) = contacts.as_deref().filter(|_| spec.forces) {
             // Frame index of each dense index (u32::MAX: not shown).
             let mut at = vec![u32::MAX; b.len()];
             for (k, &i) in sel.iter().enumerate() {
                 at[i] = k as u32;
             }
-            for c in world.contacts() {
+            for c in contacts {
                 if let Other::Ball(j) = c.other {
                     let (p, q) = (at[c.ball1], at[j]);
                     if p != u32::MAX && q != u32::MAX && c.force_normal > 0.0 {
@@ -233,7 +279,7 @@ impl Frame {
                 .collect();
         }
         f.scene = scene_box(world).map(|(lo, hi)| (v3(&lo), v3(&hi)));
-        Ok(f)
+        Ok(RawFrame { frame: f, field })
     }
 
     /// The frame as a JSON object (arrays in base64), appended to `out`.

@@ -12,7 +12,7 @@
 //! `GET /frame` (the latest frame), `POST /stop` (sets the interrupt flag: the cycle stops at
 //! the next step boundary, as on Ctrl-C).
 
-use super::{Frame, HtmlSpec};
+use super::{Frame, HtmlSpec, RawFrame};
 use crate::core::World;
 use crate::io::history::Histories;
 use crate::io::IoResult;
@@ -51,10 +51,10 @@ impl Default for LiveOptions {
 const HISTORY_POINTS: usize = 400;
 
 /// A state of the model offered to the server.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Snapshot {
-    /// The balls as drawn.
-    pub frame: Frame,
+    /// The balls as copied (the server colours them).
+    pub frame: RawFrame,
     /// Unbalanced force ratio.
     pub ratio: f64,
     /// A cycle is running.
@@ -64,7 +64,8 @@ pub struct Snapshot {
 }
 
 impl Snapshot {
-    /// The state of `world` as `spec` shows it, with the histories.
+    /// The state of `world` as `spec` shows it, with the histories: what the page needs,
+    /// copied; the server thread computes the colours and encodes.
     pub fn capture(
         world: &World,
         histories: &Histories,
@@ -72,7 +73,7 @@ impl Snapshot {
         spec: &HtmlSpec,
         running: bool,
     ) -> IoResult<Snapshot> {
-        let frame = Frame::capture(world, spec, reference)?;
+        let frame = Frame::copy(world, spec, reference)?;
         let histories = histories
             .list
             .iter()
@@ -192,10 +193,14 @@ impl Live {
     }
 
     /// True when a snapshot is due after step `step`: at least `every` steps and `interval`
-    /// seconds after the last one (or `force`).
+    /// seconds after the last one, and the server has taken the last one (or `force`). With
+    /// no browser asking, the server takes none, and the run copies nothing more.
     pub fn due(&self, step: u64, force: bool) -> bool {
         if force {
             return true;
+        }
+        if self.shared.slot.try_lock().map_or(true, |s| s.is_some()) {
+            return false;
         }
         let last = self.last_step.load(Ordering::Relaxed);
         if last != u64::MAX && step < last.saturating_add(self.opts.every) {
@@ -209,7 +214,7 @@ impl Live {
 
     /// Hand a snapshot to the server without waiting: dropped when the server holds the slot.
     pub fn offer(&self, snap: Snapshot) {
-        let step = snap.frame.step;
+        let step = snap.frame.step();
         if let Ok(mut slot) = self.shared.slot.try_lock() {
             *slot = Some(snap);
             self.last_step.store(step, Ordering::Relaxed);
@@ -245,7 +250,8 @@ impl Encoded {
         };
         let Some(s) = snap else { return };
         self.version += 1;
-        self.frame = s.frame.json();
+        let frame = s.frame.finish();
+        self.frame = frame.json();
         let mut o = String::new();
         let f = |v: f64| {
             if v.is_finite() {
@@ -258,11 +264,11 @@ impl Encoded {
             o,
             "{{\"version\":{},\"step\":{},\"time\":{},\"ratio\":{},\"running\":{},\"n\":{},\"histories\":[",
             self.version,
-            s.frame.step,
-            f(s.frame.time),
+            frame.step,
+            f(frame.time),
             f(s.ratio),
             s.running,
-            s.frame.ids.len()
+            frame.ids.len()
         );
         for (k, (name, unit, t, v)) in s.histories.iter().enumerate() {
             let t: Vec<String> = t.iter().map(|&x| f(x)).collect();
