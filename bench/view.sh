@@ -8,8 +8,9 @@
 #   PART=pages or PART=live bench/view.sh  (one half only)
 #
 # The live view's cost is measured per snapshot: the same cycle with a snapshot after every
-# 50 steps (`view start interval 0 every 50`) and without the view; the difference per
-# snapshot, over one second, is the overhead of the default of one snapshot a second or less.
+# 25 steps (`view start interval 0 every 25`, a poller asking as the page does) and without
+# the view, alternated; the difference per snapshot, over one second, is the overhead of the
+# default of one snapshot a second or less.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BALLAST=${1:-target/release/ballast}
@@ -56,28 +57,54 @@ done
 
 [ "$PART" = pages ] && exit 0
 n=100000
-steps=2000
+steps=1000
+every=25
 { pack $n; echo "model cycle 100"; } > "$T/base.dem"
+port=$(python3 -c "import socket; s = socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])")
 cycle() { # extra command before the timed cycle -> seconds of the cycle alone
     cat "$T/base.dem" > "$T/cyc.dem"
     printf '%s\n' "$1" 'define' '  let t0 = timestamp();' 'end' "model cycle $steps" 'define' \
         '  print("cycle " + t0.elapsed);' 'end' >> "$T/cyc.dem"
     (cd "$T" && "$BALLAST" run cyc.dem --threads 1 | grep -o 'cycle [0-9.e-]*' | cut -d' ' -f2)
 }
-best() { python3 -c "import sys; print(min(float(x) for x in sys.argv[1:]))" "$@"; }
-# Alternated, the fastest of three each, so that a load changing meanwhile hits both alike.
-p=(); l=()
-for k in 1 2 3; do
-    p+=("$(cycle "")")
-    l+=("$(cycle "view start port 0 interval 0 every 50")")
+# A browser's polling: /status four times a second, as the page asks (the server takes a
+# snapshot when asked; the last version seen is the number of snapshots).
+poll() {
+    python3 - "$port" "$T/version" <<'PY' &
+import json, sys, time, urllib.request
+port, out = sys.argv[1], sys.argv[2]
+while True:
+    try:
+        v = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/status", timeout=1))["version"]
+        open(out, "w").write(str(v))
+    except Exception:
+        pass
+    time.sleep(0.25)
+PY
+    echo $!
+}
+# On and off alternated, so that a load changing meanwhile hits both alike; each pair's ratio.
+rows=()
+for k in 1 2 3 4 5; do
+    plain=$(cycle "")
+    echo 0 > "$T/version"
+    pid=$(poll)
+    live=$(cycle "view start port $port interval 0 every $every")
+    kill "$pid"
+    rows+=("$plain $live $(cat "$T/version")")
 done
-plain=$(best "${p[@]}")
-live=$(best "${l[@]}")
-python3 - "$plain" "$live" "$steps" <<EOF
-import sys
-plain, live, steps = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
-snaps = steps // 50
-per = (live - plain) / snaps
-print(f"live view, {$n} balls, 1 thread: step {plain / steps * 1e3:.2f} ms; {snaps} snapshots cost {live - plain:.3f} s, "
-      f"{per * 1e3:.1f} ms each: {per * 100:.2f} % of the cycle at one snapshot a second")
-EOF
+python3 - "$steps" "${rows[@]}" <<'PY'
+import statistics, sys
+steps = int(sys.argv[1])
+per = []
+for row in sys.argv[2:]:
+    plain, live, snaps = float(row.split()[0]), float(row.split()[1]), int(row.split()[2])
+    cost = (live - plain) / max(snaps, 1)
+    per.append(cost)
+    print(f"pair: off {plain:.3f} s, on {live:.3f} s ({snaps} snapshots): ratio {live / plain:.4f}, "
+          f"{cost * 1e3:.1f} ms a snapshot")
+step = float(sys.argv[2].split()[0]) / steps
+m = statistics.median(per)
+print(f"live view, 100000 balls, 1 thread: step {step * 1e3:.1f} ms; a snapshot costs {m * 1e3:.1f} ms "
+      f"(median of the pairs): {m * 100:.2f} % of the run at one snapshot a second")
+PY

@@ -326,3 +326,38 @@ fn serve(server: &tiny_http::Server, shared: &Shared) {
         let _ = rq.respond(resp);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::{Read, Write};
+
+    fn status(addr: SocketAddr) -> String {
+        let mut s = std::net::TcpStream::connect(addr).unwrap();
+        write!(s, "GET /status HTTP/1.0\r\nHost: {addr}\r\n\r\n").unwrap();
+        let mut r = String::new();
+        s.read_to_string(&mut r).unwrap();
+        r
+    }
+
+    #[test]
+    fn no_copy_is_made_while_the_last_one_is_untaken() {
+        let opts = LiveOptions {
+            port: 0,
+            interval: 0.0,
+            ..LiveOptions::default()
+        };
+        let live = Live::start(opts, Arc::new(AtomicBool::new(false))).unwrap();
+        let world = World::new();
+        let snap =
+            |w: &World| Snapshot::capture(w, &Histories::default(), None, &live.opts.spec, true);
+        assert!(live.due(0, false), "the first snapshot is due");
+        live.offer(snap(&world).unwrap());
+        // Nobody asked: the next steps copy nothing.
+        assert!(!live.due(1, false) && !live.due(50, false));
+        assert!(live.due(50, true), "a forced snapshot is always taken");
+        // A request takes the snapshot (version 1); the next one is due again.
+        assert!(status(live.addr()).contains("\"version\":1"));
+        assert!(live.due(51, false));
+    }
+}

@@ -421,3 +421,56 @@ fn view_start_in_a_command_file_serves_and_stop_endpoint_interrupts() {
         "{err}"
     );
 }
+
+/// Each frame draws only the balls its view can show: in a loose pack of 3,000 balls, the
+/// pictures with and without the hidden balls are the same, pixel for pixel, in the front, 3D,
+/// orthographic, sliced and close views, exact and moving, and fewer balls are drawn.
+#[test]
+fn hidden_balls_are_left_out_without_changing_the_picture() {
+    let Some(chrome) = chromium() else { return };
+    let d = tmp("cull");
+    // Solid fraction about 0.2: balls of 1 mm radius in a box 20 diameters across.
+    std::fs::write(
+        d.join("pack.dem"),
+        "model seed 3\nmodel domain extent 0 0.04 0 0.04 0 0.04\n\
+         ball generate number 3000 radius 0.0009 0.0011 box 0 0.04 0 0.04 0 0.04\n\
+         export html pack.html color-by position-z\n",
+    )
+    .unwrap();
+    let o = ballast(&["run", "pack.dem"], &d);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let dom = browse(
+        &chrome,
+        &d,
+        &(file_url(&d.join("pack.html")) + "#cullcheck"),
+        &["--dump-dom"],
+    );
+    let check = dom
+        .split("id=\"cull-check\">")
+        .nth(1)
+        .and_then(|s| s.split('<').next())
+        .unwrap_or_else(|| panic!("no check result: {}", &dom[..dom.len().min(3000)]));
+    let views: Vec<&str> = check.split("; ").collect();
+    assert_eq!(views.len(), 5, "{check}");
+    for v in &views {
+        assert!(!v.contains("differs"), "a picture changed: {check}");
+        assert_eq!(v.matches("same").count(), 2, "{check}");
+    }
+    // "xz still same K/3000 moving same M/3000": the exact front view draws under 90 % of the
+    // balls (the pack is loose: one sees deep into it), a moving one under half.
+    let w: Vec<&str> = views[0].split_whitespace().collect();
+    let drawn = |s: &str| -> f64 {
+        let (k, n) = s.split_once('/').unwrap();
+        k.parse::<f64>().unwrap() / n.parse::<f64>().unwrap()
+    };
+    assert!(
+        drawn(w[3]) < 0.9,
+        "exact front view draws {}: {check}",
+        w[3]
+    );
+    assert!(
+        drawn(w[6]) < 0.5,
+        "moving front view draws {}: {check}",
+        w[6]
+    );
+}
