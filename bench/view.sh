@@ -61,16 +61,19 @@ steps=1000
 every=25
 { pack $n; echo "model cycle 100"; } > "$T/base.dem"
 port=$(python3 -c "import socket; s = socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])")
-cycle() { # extra command before the timed cycle -> seconds of the cycle alone
+cycle() { # extra command before the cycle -> "wall CPU": seconds of the cycle alone, and the
+    # CPU seconds (user + system) of the whole run, its threads included: what the view costs
+    # in CPU, which other work on the machine does not inflate as it does the wall time.
     cat "$T/base.dem" > "$T/cyc.dem"
     printf '%s\n' "$1" 'define' '  let t0 = timestamp();' 'end' "model cycle $steps" 'define' \
         '  print("cycle " + t0.elapsed);' 'end' >> "$T/cyc.dem"
-    (cd "$T" && "$BALLAST" run cyc.dem --threads 1 | grep -o 'cycle [0-9.e-]*' | cut -d' ' -f2)
+    (cd "$T" && TIMEFORMAT="cpu %U %S" && { time "$BALLAST" run cyc.dem --threads 1 2>/dev/null; } 2>&1 |
+        python3 -c "import re, sys; t = sys.stdin.read(); w = re.findall(r'cycle ([0-9.e-]+)', t)[-1]; u, s = re.findall(r'cpu ([0-9.]+) ([0-9.]+)', t)[-1]; print(w, float(u) + float(s))")
 }
 # A browser's polling: /status four times a second, as the page asks (the server takes a
 # snapshot when asked; the last version seen is the number of snapshots).
 poll() {
-    python3 - "$port" "$T/version" <<'PY' &
+    python3 - "$port" "$T/version" >/dev/null 2>&1 <<'PY' &
 import json, sys, time, urllib.request
 port, out = sys.argv[1], sys.argv[2]
 while True:
@@ -90,21 +93,22 @@ for k in 1 2 3 4 5; do
     echo 0 > "$T/version"
     pid=$(poll)
     live=$(cycle "view start port $port interval 0 every $every")
-    kill "$pid"
+    kill "$pid" || true
     rows+=("$plain $live $(cat "$T/version")")
 done
 python3 - "$steps" "${rows[@]}" <<'PY'
 import statistics, sys
 steps = int(sys.argv[1])
-per = []
+wall, cpu, steps_cpu = [], [], []
 for row in sys.argv[2:]:
-    plain, live, snaps = float(row.split()[0]), float(row.split()[1]), int(row.split()[2])
-    cost = (live - plain) / max(snaps, 1)
-    per.append(cost)
-    print(f"pair: off {plain:.3f} s, on {live:.3f} s ({snaps} snapshots): ratio {live / plain:.4f}, "
-          f"{cost * 1e3:.1f} ms a snapshot")
-step = float(sys.argv[2].split()[0]) / steps
-m = statistics.median(per)
-print(f"live view, 100000 balls, 1 thread: step {step * 1e3:.1f} ms; a snapshot costs {m * 1e3:.1f} ms "
-      f"(median of the pairs): {m * 100:.2f} % of the run at one snapshot a second")
+    pw, pc, lw, lc, snaps = row.split()
+    pw, pc, lw, lc, snaps = float(pw), float(pc), float(lw), float(lc), max(int(snaps), 1)
+    wall.append((lw - pw) / snaps)
+    cpu.append((lc - pc) / snaps)
+    print(f"pair: off {pw:.2f} s ({pc:.2f} s CPU), on {lw:.2f} s ({lc:.2f} s CPU), {snaps} snapshots: "
+          f"wall ratio {lw / pw:.3f}, CPU ratio {lc / pc:.3f}; a snapshot {wall[-1] * 1e3:.1f} ms wall, "
+          f"{cpu[-1] * 1e3:.1f} ms CPU")
+w, c = statistics.median(wall), statistics.median(cpu)
+print(f"live view, 100000 balls, 1 thread: a snapshot costs {w * 1e3:.1f} ms of wall time and {c * 1e3:.1f} ms "
+      f"of CPU (medians of the pairs): {w * 100:.2f} % and {c * 100:.2f} % of the run at one snapshot a second")
 PY

@@ -1218,8 +1218,8 @@ pub static COMMANDS: &[CommandSpec] = &[
         .range(),
     // ---------------------------------------------------------------- view
     cmd("view", "start", "serve the live view on 127.0.0.1: the model in a browser, updated while it cycles, with a stop button")
-        .details("A snapshot of the balls is taken between steps at most every N steps and T seconds and handed to the \
-                  server without waiting, so a slow or absent browser never slows the cycle. The page shows the step, time, \
+        .details("A snapshot of the balls is taken between steps at most every N steps and T seconds, once the page has \
+                  taken the last one, and handed to the server without waiting, so a slow or absent browser never slows the cycle. The page shows the step, time, \
                   unbalanced ratio and the histories; its stop button interrupts the cycle as Ctrl-C does. Only this machine \
                   can connect: from another one, `ssh -L 8080:127.0.0.1:8080 HOST` and open http://127.0.0.1:8080/.")
         .kws(&[

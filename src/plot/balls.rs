@@ -1482,8 +1482,6 @@ pub fn plot_balls(world: &World, opts: &BallsOptions, path: &Path) -> IoResult<F
 
 #[cfg(test)]
 mod tests {
-    use super::*;
-
     #[test]
     fn masses_take_their_prefix_on_the_gram() {
         use crate::plot::colormap::si_prefix;

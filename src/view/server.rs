@@ -199,8 +199,9 @@ impl Live {
         if force {
             return true;
         }
-        if self.shared.slot.try_lock().map_or(true, |s| s.is_some()) {
-            return false;
+        match self.shared.slot.try_lock() {
+            Ok(s) if s.is_none() => {}
+            _ => return false,
         }
         let last = self.last_step.load(Ordering::Relaxed);
         if last != u64::MAX && step < last.saturating_add(self.opts.every) {
