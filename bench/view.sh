@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # The web view's figures: the size of an `export html` page and its frame times in headless
 # Chromium (software GL, SwiftShader) at 1e4 and 1e5 balls (the exact still picture, and a
-# frame while the view turns), and the live view's cost to the cycle at 1e5 balls.
+# frame while the view turns; wall and CPU time, see bench/view_frames.py), and the live
+# view's cost to the cycle at 1e5 balls.
 #
 #   bench/view.sh [BALLAST] [CHROMIUM]     (defaults: target/release/ballast, /usr/bin/chromium)
 #   PART=pages or PART=live bench/view.sh  (one half only)
 #
 # The live view's cost is measured per snapshot: the same cycle with a snapshot after every
-# 50 steps (`view start interval 0 every 50`) and without the view; the difference per
-# snapshot, over one second, is the overhead of the default of one snapshot a second or less.
+# 25 steps (`view start interval 0 every 25`, a poller asking as the page does) and without
+# the view, alternated; the difference per snapshot, over one second, is the overhead of the
+# default of one snapshot a second or less.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BALLAST=${1:-target/release/ballast}
@@ -39,40 +41,74 @@ for n in 10000 100000; do
     { pack $n; echo "model cycle 200"; echo "export html $T/view_$n.html color-by stress forces walls"; } > "$T/page_$n.dem"
     (cd "$T" && "$BALLAST" run "page_$n.dem" >/dev/null)
     size=$(stat -c %s "$T/view_$n.html")
-    out=$("$CHROMIUM" --headless --no-sandbox --use-gl=angle --use-angle=swiftshader --enable-unsafe-swiftshader \
-        --disable-background-networking --disable-component-update --disable-sync --no-first-run \
-        --user-data-dir="$T/profile" --window-size=1280,800 --dump-dom "file://$T/view_$n.html#bench=20" 2>/dev/null)
-    # "frame A ms; moving B ms at S %; load C ms": the exact (still) frame, a frame while the
-    # view turns (drawn at S % of the window per side), and the page's start.
-    res=$(grep -o 'id="bench-result">[^<]*' <<<"$out" | cut -d'>' -f2)
-    chains=$(grep -o 'id="chain-note">[^<]*' <<<"$out" | cut -d'>' -f2 || true)
-    echo "page: $n balls, $(python3 -c "print(f'{$size/1048576:.2f}')") MB, $res (1280x800, SwiftShader; ${chains:-no force chains})"
+    # Per frame: wall time and the CPU time of all of Chromium's processes (a loaded machine
+    # inflates the first, not the second), exact frames and frames while the view turns.
+    res=$(CHROMIUM="$CHROMIUM" python3 bench/view_frames.py "$T/view_$n.html" 5 40)
+    python3 - "$n" "$size" "$res" <<'PY'
+import json, sys
+n, size, r = int(sys.argv[1]), int(sys.argv[2]), json.loads(sys.argv[3])
+s, m = r["still"], r["moving"]
+print(f"page: {n} balls, {size / 1048576:.2f} MB, start {r['load_ms']} ms; still frame {s['wall_ms']:.0f} ms "
+      f"(CPU {s['cpu_ms']:.0f} ms, {s['drawn']} balls drawn, {s['cullMs']:.0f} ms finding them); moving frame "
+      f"{m['wall_ms']:.0f} ms (CPU {m['cpu_ms']:.0f} ms, at {m['scale'] * 100:.0f} %, {m['drawn']} balls drawn, "
+      f"{m['cullMs']:.0f} ms finding them) (1280x800, SwiftShader)")
+PY
 done
 
 [ "$PART" = pages ] && exit 0
 n=100000
-steps=2000
+steps=1000
+every=25
 { pack $n; echo "model cycle 100"; } > "$T/base.dem"
-cycle() { # extra command before the timed cycle -> seconds of the cycle alone
+port=$(python3 -c "import socket; s = socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])")
+cycle() { # extra command before the cycle -> "wall CPU": seconds of the cycle alone, and the
+    # CPU seconds (user + system) of the whole run, its threads included: what the view costs
+    # in CPU, which other work on the machine does not inflate as it does the wall time.
     cat "$T/base.dem" > "$T/cyc.dem"
     printf '%s\n' "$1" 'define' '  let t0 = timestamp();' 'end' "model cycle $steps" 'define' \
         '  print("cycle " + t0.elapsed);' 'end' >> "$T/cyc.dem"
-    (cd "$T" && "$BALLAST" run cyc.dem --threads 1 | grep -o 'cycle [0-9.e-]*' | cut -d' ' -f2)
+    (cd "$T" && TIMEFORMAT="cpu %U %S" && { time "$BALLAST" run cyc.dem --threads 1 2>/dev/null; } 2>&1 |
+        python3 -c "import re, sys; t = sys.stdin.read(); w = re.findall(r'cycle ([0-9.e-]+)', t)[-1]; u, s = re.findall(r'cpu ([0-9.]+) ([0-9.]+)', t)[-1]; print(w, float(u) + float(s))")
 }
-best() { python3 -c "import sys; print(min(float(x) for x in sys.argv[1:]))" "$@"; }
-# Alternated, the fastest of three each, so that a load changing meanwhile hits both alike.
-p=(); l=()
-for k in 1 2 3; do
-    p+=("$(cycle "")")
-    l+=("$(cycle "view start port 0 interval 0 every 50")")
+# A browser's polling: /status four times a second, as the page asks (the server takes a
+# snapshot when asked; the last version seen is the number of snapshots).
+poll() {
+    python3 - "$port" "$T/version" >/dev/null 2>&1 <<'PY' &
+import json, sys, time, urllib.request
+port, out = sys.argv[1], sys.argv[2]
+while True:
+    try:
+        v = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/status", timeout=1))["version"]
+        open(out, "w").write(str(v))
+    except Exception:
+        pass
+    time.sleep(0.25)
+PY
+    echo $!
+}
+# On and off alternated, so that a load changing meanwhile hits both alike; each pair's ratio.
+rows=()
+for k in 1 2 3 4 5; do
+    plain=$(cycle "")
+    echo 0 > "$T/version"
+    pid=$(poll)
+    live=$(cycle "view start port $port interval 0 every $every")
+    kill "$pid" || true
+    rows+=("$plain $live $(cat "$T/version")")
 done
-plain=$(best "${p[@]}")
-live=$(best "${l[@]}")
-python3 - "$plain" "$live" "$steps" <<EOF
-import sys
-plain, live, steps = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
-snaps = steps // 50
-per = (live - plain) / snaps
-print(f"live view, {$n} balls, 1 thread: step {plain / steps * 1e3:.2f} ms; {snaps} snapshots cost {live - plain:.3f} s, "
-      f"{per * 1e3:.1f} ms each: {per * 100:.2f} % of the cycle at one snapshot a second")
-EOF
+python3 - "$steps" "${rows[@]}" <<'PY'
+import statistics, sys
+steps = int(sys.argv[1])
+wall, cpu, steps_cpu = [], [], []
+for row in sys.argv[2:]:
+    pw, pc, lw, lc, snaps = row.split()
+    pw, pc, lw, lc, snaps = float(pw), float(pc), float(lw), float(lc), max(int(snaps), 1)
+    wall.append((lw - pw) / snaps)
+    cpu.append((lc - pc) / snaps)
+    print(f"pair: off {pw:.2f} s ({pc:.2f} s CPU), on {lw:.2f} s ({lc:.2f} s CPU), {snaps} snapshots: "
+          f"wall ratio {lw / pw:.3f}, CPU ratio {lc / pc:.3f}; a snapshot {wall[-1] * 1e3:.1f} ms wall, "
+          f"{cpu[-1] * 1e3:.1f} ms CPU")
+w, c = statistics.median(wall), statistics.median(cpu)
+print(f"live view, 100000 balls, 1 thread: a snapshot costs {w * 1e3:.1f} ms of wall time and {c * 1e3:.1f} ms "
+      f"of CPU (medians of the pairs): {w * 100:.2f} % and {c * 100:.2f} % of the run at one snapshot a second")
+PY
