@@ -7,7 +7,8 @@
 #   bench/view.sh [BALLAST] [CHROMIUM]     (defaults: target/release/ballast, /usr/bin/chromium)
 #   PART=pages or PART=live bench/view.sh  (one half only)
 #
-# The live view's cost is measured per snapshot: the same cycle with a snapshot after every
+# The live view's cost is measured per snapshot (PAIRS alternated pairs, default 7, of STEPS
+# steps, default 3000, from one saved pack): the same cycle with a snapshot after every
 # 25 steps (`view start interval 0 every 25`, a poller asking as the page does) and without
 # the view, alternated; the difference per snapshot, over one second, is the overhead of the
 # default of one snapshot a second or less.
@@ -57,9 +58,13 @@ done
 
 [ "$PART" = pages ] && exit 0
 n=100000
-steps=1000
+steps=${STEPS:-3000}
+pairs=${PAIRS:-7}
 every=25
-{ pack $n; echo "model cycle 100"; } > "$T/base.dem"
+# The pack is made once and saved; every run restores it, so the runs time the cycle only.
+{ pack $n; echo "model cycle 100"; echo "model save $T/base.sav"; } > "$T/make.dem"
+(cd "$T" && "$BALLAST" run make.dem >/dev/null)
+echo "model restore $T/base.sav" > "$T/base.dem"
 port=$(python3 -c "import socket; s = socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])")
 cycle() { # extra command before the cycle -> "wall CPU": seconds of the cycle alone, and the
     # CPU seconds (user + system) of the whole run, its threads included: what the view costs
@@ -88,7 +93,7 @@ PY
 }
 # On and off alternated, so that a load changing meanwhile hits both alike; each pair's ratio.
 rows=()
-for k in 1 2 3 4 5; do
+for k in $(seq "$pairs"); do
     plain=$(cycle "")
     echo 0 > "$T/version"
     pid=$(poll)
