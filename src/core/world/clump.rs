@@ -112,6 +112,17 @@ impl World {
         }
     }
 
+    /// Clump `k` (an index into the clump list), or `NotFound`.
+    fn clump_mut(&mut self, k: usize) -> CoreResult<&mut Clump> {
+        self.clumps
+            .list
+            .get_mut(k)
+            .ok_or_else(|| CoreError::NotFound {
+                kind: "clump",
+                name: k.to_string(),
+            })
+    }
+
     /// Set a clump's velocity (m/s) and/or spin (rad/s, world frame); its spheres follow now.
     pub fn set_clump_motion(
         &mut self,
@@ -119,14 +130,7 @@ impl World {
         vel: Option<Vec3>,
         spin: Option<Vec3>,
     ) -> CoreResult<()> {
-        let c = self
-            .clumps
-            .list
-            .get_mut(k)
-            .ok_or_else(|| CoreError::NotFound {
-                kind: "clump",
-                name: k.to_string(),
-            })?;
+        let c = self.clump_mut(k)?;
         if let Some(v) = vel {
             if !finite(&v) {
                 return Err(CoreError::invalid("velocity", "components must be finite"));
@@ -151,14 +155,7 @@ impl World {
                 format!("expected 0 <= alpha < 1, got {alpha}"),
             ));
         }
-        let c = self
-            .clumps
-            .list
-            .get_mut(k)
-            .ok_or_else(|| CoreError::NotFound {
-                kind: "clump",
-                name: k.to_string(),
-            })?;
+        let c = self.clump_mut(k)?;
         c.damp = alpha;
         Ok(())
     }
@@ -168,14 +165,7 @@ impl World {
         if !finite(&pos) {
             return Err(CoreError::invalid("position", "components must be finite"));
         }
-        let c = self
-            .clumps
-            .list
-            .get_mut(k)
-            .ok_or_else(|| CoreError::NotFound {
-                kind: "clump",
-                name: k.to_string(),
-            })?;
+        let c = self.clump_mut(k)?;
         c.pos = pos;
         self.sync_clump(k);
         self.neighbors.dirty = true;
@@ -189,14 +179,7 @@ impl World {
         vel: Option<bool>,
         spin: Option<bool>,
     ) -> CoreResult<()> {
-        let c = self
-            .clumps
-            .list
-            .get_mut(k)
-            .ok_or_else(|| CoreError::NotFound {
-                kind: "clump",
-                name: k.to_string(),
-            })?;
+        let c = self.clump_mut(k)?;
         if let Some(f) = vel {
             c.fixity = if f {
                 c.fixity | fix::VEL
