@@ -64,6 +64,8 @@ struct Run {
 fn run_once(o: &FlowbackOptions, threads: usize, out: &str) -> Result<Run, String> {
     let mut s = Session::new(SessionOptions {
         capture: true,
+        // The demo writes its results; here they go to the bench's own temporary folder.
+        allow_files: true,
         ..Default::default()
     });
     s.model_mut()
