@@ -28,7 +28,8 @@ usage:
                                                           run command files (.dem) and Rhai files (.rhai), in order, in one model
                                                           (--view: watch it in a browser at http://127.0.0.1:PORT/, default 8080;
                                                           --allow-files: scripts may change files, write_text, copy_file, ...;
-                                                          --allow-jobs: scripts may start processes, run_jobs)
+                                                          --allow-jobs: scripts may start processes, run_jobs;
+                                                          --threads: 0 for one per core, at most 1024)
   ballast check FILE... [--lib DIR]...                    parse, compile and resolve imports without running
   ballast help [TOPIC]                                    help on commands (`help ball generate`), `help rhai`, `help globals`
   ballast bench settle|flowback|script|fluid|pack [OPTIONS]    benchmark workloads
@@ -125,10 +126,11 @@ pub fn parse_run_args(args: &[String]) -> Result<RunOptions, CliError> {
             "--allow-files" => o.allow_files = true,
             "--allow-jobs" => o.allow_jobs = true,
             "--view" => {
-                // The port is optional: a following number is it, anything else is a file.
+                // The port is optional: a following word of digits is it (and must be a
+                // port), anything else is a file.
                 let next = inline.clone().or_else(|| {
                     args.get(i + 1)
-                        .filter(|v| v.parse::<u16>().is_ok())
+                        .filter(|v| !v.is_empty() && v.bytes().all(|b| b.is_ascii_digit()))
                         .cloned()
                 });
                 if next.is_some() && inline.is_none() {

@@ -25,4 +25,4 @@ pub use domain::Condition;
 pub use error::{CoreError, CoreResult};
 pub use math::{vec3, Real, Shown, Vec3};
 pub use walls::{Servo, ServoTarget, Wall, WallShape};
-pub use world::{SolveCriteria, SolveReport, SolveStop, Timestep, World};
+pub use world::{SolveCriteria, SolveReport, SolveStop, Timestep, World, MAX_THREADS};

@@ -3,7 +3,7 @@
 use super::spec::{at_least, command_at, At, OptionError};
 use super::{fmt_vec, Cx, ErrorKind, ExecError, ExecResult, Model};
 use crate::core::math::Shown;
-use crate::core::{vec3, Condition, CoreError, Real, Timestep, World};
+use crate::core::{vec3, Condition, CoreError, Real, Timestep, World, MAX_THREADS};
 use crate::lang::{Command, Span};
 use std::cell::Cell;
 
@@ -502,13 +502,13 @@ pub(super) fn solve_cmd(cmd: &Command, cx: &mut Cx) -> ExecResult {
 pub(super) fn threads(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let a = cmd.get("threads").expect("required");
     let n = a.value.as_int().unwrap_or(0);
-    if !(0..=1024).contains(&n) {
+    let Ok(n) = usize::try_from(n) else {
         return Err(cx.err(
             a.value_span,
-            format!("threads must be between 0 (all cores) and 1024, got {n}"),
+            format!("invalid threads: expected 0 (all cores) to {MAX_THREADS}, got {n}"),
         ));
-    }
-    let r = cx.model.borrow_mut().world.set_threads(n as usize);
+    };
+    let r = cx.model.borrow_mut().world.set_threads(n);
     r.map_err(|e| cx.core(a.value_span, e))
 }
 

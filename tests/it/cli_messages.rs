@@ -224,3 +224,47 @@ fn the_documented_rhai_pitfalls_hold() {
     let n = s.run_rhai("p.rhai", "\"a\\nb\".len()").unwrap();
     assert_eq!(n.as_int().unwrap(), 3);
 }
+
+/// Out-of-range thread counts and ports are refused before anything runs (a port of more
+/// than five digits is not taken for a file name, and a huge thread count does not try to
+/// start that many threads).
+#[test]
+fn out_of_range_threads_and_ports_are_refused() {
+    let d = tmp("ranges");
+    for (extra, msg) in [
+        (
+            &["--threads", "100000"][..],
+            "--threads: invalid threads: expected 0 (all cores) to 1024, got 100000",
+        ),
+        (
+            &["--view", "99999"][..],
+            "--view: expected a TCP port, 0 to 65535, got '99999'",
+        ),
+        (
+            &["--view=70000"][..],
+            "--view: expected a TCP port, 0 to 65535, got '70000'",
+        ),
+    ] {
+        let (c, out, err) = run(&d, "a.dem", "model cycle 1\n", extra);
+        assert_eq!(c, Some(2), "{extra:?}: {err}");
+        assert!(err.contains(msg), "{extra:?}: {err}");
+        assert!(!out.contains("cycle"), "{extra:?} ran the file: {out}");
+    }
+    let mut s = Session::new(SessionOptions {
+        capture: true,
+        ..Default::default()
+    });
+    for (text, msg) in [
+        (
+            "model threads 2000\n",
+            "t.dem:1:15: error: invalid threads: expected 0 (all cores) to 1024, got 2000",
+        ),
+        (
+            "model threads -1\n",
+            "t.dem:1:15: error: invalid threads: expected 0 (all cores) to 1024, got -1",
+        ),
+    ] {
+        let e = s.run_commands("t.dem", text).unwrap_err().to_string();
+        assert!(e.starts_with(msg), "{text}: {e}");
+    }
+}

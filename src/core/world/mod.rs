@@ -9,6 +9,9 @@ mod measure;
 mod rigid;
 
 pub use super::balls::{DEFAULT_DENSITY, DEFAULT_LOCAL_DAMPING};
+/// The most worker threads a model may use ([`World::set_threads`]).
+pub const MAX_THREADS: usize = 1024;
+
 pub use measure::{average_stress, ball_stresses, coordination, force_stats, porosity};
 
 use super::balls::{BallSpec, Balls};
@@ -252,8 +255,15 @@ impl World {
 
     // ----- configuration -------------------------------------------------------------------
 
-    /// Worker threads for the parallel passes (0: rayon's default). Results do not depend on it.
+    /// Worker threads for the parallel passes (0: rayon's default, one per core), at most
+    /// [`MAX_THREADS`]. Results do not depend on it.
     pub fn set_threads(&mut self, n: usize) -> CoreResult<()> {
+        if n > MAX_THREADS {
+            return Err(CoreError::invalid(
+                "threads",
+                format!("expected 0 (all cores) to {MAX_THREADS}, got {n}"),
+            ));
+        }
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
