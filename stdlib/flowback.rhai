@@ -644,12 +644,16 @@ fn out_dir(study, name, quick) {
 /// max_windows, pictures) into the parameters. `quick = true` is the reduced test of the CI:
 /// a slot 16 d_p long and 4 d_p deep, windows of 4000 steps, 2 to 4 of them.
 fn apply(p, opts) {
+    // The reduced slot first, so that options given beside `quick` (max_windows, ...) win.
+    if "quick" in opts {
+        if type_of(opts.quick) != "bool" { throw `flowback::apply: quick must be true or false, got ${opts.quick}`; }
+        if opts.quick {
+            p.l_ratio = 16.0; p.y_ratio = 4.0; p.window = 4000; p.sample = 500;
+            p.min_windows = 2; p.max_windows = 4;
+        }
+    }
     for k in opts.keys() {
         if k == "quick" {
-            if opts.quick {
-                p.l_ratio = 16.0; p.y_ratio = 4.0; p.window = 4000; p.sample = 500;
-                p.min_windows = 2; p.max_windows = 4;
-            }
         } else if k in p {
             p[k] = opts[k];
         } else {
@@ -684,12 +688,59 @@ fn parse_opts(text, opts) {
     opts
 }
 
+/// Refuses a parameter whose value is of the wrong kind or out of range, naming it: every
+/// parameter keeps the kind of its default (true/false, a number, a text; one whose default is
+/// () may be () or a number), the counts are whole numbers >= 1, and the physical quantities
+/// are in range. `run` and `canon` call it first, so a bad `--set` stops before anything runs.
+fn check(p) {
+    let d = defaults();
+    for k in d.keys() {
+        if !(k in p) { continue; }
+        let v = p[k];
+        let want = d[k];
+        let num = type_of(v) == "i64" || type_of(v) == "f64";
+        let ok = if type_of(want) == "bool" { type_of(v) == "bool" }
+            else if type_of(want) == "i64" || type_of(want) == "f64" { num || (k == "drag_porosity" && v == "local") }
+            else if type_of(want) == "string" { type_of(v) == "string" }
+            else if type_of(want) == "()" { v == () || num }
+            else { type_of(v) == type_of(want) };
+        if !ok {
+            let kind = if type_of(want) == "bool" { "true or false" }
+                else if type_of(want) == "string" { "a text" }
+                else if type_of(want) == "()" { "a number or ()" }
+                else if type_of(want) == "i64" || type_of(want) == "f64" { "a number" }
+                else { `a ${type_of(want)}` };
+            throw `flowback: parameter '${k}' must be ${kind}, got ${if type_of(v) == "string" { "\"" + v + "\"" } else { v }}`;
+        }
+        if num && !f(v).is_finite() { throw `flowback: parameter '${k}' must be finite, got ${v}`; }
+    }
+    for k in ["window", "sample", "min_windows", "max_windows", "pack_cycles", "segments"] {
+        let v = p[k];
+        if type_of(v) != "i64" || v < 1 { throw `flowback: parameter '${k}' must be a whole number >= 1, got ${v}`; }
+    }
+    for k in ["dp", "w_ratio", "l_ratio", "y_ratio", "e_p", "density", "ef_ratio", "closure", "gain",
+              "vmax_pack", "vmax_flow", "density_scale", "safety", "viscosity"] {
+        if f(p[k]) <= 0.0 { throw `flowback: parameter '${k}' must be > 0, got ${p[k]}`; }
+    }
+    for k in ["rolling_friction", "pack_friction", "phi", "face_gap", "radius_std"] {
+        if f(p[k]) < 0.0 { throw `flowback: parameter '${k}' must be >= 0, got ${p[k]}`; }
+    }
+    for k in ["damp_pack", "damp_flow", "gen_porosity"] {
+        let v = f(p[k]);
+        if v < 0.0 || v >= 1.0 { throw `flowback: parameter '${k}' must be in [0, 1), got ${p[k]}`; }
+    }
+    if !(p.faces in ["planes", "grains"]) { throw `flowback: parameter 'faces' must be "planes" or "grains", got "${p.faces}"`; }
+    if !(p.fluid_mode in ["gradient", "grid"]) { throw `flowback: parameter 'fluid_mode' must be "gradient" or "grid", got "${p.fluid_mode}"`; }
+    if p.safety > 1.0 { throw `flowback: parameter 'safety' must be at most 1, got ${p.safety}`; }
+}
+
 /// The whole test (stages 1-5). Returns the results map (also written to OUT/results.json):
 /// verdict, reason, grains, w_ratio (achieved w_f / d_p), porosity, produced, closure_dp,
 /// mean_force/max_force (N, grain-grain mean, all-contact max, at the end), *_packed (before
 /// the face opened), drag_force (N, per grain of diameter d_p), drag_ratio, windows,
 /// series (time s, produced, closure d_p, pack KE J, grains), steps, seconds, files.
 fn run(p) {
+    check(p);
     let t0 = timestamp();
     let g = geometry(p);
     say(p, `slot ${get(p, "w_ratio")} d_p x ${p.l_ratio} d_p x ${p.y_ratio} d_p (${faces_kind(p)} faces), ${g.number} grains, closure ${fmt(p.closure / 6894.757293168361, 4)} psi, gradient ${fmt(p.gradient * 0.3048 / 6894.757293168361, 4)} psi/ft, seed ${p.seed}`);
@@ -713,6 +764,7 @@ fn run(p) {
 /// Returns #{w_ratio, w_nominal, grains, porosity, mean, max, mean_all, max_all, count, ...},
 /// also written to OUT/results.json, with the picture OUT/stress.png (like Figure 3.1).
 fn canon(p) {
+    check(p);
     let t0 = timestamp();
     p.periodic_x = true;
     let g = geometry(p);

@@ -236,3 +236,54 @@ fn the_drag_of_case_3c_is_asgians_and_the_verdict_follows_the_criterion() {
     assert!((num(&r, "drag_ratio") - drag / num(&r, "mean_force")).abs() < 1e-12);
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// A parameter of the wrong kind or out of range stops the study before it builds anything,
+/// with the parameter named; options given beside `quick` win over the reduced slot's.
+#[test]
+fn bad_parameters_stop_the_study_before_it_starts() {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/asgian1995/case_3c.rhai");
+    for (sets, msg) in [
+        (
+            &["pictures=maybe"][..],
+            "flowback: parameter 'pictures' must be true or false, got \"maybe\"",
+        ),
+        (
+            &["params=min_windows=-3"][..],
+            "flowback: parameter 'min_windows' must be a whole number >= 1, got -3",
+        ),
+        (
+            &["max_windows=0"][..],
+            "flowback: parameter 'max_windows' must be a whole number >= 1, got 0",
+        ),
+        (
+            &["params=faces=grain"][..],
+            "flowback: parameter 'faces' must be \"planes\" or \"grains\", got \"grain\"",
+        ),
+        (
+            &["params=damp_flow=1.0"][..],
+            "flowback: parameter 'damp_flow' must be in [0, 1), got 1.0",
+        ),
+        (
+            &["params=closure=-5.0"][..],
+            "flowback: parameter 'closure' must be > 0, got -5.0",
+        ),
+        (
+            &["seed=x"][..],
+            "flowback: parameter 'seed' must be a number, got \"x\"",
+        ),
+    ] {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_ballast"));
+        cmd.arg("run").arg(&script).args(["--set", "quick=true"]);
+        for s in sets {
+            cmd.args(["--set", s]);
+        }
+        let o = cmd.output().expect("the binary runs");
+        let (out, err) = (
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr),
+        );
+        assert_ne!(o.status.code(), Some(0), "{sets:?}: {out}");
+        assert!(err.contains(msg), "{sets:?}: {err}");
+        assert!(!out.contains("placed"), "{sets:?} built the slot: {out}");
+    }
+}
