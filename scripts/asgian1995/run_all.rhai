@@ -49,6 +49,7 @@ const OTHER_SEEDS = 3;
 let names = VARIANTS.map(|v| v.name);
 let chosen = if is_def_var("variants") { `${variants}`.split(",") } else if quick { [names[0]] } else { names };
 for v in chosen { if !names.contains(v) { throw `run_all: unknown variant '${v}' (the variants are ${names})`; } }
+if is_def_var("seeds") && (type_of(seeds) != "i64" || seeds < 1) { throw `run_all: seeds must be a whole number >= 1, got ${seeds}`; }
 let extra = if is_def_var("params") { "," + params } else { "" };
 // One explicit case per variant and seed, crossed with the grid of Table 3.1's cases.
 let runs = [];

@@ -286,4 +286,21 @@ fn bad_parameters_stop_the_study_before_it_starts() {
         assert!(err.contains(msg), "{sets:?}: {err}");
         assert!(!out.contains("placed"), "{sets:?} built the slot: {out}");
     }
+    let all = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/asgian1995/run_all.rhai");
+    for seeds in ["0", "2.5"] {
+        let o = Command::new(env!("CARGO_BIN_EXE_ballast"))
+            .args(["sweep", "list"])
+            .arg(&all)
+            .args(["--set", &format!("seeds={seeds}")])
+            .output()
+            .expect("the binary runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_ne!(o.status.code(), Some(0), "seeds={seeds}");
+        assert!(
+            err.contains(&format!(
+                "run_all: seeds must be a whole number >= 1, got {seeds}"
+            )),
+            "seeds={seeds}: {err}"
+        );
+    }
 }
