@@ -201,15 +201,29 @@ fn syntax_wrapped(spec: &CommandSpec, indent: usize) -> String {
 
 fn syntax_parts(spec: &CommandSpec) -> Vec<String> {
     let mut parts: Vec<String> = vec![spec.full_name()];
+    // A keyword written after a positional value that takes a sub-keyword of the same name is
+    // read as that sub-keyword (`history add name H QUANTITY name W`): such keywords come first.
+    let clashes = |k: &KeywordSpec| {
+        spec.positional
+            .iter()
+            .any(|p| p.sub.iter().any(|s| s.name == k.name))
+    };
+    let (first, last): (Vec<KeywordSpec>, Vec<KeywordSpec>) =
+        spec.keywords.iter().cloned().partition(|k| clashes(k));
+    parts.extend(scope_syntax(&first, spec.rules));
     for p in spec.positional {
-        let m = p.meta_text();
+        let mut m = p.meta_text();
+        let subs = scope_syntax(p.sub, p.rules);
+        if !subs.is_empty() {
+            m = format!("{m} {}", subs.join(" "));
+        }
         parts.push(if p.required || m.starts_with('[') {
             m
         } else {
             format!("[{m}]")
         });
     }
-    parts.extend(scope_syntax(spec.keywords, spec.rules));
+    parts.extend(scope_syntax(&last, spec.rules));
     if spec.range {
         parts.push("[range ...]".into());
     }

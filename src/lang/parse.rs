@@ -1107,6 +1107,24 @@ impl<'a, 's> Parser<'a, 's> {
         }
         for k in f.specs {
             if k.required && given(k.name).is_none() {
+                // The same word after a positional value that takes it went to that value.
+                let taken = f.args.iter().find_map(|a| {
+                    a.sub
+                        .iter()
+                        .find(|s| s.name == k.name)
+                        .map(|s| (a.spec.meta_text(), s.span))
+                });
+                if let Some((owner, span)) = taken {
+                    return self.err(
+                        span,
+                        format!(
+                            "{scope} needs `{}` ({}) before {owner}: this `{}` belongs to {owner}",
+                            k.name,
+                            expects(k),
+                            k.name
+                        ),
+                    );
+                }
                 return self.err(at, format!("{scope} needs `{}` ({})", k.name, expects(k)));
             }
         }

@@ -869,3 +869,25 @@ fn random_strings_never_panic() {
         exercise(&format!("str{case}"), &s, case + 1);
     }
 }
+
+/// A command keyword written after a positional value that takes a sub-keyword of the same
+/// name goes to the value: the error says so at that word, and the synopsis puts the command's
+/// own keyword first (`history add name H QUANTITY [id N] [name NAME]`).
+#[test]
+fn a_keyword_taken_by_the_positional_value_is_explained() {
+    assert_eq!(
+        err("history add time name t"),
+        "in.dem:1:18: error: `history add` needs `name` (a string) before QUANTITY: this `name` \
+         belongs to QUANTITY"
+    );
+    let c = parse("history add name t wall.stress name top every 5");
+    assert_eq!(
+        c.get("name").map(|a| a.value.clone()),
+        Some(ArgValue::Str("t".into()))
+    );
+    let help = help_text(Some("history add")).unwrap();
+    assert!(
+        help.contains("history add name H QUANTITY [id N] [name NAME] [every N]"),
+        "{help}"
+    );
+}
