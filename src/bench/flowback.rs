@@ -91,7 +91,7 @@ fn run_once(o: &FlowbackOptions, threads: usize, out: &str) -> Result<Run, Strin
         }
     }
     Ok(Run {
-        steps: w.step,
+        steps: w.step_count(),
         seconds,
         grains: w.balls.len(),
         state,

@@ -108,11 +108,12 @@ fn lattice_pack(n: usize) -> World {
     }
     for name in ["xmax", "ymax"] {
         let k = w.wall_index(name).expect("settle walls");
-        w.walls[k].point = if name == "xmax" {
+        let p = if name == "xmax" {
             vec3(l, 0.0, 0.0)
         } else {
             vec3(0.0, l, 0.0)
         };
+        w.set_wall_position(k, p).expect("finite");
     }
     // The overlaps would push a free lattice apart (it loses most of its contacts within a few
     // hundred steps and the fluid sees grains flying at ~1 m/s): the balls are held (velocity
@@ -171,7 +172,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         hi.x - lo.x,
         hi.y - lo.y,
         hi.z - lo.z,
-        format_args!("{:.2}", 2.0 * w.stats.contacts as f64 / n as f64),
+        format_args!("{:.2}", 2.0 * w.stats().contacts as f64 / n as f64),
         opts.steps,
         match &opts.bed {
             Some(b) => format!(", bed {b} tiled {}x{}", opts.tile, opts.tile),
@@ -193,7 +194,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         let mut timed = |w: &mut World, name: String| -> Result<f64, String> {
             time_steps(w, opts.interval).map_err(|e| e.to_string())?;
             let fluid_state = |w: &World| {
-                w.fluid
+                w.fluid()
                     .as_ref()
                     .map_or((0.0, 0), |f| (f.seconds, f.updates))
             };
@@ -218,7 +219,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         g.region = region;
         w.fluid_gradient(g.clone()).map_err(|e| e.to_string())?;
         let gcells = w
-            .fluid
+            .fluid()
             .as_ref()
             .and_then(|f| f.grid.as_ref())
             .map(|g| g.n)
@@ -245,7 +246,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         s.inlet = Some((Face::XLow, 100.0));
         s.outlet = Some((Face::XHigh, 0.0));
         w.fluid_grid(s).map_err(|e| e.to_string())?;
-        let fluid_bytes = w.fluid.as_ref().map_or(0, |f| f.heap_bytes());
+        let fluid_bytes = w.fluid().map_or(0, |f| f.heap_bytes());
         let grid_first_ms = timed(
             &mut w,
             format!(
@@ -254,7 +255,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
             ),
         )?;
         let report = w
-            .fluid
+            .fluid()
             .as_ref()
             .map(|f| f.report.clone())
             .unwrap_or_default();

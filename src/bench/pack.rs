@@ -222,7 +222,7 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
             1e3 * servo_s / rep.steps.max(1) as f64,
             stress.0 / 1e6,
             stress.1 / 1e6,
-            (w.walls[top].point.z - w.walls[bottom].point.z) * 1e3
+            (w.walls()[top].point.z - w.walls()[bottom].point.z) * 1e3
         );
     }
     Ok(PackResult {

@@ -130,18 +130,18 @@ pub fn settle_world(n: usize, seed: u64) -> World {
                 if placed == n {
                     break 'fill;
                 }
-                let j = |rng: &mut crate::core::rng::Rng| rng.range(-0.045, 0.045) * D;
-                let x = 0.5 * D + 0.05 * D + kx as Real * a + j(&mut w.rng);
-                let y = 0.5 * D + 0.05 * D + ky as Real * a + j(&mut w.rng);
-                let z = 0.5 * D + 0.05 * D + kz as Real * a + j(&mut w.rng);
+                let mut j = || w.random_range(-0.045, 0.045) * D;
+                let x = 0.5 * D + 0.05 * D + kx as Real * a + j();
+                let y = 0.5 * D + 0.05 * D + ky as Real * a + j();
+                let z = 0.5 * D + 0.05 * D + kz as Real * a + j();
                 let id = w
                     .add_ball(vec3(x, y, z), 0.5 * D, RHO, 0)
                     .expect("valid ball");
                 let i = w.balls.index(id).expect("just added");
                 let v = vec3(
-                    w.rng.range(-1.0, 1.0),
-                    w.rng.range(-1.0, 1.0),
-                    w.rng.range(-1.0, 1.0),
+                    w.random_range(-1.0, 1.0),
+                    w.random_range(-1.0, 1.0),
+                    w.random_range(-1.0, 1.0),
                 ) * 0.01;
                 w.balls.vel[i] = v;
                 placed += 1;
@@ -250,11 +250,12 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
     let l = box_side(atoms.len());
     for name in ["xmax", "ymax"] {
         let k = w.wall_index(name).expect("settle walls");
-        w.walls[k].point = if name == "xmax" {
+        let p = if name == "xmax" {
             vec3(l, 0.0, 0.0)
         } else {
             vec3(0.0, l, 0.0)
         };
+        w.set_wall_position(k, p).expect("finite");
     }
     Ok(w)
 }
@@ -286,7 +287,7 @@ pub fn tile_bed(w: &mut World, k: usize) -> Result<(), crate::core::CoreError> {
     let l = k as Real * l0;
     for (name, p) in [("xmax", vec3(l, 0.0, 0.0)), ("ymax", vec3(0.0, l, 0.0))] {
         let i = w.wall_index(name).expect("settle walls");
-        w.walls[i].point = p;
+        w.set_wall_position(i, p)?;
     }
     Ok(())
 }
@@ -381,7 +382,7 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
         t.rebuilds,
         zmax / D,
         w.unbalanced_ratio(),
-        2.0 * w.stats.contacts as f64 / n as f64
+        2.0 * w.stats().contacts as f64 / n as f64
     );
     if opts.tile > 1 {
         tile_bed(&mut w, opts.tile).map_err(|e| e.to_string())?;

@@ -477,7 +477,7 @@ impl Repl {
         self.count += 1;
         let names = self.names();
         let is_cmd = is_command(text, &names);
-        let step_before = self.session.model().world.step;
+        let step_before = self.session.model().world.step_count();
         let r = if is_cmd {
             self.session.run_commands("<repl>", text).map(|_| None)
         } else {
@@ -499,7 +499,7 @@ impl Repl {
                 let s = e.to_string();
                 // Steps taken, an interrupt, or an error inside a called file, a `define`
                 // block or a callback: the input ran in part.
-                let changed = self.session.model().world.step != step_before
+                let changed = self.session.model().world.step_count() != step_before
                     || self.session.stop_seen().is_some()
                     || !e.notes.is_empty()
                     || e.kind == crate::exec::ErrorKind::Script;

@@ -31,6 +31,20 @@ fn at_least(what: &str, x: Real, min: Real) -> Result<(), String> {
 }
 
 impl World {
+    /// [`World::check_restored`] with the rigid groups of a save's trailer put in place first
+    /// (they are saved after the rest of the model); on error the model is left with none.
+    pub fn check_restored_with_rigid(
+        &mut self,
+        rigid: Vec<super::rigid::RigidGroup>,
+    ) -> Result<(), String> {
+        self.rigid = rigid;
+        let r = self.check_restored();
+        if r.is_err() {
+            self.rigid.clear();
+        }
+        r
+    }
+
     /// Check a restored model against every invariant the core relies on (see the module
     /// documentation). `Err` says what is wrong, for a "damaged save" message.
     pub fn check_restored(&self) -> Result<(), String> {
@@ -397,6 +411,87 @@ mod tests {
         w.dt = -1.0;
         let e = w.check_restored().unwrap_err();
         assert!(e.contains("timestep"), "{e}");
+    }
+
+    /// Ball and wall state that no setter accepts (outer layers cannot write it) is refused
+    /// in a restored model with the ball or wall and what is wrong.
+    #[test]
+    fn restored_ball_and_wall_state_is_checked() {
+        let mut w = World::new();
+        w.add_wall(crate::core::walls::Wall::new(
+            "floor",
+            WallShape::Plane,
+            Vec3::zeros(),
+            crate::core::vec3(0.0, 0.0, 1.0),
+        ))
+        .unwrap();
+        for k in 0..5 {
+            w.add_ball(
+                crate::core::vec3(0.01 * k as f64, 0.0, 0.005),
+                0.005,
+                2650.0,
+                0,
+            )
+            .unwrap();
+        }
+        w.check_restored().unwrap();
+        type Damage = fn(&mut World);
+        let cases: [(Damage, &str); 4] = [
+            (|d| d.balls.radius[2] = -1.0, "ball 2: radius -1 m"),
+            (|d| d.balls.mass[4] = Real::INFINITY, "ball 4: mass inf kg"),
+            (|d| d.balls.group[1] = 7, "ball 1: group 7 of 1"),
+            (|d| d.walls[0].normal = Vec3::zeros(), "wall 'floor': "),
+        ];
+        for (damage, what) in cases {
+            let mut d = w.clone();
+            damage(&mut d);
+            let e = d.check_restored().unwrap_err();
+            assert!(e.contains(what), "{what}: {e}");
+        }
+    }
+
+    /// A save's rigid groups are checked with the rest of the model; a damaged one is refused
+    /// with its name and leaves the model with none.
+    #[test]
+    fn restored_rigid_groups_are_checked() {
+        use crate::core::rigid::RigidServoSpec;
+        use crate::core::walls::ServoTarget;
+        let mut w = World::new();
+        for k in 0..2 {
+            w.add_ball(
+                crate::core::vec3(0.01 * k as f64, 0.0, 0.0),
+                0.005,
+                2650.0,
+                0,
+            )
+            .unwrap();
+        }
+        let spec = RigidServoSpec {
+            balls: Some(vec![0, 1]),
+            direction: Some(crate::core::vec3(0.0, 0.0, -1.0)),
+            area: Some(1e-4),
+            target: Some(ServoTarget::Stress(1e3)),
+            gain: Some(0.5),
+            velocity_max: Some(0.1),
+        };
+        w.set_rigid_servo("platen", spec).unwrap();
+        let groups = std::mem::take(&mut w.rigid);
+        let mut ok = w.clone();
+        ok.check_restored_with_rigid(groups.clone()).unwrap();
+        assert_eq!(ok.rigid, groups);
+        type Damage = fn(&mut crate::core::rigid::RigidGroup);
+        let cases: [(Damage, &str); 2] = [
+            (|g| g.direction = Vec3::zeros(), "rigid group 'platen': "),
+            (|g| g.area = None, "area"),
+        ];
+        for (damage, what) in cases {
+            let mut bad = groups.clone();
+            damage(&mut bad[0]);
+            let mut d = w.clone();
+            let e = d.check_restored_with_rigid(bad).unwrap_err();
+            assert!(e.contains(what), "{what}: {e}");
+            assert!(d.rigid.is_empty());
+        }
     }
 
     /// Restored contact lists the force pass could not index safely are refused with what is

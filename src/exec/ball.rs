@@ -305,7 +305,7 @@ pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
             .map_err(|e| cx.core(span, e))?;
         let w = &m.world;
         let k = w.rigid_index(&name).expect("just set");
-        let g = &w.rigid[k];
+        let g = &w.rigid()[k];
         let target = match g.servo.target {
             ServoTarget::Stress(t) => format!("stress {t:.4e} Pa"),
             ServoTarget::Force(f) => format!("force {f:.4e} N"),

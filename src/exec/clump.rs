@@ -41,7 +41,7 @@ fn spheres_of(a: &Arg, cx: &Cx) -> ExecResult<Vec<(Vec3, Real)>> {
 fn template_of(cmd: &Command, w: &World, cx: &Cx) -> ExecResult<usize> {
     let a = cmd.get("template").expect("checked by the caller");
     let name = a.value.as_str().unwrap_or("");
-    w.clumps.template(name).ok_or_else(|| {
+    w.clumps().template(name).ok_or_else(|| {
         cx.err(
             a.value_span,
             format!("no clump template is named '{name}' (define it with `clump template`)"),
@@ -79,7 +79,7 @@ pub(super) fn template(cmd: &Command, cx: &mut Cx) -> ExecResult {
         .world
         .add_clump_template(&name, spheres)
         .map_err(|e| cx.core(span_for(cmd, &e), e))?;
-    let t = &m.world.clumps.templates[k];
+    let t = &m.world.clumps().templates[k];
     let msg = format!(
         "clump template '{}': {} spheres, volume {:.6e} m^3, centroid {}",
         t.name,
@@ -106,7 +106,7 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let (spheres, props) = match cmd.get("spheres") {
         Some(a) => (spheres_of(a, cx)?, None),
         None => {
-            let t = &w.clumps.templates[template_of(cmd, w, cx)?];
+            let t = &w.clumps().templates[template_of(cmd, w, cx)?];
             (t.spheres.clone(), Some(t.props.clone()))
         }
     };
@@ -126,12 +126,12 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
         })
         .map_err(|e| cx.core(span_for(cmd, &e), e))?;
     // Inputs were checked above, so these cannot fail.
-    let k = w.clumps.index(id).expect("just made");
+    let k = w.clumps().index(id).expect("just made");
     w.set_clump_motion(k, vel, spin)
         .map_err(|e| cx.core(cmd.span, e))?;
     w.set_clump_damping(k, damp)
         .map_err(|e| cx.core(cmd.span, e))?;
-    let c = &w.clumps.list[k];
+    let c = &w.clumps().list[k];
     let msg = format!(
         "clump {id}: {} spheres, mass {:.6e} kg, centre of mass {}",
         c.members.len(),
@@ -159,7 +159,7 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let template = template_of(cmd, w, cx)?;
     let (lo, hi) = match box_of(cmd) {
         Some(b) => b,
-        None if w.domain.bounded => (w.domain.lo, w.domain.hi),
+        None if w.domain().bounded => (w.domain().lo, w.domain().hi),
         None => {
             return Err(cx.err(
                 cmd.span,
@@ -197,8 +197,8 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 pub(super) fn list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
     let m = cx.model.borrow();
-    let mut out = vec![format!("{} clumps", m.world.clumps.list.len())];
-    for c in &m.world.clumps.list {
+    let mut out = vec![format!("{} clumps", m.world.clumps().list.len())];
+    for c in &m.world.clumps().list {
         out.push(format!(
             "clump {}: {} spheres, mass {:.6e} kg, position {}, velocity {}, spin {}, principal moments {} kg m^2",
             c.id,

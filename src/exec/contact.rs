@@ -81,7 +81,7 @@ fn install(cmd: &Command, cx: &mut Cx, params: BondParams) -> ExecResult {
                 .unwrap_or(cmd.span);
             cx.core(span, e)
         })?;
-    let intact = m.world.bonds.intact_count();
+    let intact = m.world.bonds().intact_count();
     drop(m);
     cx.print(format!(
         "bonded {made} pairs ({intact} intact bonds in the model)"

@@ -187,7 +187,7 @@ pub(super) fn off(_cmd: &Command, cx: &mut Cx) -> ExecResult {
 }
 
 pub(super) fn list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let text = match cx.model.borrow().world.fluid.as_ref() {
+    let text = match cx.model.borrow().world.fluid() {
         Some(f) => f.summary(),
         None => "fluid: off".to_string(),
     };

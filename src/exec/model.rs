@@ -38,10 +38,9 @@ impl Drop for CyclingGuard {
 pub(super) fn new(_cmd: &Command, cx: &mut Cx) -> ExecResult {
     {
         let mut m = cx.model.borrow_mut();
-        let (seed, rng, threads) = (m.world.seed, m.world.rng.clone(), m.world.threads());
+        let threads = m.world.threads();
         let mut fresh = Model::new();
-        fresh.world.seed = seed;
-        fresh.world.rng = rng;
+        fresh.world.continue_random_of(&m.world);
         if threads > 0 {
             // The pool is scratch: rebuild it with the same size (cannot fail: it worked before).
             let _ = fresh.world.set_threads(threads);
@@ -239,7 +238,7 @@ fn cycle_steps_shown(
             if let Some(probe) = cx.host.interrupt_probe() {
                 let (quiet, step) = {
                     let m = cx.model.borrow();
-                    let step = m.world.step;
+                    let step = m.world.step_count();
                     let calm_quiet = if calm > 0 {
                         super::quiet_until_multiple(taken, calm)
                     } else {
@@ -258,9 +257,9 @@ fn cycle_steps_shown(
                 };
                 if quiet > 0 && !probe.hit_at(step) {
                     let mut m = cx.model.borrow_mut();
-                    let before = m.world.step;
-                    let r = m.world.cycle(quiet, move |w| probe.hit_at(w.step));
-                    taken += m.world.step - before;
+                    let before = m.world.step_count();
+                    let r = m.world.cycle(quiet, move |w| probe.hit_at(w.step_count()));
+                    taken += m.world.step_count() - before;
                     drop(m);
                     super::output::live_tick(cx.model, false, true);
                     if let Err(e) = r {
@@ -274,7 +273,7 @@ fn cycle_steps_shown(
         }
         if cx.host.interrupted() {
             super::output::live_tick(cx.model, true, false);
-            let step = cx.model.borrow().world.step;
+            let step = cx.model.borrow().world.step_count();
             return Err(ExecError::new(
                 ErrorKind::Interrupted,
                 cx.script.error(
@@ -297,7 +296,7 @@ fn cycle_steps_shown(
                 b.vel.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
                 b.spin.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
             }
-            m.world.step
+            m.world.step_count()
         };
         taken += 1;
         cx.host.between_steps(cx.model, step)?;
@@ -389,7 +388,7 @@ pub fn solve(cx: &mut Cx, spec: &SolveSpec, span: Span) -> ExecResult<SolveOutco
         cycles: Some(spec.cycles),
         time: spec.time,
     };
-    let t0 = cx.model.borrow().world.time;
+    let t0 = cx.model.borrow().world.time();
     let met = |w: &World| criteria.met(w);
     let wants_ratio = spec.ratio.is_some() || spec.servo.is_none();
     let mut converged = false;
@@ -406,7 +405,7 @@ pub fn solve(cx: &mut Cx, spec: &SolveSpec, span: Span) -> ExecResult<SolveOutco
             if met(w) {
                 *converged = true;
             }
-            *stopped = *converged || spec.time.is_some_and(|t| w.time - t0 >= t);
+            *stopped = *converged || spec.time.is_some_and(|t| w.time() - t0 >= t);
             *stopped
         })?;
         if k == 0
@@ -447,7 +446,9 @@ impl SolveSpec {
                 }
             }
         }
-        if self.servo.is_some() && !w.walls.iter().any(|w| w.servo.is_some()) && w.rigid.is_empty()
+        if self.servo.is_some()
+            && !w.walls().iter().any(|w| w.servo.is_some())
+            && w.rigid().is_empty()
         {
             return Err(OptionError::new(
                 "servo",
@@ -525,7 +526,7 @@ pub fn summary(w: &World) -> String {
         }
         Timestep::Fixed(dt) => format!("fixed {dt:.6e} s"),
     };
-    let domain = if w.domain.bounded {
+    let domain = if w.domain().bounded {
         let c = |c: Condition| match c {
             Condition::Open => "open",
             Condition::Destroy => "destroy",
@@ -534,15 +535,15 @@ pub fn summary(w: &World) -> String {
         };
         format!(
             "[{}, {}] x [{}, {}] x [{}, {}] m, conditions {} {} {}",
-            Shown(w.domain.lo.x),
-            Shown(w.domain.hi.x),
-            Shown(w.domain.lo.y),
-            Shown(w.domain.hi.y),
-            Shown(w.domain.lo.z),
-            Shown(w.domain.hi.z),
-            c(w.domain.condition[0]),
-            c(w.domain.condition[1]),
-            c(w.domain.condition[2])
+            Shown(w.domain().lo.x),
+            Shown(w.domain().hi.x),
+            Shown(w.domain().lo.y),
+            Shown(w.domain().hi.y),
+            Shown(w.domain().lo.z),
+            Shown(w.domain().hi.z),
+            c(w.domain().condition[0]),
+            c(w.domain().condition[1]),
+            c(w.domain().condition[2])
         )
     } else {
         "unbounded".to_string()
@@ -557,11 +558,11 @@ pub fn summary(w: &World) -> String {
          timestep   {:.6e} s, {}\nlaw        {}\ngravity    {} m/s^2\ndomain     {}\n\
          kinetic    {:.6e} J\nunbalanced {:.6e}\nseed       {}\nthreads    {}",
         w.balls.len(),
-        w.walls.len(),
+        w.walls().len(),
         w.contacts().len(),
         w.produced(),
-        Shown(w.time),
-        w.step,
+        Shown(w.time()),
+        w.step_count(),
         Shown(w.dt()),
         ts,
         law,
@@ -569,7 +570,7 @@ pub fn summary(w: &World) -> String {
         domain,
         Shown(w.kinetic_energy()),
         Shown(w.unbalanced_ratio()),
-        w.seed,
+        w.seed(),
         threads
     )
 }

@@ -735,7 +735,7 @@ pub fn start_live(
 pub fn live_tick(model: &RefCell<Model>, force: bool, running: bool) {
     let m = model.borrow();
     let Some(live) = &m.live else { return };
-    if !live.due(m.world.step, force) {
+    if !live.due(m.world.step_count(), force) {
         return;
     }
     // A snapshot that cannot be taken (a displacement reference gone with `model new`) is
@@ -784,7 +784,7 @@ pub fn model_save_run(cx: &mut Cx, file: &str, at: At) -> ExecResult {
     } else {
         save::save(&path, &m.world, &session)
     };
-    let (step, time) = (m.world.step, m.world.time);
+    let (step, time) = (m.world.step_count(), m.world.time());
     drop(m);
     r.map_err(|e| io_err(cx, span, e))?;
     for w in warnings {
@@ -845,7 +845,7 @@ pub fn model_restore_run(cx: &mut Cx, file: &str, at: At) -> ExecResult {
     if threads > 0 {
         let _ = world.set_threads(threads);
     }
-    let (step, time, n) = (world.step, world.time, world.balls.len());
+    let (step, time, n) = (world.step_count(), world.time(), world.balls.len());
     m.world = world;
     m.output = f.session.output;
     drop(m);
@@ -884,7 +884,7 @@ pub fn quiet_steps(m: &Model, step: u64) -> u64 {
 pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
     let scripts = {
         let m = cx.model.borrow();
-        let step = m.world.step;
+        let step = m.world.step_count();
         let o = &m.output;
         let due = o.histories.due(step)
             || o.vtk
@@ -916,7 +916,7 @@ pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
         html,
         ..
     } = &mut *m;
-    let step = world.step;
+    let step = world.step_count();
     let r = output.histories.sample(world, &mut |q| match q {
         Quantity::Script(f) => vals.get(f).map(|v| Ok(*v)),
         _ => None,

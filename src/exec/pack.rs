@@ -239,11 +239,11 @@ pub(super) fn measure_list(cmd: &Command, cx: &mut Cx) -> ExecResult {
     {
         let mut m = cx.model.borrow_mut();
         let w = &mut m.world;
-        if w.measures.is_empty() {
+        if w.measures().is_empty() {
             out.push("no measurement regions (see `measure create`)".to_string());
         }
-        for k in 0..w.measures.len() {
-            let (name, region) = (w.measures[k].name.clone(), w.measures[k].region.clone());
+        for k in 0..w.measures().len() {
+            let (name, region) = (w.measures()[k].name.clone(), w.measures()[k].region.clone());
             let r = w
                 .measure_region(&region)
                 .map_err(|e| cx.core(cmd.span, e))?;

@@ -129,7 +129,7 @@ fn wall_by_name(cx: &Cx, a: &Arg) -> ExecResult<usize> {
 fn wall_named(cx: &Cx, name: &str, span: Span) -> ExecResult<usize> {
     let m = cx.model.borrow();
     m.world.wall_index(name).ok_or_else(|| {
-        let names: Vec<String> = m.world.walls.iter().map(|w| w.name.clone()).collect();
+        let names: Vec<String> = m.world.walls().iter().map(|w| w.name.clone()).collect();
         let known = if names.is_empty() {
             "there are no walls".to_string()
         } else {
@@ -142,7 +142,7 @@ fn wall_named(cx: &Cx, name: &str, span: Span) -> ExecResult<usize> {
 pub(super) fn delete(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let a = cmd.get("name").expect("required");
     let w = wall_by_name(cx, a)?;
-    let name = cx.model.borrow().world.walls[w].name.clone();
+    let name = cx.model.borrow().world.walls()[w].name.clone();
     let r = cx.model.borrow_mut().world.delete_wall(&name);
     r.map_err(|e| cx.core(a.value_span, e))
 }
@@ -151,8 +151,8 @@ pub(super) fn list(_cmd: &Command, cx: &mut Cx) -> ExecResult {
     let text = {
         let m = cx.model.borrow();
         let w = &m.world;
-        let mut s = format!("{} wall(s)", w.walls.len());
-        for (i, wall) in w.walls.iter().enumerate() {
+        let mut s = format!("{} wall(s)", w.walls().len());
+        for (i, wall) in w.walls().iter().enumerate() {
             let shape = match &wall.shape {
                 WallShape::Plane => "plane".to_string(),
                 WallShape::Rect { half_u, half_v, .. } => {
@@ -246,14 +246,14 @@ pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
         w.area = Some(len[(axis + 1) % 3] * len[(axis + 2) % 3]);
         walls.push(w);
     }
-    let before = m.world.walls.len();
+    let before = m.world.walls().len();
     for w in walls {
         if let Err(err) = m.world.add_wall(w) {
             // Undo the walls added so far.
-            while m.world.walls.len() > before {
+            while m.world.walls().len() > before {
                 let nm = m
                     .world
-                    .walls
+                    .walls()
                     .last()
                     .map(|w| w.name.clone())
                     .unwrap_or_default();
@@ -276,16 +276,21 @@ pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
     }
     let targets: Vec<usize> = match cmd.get("name") {
         Some(a) => vec![wall_by_name(cx, a)?],
-        None => (0..cx.model.borrow().world.walls.len()).collect(),
+        None => (0..cx.model.borrow().world.walls().len()).collect(),
     };
     let mut m = cx.model.borrow_mut();
     for w in targets {
-        let wall = &mut m.world.walls[w];
         if let Some(a) = vel {
-            wall.vel = v3(a.value.as_vec3().unwrap_or([0.0; 3]));
+            let v = v3(a.value.as_vec3().unwrap_or([0.0; 3]));
+            m.world
+                .set_wall_velocity(w, v)
+                .map_err(|e| cx.core(a.value_span, e))?;
         }
         if let Some(a) = spin {
-            wall.spin = v3(a.value.as_vec3().unwrap_or([0.0; 3]));
+            let v = v3(a.value.as_vec3().unwrap_or([0.0; 3]));
+            m.world
+                .set_wall_spin(w, v)
+                .map_err(|e| cx.core(a.value_span, e))?;
         }
     }
     Ok(())
@@ -369,12 +374,7 @@ pub fn wall_servo_run(cx: &mut Cx, spec: &WallServoSpec, at: At) -> ExecResult {
         None => None,
     };
     let mut m = cx.model.borrow_mut();
-    let old_area = m.world.walls[w].area;
-    if area.is_some() {
-        m.world.walls[w].area = area;
-    }
-    if let Err(e) = m.world.set_servo(w, target, gain, vmax) {
-        m.world.walls[w].area = old_area;
+    if let Err(e) = m.world.set_servo_with_area(w, target, gain, vmax, area) {
         return Err(cx.core(at("target"), e));
     }
     Ok(())

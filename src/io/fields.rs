@@ -53,12 +53,12 @@ pub fn coordination(world: &World) -> Vec<u32> {
 /// that a displacement of more than half the period along that axis is folded back.
 pub fn displacement(world: &World, reference: &[(u32, [f64; 3])]) -> Vec<Real> {
     let b = &world.balls;
-    let periodic = world.domain.periodic_lengths();
+    let periodic = world.domain().periodic_lengths();
     let mut out = vec![0.0; b.len()];
     for &(id, p) in reference {
         if let Some(i) = b.index(id) {
             out[i] = world
-                .domain
+                .domain()
                 .separation(&b.pos[i], &Vec3::new(p[0], p[1], p[2]), &periodic)
                 .norm();
         }
@@ -77,8 +77,8 @@ pub fn reference_positions(world: &World) -> Vec<(u32, [f64; 3])> {
 /// The box walls are drawn in: the domain when bounded, else the balls' bounding box grown by
 /// the largest radius (and by 10 %), m. `None` when there is nothing to bound.
 pub fn scene_box(world: &World) -> Option<(Vec3, Vec3)> {
-    if world.domain.bounded {
-        return Some((world.domain.lo, world.domain.hi));
+    if world.domain().bounded {
+        return Some((world.domain().lo, world.domain().hi));
     }
     let b = &world.balls;
     if b.is_empty() {
@@ -101,7 +101,7 @@ pub fn scene_box(world: &World) -> Option<(Vec3, Vec3)> {
 /// misses the box or there is no box).
 pub fn wall_outline(world: &World, w: usize) -> Vec<Vec3> {
     use crate::core::WallShape;
-    let wall = &world.walls[w];
+    let wall = &world.walls()[w];
     let n = wall.normal;
     match &wall.shape {
         WallShape::Rect {

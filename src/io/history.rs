@@ -249,13 +249,13 @@ impl Quantity {
             })
         };
         let v = match self {
-            Quantity::Time => Ok(w.time),
-            Quantity::Step => Ok(w.step as Real),
+            Quantity::Time => Ok(w.time()),
+            Quantity::Step => Ok(w.step_count() as Real),
             Quantity::Timestep => Ok(w.dt()),
             Quantity::Unbalanced => Ok(w.unbalanced_ratio()),
             Quantity::Produced => Ok(w.produced() as Real),
             Quantity::BallCount => Ok(w.balls.len() as Real),
-            Quantity::ContactCount => Ok(w.stats.contacts as Real),
+            Quantity::ContactCount => Ok(w.stats().contacts as Real),
             Quantity::BondBreaks(None) => Ok(w.bond_breaks() as Real),
             Quantity::BondBreaks(Some(m)) => {
                 let k = if *m == crate::core::bond::BreakMode::Tension {
@@ -263,27 +263,29 @@ impl Quantity {
                 } else {
                     1
                 };
-                Ok(w.bonds.broken_count.iter().map(|c| c[k]).sum::<u64>() as Real)
+                Ok(w.bonds().broken_count.iter().map(|c| c[k]).sum::<u64>() as Real)
             }
-            Quantity::BondCount => Ok(w.bonds.intact_count() as Real),
+            Quantity::BondCount => Ok(w.bonds().intact_count() as Real),
             Quantity::KineticEnergy => Ok(w.kinetic_energy()),
-            Quantity::MeanContactForce => Ok(w.stats.mean_contact_force),
-            Quantity::MaxContactForce => Ok(w.stats.max_contact_force),
+            Quantity::MeanContactForce => Ok(w.stats().mean_contact_force),
+            Quantity::MaxContactForce => Ok(w.stats().max_contact_force),
             Quantity::BallPos(id, k) => ball(*id).map(|i| w.balls.pos[i][*k]),
             Quantity::BallVel(id, k) => ball(*id).map(|i| w.balls.vel[i][*k]),
             Quantity::BallSpin(id, k) => ball(*id).map(|i| w.balls.spin[i][*k]),
             Quantity::BallSpeed(id) => ball(*id).map(|i| w.balls.vel[i].norm()),
-            Quantity::WallPos(n, k) => wall(n).map(|i| w.walls[i].point[*k]),
-            Quantity::WallVel(n, k) => wall(n).map(|i| w.walls[i].vel[*k]),
-            Quantity::WallForce(n, k) => wall(n).map(|i| w.walls[i].force[*k]),
+            Quantity::WallPos(n, k) => wall(n).map(|i| w.walls()[i].point[*k]),
+            Quantity::WallVel(n, k) => wall(n).map(|i| w.walls()[i].vel[*k]),
+            Quantity::WallForce(n, k) => wall(n).map(|i| w.walls()[i].force[*k]),
             // NaN where the wall has no loaded area (an infinite plane in an unbounded domain).
             Quantity::WallStress(n) => wall(n).map(|i| w.wall_stress(i).unwrap_or(Real::NAN)),
             Quantity::Measure(name, what) => measure_value(w, name, what),
             // NaN where the group has no area (a force target given without one).
-            Quantity::RigidStress(n) => rigid(n).map(|k| w.rigid[k].stress().unwrap_or(Real::NAN)),
+            Quantity::RigidStress(n) => {
+                rigid(n).map(|k| w.rigid()[k].stress().unwrap_or(Real::NAN))
+            }
             Quantity::RigidPos(n, k) => rigid(n).map(|g| w.rigid_position(g)[*k]),
-            Quantity::RigidVel(n, k) => rigid(n).map(|g| w.rigid[g].vel[*k]),
-            Quantity::RigidForce(n, k) => rigid(n).map(|g| w.rigid[g].force[*k]),
+            Quantity::RigidVel(n, k) => rigid(n).map(|g| w.rigid()[g].vel[*k]),
+            Quantity::RigidForce(n, k) => rigid(n).map(|g| w.rigid()[g].force[*k]),
             Quantity::Script(_) => return None,
         };
         Some(v)
@@ -387,8 +389,8 @@ impl Histories {
             values: vec![],
         };
         let v = eval(&h.quantity, world, resolve)?;
-        h.steps.push(world.step);
-        h.times.push(world.time);
+        h.steps.push(world.step_count());
+        h.times.push(world.time());
         h.values.push(v);
         self.list.push(h);
         Ok(())
@@ -463,7 +465,7 @@ impl Histories {
         world: &World,
         resolve: &mut dyn FnMut(&Quantity) -> Option<IoResult<Real>>,
     ) -> IoResult<()> {
-        let step = world.step;
+        let step = world.step_count();
         if !self.due(step) {
             return Ok(());
         }
@@ -478,7 +480,7 @@ impl Histories {
         for (k, v) in vals {
             let h = &mut self.list[k];
             h.steps.push(step);
-            h.times.push(world.time);
+            h.times.push(world.time());
             h.values.push(v);
         }
         Ok(())

@@ -178,7 +178,7 @@ pub fn encode(world: &World, session: &SessionState) -> IoResult<Vec<u8>> {
         world,
         neighbors_dirty: world.neighbors().dirty,
         session,
-        rigid: &world.rigid,
+        rigid: world.rigid(),
     })
     .map_err(cannot)?;
     payload.extend(postcard::to_stdvec(&world.rolling_state()).map_err(cannot)?);
@@ -244,9 +244,10 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
     let decode_err = |e: postcard::Error| damaged(format!("cannot decode the saved model: {e}"));
     let (mut file, rest): (SaveFile, &[u8]) =
         postcard::take_from_bytes(payload).map_err(decode_err)?;
+    let mut rigid = Vec::new();
     let (rolling, rest) = if version >= 3 {
-        let (rigid, rest) = postcard::take_from_bytes(rest).map_err(decode_err)?;
-        file.world.rigid = rigid;
+        let (saved, rest) = postcard::take_from_bytes(rest).map_err(decode_err)?;
+        rigid = saved;
         postcard::take_from_bytes::<RollingState>(rest)
             .map_err(|e| damaged(format!("cannot decode the rolling-resistance section: {e}")))?
     } else {
@@ -260,7 +261,9 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
     }
     // The checksums show the file is as written, not that a ballast wrote it: check what the
     // core and the executor rely on before anything uses it.
-    file.world.check_restored().map_err(damaged)?;
+    file.world
+        .check_restored_with_rigid(rigid)
+        .map_err(damaged)?;
     if version >= 3 {
         file.world.restore_rolling(rolling).map_err(damaged)?;
     }

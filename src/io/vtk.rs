@@ -219,7 +219,7 @@ pub fn balls_vtp(world: &World, enc: Encoding) -> String {
     let stress = mean_stress(world);
     let coord: Vec<i64> = coordination(world).into_iter().map(i64::from).collect();
     let mut x = Xml::new(enc);
-    x.field_data(world.time, world.step);
+    x.field_data(world.time(), world.step_count());
     let _ = writeln!(x.s, "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">");
     x.s.push_str("<PointData Scalars=\"mean_stress\" Vectors=\"velocity\">\n");
     let ids: Vec<i64> = b.id.iter().map(|&i| i as i64).collect();
@@ -282,7 +282,7 @@ pub fn contacts_vtp(world: &World, enc: Encoding) -> String {
         overlap.push(c.overlap);
     }
     let mut x = Xml::new(enc);
-    x.field_data(world.time, world.step);
+    x.field_data(world.time(), world.step_count());
     let _ = writeln!(x.s, "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"{m}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">", 2 * m);
     x.s.push_str("<CellData Scalars=\"force_normal\" Vectors=\"force\">\n");
     x.array("force_normal", 1, Data::F64(&fnorm));
@@ -300,7 +300,7 @@ pub fn contacts_vtp(world: &World, enc: Encoding) -> String {
 
 /// The walls as a `.vtp` document of polygons.
 pub fn walls_vtp(world: &World, enc: Encoding) -> String {
-    let nw = world.walls.len();
+    let nw = world.walls().len();
     let mut pts = Vec::new();
     let (mut conn, mut offs) = (Vec::new(), Vec::new());
     for w in 0..nw {
@@ -311,19 +311,19 @@ pub fn walls_vtp(world: &World, enc: Encoding) -> String {
         offs.push(conn.len() as i64);
     }
     let idx: Vec<i64> = (0..nw as i64).collect();
-    let force: Vec<Vec3> = world.walls.iter().map(|w| w.force).collect();
-    let vel: Vec<Vec3> = world.walls.iter().map(|w| w.vel).collect();
+    let force: Vec<Vec3> = world.walls().iter().map(|w| w.force).collect();
+    let vel: Vec<Vec3> = world.walls().iter().map(|w| w.vel).collect();
     let stress: Vec<f64> = (0..nw)
         .map(|w| world.wall_stress(w).unwrap_or(f64::NAN))
         .collect();
     let mut x = Xml::new(enc);
     let names: Vec<String> = world
-        .walls
+        .walls()
         .iter()
         .map(|w| xml_comment_safe(&w.name))
         .collect();
     let _ = writeln!(x.s, "<!-- wall_names: {} -->", names.join(" "));
-    x.field_data(world.time, world.step);
+    x.field_data(world.time(), world.step_count());
     let _ = writeln!(x.s, "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{nw}\">", pts.len());
     x.s.push_str("<CellData Scalars=\"normal_stress\" Vectors=\"force\">\n");
     x.array("wall", 1, Data::I64(&idx));
@@ -341,9 +341,9 @@ pub fn walls_vtp(world: &World, enc: Encoding) -> String {
 
 /// The bonds (intact and broken) as a `.vtp` document of lines.
 pub fn bonds_vtp(world: &World, enc: Encoding) -> String {
-    let (b, set) = (&world.balls, &world.bonds);
+    let (b, set) = (&world.balls, world.bonds());
     // `segments` is in the order of `list`, whose records carry the parallel bond's load.
-    let segs = set.segments(b, &world.domain);
+    let segs = set.segments(b, world.domain());
     let m = segs.len();
     let mut pts = Vec::with_capacity(2 * m);
     let (mut kind, mut intact, mut mode, mut step, mut id1, mut id2) = (
@@ -394,7 +394,7 @@ pub fn bonds_vtp(world: &World, enc: Encoding) -> String {
     }
     let mut x = Xml::new(enc);
     x.s.push_str("<!-- kind: 0 cohesion, 1 contact, 2 parallel; break_mode: 0 intact, 1 tension, 2 shear -->\n");
-    x.field_data(world.time, world.step);
+    x.field_data(world.time(), world.step_count());
     let _ = writeln!(x.s, "<Piece NumberOfPoints=\"{}\" NumberOfVerts=\"0\" NumberOfLines=\"{m}\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">", 2 * m);
     x.s.push_str("<CellData Scalars=\"intact\" Vectors=\"force_shear\">\n");
     x.array("kind", 1, Data::I64(&kind));
@@ -453,12 +453,12 @@ pub fn export(world: &World, series: &mut VtkSeriesState, enc: Encoding) -> IoRe
             "walls" => walls_vtp(world, enc),
             _ => bonds_vtp(world, enc),
         };
-        let path = part_path(&prefix, part, world.step);
+        let path = part_path(&prefix, part, world.step_count());
         write_atomic(&path, text.as_bytes())?;
         written.push(path);
     }
-    series.written.retain(|&(_, s)| s != world.step);
-    series.written.push((world.time, world.step));
+    series.written.retain(|&(_, s)| s != world.step_count());
+    series.written.push((world.time(), world.step_count()));
     series.written.sort_by_key(|&(_, s)| s);
     written.extend(write_pvd(series)?);
     Ok(written)

@@ -393,7 +393,7 @@ fn scene(
         .unwrap_or_else(|| lines.iter().map(|l| l.f).fold(0.0, Real::max));
     let (mut bonds, mut bonds_broken) = (0, 0);
     if opts.bonds {
-        for bd in &world.bonds.list {
+        for bd in &world.bonds().list {
             if slot[bd.a as usize] != u32::MAX && slot[bd.b as usize] != u32::MAX {
                 if bd.intact() {
                     bonds += 1;
@@ -459,8 +459,8 @@ fn header(
     title.push(')');
     let mut sub = format!(
         "t = {}, step {}, {} balls shown",
-        si(world.time, "s"),
-        world.step,
+        si(world.time(), "s"),
+        world.step_count(),
         balls
     );
     if opts.forces {
@@ -537,7 +537,7 @@ fn image_offsets(
     r: Real,
     ppm: f32,
 ) -> Vec<(f32, f32)> {
-    let d = &world.domain;
+    let d = world.domain();
     let shift = |k: usize, x: Real| -> Vec<Real> {
         if !(d.bounded && d.periodic(k)) {
             return vec![0.0];
@@ -565,7 +565,7 @@ fn image_offsets(
 
 /// The domain's rectangle in the view, px (None when no extent is set).
 fn domain_rect(world: &World, frame: &Frame, ha: usize, va: usize) -> Option<Rect> {
-    let d = &world.domain;
+    let d = world.domain();
     if !d.bounded {
         return None;
     }
@@ -613,7 +613,7 @@ fn draw(
     let dom = domain_rect(world, frame, ha, va);
     let mut inner = plot;
     if let Some(d) = dom {
-        let p = &world.domain;
+        let p = world.domain();
         if p.periodic(ha) {
             inner = intersect(
                 inner,
@@ -715,8 +715,8 @@ fn draw(
         // lines, a bond between two hidden balls is drawn: it runs centre to centre, so it
         // can show outside the two discs (between balls pulled apart, or beside the point
         // where two discs touch); nearer balls drawn later still cover the rest of it.
-        let segs = world.bonds.segments(b, &world.domain);
-        for (bd, sg) in world.bonds.list.iter().zip(&segs) {
+        let segs = world.bonds().segments(b, world.domain());
+        for (bd, sg) in world.bonds().list.iter().zip(&segs) {
             let (i, j) = (bd.a as usize, bd.b as usize);
             if slot[i] == u32::MAX || slot[j] == u32::MAX {
                 continue;
@@ -845,8 +845,8 @@ fn draw(
     let mut labels: Vec<(String, f32, f32, bool)> = Vec::new();
     let ts = 0.85 * s.tick;
     if opts.walls {
-        for w in 0..world.walls.len() {
-            let wall = &world.walls[w];
+        for w in 0..world.walls().len() {
+            let wall = &world.walls()[w];
             if wall.normal[da].abs() > 0.99 {
                 continue; // seen face-on: it would cover the whole view
             }
@@ -1237,7 +1237,7 @@ fn layout(
         ));
         (h0, h1, v0, v1) = (lo[ha], hi[ha], lo[va], hi[va]);
     }
-    let d = &world.domain;
+    let d = world.domain();
     if d.bounded && d.periodic(ha) {
         (h0, h1) = (d.lo[ha], d.hi[ha]);
     }

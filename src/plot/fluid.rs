@@ -62,7 +62,7 @@ impl Default for FluidOptions {
 }
 
 fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoResult<u32> {
-    let fl = world.fluid.as_ref().ok_or_else(|| {
+    let fl = world.fluid().ok_or_else(|| {
         IoError::Invalid(
             "plot fluid: the fluid coupling is off (see `fluid grid`, `fluid gradient`)".into(),
         )
@@ -233,8 +233,8 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
     );
     let sub = format!(
         "t = {}, step {}, {} balls",
-        si(world.time, "s"),
-        world.step,
+        si(world.time(), "s"),
+        world.step_count(),
         world.balls.len()
     );
     c.text(

@@ -289,7 +289,7 @@ fn ball_index(w: &World, id: u32) -> R<usize> {
 
 fn wall_index(w: &World, name: &str) -> R<usize> {
     w.wall_index(name).ok_or_else(|| {
-        let names: Vec<&str> = w.walls.iter().map(|w| w.name.as_str()).collect();
+        let names: Vec<&str> = w.walls().iter().map(|w| w.name.as_str()).collect();
         if names.is_empty() {
             format!("no wall is named '{name}' (there are no walls)").into()
         } else {
@@ -320,7 +320,7 @@ fn contact_values(w: &World) -> Vec<ContactV> {
             ball2: match c.other {
                 Other::Ball(j) => Dynamic::from(BallRef { id: w.balls.id[j] }),
                 Other::Wall(k) => Dynamic::from(WallRef {
-                    name: w.walls[k].name.as_str().into(),
+                    name: w.walls()[k].name.as_str().into(),
                 }),
             },
             point: v3r(&c.point),
@@ -467,7 +467,7 @@ fn register_rigid(engine: &mut Engine, sh: &Rc<Shared>) {
             let k = w
                 .rigid_index(name)
                 .ok_or_else(|| format!("rigid_group: no rigid group is named '{name}'"))?;
-            let g = &w.rigid[k];
+            let g = &w.rigid()[k];
             let mut m = Map::new();
             m.insert(
                 "stress".into(),
@@ -688,17 +688,21 @@ macro_rules! wall_get {
 fn register_wall(engine: &mut Engine, sh: &Rc<Shared>) {
     engine.register_type_with_name::<WallRef>("Wall");
     engine.register_get("name", |h: &mut WallRef| h.name.clone());
-    wall_get!(engine, sh, "pos", |w, k| v3r(&w.walls[k].point));
-    wall_get!(engine, sh, "normal", |w, k| v3r(&w.walls[k].normal));
-    wall_get!(engine, sh, "vel", |w, k| v3r(&w.walls[k].vel));
-    wall_get!(engine, sh, "spin", |w, k| v3r(&w.walls[k].spin));
-    wall_get!(engine, sh, "force", |w, k| v3r(&w.walls[k].force));
+    wall_get!(engine, sh, "pos", |w, k| v3r(&w.walls()[k].point));
+    wall_get!(engine, sh, "normal", |w, k| v3r(&w.walls()[k].normal));
+    wall_get!(engine, sh, "vel", |w, k| v3r(&w.walls()[k].vel));
+    wall_get!(engine, sh, "spin", |w, k| v3r(&w.walls()[k].spin));
+    wall_get!(engine, sh, "force", |w, k| v3r(&w.walls()[k].force));
     wall_get!(engine, sh, "stress", |w, k| w.wall_stress(k).unwrap_or(0.0));
-    wall_get!(engine, sh, "contact_count", |w, k| w.walls[k].contact_count
-        as INT);
+    wall_get!(
+        engine,
+        sh,
+        "contact_count",
+        |w, k| w.walls()[k].contact_count as INT
+    );
     wall_get!(engine, sh, "servo", |w, k| {
         let mut m = Map::new();
-        if let Some(s) = &w.walls[k].servo {
+        if let Some(s) = &w.walls()[k].servo {
             let (kind, t) = match s.target {
                 ServoTarget::Stress(t) => ("stress", t),
                 ServoTarget::Force(t) => ("force", t),
@@ -716,14 +720,11 @@ fn register_wall(engine: &mut Engine, sh: &Rc<Shared>) {
             write(&s, |w| {
                 let k = wall_index(w, &h.name)?;
                 match which {
-                    0 => w.walls[k].vel = v,
-                    1 => w.walls[k].spin = v,
-                    _ => {
-                        w.walls[k].point = v;
-                        w.invalidate_neighbors();
-                    }
+                    0 => w.set_wall_velocity(k, v),
+                    1 => w.set_wall_spin(k, v),
+                    _ => w.set_wall_position(k, v),
                 }
-                Ok(())
+                .map_err(|e| e.to_string().into())
             })
         });
     }
@@ -810,10 +811,10 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
     });
 
     let s = sh.clone();
-    engine.register_fn("time", move || -> R<FLOAT> { read(&s, |w| Ok(w.time)) });
+    engine.register_fn("time", move || -> R<FLOAT> { read(&s, |w| Ok(w.time())) });
     let s = sh.clone();
     engine.register_fn("step", move || -> R<INT> {
-        read(&s, |w| Ok(w.step as INT))
+        read(&s, |w| Ok(w.step_count() as INT))
     });
     let s = sh.clone();
     engine.register_fn("timestep", move || -> R<FLOAT> { read(&s, |w| Ok(w.dt())) });
@@ -922,14 +923,14 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
     engine.register_fn("wall", move |name: &str| -> R<WallRef> {
         read(&s, |w| {
             wall_index(w, name).map(|k| WallRef {
-                name: w.walls[k].name.as_str().into(),
+                name: w.walls()[k].name.as_str().into(),
             })
         })
     });
     let s = sh.clone();
     engine.register_fn("walls", move || -> R<Array> {
         read(&s, |w| {
-            Ok(w.walls
+            Ok(w.walls()
                 .iter()
                 .map(|x| {
                     Dynamic::from(WallRef {

@@ -25,8 +25,8 @@ pub struct ClumpRef {
 }
 
 fn clump_index(w: &World, id: u32) -> R<usize> {
-    w.clumps.index(id).ok_or_else(|| {
-        if id < w.clumps.next_id {
+    w.clumps().index(id).ok_or_else(|| {
+        if id < w.clumps().next_id {
             format!("clump {id} no longer exists (it was deleted)").into()
         } else {
             format!("no clump has id {id}").into()
@@ -60,7 +60,7 @@ pub fn break_calls(sh: &Shared, lib: &AST, step: u64) -> Vec<(String, FnPtr)> {
     let Ok(m) = sh.model.try_borrow() else {
         return Vec::new();
     };
-    let events = &m.world.bonds.events;
+    let events = &m.world.bonds().events;
     if !matches!(events.last(), Some(e) if e.step == step) {
         return Vec::new();
     }
@@ -89,7 +89,7 @@ macro_rules! clump_get {
         let s = $sh.clone();
         $engine.register_get($name, move |h: &mut ClumpRef| -> R<_> {
             read(&s, |w| {
-                let $c = &w.clumps.list[clump_index(w, h.id)?];
+                let $c = &w.clumps().list[clump_index(w, h.id)?];
                 Ok($body)
             })
         });
@@ -100,7 +100,7 @@ macro_rules! clump_get {
 pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("bond_count", move || -> R<INT> {
-        read(&s, |w| Ok(w.bonds.intact_count() as INT))
+        read(&s, |w| Ok(w.bonds().intact_count() as INT))
     });
     let s = sh.clone();
     engine.register_fn("bond_breaks", move || -> R<INT> {
@@ -108,12 +108,12 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     });
     let s = sh.clone();
     engine.register_fn("bond_events", move || -> R<Array> {
-        read(&s, |w| Ok(w.bonds.events.iter().map(event_map).collect()))
+        read(&s, |w| Ok(w.bonds().events.iter().map(event_map).collect()))
     });
     let s = sh.clone();
     engine.register_fn("bond_events", move |since: INT| -> R<Array> {
         read(&s, |w| {
-            Ok(w.bonds
+            Ok(w.bonds()
                 .events_since(since.max(0) as usize)
                 .iter()
                 .map(event_map)
@@ -125,7 +125,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("clumps", move || -> R<Array> {
         read(&s, |w| {
-            Ok(w.clumps
+            Ok(w.clumps()
                 .list
                 .iter()
                 .map(|c| Dynamic::from(ClumpRef { id: c.id }))
@@ -178,7 +178,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     }
     engine.register_fn("exists", {
         let s = sh.clone();
-        move |c: &mut ClumpRef| -> R<bool> { read(&s, |w| Ok(w.clumps.index(c.id).is_some())) }
+        move |c: &mut ClumpRef| -> R<bool> { read(&s, |w| Ok(w.clumps().index(c.id).is_some())) }
     });
     engine.register_fn("==", |a: ClumpRef, b: ClumpRef| a == b);
     engine.register_fn("!=", |a: ClumpRef, b: ClumpRef| a != b);

@@ -201,7 +201,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("fluid_cells", move || -> R<Dynamic> {
         read(&s, |w| {
-            let Some(g) = w.fluid.as_ref().and_then(|f| f.grid.as_ref()) else {
+            let Some(g) = w.fluid().and_then(|f| f.grid.as_ref()) else {
                 return Ok(Dynamic::UNIT);
             };
             let mut m = Map::new();
@@ -218,7 +218,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("fluid_cell", move |i: INT, j: INT, k: INT| -> R<Map> {
         read(&s, |w| {
-            let f = w.fluid.as_ref().ok_or_else(no_grid)?;
+            let f = w.fluid().ok_or_else(no_grid)?;
             let g = f.grid.as_ref().ok_or_else(no_grid)?;
             let ok = |v: INT, n: usize| v >= 0 && (v as usize) < n;
             if !(ok(i, g.n[0]) && ok(j, g.n[1]) && ok(k, g.n[2])) {
@@ -237,7 +237,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("fluid_cell", move |c: INT| -> R<Map> {
         read(&s, |w| {
-            let f = w.fluid.as_ref().ok_or_else(no_grid)?;
+            let f = w.fluid().ok_or_else(no_grid)?;
             let g = f.grid.as_ref().ok_or_else(no_grid)?;
             if c < 0 || c as usize >= g.len() {
                 return Err(format!("cell {c} outside the grid of {} cells", g.len()).into());
@@ -248,7 +248,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("fluid_field", move |name: &str| -> R<Array> {
         read(&s, |w| {
-            let f = w.fluid.as_ref().ok_or_else(no_grid)?;
+            let f = w.fluid().ok_or_else(no_grid)?;
             let g = f.grid.as_ref().ok_or_else(no_grid)?;
             let cl = &f.cells;
             let vel = |c: usize| cl.velocity.get(c).copied().unwrap_or_else(Vec3::zeros);

@@ -239,7 +239,7 @@ impl Shared {
 
     /// The check between two steps (and before each command).
     fn interrupted(&self) -> bool {
-        let step = self.model.try_borrow().ok().map(|m| m.world.step);
+        let step = self.model.try_borrow().ok().map(|m| m.world.step_count());
         if self.planned_hit.get() || step.is_some_and(|s| self.planned_stop(Some(s))) {
             return true;
         }

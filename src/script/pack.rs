@@ -313,10 +313,10 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("porosity", move || -> R<FLOAT> {
         read(&s, |w| {
-            if !w.domain.bounded {
+            if !w.domain().bounded {
                 return Err("porosity(): no domain; give #{box: [...]} or #{sphere: [...]}".into());
             }
-            let r = Region::cuboid(w.domain.lo, w.domain.hi).map_err(core("porosity"))?;
+            let r = Region::cuboid(w.domain().lo, w.domain().hi).map_err(core("porosity"))?;
             w.porosity(&r).map_err(core("porosity"))
         })
     });
@@ -375,10 +375,10 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("domain_box", move || -> R<Dynamic> {
         read(&s, |w| {
-            if !w.domain.bounded {
+            if !w.domain().bounded {
                 return Ok(Dynamic::UNIT);
             }
-            let (lo, hi) = (w.domain.lo, w.domain.hi);
+            let (lo, hi) = (w.domain().lo, w.domain().hi);
             Ok(Dynamic::from_array(
                 [lo.x, hi.x, lo.y, hi.y, lo.z, hi.z]
                     .iter()
@@ -421,7 +421,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
             let k = w
                 .wall_index(&h.name)
                 .ok_or_else(|| format!("no wall is named '{}'", h.name))?;
-            Ok(w.walls[k].stiffness_sum)
+            Ok(w.walls()[k].stiffness_sum)
         })
     });
     let s = sh.clone();

@@ -221,9 +221,9 @@ impl Frame {
         let contacts = (spec.color_by == ColorBy::Stress || spec.forces).then(|| world.contacts());
         let fld = field_with(world, &opts, contacts.as_deref())?;
         let mut f = Frame {
-            step: world.step,
-            time: world.time,
-            domain: world.domain.bounded,
+            step: world.step_count(),
+            time: world.time(),
+            domain: world.domain().bounded,
             ..Frame::default()
         };
         let v3 = |v: &crate::core::Vec3| [v.x as f32, v.y as f32, v.z as f32];
@@ -274,7 +274,7 @@ impl Frame {
             }
         }
         if spec.walls {
-            f.walls = (0..world.walls.len())
+            f.walls = (0..world.walls().len())
                 .map(|w| wall_outline(world, w).iter().map(v3).collect())
                 .collect();
         }

@@ -92,7 +92,7 @@ fn platen_on_columns_reaches_stress_and_closed_form_displacement() {
         .unwrap();
     assert!(rep.stop == SolveStop::Converged, "{}", rep.message());
     let k = w.rigid_index("platen").unwrap();
-    let g = &w.rigid[k];
+    let g = &w.rigid()[k];
     let stress = g.stress().unwrap();
     assert!(
         ((stress - sigma) / sigma).abs() < 1e-3,
@@ -152,7 +152,7 @@ fn free_group_moves_as_one_at_the_cap_along_its_direction() {
     let here = w.balls.pos[1];
     w.cycle(10, |_| false).unwrap();
     assert_eq!(w.balls.pos[1], here);
-    assert!(w.rigid.is_empty());
+    assert!(w.rigid().is_empty());
 }
 
 /// A pack between a fixed face of grains and a servo-controlled platen of grains (two chunks
@@ -230,7 +230,7 @@ fn bit_identical_at_1_2_4_threads() {
             w.balls.len()
         );
         w.cycle(300, |_| false).unwrap();
-        let g = &w.rigid[0];
+        let g = &w.rigid()[0];
         (
             w.balls.pos.to_vec(),
             g.force,
@@ -266,28 +266,54 @@ fn save_restore_is_bit_identical_and_checked() {
     let bytes = save::encode(&w, &SessionState::default()).unwrap();
     w.cycle(400, |_| false).unwrap();
     let mut r = save::decode(&bytes, Path::new("mid.bsave")).unwrap().world;
-    assert_eq!(r.rigid.len(), 1);
+    assert_eq!(r.rigid().len(), 1);
     r.cycle(400, |_| false).unwrap();
     assert!(r.balls.pos == w.balls.pos);
-    assert_eq!(r.rigid, w.rigid);
+    assert_eq!(r.rigid(), w.rigid());
 
-    let mut bad = w.clone();
-    bad.rigid[0].direction = Vec3::zeros();
-    let bytes = save::encode(&bad, &SessionState::default()).unwrap();
-    let e = save::decode(&bytes, Path::new("bad.bsave"))
-        .unwrap_err()
-        .to_string();
+    let damaged = |damage: fn(&mut ballast::core::rigid::RigidGroup)| {
+        let mut groups = w.rigid().to_vec();
+        damage(&mut groups[0]);
+        let bytes = with_rigid(
+            &save::encode(&w, &SessionState::default()).unwrap(),
+            &w,
+            &groups,
+        );
+        save::decode(&bytes, Path::new("bad.bsave"))
+            .unwrap_err()
+            .to_string()
+    };
+    let e = damaged(|g| g.direction = Vec3::zeros());
     assert!(
         e.contains("damaged save") && e.contains("rigid group 'platen'"),
         "{e}"
     );
-    let mut bad = w.clone();
-    bad.rigid[0].area = None;
-    let bytes = save::encode(&bad, &SessionState::default()).unwrap();
-    let e = save::decode(&bytes, Path::new("bad.bsave"))
-        .unwrap_err()
-        .to_string();
+    let e = damaged(|g| g.area = None);
     assert!(e.contains("area"), "{e}");
+}
+
+/// `bytes`, a save of `w`, with its rigid groups replaced by `groups` and the length and
+/// checksums made good again: a crafted file that only the checks of its content refuse.
+fn with_rigid(bytes: &[u8], w: &World, groups: &[ballast::core::rigid::RigidGroup]) -> Vec<u8> {
+    let (old, new) = (
+        postcard::to_stdvec(w.rigid()).unwrap(),
+        postcard::to_stdvec(groups).unwrap(),
+    );
+    let payload = &bytes[save::HEADER_LEN..];
+    let at = payload
+        .windows(old.len())
+        .position(|s| s == old.as_slice())
+        .expect("the rigid groups in the save");
+    let mut p = payload[..at].to_vec();
+    p.extend_from_slice(&new);
+    p.extend_from_slice(&payload[at + old.len()..]);
+    let mut out = bytes[..save::HEADER_LEN].to_vec();
+    out[16..24].copy_from_slice(&(p.len() as u64).to_le_bytes());
+    out[24..28].copy_from_slice(&crc32fast::hash(&p).to_le_bytes());
+    let head = crc32fast::hash(&out[..28]);
+    out[28..32].copy_from_slice(&head.to_le_bytes());
+    out.extend_from_slice(&p);
+    out
 }
 
 /// A save of the previous format (version 2, written before rigid groups existed) still
@@ -297,11 +323,11 @@ fn save_restore_is_bit_identical_and_checked() {
 fn format_2_saves_still_load_and_continue() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     let mut a = save::load(&dir.join("format2.bsave")).unwrap().world;
-    assert_eq!((a.step, a.balls.len()), (20, 2));
-    assert!(a.rigid.is_empty());
+    assert_eq!((a.step_count(), a.balls.len()), (20, 2));
+    assert!(a.rigid().is_empty());
     a.cycle(50, |_| false).unwrap();
     let b = save::load(&dir.join("format2-step70.bsave")).unwrap().world;
-    assert_eq!(b.step, 70);
+    assert_eq!(b.step_count(), 70);
     assert!(a.balls.pos == b.balls.pos && a.balls.vel == b.balls.vel);
 }
 
@@ -362,7 +388,7 @@ model timestep fix 1e-6
     assert!(e.contains("t.dem:1:26") && e.contains("stress"), "{e}");
     {
         let w = &s.model().world;
-        assert!(w.rigid.is_empty());
+        assert!(w.rigid().is_empty());
         assert!(w.balls.fixity.iter().all(|&f| f == 0));
     }
     s.run_commands(

@@ -34,9 +34,9 @@ fn fingerprint(s: &Session) -> String {
     let w = &s.model().world;
     format!(
         "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
-        w.bonds.list,
-        w.bonds.params,
-        w.clumps.list,
+        w.bonds().list,
+        w.bonds().params,
+        w.clumps().list,
         w.law(),
         w.materials(),
         w.balls.pos
@@ -91,9 +91,9 @@ fn laws_and_bonds_from_commands() {
             ),
             (1e6, 1e6, 5.0, 2.0)
         );
-        assert_eq!(w.bonds.intact_count(), 1);
-        let bd = &w.bonds.list[0];
-        let p = &w.bonds.params[bd.param as usize];
+        assert_eq!(w.bonds().intact_count(), 1);
+        let bd = &w.bonds().list[0];
+        let p = &w.bonds().params[bd.param as usize];
         assert_eq!(
             (bd.kind, p.normal_strength, p.shear_strength),
             (BondKind::Cohesion, 5.0, 2.0)
@@ -101,13 +101,13 @@ fn laws_and_bonds_from_commands() {
     }
     // Back to linear: the cohesion goes; contact bonds go on.
     ok(&mut s, "contact model linear kn 1e6");
-    assert_eq!(s.model().world.bonds.intact_count(), 0);
+    assert_eq!(s.model().world.bonds().intact_count(), 0);
     let out = ok(&mut s, "contact bond normal-strength 3 shear-strength 4");
     assert!(out.contains("bonded 1 pairs"), "{out}");
     {
         let w = &s.model().world;
-        let bd = &w.bonds.list[0];
-        let p = &w.bonds.params[bd.param as usize];
+        let bd = &w.bonds().list[0];
+        let p = &w.bonds().params[bd.param as usize];
         assert_eq!(
             (bd.kind, p.normal_strength, p.shear_strength),
             (BondKind::Contact, 3.0, 4.0)
@@ -117,8 +117,8 @@ fn laws_and_bonds_from_commands() {
     assert!(out.contains("bonded 1 pairs (1 intact"), "{out}");
     {
         let w = &s.model().world;
-        let bd = &w.bonds.list[0];
-        let p = &w.bonds.params[bd.param as usize];
+        let bd = &w.bonds().list[0];
+        let p = &w.bonds().params[bd.param as usize];
         assert_eq!(bd.kind, BondKind::Parallel);
         assert_eq!(
             (
@@ -184,8 +184,8 @@ fn clumps_from_commands() {
     assert!(out.contains("clump 0: 2 spheres"), "{out}");
     {
         let w = &s.model().world;
-        assert_eq!((w.clumps.list.len(), w.balls.len()), (1, 2));
-        let c = &w.clumps.list[0];
+        assert_eq!((w.clumps().list.len(), w.balls.len()), (1, 2));
+        let c = &w.clumps().list[0];
         // Two spheres minus the lens of centre distance d = r: V = 8/3 pi r^3 - pi (4r + d)(2r - d)^2 / 12.
         let v = 8.0 / 3.0 * PI * r.powi(3) - PI * (4.0 * r + r) * (r * r) / 12.0;
         println!(
@@ -226,7 +226,7 @@ fn clumps_from_commands() {
     assert!(out.contains("placed 10 of 10 clumps"), "{out}");
     {
         let w = &s.model().world;
-        assert_eq!((w.clumps.list.len(), w.balls.len()), (11, 22));
+        assert_eq!((w.clumps().list.len(), w.balls.len()), (11, 22));
         let g = w.find_group("grains").unwrap();
         assert_eq!(w.balls.group.iter().filter(|&&x| x == g).count(), 20);
     }

@@ -45,20 +45,20 @@ fn breaks_in_tension_at_the_normal_strength() {
         w.step().unwrap();
         // Tension pulls ball a towards b (+x).
         peak = peak.max(w.balls.force[ia].x);
-        if broke_at.is_none() && !w.bonds.events.is_empty() {
+        if broke_at.is_none() && !w.bonds().events.is_empty() {
             broke_at = Some(s);
         }
     }
     println!("tension: peak {peak:.5} N, strength {SN} N, broke at step {broke_at:?}");
     assert!((peak / SN - 1.0).abs() < 0.01, "peak {peak}");
-    assert_eq!(w.bonds.events.len(), 1);
-    let e = &w.bonds.events[0];
+    assert_eq!(w.bonds().events.len(), 1);
+    let e = &w.bonds().events[0];
     assert_eq!((e.kind, e.mode), (BondKind::Contact, BreakMode::Tension));
-    assert_eq!(w.bonds.broken_count[1], [1, 0]);
+    assert_eq!(w.bonds().broken_count[1], [1, 0]);
     assert_eq!(w.bond_breaks(), 1);
     // Apart and unbonded: no force.
     assert_eq!(w.balls.force[ia], Vec3::zeros());
-    assert_eq!(w.bonds.intact_count(), 0);
+    assert_eq!(w.bonds().intact_count(), 0);
     // Back into contact: compression only, no bond.
     w.balls.vel[ib] = vec3(-1e-2, 0.0, 0.0);
     for _ in 0..6000 {
@@ -69,7 +69,7 @@ fn breaks_in_tension_at_the_normal_strength() {
         "in compression: {:?}",
         w.balls.force[ia]
     );
-    assert_eq!(w.bonds.intact_count(), 0);
+    assert_eq!(w.bonds().intact_count(), 0);
 }
 
 #[test]
@@ -83,8 +83,8 @@ fn breaks_in_shear_at_the_shear_strength() {
     }
     println!("shear: peak {peak:.5} N, strength {SS} N");
     assert!((peak / SS - 1.0).abs() < 0.01, "peak {peak}");
-    assert_eq!(w.bonds.events.len(), 1);
-    assert_eq!(w.bonds.events[0].mode, BreakMode::Shear);
+    assert_eq!(w.bonds().events.len(), 1);
+    assert_eq!(w.bonds().events[0].mode, BreakMode::Shear);
     assert_eq!(w.balls.force[ia].norm(), 0.0);
 }
 
@@ -95,12 +95,12 @@ fn refused_step_leaves_bonds_unchanged() {
     for _ in 0..500 {
         w.step().unwrap();
     }
-    let before = w.bonds.list.clone();
+    let before = w.bonds().list.clone();
     // A huge timestep makes the step check refuse the step.
     w.balls.fixity[ib] = 0;
     w.set_timestep(Timestep::Fixed(1.0)).unwrap();
     assert!(w.step().is_err());
-    assert_eq!(w.bonds.list, before);
+    assert_eq!(w.bonds().list, before);
 }
 
 #[test]
@@ -116,8 +116,8 @@ fn bond_survives_save_and_restore() {
         w.step().unwrap();
         w2.step().unwrap();
     }
-    assert_eq!(w.bonds.list, w2.bonds.list);
-    assert_eq!(w.bonds.events, w2.bonds.events);
+    assert_eq!(w.bonds().list, w2.bonds().list);
+    assert_eq!(w.bonds().events, w2.bonds().events);
     assert_eq!(w.balls.force, w2.balls.force);
 }
 

@@ -73,7 +73,7 @@ fn cantilever_deflects_as_euler_bernoulli() {
         delta / eb
     );
     assert!((delta / eb - 1.0).abs() < 0.05);
-    assert!(w.bonds.events.is_empty());
+    assert!(w.bonds().events.is_empty());
     // Equilibrium: the beam pulls the clamped ball down with the load P and twists it with
     // the moment P L (the clamp's reaction is the opposite).
     let (f0, t0) = (w.balls.force[0], w.balls.torque[0]);
@@ -106,9 +106,9 @@ fn breaks_in_tension_at_the_tensile_strength() {
         sigma_c * area
     );
     assert!((peak / (sigma_c * area) - 1.0).abs() < 0.01);
-    assert_eq!(w.bonds.events.len(), 1);
+    assert_eq!(w.bonds().events.len(), 1);
     assert_eq!(
-        (w.bonds.events[0].kind, w.bonds.events[0].mode),
+        (w.bonds().events[0].kind, w.bonds().events[0].mode),
         (BondKind::Parallel, BreakMode::Tension)
     );
 }
@@ -129,14 +129,14 @@ fn bending_moment_breaks_at_beam_theory_stress() {
         let p = p_break * 1.5 * k as f64 / steps as f64;
         w.balls.set_applied(1, vec3(0.0, 0.0, -p));
         w.step().unwrap();
-        if !w.bonds.events.is_empty() {
+        if !w.bonds().events.is_empty() {
             p_at_break = Some(p);
             break;
         }
     }
     let p = p_at_break.expect("the bond broke");
     println!("broke at P = {p:.5} N, beam theory {p_break:.5} N");
-    assert_eq!(w.bonds.events[0].mode, BreakMode::Tension);
+    assert_eq!(w.bonds().events[0].mode, BreakMode::Tension);
     assert!((p / p_break - 1.0).abs() < 0.05);
 }
 
@@ -193,18 +193,18 @@ fn bonded_model_is_deterministic_across_threads() {
     let b = shaken_block(3);
     println!(
         "bonds {} intact, {} broken",
-        a.bonds.intact_count(),
-        a.bonds.events.len()
+        a.bonds().intact_count(),
+        a.bonds().events.len()
     );
     // About a quarter of the bonds break (811 of 3630): both paths are exercised.
     assert!(
-        a.bonds.events.len() > 100,
+        a.bonds().events.len() > 100,
         "many bonds should break in this test"
     );
-    assert!(a.bonds.intact_count() > 100, "many bonds should hold");
+    assert!(a.bonds().intact_count() > 100, "many bonds should hold");
     assert_eq!(a.balls.pos, b.balls.pos);
     assert_eq!(a.balls.vel, b.balls.vel);
     assert_eq!(a.balls.spin, b.balls.spin);
-    assert_eq!(a.bonds.list, b.bonds.list);
-    assert_eq!(a.bonds.events, b.bonds.events);
+    assert_eq!(a.bonds().list, b.bonds().list);
+    assert_eq!(a.bonds().events, b.bonds().events);
 }

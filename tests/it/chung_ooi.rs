@@ -90,7 +90,7 @@ fn linear_restitution(e: f64, against_wall: bool) -> f64 {
         w.cycle(6000, |_| false).unwrap();
         w.balls.vel[ib].z - w.balls.vel[ia].z
     };
-    assert_eq!(w.stats.contacts, 0, "still in contact");
+    assert_eq!(w.stats().contacts, 0, "still in contact");
     rel / v0
 }
 
@@ -132,12 +132,12 @@ fn test4_oblique_impact_gross_sliding() {
         let mut touched = false;
         for _ in 0..40000 {
             w.step().unwrap();
-            touched |= w.stats.contacts > 0;
-            if touched && w.stats.contacts == 0 {
+            touched |= w.stats().contacts > 0;
+            if touched && w.stats().contacts == 0 {
                 break;
             }
         }
-        assert!(touched && w.stats.contacts == 0);
+        assert!(touched && w.stats().contacts == 0);
         let v = w.balls.vel[i];
         let en = v.z / vn;
         let et = v.x / vt;
@@ -191,7 +191,7 @@ fn test7_head_on_with_matched_spins() {
     let mut touched = false;
     for _ in 0..20000 {
         w.step().unwrap();
-        touched |= w.stats.contacts > 0;
+        touched |= w.stats().contacts > 0;
         for (i, s) in [(ia, omega), (ib, -omega)] {
             let v = w.balls.vel[i];
             assert!(
@@ -206,7 +206,7 @@ fn test7_head_on_with_matched_spins() {
         }
     }
     assert!(
-        touched && w.stats.contacts == 0,
+        touched && w.stats().contacts == 0,
         "the impact must happen and end"
     );
     assert!(

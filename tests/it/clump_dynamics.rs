@@ -59,7 +59,7 @@ fn two_sphere_clump(w: &mut World, r: f64, c: f64, axis_y: bool, pos: Vec3) -> u
             group: 0,
         })
         .unwrap();
-    w.clumps.index(id).unwrap()
+    w.clumps().index(id).unwrap()
 }
 
 #[test]
@@ -67,7 +67,7 @@ fn two_sphere_inertia_matches_the_analytic_union() {
     let (r, c) = (1e-3, 0.6e-3);
     let mut w = World::new();
     let k = two_sphere_clump(&mut w, r, c, false, vec3(0.1, 0.2, 0.3));
-    let cl = &w.clumps.list[k];
+    let cl = &w.clumps().list[k];
     let (v, ixx, iyy) = analytic_union(r, c);
     // Sanity of the reference: lens formula for the volume.
     let h = r - c;
@@ -171,9 +171,9 @@ fn clump_rolls_down_a_30_degree_incline_as_its_inertia_predicts() {
     w.cycle(8000, |_| false).unwrap();
     w.set_clump_damping(k, 0.0).unwrap();
     assert!(
-        w.clumps.list[k].vel.norm() < 1e-6,
+        w.clumps().list[k].vel.norm() < 1e-6,
         "not settled: {:?}",
-        w.clumps.list[k].vel
+        w.clumps().list[k].vel
     );
     w.set_gravity(vec3(G * th.sin(), 0.0, -G * th.cos()))
         .unwrap();
@@ -181,11 +181,11 @@ fn clump_rolls_down_a_30_degree_incline_as_its_inertia_predicts() {
     let (mut ts, mut xs) = (Vec::new(), Vec::new());
     for _ in 0..20000 {
         w.step().unwrap();
-        ts.push(w.time);
-        xs.push(w.clumps.list[k].pos.x);
+        ts.push(w.time());
+        xs.push(w.clumps().list[k].pos.x);
     }
-    assert_eq!(w.stats.contacts, 2, "both spheres on the slope");
-    let cl = &w.clumps.list[k];
+    assert_eq!(w.stats().contacts, 2, "both spheres on the slope");
+    let cl = &w.clumps().list[k];
     let i_axis = cl.inertia_world()[(1, 1)];
     let height = cl.pos.z; // lever of the contact forces about the centre (≈ r)
     let theory = G * th.sin() / (1.0 + i_axis / (cl.mass * height * height));
@@ -223,14 +223,14 @@ fn free_spinning_clump_conserves_angular_momentum() {
             group: 0,
         })
         .unwrap();
-    let k = w.clumps.index(id).unwrap();
+    let k = w.clumps().index(id).unwrap();
     w.set_clump_motion(k, Some(vec3(0.1, 0.0, 0.0)), Some(vec3(40.0, -25.0, 60.0)))
         .unwrap();
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
-    let l0 = w.clumps.list[k].ang_mom;
-    let e0 = 0.5 * w.clumps.list[k].spin.dot(&l0);
+    let l0 = w.clumps().list[k].ang_mom;
+    let e0 = 0.5 * w.clumps().list[k].spin.dot(&l0);
     let offsets0: Vec<f64> = {
-        let cl = &w.clumps.list[k];
+        let cl = &w.clumps().list[k];
         cl.members
             .iter()
             .map(|&m| (w.balls.pos[w.balls.index(m).unwrap()] - cl.pos).norm())
@@ -241,13 +241,13 @@ fn free_spinning_clump_conserves_angular_momentum() {
     let mut e_drift: f64 = 0.0;
     for _ in 0..steps {
         w.step().unwrap();
-        let cl = &w.clumps.list[k];
+        let cl = &w.clumps().list[k];
         // Angular momentum about the centre of mass from the body state: I_world(q) ω.
         max_rel = max_rel.max((cl.ang_mom - l0).norm() / l0.norm());
         e_drift = e_drift.max((0.5 * cl.spin.dot(&cl.ang_mom) / e0 - 1.0).abs());
     }
-    let cl = &w.clumps.list[k];
-    let t = w.time;
+    let cl = &w.clumps().list[k];
+    let t = w.time();
     println!(
         "max |ΔL|/|L| = {max_rel:.3e}, rotational energy drift {e_drift:.3e}, spin now {:?}",
         cl.spin
@@ -301,7 +301,7 @@ fn clump_generate_places_without_overlaps() {
     assert_eq!(w.balls.len(), 120);
     // No two spheres of different clumps overlap; every sphere is inside the box.
     let owner: Vec<usize> = (0..w.balls.len())
-        .map(|i| w.clumps.clump_of_ball(w.balls.id[i]).unwrap())
+        .map(|i| w.clumps().clump_of_ball(w.balls.id[i]).unwrap())
         .collect();
     for i in 0..w.balls.len() {
         for k in 0..3 {
@@ -320,15 +320,15 @@ fn clump_generate_places_without_overlaps() {
     // The spheres of one clump overlap but never form contacts.
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
     w.step().unwrap();
-    assert_eq!(w.stats.contacts, 0);
+    assert_eq!(w.stats().contacts, 0);
     // Deleting a sphere recomputes its clump; deleting a clump removes its spheres.
-    let i0 = w.balls.index(w.clumps.list[0].members[0]).unwrap();
-    let m_before = w.clumps.list[0].mass;
+    let i0 = w.balls.index(w.clumps().list[0].members[0]).unwrap();
+    let m_before = w.clumps().list[0].mass;
     w.delete_balls(&[i0]);
-    assert_eq!(w.clumps.list[0].members.len(), 1);
-    assert!(w.clumps.list[0].mass < m_before);
+    assert_eq!(w.clumps().list[0].members.len(), 1);
+    assert!(w.clumps().list[0].mass < m_before);
     w.delete_clumps(&[1]);
-    assert_eq!(w.clumps.list.len(), 59);
+    assert_eq!(w.clumps().list.len(), 59);
     assert_eq!(w.balls.len(), 117);
 }
 
@@ -364,15 +364,15 @@ fn clumps_continue_bit_identically_after_save_and_restore() {
     ballast::io::save::save(&path, &w, &Default::default()).unwrap();
     let mut w2 = ballast::io::save::load(&path).unwrap().world;
     let _ = std::fs::remove_file(&path);
-    assert_eq!(w.clumps.list, w2.clumps.list);
+    assert_eq!(w.clumps().list, w2.clumps().list);
     let mut touching = 0;
     for _ in 0..3000 {
         w.step().unwrap();
         w2.step().unwrap();
-        touching += w.stats.contacts;
+        touching += w.stats().contacts;
     }
     assert!(touching > 0, "the clumps touch something");
-    assert_eq!(w.clumps.list, w2.clumps.list);
+    assert_eq!(w.clumps().list, w2.clumps().list);
     assert_eq!(w.balls.pos, w2.balls.pos);
     assert_eq!(w.balls.vel, w2.balls.vel);
 }

@@ -85,10 +85,10 @@ pub fn impact(
         let d = overlap(w);
         let f = w.balls.force[i].norm();
         if f > 0.0 && t_start.is_none() {
-            t_start = Some(w.time - dt);
+            t_start = Some(w.time() - dt);
         }
         if f == 0.0 && t_start.is_some() && t_end.is_none() {
-            t_end = Some(w.time - dt);
+            t_end = Some(w.time() - dt);
         }
         fmax = fmax.max(f);
         dmax = dmax.max(d);

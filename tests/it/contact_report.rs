@@ -116,7 +116,7 @@ fn reported_forces_sum_to_each_balls_contact_force() {
             }
             assert_eq!(
                 contacts.len() as u64,
-                w.stats.contacts,
+                w.stats().contacts,
                 "step {step}: listed vs counted contacts"
             );
         }

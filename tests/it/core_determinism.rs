@@ -13,7 +13,7 @@ fn snapshot(w: &World) -> Vec<u64> {
         }
     }
     out.extend(b.id.iter().map(|&i| i as u64));
-    for wall in &w.walls {
+    for wall in w.walls() {
         out.extend([
             wall.force.x.to_bits(),
             wall.force.y.to_bits(),
@@ -21,11 +21,11 @@ fn snapshot(w: &World) -> Vec<u64> {
         ]);
     }
     out.extend([
-        w.stats.contacts,
-        w.stats.mean_contact_force.to_bits(),
-        w.stats.max_contact_force.to_bits(),
-        w.stats.mean_unbalanced_force.to_bits(),
-        w.time.to_bits(),
+        w.stats().contacts,
+        w.stats().mean_contact_force.to_bits(),
+        w.stats().max_contact_force.to_bits(),
+        w.stats().mean_unbalanced_force.to_bits(),
+        w.time().to_bits(),
         w.dt().to_bits(),
     ]);
     out
@@ -106,9 +106,9 @@ fn run(
     w.cycle(800, |_| false).unwrap();
     // Enough touching pairs that contacts cross chunks (about a third of the balls' count).
     assert!(
-        3 * w.stats.contacts as usize > w.balls.len(),
+        3 * w.stats().contacts as usize > w.balls.len(),
         "too few contacts: {}",
-        w.stats.contacts
+        w.stats().contacts
     );
     (
         mid,

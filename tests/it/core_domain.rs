@@ -66,8 +66,8 @@ fn periodic_contact_equals_unwrapped() {
             "step {step}: force a {:?} vs {:?}, contacts {} {}",
             wp.balls.force[pa_i],
             wu.balls.force[ua_i],
-            wp.stats.contacts,
-            wu.stats.contacts
+            wp.stats().contacts,
+            wu.stats().contacts
         );
         assert!(
             close(wp.balls.force[pb_i], wu.balls.force[ub_i], scale),
@@ -81,8 +81,8 @@ fn periodic_contact_equals_unwrapped() {
             close(wp.balls.torque[pb_i], wu.balls.torque[ub_i], tscale),
             "step {step}: torque b"
         );
-        touching_steps += (wp.stats.contacts > 0) as u32;
-        assert_eq!(wp.stats.contacts, wu.stats.contacts);
+        touching_steps += (wp.stats().contacts > 0) as u32;
+        assert_eq!(wp.stats().contacts, wu.stats().contacts);
     }
     println!(
         "periodic pair: touching for {touching_steps} of 400 steps; a at {:?}",
@@ -173,16 +173,16 @@ fn destroy_face_deletes_and_counts() {
         let before = w.produced();
         w.step().unwrap();
         if w.produced() > before {
-            produced_at.push(w.step);
+            produced_at.push(w.step_count());
         }
     }
     // Faller: z from 0.02 to below 0 under gravity takes √(2·0.02/9.81) ≈ 0.0639 s; runner:
     // x from 0.09 past 0.1 at 0.5 m/s takes 0.02 s.
     println!(
         "destroy: produced {:?} at steps {produced_at:?}",
-        w.domain.produced
+        w.domain().produced
     );
-    assert_eq!(w.domain.produced, [0, 1, 0, 0, 1, 0]);
+    assert_eq!(w.domain().produced, [0, 1, 0, 0, 1, 0]);
     assert_eq!(w.produced(), 2);
     assert_eq!(produced_at.len(), 2);
     assert!(
@@ -251,9 +251,9 @@ fn destroy_edge_and_corner_count_once() {
             w.produced(),
             1,
             "one ball, one produced: {:?}",
-            w.domain.produced
+            w.domain().produced
         );
-        w.domain.produced
+        w.domain().produced
     };
     // Edge x+/z-: overshoots 0.002 m in x, 0.003 m in z → z-.
     assert_eq!(

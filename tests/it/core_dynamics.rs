@@ -65,7 +65,7 @@ fn incline_acceleration(theta_deg: f64, mu: f64) -> (f64, f64) {
     // Settle: gravity along −n only, until the ball rests on the plane.
     w.set_gravity(n * (-G * th.cos())).unwrap();
     w.cycle(5000, |_| false).unwrap();
-    let overlap = r - (w.balls.pos[i] - w.walls[0].point).dot(&n);
+    let overlap = r - (w.balls.pos[i] - w.walls()[0].point).dot(&n);
     let m = w.balls.mass[i];
     assert!(
         (overlap / (m * G * th.cos() / kn) - 1.0).abs() < 1e-6,
@@ -82,10 +82,10 @@ fn incline_acceleration(theta_deg: f64, mu: f64) -> (f64, f64) {
     let (mut ts, mut ss) = (Vec::new(), Vec::new());
     for _ in 0..30000 {
         w.step().unwrap();
-        ts.push(w.time);
+        ts.push(w.time());
         ss.push(w.balls.pos[i].dot(&down));
     }
-    assert_eq!(w.stats.contacts, 1, "the ball left the slope");
+    assert_eq!(w.stats().contacts, 1, "the ball left the slope");
     let a = fit_acceleration(&ts, &ss);
     // Slip velocity at the contact point (relative to the wall), at the end.
     let slip = (w.balls.vel[i] - w.balls.spin[i].cross(&n) * r).dot(&down);
@@ -141,7 +141,7 @@ fn local_damping_restitution() {
         let period = std::f64::consts::PI * (w.balls.mass[i] / 1e6).sqrt();
         w.set_timestep(Timestep::Fixed(period / 2000.0)).unwrap();
         w.cycle(8000, |_| false).unwrap();
-        assert_eq!(w.stats.contacts, 0);
+        assert_eq!(w.stats().contacts, 0);
         let e = w.balls.vel[i].z / v0;
         let theory = ((1.0 - alpha) / (1.0 + alpha)).sqrt();
         println!("local damping {alpha}: e {e:.5} (theory {theory:.5})");
@@ -186,8 +186,8 @@ fn free_fall_matches_leapfrog_closed_form() {
             w.balls.vel[i]
         );
     }
-    assert!((w.time / (2000.0 * dt) - 1.0).abs() < 1e-12);
-    assert_eq!(w.step, 2000);
+    assert!((w.time() / (2000.0 * dt) - 1.0).abs() < 1e-12);
+    assert_eq!(w.step_count(), 2000);
     println!("free fall: worst relative error {worst:.3e}");
 }
 
@@ -233,7 +233,7 @@ fn bouncing_ball_energy_bounded() {
             bounces += 1;
         }
         in_contact = touching;
-        if !touching && w.stats.contacts == 0 {
+        if !touching && w.stats().contacts == 0 {
             worst = worst.max((energy(&w) / e0 - 1.0).abs());
         }
     }

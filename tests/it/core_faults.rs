@@ -17,14 +17,19 @@ fn state(w: &World) -> Vec<u64> {
             out.extend([h.x.to_bits(), h.y.to_bits(), h.z.to_bits()]);
         }
     }
-    for wall in &w.walls {
+    for wall in w.walls() {
         out.extend([
             wall.point.x.to_bits(),
             wall.point.y.to_bits(),
             wall.point.z.to_bits(),
         ]);
     }
-    out.extend([w.time.to_bits(), w.step, b.len() as u64, w.produced()]);
+    out.extend([
+        w.time().to_bits(),
+        w.step_count(),
+        b.len() as u64,
+        w.produced(),
+    ]);
     out
 }
 
@@ -72,7 +77,7 @@ fn huge_timestep_is_refused_and_changes_nothing() {
     let (mut w, ids) = model();
     let (mut reference, _) = model();
     let before = state(&w);
-    let step_before = w.step;
+    let step_before = w.step_count();
     w.set_timestep(Timestep::Fixed(1.0)).unwrap();
     let err = w.step().unwrap_err();
     println!("refused: {err}");
@@ -120,7 +125,7 @@ fn non_finite_force_is_refused() {
     match w.step() {
         Err(CoreError::Unstable { ball_id, step, .. }) => {
             assert_eq!(ball_id, ids[2]);
-            assert_eq!(step, w.step + 1);
+            assert_eq!(step, w.step_count() + 1);
         }
         other => panic!("expected Unstable, got {other:?}"),
     }
@@ -350,7 +355,7 @@ fn invalid_parameters_are_errors() {
     );
     // Nothing changed: the model still steps exactly like an untouched one.
     assert!(state(&w) == before, "a refused call changed the model");
-    assert_eq!(w.walls.len(), 1);
+    assert_eq!(w.walls().len(), 1);
     let (mut reference, _) = model();
     w.cycle(100, |_| false).unwrap();
     reference.cycle(100, |_| false).unwrap();

@@ -124,7 +124,7 @@ fn gravity_deposition_porosity() {
     let porosity = 1.0 - solid_fraction(&w, lo, hi, 60);
     println!(
         "deposition: {} steps (dt {dt:.3e}), ratio {:.2e}, KE {ke:.3e} J, vmax {vmax:.2e} m/s, top {top:.4} m, porosity {porosity:.4}",
-        w.step,
+        w.step_count(),
         w.unbalanced_ratio()
     );
     assert!(

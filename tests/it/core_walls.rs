@@ -50,10 +50,10 @@ fn impact(pos: Vec3, vel: Vec3, dir: Vec3) -> (Vec3, u32) {
                 (f - dir * along).norm() <= 1e-9 * peak,
                 "force {f:?} not along {dir:?}"
             );
-            assert_eq!(w.walls[0].contact_count, 1);
+            assert_eq!(w.walls()[0].contact_count, 1);
         }
     }
-    assert_eq!(w.stats.contacts, 0, "impact not over");
+    assert_eq!(w.stats().contacts, 0, "impact not over");
     (w.balls.vel[i], touching)
 }
 
@@ -139,7 +139,7 @@ fn ball_beside_the_rectangle_passes_untouched() {
                 "touched at {:?}",
                 w.balls.pos[i]
             );
-            assert_eq!(w.stats.contacts, 0);
+            assert_eq!(w.stats().contacts, 0);
         }
         assert_eq!(w.balls.vel[i], v0);
         assert!(

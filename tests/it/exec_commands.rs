@@ -38,14 +38,14 @@ fn fingerprint(s: &Session) -> String {
         w.balls.radius,
         w.balls.mass,
         w.balls.fixity,
-        w.walls
+        w.walls()
             .iter()
             .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
             .collect::<Vec<_>>(),
         w.materials(),
         w.gravity(),
         w.timestep(),
-        (w.step, w.time, w.seed)
+        (w.step_count(), w.time(), w.seed())
     )
 }
 
@@ -59,13 +59,13 @@ fn model_commands() {
     {
         let w = &s.model().world;
         assert_eq!(
-            w.domain.condition,
+            w.domain().condition,
             [Condition::Destroy, Condition::Periodic, Condition::Stop]
         );
-        assert_eq!(w.domain.hi.y, 2.0);
+        assert_eq!(w.domain().hi.y, 2.0);
     }
     ok(&mut s, "model dom ext -1 1 -1 1 -1 1 cond per");
-    assert_eq!(s.model().world.domain.condition, [Condition::Periodic; 3]);
+    assert_eq!(s.model().world.domain().condition, [Condition::Periodic; 3]);
     let e = fails(
         &mut s,
         "model domain extent -1 1 -1 1 -1 1 condition stop stop",
@@ -79,9 +79,9 @@ fn model_commands() {
     assert!(e.error.message.contains("upper bound"), "{e}");
 
     ok(&mut s, "model seed 42");
-    assert_eq!(s.model().world.seed, 42);
+    assert_eq!(s.model().world.seed(), 42);
     ok(&mut s, "model random 7"); // alias
-    assert_eq!(s.model().world.seed, 7);
+    assert_eq!(s.model().world.seed(), 7);
     ok(&mut s, "model gravity (0,0,-9.81)");
     assert_eq!(s.model().world.gravity().z, -9.81);
     ok(&mut s, "model grav 1 2 3");
@@ -120,9 +120,9 @@ fn model_commands() {
         &mut s,
         "model gravity 0 0 -9.81\nmodel timestep fix 1e-4\nmodel cycle 10",
     );
-    assert_eq!(s.model().world.step, 10);
+    assert_eq!(s.model().world.step_count(), 10);
     ok(&mut s, "model step 5"); // alias
-    assert_eq!(s.model().world.step, 15);
+    assert_eq!(s.model().world.step_count(), 15);
     ok(&mut s, "model cycle 4 calm 2");
     assert_eq!(
         s.model().world.balls.vel[0].norm(),
@@ -147,7 +147,7 @@ fn model_commands() {
         out.contains("warning: solve: no contact carries a force (unbalanced ratio inf)"),
         "{out}"
     );
-    assert_eq!(s.model().world.step, 39);
+    assert_eq!(s.model().world.step_count(), 39);
     let e = fails(&mut s, "model solve time 1e-3");
     assert!(e.to_string().contains("after 10 steps"), "{e}");
     s.take_output();
@@ -172,7 +172,7 @@ fn model_commands() {
     }
     ok(&mut s, "model new");
     assert_eq!(s.model().world.balls.len(), 0);
-    assert_eq!(s.model().world.seed, 7, "model new keeps the seed");
+    assert_eq!(s.model().world.seed(), 7, "model new keeps the seed");
 }
 
 #[test]
@@ -279,7 +279,8 @@ fn wall_commands() {
         "wall create plane name floor position (0,0,0) normal (0,0,2) kn 1e6 ks 5e5 friction 0.2",
     );
     {
-        let w = &s.model().world.walls[0];
+        let m = s.model();
+        let w = &m.world.walls()[0];
         assert_eq!(w.normal.z, 1.0, "normalised");
         let m = w.material.as_ref().unwrap();
         assert_eq!((m.kn, m.ks, m.friction), (1e6, 5e5, 0.2));
@@ -287,7 +288,8 @@ fn wall_commands() {
     }
     ok(&mut s, "wall create name lid pos (0.5,0.5,1) norm (0,0,-1) shear 1e9 poisson 0.3 extent 0 1 0 0.5 0 1");
     {
-        let w = &s.model().world.walls[1];
+        let m = s.model();
+        let w = &m.world.walls()[1];
         assert!(
             matches!(w.shape, WallShape::Rect { half_u, half_v, .. } if half_u == 0.5 && half_v == 0.25),
             "{:?}",
@@ -327,10 +329,10 @@ fn wall_commands() {
     assert_eq!(fingerprint(&s), before);
 
     ok(&mut s, "wall attribute velocity (0,0,-0.1) name lid");
-    assert_eq!(s.model().world.walls[1].vel.z, -0.1);
-    assert_eq!(s.model().world.walls[0].vel.z, 0.0);
+    assert_eq!(s.model().world.walls()[1].vel.z, -0.1);
+    assert_eq!(s.model().world.walls()[0].vel.z, 0.0);
     ok(&mut s, "wall attr spin (0,0,1)");
-    assert!(s.model().world.walls.iter().all(|w| w.spin.z == 1.0));
+    assert!(s.model().world.walls().iter().all(|w| w.spin.z == 1.0));
     let e = fails(&mut s, "wall attribute velocity (0,0,1) name nosuch");
     assert_eq!((e.error.line, e.error.col), (1, 38), "{e}");
     assert!(e.error.message.contains("walls: floor, lid"), "{e}");
@@ -340,7 +342,7 @@ fn wall_commands() {
         "wall servo name lid stress 1e5 gain 0.3 velocity-max 0.05",
     );
     {
-        let sv = s.model().world.walls[1].servo.clone().unwrap();
+        let sv = s.model().world.walls()[1].servo.clone().unwrap();
         assert_eq!(
             (sv.target, sv.gain, sv.velocity_max),
             (ServoTarget::Stress(1e5), 0.3, 0.05)
@@ -348,12 +350,12 @@ fn wall_commands() {
     }
     ok(&mut s, "wall servo name floor force 10 area 2");
     assert_eq!(
-        s.model().world.walls[0].servo.as_ref().unwrap().target,
+        s.model().world.walls()[0].servo.as_ref().unwrap().target,
         ServoTarget::Force(10.0)
     );
-    assert_eq!(s.model().world.walls[0].area, Some(2.0));
+    assert_eq!(s.model().world.walls()[0].area, Some(2.0));
     ok(&mut s, "wall servo name floor off");
-    assert!(s.model().world.walls[0].servo.is_none());
+    assert!(s.model().world.walls()[0].servo.is_none());
     let e = fails(&mut s, "wall servo name lid stress -5");
     assert_eq!(e.kind, ErrorKind::Model, "{e}");
     let e = fails(&mut s, "wall servo name lid stress 5 force 3");
@@ -365,14 +367,14 @@ fn wall_commands() {
     );
 
     ok(&mut s, "wall delete name floor");
-    assert_eq!(s.model().world.walls.len(), 1);
+    assert_eq!(s.model().world.walls().len(), 1);
     let e = fails(&mut s, "wall delete name floor");
     assert_eq!((e.error.line, e.error.col), (1, 18), "{e}");
 
     ok(&mut s, "wall generate box 0 1 0 2 0 3 name 'box' kn 1e6");
     {
         let w = &s.model().world;
-        let names: Vec<&str> = w.walls.iter().map(|w| w.name.as_str()).collect();
+        let names: Vec<&str> = w.walls().iter().map(|w| w.name.as_str()).collect();
         assert_eq!(
             names,
             [
@@ -385,12 +387,12 @@ fn wall_commands() {
                 "box-z-high"
             ]
         );
-        let top = &w.walls[6];
+        let top = &w.walls()[6];
         assert_eq!(
             (top.point.z, top.normal.z, top.area),
             (3.0, -1.0, Some(2.0))
         );
-        assert_eq!(w.walls[1].normal.x, 1.0, "normals point inward");
+        assert_eq!(w.walls()[1].normal.x, 1.0, "normals point inward");
     }
     let before = fingerprint(&s);
     let e = fails(&mut s, "wall generate box 0 1 0 2 0 3 name 'box'");
@@ -488,7 +490,7 @@ fn substitution_continuation_comments() {
         assert_eq!(w.balls.pos[1].z, 6.0);
         assert_eq!(w.balls.pos[2].x, 0.25);
         assert_eq!(w.balls.pos[2].z, 2.0);
-        assert_eq!(w.walls[0].name, "top");
+        assert_eq!(w.walls()[0].name, "top");
     }
     let e = fails(&mut s, "ball create position (0,0,0) radius @rr");
     assert_eq!((e.error.line, e.error.col), (1, 37), "{e}");
@@ -692,7 +694,7 @@ fn failed_expand_changes_nothing() {
     assert_eq!(s.model().world.contacts().len(), contacts);
     // The model still steps as before.
     ok(&mut s, "model cycle 2");
-    assert_eq!(s.model().world.step, 5);
+    assert_eq!(s.model().world.step_count(), 5);
 }
 
 /// `model new` removes the callbacks (functions and globals stay): the old model's callback
@@ -749,12 +751,12 @@ fn callback_cannot_step_the_model() {
         );
         assert!(msg.contains("cannot step the model"), "{body}: {msg}");
         assert_eq!(
-            s.model().world.step,
+            s.model().world.step_count(),
             2,
             "{body}: the cycle stops after the step the callback followed"
         );
         // Stepping from the top level works again afterwards.
         ok(&mut s, "callback remove cb\nmodel cycle 1");
-        assert_eq!(s.model().world.step, 3);
+        assert_eq!(s.model().world.step_count(), 3);
     }
 }

@@ -37,7 +37,7 @@ fn gradient_command() {
     ok(&mut s, "fluid gradient (1.6965e6,0,0) porosity 0.5");
     {
         let m = s.model();
-        let f = m.world.fluid.as_ref().unwrap();
+        let f = m.world.fluid().unwrap();
         match &f.mode {
             Mode::Gradient(g) => {
                 assert_eq!(g.porosity, Porosity::Fixed(0.5));
@@ -54,14 +54,14 @@ fn gradient_command() {
     ok(&mut s, "flu grad 1e5 0 0 cells 2 2 2 interval 4");
     {
         let m = s.model();
-        let f = m.world.fluid.as_ref().unwrap();
+        let f = m.world.fluid().unwrap();
         assert_eq!(f.grid.as_ref().unwrap().n, [2, 2, 2]);
         assert_eq!(f.interval(), 4);
     }
     let out = ok(&mut s, "fluid list");
     assert!(out.contains("local porosity"), "{out}");
     // Errors point at the value and change nothing.
-    let before = format!("{:?}", s.model().world.fluid.as_ref().unwrap().mode);
+    let before = format!("{:?}", s.model().world.fluid().unwrap().mode);
     let e = fails(&mut s, "fluid gradient (1,0,0) porosity 1.5");
     assert_eq!((e.error.line, e.error.col), (1, 33), "{e}");
     let e = fails(&mut s, "fluid gradient (1,0,0) cells 20 2 2");
@@ -69,10 +69,10 @@ fn gradient_command() {
     assert_eq!(e.error.col, 30, "{e}");
     assert_eq!(
         before,
-        format!("{:?}", s.model().world.fluid.as_ref().unwrap().mode)
+        format!("{:?}", s.model().world.fluid().unwrap().mode)
     );
     ok(&mut s, "fluid off");
-    assert!(s.model().world.fluid.is_none());
+    assert!(s.model().world.fluid().is_none());
     assert!(ok(&mut s, "fluid list").contains("off"));
 }
 
@@ -83,7 +83,7 @@ fn grid_command() {
     ok(&mut s, "fluid grid cells 2 1 2 viscosity 1.002e-3 density 998.2 inlet x-low 100 outlet x-high 0 interval 5");
     {
         let m = s.model();
-        let f = m.world.fluid.as_ref().unwrap();
+        let f = m.world.fluid().unwrap();
         match &f.mode {
             Mode::Grid(g) => {
                 assert_eq!(g.inlet, Some((Face::XLow, 100.0)));
@@ -120,7 +120,7 @@ fn grid_command() {
     assert!(e.error.message.contains("interval"), "{e}");
     // The grid of before is still there.
     assert!(matches!(
-        s.model().world.fluid.as_ref().unwrap().mode,
+        s.model().world.fluid().unwrap().mode,
         Mode::Grid(_)
     ));
 }
@@ -150,7 +150,7 @@ fn rhai_functions() {
 end",
     );
     assert!(matches!(
-        s.model().world.fluid.as_ref().unwrap().mode,
+        s.model().world.fluid().unwrap().mode,
         Mode::Gradient(_)
     ));
     let e = fails(

@@ -52,16 +52,16 @@ fn fixed_pack(l: f64, a: f64, r: f64, seed: u64) -> World {
             for k in 0..m {
                 let jit = 0.5 * (a - 2.0 * r);
                 let (jx, jy, jz) = (
-                    w.rng.range(-jit, jit),
-                    w.rng.range(-jit, jit),
-                    w.rng.range(-jit, jit),
+                    w.random_range(-jit, jit),
+                    w.random_range(-jit, jit),
+                    w.random_range(-jit, jit),
                 );
                 let p = vec3(
                     (i as f64 + 0.5) * a + jx,
                     (j as f64 + 0.5) * a + jy,
                     (k as f64 + 0.5) * a + jz,
                 );
-                let rr = r * (0.8 + 0.2 * w.rng.range(0.0, 1.0));
+                let rr = r * (0.8 + 0.2 * w.random_range(0.0, 1.0));
                 let id = w.add_ball(p, rr, 2650.0, 0).unwrap();
                 let b = w.balls.index(id).unwrap();
                 w.balls.fixity[b] = fix::VEL | fix::SPIN;
@@ -91,7 +91,7 @@ fn force_balance_on_a_fixed_pack() {
     s.porosity = Porosity::Fixed(n_pack);
     w.fluid_gradient(s).unwrap();
     w.step().unwrap();
-    let sum: Vec3 = w.fluid.as_ref().unwrap().forces().iter().sum();
+    let sum: Vec3 = w.fluid().unwrap().forces().iter().sum();
     let want = -grad * vbox;
     assert!(
         (sum - want).norm() / want.norm() < 1e-9,
@@ -102,7 +102,7 @@ fn force_balance_on_a_fixed_pack() {
     s.cells = Some([3, 4, 5]);
     w.fluid_gradient(s).unwrap();
     w.step().unwrap();
-    let fl = w.fluid.as_ref().unwrap();
+    let fl = w.fluid().unwrap();
     assert!(
         fl.cells.porosity.iter().all(|&n| n > 0.5 && n < 0.8),
         "porosities {:?}",
@@ -171,7 +171,7 @@ fn interval_and_deletion() {
     for _ in 0..11 {
         w.step().unwrap();
     }
-    let fl = w.fluid.as_ref().unwrap();
+    let fl = w.fluid().unwrap();
     assert_eq!(fl.updates, 3, "updates at steps 0, 5, 10");
     assert_eq!(fl.last_update, Some(10));
     let id_last = *w.balls.id.last().unwrap();
@@ -179,7 +179,7 @@ fn interval_and_deletion() {
     w.delete_balls(&[0, 1, 2]);
     let i = w.balls.index(id_last).unwrap();
     assert_eq!(w.fluid_force(i), f_last);
-    assert_eq!(w.fluid.as_ref().unwrap().forces().len(), w.balls.len());
+    assert_eq!(w.fluid().unwrap().forces().len(), w.balls.len());
 }
 
 /// Bad input is an error that leaves the model as it was.
@@ -198,7 +198,7 @@ fn sanity_errors() {
     let mut s = GradientSettings::new(vec3(f64::NAN, 0.0, 0.0));
     s.porosity = Porosity::Fixed(0.4);
     assert!(w.fluid_gradient(s).is_err());
-    assert!(w.fluid.is_none());
+    assert!(w.fluid().is_none());
     // Negative viscosity.
     let e = w
         .fluid_grid(GridSettings::new([2, 2, 2], -1e-3, 1000.0))
@@ -219,7 +219,7 @@ fn sanity_errors() {
     g.inlet = Some((ballast::core::fluid::Face::XLow, 1e3));
     g.outlet = Some((ballast::core::fluid::Face::XLow, 0.0));
     assert!(w.fluid_grid(g).is_err());
-    assert!(w.fluid.is_none(), "a refused command changes nothing");
+    assert!(w.fluid().is_none(), "a refused command changes nothing");
     // A grid box that does not span a periodic axis.
     let mut g = GridSettings::new([2, 2, 2], 1e-3, 1000.0);
     g.region = Some((vec3(0.0, 0.0, 0.0), vec3(0.004, 0.002, 0.004)));
@@ -228,5 +228,5 @@ fn sanity_errors() {
     let mut g = GridSettings::new([2, 2, 2], 1e-3, 1000.0);
     g.interval = 0;
     assert!(w.fluid_grid(g).is_err());
-    assert!(w.fluid.is_none());
+    assert!(w.fluid().is_none());
 }

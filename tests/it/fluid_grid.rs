@@ -60,7 +60,7 @@ fn ergun_pressure_drop_through_a_fixed_bed() {
     g.outlet = Some((Face::XHigh, 0.0));
     w.fluid_grid(g).unwrap();
     w.update_fluid().unwrap();
-    let fl = w.fluid.as_ref().unwrap();
+    let fl = w.fluid().unwrap();
     assert!(fl.report.converged, "{:?}", fl.report);
     for c in 0..fl.grid.as_ref().unwrap().len() {
         let cell = fl.cell(c).unwrap();
@@ -127,7 +127,7 @@ fn terminal_velocity_of_a_sand_grain() {
         (v / 0.0784903 - 1.0).abs() < 1e-3,
         "terminal velocity {v} (tighter)"
     );
-    let cell = w.fluid.as_ref().unwrap().cell(0).unwrap();
+    let cell = w.fluid().unwrap().cell(0).unwrap();
     assert!(cell.porosity > 0.99999);
     // The fluid moves up to make room for the grain (mixture continuity): n u = −(1−n) v.
     let expect = (1.0 - cell.porosity) * v / cell.porosity;
@@ -147,7 +147,7 @@ fn hydrostatic_buoyancy() {
     g.outlet = Some((Face::ZHigh, 1.0e5));
     w.fluid_grid(g).unwrap();
     w.update_fluid().unwrap();
-    let fl = w.fluid.as_ref().unwrap();
+    let fl = w.fluid().unwrap();
     for c in 0..fl.grid.as_ref().unwrap().len() {
         let cell = fl.cell(c).unwrap();
         assert!(
@@ -212,7 +212,7 @@ fn beta_branches() {
     wd.delete_balls(&far);
     wd.fluid_grid(g).unwrap();
     wd.update_fluid().unwrap();
-    let fl = wd.fluid.as_ref().unwrap();
+    let fl = wd.fluid().unwrap();
     for c in 0..2 {
         let cell = fl.cell(c).unwrap();
         let dm = fl.cells.diameter[c];
@@ -251,7 +251,7 @@ fn grains_drag_the_fluid_along() {
     w.fluid_grid(GridSettings::new([2, 2, 2], MU_W, RHO_W))
         .unwrap();
     w.update_fluid().unwrap();
-    let fl = w.fluid.as_ref().unwrap();
+    let fl = w.fluid().unwrap();
     for c in 0..8 {
         let cell = fl.cell(c).unwrap();
         assert!((cell.porosity - 0.45).abs() < 1e-12, "n {}", cell.porosity);
@@ -298,10 +298,7 @@ fn deterministic_and_continuable() {
     let a = run(1);
     let b = run(2);
     assert_eq!(a.balls.pos, b.balls.pos);
-    assert_eq!(
-        a.fluid.as_ref().unwrap().forces(),
-        b.fluid.as_ref().unwrap().forces()
-    );
+    assert_eq!(a.fluid().unwrap().forces(), b.fluid().unwrap().forces());
     let mut c = a.clone();
     let mut a = a;
     for _ in 0..10 {
@@ -309,10 +306,7 @@ fn deterministic_and_continuable() {
         c.step().unwrap();
     }
     assert_eq!(a.balls.pos, c.balls.pos);
-    assert_eq!(
-        a.fluid.as_ref().unwrap().cells,
-        c.fluid.as_ref().unwrap().cells
-    );
+    assert_eq!(a.fluid().unwrap().cells, c.fluid().unwrap().cells);
 }
 
 /// Saved between two fluid updates (interval 4) and restored, the model continues bit for bit:
@@ -350,12 +344,6 @@ fn save_restore_continues_exactly() {
     }
     assert_eq!(w.balls.pos, r.balls.pos);
     assert_eq!(w.balls.vel, r.balls.vel);
-    assert_eq!(
-        w.fluid.as_ref().unwrap().forces(),
-        r.fluid.as_ref().unwrap().forces()
-    );
-    assert_eq!(
-        w.fluid.as_ref().unwrap().cells,
-        r.fluid.as_ref().unwrap().cells
-    );
+    assert_eq!(w.fluid().unwrap().forces(), r.fluid().unwrap().forces());
+    assert_eq!(w.fluid().unwrap().cells, r.fluid().unwrap().cells);
 }

@@ -55,7 +55,7 @@ fn state(s: &Session) -> (Vec<u64>, Vec<String>, u64) {
         bits.push(b.mass[i].to_bits());
         bits.push(b.group[i] as u64);
     }
-    (bits, m.world.groups().to_vec(), m.world.seed)
+    (bits, m.world.groups().to_vec(), m.world.seed())
 }
 
 /// The command's and Rhai's errors: the same message; the command's at `line:col` of t.dem,
@@ -312,8 +312,8 @@ fn a_refused_output_option_gives_the_same_message_and_writes_nothing() {
         let m = s.model();
         assert!(m.output.histories.list.is_empty());
         assert!(m.output.vtk.is_empty());
-        assert!(m.world.walls[0].servo.is_none());
-        assert_eq!(m.world.step, 0);
+        assert!(m.world.walls()[0].servo.is_none());
+        assert_eq!(m.world.step_count(), 0);
     }
     let _ = std::fs::remove_dir_all(&d);
 }
@@ -331,13 +331,17 @@ fn wall_servo_is_the_same_from_both_fronts() {
     );
     let show = |s: &Session| {
         let m = s.model();
-        format!("{:?} {:?}", m.world.walls[0].servo, m.world.walls[0].area)
+        format!(
+            "{:?} {:?}",
+            m.world.walls()[0].servo,
+            m.world.walls()[0].area
+        )
     };
     assert!(show(&a).contains("0.3"), "{}", show(&a));
     assert_eq!(show(&a), show(&b));
     cmd(&mut a, "wall servo name floor off");
     rhai(&mut b, "servo_off(\"floor\");");
-    assert!(a.model().world.walls[0].servo.is_none());
+    assert!(a.model().world.walls()[0].servo.is_none());
     assert_eq!(show(&a), show(&b));
 }
 
@@ -404,7 +408,7 @@ fn fluid_coupling_is_the_same_from_both_fronts() {
         "fluid_grid(#{cells: [2, 2, 2], viscosity: 1e-3, density: 1000, inlet: [\"z-low\", 1e3], \
          outlet: [\"z-high\", 0], tolerance: 1e-5, iterations: 20, interval: 2}); cycle(10);",
     );
-    assert!(a.model().world.fluid.is_some());
+    assert!(a.model().world.fluid().is_some());
     assert_eq!(state(&a), state(&b));
     cmd(
         &mut a,

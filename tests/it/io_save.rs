@@ -71,8 +71,8 @@ fn round_trip_keeps_world_and_session() {
     let f = save::load(&p).unwrap();
     assert_eq!(f.session, session());
     assert_eq!(f.world.balls.len(), 20);
-    assert_eq!(f.world.step, w.step);
-    assert_eq!(f.world.time.to_bits(), w.time.to_bits());
+    assert_eq!(f.world.step_count(), w.step_count());
+    assert_eq!(f.world.time().to_bits(), w.time().to_bits());
     for i in 0..20 {
         assert_eq!(f.world.balls.pos[i], w.balls.pos[i]);
     }
@@ -390,21 +390,16 @@ fn fuzzed_saves_are_refused_or_cycle_cleanly() {
 fn damaged_contents_are_refused_with_what() {
     let p = Path::new("m.sav");
     type Damage = fn(&mut World);
-    // (Arrays of unequal length cannot be made through the public API any more: the core's
-    // unit test `balls::column_tests::unequal_arrays_are_refused_by_check` covers that check.)
-    let cases: [(Damage, &str); 5] = [
-        (
-            |w| w.balls.vel[3].x = f64::NAN,
-            "ball 3: velocity not finite",
-        ),
-        (|w| w.balls.radius[2] = -1.0, "ball 2: radius -1 m"),
-        (|w| w.balls.mass[4] = f64::INFINITY, "ball 4: mass inf kg"),
-        (|w| w.balls.group[1] = 7, "ball 1: group 7 of 1"),
-        (
-            |w| w.walls[0].normal = vec3(0.0, 0.0, 0.0),
-            "wall 'floor': ",
-        ),
-    ];
+    // State no setter accepts (unequal arrays, a negative radius, a group out of range, a
+    // zero wall normal, a damaged rigid group) cannot be made through the public API: the
+    // core's unit tests `balls::column_tests::unequal_arrays_are_refused_by_check`,
+    // `restore::tests::restored_ball_and_wall_state_is_checked` and
+    // `restore::tests::restored_rigid_groups_are_checked` cover those checks, and
+    // `ball_servo::save_restore_is_bit_identical_and_checked` a crafted file's rigid group.
+    let cases: [(Damage, &str); 1] = [(
+        |w| w.balls.vel[3].x = f64::NAN,
+        "ball 3: velocity not finite",
+    )];
     for (damage, what) in cases {
         let mut w = small_world(10);
         damage(&mut w);

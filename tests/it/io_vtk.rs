@@ -175,7 +175,7 @@ fn vtp_files_read_back_and_agree_with_the_model() {
         let b = &w.balls;
         let n = b.len();
 
-        let balls = Vtp::load(&vtk::part_path(&prefix, "balls", w.step));
+        let balls = Vtp::load(&vtk::part_path(&prefix, "balls", w.step_count()));
         assert_eq!(balls.piece_attr("NumberOfPoints"), n);
         assert_eq!(balls.piece_attr("NumberOfVerts"), n);
         assert_eq!(balls.array("Points", "Points").2, vbits(&b.pos));
@@ -197,11 +197,11 @@ fn vtp_files_read_back_and_agree_with_the_model() {
         );
         assert_eq!(
             balls.array("FieldData", "TimeValue").2,
-            vec![w.time.to_bits()]
+            vec![w.time().to_bits()]
         );
         assert_eq!(balls.array("Verts", "offsets").2.len(), n);
 
-        let c = Vtp::load(&vtk::part_path(&prefix, "contacts", w.step));
+        let c = Vtp::load(&vtk::part_path(&prefix, "contacts", w.step_count()));
         assert_eq!(c.piece_attr("NumberOfLines"), contacts.len());
         let fnorm: Vec<f64> = contacts.iter().map(|c| c.force_normal).collect();
         assert_eq!(c.array("CellData", "force_normal").2, bits(&fnorm));
@@ -217,7 +217,7 @@ fn vtp_files_read_back_and_agree_with_the_model() {
             );
         }
 
-        let walls = Vtp::load(&vtk::part_path(&prefix, "walls", w.step));
+        let walls = Vtp::load(&vtk::part_path(&prefix, "walls", w.step_count()));
         assert_eq!(walls.piece_attr("NumberOfPolys"), 2);
         let offs = walls.array("Polys", "offsets").2;
         assert!(offs[0] >= 3 && offs[1] - offs[0] == 4, "{offs:?}");
@@ -228,7 +228,7 @@ fn vtp_files_read_back_and_agree_with_the_model() {
         }
 
         // No bonds: an empty bonds part, so the series stays complete.
-        let bonds = Vtp::load(&vtk::part_path(&prefix, "bonds", w.step));
+        let bonds = Vtp::load(&vtk::part_path(&prefix, "bonds", w.step_count()));
         assert_eq!(
             (
                 bonds.piece_attr("NumberOfLines"),
@@ -352,7 +352,7 @@ fn bonded_pairs() -> World {
 #[test]
 fn bonds_part_agrees_with_the_bond_set() {
     let w = bonded_pairs();
-    let segs = w.bonds.segments(&w.balls, &w.domain);
+    let segs = w.bonds().segments(&w.balls, w.domain());
     assert_eq!(segs.len(), 3);
     assert_eq!(
         segs.iter().map(|s| s.broken.is_some()).collect::<Vec<_>>(),
@@ -368,7 +368,7 @@ fn bonds_part_agrees_with_the_bond_set() {
             ascii: false,
         };
         vtk::export(&w, &mut series, enc).unwrap();
-        let v = Vtp::load(&vtk::part_path(&prefix, "bonds", w.step));
+        let v = Vtp::load(&vtk::part_path(&prefix, "bonds", w.step_count()));
         assert_eq!(v.piece_attr("NumberOfLines"), segs.len());
         assert_eq!(v.piece_attr("NumberOfPoints"), 2 * segs.len());
         let int = |name: &str| {
@@ -382,13 +382,13 @@ fn bonds_part_agrees_with_the_bond_set() {
         assert_eq!(int("intact"), intact);
         assert_eq!(
             int("intact").iter().sum::<i64>() as usize,
-            w.bonds.intact_count()
+            w.bonds().intact_count()
         );
         assert_eq!(int("kind"), [1, 1, 2]);
         assert_eq!(int("break_mode"), [0, 1, 0]);
         let steps: Vec<i64> = segs.iter().map(|s| s.broken_step as i64).collect();
         assert_eq!(int("break_step"), steps);
-        assert_eq!(steps[1] as u64, w.bonds.events[0].step);
+        assert_eq!(steps[1] as u64, w.bonds().events[0].step);
         assert!(
             steps[1] > 900 && steps[1] < 1100,
             "pair B broke at step {}",
@@ -405,9 +405,9 @@ fn bonds_part_agrees_with_the_bond_set() {
         let ends: Vec<Vec3> = segs.iter().flat_map(|s| [s.from, s.to]).collect();
         assert_eq!(v.array("Points", "Points").2, vbits(&ends));
         // The parallel bond's load, bit for bit from its record, and against k̄_n A Δx.
-        let fnorm: Vec<f64> = w.bonds.list.iter().map(|b| b.force_n).collect();
+        let fnorm: Vec<f64> = w.bonds().list.iter().map(|b| b.force_n).collect();
         assert_eq!(v.array("CellData", "force_normal").2, bits(&fnorm));
-        let mb: Vec<Vec3> = w.bonds.list.iter().map(|b| b.moment_b).collect();
+        let mb: Vec<Vec3> = w.bonds().list.iter().map(|b| b.moment_b).collect();
         assert_eq!(v.array("CellData", "moment_bending").2, vbits(&mb));
         let (_, area, _, _) = parallel_section(1.0, R, R);
         let dx = 4500.0 * 1e-3 * 1e-6;
@@ -471,9 +471,9 @@ r = vtk.vtkPVDReader() if hasattr(vtk, 'vtkPVDReader') else None
     let out = std::process::Command::new("python3")
         .arg("-c")
         .arg(script)
-        .arg(vtk::part_path(&prefix, "balls", w.step))
-        .arg(vtk::part_path(&prefix, "contacts", w.step))
-        .arg(vtk::part_path(&prefix, "walls", w.step))
+        .arg(vtk::part_path(&prefix, "balls", w.step_count()))
+        .arg(vtk::part_path(&prefix, "contacts", w.step_count()))
+        .arg(vtk::part_path(&prefix, "walls", w.step_count()))
         .output()
         .unwrap();
     assert!(
@@ -486,7 +486,7 @@ r = vtk.vtkPVDReader() if hasattr(vtk, 'vtkPVDReader') else None
     let contacts = w.contacts();
     assert_eq!(
         lines[0],
-        format!("{} {} {}", w.balls.len(), contacts.len(), w.walls.len())
+        format!("{} {} {}", w.balls.len(), contacts.len(), w.walls().len())
     );
     // Sums in the same order as numpy's pairwise summation are not guaranteed: compare closely.
     let close =
@@ -506,7 +506,7 @@ r = vtk.vtkPVDReader() if hasattr(vtk, 'vtkPVDReader') else None
         "python vtk read {} balls, {} contacts, {} walls",
         w.balls.len(),
         contacts.len(),
-        w.walls.len()
+        w.walls().len()
     );
     let _ = std::fs::remove_dir_all(&d);
 }

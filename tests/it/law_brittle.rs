@@ -55,7 +55,7 @@ fn top_force(w: &World, top: &[usize]) -> f64 {
 fn block_fails_at_bond_strength_and_never_rebonds() {
     let (nx, ny, nz) = (3, 3, 6);
     let (mut w, _bottom, top) = block(nx, ny, nz);
-    let bonds_made = w.bonds.intact_count();
+    let bonds_made = w.bonds().intact_count();
     // Every touching neighbour pair of the lattice is bonded.
     let expected = (nx - 1) * ny * nz + nx * (ny - 1) * nz + nx * ny * (nz - 1);
     assert_eq!(bonds_made, expected);
@@ -68,7 +68,7 @@ fn block_fails_at_bond_strength_and_never_rebonds() {
     for steps in 0.. {
         w.step().unwrap();
         peak = peak.max(top_force(&w, &top));
-        if !w.bonds.events.is_empty() {
+        if !w.bonds().events.is_empty() {
             after_break += 1;
             if after_break > 5000 {
                 break;
@@ -79,20 +79,25 @@ fn block_fails_at_bond_strength_and_never_rebonds() {
     let strength = (nx * ny) as f64 * T;
     println!(
         "peak {peak:.5} N, section strength {strength} N, {} bonds broken",
-        w.bonds.events.len()
+        w.bonds().events.len()
     );
     assert!(
         (peak / strength - 1.0).abs() < 0.03,
         "peak {peak} vs {strength}"
     );
     assert!(w
-        .bonds
+        .bonds()
         .events
         .iter()
         .all(|e| e.mode == bond::BreakMode::Tension));
-    let intact_after = w.bonds.intact_count();
+    let intact_after = w.bonds().intact_count();
     assert!(intact_after < bonds_made);
-    let broken_pairs: Vec<(u32, u32)> = w.bonds.events.iter().map(|e| (e.ball1, e.ball2)).collect();
+    let broken_pairs: Vec<(u32, u32)> = w
+        .bonds()
+        .events
+        .iter()
+        .map(|e| (e.ball1, e.ball2))
+        .collect();
     // Push the pieces back together (compression across the broken section), then pull again.
     for &i in &top {
         w.balls.vel[i] = vec3(0.0, 0.0, -v);
@@ -107,14 +112,14 @@ fn block_fails_at_bond_strength_and_never_rebonds() {
     }
     assert!(compressed, "the broken section did not close");
     assert_eq!(
-        w.bonds.intact_count(),
+        w.bonds().intact_count(),
         intact_after,
         "no new bonds on re-contact"
     );
     for (a, b) in &broken_pairs {
         let (ia, ib) = (w.balls.index(*a).unwrap(), w.balls.index(*b).unwrap());
         assert!(
-            w.bonds.intact_bond(ia, ib).is_none(),
+            w.bonds().intact_bond(ia, ib).is_none(),
             "pair {a}-{b} re-bonded"
         );
     }
@@ -148,7 +153,7 @@ fn cohesion_breaks_in_shear_when_given() {
         ..Material::default()
     };
     w.set_contact_model(LawKind::Brittle, mat, None).unwrap();
-    assert_eq!(w.bonds.intact_count(), 1);
+    assert_eq!(w.bonds().intact_count(), 1);
     let dt = 1e-6;
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
     let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
@@ -161,8 +166,8 @@ fn cohesion_breaks_in_shear_when_given() {
         peak = peak.max(w.balls.force[ia].y.abs());
     }
     println!("shear peak {peak:.5} N (cohesion {c} N)");
-    assert_eq!(w.bonds.events.len(), 1);
-    assert_eq!(w.bonds.events[0].mode, bond::BreakMode::Shear);
+    assert_eq!(w.bonds().events.len(), 1);
+    assert_eq!(w.bonds().events[0].mode, bond::BreakMode::Shear);
     assert!((peak / c - 1.0).abs() < 0.01);
     // Broken, no normal force: Hooke–Coulomb carries nothing in shear.
     assert!(w.balls.force[ia].norm() < 1e-3 * c);

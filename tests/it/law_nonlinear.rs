@@ -65,7 +65,7 @@ fn pair_force(gap: f64, d_t: f64) -> (f64, u64) {
     let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
     // Equal and opposite, repulsive.
     assert_eq!(w.balls.force[ia], -w.balls.force[ib]);
-    (-w.balls.force[ia].x, w.stats.contacts)
+    (-w.balls.force[ia].x, w.stats().contacts)
 }
 
 #[test]

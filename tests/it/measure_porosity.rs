@@ -135,7 +135,7 @@ fn periodic_images_count() {
     w.add_ball(vec3(l - 0.5 * r, 2.5 * r, 2.5 * r), r, 2650.0, 0)
         .unwrap();
     let n = w
-        .porosity(&Region::cuboid(w.domain.lo, w.domain.hi).unwrap())
+        .porosity(&Region::cuboid(w.domain().lo, w.domain().hi).unwrap())
         .unwrap();
     let expect = 1.0 - (3.0 * sphere_volume(r) - lens_volume(r, r, r)) / (l * l * l);
     assert!((n - expect).abs() < 1e-12, "{n} vs {expect}");

@@ -240,7 +240,7 @@ fn a_slab_of_a_random_pack_agrees_with_the_wall() {
         .unwrap();
     println!("{}", rep.message());
     assert_eq!(rep.stop, SolveStop::Converged);
-    let ztop = w.walls[top].point.z;
+    let ztop = w.walls()[top].point.z;
     let region = Region::cuboid(vec3(0.0, 0.0, 0.25 * ztop), vec3(l, l, 0.75 * ztop)).unwrap();
     let m = w.measure_region(&region).unwrap();
     println!(

@@ -31,14 +31,14 @@ fn fingerprint(s: &Session) -> String {
         "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
         w.balls.pos,
         w.balls.radius,
-        w.walls
+        w.walls()
             .iter()
             .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
             .collect::<Vec<_>>(),
         w.groups(),
-        w.measures,
-        w.rng,
-        (w.step, w.time, w.seed)
+        w.measures(),
+        w.rng(),
+        (w.step_count(), w.time(), w.seed())
     )
 }
 
@@ -121,14 +121,14 @@ fn servo_commands_and_bad_input() {
     {
         let m = s.model();
         assert!(
-            (m.world.walls[0].vel.z + 0.2).abs() < 1e-12,
+            (m.world.walls()[0].vel.z + 0.2).abs() < 1e-12,
             "approaches at the cap"
         );
     }
     ok(&mut s, "wall servo name top off");
     let m = s.model();
-    assert!(m.world.walls[0].servo.is_none());
-    assert_eq!(m.world.walls[0].vel.z, 0.0, "off stops the wall");
+    assert!(m.world.walls()[0].servo.is_none());
+    assert_eq!(m.world.walls()[0].vel.z, 0.0, "off stops the wall");
 }
 
 #[test]
@@ -259,7 +259,7 @@ fn solve_servo_command_and_per_ball_stress() {
         (
             w.wall_stress(t).unwrap(),
             w.wall_stress(b).unwrap(),
-            w.walls[t].point.z - w.walls[b].point.z,
+            w.walls()[t].point.z - w.walls()[b].point.z,
             w.wall_area(t).unwrap(),
         )
     };
@@ -360,5 +360,5 @@ fn produced_counts_per_face() {
     println!("produced per face x-,x+,y-,y+,z-,z+, total, left: {v:?}");
     // 0.02 m at 0.5 m/s in 0.04 s: the first two cross a destroy face, the third wraps in y.
     assert_eq!(v, vec![0, 1, 0, 0, 1, 0, 2, 1]);
-    assert_eq!(s.model().world.domain.produced, [0, 1, 0, 0, 1, 0]);
+    assert_eq!(s.model().world.domain().produced, [0, 1, 0, 0, 1, 0]);
 }

@@ -31,7 +31,7 @@ fn loose_periodic_pack(seed: u64, n: usize, friction: f64) -> World {
 #[test]
 fn expansion_reaches_040_then_037_in_a_periodic_box() {
     let mut w = loose_periodic_pack(7, 1000, 0.0);
-    let whole = Region::cuboid(w.domain.lo, w.domain.hi).unwrap();
+    let whole = Region::cuboid(w.domain().lo, w.domain().hi).unwrap();
     let t = std::time::Instant::now();
     for target in [0.40, 0.37] {
         let rep = w.expand(&ExpandSpec::new(target)).unwrap();
@@ -69,7 +69,7 @@ fn expansion_with_friction_and_a_sub_box() {
     let mut w = loose_periodic_pack(8, 600, 0.5);
     let before = w.balls.radius.to_vec();
     let mut spec = ExpandSpec::new(0.40);
-    spec.bounds = Some((w.domain.lo, w.domain.hi));
+    spec.bounds = Some((w.domain().lo, w.domain().hi));
     let rep = w.expand(&spec).unwrap();
     println!("friction 0.5: {}", rep.message());
     assert!(rep.converged, "{}", rep.message());

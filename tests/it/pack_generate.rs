@@ -120,7 +120,7 @@ fn same_seed_same_pack_bit_for_bit_other_seed_independent() {
     println!("correlation of radii between seeds 42 and 43: {corr:.4}");
     assert!(corr.abs() < 0.05, "{corr}");
     // The generator state is part of the model: the next draw continues the stream.
-    assert_eq!(a.rng, b.rng);
+    assert_eq!(a.rng(), b.rng());
 }
 
 #[test]
@@ -165,14 +165,14 @@ fn periodic_box_overlaps_tested_across_the_boundary() {
     let rep = w.generate(&spec).unwrap();
     assert_eq!(rep.placed, 450, "{}", rep.message());
     let b = &w.balls;
-    let per = w.domain.periodic_lengths();
+    let per = w.domain().periodic_lengths();
     let mut crossing = 0;
     for i in 0..b.len() {
         if (0..3).any(|k| b.pos[i][k] < r || b.pos[i][k] > l - r) {
             crossing += 1;
         }
         for j in i + 1..b.len() {
-            let d = w.domain.separation(&b.pos[i], &b.pos[j], &per);
+            let d = w.domain().separation(&b.pos[i], &b.pos[j], &per);
             assert!(
                 d.norm() >= 2.0 * r,
                 "balls {i} and {j} overlap across the boundary"
@@ -183,8 +183,8 @@ fn periodic_box_overlaps_tested_across_the_boundary() {
     assert!(crossing > 50, "{crossing}");
     let n = w
         .porosity(&Region::Box {
-            lo: w.domain.lo,
-            hi: w.domain.hi,
+            lo: w.domain().lo,
+            hi: w.domain().hi,
         })
         .unwrap();
     let expect = 1.0 - 450.0 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) / l.powi(3);
@@ -238,7 +238,7 @@ fn bad_input_is_a_clear_error_and_changes_nothing() {
     let mut w = World::new();
     w.set_seed(9);
     w.add_ball(vec3(0.0, 0.0, 0.0), r, 2650.0, 0).unwrap();
-    let rng0 = w.rng.clone();
+    let rng0 = w.rng().clone();
     let law = RadiusLaw::uniform(r, r).unwrap();
     // A box smaller than a ball.
     let e = w
@@ -297,7 +297,7 @@ fn bad_input_is_a_clear_error_and_changes_nothing() {
         assert!(e.to_string().contains("porosity"), "{e}");
     }
     assert_eq!(w.balls.len(), 1);
-    assert_eq!(w.rng, rng0);
+    assert_eq!(w.rng(), &rng0);
 }
 
 #[test]

@@ -315,7 +315,7 @@ fn gallery_dir() -> PathBuf {
 #[test]
 fn settled_slot_renders_every_colouring() {
     let w = settled_slot(40, 3, 14, 6000);
-    assert!(w.stats.contacts > 500, "contacts {}", w.stats.contacts);
+    assert!(w.stats().contacts > 500, "contacts {}", w.stats().contacts);
     let dir = gallery_dir();
     let view = View::XZ;
     for (name, opts) in [

@@ -54,7 +54,7 @@ fn intact_and_broken() -> (World, [usize; 4]) {
     // k_n v dt = 0.01 N per step: breaks after about 1000 steps.
     w.balls.vel[idx[3]] = vec3(1e-2, 0.0, 0.0);
     w.cycle(1500, |_| false).unwrap();
-    assert_eq!(w.bonds.events.len(), 1, "pair B broke");
+    assert_eq!(w.bonds().events.len(), 1, "pair B broke");
     w.balls.vel[idx[3]] = vec3(1.0, 0.0, 0.0);
     w.cycle(3000, |_| false).unwrap();
     w.balls.vel[idx[3]] = Vec3::zeros();
@@ -97,7 +97,7 @@ fn gallery(name: &str) -> std::path::PathBuf {
 #[test]
 fn intact_bonds_solid_broken_bonds_dashed() {
     let (w, idx) = intact_and_broken();
-    let segs = w.bonds.segments(&w.balls, &w.domain);
+    let segs = w.bonds().segments(&w.balls, w.domain());
     assert_eq!(segs.iter().filter(|s| s.broken.is_none()).count(), 1);
     let opts = BallsOptions {
         bonds: true,
@@ -331,7 +331,7 @@ fn shaken_block_front_layer() {
     let slice = (-0.5 * R, 0.5 * R);
     let inside = |i: usize| w.balls.pos[i].y >= slice.0 && w.balls.pos[i].y <= slice.1;
     let in_view: Vec<_> = w
-        .bonds
+        .bonds()
         .list
         .iter()
         .filter(|b| inside(b.a as usize) && inside(b.b as usize))
@@ -340,8 +340,8 @@ fn shaken_block_front_layer() {
     println!(
         "front layer: {} bonds, {broken} broken (model: {} bonds, {} broken)",
         in_view.len(),
-        w.bonds.list.len(),
-        w.bonds.events.len()
+        w.bonds().list.len(),
+        w.bonds().events.len()
     );
     assert!(
         broken > 10 && in_view.len() - broken > 10,
@@ -388,7 +388,7 @@ fn shaken_block_front_layer() {
         100.0 * over(24),
         100.0 * over(128)
     );
-    assert_eq!(ff.bonds + ff.bonds_broken, w.bonds.list.len());
+    assert_eq!(ff.bonds + ff.bonds_broken, w.bonds().list.len());
     assert_eq!((fc.bonds, fc.bonds_broken), (ff.bonds, ff.bonds_broken));
     assert!(
         over(24) < 0.015 && over(128) < 1e-4,

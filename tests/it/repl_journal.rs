@@ -46,11 +46,11 @@ fn state(s: &Session) -> (u64, u64, Vec<u64>, Vec<String>) {
         .iter()
         .map(|n| format!("{n}={:?}", s.global(n)))
         .collect();
-    (w_step(s), s.model().world.time.to_bits(), bits, globals)
+    (w_step(s), s.model().world.time().to_bits(), bits, globals)
 }
 
 fn w_step(s: &Session) -> u64 {
-    s.model().world.step
+    s.model().world.step_count()
 }
 
 #[test]
@@ -214,12 +214,12 @@ fn interrupting_one_session_leaves_another_running() {
     let (mut stopped, mut running) = (session(), session());
     stopped.request_interrupt();
     running.run_commands("c.dem", "model cycle 50").unwrap();
-    assert_eq!(running.model().world.step, 50);
+    assert_eq!(running.model().world.step_count(), 50);
     let e = stopped.run_commands("c.dem", "model cycle 50").unwrap_err();
     assert!(e.to_string().contains("interrupted"), "{e}");
-    assert!(stopped.model().world.step < 50);
+    assert!(stopped.model().world.step_count() < 50);
     // Cleared, the stopped session runs again.
     stopped.clear_interrupt();
     stopped.run_commands("c.dem", "model cycle 50").unwrap();
-    assert_eq!(stopped.model().world.step, 50);
+    assert_eq!(stopped.model().world.step_count(), 50);
 }

@@ -48,7 +48,7 @@ fn refused_step_names_a_finite_critical_timestep() {
     let expect = format!("critical {:.3e} s", (0.4 * mass / 1e8_f64).sqrt());
     assert!(msg.contains(&expect), "{msg}\nexpected `{expect}`");
     assert!(!msg.contains("inf"), "{msg}");
-    assert_eq!(w.step, 0, "the step was not taken");
+    assert_eq!(w.step_count(), 0, "the step was not taken");
 }
 
 /// A radius or density whose mass overflows or underflows is refused at creation, naming the
@@ -130,7 +130,7 @@ fn model_list_counts_the_listed_contacts() {
         ok(&mut s, "model cycle 100");
         let listed = s.model().world.contacts().len();
         // The force pass of the last step saw as many.
-        assert_eq!(listed as u64, s.model().world.stats.contacts);
+        assert_eq!(listed as u64, s.model().world.stats().contacts);
         let out = ok(&mut s, "model list");
         let line = out
             .lines()

@@ -83,7 +83,7 @@ fn state_bits(f: &SaveFile) -> Vec<u64> {
             c.force_shear.z.to_bits(),
         ]);
     }
-    for wall in &w.walls {
+    for wall in w.walls() {
         out.extend([
             wall.point.z.to_bits(),
             wall.vel.z.to_bits(),
@@ -91,9 +91,9 @@ fn state_bits(f: &SaveFile) -> Vec<u64> {
         ]);
     }
     out.extend([
-        w.time.to_bits(),
+        w.time().to_bits(),
         w.dt().to_bits(),
-        w.step,
+        w.step_count(),
         w.neighbors().rebuilds,
     ]);
     out
@@ -125,11 +125,11 @@ fn restart(ext: &str) {
         save::load(&path).unwrap()
     };
     let (a, b) = (load(&format!("a.{ext}")), load(&format!("b.{ext}")));
-    assert_eq!(a.world.step, 2000);
+    assert_eq!(a.world.step_count(), 2000);
     assert!(
-        a.world.stats.contacts > 200,
+        a.world.stats().contacts > 200,
         "{} contacts",
-        a.world.stats.contacts
+        a.world.stats().contacts
     );
     let (sa, sb) = (state_bits(&a), state_bits(&b));
     assert_eq!(sa.len(), sb.len());
@@ -193,12 +193,12 @@ fn restore_brings_back_globals_functions_callbacks_and_a_bad_file_changes_nothin
     s.run_commands("setup.dem", SETUP).unwrap();
     s.run_commands("t.dem", &format!("model save \"{}\"", p("good.sav")))
         .unwrap();
-    let good_step = s.model().world.step;
+    let good_step = s.model().world.step_count();
     // Change everything, then restore.
     s.run_commands("t.dem", "model cycle 50\ndefine\n  count = -5;\n  let extra = 1;\n  fn tick() { count += 100; }\nend\n").unwrap();
     s.run_commands("t.dem", &format!("model restore \"{}\"", p("good.sav")))
         .unwrap();
-    assert_eq!(s.model().world.step, good_step);
+    assert_eq!(s.model().world.step_count(), good_step);
     assert_eq!(s.eval("count").unwrap().as_int().unwrap(), 1000 / 7);
     assert!(
         s.global("extra").is_none(),
@@ -222,7 +222,7 @@ fn restore_brings_back_globals_functions_callbacks_and_a_bad_file_changes_nothin
 
     // Bad files: nothing changes.
     let before = (
-        s.model().world.step,
+        s.model().world.step_count(),
         format!("{:?}", s.model().world.balls.pos),
         s.eval("count").unwrap().as_int().unwrap(),
     );
@@ -245,7 +245,7 @@ fn restore_brings_back_globals_functions_callbacks_and_a_bad_file_changes_nothin
             .to_string();
         assert!(e.contains(msg), "{f}: {e}");
         let now = (
-            s.model().world.step,
+            s.model().world.step_count(),
             format!("{:?}", s.model().world.balls.pos),
             s.eval("count").unwrap().as_int().unwrap(),
         );
@@ -312,14 +312,14 @@ model save "{b}"
         save::load(&d.join("a.sav")).unwrap(),
         save::load(&d.join("b.sav")).unwrap(),
     );
-    assert_eq!(a.world.step, 900);
+    assert_eq!(a.world.step_count(), 900);
     assert!(
-        a.world.bonds.list.len() > 50,
+        a.world.bonds().list.len() > 50,
         "{} bonds",
-        a.world.bonds.list.len()
+        a.world.bonds().list.len()
     );
-    assert!(!a.world.clumps.is_empty(), "no clump");
-    assert!(a.world.fluid.is_some() && a.world.walls[1].servo.is_some());
+    assert!(!a.world.clumps().is_empty(), "no clump");
+    assert!(a.world.fluid().is_some() && a.world.walls()[1].servo.is_some());
     assert_eq!(state_bits(&a), state_bits(&b));
     let bytes = |f: &SaveFile| save::encode(&f.world, &Default::default()).unwrap();
     assert!(bytes(&a) == bytes(&b), "the restored run's world differs");

@@ -118,7 +118,7 @@ fn snapshot(w: &World, h: &Histories) -> Vec<u64> {
             c.force_shear.z.to_bits(),
         ]);
     }
-    for wall in &w.walls {
+    for wall in w.walls() {
         out.extend([
             wall.point.z.to_bits(),
             wall.vel.z.to_bits(),
@@ -126,11 +126,11 @@ fn snapshot(w: &World, h: &Histories) -> Vec<u64> {
         ]);
     }
     out.extend([
-        w.time.to_bits(),
+        w.time().to_bits(),
         w.dt().to_bits(),
-        w.step,
+        w.step_count(),
         w.neighbors().rebuilds,
-        w.stats.contacts,
+        w.stats().contacts,
     ]);
     for hist in &h.list {
         out.extend(hist.steps.iter().copied());
@@ -196,9 +196,9 @@ fn save_restore_in_new_process_is_bit_identical() {
         a.neighbors().rebuilds
     );
     assert!(
-        a.stats.contacts > 500,
+        a.stats().contacts > 500,
         "too few contacts: {}",
-        a.stats.contacts
+        a.stats().contacts
     );
 
     // Interrupted at 1000.

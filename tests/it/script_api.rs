@@ -63,7 +63,7 @@ fn fish_globals_are_visible_and_assignable_everywhere() {
         &mut s,
         "callback remove bump\nmodel cycle @count\nball attribute radius [count / 100.0]",
     );
-    assert_eq!(s.model().world.step, 45);
+    assert_eq!(s.model().world.step_count(), 45);
     assert_eq!(s.model().world.balls.radius[0], 0.25);
     // Functions that call functions, nested loops, closures.
     cmds(&mut s, "define\n  fn twice() { bump(); bump(); }\n  for i in 0..3 { twice(); }\n  let f = || count += 100;\n  f.call();\nend");
@@ -235,7 +235,7 @@ fn model_functions_and_handles() {
     let v = rhai(&mut s, "let r = solve(#{ratio: 1e-2, cycles: 200000}); r.converged && r.steps > 0 && r.ratio < 1e-2");
     assert!(v.as_bool().unwrap());
     rhai(&mut s, "servo(\"floor\", 1e3, #{gain: 0.3, vmax: 0.01});");
-    assert!(s.model().world.walls[0].servo.is_some());
+    assert!(s.model().world.walls()[0].servo.is_some());
 }
 
 #[test]
@@ -316,7 +316,7 @@ fn command_from_rhai_and_error_kinds() {
     // A callback error stops the cycle at a step boundary.
     cmds(&mut s, "ball create position (0,0,0) radius 0.1\nmodel timestep fix 1e-3\ndefine\n  fn boom() { if step() == 5 { throw \"boom\"; } }\nend\ncallback add boom");
     let e = s.run_commands("t.dem", "model cycle 100").unwrap_err();
-    assert_eq!(s.model().world.step, 5);
+    assert_eq!(s.model().world.step_count(), 5);
     assert!(
         e.to_string().contains("boom") && e.to_string().contains("in callback `boom` after step 5"),
         "{e}"
@@ -356,8 +356,8 @@ fn runaway_loops_stop_at_the_time_limit() {
         .unwrap_err();
     assert_eq!(e.kind, ErrorKind::Interrupted, "{e}");
     let w = &s.model().world;
-    assert!(w.step > 0 && w.step < 1_000_000_000);
-    assert!((w.time - w.step as f64 * 1e-3).abs() < 1e-6 * w.time.max(1.0));
+    assert!(w.step_count() > 0 && w.step_count() < 1_000_000_000);
+    assert!((w.time() - w.step_count() as f64 * 1e-3).abs() < 1e-6 * w.time().max(1.0));
 }
 
 #[test]
@@ -369,14 +369,14 @@ fn substitution_values() {
         &mut s,
         "model timestep fix 1e-3\nball create position (0,0,0) radius 0.1\nmodel cycle @n",
     );
-    assert_eq!(s.model().world.step, 3);
+    assert_eq!(s.model().world.step_count(), 3);
     assert_eq!(s.eval("n * 2").unwrap().as_int().unwrap(), 6);
     assert!(s.eval("nosuch").unwrap_err().contains("nosuch"));
     cmds(
         &mut s,
         "wall create name @name position (0,0,1) normal (0,0,-1)",
     );
-    assert_eq!(s.model().world.walls[0].name, "lid");
+    assert_eq!(s.model().world.walls()[0].name, "lid");
     let e = s
         .run_commands("t.dem", "model cycle [#{a: 1}]")
         .unwrap_err();
@@ -433,5 +433,5 @@ fn quiet_steps_run_as_a_batch_with_the_same_results_and_hooks_on_time() {
         batched.model().world.balls.vel,
         per_step.model().world.balls.vel
     );
-    assert_eq!(batched.model().world.step, 1000);
+    assert_eq!(batched.model().world.step_count(), 1000);
 }

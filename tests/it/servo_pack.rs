@@ -95,7 +95,7 @@ fn servo_reaches_and_holds_closure_stress() {
     // Creep: friction weakens slowly from 0.70 to 0.30 over 20,000 steps; the pack compacts
     // under the constant closure stress and the servo follows it down.
     let mu0 = 35f64.to_radians().tan();
-    let z0 = w.walls[top].point.z;
+    let z0 = w.walls()[top].point.z;
     let mut worst: f64 = 0.0;
     let mut peak: f64 = 0.0;
     let mut sum = 0.0;
@@ -115,7 +115,7 @@ fn servo_reaches_and_holds_closure_stress() {
         worst = worst.max(e.abs());
         sum += e;
     }
-    let z1 = w.walls[top].point.z;
+    let z1 = w.walls()[top].point.z;
     println!(
         "creep: top wall moved {:.3e} m ({:.2} % of the height); stress error: mean {:.3e}, worst 100-step mean {:.3e}, worst step {:.3e}; ratio {:.2e}",
         z0 - z1,
@@ -177,11 +177,11 @@ fn two_servos_at_once_and_force_target() {
         assert!((s / CLOSURE - 1.0).abs() < 0.01, "{s}");
     }
     // Both walls moved towards each other.
-    assert!(w.walls[bottom].point.z > 0.0);
+    assert!(w.walls()[bottom].point.z > 0.0);
     // `off` stops the servo and the servo's (normal) velocity.
     w.clear_servo(top).unwrap();
-    assert!(w.walls[top].servo.is_none());
-    assert_eq!(w.walls[top].vel, Vec3::zeros());
+    assert!(w.walls()[top].servo.is_none());
+    assert_eq!(w.walls()[top].vel, Vec3::zeros());
 }
 
 #[test]
@@ -205,17 +205,17 @@ fn servo_without_contacts_approaches_at_the_cap() {
     w.set_servo(0, ServoTarget::Stress(1e3), 0.5, 0.2).unwrap();
     w.cycle(10, |_| false).unwrap();
     // The wall advances (along its normal, −z) at 0.2 m/s.
-    assert!((w.walls[0].vel.z + 0.2).abs() < 1e-12);
-    assert!((w.walls[0].point.z - (1.0 - 10.0 * 1e-4 * 0.2)).abs() < 1e-12);
+    assert!((w.walls()[0].vel.z + 0.2).abs() < 1e-12);
+    assert!((w.walls()[0].point.z - (1.0 - 10.0 * 1e-4 * 0.2)).abs() < 1e-12);
     // A zero target with no load stays put.
     w.set_servo(0, ServoTarget::Stress(0.0), 0.5, 0.2).unwrap();
     w.cycle(1, |_| false).unwrap();
-    assert_eq!(w.walls[0].vel.z, 0.0);
+    assert_eq!(w.walls()[0].vel.z, 0.0);
     // A tangential velocity set by the user is kept.
-    w.walls[0].vel = vec3(0.01, 0.0, 0.0);
+    w.set_wall_velocity(0, vec3(0.01, 0.0, 0.0)).unwrap();
     w.set_servo(0, ServoTarget::Stress(1e3), 0.5, 0.2).unwrap();
     w.cycle(1, |_| false).unwrap();
-    assert!((w.walls[0].vel - vec3(0.01, 0.0, -0.2)).norm() < 1e-12);
+    assert!((w.walls()[0].vel - vec3(0.01, 0.0, -0.2)).norm() < 1e-12);
 }
 
 #[test]
@@ -247,7 +247,7 @@ fn bad_servo_input_is_refused_and_changes_nothing() {
     assert!(w
         .set_servo(0, ServoTarget::Stress(f64::NAN), 0.5, 0.1)
         .is_err());
-    assert!(w.walls[0].servo.is_none());
+    assert!(w.walls()[0].servo.is_none());
     // A solve on servos with none active is an error, and takes no step.
     let e = w
         .solve(
@@ -259,7 +259,7 @@ fn bad_servo_input_is_refused_and_changes_nothing() {
         )
         .unwrap_err();
     assert!(e.to_string().contains("servo"), "{e}");
-    assert_eq!(w.step, 0);
+    assert_eq!(w.step_count(), 0);
     assert!(w
         .solve(
             &SolveCriteria {

@@ -150,13 +150,13 @@ fn bad_stdlib_input_is_a_clear_error_and_changes_nothing() {
         format!(
             "{:?}|{:?}|{}|{:?}|{:?}",
             w.balls.pos,
-            w.walls
+            w.walls()
                 .iter()
                 .map(|w| (&w.name, w.point, &w.servo))
                 .collect::<Vec<_>>(),
-            w.domain.bounded,
-            w.rng,
-            w.step
+            w.domain().bounded,
+            w.rng(),
+            w.step_count()
         )
     };
     let before = fp(&s);

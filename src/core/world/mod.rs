@@ -136,9 +136,9 @@ pub struct World {
     /// All balls.
     pub balls: Balls,
     /// All walls, in creation order.
-    pub walls: Vec<Wall>,
+    pub(in crate::core) walls: Vec<Wall>,
     /// The domain.
-    pub domain: Domain,
+    pub(in crate::core) domain: Domain,
     /// The contact law of every contact.
     pub(in crate::core) law: LawKind,
     /// Group names; a ball's group is an index here. Group 0 is "default". One material per
@@ -162,41 +162,41 @@ pub struct World {
     #[serde(default)]
     pub(in crate::core) dt_window_steps: u64,
     /// Model time, s.
-    pub time: Real,
+    pub(in crate::core) time: Real,
     /// Steps taken.
-    pub step: u64,
+    pub(in crate::core) step: u64,
     /// Global viscous damping coefficient c (force −c m v), 1/s.
     pub(in crate::core) viscous_damping: Real,
     /// Verlet skin as a fraction of the mean ball diameter, dimensionless.
     pub(in crate::core) skin_fraction: Real,
     /// Random generator.
-    pub rng: Rng,
+    pub(in crate::core) rng: Rng,
     /// Seed the generator was last set from.
-    pub seed: u64,
+    pub(in crate::core) seed: u64,
     /// Contact lists and their tangential history. The force pass indexes through them
     /// without bounds checks: only the core builds them (read them with [`World::neighbors`]).
     pub(in crate::core) neighbors: Neighbors,
     /// Statistics of the last force pass.
-    pub stats: StepStats,
+    pub(in crate::core) stats: StepStats,
     /// Fluid coupling, when on (see [`super::fluid`]).
     #[serde(default)]
-    pub fluid: Option<Fluid>,
+    pub(in crate::core) fluid: Option<Fluid>,
     /// Named measurement regions (`measure create`).
     #[serde(default)]
-    pub measures: Vec<super::measure::MeasureRegion>,
+    pub(in crate::core) measures: Vec<super::measure::MeasureRegion>,
     /// Bonds: brittle cohesion, contact and parallel bonds (see [`super::bond`]).
     #[serde(default)]
-    pub bonds: BondSet,
+    pub(in crate::core) bonds: BondSet,
     /// Clumps and clump templates (see [`super::clump`]).
     #[serde(default)]
-    pub clumps: Clumps,
+    pub(in crate::core) clumps: Clumps,
     /// The forces the contacts applied in the last step (what [`World::contacts`] reports).
     #[serde(default)]
     applied: AppliedForces,
     /// Rigid groups of balls under a servo (see [`super::rigid`]). Saved after the rest of the
     /// model (the save format's trailer), so a save without any still reads.
     #[serde(skip)]
-    pub rigid: Vec<RigidGroup>,
+    pub(in crate::core) rigid: Vec<RigidGroup>,
     #[serde(skip)]
     runtime: Runtime,
 }
@@ -314,6 +314,83 @@ impl World {
         self.skin_fraction = non_negative("skin", f)?;
         self.neighbors.dirty = true;
         Ok(())
+    }
+
+    /// The domain (set with [`World::set_domain`]).
+    pub fn domain(&self) -> &Domain {
+        &self.domain
+    }
+
+    /// Model time, s. It moves forward only through [`World::step`] (or a restore).
+    pub fn time(&self) -> Real {
+        self.time
+    }
+
+    /// Steps taken. It moves forward only through [`World::step`] (or a restore).
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Seed the random stream was last set from (with [`World::set_seed`]).
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The random stream, as it stands (to compare or report; draw with
+    /// [`World::random_range`]).
+    pub fn rng(&self) -> &Rng {
+        &self.rng
+    }
+
+    /// A uniform draw in [lo, hi) from the model's random stream, which it advances.
+    pub fn random_range(&mut self, lo: Real, hi: Real) -> Real {
+        self.rng.range(lo, hi)
+    }
+
+    /// Take over another model's seed and random stream where it stands (a fresh model that
+    /// continues the stream of the one it replaces).
+    pub fn continue_random_of(&mut self, other: &World) {
+        self.seed = other.seed;
+        self.rng = other.rng.clone();
+    }
+
+    /// Statistics of the last force pass.
+    pub fn stats(&self) -> &StepStats {
+        &self.stats
+    }
+
+    /// The fluid coupling, when on (set with [`World::fluid_gradient`], [`World::fluid_grid`]).
+    pub fn fluid(&self) -> Option<&Fluid> {
+        self.fluid.as_ref()
+    }
+
+    /// Named measurement regions, in creation order (see [`World::add_measure`]).
+    pub fn measures(&self) -> &[super::measure::MeasureRegion] {
+        &self.measures
+    }
+
+    /// Bonds and their break events (installed with [`World::install_bonds`]; they hold ball
+    /// indices, so only the core changes them, with the balls).
+    pub fn bonds(&self) -> &BondSet {
+        &self.bonds
+    }
+
+    /// Clumps and clump templates (they hold ball ids: changed through the clump methods).
+    pub fn clumps(&self) -> &Clumps {
+        &self.clumps
+    }
+
+    /// Rigid groups of balls under a servo (see [`World::set_rigid_servo`]).
+    pub fn rigid(&self) -> &[RigidGroup] {
+        &self.rigid
+    }
+
+    /// All walls, in creation order. Walls are added and removed through [`World::add_wall`]
+    /// and [`World::delete_wall`] (names unique, contact lists sized to them); their motion
+    /// changes through [`World::set_wall_velocity`], [`World::set_wall_spin`] and
+    /// [`World::set_wall_position`].
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
     }
 
     /// Set the random seed.
@@ -861,12 +938,60 @@ impl World {
     /// Set the loaded area of wall `w` used for its stress and servo, m².
     pub fn set_wall_area(&mut self, w: usize, area: Real) -> CoreResult<()> {
         positive("area", area)?;
-        let wall = self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound {
+        self.wall_at(w)?.area = Some(area);
+        Ok(())
+    }
+
+    /// Wall `w` by index, for a setter: `NotFound` when there is none.
+    fn wall_at(&mut self, w: usize) -> CoreResult<&mut Wall> {
+        self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound {
             kind: "wall",
             name: w.to_string(),
-        })?;
-        wall.area = Some(area);
+        })
+    }
+
+    /// Set the translational velocity of wall `w`, m/s (finite).
+    pub fn set_wall_velocity(&mut self, w: usize, v: Vec3) -> CoreResult<()> {
+        let v = World::check_vec("velocity", v)?;
+        self.wall_at(w)?.vel = v;
         Ok(())
+    }
+
+    /// Set the angular velocity of wall `w` about its point, rad/s (finite).
+    pub fn set_wall_spin(&mut self, w: usize, spin: Vec3) -> CoreResult<()> {
+        let spin = World::check_vec("spin", spin)?;
+        self.wall_at(w)?.spin = spin;
+        Ok(())
+    }
+
+    /// Move wall `w` so that its point is at `p`, m (finite); the contact lists are rebuilt
+    /// before the next step.
+    pub fn set_wall_position(&mut self, w: usize, p: Vec3) -> CoreResult<()> {
+        let p = World::check_vec("position", p)?;
+        self.wall_at(w)?.point = p;
+        self.neighbors.dirty = true;
+        Ok(())
+    }
+
+    /// [`World::set_servo`] with the loaded area of the wall (m²) set first where `area` is
+    /// given (a stress target needs one); on error neither changes.
+    pub fn set_servo_with_area(
+        &mut self,
+        w: usize,
+        target: ServoTarget,
+        gain: Real,
+        velocity_max: Real,
+        area: Option<Real>,
+    ) -> CoreResult<()> {
+        let old_area = self.wall_at(w)?.area;
+        if let Some(a) = area {
+            self.set_wall_area(w, a)?;
+        }
+        let r = self.set_servo(w, target, gain, velocity_max);
+        if r.is_err() {
+            self.walls[w].area = old_area;
+        }
+        r
     }
 
     /// Start (or replace) a servo on a wall: `gain` is α of G = α A / (k_n,total Δt) (0.5 is
