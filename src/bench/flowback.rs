@@ -85,7 +85,7 @@ fn run_once(o: &FlowbackOptions, threads: usize, out: &str) -> Result<Run, Strin
     let m = s.model();
     let w = &m.world;
     let mut state: u64 = 0xcbf2_9ce4_8422_2325;
-    for v in w.balls.pos.iter().chain(&w.balls.vel) {
+    for v in w.balls().pos.iter().chain(&w.balls().vel) {
         for x in v.iter() {
             state = (state ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
         }
@@ -93,7 +93,7 @@ fn run_once(o: &FlowbackOptions, threads: usize, out: &str) -> Result<Run, Strin
     Ok(Run {
         steps: w.step_count(),
         seconds,
-        grains: w.balls.len(),
+        grains: w.balls().len(),
         state,
     })
 }

@@ -88,7 +88,7 @@ fn lattice_pack(n: usize) -> World {
     let l = box_side(n);
     let a = 0.999 * D;
     let per_row = ((l - D) / a).floor() as usize + 1;
-    w.balls.reserve_exact(n);
+    w.reserve_balls(n);
     let mut placed = 0;
     'fill: for kz in 0.. {
         for ky in 0..per_row {
@@ -119,10 +119,12 @@ fn lattice_pack(n: usize) -> World {
     // hundred steps and the fluid sees grains flying at ~1 m/s): the balls are held (velocity
     // and spin fixed, forces still computed), so every mode steps the same packed bed.
     w.set_gravity(Vec3::zeros()).expect("finite");
-    w.balls
-        .fixity
-        .iter_mut()
-        .for_each(|f| *f = crate::core::balls::fix::VEL | crate::core::balls::fix::SPIN);
+    for i in 0..w.balls().len() {
+        w.set_fixity(
+            i,
+            crate::core::balls::fix::VEL | crate::core::balls::fix::SPIN,
+        );
+    }
     w
 }
 
@@ -130,7 +132,7 @@ fn lattice_pack(n: usize) -> World {
 fn bounds(w: &World) -> (Vec3, Vec3) {
     let mut lo = Vec3::repeat(Real::INFINITY);
     let mut hi = Vec3::repeat(Real::NEG_INFINITY);
-    for (p, r) in w.balls.pos.iter().zip(&w.balls.radius) {
+    for (p, r) in w.balls().pos.iter().zip(&w.balls().radius) {
         for k in 0..3 {
             lo[k] = lo[k].min(p[k] - r);
             hi[k] = hi[k].max(p[k] + r);
@@ -158,12 +160,12 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         }
         None => lattice_pack(opts.n),
     };
-    let n = w.balls.len();
+    let n = w.balls().len();
     w.set_threads(opts.threads[0]).map_err(|e| e.to_string())?;
     time_steps(&mut w, opts.warmup.max(1)).map_err(|e| e.to_string())?;
     let (lo, hi) = bounds(&w);
     let dmax = w
-        .balls
+        .balls()
         .radius
         .iter()
         .fold(0.0, |a: Real, &r| a.max(2.0 * r));

@@ -171,7 +171,7 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
             hi: vec3(l, l, h),
         })
         .map_err(|e| e.to_string())?;
-    let mean_r = w.balls.radius.iter().sum::<Real>() / w.balls.len() as Real;
+    let mean_r = w.balls().radius.iter().sum::<Real>() / w.balls().len() as Real;
     println!(
         "expand: {} ({expand_s:.2} s, {:.1} ms/step); mean radius {:.4} mm",
         e.message(),
@@ -190,7 +190,7 @@ pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
         };
         w.set_contact_model(LawKind::Hertz, hertz, None)
             .map_err(|e| e.to_string())?;
-        for i in 0..w.balls.len() {
+        for i in 0..w.balls().len() {
             w.set_local_damping(i, 0.7).map_err(|e| e.to_string())?;
         }
         let (top, bottom) = (1, 0);

@@ -105,7 +105,7 @@ pub fn settle_world(n: usize, seed: u64) -> World {
     let mut w = World::new();
     w.set_seed(seed);
     let l = box_side(n);
-    w.balls.reserve_exact(n);
+    w.reserve_balls(n);
     let mat = settle_material(LawKind::Linear).expect("valid material");
     w.set_contact_model(LawKind::Linear, mat, None)
         .expect("valid material");
@@ -137,13 +137,13 @@ pub fn settle_world(n: usize, seed: u64) -> World {
                 let id = w
                     .add_ball(vec3(x, y, z), 0.5 * D, RHO, 0)
                     .expect("valid ball");
-                let i = w.balls.index(id).expect("just added");
+                let i = w.balls().index(id).expect("just added");
                 let v = vec3(
                     w.random_range(-1.0, 1.0),
                     w.random_range(-1.0, 1.0),
                     w.random_range(-1.0, 1.0),
                 ) * 0.01;
-                w.balls.vel[i] = v;
+                w.balls_mut().vel_mut()[i] = v;
                 placed += 1;
             }
         }
@@ -153,32 +153,32 @@ pub fn settle_world(n: usize, seed: u64) -> World {
 
 /// Write the balls as a LAMMPS `atom_style sphere` data file (SI units).
 pub fn write_lammps_data(w: &World, path: &str) -> std::io::Result<()> {
-    let l = box_side(w.balls.len());
-    let zmax = w.balls.pos.iter().map(|p| p.z).fold(0.0, Real::max) + 10.0 * D;
+    let l = box_side(w.balls().len());
+    let zmax = w.balls().pos.iter().map(|p| p.z).fold(0.0, Real::max) + 10.0 * D;
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(f, "ballast settled bed, {} spheres\n", w.balls.len())?;
-    writeln!(f, "{} atoms\n1 atom types\n", w.balls.len())?;
+    writeln!(f, "ballast settled bed, {} spheres\n", w.balls().len())?;
+    writeln!(f, "{} atoms\n1 atom types\n", w.balls().len())?;
     writeln!(
         f,
         "0 {l:.17e} xlo xhi\n0 {l:.17e} ylo yhi\n0 {zmax:.17e} zlo zhi\n"
     )?;
     writeln!(f, "Atoms # sphere\n")?;
-    for i in 0..w.balls.len() {
-        let p = w.balls.pos[i];
-        let d = 2.0 * w.balls.radius[i];
+    for i in 0..w.balls().len() {
+        let p = w.balls().pos[i];
+        let d = 2.0 * w.balls().radius[i];
         writeln!(
             f,
             "{} 1 {d:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
             i + 1,
-            w.balls.density(i),
+            w.balls().density(i),
             p.x,
             p.y,
             p.z
         )?;
     }
     writeln!(f, "\nVelocities\n")?;
-    for i in 0..w.balls.len() {
-        let (v, s) = (w.balls.vel[i], w.balls.spin[i]);
+    for i in 0..w.balls().len() {
+        let (v, s) = (w.balls().vel[i], w.balls().spin[i]);
         writeln!(
             f,
             "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
@@ -235,15 +235,15 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
     atoms.sort_by_key(|a| a.0);
     drop(text);
     let mut w = settle_world(0, 1);
-    w.balls.reserve_exact(atoms.len());
+    w.reserve_balls(atoms.len());
     for (id, [d, rho, x, y, z]) in &atoms {
         let bid = w
             .add_ball(vec3(*x, *y, *z), 0.5 * d, *rho, 0)
             .map_err(|e| e.to_string())?;
-        let i = w.balls.index(bid).expect("just added");
+        let i = w.balls().index(bid).expect("just added");
         if let Some(v) = vels.get(id) {
-            w.balls.vel[i] = vec3(v[0], v[1], v[2]);
-            w.balls.spin[i] = vec3(v[3], v[4], v[5]);
+            w.balls_mut().vel_mut()[i] = vec3(v[0], v[1], v[2]);
+            w.balls_mut().spin_mut()[i] = vec3(v[3], v[4], v[5]);
         }
     }
     // The walls of settle_world(0) sit at x, y = 0 and 0; move the far ones to the bed's side.
@@ -262,9 +262,9 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
 
 /// Replicate a settle bed `k × k` times in x and y, moving the far walls to the new sides.
 pub fn tile_bed(w: &mut World, k: usize) -> Result<(), crate::core::CoreError> {
-    let n0 = w.balls.len();
+    let n0 = w.balls().len();
     let l0 = box_side(n0);
-    w.balls.reserve_exact(n0 * (k * k - 1));
+    w.reserve_balls(n0 * (k * k - 1));
     for tx in 0..k {
         for ty in 0..k {
             if tx == 0 && ty == 0 {
@@ -273,14 +273,14 @@ pub fn tile_bed(w: &mut World, k: usize) -> Result<(), crate::core::CoreError> {
             let shift = vec3(tx as Real * l0, ty as Real * l0, 0.0);
             for i in 0..n0 {
                 let id = w.add_ball(
-                    w.balls.pos[i] + shift,
-                    w.balls.radius[i],
-                    w.balls.density(i),
+                    w.balls().pos[i] + shift,
+                    w.balls().radius[i],
+                    w.balls().density(i),
                     0,
                 )?;
-                let j = w.balls.index(id).expect("just added");
-                w.balls.vel[j] = w.balls.vel[i];
-                w.balls.spin[j] = w.balls.spin[i];
+                let j = w.balls().index(id).expect("just added");
+                w.balls_mut().vel_mut()[j] = w.balls().vel[i];
+                w.balls_mut().spin_mut()[j] = w.balls().spin[i];
             }
         }
     }
@@ -318,7 +318,7 @@ pub fn time_steps(w: &mut World, steps: u64) -> Result<Timing, crate::core::Core
     Ok(Timing {
         threads: w.threads(),
         seconds,
-        rate: (w.balls.len() as f64 * steps as f64) / seconds,
+        rate: (w.balls().len() as f64 * steps as f64) / seconds,
         stages: [
             after[0] - before[0],
             after[1] - before[1],
@@ -350,7 +350,7 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     }
     // Peak memory of the model's own run: reading a bed's text is not the model.
     super::memory::reset_peak();
-    let n = w.balls.len();
+    let n = w.balls().len();
     println!(
         "settle-{n}: box {:.4} m square, d = {D} m, {} law, dt = {DT} s",
         box_side(n),
@@ -367,7 +367,7 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     };
     let t = time_steps(&mut w, settle_steps.max(1)).map_err(|e| e.to_string())?;
     let zmax = w
-        .balls
+        .balls()
         .pos
         .iter()
         .map(|p| p.z + 0.5 * D)
@@ -386,14 +386,14 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
     );
     if opts.tile > 1 {
         tile_bed(&mut w, opts.tile).map_err(|e| e.to_string())?;
-        let n = w.balls.len();
+        let n = w.balls().len();
         println!(
             "tiled {k} x {k}: {n} spheres, box {:.4} m square",
             box_side(n),
             k = opts.tile
         );
     }
-    let n = w.balls.len();
+    let n = w.balls().len();
     if opts.tile > 1 {
         // The tiled model is the one measured; building it is not.
         super::memory::reset_peak();

@@ -21,8 +21,9 @@ pub mod fix {
     pub const WZ: u8 = 32;
     /// All spin components.
     pub const SPIN: u8 = WX | WY | WZ;
-    /// Every velocity and spin component: the ball moves only as its velocity is set, never
-    /// pairs with another such ball, and costs no integration at rest.
+    /// Every velocity and spin component: the ball moves only as its velocity is set and
+    /// costs no integration at rest. It still pairs with every ball it touches, another such
+    /// ball included (a rigid group's internal contacts, which cancel in its resultant).
     pub const ALL: u8 = VEL | SPIN;
 }
 
@@ -112,6 +113,47 @@ pub struct Balls {
     index_of_id: Vec<u32>,
 }
 
+/// Write access to the balls from outside the core ([`World::balls_mut`]): it reads as
+/// [`Balls`] (it dereferences to them) and writes the free state, velocities and spins
+/// element by element ([`BallsMut::vel_mut`], [`BallsMut::spin_mut`] give slices) and applied
+/// forces ([`BallsMut::set_applied`]). It hands out no `&mut Balls` and no array whose length
+/// can change, so the balls cannot be resized, replaced or swapped with another model's
+/// through it: every array keeps the ball count the force pass's unchecked indexing relies on.
+/// Radius, density, damping, position, fixity and group change through `World`'s checked
+/// setters.
+///
+/// [`World::balls_mut`]: crate::core::World::balls_mut
+pub struct BallsMut<'a>(&'a mut Balls);
+
+impl std::ops::Deref for BallsMut<'_> {
+    type Target = Balls;
+    fn deref(&self) -> &Balls {
+        self.0
+    }
+}
+
+impl<'a> BallsMut<'a> {
+    /// The view of `balls` (the core's own).
+    pub(in crate::core) fn new(balls: &'a mut Balls) -> Self {
+        BallsMut(balls)
+    }
+
+    /// Translational velocities, m/s, by index.
+    pub fn vel_mut(&mut self) -> &mut [Vec3] {
+        &mut self.0.vel
+    }
+
+    /// Angular velocities, rad/s, by index.
+    pub fn spin_mut(&mut self) -> &mut [Vec3] {
+        &mut self.0.spin
+    }
+
+    /// Set the externally applied force on ball `i`, N (see [`Balls::set_applied`]).
+    pub fn set_applied(&mut self, i: usize, f: Vec3) {
+        self.0.set_applied(i, f)
+    }
+}
+
 /// What a new ball is made of.
 #[derive(Clone, Debug)]
 pub struct BallSpec {
@@ -172,7 +214,7 @@ impl Balls {
     }
 
     /// Append a ball; returns its stable id.
-    pub fn push(&mut self, spec: &BallSpec) -> u32 {
+    pub(in crate::core) fn push(&mut self, spec: &BallSpec) -> u32 {
         let id = self.index_of_id.len() as u32;
         self.index_of_id.push(self.id.len() as u32);
         self.id.0.push(id);
@@ -309,7 +351,7 @@ impl Balls {
 
     /// Delete the balls whose `keep[i]` is false, keeping the order of the others.
     /// Returns the old-index → new-index map (`u32::MAX` for deleted).
-    pub fn retain(&mut self, keep: &[bool]) -> Vec<u32> {
+    pub(in crate::core) fn retain(&mut self, keep: &[bool]) -> Vec<u32> {
         let mut map = vec![NO_INDEX; self.len()];
         let mut next = 0u32;
         for (i, &k) in keep.iter().enumerate() {

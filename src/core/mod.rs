@@ -19,7 +19,7 @@ pub mod step;
 pub mod walls;
 pub mod world;
 
-pub use balls::Balls;
+pub use balls::{Balls, BallsMut};
 pub use contact::{LawKind, Material};
 pub use domain::Condition;
 pub use error::{CoreError, CoreResult};

@@ -124,7 +124,7 @@ pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
         if let Some((r, _)) = &radius {
             let nr = match r {
                 Radius::Set(v) => *v,
-                Radius::Multiply(f) => w.balls.radius[i] * f,
+                Radius::Multiply(f) => w.balls().radius[i] * f,
             };
             if !(nr.is_finite() && nr > 0.0) {
                 continue;
@@ -135,16 +135,16 @@ pub(super) fn attribute(cmd: &Command, cx: &mut Cx) -> ExecResult {
             let _ = w.set_density(i, d);
         }
         if let Some((d, _)) = damp {
-            w.balls.damp[i] = d;
+            let _ = w.set_local_damping(i, d);
         }
         if let Some((v, _)) = velocity {
-            w.balls.vel[i] = v;
+            w.balls_mut().vel_mut()[i] = v;
         }
         if let Some((v, _)) = spin {
-            w.balls.spin[i] = v;
+            w.balls_mut().spin_mut()[i] = v;
         }
         if let Some((v, _)) = force {
-            w.balls.set_applied(i, v);
+            w.balls_mut().set_applied(i, v);
         }
     }
     Ok(())
@@ -171,7 +171,7 @@ pub(super) fn fix(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut m = cx.model.borrow_mut();
     let sel = select_balls(&m.world, cmd, cx)?;
     for i in sel {
-        let b = m.world.balls.fixity[i] | bits;
+        let b = m.world.balls().fixity[i] | bits;
         m.world.set_fixity(i, b);
     }
     Ok(())
@@ -182,7 +182,7 @@ pub(super) fn free(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut m = cx.model.borrow_mut();
     let sel = select_balls(&m.world, cmd, cx)?;
     for i in sel {
-        let b = m.world.balls.fixity[i] & !bits;
+        let b = m.world.balls().fixity[i] & !bits;
         m.world.set_fixity(i, b);
     }
     Ok(())
@@ -207,7 +207,7 @@ pub(super) fn list(cmd: &Command, cx: &mut Cx) -> ExecResult {
         let m = cx.model.borrow();
         let w = &m.world;
         let sel = select_balls(w, cmd, cx)?;
-        let b = &w.balls;
+        let b = w.balls();
         let mut s = format!("{} ball(s)", sel.len());
         if !sel.is_empty() {
             s.push_str(&format!(

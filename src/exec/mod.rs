@@ -580,7 +580,7 @@ pub fn run_source(
 /// index order. Elements intersect. `name` does not apply to balls; an unknown group is an
 /// error.
 pub fn select_balls(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Vec<usize>> {
-    let b = &world.balls;
+    let b = world.balls();
     let mut keep = vec![true; b.len()];
     for el in &cmd.range {
         match &el.filter {

@@ -151,8 +151,10 @@ pub(super) fn damping(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut m = cx.model.borrow_mut();
     if let Some(a) = local {
         let v = a.value.as_real().unwrap_or(0.0);
-        for d in m.world.balls.damp.iter_mut() {
-            *d = v;
+        for i in 0..m.world.balls().len() {
+            m.world
+                .set_local_damping(i, v)
+                .map_err(|e| cx.core(a.value_span, e))?;
         }
     }
     if let Some(a) = viscous {
@@ -166,7 +168,7 @@ pub(super) fn damping(cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 fn check_cycle_ready(world: &World, cx: &Cx, span: Span) -> ExecResult {
     if let Some(i) = world
-        .balls
+        .balls()
         .mass
         .iter()
         .position(|m| !(m.is_finite() && *m > 0.0))
@@ -175,7 +177,7 @@ fn check_cycle_ready(world: &World, cx: &Cx, span: Span) -> ExecResult {
             span,
             format!(
                 "ball {} has no mass: give it a density > 0",
-                world.balls.id[i]
+                world.balls().id[i]
             ),
         ));
     }
@@ -292,9 +294,13 @@ fn cycle_steps_shown(
                 return Err(step_error(cx, span, e, taken));
             }
             if calm > 0 && (taken + 1) % calm == 0 {
-                let b = &mut m.world.balls;
-                b.vel.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
-                b.spin.iter_mut().for_each(|v| *v = vec3(0.0, 0.0, 0.0));
+                let mut b = m.world.balls_mut();
+                b.vel_mut()
+                    .iter_mut()
+                    .for_each(|v| *v = vec3(0.0, 0.0, 0.0));
+                b.spin_mut()
+                    .iter_mut()
+                    .for_each(|v| *v = vec3(0.0, 0.0, 0.0));
             }
             m.world.step_count()
         };
@@ -557,7 +563,7 @@ pub fn summary(w: &World) -> String {
         "balls      {}\nwalls      {}\ncontacts   {}\nproduced   {}\ntime       {:.6e} s\nstep       {}\n\
          timestep   {:.6e} s, {}\nlaw        {}\ngravity    {} m/s^2\ndomain     {}\n\
          kinetic    {:.6e} J\nunbalanced {:.6e}\nseed       {}\nthreads    {}",
-        w.balls.len(),
+        w.balls().len(),
         w.walls().len(),
         w.contacts().len(),
         w.produced(),

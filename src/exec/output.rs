@@ -578,7 +578,7 @@ pub(super) fn export_html(cmd: &Command, cx: &mut Cx) -> ExecResult {
     if !cmd.range.is_empty() {
         let m = cx.model.borrow();
         let sel = super::select_balls(&m.world, cmd, cx)?;
-        spec.ids = Some(sel.iter().map(|&i| m.world.balls.id[i]).collect());
+        spec.ids = Some(sel.iter().map(|&i| m.world.balls().id[i]).collect());
     }
     export_html_spec(cx, spec, span)
 }
@@ -615,7 +615,7 @@ pub fn export_html_spec(cx: &mut Cx, spec: HtmlSpec, span: Span) -> ExecResult {
     let mut series = HtmlSeries { spec, frames };
     let size = view::add_frame(world, &mut series, output.reference.as_deref())
         .map_err(|e| io_err(cx, span, e))?;
-    let (n, frames, every) = (series.frames.len(), world.balls.len(), series.spec.every);
+    let (n, frames, every) = (series.frames.len(), world.balls().len(), series.spec.every);
     let n_balls = series.spec.ids.as_ref().map_or(frames, Vec::len);
     let keep = series.spec.series || every > 0;
     match (k, keep) {
@@ -845,7 +845,7 @@ pub fn model_restore_run(cx: &mut Cx, file: &str, at: At) -> ExecResult {
     if threads > 0 {
         let _ = world.set_threads(threads);
     }
-    let (step, time, n) = (world.step_count(), world.time(), world.balls.len());
+    let (step, time, n) = (world.step_count(), world.time(), world.balls().len());
     m.world = world;
     m.output = f.session.output;
     drop(m);

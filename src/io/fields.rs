@@ -29,12 +29,12 @@ pub fn ball_stress_with(world: &World, contacts: &[ContactInfo]) -> Vec<Real> {
 
 /// Speed of each ball, m/s.
 pub fn speed(world: &World) -> Vec<Real> {
-    world.balls.vel.iter().map(|v| v.norm()).collect()
+    world.balls().vel.iter().map(|v| v.norm()).collect()
 }
 
 /// Coordination number of each ball: its touching contacts, with balls and walls.
 pub fn coordination(world: &World) -> Vec<u32> {
-    let mut n = vec![0u32; world.balls.len()];
+    let mut n = vec![0u32; world.balls().len()];
     for c in world.contacts() {
         n[c.ball1] += 1;
         if let crate::core::world::Other::Ball(j) = c.other {
@@ -52,7 +52,7 @@ pub fn coordination(world: &World) -> Vec<u32> {
 /// by a few µm shows those µm, not the box length. It needs no per-ball state; the cost is
 /// that a displacement of more than half the period along that axis is folded back.
 pub fn displacement(world: &World, reference: &[(u32, [f64; 3])]) -> Vec<Real> {
-    let b = &world.balls;
+    let b = world.balls();
     let periodic = world.domain().periodic_lengths();
     let mut out = vec![0.0; b.len()];
     for &(id, p) in reference {
@@ -68,7 +68,7 @@ pub fn displacement(world: &World, reference: &[(u32, [f64; 3])]) -> Vec<Real> {
 
 /// The current positions as a reference for [`displacement`].
 pub fn reference_positions(world: &World) -> Vec<(u32, [f64; 3])> {
-    let b = &world.balls;
+    let b = world.balls();
     (0..b.len())
         .map(|i| (b.id[i], [b.pos[i].x, b.pos[i].y, b.pos[i].z]))
         .collect()
@@ -80,7 +80,7 @@ pub fn scene_box(world: &World) -> Option<(Vec3, Vec3)> {
     if world.domain().bounded {
         return Some((world.domain().lo, world.domain().hi));
     }
-    let b = &world.balls;
+    let b = world.balls();
     if b.is_empty() {
         return None;
     }

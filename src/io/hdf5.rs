@@ -85,10 +85,10 @@ fn vectors(g: &h5::Group, name: &str, data: &[Vec3], units: &str) -> h5::Result<
 
 /// Write one snapshot of `world` into the (new, empty) group `g`.
 fn write_snapshot(g: &h5::Group, world: &World) -> h5::Result<()> {
-    attr_f64(g, "time", world.time)?;
-    attr_u64(g, "step", world.step)?;
+    attr_f64(g, "time", world.time())?;
+    attr_u64(g, "step", world.step_count())?;
     attr_str(g, "time_units", "s")?;
-    let b = &world.balls;
+    let b = world.balls();
     let contacts = world.contacts();
 
     let bg = g.create_group("balls")?;
@@ -160,28 +160,28 @@ fn write_snapshot(g: &h5::Group, world: &World) -> h5::Result<()> {
     vectors(
         &wg,
         "point",
-        &world.walls.iter().map(|w| w.point).collect::<Vec<_>>(),
+        &world.walls().iter().map(|w| w.point).collect::<Vec<_>>(),
         "m",
     )?;
     vectors(
         &wg,
         "normal",
-        &world.walls.iter().map(|w| w.normal).collect::<Vec<_>>(),
+        &world.walls().iter().map(|w| w.normal).collect::<Vec<_>>(),
         "1",
     )?;
     vectors(
         &wg,
         "velocity",
-        &world.walls.iter().map(|w| w.vel).collect::<Vec<_>>(),
+        &world.walls().iter().map(|w| w.vel).collect::<Vec<_>>(),
         "m/s",
     )?;
     vectors(
         &wg,
         "force",
-        &world.walls.iter().map(|w| w.force).collect::<Vec<_>>(),
+        &world.walls().iter().map(|w| w.force).collect::<Vec<_>>(),
         "N",
     )?;
-    let stress: Vec<f64> = (0..world.walls.len())
+    let stress: Vec<f64> = (0..world.walls().len())
         .map(|w| world.wall_stress(w).unwrap_or(f64::NAN))
         .collect();
     column(&wg, "normal_stress", &stress, "Pa")?;
@@ -242,8 +242,8 @@ pub fn save(path: &Path, world: &World, session: &SessionState) -> IoResult<()> 
             attr_str(&f, "format", "ballast save")?;
             attr_u64(&f, "format_version", save::FORMAT_VERSION as u64)?;
             attr_str(&f, "ballast_version", env!("CARGO_PKG_VERSION"))?;
-            attr_f64(&f, "time", world.time)?;
-            attr_u64(&f, "step", world.step)?;
+            attr_f64(&f, "time", world.time())?;
+            attr_u64(&f, "step", world.step_count())?;
             let ds = f
                 .new_dataset::<u8>()
                 .shape([bytes.len()])

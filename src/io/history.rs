@@ -233,7 +233,7 @@ impl Quantity {
     /// The value from the core, or `None` for quantities another layer answers.
     pub fn eval_core(&self, w: &World) -> Option<IoResult<Real>> {
         let ball = |id: u32| {
-            w.balls
+            w.balls()
                 .index(id)
                 .ok_or_else(|| IoError::Invalid(format!("history: ball {id} does not exist")))
         };
@@ -254,7 +254,7 @@ impl Quantity {
             Quantity::Timestep => Ok(w.dt()),
             Quantity::Unbalanced => Ok(w.unbalanced_ratio()),
             Quantity::Produced => Ok(w.produced() as Real),
-            Quantity::BallCount => Ok(w.balls.len() as Real),
+            Quantity::BallCount => Ok(w.balls().len() as Real),
             Quantity::ContactCount => Ok(w.stats().contacts as Real),
             Quantity::BondBreaks(None) => Ok(w.bond_breaks() as Real),
             Quantity::BondBreaks(Some(m)) => {
@@ -269,10 +269,10 @@ impl Quantity {
             Quantity::KineticEnergy => Ok(w.kinetic_energy()),
             Quantity::MeanContactForce => Ok(w.stats().mean_contact_force),
             Quantity::MaxContactForce => Ok(w.stats().max_contact_force),
-            Quantity::BallPos(id, k) => ball(*id).map(|i| w.balls.pos[i][*k]),
-            Quantity::BallVel(id, k) => ball(*id).map(|i| w.balls.vel[i][*k]),
-            Quantity::BallSpin(id, k) => ball(*id).map(|i| w.balls.spin[i][*k]),
-            Quantity::BallSpeed(id) => ball(*id).map(|i| w.balls.vel[i].norm()),
+            Quantity::BallPos(id, k) => ball(*id).map(|i| w.balls().pos[i][*k]),
+            Quantity::BallVel(id, k) => ball(*id).map(|i| w.balls().vel[i][*k]),
+            Quantity::BallSpin(id, k) => ball(*id).map(|i| w.balls().spin[i][*k]),
+            Quantity::BallSpeed(id) => ball(*id).map(|i| w.balls().vel[i].norm()),
             Quantity::WallPos(n, k) => wall(n).map(|i| w.walls()[i].point[*k]),
             Quantity::WallVel(n, k) => wall(n).map(|i| w.walls()[i].vel[*k]),
             Quantity::WallForce(n, k) => wall(n).map(|i| w.walls()[i].force[*k]),

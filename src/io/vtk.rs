@@ -214,7 +214,7 @@ pub fn base64_decode(text: &str) -> Option<Vec<u8>> {
 
 /// The balls as a `.vtp` document.
 pub fn balls_vtp(world: &World, enc: Encoding) -> String {
-    let b = &world.balls;
+    let b = world.balls();
     let n = b.len();
     let stress = mean_stress(world);
     let coord: Vec<i64> = coordination(world).into_iter().map(i64::from).collect();
@@ -248,7 +248,7 @@ pub fn balls_vtp(world: &World, enc: Encoding) -> String {
 
 /// The touching contacts as a `.vtp` document of lines.
 pub fn contacts_vtp(world: &World, enc: Encoding) -> String {
-    let b = &world.balls;
+    let b = world.balls();
     let contacts = world.contacts();
     let m = contacts.len();
     let mut pts = Vec::with_capacity(2 * m);
@@ -341,7 +341,7 @@ pub fn walls_vtp(world: &World, enc: Encoding) -> String {
 
 /// The bonds (intact and broken) as a `.vtp` document of lines.
 pub fn bonds_vtp(world: &World, enc: Encoding) -> String {
-    let (b, set) = (&world.balls, world.bonds());
+    let (b, set) = (world.balls(), world.bonds());
     // `segments` is in the order of `list`, whose records carry the parallel bond's load.
     let segs = set.segments(b, world.domain());
     let m = segs.len();

@@ -230,7 +230,7 @@ pub(crate) fn field_with(
     let Some(def) = opts.color_by.def() else {
         return Ok(None);
     };
-    let b = &world.balls;
+    let b = world.balls();
     let per = |f: &dyn Fn(usize) -> Real| (0..b.len()).map(f).collect::<Vec<Real>>();
     let values = match opts.color_by {
         ColorBy::Stress => match contacts {
@@ -351,7 +351,7 @@ fn scene(
     slot: &[u32],
     scale: Option<&Scale>,
 ) -> Scene {
-    let b = &world.balls;
+    let b = world.balls();
     let (ha, va, da, near) = opts.view.axes();
     let mut lines = Vec::new();
     if opts.forces {
@@ -604,7 +604,7 @@ fn draw(
     cull: bool,
 ) {
     let s = Sizes::for_width(frame.width);
-    let b = &world.balls;
+    let b = world.balls();
     let (ha, va, da, near) = opts.view.axes();
     let plot = frame.plot;
     c.rect(plot, Some(WHITE), None);
@@ -1202,7 +1202,7 @@ fn layout(
             )));
         }
     }
-    let b = &world.balls;
+    let b = world.balls();
     let (ha, va, da, _) = opts.view.axes();
     let sel: Vec<usize> = (0..b.len())
         .filter(|&i| match opts.slice {

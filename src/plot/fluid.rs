@@ -167,7 +167,7 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
         }
     }
     if o.balls {
-        let b = &world.balls;
+        let b = world.balls();
         for i in 0..b.len() {
             let (x, y) = (ha_ax.px(b.pos[i][ha]), va_ax.px(b.pos[i][va]));
             let r = b.radius[i] as f32 * ppm;
@@ -235,7 +235,7 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
         "t = {}, step {}, {} balls",
         si(world.time(), "s"),
         world.step_count(),
-        world.balls.len()
+        world.balls().len()
     );
     c.text(
         (plot.x, 1.25 * s.title + 1.3 * s.label),

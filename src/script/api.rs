@@ -278,8 +278,8 @@ pub(super) fn busy() -> Box<EvalAltResult> {
 }
 
 fn ball_index(w: &World, id: u32) -> R<usize> {
-    w.balls.index(id).ok_or_else(|| {
-        if id < w.balls.next_id() {
+    w.balls().index(id).ok_or_else(|| {
+        if id < w.balls().next_id() {
             format!("ball {id} no longer exists (it was deleted)").into()
         } else {
             format!("no ball has id {id}").into()
@@ -315,10 +315,12 @@ fn contact_values(w: &World) -> Vec<ContactV> {
         .into_iter()
         .map(|c| ContactV {
             ball1: BallRef {
-                id: w.balls.id[c.ball1],
+                id: w.balls().id[c.ball1],
             },
             ball2: match c.other {
-                Other::Ball(j) => Dynamic::from(BallRef { id: w.balls.id[j] }),
+                Other::Ball(j) => Dynamic::from(BallRef {
+                    id: w.balls().id[j],
+                }),
                 Other::Wall(k) => Dynamic::from(WallRef {
                     name: w.walls()[k].name.as_str().into(),
                 }),
@@ -398,8 +400,8 @@ fn balls_of(w: &World, d: &Dynamic) -> R<Vec<usize>> {
         let g = w
             .find_group(&name)
             .ok_or_else(|| format!("ball_servo: no ball group is named '{name}'"))?;
-        return Ok((0..w.balls.len())
-            .filter(|&i| w.balls.group[i] == g)
+        return Ok((0..w.balls().len())
+            .filter(|&i| w.balls().group[i] == g)
             .collect());
     }
     let a = d.as_array_ref().map_err(|t| {
@@ -573,25 +575,27 @@ macro_rules! ball_set {
 fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
     engine.register_type_with_name::<BallRef>("Ball");
     engine.register_get("id", |b: &mut BallRef| b.id as INT);
-    ball_get!(engine, sh, "pos", |w, i| v3r(&w.balls.pos[i]));
-    ball_get!(engine, sh, "vel", |w, i| v3r(&w.balls.vel[i]));
-    ball_get!(engine, sh, "spin", |w, i| v3r(&w.balls.spin[i]));
-    ball_get!(engine, sh, "radius", |w, i| w.balls.radius[i]);
-    ball_get!(engine, sh, "mass", |w, i| w.balls.mass[i]);
-    ball_get!(engine, sh, "density", |w, i| w.balls.density(i));
-    ball_get!(engine, sh, "damp", |w, i| w.balls.damp[i]);
-    ball_get!(engine, sh, "force", |w, i| v3r(&w.balls.force[i]));
-    ball_get!(engine, sh, "force_applied", |w, i| v3r(&w.balls.applied(i)));
+    ball_get!(engine, sh, "pos", |w, i| v3r(&w.balls().pos[i]));
+    ball_get!(engine, sh, "vel", |w, i| v3r(&w.balls().vel[i]));
+    ball_get!(engine, sh, "spin", |w, i| v3r(&w.balls().spin[i]));
+    ball_get!(engine, sh, "radius", |w, i| w.balls().radius[i]);
+    ball_get!(engine, sh, "mass", |w, i| w.balls().mass[i]);
+    ball_get!(engine, sh, "density", |w, i| w.balls().density(i));
+    ball_get!(engine, sh, "damp", |w, i| w.balls().damp[i]);
+    ball_get!(engine, sh, "force", |w, i| v3r(&w.balls().force[i]));
+    ball_get!(engine, sh, "force_applied", |w, i| v3r(&w
+        .balls()
+        .applied(i)));
     ball_get!(engine, sh, "stress", |w, i| ball_stress(w, i));
-    ball_get!(engine, sh, "fixity", |w, i| w.balls.fixity[i] as INT);
+    ball_get!(engine, sh, "fixity", |w, i| w.balls().fixity[i] as INT);
     ball_get!(engine, sh, "group", |w, i| ImmutableString::from(
         w.groups()
-            .get(w.balls.group[i] as usize)
+            .get(w.balls().group[i] as usize)
             .map(String::as_str)
             .unwrap_or("default")
     ));
     ball_get!(engine, sh, "contacts", |w, i| {
-        let id = w.balls.id[i];
+        let id = w.balls().id[i];
         let mut a = Array::new();
         for c in contact_values(w) {
             let other_is = c
@@ -610,16 +614,16 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
         w.set_position(i, p).map_err(|e| e.to_string().into())
     });
     ball_set!(engine, sh, "vel", |w, i, v| {
-        w.balls.vel[i] = finite_vec3(&v, "vel")?;
+        w.balls_mut().vel_mut()[i] = finite_vec3(&v, "vel")?;
         Ok(())
     });
     ball_set!(engine, sh, "spin", |w, i, v| {
-        w.balls.spin[i] = finite_vec3(&v, "spin")?;
+        w.balls_mut().spin_mut()[i] = finite_vec3(&v, "spin")?;
         Ok(())
     });
     ball_set!(engine, sh, "force_applied", |w, i, v| {
         let f = finite_vec3(&v, "force_applied")?;
-        w.balls.set_applied(i, f);
+        w.balls_mut().set_applied(i, f);
         Ok(())
     });
     ball_set!(engine, sh, "radius", |w, i, v| w
@@ -636,9 +640,7 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
             .into_string()
             .map_err(|t| format!("group must be a string, got {t}"))?;
         let g = w.group_id(&name).map_err(|e| e.to_string())?;
-        w.balls.group[i] = g;
-        w.invalidate_tables();
-        Ok(())
+        w.set_group(i, g).map_err(|e| e.to_string().into())
     });
     for (name, free) in [("fix", false), ("free", true)] {
         let s = sh.clone();
@@ -646,7 +648,7 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
             write(&s, |w| {
                 let i = ball_index(w, b.id)?;
                 let bits = fix::VEL | fix::SPIN;
-                let old = w.balls.fixity[i];
+                let old = w.balls().fixity[i];
                 w.set_fixity(i, if free { old & !bits } else { old | bits });
                 Ok(())
             })
@@ -656,7 +658,7 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
             let bits = fix_bits(what)?;
             write(&s, |w| {
                 let i = ball_index(w, b.id)?;
-                let old = w.balls.fixity[i];
+                let old = w.balls().fixity[i];
                 w.set_fixity(i, if free { old & !bits } else { old | bits });
                 Ok(())
             })
@@ -664,7 +666,7 @@ fn register_ball(engine: &mut Engine, sh: &Rc<Shared>) {
     }
     let s = sh.clone();
     engine.register_fn("exists", move |b: &mut BallRef| -> R<bool> {
-        read(&s, |w| Ok(w.balls.index(b.id).is_some()))
+        read(&s, |w| Ok(w.balls().index(b.id).is_some()))
     });
     engine.register_fn("==", |a: BallRef, b: BallRef| a == b);
     engine.register_fn("!=", |a: BallRef, b: BallRef| a != b);
@@ -820,7 +822,7 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
     engine.register_fn("timestep", move || -> R<FLOAT> { read(&s, |w| Ok(w.dt())) });
     let s = sh.clone();
     engine.register_fn("ball_count", move || -> R<INT> {
-        read(&s, |w| Ok(w.balls.len() as INT))
+        read(&s, |w| Ok(w.balls().len() as INT))
     });
     let s = sh.clone();
     engine.register_fn("unbalanced", move || -> R<FLOAT> {
@@ -842,7 +844,7 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("balls", move || -> R<Array> {
         read(&s, |w| {
-            Ok(w.balls
+            Ok(w.balls()
                 .id
                 .iter()
                 .map(|&id| Dynamic::from(BallRef { id }))
@@ -888,7 +890,7 @@ fn register_model(engine: &mut Engine, sh: &Rc<Shared>) {
             return Err("balls_in: `sphere` takes 4 numbers [x,y,z,r]".into());
         }
         read(&s, |w| {
-            let b = &w.balls;
+            let b = w.balls();
             let mut out = Array::new();
             for i in 0..b.len() {
                 let p = b.pos[i];
@@ -1048,11 +1050,11 @@ fn vec_array(v: &[Vec3]) -> Array {
 
 fn set_all(sh: &Shared, what: &str, a: Array, f: impl Fn(&mut World, usize, Vec3)) -> R<()> {
     write(sh, |w| {
-        if a.len() != w.balls.len() {
+        if a.len() != w.balls().len() {
             return Err(format!(
                 "{what}: the array has {} values for {} balls",
                 a.len(),
-                w.balls.len()
+                w.balls().len()
             )
             .into());
         }
@@ -1071,7 +1073,7 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("ids", move || -> R<Array> {
         read(&s, |w| {
-            Ok(w.balls
+            Ok(w.balls()
                 .id
                 .iter()
                 .map(|&i| Dynamic::from(i as INT))
@@ -1080,13 +1082,13 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
     });
     let s = sh.clone();
     engine.register_fn("positions", move || -> R<Array> {
-        read(&s, |w| Ok(vec_array(&w.balls.pos)))
+        read(&s, |w| Ok(vec_array(&w.balls().pos)))
     });
     let s = sh.clone();
     engine.register_fn("positions_flat", move || -> R<Array> {
         read(&s, |w| {
-            let mut a = Array::with_capacity(3 * w.balls.len());
-            for p in &w.balls.pos {
+            let mut a = Array::with_capacity(3 * w.balls().len());
+            for p in &w.balls().pos {
                 a.push(Dynamic::from_float(p.x));
                 a.push(Dynamic::from_float(p.y));
                 a.push(Dynamic::from_float(p.z));
@@ -1096,12 +1098,12 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
     });
     let s = sh.clone();
     engine.register_fn("velocities", move || -> R<Array> {
-        read(&s, |w| Ok(vec_array(&w.balls.vel)))
+        read(&s, |w| Ok(vec_array(&w.balls().vel)))
     });
     let s = sh.clone();
     engine.register_fn("radii", move || -> R<Array> {
         read(&s, |w| {
-            Ok(w.balls
+            Ok(w.balls()
                 .radius
                 .iter()
                 .map(|&r| Dynamic::from_float(r))
@@ -1111,7 +1113,7 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn("masses", move || -> R<Array> {
         read(&s, |w| {
-            Ok(w.balls
+            Ok(w.balls()
                 .mass
                 .iter()
                 .map(|&r| Dynamic::from_float(r))
@@ -1120,19 +1122,21 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
     });
     let s = sh.clone();
     engine.register_fn("set_velocities", move |a: Array| {
-        set_all(&s, "set_velocities", a, |w, i, v| w.balls.vel[i] = v)
+        set_all(&s, "set_velocities", a, |w, i, v| {
+            w.balls_mut().vel_mut()[i] = v
+        })
     });
     let s = sh.clone();
     engine.register_fn("set_positions", move |a: Array| {
+        // Finite and in range (set_all checks), so the setter cannot refuse.
         set_all(&s, "set_positions", a, |w, i, v| {
-            w.balls.pos[i] = v;
-            w.invalidate_neighbors();
+            let _ = w.set_position(i, v);
         })
     });
     let s = sh.clone();
     engine.register_fn("set_forces_applied", move |a: Array| {
         set_all(&s, "set_forces_applied", a, |w, i, v| {
-            w.balls.set_applied(i, v)
+            w.balls_mut().set_applied(i, v)
         })
     });
     let s = sh.clone();
@@ -1142,8 +1146,8 @@ fn register_bulk(engine: &mut Engine, sh: &Rc<Shared>) {
             return Err("scale_velocities: the factor must be finite".into());
         }
         write(&s, |w| {
-            w.balls.vel.iter_mut().for_each(|v| *v *= f);
-            w.balls.spin.iter_mut().for_each(|v| *v *= f);
+            w.balls_mut().vel_mut().iter_mut().for_each(|v| *v *= f);
+            w.balls_mut().spin_mut().iter_mut().for_each(|v| *v *= f);
             Ok(())
         })
     });

@@ -277,7 +277,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_get("force_fluid", move |b: &mut BallRef| -> R<Dynamic> {
         read(&s, |w| {
-            let i = w.balls.index(b.id).ok_or_else(|| -> Box<EvalAltResult> {
+            let i = w.balls().index(b.id).ok_or_else(|| -> Box<EvalAltResult> {
                 format!("ball {} does not exist", b.id).into()
             })?;
             Ok(vr(&w.fluid_force(i)))

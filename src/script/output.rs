@@ -367,9 +367,9 @@ fn html_spec(file: &str, o: &Map, sh: &Shared) -> R<crate::view::HtmlSpec> {
                     .find_group(&g)
                     .ok_or_else(|| format!("export_html: no ball group is named '{g}'"))?;
                 spec.ids = Some(
-                    (0..w.balls.len())
-                        .filter(|&i| w.balls.group[i] == gid)
-                        .map(|i| w.balls.id[i])
+                    (0..w.balls().len())
+                        .filter(|&i| w.balls().group[i] == gid)
+                        .map(|i| w.balls().id[i])
                         .collect(),
                 );
             }

@@ -409,7 +409,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     engine.register_get("stress_tensor", move |b: &mut BallRef| -> R<Array> {
         read(&s, |w| {
             let i = w
-                .balls
+                .balls()
                 .index(b.id)
                 .ok_or_else(|| format!("ball {} does not exist", b.id))?;
             Ok(tensor(&w.ball_stress(i)))

@@ -203,7 +203,7 @@ impl Frame {
         spec: &HtmlSpec,
         reference: Option<&[(u32, [f64; 3])]>,
     ) -> IoResult<RawFrame> {
-        let b = &world.balls;
+        let b = world.balls();
         let sel: Vec<usize> = match &spec.ids {
             None => (0..b.len()).collect(),
             Some(ids) => {

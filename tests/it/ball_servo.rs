@@ -33,7 +33,7 @@ fn columns(m: usize, gap: f64) -> (World, Vec<usize>) {
             let (x, y) = (a as f64 * SPACING, b as f64 * SPACING);
             for (k, z) in [0.0, D, 2.0 * D + gap].into_iter().enumerate() {
                 w.add_ball(vec3(x, y, z), 0.5 * D, 2650.0, 0).unwrap();
-                let i = w.balls.len() - 1;
+                let i = w.balls().len() - 1;
                 match k {
                     0 => w.set_fixity(i, ballast::core::balls::fix::ALL),
                     1 => w.set_local_damping(i, 0.7).unwrap(),
@@ -59,7 +59,7 @@ fn servo_spec(balls: Vec<usize>, target: ServoTarget, area: Option<f64>) -> Rigi
 /// Positions of `idx` relative to the first, m.
 fn relative(w: &World, idx: &[usize]) -> Vec<Vec3> {
     idx.iter()
-        .map(|&i| w.balls.pos[i] - w.balls.pos[idx[0]])
+        .map(|&i| w.balls().pos[i] - w.balls().pos[idx[0]])
         .collect()
 }
 
@@ -111,7 +111,7 @@ fn platen_on_columns_reaches_stress_and_closed_form_displacement() {
         assert!((a - b).norm() < 1e-12 * D, "{a} vs {b}");
     }
     for &i in &platen {
-        assert_eq!(w.balls.spin[i], Vec3::zeros());
+        assert_eq!(w.balls().spin[i], Vec3::zeros());
     }
 }
 
@@ -149,9 +149,9 @@ fn free_group_moves_as_one_at_the_cap_along_its_direction() {
     }
     // `off` stops it where it is, still fixed.
     w.clear_rigid_servo("g").unwrap();
-    let here = w.balls.pos[1];
+    let here = w.balls().pos[1];
     w.cycle(10, |_| false).unwrap();
-    assert_eq!(w.balls.pos[1], here);
+    assert_eq!(w.balls().pos[1], here);
     assert!(w.rigid().is_empty());
 }
 
@@ -190,7 +190,7 @@ fn platen_pack(threads: usize) -> World {
                     0,
                 )
                 .unwrap();
-                out.push(w.balls.len() - 1);
+                out.push(w.balls().len() - 1);
             }
         }
         out
@@ -210,7 +210,7 @@ fn platen_pack(threads: usize) -> World {
     };
     w.distribute(&spec).unwrap();
     let top = face(&mut w, h);
-    for i in 0..w.balls.len() {
+    for i in 0..w.balls().len() {
         w.set_local_damping(i, 0.7).unwrap();
     }
     let area = l * l;
@@ -225,14 +225,14 @@ fn bit_identical_at_1_2_4_threads() {
     let run = |threads: usize| {
         let mut w = platen_pack(threads);
         assert!(
-            w.balls.len() > 2 * ballast::core::detect::CHUNK,
+            w.balls().len() > 2 * ballast::core::detect::CHUNK,
             "{}",
-            w.balls.len()
+            w.balls().len()
         );
         w.cycle(300, |_| false).unwrap();
         let g = &w.rigid()[0];
         (
-            w.balls.pos.to_vec(),
+            w.balls().pos.to_vec(),
             g.force,
             g.stress().unwrap().to_bits(),
             g.vel,
@@ -268,7 +268,7 @@ fn save_restore_is_bit_identical_and_checked() {
     let mut r = save::decode(&bytes, Path::new("mid.bsave")).unwrap().world;
     assert_eq!(r.rigid().len(), 1);
     r.cycle(400, |_| false).unwrap();
-    assert!(r.balls.pos == w.balls.pos);
+    assert!(r.balls().pos == w.balls().pos);
     assert_eq!(r.rigid(), w.rigid());
 
     let damaged = |damage: fn(&mut ballast::core::rigid::RigidGroup)| {
@@ -323,12 +323,12 @@ fn with_rigid(bytes: &[u8], w: &World, groups: &[ballast::core::rigid::RigidGrou
 fn format_2_saves_still_load_and_continue() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
     let mut a = save::load(&dir.join("format2.bsave")).unwrap().world;
-    assert_eq!((a.step_count(), a.balls.len()), (20, 2));
+    assert_eq!((a.step_count(), a.balls().len()), (20, 2));
     assert!(a.rigid().is_empty());
     a.cycle(50, |_| false).unwrap();
     let b = save::load(&dir.join("format2-step70.bsave")).unwrap().world;
     assert_eq!(b.step_count(), 70);
-    assert!(a.balls.pos == b.balls.pos && a.balls.vel == b.balls.vel);
+    assert!(a.balls().pos == b.balls().pos && a.balls().vel == b.balls().vel);
 }
 
 fn session() -> Session {
@@ -389,7 +389,7 @@ model timestep fix 1e-6
     {
         let w = &s.model().world;
         assert!(w.rigid().is_empty());
-        assert!(w.balls.fixity.iter().all(|&f| f == 0));
+        assert!(w.balls().fixity.iter().all(|&f| f == 0));
     }
     s.run_commands(
         "t.dem",

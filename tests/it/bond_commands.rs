@@ -39,7 +39,7 @@ fn fingerprint(s: &Session) -> String {
         w.clumps().list,
         w.law(),
         w.materials(),
-        w.balls.pos
+        w.balls().pos
     )
 }
 
@@ -184,7 +184,7 @@ fn clumps_from_commands() {
     assert!(out.contains("clump 0: 2 spheres"), "{out}");
     {
         let w = &s.model().world;
-        assert_eq!((w.clumps().list.len(), w.balls.len()), (1, 2));
+        assert_eq!((w.clumps().list.len(), w.balls().len()), (1, 2));
         let c = &w.clumps().list[0];
         // Two spheres minus the lens of centre distance d = r: V = 8/3 pi r^3 - pi (4r + d)(2r - d)^2 / 12.
         let v = 8.0 / 3.0 * PI * r.powi(3) - PI * (4.0 * r + r) * (r * r) / 12.0;
@@ -226,9 +226,9 @@ fn clumps_from_commands() {
     assert!(out.contains("placed 10 of 10 clumps"), "{out}");
     {
         let w = &s.model().world;
-        assert_eq!((w.clumps().list.len(), w.balls.len()), (11, 22));
+        assert_eq!((w.clumps().list.len(), w.balls().len()), (11, 22));
         let g = w.find_group("grains").unwrap();
-        assert_eq!(w.balls.group.iter().filter(|&&x| x == g).count(), 20);
+        assert_eq!(w.balls().group.iter().filter(|&&x| x == g).count(), 20);
     }
     let e = fails(&mut s, "clump generate template pair number 3");
     assert!(e.error.message.contains("box"), "{e}");

@@ -28,9 +28,9 @@ fn bonded_pair() -> (World, usize, usize) {
         .unwrap();
     assert_eq!(made, 1);
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
-    let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
-    w.balls.fixity[ia] = fix::VEL | fix::SPIN;
-    w.balls.fixity[ib] = fix::VEL | fix::SPIN;
+    let (ia, ib) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
+    w.set_fixity(ia, fix::VEL | fix::SPIN);
+    w.set_fixity(ib, fix::VEL | fix::SPIN);
     (w, ia, ib)
 }
 
@@ -38,13 +38,13 @@ fn bonded_pair() -> (World, usize, usize) {
 fn breaks_in_tension_at_the_normal_strength() {
     let (mut w, ia, ib) = bonded_pair();
     // k_n v dt = 0.01 N per step: 0.1 % of the strength.
-    w.balls.vel[ib] = vec3(1e-2, 0.0, 0.0);
+    w.balls_mut().vel_mut()[ib] = vec3(1e-2, 0.0, 0.0);
     let mut peak: f64 = 0.0;
     let mut broke_at = None;
     for s in 0..3000 {
         w.step().unwrap();
         // Tension pulls ball a towards b (+x).
-        peak = peak.max(w.balls.force[ia].x);
+        peak = peak.max(w.balls().force[ia].x);
         if broke_at.is_none() && !w.bonds().events.is_empty() {
             broke_at = Some(s);
         }
@@ -57,17 +57,17 @@ fn breaks_in_tension_at_the_normal_strength() {
     assert_eq!(w.bonds().broken_count[1], [1, 0]);
     assert_eq!(w.bond_breaks(), 1);
     // Apart and unbonded: no force.
-    assert_eq!(w.balls.force[ia], Vec3::zeros());
+    assert_eq!(w.balls().force[ia], Vec3::zeros());
     assert_eq!(w.bonds().intact_count(), 0);
     // Back into contact: compression only, no bond.
-    w.balls.vel[ib] = vec3(-1e-2, 0.0, 0.0);
+    w.balls_mut().vel_mut()[ib] = vec3(-1e-2, 0.0, 0.0);
     for _ in 0..6000 {
         w.step().unwrap();
     }
     assert!(
-        w.balls.force[ia].x < 0.0,
+        w.balls().force[ia].x < 0.0,
         "in compression: {:?}",
-        w.balls.force[ia]
+        w.balls().force[ia]
     );
     assert_eq!(w.bonds().intact_count(), 0);
 }
@@ -75,29 +75,29 @@ fn breaks_in_tension_at_the_normal_strength() {
 #[test]
 fn breaks_in_shear_at_the_shear_strength() {
     let (mut w, ia, ib) = bonded_pair();
-    w.balls.vel[ib] = vec3(0.0, 1e-2, 0.0);
+    w.balls_mut().vel_mut()[ib] = vec3(0.0, 1e-2, 0.0);
     let mut peak: f64 = 0.0;
     for _ in 0..3000 {
         w.step().unwrap();
-        peak = peak.max(w.balls.force[ia].y);
+        peak = peak.max(w.balls().force[ia].y);
     }
     println!("shear: peak {peak:.5} N, strength {SS} N");
     assert!((peak / SS - 1.0).abs() < 0.01, "peak {peak}");
     assert_eq!(w.bonds().events.len(), 1);
     assert_eq!(w.bonds().events[0].mode, BreakMode::Shear);
-    assert_eq!(w.balls.force[ia].norm(), 0.0);
+    assert_eq!(w.balls().force[ia].norm(), 0.0);
 }
 
 #[test]
 fn refused_step_leaves_bonds_unchanged() {
     let (mut w, _ia, ib) = bonded_pair();
-    w.balls.vel[ib] = vec3(1e-2, 0.0, 0.0);
+    w.balls_mut().vel_mut()[ib] = vec3(1e-2, 0.0, 0.0);
     for _ in 0..500 {
         w.step().unwrap();
     }
     let before = w.bonds().list.clone();
     // A huge timestep makes the step check refuse the step.
-    w.balls.fixity[ib] = 0;
+    w.set_fixity(ib, 0);
     w.set_timestep(Timestep::Fixed(1.0)).unwrap();
     assert!(w.step().is_err());
     assert_eq!(w.bonds().list, before);
@@ -106,7 +106,7 @@ fn refused_step_leaves_bonds_unchanged() {
 #[test]
 fn bond_survives_save_and_restore() {
     let (mut w, _ia, ib) = bonded_pair();
-    w.balls.vel[ib] = vec3(1e-2, 0.0, 0.0);
+    w.balls_mut().vel_mut()[ib] = vec3(1e-2, 0.0, 0.0);
     for _ in 0..400 {
         w.step().unwrap();
     }
@@ -118,7 +118,7 @@ fn bond_survives_save_and_restore() {
     }
     assert_eq!(w.bonds().list, w2.bonds().list);
     assert_eq!(w.bonds().events, w2.bonds().events);
-    assert_eq!(w.balls.force, w2.balls.force);
+    assert_eq!(w.balls().force, w2.balls().force);
 }
 
 fn postcard_roundtrip(w: &World) -> World {

@@ -16,10 +16,10 @@ fn beam(n: usize, kn: f64, ks: f64, strength: f64) -> World {
         let id = w
             .add_ball(vec3(k as f64 * (2.0 * R + gap), 0.0, 0.0), R, 2650.0, 0)
             .unwrap();
-        let i = w.balls.index(id).unwrap();
-        w.balls.damp[i] = 0.7;
+        let i = w.balls().index(id).unwrap();
+        w.set_local_damping(i, 0.7).unwrap();
     }
-    w.balls.fixity[0] = fix::VEL | fix::SPIN;
+    w.set_fixity(0, fix::VEL | fix::SPIN);
     let mat = Material {
         kn: 1e5,
         ks: 1e5,
@@ -51,18 +51,18 @@ fn cantilever_deflects_as_euler_bernoulli() {
     let (kn, ks) = (1e13, 1e13);
     let mut w = beam(n, kn, ks, 1e12);
     let p = 0.01;
-    w.balls.set_applied(n, vec3(0.0, 0.0, -p));
+    w.balls_mut().set_applied(n, vec3(0.0, 0.0, -p));
     let mut last = 0.0;
     for round in 0..40 {
         w.cycle(5000, |_| false).unwrap();
-        let d = -w.balls.pos[n].z;
+        let d = -w.balls().pos[n].z;
         if round > 4 && (d - last).abs() < 1e-6 * d {
             break;
         }
         last = d;
     }
-    let delta = -w.balls.pos[n].z;
-    let s = w.balls.pos[1].x - w.balls.pos[0].x;
+    let delta = -w.balls().pos[n].z;
+    let s = w.balls().pos[1].x - w.balls().pos[0].x;
     let (_, _, inertia, _) = parallel_section(1.0, R, R);
     // EI = k̄_n I s (a rotational spring k̄_n I per bond, s apart); L = n s.
     let ei = kn * inertia * s;
@@ -76,7 +76,7 @@ fn cantilever_deflects_as_euler_bernoulli() {
     assert!(w.bonds().events.is_empty());
     // Equilibrium: the beam pulls the clamped ball down with the load P and twists it with
     // the moment P L (the clamp's reaction is the opposite).
-    let (f0, t0) = (w.balls.force[0], w.balls.torque[0]);
+    let (f0, t0) = (w.balls().force[0], w.balls().torque[0]);
     println!(
         "clamp force {:?}, moment {:?} (P L = {:.4e})",
         f0,
@@ -92,14 +92,14 @@ fn breaks_in_tension_at_the_tensile_strength() {
     let sigma_c = 2e6;
     let mut w = beam(1, 1e13, 1e13, sigma_c);
     w.set_timestep(Timestep::Fixed(1e-7)).unwrap();
-    w.balls.fixity[1] = fix::VEL | fix::SPIN;
+    w.set_fixity(1, fix::VEL | fix::SPIN);
     let (_, area, _, _) = parallel_section(1.0, R, R);
     // k̄_n A v dt = 3.1e-3 N per step against a strength σ_c A = 6.3 N.
-    w.balls.vel[1] = vec3(1e-2, 0.0, 0.0);
+    w.balls_mut().vel_mut()[1] = vec3(1e-2, 0.0, 0.0);
     let mut peak: f64 = 0.0;
     for _ in 0..4000 {
         w.step().unwrap();
-        peak = peak.max(w.balls.force[0].x);
+        peak = peak.max(w.balls().force[0].x);
     }
     println!(
         "peak tension {peak:.5} N, sigma_c A = {:.5} N",
@@ -121,13 +121,13 @@ fn bending_moment_breaks_at_beam_theory_stress() {
     let (r, _, inertia, _) = parallel_section(1.0, R, R);
     // Load grows slowly: M = P (s/2) at the bond; break when P (s/2) R̄ / I ≈ σ_c (plus the
     // small shear stress P / A counted in τ, not σ).
-    let s = w.balls.pos[1].x - w.balls.pos[0].x;
+    let s = w.balls().pos[1].x - w.balls().pos[0].x;
     let p_break = sigma_c * inertia / (r * 0.5 * s);
     let steps = 200_000;
     let mut p_at_break = None;
     for k in 0..steps {
         let p = p_break * 1.5 * k as f64 / steps as f64;
-        w.balls.set_applied(1, vec3(0.0, 0.0, -p));
+        w.balls_mut().set_applied(1, vec3(0.0, 0.0, -p));
         w.step().unwrap();
         if !w.bonds().events.is_empty() {
             p_at_break = Some(p);
@@ -159,13 +159,13 @@ fn shaken_block(threads: usize) -> World {
                 let id = w
                     .add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R), R, 2650.0, 0)
                     .unwrap();
-                let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(rnd(), rnd(), rnd()) * 0.09;
-                w.balls.spin[b] = vec3(rnd(), rnd(), rnd()) * 20.0;
+                let b = w.balls().index(id).unwrap();
+                w.balls_mut().vel_mut()[b] = vec3(rnd(), rnd(), rnd()) * 0.09;
+                w.balls_mut().spin_mut()[b] = vec3(rnd(), rnd(), rnd()) * 20.0;
             }
         }
     }
-    assert!(w.balls.len() > 2 * detect::chunk_len(w.balls.len()));
+    assert!(w.balls().len() > 2 * detect::chunk_len(w.balls().len()));
     let mat = Material {
         kn: 1e5,
         ks: 5e4,
@@ -202,9 +202,9 @@ fn bonded_model_is_deterministic_across_threads() {
         "many bonds should break in this test"
     );
     assert!(a.bonds().intact_count() > 100, "many bonds should hold");
-    assert_eq!(a.balls.pos, b.balls.pos);
-    assert_eq!(a.balls.vel, b.balls.vel);
-    assert_eq!(a.balls.spin, b.balls.spin);
+    assert_eq!(a.balls().pos, b.balls().pos);
+    assert_eq!(a.balls().vel, b.balls().vel);
+    assert_eq!(a.balls().spin, b.balls().spin);
     assert_eq!(a.bonds().list, b.bonds().list);
     assert_eq!(a.bonds().events, b.bonds().events);
 }

@@ -14,23 +14,23 @@ fn test1_glass_head_on() {
     w.set_contact_model(LawKind::Hertz, glass(), None).unwrap();
     let a = w.add_ball(vec3(-r - 1e-6, 0.0, 0.0), r, 2800.0, 0).unwrap();
     let b = w.add_ball(vec3(r + 1e-6, 0.0, 0.0), r, 2800.0, 0).unwrap();
-    let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
-    w.balls.vel[ia] = vec3(10.0, 0.0, 0.0);
-    w.balls.vel[ib] = vec3(-10.0, 0.0, 0.0);
+    let (ia, ib) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
+    w.balls_mut().vel_mut()[ia] = vec3(10.0, 0.0, 0.0);
+    w.balls_mut().vel_mut()[ib] = vec3(-10.0, 0.0, 0.0);
     let dt = 40.34e-6 / 2000.0;
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
     let hit = impact(&mut w, ia, 20000, dt, |w| {
-        2.0 * r - (w.balls.pos[ib] - w.balls.pos[ia]).norm()
+        2.0 * r - (w.balls().pos[ib] - w.balls().pos[ia]).norm()
     });
     let (fmax, dmax, tc) = (hit.fmax, hit.dmax, hit.tc);
-    println!("Fmax {fmax} dmax {dmax} tc {tc} v {:?}", w.balls.vel[ia]);
+    println!("Fmax {fmax} dmax {dmax} tc {tc} v {:?}", w.balls().vel[ia]);
     assert!((fmax / 10.697e3 - 1.0).abs() < 0.005, "Fmax {fmax}");
     assert!((dmax / 274.11e-6 - 1.0).abs() < 0.005, "dmax {dmax}");
     assert!((tc / 40.34e-6 - 1.0).abs() < 0.005, "tc {tc}");
     assert!(
-        (w.balls.vel[ia].x + 10.0).abs() < 0.01,
+        (w.balls().vel[ia].x + 10.0).abs() < 0.01,
         "rebound {:?}",
-        w.balls.vel[ia]
+        w.balls().vel[ia]
     );
 }
 
@@ -43,13 +43,13 @@ fn test2_al_sphere_on_rigid_plane() {
         .unwrap();
     rigid_floor(&mut w);
     let a = w.add_ball(vec3(0.0, 0.0, r + 1e-7), r, rho, 0).unwrap();
-    let i = w.balls.index(a).unwrap();
-    w.balls.vel[i] = vec3(0.0, 0.0, -v0);
+    let i = w.balls().index(a).unwrap();
+    w.balls_mut().vel_mut()[i] = vec3(0.0, 0.0, -v0);
     let dt = 731.7e-6 / 4000.0;
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
-    let hit = impact(&mut w, i, 6000, dt, |w| r - w.balls.pos[i].z);
+    let hit = impact(&mut w, i, 6000, dt, |w| r - w.balls().pos[i].z);
     let (fmax, dmax, tc) = (hit.fmax, hit.dmax, hit.tc);
-    let e = w.balls.vel[i].z / v0;
+    let e = w.balls().vel[i].z / v0;
     println!("test2: Fmax {fmax:.6e} dmax {dmax:.6e} tc {tc:.6e} e {e}");
     assert!((fmax / 11.370e3 - 1.0).abs() < 0.005, "Fmax {fmax}");
     assert!((dmax / 49.72e-6 - 1.0).abs() < 0.005, "dmax {dmax}");
@@ -77,18 +77,18 @@ fn linear_restitution(e: f64, against_wall: bool) -> f64 {
     let rel = if against_wall {
         rigid_floor(&mut w);
         let a = w.add_ball(vec3(0.0, 0.0, r + 1e-6), r, rho, 0).unwrap();
-        let i = w.balls.index(a).unwrap();
-        w.balls.vel[i] = vec3(0.0, 0.0, -v0);
+        let i = w.balls().index(a).unwrap();
+        w.balls_mut().vel_mut()[i] = vec3(0.0, 0.0, -v0);
         w.cycle(6000, |_| false).unwrap();
-        w.balls.vel[i].z
+        w.balls().vel[i].z
     } else {
         let a = w.add_ball(vec3(0.0, 0.0, -r - 1e-6), r, rho, 0).unwrap();
         let b = w.add_ball(vec3(0.0, 0.0, r + 1e-6), r, rho, 0).unwrap();
-        let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
-        w.balls.vel[ia] = vec3(0.0, 0.0, 0.5 * v0);
-        w.balls.vel[ib] = vec3(0.0, 0.0, -0.5 * v0);
+        let (ia, ib) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
+        w.balls_mut().vel_mut()[ia] = vec3(0.0, 0.0, 0.5 * v0);
+        w.balls_mut().vel_mut()[ib] = vec3(0.0, 0.0, -0.5 * v0);
         w.cycle(6000, |_| false).unwrap();
-        w.balls.vel[ib].z - w.balls.vel[ia].z
+        w.balls().vel[ib].z - w.balls().vel[ia].z
     };
     assert_eq!(w.stats().contacts, 0, "still in contact");
     rel / v0
@@ -121,11 +121,11 @@ fn test4_oblique_impact_gross_sliding() {
         w.set_contact_model(LawKind::Hertz, mat, None).unwrap();
         rigid_floor(&mut w);
         let a = w.add_ball(vec3(0.0, 0.0, r + 1e-9), r, rho, 0).unwrap();
-        let i = w.balls.index(a).unwrap();
+        let i = w.balls().index(a).unwrap();
         let (vt, vn) = (speed * theta.sin(), speed * theta.cos());
-        w.balls.vel[i] = vec3(vt, 0.0, -vn);
+        w.balls_mut().vel_mut()[i] = vec3(vt, 0.0, -vn);
         // Contact lasts about 2.87 (m²/(R E*² v_n))^(1/5): resolve it with ~4000 steps.
-        let m = w.balls.mass[i];
+        let m = w.balls().mass[i];
         let e_star = 3.8e11 / (1.0 - 0.23 * 0.23);
         let tc = 2.87 * (m * m / (r * e_star * e_star * vn)).powf(0.2);
         w.set_timestep(Timestep::Fixed(tc / 4000.0)).unwrap();
@@ -138,10 +138,10 @@ fn test4_oblique_impact_gross_sliding() {
             }
         }
         assert!(touched && w.stats().contacts == 0);
-        let v = w.balls.vel[i];
+        let v = w.balls().vel[i];
         let en = v.z / vn;
         let et = v.x / vt;
-        let spin = w.balls.spin[i];
+        let spin = w.balls().spin[i];
         let et_theory = 1.0 - mu * (1.0 + en) / theta.tan();
         let spin_theory = 2.5 * mu * (1.0 + en) * vn / r;
         println!(
@@ -179,26 +179,26 @@ fn test7_head_on_with_matched_spins() {
     .unwrap();
     let a = w.add_ball(vec3(-r - 1e-6, 0.0, 0.0), r, 2800.0, 0).unwrap();
     let b = w.add_ball(vec3(r + 1e-6, 0.0, 0.0), r, 2800.0, 0).unwrap();
-    let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
+    let (ia, ib) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
     let (v0, omega) = (0.2, 10.0);
-    w.balls.vel[ia] = vec3(v0, 0.0, 0.0);
-    w.balls.vel[ib] = vec3(-v0, 0.0, 0.0);
+    w.balls_mut().vel_mut()[ia] = vec3(v0, 0.0, 0.0);
+    w.balls_mut().vel_mut()[ib] = vec3(-v0, 0.0, 0.0);
     // a's point facing b moves at ω_a × (R x̂); b's facing point at ω_b × (−R x̂): equal when
     // ω_b = −ω_a.
-    w.balls.spin[ia] = vec3(0.0, 0.0, omega);
-    w.balls.spin[ib] = vec3(0.0, 0.0, -omega);
+    w.balls_mut().spin_mut()[ia] = vec3(0.0, 0.0, omega);
+    w.balls_mut().spin_mut()[ib] = vec3(0.0, 0.0, -omega);
     w.set_timestep(Timestep::Fixed(1e-7)).unwrap();
     let mut touched = false;
     for _ in 0..20000 {
         w.step().unwrap();
         touched |= w.stats().contacts > 0;
         for (i, s) in [(ia, omega), (ib, -omega)] {
-            let v = w.balls.vel[i];
+            let v = w.balls().vel[i];
             assert!(
                 v.y.abs() <= 1e-9 * v0 && v.z.abs() <= 1e-9 * v0,
                 "tangential velocity {v:?}"
             );
-            let spin = w.balls.spin[i];
+            let spin = w.balls().spin[i];
             assert!(
                 (spin - vec3(0.0, 0.0, s)).norm() <= 1e-9 * omega,
                 "spin {spin:?}"
@@ -210,9 +210,9 @@ fn test7_head_on_with_matched_spins() {
         "the impact must happen and end"
     );
     assert!(
-        (w.balls.vel[ia].x + v0).abs() < 1e-3 * v0,
+        (w.balls().vel[ia].x + v0).abs() < 1e-3 * v0,
         "rebound {:?}",
-        w.balls.vel[ia]
+        w.balls().vel[ia]
     );
 }
 

@@ -218,7 +218,7 @@ fn the_documented_rhai_pitfalls_hold() {
             "let b = balls()[0];\nb.vel = vec3(0.0, 0.0, 1.0);",
         )
         .unwrap();
-    assert_eq!(s.model().world.balls.vel[0].z, 1.0);
+    assert_eq!(s.model().world.balls().vel[0].z, 1.0);
     let n = s.run_rhai("p.rhai", "`a\\nb`.len()").unwrap();
     assert_eq!(n.as_int().unwrap(), 4);
     let n = s.run_rhai("p.rhai", "\"a\\nb\".len()").unwrap();

@@ -101,7 +101,7 @@ fn two_sphere_inertia_matches_the_analytic_union() {
     let p: Vec<Vec3> = cl
         .members
         .iter()
-        .map(|&id| w.balls.pos[w.balls.index(id).unwrap()])
+        .map(|&id| w.balls().pos[w.balls().index(id).unwrap()])
         .collect();
     assert!(((p[0] - p[1]).norm() - 2.0 * c).abs() < 1e-12);
 }
@@ -233,7 +233,7 @@ fn free_spinning_clump_conserves_angular_momentum() {
         let cl = &w.clumps().list[k];
         cl.members
             .iter()
-            .map(|&m| (w.balls.pos[w.balls.index(m).unwrap()] - cl.pos).norm())
+            .map(|&m| (w.balls().pos[w.balls().index(m).unwrap()] - cl.pos).norm())
             .collect()
     };
     let steps = 20000;
@@ -267,7 +267,7 @@ fn free_spinning_clump_conserves_angular_momentum() {
     assert!((cl.pos.x - 0.1 * t).abs() < 1e-12);
     // Spheres stay rigidly attached.
     for (m, &id) in cl.members.iter().enumerate() {
-        let d = (w.balls.pos[w.balls.index(id).unwrap()] - cl.pos).norm();
+        let d = (w.balls().pos[w.balls().index(id).unwrap()] - cl.pos).norm();
         assert!((d - offsets0[m]).abs() < 1e-12);
     }
 }
@@ -298,22 +298,22 @@ fn clump_generate_places_without_overlaps() {
         })
         .unwrap();
     assert_eq!(rep.placed, 60);
-    assert_eq!(w.balls.len(), 120);
+    assert_eq!(w.balls().len(), 120);
     // No two spheres of different clumps overlap; every sphere is inside the box.
-    let owner: Vec<usize> = (0..w.balls.len())
-        .map(|i| w.clumps().clump_of_ball(w.balls.id[i]).unwrap())
+    let owner: Vec<usize> = (0..w.balls().len())
+        .map(|i| w.clumps().clump_of_ball(w.balls().id[i]).unwrap())
         .collect();
-    for i in 0..w.balls.len() {
+    for i in 0..w.balls().len() {
         for k in 0..3 {
             assert!(
-                w.balls.pos[i][k] - w.balls.radius[i] >= -1e-12
-                    && w.balls.pos[i][k] + w.balls.radius[i] <= 0.02 + 1e-12
+                w.balls().pos[i][k] - w.balls().radius[i] >= -1e-12
+                    && w.balls().pos[i][k] + w.balls().radius[i] <= 0.02 + 1e-12
             );
         }
-        for j in i + 1..w.balls.len() {
+        for j in i + 1..w.balls().len() {
             if owner[i] != owner[j] {
-                let d = (w.balls.pos[i] - w.balls.pos[j]).norm();
-                assert!(d >= w.balls.radius[i] + w.balls.radius[j] - 1e-12);
+                let d = (w.balls().pos[i] - w.balls().pos[j]).norm();
+                assert!(d >= w.balls().radius[i] + w.balls().radius[j] - 1e-12);
             }
         }
     }
@@ -322,14 +322,14 @@ fn clump_generate_places_without_overlaps() {
     w.step().unwrap();
     assert_eq!(w.stats().contacts, 0);
     // Deleting a sphere recomputes its clump; deleting a clump removes its spheres.
-    let i0 = w.balls.index(w.clumps().list[0].members[0]).unwrap();
+    let i0 = w.balls().index(w.clumps().list[0].members[0]).unwrap();
     let m_before = w.clumps().list[0].mass;
     w.delete_balls(&[i0]);
     assert_eq!(w.clumps().list[0].members.len(), 1);
     assert!(w.clumps().list[0].mass < m_before);
     w.delete_clumps(&[1]);
     assert_eq!(w.clumps().list.len(), 59);
-    assert_eq!(w.balls.len(), 117);
+    assert_eq!(w.balls().len(), 117);
 }
 
 #[test]
@@ -373,6 +373,6 @@ fn clumps_continue_bit_identically_after_save_and_restore() {
     }
     assert!(touching > 0, "the clumps touch something");
     assert_eq!(w.clumps().list, w2.clumps().list);
-    assert_eq!(w.balls.pos, w2.balls.pos);
-    assert_eq!(w.balls.vel, w2.balls.vel);
+    assert_eq!(w.balls().pos, w2.balls().pos);
+    assert_eq!(w.balls().vel, w2.balls().vel);
 }

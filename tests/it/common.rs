@@ -83,7 +83,7 @@ pub fn impact(
     for _ in 0..steps {
         w.step().unwrap();
         let d = overlap(w);
-        let f = w.balls.force[i].norm();
+        let f = w.balls().force[i].norm();
         if f > 0.0 && t_start.is_none() {
             t_start = Some(w.time() - dt);
         }

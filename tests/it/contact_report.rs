@@ -35,15 +35,15 @@ fn impact(beta: f64, mode: DashpotMode, v0: f64, dt: f64) -> World {
     ))
     .unwrap();
     let id = w.add_ball(vec3(0.0, 0.0, R + 1e-9), R, RHO, 0).unwrap();
-    let i = w.balls.index(id).unwrap();
-    w.balls.vel[i] = vec3(0.0, 0.0, -v0);
+    let i = w.balls().index(id).unwrap();
+    w.balls_mut().vel_mut()[i] = vec3(0.0, 0.0, -v0);
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
     w
 }
 
 /// Σ of the reported contact forces on each ball (dense index order), N.
 fn summed_contact_forces(w: &World) -> Vec<Vec3> {
-    let mut sum = vec![Vec3::zeros(); w.balls.len()];
+    let mut sum = vec![Vec3::zeros(); w.balls().len()];
     for c in w.contacts() {
         sum[c.ball1] += c.force();
         if let Other::Ball(j) = c.other {
@@ -82,8 +82,8 @@ fn reported_forces_sum_to_each_balls_contact_force() {
             )
             .unwrap();
         }
-        for i in 0..w.balls.len() {
-            w.balls.vel[i] = vec3(0.0, 0.0, -0.3 - 0.05 * i as f64);
+        for i in 0..w.balls().len() {
+            w.balls_mut().vel_mut()[i] = vec3(0.0, 0.0, -0.3 - 0.05 * i as f64);
         }
         w.set_timestep(Timestep::Fixed(5e-6)).unwrap();
         let (mut clamped, mut checked) = (0, 0);
@@ -96,7 +96,7 @@ fn reported_forces_sum_to_each_balls_contact_force() {
                 .map(|c| c.force().norm())
                 .fold(1e-3, f64::max);
             for (i, s) in sums.iter().enumerate() {
-                let contact_force = w.balls.force[i] - w.gravity() * w.balls.mass[i];
+                let contact_force = w.balls().force[i] - w.gravity() * w.balls().mass[i];
                 assert!(
                     (s - contact_force).norm() <= 1e-12 * scale,
                     "{threads} threads, step {step}, ball {i}: reported {s:?}, applied {contact_force:?}"
@@ -149,7 +149,7 @@ fn full_mode_impact_matches_closed_form() {
             steps_in_contact += 1;
             min_fn = min_fn.min(c.force_normal);
             assert!(
-                (c.force() - w.balls.force[0]).norm() <= 1e-12 * KN * R,
+                (c.force() - w.balls().force[0]).norm() <= 1e-12 * KN * R,
                 "reported = applied"
             );
         } else if steps_in_contact > 0 {
@@ -157,7 +157,7 @@ fn full_mode_impact_matches_closed_form() {
         }
     }
     let duration = steps_in_contact as f64 * dt;
-    let restitution = w.balls.vel[0].z / v0;
+    let restitution = w.balls().vel[0].z / v0;
     println!("full: t_c {duration:.6e} s (closed form {t_c:.6e}), e {restitution:.6} ({e:.6}), min f_n {min_fn:.3e} N");
     assert!(
         (duration / t_c - 1.0).abs() < 1e-3,
@@ -185,10 +185,10 @@ fn no_tension_impact_leaves_without_attraction() {
     let v0 = 0.5;
     let mut w = impact(beta, DashpotMode::NoTension, v0, dt);
     let (mut steps_in_contact, mut free_steps) = (0u64, 0u64);
-    let mut v_prev = w.balls.vel[0].z;
+    let mut v_prev = w.balls().vel[0].z;
     for _ in 0..20000 {
         w.step().unwrap();
-        let v = w.balls.vel[0].z;
+        let v = w.balls().vel[0].z;
         let c = w.contacts();
         if let Some(c) = c.first() {
             steps_in_contact += 1;
@@ -198,7 +198,7 @@ fn no_tension_impact_leaves_without_attraction() {
                 c.force_normal
             );
             assert!(
-                (c.force() - w.balls.force[0]).norm() <= 1e-12 * KN * R,
+                (c.force() - w.balls().force[0]).norm() <= 1e-12 * KN * R,
                 "reported = applied"
             );
             if c.force_normal == 0.0 {
@@ -211,7 +211,7 @@ fn no_tension_impact_leaves_without_attraction() {
         }
         v_prev = v;
     }
-    let restitution = w.balls.vel[0].z / v0;
+    let restitution = w.balls().vel[0].z / v0;
     let e_nt = restitution_linear(beta);
     let e_full = (-beta * PI / (1.0 - beta * beta).sqrt()).exp();
     println!("no-tension: e {restitution:.6} (closed form {e_nt:.6}; full {e_full:.6}), {free_steps} force-free steps in contact");

@@ -5,7 +5,7 @@ use ballast::core::*;
 
 /// Every per-ball state and derived array, as raw bits, plus wall forces and step statistics.
 fn snapshot(w: &World) -> Vec<u64> {
-    let b = &w.balls;
+    let b = w.balls();
     let mut out = Vec::new();
     for arr in [&b.pos, &b.vel, &b.spin, &b.force, &b.torque] {
         for v in arr.iter() {
@@ -78,13 +78,13 @@ fn run(
                     0.006 + k as f64 * pitch * 0.9 + rng.range(-0.001, 0.001),
                 );
                 let id = w.add_ball(p, r, 2650.0, 0).unwrap();
-                let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(
+                let b = w.balls().index(id).unwrap();
+                w.balls_mut().vel_mut()[b] = vec3(
                     rng.range(-0.2, 0.2),
                     rng.range(-0.2, 0.2),
                     rng.range(-1.0, -0.3),
                 );
-                w.balls.spin[b] = vec3(
+                w.balls_mut().spin_mut()[b] = vec3(
                     rng.range(-5.0, 5.0),
                     rng.range(-5.0, 5.0),
                     rng.range(-5.0, 5.0),
@@ -93,7 +93,7 @@ fn run(
             }
         }
     }
-    assert!(w.balls.len() > 2 * detect::chunk_len(w.balls.len()));
+    assert!(w.balls().len() > 2 * detect::chunk_len(w.balls().len()));
     w.set_timestep(Timestep::Auto {
         safety: 0.5,
         interval: 1,
@@ -106,7 +106,7 @@ fn run(
     w.cycle(800, |_| false).unwrap();
     // Enough touching pairs that contacts cross chunks (about a third of the balls' count).
     assert!(
-        3 * w.stats().contacts as usize > w.balls.len(),
+        3 * w.stats().contacts as usize > w.balls().len(),
         "too few contacts: {}",
         w.stats().contacts
     );

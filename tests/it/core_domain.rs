@@ -27,12 +27,12 @@ fn pair_world(pa: Vec3, pb: Vec3, periodic: bool) -> (World, usize, usize) {
     }
     let a = w.add_ball(pa, 0.01, 2650.0, 0).unwrap();
     let b = w.add_ball(pb, 0.01, 2650.0, 0).unwrap();
-    let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
+    let (ia, ib) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
     // Approaching (b is at −x, −y, −z of a across the corner) and sliding.
-    w.balls.vel[ia] = vec3(-0.03, -0.01, 0.01);
-    w.balls.vel[ib] = vec3(0.02, 0.03, -0.02);
-    w.balls.spin[ia] = vec3(1.0, 2.0, -3.0);
-    w.balls.spin[ib] = vec3(-2.0, 0.5, 1.5);
+    w.balls_mut().vel_mut()[ia] = vec3(-0.03, -0.01, 0.01);
+    w.balls_mut().vel_mut()[ib] = vec3(0.02, 0.03, -0.02);
+    w.balls_mut().spin_mut()[ia] = vec3(1.0, 2.0, -3.0);
+    w.balls_mut().spin_mut()[ib] = vec3(-2.0, 0.5, 1.5);
     w.set_timestep(Timestep::Fixed(2e-5)).unwrap();
     (w, ia, ib)
 }
@@ -59,26 +59,26 @@ fn periodic_contact_equals_unwrapped() {
     for step in 0..400 {
         wp.step().unwrap();
         wu.step().unwrap();
-        scale = scale.max(wu.balls.force[ua_i].norm());
-        tscale = tscale.max(wu.balls.torque[ua_i].norm());
+        scale = scale.max(wu.balls().force[ua_i].norm());
+        tscale = tscale.max(wu.balls().torque[ua_i].norm());
         assert!(
-            close(wp.balls.force[pa_i], wu.balls.force[ua_i], scale),
+            close(wp.balls().force[pa_i], wu.balls().force[ua_i], scale),
             "step {step}: force a {:?} vs {:?}, contacts {} {}",
-            wp.balls.force[pa_i],
-            wu.balls.force[ua_i],
+            wp.balls().force[pa_i],
+            wu.balls().force[ua_i],
             wp.stats().contacts,
             wu.stats().contacts
         );
         assert!(
-            close(wp.balls.force[pb_i], wu.balls.force[ub_i], scale),
+            close(wp.balls().force[pb_i], wu.balls().force[ub_i], scale),
             "step {step}: force b"
         );
         assert!(
-            close(wp.balls.torque[pa_i], wu.balls.torque[ua_i], tscale),
+            close(wp.balls().torque[pa_i], wu.balls().torque[ua_i], tscale),
             "step {step}: torque a"
         );
         assert!(
-            close(wp.balls.torque[pb_i], wu.balls.torque[ub_i], tscale),
+            close(wp.balls().torque[pb_i], wu.balls().torque[ub_i], tscale),
             "step {step}: torque b"
         );
         touching_steps += (wp.stats().contacts > 0) as u32;
@@ -86,7 +86,7 @@ fn periodic_contact_equals_unwrapped() {
     }
     println!(
         "periodic pair: touching for {touching_steps} of 400 steps; a at {:?}",
-        wp.balls.pos[pa_i]
+        wp.balls().pos[pa_i]
     );
     assert!(
         touching_steps > 100,
@@ -114,16 +114,16 @@ fn periodic_wrap_reenters() {
     let id = w
         .add_ball(vec3(0.095, 0.05, 0.002), 0.005, 2650.0, 0)
         .unwrap();
-    let i = w.balls.index(id).unwrap();
+    let i = w.balls().index(id).unwrap();
     let v = vec3(1.0, 0.0, -0.5);
-    w.balls.vel[i] = v;
+    w.balls_mut().vel_mut()[i] = v;
     w.set_timestep(Timestep::Fixed(1e-3)).unwrap();
     let mut wrapped_x = false;
     let mut wrapped_z = false;
     for _ in 0..20 {
-        let before = w.balls.pos[i];
+        let before = w.balls().pos[i];
         w.step().unwrap();
-        let p = w.balls.pos[i];
+        let p = w.balls().pos[i];
         for k in 0..3 {
             assert!(p[k] >= 0.0 && p[k] < 0.1, "left the domain: {p:?}");
         }
@@ -135,13 +135,13 @@ fn periodic_wrap_reenters() {
         assert!((d - v * 1e-3).norm() < 1e-15, "jump {d:?}");
         wrapped_x |= p.x < before.x;
         wrapped_z |= p.z > before.z;
-        assert_eq!(w.balls.vel[i], v);
+        assert_eq!(w.balls().vel[i], v);
     }
     assert!(
         wrapped_x && wrapped_z,
         "the ball must cross the x+ and z- faces"
     );
-    assert_eq!(w.balls.len(), 1);
+    assert_eq!(w.balls().len(), 1);
     assert_eq!(w.produced(), 0);
 }
 
@@ -163,10 +163,10 @@ fn destroy_face_deletes_and_counts() {
     let faller = w.add_ball(vec3(0.05, 0.05, 0.02), r, 2650.0, 0).unwrap();
     let runner = w.add_ball(vec3(0.09, 0.02, 0.08), r, 2650.0, 0).unwrap();
     let stayer = w.add_ball(vec3(0.02, 0.09, 0.09), r, 2650.0, 0).unwrap();
-    let i = w.balls.index(runner).unwrap();
-    w.balls.vel[i] = vec3(0.5, 0.0, 0.0);
-    let i = w.balls.index(stayer).unwrap();
-    w.balls.vel[i] = vec3(0.0, 0.8, 0.3); // crosses y (periodic), stays inside in z while we run
+    let i = w.balls().index(runner).unwrap();
+    w.balls_mut().vel_mut()[i] = vec3(0.5, 0.0, 0.0);
+    let i = w.balls().index(stayer).unwrap();
+    w.balls_mut().vel_mut()[i] = vec3(0.0, 0.8, 0.3); // crosses y (periodic), stays inside in z while we run
     w.set_timestep(Timestep::Fixed(1e-4)).unwrap();
     let mut produced_at = Vec::new();
     for _ in 0..800 {
@@ -195,11 +195,11 @@ fn destroy_face_deletes_and_counts() {
         "faller left at step {}",
         produced_at[1]
     );
-    assert_eq!(w.balls.len(), 1);
-    assert!(w.balls.index(faller).is_none() && w.balls.index(runner).is_none());
-    let s = w.balls.index(stayer).unwrap();
+    assert_eq!(w.balls().len(), 1);
+    assert!(w.balls().index(faller).is_none() && w.balls().index(runner).is_none());
+    let s = w.balls().index(stayer).unwrap();
     assert_eq!(s, 0);
-    assert!(w.balls.pos[s].y < 0.09, "the stayer wraps in y");
+    assert!(w.balls().pos[s].y < 0.09, "the stayer wraps in y");
 }
 
 /// A ball reaching a stop face is held there with that velocity component zeroed.
@@ -215,14 +215,14 @@ fn stop_face_holds_the_ball() {
     let id = w
         .add_ball(vec3(0.05, 0.05, 0.05), 0.004, 2650.0, 0)
         .unwrap();
-    let i = w.balls.index(id).unwrap();
-    w.balls.vel[i] = vec3(0.0, 0.3, 1.0);
+    let i = w.balls().index(id).unwrap();
+    w.balls_mut().vel_mut()[i] = vec3(0.0, 0.3, 1.0);
     w.set_timestep(Timestep::Fixed(1e-4)).unwrap();
     w.cycle(1000, |_| false).unwrap();
-    let p = w.balls.pos[i];
+    let p = w.balls().pos[i];
     assert_eq!(p.z, 0.1);
-    assert_eq!(w.balls.vel[i].z, 0.0);
-    assert_eq!(w.balls.vel[i].y, 0.3);
+    assert_eq!(w.balls().vel[i].z, 0.0);
+    assert_eq!(w.balls().vel[i].y, 0.3);
     assert!((p.y - 0.08).abs() < 1e-12, "y {}", p.y);
 }
 
@@ -242,11 +242,11 @@ fn destroy_edge_and_corner_count_once() {
         .unwrap();
         // A radius above the 6 mm a ball moves in the step (the step check refuses more).
         let id = w.add_ball(start, 0.008, 2650.0, 0).unwrap();
-        let i = w.balls.index(id).unwrap();
-        w.balls.vel[i] = vel;
+        let i = w.balls().index(id).unwrap();
+        w.balls_mut().vel_mut()[i] = vel;
         w.set_timestep(Timestep::Fixed(1e-3)).unwrap();
         w.step().unwrap();
-        assert_eq!(w.balls.len(), 0, "the ball is deleted");
+        assert_eq!(w.balls().len(), 0, "the ball is deleted");
         assert_eq!(
             w.produced(),
             1,
@@ -288,12 +288,12 @@ fn displacement_across_periodic_face_is_the_move() {
         .add_ball(vec3(0.01 - 5e-6, 0.005, 5e-6), 0.001, 2650.0, 0)
         .unwrap();
     let reference = reference_positions(&w);
-    let i = w.balls.index(id).unwrap();
+    let i = w.balls().index(id).unwrap();
     // 20 µm in +x (across x+) and 12 µm in -z (across z-), one step of 1e-3 s.
-    w.balls.vel[i] = vec3(0.02, 0.0, -0.012);
+    w.balls_mut().vel_mut()[i] = vec3(0.02, 0.0, -0.012);
     w.set_timestep(Timestep::Fixed(1e-3)).unwrap();
     w.step().unwrap();
-    let p = w.balls.pos[i];
+    let p = w.balls().pos[i];
     assert!(
         p.x < 1e-4 && p.z > 0.0099,
         "the ball wrapped on both axes: {p:?}"

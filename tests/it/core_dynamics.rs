@@ -60,21 +60,21 @@ fn incline_acceleration(theta_deg: f64, mu: f64) -> (f64, f64) {
     w.add_wall(Wall::new("slope", WallShape::Plane, vec3(0.0, 0.0, 0.0), n))
         .unwrap();
     let id = w.add_ball(n * r, r, rho, 0).unwrap();
-    let i = w.balls.index(id).unwrap();
+    let i = w.balls().index(id).unwrap();
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
     // Settle: gravity along −n only, until the ball rests on the plane.
     w.set_gravity(n * (-G * th.cos())).unwrap();
     w.cycle(5000, |_| false).unwrap();
-    let overlap = r - (w.balls.pos[i] - w.walls()[0].point).dot(&n);
-    let m = w.balls.mass[i];
+    let overlap = r - (w.balls().pos[i] - w.walls()[0].point).dot(&n);
+    let m = w.balls().mass[i];
     assert!(
         (overlap / (m * G * th.cos() / kn) - 1.0).abs() < 1e-6,
         "settled overlap {overlap}"
     );
     assert!(
-        w.balls.vel[i].norm() < 1e-9,
+        w.balls().vel[i].norm() < 1e-9,
         "not at rest: {:?}",
-        w.balls.vel[i]
+        w.balls().vel[i]
     );
     // Release under full gravity; skip the transient of the tangential spring, then measure.
     w.set_gravity(vec3(0.0, 0.0, -G)).unwrap();
@@ -83,12 +83,12 @@ fn incline_acceleration(theta_deg: f64, mu: f64) -> (f64, f64) {
     for _ in 0..30000 {
         w.step().unwrap();
         ts.push(w.time());
-        ss.push(w.balls.pos[i].dot(&down));
+        ss.push(w.balls().pos[i].dot(&down));
     }
     assert_eq!(w.stats().contacts, 1, "the ball left the slope");
     let a = fit_acceleration(&ts, &ss);
     // Slip velocity at the contact point (relative to the wall), at the end.
-    let slip = (w.balls.vel[i] - w.balls.spin[i].cross(&n) * r).dot(&down);
+    let slip = (w.balls().vel[i] - w.balls().spin[i].cross(&n) * r).dot(&down);
     (a, slip)
 }
 
@@ -135,14 +135,14 @@ fn local_damping_restitution() {
         ))
         .unwrap();
         let id = w.add_ball(vec3(0.0, 0.0, r + 1e-6), r, rho, 0).unwrap();
-        let i = w.balls.index(id).unwrap();
+        let i = w.balls().index(id).unwrap();
         w.set_local_damping(i, alpha).unwrap();
-        w.balls.vel[i] = vec3(0.0, 0.0, -v0);
-        let period = std::f64::consts::PI * (w.balls.mass[i] / 1e6).sqrt();
+        w.balls_mut().vel_mut()[i] = vec3(0.0, 0.0, -v0);
+        let period = std::f64::consts::PI * (w.balls().mass[i] / 1e6).sqrt();
         w.set_timestep(Timestep::Fixed(period / 2000.0)).unwrap();
         w.cycle(8000, |_| false).unwrap();
         assert_eq!(w.stats().contacts, 0);
-        let e = w.balls.vel[i].z / v0;
+        let e = w.balls().vel[i].z / v0;
         let theory = ((1.0 - alpha) / (1.0 + alpha)).sqrt();
         println!("local damping {alpha}: e {e:.5} (theory {theory:.5})");
         if alpha == 0.3 {
@@ -166,8 +166,8 @@ fn free_fall_matches_leapfrog_closed_form() {
     let x0 = vec3(0.0, 0.0, 0.0);
     let v0 = vec3(1.5, 0.25, 2.0);
     let id = w.add_ball(x0, 0.1, 2650.0, 0).unwrap();
-    let i = w.balls.index(id).unwrap();
-    w.balls.vel[i] = v0;
+    let i = w.balls().index(id).unwrap();
+    w.balls_mut().vel_mut()[i] = v0;
     let dt = 1e-3;
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
     let mut worst: f64 = 0.0;
@@ -176,14 +176,14 @@ fn free_fall_matches_leapfrog_closed_form() {
         let nf = n as f64;
         let x = x0 + v0 * (nf * dt) + g * (dt * dt * nf * (nf + 1.0) / 2.0);
         let v = v0 + g * (nf * dt);
-        let ex = (w.balls.pos[i] - x).norm() / (x - x0).norm();
-        let ev = (w.balls.vel[i] - v).norm() / v.norm();
+        let ex = (w.balls().pos[i] - x).norm() / (x - x0).norm();
+        let ev = (w.balls().vel[i] - v).norm() / v.norm();
         worst = worst.max(ex).max(ev);
         assert!(
             ex < 1e-12 && ev < 1e-12,
             "step {n}: x {:?} vs {x:?}, v {:?} vs {v:?}",
-            w.balls.pos[i],
-            w.balls.vel[i]
+            w.balls().pos[i],
+            w.balls().vel[i]
         );
     }
     assert!((w.time() / (2000.0 * dt) - 1.0).abs() < 1e-12);
@@ -215,20 +215,20 @@ fn bouncing_ball_energy_bounded() {
     let g = -G;
     w.set_gravity(vec3(0.0, 0.0, g)).unwrap();
     let id = w.add_ball(vec3(0.0, 0.0, r + 0.01), r, rho, 0).unwrap();
-    let i = w.balls.index(id).unwrap();
-    let m = w.balls.mass[i];
+    let i = w.balls().index(id).unwrap();
+    let m = w.balls().mass[i];
     let dt = 2e-5; // ~50 steps per contact (π √(m/k) ≈ 1.05 ms)
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
     // Flight energy with the synchronised velocity v_{n+1} = v_{n+1/2} + g Δt/2 (exact in flight).
     let energy = |w: &World| {
-        let v = w.balls.vel[i] + vec3(0.0, 0.0, 0.5 * g * dt);
-        0.5 * m * v.norm_squared() - m * g * w.balls.pos[i].z
+        let v = w.balls().vel[i] + vec3(0.0, 0.0, 0.5 * g * dt);
+        0.5 * m * v.norm_squared() - m * g * w.balls().pos[i].z
     };
     let e0 = energy(&w);
     let (mut bounces, mut in_contact, mut worst) = (0, false, 0.0f64);
     for _ in 0..100_000 {
         w.step().unwrap();
-        let touching = w.balls.pos[i].z < r;
+        let touching = w.balls().pos[i].z < r;
         if in_contact && !touching {
             bounces += 1;
         }
@@ -260,23 +260,23 @@ fn fixed_ball_reports_the_undamped_contact_force() {
     let b = w
         .add_ball(vec3(0.0, 0.0, 2.0 * r - un), r, 2650.0, 0)
         .unwrap();
-    let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
+    let (ia, ib) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
     for i in [ia, ib] {
-        w.balls.fixity[i] = fix::VEL | fix::SPIN;
+        w.set_fixity(i, fix::VEL | fix::SPIN);
         w.set_local_damping(i, 0.7).unwrap();
     }
-    w.balls.vel[ia] = vec3(0.0, 0.0, 0.01);
+    w.balls_mut().vel_mut()[ia] = vec3(0.0, 0.0, 0.01);
     w.step().unwrap();
     // The force of the step was computed at the overlap before it.
-    let f = w.balls.force[ia];
+    let f = w.balls().force[ia];
     assert!(
         (f.z / (-kn * un) - 1.0).abs() < 1e-9,
         "force on the fixed ball {f:?}, expected {}",
         -kn * un
     );
     assert!(
-        (w.balls.force[ib].z / (kn * un) - 1.0).abs() < 1e-9,
+        (w.balls().force[ib].z / (kn * un) - 1.0).abs() < 1e-9,
         "{:?}",
-        w.balls.force[ib]
+        w.balls().force[ib]
     );
 }

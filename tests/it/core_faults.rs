@@ -4,7 +4,7 @@ use ballast::core::*;
 
 /// Bits of every state array the step is allowed to change, plus time, step and history.
 fn state(w: &World) -> Vec<u64> {
-    let b = &w.balls;
+    let b = w.balls();
     let mut out = Vec::new();
     for arr in [&b.pos, &b.vel, &b.spin] {
         for v in arr.iter() {
@@ -62,9 +62,9 @@ fn model() -> (World, Vec<u32>) {
                 0,
             )
             .unwrap();
-        let i = w.balls.index(id).unwrap();
-        w.balls.vel[i] = vec3(0.1, -0.05 * k as f64, 0.0);
-        w.balls.spin[i] = vec3(0.0, 3.0, 1.0);
+        let i = w.balls().index(id).unwrap();
+        w.balls_mut().vel_mut()[i] = vec3(0.1, -0.05 * k as f64, 0.0);
+        w.balls_mut().spin_mut()[i] = vec3(0.0, 3.0, 1.0);
         ids.push(id);
     }
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
@@ -113,15 +113,15 @@ fn huge_timestep_is_refused_and_changes_nothing() {
         state(&w) == state(&reference),
         "the failed attempt left a trace"
     );
-    assert!(w.balls.force == reference.balls.force);
+    assert!(w.balls().force == reference.balls().force);
 }
 
 #[test]
 fn non_finite_force_is_refused() {
     let (mut w, ids) = model();
     let before = state(&w);
-    let i = w.balls.index(ids[2]).unwrap();
-    w.balls.set_applied(i, vec3(f64::NAN, 0.0, 0.0));
+    let i = w.balls().index(ids[2]).unwrap();
+    w.balls_mut().set_applied(i, vec3(f64::NAN, 0.0, 0.0));
     match w.step() {
         Err(CoreError::Unstable { ball_id, step, .. }) => {
             assert_eq!(ball_id, ids[2]);
@@ -130,7 +130,7 @@ fn non_finite_force_is_refused() {
         other => panic!("expected Unstable, got {other:?}"),
     }
     assert!(state(&w) == before);
-    w.balls.set_applied(i, Vec3::zeros());
+    w.balls_mut().set_applied(i, Vec3::zeros());
     w.step().unwrap();
 }
 
@@ -145,7 +145,7 @@ fn is_invalid<T: std::fmt::Debug>(r: CoreResult<T>, what: &str) {
 fn invalid_parameters_are_errors() {
     let (mut w, ids) = model();
     let before = state(&w);
-    let i = w.balls.index(ids[0]).unwrap();
+    let i = w.balls().index(ids[0]).unwrap();
     let nan = f64::NAN;
     // Balls.
     is_invalid(

@@ -4,7 +4,7 @@ use ballast::core::*;
 
 /// Fraction of `pts³` regularly spaced sample points of the box [lo, hi] that lie inside a ball.
 fn solid_fraction(w: &World, lo: Vec3, hi: Vec3, pts: usize) -> f64 {
-    let b = &w.balls;
+    let b = w.balls();
     let r_max = b.radius.iter().cloned().fold(0.0, f64::max);
     let cell = 2.0 * r_max;
     let dims: Vec<usize> = (0..3)
@@ -91,32 +91,33 @@ fn gravity_deposition_porosity() {
                     0.6 * d + layer as f64 * spacing + jit(&mut rng),
                 );
                 let id = w.add_ball(p, r, rho, 0).unwrap();
-                let i = w.balls.index(id).unwrap();
-                w.balls.vel[i] = vec3(rng.range(-0.05, 0.05), rng.range(-0.05, 0.05), 0.0);
+                let i = w.balls().index(id).unwrap();
+                w.balls_mut().vel_mut()[i] =
+                    vec3(rng.range(-0.05, 0.05), rng.range(-0.05, 0.05), 0.0);
             }
         }
     }
-    assert_eq!(w.balls.len(), 2000);
-    let m = w.balls.mass[0];
+    assert_eq!(w.balls().len(), 2000);
+    let m = w.balls().mass[0];
     let dt = 0.2 * (m / 5e3).sqrt();
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
     // Fall freely (local damping would slow the fall), then settle with local damping 0.7.
     w.cycle((0.25 / dt) as u64, |_| false).unwrap();
-    for i in 0..w.balls.len() {
+    for i in 0..w.balls().len() {
         w.set_local_damping(i, 0.7).unwrap();
     }
     let mut steps = 0;
     while steps < 20_000 {
         w.cycle(200, |_| false).unwrap();
         steps += 200;
-        let vmax = w.balls.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let vmax = w.balls().vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
         if w.unbalanced_ratio() < 1e-3 && vmax < 2e-3 {
             break;
         }
     }
-    let top = w.balls.pos.iter().map(|p| p.z).fold(0.0, f64::max);
+    let top = w.balls().pos.iter().map(|p| p.z).fold(0.0, f64::max);
     let ke = w.kinetic_energy();
-    let vmax = w.balls.vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let vmax = w.balls().vel.iter().map(|v| v.norm()).fold(0.0, f64::max);
     // Away from the side walls and the floor by 2 d, below the free surface by 2.5 d.
     let lo = vec3(2.0 * d, 2.0 * d, 2.0 * d);
     let hi = vec3(side - 2.0 * d, side - 2.0 * d, top - 2.5 * d);

@@ -26,8 +26,8 @@ fn world_with_rect(pos: Vec3, vel: Vec3, friction: f64) -> (World, usize) {
     w.add_wall(Wall::new("plate", shape, Vec3::zeros(), Vec3::z()))
         .unwrap();
     let id = w.add_ball(pos, R, 2650.0, 0).unwrap();
-    let i = w.balls.index(id).unwrap();
-    w.balls.vel[i] = vel;
+    let i = w.balls().index(id).unwrap();
+    w.balls_mut().vel_mut()[i] = vel;
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
     (w, i)
 }
@@ -39,7 +39,7 @@ fn impact(pos: Vec3, vel: Vec3, dir: Vec3) -> (Vec3, u32) {
     let (mut touching, mut peak) = (0, 0.0f64);
     for _ in 0..4000 {
         w.step().unwrap();
-        let f = w.balls.force[i];
+        let f = w.balls().force[i];
         if f.norm() > 0.0 {
             touching += 1;
             peak = peak.max(f.norm());
@@ -54,7 +54,7 @@ fn impact(pos: Vec3, vel: Vec3, dir: Vec3) -> (Vec3, u32) {
         }
     }
     assert_eq!(w.stats().contacts, 0, "impact not over");
-    (w.balls.vel[i], touching)
+    (w.balls().vel[i], touching)
 }
 
 #[test]
@@ -78,14 +78,14 @@ fn edge_contact_acts_along_the_edge_normal() {
     let (mut seen, mut peak) = (false, 0.0f64);
     for _ in 0..4000 {
         w.step().unwrap();
-        let f = w.balls.force[i];
+        let f = w.balls().force[i];
         if f.norm() > 0.0 {
             seen = true;
             peak = peak.max(f.norm());
-            let q = vec3(0.05, w.balls.pos[i].y, 0.0);
+            let q = vec3(0.05, w.balls().pos[i].y, 0.0);
             // The force acted at the start of the step, before the ball moved: rebuild the
             // normal from the position then, x_n = x_{n+1} − v_{n+1/2} dt.
-            let x = w.balls.pos[i] - w.balls.vel[i] * 1e-5;
+            let x = w.balls().pos[i] - w.balls().vel[i] * 1e-5;
             let n = (x - vec3(q.x, x.y, q.z)).normalize();
             assert!(
                 (f - n * f.dot(&n)).norm() < 1e-9 * peak,
@@ -94,7 +94,7 @@ fn edge_contact_acts_along_the_edge_normal() {
             assert!(f.dot(&n) > 0.0);
         }
     }
-    let v = w.balls.vel[i];
+    let v = w.balls().vel[i];
     assert!(seen && v.x > 0.0 && v.z > 0.0, "deflection {v:?}");
 }
 
@@ -134,16 +134,16 @@ fn ball_beside_the_rectangle_passes_untouched() {
         for _ in 0..10_000 {
             w.step().unwrap();
             assert_eq!(
-                w.balls.force[i],
+                w.balls().force[i],
                 Vec3::zeros(),
                 "touched at {:?}",
-                w.balls.pos[i]
+                w.balls().pos[i]
             );
             assert_eq!(w.stats().contacts, 0);
         }
-        assert_eq!(w.balls.vel[i], v0);
+        assert_eq!(w.balls().vel[i], v0);
         assert!(
-            w.balls.pos[i].z < -0.04,
+            w.balls().pos[i].z < -0.04,
             "the ball must pass the plate's plane"
         );
     }

@@ -287,7 +287,7 @@ fn local_damping_default_is_the_same_in_code_help_and_docs() {
     assert!(s
         .model()
         .world
-        .balls
+        .balls()
         .damp
         .iter()
         .all(|&d| d == DEFAULT_LOCAL_DAMPING));

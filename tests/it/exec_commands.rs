@@ -33,11 +33,11 @@ fn fingerprint(s: &Session) -> String {
     let w = &m.world;
     format!(
         "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
-        w.balls.pos,
-        w.balls.vel,
-        w.balls.radius,
-        w.balls.mass,
-        w.balls.fixity,
+        w.balls().pos,
+        w.balls().vel,
+        w.balls().radius,
+        w.balls().mass,
+        w.balls().fixity,
         w.walls()
             .iter()
             .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
@@ -111,7 +111,7 @@ fn model_commands() {
 
     ok(&mut s, "ball create position (0,0,0) radius 0.1");
     ok(&mut s, "model damping local 0.7 viscous 0.5");
-    assert_eq!(s.model().world.balls.damp[0], 0.7);
+    assert_eq!(s.model().world.balls().damp[0], 0.7);
     assert_eq!(s.model().world.viscous_damping(), 0.5);
     let e = fails(&mut s, "model damping local 1.5");
     assert!(e.error.message.contains("0 <= alpha < 1"), "{e}");
@@ -125,7 +125,7 @@ fn model_commands() {
     assert_eq!(s.model().world.step_count(), 15);
     ok(&mut s, "model cycle 4 calm 2");
     assert_eq!(
-        s.model().world.balls.vel[0].norm(),
+        s.model().world.balls().vel[0].norm(),
         0.0,
         "calm zeroes velocities every 2 steps"
     );
@@ -171,7 +171,7 @@ fn model_commands() {
         assert!(out.contains(k), "{k} in {out}");
     }
     ok(&mut s, "model new");
-    assert_eq!(s.model().world.balls.len(), 0);
+    assert_eq!(s.model().world.balls().len(), 0);
     assert_eq!(s.model().world.seed(), 7, "model new keeps the seed");
 }
 
@@ -185,7 +185,7 @@ fn ball_commands_and_ranges() {
          ball create position=(2,0,0), radius=0.3, group='big'\n\
          ball create position (3,0,0) radius 0.1 group small",
     );
-    assert_eq!(s.model().world.balls.len(), 4);
+    assert_eq!(s.model().world.balls().len(), 4);
     assert_eq!(s.model().world.groups(), ["default", "big", "small"]);
     ok(
         &mut s,
@@ -193,33 +193,33 @@ fn ball_commands_and_ranges() {
     );
     {
         let w = &s.model().world;
-        assert!((w.balls.density(3) - 1000.0).abs() < 1e-9);
-        assert_eq!(w.balls.damp[2], 0.3);
-        assert_eq!(w.balls.vel[1].y, 2.0);
-        assert_eq!(w.balls.spin[0].z, 1.0);
-        assert_eq!(w.balls.force_applied[0].z, -1.0);
+        assert!((w.balls().density(3) - 1000.0).abs() < 1e-9);
+        assert_eq!(w.balls().damp[2], 0.3);
+        assert_eq!(w.balls().vel[1].y, 2.0);
+        assert_eq!(w.balls().spin[0].z, 1.0);
+        assert_eq!(w.balls().force_applied[0].z, -1.0);
     }
     ok(&mut s, "ball attr rad mult 2 range group big");
     {
         let w = &s.model().world;
-        assert_eq!(w.balls.radius[..], [0.1, 0.4, 0.6, 0.1]);
-        assert!((w.balls.density(1) - 1000.0).abs() < 1e-6, "density kept");
+        assert_eq!(w.balls().radius[..], [0.1, 0.4, 0.6, 0.1]);
+        assert!((w.balls().density(1) - 1000.0).abs() < 1e-6, "density kept");
     }
     ok(&mut s, "ball initialize radius 0.5 range id 0"); // alias
-    assert_eq!(s.model().world.balls.radius[0], 0.5);
+    assert_eq!(s.model().world.balls().radius[0], 0.5);
     ok(
         &mut s,
         "ball attribute velocity (9,9,9) range position-x 0.5 2.5 group big",
     );
-    assert_eq!(s.model().world.balls.vel[1].x, 9.0);
-    assert_eq!(s.model().world.balls.vel[2].x, 9.0);
-    assert_eq!(s.model().world.balls.vel[3].x, 1.0);
+    assert_eq!(s.model().world.balls().vel[1].x, 9.0);
+    assert_eq!(s.model().world.balls().vel[2].x, 9.0);
+    assert_eq!(s.model().world.balls().vel[3].x, 1.0);
     ok(&mut s, "ball fix velocity-x spin range id 1 2");
-    assert_eq!(s.model().world.balls.fixity[1], 1 | 8 | 16 | 32);
+    assert_eq!(s.model().world.balls().fixity[1], 1 | 8 | 16 | 32);
     ok(&mut s, "ball free vel-x range id 1");
-    assert_eq!(s.model().world.balls.fixity[1], 8 | 16 | 32);
+    assert_eq!(s.model().world.balls().fixity[1], 8 | 16 | 32);
     ok(&mut s, "ball fix velocity");
-    assert_eq!(s.model().world.balls.fixity[0], 7);
+    assert_eq!(s.model().world.balls().fixity[0], 7);
     let out = ok(&mut s, "ball list range group big");
     assert!(out.starts_with("2 ball(s)"), "{out}");
     let out = ok(&mut s, "ball list range position-x -1 0.5");
@@ -230,9 +230,9 @@ fn ball_commands_and_ranges() {
     assert!(e.error.message.contains("selects walls"), "{e}");
     let out = ok(&mut s, "ball delete range id 0 1");
     assert!(out.contains("2 ball(s) deleted"), "{out}");
-    assert_eq!(*s.model().world.balls.id, [2, 3]);
+    assert_eq!(*s.model().world.balls().id, [2, 3]);
     ok(&mut s, "ball delete");
-    assert_eq!(s.model().world.balls.len(), 0);
+    assert_eq!(s.model().world.balls().len(), 0);
 }
 
 #[test]
@@ -485,11 +485,11 @@ fn substitution_continuation_comments() {
     );
     {
         let w = &s.model().world;
-        assert_eq!(w.balls.pos[0].y, 2.0);
-        assert_eq!(w.balls.radius[..], [0.25, 0.5, 0.125]);
-        assert_eq!(w.balls.pos[1].z, 6.0);
-        assert_eq!(w.balls.pos[2].x, 0.25);
-        assert_eq!(w.balls.pos[2].z, 2.0);
+        assert_eq!(w.balls().pos[0].y, 2.0);
+        assert_eq!(w.balls().radius[..], [0.25, 0.5, 0.125]);
+        assert_eq!(w.balls().pos[1].z, 6.0);
+        assert_eq!(w.balls().pos[2].x, 0.25);
+        assert_eq!(w.balls().pos[2].z, 2.0);
         assert_eq!(w.walls()[0].name, "top");
     }
     let e = fails(&mut s, "ball create position (0,0,0) radius @rr");
@@ -529,10 +529,10 @@ fn files_callbacks_help_and_unwired_commands() {
             dem.display()
         ),
     );
-    assert_eq!(s.model().world.balls.len(), 1);
+    assert_eq!(s.model().world.balls().len(), 1);
     assert_eq!(s.global("from_script").unwrap().as_int().unwrap(), 5);
     ok(&mut s, "define\n  add_ball();\nend");
-    assert_eq!(s.model().world.balls.len(), 2);
+    assert_eq!(s.model().world.balls().len(), 2);
     let e = fails(&mut s, &format!("program call '{}'", bad.display()));
     assert_eq!(e.error.line, 2, "{e}");
     assert!(e.error.file.ends_with("bad.dem"), "{e}");

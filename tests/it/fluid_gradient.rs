@@ -63,8 +63,8 @@ fn fixed_pack(l: f64, a: f64, r: f64, seed: u64) -> World {
                 );
                 let rr = r * (0.8 + 0.2 * w.random_range(0.0, 1.0));
                 let id = w.add_ball(p, rr, 2650.0, 0).unwrap();
-                let b = w.balls.index(id).unwrap();
-                w.balls.fixity[b] = fix::VEL | fix::SPIN;
+                let b = w.balls().index(id).unwrap();
+                w.set_fixity(b, fix::VEL | fix::SPIN);
             }
         }
     }
@@ -80,7 +80,7 @@ fn force_balance_on_a_fixed_pack() {
     let mut w = fixed_pack(l, a, r, 7);
     let vbox = l * l * l;
     let solid: f64 = w
-        .balls
+        .balls()
         .radius
         .iter()
         .map(|&r| ballast::core::balls::volume(r))
@@ -133,10 +133,10 @@ fn drag_moves_a_free_ball_and_is_damped() {
     let mut s = GradientSettings::new(vec3(0.0, 0.0, 1.0e5));
     s.porosity = Porosity::Fixed(0.4);
     w.fluid_gradient(s).unwrap();
-    let m = w.balls.mass[0];
+    let m = w.balls().mass[0];
     let f = -1.0e5 / 0.6 * ballast::core::balls::volume(r);
     w.step().unwrap();
-    let dv = w.balls.vel[0].z;
+    let dv = w.balls().vel[0].z;
     assert!(
         (dv / (f / m * 1e-5) - 1.0).abs() < 1e-12,
         "dv {dv} vs {}",
@@ -144,18 +144,18 @@ fn drag_moves_a_free_ball_and_is_damped() {
     );
     // Local damping 0.7: each later step gains (1 − 0.7) f/m dt.
     w.set_local_damping(0, 0.7).unwrap();
-    let v0 = w.balls.vel[0].z;
+    let v0 = w.balls().vel[0].z;
     w.step().unwrap();
-    let dv = w.balls.vel[0].z - v0;
+    let dv = w.balls().vel[0].z - v0;
     assert!(
         (dv / (0.3 * f / m * 1e-5) - 1.0).abs() < 1e-9,
         "damped dv {dv}"
     );
     // Off: no more drag.
     w.fluid_off();
-    let v1 = w.balls.vel[0];
+    let v1 = w.balls().vel[0];
     w.step().unwrap();
-    assert_eq!(w.balls.vel[0], v1);
+    assert_eq!(w.balls().vel[0], v1);
 }
 
 /// Local porosity is recomputed every `interval` steps and held in between; deleting balls
@@ -174,12 +174,12 @@ fn interval_and_deletion() {
     let fl = w.fluid().unwrap();
     assert_eq!(fl.updates, 3, "updates at steps 0, 5, 10");
     assert_eq!(fl.last_update, Some(10));
-    let id_last = *w.balls.id.last().unwrap();
-    let f_last = w.fluid_force(w.balls.len() - 1);
+    let id_last = *w.balls().id.last().unwrap();
+    let f_last = w.fluid_force(w.balls().len() - 1);
     w.delete_balls(&[0, 1, 2]);
-    let i = w.balls.index(id_last).unwrap();
+    let i = w.balls().index(id_last).unwrap();
     assert_eq!(w.fluid_force(i), f_last);
-    assert_eq!(w.fluid().unwrap().forces().len(), w.balls.len());
+    assert_eq!(w.fluid().unwrap().forces().len(), w.balls().len());
 }
 
 /// Bad input is an error that leaves the model as it was.

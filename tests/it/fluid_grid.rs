@@ -32,8 +32,8 @@ fn bcc_bed(d: f64, n: f64, m: [usize; 3]) -> (World, f64) {
                     let inside = (0..3).all(|a| p[a] + 0.5 * d > 0.0 && p[a] - 0.5 * d < hi[a]);
                     if inside {
                         let id = w.add_ball(p, 0.5 * d, 2650.0, 0).unwrap();
-                        let b = w.balls.index(id).unwrap();
-                        w.balls.fixity[b] = fix::VEL | fix::SPIN;
+                        let b = w.balls().index(id).unwrap();
+                        w.set_fixity(b, fix::VEL | fix::SPIN);
                     }
                 }
             }
@@ -120,7 +120,7 @@ fn terminal_velocity_of_a_sand_grain() {
     for _ in 0..7500 {
         w.step().unwrap();
     }
-    let v = -w.balls.vel[0].z;
+    let v = -w.balls().vel[0].z;
     eprintln!("terminal velocity {v:.6e} m/s (Schiller-Naumann 7.849e-2)");
     assert!((v / 0.07849 - 1.0).abs() < 0.01, "terminal velocity {v}");
     assert!(
@@ -159,12 +159,13 @@ fn hydrostatic_buoyancy() {
     }
     // Each ball: f = ρ_f |g| V (upward) for the part of it inside the grid.
     let grid = fl.grid.as_ref().unwrap();
-    for i in 0..w.balls.len() {
+    for i in 0..w.balls().len() {
         let mut inside = 0.0;
-        grid.pieces(&w.balls.pos[i], w.balls.radius[i], |_, v| inside += v);
+        grid.pieces(&w.balls().pos[i], w.balls().radius[i], |_, v| inside += v);
         let f = fl.forces()[i];
         assert!(
-            (f.z - RHO_W * 9.81 * inside).abs() <= 1e-9 * RHO_W * 9.81 * volume(w.balls.radius[i]),
+            (f.z - RHO_W * 9.81 * inside).abs()
+                <= 1e-9 * RHO_W * 9.81 * volume(w.balls().radius[i]),
             "ball {i}: {f:?}"
         );
     }
@@ -206,8 +207,8 @@ fn beta_branches() {
     )
     .unwrap();
     // Keep only the balls of the lower half in x for the second cell to be nearly empty.
-    let far: Vec<usize> = (0..wd.balls.len())
-        .filter(|&i| wd.balls.pos[i].x > 4.5 * s)
+    let far: Vec<usize> = (0..wd.balls().len())
+        .filter(|&i| wd.balls().pos[i].x > 4.5 * s)
         .collect();
     wd.delete_balls(&far);
     wd.fluid_grid(g).unwrap();
@@ -241,11 +242,11 @@ fn grains_drag_the_fluid_along() {
     w.set_domain(vec3(0.0, 0.0, 0.0), vec3(l, l, l), [Condition::Periodic; 3])
         .unwrap();
     // Only the balls centred in the periodic box (the lattice is periodic over it).
-    let out: Vec<usize> = (0..w.balls.len())
-        .filter(|&i| (0..3).any(|a| w.balls.pos[i][a] < 0.0 || w.balls.pos[i][a] >= l - 1e-12))
+    let out: Vec<usize> = (0..w.balls().len())
+        .filter(|&i| (0..3).any(|a| w.balls().pos[i][a] < 0.0 || w.balls().pos[i][a] >= l - 1e-12))
         .collect();
     w.delete_balls(&out);
-    for v in w.balls.vel.iter_mut() {
+    for v in w.balls_mut().vel_mut().iter_mut() {
         *v = vec3(0.01, 0.0, 0.0);
     }
     w.fluid_grid(GridSettings::new([2, 2, 2], MU_W, RHO_W))
@@ -278,12 +279,14 @@ fn deterministic_and_continuable() {
             [Condition::Periodic, Condition::Periodic, Condition::Stop],
         )
         .unwrap();
-        let out: Vec<usize> = (0..w.balls.len())
-            .filter(|&i| (0..3).any(|a| w.balls.pos[i][a] < 0.0 || w.balls.pos[i][a] >= l - 1e-12))
+        let out: Vec<usize> = (0..w.balls().len())
+            .filter(|&i| {
+                (0..3).any(|a| w.balls().pos[i][a] < 0.0 || w.balls().pos[i][a] >= l - 1e-12)
+            })
             .collect();
         w.delete_balls(&out);
-        for f in w.balls.fixity.iter_mut() {
-            *f = 0;
+        for i in 0..w.balls().len() {
+            w.set_fixity(i, 0);
         }
         w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
         w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
@@ -297,7 +300,7 @@ fn deterministic_and_continuable() {
     };
     let a = run(1);
     let b = run(2);
-    assert_eq!(a.balls.pos, b.balls.pos);
+    assert_eq!(a.balls().pos, b.balls().pos);
     assert_eq!(a.fluid().unwrap().forces(), b.fluid().unwrap().forces());
     let mut c = a.clone();
     let mut a = a;
@@ -305,7 +308,7 @@ fn deterministic_and_continuable() {
         a.step().unwrap();
         c.step().unwrap();
     }
-    assert_eq!(a.balls.pos, c.balls.pos);
+    assert_eq!(a.balls().pos, c.balls().pos);
     assert_eq!(a.fluid().unwrap().cells, c.fluid().unwrap().cells);
 }
 
@@ -322,11 +325,13 @@ fn save_restore_continues_exactly() {
         [Condition::Periodic, Condition::Periodic, Condition::Stop],
     )
     .unwrap();
-    let out: Vec<usize> = (0..w.balls.len())
-        .filter(|&i| (0..3).any(|a| w.balls.pos[i][a] < 0.0 || w.balls.pos[i][a] >= l - 1e-12))
+    let out: Vec<usize> = (0..w.balls().len())
+        .filter(|&i| (0..3).any(|a| w.balls().pos[i][a] < 0.0 || w.balls().pos[i][a] >= l - 1e-12))
         .collect();
     w.delete_balls(&out);
-    w.balls.fixity.iter_mut().for_each(|f| *f = 0);
+    for i in 0..w.balls().len() {
+        w.set_fixity(i, 0);
+    }
     w.set_gravity(vec3(0.0, 0.0, -9.81)).unwrap();
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
     let mut g = GridSettings::new([2, 2, 3], MU_W, RHO_W);
@@ -342,8 +347,8 @@ fn save_restore_continues_exactly() {
         w.step().unwrap();
         r.step().unwrap();
     }
-    assert_eq!(w.balls.pos, r.balls.pos);
-    assert_eq!(w.balls.vel, r.balls.vel);
+    assert_eq!(w.balls().pos, r.balls().pos);
+    assert_eq!(w.balls().vel, r.balls().vel);
     assert_eq!(w.fluid().unwrap().forces(), r.fluid().unwrap().forces());
     assert_eq!(w.fluid().unwrap().cells, r.fluid().unwrap().cells);
 }

@@ -45,7 +45,7 @@ fn dir(name: &str) -> PathBuf {
 /// Positions, radii, velocities and forces as bits, the group names and the seed.
 fn state(s: &Session) -> (Vec<u64>, Vec<String>, u64) {
     let m = s.model();
-    let b = &m.world.balls;
+    let b = m.world.balls();
     let mut bits = Vec::new();
     for i in 0..b.len() {
         for v in [b.pos[i], b.vel[i], b.force[i]] {
@@ -88,8 +88,8 @@ fn generate_gives_the_same_balls_from_both_fronts() {
     let sa = state(&a);
     assert_eq!(sa.1, ["default", "sand"]);
     assert_eq!(sa.2, 7);
-    assert_eq!(a.model().world.balls.len(), 60);
-    assert!((a.model().world.balls.density(0) / 2500.0 - 1.0).abs() < 1e-12);
+    assert_eq!(a.model().world.balls().len(), 60);
+    assert!((a.model().world.balls().density(0) / 2500.0 - 1.0).abs() < 1e-12);
     assert_eq!(sa, state(&b));
     // The same dynamics afterwards, bit for bit.
     for s in [&mut a, &mut b] {
@@ -113,8 +113,8 @@ fn distribute_and_expand_give_the_same_balls_from_both_fronts() {
          expand(#{porosity: 0.55, box: [0, 0.01, 0, 0.01, 0, 0.01], tolerance: 0.01, \
          growth: 0.05, relax: 50});",
     );
-    assert!(a.model().world.balls.len() > 10);
-    assert!((a.model().world.balls.density(0) / 2000.0 - 1.0).abs() < 1e-12);
+    assert!(a.model().world.balls().len() > 10);
+    assert!((a.model().world.balls().density(0) / 2000.0 - 1.0).abs() < 1e-12);
     assert_eq!(state(&a), state(&b));
     assert_eq!(a.take_output(), b.take_output());
 }

@@ -70,11 +70,11 @@ fn round_trip_keeps_world_and_session() {
     save::save(&p, &w, &session()).unwrap();
     let f = save::load(&p).unwrap();
     assert_eq!(f.session, session());
-    assert_eq!(f.world.balls.len(), 20);
+    assert_eq!(f.world.balls().len(), 20);
     assert_eq!(f.world.step_count(), w.step_count());
     assert_eq!(f.world.time().to_bits(), w.time().to_bits());
     for i in 0..20 {
-        assert_eq!(f.world.balls.pos[i], w.balls.pos[i]);
+        assert_eq!(f.world.balls().pos[i], w.balls().pos[i]);
     }
     // No temporary file left behind.
     let names: Vec<_> = std::fs::read_dir(&dir)
@@ -191,7 +191,7 @@ fn failed_write_leaves_previous_file_intact() {
         1,
         "temporary file left behind"
     );
-    assert_eq!(save::load(&p).unwrap().world.balls.len(), 10);
+    assert_eq!(save::load(&p).unwrap().world.balls().len(), 10);
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -235,7 +235,7 @@ fn crash_half_way_leaves_previous_file_intact() {
         before,
         "the previous save was touched by the crash"
     );
-    assert_eq!(save::load(&p).unwrap().world.balls.len(), 10);
+    assert_eq!(save::load(&p).unwrap().world.balls().len(), 10);
     // The crash left a half-written temporary file beside it, never under the real name; it
     // is not a valid save, and the next save goes through.
     let tmps: Vec<PathBuf> = std::fs::read_dir(&dir)
@@ -246,7 +246,7 @@ fn crash_half_way_leaves_previous_file_intact() {
     assert_eq!(tmps.len(), 1);
     assert!(save::load(&tmps[0]).is_err());
     save::save(&p, &small_world(12), &SessionState::default()).unwrap();
-    assert_eq!(save::load(&p).unwrap().world.balls.len(), 12);
+    assert_eq!(save::load(&p).unwrap().world.balls().len(), 12);
     std::fs::remove_dir_all(dir).unwrap();
 }
 
@@ -397,7 +397,7 @@ fn damaged_contents_are_refused_with_what() {
     // `restore::tests::restored_rigid_groups_are_checked` cover those checks, and
     // `ball_servo::save_restore_is_bit_identical_and_checked` a crafted file's rigid group.
     let cases: [(Damage, &str); 1] = [(
-        |w| w.balls.vel[3].x = f64::NAN,
+        |w| w.balls_mut().vel_mut()[3].x = f64::NAN,
         "ball 3: velocity not finite",
     )];
     for (damage, what) in cases {

@@ -62,7 +62,9 @@ fn pack() -> World {
             }
         }
     }
-    w.balls.damp.iter_mut().for_each(|a| *a = 0.7);
+    for i in 0..w.balls().len() {
+        w.set_local_damping(i, 0.7).unwrap();
+    }
     w.set_timestep(Timestep::Auto {
         safety: 0.5,
         interval: 1,
@@ -172,7 +174,7 @@ fn vtp_files_read_back_and_agree_with_the_model() {
         let files = vtk::export(&w, &mut series, enc).unwrap();
         // Four parts and five series files.
         assert_eq!(files.len(), 9, "{files:?}");
-        let b = &w.balls;
+        let b = w.balls();
         let n = b.len();
 
         let balls = Vtp::load(&vtk::part_path(&prefix, "balls", w.step_count()));
@@ -339,12 +341,12 @@ fn bonded_pairs() -> World {
     assert_eq!(made, 1);
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
     for i in 0..6 {
-        w.balls.fixity[i] = fix::VEL | fix::SPIN;
+        w.set_fixity(i, fix::VEL | fix::SPIN);
     }
-    w.balls.vel[3] = vec3(1e-2, 0.0, 0.0);
-    w.balls.vel[5] = vec3(1e-3, 0.0, 0.0);
+    w.balls_mut().vel_mut()[3] = vec3(1e-2, 0.0, 0.0);
+    w.balls_mut().vel_mut()[5] = vec3(1e-3, 0.0, 0.0);
     w.cycle(1500, |_| false).unwrap();
-    w.balls.vel[3] = vec3(1.0, 0.0, 0.0);
+    w.balls_mut().vel_mut()[3] = vec3(1.0, 0.0, 0.0);
     w.cycle(3000, |_| false).unwrap();
     w
 }
@@ -352,7 +354,7 @@ fn bonded_pairs() -> World {
 #[test]
 fn bonds_part_agrees_with_the_bond_set() {
     let w = bonded_pairs();
-    let segs = w.bonds().segments(&w.balls, w.domain());
+    let segs = w.bonds().segments(w.balls(), w.domain());
     assert_eq!(segs.len(), 3);
     assert_eq!(
         segs.iter().map(|s| s.broken.is_some()).collect::<Vec<_>>(),
@@ -486,14 +488,18 @@ r = vtk.vtkPVDReader() if hasattr(vtk, 'vtkPVDReader') else None
     let contacts = w.contacts();
     assert_eq!(
         lines[0],
-        format!("{} {} {}", w.balls.len(), contacts.len(), w.walls().len())
+        format!("{} {} {}", w.balls().len(), contacts.len(), w.walls().len())
     );
     // Sums in the same order as numpy's pairwise summation are not guaranteed: compare closely.
     let close =
         |s: &str, v: f64| (s.parse::<f64>().unwrap() - v).abs() <= 1e-12 * v.abs().max(1e-300);
-    assert!(close(lines[1], w.balls.radius.iter().sum()), "{}", lines[1]);
     assert!(
-        close(lines[2], w.balls.pos.iter().map(|p| p.z).sum()),
+        close(lines[1], w.balls().radius.iter().sum()),
+        "{}",
+        lines[1]
+    );
+    assert!(
+        close(lines[2], w.balls().pos.iter().map(|p| p.z).sum()),
         "{}",
         lines[2]
     );
@@ -504,7 +510,7 @@ r = vtk.vtkPVDReader() if hasattr(vtk, 'vtkPVDReader') else None
     );
     println!(
         "python vtk read {} balls, {} contacts, {} walls",
-        w.balls.len(),
+        w.balls().len(),
         contacts.len(),
         w.walls().len()
     );

@@ -17,8 +17,8 @@ fn block(nx: usize, ny: usize, nz: usize) -> (World, Vec<usize>, Vec<usize>) {
             for i in 0..nx {
                 let p = vec3(i as f64, j as f64, k as f64) * (2.0 * R);
                 let id = w.add_ball(p, R, 2650.0, 0).unwrap();
-                let ix = w.balls.index(id).unwrap();
-                w.balls.damp[ix] = 0.7;
+                let ix = w.balls().index(id).unwrap();
+                w.set_local_damping(ix, 0.7).unwrap();
                 if k == 0 {
                     bottom.push(ix);
                 }
@@ -39,16 +39,16 @@ fn block(nx: usize, ny: usize, nz: usize) -> (World, Vec<usize>, Vec<usize>) {
     w.set_contact_model(LawKind::Brittle, mat, None).unwrap();
     w.set_timestep(Timestep::Fixed(5e-7)).unwrap();
     for &i in bottom.iter().chain(&top) {
-        w.balls.fixity[i] = fix::VEL | fix::SPIN;
+        w.set_fixity(i, fix::VEL | fix::SPIN);
         // Local damping would scale the force reported on the moving grips by 1 + alpha.
-        w.balls.damp[i] = 0.0;
+        w.set_local_damping(i, 0.0).unwrap();
     }
     (w, bottom, top)
 }
 
 fn top_force(w: &World, top: &[usize]) -> f64 {
     // Force of the block on the top layer, +z pulling it back down: tension positive.
-    -top.iter().map(|&i| w.balls.force[i].z).sum::<f64>()
+    -top.iter().map(|&i| w.balls().force[i].z).sum::<f64>()
 }
 
 #[test]
@@ -61,7 +61,7 @@ fn block_fails_at_bond_strength_and_never_rebonds() {
     assert_eq!(bonds_made, expected);
     let v = 2e-3; // k_n v dt = 1e-3 N per step, 0.02 % of T
     for &i in &top {
-        w.balls.vel[i] = vec3(0.0, 0.0, v);
+        w.balls_mut().vel_mut()[i] = vec3(0.0, 0.0, v);
     }
     let mut peak: f64 = 0.0;
     let mut after_break = 0;
@@ -100,7 +100,7 @@ fn block_fails_at_bond_strength_and_never_rebonds() {
         .collect();
     // Push the pieces back together (compression across the broken section), then pull again.
     for &i in &top {
-        w.balls.vel[i] = vec3(0.0, 0.0, -v);
+        w.balls_mut().vel_mut()[i] = vec3(0.0, 0.0, -v);
     }
     let mut compressed = false;
     for _ in 0..60_000 {
@@ -117,14 +117,14 @@ fn block_fails_at_bond_strength_and_never_rebonds() {
         "no new bonds on re-contact"
     );
     for (a, b) in &broken_pairs {
-        let (ia, ib) = (w.balls.index(*a).unwrap(), w.balls.index(*b).unwrap());
+        let (ia, ib) = (w.balls().index(*a).unwrap(), w.balls().index(*b).unwrap());
         assert!(
             w.bonds().intact_bond(ia, ib).is_none(),
             "pair {a}-{b} re-bonded"
         );
     }
     for &i in &top {
-        w.balls.vel[i] = vec3(0.0, 0.0, v);
+        w.balls_mut().vel_mut()[i] = vec3(0.0, 0.0, v);
     }
     let mut peak2: f64 = 0.0;
     for _ in 0..20_000 {
@@ -156,19 +156,19 @@ fn cohesion_breaks_in_shear_when_given() {
     assert_eq!(w.bonds().intact_count(), 1);
     let dt = 1e-6;
     w.set_timestep(Timestep::Fixed(dt)).unwrap();
-    let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
-    w.balls.fixity[ia] = fix::VEL | fix::SPIN;
-    w.balls.fixity[ib] = fix::VEL | fix::SPIN;
-    w.balls.vel[ib] = vec3(0.0, 1e-3, 0.0);
+    let (ia, ib) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
+    w.set_fixity(ia, fix::VEL | fix::SPIN);
+    w.set_fixity(ib, fix::VEL | fix::SPIN);
+    w.balls_mut().vel_mut()[ib] = vec3(0.0, 1e-3, 0.0);
     let mut peak: f64 = 0.0;
     for _ in 0..4000 {
         w.step().unwrap();
-        peak = peak.max(w.balls.force[ia].y.abs());
+        peak = peak.max(w.balls().force[ia].y.abs());
     }
     println!("shear peak {peak:.5} N (cohesion {c} N)");
     assert_eq!(w.bonds().events.len(), 1);
     assert_eq!(w.bonds().events[0].mode, bond::BreakMode::Shear);
     assert!((peak / c - 1.0).abs() < 0.01);
     // Broken, no normal force: Hooke–Coulomb carries nothing in shear.
-    assert!(w.balls.force[ia].norm() < 1e-3 * c);
+    assert!(w.balls().force[ia].norm() < 1e-3 * c);
 }

@@ -58,14 +58,14 @@ fn pair_force(gap: f64, d_t: f64) -> (f64, u64) {
         .add_ball(vec3(2.0 * r + gap, 0.0, 0.0), r, 2650.0, 0)
         .unwrap();
     for id in [a, b] {
-        let i = w.balls.index(id).unwrap();
-        w.balls.fixity[i] = fix::VEL | fix::SPIN;
+        let i = w.balls().index(id).unwrap();
+        w.set_fixity(i, fix::VEL | fix::SPIN);
     }
     w.step().unwrap();
-    let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
+    let (ia, ib) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
     // Equal and opposite, repulsive.
-    assert_eq!(w.balls.force[ia], -w.balls.force[ib]);
-    (-w.balls.force[ia].x, w.stats().contacts)
+    assert_eq!(w.balls().force[ia], -w.balls().force[ib]);
+    (-w.balls().force[ia].x, w.stats().contacts)
 }
 
 #[test]
@@ -103,20 +103,20 @@ fn tangential_is_linear_then_slides_at_coulomb() {
     let b = w
         .add_ball(vec3(2.0 * r + D0, 0.0, 0.0), r, 2650.0, 0)
         .unwrap();
-    let (ia, ib) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
-    w.balls.fixity[ia] = fix::VEL | fix::SPIN;
-    w.balls.fixity[ib] = fix::VEL | fix::SPIN;
+    let (ia, ib) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
+    w.set_fixity(ia, fix::VEL | fix::SPIN);
+    w.set_fixity(ib, fix::VEL | fix::SPIN);
     // k_s v dt = 5e-4 N per step: the cap mu p0/2 = 0.4 N is reached after 800 steps, when b
     // has moved 4e-6 m and the gap grown by 4e-9 m (f_n lower by 4e-5, relative).
     let v = 0.05;
-    w.balls.vel[ib] = vec3(0.0, v, 0.0);
+    w.balls_mut().vel_mut()[ib] = vec3(0.0, v, 0.0);
     let mut shear = Vec::new();
     for _ in 0..1200 {
         // The tangential part of the force on a: the normal turns as b moves (n_y ~ 1e-7
         // per step here, which matters against the 1e-3 tolerance below).
-        let n = (w.balls.pos[ia] - w.balls.pos[ib]).normalize();
+        let n = (w.balls().pos[ia] - w.balls().pos[ib]).normalize();
         w.step().unwrap();
-        let f = w.balls.force[ia];
+        let f = w.balls().force[ia];
         shear.push((f - n * n.dot(&f)).y);
     }
     // Linear at first: the force on a follows b (+y), k_s v dt per step.

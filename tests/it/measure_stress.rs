@@ -51,7 +51,7 @@ fn sc_stack() -> World {
                     R + k as f64 * A,
                 );
                 let id = w.add_ball(p, R, 2650.0, 0).unwrap();
-                w.set_local_damping(w.balls.index(id).unwrap(), 0.7)
+                w.set_local_damping(w.balls().index(id).unwrap(), 0.7)
                     .unwrap();
             }
         }
@@ -128,8 +128,8 @@ fn love_weber_stress_equals_the_wall_load() {
     let f = target * AL * AL;
     let vb = 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
     let expect = 2.0 * f * R / vb;
-    let mid = (0..w.balls.len())
-        .find(|&i| (w.balls.pos[i].z - (R + 2.0 * A)).abs() < 0.1 * R)
+    let mid = (0..w.balls().len())
+        .find(|&i| (w.balls().pos[i].z - (R + 2.0 * A)).abs() < 0.1 * R)
         .unwrap();
     println!(
         "ball stress zz {:.6e}, expected {expect:.6e}; mean {:.6e}",
@@ -220,7 +220,7 @@ fn a_slab_of_a_random_pack_agrees_with_the_wall() {
         ..Material::default()
     };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    for i in 0..w.balls.len() {
+    for i in 0..w.balls().len() {
         w.set_local_damping(i, 0.7).unwrap();
     }
     let top = w.wall_required("top").unwrap();

@@ -29,8 +29,8 @@ fn fingerprint(s: &Session) -> String {
     let w = &m.world;
     format!(
         "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
-        w.balls.pos,
-        w.balls.radius,
+        w.balls().pos,
+        w.balls().radius,
         w.walls()
             .iter()
             .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
@@ -50,8 +50,11 @@ fn generate_reports_and_reproduces() {
     let mut b = session();
     // Abbreviations, same seed: the same pack bit for bit.
     ok(&mut b, "model seed 5\nball gen num 500 rad 0.9e-3 1.1e-3 gau cut 0.75 1.25 box 0 0.03 0 0.03 0 0.03");
-    assert_eq!(a.model().world.balls.pos, b.model().world.balls.pos);
-    assert_eq!(a.model().world.balls.radius, b.model().world.balls.radius);
+    assert_eq!(a.model().world.balls().pos, b.model().world.balls().pos);
+    assert_eq!(
+        a.model().world.balls().radius,
+        b.model().world.balls().radius
+    );
     // A full box: a warning, not an error.
     let mut c = session();
     let out = ok(
@@ -210,7 +213,7 @@ fn measure_commands_and_rhai_functions() {
             .unwrap();
         assert_eq!(placed, 200);
     }
-    assert_eq!(a.model().world.balls.pos, b.model().world.balls.pos);
+    assert_eq!(a.model().world.balls().pos, b.model().world.balls().pos);
     let before = fingerprint(&a);
     assert!(a
         .run_rhai(

@@ -52,7 +52,7 @@ fn expansion_reaches_040_then_037_in_a_periodic_box() {
         assert!(rep.factor > 1.0);
     }
     // The pack stays at that porosity as it settles further (overlaps were already small).
-    for i in 0..w.balls.len() {
+    for i in 0..w.balls().len() {
         w.set_local_damping(i, 0.7).unwrap();
     }
     w.cycle(2000, |_| false).unwrap();
@@ -67,20 +67,20 @@ fn expansion_reaches_040_then_037_in_a_periodic_box() {
 #[test]
 fn expansion_with_friction_and_a_sub_box() {
     let mut w = loose_periodic_pack(8, 600, 0.5);
-    let before = w.balls.radius.to_vec();
+    let before = w.balls().radius.to_vec();
     let mut spec = ExpandSpec::new(0.40);
     spec.bounds = Some((w.domain().lo, w.domain().hi));
     let rep = w.expand(&spec).unwrap();
     println!("friction 0.5: {}", rep.message());
     assert!(rep.converged, "{}", rep.message());
     // Every radius scaled by the same factor: the law's shape is kept.
-    for (r0, r1) in before.iter().zip(&w.balls.radius) {
+    for (r0, r1) in before.iter().zip(&w.balls().radius) {
         assert!((r1 / r0 / rep.factor - 1.0).abs() < 1e-12);
     }
     // A box with no ball: an error, nothing changed.
     let mut bad = ExpandSpec::new(0.4);
     bad.bounds = Some((vec3(-1.0, -1.0, -1.0), vec3(-0.9, -0.9, -0.9)));
-    let radii = w.balls.radius.to_vec();
+    let radii = w.balls().radius.to_vec();
     assert!(w.expand(&bad).is_err());
-    assert_eq!(radii, *w.balls.radius);
+    assert_eq!(radii, *w.balls().radius);
 }

@@ -52,12 +52,12 @@ fn gaussian_radii_match_the_request_and_the_cutoff() {
     // sample must match the requested mean and standard deviation.
     let std = 0.05 * mean;
     let w = gauss_pack(11, mean, std, (0.75, 1.25));
-    let (m, s) = moments(&w.balls.radius);
+    let (m, s) = moments(&w.balls().radius);
     println!("requested mean {mean:.4e} std {std:.4e}; got mean {m:.4e} std {s:.4e}");
     assert!((m / mean - 1.0).abs() < 0.02, "mean {m}");
     assert!((s / std - 1.0).abs() < 0.02, "std {s}");
     assert!(w
-        .balls
+        .balls()
         .radius
         .iter()
         .all(|&r| r >= 0.75 * mean && r <= 1.25 * mean));
@@ -66,20 +66,20 @@ fn gaussian_radii_match_the_request_and_the_cutoff() {
     // so they follow the truncated normal law, whose std is 0.9546 σ.
     let std = 0.1 * mean;
     let w = gauss_pack(12, mean, std, (0.75, 1.25));
-    let (m, s) = moments(&w.balls.radius);
+    let (m, s) = moments(&w.balls().radius);
     let expect = truncated_std(2.5) * std;
     println!("std 10 %: got mean {m:.4e} std {s:.4e}, truncated-normal std {expect:.4e}");
     assert!((m / mean - 1.0).abs() < 0.02, "mean {m}");
     assert!((s / expect - 1.0).abs() < 0.02, "std {s} vs {expect}");
     let inside = w
-        .balls
+        .balls()
         .radius
         .iter()
         .all(|&r| r >= 0.75 * mean && r <= 1.25 * mean);
     assert!(inside);
     // No pile-up at the bounds (clamping would put ~1.2 % of the radii exactly there).
     let at_bounds = w
-        .balls
+        .balls()
         .radius
         .iter()
         .filter(|&&r| r == 0.75 * mean || r == 1.25 * mean)
@@ -92,20 +92,20 @@ fn same_seed_same_pack_bit_for_bit_other_seed_independent() {
     let mean = 1e-3;
     let a = gauss_pack(42, mean, 0.1 * mean, (0.75, 1.25));
     let b = gauss_pack(42, mean, 0.1 * mean, (0.75, 1.25));
-    assert_eq!(a.balls.len(), b.balls.len());
-    for i in 0..a.balls.len() {
-        assert_eq!(a.balls.radius[i].to_bits(), b.balls.radius[i].to_bits());
+    assert_eq!(a.balls().len(), b.balls().len());
+    for i in 0..a.balls().len() {
+        assert_eq!(a.balls().radius[i].to_bits(), b.balls().radius[i].to_bits());
         for k in 0..3 {
-            assert_eq!(a.balls.pos[i][k].to_bits(), b.balls.pos[i][k].to_bits());
+            assert_eq!(a.balls().pos[i][k].to_bits(), b.balls().pos[i][k].to_bits());
         }
     }
     // Another seed: a different realisation, with no correlation between the radius sequences.
     let c = gauss_pack(43, mean, 0.1 * mean, (0.75, 1.25));
-    let same = (0..a.balls.len())
-        .filter(|&i| a.balls.radius[i] == c.balls.radius[i])
+    let same = (0..a.balls().len())
+        .filter(|&i| a.balls().radius[i] == c.balls().radius[i])
         .count();
     assert_eq!(same, 0);
-    let (ra, rc) = (&a.balls.radius, &c.balls.radius);
+    let (ra, rc) = (&a.balls().radius, &c.balls().radius);
     let (ma, _) = moments(ra);
     let (mc, _) = moments(rc);
     let cov: f64 = ra
@@ -128,7 +128,7 @@ fn no_overlaps_and_inside_the_box() {
     let mean = 1e-3;
     let w = gauss_pack(5, mean, 0.1 * mean, (0.75, 1.25));
     let side = 60.0 * mean;
-    let b = &w.balls;
+    let b = w.balls();
     for i in 0..b.len() {
         for k in 0..3 {
             assert!(b.pos[i][k] - b.radius[i] >= 0.0 && b.pos[i][k] + b.radius[i] <= side);
@@ -164,7 +164,7 @@ fn periodic_box_overlaps_tested_across_the_boundary() {
     };
     let rep = w.generate(&spec).unwrap();
     assert_eq!(rep.placed, 450, "{}", rep.message());
-    let b = &w.balls;
+    let b = w.balls();
     let per = w.domain().periodic_lengths();
     let mut crossing = 0;
     for i in 0..b.len() {
@@ -209,7 +209,7 @@ fn fewer_than_asked_is_reported() {
     assert!(rep.placed < 60 && rep.placed > 5, "{}", rep.placed);
     assert_eq!(rep.attempts, 5_000);
     assert!(rep.message().starts_with("warning: placed"));
-    assert_eq!(w.balls.len(), rep.placed);
+    assert_eq!(w.balls().len(), rep.placed);
 }
 
 #[test]
@@ -226,8 +226,8 @@ fn existing_balls_are_avoided() {
     );
     let rep = w.generate(&spec).unwrap();
     assert_eq!(rep.placed, 300, "{}", rep.message());
-    for i in 1..w.balls.len() {
-        let gap = (w.balls.pos[i] - w.balls.pos[0]).norm() - w.balls.radius[i] - 4.0 * r;
+    for i in 1..w.balls().len() {
+        let gap = (w.balls().pos[i] - w.balls().pos[0]).norm() - w.balls().radius[i] - 4.0 * r;
         assert!(gap >= 0.0);
     }
 }
@@ -296,7 +296,7 @@ fn bad_input_is_a_clear_error_and_changes_nothing() {
             .unwrap_err();
         assert!(e.to_string().contains("porosity"), "{e}");
     }
-    assert_eq!(w.balls.len(), 1);
+    assert_eq!(w.balls().len(), 1);
     assert_eq!(w.rng(), &rng0);
 }
 
@@ -340,7 +340,7 @@ fn distribute_reaches_the_nominal_porosity_then_relaxes() {
     // Relaxed: overlaps small, so the measured porosity is close to the nominal one.
     assert!((rep.porosity - rep.nominal_porosity).abs() < 0.005);
     // Damping restored.
-    assert!(w.balls.damp.iter().all(|&d| d == 0.0));
+    assert!(w.balls().damp.iter().all(|&d| d == 0.0));
 }
 
 /// A generate whose memory estimate exceeds what the process may allocate (here an address

@@ -100,7 +100,7 @@ fn known_pack_pixels_colours_and_force_widths() {
     let r_px = R as f32 * frame.px_per_m;
     assert!(r_px > 20.0, "balls too small to test: {r_px} px");
 
-    for (i, (p, &si)) in w.balls.pos.iter().zip(&s).enumerate() {
+    for (i, (p, &si)) in w.balls().pos.iter().zip(&s).enumerate() {
         let (x, y) = frame.to_px(p.x, p.z);
         // Half a radius above the centre: inside the ball, clear of the force line.
         let got = px(&img, x, y - 0.5 * r_px);
@@ -145,7 +145,7 @@ fn known_pack_pixels_colours_and_force_widths() {
     // Force lines: count chain-red pixels across each contact; width ∝ force.
     let mut widths = Vec::new();
     for k in 0..3 {
-        let (a, b) = (w.balls.pos[2 * k], w.balls.pos[2 * k + 1]);
+        let (a, b) = (w.balls().pos[2 * k], w.balls().pos[2 * k + 1]);
         let (x, y) = frame.to_px(0.5 * (a.x + b.x), 0.0);
         let mut n = 0.0;
         for dy in -30..=30 {
@@ -291,9 +291,10 @@ pub fn settled_slot(nx: usize, ny: usize, nz: usize, steps: u64) -> World {
                 );
                 let group = if (i / 6 + k / 6) % 2 == 0 { 0 } else { g };
                 let id = w.add_ball(p, r, 2650.0, group).unwrap();
-                let b = w.balls.index(id).unwrap();
+                let b = w.balls().index(id).unwrap();
                 w.set_local_damping(b, 0.7).unwrap();
-                w.balls.vel[b] = vec3(rng.range(-0.05, 0.05), 0.0, rng.range(-0.05, 0.0));
+                w.balls_mut().vel_mut()[b] =
+                    vec3(rng.range(-0.05, 0.05), 0.0, rng.range(-0.05, 0.0));
             }
         }
     }
@@ -470,8 +471,8 @@ fn lattice(nx: usize, ny: usize, nz: usize) -> World {
     .unwrap();
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
     w.cycle(1, |_| false).unwrap();
-    for i in 0..w.balls.len() {
-        w.balls.vel[i] = vec3(
+    for i in 0..w.balls().len() {
+        w.balls_mut().vel_mut()[i] = vec3(
             rng.range(-1.0, 1.0),
             rng.range(-1.0, 1.0),
             rng.range(-1.0, 1.0),
@@ -490,7 +491,7 @@ fn render_100k_timing() {
     let n_contacts = w.contacts().len();
     println!(
         "{} balls, {} contacts: contacts() {:.3} s",
-        w.balls.len(),
+        w.balls().len(),
         n_contacts,
         t.elapsed().as_secs_f64()
     );
@@ -555,7 +556,7 @@ fn render_100k_timing() {
 /// The loaded contacts whose two balls (or ball, for a wall) have their centre in `slice` along
 /// y (all of them without a slice): what a picture of view xz must count.
 fn loaded_contacts_in_view(w: &World, slice: Option<(f64, f64)>) -> usize {
-    let inside = |i: usize| slice.is_none_or(|(lo, hi)| (lo..=hi).contains(&w.balls.pos[i].y));
+    let inside = |i: usize| slice.is_none_or(|(lo, hi)| (lo..=hi).contains(&w.balls().pos[i].y));
     w.contacts()
         .iter()
         .filter(|c| {
@@ -703,8 +704,8 @@ fn arrows_and_speed_colour_bar_share_one_scale() {
     let mut w = World::new();
     w.add_ball(vec3(0.0, 0.0, 0.0), R, 2650.0, 0).unwrap();
     w.add_ball(vec3(5.0 * R, 0.0, 0.0), R, 2650.0, 0).unwrap();
-    w.balls.vel[0] = vec3(0.3, 0.0, 0.0);
-    w.balls.vel[1] = vec3(0.0, 0.5, 0.0);
+    w.balls_mut().vel_mut()[0] = vec3(0.3, 0.0, 0.0);
+    w.balls_mut().vel_mut()[1] = vec3(0.0, 0.5, 0.0);
     let opts = BallsOptions {
         color_by: ColorBy::Velocity,
         velocity: true,
@@ -880,7 +881,7 @@ fn one_signed_stress_starts_white_two_signed_is_centred_on_zero() {
         &BondTarget::default(),
     )
     .unwrap();
-    w.balls.pos[4] = vec3(10.0 * R + 1e-4, 0.0, 0.0);
+    w.set_position(4, vec3(10.0 * R + 1e-4, 0.0, 0.0)).unwrap();
     w.ensure_neighbors().unwrap();
     let s = mean_stress(&w);
     assert!(s[3] < 0.0 && s[4] < 0.0 && s[0] > 0.0, "{s:?}");
@@ -892,7 +893,7 @@ fn one_signed_stress_starts_white_two_signed_is_centred_on_zero() {
     // The lone ball is white on the picture, the compressed pair blue, the pulled pair red.
     let img = Pixmap::decode_png(&bytes).unwrap();
     let at = |i: usize| {
-        let (x, y) = frame.to_px(w.balls.pos[i].x, 0.0);
+        let (x, y) = frame.to_px(w.balls().pos[i].x, 0.0);
         px(&img, x, y - 0.5 * R as f32 * frame.px_per_m)
     };
     let lone = at(2);

@@ -31,7 +31,7 @@ fn intact_and_broken() -> (World, [usize; 4]) {
     .enumerate()
     {
         let id = w.add_ball(vec3(p.0, 0.0, p.1), R, 2650.0, 0).unwrap();
-        idx[k] = w.balls.index(id).unwrap();
+        idx[k] = w.balls().index(id).unwrap();
     }
     let mat = Material {
         kn: 1e6,
@@ -49,15 +49,15 @@ fn intact_and_broken() -> (World, [usize; 4]) {
     assert_eq!(made, 2);
     w.set_timestep(Timestep::Fixed(1e-6)).unwrap();
     for &i in &idx {
-        w.balls.fixity[i] = fix::VEL | fix::SPIN;
+        w.set_fixity(i, fix::VEL | fix::SPIN);
     }
     // k_n v dt = 0.01 N per step: breaks after about 1000 steps.
-    w.balls.vel[idx[3]] = vec3(1e-2, 0.0, 0.0);
+    w.balls_mut().vel_mut()[idx[3]] = vec3(1e-2, 0.0, 0.0);
     w.cycle(1500, |_| false).unwrap();
     assert_eq!(w.bonds().events.len(), 1, "pair B broke");
-    w.balls.vel[idx[3]] = vec3(1.0, 0.0, 0.0);
+    w.balls_mut().vel_mut()[idx[3]] = vec3(1.0, 0.0, 0.0);
     w.cycle(3000, |_| false).unwrap();
-    w.balls.vel[idx[3]] = Vec3::zeros();
+    w.balls_mut().vel_mut()[idx[3]] = Vec3::zeros();
     (w, idx)
 }
 
@@ -76,8 +76,8 @@ fn close(a: Rgba, b: Rgba, tol: i32) -> bool {
 /// leaving out `margin` of the length at each end.
 fn along(img: &Pixmap, frame: &Frame, w: &World, i: usize, j: usize, margin: f32) -> Vec<Rgba> {
     let (a, b) = (
-        frame.to_px(w.balls.pos[i].x, w.balls.pos[i].z),
-        frame.to_px(w.balls.pos[j].x, w.balls.pos[j].z),
+        frame.to_px(w.balls().pos[i].x, w.balls().pos[i].z),
+        frame.to_px(w.balls().pos[j].x, w.balls().pos[j].z),
     );
     let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
     let n = len.round() as usize;
@@ -97,7 +97,7 @@ fn gallery(name: &str) -> std::path::PathBuf {
 #[test]
 fn intact_bonds_solid_broken_bonds_dashed() {
     let (w, idx) = intact_and_broken();
-    let segs = w.bonds().segments(&w.balls, w.domain());
+    let segs = w.bonds().segments(w.balls(), w.domain());
     assert_eq!(segs.iter().filter(|s| s.broken.is_none()).count(), 1);
     let opts = BallsOptions {
         bonds: true,
@@ -304,9 +304,9 @@ fn shaken_block_front_layer() {
                 let id = w
                     .add_ball(vec3(i as f64, j as f64, k as f64) * (2.0 * R), R, 2650.0, 0)
                     .unwrap();
-                let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(rnd(), rnd(), rnd()) * 0.09;
-                w.balls.spin[b] = vec3(rnd(), rnd(), rnd()) * 20.0;
+                let b = w.balls().index(id).unwrap();
+                w.balls_mut().vel_mut()[b] = vec3(rnd(), rnd(), rnd()) * 0.09;
+                w.balls_mut().spin_mut()[b] = vec3(rnd(), rnd(), rnd()) * 20.0;
             }
         }
     }
@@ -329,7 +329,7 @@ fn shaken_block_front_layer() {
     .unwrap();
     w.cycle(300, |_| false).unwrap();
     let slice = (-0.5 * R, 0.5 * R);
-    let inside = |i: usize| w.balls.pos[i].y >= slice.0 && w.balls.pos[i].y <= slice.1;
+    let inside = |i: usize| w.balls().pos[i].y >= slice.0 && w.balls().pos[i].y <= slice.1;
     let in_view: Vec<_> = w
         .bonds()
         .list
@@ -449,7 +449,7 @@ fn bonded_cantilever_stress_has_the_bond_forces() {
             let id = w
                 .add_ball(vec3(2.0 * R * i as f64, 0.0, z), R, 2650.0, 0)
                 .unwrap();
-            rows[k].push(w.balls.index(id).unwrap());
+            rows[k].push(w.balls().index(id).unwrap());
         }
     }
     let mat = Material {
@@ -465,13 +465,14 @@ fn bonded_cantilever_stress_has_the_bond_forces() {
     )
     .unwrap();
     for row in &rows[..2] {
-        w.balls.fixity[row[0]] = fix::VEL | fix::SPIN;
+        w.set_fixity(row[0], fix::VEL | fix::SPIN);
     }
     let f = 1e-2;
     for row in &rows[..2] {
-        w.balls.set_applied(row[n - 1], vec3(0.0, 0.0, -0.5 * f));
+        w.balls_mut()
+            .set_applied(row[n - 1], vec3(0.0, 0.0, -0.5 * f));
         for &i in row {
-            w.balls.damp[i] = 0.7;
+            w.set_local_damping(i, 0.7).unwrap();
         }
     }
     w.set_timestep(Timestep::Auto {

@@ -35,8 +35,8 @@ fn state(s: &Session) -> (u64, u64, Vec<u64>, Vec<String>) {
     let m = s.model();
     let w = &m.world;
     let mut bits = Vec::new();
-    for i in 0..w.balls.len() {
-        for v in [w.balls.pos[i], w.balls.vel[i], w.balls.spin[i]] {
+    for i in 0..w.balls().len() {
+        for v in [w.balls().pos[i], w.balls().vel[i], w.balls().spin[i]] {
             bits.extend([v.x.to_bits(), v.y.to_bits(), v.z.to_bits()]);
         }
     }

@@ -70,9 +70,9 @@ fn creation_refuses_bad_mass_and_outside_domain() {
         .to_string();
     assert!(e.contains("mass of 0 kg"), "{e}");
     let id = w.add_ball(vec3(0.0, 0.0, 0.0), 0.01, 2650.0, 0).unwrap();
-    let i = w.balls.index(id).unwrap();
+    let i = w.balls().index(id).unwrap();
     assert!(w.set_radius(i, 1e300).is_err() && w.set_density(i, 1e-320).is_err());
-    assert_eq!(w.balls.radius[i], 0.01);
+    assert_eq!(w.balls().radius[i], 0.01);
     w.set_domain(
         vec3(-0.1, -0.1, -0.1),
         vec3(0.1, 0.1, 0.1),
@@ -87,7 +87,7 @@ fn creation_refuses_bad_mass_and_outside_domain() {
         e.contains("(0, 0, 0.2) m is outside the domain [-0.1, 0.1] x [-0.1, 0.1] x [-0.1, 0.1] m"),
         "{e}"
     );
-    assert_eq!(w.balls.len(), 1);
+    assert_eq!(w.balls().len(), 1);
 
     let mut s = session();
     let e = fails(&mut s, "ball create position (0,0,0) radius 1e300");
@@ -101,7 +101,7 @@ fn creation_refuses_bad_mass_and_outside_domain() {
         e.contains("t.dem:1:") && e.contains("outside the domain [-1, 1] x [-1, 1] x [-1, 1] m"),
         "{e}"
     );
-    assert_eq!(s.model().world.balls.len(), 0);
+    assert_eq!(s.model().world.balls().len(), 0);
 }
 
 /// `model list` counts the contacts `contacts()` lists, which are those the last step's force
@@ -173,7 +173,7 @@ fn negative_zero_prints_as_zero() {
     let mut s = session();
     // A ball held at a velocity of −0 along z, under a gravity of −0.
     ok(&mut s, "model gravity 0 0 -0.0\nball create position (-0.0,0,0) radius 0.1\nball attribute velocity (0,0,-0.0)\nball fix velocity");
-    assert!(s.model().world.balls.vel[0].z.is_sign_negative());
+    assert!(s.model().world.balls().vel[0].z.is_sign_negative());
     let out = ok(&mut s, "model list\nball list");
     assert!(
         !out.contains("-0 ") && !out.contains("-0.000000e0") && !out.contains("-0e0"),
@@ -189,7 +189,7 @@ fn negative_zero_prints_as_zero() {
     let csv = dir.join("h.csv");
     ok(&mut s, &format!("history add name vz every 1 ball.vel.z id 0\nmodel timestep fix 1e-4\nmodel cycle 2\nhistory export \"{}\"", csv.display()));
     assert!(
-        s.model().world.balls.vel[0].z.is_sign_negative(),
+        s.model().world.balls().vel[0].z.is_sign_negative(),
         "the fixed velocity kept its sign"
     );
     let text = std::fs::read_to_string(&csv).unwrap();

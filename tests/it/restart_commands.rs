@@ -67,7 +67,7 @@ fn ballast(d: &Path, file: &str, text: &str) {
 
 fn state_bits(f: &SaveFile) -> Vec<u64> {
     let w = &f.world;
-    let b = &w.balls;
+    let b = w.balls();
     let mut out = Vec::new();
     for arr in [&b.pos, &b.vel, &b.spin, &b.force, &b.torque] {
         for v in arr.iter() {
@@ -223,7 +223,7 @@ fn restore_brings_back_globals_functions_callbacks_and_a_bad_file_changes_nothin
     // Bad files: nothing changes.
     let before = (
         s.model().world.step_count(),
-        format!("{:?}", s.model().world.balls.pos),
+        format!("{:?}", s.model().world.balls().pos),
         s.eval("count").unwrap().as_int().unwrap(),
     );
     let hist_before = s.model().output.histories.clone();
@@ -246,7 +246,7 @@ fn restore_brings_back_globals_functions_callbacks_and_a_bad_file_changes_nothin
         assert!(e.contains(msg), "{f}: {e}");
         let now = (
             s.model().world.step_count(),
-            format!("{:?}", s.model().world.balls.pos),
+            format!("{:?}", s.model().world.balls().pos),
             s.eval("count").unwrap().as_int().unwrap(),
         );
         assert_eq!(now, before, "{f} changed the model");

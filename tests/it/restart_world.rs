@@ -56,13 +56,13 @@ fn build() -> World {
                     0.006 + k as f64 * pitch * 0.9 + rng.range(-0.001, 0.001),
                 );
                 let id = w.add_ball(p, r, 2650.0, 0).unwrap();
-                let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(
+                let b = w.balls().index(id).unwrap();
+                w.balls_mut().vel_mut()[b] = vec3(
                     rng.range(-0.2, 0.2),
                     rng.range(-0.2, 0.2),
                     rng.range(-1.0, -0.3),
                 );
-                w.balls.spin[b] = vec3(
+                w.balls_mut().spin_mut()[b] = vec3(
                     rng.range(-5.0, 5.0),
                     rng.range(-5.0, 5.0),
                     rng.range(-5.0, 5.0),
@@ -71,7 +71,7 @@ fn build() -> World {
             }
         }
     }
-    assert!(w.balls.len() > detect::CHUNK);
+    assert!(w.balls().len() > detect::CHUNK);
     w.set_timestep(Timestep::Auto {
         safety: 0.5,
         interval: 1,
@@ -103,7 +103,7 @@ fn run(w: &mut World, h: &mut Histories, steps: u64) {
 
 /// Every state word as raw bits.
 fn snapshot(w: &World, h: &Histories) -> Vec<u64> {
-    let b = &w.balls;
+    let b = w.balls();
     let mut out = Vec::new();
     for arr in [&b.pos, &b.vel, &b.spin, &b.force, &b.torque] {
         for v in arr.iter() {

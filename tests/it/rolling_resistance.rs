@@ -67,9 +67,9 @@ fn ball_on_plane(mat: Material, g: Vec3, v0: f64) -> (World, usize) {
     let id = w
         .add_ball(vec3(0.0, 0.0, R + g.z * m / K), R, RHO, 0)
         .unwrap();
-    let i = w.balls.index(id).unwrap();
-    w.balls.vel[i] = vec3(v0, 0.0, 0.0);
-    w.balls.spin[i] = vec3(0.0, v0 / R, 0.0);
+    let i = w.balls().index(id).unwrap();
+    w.balls_mut().vel_mut()[i] = vec3(v0, 0.0, 0.0);
+    w.balls_mut().spin_mut()[i] = vec3(0.0, v0 / R, 0.0);
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
     (w, i)
 }
@@ -84,9 +84,9 @@ fn run_for(w: &mut World, seconds: f64) {
 /// x velocity gained per second between t1 and t2 (s), from the ball's velocity.
 fn acceleration(w: &mut World, i: usize, t1: f64, t2: f64) -> f64 {
     run_for(w, t1);
-    let v1 = w.balls.vel[i].x;
+    let v1 = w.balls().vel[i].x;
     run_for(w, t2 - t1);
-    (w.balls.vel[i].x - v1) / (t2 - t1)
+    (w.balls().vel[i].x - v1) / (t2 - t1)
 }
 
 /// A sphere rolling on a flat wall decelerates at (5/7) μ_r g, to 1 %, for both models; without
@@ -106,7 +106,7 @@ fn rolling_on_a_flat_wall_decelerates_at_five_sevenths_mu_r_g() {
             "mu_r {mu_r} {model:?}: a = {a:.5} m/s^2, closed form {expect:.5}"
         );
         // Still rolling without slip.
-        let b = &w.balls;
+        let b = w.balls();
         assert!((b.vel[i].x - R * b.spin[i].y).abs() < 1e-3 * b.vel[i].x);
     }
     let (mut w, i) = ball_on_plane(
@@ -130,11 +130,11 @@ fn on_an_incline_the_sphere_rolls_only_beyond_tan_theta_mu_r() {
     for deg in [8.0, 10.0, 11.0] {
         let (mut w, i) = ball_on_plane(material(mu_r, RollingModel::Epsd2, 0.0), tilt(deg), 0.0);
         run_for(&mut w, 0.1);
-        let x = w.balls.pos[i].x;
+        let x = w.balls().pos[i].x;
         assert!(
-            x.abs() < 1e-6 && w.balls.vel[i].x.abs() < 1e-4,
+            x.abs() < 1e-6 && w.balls().vel[i].x.abs() < 1e-4,
             "{deg}°: moved {x:e} m, v {:e}",
-            w.balls.vel[i].x
+            w.balls().vel[i].x
         );
     }
     for deg in [12.0, 15.0] {
@@ -184,16 +184,16 @@ fn moment_saturates_at_mu_r_r_star_fn_under_a_ramped_rotation() {
         let b = w
             .add_ball(vec3(ra + rb - un, 0.0, 0.0), rb, RHO, 0)
             .unwrap();
-        let (a, b) = (w.balls.index(a).unwrap(), w.balls.index(b).unwrap());
+        let (a, b) = (w.balls().index(a).unwrap(), w.balls().index(b).unwrap());
         // No slip at the contact: ω_a l_a = −ω_b l_b, with the lever arms l = r − un/2.
         let (la, lb) = (ra - 0.5 * un, rb - 0.5 * un);
         let wa = 2.0;
         let wb = -wa * la / lb;
         let w_rel = wa - wb;
-        w.balls.spin[a] = vec3(0.0, 0.0, wa);
-        w.balls.spin[b] = vec3(0.0, 0.0, wb);
+        w.balls_mut().spin_mut()[a] = vec3(0.0, 0.0, wa);
+        w.balls_mut().spin_mut()[b] = vec3(0.0, 0.0, wb);
         for i in [a, b] {
-            w.balls.fixity[i] = fix::VEL | fix::SPIN;
+            w.set_fixity(i, fix::VEL | fix::SPIN);
         }
         w.set_timestep(Timestep::Fixed(dt)).unwrap();
         let cap = mu_r * r_star * K * un;
@@ -219,7 +219,7 @@ fn moment_saturates_at_mu_r_r_star_fn_under_a_ramped_rotation() {
                 assert!(((m.norm() - cap) / cap).abs() < 1e-12);
             }
             // The moment is what turns the balls (no shear force, the normal force has no arm).
-            let (ta, tb) = (w.balls.torque[a], w.balls.torque[b]);
+            let (ta, tb) = (w.balls().torque[a], w.balls().torque[b]);
             assert!((ta - m).norm() <= 1e-12 * cap && (tb + m).norm() <= 1e-12 * cap);
         }
         assert!(
@@ -293,7 +293,7 @@ fn pile_angle(mu_r: f64) -> f64 {
     for _ in 0..12_000 {
         w.step().unwrap();
     }
-    let b = &w.balls;
+    let b = w.balls();
     let n = b.len() as f64;
     let cx = b.pos.iter().map(|p| p.x).sum::<f64>() / n;
     let cy = b.pos.iter().map(|p| p.y).sum::<f64>() / n;
@@ -348,13 +348,14 @@ fn rain(threads: usize, steps: usize) -> World {
                     0.006 + k as f64 * pitch * 0.9,
                 );
                 let id = w.add_ball(p, r, RHO, 0).unwrap();
-                let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(
+                let b = w.balls().index(id).unwrap();
+                w.balls_mut().vel_mut()[b] = vec3(
                     rng.range(-0.2, 0.2),
                     rng.range(-0.2, 0.2),
                     rng.range(-1.0, -0.3),
                 );
-                w.balls.spin[b] = vec3(rng.range(-50.0, 50.0), rng.range(-50.0, 50.0), 0.0);
+                w.balls_mut().spin_mut()[b] =
+                    vec3(rng.range(-50.0, 50.0), rng.range(-50.0, 50.0), 0.0);
             }
         }
     }
@@ -370,7 +371,7 @@ fn rain(threads: usize, steps: usize) -> World {
 
 /// Positions, velocities, spins, torques and every rolling moment, as bits.
 fn bits(w: &World) -> Vec<u64> {
-    let b = &w.balls;
+    let b = w.balls();
     let mut out = Vec::new();
     for arr in [&b.pos, &b.vel, &b.spin, &b.torque] {
         for v in arr.iter() {
@@ -388,7 +389,7 @@ fn bits(w: &World) -> Vec<u64> {
 fn rolling_is_bit_identical_at_1_2_4_threads_and_survives_save_restore() {
     let steps = 1500;
     let one = rain(1, steps);
-    assert!(one.balls.len() > 2 * 1024, "needs several chunks");
+    assert!(one.balls().len() > 2 * 1024, "needs several chunks");
     let moments = one
         .contacts()
         .iter()
@@ -429,7 +430,7 @@ fn a_version_2_save_loads_with_zero_moments() {
     let bytes = std::fs::read(&path).unwrap();
     assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 2);
     let mut w = save::decode(&bytes, &path).unwrap().world;
-    assert_eq!(w.balls.len(), 3);
+    assert_eq!(w.balls().len(), 3);
     assert!(w
         .materials()
         .iter()
@@ -448,7 +449,7 @@ fn a_version_2_save_loads_with_zero_moments() {
         ..w.materials()[0].clone()
     };
     w.set_contact_model(LawKind::Linear, mat, None).unwrap();
-    w.balls.spin[0] = vec3(0.0, 30.0, 0.0);
+    w.balls_mut().spin_mut()[0] = vec3(0.0, 30.0, 0.0);
     w.step().unwrap();
     assert!(w.contacts().iter().any(|c| c.rolling_moment.norm() > 0.0));
     // Written again, it is a version 3 file that keeps the moments.

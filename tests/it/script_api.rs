@@ -64,7 +64,7 @@ fn fish_globals_are_visible_and_assignable_everywhere() {
         "callback remove bump\nmodel cycle @count\nball attribute radius [count / 100.0]",
     );
     assert_eq!(s.model().world.step_count(), 45);
-    assert_eq!(s.model().world.balls.radius[0], 0.25);
+    assert_eq!(s.model().world.balls().radius[0], 0.25);
     // Functions that call functions, nested loops, closures.
     cmds(&mut s, "define\n  fn twice() { bump(); bump(); }\n  for i in 0..3 { twice(); }\n  let f = || count += 100;\n  f.call();\nend");
     assert_eq!(int(&s, "count"), 131);
@@ -116,7 +116,7 @@ fn functions_and_imports_persist() {
     );
     assert!((float(s.global("q").unwrap()) - 0.0254 * 0.0254).abs() < 1e-15);
     cmds(&mut s, "ball create position (0,0,0) radius [u::inch(1)]");
-    assert!((s.model().world.balls.radius[0] - 0.0254).abs() < 1e-15);
+    assert!((s.model().world.balls().radius[0] - 0.0254).abs() < 1e-15);
     cmds(
         &mut s,
         "model timestep fix 1e-4\ncallback add in_cb\nmodel cycle 1",
@@ -181,7 +181,7 @@ fn model_functions_and_handles() {
             "{src}: {e}"
         );
     }
-    assert_eq!(s.model().world.balls.radius[0], 0.012);
+    assert_eq!(s.model().world.balls().radius[0], 0.012);
     // A handle to a deleted ball is an error.
     let e = s
         .run_rhai(
@@ -245,7 +245,7 @@ fn command_from_rhai_and_error_kinds() {
         &mut s,
         "let r = 0.1;\nfor i in 0..3 { command(`ball create position (${i}, 0, 0) radius @r`); }",
     );
-    assert_eq!(s.model().world.balls.len(), 3);
+    assert_eq!(s.model().world.balls().len(), 3);
     rhai(
         &mut s,
         "command(\"model gravity 0 0 -1\\nmodel timestep fix 1e-3\");",
@@ -426,12 +426,12 @@ fn quiet_steps_run_as_a_batch_with_the_same_results_and_hooks_on_time() {
     let per_step =
         falling_pack("define\n  fn every_step() { }\nend\ncallback add every_step every 1");
     assert_eq!(
-        batched.model().world.balls.pos,
-        per_step.model().world.balls.pos
+        batched.model().world.balls().pos,
+        per_step.model().world.balls().pos
     );
     assert_eq!(
-        batched.model().world.balls.vel,
-        per_step.model().world.balls.vel
+        batched.model().world.balls().vel,
+        per_step.model().world.balls().vel
     );
     assert_eq!(batched.model().world.step_count(), 1000);
 }

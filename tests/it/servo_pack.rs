@@ -54,7 +54,7 @@ pub fn slot_pack(seed: u64) -> World {
     assert!(rep.relax.unwrap().converged);
     let hertz = crate::common::elastic(24.1e9, 0.2, 35f64.to_radians().tan());
     w.set_contact_model(LawKind::Hertz, hertz, None).unwrap();
-    for i in 0..w.balls.len() {
+    for i in 0..w.balls().len() {
         w.set_local_damping(i, 0.7).unwrap();
     }
     w
@@ -63,7 +63,7 @@ pub fn slot_pack(seed: u64) -> World {
 #[test]
 fn servo_reaches_and_holds_closure_stress() {
     let mut w = slot_pack(1);
-    let n = w.balls.len();
+    let n = w.balls().len();
     let top = w.wall_required("top").unwrap();
     w.set_servo(top, ServoTarget::Stress(CLOSURE), 0.5, 0.5)
         .unwrap();

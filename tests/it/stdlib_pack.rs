@@ -149,7 +149,7 @@ fn bad_stdlib_input_is_a_clear_error_and_changes_nothing() {
         let w = &m.world;
         format!(
             "{:?}|{:?}|{}|{:?}|{:?}",
-            w.balls.pos,
+            w.balls().pos,
             w.walls()
                 .iter()
                 .map(|w| (&w.name, w.point, &w.servo))

@@ -73,7 +73,7 @@ fn page_holds_the_models_balls_and_needs_no_network() {
         "no external resource"
     );
     let m = s.model();
-    let b = &m.world.balls;
+    let b = m.world.balls();
     let pos = f32s(&arrays(&page, "pos")[0]);
     let ids: Vec<u32> = arrays(&page, "ids")[0]
         .chunks(4)
@@ -254,7 +254,7 @@ fn the_live_view_leaves_the_results_bit_identical() {
         ok(&mut s, "model cycle 300");
         let m = s.model();
         m.world
-            .balls
+            .balls()
             .pos
             .iter()
             .flat_map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()])
@@ -337,7 +337,7 @@ fn any_ball_field_colours_the_page_with_its_range_and_unit() {
         (name.as_str(), unit.as_str(), si.as_str()),
         ("velocity z", "mm/s", "m/s")
     );
-    let vz = s.model().world.balls.vel[0].z * 1e3;
+    let vz = s.model().world.balls().vel[0].z * 1e3;
     assert!(
         vz < -100.0 && (lo + vz.abs()).abs() < 1e-9 && (hi - vz.abs()).abs() < 1e-9,
         "{lo} {hi} {vz}"

@@ -11,7 +11,7 @@ mod rigid;
 pub use super::balls::{DEFAULT_DENSITY, DEFAULT_LOCAL_DAMPING};
 pub use measure::{average_stress, ball_stresses, coordination, force_stats, porosity};
 
-use super::balls::{BallSpec, Balls};
+use super::balls::{BallSpec, Balls, BallsMut};
 use super::bond::{BondKind, BondParams, BondSet, BondTarget};
 use super::clump::Clumps;
 use super::contact::{
@@ -133,8 +133,8 @@ pub struct AppliedForces {
 /// The model.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct World {
-    /// All balls.
-    pub balls: Balls,
+    /// All balls (read with [`World::balls`], write through [`World::balls_mut`]).
+    pub(in crate::core) balls: Balls,
     /// All walls, in creation order.
     pub(in crate::core) walls: Vec<Wall>,
     /// The domain.
@@ -314,6 +314,26 @@ impl World {
         self.skin_fraction = non_negative("skin", f)?;
         self.neighbors.dirty = true;
         Ok(())
+    }
+
+    /// All balls, by dense index.
+    pub fn balls(&self) -> &Balls {
+        &self.balls
+    }
+
+    /// Write access to the balls' velocities, spins and applied forces: a view that cannot
+    /// resize or replace the arrays (see [`BallsMut`] for why a view and not `&mut Balls`).
+    /// Balls are added and deleted through [`World::add_ball`], [`World::delete_balls`] and
+    /// the generators; their radius, density, damping, position, fixity and group through the
+    /// checked setters.
+    pub fn balls_mut(&mut self) -> BallsMut<'_> {
+        BallsMut::new(&mut self.balls)
+    }
+
+    /// Make room for `additional` more balls without over-allocating (see
+    /// [`Balls::reserve_exact`]).
+    pub fn reserve_balls(&mut self, additional: usize) {
+        self.balls.reserve_exact(additional);
     }
 
     /// The domain (set with [`World::set_domain`]).
@@ -813,6 +833,21 @@ impl World {
     /// exist, so the contact lists stay as they are.
     pub fn set_fixity(&mut self, i: usize, bits: u8) {
         self.balls.fixity[i] = bits;
+    }
+
+    /// Put ball `i` (index) in group `g` (an index of [`World::groups`]); the parameter
+    /// tables are rebuilt before the next step.
+    pub fn set_group(&mut self, i: usize, g: u16) -> CoreResult<()> {
+        self.check_index(i)?;
+        if g as usize >= self.groups.len() {
+            return Err(CoreError::NotFound {
+                kind: "group",
+                name: g.to_string(),
+            });
+        }
+        self.balls.group[i] = g;
+        self.runtime.tables_dirty = true;
+        Ok(())
     }
 
     /// An error unless `i` is the dense index of a ball.
@@ -1986,6 +2021,38 @@ mod layering {
             }
         }
         out
+    }
+
+    /// The `pub` fields (`pub`, `pub(crate)`, `pub(super)`; not `pub(in crate::core)`) that
+    /// the `World` struct of `src` declares.
+    fn public_world_fields(src: &str) -> Vec<String> {
+        let start = src
+            .find("pub struct World {")
+            .expect("World in world/mod.rs");
+        let body = &src[start..];
+        let end = body.find("\n}").expect("end of World");
+        body[..end]
+            .lines()
+            .skip(1)
+            .map(str::trim)
+            .filter(|l| l.starts_with("pub") && !l.starts_with("pub(in crate::core)"))
+            .map(String::from)
+            .collect()
+    }
+
+    /// `World` declares no public field: the force pass indexes the balls, the contact lists
+    /// and the tables without bounds checks, so outer layers read through accessors and change
+    /// the model only through the methods that keep it consistent (docs/architecture.md).
+    #[test]
+    fn world_declares_no_public_field() {
+        let public = public_world_fields(include_str!("mod.rs"));
+        assert!(public.is_empty(), "public fields of World: {public:?}");
+        let made_public = "pub struct World {\n    /// x.\n    pub balls: Balls,\n    \
+            pub(in crate::core) law: LawKind,\n    pub(crate) step: u64,\n}\n";
+        assert_eq!(
+            public_world_fields(made_public),
+            ["pub balls: Balls,", "pub(crate) step: u64,"]
+        );
     }
 
     /// No import loop in the core: a module that `World` (src/core/world/) uses does not use
