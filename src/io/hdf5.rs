@@ -152,7 +152,7 @@ fn write_snapshot(g: &h5::Group, world: &World) -> h5::Result<()> {
 
     let wg = g.create_group("walls")?;
     let names = world
-        .walls
+        .walls()
         .iter()
         .map(|w| text(&w.name))
         .collect::<h5::Result<Vec<_>>>()?;

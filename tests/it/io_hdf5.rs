@@ -50,7 +50,9 @@ fn pack() -> World {
             }
         }
     }
-    w.balls.damp.iter_mut().for_each(|a| *a = 0.7);
+    for i in 0..w.balls().len() {
+        w.set_local_damping(i, 0.7).unwrap();
+    }
     w.set_timestep(Timestep::Auto {
         safety: 0.5,
         interval: 1,
@@ -119,7 +121,7 @@ fn h5dump_reads_snapshots_that_agree_with_the_model() {
     let f = d.join("snap.h5");
     assert_eq!(hdf5::export(&w, &f, false).unwrap(), 0);
     let g = "/snapshots/000000";
-    let b = &w.balls;
+    let b = w.balls();
     assert!(same_bits(
         &numbers(&f, &format!("{g}/balls/position")),
         &flat(&b.pos)
@@ -153,14 +155,14 @@ fn h5dump_reads_snapshots_that_agree_with_the_model() {
     assert!(b2.contains(&-1.0), "no floor contact in {b2:?}");
     assert!(same_bits(
         &numbers(&f, &format!("{g}/walls/force")),
-        &flat(&[w.walls[0].force])
+        &flat(&[w.walls()[0].force])
     ));
     // Units and time as attributes.
     let units = h5dump(&["-a", &format!("{g}/balls/velocity/units")], &f);
     assert!(units.contains("\"m/s\""), "{units}");
     let units = h5dump(&["-a", &format!("{g}/balls/mean_stress/units")], &f);
     assert!(units.contains("\"Pa\""), "{units}");
-    assert_eq!(dump_numbers(&f, "-a", &format!("{g}/time")), [w.time]);
+    assert_eq!(dump_numbers(&f, "-a", &format!("{g}/time")), [w.time()]);
     let head = h5dump(&["-H"], &f);
     assert!(
         head.contains("ATTRIBUTE \"time\"") && head.contains("DATASET \"force_shear\""),
@@ -176,9 +178,9 @@ fn h5dump_reads_snapshots_that_agree_with_the_model() {
     let head = h5dump(&["-H"], &f);
     assert_eq!(head.matches("GROUP \"0000").count(), 3, "{head}");
     let last = numbers(&f, "/snapshots/000002/balls/position");
-    assert!(same_bits(&last, &flat(&w.balls.pos)));
+    assert!(same_bits(&last, &flat(&w.balls().pos)));
     let step = h5dump(&["-a", "/snapshots/000002/step"], &f);
-    assert!(step.contains(&format!("{}", w.step)), "{step}");
+    assert!(step.contains(&format!("{}", w.step_count())), "{step}");
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -191,20 +193,20 @@ fn h5_save_restores_exactly_and_a_damaged_file_is_refused() {
     hdf5::save(&f, &w, &SessionState::default()).unwrap();
     // Readable by HDF5 tools: the saved step, and the snapshot group.
     let step = h5dump(&["-a", "/step"], &f);
-    assert!(step.contains(&format!("{}", w.step)), "{step}");
+    assert!(step.contains(&format!("{}", w.step_count())), "{step}");
     assert!(same_bits(
         &numbers(&f, "/snapshot/balls/position"),
-        &flat(&w.balls.pos)
+        &flat(&w.balls().pos)
     ));
 
     let mut r = hdf5::load(&f).unwrap().world;
     w.cycle(300, |_| false).unwrap();
     r.cycle(300, |_| false).unwrap();
     assert!(
-        same_bits(&flat(&r.balls.pos), &flat(&w.balls.pos)),
+        same_bits(&flat(&r.balls().pos), &flat(&w.balls().pos)),
         "restored run differs"
     );
-    assert!(same_bits(&flat(&r.balls.vel), &flat(&w.balls.vel)));
+    assert!(same_bits(&flat(&r.balls().vel), &flat(&w.balls().vel)));
 
     let bytes = std::fs::read(&f).unwrap();
     std::fs::write(d.join("cut.h5"), &bytes[..bytes.len() / 2]).unwrap();
