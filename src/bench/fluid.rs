@@ -88,7 +88,7 @@ fn lattice_pack(n: usize) -> World {
     let l = box_side(n);
     let a = 0.999 * D;
     let per_row = ((l - D) / a).floor() as usize + 1;
-    w.balls.reserve_exact(n);
+    w.reserve_balls(n);
     let mut placed = 0;
     'fill: for kz in 0.. {
         for ky in 0..per_row {
@@ -108,20 +108,23 @@ fn lattice_pack(n: usize) -> World {
     }
     for name in ["xmax", "ymax"] {
         let k = w.wall_index(name).expect("settle walls");
-        w.walls[k].point = if name == "xmax" {
+        let p = if name == "xmax" {
             vec3(l, 0.0, 0.0)
         } else {
             vec3(0.0, l, 0.0)
         };
+        w.set_wall_position(k, p).expect("finite");
     }
     // The overlaps would push a free lattice apart (it loses most of its contacts within a few
     // hundred steps and the fluid sees grains flying at ~1 m/s): the balls are held (velocity
     // and spin fixed, forces still computed), so every mode steps the same packed bed.
     w.set_gravity(Vec3::zeros()).expect("finite");
-    w.balls
-        .fixity
-        .iter_mut()
-        .for_each(|f| *f = crate::core::balls::fix::VEL | crate::core::balls::fix::SPIN);
+    for i in 0..w.balls().len() {
+        w.set_fixity(
+            i,
+            crate::core::balls::fix::VEL | crate::core::balls::fix::SPIN,
+        );
+    }
     w
 }
 
@@ -129,7 +132,7 @@ fn lattice_pack(n: usize) -> World {
 fn bounds(w: &World) -> (Vec3, Vec3) {
     let mut lo = Vec3::repeat(Real::INFINITY);
     let mut hi = Vec3::repeat(Real::NEG_INFINITY);
-    for (p, r) in w.balls.pos.iter().zip(&w.balls.radius) {
+    for (p, r) in w.balls().pos.iter().zip(&w.balls().radius) {
         for k in 0..3 {
             lo[k] = lo[k].min(p[k] - r);
             hi[k] = hi[k].max(p[k] + r);
@@ -157,12 +160,12 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         }
         None => lattice_pack(opts.n),
     };
-    let n = w.balls.len();
+    let n = w.balls().len();
     w.set_threads(opts.threads[0]).map_err(|e| e.to_string())?;
     time_steps(&mut w, opts.warmup.max(1)).map_err(|e| e.to_string())?;
     let (lo, hi) = bounds(&w);
     let dmax = w
-        .balls
+        .balls()
         .radius
         .iter()
         .fold(0.0, |a: Real, &r| a.max(2.0 * r));
@@ -171,7 +174,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         hi.x - lo.x,
         hi.y - lo.y,
         hi.z - lo.z,
-        format_args!("{:.2}", 2.0 * w.stats.contacts as f64 / n as f64),
+        format_args!("{:.2}", 2.0 * w.stats().contacts as f64 / n as f64),
         opts.steps,
         match &opts.bed {
             Some(b) => format!(", bed {b} tiled {}x{}", opts.tile, opts.tile),
@@ -193,7 +196,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         let mut timed = |w: &mut World, name: String| -> Result<f64, String> {
             time_steps(w, opts.interval).map_err(|e| e.to_string())?;
             let fluid_state = |w: &World| {
-                w.fluid
+                w.fluid()
                     .as_ref()
                     .map_or((0.0, 0), |f| (f.seconds, f.updates))
             };
@@ -218,7 +221,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         g.region = region;
         w.fluid_gradient(g.clone()).map_err(|e| e.to_string())?;
         let gcells = w
-            .fluid
+            .fluid()
             .as_ref()
             .and_then(|f| f.grid.as_ref())
             .map(|g| g.n)
@@ -245,7 +248,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
         s.inlet = Some((Face::XLow, 100.0));
         s.outlet = Some((Face::XHigh, 0.0));
         w.fluid_grid(s).map_err(|e| e.to_string())?;
-        let fluid_bytes = w.fluid.as_ref().map_or(0, |f| f.heap_bytes());
+        let fluid_bytes = w.fluid().map_or(0, |f| f.heap_bytes());
         let grid_first_ms = timed(
             &mut w,
             format!(
@@ -254,7 +257,7 @@ pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
             ),
         )?;
         let report = w
-            .fluid
+            .fluid()
             .as_ref()
             .map(|f| f.report.clone())
             .unwrap_or_default();

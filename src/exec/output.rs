@@ -578,7 +578,7 @@ pub(super) fn export_html(cmd: &Command, cx: &mut Cx) -> ExecResult {
     if !cmd.range.is_empty() {
         let m = cx.model.borrow();
         let sel = super::select_balls(&m.world, cmd, cx)?;
-        spec.ids = Some(sel.iter().map(|&i| m.world.balls.id[i]).collect());
+        spec.ids = Some(sel.iter().map(|&i| m.world.balls().id[i]).collect());
     }
     export_html_spec(cx, spec, span)
 }
@@ -615,7 +615,7 @@ pub fn export_html_spec(cx: &mut Cx, spec: HtmlSpec, span: Span) -> ExecResult {
     let mut series = HtmlSeries { spec, frames };
     let size = view::add_frame(world, &mut series, output.reference.as_deref())
         .map_err(|e| io_err(cx, span, e))?;
-    let (n, frames, every) = (series.frames.len(), world.balls.len(), series.spec.every);
+    let (n, frames, every) = (series.frames.len(), world.balls().len(), series.spec.every);
     let n_balls = series.spec.ids.as_ref().map_or(frames, Vec::len);
     let keep = series.spec.series || every > 0;
     match (k, keep) {
@@ -735,7 +735,7 @@ pub fn start_live(
 pub fn live_tick(model: &RefCell<Model>, force: bool, running: bool) {
     let m = model.borrow();
     let Some(live) = &m.live else { return };
-    if !live.due(m.world.step, force) {
+    if !live.due(m.world.step_count(), force) {
         return;
     }
     // A snapshot that cannot be taken (a displacement reference gone with `model new`) is
@@ -784,7 +784,7 @@ pub fn model_save_run(cx: &mut Cx, file: &str, at: At) -> ExecResult {
     } else {
         save::save(&path, &m.world, &session)
     };
-    let (step, time) = (m.world.step, m.world.time);
+    let (step, time) = (m.world.step_count(), m.world.time());
     drop(m);
     r.map_err(|e| io_err(cx, span, e))?;
     for w in warnings {
@@ -845,7 +845,7 @@ pub fn model_restore_run(cx: &mut Cx, file: &str, at: At) -> ExecResult {
     if threads > 0 {
         let _ = world.set_threads(threads);
     }
-    let (step, time, n) = (world.step, world.time, world.balls.len());
+    let (step, time, n) = (world.step_count(), world.time(), world.balls().len());
     m.world = world;
     m.output = f.session.output;
     drop(m);
@@ -884,7 +884,7 @@ pub fn quiet_steps(m: &Model, step: u64) -> u64 {
 pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
     let scripts = {
         let m = cx.model.borrow();
-        let step = m.world.step;
+        let step = m.world.step_count();
         let o = &m.output;
         let due = o.histories.due(step)
             || o.vtk
@@ -916,7 +916,7 @@ pub fn after_step(cx: &mut Cx, span: Span) -> ExecResult {
         html,
         ..
     } = &mut *m;
-    let step = world.step;
+    let step = world.step_count();
     let r = output.histories.sample(world, &mut |q| match q {
         Quantity::Script(f) => vals.get(f).map(|v| Ok(*v)),
         _ => None,

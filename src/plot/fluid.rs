@@ -62,7 +62,7 @@ impl Default for FluidOptions {
 }
 
 fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoResult<u32> {
-    let fl = world.fluid.as_ref().ok_or_else(|| {
+    let fl = world.fluid().ok_or_else(|| {
         IoError::Invalid(
             "plot fluid: the fluid coupling is off (see `fluid grid`, `fluid gradient`)".into(),
         )
@@ -167,7 +167,7 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
         }
     }
     if o.balls {
-        let b = &world.balls;
+        let b = world.balls();
         for i in 0..b.len() {
             let (x, y) = (ha_ax.px(b.pos[i][ha]), va_ax.px(b.pos[i][va]));
             let r = b.radius[i] as f32 * ppm;
@@ -233,9 +233,9 @@ fn draw(world: &World, o: &FluidOptions, c: &mut dyn Canvas, width: u32) -> IoRe
     );
     let sub = format!(
         "t = {}, step {}, {} balls",
-        si(world.time, "s"),
-        world.step,
-        world.balls.len()
+        si(world.time(), "s"),
+        world.step_count(),
+        world.balls().len()
     );
     c.text(
         (plot.x, 1.25 * s.title + 1.3 * s.label),

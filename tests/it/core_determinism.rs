@@ -5,7 +5,7 @@ use ballast::core::*;
 
 /// Every per-ball state and derived array, as raw bits, plus wall forces and step statistics.
 fn snapshot(w: &World) -> Vec<u64> {
-    let b = &w.balls;
+    let b = w.balls();
     let mut out = Vec::new();
     for arr in [&b.pos, &b.vel, &b.spin, &b.force, &b.torque] {
         for v in arr.iter() {
@@ -13,7 +13,7 @@ fn snapshot(w: &World) -> Vec<u64> {
         }
     }
     out.extend(b.id.iter().map(|&i| i as u64));
-    for wall in &w.walls {
+    for wall in w.walls() {
         out.extend([
             wall.force.x.to_bits(),
             wall.force.y.to_bits(),
@@ -21,11 +21,11 @@ fn snapshot(w: &World) -> Vec<u64> {
         ]);
     }
     out.extend([
-        w.stats.contacts,
-        w.stats.mean_contact_force.to_bits(),
-        w.stats.max_contact_force.to_bits(),
-        w.stats.mean_unbalanced_force.to_bits(),
-        w.time.to_bits(),
+        w.stats().contacts,
+        w.stats().mean_contact_force.to_bits(),
+        w.stats().max_contact_force.to_bits(),
+        w.stats().mean_unbalanced_force.to_bits(),
+        w.time().to_bits(),
         w.dt().to_bits(),
     ]);
     out
@@ -78,13 +78,13 @@ fn run(
                     0.006 + k as f64 * pitch * 0.9 + rng.range(-0.001, 0.001),
                 );
                 let id = w.add_ball(p, r, 2650.0, 0).unwrap();
-                let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(
+                let b = w.balls().index(id).unwrap();
+                w.balls_mut().vel_mut()[b] = vec3(
                     rng.range(-0.2, 0.2),
                     rng.range(-0.2, 0.2),
                     rng.range(-1.0, -0.3),
                 );
-                w.balls.spin[b] = vec3(
+                w.balls_mut().spin_mut()[b] = vec3(
                     rng.range(-5.0, 5.0),
                     rng.range(-5.0, 5.0),
                     rng.range(-5.0, 5.0),
@@ -93,7 +93,7 @@ fn run(
             }
         }
     }
-    assert!(w.balls.len() > 2 * detect::chunk_len(w.balls.len()));
+    assert!(w.balls().len() > 2 * detect::chunk_len(w.balls().len()));
     w.set_timestep(Timestep::Auto {
         safety: 0.5,
         interval: 1,
@@ -106,9 +106,9 @@ fn run(
     w.cycle(800, |_| false).unwrap();
     // Enough touching pairs that contacts cross chunks (about a third of the balls' count).
     assert!(
-        3 * w.stats.contacts as usize > w.balls.len(),
+        3 * w.stats().contacts as usize > w.balls().len(),
         "too few contacts: {}",
-        w.stats.contacts
+        w.stats().contacts
     );
     (
         mid,

@@ -4,7 +4,7 @@ use ballast::core::*;
 
 /// Bits of every state array the step is allowed to change, plus time, step and history.
 fn state(w: &World) -> Vec<u64> {
-    let b = &w.balls;
+    let b = w.balls();
     let mut out = Vec::new();
     for arr in [&b.pos, &b.vel, &b.spin] {
         for v in arr.iter() {
@@ -17,14 +17,19 @@ fn state(w: &World) -> Vec<u64> {
             out.extend([h.x.to_bits(), h.y.to_bits(), h.z.to_bits()]);
         }
     }
-    for wall in &w.walls {
+    for wall in w.walls() {
         out.extend([
             wall.point.x.to_bits(),
             wall.point.y.to_bits(),
             wall.point.z.to_bits(),
         ]);
     }
-    out.extend([w.time.to_bits(), w.step, b.len() as u64, w.produced()]);
+    out.extend([
+        w.time().to_bits(),
+        w.step_count(),
+        b.len() as u64,
+        w.produced(),
+    ]);
     out
 }
 
@@ -57,9 +62,9 @@ fn model() -> (World, Vec<u32>) {
                 0,
             )
             .unwrap();
-        let i = w.balls.index(id).unwrap();
-        w.balls.vel[i] = vec3(0.1, -0.05 * k as f64, 0.0);
-        w.balls.spin[i] = vec3(0.0, 3.0, 1.0);
+        let i = w.balls().index(id).unwrap();
+        w.balls_mut().vel_mut()[i] = vec3(0.1, -0.05 * k as f64, 0.0);
+        w.balls_mut().spin_mut()[i] = vec3(0.0, 3.0, 1.0);
         ids.push(id);
     }
     w.set_timestep(Timestep::Fixed(1e-5)).unwrap();
@@ -72,7 +77,7 @@ fn huge_timestep_is_refused_and_changes_nothing() {
     let (mut w, ids) = model();
     let (mut reference, _) = model();
     let before = state(&w);
-    let step_before = w.step;
+    let step_before = w.step_count();
     w.set_timestep(Timestep::Fixed(1.0)).unwrap();
     let err = w.step().unwrap_err();
     println!("refused: {err}");
@@ -108,24 +113,24 @@ fn huge_timestep_is_refused_and_changes_nothing() {
         state(&w) == state(&reference),
         "the failed attempt left a trace"
     );
-    assert!(w.balls.force == reference.balls.force);
+    assert!(w.balls().force == reference.balls().force);
 }
 
 #[test]
 fn non_finite_force_is_refused() {
     let (mut w, ids) = model();
     let before = state(&w);
-    let i = w.balls.index(ids[2]).unwrap();
-    w.balls.set_applied(i, vec3(f64::NAN, 0.0, 0.0));
+    let i = w.balls().index(ids[2]).unwrap();
+    w.balls_mut().set_applied(i, vec3(f64::NAN, 0.0, 0.0));
     match w.step() {
         Err(CoreError::Unstable { ball_id, step, .. }) => {
             assert_eq!(ball_id, ids[2]);
-            assert_eq!(step, w.step + 1);
+            assert_eq!(step, w.step_count() + 1);
         }
         other => panic!("expected Unstable, got {other:?}"),
     }
     assert!(state(&w) == before);
-    w.balls.set_applied(i, Vec3::zeros());
+    w.balls_mut().set_applied(i, Vec3::zeros());
     w.step().unwrap();
 }
 
@@ -140,7 +145,7 @@ fn is_invalid<T: std::fmt::Debug>(r: CoreResult<T>, what: &str) {
 fn invalid_parameters_are_errors() {
     let (mut w, ids) = model();
     let before = state(&w);
-    let i = w.balls.index(ids[0]).unwrap();
+    let i = w.balls().index(ids[0]).unwrap();
     let nan = f64::NAN;
     // Balls.
     is_invalid(
@@ -350,7 +355,7 @@ fn invalid_parameters_are_errors() {
     );
     // Nothing changed: the model still steps exactly like an untouched one.
     assert!(state(&w) == before, "a refused call changed the model");
-    assert_eq!(w.walls.len(), 1);
+    assert_eq!(w.walls().len(), 1);
     let (mut reference, _) = model();
     w.cycle(100, |_| false).unwrap();
     reference.cycle(100, |_| false).unwrap();

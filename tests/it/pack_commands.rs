@@ -29,16 +29,16 @@ fn fingerprint(s: &Session) -> String {
     let w = &m.world;
     format!(
         "{:?}|{:?}|{:?}|{:?}|{:?}|{:?}|{:?}",
-        w.balls.pos,
-        w.balls.radius,
-        w.walls
+        w.balls().pos,
+        w.balls().radius,
+        w.walls()
             .iter()
             .map(|w| (&w.name, w.point, w.vel, &w.servo, w.area))
             .collect::<Vec<_>>(),
         w.groups(),
-        w.measures,
-        w.rng,
-        (w.step, w.time, w.seed)
+        w.measures(),
+        w.rng(),
+        (w.step_count(), w.time(), w.seed())
     )
 }
 
@@ -50,8 +50,11 @@ fn generate_reports_and_reproduces() {
     let mut b = session();
     // Abbreviations, same seed: the same pack bit for bit.
     ok(&mut b, "model seed 5\nball gen num 500 rad 0.9e-3 1.1e-3 gau cut 0.75 1.25 box 0 0.03 0 0.03 0 0.03");
-    assert_eq!(a.model().world.balls.pos, b.model().world.balls.pos);
-    assert_eq!(a.model().world.balls.radius, b.model().world.balls.radius);
+    assert_eq!(a.model().world.balls().pos, b.model().world.balls().pos);
+    assert_eq!(
+        a.model().world.balls().radius,
+        b.model().world.balls().radius
+    );
     // A full box: a warning, not an error.
     let mut c = session();
     let out = ok(
@@ -121,14 +124,14 @@ fn servo_commands_and_bad_input() {
     {
         let m = s.model();
         assert!(
-            (m.world.walls[0].vel.z + 0.2).abs() < 1e-12,
+            (m.world.walls()[0].vel.z + 0.2).abs() < 1e-12,
             "approaches at the cap"
         );
     }
     ok(&mut s, "wall servo name top off");
     let m = s.model();
-    assert!(m.world.walls[0].servo.is_none());
-    assert_eq!(m.world.walls[0].vel.z, 0.0, "off stops the wall");
+    assert!(m.world.walls()[0].servo.is_none());
+    assert_eq!(m.world.walls()[0].vel.z, 0.0, "off stops the wall");
 }
 
 #[test]
@@ -210,7 +213,7 @@ fn measure_commands_and_rhai_functions() {
             .unwrap();
         assert_eq!(placed, 200);
     }
-    assert_eq!(a.model().world.balls.pos, b.model().world.balls.pos);
+    assert_eq!(a.model().world.balls().pos, b.model().world.balls().pos);
     let before = fingerprint(&a);
     assert!(a
         .run_rhai(
@@ -259,7 +262,7 @@ fn solve_servo_command_and_per_ball_stress() {
         (
             w.wall_stress(t).unwrap(),
             w.wall_stress(b).unwrap(),
-            w.walls[t].point.z - w.walls[b].point.z,
+            w.walls()[t].point.z - w.walls()[b].point.z,
             w.wall_area(t).unwrap(),
         )
     };
@@ -360,5 +363,5 @@ fn produced_counts_per_face() {
     println!("produced per face x-,x+,y-,y+,z-,z+, total, left: {v:?}");
     // 0.02 m at 0.5 m/s in 0.04 s: the first two cross a destroy face, the third wraps in y.
     assert_eq!(v, vec![0, 1, 0, 0, 1, 0, 2, 1]);
-    assert_eq!(s.model().world.domain.produced, [0, 1, 0, 0, 1, 0]);
+    assert_eq!(s.model().world.domain().produced, [0, 1, 0, 0, 1, 0]);
 }

@@ -48,7 +48,7 @@ fn refused_step_names_a_finite_critical_timestep() {
     let expect = format!("critical {:.3e} s", (0.4 * mass / 1e8_f64).sqrt());
     assert!(msg.contains(&expect), "{msg}\nexpected `{expect}`");
     assert!(!msg.contains("inf"), "{msg}");
-    assert_eq!(w.step, 0, "the step was not taken");
+    assert_eq!(w.step_count(), 0, "the step was not taken");
 }
 
 /// A radius or density whose mass overflows or underflows is refused at creation, naming the
@@ -70,9 +70,9 @@ fn creation_refuses_bad_mass_and_outside_domain() {
         .to_string();
     assert!(e.contains("mass of 0 kg"), "{e}");
     let id = w.add_ball(vec3(0.0, 0.0, 0.0), 0.01, 2650.0, 0).unwrap();
-    let i = w.balls.index(id).unwrap();
+    let i = w.balls().index(id).unwrap();
     assert!(w.set_radius(i, 1e300).is_err() && w.set_density(i, 1e-320).is_err());
-    assert_eq!(w.balls.radius[i], 0.01);
+    assert_eq!(w.balls().radius[i], 0.01);
     w.set_domain(
         vec3(-0.1, -0.1, -0.1),
         vec3(0.1, 0.1, 0.1),
@@ -87,7 +87,7 @@ fn creation_refuses_bad_mass_and_outside_domain() {
         e.contains("(0, 0, 0.2) m is outside the domain [-0.1, 0.1] x [-0.1, 0.1] x [-0.1, 0.1] m"),
         "{e}"
     );
-    assert_eq!(w.balls.len(), 1);
+    assert_eq!(w.balls().len(), 1);
 
     let mut s = session();
     let e = fails(&mut s, "ball create position (0,0,0) radius 1e300");
@@ -101,7 +101,7 @@ fn creation_refuses_bad_mass_and_outside_domain() {
         e.contains("t.dem:1:") && e.contains("outside the domain [-1, 1] x [-1, 1] x [-1, 1] m"),
         "{e}"
     );
-    assert_eq!(s.model().world.balls.len(), 0);
+    assert_eq!(s.model().world.balls().len(), 0);
 }
 
 /// `model list` counts the contacts `contacts()` lists, which are those the last step's force
@@ -130,7 +130,7 @@ fn model_list_counts_the_listed_contacts() {
         ok(&mut s, "model cycle 100");
         let listed = s.model().world.contacts().len();
         // The force pass of the last step saw as many.
-        assert_eq!(listed as u64, s.model().world.stats.contacts);
+        assert_eq!(listed as u64, s.model().world.stats().contacts);
         let out = ok(&mut s, "model list");
         let line = out
             .lines()
@@ -173,7 +173,7 @@ fn negative_zero_prints_as_zero() {
     let mut s = session();
     // A ball held at a velocity of −0 along z, under a gravity of −0.
     ok(&mut s, "model gravity 0 0 -0.0\nball create position (-0.0,0,0) radius 0.1\nball attribute velocity (0,0,-0.0)\nball fix velocity");
-    assert!(s.model().world.balls.vel[0].z.is_sign_negative());
+    assert!(s.model().world.balls().vel[0].z.is_sign_negative());
     let out = ok(&mut s, "model list\nball list");
     assert!(
         !out.contains("-0 ") && !out.contains("-0.000000e0") && !out.contains("-0e0"),
@@ -189,7 +189,7 @@ fn negative_zero_prints_as_zero() {
     let csv = dir.join("h.csv");
     ok(&mut s, &format!("history add name vz every 1 ball.vel.z id 0\nmodel timestep fix 1e-4\nmodel cycle 2\nhistory export \"{}\"", csv.display()));
     assert!(
-        s.model().world.balls.vel[0].z.is_sign_negative(),
+        s.model().world.balls().vel[0].z.is_sign_negative(),
         "the fixed velocity kept its sign"
     );
     let text = std::fs::read_to_string(&csv).unwrap();

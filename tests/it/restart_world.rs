@@ -56,13 +56,13 @@ fn build() -> World {
                     0.006 + k as f64 * pitch * 0.9 + rng.range(-0.001, 0.001),
                 );
                 let id = w.add_ball(p, r, 2650.0, 0).unwrap();
-                let b = w.balls.index(id).unwrap();
-                w.balls.vel[b] = vec3(
+                let b = w.balls().index(id).unwrap();
+                w.balls_mut().vel_mut()[b] = vec3(
                     rng.range(-0.2, 0.2),
                     rng.range(-0.2, 0.2),
                     rng.range(-1.0, -0.3),
                 );
-                w.balls.spin[b] = vec3(
+                w.balls_mut().spin_mut()[b] = vec3(
                     rng.range(-5.0, 5.0),
                     rng.range(-5.0, 5.0),
                     rng.range(-5.0, 5.0),
@@ -71,7 +71,7 @@ fn build() -> World {
             }
         }
     }
-    assert!(w.balls.len() > detect::CHUNK);
+    assert!(w.balls().len() > detect::CHUNK);
     w.set_timestep(Timestep::Auto {
         safety: 0.5,
         interval: 1,
@@ -103,7 +103,7 @@ fn run(w: &mut World, h: &mut Histories, steps: u64) {
 
 /// Every state word as raw bits.
 fn snapshot(w: &World, h: &Histories) -> Vec<u64> {
-    let b = &w.balls;
+    let b = w.balls();
     let mut out = Vec::new();
     for arr in [&b.pos, &b.vel, &b.spin, &b.force, &b.torque] {
         for v in arr.iter() {
@@ -118,7 +118,7 @@ fn snapshot(w: &World, h: &Histories) -> Vec<u64> {
             c.force_shear.z.to_bits(),
         ]);
     }
-    for wall in &w.walls {
+    for wall in w.walls() {
         out.extend([
             wall.point.z.to_bits(),
             wall.vel.z.to_bits(),
@@ -126,11 +126,11 @@ fn snapshot(w: &World, h: &Histories) -> Vec<u64> {
         ]);
     }
     out.extend([
-        w.time.to_bits(),
+        w.time().to_bits(),
         w.dt().to_bits(),
-        w.step,
+        w.step_count(),
         w.neighbors().rebuilds,
-        w.stats.contacts,
+        w.stats().contacts,
     ]);
     for hist in &h.list {
         out.extend(hist.steps.iter().copied());
@@ -196,9 +196,9 @@ fn save_restore_in_new_process_is_bit_identical() {
         a.neighbors().rebuilds
     );
     assert!(
-        a.stats.contacts > 500,
+        a.stats().contacts > 500,
         "too few contacts: {}",
-        a.stats.contacts
+        a.stats().contacts
     );
 
     // Interrupted at 1000.

@@ -14,7 +14,7 @@ pub const MAX_THREADS: usize = 1024;
 
 pub use measure::{average_stress, ball_stresses, coordination, force_stats, porosity};
 
-use super::balls::{BallSpec, Balls};
+use super::balls::{BallSpec, Balls, BallsMut};
 use super::bond::{BondKind, BondParams, BondSet, BondTarget};
 use super::clump::Clumps;
 use super::contact::{
@@ -136,12 +136,12 @@ pub struct AppliedForces {
 /// The model.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct World {
-    /// All balls.
-    pub balls: Balls,
+    /// All balls (read with [`World::balls`], write through [`World::balls_mut`]).
+    pub(in crate::core) balls: Balls,
     /// All walls, in creation order.
-    pub walls: Vec<Wall>,
+    pub(in crate::core) walls: Vec<Wall>,
     /// The domain.
-    pub domain: Domain,
+    pub(in crate::core) domain: Domain,
     /// The contact law of every contact.
     pub(in crate::core) law: LawKind,
     /// Group names; a ball's group is an index here. Group 0 is "default". One material per
@@ -165,41 +165,41 @@ pub struct World {
     #[serde(default)]
     pub(in crate::core) dt_window_steps: u64,
     /// Model time, s.
-    pub time: Real,
+    pub(in crate::core) time: Real,
     /// Steps taken.
-    pub step: u64,
+    pub(in crate::core) step: u64,
     /// Global viscous damping coefficient c (force −c m v), 1/s.
     pub(in crate::core) viscous_damping: Real,
     /// Verlet skin as a fraction of the mean ball diameter, dimensionless.
     pub(in crate::core) skin_fraction: Real,
     /// Random generator.
-    pub rng: Rng,
+    pub(in crate::core) rng: Rng,
     /// Seed the generator was last set from.
-    pub seed: u64,
+    pub(in crate::core) seed: u64,
     /// Contact lists and their tangential history. The force pass indexes through them
     /// without bounds checks: only the core builds them (read them with [`World::neighbors`]).
     pub(in crate::core) neighbors: Neighbors,
     /// Statistics of the last force pass.
-    pub stats: StepStats,
+    pub(in crate::core) stats: StepStats,
     /// Fluid coupling, when on (see [`super::fluid`]).
     #[serde(default)]
-    pub fluid: Option<Fluid>,
+    pub(in crate::core) fluid: Option<Fluid>,
     /// Named measurement regions (`measure create`).
     #[serde(default)]
-    pub measures: Vec<super::measure::MeasureRegion>,
+    pub(in crate::core) measures: Vec<super::measure::MeasureRegion>,
     /// Bonds: brittle cohesion, contact and parallel bonds (see [`super::bond`]).
     #[serde(default)]
-    pub bonds: BondSet,
+    pub(in crate::core) bonds: BondSet,
     /// Clumps and clump templates (see [`super::clump`]).
     #[serde(default)]
-    pub clumps: Clumps,
+    pub(in crate::core) clumps: Clumps,
     /// The forces the contacts applied in the last step (what [`World::contacts`] reports).
     #[serde(default)]
     applied: AppliedForces,
     /// Rigid groups of balls under a servo (see [`super::rigid`]). Saved after the rest of the
     /// model (the save format's trailer), so a save without any still reads.
     #[serde(skip)]
-    pub rigid: Vec<RigidGroup>,
+    pub(in crate::core) rigid: Vec<RigidGroup>,
     #[serde(skip)]
     runtime: Runtime,
 }
@@ -324,6 +324,103 @@ impl World {
         self.skin_fraction = non_negative("skin", f)?;
         self.neighbors.dirty = true;
         Ok(())
+    }
+
+    /// All balls, by dense index.
+    pub fn balls(&self) -> &Balls {
+        &self.balls
+    }
+
+    /// Write access to the balls' velocities, spins and applied forces: a view that cannot
+    /// resize or replace the arrays (see [`BallsMut`] for why a view and not `&mut Balls`).
+    /// Balls are added and deleted through [`World::add_ball`], [`World::delete_balls`] and
+    /// the generators; their radius, density, damping, position, fixity and group through the
+    /// checked setters.
+    pub fn balls_mut(&mut self) -> BallsMut<'_> {
+        BallsMut::new(&mut self.balls)
+    }
+
+    /// Make room for `additional` more balls without over-allocating (see
+    /// [`Balls::reserve_exact`]).
+    pub fn reserve_balls(&mut self, additional: usize) {
+        self.balls.reserve_exact(additional);
+    }
+
+    /// The domain (set with [`World::set_domain`]).
+    pub fn domain(&self) -> &Domain {
+        &self.domain
+    }
+
+    /// Model time, s. It moves forward only through [`World::step`] (or a restore).
+    pub fn time(&self) -> Real {
+        self.time
+    }
+
+    /// Steps taken. It moves forward only through [`World::step`] (or a restore).
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+
+    /// Seed the random stream was last set from (with [`World::set_seed`]).
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The random stream, as it stands (to compare or report; draw with
+    /// [`World::random_range`]).
+    pub fn rng(&self) -> &Rng {
+        &self.rng
+    }
+
+    /// A uniform draw in [lo, hi) from the model's random stream, which it advances.
+    pub fn random_range(&mut self, lo: Real, hi: Real) -> Real {
+        self.rng.range(lo, hi)
+    }
+
+    /// Take over another model's seed and random stream where it stands (a fresh model that
+    /// continues the stream of the one it replaces).
+    pub fn continue_random_of(&mut self, other: &World) {
+        self.seed = other.seed;
+        self.rng = other.rng.clone();
+    }
+
+    /// Statistics of the last force pass.
+    pub fn stats(&self) -> &StepStats {
+        &self.stats
+    }
+
+    /// The fluid coupling, when on (set with [`World::fluid_gradient`], [`World::fluid_grid`]).
+    pub fn fluid(&self) -> Option<&Fluid> {
+        self.fluid.as_ref()
+    }
+
+    /// Named measurement regions, in creation order (see [`World::add_measure`]).
+    pub fn measures(&self) -> &[super::measure::MeasureRegion] {
+        &self.measures
+    }
+
+    /// Bonds and their break events (installed with [`World::install_bonds`]; they hold ball
+    /// indices, so only the core changes them, with the balls).
+    pub fn bonds(&self) -> &BondSet {
+        &self.bonds
+    }
+
+    /// Clumps and clump templates (they hold ball ids: changed through the clump methods).
+    pub fn clumps(&self) -> &Clumps {
+        &self.clumps
+    }
+
+    /// Rigid groups of balls under a servo (see [`World::set_rigid_servo`]).
+    pub fn rigid(&self) -> &[RigidGroup] {
+        &self.rigid
+    }
+
+    /// All walls, in creation order. Walls are added and removed through [`World::add_wall`]
+    /// and [`World::delete_wall`] (names unique, contact lists sized to them); their motion
+    /// changes through [`World::set_wall_velocity`], [`World::set_wall_spin`] and
+    /// [`World::set_wall_position`].
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
     }
 
     /// Set the random seed.
@@ -748,6 +845,21 @@ impl World {
         self.balls.fixity[i] = bits;
     }
 
+    /// Put ball `i` (index) in group `g` (an index of [`World::groups`]); the parameter
+    /// tables are rebuilt before the next step.
+    pub fn set_group(&mut self, i: usize, g: u16) -> CoreResult<()> {
+        self.check_index(i)?;
+        if g as usize >= self.groups.len() {
+            return Err(CoreError::NotFound {
+                kind: "group",
+                name: g.to_string(),
+            });
+        }
+        self.balls.group[i] = g;
+        self.runtime.tables_dirty = true;
+        Ok(())
+    }
+
     /// An error unless `i` is the dense index of a ball.
     pub fn check_index(&self, i: usize) -> CoreResult<()> {
         if i < self.balls.len() {
@@ -871,12 +983,60 @@ impl World {
     /// Set the loaded area of wall `w` used for its stress and servo, m².
     pub fn set_wall_area(&mut self, w: usize, area: Real) -> CoreResult<()> {
         positive("area", area)?;
-        let wall = self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound {
+        self.wall_at(w)?.area = Some(area);
+        Ok(())
+    }
+
+    /// Wall `w` by index, for a setter: `NotFound` when there is none.
+    fn wall_at(&mut self, w: usize) -> CoreResult<&mut Wall> {
+        self.walls.get_mut(w).ok_or_else(|| CoreError::NotFound {
             kind: "wall",
             name: w.to_string(),
-        })?;
-        wall.area = Some(area);
+        })
+    }
+
+    /// Set the translational velocity of wall `w`, m/s (finite).
+    pub fn set_wall_velocity(&mut self, w: usize, v: Vec3) -> CoreResult<()> {
+        let v = World::check_vec("velocity", v)?;
+        self.wall_at(w)?.vel = v;
         Ok(())
+    }
+
+    /// Set the angular velocity of wall `w` about its point, rad/s (finite).
+    pub fn set_wall_spin(&mut self, w: usize, spin: Vec3) -> CoreResult<()> {
+        let spin = World::check_vec("spin", spin)?;
+        self.wall_at(w)?.spin = spin;
+        Ok(())
+    }
+
+    /// Move wall `w` so that its point is at `p`, m (finite); the contact lists are rebuilt
+    /// before the next step.
+    pub fn set_wall_position(&mut self, w: usize, p: Vec3) -> CoreResult<()> {
+        let p = World::check_vec("position", p)?;
+        self.wall_at(w)?.point = p;
+        self.neighbors.dirty = true;
+        Ok(())
+    }
+
+    /// [`World::set_servo`] with the loaded area of the wall (m²) set first where `area` is
+    /// given (a stress target needs one); on error neither changes.
+    pub fn set_servo_with_area(
+        &mut self,
+        w: usize,
+        target: ServoTarget,
+        gain: Real,
+        velocity_max: Real,
+        area: Option<Real>,
+    ) -> CoreResult<()> {
+        let old_area = self.wall_at(w)?.area;
+        if let Some(a) = area {
+            self.set_wall_area(w, a)?;
+        }
+        let r = self.set_servo(w, target, gain, velocity_max);
+        if r.is_err() {
+            self.walls[w].area = old_area;
+        }
+        r
     }
 
     /// Start (or replace) a servo on a wall: `gain` is α of G = α A / (k_n,total Δt) (0.5 is
@@ -1871,6 +2031,38 @@ mod layering {
             }
         }
         out
+    }
+
+    /// The `pub` fields (`pub`, `pub(crate)`, `pub(super)`; not `pub(in crate::core)`) that
+    /// the `World` struct of `src` declares.
+    fn public_world_fields(src: &str) -> Vec<String> {
+        let start = src
+            .find("pub struct World {")
+            .expect("World in world/mod.rs");
+        let body = &src[start..];
+        let end = body.find("\n}").expect("end of World");
+        body[..end]
+            .lines()
+            .skip(1)
+            .map(str::trim)
+            .filter(|l| l.starts_with("pub") && !l.starts_with("pub(in crate::core)"))
+            .map(String::from)
+            .collect()
+    }
+
+    /// `World` declares no public field: the force pass indexes the balls, the contact lists
+    /// and the tables without bounds checks, so outer layers read through accessors and change
+    /// the model only through the methods that keep it consistent (docs/architecture.md).
+    #[test]
+    fn world_declares_no_public_field() {
+        let public = public_world_fields(include_str!("mod.rs"));
+        assert!(public.is_empty(), "public fields of World: {public:?}");
+        let made_public = "pub struct World {\n    /// x.\n    pub balls: Balls,\n    \
+            pub(in crate::core) law: LawKind,\n    pub(crate) step: u64,\n}\n";
+        assert_eq!(
+            public_world_fields(made_public),
+            ["pub balls: Balls,", "pub(crate) step: u64,"]
+        );
     }
 
     /// No import loop in the core: a module that `World` (src/core/world/) uses does not use
