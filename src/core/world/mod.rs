@@ -531,12 +531,6 @@ impl World {
         &self.neighbors
     }
 
-    /// Mark the contact lists stale after balls or walls were moved directly: they are rebuilt
-    /// before the next force pass.
-    pub fn invalidate_neighbors(&mut self) {
-        self.neighbors.dirty = true;
-    }
-
     /// Run `op` with the index of the group named `group` (`None`: the default group; a new
     /// name is created) and, with `seed`, the random stream restarted from that seed. When
     /// `op` fails, a group created here is dropped again (unless balls joined it) and the old
