@@ -180,6 +180,10 @@ struct State {
     callbacks: Vec<Callback>,
     origins: Vec<Origin>,
     fn_origin: HashMap<String, usize>,
+    /// The source lines of imported modules, by file name (filled by the resolver).
+    module_sources: stdlib::ModuleSources,
+    /// The origin made for each imported module's file, on its first error.
+    module_origin: HashMap<String, usize>,
     /// Sources whose functions persist (for save files).
     fn_sources: Vec<String>,
     /// Cached AST that calls `__cb` after the imports (rebuilt when `version` changes).
@@ -342,6 +346,7 @@ pub struct Session {
 impl Session {
     /// A session with an empty model.
     pub fn new(opts: SessionOptions) -> Session {
+        let resolver = LibResolver::new(opts.lib_dirs.clone());
         let sh = Rc::new(Shared {
             model: RefCell::new(Model::new()),
             interrupt: Arc::new(AtomicBool::new(false)),
@@ -352,6 +357,8 @@ impl Session {
                 callbacks: Vec::new(),
                 origins: Vec::new(),
                 fn_origin: HashMap::new(),
+                module_sources: resolver.sources(),
+                module_origin: HashMap::new(),
                 fn_sources: Vec::new(),
                 call_ast: None,
                 version: 0,
@@ -375,7 +382,7 @@ impl Session {
         // only 8 nested calls). The binary runs on a thread with a large stack for them.
         engine.set_max_expr_depths(64, 32);
         engine.set_max_call_levels(64);
-        engine.set_module_resolver(LibResolver::new(opts.lib_dirs.clone()));
+        engine.set_module_resolver(resolver);
         {
             let sh2 = sh.clone();
             #[allow(deprecated)] // "volatile", not deprecated: the FISH globals need it
@@ -898,6 +905,21 @@ impl<'e> SessionHost<'e> {
         LangError::new(&o.file, Span::new(file_line, col, len), &text, message)
     }
 
+    /// The origin of an imported module's file (made on first use), if `file` is one.
+    fn module_origin(&self, file: &str) -> Option<usize> {
+        if let Some(o) = self.sh.st.borrow().module_origin.get(file) {
+            return Some(*o);
+        }
+        let lines = self.sh.st.borrow().module_sources.borrow().get(file).cloned()?;
+        let o = self.add_origin(file, 1, 0, lines);
+        self.sh
+            .st
+            .borrow_mut()
+            .module_origin
+            .insert(file.to_string(), o);
+        Some(o)
+    }
+
     fn pos_text(&self, origin: usize, pos: Position) -> String {
         let e = self.error_at(origin, pos, String::new());
         format!("{}:{}:{}", e.file, e.line, e.col)
@@ -911,15 +933,20 @@ impl<'e> SessionHost<'e> {
         let mut org = origin;
         loop {
             match cur {
-                EvalAltResult::ErrorInFunctionCall(name, _src, inner, pos) => {
+                EvalAltResult::ErrorInFunctionCall(name, src, inner, pos) => {
                     let shown = if name.starts_with("anon$") {
                         "closure".to_string()
                     } else {
                         format!("function `{name}`")
                     };
                     notes.push(format!("in {shown} called at {}", self.pos_text(org, pos)));
-                    if let Some(o) = self.sh.st.borrow().fn_origin.get(&name) {
-                        org = *o;
+                    // A module's function names its module as its source; the session's
+                    // own functions have none and are found by name.
+                    if let Some(o) = self
+                        .module_origin(&src)
+                        .or_else(|| self.sh.st.borrow().fn_origin.get(&name).copied())
+                    {
+                        org = o;
                     }
                     cur = *inner;
                 }
@@ -928,19 +955,11 @@ impl<'e> SessionHost<'e> {
                         "in module '{name}' imported at {}",
                         self.pos_text(org, pos)
                     ));
+                    // Positions inside are in the module's own source.
+                    if let Some(o) = self.module_origin(&name) {
+                        org = o;
+                    }
                     cur = *inner;
-                    // Module positions are in the module's own source: show it by name.
-                    let msg = rhai_message_nopos(&cur);
-                    let p = cur.position();
-                    notes.insert(
-                        0,
-                        format!(
-                            "{name}.rhai:{}:{}: {msg}",
-                            p.line().unwrap_or(0),
-                            p.position().unwrap_or(0)
-                        ),
-                    );
-                    break;
                 }
                 _ => break,
             }

@@ -9,6 +9,11 @@ use rhai::{Engine, EvalAltResult, Module, ModuleResolver, Position, Scope, Share
 use std::cell::RefCell;
 use std::collections::HashMap;
 use std::path::PathBuf;
+use std::rc::Rc;
+
+/// The source lines of each module read so far, by the file name its functions report
+/// (the module's path, or `stdlib/NAME.rhai`): errors inside a module show its own lines.
+pub type ModuleSources = Rc<RefCell<HashMap<String, Rc<Vec<String>>>>>;
 
 /// The embedded standard library: (module name, source).
 pub static STDLIB: &[(&str, &str)] = &[
@@ -54,6 +59,7 @@ pub fn stdlib_help() -> String {
 pub struct LibResolver {
     dirs: Vec<PathBuf>,
     cache: RefCell<HashMap<String, Shared<Module>>>,
+    sources: ModuleSources,
 }
 
 impl LibResolver {
@@ -63,7 +69,13 @@ impl LibResolver {
         LibResolver {
             dirs,
             cache: RefCell::new(HashMap::new()),
+            sources: ModuleSources::default(),
         }
+    }
+
+    /// The source lines of the modules this resolver has read, shared with the caller.
+    pub fn sources(&self) -> ModuleSources {
+        self.sources.clone()
     }
 
     /// The directories searched before the stdlib.
@@ -90,7 +102,7 @@ impl LibResolver {
             }
         }
         let name = path.trim_end_matches(".rhai");
-        stdlib_source(name).map(|s| (format!("<stdlib>/{name}.rhai"), s.to_string()))
+        stdlib_source(name).map(|s| (format!("stdlib/{name}.rhai"), s.to_string()))
     }
 }
 
@@ -120,13 +132,18 @@ impl ModuleResolver for LibResolver {
             let msg = format!("no module \"{path}\" (built-in modules: {known})");
             return Err(EvalAltResult::ErrorRuntime(msg.into(), pos).into());
         };
-        let ast = engine.compile(&text).map_err(|e| {
+        self.sources
+            .borrow_mut()
+            .insert(file.clone(), Rc::new(text.lines().map(str::to_string).collect()));
+        let mut ast = engine.compile(&text).map_err(|e| {
             Box::new(EvalAltResult::ErrorInModule(
                 file.clone(),
                 EvalAltResult::from(e).into(),
                 pos,
             ))
         })?;
+        // The module's functions report this name as their source (`ErrorInFunctionCall`).
+        ast.set_source(file.clone());
         let m = Module::eval_ast_as_new(Scope::new(), &ast, engine)
             .map_err(|e| Box::new(EvalAltResult::ErrorInModule(file.clone(), e, pos)))?;
         let m: Shared<Module> = m.into();

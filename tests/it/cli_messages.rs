@@ -224,3 +224,59 @@ fn the_documented_rhai_pitfalls_hold() {
     let n = s.run_rhai("p.rhai", "\"a\\nb\".len()").unwrap();
     assert_eq!(n.as_int().unwrap(), 3);
 }
+
+/// An error inside an imported module's function is placed in the module's file, with that
+/// file's source line, and each call of the chain names the file its line is in.
+#[test]
+fn an_error_in_a_module_names_the_module_file() {
+    let d = tmp("module");
+    std::fs::create_dir_all(d.join("lib")).unwrap();
+    std::fs::write(
+        d.join("lib/mymod.rhai"),
+        "// a helper module\nfn inner(x) {\n    let y = x + 1;\n    throw \"inner failed at \" + y;\n}\nfn outer(x) {\n    inner(x)\n}\n",
+    )
+    .unwrap();
+    let main = "import \"mymod\" as m;\nlet a = 1;\nm::outer(a);\n";
+    let (c, _, err) = run(&d, "main.rhai", main, &["--lib", "lib"]);
+    assert_eq!(c, Some(2), "{err}");
+    assert_eq!(
+        err,
+        "lib/mymod.rhai:4:5: error: inner failed at 2\n  |\n4 |     throw \"inner failed at \" + y;\n  |     ^^^^^\n\
+         note: in function `inner` called at lib/mymod.rhai:7:5\n\
+         note: in function `outer` called at main.rhai:3:4\n"
+    );
+
+    // A syntax error in the module: its own file and line, and where it was imported.
+    std::fs::write(d.join("lib/broken.rhai"), "fn bad(x) {\n  let = 3;\n}\n").unwrap();
+    let (c, _, err) = run(&d, "m2.rhai", "import \"broken\" as b;\n", &["--lib", "lib"]);
+    assert_eq!(c, Some(2), "{err}");
+    assert_eq!(
+        err,
+        "lib/broken.rhai:2:7: error: syntax error: Expecting name of a variable\n  |\n2 |   let = 3;\n  |       ^\n\
+         note: in module 'lib/broken.rhai' imported at m2.rhai:1:8\n"
+    );
+
+    // The embedded stdlib is named `stdlib/NAME.rhai`, with its line shown.
+    let line = include_str!("../../stdlib/flowback.rhai")
+        .lines()
+        .position(|l| l.starts_with("fn load(file)"))
+        .unwrap()
+        + 1;
+    let (c, _, err) = run(
+        &d,
+        "m3.rhai",
+        "import \"flowback\" as fb;\nlet r = fb::load(\"missing.json\");\n",
+        &[],
+    );
+    assert_eq!(c, Some(2), "{err}");
+    let head = format!("stdlib/flowback.rhai:{line}:28: error: read_text: missing.json: ");
+    assert!(err.starts_with(&head), "{err}");
+    assert!(
+        err.contains(&format!("{line} | fn load(file) {{ parse_json(read_text(file)) }}\n")),
+        "{err}"
+    );
+    assert!(
+        err.ends_with("note: in function `load` called at m3.rhai:2:13\n"),
+        "{err}"
+    );
+}
