@@ -6,6 +6,7 @@
 //! prints the steps per second and a fingerprint of the final state, the same at every thread
 //! count because results do not depend on it.
 
+use crate::cli::CliError;
 use crate::script::{Session, SessionOptions};
 use std::time::Instant;
 
@@ -61,7 +62,7 @@ struct Run {
     state: u64,
 }
 
-fn run_once(o: &FlowbackOptions, threads: usize, out: &str) -> Result<Run, String> {
+fn run_once(o: &FlowbackOptions, threads: usize, out: &str) -> Result<Run, CliError> {
     let mut s = Session::new(SessionOptions {
         capture: true,
         // The demo writes its results; here they go to the bench's own temporary folder.
@@ -109,7 +110,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 /// Runs `ballast bench flowback` and prints one line per run and a summary.
-pub fn run(o: &FlowbackOptions) -> Result<(), String> {
+pub fn run(o: &FlowbackOptions) -> Result<(), CliError> {
     let dir = std::env::temp_dir().join(format!("ballast-bench-flowback-{}", std::process::id()));
     let out = dir.to_string_lossy().to_string();
     println!(
@@ -143,9 +144,9 @@ pub fn run(o: &FlowbackOptions) -> Result<(), String> {
         println!("# final state bit-identical in every run");
         Ok(())
     } else {
-        Err(
+        Err(CliError::Failed(
             "the final state differs between runs (results must not depend on the thread count)"
                 .into(),
-        )
+        ))
     }
 }

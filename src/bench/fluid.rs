@@ -9,6 +9,7 @@
 //! is the wall-clock time per step minus that of the plain steps (timed before and after,
 //! averaged), and also the fluid's own update time per step.
 
+use crate::cli::CliError;
 use super::settle::{box_side, read_lammps_data, settle_world, tile_bed, time_steps, D, RHO};
 use crate::core::fluid::{Face, GradientSettings, GridSettings, Porosity};
 use crate::core::{vec3, Real, Vec3, World};
@@ -146,7 +147,7 @@ struct Row {
 }
 
 /// Run `ballast bench fluid`; prints its report.
-pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
+pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), CliError> {
     let mut w = match &opts.bed {
         Some(path) => {
             let mut w = read_lammps_data(path)?;

@@ -141,14 +141,12 @@ pub fn main(args: &[String], peak: &dyn Fn() -> usize) -> i32 {
 /// Parses the options of workload `args[0]` and runs it.
 fn bench(args: &[String], peak: &dyn Fn() -> usize) -> Result<(), CliError> {
     let rest = args.get(1..).unwrap_or(&[]);
-    // A workload reports its own failure as text: the run failed.
-    let ran = match args.first().map(String::as_str) {
+    match args.first().map(String::as_str) {
         Some("settle") => settle::run_settle(&settle::parse_settle_args(rest)?, peak),
         Some("flowback") => flowback::run(&flowback::parse_args(rest)?),
         Some("script") => script::run(&script::parse_args(rest)?),
         Some("pack") => pack::run_pack(&pack::parse_pack_args(rest)?).map(|_| ()),
         Some("fluid") => fluid::run_fluid(&fluid::parse_fluid_args(rest)?),
-        _ => return Err(CliError::Usage("name a benchmark workload".into())),
-    };
-    ran.map_err(CliError::Failed)
+        _ => Err(CliError::Usage("name a benchmark workload".into())),
+    }
 }

@@ -3,6 +3,7 @@
 //! along x and y), then servo both walls to 6.48 MPa (940 psi) with Hertz-Mindlin contacts of
 //! the Asgian et al. (1995) grains (E = 24.1 GPa, ν = 0.2, φ = 35°), timing each stage.
 
+use crate::cli::CliError;
 use crate::core::generate::{ExpandSpec, GenerateSpec, RadiusLaw};
 use crate::core::measure::Region;
 use crate::core::{
@@ -95,7 +96,7 @@ pub struct PackResult {
 }
 
 /// Run the workload, printing one line per stage.
-pub fn run_pack(o: &PackOptions) -> Result<PackResult, String> {
+pub fn run_pack(o: &PackOptions) -> Result<PackResult, CliError> {
     let r = 0.292e-3;
     let cv = 0.1;
     let p = o.porosity;

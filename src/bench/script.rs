@@ -3,6 +3,7 @@
 //! loop reading `pos` of every ball < 1 µs per ball; a bulk read of all positions into a Rhai
 //! array < 50 ns per ball.
 
+use crate::cli::CliError;
 use crate::core::{vec3, Timestep};
 use crate::script::{Session, SessionOptions};
 use std::time::Instant;
@@ -202,7 +203,7 @@ pub fn parse_args(args: &[String]) -> Result<ScriptBenchOptions, crate::cli::Cli
 }
 
 /// Runs `ballast bench script` and prints its table.
-pub fn run(o: &ScriptBenchOptions) -> Result<(), String> {
+pub fn run(o: &ScriptBenchOptions) -> Result<(), CliError> {
     println!(
         "ballast bench script: {} balls, {} steps, best of {} runs",
         o.balls, o.steps, o.repeats

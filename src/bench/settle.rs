@@ -1,6 +1,7 @@
 //! `ballast bench settle`: the settle-N workload, and a LAMMPS data-file writer so the same
 //! settled bed can be stepped by LAMMPS side by side.
 
+use crate::cli::CliError;
 use crate::core::contact::damping_ratio_for_restitution;
 use crate::core::{vec3, LawKind, Material, Real, Timestep, Wall, WallShape, World};
 use std::io::Write;
@@ -68,7 +69,7 @@ pub const HERTZ_G: Real = 5e9 / 2.6;
 pub const HERTZ_NU: Real = 0.3;
 
 /// The settle workload's material for `law`: friction 0.5, normal dashpot for restitution 0.5.
-pub fn settle_material(law: LawKind) -> Result<Material, String> {
+pub fn settle_material(law: LawKind) -> Result<Material, CliError> {
     let beta = damping_ratio_for_restitution(law, 0.5).map_err(|e| e.to_string())?;
     let elastic = match law {
         LawKind::Linear => Material {
@@ -82,10 +83,10 @@ pub fn settle_material(law: LawKind) -> Result<Material, String> {
             ..Material::default()
         },
         other => {
-            return Err(format!(
+            return Err(CliError::Failed(format!(
                 "--law: the settle workload has linear and hertz, not {}",
                 other.name()
-            ))
+            )))
         }
     };
     Ok(Material {
@@ -196,8 +197,8 @@ pub fn write_lammps_data(w: &World, path: &str) -> std::io::Result<()> {
 
 /// Replace the balls of a settle world by those of a LAMMPS `atom_style sphere` data file
 /// (positions, diameters, densities, velocities, spins), as written by [`write_lammps_data`].
-pub fn read_lammps_data(path: &str) -> Result<World, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+pub fn read_lammps_data(path: &str) -> Result<World, CliError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CliError::Io(format!("{path}: {e}")))?;
     let mut atoms: Vec<(usize, [f64; 5])> = Vec::new();
     let mut vels: std::collections::HashMap<usize, [f64; 6]> = Default::default();
     let mut section = "";
@@ -215,7 +216,7 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
             if section.is_empty() {
                 continue;
             }
-            return Err(format!("{path}:{}: expected numbers", ln + 1));
+            return Err(CliError::Failed(format!("{path}:{}: expected numbers", ln + 1)));
         };
         match section {
             "atoms" if nums.len() >= 7 => atoms.push((
@@ -229,7 +230,7 @@ pub fn read_lammps_data(path: &str) -> Result<World, String> {
                 );
             }
             "" => {}
-            _ => return Err(format!("{path}:{}: short line", ln + 1)),
+            _ => return Err(CliError::Failed(format!("{path}:{}: short line", ln + 1))),
         }
     }
     atoms.sort_by_key(|a| a.0);
@@ -328,7 +329,7 @@ pub fn time_steps(w: &mut World, steps: u64) -> Result<Timing, crate::core::Core
 }
 
 /// Run `ballast bench settle`; prints its report. `peak_bytes` reads the process's peak heap.
-pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Result<(), String> {
+pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Result<(), CliError> {
     // Count from before the model exists, so the live heap includes all of it.
     super::memory::start_counting();
     let mut w = match &opts.bed {

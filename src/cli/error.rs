@@ -44,6 +44,13 @@ impl CliError {
     }
 }
 
+/// A workload's or a sweep's own failure, as text: the run failed (exit code 1).
+impl From<String> for CliError {
+    fn from(message: String) -> Self {
+        CliError::Failed(message)
+    }
+}
+
 impl From<ExecError> for CliError {
     fn from(e: ExecError) -> Self {
         CliError::Run(e)

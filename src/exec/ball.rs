@@ -1,6 +1,7 @@
 //! `ball ...` commands.
 
-use super::{fmt_vec, select_balls, Cx, ExecResult};
+use super::wall::positive;
+use super::{command_at, fmt_vec, select_balls, At, BallSelection, Cx, ExecResult};
 use crate::core::balls::fix;
 use crate::core::rigid::RigidServoSpec;
 use crate::core::world::DEFAULT_DENSITY;
@@ -240,71 +241,114 @@ pub(super) fn list(cmd: &Command, cx: &mut Cx) -> ExecResult {
     Ok(())
 }
 
+/// What `ball servo` (and Rhai's `ball_servo` / `ball_servo_off`) does to a rigid group of
+/// balls under a servo; `None` keeps an existing group's value (a new group takes the
+/// registry's defaults).
+#[derive(Clone, Debug, Default)]
+pub struct BallServoSpec {
+    /// The rigid group's name.
+    pub name: String,
+    /// Stop the servo and dissolve the group (its balls stay fixed, at rest).
+    pub off: bool,
+    /// The balls of a new group, or the new balls of an existing one (`All`: an existing
+    /// group keeps its balls).
+    pub balls: BallSelection,
+    /// Direction the group advances along (normalised; required for a new group).
+    pub direction: Option<Vec3>,
+    /// Target stress (Pa) or force (N), compression positive.
+    pub target: Option<ServoTarget>,
+    /// Gain factor alpha (-).
+    pub gain: Option<Real>,
+    /// Cap on the group's speed, m/s.
+    pub velocity_max: Option<Real>,
+    /// Loaded area, m² (required with a stress target).
+    pub area: Option<Real>,
+}
+
 /// `ball servo`: a rigid group of balls under a servo (create, change, or `off`).
 pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let name_arg = cmd.get("name").expect("required");
-    let name = name_arg.value.as_str().unwrap_or("").to_string();
-    if cmd.has("off") {
-        let r = cx.model.borrow_mut().world.clear_rigid_servo(&name);
-        return r.map_err(|e| cx.core(name_arg.value_span, e));
-    }
-    let positive = |key: &str| -> ExecResult<Option<Real>> {
-        match cmd.get(key) {
-            None => Ok(None),
-            Some(a) => {
-                let v = a.value.as_real().unwrap_or(f64::NAN);
-                if v.is_finite() && v > 0.0 {
-                    Ok(Some(v))
-                } else {
-                    Err(cx.err(a.value_span, format!("`{key}` must be > 0, got {v}")))
-                }
-            }
-        }
-    };
-    let mut spec = RigidServoSpec {
-        gain: positive("gain")?,
-        velocity_max: positive("velocity-max")?,
-        area: positive("area")?,
+    let mut spec = BallServoSpec {
+        name: cmd.str("name").unwrap_or("").to_string(),
+        off: cmd.has("off"),
+        balls: BallSelection::of(cmd),
+        direction: cmd
+            .get("direction")
+            .map(|a| v3(a.value.as_vec3().unwrap_or([f64::NAN; 3]))),
+        gain: cmd.real("gain"),
+        velocity_max: cmd.real("velocity-max"),
+        area: cmd.real("area"),
         ..Default::default()
     };
-    let mut span = name_arg.value_span;
-    if let Some(a) = cmd.get("direction") {
-        let d = v3(a.value.as_vec3().unwrap_or([f64::NAN; 3]));
+    if let Some(a) = cmd.get("stress") {
+        spec.target = Some(ServoTarget::Stress(a.value.as_real().unwrap_or(f64::NAN)));
+    } else if let Some(a) = cmd.get("force") {
+        spec.target = Some(ServoTarget::Force(a.value.as_real().unwrap_or(f64::NAN)));
+    }
+    let at = |key: &str| match key {
+        "target" => cmd
+            .get("stress")
+            .or(cmd.get("force"))
+            .map_or(cmd.get("name").map_or(cmd.span, |a| a.value_span), |a| a.value_span),
+        "balls" => cmd.span,
+        k => command_at(cmd)(k),
+    };
+    ball_servo_run(cx, &spec, &at)
+}
+
+/// Create, change or stop the rigid group `spec` describes, and print its state; a refusal
+/// changes nothing.
+pub fn ball_servo_run(cx: &mut Cx, spec: &BallServoSpec, at: At) -> ExecResult {
+    let name = &spec.name;
+    if spec.off {
+        let r = cx.model.borrow_mut().world.clear_rigid_servo(name);
+        return r.map_err(|e| cx.core(at("name"), e));
+    }
+    let checked = |key: &'static str, v: Option<Real>| -> ExecResult<Option<Real>> {
+        v.map(|v| positive(key, v).map_err(|e| cx.refused(at, e)))
+            .transpose()
+    };
+    let gain = checked("gain", spec.gain)?;
+    let velocity_max = checked("velocity-max", spec.velocity_max)?;
+    let area = checked("area", spec.area)?;
+    if let Some(d) = spec.direction {
         if !(d.x.is_finite() && d.y.is_finite() && d.z.is_finite()) || d.norm() == 0.0 {
             return Err(cx.err(
-                a.value_span,
+                at("direction"),
                 "`direction` must be a non-zero, finite vector",
             ));
-        }
-        spec.direction = Some(d);
-    }
-    for (key, make) in [
-        ("stress", ServoTarget::Stress as fn(Real) -> ServoTarget),
-        ("force", ServoTarget::Force),
-    ] {
-        if let Some(a) = cmd.get(key) {
-            spec.target = Some(make(a.value.as_real().unwrap_or(f64::NAN)));
-            span = a.value_span;
         }
     }
     let text = {
         let mut m = cx.model.borrow_mut();
-        if !cmd.range.is_empty() {
-            spec.balls = Some(select_balls(&m.world, cmd, cx)?);
-        } else if m.world.rigid_index(&name).is_none() {
-            return Err(cx.err(
-                cmd.span,
-                format!(
-                    "`ball servo`: '{name}' is a new rigid group: give its balls with `range` \
-                     (a group, ids or a box)"
-                ),
-            ));
-        }
+        let new = m.world.rigid_index(name).is_none();
+        let balls = match &spec.balls {
+            BallSelection::All if new => {
+                return Err(cx.err(
+                    at("balls"),
+                    format!(
+                        "`ball servo`: '{name}' is a new rigid group: give its balls with `range` \
+                         (a group, ids or a box; `balls` of `ball_servo`)"
+                    ),
+                ));
+            }
+            BallSelection::All => None,
+            sel => Some(sel.indices(&m.world, cx, at)?),
+        };
+        // A new group takes the documented defaults; an existing one keeps what is not given.
+        let def = |k: &str| new.then(|| ball_servo_default(k));
+        let core = RigidServoSpec {
+            balls,
+            direction: spec.direction,
+            area,
+            target: spec.target,
+            gain: gain.or_else(|| def("gain")),
+            velocity_max: velocity_max.or_else(|| def("velocity-max")),
+        };
         m.world
-            .set_rigid_servo(&name, spec)
-            .map_err(|e| cx.core(span, e))?;
+            .set_rigid_servo(name, core)
+            .map_err(|e| cx.core(at("target"), e))?;
         let w = &m.world;
-        let k = w.rigid_index(&name).expect("just set");
+        let k = w.rigid_index(name).expect("just set");
         let g = &w.rigid[k];
         let target = match g.servo.target {
             ServoTarget::Stress(t) => format!("stress {t:.4e} Pa"),
@@ -325,4 +369,12 @@ pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
     };
     cx.print(text);
     Ok(())
+}
+
+/// A default of `ball servo` from the registry.
+fn ball_servo_default(key: &str) -> Real {
+    crate::lang::registry::find_command("ball", "servo")
+        .and_then(|c| c.find_keyword(key))
+        .and_then(|k| k.default_real())
+        .expect("ball servo's defaults are in the registry")
 }

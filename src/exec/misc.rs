@@ -119,7 +119,7 @@ pub(super) fn help(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let text = match cx.host.help(topic.as_deref()) {
         Some(t) => t,
         None => help_text(topic.as_deref())
-            .map_err(|m| ExecError::new(ErrorKind::Parse, cx.script.error(span, m)))?,
+            .map_err(|m| ExecError::new(ErrorKind::Parse, cx.script.error(span, m.to_string())))?,
     };
     cx.print(text);
     Ok(())

@@ -43,22 +43,26 @@ mod pack;
 mod spec;
 mod wall;
 
+pub use ball::{ball_servo_run, BallServoSpec};
+pub use contact::{bond_run, BondSpec};
 pub use fluid::{cells, check_gradient, check_grid, fluid_gradient_run, fluid_grid_run};
 pub use misc::{is_rhai_file, resolve_path, DepthGuard, MAX_CALL_DEPTH};
 pub use model::{cycle_steps, servo_error, solve, solve_run, summary, SolveOutcome, SolveSpec};
 pub use output::after_step as output_after_step;
 pub use output::{
-    export_hdf5_run, export_html_spec, export_vtk_run, history_add_run, live_tick,
+    export_hdf5_run, export_html_run, html_spec, export_vtk_run, history_add_run, live_tick,
     model_restore_run, model_save_run, plot_balls_run, plot_fluid_run, plot_history_run,
+    plot_reference_run,
     start_live, Hdf5Spec, HistorySpec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec, VtkSpec,
 };
 pub use pack::{distribute_run, expand_run, generate_run};
-pub use spec::{at_least, call_at, command_at, At, OptionError};
+pub use spec::{at_least, call_at, command_at, missing_ball, At, BallSelection, OptionError};
 pub use wall::{wall_servo_run, WallServoSpec};
 
 use crate::core::{CoreError, World};
 use crate::lang::{
-    lex, Arg, Command, DefineBlock, Item, LangError, RangeFilter, Script, Span, Substitute,
+    lex, Arg, Command, DefineBlock, Item, LangError, RangeElement, RangeFilter, Script, Span,
+    Substitute,
 };
 use std::cell::RefCell;
 use std::fmt;
@@ -580,9 +584,14 @@ pub fn run_source(
 /// index order. Elements intersect. `name` does not apply to balls; an unknown group is an
 /// error.
 pub fn select_balls(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Vec<usize>> {
+    select_range(world, &cmd.range, cx)
+}
+
+/// The dense indices of the balls the elements of a range phrase select, as [`select_balls`].
+pub fn select_range(world: &World, range: &[RangeElement], cx: &Cx) -> ExecResult<Vec<usize>> {
     let b = &world.balls;
     let mut keep = vec![true; b.len()];
-    for el in &cmd.range {
+    for el in range {
         match &el.filter {
             RangeFilter::Id { lo, hi } => {
                 for (i, k) in keep.iter_mut().enumerate() {
@@ -623,8 +632,18 @@ pub fn select_balls(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Vec<usi
 /// The group a `range` phrase names, for commands that act per group (`contact model`,
 /// `contact property`): `None` without a range; an error for any other element.
 pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u16>> {
+    group_of_range(world, &cmd.range, &cmd.full_name(), cx)
+}
+
+/// The group the elements of a range phrase name, as [`range_group`] (`what`: the command).
+pub fn group_of_range(
+    world: &World,
+    range: &[RangeElement],
+    what: &str,
+    cx: &Cx,
+) -> ExecResult<Option<u16>> {
     let mut group = None;
-    for el in &cmd.range {
+    for el in range {
         match &el.filter {
             RangeFilter::Group(g) => match world.find_group(g) {
                 Some(gid) => group = Some(gid),
@@ -634,9 +653,8 @@ pub fn range_group(world: &World, cmd: &Command, cx: &Cx) -> ExecResult<Option<u
                 return Err(cx.err(
                     el.span,
                     format!(
-                    "`{}` takes only `range group G` (contact properties are set per ball group)",
-                    cmd.full_name()
-                ),
+                        "`{what}` takes only `range group G` (contact properties are set per ball group)"
+                    ),
                 ))
             }
         }
@@ -660,6 +678,25 @@ pub fn real_or_registry(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<f64> {
         Some(v) => Ok(v),
         None => registry_default(cmd, &[name], cx),
     }
+}
+
+/// The default the registry documents for keyword (or positional) `key` of `noun verb`, as
+/// text (a word such as `stress` or `xz`): the one source of the word defaults both front
+/// ends apply. `tests/it/registry_lists.rs` checks every keyword the executor asks for.
+pub fn registry_text(noun: &str, verb: &str, key: &str) -> &'static str {
+    crate::lang::registry::find_command(noun, verb)
+        .and_then(|c| c.find_param(key))
+        .map(|k| k.default)
+        .filter(|d| !d.is_empty())
+        .unwrap_or_else(|| panic!("the registry documents a default for `{noun} {verb} {key}`"))
+}
+
+/// The numbers of the default the registry documents for `key` of `noun verb` (`1600`).
+pub fn registry_reals(noun: &str, verb: &str, key: &str) -> Vec<f64> {
+    registry_text(noun, verb, key)
+        .split_whitespace()
+        .filter_map(|w| crate::lang::lexer::parse_number(w).map(|(v, _)| v))
+        .collect()
 }
 
 /// The default the registry documents for the keyword at `path` of `cmd` (`["damp"]`, or

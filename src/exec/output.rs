@@ -3,8 +3,8 @@
 //! exports ([`after_step`]). The drawing and file formats are in [`crate::plot`] and
 //! [`crate::io`]; this module reads the command, checks it, and reports.
 
-use super::spec::{at_least, command_at, At, OptionError};
-use super::{Cx, ExecResult, Model};
+use super::spec::{at_least, command_at, At, BallSelection, OptionError};
+use super::{registry_reals, registry_text, Cx, ExecResult, Model};
 use crate::io::history::Quantity;
 use crate::io::save::{self, SessionState, VtkSeriesState};
 use crate::io::vtk::{self, Encoding};
@@ -66,6 +66,20 @@ fn color_of(w: &str) -> Result<ColorBy, OptionError> {
     ColorBy::parse(w).map_err(|e| OptionError::new("color-by", e.to_string()))
 }
 
+/// The word of `given`, or the default the registry documents for `key` of `plot VERB`.
+fn word_or<'a>(given: &'a Option<String>, verb: &str, key: &str) -> &'a str {
+    given
+        .as_deref()
+        .unwrap_or_else(|| registry_text("plot", verb, key))
+}
+
+/// The numbers of `given`, or the default the registry documents for `key` of `plot VERB`.
+fn reals_or(given: &Option<Vec<f64>>, verb: &str, key: &str) -> Vec<f64> {
+    given
+        .clone()
+        .unwrap_or_else(|| registry_reals("plot", verb, key))
+}
+
 /// `plot balls` and Rhai `plot_balls`: the options as given, checked by
 /// [`PlotBallsSpec::options`].
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -95,16 +109,15 @@ pub struct PlotBallsSpec {
 impl PlotBallsSpec {
     /// The drawing options, or the first refused option.
     pub fn options(&self) -> Result<BallsOptions, OptionError> {
-        let mut o = BallsOptions::default();
-        if let Some(w) = &self.color_by {
-            o.color_by = color_of(w)?;
-        }
+        let mut o = BallsOptions {
+            color_by: color_of(word_or(&self.color_by, "balls", "color-by"))?,
+            view: view_of(word_or(&self.view, "balls", "view"))?,
+            ..Default::default()
+        };
+        (o.width, o.height) = pixel_size(&reals_or(&self.size, "balls", "size"))?;
         o.forces = self.forces;
         o.bonds = self.bonds;
         o.velocity = self.velocity;
-        if let Some(w) = &self.view {
-            o.view = view_of(w)?;
-        }
         if let Some(v) = &self.slice {
             o.slice = Some(interval(
                 "slice",
@@ -118,9 +131,6 @@ impl PlotBallsSpec {
                 v,
                 "the colour scale, in the field's SI unit",
             )?);
-        }
-        if let Some(v) = &self.size {
-            (o.width, o.height) = pixel_size(v)?;
         }
         o.title = self.title.clone();
         Ok(o)
@@ -168,8 +178,14 @@ pub fn plot_balls_run(cx: &mut Cx, spec: &PlotBallsSpec, at: At) -> ExecResult {
     Ok(())
 }
 
-/// `plot reference`: the current positions become the reference of `color-by displacement`.
+/// `plot reference`.
 pub(super) fn plot_reference(_cmd: &Command, cx: &mut Cx) -> ExecResult {
+    plot_reference_run(cx)
+}
+
+/// `plot reference` and Rhai `plot_reference()`: the current positions become the reference
+/// of `color-by displacement`.
+pub fn plot_reference_run(cx: &mut Cx) -> ExecResult {
     let mut m = cx.model.borrow_mut();
     let r = crate::io::fields::reference_positions(&m.world);
     let n = r.len();
@@ -204,9 +220,7 @@ impl PlotHistorySpec {
             ));
         }
         let mut o = ChartOptions::default();
-        if let Some(v) = &self.size {
-            (o.width, o.height) = pixel_size(v)?;
-        }
+        (o.width, o.height) = pixel_size(&reals_or(&self.size, "history", "size"))?;
         o.title = self.title.clone();
         o.x_time = !self.step;
         Ok(o)
@@ -260,16 +274,13 @@ pub struct PlotFluidSpec {
 impl PlotFluidSpec {
     /// The drawing options, or the first refused option.
     pub fn options(&self) -> Result<plot::fluid::FluidOptions, OptionError> {
-        let mut o = plot::fluid::FluidOptions::default();
-        if let Some(w) = &self.view {
-            o.view = view_of(w)?;
-        }
-        if let Some(v) = &self.size {
-            o.width = pixel_size(v)?.0;
-        }
-        o.field = plot::fluid::FluidField::parse(self.field.as_deref().unwrap_or("pressure"))
-            .map_err(|e| OptionError::new("field", e.to_string()))?;
-        Ok(o)
+        Ok(plot::fluid::FluidOptions {
+            view: view_of(word_or(&self.view, "fluid", "view"))?,
+            width: pixel_size(&reals_or(&self.size, "fluid", "size"))?.0,
+            field: plot::fluid::FluidField::parse(word_or(&self.field, "fluid", "field"))
+                .map_err(|e| OptionError::new("field", e.to_string()))?,
+            ..Default::default()
+        })
     }
 }
 
@@ -293,7 +304,7 @@ pub fn plot_fluid_run(cx: &mut Cx, spec: &PlotFluidSpec, at: At) -> ExecResult {
     drop(m);
     cx.print(format!(
         "plot: fluid {} map -> {}",
-        spec.field.as_deref().unwrap_or("pressure"),
+        word_or(&spec.field, "fluid", "field"),
         spec.file
     ));
     Ok(())
@@ -563,31 +574,49 @@ pub fn export_hdf5_run(cx: &mut Cx, spec: &Hdf5Spec, at: At) -> ExecResult {
     }
 }
 
+/// The spec of `export html FILE` with every option at the registry's default.
+pub fn html_spec(file: impl Into<PathBuf>) -> HtmlSpec {
+    let mut spec = HtmlSpec::new(file);
+    spec.color_by = ColorBy::parse(registry_text("export", "html", "color-by"))
+        .expect("export html's default field is a field");
+    spec
+}
+
 /// `export html FILE [color-by F] [forces] [walls] [series] [every N] [range ...]`.
 pub(super) fn export_html(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let (file, span) = file_arg(cmd, "file");
-    let mut spec = HtmlSpec::new(file);
+    let mut spec = html_spec(file_arg(cmd, "file").0);
     if let Some(a) = cmd.get("color-by") {
-        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("stress");
+        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("");
         spec.color_by = ColorBy::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
     }
     spec.forces = cmd.has("forces");
     spec.walls = cmd.has("walls");
     spec.series = cmd.has("series");
     spec.every = super::int_at_least(cmd, "every", 0, cx)?;
-    if !cmd.range.is_empty() {
-        let m = cx.model.borrow();
-        let sel = super::select_balls(&m.world, cmd, cx)?;
-        spec.ids = Some(sel.iter().map(|&i| m.world.balls.id[i]).collect());
-    }
-    export_html_spec(cx, spec, span)
+    let at = |key: &str| match key {
+        "balls" => cmd.span,
+        k => command_at(cmd)(k),
+    };
+    export_html_run(cx, spec, &BallSelection::of(cmd), &at)
 }
 
-/// Write the page `spec` describes and, with `every > 0`, keep writing it while cycling (a
-/// `series` gains a frame each time; otherwise the file shows the latest state). Exporting
-/// to a file again replaces its spec; a `series` exported again keeps its frames and adds
-/// one. Errors are reported at `span` and leave the model's exports as they were.
-pub fn export_html_spec(cx: &mut Cx, spec: HtmlSpec, span: Span) -> ExecResult {
+/// Write the page `spec` describes, of the balls `balls` selects (chosen now), and, with
+/// `every > 0`, keep writing it while cycling (a `series` gains a frame each time; otherwise
+/// the file shows the latest state). Exporting to a file again replaces its spec; a `series`
+/// exported again keeps its frames and adds one. A refusal leaves the model's exports as
+/// they were.
+pub fn export_html_run(
+    cx: &mut Cx,
+    mut spec: HtmlSpec,
+    balls: &BallSelection,
+    at: At,
+) -> ExecResult {
+    let span = at("file");
+    if *balls != BallSelection::All {
+        let m = cx.model.borrow();
+        let sel = balls.indices(&m.world, cx, at)?;
+        spec.ids = Some(sel.iter().map(|&i| m.world.balls.id[i]).collect());
+    }
     let file = spec.file.display().to_string();
     let ext = spec
         .file
@@ -647,6 +676,10 @@ pub fn export_html_spec(cx: &mut Cx, spec: HtmlSpec, span: Span) -> ExecResult {
 /// `view start [port P] [every N] [interval T] [color-by F] [forces]`.
 pub(super) fn view_start(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let mut o = server::LiveOptions::default();
+    o.port = super::registry_default(cmd, &["port"], cx)? as u16;
+    o.interval = super::registry_default(cmd, &["interval"], cx)?;
+    o.spec.color_by = ColorBy::parse(registry_text("view", "start", "color-by"))
+        .expect("view start's default field is a field");
     if let Some(a) = cmd.get("port") {
         let v = a.value.as_int().unwrap_or(-1);
         if !(0..=65535).contains(&v) {
@@ -669,7 +702,7 @@ pub(super) fn view_start(cmd: &Command, cx: &mut Cx) -> ExecResult {
         o.interval = v;
     }
     if let Some(a) = cmd.get("color-by") {
-        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("stress");
+        let w = a.value.as_word().or(a.value.as_str()).unwrap_or("");
         o.spec.color_by = ColorBy::parse(w).map_err(|e| io_err(cx, a.value_span, e))?;
     }
     o.spec.forces = cmd.has("forces");
@@ -680,7 +713,7 @@ pub(super) fn view_start(cmd: &Command, cx: &mut Cx) -> ExecResult {
             "this session cannot be interrupted, so the live view's stop button could not work",
         ));
     };
-    let url = start_live(cx.model, o, probe.flag).map_err(|e| cx.err(cmd.span, e))?;
+    let url = start_live(cx.model, o, probe.flag).map_err(|e| cx.err(cmd.span, e.to_string()))?;
     cx.print(format!(
         "view: {url} (127.0.0.1 only; from another machine: ssh -L PORT:127.0.0.1:PORT this-host)"
     ));
@@ -710,14 +743,11 @@ pub fn start_live(
     model: &RefCell<Model>,
     opts: server::LiveOptions,
     interrupt: std::sync::Arc<std::sync::atomic::AtomicBool>,
-) -> Result<String, String> {
+) -> Result<String, server::LiveError> {
     {
         let m = model.borrow();
         if opts.spec.color_by == ColorBy::Displacement && m.output.reference.is_none() {
-            return Err(
-                "color-by displacement needs reference positions: run `plot reference` first"
-                    .into(),
-            );
+            return Err(server::LiveError::NoReference);
         }
     }
     // The old server goes first, so that its port is free again.

@@ -5,10 +5,86 @@
 //! option is an [`OptionError`] naming its keyword, reported by the command at that keyword's
 //! value and by Rhai at the call, with the same message.
 
-use super::{Cx, ExecError};
-use crate::core::CoreError;
-use crate::lang::{Command, Span};
+use super::{Cx, ExecError, ExecResult};
+use crate::core::{CoreError, World};
+use crate::lang::{Command, RangeElement, Span};
 use std::fmt;
+
+/// The balls an operation takes, as either front gives them: a command's `range` phrase, or
+/// Rhai's group name or ball ids (`balls`, `group`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum BallSelection {
+    /// No selection given: every ball (or, for an operation on a named set, the set as it is).
+    #[default]
+    All,
+    /// The elements of a `range` phrase; they intersect.
+    Range(Vec<RangeElement>),
+    /// The balls of the ball group of this name.
+    Group(String),
+    /// Balls by id.
+    Ids(Vec<u32>),
+}
+
+/// Why no ball has id `id`: deleted, or never made.
+pub fn missing_ball(world: &World, id: u32) -> String {
+    if id < world.balls.next_id() {
+        format!("ball {id} no longer exists (it was deleted)")
+    } else {
+        format!("no ball has id {id}")
+    }
+}
+
+impl BallSelection {
+    /// The selection of a command's `range` phrase (`All` without one).
+    pub fn of(cmd: &Command) -> Self {
+        if cmd.range.is_empty() {
+            BallSelection::All
+        } else {
+            BallSelection::Range(cmd.range.clone())
+        }
+    }
+
+    /// The ball group a selection names, for operations that act per group (`contact bond`,
+    /// named `what` in messages): `None` for every ball; a range of anything but one group,
+    /// or ball ids, is refused.
+    pub fn group(&self, world: &World, what: &str, cx: &Cx, at: At) -> ExecResult<Option<u16>> {
+        match self {
+            BallSelection::All => Ok(None),
+            BallSelection::Range(r) => super::group_of_range(world, r, what, cx),
+            BallSelection::Group(g) => match world.find_group(g) {
+                Some(gid) => Ok(Some(gid)),
+                None => Err(cx.err(at("balls"), format!("no ball group is named '{g}'"))),
+            },
+            BallSelection::Ids(_) => Err(cx.err(
+                at("balls"),
+                format!("`{what}` takes only a ball group (its properties are set per group)"),
+            )),
+        }
+    }
+
+    /// The dense indices of the selected balls, in index order. A range's element is refused
+    /// at its own span, an unknown group or id at `at("balls")`.
+    pub fn indices(&self, world: &World, cx: &Cx, at: At) -> ExecResult<Vec<usize>> {
+        let b = &world.balls;
+        match self {
+            BallSelection::All => Ok((0..b.len()).collect()),
+            BallSelection::Range(r) => super::select_range(world, r, cx),
+            BallSelection::Group(g) => {
+                let Some(gid) = world.find_group(g) else {
+                    return Err(cx.err(at("balls"), format!("no ball group is named '{g}'")));
+                };
+                Ok((0..b.len()).filter(|&i| b.group[i] == gid).collect())
+            }
+            BallSelection::Ids(ids) => ids
+                .iter()
+                .map(|&id| {
+                    b.index(id)
+                        .ok_or_else(|| cx.err(at("balls"), missing_ball(world, id)))
+                })
+                .collect(),
+        }
+    }
+}
 
 /// A refused option: the command keyword it belongs to and what was expected.
 #[derive(Clone, Debug, PartialEq)]

@@ -308,7 +308,7 @@ pub struct WallServoSpec {
 }
 
 /// `v` when finite and > 0: `` `key` must be > 0, got v ``.
-fn positive(key: &'static str, v: Real) -> Result<Real, OptionError> {
+pub(super) fn positive(key: &'static str, v: Real) -> Result<Real, OptionError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {

@@ -12,6 +12,22 @@ use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
 
+/// What is inconsistent in a restored session state (the histories and what a save file
+/// keeps beside the model); a save file that holds one is refused as damaged.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StateError {
+    /// A history with an empty or repeated name, `every` 0, an axis past z, or samples that
+    /// do not line up.
+    #[error("history '{0}' is inconsistent")]
+    History(String),
+    /// A displacement reference position that is not finite.
+    #[error("displacement reference not finite")]
+    Reference,
+    /// A callback called every 0 steps.
+    #[error("a callback called every 0 steps")]
+    Callback,
+}
+
 /// A quantity a history can record.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Quantity {
@@ -396,7 +412,7 @@ impl Histories {
 
     /// Check restored histories: names unique, `every` at least 1, axes 0..3, one step, time
     /// and value per sample. `Err` says what is wrong.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), StateError> {
         for (k, h) in self.list.iter().enumerate() {
             let axis = match &h.quantity {
                 Quantity::BallPos(_, a) | Quantity::BallVel(_, a) | Quantity::BallSpin(_, a) => *a,
@@ -416,7 +432,7 @@ impl Histories {
                 || h.steps.len() != h.values.len()
                 || h.times.len() != h.values.len()
             {
-                return Err(format!("history '{}' is inconsistent", h.name));
+                return Err(StateError::History(h.name.clone()));
             }
         }
         Ok(())

@@ -31,7 +31,7 @@
 //! Any change to a saved type (`World` and everything in it, [`SessionState`]) changes the
 //! encoding: bump [`FORMAT_VERSION`] with it.
 
-use super::history::Histories;
+use super::history::{Histories, StateError};
 use super::{write_atomic, IoError, IoResult};
 use crate::core::restore::RollingState;
 use crate::core::World;
@@ -264,7 +264,9 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
     if version >= 3 {
         file.world.restore_rolling(rolling).map_err(damaged)?;
     }
-    file.session.check().map_err(damaged)?;
+    file.session
+        .check()
+        .map_err(|e| damaged(e.to_string()))?;
     file.world.prepare_restored(file.neighbors_dirty);
     Ok(file)
 }
@@ -272,16 +274,16 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
 impl SessionState {
     /// Check restored session state (histories, periodic exports, the displacement
     /// reference). `Err` says what is wrong.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), StateError> {
         let o = &self.output;
         o.histories.check()?;
         if let Some(r) = &o.reference {
             if r.iter().any(|(_, p)| !p.iter().all(|x| x.is_finite())) {
-                return Err("displacement reference not finite".into());
+                return Err(StateError::Reference);
             }
         }
         if self.host.callbacks.iter().any(|c| c.every == 0) {
-            return Err("a callback called every 0 steps".into());
+            return Err(StateError::Callback);
         }
         Ok(())
     }

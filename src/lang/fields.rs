@@ -166,10 +166,27 @@ macro_rules! color_by_help {
     };
 }
 
+/// A `color-by` word that names no field (the word as given).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownColorBy(pub String);
+
+impl std::fmt::Display for UnknownColorBy {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "unknown color-by '{}' (expected one of: {})",
+            self.0,
+            COLOR_BY_NAMES.join(", ")
+        )
+    }
+}
+
+impl std::error::Error for UnknownColorBy {}
+
 impl ColorBy {
     /// From a keyword: a key of [`FIELDS`], `speed` (velocity), `group`, `none` (or `uniform`);
     /// the error names the valid words.
-    pub fn from_key(s: &str) -> Result<ColorBy, String> {
+    pub fn from_key(s: &str) -> Result<ColorBy, UnknownColorBy> {
         let w = s.to_ascii_lowercase();
         Ok(match w.as_str() {
             "speed" => ColorBy::Velocity,
@@ -177,12 +194,7 @@ impl ColorBy {
             "none" | "uniform" => ColorBy::Uniform,
             _ => match FIELDS.iter().find(|f| f.key == w) {
                 Some(f) => f.color_by,
-                None => {
-                    return Err(format!(
-                        "unknown color-by '{s}' (expected one of: {})",
-                        COLOR_BY_NAMES.join(", ")
-                    ))
-                }
+                None => return Err(UnknownColorBy(s.to_string())),
             },
         })
     }
@@ -255,6 +267,8 @@ mod tests {
     #[test]
     fn a_wrong_field_names_the_valid_ones() {
         let e = ColorBy::from_key("spinn").unwrap_err();
+        assert_eq!(e, UnknownColorBy("spinn".into()));
+        let e = e.to_string();
         assert!(e.contains("unknown color-by 'spinn'"), "{e}");
         for k in COLOR_BY_NAMES {
             assert!(e.contains(k), "{k} missing from: {e}");

@@ -8,11 +8,25 @@ use super::registry::{
 
 const WIDTH: usize = 96;
 
+/// Why `help TOPIC` has no text: the message says which word and suggests the nearest one.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum HelpError {
+    /// More than NOUN VERB KEYWORD (the words given).
+    #[error("help takes at most three words (NOUN VERB KEYWORD), got `{0}`")]
+    TooManyWords(String),
+    /// A word that abbreviates several topics, verbs or keywords.
+    #[error("{0}")]
+    Ambiguous(String),
+    /// No topic, verb or keyword of that name.
+    #[error("{0}")]
+    Unknown(String),
+}
+
 /// Help on `topic`: `None` for the list of commands; `"ball"` for a noun's verbs;
 /// `"ball generate"` (abbreviations accepted: `"ball gen"`) for one command's doc, syntax line
 /// and keyword table; `"range"` for the range phrase; `"syntax"` (or `"define"`) for the
 /// rules of the language. An unknown topic is an error message suggesting the nearest one.
-pub fn help_text(topic: Option<&str>) -> Result<String, String> {
+pub fn help_text(topic: Option<&str>) -> Result<String, HelpError> {
     let words: Vec<&str> = topic
         .map(|t| t.split_whitespace().collect())
         .unwrap_or_default();
@@ -20,10 +34,7 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
         return Ok(overview());
     }
     if words.len() > 3 {
-        return Err(format!(
-            "help takes at most three words (NOUN VERB KEYWORD), got `{}`",
-            words.join(" ")
-        ));
+        return Err(HelpError::TooManyWords(words.join(" ")));
     }
     #[derive(Clone, Copy)]
     enum Topic {
@@ -41,27 +52,34 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
     let topic = match resolve(words[0], cands.clone()) {
         Match::One(t) => t,
         Match::Ambiguous(c) => {
-            return Err(format!(
+            return Err(HelpError::Ambiguous(format!(
                 "ambiguous help topic `{}`: could be {}",
                 words[0],
                 quote(&c)
-            ))
+            )))
         }
         Match::None => {
-            return Err(match suggest(words[0], cands.iter().map(|c| c.0)) {
-                Some(s) => format!("no help on `{}`; did you mean `{s}`?", words[0]),
-                None => format!(
-                    "no help on `{}`; try `help` for the list of commands",
-                    words[0]
-                ),
-            })
+            return Err(HelpError::Unknown(
+                match suggest(words[0], cands.iter().map(|c| c.0)) {
+                    Some(s) => format!("no help on `{}`; did you mean `{s}`?", words[0]),
+                    None => format!(
+                        "no help on `{}`; try `help` for the list of commands",
+                        words[0]
+                    ),
+                },
+            ))
         }
     };
     let noun = match topic {
         Topic::Range if words.len() == 1 => return Ok(range_help()),
         Topic::Syntax if words.len() == 1 => return Ok(syntax_help()),
         Topic::Noun(n) => n,
-        _ => return Err(format!("`help {}` takes no second word", words[0])),
+        _ => {
+            return Err(HelpError::Unknown(format!(
+                "`help {}` takes no second word",
+                words[0]
+            )))
+        }
     };
     let verbs: Vec<&'static CommandSpec> = commands_of(noun).collect();
     if words.len() == 3 {
@@ -72,10 +90,10 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
         });
         return match resolve(words[1], cands) {
             Match::One(c) => keyword_help(c, words[2]),
-            _ => Err(format!(
+            _ => Err(HelpError::Unknown(format!(
                 "`help {noun} {}`: no such command (see `help {noun}`)",
                 words[1]
-            )),
+            ))),
         };
     }
     if words.len() == 1 {
@@ -90,12 +108,15 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
     });
     match resolve(words[1], cands) {
         Match::One(c) => Ok(command_help(c)),
-        Match::Ambiguous(c) => Err(format!(
+        Match::Ambiguous(c) => Err(HelpError::Ambiguous(format!(
             "ambiguous verb `{}` for `{noun}`: could be {}",
             words[1],
             quote(&c)
-        )),
-        Match::None => Err(match suggest(words[1], verbs.iter().map(|c| c.verb)) {
+        ))),
+        Match::None => Err(HelpError::Unknown(match suggest(
+            words[1],
+            verbs.iter().map(|c| c.verb),
+        ) {
             Some(s) => format!(
                 "unknown verb `{}` for `{noun}`; did you mean `{s}`?",
                 words[1]
@@ -105,7 +126,7 @@ pub fn help_text(topic: Option<&str>) -> Result<String, String> {
                 words[1],
                 verbs.iter().map(|c| c.verb).collect::<Vec<_>>().join(", ")
             ),
-        }),
+        })),
     }
 }
 
@@ -452,7 +473,7 @@ fn all_keywords(ks: &'static [KeywordSpec], out: &mut Vec<&'static KeywordSpec>)
 /// `help NOUN VERB WORD`: one keyword of a command (`help contact model brittle`), with its
 /// sub-keywords and rules, or the keyword that takes WORD as a choice (`help plot balls
 /// velocity`).
-fn keyword_help(spec: &'static CommandSpec, word: &str) -> Result<String, String> {
+fn keyword_help(spec: &'static CommandSpec, word: &str) -> Result<String, HelpError> {
     let mut ks = Vec::new();
     all_keywords(spec.positional, &mut ks);
     all_keywords(spec.keywords, &mut ks);
@@ -476,10 +497,10 @@ fn keyword_help(spec: &'static CommandSpec, word: &str) -> Result<String, String
     match resolve(word, ks.iter().map(|k| (k.name, k.name, *k))) {
         Match::One(k) => return Ok(show(k, k.name.to_string())),
         Match::Ambiguous(c) => {
-            return Err(format!(
+            return Err(HelpError::Ambiguous(format!(
                 "ambiguous keyword `{word}` for `{name}`: could be {}",
                 quote(&c)
-            ))
+            )))
         }
         Match::None => {}
     }
@@ -497,14 +518,16 @@ fn keyword_help(spec: &'static CommandSpec, word: &str) -> Result<String, String
                 .unwrap_or(word);
             Ok(show(k, format!("{} {c}", k.name)))
         }
-        Match::Ambiguous(c) => Err(format!(
+        Match::Ambiguous(c) => Err(HelpError::Ambiguous(format!(
             "ambiguous word `{word}` for `{name}`: could be {}",
             quote(&c)
+        ))),
+        Match::None => Err(HelpError::Unknown(
+            match suggest(word, ks.iter().map(|k| k.name)) {
+                Some(s) => format!("`{name}` has no keyword `{word}`; did you mean `{s}`?"),
+                None => format!("`{name}` has no keyword `{word}` (see `help {name}`)"),
+            },
         )),
-        Match::None => Err(match suggest(word, ks.iter().map(|k| k.name)) {
-            Some(s) => format!("`{name}` has no keyword `{word}`; did you mean `{s}`?"),
-            None => format!("`{name}` has no keyword `{word}` (see `help {name}`)"),
-        }),
     }
 }
 
@@ -617,11 +640,11 @@ mod tests {
         assert!(help_text(Some("range")).unwrap().contains("position-x"));
         assert!(help_text(Some("syntax")).unwrap().contains("define"));
         assert_eq!(
-            help_text(Some("bal genrate")).unwrap_err(),
+            help_text(Some("bal genrate")).unwrap_err().to_string(),
             "unknown verb `genrate` for `ball`; did you mean `generate`?"
         );
         assert_eq!(
-            help_text(Some("p")).unwrap_err(),
+            help_text(Some("p")).unwrap_err().to_string(),
             "ambiguous help topic `p`: could be `plot`, `program`"
         );
         assert_eq!(
@@ -629,7 +652,7 @@ mod tests {
             Ok(true)
         );
         assert_eq!(
-            help_text(Some("zzz")).unwrap_err(),
+            help_text(Some("zzz")).unwrap_err().to_string(),
             "no help on `zzz`; try `help` for the list of commands"
         );
         // Every command has help.
@@ -661,11 +684,23 @@ mod tests {
             "{v}"
         );
         assert_eq!(
-            help_text(Some("contact model britle")).unwrap_err(),
+            help_text(Some("contact model britle")).unwrap_err().to_string(),
             "`contact model` has no keyword `britle`; did you mean `brittle`?"
         );
         assert_eq!(
             help_text(Some("a b c d")).unwrap_err(),
+            HelpError::TooManyWords("a b c d".into())
+        );
+        assert!(matches!(
+            help_text(Some("p")),
+            Err(HelpError::Ambiguous(_))
+        ));
+        assert!(matches!(
+            help_text(Some("zzz")),
+            Err(HelpError::Unknown(_))
+        ));
+        assert_eq!(
+            help_text(Some("a b c d")).unwrap_err().to_string(),
             "help takes at most three words (NOUN VERB KEYWORD), got `a b c d`"
         );
     }

@@ -34,12 +34,12 @@ pub mod parse;
 pub mod registry;
 
 pub use error::{LangError, Span};
-pub use help::{command_help, complete, completions, help_text, syntax_line};
+pub use help::{command_help, complete, completions, help_text, syntax_line, HelpError};
 pub use lexer::{lex, needs_more_input, DefineBlock, Item, Script, Token, TokenKind};
 pub use parse::{
     check_command, check_script, check_source, near_noun, parse_command, parse_command_classified,
     parse_commands, Arg, ArgValue, Command, NoSubstitute, ParseFailure, RangeElement, RangeFilter,
-    Substitute, Value,
+    Substitute, SubstituteError, Value,
 };
 pub use registry::{
     CommandSpec, Constraint, KeywordSpec, Kind, NounSpec, COMMANDS, NOUNS, RANGE_ELEMENTS,

@@ -36,12 +36,29 @@ pub enum Value {
     Bool(bool),
 }
 
+/// Why a substitution has no value; its text is shown after the token.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SubstituteError {
+    /// No scripting engine at hand.
+    #[error("substitutions are not available here")]
+    Unavailable,
+    /// No variable of that name (the message may suggest the nearest one).
+    #[error("{0}")]
+    NotFound(String),
+    /// The expression failed.
+    #[error("{0}")]
+    Failed(String),
+    /// The value cannot stand for a command value (a map, an array of 2, ...).
+    #[error("{0}")]
+    NotAValue(String),
+}
+
 /// Evaluates substitutions for the parser; the executor implements it over its Rhai scope.
 pub trait Substitute {
     /// The value of variable `name` (`@name`). The error text is shown after the token.
-    fn var(&mut self, name: &str) -> Result<Value, String>;
+    fn var(&mut self, name: &str) -> Result<Value, SubstituteError>;
     /// The value of the expression `src` (the text between `[` and `]`).
-    fn expr(&mut self, src: &str) -> Result<Value, String>;
+    fn expr(&mut self, src: &str) -> Result<Value, SubstituteError>;
 }
 
 /// A [`Substitute`] that refuses every substitution (no scripting engine at hand).
@@ -49,11 +66,11 @@ pub trait Substitute {
 pub struct NoSubstitute;
 
 impl Substitute for NoSubstitute {
-    fn var(&mut self, _name: &str) -> Result<Value, String> {
-        Err("substitutions are not available here".into())
+    fn var(&mut self, _name: &str) -> Result<Value, SubstituteError> {
+        Err(SubstituteError::Unavailable)
     }
-    fn expr(&mut self, _src: &str) -> Result<Value, String> {
-        Err("substitutions are not available here".into())
+    fn expr(&mut self, _src: &str) -> Result<Value, SubstituteError> {
+        Err(SubstituteError::Unavailable)
     }
 }
 

@@ -1051,7 +1051,7 @@ pub static COMMANDS: &[CommandSpec] = &[
         .pos(&[kw("histories", Kind::Strs { min: 1, max: usize::MAX }, "-", "", "history names").meta("H...").req()])
         .kws(&[
             flag("step", "steps on the horizontal axis instead of model time"),
-            kw("size", Kind::Reals { min: 1, max: 2 }, "px", "1600 900", "picture width [and height]").meta("W [H]"),
+            kw("size", Kind::Reals { min: 1, max: 2 }, "px", "1600", "picture width [and height]; the height is 900 px for one history, 500 px more for each further one when not given").meta("W [H]"),
             kw("title", Kind::Str, "-", "", "title (default: the history names)").meta("T"),
             kw("file", Kind::Str, "-", "", "output file, .png or .svg").meta("F").req(),
         ]),

@@ -25,7 +25,7 @@ pub use crate::lang::fields::{ColorBy, FieldDef, Span, COLOR_BY_NAMES, FIELDS};
 impl ColorBy {
     /// [`ColorBy::from_key`] with the error as an [`IoError`].
     pub fn parse(s: &str) -> IoResult<ColorBy> {
-        ColorBy::from_key(s).map_err(IoError::Invalid)
+        ColorBy::from_key(s).map_err(|e| IoError::Invalid(e.to_string()))
     }
 }
 

@@ -10,7 +10,7 @@
 //! doc) so `help rhai` and tab completion know it.
 
 pub use super::convert::as_f64;
-use super::convert::{check_keys, finite_vec3, int, num, to_vec3, v3r};
+use super::convert::{balls, check_keys, finite_vec3, int, num, to_vec3, v3r};
 use super::{add_callback, SessionHost, Shared};
 use crate::core::balls::fix;
 use crate::core::math::Shown;
@@ -169,7 +169,7 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("walls", "walls()", "array of handles of every wall"),
     ("servo", "servo(wall_name, stress [, #{gain, vmax, area}]) or servo(wall_name, (), #{force, ...})", "servo a wall to a normal stress, Pa (or a force, N), as `wall servo`; vmax m/s, area m^2"),
     ("servo_off", "servo_off(wall_name)", "stop a wall's servo and its normal velocity, as `wall servo name W off`"),
-    ("ball_servo", "ball_servo(name, stress or (), #{balls, direction, area, force, gain, vmax})", "a rigid group of balls under a servo, as `ball servo`: balls (a group name or an array of ids), direction (vec3), area (m^2), stress (Pa) or force (N); a given group keeps what is left out"),
+    ("ball_servo", "ball_servo(name, stress or (), #{balls, direction, area, force, gain, vmax})", "a rigid group of balls under a servo, as `ball servo`: balls (a group name or an array of ids), direction (vec3), area (m^2), stress (Pa) or force (N), gain (-), vmax (m/s); a given group keeps what is left out; prints the group's state"),
     ("ball_servo_off", "ball_servo_off(name)", "stop a rigid group's servo and dissolve it (its balls stay fixed, at rest)"),
     ("rigid_group", "rigid_group(name) -> #{stress, normal_force, force, position, velocity, direction, stiffness, target, balls}", "a rigid group now: stress (Pa, () without an area), forces (N), mean ball centre (m), velocity (m/s), stiffness (N/m), ball ids"),
     ("generate", "generate(#{number, radius, gauss, cutoff, box, tries, group, density, seed}) -> #{placed, requested, attempts, porosity, first_id}", "random non-overlapping balls, as `ball generate`; radius: R or [RLO, RHI]; gauss: true (mean (RLO+RHI)/2, std (RHI-RLO)/2); cutoff: [LO, HI] x mean (implies gauss); density kg/m^3 (2650); seed: restart the random stream from it first; shows progress like the command"),
@@ -185,6 +185,8 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("ball_stresses", "ball_stresses() -> array", "bulk: mean stress of every ball, Pa, compression positive (dense order)"),
     ("callback", "callback(fn_ptr_or_name, every)", "call a function of no argument every N steps"),
     ("on_bond_break", "fn on_bond_break(e) { ... }", "defined by you: called once per bond broken in a step, e as in bond_events()"),
+    ("bond", "bond(#{normal_strength, shear_strength [, gap, group]})", "contact bonds (force only) on the pairs touching now, as `contact bond`: strengths N, gap m; group: only that ball group's pairs"),
+    ("parallel_bond", "parallel_bond(#{kn, normal_strength, shear_strength [, ks, radius_multiplier, gap, group]})", "parallel bonds on the pairs touching now, as `contact parallel-bond`: kn, ks Pa/m, strengths Pa, gap m"),
     ("bond_count", "bond_count()", "intact bonds (cohesion, contact and parallel)"),
     ("bond_breaks", "bond_breaks()", "bonds broken so far"),
     ("bond_events", "bond_events([since]) -> array of #{step, time, ball1, ball2, kind, mode, point}", "breakages so far (from index since)"),
@@ -208,6 +210,7 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("fluid_cells", "fluid_cells() -> #{nx, ny, nz, count, lo, hi, size} or ()", "the fluid grid"),
     ("fluid_cell", "fluid_cell(i, j, k) or fluid_cell(index)", "#{porosity, pressure, gradient, velocity, ball_velocity, beta, centre}"),
     ("fluid_field", "fluid_field(name) -> array", "per cell (index i + nx (j + ny k)): porosity, pressure, speed, velocity-x|y|z, gradient-x|y|z, beta, solid"),
+    ("plot_reference", "plot_reference()", "the current ball positions become the reference of color_by \"displacement\", as `plot reference`"),
     ("plot_balls", "plot_balls(file [, #{color_by, forces, bonds, velocity, view, slice, limits, size, title}])", "ball picture, PNG or SVG by extension, as `plot balls`"),
     ("plot_history", "plot_history(file, name or [names] [, #{size, title, step}])", "line chart of histories, as `plot history`"),
     ("plot_fluid", "plot_fluid(file [, #{field, view, size}])", "map of the fluid pressure or porosity, as `plot fluid`"),
@@ -217,7 +220,7 @@ pub const RHAI_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("restore", "restore(file)", "restore a saved state, as `model restore`"),
     ("export_vtk", "export_vtk(prefix [, every or #{every, ascii}])", "VTK files for ParaView, as `export vtk`"),
     ("export_hdf5", "export_hdf5(file [, #{append, every}])", "HDF5 snapshot (feature `hdf5`), as `export hdf5`"),
-    ("export_html", "export_html(file [, #{color_by, forces, walls, series, every, group}])", "self-contained 3D web page of the balls, as `export html`"),
+    ("export_html", "export_html(file [, #{color_by, forces, walls, series, every, balls, group}])", "self-contained 3D web page of the balls, as `export html`; its range: balls (a group name or an array of ids) or group"),
     ("vec3", "vec3(x, y, z)", "a vector: .x .y .z, + - * /, dot, cross, norm, normalize"),
     ("dot", "dot(a, b)", "dot product of two vec3"),
     ("cross", "cross(a, b)", "cross product of two vec3"),
@@ -277,14 +280,10 @@ pub(super) fn busy() -> Box<EvalAltResult> {
     "the model is busy (a step is running)".into()
 }
 
-fn ball_index(w: &World, id: u32) -> R<usize> {
-    w.balls.index(id).ok_or_else(|| {
-        if id < w.balls.next_id() {
-            format!("ball {id} no longer exists (it was deleted)").into()
-        } else {
-            format!("no ball has id {id}").into()
-        }
-    })
+pub(super) fn ball_index(w: &World, id: u32) -> R<usize> {
+    w.balls
+        .index(id)
+        .ok_or_else(|| exec::missing_ball(w, id).into())
 }
 
 fn wall_index(w: &World, name: &str) -> R<usize> {
@@ -391,34 +390,38 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     register_rigid(engine, sh);
 }
 
-/// Dense indices of the balls an option names: a ball group's name, or an array of ball ids
-/// or ball handles.
-fn balls_of(w: &World, d: &Dynamic) -> R<Vec<usize>> {
-    if let Ok(name) = d.clone().into_string() {
-        let g = w
-            .find_group(&name)
-            .ok_or_else(|| format!("ball_servo: no ball group is named '{name}'"))?;
-        return Ok((0..w.balls.len())
-            .filter(|&i| w.balls.group[i] == g)
-            .collect());
+/// The spec of `ball_servo(name, stress or (), #{balls, direction, area, force, gain, vmax})`:
+/// the keywords of `ball servo` (`vmax` or `velocity_max` for `velocity-max`).
+fn ball_servo_spec(name: &str, stress: &Dynamic, opts: &Map) -> R<exec::BallServoSpec> {
+    check_keys(
+        opts,
+        &["balls", "direction", "area", "force", "gain", "vmax", "velocity_max"],
+        "ball_servo",
+    )?;
+    let real = |k: &str| opts.get(k).map(|v| num(v, k)).transpose();
+    let mut spec = exec::BallServoSpec {
+        name: name.to_string(),
+        balls: opts
+            .get("balls")
+            .map(|v| balls(v, "balls"))
+            .transpose()?
+            .unwrap_or_default(),
+        direction: opts
+            .get("direction")
+            .map(|v| to_vec3(v, "direction"))
+            .transpose()?,
+        area: real("area")?,
+        gain: real("gain")?,
+        velocity_max: real("vmax")?.or(real("velocity_max")?),
+        ..Default::default()
+    };
+    if !stress.is_unit() {
+        spec.target = Some(ServoTarget::Stress(num(stress, "stress")?));
     }
-    let a = d.as_array_ref().map_err(|t| {
-        format!("ball_servo: `balls` must be a group name or an array of ball ids, got {t}")
-    })?;
-    a.iter()
-        .map(|x| {
-            let id = match x.clone().try_cast::<BallRef>() {
-                Some(b) => b.id,
-                None => {
-                    let id = x.as_int().map_err(|t| {
-                        format!("ball_servo: `balls` holds a {t}, expected ball ids")
-                    })?;
-                    u32::try_from(id).map_err(|_| format!("ball_servo: no ball has id {id}"))?
-                }
-            };
-            ball_index(w, id)
-        })
-        .collect()
+    if let Some(f) = real("force")? {
+        spec.target = Some(ServoTarget::Force(f));
+    }
+    Ok(spec)
 }
 
 /// `ball_servo`, `ball_servo_off`, `rigid_group`: rigid groups of balls under a servo.
@@ -426,41 +429,27 @@ fn register_rigid(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_fn(
         "ball_servo",
-        move |name: &str, stress: Dynamic, opts: Map| -> R<()> {
-            let mut spec = crate::core::rigid::RigidServoSpec::default();
-            if !stress.is_unit() {
-                spec.target = Some(ServoTarget::Stress(num(&stress, "stress")?));
-            }
-            write(&s, |w| {
-                for (k, v) in &opts {
-                    match k.as_str() {
-                        "balls" => spec.balls = Some(balls_of(w, v)?),
-                        "direction" => spec.direction = Some(to_vec3(v, "direction")?),
-                        "area" => spec.area = Some(num(v, "area")?),
-                        "force" => spec.target = Some(ServoTarget::Force(num(v, "force")?)),
-                        "gain" => spec.gain = Some(num(v, "gain")?),
-                        "vmax" | "velocity_max" => spec.velocity_max = Some(num(v, "vmax")?),
-                        other => {
-                            return Err(format!(
-                                "ball_servo: unknown option `{other}` (balls, direction, area, \
-                                 force, gain, vmax)"
-                            )
-                            .into())
-                        }
-                    }
-                }
-                w.set_rigid_servo(name, spec)
-                    .map_err(|e| format!("ball_servo: {e}").into())
+        move |ctx: NativeCallContext, name: &str, stress: Dynamic, opts: Map| -> R<()> {
+            let spec = ball_servo_spec(name, &stress, &opts)?;
+            with_cx(&ctx, &s, "ball_servo", |cx| {
+                exec::ball_servo_run(cx, &spec, &call_at)
             })
         },
     );
     let s = sh.clone();
-    engine.register_fn("ball_servo_off", move |name: &str| -> R<()> {
-        write(&s, |w| {
-            w.clear_rigid_servo(name)
-                .map_err(|e| format!("ball_servo_off: {e}").into())
-        })
-    });
+    engine.register_fn(
+        "ball_servo_off",
+        move |ctx: NativeCallContext, name: &str| -> R<()> {
+            let spec = exec::BallServoSpec {
+                name: name.to_string(),
+                off: true,
+                ..Default::default()
+            };
+            with_cx(&ctx, &s, "ball_servo_off", |cx| {
+                exec::ball_servo_run(cx, &spec, &call_at)
+            })
+        },
+    );
     let s = sh.clone();
     engine.register_fn("rigid_group", move |name: &str| -> R<Map> {
         read(&s, |w| {

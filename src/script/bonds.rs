@@ -4,12 +4,13 @@
 //! `c.damp`, `c.balls`; setters `pos`, `vel`, `spin`, `damp`). The docs of these functions are
 //! listed in [`super::api::RHAI_FUNCTIONS`].
 
-use super::api::BallRef;
-use super::convert::{finite_vec3, num, v3r};
+use super::api::{with_cx, BallRef};
+use super::convert::{balls, check_keys, finite_vec3, num, text, v3r};
 use super::Shared;
+use crate::exec::{self, call_at, BallSelection, BondSpec};
 use crate::core::bond::BreakEvent;
 use crate::core::World;
-use rhai::{Array, Dynamic, Engine, FnPtr, Map, AST, INT};
+use rhai::{Array, Dynamic, Engine, FnPtr, Map, NativeCallContext, AST, INT};
 use std::rc::Rc;
 
 use super::api::{read, write, R};
@@ -96,8 +97,52 @@ macro_rules! clump_get {
     }};
 }
 
+/// The spec of `bond(#{...})` / `parallel_bond(#{...})`: the keywords of `contact bond` /
+/// `contact parallel-bond` with `_` for `-`, and the range as `group` (a group name) or
+/// `balls`.
+fn bond_spec(o: &Map, parallel: bool) -> R<BondSpec> {
+    let what = if parallel { "parallel_bond" } else { "bond" };
+    let keys: &[&str] = if parallel {
+        &[
+            "normal_strength",
+            "shear_strength",
+            "kn",
+            "ks",
+            "radius_multiplier",
+            "gap",
+            "group",
+            "balls",
+        ]
+    } else {
+        &["normal_strength", "shear_strength", "gap", "group", "balls"]
+    };
+    check_keys(o, keys, what)?;
+    let real = |k: &str| o.get(k).map(|v| num(v, k)).transpose();
+    Ok(BondSpec {
+        parallel,
+        normal_strength: real("normal_strength")?,
+        shear_strength: real("shear_strength")?,
+        kn: real("kn")?,
+        ks: real("ks")?,
+        radius_multiplier: real("radius_multiplier")?,
+        gap: real("gap")?,
+        balls: match (o.get("group"), o.get("balls")) {
+            (Some(g), _) => BallSelection::Group(text(g, "group")?),
+            (None, Some(b)) => balls(b, "balls")?,
+            (None, None) => BallSelection::All,
+        },
+    })
+}
+
 /// Registers the functions and the `Clump` type.
 pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
+    for (name, parallel) in [("bond", false), ("parallel_bond", true)] {
+        let s = sh.clone();
+        engine.register_fn(name, move |ctx: NativeCallContext, o: Map| -> R<()> {
+            let spec = bond_spec(&o, parallel)?;
+            with_cx(&ctx, &s, name, |cx| exec::bond_run(cx, &spec, &call_at))
+        });
+    }
     let s = sh.clone();
     engine.register_fn("bond_count", move || -> R<INT> {
         read(&s, |w| Ok(w.bonds.intact_count() as INT))

@@ -3,8 +3,9 @@
 //! only; the ranges and combinations of an operation's options are checked once, by the
 //! operation's spec (in the core or the executor), for the command and for Rhai alike.
 
-use super::api::{Vec3R, R};
+use super::api::{BallRef, Vec3R, R};
 use crate::core::{vec3, Vec3};
+use crate::exec::BallSelection;
 use rhai::{Dynamic, Map};
 
 /// A number from a Rhai value (int or float).
@@ -13,6 +14,29 @@ pub fn as_f64(d: &Dynamic) -> Option<f64> {
         return Some(f);
     }
     d.as_int().ok().map(|i| i as f64)
+}
+
+/// The balls an option names: a ball group's name, or an array of ball ids or ball handles.
+pub fn balls(d: &Dynamic, what: &str) -> R<BallSelection> {
+    if let Ok(name) = d.clone().into_string() {
+        return Ok(BallSelection::Group(name));
+    }
+    let a = d.as_array_ref().map_err(|t| {
+        format!("`{what}` must be a group name or an array of ball ids, got {t}")
+    })?;
+    let ids = a
+        .iter()
+        .map(|x| match x.clone().try_cast::<BallRef>() {
+            Some(b) => Ok(b.id),
+            None => {
+                let id = x
+                    .as_int()
+                    .map_err(|t| format!("`{what}` holds a {t}, expected ball ids"))?;
+                u32::try_from(id).map_err(|_| format!("no ball has id {id}"))
+            }
+        })
+        .collect::<Result<Vec<u32>, String>>()?;
+    Ok(BallSelection::Ids(ids))
 }
 
 /// A number (int or float).

@@ -12,7 +12,7 @@ use crate::exec::{self, at_least, call_at};
 use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, NativeCallContext, INT};
 use std::rc::Rc;
 
-use super::api::{read, write, R};
+use super::api::{ball_index, read, write, R};
 
 fn vr(v: &Vec3) -> Dynamic {
     Dynamic::from(v3r(v))
@@ -277,9 +277,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_get("force_fluid", move |b: &mut BallRef| -> R<Dynamic> {
         read(&s, |w| {
-            let i = w.balls.index(b.id).ok_or_else(|| -> Box<EvalAltResult> {
-                format!("ball {} does not exist", b.id).into()
-            })?;
+            let i = ball_index(w, b.id)?;
             Ok(vr(&w.fluid_force(i)))
         })
     });

@@ -51,12 +51,13 @@ pub use api::{
     api_help, members_of, Vec3R, BALL_METHODS, BALL_PROPERTIES, CLUMP_METHODS, CLUMP_PROPERTIES,
     CONTACT_PROPERTIES, RHAI_FUNCTIONS, VEC3_MEMBERS, WALL_PROPERTIES,
 };
+pub use output::{from_saved, to_saved, SavedValueError};
 pub use registered::{function_names, registered, Registered};
 pub use stdlib::{stdlib_help, stdlib_module_names, stdlib_source, LibResolver};
 pub use sys::SYS_FUNCTIONS;
 
 use crate::exec::{self, ErrorKind, ExecError, ExecResult, Host, HostError, Model, StopPoint};
-use crate::lang::{lex, DefineBlock, LangError, Script, Span, Substitute, Value};
+use crate::lang::{lex, DefineBlock, LangError, Script, Span, Substitute, SubstituteError, Value};
 use rhai::{Dynamic, Engine, EvalAltResult, FnPtr, Position, Scope, Stmt, AST};
 use std::cell::{Cell, Ref, RefCell, RefMut};
 use std::collections::HashMap;
@@ -665,7 +666,7 @@ impl Session {
     }
 
     /// Evaluates a Rhai expression in the global scope (what `[expr]` does).
-    pub fn eval(&self, expr: &str) -> Result<Dynamic, String> {
+    pub fn eval(&self, expr: &str) -> Result<Dynamic, HostError> {
         self.host().eval_expr(expr)
     }
 }
@@ -825,8 +826,11 @@ impl<'e> SessionHost<'e> {
     }
 
     /// Evaluates `[expr]` text in the global scope.
-    fn eval_expr(&self, src: &str) -> Result<Dynamic, String> {
-        let ast = self.engine.compile(src).map_err(|e| e.to_string())?;
+    fn eval_expr(&self, src: &str) -> Result<Dynamic, HostError> {
+        let ast = self
+            .engine
+            .compile(src)
+            .map_err(|e| HostError::Script(e.to_string()))?;
         let program = {
             let st = self.sh.st.borrow();
             AST::new(
@@ -845,10 +849,10 @@ impl<'e> SessionHost<'e> {
                 let pos = e.position();
                 e.set_position(Position::NONE);
                 let msg = rhai_message(&e);
-                match pos.position() {
+                HostError::Script(match pos.position() {
                     Some(c) if !pos.is_none() => format!("{msg} (column {c} of the expression)"),
                     _ => msg,
-                }
+                })
             })
     }
 
@@ -1054,7 +1058,7 @@ fn lower_first(s: &str) -> String {
 }
 
 /// A substitution value from a Rhai value.
-pub fn to_value(v: &Dynamic) -> Result<Value, String> {
+pub fn to_value(v: &Dynamic) -> Result<Value, SubstituteError> {
     let v = v.flatten_clone();
     if let Some(i) = v.clone().try_cast::<rhai::INT>() {
         return Ok(Value::Int(i));
@@ -1077,39 +1081,41 @@ pub fn to_value(v: &Dynamic) -> Result<Value, String> {
             let mut out = [0.0; 3];
             for (k, x) in a.iter().enumerate() {
                 out[k] = api::as_f64(x).ok_or_else(|| {
-                    format!(
+                    SubstituteError::NotAValue(format!(
                         "an array used as a vector must hold 3 numbers, got {}",
                         x.type_name()
-                    )
+                    ))
                 })?;
             }
             return Ok(Value::Vec3(out));
         }
-        return Err(format!(
+        return Err(SubstituteError::NotAValue(format!(
             "an array of {} values cannot stand for a command value (a vector needs 3)",
             a.len()
-        ));
+        )));
     }
-    Err(format!("a `{}` cannot stand for a command value (use a number, a string, a vec3 or an array of 3 numbers)", v.type_name()))
+    Err(SubstituteError::NotAValue(format!("a `{}` cannot stand for a command value (use a number, a string, a vec3 or an array of 3 numbers)", v.type_name())))
 }
 
 impl Substitute for SessionHost<'_> {
-    fn var(&mut self, name: &str) -> Result<Value, String> {
+    fn var(&mut self, name: &str) -> Result<Value, SubstituteError> {
         let g = self.sh.globals.borrow();
         match g.get(name) {
             Some(v) => to_value(v),
             None => {
                 let near = crate::lang::parse::suggest(name, g.names.iter().map(String::as_str));
-                Err(match near {
+                Err(SubstituteError::NotFound(match near {
                     Some(n) => format!("no global variable named `{name}`; did you mean `{n}`?"),
                     None => format!("no global variable named `{name}` (define it at the top level of a `define` block)"),
-                })
+                }))
             }
         }
     }
 
-    fn expr(&mut self, src: &str) -> Result<Value, String> {
-        let v = self.eval_expr(src)?;
+    fn expr(&mut self, src: &str) -> Result<Value, SubstituteError> {
+        let v = self
+            .eval_expr(src)
+            .map_err(|e| SubstituteError::Failed(e.to_string()))?;
         to_value(&v)
     }
 }
@@ -1281,12 +1287,12 @@ impl Host for SessionHost<'_> {
     }
 
     fn save_state(&mut self) -> Result<(crate::io::save::HostState, Vec<String>), HostError> {
-        output::save_state(self).map_err(HostError::BadArgument)
+        output::save_state(self)
     }
 
     fn restore_state(&mut self, state: &crate::io::save::HostState) -> Result<(), HostError> {
         // What fails here is the saved state itself: a source, a value or a callback.
-        output::restore_state(self, state).map_err(HostError::BadArgument)
+        output::restore_state(self, state)
     }
 
     fn call_number(&mut self, function: &str) -> Result<f64, HostError> {

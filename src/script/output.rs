@@ -9,10 +9,10 @@
 //!   the command runs, so both share one implementation and one set of checks.
 
 use super::api::{with_cx, BallRef, Vec3R, WallRef};
-use super::convert::{check_keys, flag, int, reals, text, unknown_key};
+use super::convert::{balls, check_keys, flag, int, reals, text, unknown_key};
 use super::{Callback, Globals, SessionHost, Shared};
 use crate::exec::{
-    self, at_least, call_at, Hdf5Spec, HistorySpec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec,
+    self, at_least, call_at, BallSelection, Hdf5Spec, HostError, HistorySpec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec,
     VtkSpec,
 };
 use crate::io::save::{CallbackSpec, GlobalVar, HostState, Value};
@@ -25,8 +25,20 @@ use std::rc::Rc;
 
 type R<T> = Result<T, Box<EvalAltResult>>;
 
+/// Why a Rhai value and a save file's value do not convert into each other.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SavedValueError {
+    /// A value of this Rhai type cannot be kept in a save file (a contact snapshot, a
+    /// closure); the type's name.
+    #[error("{0}")]
+    Unsaveable(String),
+    /// A saved handle that names no valid ball id, function name or handle type.
+    #[error("{0}")]
+    BadHandle(String),
+}
+
 /// A Rhai value as plain data; `Err` names the type that cannot be saved.
-pub fn to_saved(v: &Dynamic) -> Result<Value, String> {
+pub fn to_saved(v: &Dynamic) -> Result<Value, SavedValueError> {
     let v = v.flatten_clone();
     if v.is_unit() {
         return Ok(Value::Unit);
@@ -79,11 +91,11 @@ pub fn to_saved(v: &Dynamic) -> Result<Value, String> {
             return Ok(Value::Handle("Fn".into(), f.fn_name().to_string()));
         }
     }
-    Err(v.type_name().to_string())
+    Err(SavedValueError::Unsaveable(v.type_name().to_string()))
 }
 
 /// A saved value back as a Rhai value.
-pub fn from_saved(v: &Value) -> Result<Dynamic, String> {
+pub fn from_saved(v: &Value) -> Result<Dynamic, SavedValueError> {
     Ok(match v {
         Value::Unit => Dynamic::UNIT,
         Value::Bool(b) => Dynamic::from(*b),
@@ -107,20 +119,28 @@ pub fn from_saved(v: &Value) -> Result<Dynamic, String> {
         Value::Blob(b) => Dynamic::from(b.clone() as Blob),
         Value::Handle(t, key) => match t.as_str() {
             "Ball" => Dynamic::from(BallRef {
-                id: key.parse().map_err(|_| format!("bad ball id '{key}'"))?,
+                id: key
+                    .parse()
+                    .map_err(|_| SavedValueError::BadHandle(format!("bad ball id '{key}'")))?,
             }),
             "Wall" => Dynamic::from(WallRef {
                 name: key.as_str().into(),
             }),
-            "Fn" => Dynamic::from(FnPtr::new(key.as_str()).map_err(|e| e.to_string())?),
-            other => return Err(format!("unknown saved handle type '{other}'")),
+            "Fn" => Dynamic::from(
+                FnPtr::new(key.as_str()).map_err(|e| SavedValueError::BadHandle(e.to_string()))?,
+            ),
+            other => {
+                return Err(SavedValueError::BadHandle(format!(
+                    "unknown saved handle type '{other}'"
+                )))
+            }
         },
     })
 }
 
 /// The host's part of a save file; globals holding values that cannot be saved (contact
 /// snapshots, closures) are left out with a note.
-pub(super) fn save_state(h: &SessionHost) -> Result<(HostState, Vec<String>), String> {
+pub(super) fn save_state(h: &SessionHost) -> Result<(HostState, Vec<String>), HostError> {
     let mut notes = Vec::new();
     let mut globals = Vec::new();
     {
@@ -160,7 +180,7 @@ pub(super) fn save_state(h: &SessionHost) -> Result<(HostState, Vec<String>), St
 
 /// Replace globals, functions, imports and callbacks by the saved ones. Everything is
 /// compiled and converted first; on error nothing changed.
-pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), String> {
+pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), HostError> {
     // Functions and imports.
     let mut lib = AST::empty();
     let mut imports: Vec<Stmt> = Vec::new();
@@ -169,7 +189,9 @@ pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), String
         let ast = h
             .engine
             .compile(src)
-            .map_err(|e| format!("saved Rhai source {} does not compile: {e}", k + 1))?;
+            .map_err(|e| {
+                HostError::BadArgument(format!("saved Rhai source {} does not compile: {e}", k + 1))
+            })?;
         imports.extend(
             ast.statements()
                 .iter()
@@ -186,7 +208,8 @@ pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), String
     // Globals.
     let mut globals = Globals::default();
     for g in &s.globals {
-        let v = from_saved(&g.value).map_err(|e| format!("global `{}`: {e}", g.name))?;
+        let v = from_saved(&g.value)
+            .map_err(|e| HostError::BadArgument(format!("global `{}`: {e}", g.name)))?;
         let v = if g.constant {
             v.into_read_only()
         } else {
@@ -201,12 +224,13 @@ pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), String
             .iter_functions()
             .any(|f| f.name == c.function && f.params.is_empty())
         {
-            return Err(format!(
+            return Err(HostError::BadArgument(format!(
                 "callback `{}` names no saved function of no argument",
                 c.function
-            ));
+            )));
         }
-        let f = FnPtr::new(c.function.as_str()).map_err(|e| e.to_string())?;
+        let f = FnPtr::new(c.function.as_str())
+            .map_err(|e| HostError::BadArgument(e.to_string()))?;
         callbacks.push(Callback {
             name: c.function.clone(),
             f,
@@ -343,9 +367,11 @@ fn hdf5_spec(file: &str, o: &Map) -> R<Hdf5Spec> {
 }
 
 /// The typed spec of `export_html(file, #{...})`: the options of `export html` as map keys
-/// (`color_by`, `forces`, `walls`, `series`, `every`, and `group` for a range of one group).
-fn html_spec(file: &str, o: &Map, sh: &Shared) -> R<crate::view::HtmlSpec> {
-    let mut spec = crate::view::HtmlSpec::new(file);
+/// (`color_by`, `forces`, `walls`, `series`, `every`), and its range as `balls` (a group
+/// name or an array of ball ids) or `group` (a group name).
+fn html_spec(file: &str, o: &Map) -> R<(crate::view::HtmlSpec, BallSelection)> {
+    let mut spec = exec::html_spec(file);
+    let mut sel = BallSelection::All;
     for (k, v) in o.iter() {
         match k.as_str().replace('-', "_").as_str() {
             "color_by" | "colour_by" | "color" => {
@@ -359,54 +385,38 @@ fn html_spec(file: &str, o: &Map, sh: &Shared) -> R<crate::view::HtmlSpec> {
                 spec.every =
                     at_least("every", int(v, "every")?, 0).map_err(|e| e.message.clone())?
             }
-            "group" => {
-                let g = text(v, "group")?;
-                let m = sh.model.try_borrow().map_err(|_| super::api::busy())?;
-                let w = &m.world;
-                let gid = w
-                    .find_group(&g)
-                    .ok_or_else(|| format!("export_html: no ball group is named '{g}'"))?;
-                spec.ids = Some(
-                    (0..w.balls.len())
-                        .filter(|&i| w.balls.group[i] == gid)
-                        .map(|i| w.balls.id[i])
-                        .collect(),
-                );
-            }
+            "balls" => sel = balls(v, "balls")?,
+            "group" => sel = BallSelection::Group(text(v, "group")?),
             _ => {
                 return Err(unknown_key(
                     k,
-                    &["color_by", "forces", "walls", "series", "every", "group"],
+                    &["color_by", "forces", "walls", "series", "every", "balls", "group"],
                     "export_html",
                 ))
             }
         }
     }
-    Ok(spec)
+    Ok((spec, sel))
 }
 
 /// Registers the output functions.
 pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
+    let export_html = move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
+        let (spec, sel) = html_spec(file, &o)?;
+        with_cx(&ctx, &s, "export_html", |cx| {
+            exec::export_html_run(cx, spec, &sel, &call_at)
+        })
+    };
+    engine.register_fn("export_html", export_html.clone());
     engine.register_fn(
         "export_html",
-        move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
-            let spec = html_spec(file, &o, &s)?;
-            with_cx(&ctx, &s, "export_html", |cx| {
-                exec::export_html_spec(cx, spec, call_at("file"))
-            })
-        },
+        move |ctx: NativeCallContext, file: &str| -> R<()> { export_html(ctx, file, Map::new()) },
     );
     let s = sh.clone();
-    engine.register_fn(
-        "export_html",
-        move |ctx: NativeCallContext, file: &str| -> R<()> {
-            let spec = html_spec(file, &Map::new(), &s)?;
-            with_cx(&ctx, &s, "export_html", |cx| {
-                exec::export_html_spec(cx, spec, call_at("file"))
-            })
-        },
-    );
+    engine.register_fn("plot_reference", move |ctx: NativeCallContext| -> R<()> {
+        with_cx(&ctx, &s, "plot_reference", exec::plot_reference_run)
+    });
     let s = sh.clone();
     let plot_balls = move |ctx: NativeCallContext, file: &str, o: Map| -> R<()> {
         let spec = plot_balls_spec(file, &o)?;

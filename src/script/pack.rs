@@ -16,7 +16,7 @@ use crate::exec::{self, at_least, call_at};
 use rhai::{Array, Dynamic, Engine, EvalAltResult, Map, NativeCallContext, FLOAT, INT};
 use std::rc::Rc;
 
-use super::api::{read, write, R};
+use super::api::{ball_index, read, write, R};
 
 /// A core refusal with the message the command gives (Rhai adds the position).
 fn plain(e: crate::core::CoreError) -> Box<EvalAltResult> {
@@ -408,10 +408,7 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
     let s = sh.clone();
     engine.register_get("stress_tensor", move |b: &mut BallRef| -> R<Array> {
         read(&s, |w| {
-            let i = w
-                .balls
-                .index(b.id)
-                .ok_or_else(|| format!("ball {} does not exist", b.id))?;
+            let i = ball_index(w, b.id)?;
             Ok(tensor(&w.ball_stress(i)))
         })
     });

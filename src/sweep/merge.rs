@@ -3,7 +3,7 @@
 //! fraction of each value), and merged.json (every task's whole results, for a report script).
 //! All are written in task order and sorted, so they are the same wherever the tasks ran.
 
-use super::{state, State, Sweep, Value, RESULTS};
+use super::{state, State, Sweep, SweepError, Value, RESULTS};
 use rhai::{Dynamic, Engine, Map};
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -82,7 +82,12 @@ fn stats(xs: &[f64]) -> (usize, f64, f64, f64, f64) {
 
 /// `sweep merge`. Returns the exit code: 0 when every task was merged (and the report, if
 /// any, succeeded); 1 when some task is missing or failed (what is there is still merged).
-pub fn merge(s: &Sweep) -> Result<i32, String> {
+pub fn merge(s: &Sweep) -> Result<i32, SweepError> {
+    merge_results(s).map_err(SweepError::Results)
+}
+
+/// [`merge`], its failure as text.
+fn merge_results(s: &Sweep) -> Result<i32, String> {
     // The done tasks' results, in task order.
     let mut rows: Vec<(usize, Map)> = Vec::new();
     let (mut missing, mut failed) = (Vec::new(), Vec::new());

@@ -23,6 +23,22 @@ mod run;
 mod slurm;
 
 pub use merge::merge;
+
+/// Why `ballast sweep` could not read a definition or merge its results; the message is the
+/// one printed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    /// The definition file cannot be read.
+    #[error("{0}")]
+    Io(String),
+    /// The definition is not valid (positioned at its file, line and column).
+    #[error("{0}")]
+    Definition(String),
+    /// The task results cannot be merged (a results file unreadable or not a JSON object, a
+    /// report that failed).
+    #[error("{0}")]
+    Results(String),
+}
 pub use run::{run_local, run_task, LocalOptions};
 pub use slurm::{slurm_script, SlurmOptions};
 
@@ -263,10 +279,25 @@ fn default_folder(values: &[(String, Value)]) -> String {
 impl Sweep {
     /// Loads a definition: evaluates the file (with `sets` as variables) and builds the task
     /// list. Every error names the file, line and column and is found before anything runs.
-    pub fn load(file: &Path, sets: &[(String, String)]) -> Result<Sweep, String> {
+    pub fn load(file: &Path, sets: &[(String, String)]) -> Result<Sweep, SweepError> {
         let name = file.to_string_lossy().to_string();
-        let text = std::fs::read_to_string(file)
-            .map_err(|e| format!("error: cannot read the sweep definition '{name}': {e}"))?;
+        let text = std::fs::read_to_string(file).map_err(|e| {
+            SweepError::Io(format!(
+                "error: cannot read the sweep definition '{name}': {e}"
+            ))
+        })?;
+        Sweep::from_definition(file, &name, &text, sets).map_err(SweepError::Definition)
+    }
+
+    /// [`Sweep::load`] of the text `text` of `file` (shown as `name`); `Err` is the
+    /// positioned message.
+    fn from_definition(
+        file: &Path,
+        name: &str,
+        text: &str,
+        sets: &[(String, String)],
+    ) -> Result<Sweep, String> {
+        let name = name.to_string();
         let dir = file.parent().map(Path::to_path_buf).unwrap_or_default();
         let mut engine = Engine::new();
         engine.set_max_expr_depths(64, 32);
@@ -287,7 +318,7 @@ impl Sweep {
         }
         let lines: Vec<&str> = text.split('\n').collect();
         let value = engine
-            .eval_with_scope::<Dynamic>(&mut scope, &text)
+            .eval_with_scope::<Dynamic>(&mut scope, text)
             .map_err(|e| {
                 let pos = e.position();
                 let line = pos.line().unwrap_or(1);
@@ -304,7 +335,7 @@ impl Sweep {
                 )
                 .to_string()
             })?;
-        let at = |word: &str, msg: String| error_at(&name, &text, word, msg);
+        let at = |word: &str, msg: String| error_at(&name, text, word, msg);
         let m: Map = value.clone().try_cast::<Map>().ok_or_else(|| {
             at(
                 "",

@@ -132,19 +132,38 @@ impl std::fmt::Debug for Live {
     }
 }
 
+/// Why the live view did not start.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LiveError {
+    /// The port could not be bound (taken, or not allowed).
+    #[error("cannot listen on 127.0.0.1:{port}: {message} (choose another port)")]
+    Listen {
+        /// The TCP port asked for.
+        port: u16,
+        /// The operating system's reason.
+        message: String,
+    },
+    /// The bound socket has no IP address.
+    #[error("the server has no IP address")]
+    NoAddress,
+    /// The server thread could not be started.
+    #[error("cannot start the view server: {0}")]
+    Thread(String),
+    /// `color-by displacement` without reference positions.
+    #[error("color-by displacement needs reference positions: run `plot reference` first")]
+    NoReference,
+}
+
 impl Live {
     /// Bind 127.0.0.1:`opts.port` and serve; `POST /stop` sets `interrupt`.
-    pub fn start(opts: LiveOptions, interrupt: Arc<AtomicBool>) -> Result<Live, String> {
+    pub fn start(opts: LiveOptions, interrupt: Arc<AtomicBool>) -> Result<Live, LiveError> {
         let server = tiny_http::Server::http(("127.0.0.1", opts.port)).map_err(|e| {
-            format!(
-                "cannot listen on 127.0.0.1:{}: {e} (choose another port)",
-                opts.port
-            )
+            LiveError::Listen {
+                port: opts.port,
+                message: e.to_string(),
+            }
         })?;
-        let addr = server
-            .server_addr()
-            .to_ip()
-            .ok_or("the server has no IP address")?;
+        let addr = server.server_addr().to_ip().ok_or(LiveError::NoAddress)?;
         let server = Arc::new(server);
         let shared = Arc::new(Shared {
             slot: Mutex::new(None),
@@ -155,7 +174,7 @@ impl Live {
         let thread = std::thread::Builder::new()
             .name("ballast-view".into())
             .spawn(move || serve(&s2, &sh2))
-            .map_err(|e| format!("cannot start the view server: {e}"))?;
+            .map_err(|e| LiveError::Thread(e.to_string()))?;
         Ok(Live {
             shared,
             server,

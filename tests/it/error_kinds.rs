@@ -186,3 +186,97 @@ fn bench_options_are_usage_errors() {
         "{e}"
     );
 }
+
+/// Every layer above the core gives its errors a kind: the session state a save file holds,
+/// the live view, help, substitutions, saved Rhai values, the benches and the sweeps.
+#[test]
+fn each_layer_s_errors_have_kinds() {
+    use ballast::io::history::StateError;
+    use ballast::io::save::SessionState;
+    // A restored history that does not line up; a reference that is not finite.
+    let mut s = session();
+    s.run_commands("t.dem", "history add name t time every 1")
+        .unwrap();
+    let mut state = SessionState::default();
+    state.output.histories = s.model().output.histories.clone();
+    assert_eq!(state.check(), Ok(()));
+    state.output.histories.list[0].every = 0;
+    assert_eq!(state.check(), Err(StateError::History("t".into())));
+    assert_eq!(
+        state.check().unwrap_err().to_string(),
+        "history 't' is inconsistent"
+    );
+    state.output.histories.list[0].every = 1;
+    state.output.reference = Some(vec![(0, [f64::NAN, 0.0, 0.0])]);
+    assert_eq!(state.check(), Err(StateError::Reference));
+
+    // The live view: a port that is taken.
+    use ballast::view::server::{Live, LiveError, LiveOptions};
+    use std::sync::atomic::AtomicBool;
+    use std::sync::Arc;
+    let first = Live::start(
+        LiveOptions {
+            port: 0,
+            ..Default::default()
+        },
+        Arc::new(AtomicBool::new(false)),
+    )
+    .unwrap();
+    let taken = LiveOptions {
+        port: first.addr().port(),
+        ..Default::default()
+    };
+    match Live::start(taken, Arc::new(AtomicBool::new(false))) {
+        Err(e @ LiveError::Listen { .. }) => {
+            assert!(e.to_string().ends_with("(choose another port)"), "{e}")
+        }
+        other => panic!("expected Listen, got {:?}", other.err()),
+    }
+    drop(first);
+
+    // Help on an unknown or ambiguous topic.
+    use ballast::lang::{help_text, HelpError};
+    assert!(matches!(help_text(Some("zzz")), Err(HelpError::Unknown(_))));
+    assert!(matches!(help_text(Some("p")), Err(HelpError::Ambiguous(_))));
+    assert_eq!(
+        help_text(Some("a b c d")),
+        Err(HelpError::TooManyWords("a b c d".into()))
+    );
+
+    // A substitution of no value, and of a value that cannot stand in a command.
+    use ballast::lang::{NoSubstitute, Substitute, SubstituteError};
+    assert_eq!(NoSubstitute.var("x"), Err(SubstituteError::Unavailable));
+    let mut h = s.host();
+    assert!(matches!(h.var("nosuch"), Err(SubstituteError::NotFound(_))));
+    assert!(matches!(h.expr("#{a: 1}"), Err(SubstituteError::NotAValue(_))));
+    assert!(matches!(h.expr("1 +"), Err(SubstituteError::Failed(_))));
+    drop(h);
+    assert!(matches!(s.eval("1 +"), Err(HostError::Script(_))));
+
+    // Saved Rhai values.
+    use ballast::script::{from_saved, to_saved, SavedValueError};
+    let v = s.eval("Fn(\"abs\").curry(1)").unwrap();
+    assert!(matches!(to_saved(&v), Err(SavedValueError::Unsaveable(_))));
+    let bad = ballast::io::save::Value::Handle("Ball".into(), "x".into());
+    assert!(matches!(from_saved(&bad), Err(SavedValueError::BadHandle(_))));
+
+    // A bench's input file that cannot be read is an I/O error, not a failed run.
+    match ballast::bench::settle::read_lammps_data("/nonexistent/ballast.data") {
+        Err(e @ CliError::Io(_)) => assert_eq!(e.exit_code(), 2),
+        other => panic!("expected Io, got {:?}", other.err().map(|e| e.to_string())),
+    }
+
+    // A sweep definition that cannot be read, or that is not valid.
+    use ballast::sweep::{Sweep, SweepError};
+    let d = tmp("sweep");
+    assert!(matches!(
+        Sweep::load(&d.join("none.rhai"), &[]),
+        Err(SweepError::Io(_))
+    ));
+    std::fs::write(d.join("bad.rhai"), "let x = ;").unwrap();
+    assert!(matches!(
+        Sweep::load(&d.join("bad.rhai"), &[]),
+        Err(SweepError::Definition(_))
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -296,13 +296,39 @@ fn a_refused_output_option_gives_the_same_message_and_writes_nothing() {
             39,
             "`gain` must be > 0, got -1",
         ),
+        (
+            "ball servo name p stress 1e3 area 1e-4 direction (0,0,-1) velocity-max -1".to_string(),
+            "ball_servo(\"p\", 1e3, #{area: 1e-4, direction: vec3(0,0,-1), vmax: -1});"
+                .to_string(),
+            0,
+            "`velocity-max` must be > 0, got -1",
+        ),
+        (
+            "ball servo name p stress 1e3 area 1e-4 direction (0,0,-1)".to_string(),
+            "ball_servo(\"p\", 1e3, #{area: 1e-4, direction: vec3(0,0,-1)});".to_string(),
+            1,
+            "`ball servo`: 'p' is a new rigid group: give its balls with `range` (a group, ids \
+             or a box; `balls` of `ball_servo`)",
+        ),
+        (
+            "contact parallel-bond kn -1 normal-strength 1e6 shear-strength 1e6".to_string(),
+            "parallel_bond(#{kn: -1, normal_strength: 1e6, shear_strength: 1e6});".to_string(),
+            0,
+            "invalid kn: expected a finite value > 0, got -1",
+        ),
+        (
+            format!("export html \"{}\" range group nope", d.join("x.html").display()),
+            format!("export_html(\"{}\", #{{group: \"nope\"}});", d.join("x.html").display()),
+            0,
+            "no ball group is named 'nope'",
+        ),
     ] {
         let ce = a.run_commands("t.dem", &c).unwrap_err();
         let re = b.run_rhai("t.rhai", &r).unwrap_err();
-        let col = if col == 0 {
-            c.rfind("-1").unwrap() + 1
-        } else {
-            col
+        let col = match col {
+            0 if c.contains("range") => c.rfind("group").unwrap() + 1,
+            0 => c.rfind("-1").unwrap() + 1,
+            _ => col,
         };
         assert_eq!(same_error(ce, re, col), msg, "{c}");
     }
@@ -313,8 +339,112 @@ fn a_refused_output_option_gives_the_same_message_and_writes_nothing() {
         assert!(m.output.histories.list.is_empty());
         assert!(m.output.vtk.is_empty());
         assert!(m.world.walls[0].servo.is_none());
+        assert!(m.world.rigid.is_empty());
+        assert!(m.html.is_empty());
         assert_eq!(m.world.step, 0);
     }
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Two packs of balls: `sand` (40) below and `top` (9) above.
+const PACKS: &str = "ball generate number 40 radius 0.001 box 0 0.02 0 0.02 0 0.01 seed 2 group sand\n\
+                     ball generate number 9 radius 0.001 box 0 0.02 0 0.02 0.012 0.02 seed 3 group top\n";
+
+#[test]
+fn ball_servo_is_the_same_from_both_fronts() {
+    let (mut a, mut b) = (session(), session());
+    for s in [&mut a, &mut b] {
+        cmd(s, PACKS);
+        let _ = s.take_output();
+    }
+    let rigid = |s: &Session| format!("{:?}", s.model().world.rigid);
+    cmd(
+        &mut a,
+        "ball servo name platen stress 500 area 4e-4 direction (0,0,-1) gain 0.3 \
+         velocity-max 0.05 range group top\nmodel cycle 20",
+    );
+    rhai(
+        &mut b,
+        "ball_servo(\"platen\", 500, #{balls: \"top\", direction: vec3(0,0,-1), area: 4e-4, \
+         gain: 0.3, vmax: 0.05});\ncycle(20);",
+    );
+    assert!(rigid(&a).contains("0.3"), "{}", rigid(&a));
+    assert_eq!(rigid(&a), rigid(&b));
+    assert_eq!(state(&a), state(&b));
+    let printed = a.take_output();
+    assert!(printed.contains("rigid group platen: 9 ball(s)"), "{printed}");
+    assert_eq!(printed, b.take_output());
+    // Changed to a force target, then the first three sand balls joined by id.
+    let ids: Vec<u32> = a.model().world.balls.id[..3].to_vec();
+    cmd(
+        &mut a,
+        &format!(
+            "ball servo name platen force 0.2 range id {} {}\nmodel cycle 10",
+            ids[0], ids[2]
+        ),
+    );
+    rhai(
+        &mut b,
+        &format!("ball_servo(\"platen\", (), #{{force: 0.2, balls: {ids:?}}});\ncycle(10);"),
+    );
+    assert!(rigid(&a).contains("Force(0.2)"), "{}", rigid(&a));
+    assert_eq!(rigid(&a), rigid(&b));
+    assert_eq!(state(&a), state(&b));
+    cmd(&mut a, "ball servo name platen off");
+    rhai(&mut b, "ball_servo_off(\"platen\");");
+    assert!(a.model().world.rigid.is_empty());
+    assert_eq!(rigid(&a), rigid(&b));
+    assert_eq!(state(&a), state(&b));
+}
+
+#[test]
+fn plot_reference_and_export_html_are_the_same_from_both_fronts() {
+    let d = dir("html");
+    let f = |n: &str| d.join(n).display().to_string();
+    let (mut a, mut b) = (session(), session());
+    for s in [&mut a, &mut b] {
+        cmd(s, PACKS);
+        cmd(s, "model cycle 10");
+    }
+    cmd(
+        &mut a,
+        &format!(
+            "plot reference\nmodel cycle 20\n\
+             export html \"{}\" color-by displacement range group sand\n\
+             export html \"{}\" range id 2 6",
+            f("a.html"),
+            f("c.html")
+        ),
+    );
+    rhai(
+        &mut b,
+        &format!(
+            "plot_reference();\ncycle(20);\n\
+             export_html(\"{}\", #{{color_by: \"displacement\", group: \"sand\"}});\n\
+             export_html(\"{}\", #{{balls: [2, 3, 4, 5, 6]}});",
+            f("b.html"),
+            f("d.html")
+        ),
+    );
+    let page = |n: &str| std::fs::read_to_string(d.join(n)).unwrap();
+    assert_eq!(
+        a.model().output.reference,
+        b.model().output.reference,
+        "plot reference"
+    );
+    assert!(a.model().output.reference.is_some());
+    assert!(page("a.html").contains("displacement"));
+    assert_eq!(
+        page("a.html").replace("a.html", "b.html"),
+        page("b.html"),
+        "export html of a group"
+    );
+    assert_eq!(
+        page("c.html").replace("c.html", "d.html"),
+        page("d.html"),
+        "export html of ids"
+    );
+    assert_ne!(page("a.html").len(), page("c.html").len());
     let _ = std::fs::remove_dir_all(&d);
 }
 
@@ -442,4 +572,55 @@ fn fluid_coupling_is_the_same_from_both_fronts() {
     }
     assert_eq!(state(&a), before);
     assert_eq!(state(&b), before);
+}
+
+#[test]
+fn bonds_are_the_same_from_both_fronts() {
+    let (mut a, mut b) = (session(), session());
+    for s in [&mut a, &mut b] {
+        cmd(s, PACKS);
+        cmd(s, "model cycle 200");
+    }
+    let bonds = |s: &Session| format!("{:?}", s.model().world.bonds);
+    cmd(
+        &mut a,
+        "contact bond normal-strength 5 shear-strength 4 gap 3e-3 range group sand\n\
+         contact parallel-bond kn 1e9 normal-strength 1e6 shear-strength 2e6 \
+         radius-multiplier 0.8 gap 3e-3 range group top\nmodel cycle 20",
+    );
+    rhai(
+        &mut b,
+        "bond(#{normal_strength: 5, shear_strength: 4, gap: 3e-3, group: \"sand\"});\n\
+         parallel_bond(#{kn: 1e9, normal_strength: 1e6, shear_strength: 2e6, \
+         radius_multiplier: 0.8, gap: 3e-3, group: \"top\"});\ncycle(20);",
+    );
+    assert!(
+        a.model().world.bonds.intact_count() > 0,
+        "{}",
+        a.take_output()
+    );
+    assert_eq!(bonds(&a), bonds(&b));
+    assert_eq!(state(&a), state(&b));
+    assert_eq!(a.take_output(), b.take_output());
+    // The same refusal of a group that is not there, and of a missing strength in Rhai.
+    let ce = a
+        .run_commands("t.dem", "contact bond normal-strength 5 shear-strength 4 range group nope")
+        .unwrap_err();
+    let re = b
+        .run_rhai(
+            "t.rhai",
+            "bond(#{normal_strength: 5, shear_strength: 4, group: \"nope\"});",
+        )
+        .unwrap_err();
+    assert_eq!(same_error(ce, re, 55), "no ball group is named 'nope'");
+    let e = b
+        .run_rhai("t.rhai", "parallel_bond(#{kn: 1e9, normal_strength: 1e6});")
+        .unwrap_err();
+    assert!(
+        e.error
+            .message
+            .contains("`contact parallel-bond` needs `shear-strength`"),
+        "{e}"
+    );
+    assert_eq!(bonds(&a), bonds(&b));
 }

@@ -3,7 +3,7 @@
 
 use ballast::lang::{
     check_source, completions, help_text, lex, needs_more_input, parse_command, ArgValue, Command,
-    Item, LangError, NoSubstitute, RangeFilter, Script, Span, Substitute, Value, COMMANDS, NOUNS,
+    Item, LangError, NoSubstitute, RangeFilter, Script, Span, Substitute, SubstituteError, Value, COMMANDS, NOUNS,
     RANGE_ELEMENTS,
 };
 use std::collections::HashMap;
@@ -42,19 +42,19 @@ impl Fake {
 }
 
 impl Substitute for Fake {
-    fn var(&mut self, name: &str) -> Result<Value, String> {
+    fn var(&mut self, name: &str) -> Result<Value, SubstituteError> {
         self.calls.push(format!("@{name}"));
         self.vars
             .get(name)
             .cloned()
-            .ok_or_else(|| format!("variable `{name}` not found"))
+            .ok_or_else(|| SubstituteError::NotFound(format!("variable `{name}` not found")))
     }
-    fn expr(&mut self, src: &str) -> Result<Value, String> {
+    fn expr(&mut self, src: &str) -> Result<Value, SubstituteError> {
         self.calls.push(format!("[{src}]"));
         self.exprs
             .get(src)
             .cloned()
-            .ok_or_else(|| format!("cannot evaluate `{src}`"))
+            .ok_or_else(|| SubstituteError::Failed(format!("cannot evaluate `{src}`")))
     }
 }
 
@@ -589,10 +589,10 @@ fn the_asgian_example_parses() {
     /// Every substitution gives 1.0 (or the closure stress).
     struct Ones;
     impl Substitute for Ones {
-        fn var(&mut self, _: &str) -> Result<Value, String> {
+        fn var(&mut self, _: &str) -> Result<Value, SubstituteError> {
             Ok(Value::Real(6.48e6))
         }
-        fn expr(&mut self, _: &str) -> Result<Value, String> {
+        fn expr(&mut self, _: &str) -> Result<Value, SubstituteError> {
             Ok(Value::Real(1.0))
         }
     }
@@ -680,7 +680,7 @@ impl Chaos {
         self.0 ^= self.0 >> 27;
         self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
     }
-    fn value(&mut self) -> Result<Value, String> {
+    fn value(&mut self) -> Result<Value, SubstituteError> {
         Ok(match self.next() % 9 {
             0 => Value::Real(f64::NAN),
             1 => Value::Real(f64::INFINITY),
@@ -689,16 +689,16 @@ impl Chaos {
             4 => Value::Str(["", "stress", "x", "'", "a b"][(self.next() % 5) as usize].into()),
             5 => Value::Vec3([1.0, f64::NAN, -0.0]),
             6 => Value::Bool(true),
-            7 => return Err("boom".into()),
+            7 => return Err(SubstituteError::Failed("boom".into())),
             _ => Value::Real((self.next() % 2000) as f64 / 7.0 - 100.0),
         })
     }
 }
 impl Substitute for Chaos {
-    fn var(&mut self, _: &str) -> Result<Value, String> {
+    fn var(&mut self, _: &str) -> Result<Value, SubstituteError> {
         self.value()
     }
-    fn expr(&mut self, _: &str) -> Result<Value, String> {
+    fn expr(&mut self, _: &str) -> Result<Value, SubstituteError> {
         self.value()
     }
 }

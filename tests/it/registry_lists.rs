@@ -93,6 +93,22 @@ type Case = (
 
 const CASES: &[Case] = &[
     (
+        BALLS,
+        "ball servo name p stress 1e3 area 1e-2 direction (0,0,-1) {} range id 1 1\nmodel cycle 3",
+        "ball",
+        "servo",
+        &["gain"],
+        "0.2",
+    ),
+    (
+        BALLS,
+        "ball servo name p stress 1e3 area 1e-2 direction (0,0,-1) {} range id 1 1\nmodel cycle 3",
+        "ball",
+        "servo",
+        &["velocity-max"],
+        "0.01",
+    ),
+    (
         CLUMPS,
         "clump create template t position (0,0,0) {}",
         "clump",
@@ -220,4 +236,75 @@ fn the_registry_density_default_is_the_core_s() {
         let d: f64 = default_of(noun, verb, &["density"]).parse().unwrap();
         assert_eq!(d, ballast::core::world::DEFAULT_DENSITY, "{noun} {verb}");
     }
+}
+
+/// The word and size defaults of the pictures, the page and the live view are the registry's:
+/// a spec with an option left out gives the same drawing options as one that names the
+/// registry's default (plot history's height was once documented as a fixed 900 px).
+#[test]
+fn the_word_defaults_of_the_outputs_are_the_registry_s() {
+    use ballast::exec::{html_spec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec};
+    let text = |noun, verb, key| {
+        let d = COMMANDS
+            .iter()
+            .find(|c| c.noun == noun && c.verb == verb)
+            .and_then(|c| c.find_param(key))
+            .unwrap()
+            .default;
+        assert!(!d.is_empty(), "{noun} {verb} {key} documents no default");
+        d.to_string()
+    };
+    let nums = |noun, verb, key| -> Vec<f64> {
+        text(noun, verb, key)
+            .split_whitespace()
+            .map(|w| w.parse().unwrap())
+            .collect()
+    };
+    let omitted = PlotBallsSpec {
+        file: "x.png".into(),
+        ..Default::default()
+    };
+    let named = PlotBallsSpec {
+        color_by: Some(text("plot", "balls", "color-by")),
+        view: Some(text("plot", "balls", "view")),
+        size: Some(nums("plot", "balls", "size")),
+        ..omitted.clone()
+    };
+    assert_eq!(
+        format!("{:?}", omitted.options().unwrap()),
+        format!("{:?}", named.options().unwrap())
+    );
+    let omitted = PlotHistorySpec {
+        file: "h.png".into(),
+        names: vec!["a".into()],
+        ..Default::default()
+    };
+    let named = PlotHistorySpec {
+        size: Some(nums("plot", "history", "size")),
+        ..omitted.clone()
+    };
+    assert_eq!(
+        format!("{:?}", omitted.options().unwrap()),
+        format!("{:?}", named.options().unwrap())
+    );
+    let omitted = PlotFluidSpec {
+        file: "f.png".into(),
+        ..Default::default()
+    };
+    let named = PlotFluidSpec {
+        field: Some(text("plot", "fluid", "field")),
+        view: Some(text("plot", "fluid", "view")),
+        size: Some(nums("plot", "fluid", "size")),
+        ..omitted.clone()
+    };
+    assert_eq!(
+        format!("{:?}", omitted.options().unwrap()),
+        format!("{:?}", named.options().unwrap())
+    );
+    let page = html_spec("v.html");
+    assert_eq!(
+        Some(page.color_by),
+        ballast::plot::ColorBy::parse(&text("export", "html", "color-by")).ok()
+    );
+    assert_eq!(page.every.to_string(), text("export", "html", "every"));
 }

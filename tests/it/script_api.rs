@@ -371,7 +371,12 @@ fn substitution_values() {
     );
     assert_eq!(s.model().world.step, 3);
     assert_eq!(s.eval("n * 2").unwrap().as_int().unwrap(), 6);
-    assert!(s.eval("nosuch").unwrap_err().contains("nosuch"));
+    let e = s.eval("nosuch").unwrap_err();
+    assert!(e.to_string().contains("nosuch"), "{e}");
+    assert!(
+        matches!(e, ballast::exec::HostError::Script(_)),
+        "an unknown variable is a script error: {e:?}"
+    );
     cmds(
         &mut s,
         "wall create name @name position (0,0,1) normal (0,0,-1)",
