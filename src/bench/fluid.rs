@@ -9,8 +9,8 @@
 //! is the wall-clock time per step minus that of the plain steps (timed before and after,
 //! averaged), and also the fluid's own update time per step.
 
-use crate::cli::CliError;
 use super::settle::{box_side, read_lammps_data, settle_world, tile_bed, time_steps, D, RHO};
+use crate::cli::CliError;
 use crate::core::fluid::{Face, GradientSettings, GridSettings, Porosity};
 use crate::core::{vec3, Real, Vec3, World};
 

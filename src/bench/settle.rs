@@ -216,7 +216,10 @@ pub fn read_lammps_data(path: &str) -> Result<World, CliError> {
             if section.is_empty() {
                 continue;
             }
-            return Err(CliError::Failed(format!("{path}:{}: expected numbers", ln + 1)));
+            return Err(CliError::Failed(format!(
+                "{path}:{}: expected numbers",
+                ln + 1
+            )));
         };
         match section {
             "atoms" if nums.len() >= 7 => atoms.push((

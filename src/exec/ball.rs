@@ -288,7 +288,9 @@ pub(super) fn servo(cmd: &Command, cx: &mut Cx) -> ExecResult {
         "target" => cmd
             .get("stress")
             .or(cmd.get("force"))
-            .map_or(cmd.get("name").map_or(cmd.span, |a| a.value_span), |a| a.value_span),
+            .map_or(cmd.get("name").map_or(cmd.span, |a| a.value_span), |a| {
+                a.value_span
+            }),
         "balls" => cmd.span,
         k => command_at(cmd)(k),
     };

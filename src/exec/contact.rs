@@ -110,7 +110,11 @@ pub(super) fn parallel_bond(cmd: &Command, cx: &mut Cx) -> ExecResult {
 
 /// Install the bonds `spec` describes and report how many; the model is unchanged on error.
 pub fn bond_run(cx: &mut Cx, spec: &BondSpec, at: At) -> ExecResult {
-    let verb = if spec.parallel { "parallel-bond" } else { "bond" };
+    let verb = if spec.parallel {
+        "parallel-bond"
+    } else {
+        "bond"
+    };
     let need = |key: &'static str, v: Option<Real>| {
         v.ok_or_else(|| {
             cx.refused(

@@ -50,10 +50,10 @@ pub use misc::{is_rhai_file, resolve_path, DepthGuard, MAX_CALL_DEPTH};
 pub use model::{cycle_steps, servo_error, solve, solve_run, summary, SolveOutcome, SolveSpec};
 pub use output::after_step as output_after_step;
 pub use output::{
-    export_hdf5_run, export_html_run, html_spec, export_vtk_run, history_add_run, live_tick,
+    export_hdf5_run, export_html_run, export_vtk_run, history_add_run, html_spec, live_tick,
     model_restore_run, model_save_run, plot_balls_run, plot_fluid_run, plot_history_run,
-    plot_reference_run,
-    start_live, Hdf5Spec, HistorySpec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec, VtkSpec,
+    plot_reference_run, start_live, Hdf5Spec, HistorySpec, PlotBallsSpec, PlotFluidSpec,
+    PlotHistorySpec, VtkSpec,
 };
 pub use pack::{distribute_run, expand_run, generate_run};
 pub use spec::{at_least, call_at, command_at, missing_ball, At, BallSelection, OptionError};

@@ -264,9 +264,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> IoResult<SaveFile> {
     if version >= 3 {
         file.world.restore_rolling(rolling).map_err(damaged)?;
     }
-    file.session
-        .check()
-        .map_err(|e| damaged(e.to_string()))?;
+    file.session.check().map_err(|e| damaged(e.to_string()))?;
     file.world.prepare_restored(file.neighbors_dirty);
     Ok(file)
 }

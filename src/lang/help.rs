@@ -113,20 +113,19 @@ pub fn help_text(topic: Option<&str>) -> Result<String, HelpError> {
             words[1],
             quote(&c)
         ))),
-        Match::None => Err(HelpError::Unknown(match suggest(
-            words[1],
-            verbs.iter().map(|c| c.verb),
-        ) {
-            Some(s) => format!(
-                "unknown verb `{}` for `{noun}`; did you mean `{s}`?",
-                words[1]
-            ),
-            None => format!(
-                "unknown verb `{}` for `{noun}`; expected one of: {}",
-                words[1],
-                verbs.iter().map(|c| c.verb).collect::<Vec<_>>().join(", ")
-            ),
-        })),
+        Match::None => Err(HelpError::Unknown(
+            match suggest(words[1], verbs.iter().map(|c| c.verb)) {
+                Some(s) => format!(
+                    "unknown verb `{}` for `{noun}`; did you mean `{s}`?",
+                    words[1]
+                ),
+                None => format!(
+                    "unknown verb `{}` for `{noun}`; expected one of: {}",
+                    words[1],
+                    verbs.iter().map(|c| c.verb).collect::<Vec<_>>().join(", ")
+                ),
+            },
+        )),
     }
 }
 
@@ -684,21 +683,17 @@ mod tests {
             "{v}"
         );
         assert_eq!(
-            help_text(Some("contact model britle")).unwrap_err().to_string(),
+            help_text(Some("contact model britle"))
+                .unwrap_err()
+                .to_string(),
             "`contact model` has no keyword `britle`; did you mean `brittle`?"
         );
         assert_eq!(
             help_text(Some("a b c d")).unwrap_err(),
             HelpError::TooManyWords("a b c d".into())
         );
-        assert!(matches!(
-            help_text(Some("p")),
-            Err(HelpError::Ambiguous(_))
-        ));
-        assert!(matches!(
-            help_text(Some("zzz")),
-            Err(HelpError::Unknown(_))
-        ));
+        assert!(matches!(help_text(Some("p")), Err(HelpError::Ambiguous(_))));
+        assert!(matches!(help_text(Some("zzz")), Err(HelpError::Unknown(_))));
         assert_eq!(
             help_text(Some("a b c d")).unwrap_err().to_string(),
             "help takes at most three words (NOUN VERB KEYWORD), got `a b c d`"

@@ -395,7 +395,15 @@ pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
 fn ball_servo_spec(name: &str, stress: &Dynamic, opts: &Map) -> R<exec::BallServoSpec> {
     check_keys(
         opts,
-        &["balls", "direction", "area", "force", "gain", "vmax", "velocity_max"],
+        &[
+            "balls",
+            "direction",
+            "area",
+            "force",
+            "gain",
+            "vmax",
+            "velocity_max",
+        ],
         "ball_servo",
     )?;
     let real = |k: &str| opts.get(k).map(|v| num(v, k)).transpose();

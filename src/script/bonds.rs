@@ -7,9 +7,9 @@
 use super::api::{with_cx, BallRef};
 use super::convert::{balls, check_keys, finite_vec3, num, text, v3r};
 use super::Shared;
-use crate::exec::{self, call_at, BallSelection, BondSpec};
 use crate::core::bond::BreakEvent;
 use crate::core::World;
+use crate::exec::{self, call_at, BallSelection, BondSpec};
 use rhai::{Array, Dynamic, Engine, FnPtr, Map, NativeCallContext, AST, INT};
 use std::rc::Rc;
 

@@ -21,9 +21,9 @@ pub fn balls(d: &Dynamic, what: &str) -> R<BallSelection> {
     if let Ok(name) = d.clone().into_string() {
         return Ok(BallSelection::Group(name));
     }
-    let a = d.as_array_ref().map_err(|t| {
-        format!("`{what}` must be a group name or an array of ball ids, got {t}")
-    })?;
+    let a = d
+        .as_array_ref()
+        .map_err(|t| format!("`{what}` must be a group name or an array of ball ids, got {t}"))?;
     let ids = a
         .iter()
         .map(|x| match x.clone().try_cast::<BallRef>() {

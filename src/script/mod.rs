@@ -914,7 +914,14 @@ impl<'e> SessionHost<'e> {
         if let Some(o) = self.sh.st.borrow().module_origin.get(file) {
             return Some(*o);
         }
-        let lines = self.sh.st.borrow().module_sources.borrow().get(file).cloned()?;
+        let lines = self
+            .sh
+            .st
+            .borrow()
+            .module_sources
+            .borrow()
+            .get(file)
+            .cloned()?;
         let o = self.add_origin(file, 1, 0, lines);
         self.sh
             .st

@@ -12,8 +12,8 @@ use super::api::{with_cx, BallRef, Vec3R, WallRef};
 use super::convert::{balls, check_keys, flag, int, reals, text, unknown_key};
 use super::{Callback, Globals, SessionHost, Shared};
 use crate::exec::{
-    self, at_least, call_at, BallSelection, Hdf5Spec, HostError, HistorySpec, PlotBallsSpec, PlotFluidSpec, PlotHistorySpec,
-    VtkSpec,
+    self, at_least, call_at, BallSelection, Hdf5Spec, HistorySpec, HostError, PlotBallsSpec,
+    PlotFluidSpec, PlotHistorySpec, VtkSpec,
 };
 use crate::io::save::{CallbackSpec, GlobalVar, HostState, Value};
 use rhai::{
@@ -186,12 +186,9 @@ pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), HostEr
     let mut imports: Vec<Stmt> = Vec::new();
     let mut fn_names: Vec<(String, usize)> = Vec::new();
     for (k, src) in s.function_sources.iter().enumerate() {
-        let ast = h
-            .engine
-            .compile(src)
-            .map_err(|e| {
-                HostError::BadArgument(format!("saved Rhai source {} does not compile: {e}", k + 1))
-            })?;
+        let ast = h.engine.compile(src).map_err(|e| {
+            HostError::BadArgument(format!("saved Rhai source {} does not compile: {e}", k + 1))
+        })?;
         imports.extend(
             ast.statements()
                 .iter()
@@ -229,8 +226,8 @@ pub(super) fn restore_state(h: &SessionHost, s: &HostState) -> Result<(), HostEr
                 c.function
             )));
         }
-        let f = FnPtr::new(c.function.as_str())
-            .map_err(|e| HostError::BadArgument(e.to_string()))?;
+        let f =
+            FnPtr::new(c.function.as_str()).map_err(|e| HostError::BadArgument(e.to_string()))?;
         callbacks.push(Callback {
             name: c.function.clone(),
             f,
@@ -390,7 +387,9 @@ fn html_spec(file: &str, o: &Map) -> R<(crate::view::HtmlSpec, BallSelection)> {
             _ => {
                 return Err(unknown_key(
                     k,
-                    &["color_by", "forces", "walls", "series", "every", "balls", "group"],
+                    &[
+                        "color_by", "forces", "walls", "series", "every", "balls", "group",
+                    ],
                     "export_html",
                 ))
             }

@@ -132,9 +132,10 @@ impl ModuleResolver for LibResolver {
             let msg = format!("no module \"{path}\" (built-in modules: {known})");
             return Err(EvalAltResult::ErrorRuntime(msg.into(), pos).into());
         };
-        self.sources
-            .borrow_mut()
-            .insert(file.clone(), Rc::new(text.lines().map(str::to_string).collect()));
+        self.sources.borrow_mut().insert(
+            file.clone(),
+            Rc::new(text.lines().map(str::to_string).collect()),
+        );
         let mut ast = engine.compile(&text).map_err(|e| {
             Box::new(EvalAltResult::ErrorInModule(
                 file.clone(),

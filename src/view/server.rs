@@ -157,12 +157,11 @@ pub enum LiveError {
 impl Live {
     /// Bind 127.0.0.1:`opts.port` and serve; `POST /stop` sets `interrupt`.
     pub fn start(opts: LiveOptions, interrupt: Arc<AtomicBool>) -> Result<Live, LiveError> {
-        let server = tiny_http::Server::http(("127.0.0.1", opts.port)).map_err(|e| {
-            LiveError::Listen {
+        let server =
+            tiny_http::Server::http(("127.0.0.1", opts.port)).map_err(|e| LiveError::Listen {
                 port: opts.port,
                 message: e.to_string(),
-            }
-        })?;
+            })?;
         let addr = server.server_addr().to_ip().ok_or(LiveError::NoAddress)?;
         let server = Arc::new(server);
         let shared = Arc::new(Shared {

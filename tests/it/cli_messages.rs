@@ -248,7 +248,12 @@ fn an_error_in_a_module_names_the_module_file() {
 
     // A syntax error in the module: its own file and line, and where it was imported.
     std::fs::write(d.join("lib/broken.rhai"), "fn bad(x) {\n  let = 3;\n}\n").unwrap();
-    let (c, _, err) = run(&d, "m2.rhai", "import \"broken\" as b;\n", &["--lib", "lib"]);
+    let (c, _, err) = run(
+        &d,
+        "m2.rhai",
+        "import \"broken\" as b;\n",
+        &["--lib", "lib"],
+    );
     assert_eq!(c, Some(2), "{err}");
     assert_eq!(
         err,
@@ -272,7 +277,9 @@ fn an_error_in_a_module_names_the_module_file() {
     let head = format!("stdlib/flowback.rhai:{line}:28: error: read_text: missing.json: ");
     assert!(err.starts_with(&head), "{err}");
     assert!(
-        err.contains(&format!("{line} | fn load(file) {{ parse_json(read_text(file)) }}\n")),
+        err.contains(&format!(
+            "{line} | fn load(file) {{ parse_json(read_text(file)) }}\n"
+        )),
         "{err}"
     );
     assert!(

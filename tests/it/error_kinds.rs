@@ -248,7 +248,10 @@ fn each_layer_s_errors_have_kinds() {
     assert_eq!(NoSubstitute.var("x"), Err(SubstituteError::Unavailable));
     let mut h = s.host();
     assert!(matches!(h.var("nosuch"), Err(SubstituteError::NotFound(_))));
-    assert!(matches!(h.expr("#{a: 1}"), Err(SubstituteError::NotAValue(_))));
+    assert!(matches!(
+        h.expr("#{a: 1}"),
+        Err(SubstituteError::NotAValue(_))
+    ));
     assert!(matches!(h.expr("1 +"), Err(SubstituteError::Failed(_))));
     drop(h);
     assert!(matches!(s.eval("1 +"), Err(HostError::Script(_))));
@@ -258,7 +261,10 @@ fn each_layer_s_errors_have_kinds() {
     let v = s.eval("Fn(\"abs\").curry(1)").unwrap();
     assert!(matches!(to_saved(&v), Err(SavedValueError::Unsaveable(_))));
     let bad = ballast::io::save::Value::Handle("Ball".into(), "x".into());
-    assert!(matches!(from_saved(&bad), Err(SavedValueError::BadHandle(_))));
+    assert!(matches!(
+        from_saved(&bad),
+        Err(SavedValueError::BadHandle(_))
+    ));
 
     // A bench's input file that cannot be read is an I/O error, not a failed run.
     match ballast::bench::settle::read_lammps_data("/nonexistent/ballast.data") {

@@ -372,7 +372,10 @@ fn ball_servo_is_the_same_from_both_fronts() {
     assert_eq!(rigid(&a), rigid(&b));
     assert_eq!(state(&a), state(&b));
     let printed = a.take_output();
-    assert!(printed.contains("rigid group platen: 9 ball(s)"), "{printed}");
+    assert!(
+        printed.contains("rigid group platen: 9 ball(s)"),
+        "{printed}"
+    );
     assert_eq!(printed, b.take_output());
     // Changed to a force target, then the first three sand balls joined by id.
     let ids: Vec<u32> = a.model().world.balls.id[..3].to_vec();
@@ -604,7 +607,10 @@ fn bonds_are_the_same_from_both_fronts() {
     assert_eq!(a.take_output(), b.take_output());
     // The same refusal of a group that is not there, and of a missing strength in Rhai.
     let ce = a
-        .run_commands("t.dem", "contact bond normal-strength 5 shear-strength 4 range group nope")
+        .run_commands(
+            "t.dem",
+            "contact bond normal-strength 5 shear-strength 4 range group nope",
+        )
         .unwrap_err();
     let re = b
         .run_rhai(

@@ -3,8 +3,8 @@
 
 use ballast::lang::{
     check_source, completions, help_text, lex, needs_more_input, parse_command, ArgValue, Command,
-    Item, LangError, NoSubstitute, RangeFilter, Script, Span, Substitute, SubstituteError, Value, COMMANDS, NOUNS,
-    RANGE_ELEMENTS,
+    Item, LangError, NoSubstitute, RangeFilter, Script, Span, Substitute, SubstituteError, Value,
+    COMMANDS, NOUNS, RANGE_ELEMENTS,
 };
 use std::collections::HashMap;
 use std::path::PathBuf;
