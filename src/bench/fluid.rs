@@ -10,6 +10,7 @@
 //! averaged), and also the fluid's own update time per step.
 
 use super::settle::{box_side, read_lammps_data, settle_world, tile_bed, time_steps, D, RHO};
+use crate::cli::CliError;
 use crate::core::fluid::{Face, GradientSettings, GridSettings, Porosity};
 use crate::core::{vec3, Real, Vec3, World};
 
@@ -149,7 +150,7 @@ struct Row {
 }
 
 /// Run `ballast bench fluid`; prints its report.
-pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), String> {
+pub fn run_fluid(opts: &FluidBenchOptions) -> Result<(), CliError> {
     let mut w = match &opts.bed {
         Some(path) => {
             let mut w = read_lammps_data(path)?;

@@ -51,12 +51,13 @@ pub use api::{
     api_help, members_of, Vec3R, BALL_METHODS, BALL_PROPERTIES, CLUMP_METHODS, CLUMP_PROPERTIES,
     CONTACT_PROPERTIES, RHAI_FUNCTIONS, VEC3_MEMBERS, WALL_PROPERTIES,
 };
+pub use output::{from_saved, to_saved, SavedValueError};
 pub use registered::{function_names, registered, Registered};
 pub use stdlib::{stdlib_help, stdlib_module_names, stdlib_source, LibResolver};
 pub use sys::SYS_FUNCTIONS;
 
 use crate::exec::{self, ErrorKind, ExecError, ExecResult, Host, HostError, Model, StopPoint};
-use crate::lang::{lex, DefineBlock, LangError, Script, Span, Substitute, Value};
+use crate::lang::{lex, DefineBlock, LangError, Script, Span, Substitute, SubstituteError, Value};
 use rhai::{Dynamic, Engine, EvalAltResult, FnPtr, Position, Scope, Stmt, AST};
 use std::cell::{Cell, Ref, RefCell, RefMut};
 use std::collections::HashMap;
@@ -180,6 +181,10 @@ struct State {
     callbacks: Vec<Callback>,
     origins: Vec<Origin>,
     fn_origin: HashMap<String, usize>,
+    /// The source lines of imported modules, by file name (filled by the resolver).
+    module_sources: stdlib::ModuleSources,
+    /// The origin made for each imported module's file, on its first error.
+    module_origin: HashMap<String, usize>,
     /// Sources whose functions persist (for save files).
     fn_sources: Vec<String>,
     /// Cached AST that calls `__cb` after the imports (rebuilt when `version` changes).
@@ -342,6 +347,7 @@ pub struct Session {
 impl Session {
     /// A session with an empty model.
     pub fn new(opts: SessionOptions) -> Session {
+        let resolver = LibResolver::new(opts.lib_dirs.clone());
         let sh = Rc::new(Shared {
             model: RefCell::new(Model::new()),
             interrupt: Arc::new(AtomicBool::new(false)),
@@ -352,6 +358,8 @@ impl Session {
                 callbacks: Vec::new(),
                 origins: Vec::new(),
                 fn_origin: HashMap::new(),
+                module_sources: resolver.sources(),
+                module_origin: HashMap::new(),
                 fn_sources: Vec::new(),
                 call_ast: None,
                 version: 0,
@@ -375,7 +383,7 @@ impl Session {
         // only 8 nested calls). The binary runs on a thread with a large stack for them.
         engine.set_max_expr_depths(64, 32);
         engine.set_max_call_levels(64);
-        engine.set_module_resolver(LibResolver::new(opts.lib_dirs.clone()));
+        engine.set_module_resolver(resolver);
         {
             let sh2 = sh.clone();
             #[allow(deprecated)] // "volatile", not deprecated: the FISH globals need it
@@ -658,7 +666,7 @@ impl Session {
     }
 
     /// Evaluates a Rhai expression in the global scope (what `[expr]` does).
-    pub fn eval(&self, expr: &str) -> Result<Dynamic, String> {
+    pub fn eval(&self, expr: &str) -> Result<Dynamic, HostError> {
         self.host().eval_expr(expr)
     }
 }
@@ -818,8 +826,11 @@ impl<'e> SessionHost<'e> {
     }
 
     /// Evaluates `[expr]` text in the global scope.
-    fn eval_expr(&self, src: &str) -> Result<Dynamic, String> {
-        let ast = self.engine.compile(src).map_err(|e| e.to_string())?;
+    fn eval_expr(&self, src: &str) -> Result<Dynamic, HostError> {
+        let ast = self
+            .engine
+            .compile(src)
+            .map_err(|e| HostError::Script(e.to_string()))?;
         let program = {
             let st = self.sh.st.borrow();
             AST::new(
@@ -838,10 +849,10 @@ impl<'e> SessionHost<'e> {
                 let pos = e.position();
                 e.set_position(Position::NONE);
                 let msg = rhai_message(&e);
-                match pos.position() {
+                HostError::Script(match pos.position() {
                     Some(c) if !pos.is_none() => format!("{msg} (column {c} of the expression)"),
                     _ => msg,
-                }
+                })
             })
     }
 
@@ -898,6 +909,28 @@ impl<'e> SessionHost<'e> {
         LangError::new(&o.file, Span::new(file_line, col, len), &text, message)
     }
 
+    /// The origin of an imported module's file (made on first use), if `file` is one.
+    fn module_origin(&self, file: &str) -> Option<usize> {
+        if let Some(o) = self.sh.st.borrow().module_origin.get(file) {
+            return Some(*o);
+        }
+        let lines = self
+            .sh
+            .st
+            .borrow()
+            .module_sources
+            .borrow()
+            .get(file)
+            .cloned()?;
+        let o = self.add_origin(file, 1, 0, lines);
+        self.sh
+            .st
+            .borrow_mut()
+            .module_origin
+            .insert(file.to_string(), o);
+        Some(o)
+    }
+
     fn pos_text(&self, origin: usize, pos: Position) -> String {
         let e = self.error_at(origin, pos, String::new());
         format!("{}:{}:{}", e.file, e.line, e.col)
@@ -911,15 +944,20 @@ impl<'e> SessionHost<'e> {
         let mut org = origin;
         loop {
             match cur {
-                EvalAltResult::ErrorInFunctionCall(name, _src, inner, pos) => {
+                EvalAltResult::ErrorInFunctionCall(name, src, inner, pos) => {
                     let shown = if name.starts_with("anon$") {
                         "closure".to_string()
                     } else {
                         format!("function `{name}`")
                     };
                     notes.push(format!("in {shown} called at {}", self.pos_text(org, pos)));
-                    if let Some(o) = self.sh.st.borrow().fn_origin.get(&name) {
-                        org = *o;
+                    // A module's function names its module as its source; the session's
+                    // own functions have none and are found by name.
+                    if let Some(o) = self
+                        .module_origin(&src)
+                        .or_else(|| self.sh.st.borrow().fn_origin.get(&name).copied())
+                    {
+                        org = o;
                     }
                     cur = *inner;
                 }
@@ -928,19 +966,11 @@ impl<'e> SessionHost<'e> {
                         "in module '{name}' imported at {}",
                         self.pos_text(org, pos)
                     ));
+                    // Positions inside are in the module's own source.
+                    if let Some(o) = self.module_origin(&name) {
+                        org = o;
+                    }
                     cur = *inner;
-                    // Module positions are in the module's own source: show it by name.
-                    let msg = rhai_message_nopos(&cur);
-                    let p = cur.position();
-                    notes.insert(
-                        0,
-                        format!(
-                            "{name}.rhai:{}:{}: {msg}",
-                            p.line().unwrap_or(0),
-                            p.position().unwrap_or(0)
-                        ),
-                    );
-                    break;
                 }
                 _ => break,
             }
@@ -1035,7 +1065,7 @@ fn lower_first(s: &str) -> String {
 }
 
 /// A substitution value from a Rhai value.
-pub fn to_value(v: &Dynamic) -> Result<Value, String> {
+pub fn to_value(v: &Dynamic) -> Result<Value, SubstituteError> {
     let v = v.flatten_clone();
     if let Some(i) = v.clone().try_cast::<rhai::INT>() {
         return Ok(Value::Int(i));
@@ -1058,39 +1088,41 @@ pub fn to_value(v: &Dynamic) -> Result<Value, String> {
             let mut out = [0.0; 3];
             for (k, x) in a.iter().enumerate() {
                 out[k] = api::as_f64(x).ok_or_else(|| {
-                    format!(
+                    SubstituteError::NotAValue(format!(
                         "an array used as a vector must hold 3 numbers, got {}",
                         x.type_name()
-                    )
+                    ))
                 })?;
             }
             return Ok(Value::Vec3(out));
         }
-        return Err(format!(
+        return Err(SubstituteError::NotAValue(format!(
             "an array of {} values cannot stand for a command value (a vector needs 3)",
             a.len()
-        ));
+        )));
     }
-    Err(format!("a `{}` cannot stand for a command value (use a number, a string, a vec3 or an array of 3 numbers)", v.type_name()))
+    Err(SubstituteError::NotAValue(format!("a `{}` cannot stand for a command value (use a number, a string, a vec3 or an array of 3 numbers)", v.type_name())))
 }
 
 impl Substitute for SessionHost<'_> {
-    fn var(&mut self, name: &str) -> Result<Value, String> {
+    fn var(&mut self, name: &str) -> Result<Value, SubstituteError> {
         let g = self.sh.globals.borrow();
         match g.get(name) {
             Some(v) => to_value(v),
             None => {
                 let near = crate::lang::parse::suggest(name, g.names.iter().map(String::as_str));
-                Err(match near {
+                Err(SubstituteError::NotFound(match near {
                     Some(n) => format!("no global variable named `{name}`; did you mean `{n}`?"),
                     None => format!("no global variable named `{name}` (define it at the top level of a `define` block)"),
-                })
+                }))
             }
         }
     }
 
-    fn expr(&mut self, src: &str) -> Result<Value, String> {
-        let v = self.eval_expr(src)?;
+    fn expr(&mut self, src: &str) -> Result<Value, SubstituteError> {
+        let v = self
+            .eval_expr(src)
+            .map_err(|e| SubstituteError::Failed(e.to_string()))?;
         to_value(&v)
     }
 }
@@ -1262,12 +1294,12 @@ impl Host for SessionHost<'_> {
     }
 
     fn save_state(&mut self) -> Result<(crate::io::save::HostState, Vec<String>), HostError> {
-        output::save_state(self).map_err(HostError::BadArgument)
+        output::save_state(self)
     }
 
     fn restore_state(&mut self, state: &crate::io::save::HostState) -> Result<(), HostError> {
         // What fails here is the saved state itself: a source, a value or a callback.
-        output::restore_state(self, state).map_err(HostError::BadArgument)
+        output::restore_state(self, state)
     }
 
     fn call_number(&mut self, function: &str) -> Result<f64, HostError> {
