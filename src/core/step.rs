@@ -508,25 +508,20 @@ fn bonded_pair<L: ContactLaw>(
     }
 }
 
-/// A contact reaction on a ball of a later chunk, recorded in pass A for that chunk's pass B.
-#[derive(Clone, Copy)]
-struct Reaction {
-    /// Dense index of the ball receiving it.
-    ball: u32,
-    /// Force, N.
-    force: Vec3,
-    /// Moment, N·m.
-    torque: Vec3,
-}
-
-/// The reactions one chunk sends to one other, in pair order.
+/// The reactions one chunk sends to one other, in pair order. A reaction's ball and force are
+/// those of the sending chunk's pair (its `other` entry and the negated force it applied to
+/// its owner, which the pass keeps anyway), so a record is the pair's index and the moment:
+/// 28 bytes instead of 56 with the ball and force copied.
 #[derive(Default)]
 struct ReactionList {
     /// The receiving chunk.
     target: usize,
-    reactions: Vec<Reaction>,
+    /// Index of each reaction's pair in the sending chunk's lists.
+    pair: Vec<u32>,
+    /// Moment on the receiving ball, N·m.
+    torque: Vec<Vec3>,
     /// Normal and tangential stiffness of each contact, N/m: only for the automatic timestep,
-    /// else empty (it would be a fifth of the records' memory).
+    /// else empty.
     stiff: Vec<(Real, Real)>,
 }
 
@@ -544,16 +539,18 @@ struct Outgoing {
 impl Outgoing {
     fn clear(&mut self) {
         for list in &mut self.lists[..self.used] {
-            list.reactions.clear();
+            list.pair.clear();
+            list.torque.clear();
             list.stiff.clear();
         }
         self.used = 0;
     }
 
-    /// Record `r` (and its stiffnesses `k`) for the chunk of `size` balls that holds its ball.
+    /// Record the reaction of pair `k` on ball `ball` (moment `torque`, stiffnesses `k`) for
+    /// the chunk of `size` balls that holds the ball.
     #[inline(always)]
-    fn push(&mut self, r: Reaction, k: Option<(Real, Real)>, size: usize) {
-        let target = r.ball as usize / size;
+    fn push(&mut self, k: u32, ball: u32, torque: Vec3, stiff: Option<(Real, Real)>, size: usize) {
+        let target = ball as usize / size;
         let found = self.lists[..self.used]
             .iter()
             .rposition(|list| list.target == target);
@@ -566,19 +563,22 @@ impl Outgoing {
             self.used - 1
         });
         let list = &mut self.lists[at];
-        list.reactions.push(r);
-        if let Some(k) = k {
-            list.stiff.push(k);
+        list.pair.push(k);
+        list.torque.push(torque);
+        if let Some(s) = stiff {
+            list.stiff.push(s);
         }
     }
 
-    /// The reactions for chunk `target`, and their stiffnesses (empty without the automatic
-    /// timestep).
-    fn for_chunk(&self, target: usize) -> (&[Reaction], &[(Real, Real)]) {
+    /// The reactions for chunk `target`: pair indices, moments and stiffnesses (empty without
+    /// the automatic timestep).
+    fn for_chunk(&self, target: usize) -> (&[u32], &[Vec3], &[(Real, Real)]) {
         self.lists[..self.used]
             .iter()
             .find(|list| list.target == target)
-            .map_or((&[], &[]), |list| (&list.reactions[..], &list.stiff[..]))
+            .map_or((&[], &[], &[]), |list| {
+                (&list.pair[..], &list.torque[..], &list.stiff[..])
+            })
     }
 }
 
@@ -611,8 +611,10 @@ enum Sink<'s> {
 }
 
 impl Sink<'_> {
+    /// The reaction of pair `pair` on `ball`: `force` (the negated force the pair applied to
+    /// its owner), `torque` and the stiffnesses `k`.
     #[inline(always)]
-    fn send(&mut self, ball: u32, force: Vec3, torque: Vec3, k: (Real, Real)) {
+    fn send(&mut self, pair: u32, ball: u32, force: Vec3, torque: Vec3, k: (Real, Real)) {
         match self {
             Sink::Direct {
                 force: f,
@@ -627,15 +629,9 @@ impl Sink<'_> {
                     s[j].1 += k.1;
                 }
             }
-            Sink::Record(out, want_k, size) => out.push(
-                Reaction {
-                    ball,
-                    force,
-                    torque,
-                },
-                want_k.then_some(k),
-                *size,
-            ),
+            Sink::Record(out, want_k, size) => {
+                out.push(pair, ball, torque, want_k.then_some(k), *size)
+            }
         }
     }
 }
@@ -815,7 +811,7 @@ impl ChunkPass<'_> {
                             at!(own_k, lj).1 += kb.1;
                         }
                     } else {
-                        sink.send(o, fb, tb, kb);
+                        sink.send(k as u32, o, fb, tb, kb);
                     }
                     out
                 })
@@ -1080,6 +1076,7 @@ pub fn force_pass<L: ContactLaw, const ROLL: bool>(
             (0..nchunks).map(|_| None).collect()
         };
         let sources = &reactions.0;
+        let applied = &applied[..];
         let sums_b = force
             .par_chunks_mut(size)
             .zip(torque.par_chunks_mut(size))
@@ -1090,17 +1087,20 @@ pub fn force_pass<L: ContactLaw, const ROLL: bool>(
                 let mut ext = SCRATCH.take();
                 ext.zero_sums(fc.len());
                 let base = c * size;
-                for source in &sources[..c] {
-                    let (reactions, stiff) = source.for_chunk(c);
-                    for r in reactions {
-                        let l = r.ball as usize - base;
-                        ext.force[l] += r.force;
-                        ext.torque[l] += r.torque;
+                for (s, source) in sources[..c].iter().enumerate() {
+                    let (pairs, torques, stiff) = source.for_chunk(c);
+                    let (other, applied_s) = (&chunks[s].other, &applied[s]);
+                    for (&k, t) in pairs.iter().zip(torques) {
+                        let k = k as usize;
+                        let l = other[k] as usize - base;
+                        // The reaction is minus the applied force: x − f is x + (−f) bit for bit.
+                        ext.force[l] -= applied_s[k];
+                        ext.torque[l] += t;
                     }
-                    for (r, k) in reactions.iter().zip(stiff) {
-                        let l = r.ball as usize - base;
-                        ext.stiff[l].0 += k.0;
-                        ext.stiff[l].1 += k.1;
+                    for (&k, st) in pairs.iter().zip(stiff) {
+                        let l = other[k as usize] as usize - base;
+                        ext.stiff[l].0 += st.0;
+                        ext.stiff[l].1 += st.1;
                     }
                 }
                 for l in 0..fc.len() {

@@ -65,7 +65,9 @@ pub fn evaluate_cohesive<L: ContactLaw>(
     let (fn_el, kn) = L::normal(p, un - rest, r_eff);
     let damp_n = L::dashpot_normal(p, kn, m_eff);
     let fn_total = fn_el - damp_n * vn;
-    let kt = L::shear_stiffness(p, un, r_eff, fn_total.max(0.0), h.norm());
+    // The shear stiffness follows the overlap itself, the normal force the overlap since bonding.
+    let a = L::contact_radius(p, un, r_eff);
+    let kt = L::shear_stiffness(p, a, fn_total.max(0.0), h.norm());
     *h -= vt * (kt * dt);
     let damp_t = L::dashpot_shear(p, kt, m_eff);
     let mut ft = *h - vt * damp_t;

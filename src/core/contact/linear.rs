@@ -39,11 +39,11 @@ pub struct Linear;
 
 impl ContactLaw for Linear {
     #[inline(always)]
-    fn normal(p: &PairParams, un: Real, _r_eff: Real) -> (Real, Real) {
+    fn normal_at(p: &PairParams, un: Real, _a: Real) -> (Real, Real) {
         (p.kn * un, p.kn)
     }
     #[inline(always)]
-    fn shear_stiffness(p: &PairParams, _un: Real, _r: Real, _fn_el: Real, _ht: Real) -> Real {
+    fn shear_stiffness(p: &PairParams, _a: Real, _fn_el: Real, _ht: Real) -> Real {
         p.ks
     }
     // Constant stiffnesses: 2β√k is precomputed, one √m* per contact serves both dashpots.

@@ -5,8 +5,9 @@
 //!
 //! # To add a contact law
 //!
-//! 1. Write `src/core/contact/NAME.rs`: a unit struct implementing [`ContactLaw`] (`normal`:
-//!    the elastic normal force and tangent stiffness; `shear_stiffness`; the dashpots if the
+//! 1. Write `src/core/contact/NAME.rs`: a unit struct implementing [`ContactLaw`] (`normal_at`:
+//!    the elastic normal force and tangent stiffness; `shear_stiffness`; `contact_radius` if
+//!    both stiffnesses scale with the contact's size; the dashpots if the
 //!    stiffness is not constant; `GAP`, `range` and `range_of` for a law that acts across a
 //!    gap; `k_ref` if its reference stiffness is not `k_n`; `restitution` if its dashpot does
 //!    not give the linear law's), with its equations and references in the module doc, and
@@ -643,13 +644,27 @@ impl PairParams {
 
 /// The part of a contact law that differs between laws: elastic normal force and stiffnesses.
 pub trait ContactLaw: Send + Sync {
+    /// Radius of the contact area (m) at overlap `un` (m) for effective radius `r_eff` (m), for a
+    /// law whose stiffnesses scale with it (Hertz: a = √(R* u_n)), computed once per contact and
+    /// handed to [`ContactLaw::normal_at`] and [`ContactLaw::shear_stiffness`]. Laws that do not
+    /// read it: 0.
+    #[inline(always)]
+    fn contact_radius(_p: &PairParams, _un: Real, _r_eff: Real) -> Real {
+        0.0
+    }
+    /// Elastic normal force (N) and tangent normal stiffness (N/m) at overlap `un` (m), with
+    /// `a` (m) the law's [`ContactLaw::contact_radius`] at that overlap.
+    fn normal_at(p: &PairParams, un: Real, a: Real) -> (Real, Real);
     /// Elastic normal force (N) and tangent normal stiffness (N/m) at overlap `un` (m) for
     /// effective radius `r_eff` (m).
-    fn normal(p: &PairParams, un: Real, r_eff: Real) -> (Real, Real);
-    /// Tangential stiffness (N/m) given the overlap, the normal force `fn_el` (N) that sets the
-    /// Coulomb limit (elastic plus dashpot, after the dashpot mode's cut) and the magnitude of the
-    /// tangential history `ht` (N).
-    fn shear_stiffness(p: &PairParams, un: Real, r_eff: Real, fn_el: Real, ht: Real) -> Real;
+    #[inline(always)]
+    fn normal(p: &PairParams, un: Real, r_eff: Real) -> (Real, Real) {
+        Self::normal_at(p, un, Self::contact_radius(p, un, r_eff))
+    }
+    /// Tangential stiffness (N/m) given the [`ContactLaw::contact_radius`] `a` (m), the normal
+    /// force `fn_el` (N) that sets the Coulomb limit (elastic plus dashpot, after the dashpot
+    /// mode's cut) and the magnitude of the tangential history `ht` (N).
+    fn shear_stiffness(p: &PairParams, a: Real, fn_el: Real, ht: Real) -> Real;
     /// Normal dashpot coefficient c_n = 2β_n √(m* k_n), N·s/m, for tangent stiffness `kn`
     /// (N/m) and effective mass `m_eff` (kg).
     #[inline(always)]
@@ -724,17 +739,19 @@ pub struct ContactOut {
 }
 
 /// Normal force with dashpot, cut at the dashpot mode's floor (N), and the tangent normal
-/// stiffness (N/m). `vn`: normal relative velocity (m/s), negative while approaching. Both
-/// sides of a contact call this with the same arguments, so their forces agree to the bit.
+/// stiffness (N/m). `a`: the law's [`ContactLaw::contact_radius`] at overlap `un` (m), which
+/// the caller also hands to [`ContactLaw::shear_stiffness`]; `vn`: normal relative velocity
+/// (m/s), negative while approaching. Both sides of a contact call this with the same
+/// arguments, so their forces agree to the bit.
 #[inline(always)]
 pub fn normal_force<L: ContactLaw>(
     p: &PairParams,
     un: Real,
-    r_eff: Real,
+    a: Real,
     m_eff: Real,
     vn: Real,
 ) -> (Real, Real) {
-    let (fn_el, kn) = L::normal(p, un, r_eff);
+    let (fn_el, kn) = L::normal_at(p, un, a);
     let damp_n = L::dashpot_normal(p, kn, m_eff);
     ((fn_el - damp_n * vn).max(p.fn_floor), kn)
 }
@@ -785,8 +802,9 @@ pub fn evaluate<L: ContactLaw>(
 ) -> ContactOut {
     rotate_history(h, n);
     let vt = vrel - n * vn;
-    let (fn_total, kn) = normal_force::<L>(p, un, r_eff, m_eff, vn);
-    let kt = L::shear_stiffness(p, un, r_eff, fn_total, h.norm());
+    let a = L::contact_radius(p, un, r_eff);
+    let (fn_total, kn) = normal_force::<L>(p, un, a, m_eff, vn);
+    let kt = L::shear_stiffness(p, a, fn_total, h.norm());
     *h -= vt * (kt * dt);
     let damp_t = L::dashpot_shear(p, kt, m_eff);
     let mut ft = *h - vt * damp_t;

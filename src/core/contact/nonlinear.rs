@@ -55,7 +55,7 @@ impl Nonlinear {
 
 impl ContactLaw for Nonlinear {
     #[inline(always)]
-    fn normal(p: &PairParams, un: Real, _r_eff: Real) -> (Real, Real) {
+    fn normal_at(p: &PairParams, un: Real, _a: Real) -> (Real, Real) {
         let k = Self::max_stiffness(p);
         if un >= 0.0 {
             return (p.p0, k);
@@ -68,7 +68,7 @@ impl ContactLaw for Nonlinear {
         (p.p0 / (1.0 + x * x), k)
     }
     #[inline(always)]
-    fn shear_stiffness(p: &PairParams, _un: Real, _r: Real, _fn_el: Real, _ht: Real) -> Real {
+    fn shear_stiffness(p: &PairParams, _a: Real, _fn_el: Real, _ht: Real) -> Real {
         p.ks
     }
     const GAP: bool = true;
