@@ -109,7 +109,7 @@ pub fn parse_thread_list(s: &str) -> Result<Vec<usize>, CliError> {
     Ok(threads)
 }
 
-const USAGE: &str = "usage: ballast bench settle [--n N] [--settle S] [--steps S] [--threads T[,T..]] [--seed S] [--lammps-data FILE] [--bed FILE [--tile K]] [--skin S] [--rolling-friction MU_R] [--law linear|hertz]
+const USAGE: &str = "usage: ballast bench settle [--n N] [--settle S] [--steps S] [--threads T[,T..]] [--seed S] [--lammps-data FILE] [--bed FILE [--tile K]] [--skin S] [--rolling-friction MU_R] [--law linear|hertz] [--order bed|morton]
        ballast bench flowback [--windows W] [--threads T[,T..]] [--repeats R] [--seed S]
        ballast bench script [--balls N] [--steps S] [--repeats R]
        ballast bench pack [--n N] [--porosity P] [--stress S] [--threads T] [--seed S] [--servo-cycles N]

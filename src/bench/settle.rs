@@ -32,6 +32,9 @@ pub struct SettleOptions {
     pub rolling_friction: Option<Real>,
     /// The contact law: linear (kn = [`KN`]) or Hertz–Mindlin ([`HERTZ_G`], [`HERTZ_NU`]).
     pub law: LawKind,
+    /// Store the balls in Morton order of a grid of one diameter before timing (see
+    /// [`morton_order`]) instead of the bed's own order.
+    pub morton: bool,
 }
 
 impl Default for SettleOptions {
@@ -48,6 +51,7 @@ impl Default for SettleOptions {
             tile: 1,
             rolling_friction: None,
             law: LawKind::Linear,
+            morton: false,
         }
     }
 }
@@ -291,6 +295,53 @@ pub fn tile_bed(w: &mut World, k: usize) -> Result<(), crate::core::CoreError> {
     Ok(())
 }
 
+/// Store the bed's balls in Morton (Z) order of a grid of cells one largest diameter wide:
+/// neighbours then sit close together in memory and most pairs fall inside one chunk of the
+/// pair lists. The balls are deleted and added again in that order (new ids, no contact
+/// history: the next step starts the contacts afresh), with their velocities and spins.
+pub fn morton_order(w: &mut World) -> Result<(), crate::core::CoreError> {
+    let n = w.balls.len();
+    if n == 0 {
+        return Ok(());
+    }
+    let cell = 2.0 * w.balls.radius.iter().copied().fold(0.0, Real::max);
+    let lo = w
+        .balls
+        .pos
+        .iter()
+        .fold(vec3(Real::MAX, Real::MAX, Real::MAX), |m, p| m.inf(p));
+    // Spread the low 21 bits of x to every third bit.
+    fn spread(x: u64) -> u64 {
+        let mut x = x & 0x1f_ffff;
+        x = (x | x << 32) & 0x001f_0000_0000_ffff;
+        x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+        x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+        x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+        (x | x << 2) & 0x1249_2492_4924_9249
+    }
+    let key = |i: usize| {
+        let c = (w.balls.pos[i] - lo) / cell;
+        spread(c.x as u64) | spread(c.y as u64) << 1 | spread(c.z as u64) << 2
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&i| (key(i), i));
+    let balls: Vec<_> = order
+        .iter()
+        .map(|&i| {
+            let b = &w.balls;
+            (b.pos[i], b.radius[i], b.density(i), b.vel[i], b.spin[i])
+        })
+        .collect();
+    w.delete_balls(&(0..n).collect::<Vec<_>>());
+    for (pos, r, rho, vel, spin) in balls {
+        let id = w.add_ball(pos, r, rho, 0)?;
+        let j = w.balls.index(id).expect("just added");
+        w.balls.vel[j] = vel;
+        w.balls.spin[j] = spin;
+    }
+    Ok(())
+}
+
 /// Measured figures of one timed run.
 #[derive(Clone, Debug)]
 pub struct Timing {
@@ -392,9 +443,13 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
             k = opts.tile
         );
     }
+    if opts.morton {
+        morton_order(&mut w).map_err(|e| e.to_string())?;
+        println!("balls stored in Morton order of a grid of one diameter");
+    }
     let n = w.balls.len();
-    if opts.tile > 1 {
-        // The tiled model is the one measured; building it is not.
+    if opts.tile > 1 || opts.morton {
+        // The tiled or reordered model is the one measured; building it is not.
         super::memory::reset_peak();
     }
     if let Some(path) = &opts.lammps_data {
@@ -461,6 +516,7 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, crate::cli::C
             "--tile",
             "--rolling-friction",
             "--law",
+            "--order",
         ],
     )?;
     let mut o = SettleOptions::default();
@@ -481,6 +537,17 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, crate::cli::C
             _ => {
                 return Err(crate::cli::CliError::Usage(format!(
                     "--law: expected linear or hertz, got '{law}'"
+                )))
+            }
+        };
+    }
+    if let Some(order) = a.get::<String>("--order")? {
+        o.morton = match order.as_str() {
+            "bed" => false,
+            "morton" => true,
+            _ => {
+                return Err(crate::cli::CliError::Usage(format!(
+                    "--order: expected bed or morton, got '{order}'"
                 )))
             }
         };
