@@ -593,4 +593,66 @@ mod tests {
         // bench/lammps/settled.in uses 0.2330 for its dashpot: keep the two within 1e-3.
         assert!((beta - 0.2330).abs() < 1e-3, "{beta}");
     }
+
+    /// `--order morton` stores the balls in Z order of one-diameter cells: the same balls
+    /// (positions, velocities), each cell's balls together, cells in Morton order.
+    #[test]
+    fn morton_order_keeps_the_balls_and_sorts_the_cells() {
+        assert!(!parse_settle_args(&args(&[])).unwrap().morton);
+        assert!(
+            parse_settle_args(&args(&["--order", "morton"]))
+                .unwrap()
+                .morton
+        );
+        let e = parse_settle_args(&args(&["--order", "hilbert"])).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("--order: expected bed or morton, got 'hilbert'"),
+            "{e}"
+        );
+        let mut w = settle_world(200, 3);
+        for i in 0..w.balls.len() {
+            w.balls.vel[i] = vec3(i as Real, 0.0, 0.0);
+        }
+        let before: Vec<(Vec3Key, Real)> = (0..w.balls.len())
+            .map(|i| (key_of(w.balls.pos[i]), w.balls.vel[i].x))
+            .collect();
+        morton_order(&mut w).unwrap();
+        let mut after: Vec<(Vec3Key, Real)> = (0..w.balls.len())
+            .map(|i| (key_of(w.balls.pos[i]), w.balls.vel[i].x))
+            .collect();
+        assert_eq!(after.len(), before.len());
+        // Ball 0 is in the lowest cell; the cell index (x, y, z) of each ball, read in storage
+        // order, never goes back in Z order: compare the interleaved bits by hand.
+        let cell = D;
+        let lo = (0..w.balls.len()).fold([Real::MAX; 3], |m, i| {
+            let p = w.balls.pos[i];
+            [m[0].min(p.x), m[1].min(p.y), m[2].min(p.z)]
+        });
+        let z = |i: usize| {
+            let p = w.balls.pos[i];
+            let c = [p.x - lo[0], p.y - lo[1], p.z - lo[2]].map(|v| (v / cell) as u64);
+            (0..21).fold(0u64, |k, b| {
+                k | ((c[0] >> b) & 1) << (3 * b)
+                    | ((c[1] >> b) & 1) << (3 * b + 1)
+                    | ((c[2] >> b) & 1) << (3 * b + 2)
+            })
+        };
+        for i in 1..w.balls.len() {
+            assert!(z(i - 1) <= z(i), "ball {i} before its predecessor's cell");
+        }
+        assert!(
+            z(0) < z(w.balls.len() - 1),
+            "one cell only: the test shows nothing"
+        );
+        let mut before = before;
+        before.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        after.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        assert_eq!(before, after);
+    }
+
+    type Vec3Key = (u64, u64, u64);
+    fn key_of(p: crate::core::Vec3) -> Vec3Key {
+        (p.x.to_bits(), p.y.to_bits(), p.z.to_bits())
+    }
 }
