@@ -33,6 +33,9 @@ pub struct SettleOptions {
     pub rolling_friction: Option<Real>,
     /// The contact law: linear (kn = [`KN`]) or Hertz–Mindlin ([`HERTZ_G`], [`HERTZ_NU`]).
     pub law: LawKind,
+    /// Store the balls in Morton order of a grid of one diameter before timing (see
+    /// [`morton_order`]) instead of the bed's own order.
+    pub morton: bool,
 }
 
 impl Default for SettleOptions {
@@ -49,6 +52,7 @@ impl Default for SettleOptions {
             tile: 1,
             rolling_friction: None,
             law: LawKind::Linear,
+            morton: false,
         }
     }
 }
@@ -296,6 +300,53 @@ pub fn tile_bed(w: &mut World, k: usize) -> Result<(), crate::core::CoreError> {
     Ok(())
 }
 
+/// Store the bed's balls in Morton (Z) order of a grid of cells one largest diameter wide:
+/// neighbours then sit close together in memory and most pairs fall inside one chunk of the
+/// pair lists. The balls are deleted and added again in that order (new ids, no contact
+/// history: the next step starts the contacts afresh), with their velocities and spins.
+pub fn morton_order(w: &mut World) -> Result<(), crate::core::CoreError> {
+    let n = w.balls().len();
+    if n == 0 {
+        return Ok(());
+    }
+    let cell = 2.0 * w.balls().radius.iter().copied().fold(0.0, Real::max);
+    let lo = w
+        .balls()
+        .pos
+        .iter()
+        .fold(vec3(Real::MAX, Real::MAX, Real::MAX), |m, p| m.inf(p));
+    // Spread the low 21 bits of x to every third bit.
+    fn spread(x: u64) -> u64 {
+        let mut x = x & 0x1f_ffff;
+        x = (x | x << 32) & 0x001f_0000_0000_ffff;
+        x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+        x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+        x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+        (x | x << 2) & 0x1249_2492_4924_9249
+    }
+    let key = |i: usize| {
+        let c = (w.balls().pos[i] - lo) / cell;
+        spread(c.x as u64) | spread(c.y as u64) << 1 | spread(c.z as u64) << 2
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&i| (key(i), i));
+    let balls: Vec<_> = order
+        .iter()
+        .map(|&i| {
+            let b = &w.balls();
+            (b.pos[i], b.radius[i], b.density(i), b.vel[i], b.spin[i])
+        })
+        .collect();
+    w.delete_balls(&(0..n).collect::<Vec<_>>());
+    for (pos, r, rho, vel, spin) in balls {
+        let id = w.add_ball(pos, r, rho, 0)?;
+        let j = w.balls().index(id).expect("just added");
+        w.balls_mut().vel_mut()[j] = vel;
+        w.balls_mut().spin_mut()[j] = spin;
+    }
+    Ok(())
+}
+
 /// Measured figures of one timed run.
 #[derive(Clone, Debug)]
 pub struct Timing {
@@ -397,9 +448,13 @@ pub fn run_settle(opts: &SettleOptions, peak_bytes: &dyn Fn() -> usize) -> Resul
             k = opts.tile
         );
     }
+    if opts.morton {
+        morton_order(&mut w).map_err(|e| e.to_string())?;
+        println!("balls stored in Morton order of a grid of one diameter");
+    }
     let n = w.balls().len();
-    if opts.tile > 1 {
-        // The tiled model is the one measured; building it is not.
+    if opts.tile > 1 || opts.morton {
+        // The tiled or reordered model is the one measured; building it is not.
         super::memory::reset_peak();
     }
     if let Some(path) = &opts.lammps_data {
@@ -466,6 +521,7 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, crate::cli::C
             "--tile",
             "--rolling-friction",
             "--law",
+            "--order",
         ],
     )?;
     let mut o = SettleOptions::default();
@@ -486,6 +542,17 @@ pub fn parse_settle_args(args: &[String]) -> Result<SettleOptions, crate::cli::C
             _ => {
                 return Err(crate::cli::CliError::Usage(format!(
                     "--law: expected linear or hertz, got '{law}'"
+                )))
+            }
+        };
+    }
+    if let Some(order) = a.get::<String>("--order")? {
+        o.morton = match order.as_str() {
+            "bed" => false,
+            "morton" => true,
+            _ => {
+                return Err(crate::cli::CliError::Usage(format!(
+                    "--order: expected bed or morton, got '{order}'"
                 )))
             }
         };
@@ -530,5 +597,67 @@ mod tests {
         let beta = damping_ratio_for_restitution(LawKind::Hertz, 0.5).unwrap();
         // bench/lammps/settled.in uses 0.2330 for its dashpot: keep the two within 1e-3.
         assert!((beta - 0.2330).abs() < 1e-3, "{beta}");
+    }
+
+    /// `--order morton` stores the balls in Z order of one-diameter cells: the same balls
+    /// (positions, velocities), each cell's balls together, cells in Morton order.
+    #[test]
+    fn morton_order_keeps_the_balls_and_sorts_the_cells() {
+        assert!(!parse_settle_args(&args(&[])).unwrap().morton);
+        assert!(
+            parse_settle_args(&args(&["--order", "morton"]))
+                .unwrap()
+                .morton
+        );
+        let e = parse_settle_args(&args(&["--order", "hilbert"])).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("--order: expected bed or morton, got 'hilbert'"),
+            "{e}"
+        );
+        let mut w = settle_world(200, 3);
+        for i in 0..w.balls().len() {
+            w.balls_mut().vel_mut()[i] = vec3(i as Real, 0.0, 0.0);
+        }
+        let before: Vec<(Vec3Key, Real)> = (0..w.balls().len())
+            .map(|i| (key_of(w.balls().pos[i]), w.balls().vel[i].x))
+            .collect();
+        morton_order(&mut w).unwrap();
+        let mut after: Vec<(Vec3Key, Real)> = (0..w.balls().len())
+            .map(|i| (key_of(w.balls().pos[i]), w.balls().vel[i].x))
+            .collect();
+        assert_eq!(after.len(), before.len());
+        // Ball 0 is in the lowest cell; the cell index (x, y, z) of each ball, read in storage
+        // order, never goes back in Z order: compare the interleaved bits by hand.
+        let cell = D;
+        let lo = (0..w.balls().len()).fold([Real::MAX; 3], |m, i| {
+            let p = w.balls().pos[i];
+            [m[0].min(p.x), m[1].min(p.y), m[2].min(p.z)]
+        });
+        let z = |i: usize| {
+            let p = w.balls().pos[i];
+            let c = [p.x - lo[0], p.y - lo[1], p.z - lo[2]].map(|v| (v / cell) as u64);
+            (0..21).fold(0u64, |k, b| {
+                k | ((c[0] >> b) & 1) << (3 * b)
+                    | ((c[1] >> b) & 1) << (3 * b + 1)
+                    | ((c[2] >> b) & 1) << (3 * b + 2)
+            })
+        };
+        for i in 1..w.balls().len() {
+            assert!(z(i - 1) <= z(i), "ball {i} before its predecessor's cell");
+        }
+        assert!(
+            z(0) < z(w.balls().len() - 1),
+            "one cell only: the test shows nothing"
+        );
+        let mut before = before;
+        before.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        after.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        assert_eq!(before, after);
+    }
+
+    type Vec3Key = (u64, u64, u64);
+    fn key_of(p: crate::core::Vec3) -> Vec3Key {
+        (p.x.to_bits(), p.y.to_bits(), p.z.to_bits())
     }
 }
