@@ -7,11 +7,13 @@
 #   bench/view.sh [BALLAST] [CHROMIUM]     (defaults: target/release/ballast, /usr/bin/chromium)
 #   PART=pages or PART=live bench/view.sh  (one half only)
 #
-# The live view's cost is measured per snapshot (PAIRS alternated pairs, default 7, of STEPS
-# steps, default 3000, from one saved pack): the same cycle with a snapshot after every
-# 25 steps (`view start interval 0 every 25`, a poller asking as the page does) and without
-# the view, alternated; the difference per snapshot, over one second, is the overhead of the
-# default of one snapshot a second or less.
+# The live view's cost is counted where it is paid, by ballast itself (`view stop` prints it):
+# the time of the view's work on the stepping thread (the check after each batch of steps
+# whether a snapshot is due, the copy, the hand-over) against that thread's time in cycles,
+# and the server thread's CPU time per snapshot (colouring and encoding) and per frame sent.
+# One run of STEPS steps (default 3000) from a saved pack, at the default of one snapshot a
+# second, with a poller asking for news four times a second and for the frame when there is a
+# new one, as the page does; THREADS (default 1) threads step the model.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BALLAST=${1:-target/release/ballast}
@@ -59,61 +61,27 @@ done
 [ "$PART" = pages ] && exit 0
 n=100000
 steps=${STEPS:-3000}
-pairs=${PAIRS:-7}
-every=25
-# The pack is made once and saved; every run restores it, so the runs time the cycle only.
+threads=${THREADS:-1}
+# The pack is made once and saved; the run restores it, so it times the cycle only.
 { pack $n; echo "model cycle 100"; echo "model save $T/base.sav"; } > "$T/make.dem"
 (cd "$T" && "$BALLAST" run make.dem >/dev/null)
-echo "model restore $T/base.sav" > "$T/base.dem"
 port=$(python3 -c "import socket; s = socket.socket(); s.bind(('127.0.0.1', 0)); print(s.getsockname()[1])")
-cycle() { # extra command before the cycle -> "wall CPU": seconds of the cycle alone, and the
-    # CPU seconds (user + system) of the whole run, its threads included: what the view costs
-    # in CPU, which other work on the machine does not inflate as it does the wall time.
-    cat "$T/base.dem" > "$T/cyc.dem"
-    printf '%s\n' "$1" 'define' '  let t0 = timestamp();' 'end' "model cycle $steps" 'define' \
-        '  print("cycle " + t0.elapsed);' 'end' >> "$T/cyc.dem"
-    (cd "$T" && TIMEFORMAT="cpu %U %S" && { time "$BALLAST" run cyc.dem --threads 1 2>/dev/null; } 2>&1 |
-        python3 -c "import re, sys; t = sys.stdin.read(); w = re.findall(r'cycle ([0-9.e-]+)', t)[-1]; u, s = re.findall(r'cpu ([0-9.]+) ([0-9.]+)', t)[-1]; print(w, float(u) + float(s))")
-}
-# A browser's polling: /status four times a second, as the page asks (the server takes a
-# snapshot when asked; the last version seen is the number of snapshots).
-poll() {
-    python3 - "$port" "$T/version" >/dev/null 2>&1 <<'PY' &
+printf '%s\n' "model restore $T/base.sav" "view start port $port" "model cycle $steps" "view stop" > "$T/live.dem"
+# The page's polling: /status four times a second, /frame when the version is new.
+python3 - "$port" >/dev/null 2>&1 <<'PY' &
 import json, sys, time, urllib.request
-port, out = sys.argv[1], sys.argv[2]
+port, seen = sys.argv[1], 0
 while True:
     try:
         v = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/status", timeout=1))["version"]
-        open(out, "w").write(str(v))
+        if v != seen:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/frame", timeout=5).read()
+            seen = v
     except Exception:
         pass
     time.sleep(0.25)
 PY
-    echo $!
-}
-# On and off alternated, so that a load changing meanwhile hits both alike; each pair's ratio.
-rows=()
-for k in $(seq "$pairs"); do
-    plain=$(cycle "")
-    echo 0 > "$T/version"
-    pid=$(poll)
-    live=$(cycle "view start port $port interval 0 every $every")
-    kill "$pid" || true
-    rows+=("$plain $live $(cat "$T/version")")
-done
-python3 - "$steps" "${rows[@]}" <<'PY'
-import statistics, sys
-steps = int(sys.argv[1])
-wall, cpu, steps_cpu = [], [], []
-for row in sys.argv[2:]:
-    pw, pc, lw, lc, snaps = row.split()
-    pw, pc, lw, lc, snaps = float(pw), float(pc), float(lw), float(lc), max(int(snaps), 1)
-    wall.append((lw - pw) / snaps)
-    cpu.append((lc - pc) / snaps)
-    print(f"pair: off {pw:.2f} s ({pc:.2f} s CPU), on {lw:.2f} s ({lc:.2f} s CPU), {snaps} snapshots: "
-          f"wall ratio {lw / pw:.3f}, CPU ratio {lc / pc:.3f}; a snapshot {wall[-1] * 1e3:.1f} ms wall, "
-          f"{cpu[-1] * 1e3:.1f} ms CPU")
-w, c = statistics.median(wall), statistics.median(cpu)
-print(f"live view, 100000 balls, 1 thread: a snapshot costs {w * 1e3:.1f} ms of wall time and {c * 1e3:.1f} ms "
-      f"of CPU (medians of the pairs): {w * 100:.2f} % and {c * 100:.2f} % of the run at one snapshot a second")
-PY
+poller=$!
+trap 'kill $poller 2>/dev/null; rm -rf "$T"' EXIT
+line=$(cd "$T" && "$BALLAST" run live.dem --threads "$threads" 2>/dev/null | grep '^view cost:')
+echo "live view, $n balls, $threads thread(s), $steps steps, one snapshot a second: ${line#view cost: }"

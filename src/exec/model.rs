@@ -228,6 +228,8 @@ fn cycle_steps_shown(
         ));
     };
     check_cycle_ready(&cx.model.borrow().world, cx, span)?;
+    // The live view's cost is counted against the stepping thread's time in cycles.
+    let _view_clock = cx.model.borrow().live.as_ref().map(|l| l.cycle_clock());
     let solving = label == "solve";
     let mut progress =
         crate::io::progress::Progress::new(label, if solving { None } else { Some(n) }, "steps");

@@ -692,9 +692,9 @@ pub(super) fn view_stop(cmd: &Command, cx: &mut Cx) -> ExecResult {
     let live = cx.model.borrow_mut().live.take();
     match live {
         Some(l) => {
-            let url = l.url();
+            let (url, stats) = (l.url(), l.stats());
             drop(l);
-            cx.print(format!("view: stopped serving {url}"));
+            cx.print(format!("view: stopped serving {url}\nview cost: {stats}"));
             Ok(())
         }
         None => Err(cx.err(
@@ -734,20 +734,9 @@ pub fn start_live(
 /// under way. Never waits for the server. Costs one branch without a live view.
 pub fn live_tick(model: &RefCell<Model>, force: bool, running: bool) {
     let m = model.borrow();
-    let Some(live) = &m.live else { return };
-    if !live.due(m.world.step, force) {
-        return;
-    }
-    // A snapshot that cannot be taken (a displacement reference gone with `model new`) is
-    // skipped: the page keeps the last one.
-    if let Ok(s) = server::Snapshot::capture(
-        &m.world,
-        &m.output.histories,
-        m.output.reference.as_deref(),
-        &live.options().spec,
-        running,
-    ) {
-        live.offer(s);
+    if let Some(live) = &m.live {
+        let r = m.output.reference.as_deref();
+        live.tick(&m.world, &m.output.histories, r, force, running);
     }
 }
 

@@ -1123,7 +1123,7 @@ pub static COMMANDS: &[CommandSpec] = &[
             .meta("FIELD"),
             flag("forces", "draw contact force chains"),
         ]),
-    cmd("view", "stop", "stop serving the live view"),
+    cmd("view", "stop", "stop serving the live view, and print what it cost: the time of its work on the stepping thread against that thread's time in cycles, and the server thread's CPU time per snapshot (also `GET /stats` while it runs)"),
     // ---------------------------------------------------------------- files, callbacks, help
     cmd("script", "call", "run a Rhai file in the model's global scope (a file not ending in .rhai runs as commands, as with `program call`)")
         .pos(&[kw("file", Kind::Str, "-", "", "file name").meta("FILE.rhai").req()]),

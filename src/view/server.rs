@@ -8,9 +8,13 @@
 //! the slot's content and encodes it itself, so a slow or absent browser costs the
 //! simulation nothing but the copy.
 //!
+//! What the view costs is counted where it is paid ([`ViewStats`]): the time of the view's code
+//! on the stepping thread (the check whether a snapshot is due, the copy, the hand-over) against
+//! that thread's time in cycles, and the server thread's CPU time per snapshot.
+//!
 //! Routes: `GET /` (the page), `GET /status` (step, time, ratio, histories, frame version),
-//! `GET /frame` (the latest frame), `POST /stop` (sets the interrupt flag: the cycle stops at
-//! the next step boundary, as on Ctrl-C).
+//! `GET /frame` (the latest frame), `GET /stats` (the costs, JSON), `POST /stop` (sets the
+//! interrupt flag: the cycle stops at the next step boundary, as on Ctrl-C).
 
 use super::{Frame, HtmlSpec, RawFrame};
 use crate::core::World;
@@ -21,7 +25,7 @@ use std::net::SocketAddr;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 /// How a live view is set up.
 #[derive(Clone, Debug)]
@@ -105,6 +109,159 @@ impl Snapshot {
     }
 }
 
+/// The live view's costs since it started, each counted on the thread that pays it. Atomic
+/// counters: the stepping thread adds its own, the server thread its own, and either may read.
+#[derive(Debug, Default)]
+pub struct ViewStats {
+    /// Calls from the stepping thread (after each batch of steps, and when a cycle ends).
+    checks: AtomicU64,
+    /// Snapshots copied and handed to the server.
+    copies: AtomicU64,
+    /// Time of the view's code on the stepping thread, ns: every check, copy and hand-over.
+    view_ns: AtomicU64,
+    /// The part of `view_ns` spent copying snapshots, ns.
+    copy_ns: AtomicU64,
+    /// Time the stepping thread spent in cycles while the view ran (`view_ns` included), ns.
+    cycle_ns: AtomicU64,
+    /// Snapshots the server coloured and encoded.
+    encoded: AtomicU64,
+    /// The server thread's CPU time colouring and encoding them, ns.
+    encode_cpu_ns: AtomicU64,
+    /// Frames (`GET /frame`) sent.
+    sent: AtomicU64,
+    /// The server thread's CPU time sending them, ns.
+    send_cpu_ns: AtomicU64,
+}
+
+/// A reading of [`ViewStats`] (times in seconds).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StatsReport {
+    /// Calls from the stepping thread.
+    pub checks: u64,
+    /// Snapshots copied.
+    pub copies: u64,
+    /// Time of the view's code on the stepping thread, s.
+    pub view_s: f64,
+    /// The part of `view_s` spent copying, s.
+    pub copy_s: f64,
+    /// The stepping thread's time in cycles while the view ran, s.
+    pub cycle_s: f64,
+    /// Snapshots encoded by the server.
+    pub encoded: u64,
+    /// Server thread CPU time encoding, s.
+    pub encode_cpu_s: f64,
+    /// Frames sent.
+    pub sent: u64,
+    /// Server thread CPU time sending frames, s.
+    pub send_cpu_s: f64,
+}
+
+fn add_ns(c: &AtomicU64, d: Duration) {
+    c.fetch_add(d.as_nanos() as u64, Ordering::Relaxed);
+}
+
+fn secs(c: &AtomicU64) -> f64 {
+    c.load(Ordering::Relaxed) as f64 * 1e-9
+}
+
+impl ViewStats {
+    /// The counters now.
+    pub fn report(&self) -> StatsReport {
+        let n = |c: &AtomicU64| c.load(Ordering::Relaxed);
+        StatsReport {
+            checks: n(&self.checks),
+            copies: n(&self.copies),
+            view_s: secs(&self.view_ns),
+            copy_s: secs(&self.copy_ns),
+            cycle_s: secs(&self.cycle_ns),
+            encoded: n(&self.encoded),
+            encode_cpu_s: secs(&self.encode_cpu_ns),
+            sent: n(&self.sent),
+            send_cpu_s: secs(&self.send_cpu_ns),
+        }
+    }
+}
+
+impl StatsReport {
+    /// The view's share of the stepping thread's time in cycles (0 before any cycle).
+    pub fn share(&self) -> f64 {
+        if self.cycle_s > 0.0 {
+            self.view_s / self.cycle_s
+        } else {
+            0.0
+        }
+    }
+
+    /// The same as JSON (the `/stats` route).
+    pub fn json(&self) -> String {
+        format!(
+            "{{\"checks\":{},\"copies\":{},\"view_s\":{:e},\"copy_s\":{:e},\"cycle_s\":{:e},\"share\":{:e},\"encoded\":{},\"encode_cpu_s\":{:e},\"sent\":{},\"send_cpu_s\":{:e}}}",
+            self.checks,
+            self.copies,
+            self.view_s,
+            self.copy_s,
+            self.cycle_s,
+            self.share(),
+            self.encoded,
+            self.encode_cpu_s,
+            self.sent,
+            self.send_cpu_s
+        )
+    }
+}
+
+impl std::fmt::Display for StatsReport {
+    /// One line: the stepping thread's share, then the server thread's cost per snapshot.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let per = |t: f64, n: u64| if n > 0 { t / n as f64 * 1e3 } else { 0.0 };
+        write!(
+            f,
+            "stepping thread: {:.3} s on the view in {:.3} s of cycles ({:.2} %), {} checks, {} snapshots copied \
+             ({:.2} ms a copy); server thread CPU: {:.2} ms a snapshot encoded ({}), {:.2} ms a frame sent ({})",
+            self.view_s,
+            self.cycle_s,
+            100.0 * self.share(),
+            self.checks,
+            self.copies,
+            per(self.copy_s, self.copies),
+            per(self.encode_cpu_s, self.encoded),
+            self.encoded,
+            per(self.send_cpu_s, self.sent),
+            self.sent
+        )
+    }
+}
+
+/// Counts the stepping thread's time in a cycle into [`ViewStats`] when dropped (see
+/// [`Live::cycle_clock`]).
+pub struct CycleClock {
+    stats: Arc<ViewStats>,
+    start: Instant,
+}
+
+impl Drop for CycleClock {
+    fn drop(&mut self) {
+        add_ns(&self.stats.cycle_ns, self.start.elapsed());
+    }
+}
+
+/// CPU time of the calling thread (wall time where the system has no per-thread clock).
+fn thread_cpu() -> Duration {
+    #[cfg(unix)]
+    {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `t` is a valid timespec for the call to write.
+        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) } == 0 {
+            return Duration::new(t.tv_sec as u64, t.tv_nsec as u32);
+        }
+    }
+    thread_local!(static START: Instant = Instant::now());
+    START.with(Instant::elapsed)
+}
+
 struct Shared {
     /// The latest snapshot offered and not yet taken by the server.
     slot: Mutex<Option<Snapshot>>,
@@ -113,6 +270,8 @@ struct Shared {
     /// Set with `interrupt` by `POST /stop`, so the message of the stopped cycle can say
     /// where the stop came from; cleared with the session's stop flag.
     stop_requested: AtomicBool,
+    /// What the view has cost.
+    stats: Arc<ViewStats>,
 }
 
 /// A running live view. Dropping it stops the server.
@@ -150,6 +309,7 @@ impl Live {
             slot: Mutex::new(None),
             interrupt,
             stop_requested: AtomicBool::new(false),
+            stats: Arc::new(ViewStats::default()),
         });
         let (s2, sh2) = (server.clone(), shared.clone());
         let thread = std::thread::Builder::new()
@@ -213,8 +373,52 @@ impl Live {
         }
     }
 
-    /// Hand a snapshot to the server without waiting: dropped when the server holds the slot.
-    pub fn offer(&self, snap: Snapshot) {
+    /// The stepping thread's call after a batch of steps (`force`: a snapshot now, as when a
+    /// cycle ends; `running`: a cycle is under way): when one is due, copy a snapshot of
+    /// `world` and hand it to the server, without waiting. Its whole time is counted in
+    /// [`ViewStats`]. A snapshot that cannot be taken (a displacement reference gone with
+    /// `model new`) is skipped: the page keeps the last one.
+    pub fn tick(
+        &self,
+        world: &World,
+        histories: &Histories,
+        reference: Option<&[(u32, [f64; 3])]>,
+        force: bool,
+        running: bool,
+    ) {
+        let t0 = Instant::now();
+        let st = &self.shared.stats;
+        st.checks.fetch_add(1, Ordering::Relaxed);
+        if self.due(world.step, force) {
+            let tc = Instant::now();
+            let snap = Snapshot::capture(world, histories, reference, &self.opts.spec, running);
+            add_ns(&st.copy_ns, tc.elapsed());
+            if let Ok(s) = snap {
+                if self.offer(s) {
+                    st.copies.fetch_add(1, Ordering::Relaxed);
+                }
+            }
+        }
+        add_ns(&st.view_ns, t0.elapsed());
+    }
+
+    /// A clock that adds the time until it is dropped to the stepping thread's time in
+    /// cycles (the denominator of [`StatsReport::share`]): held across a cycle.
+    pub fn cycle_clock(&self) -> CycleClock {
+        CycleClock {
+            stats: self.shared.stats.clone(),
+            start: Instant::now(),
+        }
+    }
+
+    /// What the view has cost so far.
+    pub fn stats(&self) -> StatsReport {
+        self.shared.stats.report()
+    }
+
+    /// Hand a snapshot to the server without waiting: dropped (false) when the server holds
+    /// the slot.
+    pub fn offer(&self, snap: Snapshot) -> bool {
         let step = snap.frame.step();
         if let Ok(mut slot) = self.shared.slot.try_lock() {
             *slot = Some(snap);
@@ -222,6 +426,9 @@ impl Live {
             if let Ok(mut t) = self.last_time.try_lock() {
                 *t = Some(Instant::now());
             }
+            true
+        } else {
+            false
         }
     }
 }
@@ -250,6 +457,7 @@ impl Encoded {
             Err(p) => p.into_inner().take(),
         };
         let Some(s) = snap else { return };
+        let cpu0 = thread_cpu();
         self.version += 1;
         let frame = s.frame.finish();
         self.frame = frame.json();
@@ -286,6 +494,11 @@ impl Encoded {
         }
         o.push_str("]}");
         self.status = o;
+        add_ns(
+            &shared.stats.encode_cpu_ns,
+            thread_cpu().saturating_sub(cpu0),
+        );
+        shared.stats.encoded.fetch_add(1, Ordering::Relaxed);
     }
 }
 
@@ -298,6 +511,8 @@ fn serve(server: &tiny_http::Server, shared: &Shared) {
     let page = super::page("ballast: live view", &[], true);
     for rq in server.incoming_requests() {
         enc.update(shared);
+        // A frame's sending: its copy into the response, and the writes.
+        let cpu0 = thread_cpu();
         let path = rq.url().split('?').next().unwrap_or("").to_string();
         let post = *rq.method() == tiny_http::Method::Post;
         let (code, ctype, body): (u16, &str, Vec<u8>) = match (post, path.as_str()) {
@@ -306,6 +521,11 @@ fn serve(server: &tiny_http::Server, shared: &Shared) {
             }
             (false, "/status") => (200, "application/json", enc.status.as_bytes().to_vec()),
             (false, "/frame") => (200, "application/json", enc.frame.as_bytes().to_vec()),
+            (false, "/stats") => (
+                200,
+                "application/json",
+                shared.stats.report().json().into_bytes(),
+            ),
             (true, "/stop") => {
                 shared.stop_requested.store(true, Ordering::SeqCst);
                 shared.interrupt.store(true, Ordering::SeqCst);
@@ -325,6 +545,10 @@ fn serve(server: &tiny_http::Server, shared: &Shared) {
         }
         // A browser that went away is not an error of the model.
         let _ = rq.respond(resp);
+        if path == "/frame" {
+            add_ns(&shared.stats.send_cpu_ns, thread_cpu().saturating_sub(cpu0));
+            shared.stats.sent.fetch_add(1, Ordering::Relaxed);
+        }
     }
 }
 

@@ -243,24 +243,98 @@ fn view_flag_takes_an_optional_port() {
     assert_eq!(parse_run_args(&args(&["case.dem"])).unwrap().view, None);
 }
 
+/// `GET PATH` from the live view at `addr`: the body.
+fn get(addr: std::net::SocketAddr, path: &str) -> String {
+    use std::io::{Read, Write};
+    let mut c = std::net::TcpStream::connect(addr).unwrap();
+    write!(c, "GET {path} HTTP/1.0\r\nHost: {addr}\r\n\r\n").unwrap();
+    let mut r = String::new();
+    c.read_to_string(&mut r).unwrap();
+    r.split_once("\r\n\r\n")
+        .map(|x| x.1.to_string())
+        .unwrap_or(r)
+}
+
+/// The bits of every ball's position, velocity, spin and force.
+fn state_bits(s: &Session) -> Vec<u64> {
+    let b = &s.model().world.balls;
+    [&b.pos, &b.vel, &b.spin, &b.force]
+        .iter()
+        .flat_map(|v| v.iter())
+        .flat_map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()])
+        .collect()
+}
+
+/// Three cycles of 100 steps, with a live view whose snapshots a page takes between them
+/// (`GET /status`), or without a view. Returns the state's bits and the session.
+fn three_cycles(view: bool) -> (Vec<u64>, Session) {
+    let mut s = session();
+    ok(&mut s, PACK);
+    if view {
+        ok(
+            &mut s,
+            "view start port 0 interval 0 every 7 color-by stress forces",
+        );
+    }
+    for _ in 0..3 {
+        if let Some(l) = &s.model().live {
+            assert!(get(l.addr(), "/status").contains("\"version\":"));
+        }
+        ok(&mut s, "model cycle 100");
+    }
+    (state_bits(&s), s)
+}
+
 #[test]
 fn the_live_view_leaves_the_results_bit_identical() {
-    let run = |view: bool| {
-        let mut s = session();
-        ok(&mut s, PACK);
-        if view {
-            ok(&mut s, "view start port 0 interval 0 every 7");
-        }
-        ok(&mut s, "model cycle 300");
-        let m = s.model();
-        m.world
-            .balls
-            .pos
-            .iter()
-            .flat_map(|p| [p.x.to_bits(), p.y.to_bits(), p.z.to_bits()])
-            .collect::<Vec<u64>>()
-    };
-    assert_eq!(run(false), run(true));
+    let (with, s) = three_cycles(true);
+    // The view did copy while cycling: its first snapshot, and at least one a cycle.
+    assert!(s.model().live.as_ref().unwrap().stats().copies >= 4);
+    assert_eq!(three_cycles(false).0, with);
+}
+
+/// A number of the `/stats` JSON.
+fn stat(json: &str, key: &str) -> f64 {
+    let p = format!("\"{key}\":");
+    let r = &json[json.find(&p).unwrap_or_else(|| panic!("{key} in {json}")) + p.len()..];
+    r[..r.find([',', '}']).unwrap()].parse().unwrap()
+}
+
+#[test]
+fn the_live_views_cost_is_counted_on_each_thread() {
+    let (_, mut s) = three_cycles(true);
+    let live = s.model().live.clone().unwrap();
+    let addr = live.addr();
+    // One frame sent: the server's sending is counted apart from its encoding.
+    assert!(get(addr, "/frame").starts_with("{\"step\":300,"));
+    let st = live.stats();
+    let j = get(addr, "/stats");
+    // Three cycles: each checks at least once after its steps and once at its end.
+    assert!(st.checks >= 6, "{st:?}");
+    assert!(st.copies >= 4 && st.copies <= st.checks, "{st:?}");
+    assert_eq!(stat(&j, "checks") as u64, st.checks);
+    assert_eq!(stat(&j, "copies") as u64, st.copies);
+    // Times: the copies are part of the view's time, which is part of the cycles' time.
+    assert!(st.copy_s > 0.0 && st.copy_s <= st.view_s, "{st:?}");
+    assert!(st.view_s < st.cycle_s, "{st:?}");
+    assert!(st.share() > 0.0 && st.share() < 1.0);
+    assert!((stat(&j, "share") / st.share() - 1.0).abs() < 1e-3, "{j}");
+    // The server encoded the snapshots the three polls and the frame request found (one
+    // each), and sent one frame; its CPU times are its own (a thread's clock: >= 0).
+    assert!(stat(&j, "encoded") as u64 >= 3, "{j}");
+    assert_eq!(stat(&j, "sent"), 1.0, "{j}");
+    assert!(stat(&j, "encode_cpu_s") >= 0.0 && stat(&j, "send_cpu_s") >= 0.0);
+    drop(live);
+    let out = ok(&mut s, "view stop");
+    assert!(
+        out.contains("view cost: stepping thread: ")
+            && out.contains(" %)")
+            && out.contains("a snapshot encoded"),
+        "{out}"
+    );
+    // The cycle without a view counts nothing and costs nothing.
+    ok(&mut s, "model cycle 10");
+    assert!(s.model().live.is_none());
 }
 
 /// The colour bar of the first frame: (name, unit, si unit, lo, hi) as the page holds them.

@@ -1,8 +1,7 @@
 //! HDF5 output (feature `hdf5`): snapshots read back with `h5dump` (Debian `hdf5-tools`) agree
 //! with the model bit for bit (`h5dump -m %.17g` prints every double exactly), carry units,
 //! append into a time series; an `.h5` save restores exactly, and a damaged one is refused.
-//! The bit-identical restart from `.h5` across processes is in `restart_commands.rs`.
-#![cfg(feature = "hdf5")]
+//! The bit-identical restart from `.h5` across processes is in `tests/hdf5.rs`.
 
 use ballast::core::rng::Rng;
 use ballast::core::*;
