@@ -88,7 +88,7 @@ mod tests {
             ..Material::default()
         };
         let p = PairParams::mix(&m, Some(&m));
-        let (r_eff, un) = (2.5e-4, 3.7e-7);
+        let (r_eff, un): (Real, Real) = (2.5e-4, 3.7e-7);
         let root = (r_eff * un).sqrt();
         let a = HertzMindlin::contact_radius(&p, un, r_eff);
         assert_eq!(a.to_bits(), root.to_bits());
