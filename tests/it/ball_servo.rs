@@ -1,7 +1,7 @@
 //! A rigid group of balls under a servo (`ball servo`): a platen of grains on columns of known
-//! stiffness settles where the closed form says, the group moves as one body, fixed grains make
-//! no pairs with each other, results are bit-identical at 1, 2 and 4 threads and across a save,
-//! saves of the previous format still load, and bad input changes nothing.
+//! stiffness settles where the closed form says, the group moves as one body, results are
+//! bit-identical at 1, 2 and 4 threads and across a save, saves of the previous format still
+//! load, and bad input changes nothing.
 
 use ballast::core::generate::{DistributeSpec, RadiusLaw, RelaxSpec};
 use ballast::core::rigid::RigidServoSpec;
