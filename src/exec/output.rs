@@ -675,9 +675,11 @@ pub fn export_html_run(
 
 /// `view start [port P] [every N] [interval T] [color-by F] [forces]`.
 pub(super) fn view_start(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let mut o = server::LiveOptions::default();
-    o.port = super::registry_default(cmd, &["port"], cx)? as u16;
-    o.interval = super::registry_default(cmd, &["interval"], cx)?;
+    let mut o = server::LiveOptions {
+        port: super::registry_default(cmd, &["port"], cx)? as u16,
+        interval: super::registry_default(cmd, &["interval"], cx)?,
+        ..Default::default()
+    };
     o.spec.color_by = ColorBy::parse(registry_text("view", "start", "color-by"))
         .expect("view start's default field is a field");
     if let Some(a) = cmd.get("port") {
