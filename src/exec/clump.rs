@@ -1,34 +1,104 @@
 //! `clump template|create|generate|list`: the command side of [`crate::core::clump`].
 
-use super::pack::{box_of, count, group_name};
-use super::{fmt_vec, real_or_registry, registry_default, Cx, ExecResult};
+use super::pack::{box_of, group_name};
+use super::spec::{at_least, command_at, At, OptionError};
+use super::{fmt_vec, registry_reals, Cx, ExecResult};
 use crate::core::clump::{ClumpGenerateSpec, ClumpSpec};
 use crate::core::math::finite;
-use crate::core::{vec3, CoreError, Real, Vec3, World};
-use crate::lang::{Arg, Command, Span};
+use crate::core::{vec3, Real, Vec3, World};
+use crate::lang::Command;
 
-/// The span of the keyword a core error names (its parameter), else the command's.
-fn span_for(cmd: &Command, e: &CoreError) -> Span {
-    let name = match e {
-        CoreError::InvalidParameter { name, .. } => name.as_str(),
-        _ => return cmd.span,
-    };
-    cmd.args
-        .iter()
-        .find(|a| name.contains(a.name))
-        .map(|a| a.value_span)
-        .unwrap_or(cmd.span)
+/// The one-line report of a clump template.
+fn template_line(w: &World, k: usize) -> String {
+    let t = &w.clumps().templates[k];
+    format!(
+        "clump template '{}': {} spheres, volume {:.6e} m^3, centroid {}",
+        t.name,
+        t.spheres.len(),
+        t.props.volume,
+        fmt_vec(&t.props.centroid)
+    )
 }
 
-/// The spheres of `spheres X Y Z R ...`.
-fn spheres_of(a: &Arg, cx: &Cx) -> ExecResult<Vec<(Vec3, Real)>> {
-    let v = a.value.as_reals().unwrap_or_default();
+/// `clump template name NAME spheres X Y Z R ...`: a named clump shape, the spheres (centre,
+/// m, and radius, m, as X Y Z R per sphere) in the template's own frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ClumpTemplateSpec {
+    /// The template's name.
+    pub name: String,
+    /// X Y Z R for each sphere, m.
+    pub spheres: Vec<Real>,
+}
+
+/// The shape of a new clump: a named template or its own spheres.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ClumpShape {
+    /// The template of this name (`clump template`).
+    Template(String),
+    /// X Y Z R for each sphere, m, in the clump's own frame.
+    Spheres(Vec<Real>),
+}
+
+impl Default for ClumpShape {
+    fn default() -> Self {
+        ClumpShape::Spheres(Vec::new())
+    }
+}
+
+/// `clump create`: one clump. `None`: the registry's default (no motion for velocity and
+/// spin).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ClumpCreateSpec {
+    /// A template or the spheres.
+    pub shape: ClumpShape,
+    /// Centre of mass, m.
+    pub position: Vec3,
+    /// Rotation vector (axis times angle, rad) from the template's frame.
+    pub rotation: Option<Vec3>,
+    /// Scale of the shape (-).
+    pub scale: Option<Real>,
+    /// Density, kg/m³.
+    pub density: Option<Real>,
+    /// Velocity of the centre of mass, m/s.
+    pub velocity: Option<Vec3>,
+    /// Angular velocity, rad/s.
+    pub spin: Option<Vec3>,
+    /// Local damping coefficient α (-), in [0, 1).
+    pub damp: Option<Real>,
+    /// The ball group of its spheres (made if new; undone if the clump is refused).
+    pub group: Option<String>,
+}
+
+/// `clump generate`: N random non-overlapping clumps of a template in a box.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ClumpGenerateRunSpec {
+    /// The template's name.
+    pub template: String,
+    /// Clumps to place (>= 1).
+    pub number: i64,
+    /// The box, m (lower corner, upper corner); `None`: the model domain.
+    pub bounds: Option<(Vec3, Vec3)>,
+    /// Scale, one value or a uniform range (lo, hi) (-).
+    pub scale: Option<(Real, Real)>,
+    /// Most attempts per clump (>= 1).
+    pub tries: Option<i64>,
+    /// Density, kg/m³.
+    pub density: Option<Real>,
+    /// The ball group of their spheres.
+    pub group: Option<String>,
+}
+
+/// The spheres of X Y Z R ..., refused at `spheres` unless they come in fours.
+fn spheres_of(v: &[Real], cx: &Cx, at: At) -> ExecResult<Vec<(Vec3, Real)>> {
     if !v.len().is_multiple_of(4) {
-        return Err(cx.err(
-            a.value_span,
-            format!(
-                "`spheres` takes X Y Z R for each sphere; {} values is not a multiple of 4",
-                v.len()
+        return Err(cx.refused(
+            at,
+            OptionError::new(
+                "spheres",
+                format!(
+                    "`spheres` takes X Y Z R for each sphere; {} values is not a multiple of 4",
+                    v.len()
+                ),
             ),
         ));
     }
@@ -37,100 +107,89 @@ fn spheres_of(a: &Arg, cx: &Cx) -> ExecResult<Vec<(Vec3, Real)>> {
         .collect())
 }
 
-/// The template named by `template T`.
-fn template_of(cmd: &Command, w: &World, cx: &Cx) -> ExecResult<usize> {
-    let a = cmd.get("template").expect("checked by the caller");
-    let name = a.value.as_str().unwrap_or("");
+/// The template named `name`, refused at `template` when there is none.
+fn template_index(w: &World, name: &str, cx: &Cx, at: At) -> ExecResult<usize> {
     w.clumps().template(name).ok_or_else(|| {
-        cx.err(
-            a.value_span,
-            format!("no clump template is named '{name}' (define it with `clump template`)"),
+        cx.refused(
+            at,
+            OptionError::new(
+                "template",
+                format!("no clump template is named '{name}' (define it with `clump template`)"),
+            ),
         )
     })
 }
 
-/// The vector of `name`, checked finite.
-fn vector(cmd: &Command, name: &str, cx: &Cx) -> ExecResult<Option<Vec3>> {
-    match cmd.get(name) {
-        Some(a) => {
-            let v = a
-                .value
-                .as_vec3()
-                .map(|v| vec3(v[0], v[1], v[2]))
-                .unwrap_or(vec3(f64::NAN, 0.0, 0.0));
-            if !finite(&v) {
-                return Err(cx.err(
-                    a.value_span,
-                    format!("`{name}` must have finite components"),
-                ));
-            }
-            Ok(Some(v))
-        }
-        None => Ok(None),
+/// A vector option checked finite.
+fn finite_option(key: &'static str, v: Option<Vec3>, cx: &Cx, at: At) -> ExecResult<Option<Vec3>> {
+    match v {
+        Some(v) if !finite(&v) => Err(cx.refused(
+            at,
+            OptionError::new(key, format!("`{key}` must have finite components")),
+        )),
+        v => Ok(v),
     }
 }
 
-pub(super) fn template(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let name = cmd.str("name").unwrap_or("").to_string();
-    let sp = cmd.get("spheres").expect("required");
-    let spheres = spheres_of(sp, cx)?;
+/// Define the template `spec` describes and report it; the model is unchanged on error.
+pub fn clump_template_run(cx: &mut Cx, spec: &ClumpTemplateSpec, at: At) -> ExecResult {
+    let spheres = spheres_of(&spec.spheres, cx, at)?;
     let mut m = cx.model.borrow_mut();
     let k = m
         .world
-        .add_clump_template(&name, spheres)
-        .map_err(|e| cx.core(span_for(cmd, &e), e))?;
-    let t = &m.world.clumps().templates[k];
-    let msg = format!(
-        "clump template '{}': {} spheres, volume {:.6e} m^3, centroid {}",
-        t.name,
-        t.spheres.len(),
-        t.props.volume,
-        fmt_vec(&t.props.centroid)
-    );
+        .add_clump_template(&spec.name, spheres)
+        .map_err(|e| cx.core_at(at, e))?;
+    let msg = template_line(&m.world, k);
     drop(m);
     cx.print(msg);
     Ok(())
 }
 
-pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let position = vector(cmd, "position", cx)?.expect("required");
-    let rotation = vector(cmd, "rotation", cx)?.unwrap_or_else(Vec3::zeros);
-    let (vel, spin) = (vector(cmd, "velocity", cx)?, vector(cmd, "spin", cx)?);
-    let damp = real_or_registry(cmd, "damp", cx)?;
+/// Create the clump `spec` describes, report it and return its id; the model is unchanged on
+/// error.
+pub fn clump_create_run(cx: &mut Cx, spec: &ClumpCreateSpec, at: At) -> ExecResult<u32> {
+    let default = |key: &str| registry_reals("clump", "create", key)[0];
+    let position = finite_option("position", Some(spec.position), cx, at)?.expect("given");
+    let rotation = finite_option("rotation", spec.rotation, cx, at)?.unwrap_or_else(Vec3::zeros);
+    let vel = finite_option("velocity", spec.velocity, cx, at)?;
+    let spin = finite_option("spin", spec.spin, cx, at)?;
+    let damp = spec.damp.unwrap_or_else(|| default("damp"));
     if !(damp.is_finite() && (0.0..1.0).contains(&damp)) {
-        let span = cmd.get("damp").map(|a| a.value_span).unwrap_or(cmd.span);
-        return Err(cx.err(span, format!("`damp` must be in [0, 1), got {damp}")));
+        return Err(cx.refused(
+            at,
+            OptionError::new("damp", format!("`damp` must be in [0, 1), got {damp}")),
+        ));
     }
     let mut m = cx.model.borrow_mut();
     let w = &mut m.world;
-    let (spheres, props) = match cmd.get("spheres") {
-        Some(a) => (spheres_of(a, cx)?, None),
-        None => {
-            let t = &w.clumps().templates[template_of(cmd, w, cx)?];
+    let (spheres, props) = match &spec.shape {
+        ClumpShape::Spheres(v) => (spheres_of(v, cx, at)?, None),
+        ClumpShape::Template(name) => {
+            let t = &w.clumps().templates[template_index(w, name, cx, at)?];
             (t.spheres.clone(), Some(t.props.clone()))
         }
     };
-    let mut spec = ClumpSpec {
+    let mut core = ClumpSpec {
         spheres,
         props,
         position,
         rotation,
-        scale: real_or_registry(cmd, "scale", cx)?,
-        density: real_or_registry(cmd, "density", cx)?,
+        scale: spec.scale.unwrap_or_else(|| default("scale")),
+        density: spec.density.unwrap_or_else(|| default("density")),
         group: 0,
     };
     let id = w
-        .in_group(group_name(cmd).as_deref(), None, |w, group| {
-            spec.group = group;
-            w.add_clump(&spec)
+        .in_group(spec.group.as_deref(), None, |w, group| {
+            core.group = group;
+            w.add_clump(&core)
         })
-        .map_err(|e| cx.core(span_for(cmd, &e), e))?;
+        .map_err(|e| cx.core_at(at, e))?;
     // Inputs were checked above, so these cannot fail.
     let k = w.clumps().index(id).expect("just made");
     w.set_clump_motion(k, vel, spin)
-        .map_err(|e| cx.core(cmd.span, e))?;
+        .map_err(|e| cx.core_at(at, e))?;
     w.set_clump_damping(k, damp)
-        .map_err(|e| cx.core(cmd.span, e))?;
+        .map_err(|e| cx.core_at(at, e))?;
     let c = &w.clumps().list[k];
     let msg = format!(
         "clump {id}: {} spheres, mass {:.6e} kg, centre of mass {}",
@@ -140,59 +199,114 @@ pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
     );
     drop(m);
     cx.print(msg);
-    Ok(())
+    Ok(id)
 }
 
-pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
-    let number = count(cmd, "number", cx)?.expect("required") as usize;
-    let tries = match count(cmd, "tries", cx)? {
-        Some(t) => t,
-        None => registry_default(cmd, &["tries"], cx)? as u64,
+/// Place the clumps `spec` describes, report and return how many were placed; the model is
+/// unchanged on error.
+pub fn clump_generate_run(cx: &mut Cx, spec: &ClumpGenerateRunSpec, at: At) -> ExecResult<usize> {
+    let default = |key: &str| registry_reals("clump", "generate", key)[0];
+    let number = at_least("number", spec.number, 1).map_err(|e| cx.refused(at, e))? as usize;
+    let tries = match spec.tries {
+        Some(t) => at_least("tries", t, 1).map_err(|e| cx.refused(at, e))?,
+        None => default("tries") as u64,
     };
-    let scale = match cmd.reals("scale") {
-        Some(s) => s,
-        None => vec![registry_default(cmd, &["scale"], cx)?],
-    };
-    let scale = (scale[0], *scale.get(1).unwrap_or(&scale[0]));
+    let scale = spec
+        .scale
+        .unwrap_or_else(|| (default("scale"), default("scale")));
     let mut m = cx.model.borrow_mut();
     let w = &mut m.world;
-    let template = template_of(cmd, w, cx)?;
-    let (lo, hi) = match box_of(cmd) {
+    let template = template_index(w, &spec.template, cx, at)?;
+    let (lo, hi) = match spec.bounds {
         Some(b) => b,
         None if w.domain().bounded => (w.domain().lo, w.domain().hi),
         None => {
-            return Err(cx.err(
-                cmd.span,
-                "no box given and no model domain set: give `box xl xu yl yu zl zu`",
+            return Err(cx.refused(
+                at,
+                OptionError::new(
+                    "box",
+                    "no box given and no model domain set: give `box xl xu yl yu zl zu`",
+                ),
             ))
         }
     };
-    let spec = ClumpGenerateSpec {
+    let core = ClumpGenerateSpec {
         template,
         number,
         lo,
         hi,
         scale,
         tries,
-        density: real_or_registry(cmd, "density", cx)?,
+        density: spec.density.unwrap_or_else(|| default("density")),
+        group: spec.group.clone(),
+    };
+    let rep = w.generate_clumps(&core).map_err(|e| cx.core_at(at, e))?;
+    drop(m);
+    let warn = if rep.placed < rep.requested {
+        "warning: "
+    } else {
+        ""
+    };
+    cx.print(format!(
+        "{warn}placed {} of {} clumps ({} attempts)",
+        rep.placed, rep.requested, rep.attempts
+    ));
+    Ok(rep.placed)
+}
+
+pub(super) fn template(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let spec = ClumpTemplateSpec {
+        name: cmd.str("name").unwrap_or("").to_string(),
+        spheres: cmd.reals("spheres").unwrap_or_default(),
+    };
+    clump_template_run(cx, &spec, &command_at(cmd))
+}
+
+/// A vector keyword's value (NaN where it is not a vector, refused as not finite).
+fn vector(cmd: &Command, name: &str) -> Option<Vec3> {
+    cmd.get(name).map(|a| {
+        a.value
+            .as_vec3()
+            .map(|v| vec3(v[0], v[1], v[2]))
+            .unwrap_or(vec3(f64::NAN, 0.0, 0.0))
+    })
+}
+
+pub(super) fn create(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let spec = ClumpCreateSpec {
+        shape: match cmd.reals("spheres") {
+            Some(v) => ClumpShape::Spheres(v),
+            None => ClumpShape::Template(cmd.str("template").unwrap_or("").to_string()),
+        },
+        position: vector(cmd, "position").expect("required"),
+        rotation: vector(cmd, "rotation"),
+        scale: cmd.real("scale"),
+        density: cmd.real("density"),
+        velocity: vector(cmd, "velocity"),
+        spin: vector(cmd, "spin"),
+        damp: cmd.real("damp"),
         group: group_name(cmd),
     };
-    match w.generate_clumps(&spec) {
-        Ok(rep) => {
-            drop(m);
-            let warn = if rep.placed < rep.requested {
-                "warning: "
-            } else {
-                ""
-            };
-            cx.print(format!(
-                "{warn}placed {} of {} clumps ({} attempts)",
-                rep.placed, rep.requested, rep.attempts
-            ));
-            Ok(())
-        }
-        Err(e) => Err(cx.core(span_for(cmd, &e), e)),
-    }
+    clump_create_run(cx, &spec, &command_at(cmd)).map(drop)
+}
+
+pub(super) fn generate(cmd: &Command, cx: &mut Cx) -> ExecResult {
+    let scale = cmd
+        .reals("scale")
+        .map(|s| (s[0], *s.get(1).unwrap_or(&s[0])));
+    let spec = ClumpGenerateRunSpec {
+        template: cmd.str("template").unwrap_or("").to_string(),
+        number: cmd
+            .get("number")
+            .and_then(|a| a.value.as_int())
+            .unwrap_or(0),
+        bounds: box_of(cmd),
+        scale,
+        tries: cmd.get("tries").and_then(|a| a.value.as_int()),
+        density: cmd.real("density"),
+        group: group_name(cmd),
+    };
+    clump_generate_run(cx, &spec, &command_at(cmd)).map(drop)
 }
 
 pub(super) fn list(_cmd: &Command, cx: &mut Cx) -> ExecResult {

@@ -44,6 +44,10 @@ mod spec;
 mod wall;
 
 pub use ball::{ball_servo_run, BallServoSpec};
+pub use clump::{
+    clump_create_run, clump_generate_run, clump_template_run, ClumpCreateSpec,
+    ClumpGenerateRunSpec, ClumpShape, ClumpTemplateSpec,
+};
 pub use contact::{bond_run, BondSpec};
 pub use fluid::{cells, check_gradient, check_grid, fluid_gradient_run, fluid_grid_run};
 pub use misc::{is_rhai_file, resolve_path, DepthGuard, MAX_CALL_DEPTH};

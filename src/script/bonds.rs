@@ -5,11 +5,14 @@
 //! listed in [`super::api::RHAI_FUNCTIONS`].
 
 use super::api::{with_cx, BallRef};
-use super::convert::{balls, check_keys, finite_vec3, num, text, v3r};
+use super::convert::{balls, box_of, check_keys, finite_vec3, int, num, reals, text, to_vec3, v3r};
 use super::Shared;
 use crate::core::bond::BreakEvent;
 use crate::core::World;
-use crate::exec::{self, call_at, BallSelection, BondSpec};
+use crate::exec::{
+    self, call_at, BallSelection, BondSpec, ClumpCreateSpec, ClumpGenerateRunSpec, ClumpShape,
+    ClumpTemplateSpec,
+};
 use rhai::{Array, Dynamic, Engine, FnPtr, Map, NativeCallContext, AST, INT};
 use std::rc::Rc;
 
@@ -134,8 +137,105 @@ fn bond_spec(o: &Map, parallel: bool) -> R<BondSpec> {
     })
 }
 
+/// The spec of `clump_create(#{...})`: the keywords of `clump create` (`template` or
+/// `spheres`, an array X Y Z R ...).
+fn clump_create_spec(o: &Map) -> R<ClumpCreateSpec> {
+    let what = "clump_create";
+    check_keys(
+        o,
+        &[
+            "template", "spheres", "position", "rotation", "scale", "density", "velocity", "spin",
+            "damp", "group",
+        ],
+        what,
+    )?;
+    let real = |k: &str| o.get(k).map(|v| num(v, k)).transpose();
+    let vector = |k: &str| o.get(k).map(|v| to_vec3(v, k)).transpose();
+    let shape = match (o.get("template"), o.get("spheres")) {
+        (Some(t), None) => ClumpShape::Template(text(t, "template")?),
+        (None, Some(s)) => ClumpShape::Spheres(reals(s, "spheres")?),
+        _ => return Err(format!("{what}: give exactly one of `template` and `spheres`").into()),
+    };
+    Ok(ClumpCreateSpec {
+        shape,
+        position: vector("position")?.ok_or_else(|| format!("{what}: `position` is required"))?,
+        rotation: vector("rotation")?,
+        scale: real("scale")?,
+        density: real("density")?,
+        velocity: vector("velocity")?,
+        spin: vector("spin")?,
+        damp: real("damp")?,
+        group: o.get("group").map(|g| text(g, "group")).transpose()?,
+    })
+}
+
+/// The spec of `clump_generate(#{...})`: the keywords of `clump generate` (`scale` a number or
+/// [lo, hi], `box` [xl, xu, yl, yu, zl, zu]).
+fn clump_generate_spec(o: &Map) -> R<ClumpGenerateRunSpec> {
+    let what = "clump_generate";
+    check_keys(
+        o,
+        &[
+            "template", "number", "box", "scale", "tries", "density", "group",
+        ],
+        what,
+    )?;
+    let need = |k: &str| o.get(k).ok_or_else(|| format!("{what}: `{k}` is required"));
+    let scale = match o.get("scale").map(|d| reals(d, "scale")).transpose()? {
+        None => None,
+        Some(v) if (1..=2).contains(&v.len()) => Some((v[0], *v.get(1).unwrap_or(&v[0]))),
+        Some(v) => {
+            return Err(format!("{what}: `scale` takes one or two numbers, got {}", v.len()).into())
+        }
+    };
+    Ok(ClumpGenerateRunSpec {
+        template: text(need("template")?, "template")?,
+        number: int(need("number")?, "number")?,
+        bounds: o.get("box").map(|b| box_of(b, "box")).transpose()?,
+        scale,
+        tries: o.get("tries").map(|t| int(t, "tries")).transpose()?,
+        density: o.get("density").map(|d| num(d, "density")).transpose()?,
+        group: o.get("group").map(|g| text(g, "group")).transpose()?,
+    })
+}
+
 /// Registers the functions and the `Clump` type.
 pub fn register(engine: &mut Engine, sh: &Rc<Shared>) {
+    let s = sh.clone();
+    engine.register_fn(
+        "clump_template",
+        move |ctx: NativeCallContext, name: &str, spheres: Array| -> R<()> {
+            let spec = ClumpTemplateSpec {
+                name: name.to_string(),
+                spheres: reals(&Dynamic::from_array(spheres), "spheres")?,
+            };
+            with_cx(&ctx, &s, "clump_template", |cx| {
+                exec::clump_template_run(cx, &spec, &call_at)
+            })
+        },
+    );
+    let s = sh.clone();
+    engine.register_fn(
+        "clump_create",
+        move |ctx: NativeCallContext, o: Map| -> R<ClumpRef> {
+            let spec = clump_create_spec(&o)?;
+            let id = with_cx(&ctx, &s, "clump_create", |cx| {
+                exec::clump_create_run(cx, &spec, &call_at)
+            })?;
+            Ok(ClumpRef { id })
+        },
+    );
+    let s = sh.clone();
+    engine.register_fn(
+        "clump_generate",
+        move |ctx: NativeCallContext, o: Map| -> R<INT> {
+            let spec = clump_generate_spec(&o)?;
+            with_cx(&ctx, &s, "clump_generate", |cx| {
+                exec::clump_generate_run(cx, &spec, &call_at)
+            })
+            .map(|n| n as INT)
+        },
+    );
     for (name, parallel) in [("bond", false), ("parallel_bond", true)] {
         let s = sh.clone();
         engine.register_fn(name, move |ctx: NativeCallContext, o: Map| -> R<()> {

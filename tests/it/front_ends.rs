@@ -634,3 +634,73 @@ fn bonds_are_the_same_from_both_fronts() {
     );
     assert_eq!(bonds(&a), bonds(&b));
 }
+
+#[test]
+fn clumps_are_the_same_from_both_fronts() {
+    let (mut a, mut b) = (session(), session());
+    cmd(
+        &mut a,
+        "clump template name dimer spheres 0 0 0 0.001 0.0012 0 0 0.001\n\
+         clump create template dimer position (0.01,0.01,0.01) rotation (0,0,0.5) scale 1.2 \
+         density 2000 velocity (0.01,0,0) spin (0,0,1) damp 0.2 group one\n\
+         clump create spheres 0 0 0 0.001 0 0.001 0 0.0008 position (0.005,0.005,0.004)\n\
+         clump generate template dimer number 5 box 0 0.02 0 0.02 0.012 0.02 scale 0.9 1.1 \
+         tries 500 density 2500 group many\nmodel cycle 50",
+    );
+    rhai(
+        &mut b,
+        "clump_template(\"dimer\", [0, 0, 0, 0.001, 0.0012, 0, 0, 0.001]);\n\
+         let c = clump_create(#{template: \"dimer\", position: vec3(0.01, 0.01, 0.01), \
+         rotation: vec3(0, 0, 0.5), scale: 1.2, density: 2000, velocity: vec3(0.01, 0, 0), \
+         spin: vec3(0, 0, 1), damp: 0.2, group: \"one\"});\n\
+         if c.id != 0 { throw \"first clump id\"; }\n\
+         clump_create(#{spheres: [0, 0, 0, 0.001, 0, 0.001, 0, 0.0008], position: vec3(0.005, 0.005, 0.004)});\n\
+         let n = clump_generate(#{template: \"dimer\", number: 5, box: [0, 0.02, 0, 0.02, 0.012, 0.02], \
+         scale: [0.9, 1.1], tries: 500, density: 2500, group: \"many\"});\n\
+         if n != 5 { throw `placed ${n}`; }\ncycle(50);",
+    );
+    assert_eq!(a.model().world.clumps().list.len(), 7);
+    assert_eq!(state(&a), state(&b));
+    assert_eq!(
+        format!("{:?}", a.model().world.clumps()),
+        format!("{:?}", b.model().world.clumps())
+    );
+    assert_eq!(a.take_output(), b.take_output());
+    // The same refusals, at the keyword from the command and at the call from Rhai; the
+    // model is unchanged.
+    let before = state(&a);
+    // Each command's error is at the value named (its last occurrence in the line).
+    for (c, r, value, msg) in [
+        (
+            "clump template name bad spheres 0 0 0 0.001 0.5",
+            "clump_template(\"bad\", [0, 0, 0, 0.001, 0.5]);",
+            "0 0 0 0.001",
+            "`spheres` takes X Y Z R for each sphere; 5 values is not a multiple of 4",
+        ),
+        (
+            "clump create template dimer position (0.01,0.01,0.015) damp 1.5",
+            "clump_create(#{template: \"dimer\", position: vec3(0.01, 0.01, 0.015), damp: 1.5});",
+            "1.5",
+            "`damp` must be in [0, 1), got 1.5",
+        ),
+        (
+            "clump create template trimer position (0.01,0.01,0.015)",
+            "clump_create(#{template: \"trimer\", position: vec3(0.01, 0.01, 0.015)});",
+            "trimer",
+            "no clump template is named 'trimer' (define it with `clump template`)",
+        ),
+        (
+            "clump generate template dimer number 0",
+            "clump_generate(#{template: \"dimer\", number: 0});",
+            "0",
+            "`number` must be >= 1, got 0",
+        ),
+    ] {
+        let ce = a.run_commands("t.dem", c).unwrap_err();
+        let re = b.run_rhai("t.rhai", r).unwrap_err();
+        let col = c.rfind(value).unwrap() + 1;
+        assert_eq!(same_error(ce, re, col), msg);
+    }
+    assert_eq!(state(&a), before);
+    assert_eq!(state(&b), before);
+}
