@@ -85,35 +85,21 @@ pub struct SolveReport {
 }
 
 /// Solve for pressure, gradient and velocity.
+///
+/// Each Picard iteration: β from the current u, relaxed and mixed ([`Picard::relax_beta`],
+/// [`Anderson`]); the cell mobilities ([`Picard::mobilities`]); the pressure system
+/// ([`Picard::assemble`]) solved by conjugate gradients; the gradient and u from the face fluxes
+/// ([`Picard::velocities`]); the next solve's tolerance ([`next_cg_tolerance`]).
 pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutput) -> SolveReport {
     let nc = grid.len();
-    let h = grid.h;
-    let area = [h.y * h.z, h.x * h.z, h.x * h.y];
-    let hmin = h.x.min(h.y).min(h.z);
-    let beta_w = 12.0 * prm.mu / (hmin * hmin);
-    let g = prm.gravity;
     // Solve for p − p_ref (p_ref: the first fixed pressure) so that the residual tolerance is
     // relative to the pressure differences, not to the absolute level.
     let p_ref = prm.dirichlet.first().map_or(0.0, |d| d.1);
-    let mut dir: [Option<Real>; 6] = [None; 6];
-    for &(f, p) in &prm.dirichlet {
-        dir[f] = Some(p - p_ref);
-    }
     out.pressure.iter_mut().for_each(|p| *p -= p_ref);
-    let nb = Neighbours::new(grid);
-    let mut k_cell = vec![0.0; nc];
-    let mut w_cell = vec![Vec3::zeros(); nc];
-    // Face transmissibility and mobility to the +axis neighbour (0: no face), per axis.
-    let mut t_face = [vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]];
-    let mut k_face = [vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]];
-    let mut d_bc = vec![0.0; nc];
-    let mut rhs = vec![0.0; nc];
+    let mut pc = Picard::new(grid, prm, p_ref);
     let mut report = SolveReport::default();
     let mut cg = Cg::new(nc, grid.n[0]);
     let mut anderson = Anderson::new(ANDERSON_DEPTH);
-    let (mut log_old, mut log_new) = (vec![0.0; nc], vec![0.0; nc]);
-    let (mut mixed, mut was_mixed) = (vec![false; nc], vec![false; nc]);
-    let rg = g * prm.rho;
     // Inexact Picard: the pressure solve of an iteration needs only to be as accurate as the
     // iterate it feeds (relative residual 1e-2 × the last change of u, between 1e-10 and 1e-6);
     // once u has converged one more iteration solves to 1e-10, so the answer is as exact as a
@@ -122,6 +108,133 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
     for it in 0..prm.max_picard.max(1) {
         // β from the current u (relaxed, see below), then mixed with the earlier iterates; in
         // ln β, which keeps β positive and makes the relaxation linear.
+        pc.relax_beta(it, inp, prm, out);
+        if it > 0 {
+            anderson.step(&pc.log_old, &mut pc.log_new);
+        }
+        pc.mobilities(inp, out);
+        pc.assemble();
+        let (iters, res) = cg.solve(&pc.nb, &pc.t_face, &pc.d_bc, &pc.rhs, out.pressure, cg_tol);
+        report.cg += iters;
+        report.residual = res;
+        if pc.dir.iter().all(|d| d.is_none()) {
+            // Pressure defined up to a constant: zero mean.
+            let mean = out.pressure.iter().sum::<Real>() / nc as Real;
+            out.pressure.iter_mut().for_each(|p| *p -= mean);
+        }
+        let (change, scale) = pc.velocities(inp, out);
+        report.picard = it + 1;
+        let last_change = report.change;
+        report.change = if scale > 0.0 { change / scale } else { 0.0 };
+        match next_cg_tolerance(&report, last_change, it, prm.tolerance, cg_tol) {
+            Some(t) => cg_tol = t,
+            None => {
+                report.converged = true;
+                break;
+            }
+        }
+    }
+    out.pressure.iter_mut().for_each(|p| *p += p_ref);
+    report
+}
+
+/// The relative residual of the next pressure solve, or `None` when the Picard loop has
+/// converged: u changed by at most `tolerance` after a tight solve (at most [`TIGHT_CG`]).
+/// `last_change` is the relative change of u of the iteration before iteration `it`.
+fn next_cg_tolerance(
+    report: &SolveReport,
+    last_change: Real,
+    it: usize,
+    tolerance: Real,
+    cg_tol: Real,
+) -> Option<Real> {
+    if report.change <= tolerance {
+        return (cg_tol > TIGHT_CG).then_some(TIGHT_CG);
+    }
+    // When the change shrinks so fast that the next iteration should meet the tolerance, that
+    // iteration solves tightly at once (saving the extra final one).
+    let rate = if it > 0 && last_change > 0.0 {
+        (report.change / last_change).min(1.0)
+    } else {
+        1.0
+    };
+    Some(if report.change * rate <= 0.5 * tolerance {
+        TIGHT_CG
+    } else {
+        (1e-2 * report.change).clamp(TIGHT_CG, 1e-6)
+    })
+}
+
+/// The constants and per-cell working arrays of one [`solve`]'s Picard loop.
+struct Picard {
+    /// Cell edges, m.
+    h: Vec3,
+    /// Face areas normal to x, y, z, m².
+    area: [Real; 3],
+    /// Clear-fluid resistance 12 μ / h², kg/(m³·s).
+    beta_w: Real,
+    /// ρ_f g, Pa/m.
+    rg: Vec3,
+    /// Fixed pressure of each face (x-low, x-high, ...) less p_ref, Pa.
+    dir: [Option<Real>; 6],
+    nb: Neighbours,
+    /// Cell mobility K = n² / β̂, m³·s/kg.
+    k_cell: Vec<Real>,
+    /// Cell advective flux a v̄, m/s.
+    w_cell: Vec<Vec3>,
+    /// Face transmissibility to the +axis neighbour (0: no face), per axis, m⁴·s/kg.
+    t_face: [Vec<Real>; 3],
+    /// Face mobility to the +axis neighbour (0: no face), per axis, m³·s/kg.
+    k_face: [Vec<Real>; 3],
+    /// Diagonal boundary terms of the pressure matrix, m⁴·s/kg.
+    d_bc: Vec<Real>,
+    /// Right-hand side of the pressure system, m³/s.
+    rhs: Vec<Real>,
+    /// ln β of the previous and the next iterate, where relaxed (0 elsewhere).
+    log_old: Vec<Real>,
+    log_new: Vec<Real>,
+    /// Cells whose β this iterate (and the last) relaxed.
+    mixed: Vec<bool>,
+    was_mixed: Vec<bool>,
+}
+
+impl Picard {
+    fn new(grid: &Grid, prm: &FlowParams, p_ref: Real) -> Picard {
+        let nc = grid.len();
+        let h = grid.h;
+        let hmin = h.x.min(h.y).min(h.z);
+        let mut dir: [Option<Real>; 6] = [None; 6];
+        for &(f, p) in &prm.dirichlet {
+            dir[f] = Some(p - p_ref);
+        }
+        Picard {
+            h,
+            area: [h.y * h.z, h.x * h.z, h.x * h.y],
+            beta_w: 12.0 * prm.mu / (hmin * hmin),
+            rg: prm.gravity * prm.rho,
+            dir,
+            nb: Neighbours::new(grid),
+            k_cell: vec![0.0; nc],
+            w_cell: vec![Vec3::zeros(); nc],
+            t_face: [vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]],
+            k_face: [vec![0.0; nc], vec![0.0; nc], vec![0.0; nc]],
+            d_bc: vec![0.0; nc],
+            rhs: vec![0.0; nc],
+            log_old: vec![0.0; nc],
+            log_new: vec![0.0; nc],
+            mixed: vec![false; nc],
+            was_mixed: vec![false; nc],
+        }
+    }
+
+    /// β of every cell from the current u into `out.beta`; from the second iteration on, the
+    /// relaxed ln β of the cells where both the old and new β are positive into `log_new`
+    /// (for the Anderson mixing; those cells are `mixed`).
+    fn relax_beta(&mut self, it: usize, inp: &CellInput, prm: &FlowParams, out: &mut CellOutput) {
+        let (beta_w, nc) = (self.beta_w, self.k_cell.len());
+        // The working arrays as slices of the cell count, so that their indexing needs no check.
+        let (mixed, was_mixed) = (&mut self.mixed[..nc], &self.was_mixed[..nc]);
+        let (log_old, log_new) = (&mut self.log_old[..nc], &mut self.log_new[..nc]);
         for c in 0..nc {
             let n = inp.porosity[c];
             let old = out.beta[c];
@@ -160,9 +273,15 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
                 (log_old[c], log_new[c]) = (0.0, 0.0);
             }
         }
-        if it > 0 {
-            anderson.step(&log_old, &mut log_new);
-        }
+    }
+
+    /// The mixed β of the relaxed cells into `out.beta`, then each cell's mobility K and
+    /// advective flux a v̄.
+    fn mobilities(&mut self, inp: &CellInput, out: &mut CellOutput) {
+        let (beta_w, nc) = (self.beta_w, self.k_cell.len());
+        let (mixed, was_mixed) = (&self.mixed[..nc], &mut self.was_mixed[..nc]);
+        let (log_old, log_new) = (&mut self.log_old[..nc], &self.log_new[..nc]);
+        let (k_cell, w_cell) = (&mut self.k_cell[..], &mut self.w_cell[..nc]);
         for c in 0..nc {
             let n = inp.porosity[c];
             if mixed[c] {
@@ -176,14 +295,23 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
             let a = n * b / bt + inp.phi[c];
             w_cell[c] = inp.vbar[c] * a;
         }
-        // Assemble Σ T (p_c − p_nb) + T_b p_c = rhs.
+    }
+
+    /// Assemble Σ T (p_c − p_nb) + T_b p_c = rhs: face transmissibilities (harmonic-mean
+    /// mobility), boundary terms and the sources of the advective and gravity fluxes.
+    fn assemble(&mut self) {
+        let (nc, dir, rg) = (self.k_cell.len(), &self.dir, self.rg);
+        let (k_cell, w_cell) = (&self.k_cell[..], &self.w_cell[..nc]);
+        let (d_bc, rhs) = (&mut self.d_bc[..nc], &mut self.rhs[..nc]);
         d_bc.iter_mut().for_each(|x| *x = 0.0);
         rhs.iter_mut().for_each(|x| *x = 0.0);
         for ax in 0..3 {
-            let (ar, hh) = (area[ax], h[ax]);
+            let (ar, hh) = (self.area[ax], self.h[ax]);
+            let (up, dn) = (&self.nb.up[ax][..nc], &self.nb.dn[ax][..nc]);
+            let (k_face, t_face) = (&mut self.k_face[ax][..nc], &mut self.t_face[ax][..nc]);
             for c in 0..nc {
                 let kc = k_cell[c];
-                let e = nb.up[ax][c];
+                let e = up[c];
                 if e != NONE {
                     let e = e as usize;
                     let ke = k_cell[e];
@@ -192,22 +320,22 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
                     } else {
                         0.0
                     };
-                    k_face[ax][c] = kf;
-                    t_face[ax][c] = kf * ar / hh;
+                    k_face[c] = kf;
+                    t_face[c] = kf * ar / hh;
                     let wf = 0.5 * (w_cell[c][ax] + w_cell[e][ax]);
                     let src = ar * (wf + kf * rg[ax]);
                     rhs[c] -= src;
                     rhs[e] += src;
                 } else {
-                    k_face[ax][c] = 0.0;
-                    t_face[ax][c] = 0.0;
+                    k_face[c] = 0.0;
+                    t_face[c] = 0.0;
                     if let Some(p) = dir[2 * ax + 1] {
                         let tb = kc * ar / (0.5 * hh);
                         d_bc[c] += tb;
                         rhs[c] += tb * p - ar * (w_cell[c][ax] + kc * rg[ax]);
                     }
                 }
-                if nb.dn[ax][c] == NONE {
+                if dn[c] == NONE {
                     if let Some(p) = dir[2 * ax] {
                         let tb = kc * ar / (0.5 * hh);
                         d_bc[c] += tb;
@@ -216,15 +344,19 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
                 }
             }
         }
-        let (iters, res) = cg.solve(&nb, &t_face, &d_bc, &rhs, out.pressure, cg_tol);
-        report.cg += iters;
-        report.residual = res;
-        if dir.iter().all(|d| d.is_none()) {
-            // Pressure defined up to a constant: zero mean.
-            let mean = out.pressure.iter().sum::<Real>() / nc as Real;
-            out.pressure.iter_mut().for_each(|p| *p -= mean);
-        }
-        // Face fluxes → cell flux → gradient (cell momentum) → u.
+    }
+
+    /// From the solved pressure: face fluxes → cell flux → gradient (cell momentum) → u, into
+    /// `out`. Returns the largest change of u and the largest |u| or |v̄|, m/s.
+    fn velocities(&self, inp: &CellInput, out: &mut CellOutput) -> (Real, Real) {
+        let (h, rg, dir, nb, beta_w) = (self.h, self.rg, &self.dir, &self.nb, self.beta_w);
+        let nc = self.k_cell.len();
+        let (k_cell, w_cell) = (&self.k_cell[..], &self.w_cell[..nc]);
+        let k_face = [
+            &self.k_face[0][..nc],
+            &self.k_face[1][..nc],
+            &self.k_face[2][..nc],
+        ];
         let mut change: Real = 0.0;
         let mut scale: Real = 0.0;
         for c in 0..nc {
@@ -266,32 +398,8 @@ pub fn solve(grid: &Grid, inp: &CellInput, prm: &FlowParams, out: &mut CellOutpu
             scale = scale.max(u.norm()).max(inp.vbar[c].norm());
             out.velocity[c] = u;
         }
-        report.picard = it + 1;
-        let last_change = report.change;
-        report.change = if scale > 0.0 { change / scale } else { 0.0 };
-        if report.change <= prm.tolerance {
-            if cg_tol <= TIGHT_CG {
-                report.converged = true;
-                break;
-            }
-            cg_tol = TIGHT_CG;
-        } else {
-            // When the change shrinks so fast that the next iteration should meet the
-            // tolerance, that iteration solves tightly at once (saving the extra final one).
-            let rate = if it > 0 && last_change > 0.0 {
-                (report.change / last_change).min(1.0)
-            } else {
-                1.0
-            };
-            cg_tol = if report.change * rate <= 0.5 * prm.tolerance {
-                TIGHT_CG
-            } else {
-                (1e-2 * report.change).clamp(TIGHT_CG, 1e-6)
-            };
-        }
+        (change, scale)
     }
-    out.pressure.iter_mut().for_each(|p| *p += p_ref);
-    report
 }
 
 /// Iterates kept by the Anderson mixing of the Picard loop.
