@@ -13,6 +13,7 @@
 #[allow(dead_code)]
 #[path = "it/common.rs"]
 mod common;
+#[path = "hdf5/io_hdf5.rs"]
 mod io_hdf5;
 #[path = "it/restart_run.rs"]
 mod restart_run;
