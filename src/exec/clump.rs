@@ -120,15 +120,15 @@ fn template_index(w: &World, name: &str, cx: &Cx, at: At) -> ExecResult<usize> {
     })
 }
 
-/// A vector option checked finite.
-fn finite_option(key: &'static str, v: Option<Vec3>, cx: &Cx, at: At) -> ExecResult<Option<Vec3>> {
-    match v {
-        Some(v) if !finite(&v) => Err(cx.refused(
-            at,
-            OptionError::new(key, format!("`{key}` must have finite components")),
-        )),
-        v => Ok(v),
+/// Vector option `key`, refused unless every component is finite.
+fn finite_at(key: &'static str, v: Vec3, cx: &Cx, at: At) -> ExecResult<Vec3> {
+    if finite(&v) {
+        return Ok(v);
     }
+    Err(cx.refused(
+        at,
+        OptionError::new(key, format!("`{key}` must have finite components")),
+    ))
 }
 
 /// Define the template `spec` describes and report it; the model is unchanged on error.
@@ -149,10 +149,11 @@ pub fn clump_template_run(cx: &mut Cx, spec: &ClumpTemplateSpec, at: At) -> Exec
 /// error.
 pub fn clump_create_run(cx: &mut Cx, spec: &ClumpCreateSpec, at: At) -> ExecResult<u32> {
     let default = |key: &str| registry_reals("clump", "create", key)[0];
-    let position = finite_option("position", Some(spec.position), cx, at)?.expect("given");
-    let rotation = finite_option("rotation", spec.rotation, cx, at)?.unwrap_or_else(Vec3::zeros);
-    let vel = finite_option("velocity", spec.velocity, cx, at)?;
-    let spin = finite_option("spin", spec.spin, cx, at)?;
+    let optional = |key, v: Option<Vec3>| v.map(|v| finite_at(key, v, cx, at)).transpose();
+    let position = finite_at("position", spec.position, cx, at)?;
+    let rotation = optional("rotation", spec.rotation)?.unwrap_or_else(Vec3::zeros);
+    let vel = optional("velocity", spec.velocity)?;
+    let spin = optional("spin", spec.spin)?;
     let damp = spec.damp.unwrap_or_else(|| default("damp"));
     if !(damp.is_finite() && (0.0..1.0).contains(&damp)) {
         return Err(cx.refused(

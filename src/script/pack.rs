@@ -86,6 +86,14 @@ fn group_of(m: &Map) -> R<Option<String>> {
     m.get("group").map(|g| text(g, "group")).transpose()
 }
 
+/// `density` (kg/m³), the core's default when absent.
+fn density_of(m: &Map) -> R<f64> {
+    Ok(m.get("density")
+        .map(|d| num(d, "density"))
+        .transpose()?
+        .unwrap_or(DEFAULT_DENSITY))
+}
+
 fn seed_of(m: &Map) -> R<Option<u64>> {
     match m.get("seed") {
         None => Ok(None),
@@ -141,11 +149,7 @@ fn generate(ctx: &NativeCallContext, sh: &Rc<Shared>, m: Map) -> R<Map> {
         bounds: m.get("box").map(|b| box_of(b, "box")).transpose()?,
         tries: count(&m, "tries", 1)?,
         group: group_of(&m)?,
-        density: m
-            .get("density")
-            .map(|d| num(d, "density"))
-            .transpose()?
-            .unwrap_or(DEFAULT_DENSITY),
+        density: density_of(&m)?,
         seed: seed_of(&m)?,
     };
     let rep = with_cx(ctx, sh, WHAT, |cx| exec::generate_run(cx, &spec, &call_at))?;
@@ -176,11 +180,7 @@ fn distribute(ctx: &NativeCallContext, sh: &Rc<Shared>, m: Map) -> R<Map> {
         radius: law_of(&m, WHAT)?,
         bounds: m.get("box").map(|b| box_of(b, "box")).transpose()?,
         group: group_of(&m)?,
-        density: m
-            .get("density")
-            .map(|d| num(d, "density"))
-            .transpose()?
-            .unwrap_or(DEFAULT_DENSITY),
+        density: density_of(&m)?,
         seed: seed_of(&m)?,
         relax: Some(RelaxSpec::default()),
     };

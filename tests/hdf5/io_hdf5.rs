@@ -28,13 +28,7 @@ fn pack() -> World {
         [Condition::Stop; 3],
     )
     .unwrap();
-    w.add_wall(Wall::new(
-        "floor",
-        WallShape::Plane,
-        vec3(0.0, 0.0, 0.0),
-        vec3(0.0, 0.0, 1.0),
-    ))
-    .unwrap();
+    crate::common::rigid_floor(&mut w);
     let mut rng = Rng::new(3);
     for k in 0..4 {
         for j in 0..3 {
